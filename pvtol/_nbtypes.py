@@ -1,0 +1,23 @@
+"""The two compiled signatures every kernel and every controller share.
+
+A *field* computes the plant's state derivative from the state and the applied input; a *law*
+computes the input (and the derivative of the controller's own states, if it has any) from the
+state. Both return 0 on success and a nonzero code when evaluated outside their domain. Kernels
+take them as first-class function values, so one cached kernel serves every controller.
+"""
+
+from numba import types
+
+f64 = types.float64
+vec = types.float64[::1]
+
+#: field(t, s, u, p, ds) -> status: writes ds[0:n_plant]
+FIELD_SIG = types.int64(f64, vec, vec, vec, vec)
+#: law(t, s, p, u, ds) -> status: writes u[0:n_inputs] and ds[n_plant:] (controller states)
+LAW_SIG = types.int64(f64, vec, vec, vec, vec)
+
+FieldType = types.FunctionType(FIELD_SIG)
+LawType = types.FunctionType(LAW_SIG)
+
+#: a law's return code when the state is outside its domain
+OUT_OF_DOMAIN = 1

@@ -1,0 +1,35 @@
+"""Controllers: one interface (:class:`Controller`), one module per paper."""
+
+from __future__ import annotations
+
+from .._validate import PvtolInputError
+from .base import Controller
+from .paper import PaperController, PaperGains
+from .python import PythonController
+
+#: controller classes by name, as accepted by ``simulate(controller=...)`` and the CLI
+REGISTRY: dict[str, type[Controller]] = {"paper": PaperController}
+
+
+def available() -> list[str]:
+    return sorted(REGISTRY)
+
+
+def make(name_or_controller, **options) -> Controller:
+    """A controller object from a name (with its options) or an existing controller."""
+    if isinstance(name_or_controller, Controller):
+        if options:
+            raise PvtolInputError("controller options go to the controller's constructor, not with an object")
+        return name_or_controller
+    if callable(name_or_controller) and not isinstance(name_or_controller, str):
+        return PythonController(fn=name_or_controller, label=getattr(name_or_controller, "__name__", "python"),
+                                **options)
+    if not isinstance(name_or_controller, str) or name_or_controller not in REGISTRY:
+        raise PvtolInputError(f"unknown controller {name_or_controller!r}; valid: {', '.join(available())}")
+    try:
+        return REGISTRY[name_or_controller](**options)
+    except TypeError as exc:
+        raise PvtolInputError(f"controller {name_or_controller!r}: {exc}") from None
+
+
+__all__ = ["Controller", "PaperController", "PaperGains", "PythonController", "REGISTRY", "available", "make"]

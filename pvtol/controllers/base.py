@@ -1,0 +1,82 @@
+"""The interface every controller implements.
+
+A controller is a frozen object holding its gains and its *nominal* model (never the true
+plant). The simulator reads four things from it:
+
+- ``law``: a compiled function with signature :data:`pvtol._nbtypes.LAW_SIG`,
+  ``law(t, s, p, u, ds) -> status``, writing the input u = (u1, u2) and, for controllers with
+  their own states, their derivatives into ds[6:]; it returns ``OUT_OF_DOMAIN`` where it is
+  undefined. It must not read anything but its arguments.
+- ``params_array()``: the float vector p the law reads.
+- ``n_states`` and ``initial_states(x0)``: the controller's own states (0 for static feedback).
+- ``target``: the hover point (x*, y*) it stabilizes.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from numba import njit, types
+
+from .._nbtypes import LawType
+from .._validate import PvtolInputError, finite_array
+from ..model import N_STATES, N_INPUTS
+
+
+@njit(types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]), cache=True)
+def _evaluate_law(law, S, P, U):
+    """law at each row of S; returns the status of each row."""
+    n = S.shape[0]
+    status = np.zeros(n, dtype=np.int64)
+    ds = np.zeros(S.shape[1])
+    for i in range(n):
+        status[i] = law(0.0, S[i], P[i], U[i], ds)
+    return status
+
+
+class Controller:
+    """Base class; subclasses are frozen dataclasses with a class attribute ``law``."""
+
+    name: ClassVar[str] = ""
+    n_states: ClassVar[int] = 0
+    parallel_safe: ClassVar[bool] = True  # False for laws that call back into Python
+    law = None
+    target: tuple[float, float] = (0.0, 0.0)
+
+    def params_array(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def to_dict(self) -> dict:
+        raise NotImplementedError
+
+    def initial_states(self, x0: np.ndarray) -> np.ndarray:
+        """Initial controller states for plant states x0 (N, 6): (N, n_states)."""
+        return np.zeros((x0.shape[0], self.n_states))
+
+    def domain_error(self, x0: np.ndarray) -> str | None:
+        """Why the law cannot be evaluated at some row of x0 (N, 6), or None."""
+        return None
+
+    @property
+    def reference_state(self) -> np.ndarray:
+        """The hover state this controller stabilizes."""
+        ref = np.zeros(N_STATES)
+        ref[:2] = self.target
+        return ref
+
+    def __call__(self, state, t: float = 0.0) -> np.ndarray:
+        """The input (u1, u2) for a plant state of shape (6,) or (N, 6), by the compiled law."""
+        s = finite_array("state", state, last=N_STATES)
+        batch = np.atleast_2d(s)
+        why = self.domain_error(batch)
+        if why:
+            raise PvtolInputError(why)
+        full = np.array(np.hstack([batch, self.initial_states(batch)]), order="C")
+        p = self.params_array()
+        P = np.array(np.broadcast_to(p, (len(full), p.size)), order="C")
+        U = np.zeros((len(full), N_INPUTS))
+        status = _evaluate_law(self.law, full, P, U)
+        if np.any(status != 0):
+            raise PvtolInputError(f"controller {self.name!r} is undefined at state row {int(np.argmax(status != 0))}")
+        return U if s.ndim == 2 else U[0]

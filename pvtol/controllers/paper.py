@@ -1,0 +1,146 @@
+"""The paper's stabilizing law.
+
+Fantoni, Lozano & Castillo, "A simple stabilization algorithm for the PVTOL aircraft",
+15th IFAC World Congress, 2002 — eqs. (6)–(17) with the corrections in the paper's README.
+Designed on the ε = 0 model (2); normalized gravity g = 1 in the paper, general g here.
+
+With errors ex = x − x*, ey = y − y* to the hover point (x*, y*), and three Hurwitz polynomials
+s² + a s + b (paper: a = 2, b = 1 for all three):
+
+    r2 = −a_y ẏ − b_y ey                 (7)   desired ÿ
+    u1 = (g + r2) / cos θ                 (8)   ⇒ ÿ = r2,  ẍ = −tan θ (g + r2)
+    r1 = −a_x ẋ − b_x ex                 (6)   desired ẍ
+    ν1 = tan θ + r1 / g                   (13)  ⇒ ẍ = r1 (1 + r2/g) − ν1 (g + r2)
+    ν̈1 = sec²θ (u2 + 2 tan θ θ̇²) + r̈1/g   (15)
+    u2 = (−a_ν ν̇1 − b_ν ν1 − r̈1/g) / sec²θ − 2 tan θ θ̇²     (17) ⇒ ν̈1 = −a_ν ν̇1 − b_ν ν1
+
+ṙ1 and r̈1 are evaluated on the nominal model under (8), so u2 is a static state feedback:
+ÿ = r2, ṙ2 = −a_y r2 − b_y ẏ, ẍ = −tan θ (g + r2), x⃛ = −sec²θ θ̇ (g + r2) − tan θ ṙ2.
+The law is defined for |θ| < π/2 and needs neither u1 > 0 nor u1 ≠ 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
+from .._validate import PvtolInputError, finite_float
+from ..model import Params
+from .base import Controller
+
+HALF_PI = np.pi / 2
+
+
+@njit(cache=True)
+def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
+    """(u1, u2, r1, r2, ν1, ν̇1) of the law; scalars (compiled) or arrays (``.py_func``)."""
+    c = np.cos(th)
+    tn = np.sin(th) / c
+    sec2 = 1.0 + tn * tn
+    r2 = -ay * yd - by * (y - ys)
+    u1 = (g + r2) / c
+    r2d = -ay * r2 - by * yd
+    xdd = -tn * (g + r2)
+    xddd = -sec2 * thd * (g + r2) - tn * r2d
+    r1 = -ax * xd - bx * (x - xs)
+    r1d = -ax * xdd - bx * xd
+    r1dd = -ax * xddd - bx * xdd
+    nu = tn + r1 / g
+    nud = sec2 * thd + r1d / g
+    u2 = (-an * nud - bn * nu - r1dd / g) / sec2 - 2.0 * tn * thd * thd
+    return u1, u2, r1, r2, nu, nud
+
+
+@njit(LAW_SIG, cache=True)
+def paper_law(t, s, p, u, ds):
+    """p = [a_y, b_y, a_x, b_x, a_nu, b_nu, g, x*, y*]."""
+    if not abs(s[2]) < HALF_PI:
+        return OUT_OF_DOMAIN
+    r = paper_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
+    u[0] = r[0]
+    u[1] = r[1]
+    return 0
+
+
+def _hurwitz_pair(name, pair) -> tuple[float, float]:
+    try:
+        a, b = pair
+    except (TypeError, ValueError):
+        raise PvtolInputError(f"gains {name} must be a pair (a, b) of s² + a s + b, got {pair!r}") from None
+    a = finite_float(f"gains {name} a", a)
+    b = finite_float(f"gains {name} b", b)
+    if a <= 0 or b <= 0:
+        raise PvtolInputError(
+            f"gains {name} = ({a}, {b}): s² + {a} s + {b} is not Hurwitz; both coefficients must be > 0")
+    return a, b
+
+
+@dataclass(frozen=True)
+class PaperGains:
+    """Coefficients (a, b) of s² + a s + b for the y loop (r2), the x loop (r1) and ν1."""
+
+    y: tuple[float, float] = (2.0, 1.0)
+    x: tuple[float, float] = (2.0, 1.0)
+    nu: tuple[float, float] = (2.0, 1.0)
+
+    def __post_init__(self):
+        for name in ("y", "x", "nu"):
+            object.__setattr__(self, name, _hurwitz_pair(name, getattr(self, name)))
+
+    def as_array(self) -> np.ndarray:
+        return np.array([*self.y, *self.x, *self.nu])
+
+    def to_dict(self) -> dict:
+        return {"y": list(self.y), "x": list(self.x), "nu": list(self.nu)}
+
+
+@dataclass(frozen=True)
+class PaperController(Controller):
+    """The paper's law (8), (17). ``model`` is the nominal model (its ε is ignored: the law is
+    designed on ε = 0); ``target`` the hover point (x*, y*)."""
+
+    gains: PaperGains = field(default_factory=PaperGains)
+    model: Params = field(default_factory=Params)
+    target: tuple[float, float] = (0.0, 0.0)
+
+    name = "paper"
+    law = staticmethod(paper_law)
+
+    def __post_init__(self):
+        if not isinstance(self.gains, PaperGains):
+            if isinstance(self.gains, dict):
+                object.__setattr__(self, "gains", PaperGains(**self.gains))
+            else:
+                raise PvtolInputError(f"gains must be PaperGains or a dict with keys y, x, nu; got {self.gains!r}")
+        if not isinstance(self.model, Params):
+            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
+        xs, ys = (finite_float("target x*", self.target[0]), finite_float("target y*", self.target[1]))
+        object.__setattr__(self, "target", (xs, ys))
+
+    def params_array(self) -> np.ndarray:
+        return np.array([*self.gains.as_array(), self.model.gravity, *self.target])
+
+    def domain_error(self, x0):
+        bad = ~(np.abs(x0[:, 2]) < HALF_PI)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            return (f"theta = {x0[i, 2]:.6g} (row {i}) is outside the paper law's domain |theta| < pi/2 "
+                    f"= {HALF_PI:.6f}; start from an attitude with |theta| < pi/2")
+        return None
+
+    def terms(self, state) -> dict[str, np.ndarray]:
+        """The law's intermediate signals (u1, u2, r1, r2, nu1, nu1_dot) at states (…, 6)."""
+        s = np.asarray(state, dtype=float)
+        why = self.domain_error(np.atleast_2d(s))
+        if why:
+            raise PvtolInputError(why)
+        p = self.params_array()
+        vals = paper_terms.py_func(*np.moveaxis(s, -1, 0), *p)
+        return dict(zip(("u1", "u2", "r1", "r2", "nu1", "nu1_dot"), vals))
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "gains": self.gains.to_dict(), "model": self.model.to_dict(),
+                "target": list(self.target)}

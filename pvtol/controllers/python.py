@@ -1,0 +1,86 @@
+"""A controller written as a plain Python function: the documented slower path.
+
+``PythonController(fn)`` wraps ``fn(t, state) -> (u1, u2)``, where state is the plant state
+(6,) (followed by the controller's own states if ``n_states`` > 0; then fn returns
+(u1, u2, *their derivatives)). The compiled kernel calls back into Python once per stage, so
+this runs about a thousand times slower than a compiled law and on one core. Return a
+non-finite value where the law is undefined; an exception in fn stops the simulation and is
+raised again by ``simulate``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from numba import njit, objmode
+
+from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
+from .._validate import PvtolInputError
+from .base import Controller
+
+#: live Python laws by slot; the compiled bridge finds its function through p[0]
+_REGISTRY: dict[int, "PythonController"] = {}
+_ERRORS: dict[int, BaseException] = {}
+_SLOTS = itertools.count()
+PYTHON_ERROR = 2
+
+
+def _call(slot: int, t: float, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> int:
+    ctrl = _REGISTRY[slot]
+    try:
+        out = np.asarray(ctrl.fn(t, s.copy()), dtype=float).ravel()
+    except BaseException as exc:  # handed back to simulate(), which raises it
+        _ERRORS.setdefault(slot, exc)
+        return PYTHON_ERROR
+    want = 2 + ctrl.n_states
+    if out.size != want:
+        _ERRORS.setdefault(slot, PvtolInputError(
+            f"controller function {ctrl.label!r} returned {out.size} values; it must return {want}"))
+        return PYTHON_ERROR
+    if not np.all(np.isfinite(out)):
+        return OUT_OF_DOMAIN
+    u[0], u[1] = out[0], out[1]
+    ds[6:6 + ctrl.n_states] = out[2:]
+    return 0
+
+
+@njit(LAW_SIG, cache=True)
+def python_bridge_law(t, s, p, u, ds):
+    slot = int(p[0])
+    with objmode(status="int64"):
+        status = _call(slot, t, s, u, ds)
+    return status
+
+
+@dataclass(frozen=True, eq=False)
+class PythonController(Controller):
+    fn: Callable = None
+    label: str = "python"
+    n_own_states: int = 0
+    target: tuple[float, float] = (0.0, 0.0)
+    slot: int = field(default_factory=lambda: next(_SLOTS), init=False)
+
+    name = "python"
+    law = staticmethod(python_bridge_law)
+    parallel_safe = False
+
+    def __post_init__(self):
+        if not callable(self.fn):
+            raise PvtolInputError(f"PythonController needs a callable fn(t, state) -> (u1, u2), got {self.fn!r}")
+        _REGISTRY[self.slot] = self
+
+    @property
+    def n_states(self) -> int:  # type: ignore[override]
+        return self.n_own_states
+
+    def params_array(self) -> np.ndarray:
+        return np.array([float(self.slot)])
+
+    def take_error(self) -> BaseException | None:
+        return _ERRORS.pop(self.slot, None)
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "function": self.label, "target": list(self.target)}

@@ -1,0 +1,19 @@
+"""Runge–Kutta integration of controlled ODEs, compiled and batched. Knows nothing of aircraft."""
+
+from enum import IntEnum
+
+from . import kernel
+from .tableau import ButcherTableau, METHODS, RK4, DOPRI5, DOP853
+
+
+class Status(IntEnum):
+    """How a trajectory ended."""
+
+    FINISHED = kernel.FINISHED        #: reached t_final
+    CONVERGED = kernel.CONVERGED      #: ‖state − target‖ fell below converge_tol (early stop)
+    DIVERGED = kernel.DIVERGED        #: non-finite state, or ‖state − target‖ above diverge_bound
+    LEFT_DOMAIN = kernel.LEFT_DOMAIN  #: the controller could not be evaluated (e.g. |θ| ≥ π/2)
+    STEP_LIMIT = kernel.STEP_LIMIT    #: max_steps reached, or the step size underflowed
+
+
+__all__ = ["ButcherTableau", "METHODS", "RK4", "DOPRI5", "DOP853", "Status", "kernel"]

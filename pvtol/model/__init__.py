@@ -1,0 +1,13 @@
+"""The PVTOL aircraft model (Fantoni, Lozano & Castillo 2002, eq. 1), normalized gravity.
+
+State order, written once here: (x, y, theta, x_dot, y_dot, theta_dot); inputs (u1, u2) =
+(thrust, rolling moment). Batches put the batch axis first and the state axis last.
+"""
+
+from .params import Params, STATE_NAMES, INPUT_NAMES, N_STATES, N_INPUTS
+from .dynamics import vector_field, accelerations, field
+from .coordinates import to_olfati_saber, from_olfati_saber, ubar1
+from .linearize import linearize
+
+__all__ = ["Params", "STATE_NAMES", "INPUT_NAMES", "N_STATES", "N_INPUTS", "vector_field",
+           "accelerations", "field", "to_olfati_saber", "from_olfati_saber", "ubar1", "linearize"]

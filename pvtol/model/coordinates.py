@@ -1,0 +1,51 @@
+"""Olfati-Saber's change of coordinates, eqs. (3)–(5) of the paper:
+
+    z = x − ε sin θ,    w = y + ε (cos θ − 1),    ū1 = u1 − ε θ̇²
+
+In (z, w, θ) the model with ε takes the ε = 0 form  z̈ = −sin θ ū1,  ẅ = cos θ ū1 − g,  θ̈ = u2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .._validate import finite_array, finite_float
+from .params import N_STATES
+
+
+@njit(cache=True)
+def os_coordinates(x, y, th, xd, yd, thd, eps):
+    """(x, y, θ, ẋ, ẏ, θ̇) → (z, w, θ, ż, ẇ, θ̇)."""
+    s = np.sin(th)
+    c = np.cos(th)
+    return x - eps * s, y + eps * (c - 1.0), th, xd - eps * c * thd, yd - eps * s * thd, thd
+
+
+@njit(cache=True)
+def os_coordinates_inverse(z, w, th, zd, wd, thd, eps):
+    """(z, w, θ, ż, ẇ, θ̇) → (x, y, θ, ẋ, ẏ, θ̇)."""
+    s = np.sin(th)
+    c = np.cos(th)
+    return z + eps * s, w - eps * (c - 1.0), th, zd + eps * c * thd, wd + eps * s * thd, thd
+
+
+def _apply(fn, name, state, eps):
+    s = finite_array(name, state, last=N_STATES)
+    eps = finite_float("eps", eps)
+    return np.stack(np.broadcast_arrays(*fn.py_func(*np.moveaxis(s, -1, 0), eps)), axis=-1)
+
+
+def to_olfati_saber(state, eps: float) -> np.ndarray:
+    """State (…, 6) in (x, y, θ, ẋ, ẏ, θ̇) → (z, w, θ, ż, ẇ, θ̇)."""
+    return _apply(os_coordinates, "state", state, eps)
+
+
+def from_olfati_saber(zw, eps: float) -> np.ndarray:
+    """Inverse of :func:`to_olfati_saber`."""
+    return _apply(os_coordinates_inverse, "zw", zw, eps)
+
+
+def ubar1(u1, theta_dot, eps: float):
+    """The input of the transformed model (5): ū1 = u1 − ε θ̇²."""
+    return np.asarray(u1, dtype=float) - finite_float("eps", eps) * np.asarray(theta_dot, dtype=float) ** 2

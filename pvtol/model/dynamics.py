@@ -1,0 +1,51 @@
+"""The vector field of eq. (1):
+
+    ẍ = −sin θ · u1 + ε cos θ · u2
+    ÿ =  cos θ · u1 + ε sin θ · u2 − g
+    θ̈ =  u2
+
+`accelerations` is the one place these equations are written. It is compiled for the
+kernels and, through its ``py_func``, evaluated by NumPy for the Python API.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .._nbtypes import FIELD_SIG
+from .._validate import PvtolInputError, finite_array
+from .params import Params, N_STATES, N_INPUTS
+
+
+@njit(cache=True)
+def accelerations(theta, u1, u2, eps, gravity):
+    """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``.py_func``)."""
+    s = np.sin(theta)
+    c = np.cos(theta)
+    return -s * u1 + eps * c * u2, c * u1 + eps * s * u2 - gravity, u2 + 0.0 * theta
+
+
+@njit(FIELD_SIG, cache=True)
+def field(t, s, u, p, ds):
+    """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity]."""
+    xdd, ydd, thdd = accelerations(s[2], u[0], u[1], p[0], p[1])
+    ds[0] = s[3]
+    ds[1] = s[4]
+    ds[2] = s[5]
+    ds[3] = xdd
+    ds[4] = ydd
+    ds[5] = thdd
+    return 0
+
+
+def vector_field(state, u, params: Params = Params()) -> np.ndarray:
+    """d(state)/dt for a state of shape (6,) or (N, 6) and an input of shape (2,) or (N, 2)."""
+    s = finite_array("state", state, last=N_STATES)
+    u = finite_array("u", u, last=N_INPUTS)
+    if not isinstance(params, Params):
+        raise TypeError(f"params must be a pvtol.Params, got {type(params).__name__}")
+    if s.ndim == 2 and u.ndim == 2 and len(s) != len(u):
+        raise PvtolInputError(f"state has {len(s)} rows but u has {len(u)}; pass one input per state or one (2,) input")
+    xdd, ydd, thdd = accelerations.py_func(s[..., 2], u[..., 0], u[..., 1], params.eps, params.gravity)
+    return np.stack(np.broadcast_arrays(s[..., 3], s[..., 4], s[..., 5], xdd, ydd, thdd), axis=-1)

@@ -1,0 +1,28 @@
+"""Analytic linearization of eq. (1)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validate import finite_array
+from .params import Params, N_STATES, N_INPUTS
+
+
+def linearize(params: Params = Params(), state=None, u=None) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians (A, B) = (∂f/∂state, ∂f/∂u) at (state, u); default: hover at the origin, u = (g, 0).
+
+    Hover at any (x*, y*) has the same Jacobians: the field does not depend on x or y.
+    """
+    s = np.zeros(N_STATES) if state is None else finite_array("state", state, last=N_STATES, ndim=(1,))
+    u = params.hover_input if u is None else finite_array("u", u, last=N_INPUTS, ndim=(1,))
+    th, u1, u2, eps = s[2], u[0], u[1], params.eps
+    sn, cs = np.sin(th), np.cos(th)
+    A = np.zeros((N_STATES, N_STATES))
+    A[0, 3] = A[1, 4] = A[2, 5] = 1.0
+    A[3, 2] = -cs * u1 - eps * sn * u2
+    A[4, 2] = -sn * u1 + eps * cs * u2
+    B = np.zeros((N_STATES, N_INPUTS))
+    B[3] = (-sn, eps * cs)
+    B[4] = (cs, eps * sn)
+    B[5] = (0.0, 1.0)
+    return A, B

@@ -1,0 +1,42 @@
+"""Physical parameters of the PVTOL model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, asdict
+
+import numpy as np
+
+from .._validate import finite_float
+
+STATE_NAMES = ("x", "y", "theta", "x_dot", "y_dot", "theta_dot")
+INPUT_NAMES = ("u1", "u2")
+N_STATES = len(STATE_NAMES)
+N_INPUTS = len(INPUT_NAMES)
+
+
+@dataclass(frozen=True)
+class Params:
+    """Parameters of eq. (1).
+
+    eps:     coupling of the rolling moment into the lateral acceleration (the paper's ε).
+    gravity: gravitational acceleration; the paper normalizes it to 1.
+    """
+
+    eps: float = 0.0
+    gravity: float = 1.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "eps", finite_float("eps", self.eps))
+        object.__setattr__(self, "gravity", finite_float("gravity", self.gravity, positive=True))
+
+    @property
+    def hover_input(self) -> np.ndarray:
+        """The input (u1, u2) that holds the aircraft at rest with θ = 0."""
+        return np.array([self.gravity, 0.0])
+
+    def as_array(self) -> np.ndarray:
+        """The parameter vector the compiled field reads: [eps, gravity]."""
+        return np.array([self.eps, self.gravity])
+
+    def to_dict(self) -> dict:
+        return asdict(self)

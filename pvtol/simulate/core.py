@@ -1,0 +1,181 @@
+"""`simulate`: the closed loop of a controller and the PVTOL plant, one trajectory or a batch."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import controllers as _controllers
+from .._validate import PvtolInputError, choice, finite_array, finite_float
+from ..integrators import METHODS, kernel as K
+from ..model import N_INPUTS, N_STATES, field
+from .result import SimulationResult
+
+DEFAULTS = dict(method="dop853", rtol=1e-8, atol=1e-10, rk4_dt=1e-3, n_eval=201, diverge_bound=1e6,
+                settle_tol=1e-2, max_steps=200_000)
+
+
+def _per_trajectory(name: str, value) -> np.ndarray:
+    """A number or a 1-D array of numbers, as a 1-D array."""
+    return np.atleast_1d(finite_array(name, value, ndim=(0, 1)))
+
+
+def _c(a) -> np.ndarray:
+    """A fresh, writable, C-ordered float64 copy, as the kernel's signature requires."""
+    return np.array(a, dtype=np.float64, order="C")
+
+
+def _time_grid(t_eval, t_final: float) -> np.ndarray:
+    if t_eval is None:
+        return np.linspace(0.0, t_final, DEFAULTS["n_eval"])
+    grid = finite_array("t_eval", t_eval, ndim=(1,))
+    if grid.size == 0:
+        raise PvtolInputError("t_eval is empty; give at least one output time in [0, t_final]")
+    if grid[0] < 0 or grid[-1] > t_final * (1 + 1e-12):
+        raise PvtolInputError(f"t_eval must lie in [0, t_final] = [0, {t_final}], got [{grid[0]}, {grid[-1]}]")
+    if np.any(np.diff(grid) <= 0):
+        raise PvtolInputError("t_eval must be strictly increasing")
+    return np.minimum(grid, t_final)
+
+
+def _bounds(u_min, u_max) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.full(N_INPUTS, -np.inf) if u_min is None else np.array(u_min, dtype=float).reshape(-1)
+    hi = np.full(N_INPUTS, np.inf) if u_max is None else np.array(u_max, dtype=float).reshape(-1)
+    for name, b in (("u_min", lo), ("u_max", hi)):
+        if b.shape != (N_INPUTS,) or np.any(np.isnan(b)):
+            raise PvtolInputError(f"{name} must be (u1, u2) bounds (use ±inf for none), got {b}")
+    if np.any(lo >= hi):
+        raise PvtolInputError(f"u_min {lo} must be below u_max {hi} in every input")
+    return lo, hi
+
+
+def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = DEFAULTS["method"],
+             rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"], dt: float | None = None,
+             t_eval=None, gravity=1.0, hold: float = 0.0, u_min=None, u_max=None,
+             converge_tol: float | None = None, diverge_bound: float = DEFAULTS["diverge_bound"],
+             settle_tol: float = DEFAULTS["settle_tol"], max_steps: int = DEFAULTS["max_steps"],
+             first_step: float | None = None, **unknown) -> SimulationResult:
+    """Simulate the PVTOL closed loop from x0 over [0, t_final].
+
+    Essentials
+        x0:         initial state(s) (x, y, θ, ẋ, ẏ, θ̇), shape (6,) or (N, 6).
+        t_final:    horizon (> 0).
+    Plant (the true aircraft; the controller keeps its own nominal model)
+        eps:        ε of eq. (1), a number or one per trajectory (then x0 (6,) is repeated).
+        gravity:    g, a number or one per trajectory (paper: 1).
+    Controller
+        controller: a name (see ``pvtol.controllers.available()``), a Controller object, or a
+                    Python function fn(t, state) -> (u1, u2) (slow path).
+    Integration
+        method:     "dop853" (default), "dopri5" (adaptive), or "rk4" (fixed step ``dt``).
+        rtol, atol: error tolerances of the adaptive methods, per trajectory and step.
+        dt:         the step of "rk4" (default 1e-3).
+        first_step: initial step of the adaptive methods (default: chosen automatically).
+        max_steps:  attempted steps per trajectory before status STEP_LIMIT.
+        t_eval:     output times in [0, t_final] (default 201 evenly spaced); each is reached by
+                    an exact step from the last accepted one, so it does not alter the trajectory.
+    Blocks applied by the simulator
+        hold:       sample-and-hold period (0: continuous feedback); first sample at t = 0.
+        u_min, u_max: actuator bounds on (u1, u2), applied to the controller's output.
+    Outcomes
+        converge_tol: stop a trajectory as CONVERGED once ‖state − target‖ < converge_tol.
+        diverge_bound: DIVERGED once ‖state − target‖ exceeds it (or on a non-finite state).
+        settle_tol:  settling time = when ‖state − target‖ falls below this for good.
+
+    A trajectory that fails ends with its own status; it never stops the others.
+    """
+    if unknown:
+        import inspect
+
+        valid = [p for p in inspect.signature(simulate).parameters if p != "unknown"]
+        raise PvtolInputError(f"simulate() got unknown argument(s) {', '.join(sorted(unknown))}; "
+                              f"valid: {', '.join(valid)}")
+    x0 = finite_array("x0", x0, last=N_STATES)
+    single = x0.ndim == 1
+    X0 = np.atleast_2d(x0)
+    if X0.shape[0] == 0:
+        raise PvtolInputError("x0 has no rows; give at least one initial state")
+    t_final = finite_float("t_final", t_final, positive=True)
+    eps_arr = _per_trajectory("eps", eps)
+    g_arr = _per_trajectory("gravity", gravity)
+    if np.any(g_arr <= 0):
+        raise PvtolInputError(f"gravity must be > 0, got {g_arr[g_arr <= 0][0]}")
+    sizes = {X0.shape[0], eps_arr.size, g_arr.size} - {1}
+    if len(sizes) > 1:
+        raise PvtolInputError(f"x0 has {X0.shape[0]} rows, eps {eps_arr.size} values and gravity {g_arr.size}: "
+                              "give each either once or once per trajectory")
+    n = sizes.pop() if sizes else 1
+    single = single and n == 1
+    X0 = _c(np.broadcast_to(X0, (n, N_STATES)))
+    PP = _c(np.column_stack([np.broadcast_to(eps_arr, n), np.broadcast_to(g_arr, n)]))
+
+    ctrl = _controllers.make(controller)
+    why = ctrl.domain_error(X0)
+    if why:
+        raise PvtolInputError(f"x0: {why}")
+
+    method = choice("method", method, METHODS)
+    tab = METHODS[method]
+    rtol = finite_float("rtol", rtol, positive=True)
+    atol = finite_float("atol", atol, nonnegative=True)
+    if tab.adaptive:
+        if rtol < 1e-13:
+            raise PvtolInputError(f"rtol = {rtol} is below what double precision can deliver; use rtol >= 1e-13")
+        if dt is not None:
+            raise PvtolInputError(f"dt is the fixed step of method 'rk4'; method {method!r} is adaptive: "
+                                  "set rtol/atol (or first_step) instead")
+        dt_val = 0.0
+    else:
+        dt_val = finite_float("dt", DEFAULTS["rk4_dt"] if dt is None else dt, positive=True)
+        if dt_val > t_final:
+            raise PvtolInputError(f"dt = {dt_val} is longer than t_final = {t_final}")
+    h0 = 0.0 if first_step is None else finite_float("first_step", first_step, positive=True)
+    hold = finite_float("hold", hold, nonnegative=True)
+    lo, hi = _bounds(u_min, u_max)
+    conv = 0.0 if converge_tol is None else finite_float("converge_tol", converge_tol, positive=True)
+    div = finite_float("diverge_bound", diverge_bound, positive=True)
+    settle = finite_float("settle_tol", settle_tol, positive=True)
+    if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+        raise PvtolInputError(f"max_steps must be a positive whole number, got {max_steps!r}")
+    grid = _time_grid(t_eval, t_final)
+
+    nc = ctrl.n_states
+    Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]))
+    p = ctrl.params_array()
+    CP = _c(np.broadcast_to(p, (n, p.size)))
+    XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
+    UREF = _c(np.stack([PP[:, 1], np.zeros(n)], axis=-1))
+
+    fopts = np.zeros(K.N_FOPTS)
+    fopts[[K.O_T_FINAL, K.O_RTOL, K.O_ATOL, K.O_DT, K.O_HOLD, K.O_CONV_TOL, K.O_DIV_BOUND, K.O_SETTLE_TOL,
+           K.O_FIRST_STEP]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle, h0]
+    iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
+    iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR]] = [
+        tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None]
+    zeros = np.zeros(tab.stages + 1)
+    e = zeros if tab.e is None else tab.e
+    e3 = zeros if tab.e3 is None else tab.e3
+
+    Y_OUT = np.full((n, grid.size, N_STATES + nc), np.nan)
+    U_OUT = np.full((n, grid.size, N_INPUTS), np.nan)
+    METRICS = np.zeros((n, K.n_metrics(N_INPUTS, N_STATES)))
+    COUNTS = np.zeros((n, 3), dtype=np.int64)
+    STATUS = np.zeros(n, dtype=np.int64)
+    T_END = np.zeros(n)
+    run = K.solve_batch_parallel if ctrl.parallel_safe else K.solve_batch_serial
+    run(field, ctrl.law, _c(tab.A), _c(tab.b), _c(tab.c), _c(e), _c(e3), fopts, iopts, Y0, _c(grid), PP, CP,
+        _c(lo), _c(hi), XREF, UREF,
+        Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END)
+    take_error = getattr(ctrl, "take_error", None)
+    if take_error is not None and (exc := take_error()) is not None:
+        raise exc
+
+    meta = {
+        "plant": {"eps": eps_arr.tolist() if eps_arr.size > 1 else float(eps_arr[0]),
+                  "gravity": g_arr.tolist() if g_arr.size > 1 else float(g_arr[0])},
+        "controller": ctrl.to_dict(),
+        "method": method, "rtol": rtol, "atol": atol, "dt": dt_val or None, "first_step": h0 or None,
+        "hold": hold, "u_min": lo.tolist(), "u_max": hi.tolist(), "t_final": t_final,
+        "converge_tol": converge_tol, "diverge_bound": div, "settle_tol": settle, "max_steps": int(max_steps),
+    }
+    return SimulationResult.from_kernel(grid, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP, single, meta)
+
