@@ -21,3 +21,38 @@ LawType = types.FunctionType(LAW_SIG)
 
 #: a law's return code when the state is outside its domain
 OUT_OF_DOMAIN = 1
+
+
+class CompiledFunction(types.WrapperAddressProtocol):
+    """A compiled function handed to a kernel by address.
+
+    Passing the numba dispatcher itself works too, but numba then re-derives its address at
+    every kernel call (about 80 µs, measured); this object derives it once.
+    """
+
+    def __init__(self, dispatcher, signature):
+        from numba.experimental.function_type import _get_wrapper_address
+
+        self.dispatcher = dispatcher  # keeps the compiled code alive
+        self._signature = signature
+        self._address = _get_wrapper_address(dispatcher, signature)
+
+    def __wrapper_address__(self):
+        return self._address
+
+    def signature(self):
+        return self._signature
+
+
+_COMPILED: dict[tuple[int, str], object] = {}
+
+
+def by_address(dispatcher, signature):
+    """The fastest form of a compiled function to hand a kernel (falls back to the dispatcher)."""
+    key = (id(dispatcher), id(signature))
+    if key not in _COMPILED:
+        try:
+            _COMPILED[key] = CompiledFunction(dispatcher, signature)
+        except (ImportError, AttributeError, TypeError):  # numba moved the private helper
+            _COMPILED[key] = dispatcher
+    return _COMPILED[key]

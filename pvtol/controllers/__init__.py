@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 from .._validate import PvtolInputError
 from .base import Controller
 from .paper import PaperController, PaperGains
@@ -9,6 +11,12 @@ from .python import PythonController
 
 #: controller classes by name, as accepted by ``simulate(controller=...)`` and the CLI
 REGISTRY: dict[str, type[Controller]] = {"paper": PaperController}
+
+
+@functools.cache
+def _default(name: str) -> Controller:
+    """The controller with its default options (controllers are frozen, so one serves all)."""
+    return REGISTRY[name]()
 
 
 def available() -> list[str]:
@@ -26,6 +34,8 @@ def make(name_or_controller, **options) -> Controller:
                                 **options)
     if not isinstance(name_or_controller, str) or name_or_controller not in REGISTRY:
         raise PvtolInputError(f"unknown controller {name_or_controller!r}; valid: {', '.join(available())}")
+    if not options:
+        return _default(name_or_controller)
     try:
         return REGISTRY[name_or_controller](**options)
     except TypeError as exc:

@@ -40,6 +40,7 @@ def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     c = np.cos(th)
     tn = np.sin(th) / c
     sec2 = 1.0 + tn * tn
+    ig = 1.0 / g
     r2 = -ay * yd - by * (y - ys)
     u1 = (g + r2) / c
     r2d = -ay * r2 - by * yd
@@ -48,9 +49,9 @@ def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     r1 = -ax * xd - bx * (x - xs)
     r1d = -ax * xdd - bx * xd
     r1dd = -ax * xddd - bx * xdd
-    nu = tn + r1 / g
-    nud = sec2 * thd + r1d / g
-    u2 = (-an * nud - bn * nu - r1dd / g) / sec2 - 2.0 * tn * thd * thd
+    nu = tn + r1 * ig
+    nud = sec2 * thd + r1d * ig
+    u2 = (-an * nud - bn * nu - r1dd * ig) * (c * c) - 2.0 * tn * thd * thd  # 1/sec²θ = cos²θ
     return u1, u2, r1, r2, nu, nud
 
 
@@ -134,7 +135,7 @@ class PaperController(Controller):
     def terms(self, state) -> dict[str, np.ndarray]:
         """The law's intermediate signals (u1, u2, r1, r2, nu1, nu1_dot) at states (…, 6)."""
         s = np.asarray(state, dtype=float)
-        why = self.domain_error(np.atleast_2d(s))
+        why = self.domain_error(s.reshape(-1, s.shape[-1]))  # rows of any (…, 6) array
         if why:
             raise PvtolInputError(why)
         p = self.params_array()

@@ -20,7 +20,8 @@ and 3rd-order estimators as in their code.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange, types
+from numba import carray, njit, prange, types
+from numba.extending import intrinsic
 
 from .._nbtypes import FieldType, LawType
 
@@ -48,7 +49,34 @@ def n_metrics(n_inputs: int, n_plant: int) -> int:
     return 2 * n_inputs + n_plant + 3
 
 
+@intrinsic
+def _address_as_pointer(typingctx, addr):
+    ptr = types.CPointer(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(ptr))
+
+    return ptr(types.uintp), codegen
+
+
+@njit(cache=True, inline="always")
+def _carve(work, start, length):
+    """work[start:start + length] as an array without a reference count.
+
+    The compiled field and law are called several times per step with these arrays; views
+    that carry numba's reference count pay two atomic operations per array and call, which
+    measured as a fifth of the run time. The caller keeps ``work`` alive for the whole call.
+    """
+    return carray(_address_as_pointer(work.ctypes.data + 8 * start), length)
+
+
 @njit(cache=True)
+def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int) -> int:
+    """Length of the float scratch buffer solve_one needs per trajectory."""
+    return 2 * (n_stages + 1) * n + 9 * n + 5 * n_inputs + n_pp + n_cp
+
+
+@njit(cache=True, inline="always")
 def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant):
     """Closed-loop derivative at (t, y) into ds; the applied input into u. Returns a status."""
     if held:
@@ -65,9 +93,12 @@ def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant):
     return field(t, y, u, pp, ds)
 
 
-@njit(cache=True)
-def _stages(field, law, A, b, c, t, y, h, K, ytmp, ynew, pp, cp, u, held, uh, dch, lo, hi, n_plant):
-    """Stages 2..s of one step (K[0] = f(t, y) given) and y_new. Returns a status."""
+@njit(cache=True, inline="always")
+def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh, dch, lo, hi, n_plant):
+    """Stages 2..s of one step (K[0] = f(t, y) given) and y_new. Returns a status.
+
+    Each stage is evaluated into the scratch vector dy and copied into row i of K: handing the
+    compiled functions a fresh row view of K per stage costs more than the copy."""
     n = y.size
     s = b.size
     for i in range(1, s):
@@ -80,9 +111,11 @@ def _stages(field, law, A, b, c, t, y, h, K, ytmp, ynew, pp, cp, u, held, uh, dc
                     ytmp[k] += a * K[j, k]
         for k in range(n):
             ytmp[k] = y[k] + h * ytmp[k]
-        st = _eval(field, law, t + c[i] * h, ytmp, pp, cp, u, K[i], held, uh, dch, lo, hi, n_plant)
+        st = _eval(field, law, t + c[i] * h, ytmp, pp, cp, u, dy, held, uh, dch, lo, hi, n_plant)
         if st != 0:
             return st
+        for k in range(n):
+            K[i, k] = dy[k]
     for k in range(n):
         ynew[k] = 0.0
     for j in range(s):
@@ -95,7 +128,7 @@ def _stages(field, law, A, b, c, t, y, h, K, ytmp, ynew, pp, cp, u, held, uh, dc
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rms(v, scale):
     acc = 0.0
     for k in range(v.size):
@@ -104,7 +137,7 @@ def _rms(v, scale):
     return np.sqrt(acc / v.size)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
     n = y.size
     m = e.size
@@ -152,7 +185,7 @@ def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, n_
     return min(100 * h0, h1, h_max)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _plant_norm(y, ref, n_plant):
     acc = 0.0
     for k in range(n_plant):
@@ -162,9 +195,55 @@ def _plant_norm(y, ref, n_plant):
 
 
 @njit(cache=True)
-def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp, cp, lo, hi, xref, uref,
-              y_out, u_out, metrics, counts):
-    """Integrate one trajectory. Writes y_out (M, n), u_out (M, nu), metrics, counts.
+def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, n_plant,
+              ref, tol):
+    """(τ, side steps taken): τ in (0, h] where ‖state(t + τ) − ref‖ = tol, by regula falsi
+    (Illinois) on exact steps. ‖·‖ − tol is > 0 at τ = 0 and < 0 at τ = h. Falls back to the
+    bracket's end if a side step fails."""
+    n = y.size
+    lo_t = 0.0
+    hi_t = h
+    f_lo = _plant_norm(y, ref, n_plant) - tol
+    for k in range(n):
+        Ks[0, k] = k0[k]
+    if _stages(field, law, A, b, c, t, y, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, n_plant) != 0:
+        return h, 1
+    f_hi = _plant_norm(yside, ref, n_plant) - tol
+    side = 0
+    steps = 1
+    for _ in range(60):
+        if hi_t - lo_t <= 1e-13 * max(1.0, abs(t)):
+            break
+        tau = hi_t - f_hi * (hi_t - lo_t) / (f_hi - f_lo)
+        if not (lo_t < tau < hi_t):
+            tau = 0.5 * (lo_t + hi_t)
+        for k in range(n):
+            Ks[0, k] = k0[k]
+        steps += 1
+        if _stages(field, law, A, b, c, t, y, tau, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi,
+                   n_plant) != 0:
+            return hi_t, steps
+        f = _plant_norm(yside, ref, n_plant) - tol
+        if abs(f) <= 1e-9 * tol:
+            return tau, steps
+        if f > 0.0:
+            lo_t, f_lo = tau, f
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi_t, f_hi = tau, f
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return hi_t, steps
+
+
+@njit(cache=True)
+def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref,
+              y_out, u_out, metrics, counts, work):
+    """Integrate one trajectory. Writes y_out (M, n), u_out (M, nu), metrics, counts; ``work``
+    is scratch of length workspace_size(...), kept alive by the caller.
 
     Returns (status, t_end). Output rows after t_end are left as they were (NaN-filled by the
     caller).
@@ -192,18 +271,52 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp, cp, lo, h
     tiny = 1e-12 * max(1.0, t_final)
     expo = -1.0 / (err_order + 1) if adaptive else 0.0
 
-    K = np.zeros((s + 1, n))
-    Ks = np.zeros((s + 1, n))  # side steps to output times
-    y = y0.copy()
-    ytmp = np.empty(n)
-    ynew = np.empty(n)
-    yside = np.empty(n)
-    u = np.zeros(nu)
-    u_cur = np.zeros(nu)
-    u_side = np.zeros(nu)
-    uh = np.zeros(nu)
-    dch = np.zeros(max(n - n_plant, 0))
-    dtmp = np.zeros(n)
+    # every array handed to field/law is carved from `work` (see _carve)
+    off = 0
+    K = _carve(work, off, (s + 1) * n).reshape((s + 1, n))
+    off += (s + 1) * n
+    Ks = _carve(work, off, (s + 1) * n).reshape((s + 1, n))  # side steps to output times
+    off += (s + 1) * n
+    y = _carve(work, off, n)
+    off += n
+    ytmp = _carve(work, off, n)
+    off += n
+    ynew = _carve(work, off, n)
+    off += n
+    yside = _carve(work, off, n)
+    off += n
+    dtmp = _carve(work, off, n)
+    off += n
+    dch = _carve(work, off, n)  # held derivatives of the law's states: entries [0, n - n_plant)
+    off += n
+    u = _carve(work, off, nu)
+    off += nu
+    u_cur = _carve(work, off, nu)
+    off += nu
+    u_side = _carve(work, off, nu)
+    off += nu
+    uh = _carve(work, off, nu)
+    off += nu
+    # the step in which ‖state − ref‖ last fell below settle_tol: start, first stage, held input
+    y_x = _carve(work, off, n)
+    off += n
+    k0_x = _carve(work, off, n)
+    off += n
+    dch_x = _carve(work, off, n)
+    off += n
+    uh_x = _carve(work, off, nu)
+    off += nu
+    pp = _carve(work, off, pp_in.size)
+    off += pp_in.size
+    cp = _carve(work, off, cp_in.size)
+    for k in range(work.size):
+        work[k] = 0.0
+    for k in range(n):
+        y[k] = y0[k]
+    for k in range(pp.size):
+        pp[k] = pp_in[k]
+    for k in range(cp.size):
+        cp[k] = cp_in[k]
 
     lay_umax, lay_umin, lay_sabs = 0, nu, 2 * nu
     lay_eff = 2 * nu + n_plant
@@ -215,9 +328,11 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp, cp, lo, h
     effort = 0.0
     q_prev = 0.0
     t_prev = 0.0
-    norm_prev = np.inf
     below = False
     t_enter = np.nan
+    t_x = np.nan  # start, length and end of the step of the last downward crossing
+    h_x = 0.0
+    t_x_end = np.nan
 
     t = 0.0
     j = 0
@@ -248,7 +363,9 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp, cp, lo, h
             t_sample = k_sample * hold
             k1_valid = False
         if not k1_valid:
-            st = _eval(field, law, t, y, pp, cp, u, K[0], held, uh, dch, lo, hi, n_plant)
+            st = _eval(field, law, t, y, pp, cp, u, dtmp, held, uh, dch, lo, hi, n_plant)
+            for k in range(n):
+                K[0, k] = dtmp[k]
             n_eval += 1
             if st != 0:
                 status = LEFT_DOMAIN
@@ -279,13 +396,9 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp, cp, lo, h
             below = False
         elif not below:
             below = True
-            if np.isfinite(norm_prev) and norm_prev > settle_tol:
-                t_enter = t_prev + (t - t_prev) * (norm_prev - settle_tol) / (norm_prev - norm)
-            else:
-                t_enter = t
+            t_enter = t  # refined below when the crossing happened inside a step
         q_prev = q
         t_prev = t
-        norm_prev = norm
         # --- termination
         if not np.isfinite(norm) or norm > div_bound:
             status = DIVERGED
@@ -320,10 +433,12 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp, cp, lo, h
             if t + hstep * (1.0 + 1e-10) >= t_stop:
                 hstep = t_stop - t
             t_new = t_stop if hstep == t_stop - t else t + hstep
-            st = _stages(field, law, A, b, c, t, y, hstep, K, ytmp, ynew, pp, cp, u, held, uh, dch, lo, hi, n_plant)
+            st = _stages(field, law, A, b, c, t, y, hstep, K, ytmp, dtmp, ynew, pp, cp, u, held, uh, dch, lo, hi, n_plant)
             n_eval += s - 1
             if st == 0 and adaptive and not fsal:
-                st = _eval(field, law, t_new, ynew, pp, cp, u, K[s], held, uh, dch, lo, hi, n_plant)
+                st = _eval(field, law, t_new, ynew, pp, cp, u, dtmp, held, uh, dch, lo, hi, n_plant)
+                for k in range(n):
+                    K[s, k] = dtmp[k]
                 n_eval += 1
             if not adaptive:
                 break
@@ -365,17 +480,39 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp, cp, lo, h
             for k in range(n):
                 Ks[0, k] = K[0, k]
             hs = t_out[j] - t
-            if _stages(field, law, A, b, c, t, y, hs, Ks, ytmp, yside, pp, cp, u_side, held, uh, dch, lo, hi,
+            n_eval += s - 1
+            if _stages(field, law, A, b, c, t, y, hs, Ks, ytmp, dtmp, yside, pp, cp, u_side, held, uh, dch, lo, hi,
                        n_plant) == 0:
                 for k in range(n):
                     y_out[j, k] = yside[k]
+                for k in range(n_plant):
+                    metrics[lay_sabs + k] = max(metrics[lay_sabs + k], abs(yside[k]))
+                ok = True
                 if held:
                     for i in range(nu):
-                        u_out[j, i] = uh[i]
+                        u_side[i] = uh[i]
                 elif law(t_out[j], yside, cp, u_side, dtmp) == 0:
                     for i in range(nu):
-                        u_out[j, i] = min(max(u_side[i], lo[i]), hi[i])
+                        u_side[i] = min(max(u_side[i], lo[i]), hi[i])
+                else:
+                    ok = False
+                if ok:
+                    for i in range(nu):
+                        u_out[j, i] = u_side[i]
+                        metrics[lay_umax + i] = max(metrics[lay_umax + i], u_side[i])
+                        metrics[lay_umin + i] = min(metrics[lay_umin + i], u_side[i])
             j += 1
+        # --- remember the step if ‖state − ref‖ falls below settle_tol inside it
+        if norm >= settle_tol and _plant_norm(ynew, xref, n_plant) < settle_tol:
+            t_x = t
+            h_x = hstep
+            t_x_end = t_new
+            for k in range(n):
+                y_x[k] = y[k]
+                k0_x[k] = K[0, k]
+                dch_x[k] = dch[k]
+            for i in range(nu):
+                uh_x[i] = uh[i]
         for k in range(n):
             y[k] = ynew[k]
         t = t_new
@@ -388,6 +525,12 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp, cp, lo, h
         else:
             k1_valid = False
 
+    if below and status != DIVERGED and t_x_end == t_enter:
+        # the crossing happened inside the step [t_x, t_x + h_x]: find it by exact side steps
+        tau, sides = _crossing(field, law, A, b, c, t_x, y_x, k0_x, h_x, Ks, ytmp, dtmp, yside, pp, cp, u_side,
+                               held, uh_x, dch_x, lo, hi, n_plant, xref, settle_tol)
+        t_enter = t_x + tau
+        n_eval += sides * (s - 1)
     metrics[lay_eff] = effort
     metrics[lay_eff + 1] = t_enter if (below and status != DIVERGED) else np.nan
     metrics[lay_eff + 2] = norm
@@ -409,9 +552,11 @@ _BATCH_SIG = types.void(FieldType, LawType, _f2, _v, _v, _v, _v, _v, types.int64
 def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
                          Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory of the batch, spread over the cores (compiled laws only)."""
+    size = workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1])
     for i in prange(Y0.shape[0]):
+        work = np.empty(size)
         st, te = solve_one(field, law, A, b, c, e, e3, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
-                           XREF[i], UREF[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i])
+                           XREF[i], UREF[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
         STATUS[i] = st
         T_END[i] = te
 
@@ -420,8 +565,20 @@ def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP
 def solve_batch_serial(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
                        Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory in turn: for laws that call back into Python."""
+    work = np.empty(workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1]))
     for i in range(Y0.shape[0]):
         st, te = solve_one(field, law, A, b, c, e, e3, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
-                           XREF[i], UREF[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i])
+                           XREF[i], UREF[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
         STATUS[i] = st
         T_END[i] = te
+
+
+def entry_point(driver):
+    """The compiled code of a batch driver, called without numba's per-call type resolution.
+
+    The drivers have one fixed signature; resolving the types of their 23 arguments (two of
+    them compiled functions) costs more than integrating a short trajectory. Every argument
+    must already be exactly of the declared type: fresh C-ordered float64/int64 arrays.
+    """
+    (compiled,) = driver.overloads.values()
+    return compiled.entry_point

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, asdict
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,4 +39,4 @@ class Params:
         return np.array([self.eps, self.gravity])
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return {"eps": self.eps, "gravity": self.gravity}

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 
 from .. import controllers as _controllers
+from .._nbtypes import FIELD_SIG, LAW_SIG, by_address
 from .._validate import PvtolInputError, choice, finite_array, finite_float
 from ..integrators import METHODS, kernel as K
 from ..model import N_INPUTS, N_STATES, field
@@ -12,6 +16,7 @@ from .result import SimulationResult
 
 DEFAULTS = dict(method="dop853", rtol=1e-8, atol=1e-10, rk4_dt=1e-3, n_eval=201, diverge_bound=1e6,
                 settle_tol=1e-2, max_steps=200_000)
+PARALLEL_MIN_BATCH = 8
 
 
 def _per_trajectory(name: str, value) -> np.ndarray:
@@ -22,6 +27,25 @@ def _per_trajectory(name: str, value) -> np.ndarray:
 def _c(a) -> np.ndarray:
     """A fresh, writable, C-ordered float64 copy, as the kernel's signature requires."""
     return np.array(a, dtype=np.float64, order="C")
+
+
+#: largest output grid output_grid builds (memory guard: 6 states + 2 inputs per point)
+MAX_OUTPUT_POINTS = 10_000_000
+
+
+def output_grid(t_final: float, dt_out: float, *, name: str = "dt_out") -> np.ndarray:
+    """Output times 0, dt_out, 2 dt_out, …, ending exactly at t_final."""
+    t_final = finite_float("t_final", t_final, positive=True)
+    dt_out = finite_float(name, dt_out, positive=True)
+    if dt_out > t_final:
+        raise PvtolInputError(f"{name} = {dt_out} is longer than t_final = {t_final}; use {name} <= t_final")
+    n = math.ceil(t_final / dt_out * (1 - 1e-12))
+    if n + 1 > MAX_OUTPUT_POINTS:
+        raise PvtolInputError(f"{name} = {dt_out} over t_final = {t_final} gives {n + 1} output times; "
+                              f"at most {MAX_OUTPUT_POINTS}: use a larger {name}")
+    grid = np.arange(n + 1) * dt_out
+    grid[-1] = t_final
+    return grid
 
 
 def _time_grid(t_eval, t_final: float) -> np.ndarray:
@@ -37,7 +61,23 @@ def _time_grid(t_eval, t_final: float) -> np.ndarray:
     return np.minimum(grid, t_final)
 
 
+_NO_BOUNDS = (np.full(N_INPUTS, -np.inf), np.full(N_INPUTS, np.inf))
+
+
+@functools.cache
+def _tableau_arrays(tab) -> tuple[np.ndarray, ...]:
+    """A, b, c, e, e3 of a method as the kernel takes them (e, e3 zero where the method has none).
+
+    Cached per tableau object (hashed by identity), not per name: METHODS is a public dict, and
+    a tableau registered under a name used before must not get the old one's coefficients."""
+    zeros = np.zeros(tab.stages + 1)
+    return tuple(_c(a) for a in (tab.A, tab.b, tab.c, zeros if tab.e is None else tab.e,
+                                 zeros if tab.e3 is None else tab.e3))
+
+
 def _bounds(u_min, u_max) -> tuple[np.ndarray, np.ndarray]:
+    if u_min is None and u_max is None:
+        return _NO_BOUNDS
     lo = np.full(N_INPUTS, -np.inf) if u_min is None else np.array(u_min, dtype=float).reshape(-1)
     hi = np.full(N_INPUTS, np.inf) if u_max is None else np.array(u_max, dtype=float).reshape(-1)
     for name, b in (("u_min", lo), ("u_max", hi)):
@@ -151,9 +191,6 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
     iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR]] = [
         tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None]
-    zeros = np.zeros(tab.stages + 1)
-    e = zeros if tab.e is None else tab.e
-    e3 = zeros if tab.e3 is None else tab.e3
 
     Y_OUT = np.full((n, grid.size, N_STATES + nc), np.nan)
     U_OUT = np.full((n, grid.size, N_INPUTS), np.nan)
@@ -161,9 +198,11 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     COUNTS = np.zeros((n, 3), dtype=np.int64)
     STATUS = np.zeros(n, dtype=np.int64)
     T_END = np.zeros(n)
-    run = K.solve_batch_parallel if ctrl.parallel_safe else K.solve_batch_serial
-    run(field, ctrl.law, _c(tab.A), _c(tab.b), _c(tab.c), _c(e), _c(e3), fopts, iopts, Y0, _c(grid), PP, CP,
-        _c(lo), _c(hi), XREF, UREF,
+    # threads cost more than they give for a handful of trajectories
+    parallel = ctrl.parallel_safe and n >= PARALLEL_MIN_BATCH
+    run = K.entry_point(K.solve_batch_parallel if parallel else K.solve_batch_serial)
+    run(by_address(field, FIELD_SIG), by_address(ctrl.law, LAW_SIG), *_tableau_arrays(tab), fopts, iopts, Y0,
+        _c(grid), PP, CP, _c(lo), _c(hi), XREF, UREF,
         Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END)
     take_error = getattr(ctrl, "take_error", None)
     if take_error is not None and (exc := take_error()) is not None:
