@@ -11,9 +11,7 @@ from ._version import __version__
 from .controllers import PaperController, PaperGains, PythonController
 from .model import Params, STATE_NAMES, INPUT_NAMES
 from .simulate import SimulationResult, Status, simulate
-
-#: the paper's section-5 initial state (x, y, θ, ẋ, ẏ, θ̇)
-PAPER_X0 = (2.0, 4.0, 1.0471975511965976, 3.0, 1.0, 1.0)
+from .analysis.reproduce import PAPER_X0, reproduce
 
 __all__ = ["simulate", "SimulationResult", "Status", "Params", "PaperController", "PaperGains",
-           "PythonController", "PvtolInputError", "STATE_NAMES", "INPUT_NAMES", "PAPER_X0", "__version__"]
+           "PythonController", "PvtolInputError", "STATE_NAMES", "INPUT_NAMES", "PAPER_X0", "reproduce", "__version__"]

@@ -1,7 +1,7 @@
 """The simulator: owns time, feedback (continuous or sample-and-hold) and actuator limits."""
 
 from ..integrators import Status
-from .core import DEFAULTS, simulate
+from .core import DEFAULTS, output_grid, simulate
 from .result import CSV_HEADER, SimulationResult, atomic_write
 
-__all__ = ["simulate", "SimulationResult", "Status", "CSV_HEADER", "DEFAULTS", "atomic_write"]
+__all__ = ["simulate", "output_grid", "SimulationResult", "Status", "CSV_HEADER", "DEFAULTS", "atomic_write"]

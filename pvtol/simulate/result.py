@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
+import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -29,6 +31,9 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
     os.close(fd)
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes files private; give them the usual mode
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
@@ -187,7 +192,10 @@ class SimulationResult:
     def load(cls, path) -> "SimulationResult":
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as data:
+            data = np.load(path, allow_pickle=False)
+            if not isinstance(data, np.lib.npyio.NpzFile):  # a bare .npy array
+                raise PvtolInputError(f"{path} is not a pvtol result: a single array, not an .npz archive")
+            with data:
                 missing = [k for k in (*_ARRAYS, "meta") if k not in data.files]
                 if missing:
                     raise PvtolInputError(f"{path} is not a pvtol result: missing {', '.join(missing)}")
@@ -195,10 +203,21 @@ class SimulationResult:
                 meta = json.loads(str(data["meta"]))
         except FileNotFoundError:
             raise PvtolInputError(f"no such file: {path}") from None
-        except (ValueError, OSError, json.JSONDecodeError) as exc:
-            if isinstance(exc, PvtolInputError):
-                raise
+        except PvtolInputError:
+            raise
+        # EOFError: empty file; BadZipFile / zlib.error: corrupt or truncated archive
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             raise PvtolInputError(f"{path} is not a readable pvtol .npz result ({exc})") from None
+        n = arrays["status_codes"].shape[0] if arrays["status_codes"].ndim == 1 else -1
+        m = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
+        shapes_ok = (isinstance(meta, dict) and n >= 0 and m >= 0
+                     and arrays["states_all"].shape[:2] == (n, m) and arrays["states_all"].ndim == 3
+                     and arrays["states_all"].shape[2] >= N_STATES and arrays["inputs_all"].shape == (n, m, N_INPUTS)
+                     and arrays["metrics"].shape == (n, K.n_metrics(N_INPUTS, N_STATES))
+                     and arrays["counts"].shape == (n, 3) and arrays["t_end"].shape == (n,)
+                     and arrays["plant"].shape == (n, 2))
+        if not shapes_ok:
+            raise PvtolInputError(f"{path} is not a pvtol result: its arrays or metadata are malformed")
         single = bool(meta.pop("single", False))
         return cls(**arrays, single=single, meta=meta)
 
