@@ -45,8 +45,11 @@ def finite_array(name: str, value, *, last: int | None = None, ndim: Iterable[in
         raise PvtolInputError(f"{name} must be an array of numbers, got {_show(value)}") from None
     ndim = tuple(ndim)
     if arr.ndim not in ndim or (last is not None and arr.shape[-1] != last):
-        want = " or ".join(("(%d,)" % last) if d == 1 else ("(N, %d)" % last) for d in ndim) if last else f"{ndim}-dimensional"
-        raise PvtolInputError(f"{name} must have shape {want}, got shape {arr.shape}")
+        if last:
+            want = "have shape " + " or ".join(("(%d,)" % last) if d == 1 else ("(N, %d)" % last) for d in ndim)
+        else:  # e.g. "be a number or a 1-dimensional array"
+            want = "be " + " or ".join("a number" if d == 0 else f"a {d}-dimensional array" for d in ndim)
+        raise PvtolInputError(f"{name} must {want}, got shape {arr.shape}")
     if arr.size and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise PvtolInputError(f"{name} must be finite, got {arr[tuple(bad)]} at index {tuple(int(i) for i in bad)}")

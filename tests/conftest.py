@@ -1,0 +1,89 @@
+"""Shared helpers of the library tests: hypothesis settings, scipy references, sympy shims."""
+
+from __future__ import annotations
+
+import os
+import types
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+import pvtol
+from pvtol.controllers.paper import paper_terms
+from pvtol.model.dynamics import accelerations
+
+# Examples are few (each may run a simulation) and never timed: the first call of a compiled
+# function can take seconds to load from numba's cache.
+_QUIET = [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+settings.register_profile("pvtol", max_examples=25, deadline=None, suppress_health_check=_QUIET)
+settings.register_profile("stress", max_examples=500, deadline=None, suppress_health_check=_QUIET)
+settings.load_profile(os.environ.get("PVTOL_HYPOTHESIS_PROFILE", "pvtol"))  # "stress": many more examples
+
+PAPER_X0 = np.array(pvtol.PAPER_X0)
+MIRROR = np.array([-1.0, 1.0, -1.0, -1.0, 1.0, -1.0])  # (x, y, θ, ẋ, ẏ, θ̇) → (−x, y, −θ, −ẋ, ẏ, −θ̇)
+
+
+def closed_loop_rhs(eps: float = 0.0, gravity: float = 1.0, controller: pvtol.PaperController | None = None):
+    """f(t, s) of plant (1) under the paper's law, for scipy: written from the package's two
+    compiled building blocks (the law's terms and the plant's accelerations), not from the
+    kernel, so a scipy integration of it is an independent reference for the simulator."""
+    ctrl = controller or pvtol.PaperController()
+    p = tuple(float(v) for v in ctrl.params_array())
+
+    def rhs(t, s):
+        u1, u2 = paper_terms(s[0], s[1], s[2], s[3], s[4], s[5], *p)[:2]
+        xdd, ydd, thdd = accelerations(s[2], u1, u2, eps, gravity)
+        return np.array([s[3], s[4], s[5], xdd, ydd, thdd])
+
+    return rhs
+
+
+def scipy_reference(x0, t_eval, *, eps=0.0, gravity=1.0, controller=None, rtol=1e-12, atol=1e-12):
+    """States (M, 6) at t_eval by scipy's DOP853 at tight tolerance."""
+    from scipy.integrate import solve_ivp
+
+    t_eval = np.asarray(t_eval, dtype=float)
+    sol = solve_ivp(closed_loop_rhs(eps, gravity, controller), (0.0, float(t_eval[-1])), np.asarray(x0, float),
+                    method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol)
+    assert sol.success, sol.message
+    return sol.y.T
+
+
+def scipy_dop853_steps(x0, t_final, *, eps=0.0, rtol, atol) -> int:
+    """Accepted steps of scipy's DOP853 over [0, t_final] on the closed loop."""
+    from scipy.integrate import DOP853
+
+    solver = DOP853(closed_loop_rhs(eps), 0.0, np.asarray(x0, float), t_final, rtol=rtol, atol=atol)
+    steps = 0
+    while solver.status == "running":
+        msg = solver.step()
+        assert msg is None, msg
+        steps += 1
+    return steps
+
+
+# ---------------------------------------------------------------- sympy
+
+
+class SympyNumpy:
+    """Stands in for ``np`` in the globals of a package function's ``py_func``, so the package's
+    own source is evaluated on sympy expressions (a proof about that code, not a re-typed copy)."""
+
+    def __init__(self):
+        import sympy
+
+        self.sin, self.cos, self.tan, self.sqrt = sympy.sin, sympy.cos, sympy.tan, sympy.sqrt
+        self.pi = sympy.pi
+
+
+def symbolic(func):
+    """``func.py_func`` with ``np`` re-bound to sympy's functions."""
+    f = func.py_func
+    return types.FunctionType(f.__code__, {**f.__globals__, "np": SympyNumpy()}, f.__name__, f.__defaults__,
+                              f.__closure__)
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(20020721)
