@@ -24,7 +24,8 @@ from .._validate import PvtolInputError, finite_array
 from ..model import N_STATES, N_INPUTS
 
 
-@njit(types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]), cache=True)
+@njit(types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]), cache=True,
+      error_model="numpy")
 def _evaluate_law(law, S, P, U):
     """law at each row of S; returns the status of each row."""
     n = S.shape[0]

@@ -34,7 +34,7 @@ from .base import Controller
 HALF_PI = np.pi / 2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     """(u1, u2, r1, r2, ν1, ν̇1) of the law; scalars (compiled) or arrays (``.py_func``)."""
     c = np.cos(th)
@@ -55,7 +55,7 @@ def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     return u1, u2, r1, r2, nu, nud
 
 
-@njit(LAW_SIG, cache=True)
+@njit(LAW_SIG, cache=True, error_model="numpy")
 def paper_law(t, s, p, u, ds):
     """p = [a_y, b_y, a_x, b_x, a_nu, b_nu, g, x*, y*]."""
     if not abs(s[2]) < HALF_PI:
@@ -113,6 +113,9 @@ class PaperController(Controller):
     def __post_init__(self):
         if not isinstance(self.gains, PaperGains):
             if isinstance(self.gains, dict):
+                unknown = sorted(set(self.gains) - {"y", "x", "nu"})
+                if unknown:
+                    raise PvtolInputError(f"gains: unknown loop(s) {', '.join(map(str, unknown))}; valid: y, x, nu")
                 object.__setattr__(self, "gains", PaperGains(**self.gains))
             else:
                 raise PvtolInputError(f"gains must be PaperGains or a dict with keys y, x, nu; got {self.gains!r}")

@@ -47,7 +47,7 @@ def _call(slot: int, t: float, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> 
     return 0
 
 
-@njit(LAW_SIG, cache=True)
+@njit(LAW_SIG, cache=True, error_model="numpy")
 def python_bridge_law(t, s, p, u, ds):
     slot = int(p[0])
     with objmode(status="int64"):

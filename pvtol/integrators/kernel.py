@@ -59,7 +59,7 @@ def _address_as_pointer(typingctx, addr):
     return ptr(types.uintp), codegen
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _carve(work, start, length):
     """work[start:start + length] as an array without a reference count.
 
@@ -70,13 +70,13 @@ def _carve(work, start, length):
     return carray(_address_as_pointer(work.ctypes.data + 8 * start), length)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int) -> int:
     """Length of the float scratch buffer solve_one needs per trajectory."""
     return 2 * (n_stages + 1) * n + 9 * n + 5 * n_inputs + n_pp + n_cp
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant):
     """Closed-loop derivative at (t, y) into ds; the applied input into u. Returns a status."""
     if held:
@@ -93,7 +93,7 @@ def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant):
     return field(t, y, u, pp, ds)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh, dch, lo, hi, n_plant):
     """Stages 2..s of one step (K[0] = f(t, y) given) and y_new. Returns a status.
 
@@ -128,7 +128,7 @@ def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh
     return 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rms(v, scale):
     acc = 0.0
     for k in range(v.size):
@@ -137,7 +137,7 @@ def _rms(v, scale):
     return np.sqrt(acc / v.size)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
     n = y.size
     m = e.size
@@ -155,12 +155,13 @@ def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
         a3 += (e3k / sc) ** 2
     if not dual:
         return abs(h) * np.sqrt(a5 / n)
-    if a5 == 0.0 and a3 == 0.0:
-        return 0.0
-    return abs(h) * a5 / np.sqrt((a5 + 0.01 * a3) * n)
+    deno = a5 + 0.01 * a3
+    if deno <= 0.0:  # both estimates underflowed (Hairer's guard)
+        deno = 1.0
+    return abs(h) * a5 / np.sqrt(deno * n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant, order, rtol, atol, h_max):
     n = y.size
     scale = np.empty(n)
@@ -185,7 +186,7 @@ def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, n_
     return min(100 * h0, h1, h_max)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _plant_norm(y, ref, n_plant):
     acc = 0.0
     for k in range(n_plant):
@@ -194,7 +195,24 @@ def _plant_norm(y, ref, n_plant):
     return np.sqrt(acc)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
+    """Whether the law's domain ends within a tiny Euler step y + τ f, τ ≤ 1e-6 (1 + |t|).
+
+    Asked when the step size has underflowed: a law that blows up at its domain boundary
+    (the paper's u1 = (g + r2)/cos θ at |θ| = π/2) makes the error test fail ever closer to the
+    boundary, without any stage crossing it."""
+    tau = 1e-14 * max(1.0, abs(t))
+    while tau <= 1e-6 * (1.0 + abs(t)):
+        for k in range(y.size):
+            ytmp[k] = y[k] + tau * f[k]
+        if law(t + tau, ytmp, cp, u, ds) != 0:
+            return True
+        tau *= 2.0
+    return False
+
+
+@njit(cache=True, error_model="numpy")
 def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, n_plant,
               ref, tol):
     """(τ, side steps taken): τ in (0, h] where ‖state(t + τ) − ref‖ = tol, by regula falsi
@@ -239,7 +257,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
     return hi_t, steps
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref,
               y_out, u_out, metrics, counts, work):
     """Integrate one trajectory. Writes y_out (M, n), u_out (M, nu), metrics, counts; ``work``
@@ -465,11 +483,14 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
                 h = hstep * max(0.2, 0.9 * err ** expo)
             if h < 1e-12 * max(1.0, abs(t)) or n_acc + n_rej >= max_steps:
                 break
-        if st != 0 and (not adaptive or h < 1e-12 * max(1.0, abs(t))):
+        if st != 0 and not adaptive:
             status = LEFT_DOMAIN
             break
         if adaptive and err > 1.0:
+            # no acceptable step: the step size underflowed or max_steps ran out
             status = STEP_LIMIT
+            if h < 1e-12 * max(1.0, abs(t)) and _boundary_within_reach(law, t, y, K[0], cp, u_side, dtmp, ytmp):
+                status = LEFT_DOMAIN
             break
         # --- accepted: the new point's input, before side steps reuse the work arrays
         if adaptive:
@@ -548,7 +569,7 @@ _BATCH_SIG = types.void(FieldType, LawType, _f2, _v, _v, _v, _v, _v, types.int64
                         _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v)
 
 
-@njit(_BATCH_SIG, cache=True, parallel=True)
+@njit(_BATCH_SIG, cache=True, parallel=True, error_model="numpy")
 def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
                          Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory of the batch, spread over the cores (compiled laws only)."""
@@ -561,7 +582,7 @@ def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP
         T_END[i] = te
 
 
-@njit(_BATCH_SIG, cache=True)
+@njit(_BATCH_SIG, cache=True, error_model="numpy")
 def solve_batch_serial(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
                        Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory in turn: for laws that call back into Python."""

@@ -18,7 +18,7 @@ from .._validate import PvtolInputError, finite_array
 from .params import Params, N_STATES, N_INPUTS
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accelerations(theta, u1, u2, eps, gravity):
     """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``.py_func``)."""
     s = np.sin(theta)
@@ -26,7 +26,7 @@ def accelerations(theta, u1, u2, eps, gravity):
     return -s * u1 + eps * c * u2, c * u1 + eps * s * u2 - gravity, u2 + 0.0 * theta
 
 
-@njit(FIELD_SIG, cache=True)
+@njit(FIELD_SIG, cache=True, error_model="numpy")
 def field(t, s, u, p, ds):
     """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity]."""
     xdd, ydd, thdd = accelerations(s[2], u[0], u[1], p[0], p[1])

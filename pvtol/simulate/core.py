@@ -174,7 +174,7 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     conv = 0.0 if converge_tol is None else finite_float("converge_tol", converge_tol, positive=True)
     div = finite_float("diverge_bound", diverge_bound, positive=True)
     settle = finite_float("settle_tol", settle_tol, positive=True)
-    if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise PvtolInputError(f"max_steps must be a positive whole number, got {max_steps!r}")
     grid = _time_grid(t_eval, t_final)
 

@@ -19,7 +19,7 @@ from ..integrators import kernel as K
 from ..model import INPUT_NAMES, N_INPUTS, N_STATES, STATE_NAMES
 
 CSV_HEADER = ("t",) + STATE_NAMES + INPUT_NAMES
-_ARRAYS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes", "t_end", "plant")
+_ARRAYS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times", "plant")
 
 
 def atomic_write(path: str | os.PathLike, write) -> Path:
@@ -57,16 +57,16 @@ class SimulationResult:
     metrics: np.ndarray      # (N, k): see pvtol.integrators.kernel.metric_layout
     counts: np.ndarray       # (N, 3): accepted steps, rejected steps, field evaluations
     status_codes: np.ndarray  # (N,)
-    t_end: np.ndarray        # (N,)
+    end_times: np.ndarray    # (N,): when each trajectory ended (see t_end)
     plant: np.ndarray        # (N, 2): true eps and gravity of each trajectory
     single: bool = False
     meta: dict = field(default_factory=dict)
 
     @classmethod
-    def from_kernel(cls, t, Y, U, metrics, counts, status, t_end, plant, single, meta):
+    def from_kernel(cls, t, Y, U, metrics, counts, status, end_times, plant, single, meta):
         meta = {"pvtol_version": __version__, "state_names": list(STATE_NAMES),
                 "input_names": list(INPUT_NAMES), **meta}
-        return cls(t, Y, U, metrics, counts, status, t_end, plant, single, meta)
+        return cls(t, Y, U, metrics, counts, status, end_times, plant, single, meta)
 
     # -- shape helpers
     def _one(self, arr):
@@ -80,10 +80,12 @@ class SimulationResult:
         n = len(self)
         if not -n <= i < n:
             raise PvtolInputError(f"trajectory index {i} out of range for a batch of {n}")
-        sl = slice(i, i + 1) if i != -1 else slice(n - 1, n)
+        i %= n
+        sl = slice(i, i + 1)
+        meta = {**self.meta, "plant": {"eps": float(self.plant[i, 0]), "gravity": float(self.plant[i, 1])}}
         return replace(self, states_all=self.states_all[sl], inputs_all=self.inputs_all[sl], metrics=self.metrics[sl],
-                       counts=self.counts[sl], status_codes=self.status_codes[sl], t_end=self.t_end[sl],
-                       plant=self.plant[sl], single=True)
+                       counts=self.counts[sl], status_codes=self.status_codes[sl], end_times=self.end_times[sl],
+                       plant=self.plant[sl], single=True, meta=meta)
 
     # -- time series
     @property
@@ -105,6 +107,11 @@ class SimulationResult:
     def status(self):
         """Status code(s); compare with pvtol.Status."""
         return self._one(self.status_codes)
+
+    @property
+    def t_end(self):
+        """When each trajectory ended: t_final, or the time of its status."""
+        return self._one(self.end_times)
 
     @property
     def status_names(self) -> list[str] | str:
@@ -214,7 +221,7 @@ class SimulationResult:
                      and arrays["states_all"].shape[:2] == (n, m) and arrays["states_all"].ndim == 3
                      and arrays["states_all"].shape[2] >= N_STATES and arrays["inputs_all"].shape == (n, m, N_INPUTS)
                      and arrays["metrics"].shape == (n, K.n_metrics(N_INPUTS, N_STATES))
-                     and arrays["counts"].shape == (n, 3) and arrays["t_end"].shape == (n,)
+                     and arrays["counts"].shape == (n, 3) and arrays["end_times"].shape == (n,)
                      and arrays["plant"].shape == (n, 2))
         if not shapes_ok:
             raise PvtolInputError(f"{path} is not a pvtol result: its arrays or metadata are malformed")
