@@ -10,7 +10,7 @@ from ._validate import PvtolInputError
 from ._version import __version__
 from .controllers import PaperController, PaperGains, PythonController
 from .model import Params, STATE_NAMES, INPUT_NAMES
-from .simulate import SimulationResult, Status, simulate
+from .simulation import SimulationResult, Status, simulate
 from .analysis.reproduce import PAPER_X0, reproduce
 
 __all__ = ["simulate", "SimulationResult", "Status", "Params", "PaperController", "PaperGains",

@@ -10,7 +10,7 @@ import pytest
 
 import pvtol
 from pvtol.analysis.reproduce import COLUMNS, PAPER_EPS, reproduce
-from pvtol.simulate import output_grid
+from pvtol.simulation import output_grid
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ import pytest
 
 import pvtol
 from pvtol import PaperController, PvtolInputError, SimulationResult
-from pvtol.simulate import CSV_HEADER
+from pvtol.simulation import CSV_HEADER
 
 from conftest import PAPER_X0
 

@@ -30,7 +30,7 @@ from .._validate import PvtolInputError, finite_array, finite_float
 from .._version import __version__
 from ..model import STATE_NAMES
 from ..controllers import make as _make_controller
-from ..simulate import DEFAULTS, SimulationResult, output_grid, simulate
+from ..simulation import DEFAULTS, SimulationResult, output_grid, simulate
 
 #: the paper's section-5 initial state (x, y, θ, ẋ, ẏ, θ̇) = (2, 4, π/3, 3, 1, 1)
 PAPER_X0 = (2.0, 4.0, math.pi / 3, 3.0, 1.0, 1.0)

@@ -145,7 +145,7 @@ def _prepare_folder(option: str, path: str) -> Path:
 
 
 def _write_text(path: Path, text: str) -> Path:
-    from ..simulate import atomic_write
+    from ..simulation import atomic_write
 
     def write(tmp):
         with open(tmp, "w", encoding="utf-8") as fh:
@@ -185,7 +185,7 @@ def _cmd_reproduce(args) -> int:
 
 def _cmd_simulate(args) -> int:
     import pvtol
-    from ..simulate import output_grid
+    from ..simulation import output_grid
     from ..controllers import make
 
     out = _check_file("--out", args.out, (".csv", ".npz")) if args.out else None
@@ -229,7 +229,7 @@ def _cmd_simulate(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from ..simulate import DEFAULTS
+    from ..simulation import DEFAULTS
 
     parser = _Parser(prog="pvtol", allow_abbrev=False,
                      description="The PVTOL aircraft and the Fantoni-Lozano-Castillo (2002) stabilizing law.")

@@ -15,7 +15,7 @@ import numpy as np
 
 from .._validate import PvtolInputError
 from ..model import N_STATES
-from ..simulate import SimulationResult, atomic_write
+from ..simulation import SimulationResult, atomic_write
 
 #: axis names of the six states and the two inputs (mathtext), in the package's state order
 STATE_LABELS = (r"$x$", r"$y$", r"$\theta$", r"$\dot{x}$", r"$\dot{y}$", r"$\dot{\theta}$")
