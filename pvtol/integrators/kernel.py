@@ -19,6 +19,8 @@ and 3rd-order estimators as in their code.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import carray, njit, prange, types
 from numba.extending import intrinsic
@@ -594,12 +596,14 @@ def solve_batch_serial(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, 
         T_END[i] = te
 
 
+@functools.cache
 def entry_point(driver):
     """The compiled code of a batch driver, called without numba's per-call type resolution.
 
     The drivers have one fixed signature; resolving the types of their 23 arguments (two of
     them compiled functions) costs more than integrating a short trajectory. Every argument
     must already be exactly of the declared type: fresh C-ordered float64/int64 arrays.
+    Cached: numba rebuilds its table of overloads on every look-up.
     """
     (compiled,) = driver.overloads.values()
     return compiled.entry_point
