@@ -72,6 +72,12 @@ def _carve(work, start, length):
     return carray(_address_as_pointer(work.ctypes.data + 8 * start), length)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _take(work, start, length):
+    """(view of the next `length` floats of work, offset after it): see _carve."""
+    return _carve(work, start, length), start + length
+
+
 @njit(cache=True, error_model="numpy")
 def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int) -> int:
     """Length of the float scratch buffer solve_one needs per trajectory."""
@@ -291,44 +297,28 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     tiny = 1e-12 * max(1.0, t_final)
     expo = -1.0 / (err_order + 1) if adaptive else 0.0
 
-    # every array handed to field/law is carved from `work` (see _carve)
-    off = 0
-    K = _carve(work, off, (s + 1) * n).reshape((s + 1, n))
-    off += (s + 1) * n
-    Ks = _carve(work, off, (s + 1) * n).reshape((s + 1, n))  # side steps to output times
-    off += (s + 1) * n
-    y = _carve(work, off, n)
-    off += n
-    ytmp = _carve(work, off, n)
-    off += n
-    ynew = _carve(work, off, n)
-    off += n
-    yside = _carve(work, off, n)
-    off += n
-    dtmp = _carve(work, off, n)
-    off += n
-    dch = _carve(work, off, n)  # held derivatives of the law's states: entries [0, n - n_plant)
-    off += n
-    u = _carve(work, off, nu)
-    off += nu
-    u_cur = _carve(work, off, nu)
-    off += nu
-    u_side = _carve(work, off, nu)
-    off += nu
-    uh = _carve(work, off, nu)
-    off += nu
+    # every array handed to field/law is carved from `work` (see _carve); sizes as in workspace_size
+    K, off = _take(work, 0, (s + 1) * n)
+    K = K.reshape((s + 1, n))
+    Ks, off = _take(work, off, (s + 1) * n)  # side steps to output times
+    Ks = Ks.reshape((s + 1, n))
+    y, off = _take(work, off, n)
+    ytmp, off = _take(work, off, n)
+    ynew, off = _take(work, off, n)
+    yside, off = _take(work, off, n)
+    dtmp, off = _take(work, off, n)
+    dch, off = _take(work, off, n)  # held derivatives of the law's states: entries [0, n - n_plant)
+    u, off = _take(work, off, nu)
+    u_cur, off = _take(work, off, nu)
+    u_side, off = _take(work, off, nu)
+    uh, off = _take(work, off, nu)
     # the step in which ‖state − ref‖ last fell below settle_tol: start, first stage, held input
-    y_x = _carve(work, off, n)
-    off += n
-    k0_x = _carve(work, off, n)
-    off += n
-    dch_x = _carve(work, off, n)
-    off += n
-    uh_x = _carve(work, off, nu)
-    off += nu
-    pp = _carve(work, off, pp_in.size)
-    off += pp_in.size
-    cp = _carve(work, off, cp_in.size)
+    y_x, off = _take(work, off, n)
+    k0_x, off = _take(work, off, n)
+    dch_x, off = _take(work, off, n)
+    uh_x, off = _take(work, off, nu)
+    pp, off = _take(work, off, pp_in.size)
+    cp, off = _take(work, off, cp_in.size)
     for k in range(work.size):
         work[k] = 0.0
     for k in range(n):

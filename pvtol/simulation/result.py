@@ -125,9 +125,13 @@ class SimulationResult:
         lay = K.metric_layout(N_INPUTS, N_STATES)[key]
         return self.metrics[:, lay]
 
+    def _peak_abs_input(self, i: int):
+        return self._one(np.maximum(np.abs(self._metric("u_max")[:, i]), np.abs(self._metric("u_min")[:, i])))
+
     @property
     def peak_u1(self):
-        return self._one(np.maximum(np.abs(self._metric("u_max")[:, 0]), np.abs(self._metric("u_min")[:, 0])))
+        """max |u1| of the applied thrust."""
+        return self._peak_abs_input(0)
 
     @property
     def min_u1(self):
@@ -135,7 +139,8 @@ class SimulationResult:
 
     @property
     def peak_u2(self):
-        return self._one(np.maximum(np.abs(self._metric("u_max")[:, 1]), np.abs(self._metric("u_min")[:, 1])))
+        """max |u2| of the applied rolling moment."""
+        return self._peak_abs_input(1)
 
     @property
     def max_abs_theta(self):
