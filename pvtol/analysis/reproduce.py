@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import PvtolInputError, finite_array, finite_float
+from .._validate import PvtolInputError, finite_array
 from .._version import __version__
 from ..model import STATE_NAMES
 from ..controllers import make as _make_controller
@@ -146,7 +146,6 @@ class Reproduction:
 
 def _summary_rows(res: SimulationResult, eps: tuple[float, ...], ref: int) -> tuple[dict, ...]:
     S = res.states_all[..., :len(STATE_NAMES)]   # (N, M, 6)
-    U = res.inputs_all                            # (N, M, 2)
     with np.errstate(invalid="ignore"):
         dev = _nanmax(np.abs(S - S[ref]), axis=1)          # (N, 6): max over time, per state
         scale = _nanmax(np.abs(S[ref]), axis=0)            # (6,): peak |state| of the reference

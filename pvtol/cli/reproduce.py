@@ -1,0 +1,47 @@
+"""`pvtol reproduce`: the paper's section 5 (Figs. 2 and 3, trajectories, summary table)."""
+
+from __future__ import annotations
+
+import json
+
+from .. import __version__
+from ._common import positive, prepare_folder, write_text, wrote
+
+VALUE_OPTIONS = ("--out", "--t-final", "--dt-out")
+
+
+def add_parser(sub) -> None:
+    rep = sub.add_parser("reproduce", allow_abbrev=False, help="reproduce the paper's section 5 (Figs. 2, 3)",
+                         description="Run the paper's section-5 example (x0 = (2, 4, pi/3, 3, 1, 1)) for "
+                                     "eps = 0, 0.1, 0.2, 0.3; write Figs. 2 and 3 for eps = 0.3 and 0 (PNG), "
+                                     "each trajectory (CSV), and the summary table (summary.md, summary.json).")
+    rep.add_argument("--out", default="reproduce", metavar="DIR",
+                     help="output folder, created if missing (default: %(default)s)")
+    rep.add_argument("--t-final", type=positive, default=20.0, metavar="T",
+                     help="horizon in seconds (default: %(default)s, the span of the paper's figures)")
+    rep.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
+                     help="spacing of the output grid (default: %(default)s)")
+    rep.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..analysis.reproduce import reproduce
+    from ..viz import plot_states, plot_states_and_inputs, save_figure
+
+    out = prepare_folder("--out", args.out)
+    rep = reproduce(t_final=args.t_final, dt_out=args.dt_out)
+    print(f"Section 5 of the paper: x0 = {tuple(round(v, 6) for v in rep.x0)}, "
+          f"t in [0, {rep.t_final:g}] s, output every {rep.dt_out:g} s")
+    print(rep.to_markdown(), flush=True)
+    # each file as soon as it is ready: the cheap ones first, so a failure later loses nothing
+    for e, res in rep.results.items():
+        wrote(res.to_csv(out / f"trajectory_eps{e:g}.csv"))
+    wrote(write_text(out / "summary.md", f"# pvtol {__version__}: the paper's section 5\n\n"
+                                           f"{rep.to_markdown()}\n"))
+    wrote(write_text(out / "summary.json", json.dumps(rep.to_dict(), indent=2, allow_nan=False) + "\n"))
+    for e in (max(rep.eps), 0.0):
+        res = rep.result(e)
+        wrote(save_figure(plot_states(res), out / f"fig2_states_eps{e:g}.png"))
+        wrote(save_figure(plot_states_and_inputs(res), out / f"fig3_states_inputs_eps{e:g}.png"))
+    wrote(save_figure(plot_states_and_inputs(rep.batch), out / "fig3_states_inputs_all_eps.png"))
+    return 0
