@@ -139,3 +139,38 @@ def write_text(path: Path, text: str) -> Path:
 
 def wrote(path) -> None:
     print(f"wrote {path}", flush=True)
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+#: options of add_run_options that take a value
+RUN_VALUE_OPTIONS = ("--out", "--scheduler", "--chunk-size")
+
+
+def add_run_options(parser, default_out: str, chunk_size: int) -> None:
+    """--out, --resume, --scheduler, --chunk-size, --no-progress: the options of every long run."""
+    parser.add_argument("--out", default=default_out, metavar="DIR",
+                        help="results folder, created if missing (default: %(default)s)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue an interrupted run in --out: finished chunks are kept, not redone")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 "
+                             "(default: the local cores; needs pip install 'pvtol[dask]')")
+    parser.add_argument("--chunk-size", type=positive_int, default=chunk_size, metavar="N",
+                        help="trajectories per saved chunk (default: %(default)s)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(resumable=True)
+
+
+def run_options(args) -> dict:
+    """The runner's keyword arguments from add_run_options' options (the folder is made here)."""
+    return {"folder": prepare_folder("--out", args.out), "resume": args.resume, "scheduler": args.scheduler,
+            "progress": not args.no_progress}

@@ -67,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line on argv (default sys.argv[1:]); returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     prog = "pvtol"
+    args = None
     try:
         parser = build_parser()
         try:
@@ -80,7 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         return _fail(prog, _os_message(exc))
     except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
+        resumable = args is not None and getattr(args, "resumable", False)
+        hint = " (finished chunks are saved: run again with --resume)" if resumable else ""
+        print(f"{prog}: interrupted{hint}", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 
