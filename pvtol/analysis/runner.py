@@ -173,3 +173,19 @@ def chunked(x: np.ndarray, size: int) -> list[np.ndarray]:
 
 def outcome_counts(status: np.ndarray) -> dict[str, int]:
     return {s.name.lower(): int(np.sum(status == s)) for s in Status}
+
+
+#: outcome classes shared by every analysis, in this order (codes 0..3)
+OUTCOMES = ("converged", "diverged", "left_domain", "undecided")
+
+
+def classify(status: np.ndarray) -> np.ndarray:
+    """Outcome code per trajectory from simulate statuses: converged = reached converge_tol
+    (status CONVERGED); diverged; left the controller's domain; undecided = reached t_final or
+    the step limit without either (the horizon was too short to tell)."""
+    status = np.asarray(status)
+    out = np.full(status.shape, 3, dtype=np.int64)
+    out[status == Status.CONVERGED] = 0
+    out[status == Status.DIVERGED] = 1
+    out[status == Status.LEFT_DOMAIN] = 2
+    return out
