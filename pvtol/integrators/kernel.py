@@ -1,7 +1,10 @@
 """One compiled Runge–Kutta stepper for controlled ODEs, batched.
 
-The system is  ṡ = field(t, s, u),  u = clip(law(t, s), lo, hi)  (continuous feedback) or
-u held between sampling instants t_k = k·hold (zero-order hold, first sample at t = 0).
+The system is  ṡ = field(t, s, u),  u = clip(law(t, s), lo, hi)  (continuous feedback), or
+sampled: at t_k = k·hold (first sample at t = 0) the law reads the measured state s(t_k) + σ·ξ_k
+(ξ_k standard Gaussian, seeded per trajectory; σ = 0 by default), and its clipped output is
+applied from t_k + delay until the next one arrives (zero-order hold; before the first arrives,
+the hover input uref is applied). Steps end at every sampling and arrival instant.
 `field` and `law` are first-class compiled functions (signatures in :mod:`pvtol._nbtypes`);
 nothing here knows what they model. The state is the plant's ``n_plant`` components followed by
 the law's own states, whose derivatives the law writes.
@@ -31,11 +34,11 @@ from .._nbtypes import FieldType, LawType
 FINISHED, CONVERGED, DIVERGED, LEFT_DOMAIN, STEP_LIMIT = 0, 1, 2, 3, 4
 
 # --- layout of the float options vector
-O_T_FINAL, O_RTOL, O_ATOL, O_DT, O_HOLD, O_CONV_TOL, O_DIV_BOUND, O_SETTLE_TOL, O_FIRST_STEP = range(9)
-N_FOPTS = 9
+O_T_FINAL, O_RTOL, O_ATOL, O_DT, O_HOLD, O_CONV_TOL, O_DIV_BOUND, O_SETTLE_TOL, O_FIRST_STEP, O_DELAY = range(10)
+N_FOPTS = 10
 # --- layout of the integer options vector
-I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR = range(6)
-N_IOPTS = 6
+I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR, I_QUEUE = range(7)
+N_IOPTS = 7
 # --- counters per trajectory
 C_ACCEPTED, C_REJECTED, C_EVALS = range(3)
 
@@ -79,9 +82,9 @@ def _take(work, start, length):
 
 
 @njit(cache=True, error_model="numpy")
-def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int) -> int:
+def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n_queue: int) -> int:
     """Length of the float scratch buffer solve_one needs per trajectory."""
-    return 2 * (n_stages + 1) * n + 9 * n + 5 * n_inputs + n_pp + n_cp
+    return 2 * (n_stages + 1) * n + 10 * n + 6 * n_inputs + n_pp + n_cp + n_queue * (1 + n_inputs + n)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -266,10 +269,11 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
 
 
 @njit(cache=True, error_model="numpy")
-def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref,
+def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref, noise,
               y_out, u_out, metrics, counts, work):
     """Integrate one trajectory. Writes y_out (M, n), u_out (M, nu), metrics, counts; ``work``
-    is scratch of length workspace_size(...), kept alive by the caller.
+    is scratch of length workspace_size(...), kept alive by the caller. noise = [seed, σ_0, …]
+    with one σ per plant state.
 
     Returns (status, t_end). Output rows after t_end are left as they were (NaN-filled by the
     caller).
@@ -288,6 +292,8 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     max_steps = iopts[I_MAX_STEPS]
     n_plant = iopts[I_N_PLANT]
     dual = iopts[I_DUAL_ERR] != 0
+    n_queue = iopts[I_QUEUE]
+    delay = fopts[O_DELAY]
 
     n = y0.size
     nu = lo.size
@@ -319,6 +325,12 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     uh_x, off = _take(work, off, nu)
     pp, off = _take(work, off, pp_in.size)
     cp, off = _take(work, off, cp_in.size)
+    ymeas, off = _take(work, off, n)  # the state the law reads at a sampling instant
+    unew, off = _take(work, off, nu)
+    # inputs computed but not applied yet (delay): a ring of n_queue (arrival time, u, derivatives)
+    q_time, off = _take(work, off, n_queue)
+    q_u, off = _take(work, off, n_queue * nu)
+    q_d, off = _take(work, off, n_queue * n)
     for k in range(work.size):
         work[k] = 0.0
     for k in range(n):
@@ -327,6 +339,16 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
         pp[k] = pp_in[k]
     for k in range(cp.size):
         cp[k] = cp_in[k]
+    for i in range(nu):
+        uh[i] = uref[i]  # held input before the first sample arrives
+    noisy = False
+    for k in range(n_plant):
+        if noise[1 + k] != 0.0:
+            noisy = True
+    if noisy:
+        np.random.seed(np.uint32(noise[0]))
+    q_head = 0
+    q_count = 0
 
     lay_umax, lay_umin, lay_sabs = 0, nu, 2 * nu
     lay_eff = 2 * nu + n_plant
@@ -360,17 +382,32 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     while True:
         # --- sampling instant: the law is read and its output held until the next one
         if held and t >= t_sample - tiny:
-            st = law(t, y, cp, uh, dtmp)
+            for k in range(n):
+                ymeas[k] = y[k]
+            if noisy:
+                for k in range(n_plant):
+                    ymeas[k] += noise[1 + k] * np.random.standard_normal()
+            st = law(t, ymeas, cp, unew, dtmp)
             n_eval += 1
             if st != 0:
                 status = LEFT_DOMAIN
                 break
+            slot = (q_head + q_count) % n_queue
+            q_time[slot] = t + delay
             for i in range(nu):
-                uh[i] = min(max(uh[i], lo[i]), hi[i])
-            for i in range(n_plant, n):
-                dch[i - n_plant] = dtmp[i]
+                q_u[slot * nu + i] = min(max(unew[i], lo[i]), hi[i])
+            for k in range(n_plant, n):
+                q_d[slot * n + k] = dtmp[k]
+            q_count += 1
             k_sample += 1
             t_sample = k_sample * hold
+        while q_count > 0 and q_time[q_head] <= t + tiny:
+            for i in range(nu):
+                uh[i] = q_u[q_head * nu + i]
+            for k in range(n_plant, n):
+                dch[k - n_plant] = q_d[q_head * n + k]
+            q_head = (q_head + 1) % n_queue
+            q_count -= 1
             k1_valid = False
         if not k1_valid:
             st = _eval(field, law, t, y, pp, cp, u, dtmp, held, uh, dch, lo, hi, n_plant)
@@ -426,6 +463,8 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
         t_stop = t_final
         if held:
             t_stop = min(t_stop, t_sample)
+            if q_count > 0:
+                t_stop = min(t_stop, q_time[q_head])
         if adaptive:
             if first:
                 if h <= 0.0:
@@ -557,31 +596,31 @@ _f2 = types.float64[:, ::1]
 _f3 = types.float64[:, :, ::1]
 _v = types.float64[::1]
 _BATCH_SIG = types.void(FieldType, LawType, _f2, _v, _v, _v, _v, _v, types.int64[::1],
-                        _f2, _v, _f2, _f2, _v, _v, _f2, _f2,
+                        _f2, _v, _f2, _f2, _v, _v, _f2, _f2, _f2,
                         _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v)
 
 
 @njit(_BATCH_SIG, cache=True, parallel=True, error_model="numpy")
-def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
+def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, NOISE,
                          Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory of the batch, spread over the cores (compiled laws only)."""
-    size = workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1])
+    size = workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1], iopts[I_QUEUE])
     for i in prange(Y0.shape[0]):
         work = np.empty(size)
         st, te = solve_one(field, law, A, b, c, e, e3, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
-                           XREF[i], UREF[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
+                           XREF[i], UREF[i], NOISE[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
         STATUS[i] = st
         T_END[i] = te
 
 
 @njit(_BATCH_SIG, cache=True, error_model="numpy")
-def solve_batch_serial(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
+def solve_batch_serial(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, NOISE,
                        Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory in turn: for laws that call back into Python."""
-    work = np.empty(workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1]))
+    work = np.empty(workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1], iopts[I_QUEUE]))
     for i in range(Y0.shape[0]):
         st, te = solve_one(field, law, A, b, c, e, e3, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
-                           XREF[i], UREF[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
+                           XREF[i], UREF[i], NOISE[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
         STATUS[i] = st
         T_END[i] = te
 

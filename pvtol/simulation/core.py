@@ -93,7 +93,8 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
              t_eval=None, gravity=1.0, hold: float = 0.0, u_min=None, u_max=None,
              converge_tol: float | None = None, diverge_bound: float = DEFAULTS["diverge_bound"],
              settle_tol: float = DEFAULTS["settle_tol"], max_steps: int = DEFAULTS["max_steps"],
-             first_step: float | None = None, **unknown) -> SimulationResult:
+             first_step: float | None = None, noise=0.0, noise_seed: int = 0, delay: float = 0.0,
+             **unknown) -> SimulationResult:
     """Simulate the PVTOL closed loop from x0 over [0, t_final].
 
     Essentials
@@ -116,6 +117,11 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     Blocks applied by the simulator
         hold:       sample-and-hold period (0: continuous feedback); first sample at t = 0.
         u_min, u_max: actuator bounds on (u1, u2), applied to the controller's output.
+        noise:      standard deviation of Gaussian measurement noise on the state the controller
+                    reads at each sample: a number (all six states) or one per state; needs hold.
+        noise_seed: seed of the noise; trajectory i of a batch uses stream i of it.
+        delay:      input delay: the input computed at sample t_k is applied from t_k + delay;
+                    before the first arrives, the hover input (g, 0) is applied; needs hold.
     Outcomes
         converge_tol: stop a trajectory as CONVERGED once ‖state − target‖ < converge_tol.
         diverge_bound: DIVERGED once ‖state − target‖ exceeds it (or on a non-finite state).
@@ -170,6 +176,19 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
             raise PvtolInputError(f"dt = {dt_val} is longer than t_final = {t_final}")
     h0 = 0.0 if first_step is None else finite_float("first_step", first_step, positive=True)
     hold = finite_float("hold", hold, nonnegative=True)
+    sigma = finite_array("noise", noise, ndim=(0, 1))
+    if sigma.ndim == 1 and sigma.shape != (N_STATES,):
+        raise PvtolInputError(f"noise must be a number or one standard deviation per state ({N_STATES}), "
+                              f"got {sigma.size} values")
+    sigma = np.broadcast_to(sigma, (N_STATES,))
+    if np.any(sigma < 0):
+        raise PvtolInputError(f"noise must be >= 0 (standard deviations), got {sigma}")
+    delay = finite_float("delay", delay, nonnegative=True)
+    if hold == 0 and (delay > 0 or np.any(sigma > 0)):
+        raise PvtolInputError("noise and delay act on a sampled controller: give hold > 0 (the sampling period), "
+                              "e.g. hold=0.01")
+    if isinstance(noise_seed, bool) or not isinstance(noise_seed, (int, np.integer)) or noise_seed < 0:
+        raise PvtolInputError(f"noise_seed must be a whole number >= 0, got {noise_seed!r}")
     lo, hi = _bounds(u_min, u_max)
     conv = 0.0 if converge_tol is None else finite_float("converge_tol", converge_tol, positive=True)
     div = finite_float("diverge_bound", diverge_bound, positive=True)
@@ -184,13 +203,16 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     CP = _c(np.broadcast_to(p, (n, p.size)))
     XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
     UREF = _c(np.stack([PP[:, 1], np.zeros(n)], axis=-1))
+    seeds = np.random.SeedSequence(int(noise_seed)).generate_state(n) if np.any(sigma > 0) else np.zeros(n)
+    NOISE = _c(np.column_stack([seeds.astype(np.float64), np.broadcast_to(sigma, (n, N_STATES))]))
 
     fopts = np.zeros(K.N_FOPTS)
     fopts[[K.O_T_FINAL, K.O_RTOL, K.O_ATOL, K.O_DT, K.O_HOLD, K.O_CONV_TOL, K.O_DIV_BOUND, K.O_SETTLE_TOL,
-           K.O_FIRST_STEP]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle, h0]
+           K.O_FIRST_STEP, K.O_DELAY]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle, h0, delay]
     iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
-    iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR]] = [
-        tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None]
+    n_queue = int(math.ceil(delay / hold)) + 2 if hold > 0 else 1  # inputs in flight at once, at most
+    iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE]] = [
+        tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None, n_queue]
 
     Y_OUT = np.full((n, grid.size, N_STATES + nc), np.nan)
     U_OUT = np.full((n, grid.size, N_INPUTS), np.nan)
@@ -202,7 +224,7 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     parallel = ctrl.parallel_safe and n >= PARALLEL_MIN_BATCH
     run = K.entry_point(K.solve_batch_parallel if parallel else K.solve_batch_serial)
     run(by_address(field, FIELD_SIG), by_address(ctrl.law, LAW_SIG), *_tableau_arrays(tab), fopts, iopts, Y0,
-        _c(grid), PP, CP, _c(lo), _c(hi), XREF, UREF,
+        _c(grid), PP, CP, _c(lo), _c(hi), XREF, UREF, NOISE,
         Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END)
     take_error = getattr(ctrl, "take_error", None)
     if take_error is not None and (exc := take_error()) is not None:
@@ -214,6 +236,7 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
         "controller": ctrl.to_dict(),
         "method": method, "rtol": rtol, "atol": atol, "dt": dt_val or None, "first_step": h0 or None,
         "hold": hold, "u_min": lo.tolist(), "u_max": hi.tolist(), "t_final": t_final,
+        "noise": sigma.tolist(), "noise_seed": int(noise_seed), "delay": delay,
         "converge_tol": converge_tol, "diverge_bound": div, "settle_tol": settle, "max_steps": int(max_steps),
     }
     return SimulationResult.from_kernel(grid, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP, single, meta)
