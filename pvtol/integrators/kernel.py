@@ -380,7 +380,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     norm = np.inf
 
     while True:
-        # --- sampling instant: the law is read and its output held until the next one
+        # --- sampling instant: the law reads the measured state; its output joins the queue
         if held and t >= t_sample - tiny:
             for k in range(n):
                 ymeas[k] = y[k]
@@ -401,6 +401,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
             q_count += 1
             k_sample += 1
             t_sample = k_sample * hold
+        # --- arrivals: an input applied from now on (held until the next arrival)
         while q_count > 0 and q_time[q_head] <= t + tiny:
             for i in range(nu):
                 uh[i] = q_u[q_head * nu + i]
