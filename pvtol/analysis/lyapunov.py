@@ -1,0 +1,265 @@
+"""Section 4 of the paper, numerically: the Lyapunov function of the (x, ẋ) loop.
+
+Fantoni, Lozano & Castillo (2002), section 4 (with the corrections of the paper's README). With
+ε = 0 the law gives ẍ = −tan θ (g + r2), tan θ = ν1 − r1/g, so with z = (x − x*, ẋ),
+r1 = −a_x ẋ − b_x (x − x*) and r3 ≜ ν1 (g + r2) (the paper: g = 1, r3 = ν1 (1 + r2)):
+
+    ż = A z + B u,   A = [[0, 1], [−b_x, −a_x]],  B = (0, 1),  u = r1 r2 / g − r3
+    V = zᵀ P z + 2 ∫ₜ^∞ r3² ds,   AᵀP + PA = −2I   (paper's gains: P = [[3, 1], [1, 1]])
+    V̇ = 2 zᵀ P ż − 2 r3²
+
+The paper bounds V̇ by (23)–(26) and concludes V̇ < 0 once |r2| < 1/10. :func:`lyapunov_along`
+evaluates V and V̇ along simulated trajectories from the law's own terms (V̇ from the state and
+the plant's ẍ, not by differencing V) and checks V̇ ≤ 0 on every output time t ≥ T, where T is
+the time after which |r2| < 1/10 for good.
+
+The tail integral: ∫ₜ^{t_f} r3² by the trapezoid rule on the output grid, plus the part beyond
+the horizon t_f, estimated from the closed forms of ν1 and r2 (exact for ε = 0,
+:mod:`pvtol.analysis.closed_form`) by the trapezoid rule on [t_f, t_f + TAIL_SPAN] (what lies
+beyond that is below e^{-TAIL_SPAN}-small relative to it for the Hurwitz gains used); both
+parts are reported. V̇ does not depend on the tail.
+
+:func:`guaranteed_r2_bound` gives the sharp version of the paper's argument: maximising V̇ over
+r3 gives V̇ ≤ zᵀ[−2I + ½ p pᵀ + (r2/g)(p dᵀ + d pᵀ)] z with p = PB and r1 = dᵀz, negative definite
+for |r2| < k*; for the paper's gains k* > 1/10, so V̇ < 0 after T is a theorem, not only an
+observation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._validate import PvtolInputError, finite_float
+from ..controllers import PaperController
+from ..model import N_STATES
+from ..simulation import simulate
+from . import closed_form as _cf
+from .runner import chunked, run_chunks
+from .theorem import DEFAULT_BOX, _count, _seed, check_box, sobol_states
+
+#: |r2| threshold of the paper
+R2_THRESHOLD = 0.1
+#: closed-form tail beyond the horizon: integrated over [t_f, t_f + TAIL_SPAN]
+TAIL_SPAN = 60.0
+DEFAULTS = dict(n=10_000, seed=0, t_final=30.0, dt_out=0.02, rtol=1e-10, atol=1e-12, diverge_bound=1e12,
+                chunk_size=200, max_steps=500_000)
+
+#: what each chunk returns per trajectory
+CHUNK_KEYS = ("status", "T", "vdot_max_after", "t_vdot_max_after", "vdot_rel_max_after", "vdot_max_before",
+              "frac_positive_before", "V0", "tail_grid", "tail_beyond")
+
+
+def lyapunov_matrix(a_x: float = 2.0, b_x: float = 1.0, q: float = 2.0) -> np.ndarray:
+    """P with AᵀP + PA = −q I for A = [[0, 1], [−b_x, −a_x]] (scipy.linalg.solve_continuous_lyapunov)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    a_x = finite_float("a_x", a_x)
+    b_x = finite_float("b_x", b_x)
+    q = finite_float("q", q, positive=True)
+    if a_x <= 0 or b_x <= 0:
+        raise PvtolInputError(f"(a_x, b_x) = ({a_x}, {b_x}): A is not Hurwitz, so no P > 0 exists; "
+                              "both must be > 0")
+    A = np.array([[0.0, 1.0], [-b_x, -a_x]])
+    P = solve_continuous_lyapunov(A.T, -q * np.eye(2))
+    return 0.5 * (P + P.T)
+
+
+def guaranteed_r2_bound(controller: PaperController | None = None) -> float:
+    """The largest k such that V̇ < 0 for every z ≠ 0, every r3 and every |r2| < k (see module
+    docstring); found by bisection on the largest eigenvalue of the bounding quadratic form."""
+    ctrl = controller or PaperController()
+    ax, bx = ctrl.gains.x
+    g = ctrl.model.gravity
+    P = lyapunov_matrix(ax, bx)
+    p = P[:, 1]
+    d = np.array([-bx, -ax])
+    base = -2.0 * np.eye(2) + 0.5 * np.outer(p, p)
+    cross = (np.outer(p, d) + np.outer(d, p)) / g
+
+    def ok(k):
+        return all(np.linalg.eigvalsh(base + s * k * cross).max() < 0 for s in (1.0, -1.0))
+
+    if not ok(0.0):
+        return 0.0
+    lo, hi = 0.0, 1.0
+    while ok(hi):
+        lo, hi = hi, 2 * hi
+        if hi > 1e6:
+            return math.inf
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _r2_entry_time(t: np.ndarray, r2: np.ndarray, thr: float) -> float:
+    """T: after it |r2| < thr on every output time (linear interpolation in the last crossing);
+    0 if always below, NaN if still above at the end."""
+    above = np.abs(r2) >= thr
+    if not above.any():
+        return 0.0
+    k = int(np.flatnonzero(above)[-1])
+    if k == len(t) - 1:
+        return math.nan
+    a0, a1 = abs(r2[k]), abs(r2[k + 1])
+    frac = (a0 - thr) / (a0 - a1) if a0 != a1 else 0.0
+    return float(t[k] + frac * (t[k + 1] - t[k]))
+
+
+def signals(states: np.ndarray, controller: PaperController | None = None) -> dict[str, np.ndarray]:
+    """z, ż, r2, r3, V̇ − 2∫-part at states (…, 6) (ε = 0 plant, the law's own terms).
+
+    Returns a dict with x_err, x_dot, x_ddot, r1, r2, r3, zPz (zᵀPz) and vdot (2 zᵀPż − 2 r3²)."""
+    from ..model.dynamics import accelerations
+
+    ctrl = controller or PaperController()
+    s = np.asarray(states, dtype=float)
+    terms = ctrl.terms(s)
+    g = ctrl.model.gravity
+    P = lyapunov_matrix(*ctrl.gains.x)
+    ex = s[..., 0] - ctrl.target[0]
+    xd = s[..., 3]
+    xdd = accelerations.py_func(s[..., 2], terms["u1"], terms["u2"], 0.0, g)[0]
+    r2 = terms["r2"]
+    r3 = terms["nu1"] * (g + r2)
+    zPz = P[0, 0] * ex * ex + 2 * P[0, 1] * ex * xd + P[1, 1] * xd * xd
+    zPzd = (P[0, 0] * ex + P[0, 1] * xd) * xd + (P[0, 1] * ex + P[1, 1] * xd) * xdd
+    return {"x_err": ex, "x_dot": xd, "x_ddot": xdd, "r1": terms["r1"], "r2": r2, "r3": r3, "zPz": zPz,
+            "vdot": 2.0 * zPzd - 2.0 * r3 * r3}
+
+
+def closed_form_tail(x0: np.ndarray, t_from: float, controller: PaperController | None = None,
+                     span: float = TAIL_SPAN, n: int = 6001) -> np.ndarray:
+    """∫_{t_from}^{t_from + span} r3² dt from the closed forms of ν1 and r2 (ε = 0), per state."""
+    ctrl = controller or PaperController()
+    X = np.atleast_2d(x0)
+    tt = np.linspace(t_from, t_from + span, n)
+    cf = _cf.paper_closed_form(X, tt, ctrl)
+    ay, by = ctrl.gains.y
+    r2 = -ay * cf["y_dot"] - by * (cf["y"] - ctrl.target[1])
+    r3 = cf["nu1"] * (ctrl.model.gravity + r2)
+    return np.trapezoid(r3 * r3, tt, axis=-1)
+
+
+def lyapunov_along(X0, *, t_final: float = DEFAULTS["t_final"], dt_out: float = DEFAULTS["dt_out"],
+                   rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
+                   diverge_bound: float = DEFAULTS["diverge_bound"], max_steps: int = DEFAULTS["max_steps"],
+                   controller: PaperController | None = None, keep_series: bool = False) -> dict:
+    """V, V̇ and T along the ε = 0 trajectories from X0 (N, 6); per-trajectory results (CHUNK_KEYS).
+
+    With keep_series, also t (M,), V, vdot, r2 (N, M)."""
+    from scipy.integrate import cumulative_trapezoid
+
+    from ..simulation import output_grid
+
+    ctrl = controller or PaperController()
+    X = np.atleast_2d(np.asarray(X0, dtype=float))
+    t = output_grid(t_final, dt_out)
+    res = simulate(X, t_final, t_eval=t, rtol=rtol, atol=atol, diverge_bound=diverge_bound, max_steps=max_steps,
+                   controller=ctrl)
+    S = res.states_all[:, :, :N_STATES]
+    valid = np.all(np.isfinite(S), axis=-1)
+    S_safe = np.where(valid[..., None], S, 0.0)
+    sig = signals(S_safe, ctrl)
+    r3sq = np.where(valid, sig["r3"] ** 2, np.nan)
+    cum = cumulative_trapezoid(r3sq, t, axis=1, initial=0.0)
+    tail_grid = cum[:, -1:] - cum  # ∫_t^{t_f}
+    finished = np.atleast_1d(res.status) == 0
+    tail_beyond = np.full(len(X), np.nan)
+    if finished.any():
+        tail_beyond[finished] = closed_form_tail(X[finished], t_final, ctrl)
+    V = sig["zPz"] + 2.0 * (tail_grid + tail_beyond[:, None])
+    vdot = np.where(valid, sig["vdot"], np.nan)
+    scale = sig["x_err"] ** 2 + sig["x_dot"] ** 2 + sig["r3"] ** 2
+    out = {k: np.full(len(X), np.nan) for k in CHUNK_KEYS}
+    out["status"] = np.atleast_1d(res.status).astype(np.int64)
+    for i in range(len(X)):
+        T = _r2_entry_time(t, np.where(valid[i], sig["r2"][i], np.inf), R2_THRESHOLD)
+        out["T"][i] = T
+        out["V0"][i] = V[i, 0]
+        out["tail_grid"][i] = tail_grid[i, 0]
+        out["tail_beyond"][i] = tail_beyond[i]
+        if not np.isfinite(T):
+            continue
+        after = t >= T
+        va = vdot[i, after]
+        k = int(np.nanargmax(va))
+        out["vdot_max_after"][i] = va[k]
+        out["t_vdot_max_after"][i] = t[after][k]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out["vdot_rel_max_after"][i] = np.nanmax(va / scale[i, after])
+        before = vdot[i, ~after]
+        if before.size:
+            out["vdot_max_before"][i] = np.nanmax(before)
+            out["frac_positive_before"][i] = float(np.mean(before > 0))
+    if keep_series:
+        out.update(t=t, V=V, vdot=vdot, r2=sig["r2"])
+    return out
+
+
+def lyapunov_chunk(payload: dict) -> dict[str, np.ndarray]:
+    """A job of run_chunks: :func:`lyapunov_along` on one chunk (controller: the paper's)."""
+    kw = dict(payload)
+    return lyapunov_along(kw.pop("x0"), **kw)
+
+
+def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"],
+                 t_final: float = DEFAULTS["t_final"], dt_out: float = DEFAULTS["dt_out"],
+                 rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
+                 chunk_size: int = DEFAULTS["chunk_size"], folder=None, resume: bool = False,
+                 progress: bool = True, scheduler: str | None = None) -> dict:
+    """Section 4 on n Sobol states (the theorem's box by default) and on the paper's example.
+
+    Returns {"x0", "data" (per trajectory), "summary", "example" (series for the plot)}."""
+    from .reproduce import PAPER_X0
+
+    n = _count("n", n)
+    box = check_box(DEFAULT_BOX if box is None else box)
+    seed = _seed(seed)
+    t_final = finite_float("t_final", t_final, positive=True)
+    dt_out = finite_float("dt_out", dt_out, positive=True)
+    chunk_size = _count("chunk_size", chunk_size)
+    sim = {"t_final": t_final, "dt_out": dt_out, "rtol": float(rtol), "atol": float(atol)}
+    X = sobol_states(n, box, seed)
+    lyapunov_along(X[:1], **{**sim, "t_final": min(t_final, 10 * dt_out)})  # validate settings before any chunk
+    jobs = [{"x0": c, **sim} for c in chunked(X, chunk_size)]
+    settings = {"analysis": "lyapunov", "n": n, "box": box, "seed": seed, "chunk_size": chunk_size, **sim}
+    data = run_chunks(lyapunov_chunk, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
+                      scheduler=scheduler, desc="lyapunov")
+    ex = lyapunov_along(np.array([PAPER_X0]), **sim, keep_series=True)
+    P = lyapunov_matrix()
+    T = data["T"]
+    decided = np.isfinite(T)
+    viol = np.flatnonzero(decided & (data["vdot_max_after"] > 0))
+    from .theorem import percentiles
+
+    example_vdot_fd = np.gradient(ex["V"][0], ex["t"])
+    fd_err = np.nanmax(np.abs(example_vdot_fd[1:-1] - ex["vdot"][0, 1:-1])) / np.nanmax(np.abs(ex["vdot"][0]))
+    summary = {
+        "claim": "section 4: V = z'Pz + 2 int_t^inf r3^2, A'P + PA = -2I, and dV/dt < 0 once |r2| < 1/10",
+        "P": P.tolist(), "guaranteed_r2_bound": guaranteed_r2_bound(), "r2_threshold": R2_THRESHOLD,
+        "n": n, "box": box, "seed": seed, "simulation": {**sim, "eps": 0.0, "method": "dop853"},
+        "statuses": {str(k): int(np.sum(data["status"] == k)) for k in np.unique(data["status"])},
+        "T": {**percentiles(T), "min": float(np.nanmin(T)) if decided.any() else math.nan,
+              "undetermined": int((~decided).sum()), "zero": int(np.sum(T == 0))},
+        "vdot_max_after_T": {"max": float(np.nanmax(data["vdot_max_after"])) if decided.any() else math.nan,
+                             "percentiles": percentiles(data["vdot_max_after"]),
+                             "max_relative": float(np.nanmax(data["vdot_rel_max_after"])) if decided.any() else math.nan},
+        "violations": int(viol.size),
+        "violation_list": [{"state": X[i].tolist(), "t": float(data["t_vdot_max_after"][i]),
+                            "vdot": float(data["vdot_max_after"][i]), "T": float(T[i])} for i in viol[:100]],
+        "positive_vdot_before_T": {"trajectories": int(np.sum(data["vdot_max_before"] > 0)),
+                                   "max": float(np.nanmax(data["vdot_max_before"]))
+                                   if np.isfinite(data["vdot_max_before"]).any() else math.nan},
+        "tail": {"grid_part_max": float(np.nanmax(data["tail_grid"])),
+                 "beyond_horizon_max": float(np.nanmax(data["tail_beyond"])),
+                 "beyond_horizon_note": f"closed-form estimate of int r3^2 over [t_f, t_f + {TAIL_SPAN:g}]"},
+        "example": {"x0": list(PAPER_X0), "T": float(ex["T"][0]), "vdot_max_after": float(ex["vdot_max_after"][0]),
+                    "t_vdot_max_after": float(ex["t_vdot_max_after"][0]), "V0": float(ex["V0"][0]),
+                    "vdot_max_before": float(ex["vdot_max_before"][0]),
+                    "vdot_formula_vs_gradient_of_V_rel": float(fd_err)},
+        "grid_note": f"V-dot is checked at the output times (every {dt_out:g} s), not between them",
+    }
+    return {"x0": X, "data": data, "summary": summary, "example": ex}

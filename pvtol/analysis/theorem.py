@@ -1,0 +1,471 @@
+"""Theorem 1 of the paper at scale: every state with |θ(0)| < π/2 converges (ε = 0).
+
+Fantoni, Lozano & Castillo (2002), Theorem 1: with ε = 0, the law (8), (17) drives the PVTOL to
+the origin from every initial state with |θ(0)| < π/2. :func:`run_theorem` tests this on N
+initial states drawn by a scrambled, seeded Sobol sequence in a box (:data:`DEFAULT_BOX`):
+
+- each trajectory is simulated with ε = 0 and classified (:func:`pvtol.analysis.runner.classify`):
+  *converged* (‖state‖ < converge_tol: simulate's early stop), *diverged* (‖state‖ above
+  diverge_bound or not finite), *left_domain* (|θ| reached π/2, where the law is undefined),
+  *undecided* (neither by the horizon or the step limit);
+- every trajectory that is not converged is run again at a much tighter tolerance, a longer
+  horizon and a higher divergence bound (:data:`RECHECK`); a diverged / left-domain outcome that survives the re-check is a
+  counterexample to Theorem 1;
+- peaks of |u1|, |u2| and the settling time, their percentiles, and how the peaks grow as θ0
+  approaches the edge π/2 (:func:`peak_growth`: a table over log-spaced bins of δ = π/2 − |θ0|
+  and fitted log-log slopes);
+- an independent check (:func:`ltv_check`, section 4 of the paper): with ε = 0, y and ν1 are in
+  closed form, and x obeys the linear time-varying equation
+  ẍ = r1 (1 + r2/g) − ν1 (g + r2), r1 = −a_x ẋ − b_x (x − x*), r2(t) = −a_y ẏ − b_y (y − y*);
+  that 2-state system is integrated by scipy (DOP853, rtol = atol = 1e-12) and compared with the
+  full simulation in x, ẋ, y and θ (tan θ = ν1 − r1/g) at a few times.
+
+**The default box** (:data:`DEFAULT_BOX`): x, y ∈ [−10, 10], ẋ, ẏ, θ̇ ∈ [−5, 5], and
+|θ| ≤ π/2 − 1e-3. The margin: the law is singular at |θ| = π/2 (u1 = (g + r2)/cos θ), and the
+transients grow like δ^−2 (u1, x) and δ^−4 (u2) (see :func:`peak_growth`): in the default run,
+for δ in [1e-3, 3.2e-3) the median peak |u1| is ~3e5 and the worst 2e11, |x| reaches 6e10 and
+|u2| 4e20, so a smaller margin only measures the blow-up further, at rising cost and falling
+accuracy of double precision (cos θ near π/2 carries the rounding of θ), while 1e-3 leaves three
+decades of δ for the growth table. Any box may be given (``box=``, CLI ``--box``), with |θ| < π/2 strictly.
+
+**The default run** (:data:`DEFAULTS`): 1,000,000 states, 60 s horizon, converge_tol 1e-3 (the
+origin is locally exponentially stable, so a trajectory inside that ball stays converged),
+dop853 at the package's rtol 1e-8, atol 1e-10 (the independent check measures the accuracy
+this buys: at 1e-7 the worst state of the check disagreed by 1e-4 relative in θ, at 1e-8 by
+6e-6, at 1e-10 by 1e-7), diverge_bound 1e12 (legitimate transients from near the edge reach
+~1e11 in x and ẋ, far above simulate's default 1e6; a larger box edge may need a larger bound), chunks of 20,000 trajectories (50 chunks, a few
+seconds each, so an interrupted run loses little).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import PvtolInputError, finite_float
+from ..controllers import PaperController
+from ..integrators import kernel as K
+from ..model import N_INPUTS, N_STATES, STATE_NAMES
+from ..simulation import simulate
+from . import closed_form as _cf
+from .runner import OUTCOMES, chunked, classify, run_chunks
+
+HALF_PI = math.pi / 2
+#: distance of the default box's θ range from the law's singularity at ±π/2
+THETA_MARGIN = 1e-3
+#: the default box of initial states, per state name: (low, high)
+DEFAULT_BOX = {"x": (-10.0, 10.0), "y": (-10.0, 10.0), "theta": (-(HALF_PI - THETA_MARGIN), HALF_PI - THETA_MARGIN),
+               "x_dot": (-5.0, 5.0), "y_dot": (-5.0, 5.0), "theta_dot": (-5.0, 5.0)}
+#: settings of the default run
+DEFAULTS = dict(n=1_000_000, seed=0, t_final=60.0, rtol=1e-8, atol=1e-10, converge_tol=1e-3, diverge_bound=1e12,
+                settle_tol=1e-2, max_steps=200_000, chunk_size=20_000, n_check=1000, n_check_edge=100)
+#: the re-check of every trajectory that did not converge: tighter tolerance, a longer horizon
+#: and a higher diverge_bound (a large transient is not a divergence); at most max_count of them
+RECHECK = dict(rtol=1e-12, atol=1e-14, horizon_factor=4.0, bound_factor=1e3, max_steps=2_000_000, max_count=10_000)
+#: percentiles reported for the peaks and the settling time
+PERCENTILES = (50.0, 90.0, 99.0, 99.9, 100.0)
+#: times of the independent check; relative disagreement above CHECK_TOL is flagged
+CHECK_TIMES = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
+CHECK_TOL = 1e-5
+#: peak-growth fit: bins whose upper edge is at most this δ and that hold at least FIT_MIN_COUNT
+FIT_DELTA_MAX = 0.1
+FIT_MIN_COUNT = 10
+
+CSV_COLUMNS = STATE_NAMES + ("outcome",)
+
+
+# ------------------------------------------------------------------ the box and the sample
+
+def parse_box(text: str, *, option: str = "--box") -> dict[str, tuple[float, float]]:
+    """``"x=-10:10,theta=-1.5:1.5"`` -> the default box with those ranges replaced."""
+    box = dict(DEFAULT_BOX)
+    if not isinstance(text, str) or not text.strip():
+        raise PvtolInputError(f"{option}: empty; give NAME=LOW:HIGH pairs, e.g. x=-10:10,theta=-1.5:1.5")
+    for part in text.split(","):
+        name, sep, rng = part.strip().partition("=")
+        name = name.strip()
+        if not sep or name not in STATE_NAMES:
+            raise PvtolInputError(f"{option}: {part.strip()!r} is not NAME=LOW:HIGH with NAME one of "
+                                  f"{', '.join(STATE_NAMES)}")
+        lo, sep, hi = rng.partition(":")
+        if not sep:
+            raise PvtolInputError(f"{option}: {part.strip()!r}: give the range as LOW:HIGH, e.g. {name}=-1:1")
+        try:
+            box[name] = (float(lo), float(hi))
+        except ValueError:
+            raise PvtolInputError(f"{option}: {part.strip()!r}: LOW and HIGH must be numbers") from None
+    return check_box(box, option=option)
+
+
+def check_box(box, *, option: str = "box") -> dict[str, tuple[float, float]]:
+    """A validated box: every state named once, finite low < high, |θ| < π/2 strictly."""
+    if not isinstance(box, dict):
+        raise PvtolInputError(f"{option} must be a dict state name -> (low, high); got {type(box).__name__}")
+    unknown = sorted(set(box) - set(STATE_NAMES))
+    if unknown:
+        raise PvtolInputError(f"{option}: unknown state(s) {', '.join(map(str, unknown))}; valid: "
+                              f"{', '.join(STATE_NAMES)}")
+    out = {}
+    for name in STATE_NAMES:
+        try:
+            lo, hi = box.get(name, DEFAULT_BOX[name])
+        except (TypeError, ValueError):
+            raise PvtolInputError(f"{option}: {name} must be a (low, high) pair, got {box.get(name)!r}") from None
+        lo = finite_float(f"{option} {name} low", lo)
+        hi = finite_float(f"{option} {name} high", hi)
+        if not lo < hi:
+            raise PvtolInputError(f"{option}: {name} range {lo}:{hi} is empty; give LOW < HIGH")
+        out[name] = (lo, hi)
+    lo, hi = out["theta"]
+    if not (-HALF_PI < lo and hi < HALF_PI):
+        raise PvtolInputError(f"{option}: theta range {lo}:{hi} must lie strictly inside (-pi/2, pi/2) = "
+                              f"(-{HALF_PI:.6f}, {HALF_PI:.6f}), the domain of Theorem 1 and of the law")
+    return out
+
+
+def box_text(box) -> str:
+    return ",".join(f"{k}={lo:.10g}:{hi:.10g}" for k, (lo, hi) in box.items())
+
+
+def sobol_states(n: int, box=None, seed: int = 0) -> np.ndarray:
+    """n initial states (n, 6): the first n points of a scrambled Sobol sequence (scipy.stats.qmc,
+    seeded), scaled to the box. A prefix of a Sobol sequence is itself well spread; powers of 2
+    keep its balance properties exactly."""
+    from scipy.stats import qmc
+
+    n = _count("n", n)
+    box = check_box(DEFAULT_BOX if box is None else box)
+    lo = np.array([box[k][0] for k in STATE_NAMES])
+    hi = np.array([box[k][1] for k in STATE_NAMES])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "balance properties ... power of 2"
+        u = qmc.Sobol(d=N_STATES, scramble=True, seed=_seed(seed)).random(n)
+    X = lo + u * (hi - lo)
+    X[:, 2] = np.clip(X[:, 2], lo[2], hi[2])
+    return X
+
+
+def _count(name, n) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise PvtolInputError(f"{name} must be a whole number >= 1, got {n!r}")
+    return int(n)
+
+
+def _seed(seed) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise PvtolInputError(f"seed must be a whole number >= 0, got {seed!r}")
+    return int(seed)
+
+
+# ------------------------------------------------------------------ simulation in chunks
+
+#: what each chunk returns per trajectory
+CHUNK_KEYS = ("status", "t_end", "settling_time", "peak_u1", "min_u1", "peak_u2", "max_abs_theta", "max_abs_x",
+              "max_abs_x_dot", "final_norm", "n_steps")
+
+
+def theorem_chunk(payload: dict) -> dict[str, np.ndarray]:
+    """A job of run_chunks: simulate one chunk of initial states with ε = 0, keep the outcome."""
+    kwargs = dict(payload)
+    x0, t_final = kwargs.pop("x0"), kwargs.pop("t_final")
+    res = simulate(x0, t_final, t_eval=[t_final], eps=0.0, **kwargs)
+    one = np.atleast_1d
+    absmax = res.metrics[:, K.metric_layout(N_INPUTS, N_STATES)["state_absmax"]]
+    return {"status": one(res.status).astype(np.int64), "t_end": one(res.t_end),
+            "settling_time": one(res.settling_time), "peak_u1": one(res.peak_u1), "min_u1": one(res.min_u1),
+            "peak_u2": one(res.peak_u2), "max_abs_theta": one(res.max_abs_theta),
+            "max_abs_x": absmax[:, 0], "max_abs_x_dot": absmax[:, 3],
+            "final_norm": one(res.final_norm), "n_steps": one(res.n_steps).astype(np.int64)}
+
+
+# ------------------------------------------------------------------ statistics
+
+def percentiles(values) -> dict[str, float]:
+    """p50, p90, p99, p99.9 and max of the finite values (NaN when there are none)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    names = ("p50", "p90", "p99", "p99.9", "max")
+    if v.size == 0:
+        return {k: math.nan for k in names}
+    return dict(zip(names, (float(q) for q in np.percentile(v, PERCENTILES))))
+
+
+def delta_bins(delta) -> np.ndarray:
+    """Log-spaced bin edges of δ = π/2 − |θ0|: two per decade (…, 1e-3, 3.16e-3, 1e-2, …), from
+    below the smallest δ up to π/2."""
+    d = np.asarray(delta, dtype=float)
+    d = d[np.isfinite(d) & (d > 0)]
+    if d.size == 0:
+        raise PvtolInputError("delta: no positive values to bin")
+    k0 = math.floor(2 * math.log10(d.min()))
+    k1 = math.ceil(2 * math.log10(HALF_PI))
+    edges = 10.0 ** (np.arange(k0, k1 + 1) / 2)
+    edges = edges[edges < HALF_PI]
+    return np.append(edges, HALF_PI)
+
+
+def _fit_slope(x, y) -> float:
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if ok.sum() < 2:
+        return math.nan
+    return float(np.polyfit(np.log10(x[ok]), np.log10(y[ok]), 1)[0])
+
+
+def peak_growth(theta0, peak_u1, peak_u2) -> dict:
+    """How peak |u1| and |u2| grow as θ0 approaches ±π/2.
+
+    Rows: log-spaced bins of δ = π/2 − |θ0| (:func:`delta_bins`) with the count and the median,
+    99th percentile and maximum of each peak. Slopes: least-squares lines of log10(peak) against
+    log10(δ) — through the bin medians and through the bin maxima (at each bin's geometric
+    centre), over the near-edge bins (upper edge ≤ FIT_DELTA_MAX, count ≥ FIT_MIN_COUNT), and
+    through every trajectory with δ ≤ FIT_DELTA_MAX. A slope −p says peak ∝ δ^−p.
+
+    What to expect, from the closed forms: ν̇1(0) = sec²θ0 θ̇0 + ṙ1(0)/g ~ θ̇0/δ², so ν1, x and
+    tan θ = ν1 − r1/g reach ~δ^−2, hence u1 = (g + r2)/cos θ ~ δ^−2; where tan θ then swings
+    through 0 at a rate Ṫ ~ δ^−2, u2 = θ̈ = T̈/(1+T²) − 2TṪ²/(1+T²)² reaches ~δ^−4.
+    """
+    delta = HALF_PI - np.abs(np.asarray(theta0, dtype=float))
+    p1 = np.asarray(peak_u1, dtype=float)
+    p2 = np.asarray(peak_u2, dtype=float)
+    edges = delta_bins(delta)
+    rows = []
+    which = np.minimum(np.digitize(delta, edges) - 1, len(edges) - 2)  # θ0 = 0 (δ = π/2) in the last bin
+    for i in range(len(edges) - 1):
+        sel = which == i
+        row = {"delta_lo": float(edges[i]), "delta_hi": float(edges[i + 1]), "count": int(sel.sum())}
+        for name, v in (("u1", p1[sel]), ("u2", p2[sel])):
+            v = v[np.isfinite(v)]
+            row[f"median_{name}"], row[f"p99_{name}"], row[f"max_{name}"] = (
+                (float(np.median(v)), float(np.percentile(v, 99)), float(v.max())) if v.size else (math.nan,) * 3)
+        rows.append(row)
+    centre = np.array([math.sqrt(r["delta_lo"] * r["delta_hi"]) for r in rows])
+    use = np.array([r["delta_hi"] <= FIT_DELTA_MAX * (1 + 1e-12) and r["count"] >= FIT_MIN_COUNT for r in rows])
+    near = delta <= FIT_DELTA_MAX
+    slopes = {}
+    for name, v in (("u1", p1), ("u2", p2)):
+        med = np.array([r[f"median_{name}"] for r in rows])
+        mx = np.array([r[f"max_{name}"] for r in rows])
+        slopes[name] = {"median": _fit_slope(centre[use], med[use]), "max": _fit_slope(centre[use], mx[use]),
+                        "all_points": _fit_slope(delta[near], v[near])}
+    return {"bins": rows, "slopes": slopes, "fit_delta_max": FIT_DELTA_MAX, "fit_min_count": FIT_MIN_COUNT,
+            "fit_bins": int(use.sum())}
+
+
+# ------------------------------------------------------------------ independent check (section 4)
+
+def _free(a, b, q0, qd0, t):
+    """Free response of q̈ + a q̇ + b q = 0 at one time t for arrays of initial values."""
+    ec, es = _cf._kernels(a, b, np.asarray(float(t)))
+    m = 0.5 * a
+    return q0 * ec + (qd0 + m * q0) * es, qd0 * ec - (m * qd0 + b * q0) * es
+
+
+def ltv_reference(X0, times, controller: PaperController | None = None, *, rtol: float = 1e-12,
+                  atol: float = 1e-12) -> dict[str, np.ndarray]:
+    """x, ẋ, y, θ at ``times`` for ε = 0 without the 6-state simulator (section 4 of the paper).
+
+    y and ν1 are the closed-form free responses (:mod:`pvtol.analysis.closed_form`); x obeys the
+    2-state linear time-varying system ẍ = r1 (1 + r2/g) − ν1 (g + r2), r1 = −a_x ẋ − b_x (x − x*),
+    integrated by scipy's DOP853 (all states of X0 at once, each component with its own error
+    weight). θ = arctan(ν1 − r1/g). Returns arrays (N, len(times)).
+    """
+    from scipy.integrate import solve_ivp
+
+    ctrl = controller or PaperController()
+    X = np.atleast_2d(np.asarray(X0, dtype=float))
+    times = np.asarray(times, dtype=float)
+    terms = ctrl.terms(X)
+    (ay, by), (ax, bx), (an, bn) = ctrl.gains.y, ctrl.gains.x, ctrl.gains.nu
+    g = ctrl.model.gravity
+    xs, ys = ctrl.target
+    ey0, eyd0 = X[:, 1] - ys, X[:, 4]
+    nu0, nud0 = terms["nu1"], terms["nu1_dot"]
+    n = len(X)
+
+    def signals(t):
+        ey, eyd = _free(ay, by, ey0, eyd0, t)
+        nu, _ = _free(an, bn, nu0, nud0, t)
+        return ey, eyd, -ay * eyd - by * ey, nu
+
+    def rhs(t, s):
+        ex, xd = s[:n], s[n:]
+        _, _, r2, nu = signals(t)
+        r1 = -ax * xd - bx * ex
+        return np.concatenate([xd, r1 * (1.0 + r2 / g) - nu * (g + r2)])
+
+    s0 = np.concatenate([X[:, 0] - xs, X[:, 3]])
+    sol = solve_ivp(rhs, (0.0, float(times[-1])), s0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
+    if not sol.success:  # pragma: no cover - a linear system with smooth coefficients
+        raise RuntimeError(f"ltv_reference: solve_ivp failed: {sol.message}")
+    ex, xd = sol.y[:n], sol.y[n:]
+    y = np.empty_like(ex)
+    nu = np.empty_like(ex)
+    for j, t in enumerate(times):
+        ey, _, _, nu[:, j] = signals(t)
+        y[:, j] = ey + ys
+    r1 = -ax * xd - bx * ex
+    return {"x": ex + xs, "x_dot": xd, "y": y, "theta": np.arctan(nu - r1 / g)}
+
+
+def ltv_check(X0, times=CHECK_TIMES, *, rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
+              tol: float = CHECK_TOL, max_steps: int = DEFAULTS["max_steps"],
+              diverge_bound: float = DEFAULTS["diverge_bound"]) -> dict:
+    """Compare the full simulation (ε = 0, at the given tolerances) with :func:`ltv_reference`.
+
+    Disagreement of a quantity q of one state: |q_sim − q_ref| / (1 + max_t |q_ref|) over the
+    check times (relative to the size of that state's excursion, absolute near zero). States
+    whose disagreement exceeds ``tol`` in any quantity are listed.
+    """
+    X = np.atleast_2d(np.asarray(X0, dtype=float))
+    times = np.asarray(times, dtype=float)
+    ref = ltv_reference(X, times)
+    res = simulate(X, float(times[-1]), t_eval=times, rtol=rtol, atol=atol, max_steps=max_steps,
+                   diverge_bound=diverge_bound)
+    sim = res.states_all[:, :, :N_STATES]
+    cols = {"x": 0, "y": 1, "theta": 2, "x_dot": 3}
+    per = {}
+    absmax = {}
+    where = {}
+    for name, k in cols.items():
+        diff = np.abs(sim[:, :, k] - ref[name])
+        scale = 1.0 + np.max(np.abs(ref[name]), axis=1)
+        rel = np.max(diff, axis=1) / scale
+        per[name] = rel
+        diff = np.where(np.isnan(diff), np.inf, diff)  # a trajectory that ended early disagrees
+        absmax[name] = float(np.max(diff))
+        i, j = np.unravel_index(np.argmax(diff), diff.shape)
+        where[name] = {"state": X[i].tolist(), "t": float(times[j]), "sim": float(sim[i, j, k]),
+                       "ref": float(ref[name][i, j])}
+    worst = np.max(np.stack([per[k] for k in cols]), axis=0)
+    bad = np.flatnonzero(worst > tol)
+    return {"n": len(X), "times": times.tolist(), "tol": tol, "rtol": rtol, "atol": atol,
+            "max_rel": {k: float(np.max(v)) for k, v in per.items()}, "max_abs": absmax, "worst_abs_at": where,
+            "n_disagree": int(bad.size), "disagree_states": X[bad].tolist(),
+            "disagree_rel": worst[bad].tolist(), "worst_rel": worst}
+
+
+def check_subsample(X: np.ndarray, n_check: int, n_edge: int) -> np.ndarray:
+    """Indices of the independent check: the first n_check states (a Sobol prefix, well spread)
+    and the n_edge states with θ0 closest to ±π/2 (the hardest corner)."""
+    first = np.arange(min(n_check, len(X)))
+    delta = HALF_PI - np.abs(X[:, 2])
+    edge = np.argsort(delta, kind="stable")[:n_edge]
+    return np.unique(np.concatenate([first, edge]))
+
+
+# ------------------------------------------------------------------ the whole run
+
+@dataclass
+class TheoremResult:
+    """Everything :func:`run_theorem` found: per-trajectory arrays and the summary."""
+
+    x0: np.ndarray
+    data: dict
+    outcome: np.ndarray
+    summary: dict
+    counterexamples: np.ndarray          # (k, 6) confirmed after the re-check
+    counterexample_outcomes: np.ndarray  # (k,) outcome codes
+    candidates: np.ndarray               # (m, 6) not converged in the first pass
+    candidate_outcomes: np.ndarray       # (m,) first pass
+    recheck_outcomes: np.ndarray         # (m,) after the re-check (-1: not re-checked, over max_count)
+    check: dict = field(default_factory=dict)
+
+
+def _worst(values, X) -> dict:
+    v = np.where(np.isfinite(values), values, -np.inf)
+    if not np.isfinite(v).any():
+        return {"value": math.nan, "state": None}
+    i = int(np.argmax(v))
+    return {"value": float(v[i]), "state": X[i].tolist()}
+
+
+def _recheck(X, t_final, settings) -> np.ndarray:
+    if len(X) == 0:
+        return np.zeros(0, dtype=np.int64)
+    res = simulate(X, t_final * RECHECK["horizon_factor"], eps=0.0, t_eval=[t_final * RECHECK["horizon_factor"]],
+                   rtol=RECHECK["rtol"], atol=RECHECK["atol"], max_steps=RECHECK["max_steps"],
+                   converge_tol=settings["converge_tol"],
+                   diverge_bound=settings["diverge_bound"] * RECHECK["bound_factor"],
+                   settle_tol=settings["settle_tol"])
+    return classify(np.atleast_1d(res.status))
+
+
+def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"],
+                t_final: float = DEFAULTS["t_final"], rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
+                converge_tol: float = DEFAULTS["converge_tol"], diverge_bound: float = DEFAULTS["diverge_bound"],
+                settle_tol: float = DEFAULTS["settle_tol"], max_steps: int = DEFAULTS["max_steps"],
+                chunk_size: int = DEFAULTS["chunk_size"], n_check: int = DEFAULTS["n_check"],
+                n_check_edge: int = DEFAULTS["n_check_edge"], folder=None, resume: bool = False,
+                progress: bool = True, scheduler: str | None = None) -> TheoremResult:
+    """Test Theorem 1 on n Sobol states in ``box`` (see the module docstring for every step)."""
+    n = _count("n", n)
+    box = check_box(DEFAULT_BOX if box is None else box)
+    seed = _seed(seed)
+    t_final = finite_float("t_final", t_final, positive=True)
+    converge_tol = finite_float("converge_tol", converge_tol, positive=True)
+    chunk_size = _count("chunk_size", chunk_size)
+    if isinstance(n_check, bool) or not isinstance(n_check, (int, np.integer)) or n_check < 0:
+        raise PvtolInputError(f"n_check must be a whole number >= 0, got {n_check!r}")
+    sim = {"t_final": t_final, "rtol": float(rtol), "atol": float(atol), "converge_tol": converge_tol,
+           "diverge_bound": float(diverge_bound), "settle_tol": float(settle_tol), "max_steps": int(max_steps)}
+    X = sobol_states(n, box, seed)
+    # validate the simulation settings once, on one state, before any chunk runs
+    simulate(X[:1], min(t_final, 1e-3), t_eval=[min(t_final, 1e-3)],
+             **{k: v for k, v in sim.items() if k != "t_final"})
+    jobs = [{"x0": c, **sim} for c in chunked(X, chunk_size)]
+    settings = {"analysis": "theorem", "n": n, "box": box, "seed": seed, "chunk_size": chunk_size, **sim}
+    data = run_chunks(theorem_chunk, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
+                      scheduler=scheduler, desc="theorem")
+    outcome = classify(data["status"])
+
+    # re-check everything that did not converge
+    cand = np.flatnonzero(outcome != 0)
+    checked = cand[:RECHECK["max_count"]]
+    re = np.full(cand.size, -1, dtype=np.int64)
+    re[:checked.size] = _recheck(X[checked], t_final, sim)
+    first_bad = np.isin(outcome[cand], (1, 2))
+    confirmed = cand[np.isin(re, (1, 2))]
+    counts = {name: int(np.sum(outcome == k)) for k, name in enumerate(OUTCOMES)}
+
+    summary = {
+        "theorem": "Theorem 1 (Fantoni, Lozano & Castillo 2002): with eps = 0 every state with |theta(0)| < pi/2 "
+                   "converges to the origin",
+        "n": n, "box": box, "seed": seed, "sampler": "scipy.stats.qmc.Sobol(d=6, scramble=True, seed=seed), first n",
+        "simulation": {**sim, "eps": 0.0, "method": "dop853"},
+        "counts": counts,
+        "fractions": {k: v / n for k, v in counts.items()},
+        "reasons": {
+            "converged": f"norm of the state fell below converge_tol = {converge_tol:g} before t = {t_final:g}",
+            "diverged": f"norm of the state exceeded diverge_bound = {diverge_bound:g} or became non-finite",
+            "left_domain": "|theta| reached pi/2, where the law is undefined",
+            "undecided": f"neither by t = {t_final:g} s (or the step limit {max_steps})",
+        },
+        "recheck": {**RECHECK, "n_candidates": int(cand.size), "n_rechecked": int(checked.size),
+                    "first_pass_diverged_or_left": int(first_bad.sum()),
+                    "after": {name: int(np.sum(re == k)) for k, name in enumerate(OUTCOMES)}},
+        "counterexamples": int(confirmed.size),
+        "percentiles": {"peak_u1": percentiles(data["peak_u1"]), "peak_u2": percentiles(data["peak_u2"]),
+                        "settling_time": percentiles(data["settling_time"]),
+                        "converge_time": percentiles(np.where(outcome == 0, data["t_end"], np.nan)),
+                        "max_abs_theta": percentiles(data["max_abs_theta"]),
+                        "max_abs_x": percentiles(data["max_abs_x"]),
+                        "max_abs_x_dot": percentiles(data["max_abs_x_dot"]),
+                        "n_steps": percentiles(data["n_steps"])},
+        "not_settled": int(np.sum(~np.isfinite(data["settling_time"]))),
+        "worst": {key: _worst(data[key], X) for key in ("peak_u1", "peak_u2", "settling_time", "max_abs_theta",
+                                                      "max_abs_x", "max_abs_x_dot")},
+        "peak_growth": peak_growth(X[:, 2], data["peak_u1"], data["peak_u2"]),
+    }
+    check = {}
+    if n_check > 0:
+        idx = check_subsample(X, n_check, n_check_edge)
+        check = ltv_check(X[idx], rtol=rtol, atol=atol, max_steps=max_steps, diverge_bound=diverge_bound)
+        summary["independent_check"] = {k: v for k, v in check.items() if k != "worst_rel"}
+        summary["independent_check"]["subsample"] = (f"the first {min(n_check, n)} states of the Sobol sample and "
+                                                     f"the {n_check_edge} with theta0 closest to +-pi/2")
+    return TheoremResult(x0=X, data=data, outcome=outcome, summary=summary, counterexamples=X[confirmed],
+                         counterexample_outcomes=re[np.isin(re, (1, 2))], candidates=X[cand],
+                         candidate_outcomes=outcome[cand], recheck_outcomes=re, check=check)
