@@ -1,0 +1,478 @@
+"""Local robustness in ε: for which plant ε is hover still exponentially stable?
+
+A controller designed on its nominal model (the paper's: ε = 0) flies a plant with coupling ε.
+Linearized at hover (θ = 0, u = (g, 0)), the closed loop is
+
+    J(ε) = A(ε) + B(ε) K,     K = ∂u/∂state at the controller's hover state,
+
+with (A, B) the plant's analytic Jacobians (:func:`pvtol.model.linearize`) and K the
+controller's gain, which does not depend on the plant's ε. Hover is locally exponentially
+stable iff J(ε) is Hurwitz. :func:`stability_interval` finds the interval of ε containing 0 over
+which it is, three ways that must agree:
+
+1. **Eigenvalues + bisection** (the primary answer): J(ε) is Hurwitz iff max Re λ < 0. From 0
+   outward on a doubling grid up to ``eps_far`` until the first non-Hurwitz point, then bisection
+   of the bracket to ``tol`` (1e-4).
+2. **Routh array** of the characteristic polynomial ``np.poly(J(ε))`` (:func:`routh_array`,
+   written out here): all entries of its first column > 0 iff Hurwitz. Checked on the whole
+   ε grid and just inside / outside each end.
+3. **Hurwitz determinants as polynomials in ε** (decides "unbounded"): at hover θ = 0 the plant's
+   A does not depend on ε and B(ε) = B0 + ε B1, so J(ε) = J0 + ε B1 K is *affine* in ε, and every
+   coefficient of det(sI − J(ε)) is a polynomial in ε (of degree ≤ rank B1 K = 1 for this plant;
+   fitted here of degree ≤ 6 from np.poly at Chebyshev nodes and verified at other points). The
+   Hurwitz determinants Δ1 … Δ6 of a monic polynomial are then polynomials in ε too, and J is
+   Hurwitz iff all Δk > 0. Between consecutive real roots of the Δk no Δk changes sign, so the
+   Hurwitz set is a union of intervals whose ends are among those roots: the interval containing
+   0 ends at the nearest real root on each side, and a side is **unbounded** iff no Δk has a real
+   root there (its sign is then the sign of its leading term ck ε^dk for every ε beyond — all
+   positive, checked). Only then is the end reported as None (null in JSON).
+
+For the paper's law the result is ε ∈ (−∞, 0.8): the x–θ block has characteristic polynomial
+s⁴ + 4(1 − ε)s³ + (6 − ε)s² + 4s + 1 (times (s + 1)² of the y loop), whose Δ3 = 16(4 − 5ε)
+vanishes at ε = 0.8, where a pair crosses the imaginary axis at ±i√5; for ε → −∞ a pair tends to
+±i/√|ε| with real part ≈ −10/ε²: Hurwitz for every ε < 0.8, but with a decay rate that vanishes.
+At ε = 0 all six eigenvalues sit at −1 (Jordan chains: numerically they are found only to ~1e-4
+there), and (s + 1)⁴ = ε s²(4s + 1) splits the x–θ quadruple like (3|ε|)^(1/4): the decay rate
+max Re λ drops from −1 to −0.56 at ε = 0.1 and −0.48 at ε = 0.3, the paper's range.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .._validate import PvtolInputError, finite_float
+from ..controllers import make as _make_controller
+from ..controllers.paper import PaperController, paper_terms
+from ..model import N_INPUTS, N_STATES, Params, linearize
+
+#: defaults: bisection tolerance, how far out the eigenvalue scan goes, the reported grid's size
+DEFAULT_TOL = 1e-4
+DEFAULT_EPS_FAR = 1e3
+DEFAULT_GRID_POINTS = 401
+#: ε at which the decay rate (max Re λ) is reported, where inside the interval
+SAMPLE_EPS = (-1000.0, -100.0, -10.0, -1.0, 0.1, 0.2, 0.3, 0.5, 0.7)
+
+
+# ---------------------------------------------------------------- the gain K
+
+
+def _complex_step_paper(ctrl: PaperController, ref: np.ndarray, h: float = 1e-30) -> np.ndarray:
+    """∂(u1, u2)/∂state of the paper law by complex step: exact to rounding (no subtraction)."""
+    p = ctrl.params_array()
+    K = np.zeros((N_INPUTS, N_STATES))
+    for j in range(N_STATES):
+        s = ref.astype(complex)
+        s[j] += 1j * h
+        u = paper_terms.py_func(*s, *p)[:2]
+        K[:, j] = [np.imag(v) / h for v in u]
+    return K
+
+
+def finite_difference_gain(ctrl, state=None, h: float = 1e-3) -> np.ndarray:
+    """∂u/∂state of ``ctrl(state)`` by central differences with one Richardson step (error O(h⁴))."""
+    ctrl = _make_controller(ctrl)
+    ref = ctrl.reference_state if state is None else np.asarray(state, dtype=float)
+    K = np.zeros((N_INPUTS, N_STATES))
+    for j in range(N_STATES):
+        e = np.zeros(N_STATES)
+        e[j] = 1.0
+
+        def d(step):
+            return (ctrl(ref + step * e) - ctrl(ref - step * e)) / (2 * step)
+
+        K[:, j] = (4 * d(h / 2) - d(h)) / 3
+    return K
+
+
+def gain_matrix(controller="paper") -> np.ndarray:
+    """K = ∂(u1, u2)/∂(x, y, θ, ẋ, ẏ, θ̇) of a static state feedback at its hover state, (2, 6).
+
+    The paper's law by complex step on its NumPy source (``paper_terms.py_func``), exact to
+    rounding; any other controller by Richardson-extrapolated central differences of its
+    compiled law (:func:`finite_difference_gain`)."""
+    ctrl = _make_controller(controller)
+    if ctrl.n_states:
+        raise PvtolInputError(f"controller {ctrl.name!r} has {ctrl.n_states} internal state(s); the margin "
+                              "analysis linearizes static state feedback only")
+    if isinstance(ctrl, PaperController):
+        return _complex_step_paper(ctrl, ctrl.reference_state)
+    return finite_difference_gain(ctrl)
+
+
+def _nominal_gravity(ctrl) -> float:
+    model = getattr(ctrl, "model", None)
+    return float(model.gravity) if isinstance(model, Params) else 1.0
+
+
+def closed_loop_jacobian(eps: float, controller="paper", *, K=None) -> np.ndarray:
+    """J(ε) = A(ε) + B(ε) K at hover, for a plant with coupling ε and the controller's gravity."""
+    ctrl = _make_controller(controller)
+    K = gain_matrix(ctrl) if K is None else np.asarray(K, dtype=float)
+    A, B = linearize(Params(eps=finite_float("eps", eps), gravity=_nominal_gravity(ctrl)))
+    return A + B @ K
+
+
+# ---------------------------------------------------------------- Routh–Hurwitz
+
+
+def routh_array(coeffs) -> np.ndarray:
+    """The Routh array of a polynomial with coefficients in descending powers (np.poly's order).
+
+    Row k has ⌈(n + 1 − k)/2⌉ meaningful entries (the rest 0). A zero pivot in the first column
+    stops the construction (the polynomial is then not strictly Hurwitz) and the remaining rows
+    are NaN."""
+    a = np.asarray(coeffs, dtype=float)
+    n = a.size - 1
+    if n < 1:
+        raise PvtolInputError(f"coeffs: need a polynomial of degree >= 1, got {a.size} coefficient(s)")
+    width = n // 2 + 1
+    R = np.zeros((n + 1, width))
+    R[0, :len(a[0::2])] = a[0::2]
+    R[1, :len(a[1::2])] = a[1::2]
+    for k in range(2, n + 1):
+        pivot = R[k - 1, 0]
+        if pivot == 0.0:
+            R[k:] = np.nan
+            break
+        for i in range(width - 1):
+            R[k, i] = (pivot * R[k - 2, i + 1] - R[k - 2, 0] * R[k - 1, i + 1]) / pivot
+    return R
+
+
+def routh_hurwitz(coeffs) -> bool:
+    """True iff every root of the polynomial has a negative real part (Routh: the first column of
+    the Routh array is nonzero and of one sign)."""
+    col = routh_array(coeffs)[:, 0]
+    if np.any(~np.isfinite(col)) or np.any(col == 0):
+        return False
+    return bool(np.all(col > 0) or np.all(col < 0))
+
+
+def spectral_abscissa(J) -> float:
+    """max Re λ(J)."""
+    return float(np.max(np.linalg.eigvals(J).real))
+
+
+def is_hurwitz(J) -> bool:
+    return spectral_abscissa(J) < 0
+
+
+# ---------------------------------------------------------------- Hurwitz determinants in ε
+
+
+def char_poly_in_eps(J0, J1, *, scale: float = 2.0) -> tuple[np.ndarray, float]:
+    """Coefficients of det(sI − J0 − ε J1) as polynomials in ε.
+
+    Returns (C, residual): C[k] are the coefficients (ascending in ε) of the coefficient of
+    s^(n−k) (np.poly's order), fitted of degree n from np.poly at 2n + 1 Chebyshev nodes in
+    [−scale, scale]; residual is the largest misfit at other points (relative), a check that the
+    coefficients are polynomials of degree ≤ n (they are: J is affine in ε)."""
+    n = J0.shape[0]
+    nodes = scale * np.cos(np.pi * (np.arange(2 * n + 1) + 0.5) / (2 * n + 1))
+    vals = np.array([np.poly(J0 + e * J1) for e in nodes])
+    C = np.polynomial.polynomial.polyfit(nodes / scale, vals, n).T  # in the scaled variable: well conditioned
+    C = C / scale ** np.arange(n + 1)
+    check = np.linspace(-1.3 * scale, 1.3 * scale, 7)
+    fit = np.array([[np.polynomial.polynomial.polyval(e, c) for c in C] for e in check])
+    ref = np.array([np.poly(J0 + e * J1) for e in check])
+    residual = float(np.max(np.abs(fit - ref)) / max(1.0, float(np.max(np.abs(ref)))))
+    tiny = 1e-9 * max(1.0, float(np.max(np.abs(C))))
+    C[np.abs(C) < tiny] = 0.0
+    return C, residual
+
+
+def _poly(c) -> np.polynomial.Polynomial:
+    return np.polynomial.Polynomial(np.atleast_1d(c)).trim()
+
+
+def _det(M) -> np.polynomial.Polynomial:
+    """Determinant of a small square matrix of Polynomials (Laplace expansion, memoized)."""
+    k = len(M)
+
+    @functools.cache
+    def minor(row: int, cols: tuple) -> np.polynomial.Polynomial:
+        if row == k:
+            return np.polynomial.Polynomial([1.0])
+        total = np.polynomial.Polynomial([0.0])
+        for pos, c in enumerate(cols):
+            entry = M[row][c]
+            if not np.any(entry.coef):
+                continue
+            sign = -1.0 if pos % 2 else 1.0
+            total = total + sign * entry * minor(row + 1, cols[:pos] + cols[pos + 1:])
+        return total
+
+    return minor(0, tuple(range(k)))
+
+
+def hurwitz_determinants(C) -> list[np.polynomial.Polynomial]:
+    """Δ1 … Δn of the polynomial a0 s^n + … + an whose coefficients a_k are the Polynomials
+    (in ε) C[k]; for a0 = 1, Hurwitz ⇔ Δk > 0 for every k. Hurwitz matrix H[i, j] = a_{2j−i+1}."""
+    a = [_poly(c) for c in C]
+    n = len(a) - 1
+    zero = np.polynomial.Polynomial([0.0])
+    H = [[a[2 * j - i + 1] if 0 <= 2 * j - i + 1 <= n else zero for j in range(n)] for i in range(n)]
+    return [_trim(_det([row[:k] for row in H[:k]])) for k in range(1, n + 1)]
+
+
+#: coefficients of a Hurwitz determinant below this fraction of its largest are rounding (e.g. a
+#: true 0 computed as 1e-11 next to 3e4), and are dropped before its roots are taken
+TRIM_RELATIVE = 1e-10
+
+
+def _trim(p: np.polynomial.Polynomial) -> np.polynomial.Polynomial:
+    c = p.coef.copy()
+    c[np.abs(c) < TRIM_RELATIVE * max(float(np.max(np.abs(c))), 1e-300)] = 0.0
+    return np.polynomial.Polynomial(c).trim()
+
+
+def _real_roots(p: np.polynomial.Polynomial) -> np.ndarray:
+    if p.degree() < 1:
+        return np.empty(0)
+    r = p.roots()
+    return np.sort(r[np.abs(r.imag) <= 1e-9 * np.maximum(1.0, np.abs(r))].real)
+
+
+# ---------------------------------------------------------------- the interval
+
+
+@dataclass(frozen=True)
+class MarginResult:
+    """The ε interval of local stability of hover and the evidence for it.
+
+    eps_min, eps_max: ends of the Hurwitz interval containing 0 (None: unbounded on that side,
+    decided by the Hurwitz-determinant polynomials, see the module docstring)."""
+
+    controller: dict
+    K: np.ndarray
+    eps_min: float | None
+    eps_max: float | None
+    tol: float
+    eps_far: float
+    grid: np.ndarray               # ε values
+    eigenvalues: np.ndarray        # (len(grid), 6) complex, sorted by real part (descending)
+    hurwitz: np.ndarray            # (len(grid),) bool, by eigenvalues
+    routh: np.ndarray              # (len(grid),) bool, by the Routh array of np.poly(J)
+    char_poly: np.ndarray          # (7, deg + 1): coefficient of s^(6−k) as a polynomial in ε (ascending)
+    char_poly_residual: float
+    determinants: list             # Δk as coefficient lists in ε (ascending)
+    determinant_roots: list        # real roots of each Δk
+    exact_min: float | None        # the nearest real root of a Δk on each side of 0 (None: none)
+    exact_max: float | None
+    checks: dict = field(default_factory=dict)
+    far_field: list = field(default_factory=list)   # max Re λ at SAMPLE_EPS inside the interval
+    crossing: dict = field(default_factory=dict)    # the eigenvalues at each finite end
+
+    @property
+    def routh_agrees(self) -> bool:
+        return bool(np.array_equal(self.hurwitz, self.routh)) and all(self.checks.get("routh_at_ends", [True]))
+
+    def interval_text(self) -> str:
+        lo = "-inf" if self.eps_min is None else f"{self.eps_min:.4f}"
+        hi = "+inf" if self.eps_max is None else f"{self.eps_max:.4f}"
+        return f"({lo}, {hi})"
+
+    def to_dict(self) -> dict:
+        ev = self.eigenvalues
+        return {
+            "eps_min": self.eps_min, "eps_max": self.eps_max, "interval": self.interval_text(),
+            "tol": self.tol, "eps_far": self.eps_far, "controller": self.controller, "K": self.K.tolist(),
+            "exact_ends_from_hurwitz_determinants": {"eps_min": self.exact_min, "eps_max": self.exact_max},
+            "routh_agrees_with_eigenvalues": self.routh_agrees, "checks": self.checks,
+            "char_poly_in_eps": {"order": "row k: coefficient of s^(6-k), as ascending powers of eps",
+                                 "coefficients": self.char_poly.tolist(), "fit_residual": self.char_poly_residual},
+            "hurwitz_determinants": {"coefficients": self.determinants, "real_roots": self.determinant_roots},
+            "far_field": self.far_field, "crossing": self.crossing,
+            "grid": {"eps": self.grid.tolist(), "eigenvalues_real": ev.real.tolist(),
+                     "eigenvalues_imag": ev.imag.tolist(), "hurwitz": self.hurwitz.tolist(),
+                     "routh_hurwitz": self.routh.tolist()},
+        }
+
+    def to_markdown(self) -> str:
+        c = self.checks
+        lines = [f"Hover is locally exponentially stable (J(ε) Hurwitz) for ε in **{self.interval_text()}** "
+                 f"(bisection of max Re λ to {self.tol:g}).", ""]
+        for side, end, exact in (("lower", self.eps_min, self.exact_min), ("upper", self.eps_max, self.exact_max)):
+            if end is None:
+                lines.append(f"- {side} end: unbounded — Hurwitz at every scanned ε out to {self.eps_far:g} on that "
+                             "side, and no Hurwitz determinant Δk(ε) has a real root there (their leading terms are "
+                             "all positive), so J stays Hurwitz for every ε beyond.")
+            else:
+                cr = self.crossing.get(side, {})
+                lines.append(f"- {side} end: {end:.4f} (root of a Hurwitz determinant: {exact:.8g}); "
+                             f"there {cr.get('what', 'eigenvalues cross the imaginary axis')}.")
+        lines.append(f"- Routh array of np.poly(J) agrees with the eigenvalues on all {len(self.grid)} grid points "
+                     f"and just inside/outside each end: {'yes' if self.routh_agrees else 'NO'}.")
+        lines.append(f"- Characteristic polynomial's coefficients are polynomials in ε of degree "
+                     f"{c.get('char_poly_degree_in_eps')} (fit residual {self.char_poly_residual:.1e}).")
+        if self.far_field:
+            rates = ", ".join(f"ε = {f['eps']:g}: max Re λ = {f['max_real']:.3g}" for f in self.far_field)
+            lines.append(f"- Decay rate: {rates}.")
+        return "\n".join(lines)
+
+
+def _bisect(pred, good: float, bad: float, tol: float) -> tuple[float, float]:
+    """Shrink [good, bad] (pred(good) True, pred(bad) False) to width <= tol; returns (good, bad)."""
+    while abs(bad - good) > tol:
+        mid = 0.5 * (good + bad)
+        if mid in (good, bad):  # no float between them
+            break
+        if pred(mid):
+            good = mid
+        else:
+            bad = mid
+    return good, bad
+
+
+def _scan_side(pred, sign: float, eps_far: float, start: float = 0.01) -> tuple[float, float | None]:
+    """From 0 outward (doubling) to eps_far: (last Hurwitz ε, first non-Hurwitz ε or None)."""
+    good, e = 0.0, start
+    while True:
+        e = min(e, eps_far)
+        if not pred(sign * e):
+            return sign * good if good else 0.0, sign * e
+        good = e
+        if e >= eps_far:
+            return sign * good, None
+        e *= 2.0
+
+
+def _sorted_eigenvalues(J) -> np.ndarray:
+    ev = np.linalg.eigvals(J)
+    return ev[np.lexsort((-ev.imag, -ev.real))]
+
+
+def _describe_crossing(J) -> dict:
+    ev = np.linalg.eigvals(J)
+    i = int(np.argmax(ev.real))
+    lam = ev[i]
+    if abs(lam.imag) > 1e-6:
+        what = f"a complex pair crosses the imaginary axis at ±{abs(lam.imag):.4f}i"
+    else:
+        what = "a real eigenvalue crosses zero"
+    return {"eigenvalue": [float(lam.real), float(abs(lam.imag))], "what": what}
+
+
+def stability_interval(controller="paper", *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR,
+                       grid=None) -> MarginResult:
+    """The interval of plant ε, containing 0, over which hover is locally exponentially stable.
+
+    controller: a name or a Controller (static state feedback), flying the plant at its nominal
+                gravity. tol: bisection tolerance on each end. eps_far: how far the eigenvalue
+                scan reaches on each side. grid: ε values for the reported eigenvalues (default
+                401 points over a span covering the finite ends with room, at least [−2, 2]).
+    Raises PvtolInputError if J(0) itself is not Hurwitz (the controller does not stabilize hover).
+    """
+    ctrl = _make_controller(controller)
+    K = gain_matrix(ctrl)
+    g = _nominal_gravity(ctrl)
+    A0, B0 = linearize(Params(eps=0.0, gravity=g))
+    _, B1 = linearize(Params(eps=1.0, gravity=g))
+    # J(ε) = J0 + ε J1: at hover A does not depend on ε and B is affine in it
+    res = affine_interval(A0 + B0 @ K, (B1 - B0) @ K, tol=tol, eps_far=eps_far, grid=grid,
+                          what=f"controller {ctrl.name!r}")
+    return replace(res, controller=ctrl.to_dict(), K=K)
+
+
+def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR, grid=None,
+                    what: str = "J(0)") -> MarginResult:
+    """The Hurwitz interval containing 0 of any affine family J(ε) = J0 + ε J1 (the engine of
+    :func:`stability_interval`; see the module docstring for the three methods)."""
+    tol = finite_float("tol", tol, positive=True)
+    eps_far = finite_float("eps_far", eps_far, positive=True)
+    J0, J1 = np.asarray(J0, dtype=float), np.asarray(J1, dtype=float)
+    if J0.ndim != 2 or J0.shape[0] != J0.shape[1] or J1.shape != J0.shape:
+        raise PvtolInputError(f"J0, J1 must be square matrices of one shape, got {J0.shape} and {J1.shape}")
+
+    def jac(e):
+        return J0 + e * J1
+
+    def pred(e):
+        return is_hurwitz(jac(e))
+
+    if not pred(0.0):
+        raise PvtolInputError(f"{what} does not stabilize hover even at eps = 0 "
+                              f"(max Re lambda = {spectral_abscissa(J0):.4g}); there is no interval to find")
+    # -- Hurwitz determinants in ε: exact ends and the "unbounded" decision
+    C, residual = char_poly_in_eps(J0, J1)
+    dets = hurwitz_determinants(C)
+    roots = [_real_roots(d) for d in dets]
+    all_roots = np.concatenate(roots) if roots else np.empty(0)
+    neg, pos = all_roots[all_roots < 0], all_roots[all_roots > 0]
+    exact = {"lower": float(neg.max()) if neg.size else None, "upper": float(pos.min()) if pos.size else None}
+    leading = [{"k": k + 1, "degree": int(d.degree()), "leading": float(d.coef[-1])} for k, d in enumerate(dets)]
+
+    # -- eigenvalues: scan out, then bisect; unbounded only if the determinants agree
+    ends, brackets, far_signs = {}, {}, {}
+    for side, sign in (("lower", -1.0), ("upper", 1.0)):
+        reach = eps_far if exact[side] is None else max(eps_far, 2.0 * abs(exact[side]))
+        good, bad = _scan_side(pred, sign, reach)
+        # sign of each Δk as ε → sign·∞: that of its leading term c ε^d
+        far_signs[side] = [bool(np.sign(d.coef[-1]) * sign ** d.degree() > 0) for d in dets]
+        if bad is None:
+            brackets[side] = None
+            if exact[side] is None and all(far_signs[side]):
+                ends[side] = None      # no Δk changes sign on this side, and all end up positive
+            else:                      # cannot happen for a consistent polynomial; report the reach
+                ends[side] = sign * reach
+        else:
+            good, bad = _bisect(pred, good, bad, tol)
+            brackets[side] = [good, bad]
+            ends[side] = 0.5 * (good + bad)
+    eps_min, eps_max = ends["lower"], ends["upper"]
+    exact_min, exact_max = exact["lower"], exact["upper"]
+
+    # -- the grid and the Routh cross-check
+    if grid is None:
+        finite_ends = [abs(e) for e in (eps_min, eps_max) if e is not None]
+        span = max([2.0] + [2.5 * e for e in finite_ends])
+        grid = np.unique(np.concatenate([np.linspace(-span, span, DEFAULT_GRID_POINTS), [0.0],
+                                         [e for e in (eps_min, eps_max) if e is not None]]))
+    grid = np.asarray(grid, dtype=float)
+    eig = np.array([_sorted_eigenvalues(jac(e)) for e in grid])
+    hurwitz = eig.real.max(axis=1) < 0
+    routh = np.array([routh_hurwitz(np.poly(jac(e))) for e in grid])
+    # at the ends themselves eigenvalues sit on the axis to rounding: compare away from them
+    near_end = np.zeros(grid.size, bool)
+    for e in (eps_min, eps_max):
+        if e is not None:
+            near_end |= np.abs(grid - e) <= tol
+    routh_masked = np.where(near_end, hurwitz, routh)
+    routh_at_ends = []
+    for e, inward in ((eps_min, 1.0), (eps_max, -1.0)):
+        if e is not None:
+            routh_at_ends += [routh_hurwitz(np.poly(jac(e + inward * 2 * tol))),
+                              not routh_hurwitz(np.poly(jac(e - inward * 2 * tol)))]
+    checks = {
+        "routh_at_ends": routh_at_ends,
+        "bisection_brackets": brackets,
+        "determinants_positive_as_eps_to_minus_inf": far_signs["lower"],
+        "determinants_positive_as_eps_to_plus_inf": far_signs["upper"],
+        "bisection_vs_exact": [abs(a - b) for a, b in ((eps_min, exact_min), (eps_max, exact_max))
+                               if a is not None and b is not None],
+        "char_poly_degree_in_eps": int(max(_poly(c).degree() for c in C)),
+        "hurwitz_determinant_leading_terms": leading,
+        "grid_points_near_an_end_compared_by_eigenvalues_only": int(near_end.sum()),
+    }
+    far = []
+    for x in SAMPLE_EPS:
+        if (eps_min is None or x > eps_min) and (eps_max is None or x < eps_max):
+            far.append({"eps": x, "max_real": spectral_abscissa(jac(x))})
+    crossing = {}
+    for side, e in (("lower", eps_min), ("upper", eps_max)):
+        if e is not None:
+            crossing[side] = _describe_crossing(jac(e))
+    return MarginResult(controller={}, K=np.zeros((0, J0.shape[0])), eps_min=eps_min, eps_max=eps_max, tol=tol,
+                        eps_far=eps_far, grid=grid, eigenvalues=eig, hurwitz=hurwitz, routh=routh_masked, char_poly=C,
+                        char_poly_residual=residual, determinants=[d.coef.tolist() for d in dets],
+                        determinant_roots=[r.tolist() for r in roots], exact_min=exact_min, exact_max=exact_max,
+                        checks=checks, far_field=far, crossing=crossing)
+
+
+__all__ = ["gain_matrix", "finite_difference_gain", "closed_loop_jacobian", "routh_array", "routh_hurwitz",
+           "spectral_abscissa", "is_hurwitz", "char_poly_in_eps", "hurwitz_determinants", "stability_interval",
+           "affine_interval",
+           "MarginResult", "DEFAULT_TOL", "DEFAULT_EPS_FAR"]

@@ -1,0 +1,559 @@
+"""Sweeps of one parameter of the plant, the controller's model, the sampler or the actuators.
+
+For each value of the swept parameter, the closed loop (the controller by name, designed on its
+nominal model) is simulated from the paper's initial state (section 5) and from a Sobol sample of
+initial states in a box, with an early stop once ‖state‖ < converge_tol. Per value: the outcome
+of the example, its settling time and input peaks; over the sample the fraction that converged
+(:func:`pvtol.analysis.runner.classify`), the median and 95th percentile of the settling time (of
+the converged ones), and the peaks of |u1|, u1's minimum and |u2|'s peak. Then the **edges**: the
+largest values on each side of the nominal for which the paper's example still converges, each
+refined between grid points by bisection of the example's outcome.
+
+Parameters (:data:`PARAMS`), each acting on one block, the rest at :class:`Setup`'s values:
+
+    eps        the plant's ε (the controller keeps its ε = 0 design)        nominal 0
+    gravity    the plant's g; the controller's model keeps g = 1             nominal 1
+    g_nominal  the controller's model g (PaperController(model=Params(gravity=…))); plant g = 1
+    hold       sample-and-hold period h (zero-order hold, first sample at t = 0)   nominal 0
+    u1_min     lower bound on the thrust u1                                  nominal −inf
+    u1_max     upper bound on the thrust u1                                  nominal +inf
+    u2_max     symmetric bound |u2| ≤ u2_max                                 nominal +inf
+    noise      σ of Gaussian measurement noise on all six states, sampled; hold default 0.01
+    delay      input delay τ (the input of sample t_k acts from t_k + τ); hold default 0.01
+
+Outcomes: converged = reached ‖state‖ < converge_tol within t_final (with measurement noise the
+state never settles to 0: the ball is max(converge_tol, NOISE_BALL σ), the settling tolerance
+max(settle_tol, NOISE_BALL σ)); diverged; left the law's domain (|θ| reached π/2); undecided.
+An edge is "converges at the last grid value, not at the next": the outcome need not be
+monotone in the parameter, so values beyond an edge may converge again (the grid shows them).
+
+Sobol sample: scrambled (seed ``seed``) in :data:`DEFAULT_BOX`, x, y ∈ [−5, 5], θ ∈ [−π/3, π/3],
+ẋ, ẏ ∈ [−3, 3], θ̇ ∈ [−1, 1] (the benchmark's box), the same states for every value.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from .._validate import PvtolInputError, finite_array, finite_float
+from ..controllers import make as _make_controller
+from ..model import N_STATES, Params
+from ..integrators import Status
+from ..simulation import simulate
+from .reproduce import PAPER_X0
+from .runner import OUTCOMES, chunked, classify, run_chunks, trajectory_metrics
+
+#: defaults of a sweep
+DEFAULT_T_FINAL = 40.0
+DEFAULT_CONVERGE_TOL = 1e-3
+DEFAULT_SETTLE_TOL = 1e-2
+DEFAULT_N_SAMPLE = 64
+DEFAULT_SEED = 0
+DEFAULT_EDGE_TOL = 1e-4
+#: the sampling period used for noise and delay sweeps unless one is given
+DEFAULT_SAMPLED_HOLD = 0.01
+#: with noise σ, "converged" means ‖state‖ < max(converge_tol, NOISE_BALL σ)
+NOISE_BALL = 3.0
+#: the Sobol box of initial states, per state (x, y, θ, ẋ, ẏ, θ̇)
+DEFAULT_BOX = ((-5.0, 5.0), (-5.0, 5.0), (-math.pi / 3, math.pi / 3), (-3.0, 3.0), (-3.0, 3.0), (-1.0, 1.0))
+#: most values a sweep grid may have
+MAX_VALUES = 10_001
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    name: str
+    nominal: float
+    meaning: str
+    lower: float = -math.inf       # valid values: > lower (or >= when closed)
+    closed: bool = True
+    needs_hold: bool = False
+
+
+PARAMS: dict[str, ParamSpec] = {p.name: p for p in (
+    ParamSpec("eps", 0.0, "plant ε (controller designed on ε = 0)"),
+    ParamSpec("gravity", 1.0, "plant gravity g (controller's model g = 1)", lower=0.0, closed=False),
+    ParamSpec("g_nominal", 1.0, "controller's model gravity (plant g = 1)", lower=0.0, closed=False),
+    ParamSpec("hold", 0.0, "sample-and-hold period h (s)", lower=0.0),
+    ParamSpec("u1_min", -math.inf, "lower bound on the thrust u1"),
+    ParamSpec("u1_max", math.inf, "upper bound on the thrust u1"),
+    ParamSpec("u2_max", math.inf, "bound on |u2|", lower=0.0, closed=False),
+    ParamSpec("noise", 0.0, "measurement noise σ on every state", lower=0.0, needs_hold=True),
+    ParamSpec("delay", 0.0, "input delay τ (s)", lower=0.0, needs_hold=True),
+)}
+
+
+def _param(name: str) -> ParamSpec:
+    if not isinstance(name, str) or name not in PARAMS:
+        raise PvtolInputError(f"unknown sweep parameter {name!r}; valid: {', '.join(PARAMS)}")
+    return PARAMS[name]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything but the swept parameter: the plant, the controller's model, the sampler, the
+    actuators. ``hold=None`` means 0, or DEFAULT_SAMPLED_HOLD when noise or delay is on."""
+
+    eps: float = 0.0
+    gravity: float = 1.0
+    g_nominal: float = 1.0
+    hold: float | None = None
+    u1_min: float = -math.inf
+    u1_max: float = math.inf
+    u2_max: float = math.inf
+    noise: float = 0.0
+    delay: float = 0.0
+    noise_seed: int = 0
+
+    def with_value(self, param: str, value: float) -> "Setup":
+        return replace(self, **{param: float(value)})
+
+    def effective_hold(self) -> float:
+        if self.hold is not None:
+            return float(self.hold)
+        return DEFAULT_SAMPLED_HOLD if (self.noise > 0 or self.delay > 0) else 0.0
+
+    def check(self, where: str = "setup") -> "Setup":
+        for name in ("eps", "gravity", "g_nominal", "noise", "delay"):
+            finite_float(f"{where} {name}", getattr(self, name))
+        if self.gravity <= 0 or self.g_nominal <= 0:
+            raise PvtolInputError(f"{where}: gravity and g_nominal must be > 0, got {self.gravity}, {self.g_nominal}")
+        if self.noise < 0 or self.delay < 0:
+            raise PvtolInputError(f"{where}: noise and delay must be >= 0, got {self.noise}, {self.delay}")
+        if self.hold is not None and (not math.isfinite(self.hold) or self.hold < 0):
+            raise PvtolInputError(f"{where}: hold must be >= 0, got {self.hold}")
+        if (self.noise > 0 or self.delay > 0) and self.effective_hold() == 0:
+            raise PvtolInputError(f"{where}: noise and delay need a sampled controller: give hold > 0 "
+                                  f"(e.g. {DEFAULT_SAMPLED_HOLD})")
+        if math.isnan(self.u1_min) or math.isnan(self.u1_max) or not self.u1_min < self.u1_max:
+            raise PvtolInputError(f"{where}: need u1_min < u1_max, got u1_min = {self.u1_min}, u1_max = {self.u1_max}")
+        if not self.u2_max > 0:
+            raise PvtolInputError(f"{where}: u2_max must be > 0, got {self.u2_max}")
+        return self
+
+    def ball(self, converge_tol: float, settle_tol: float) -> tuple[float, float]:
+        """(converge_tol, settle_tol) widened to NOISE_BALL σ under measurement noise."""
+        return max(converge_tol, NOISE_BALL * self.noise), max(settle_tol, NOISE_BALL * self.noise)
+
+    def equilibrium(self, controller) -> np.ndarray | None:
+        """The closed loop's rest state when plant and model gravity differ (None when they agree).
+
+        The paper's law has no integral action: with plant g and model g_n, ÿ = r2 − (g − g_n), so
+        the aircraft comes to rest at y = y* − (g − g_n)/b_y (x = x*, θ = 0): a steady altitude
+        error. Convergence is then judged against that state."""
+        if self.gravity == self.g_nominal:
+            return None
+        from ..controllers import PaperController
+
+        ctrl = controller_for(controller, self.g_nominal)
+        if not isinstance(ctrl, PaperController):
+            raise PvtolInputError(f"gravity mismatch: the rest state of controller {ctrl.name!r} is not known here; "
+                                  "only the paper law's is")
+        eq = ctrl.reference_state.copy()
+        eq[1] -= (self.gravity - self.g_nominal) / ctrl.gains.y[1]
+        return eq
+
+    def simulate_kwargs(self, controller: str, *, converge_tol: float, settle_tol: float) -> dict:
+        """Keyword arguments of :func:`pvtol.simulate` for this setup (x0 and t_final apart).
+        Under gravity mismatch there is no early stop (the simulator measures the distance to the
+        controller's target, not to the offset rest state): see :func:`sweep_job`."""
+        ctrl = controller_for(controller, self.g_nominal)
+        conv, settle = self.ball(converge_tol, settle_tol)
+        kw = {"eps": self.eps, "gravity": self.gravity, "controller": ctrl, "hold": self.effective_hold(),
+              "converge_tol": None if self.gravity != self.g_nominal else conv, "settle_tol": settle}
+        if self.u1_min > -math.inf or self.u1_max < math.inf or self.u2_max < math.inf:
+            kw["u_min"] = (self.u1_min, -self.u2_max)
+            kw["u_max"] = (self.u1_max, self.u2_max)
+        if self.noise > 0:
+            kw.update(noise=self.noise, noise_seed=int(self.noise_seed))
+        if self.delay > 0:
+            kw["delay"] = self.delay
+        return kw
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["hold"] = self.effective_hold()
+        return d
+
+
+def controller_for(name, g_nominal: float = 1.0):
+    """The controller by name, with its nominal model's gravity set to g_nominal (if not 1)."""
+    if g_nominal == 1.0:
+        return _make_controller(name)
+    try:
+        return _make_controller(name, model=Params(gravity=g_nominal))
+    except PvtolInputError as exc:
+        raise PvtolInputError(f"g_nominal: controller {name!r} does not take a nominal model ({exc})") from None
+
+
+def grid_values(start: float, stop: float, step: float) -> np.ndarray:
+    """start, start + step, …, up to stop (included when it falls on the grid, to rounding)."""
+    start = finite_float("--from", start)
+    stop = finite_float("--to", stop)
+    step = finite_float("--step", step, positive=True)
+    if stop < start:
+        raise PvtolInputError(f"--to = {stop} is below --from = {start}; give --from <= --to")
+    n = int(math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)) + 1
+    if n > MAX_VALUES:
+        raise PvtolInputError(f"--from {start} --to {stop} --step {step} gives {n} values; at most {MAX_VALUES}: "
+                              "use a larger --step")
+    v = start + step * np.arange(n)
+    if abs(v[-1] - stop) <= 1e-9 * max(1.0, abs(stop)):
+        v[-1] = stop
+    return v
+
+
+def check_values(param: str, values, setup: Setup) -> np.ndarray:
+    """Validate the sweep grid against the parameter's range and the fixed setup."""
+    spec = _param(param)
+    v = finite_array("values", values, ndim=(1,))
+    if v.size == 0:
+        raise PvtolInputError("values: the sweep grid is empty")
+    bad = v < spec.lower if spec.closed else v <= spec.lower
+    if np.any(bad):
+        op = ">=" if spec.closed else ">"
+        raise PvtolInputError(f"{param} must be {op} {spec.lower:g}, got {v[bad][0]:g}: move --from")
+    for x in (v[0], v[-1]):
+        try:
+            setup.with_value(param, x).check(where=f"{param} = {x:g}")
+        except PvtolInputError as exc:
+            raise PvtolInputError(f"{exc}; change --from/--to or the fixed options") from None
+    return v
+
+
+def sobol_states(n: int, box=DEFAULT_BOX, seed: int = DEFAULT_SEED) -> np.ndarray:
+    """n scrambled-Sobol initial states in box ((lo, hi) per state), (n, 6)."""
+    from scipy.stats import qmc
+
+    if n == 0:
+        return np.zeros((0, N_STATES))
+    box = np.asarray(box, dtype=float)
+    if box.shape != (N_STATES, 2) or np.any(box[:, 0] > box[:, 1]):
+        raise PvtolInputError(f"box must be 6 (lo, hi) pairs with lo <= hi, got {box.tolist()}")
+    with warnings.catch_warnings():  # n need not be a power of 2 (a prefix of the sequence)
+        warnings.simplefilter("ignore")
+        u = qmc.Sobol(d=N_STATES, scramble=True, seed=seed).random(n)
+    return box[:, 0] + u * (box[:, 1] - box[:, 0])
+
+
+# ---------------------------------------------------------------- one job
+
+
+#: output spacing used to judge convergence to an offset rest state (gravity mismatch)
+REST_DT = 0.05
+
+
+def _run(x0, t_final, kw, equilibrium=None, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL):
+    """simulate + per-trajectory metrics + outcome code. With an offset rest state: outcome and
+    settling time from the distance to it on a REST_DT output grid (converged = finished within
+    converge_tol of it at t_final)."""
+    if equilibrium is None:
+        res = simulate(x0, t_final, t_eval=[t_final], **kw)
+        out = trajectory_metrics(res)
+        out["outcome"] = classify(out["status"])
+        return out
+    grid = np.linspace(0.0, t_final, max(2, int(round(t_final / REST_DT)) + 1))
+    res = simulate(x0, t_final, t_eval=grid, **kw)
+    out = trajectory_metrics(res)
+    d = np.linalg.norm(np.atleast_3d(res.states_all)[..., :N_STATES] - equilibrium, axis=-1)   # (N, M)
+    out["final_norm"] = d[:, -1]
+    codes = classify(out["status"])
+    codes[(out["status"] == Status.FINISHED) & (d[:, -1] < converge_tol)] = 0
+    out["outcome"] = codes
+    settle = np.full(len(d), np.nan)
+    for i, row in enumerate(d):
+        if np.isfinite(row[-1]) and row[-1] < settle_tol:
+            above = np.flatnonzero(~(row < settle_tol))
+            settle[i] = grid[above[-1] + 1] if above.size else 0.0
+    out["settling_time"] = settle
+    return out
+
+
+def sweep_job(payload: dict) -> dict[str, np.ndarray]:
+    """One chunk: simulate rows of one parameter value; metrics, outcome, the value's index, rows."""
+    out = _run(payload["x0"], payload["t_final"], payload["kwargs"], payload.get("equilibrium"),
+               payload.get("converge_tol", DEFAULT_CONVERGE_TOL), payload.get("settle_tol", DEFAULT_SETTLE_TOL))
+    n = len(out["status"])
+    out["value_index"] = np.full(n, payload["value_index"], dtype=np.int64)
+    out["row"] = np.arange(payload["first_row"], payload["first_row"] + n, dtype=np.int64)
+    return out
+
+
+def example_outcome(setup: Setup, *, controller="paper", x0=PAPER_X0, t_final=DEFAULT_T_FINAL,
+                    converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL) -> int:
+    """The outcome code (index into OUTCOMES) of one trajectory under setup."""
+    kw = setup.simulate_kwargs(controller, converge_tol=converge_tol, settle_tol=settle_tol)
+    conv, settle = setup.ball(converge_tol, settle_tol)
+    out = _run(np.asarray(x0, dtype=float)[None], t_final, kw, setup.equilibrium(controller), conv, settle)
+    return int(out["outcome"][0])
+
+
+def refine_edge(param: str, good: float, bad: float, setup: Setup, *, tol: float = DEFAULT_EDGE_TOL,
+                **example) -> tuple[float, float, int]:
+    """Bisect between a value where the example converges (good) and one where it does not (bad)
+    to |bad − good| <= tol. Returns (good, bad, outcome code at bad)."""
+    bad_code = example_outcome(setup.with_value(param, bad), **example)
+    if bad_code == 0 or example_outcome(setup.with_value(param, good), **example) != 0:
+        raise PvtolInputError(f"refine_edge: need convergence at {param} = {good:g} and none at {bad:g}")
+    while abs(bad - good) > tol:
+        mid = 0.5 * (good + bad)
+        if mid in (good, bad):
+            break
+        code = example_outcome(setup.with_value(param, mid), **example)
+        if code == 0:
+            good = mid
+        else:
+            bad, bad_code = mid, code
+    return good, bad, bad_code
+
+
+def _edges(param: str, values: np.ndarray, ok: np.ndarray, codes: np.ndarray, setup: Setup, tol: float,
+           example: dict) -> dict:
+    """From the converging grid value nearest the nominal, outward each way to the first failure,
+    then bisection. None where the example converges up to that end of the grid."""
+    spec = PARAMS[param]
+    out = {"anchor": None, "lower": None, "upper": None}
+    if not np.any(ok):
+        return out
+    conv = np.flatnonzero(ok)
+    if math.isinf(spec.nominal):
+        anchor = int(conv[-1] if spec.nominal > 0 else conv[0])
+    else:
+        anchor = int(conv[np.argmin(np.abs(values[conv] - spec.nominal))])
+    out["anchor"] = float(values[anchor])
+    for side, step in (("lower", -1), ("upper", 1)):
+        i = anchor
+        while 0 <= i + step < len(values) and ok[i + step]:
+            i += step
+        if not 0 <= i + step < len(values):
+            out[side] = {"value": None, "converges_to_grid_end": float(values[i]), "beyond": None}
+            continue
+        good, bad, code = refine_edge(param, float(values[i]), float(values[i + step]), setup, tol=tol, **example)
+        rest = ok[i + step::step] if step > 0 else ok[i + step::-1]
+        out[side] = {"value": good, "first_failure": bad, "beyond": OUTCOMES[code],
+                     "grid": [float(values[i]), float(values[i + step])], "reconverging": int(np.sum(rest))}
+    return out
+
+
+# ---------------------------------------------------------------- the sweep
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    param: str
+    values: np.ndarray
+    settings: dict
+    example: dict                   # per value: outcome code, settling time, peaks (arrays)
+    sample: dict                    # per value: fractions, percentiles, peaks (arrays)
+    edges: dict
+    trajectories: dict = field(default_factory=dict)  # per trajectory (the raw chunks, concatenated)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {"values": self.values}
+        out.update({f"example_{k}": v for k, v in self.example.items()})
+        out.update({f"sample_{k}": v for k, v in self.sample.items()})
+        out.update({f"trajectory_{k}": v for k, v in self.trajectories.items()})
+        return out
+
+    def to_dict(self) -> dict:
+        rows = []
+        for i, v in enumerate(self.values):
+            row = {"value": float(v), "example_outcome": OUTCOMES[int(self.example["outcome"][i])]}
+            row.update({f"example_{k}": float(a[i]) for k, a in self.example.items() if k != "outcome"})
+            row.update({k: float(a[i]) for k, a in self.sample.items()})
+            rows.append(row)
+        return {"param": self.param, "meaning": PARAMS[self.param].meaning, "nominal": PARAMS[self.param].nominal,
+                "settings": self.settings, "edges": self.edges, "values": rows}
+
+    def edge_text(self) -> str:
+        parts = []
+        for side in ("lower", "upper"):
+            e = self.edges.get(side)
+            if e is None:
+                continue
+            if e["value"] is None:
+                parts.append(f"{side}: converges to the grid's end {e['converges_to_grid_end']:g}")
+            else:
+                parts.append(f"{side}: {e['value']:.6g} (next: {e['beyond']} at {e['first_failure']:.6g})")
+        return "; ".join(parts) if parts else "the example converges at no grid value"
+
+    def to_markdown(self) -> str:
+        head = ("| " + self.param + " | example | t_settle | peak \\|u1\\| | min u1 | peak \\|u2\\| | converged | "
+                "median t_settle | p95 t_settle | max peak \\|u1\\| | min u1 | max peak \\|u2\\| |")
+        lines = [head, "|" + "---:|" * 12]
+        e, s = self.example, self.sample
+        for i, v in enumerate(self.values):
+            lines.append(f"| {v:g} | {OUTCOMES[int(e['outcome'][i])]} | {e['settling_time'][i]:.3f} | "
+                         f"{e['peak_u1'][i]:.4g} | {e['min_u1'][i]:.4g} | {e['peak_u2'][i]:.4g} | "
+                         f"{s['converged_fraction'][i]:.3f} | {s['settling_median'][i]:.3f} | "
+                         f"{s['settling_p95'][i]:.3f} | {s['peak_u1_max'][i]:.4g} | {s['min_u1_min'][i]:.4g} | "
+                         f"{s['peak_u2_max'][i]:.4g} |")
+        return "\n".join(lines)
+
+
+#: per-trajectory arrays a SweepResult keeps (and sweep.npz holds, prefixed "trajectory_")
+TRAJECTORY_KEYS = ("value_index", "row", "status", "outcome", "settling_time", "peak_u1", "min_u1", "peak_u2",
+                   "max_abs_theta", "final_norm")
+
+
+def _nan_stat(fn, a):
+    a = a[np.isfinite(a)]
+    return float(fn(a)) if a.size else math.nan
+
+
+def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=PAPER_X0,
+          n_sample: int = DEFAULT_N_SAMPLE, box=DEFAULT_BOX, seed: int = DEFAULT_SEED,
+          t_final: float = DEFAULT_T_FINAL, converge_tol: float = DEFAULT_CONVERGE_TOL,
+          settle_tol: float = DEFAULT_SETTLE_TOL, edge_tol: float = DEFAULT_EDGE_TOL, chunk_size: int = 512,
+          folder=None, resume: bool = False, progress: bool = True, scheduler: str | None = None) -> SweepResult:
+    """Sweep ``param`` over ``values``, the rest of the closed loop at ``setup``.
+
+    x0: the example's initial state (default: the paper's). n_sample: Sobol initial states in
+    ``box`` (0: the example only). The run is a list of chunks (at most chunk_size trajectories,
+    one parameter value each), saved in ``folder`` as they finish and resumable."""
+    spec = _param(param)
+    if spec.needs_hold and setup.hold is None:  # one sampling period for every value, 0 included
+        setup = replace(setup, hold=DEFAULT_SAMPLED_HOLD)
+    setup = setup.check()
+    values = check_values(param, values, setup)
+    if isinstance(n_sample, bool) or not isinstance(n_sample, (int, np.integer)) or n_sample < 0:
+        raise PvtolInputError(f"n_sample must be a whole number >= 0, got {n_sample!r}")
+    x0 = finite_array("x0", x0, last=N_STATES, ndim=(1,))
+    t_final = finite_float("t_final", t_final, positive=True)
+    converge_tol = finite_float("converge_tol", converge_tol, positive=True)
+    settle_tol = finite_float("settle_tol", settle_tol, positive=True)
+    edge_tol = finite_float("edge_tol", edge_tol, positive=True)
+    ctrl = _make_controller(controller)
+    why = ctrl.domain_error(x0[None])
+    if why:
+        raise PvtolInputError(f"x0: {why}")
+    X = np.vstack([x0[None], sobol_states(int(n_sample), box, seed)])
+    jobs = []
+    for i, v in enumerate(values):
+        sv = setup.with_value(param, v)
+        kw = sv.simulate_kwargs(controller, converge_tol=converge_tol, settle_tol=settle_tol)
+        conv, settle = sv.ball(converge_tol, settle_tol)
+        eq = sv.equilibrium(controller)
+        for k, part in enumerate(chunked(X, chunk_size)):
+            jobs.append({"value_index": i, "first_row": k * chunk_size, "x0": part, "t_final": t_final, "kwargs": kw,
+                         "equilibrium": eq, "converge_tol": conv, "settle_tol": settle})
+    settings = {"param": param, "values": values.tolist(), "setup": setup.to_dict(), "controller": ctrl.to_dict(),
+                "x0": x0.tolist(), "n_sample": int(n_sample), "box": np.asarray(box, float).tolist(), "seed": int(seed),
+                "t_final": t_final, "converge_tol": converge_tol, "settle_tol": settle_tol,
+                "chunk_size": int(chunk_size),
+                "noise_ball": NOISE_BALL}
+    raw = run_chunks(sweep_job, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
+                     scheduler=scheduler, desc=f"sweep {param}")
+    codes = raw["outcome"]
+    nv = len(values)
+    ex_rows = (raw["row"] == 0)
+    ex = {k: np.full(nv, np.nan) for k in ("settling_time", "peak_u1", "min_u1", "peak_u2", "max_abs_theta", "t_end")}
+    ex["outcome"] = np.full(nv, 3, dtype=np.int64)
+    for j in np.flatnonzero(ex_rows):
+        i = raw["value_index"][j]
+        ex["outcome"][i] = codes[j]
+        for k in ("settling_time", "peak_u1", "min_u1", "peak_u2", "max_abs_theta", "t_end"):
+            ex[k][i] = raw[k][j]
+    smp = {k: np.full(nv, np.nan) for k in (
+        "converged_fraction", "diverged_fraction", "left_domain_fraction", "undecided_fraction", "settling_median",
+        "settling_p95", "peak_u1_median", "peak_u1_max", "min_u1_min", "peak_u2_median", "peak_u2_max")}
+    for i in range(nv):
+        m = (raw["value_index"] == i) & ~ex_rows
+        if not np.any(m):
+            continue
+        c = codes[m]
+        for k, name_ in enumerate(OUTCOMES):
+            smp[f"{name_}_fraction"][i] = float(np.mean(c == k))
+        st = raw["settling_time"][m][c == 0]
+        smp["settling_median"][i] = _nan_stat(np.median, st)
+        smp["settling_p95"][i] = _nan_stat(lambda a: np.percentile(a, 95), st)
+        smp["peak_u1_median"][i] = _nan_stat(np.median, raw["peak_u1"][m])
+        smp["peak_u1_max"][i] = _nan_stat(np.max, raw["peak_u1"][m])
+        smp["min_u1_min"][i] = _nan_stat(np.min, raw["min_u1"][m])
+        smp["peak_u2_median"][i] = _nan_stat(np.median, raw["peak_u2"][m])
+        smp["peak_u2_max"][i] = _nan_stat(np.max, raw["peak_u2"][m])
+    example_kw = dict(controller=controller, x0=tuple(x0), t_final=t_final,
+                      converge_tol=converge_tol, settle_tol=settle_tol)
+    edges = _edges(param, values, ex["outcome"] == 0, ex["outcome"], setup, edge_tol, example_kw)
+    edges["tol"] = edge_tol
+    return SweepResult(param=param, values=values, settings=settings, example=ex, sample=smp, edges=edges,
+                       trajectories={k: raw[k] for k in TRAJECTORY_KEYS})
+
+
+# ---------------------------------------------------------------- what a real aircraft adds
+
+
+def example_edge(param: str, *, start: float, stop: float, step: float, setup: Setup = Setup(),
+                 tol: float = DEFAULT_EDGE_TOL, **example) -> dict:
+    """The paper's example only: scan ``param`` on the grid start, start ± step, …, stop (start
+    must converge), find the first grid value that does not, and bisect between it and the one
+    before to tol. Returns {"value": the edge (None: converges on the whole grid),
+    "first_failure", "beyond": the outcome there, "last_converging": the farthest grid value that
+    converges (beyond the edge when the boundary is ragged), "reconverging": how many grid values
+    beyond the edge converge again}."""
+    values = grid_values(min(start, stop), max(start, stop), step)
+    if start > stop:
+        values = values[::-1]
+    codes = np.array([example_outcome(setup.with_value(param, v), **example) for v in values])
+    if codes[0] != 0:
+        raise PvtolInputError(f"the example does not converge at the start {param} = {values[0]:g}")
+    out = {"param": param, "setup": setup.to_dict(), "grid": [float(values[0]), float(values[-1]), float(step)],
+           "last_converging": float(values[np.flatnonzero(codes == 0)[-1]])}
+    fails = np.flatnonzero(codes != 0)
+    if fails.size == 0:
+        return {**out, "value": None, "converges_to": float(values[-1]), "reconverging": 0}
+    i = int(fails[0])
+    good, bad, code = refine_edge(param, float(values[i - 1]), float(values[i]), setup, tol=tol, **example)
+    return {**out, "value": good, "first_failure": bad, "beyond": OUTCOMES[code],
+            "reconverging": int(np.sum(codes[i:] == 0))}
+
+
+def largest_hold(eps: float = 0.0, *, step: float = 0.001, stop: float = 0.5, tol: float = DEFAULT_EDGE_TOL,
+                 **example) -> dict:
+    """Largest sample-and-hold period h (zero-order hold, first sample at t = 0) below which the
+    paper's example converges, for a plant with ε: scan h = step, 2 step, … up to stop, bisect at
+    the first failure (see :func:`example_edge`; the boundary is ragged, so also the largest h of
+    the scan that converges)."""
+    return example_edge("hold", start=step, stop=stop, step=step, setup=Setup(eps=eps), tol=tol, **example)
+
+
+def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAULT_T_FINAL,
+                 controller="paper") -> dict:
+    """The paper's example with thrust u1 >= 0 (u_min = (0, −inf)) against the unbounded one."""
+    out = {}
+    for label, s in (("unbounded", setup), ("u1>=0", replace(setup, u1_min=0.0))):
+        kw = s.simulate_kwargs(controller, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL)
+        res = simulate(x0, t_final, t_eval=np.linspace(0, t_final, 401), **kw)
+        y = res.states[:, 1]
+        out[label] = {"outcome": OUTCOMES[int(classify(np.atleast_1d(res.status))[0])], "t_end": float(res.t_end),
+                      "settling_time": float(res.settling_time), "min_u1": float(res.min_u1),
+                      "peak_u1": float(res.peak_u1), "peak_u2": float(res.peak_u2),
+                      "max_abs_theta": float(res.max_abs_theta),
+                      "theta_margin_to_pi_over_2": float(math.pi / 2 - res.max_abs_theta),
+                      "min_y": float(np.nanmin(y)), "peak_abs_x": float(np.nanmax(np.abs(res.states[:, 0])))}
+    return out
+
+
+def limits_map(u1_max_values, u2_max_values, *, u1_min: float = 0.0, setup: Setup = Setup(), x0=PAPER_X0,
+               t_final: float = DEFAULT_T_FINAL, controller="paper") -> dict:
+    """Outcome of the paper's example for thrust in [u1_min, u1_max] and |u2| <= u2_max, on a
+    grid (one batched simulate per u2_max row). Returns the outcome codes (len(u2), len(u1))."""
+    a = finite_array("u1_max_values", u1_max_values, ndim=(1,))
+    b = finite_array("u2_max_values", u2_max_values, ndim=(1,))
+    codes = np.zeros((b.size, a.size), dtype=np.int64)
+    for j, u2 in enumerate(b):
+        kws = [replace(setup, u1_min=u1_min, u1_max=float(u1), u2_max=float(u2)).check().simulate_kwargs(
+            controller, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL) for u1 in a]
+        for i, kw in enumerate(kws):
+            res = simulate(x0, t_final, t_eval=[t_final], **kw)
+            codes[j, i] = classify(np.atleast_1d(res.status))[0]
+    return {"u1_min": u1_min, "u1_max": a, "u2_max": b, "outcome": codes, "outcomes": OUTCOMES}
+
+
+__all__ = ["PARAMS", "Setup", "SweepResult", "sweep", "sweep_job", "grid_values", "check_values", "sobol_states",
+           "example_outcome", "refine_edge", "example_edge", "largest_hold", "thrust_floor", "limits_map",
+           "controller_for", "DEFAULT_BOX", "DEFAULT_SAMPLED_HOLD", "NOISE_BALL"]

@@ -1,0 +1,103 @@
+"""`pvtol sweep PARAM`: one parameter over a grid, the paper's example and a Sobol sample."""
+
+from __future__ import annotations
+
+import math
+
+from .. import PvtolInputError
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, controller_names, finite, named, nonnegative, numbers,
+                      positive, run_options, write_text, wrote)
+
+VALUE_OPTIONS = ("--from", "--to", "--step", "--x0", "--n-sample", "--eps", "--t-final", "--controller", "--hold",
+                 "--u1-min", "--u1-max", "--u2-max", "--converge-tol", "--seed", "--edge-tol") + RUN_VALUE_OPTIONS
+
+
+def _param_names():
+    from ..analysis.sweep import PARAMS
+
+    return list(PARAMS)
+
+
+def add_parser(sub) -> None:
+    from ..analysis import sweep as S
+
+    p = sub.add_parser("sweep", allow_abbrev=False, help="sweep one parameter: convergence, settling, input peaks",
+                       description="For each value of PARAM (the rest at the options' values): the paper's example "
+                                   "and a Sobol sample of initial states in the box x, y in [-5, 5], theta in "
+                                   "[-pi/3, pi/3], xdot, ydot in [-3, 3], thetadot in [-1, 1]; converged fraction, "
+                                   "median / 95th percentile settling time, peak |u1|, min u1, peak |u2|; and the "
+                                   "largest values on each side of the nominal for which the example converges, "
+                                   "refined by bisection. Writes sweep.json, sweep.npz, sweep.png, report.md.")
+    p.add_argument("param", type=named("sweep parameter", _param_names), metavar="PARAM",
+                   help=f"one of: {', '.join(_param_names())}")
+    p.add_argument("--from", dest="start", type=finite, required=True, metavar="A", help="first value")
+    p.add_argument("--to", dest="stop", type=finite, required=True, metavar="B", help="last value")
+    p.add_argument("--step", type=positive, required=True, metavar="S", help="grid spacing")
+    p.add_argument("--x0", type=numbers(6), default=None, metavar="X,Y,THETA,XDOT,YDOT,THETADOT",
+                   help="the example's initial state (default: the paper's 2,4,pi/3,3,1,1)")
+    p.add_argument("--n-sample", type=int, default=S.DEFAULT_N_SAMPLE, metavar="N",
+                   help="Sobol initial states per value, 0 for the example only (default: %(default)s)")
+    p.add_argument("--eps", type=finite, default=0.0, metavar="E", help="plant eps when not swept (default: 0)")
+    p.add_argument("--hold", type=nonnegative, default=None, metavar="H",
+                   help=f"sampling period when not swept (default: 0, or {S.DEFAULT_SAMPLED_HOLD} for noise/delay)")
+    p.add_argument("--u1-min", type=finite, default=-math.inf, metavar="U", help="thrust lower bound when not swept")
+    p.add_argument("--u1-max", type=finite, default=math.inf, metavar="U", help="thrust upper bound when not swept")
+    p.add_argument("--u2-max", type=positive, default=math.inf, metavar="U", help="bound on |u2| when not swept")
+    p.add_argument("--t-final", type=positive, default=S.DEFAULT_T_FINAL, metavar="T",
+                   help="horizon; not converged by then = undecided (default: %(default)s)")
+    p.add_argument("--converge-tol", type=positive, default=S.DEFAULT_CONVERGE_TOL, metavar="TOL",
+                   help=f"converged once ||state|| < TOL (default: %(default)s; with noise max(TOL, {S.NOISE_BALL:g} "
+                        "sigma))")
+    p.add_argument("--edge-tol", type=positive, default=S.DEFAULT_EDGE_TOL, metavar="TOL",
+                   help="bisection tolerance of the edges (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=S.DEFAULT_SEED, metavar="N",
+                   help="seed of the Sobol scrambling and of the noise (default: %(default)s)")
+    p.add_argument("--controller", type=named("controller", controller_names), default="paper", metavar="NAME",
+                   help=f"controller: {', '.join(controller_names())} (default: paper)")
+    add_run_options(p, default_out="sweep", chunk_size=512)
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from .. import __version__
+    from ..analysis import sweep as S
+    from ..analysis.reproduce import PAPER_X0
+    from ..analysis.runner import write_json, write_npz
+    from ..viz import save_figure
+    from ..viz.robustness import plot_sweep
+
+    if args.n_sample < 0:
+        raise PvtolInputError(f"--n-sample: must be >= 0, got {args.n_sample}")
+    if args.seed < 0:
+        raise PvtolInputError(f"--seed: must be >= 0, got {args.seed}")
+    values = S.grid_values(args.start, args.stop, args.step)
+    setup = S.Setup(eps=args.eps, hold=args.hold, u1_min=args.u1_min, u1_max=args.u1_max, u2_max=args.u2_max,
+                    noise_seed=args.seed)
+    try:
+        setup.check(where="options")
+    except PvtolInputError as exc:
+        raise PvtolInputError(f"--u1-min/--u1-max/--hold: {exc}") from None
+    values = S.check_values(args.param, values, setup)
+    x0 = PAPER_X0 if args.x0 is None else args.x0
+    from ..controllers import make
+
+    why = make(args.controller).domain_error(__import__("numpy").array([x0]))
+    if why:
+        raise PvtolInputError(f"--x0: {why}")
+    opts = run_options(args)
+    res = S.sweep(args.param, values, setup=setup, controller=args.controller, x0=x0, n_sample=args.n_sample,
+                  seed=args.seed, t_final=args.t_final, converge_tol=args.converge_tol, edge_tol=args.edge_tol,
+                  chunk_size=args.chunk_size, **opts)
+    out = opts["folder"]
+    print(f"sweep {args.param} over {len(values)} values, example + {args.n_sample} Sobol states each", flush=True)
+    print(f"example converges up to: {res.edge_text()}", flush=True)
+    wrote(write_json(out / "sweep.json", res.to_dict()))
+    wrote(write_npz(out / "sweep.npz", res.arrays()))
+    wrote(save_figure(plot_sweep(res), out / "sweep.png"))
+    text = (f"# pvtol {__version__}: sweep of {args.param} ({S.PARAMS[args.param].meaning})\n\n"
+            f"Fixed: {res.settings['setup']}; t_final {args.t_final:g} s; converged = ||state|| < "
+            f"{args.converge_tol:g}; {args.n_sample} Sobol initial states per value.\n\n"
+            f"Paper's example converges up to (bisection to {args.edge_tol:g}): {res.edge_text()}.\n\n"
+            f"{res.to_markdown()}\n\n![sweep](sweep.png)\n")
+    wrote(write_text(out / "report.md", text))
+    return 0

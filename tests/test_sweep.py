@@ -1,0 +1,188 @@
+"""Sweeps of one parameter: the mapping to simulate, the metrics, the edges, resume, `pvtol sweep`."""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+
+import numpy as np
+import pytest
+
+import pvtol
+from pvtol.analysis import sweep as S
+from pvtol.analysis.runner import OUTCOMES, classify
+from pvtol.cli.main import main
+
+HAS_NOISE_DELAY = {"noise", "noise_seed", "delay"} <= set(inspect.signature(pvtol.simulate).parameters)
+needs_noise_delay = pytest.mark.skipif(not HAS_NOISE_DELAY, reason="simulate(noise=, delay=) not in yet (the lead's)")
+
+
+def test_grid_values_and_unknown_parameters():
+    np.testing.assert_allclose(S.grid_values(0, 0.3, 0.1), [0, 0.1, 0.2, 0.3])
+    assert S.grid_values(0, 0.25, 0.1)[-1] == pytest.approx(0.2)
+    with pytest.raises(pvtol.PvtolInputError, match="valid: eps, gravity, g_nominal, hold"):
+        S.sweep("mass", [1.0])
+    with pytest.raises(pvtol.PvtolInputError, match="--to"):
+        S.grid_values(1, 0, 0.1)
+    with pytest.raises(pvtol.PvtolInputError, match="gravity must be > 0"):
+        S.check_values("gravity", [0.0, 1.0], S.Setup())
+    with pytest.raises(pvtol.PvtolInputError, match="u1_min < u1_max"):
+        S.check_values("u1_max", [-1.0, 1.0], S.Setup(u1_min=0.0))
+
+
+def test_each_parameter_acts_on_its_own_block():
+    base = S.Setup()
+    kw = lambda p, v: base.with_value(p, v).simulate_kwargs("paper", converge_tol=1e-3, settle_tol=1e-2)  # noqa: E731
+    assert kw("eps", 0.3)["eps"] == 0.3
+    g = kw("gravity", 1.2)
+    assert g["gravity"] == 1.2 and g["controller"].model.gravity == 1.0
+    gn = kw("g_nominal", 1.2)
+    assert gn["gravity"] == 1.0 and gn["controller"].model.gravity == 1.2
+    assert kw("hold", 0.05)["hold"] == 0.05 and "u_min" not in kw("hold", 0.05)
+    assert kw("u1_min", 0.0)["u_min"] == (0.0, -math.inf)
+    assert kw("u1_max", 3.0)["u_max"] == (3.0, math.inf)
+    u2 = kw("u2_max", 2.0)
+    assert u2["u_min"] == (-math.inf, -2.0) and u2["u_max"] == (math.inf, 2.0)
+    n = kw("noise", 0.01)
+    assert n["noise"] == 0.01 and n["hold"] == S.DEFAULT_SAMPLED_HOLD and n["converge_tol"] == S.NOISE_BALL * 0.01
+    assert kw("delay", 0.02)["delay"] == 0.02 and kw("delay", 0.02)["hold"] == S.DEFAULT_SAMPLED_HOLD
+
+
+def test_sobol_states_fill_the_box():
+    X = S.sobol_states(64)
+    lo, hi = np.array(S.DEFAULT_BOX).T
+    assert X.shape == (64, 6) and np.all(X >= lo) and np.all(X <= hi)
+    np.testing.assert_array_equal(X, S.sobol_states(64))           # seeded
+    assert np.all(np.abs(X.mean(axis=0) - (lo + hi) / 2) < 0.1 * (hi - lo))
+
+
+@pytest.fixture(scope="module")
+def eps_sweep():
+    return S.sweep("eps", [0.0, 0.3, 0.7, 0.9], n_sample=8, progress=False)
+
+
+def test_sweep_metrics_match_direct_simulations(eps_sweep):
+    r = eps_sweep
+    for i, e in enumerate(r.values):
+        res = pvtol.simulate(pvtol.PAPER_X0, S.DEFAULT_T_FINAL, eps=e, converge_tol=S.DEFAULT_CONVERGE_TOL,
+                             t_eval=[S.DEFAULT_T_FINAL])
+        assert r.example["outcome"][i] == classify(np.atleast_1d(res.status))[0]
+        assert r.example["peak_u1"][i] == res.peak_u1 and r.example["min_u1"][i] == res.min_u1
+        np.testing.assert_equal(r.example["settling_time"][i], res.settling_time)
+    X = S.sobol_states(8)
+    res = pvtol.simulate(X, S.DEFAULT_T_FINAL, eps=0.3, converge_tol=S.DEFAULT_CONVERGE_TOL, t_eval=[40.0])
+    conv = res.status == pvtol.Status.CONVERGED
+    assert r.sample["converged_fraction"][1] == pytest.approx(conv.mean())
+    assert r.sample["settling_median"][1] == pytest.approx(np.median(res.settling_time[conv]))
+    assert r.sample["peak_u2_max"][1] == pytest.approx(res.peak_u2.max())
+    assert list(OUTCOMES[c] for c in r.example["outcome"]) == ["converged", "converged", "converged", "undecided"]
+
+
+def test_edges_bracket_the_change_of_outcome(eps_sweep):
+    up = eps_sweep.edges["upper"]
+    assert up["grid"] == [0.7, 0.9] and 0 < up["first_failure"] - up["value"] <= 1e-4
+    ok = lambda e: S.example_outcome(S.Setup(eps=e)) == 0  # noqa: E731
+    assert ok(up["value"]) and not ok(up["first_failure"])
+    low = eps_sweep.edges["lower"]
+    assert low["value"] is None and low["converges_to_grid_end"] == 0.0
+
+
+def test_largest_hold_and_the_thrust_floor():
+    h = S.largest_hold(0.0, step=0.05, stop=0.3, tol=1e-3)
+    assert 0.1 < h["value"] < 0.2 and h["first_failure"] - h["value"] <= 1e-3
+    assert S.example_outcome(S.Setup(hold=h["value"])) == 0
+    assert S.example_outcome(S.Setup(hold=h["first_failure"])) != 0
+    tf = S.thrust_floor()
+    assert tf["unbounded"]["min_u1"] < -10 and tf["u1>=0"]["min_u1"] >= 0.0
+
+
+@needs_noise_delay
+def test_noise_and_delay_sweeps_run_sampled():
+    r = S.sweep("delay", [0.0, 0.01, 0.3], n_sample=0, progress=False)
+    assert r.settings["setup"]["hold"] == S.DEFAULT_SAMPLED_HOLD
+    assert [OUTCOMES[c] for c in r.example["outcome"]][:2] == ["converged", "converged"]
+    assert OUTCOMES[r.example["outcome"][2]] != "converged"
+    n = S.sweep("noise", [0.0, 1e-3], n_sample=0, progress=False)
+    assert [OUTCOMES[c] for c in n.example["outcome"]] == ["converged", "converged"]
+
+
+def test_an_interrupted_sweep_resumes_without_redoing(tmp_path, monkeypatch):
+    calls = []
+    real = S.sweep_job
+
+    def flaky(payload):
+        calls.append(payload["value_index"])
+        if payload["value_index"] == 1 and not flaky.fixed:
+            raise RuntimeError("killed")
+        return real(payload)
+
+    flaky.fixed = False
+    monkeypatch.setattr(S, "sweep_job", flaky)
+    args = dict(n_sample=4, chunk_size=3, progress=False, folder=tmp_path)
+    with pytest.raises(RuntimeError, match="killed"):
+        S.sweep("hold", [0.0, 0.05, 0.1], **args)
+    assert calls == [0, 0, 1]  # two chunks of value 0 saved, the first of value 1 failed
+    flaky.fixed, calls[:] = True, []
+    r = S.sweep("hold", [0.0, 0.05, 0.1], resume=True, **args)
+    assert calls == [1, 1, 2, 2]
+    fresh = S.sweep("hold", [0.0, 0.05, 0.1], n_sample=4, chunk_size=3, progress=False)
+    for k, v in fresh.arrays().items():
+        np.testing.assert_array_equal(r.arrays()[k], v, err_msg=k)
+
+
+def test_cli_sweep_end_to_end_and_resume(tmp_path, capsys):
+    out = tmp_path / "s"
+    argv = ["sweep", "hold", "--from", "0.05", "--to", "0.25", "--step", "0.1", "--n-sample", "4", "--out", str(out),
+            "--no-progress", "--edge-tol", "1e-3"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "example converges up to" in text
+    data = json.loads((out / "sweep.json").read_text())
+    assert [row["value"] for row in data["values"]] == pytest.approx([0.05, 0.15, 0.25])
+    assert 0.05 <= data["edges"]["upper"]["value"] < 0.15
+    assert data["edges"]["upper"]["grid"] == pytest.approx([0.05, 0.15])
+    assert (out / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with np.load(out / "sweep.npz") as z:
+        assert z["trajectory_status"].shape == (15,)
+    assert main(argv) == 2 and "--resume" in capsys.readouterr().err   # a used folder needs --resume
+    assert main(argv + ["--resume"]) == 0
+    capsys.readouterr()
+    assert json.loads((out / "sweep.json").read_text()) == data
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["sweep", "mass", "--from", "0", "--to", "1", "--step", "1"], "valid: eps, gravity"),
+    (["sweep", "eps", "--from", "1", "--to", "0", "--step", "0.1"], "--to"),
+    (["sweep", "gravity", "--from", "0", "--to", "1", "--step", "0.5"], "gravity must be > 0"),
+    (["sweep", "eps", "--from", "0", "--to", "1", "--step", "-1"], "--step"),
+    (["sweep", "eps", "--from", "0", "--to", "1", "--step", "1", "--x0", "0,0,2,0,0,0"], "--x0"),
+])
+def test_cli_sweep_bad_input(tmp_path, capsys, argv, needle):
+    assert main(argv + ["--out", str(tmp_path / "s"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_gravity_mismatch_converges_to_the_offset_rest_state():
+    # no integral action: plant g = 1.2 under a g = 1 model rests at y = −(1.2 − 1)/b_y = −0.2
+    eq = S.Setup(gravity=1.2).equilibrium("paper")
+    np.testing.assert_allclose(eq, [0, -0.2, 0, 0, 0, 0], atol=1e-15)
+    res = pvtol.simulate(pvtol.PAPER_X0, 40.0, gravity=1.2, t_eval=[40.0])
+    np.testing.assert_allclose(res.states[-1], eq, atol=1e-3)
+    assert S.Setup(gravity=1.0, g_nominal=1.0).equilibrium("paper") is None
+    r = S.sweep("g_nominal", [0.8, 1.0, 1.25], n_sample=4, progress=False)
+    assert [OUTCOMES[c] for c in r.example["outcome"]] == ["converged"] * 3
+    assert np.all(r.example["settling_time"] > 5) and np.all(r.example["settling_time"] < 40)
+    assert r.edges["lower"]["value"] is None and r.edges["upper"]["value"] is None
+
+
+def test_limits_map_and_its_plot():
+    lm = S.limits_map([1.5, 50.0], [2.0, 10.0], t_final=60.0)
+    # |u2| <= 2 never recovers the example; with |u2| <= 10 a thrust cap of 1.5 does, one of 50 does not
+    assert [[OUTCOMES[c] for c in row] for row in lm["outcome"]] == [["left_domain", "left_domain"],
+                                                                     ["converged", "left_domain"]]
+    from pvtol.viz.robustness import plot_limits_map
+
+    fig = plot_limits_map(lm)
+    assert fig.axes and fig.axes[0].get_xlabel() == r"$u_{1,\max}$"
