@@ -1,0 +1,347 @@
+"""Regions of attraction: a 2-D slice of the 6-D state space, one trajectory per cell.
+
+Two of the six states (x, y, θ, ẋ, ẏ, θ̇) are swept over ranges [a0, b0] × [a1, b1] on an
+R × R grid; the other four are fixed (default: the paper's initial state ``PAPER_X0``). The grid
+is made of **cell centres**: axis k takes the values a_k + (i + ½)(b_k − a_k)/R, i = 0 … R−1, so the
+map covers [a_k, b_k] exactly and no cell sits on a range end (θ ∈ (−π/2, π/2) is then a valid
+slice of the paper law's open domain). Arrays are indexed ``[i, j]``: cell (values0[i], values1[j]).
+
+Each cell is simulated with early stop at ``converge_tol`` and classified (``runner.classify``):
+
+    0 converged       ‖state‖ fell below converge_tol within t_final
+    1 diverged        ‖state‖ exceeded diverge_bound (or was not finite)
+    2 left_domain     the law could not be evaluated on the way (|θ| reached π/2)
+    3 undecided       neither, by t_final or max_steps: the horizon was too short to tell
+    4 outside_domain  the initial state itself is outside the controller's domain (not simulated)
+
+Cells outside the law's domain are a class of their own rather than an error, so that a range
+may reach past |θ| = π/2 and the map shows where the law is undefined; a grid with no cell
+inside the domain is an error. The settling time (‖state‖ below settle_tol for good, found
+exactly by the simulator) is kept for converged cells and NaN elsewhere; peak |u1| and |u2| for
+every simulated cell.
+
+Defaults: a 60 s horizon with early stop at ‖state‖ < 1e-3 and the simulator's rtol 1e-8: a
+converging trajectory stops as soon as it is decided, so the horizon only costs for the
+undecided and slowly diverging ones. In the (θ, θ̇) slice at the paper's x0 the slowest
+converging cell settles (‖state‖ < 1e-2) at 26 s for ε = 0 and 51 s for ε = 0.3, so a 20 s
+horizon would leave cells undecided. Because the early stop ends a trajectory inside the
+settle_tol ball, converge_tol must be below settle_tol; a test checks that the early stop leaves
+the settling time unchanged. max_steps 50,000 (a diverging cell there needs at most ~9,000);
+a cell that hits it is undecided.
+
+"Diverged" means ‖state‖ exceeded diverge_bound (default 1e6, the simulator's), not that the
+trajectory is unbounded. The paper law's transients can be enormous: at ε = 0 from the paper's
+x0 with y = 25, ‖state‖ passes 1e6 within 0.6 s (|u1| reaches 2e7) and the trajectory still
+converges, as Theorem 1 says. Raise diverge_bound (up to ~1e300) to separate the two, at a cost:
+truly failing cells then run until max_steps or the end of the domain.
+
+Cells are simulated in :func:`cell_order`, not row by row, so that the costly cells near the
+edge of the domain are spread over every chunk and thread.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import controllers as _controllers
+from .._validate import PvtolInputError, finite_float
+from .._version import __version__
+from ..model import STATE_NAMES
+from . import runner
+from .reproduce import PAPER_X0
+
+#: the outcome classes of a map, in code order: runner.OUTCOMES and one more
+ROA_OUTCOMES = runner.OUTCOMES + ("outside_domain",)
+CONVERGED, DIVERGED, LEFT_DOMAIN, UNDECIDED, OUTSIDE_DOMAIN = range(len(ROA_OUTCOMES))
+#: largest resolution accepted (R² trajectories)
+MAX_RESOLUTION = 2000
+DEFAULTS = dict(t_final=60.0, converge_tol=1e-3, settle_tol=1e-2, rtol=1e-8, atol=1e-10, diverge_bound=1e6,
+                max_steps=50_000, chunk_size=20_000)
+
+
+# ---------------------------------------------------------------- the grid
+
+def _axis_name(what: str, name) -> str:
+    if not isinstance(name, str) or name not in STATE_NAMES:
+        raise PvtolInputError(f"{what}: unknown state {name!r}; valid: {', '.join(STATE_NAMES)}")
+    return name
+
+
+@dataclass(frozen=True)
+class RoaGrid:
+    """Two swept states, their ranges, the resolution and the fixed state (see the module doc)."""
+
+    axes: tuple[str, str]
+    ranges: tuple[tuple[float, float], tuple[float, float]]
+    resolution: int
+    base: tuple[float, ...]  # the full state; the swept entries are ignored
+
+    @property
+    def indices(self) -> tuple[int, int]:
+        return STATE_NAMES.index(self.axes[0]), STATE_NAMES.index(self.axes[1])
+
+    @property
+    def values(self) -> tuple[np.ndarray, np.ndarray]:
+        """Cell centres along each axis, (R,) each."""
+        r = self.resolution
+        return tuple(a + (np.arange(r) + 0.5) * ((b - a) / r) for a, b in self.ranges)
+
+    @property
+    def fixed(self) -> dict[str, float]:
+        """The four states held fixed, by name."""
+        return {n: float(v) for n, v in zip(STATE_NAMES, self.base) if n not in self.axes}
+
+    def initial_states(self) -> np.ndarray:
+        """(R², 6): row i·R + j is cell (values0[i], values1[j])."""
+        v0, v1 = self.values
+        X = np.tile(np.asarray(self.base, dtype=float), (self.resolution ** 2, 1))
+        a, b = np.meshgrid(v0, v1, indexing="ij")
+        X[:, self.indices[0]] = a.ravel()
+        X[:, self.indices[1]] = b.ravel()
+        return X
+
+    def to_dict(self) -> dict:
+        return {"axes": list(self.axes), "ranges": [list(r) for r in self.ranges], "resolution": self.resolution,
+                "grid": "cell centres", "fixed": self.fixed}
+
+
+def make_grid(axes: Sequence[str], ranges, resolution: int, fixed: Mapping[str, float] | None = None) -> RoaGrid:
+    """Validate a slice: two distinct state names, two ranges (a, b) with a < b, R >= 2, and
+    fixed values (by state name) for states that are not swept; the others from PAPER_X0."""
+    if isinstance(axes, str) or not isinstance(axes, Sequence) or len(axes) != 2:
+        raise PvtolInputError(f"axes: give exactly two state names, e.g. ('theta', 'theta_dot'); got {axes!r}; "
+                              f"valid names: {', '.join(STATE_NAMES)}")
+    axes = tuple(_axis_name("axes", a) for a in axes)
+    if axes[0] == axes[1]:
+        raise PvtolInputError(f"axes: {axes[0]!r} is given twice; sweep two different states")
+    try:
+        pairs = [tuple(r) for r in ranges]
+    except TypeError:
+        pairs = []
+    if len(pairs) != 2 or any(len(p) != 2 for p in pairs):
+        raise PvtolInputError(f"ranges: give one (low, high) pair per axis, two in all; got {ranges!r}")
+    clean = []
+    for name, (a, b) in zip(axes, pairs):
+        a = finite_float(f"ranges ({name} low)", a)
+        b = finite_float(f"ranges ({name} high)", b)
+        if not a < b:
+            raise PvtolInputError(f"ranges: the range of {name} must have low < high, got {a:g}:{b:g}")
+        clean.append((a, b))
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)):
+        raise PvtolInputError(f"resolution must be a whole number >= 2, got {resolution!r}")
+    if not 2 <= resolution <= MAX_RESOLUTION:
+        raise PvtolInputError(f"resolution must be in 2 … {MAX_RESOLUTION} (cells per axis), got {resolution}")
+    base = list(map(float, PAPER_X0))
+    for name, value in dict(fixed or {}).items():
+        name = _axis_name("fixed", name)
+        if name in axes:
+            raise PvtolInputError(f"fixed: {name} is also a swept axis; drop {name}={value} from fixed "
+                                  f"or sweep another state")
+        base[STATE_NAMES.index(name)] = finite_float(f"fixed {name}", value)
+    return RoaGrid(axes, tuple(clean), int(resolution), tuple(base))
+
+
+def outside_domain(controller, X: np.ndarray) -> np.ndarray:
+    """Rows of X (N, 6) at which the controller's law is not defined (its ``domain_error``)."""
+    ctrl = _controllers.make(controller)
+    if ctrl.domain_error(X) is None:
+        return np.zeros(len(X), dtype=bool)
+    return np.array([ctrl.domain_error(X[i:i + 1]) is not None for i in range(len(X))], dtype=bool)
+
+
+# ---------------------------------------------------------------- the map
+
+@dataclass(frozen=True, eq=False)
+class RoaMap:
+    """The result of :func:`roa_map`: (R, R) grids indexed [i, j] = (values0[i], values1[j])."""
+
+    grid: RoaGrid
+    eps: float
+    outcome: np.ndarray        # codes into ROA_OUTCOMES
+    settling_time: np.ndarray  # converged cells; NaN elsewhere
+    peak_u1: np.ndarray        # max |u1|, NaN outside the domain
+    peak_u2: np.ndarray
+    settings: dict = field(default_factory=dict)
+    run_time: float = float("nan")  # seconds spent simulating in this call (resumed chunks excluded)
+
+    def counts(self) -> dict[str, int]:
+        return {name: int(np.sum(self.outcome == k)) for k, name in enumerate(ROA_OUTCOMES)}
+
+    @property
+    def n_simulated(self) -> int:
+        return int(np.sum(self.outcome != OUTSIDE_DOMAIN))
+
+    @property
+    def converged_fraction(self) -> float:
+        """Converged cells over the simulated ones (cells inside the controller's domain)."""
+        return self.counts()["converged"] / self.n_simulated
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What roa.npz holds."""
+        v0, v1 = self.grid.values
+        return {"outcome": self.outcome, "settling_time": self.settling_time, "peak_u1": self.peak_u1,
+                "peak_u2": self.peak_u2, "values0": v0, "values1": v1, "axes": np.array(self.grid.axes),
+                "outcome_names": np.array(ROA_OUTCOMES), "base_state": np.array(self.grid.base),
+                "eps": np.array(self.eps)}
+
+    def to_dict(self) -> dict:
+        conv = self.outcome == CONVERGED
+        st = self.settling_time[conv]
+        sim = self.outcome != OUTSIDE_DOMAIN
+
+        def stats(a):
+            return {"min": float(np.min(a)), "median": float(np.median(a)), "max": float(np.max(a))} if a.size else None
+
+        return {**self.grid.to_dict(), "eps": self.eps, "n_cells": int(self.outcome.size),
+                "n_simulated": self.n_simulated, "counts": self.counts(),
+                "converged_fraction": self.converged_fraction,
+                "outcome_codes": {name: k for k, name in enumerate(ROA_OUTCOMES)},
+                "settling_time": stats(st), "peak_abs_u1": stats(self.peak_u1[sim]),
+                "peak_abs_u2": stats(self.peak_u2[sim]), "settings": self.settings,
+                "run_time_s": self.run_time, "pvtol_version": __version__}
+
+
+def _job(payload: dict) -> dict[str, np.ndarray]:
+    """One chunk of cells (a run_chunks job): the simulator's per-trajectory metrics we keep."""
+    m = runner.simulate_metrics(payload)
+    return {k: m[k] for k in ("status", "settling_time", "peak_u1", "peak_u2")}
+
+
+def cell_order(n: int) -> np.ndarray:
+    """A fixed permutation of range(n) that spreads neighbouring cells apart: k ↦ k·s mod n, with a
+    stride s ≈ 0.618 n coprime to n. Cells are simulated in this order so that the expensive ones
+    (which cluster, e.g. near |θ| = π/2) are shared evenly between chunks and between the threads
+    of each chunk (numba splits a batch into contiguous blocks). Pure arithmetic, so that a
+    resumed run puts its saved chunks back in the same cells."""
+    if n <= 2:
+        return np.arange(n)
+    s = max(1, int(n * 0.6180339887498949))
+    while math.gcd(s, n) != 1:
+        s += 1
+    return (np.arange(n, dtype=np.int64) * s) % n
+
+
+@dataclass(frozen=True, eq=False)
+class RoaPlan:
+    """A validated map, ready to run (:func:`plan_map`): its grid, the cells outside the
+    controller's domain, the jobs for the runner and the settings that fingerprint the run."""
+
+    grid: RoaGrid
+    eps: float
+    outside: np.ndarray  # (R²,) bool
+    jobs: list           # the inside cells in cell_order, chunked
+    settings: dict
+
+
+def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
+             fixed: Mapping[str, float] | None = None, controller="paper",
+             t_final: float = DEFAULTS["t_final"], converge_tol: float = DEFAULTS["converge_tol"],
+             settle_tol: float = DEFAULTS["settle_tol"], rtol: float = DEFAULTS["rtol"],
+             atol: float = DEFAULTS["atol"], diverge_bound: float = DEFAULTS["diverge_bound"],
+             max_steps: int = DEFAULTS["max_steps"], chunk_size: int = DEFAULTS["chunk_size"]) -> RoaPlan:
+    """Validate every argument of :func:`roa_map` (nothing is simulated or written) and plan it."""
+    grid = make_grid(axes, ranges, resolution, fixed)
+    eps = finite_float("eps", eps)
+    ctrl = _controllers.make(controller)
+    t_final = finite_float("t_final", t_final, positive=True)
+    converge_tol = finite_float("converge_tol", converge_tol, positive=True)
+    settle_tol = finite_float("settle_tol", settle_tol, positive=True)
+    if not converge_tol < settle_tol:
+        raise PvtolInputError(f"converge_tol = {converge_tol:g} must be below settle_tol = {settle_tol:g}: a "
+                              "trajectory stops at converge_tol, before it could settle; lower converge_tol")
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise PvtolInputError(f"chunk_size must be a whole number >= 1, got {chunk_size!r}")
+
+    X = grid.initial_states()
+    out = outside_domain(ctrl, X)
+    if out.all():
+        raise PvtolInputError(f"ranges/fixed: no cell of the slice lies in the {ctrl.name} law's domain "
+                              f"({ctrl.domain_error(X[:1])}); change the ranges or the fixed values")
+    sim = dict(t_final=t_final, eps=eps, controller=controller if isinstance(controller, str) else ctrl,
+               converge_tol=converge_tol, settle_tol=settle_tol, rtol=rtol, atol=atol, diverge_bound=diverge_bound,
+               max_steps=max_steps)
+    order = cell_order(int(np.sum(~out)))
+    jobs = [{"x0": c, **sim} for c in runner.chunked(X[~out][order], int(chunk_size))]
+    # the simulator validates the rest (rtol, atol, diverge_bound, max_steps): on one cell, briefly
+    runner.simulate_metrics({**jobs[0], "x0": jobs[0]["x0"][:1], "t_final": min(t_final, 1e-3)})
+    settings = {**grid.to_dict(), "cell_order": "golden stride", "eps": eps, "controller": ctrl.to_dict(), "method": "dop853",
+                **{k: v for k, v in sim.items() if k not in ("eps", "controller")}, "chunk_size": int(chunk_size)}
+    return RoaPlan(grid, eps, out, jobs, settings)
+
+
+def run_map(plan: RoaPlan, *, folder=None, resume: bool = False, progress: bool = False,
+            scheduler: str | None = None) -> RoaMap:
+    """Simulate a planned map (``runner.run_chunks``: chunks saved in folder, resumable)."""
+    start = time.perf_counter()
+    res = runner.run_chunks(_job, plan.jobs, folder=folder, settings={"kind": "roa", **plan.settings},
+                            resume=resume, progress=progress, scheduler=scheduler, desc="roa")
+    run_time = time.perf_counter() - start
+
+    r, out = plan.grid.resolution, plan.outside
+    inside = np.flatnonzero(~out)[cell_order(int(np.sum(~out)))]  # the cell of each simulated row
+
+    def scatter(values, fill):
+        a = np.full(r * r, fill, dtype=np.asarray(values).dtype)
+        a[inside] = values
+        return a
+
+    outcome = scatter(runner.classify(res["status"]), OUTSIDE_DOMAIN)
+    settling = scatter(res["settling_time"], np.nan)
+    settling[outcome != CONVERGED] = np.nan
+    peaks = [scatter(res[key], np.nan).reshape(r, r) for key in ("peak_u1", "peak_u2")]
+    return RoaMap(plan.grid, plan.eps, outcome.reshape(r, r), settling.reshape(r, r), *peaks,
+                  settings=dict(plan.settings), run_time=run_time)
+
+
+def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume: bool = False,
+            progress: bool = False, scheduler: str | None = None, **options) -> RoaMap:
+    """The region-of-attraction map of a 2-D slice (see the module doc).
+
+    axes, ranges, resolution, fixed: the slice (:func:`make_grid`).
+    eps: the true plant's ε; controller: a name or a Controller object (its nominal model).
+    t_final, converge_tol, settle_tol, rtol, atol, diverge_bound, max_steps: as in ``simulate``
+    (defaults in ``DEFAULTS``); chunk_size: trajectories per saved chunk.
+    folder, resume, progress, scheduler: as in ``runner.run_chunks`` (a folder keeps each
+    finished chunk, so an interrupted map resumes where it stopped).
+    """
+    import inspect
+
+    valid = set(inspect.signature(plan_map).parameters) - {"axes", "ranges", "resolution"}
+    unknown = set(options) - valid
+    if unknown:
+        raise PvtolInputError(f"roa_map() got unknown argument(s) {', '.join(sorted(unknown))}; valid: "
+                              f"{', '.join(sorted(valid | {'folder', 'resume', 'progress', 'scheduler'}))}")
+    return run_map(plan_map(axes, ranges, resolution, **options), folder=folder, resume=resume, progress=progress,
+                   scheduler=scheduler)
+
+
+def describe(m: RoaMap) -> str:
+    """A few sentences: counts, converged fraction, and the box the non-converged cells fill."""
+    c = m.counts()
+    a0, a1 = m.grid.axes
+    parts = [f"{m.outcome.size} cells ({m.grid.resolution} × {m.grid.resolution}), {m.n_simulated} simulated; "
+             f"converged fraction {m.converged_fraction:.4f} ("
+             + ", ".join(f"{k} {v}" for k, v in c.items() if v) + ")."]
+    bad = (m.outcome != CONVERGED) & (m.outcome != OUTSIDE_DOMAIN)
+    if bad.any():
+        v0, v1 = m.grid.values
+        i, j = np.nonzero(bad)
+        parts.append(f"Cells that did not converge lie within {a0} ∈ [{v0[i.min()]:.4g}, {v0[i.max()]:.4g}], "
+                     f"{a1} ∈ [{v1[j.min()]:.4g}, {v1[j.max()]:.4g}] (cell centres).")
+    else:
+        parts.append("Every simulated cell converged.")
+    conv = m.outcome == CONVERGED
+    if conv.any():
+        st = m.settling_time[conv]
+        parts.append(f"Settling time (‖state‖ < {m.settings.get('settle_tol', DEFAULTS['settle_tol']):g} for good) "
+                     f"of converged cells: median {np.median(st):.3g} s, max {np.max(st):.3g} s.")
+    return " ".join(parts)
+
+
+__all__ = ["ROA_OUTCOMES", "RoaGrid", "RoaMap", "RoaPlan", "cell_order", "make_grid", "outside_domain", "plan_map", "run_map", "roa_map", "describe", "DEFAULTS",
+           "MAX_RESOLUTION"]

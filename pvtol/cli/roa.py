@@ -1,0 +1,179 @@
+"""`pvtol roa`: the region of attraction over a 2-D slice of the state space.
+
+    pvtol roa --axes theta,theta_dot --ranges=-pi/2:pi/2,-5:5 --resolution 400 --eps 0.3
+
+writes to --out: summary.json, roa.npz (outcome codes, settling times, peak |u1|, |u2| on the
+R × R grid of cell centres), roa_outcomes.png, roa_settling.png and report.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+
+from .. import PvtolInputError
+from ._common import (add_run_options, controller_names, finite, named, positive, positive_int, run_options,
+                      write_text, wrote)
+
+VALUE_OPTIONS = ("--axes", "--ranges", "--resolution", "--eps", "--fixed", "--t-final", "--controller",
+                 "--converge-tol", "--settle-tol", "--diverge-bound", "--rtol", "--out", "--scheduler", "--chunk-size")
+
+_PI = re.compile(r"^([+-]?)(\d+(?:\.\d*)?|\.\d+)?\*?pi(?:/(\d+(?:\.\d*)?|\.\d+))?$", re.IGNORECASE)
+
+
+def value(text: str) -> float:
+    """A finite number, or a multiple of pi: pi, -pi/2, 3pi/4, 0.5*pi."""
+    t = text.strip()
+    m = _PI.match(t)
+    if m:
+        sign, k, d = m.groups()
+        if d is not None and float(d) == 0:
+            raise argparse.ArgumentTypeError(f"{text!r}: division by zero")
+        v = (float(k) if k else 1.0) * math.pi / (float(d) if d else 1.0)
+        return -v if sign == "-" else v
+    try:
+        v = float(t)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (numbers or multiples of pi such as "
+                                         "-pi/2)") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return v
+
+
+def axes_list(text: str) -> tuple[str, ...]:
+    parts = tuple(p.strip() for p in text.split(","))
+    if len(parts) != 2 or "" in parts:
+        raise argparse.ArgumentTypeError(f"expected two comma-separated state names such as theta,theta_dot; "
+                                         f"got {text!r}")
+    return parts
+
+
+def ranges_list(text: str) -> tuple[tuple[float, float], ...]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected two ranges A:B,C:D (one per axis), got {text!r}")
+    out = []
+    for p in parts:
+        ends = p.split(":")
+        if len(ends) != 2 or "" in (e.strip() for e in ends):
+            raise argparse.ArgumentTypeError(f"range {p!r} is malformed: write LOW:HIGH, e.g. -1.5:1.5 or -pi/2:pi/2")
+        out.append((value(ends[0]), value(ends[1])))
+    return tuple(out)
+
+
+def fixed_list(text: str) -> dict[str, float]:
+    out = {}
+    for p in (q.strip() for q in text.split(",")):
+        name, sep, v = p.partition("=")
+        if not sep or not name.strip() or not v.strip():
+            raise argparse.ArgumentTypeError(f"{p!r} is malformed: write NAME=VALUE[,NAME=VALUE...], e.g. x=0,y=1")
+        name = name.strip()
+        if name in out:
+            raise argparse.ArgumentTypeError(f"{name} is given twice")
+        out[name] = value(v)
+    return out
+
+
+def add_parser(sub) -> None:
+    from ..analysis.roa import DEFAULTS, MAX_RESOLUTION
+    from ..model import STATE_NAMES
+
+    p = sub.add_parser("roa", allow_abbrev=False, help="region-of-attraction map over a 2-D slice of the state space",
+                       description="Sweep two of the six states over an R x R grid of cell centres (the other four "
+                                   "fixed, default the paper's x0 = (2, 4, pi/3, 3, 1, 1)), simulate each cell with "
+                                   "an early stop once |state| < converge-tol, and classify it: converged, diverged, "
+                                   "left_domain (|theta| reached pi/2 on the way), undecided (neither by t-final), "
+                                   "outside_domain (the initial state is outside the law's domain: not simulated). "
+                                   "Writes summary.json, roa.npz, roa_outcomes.png, roa_settling.png and report.md.")
+    p.add_argument("--axes", type=axes_list, required=True, metavar="NAME,NAME",
+                   help=f"the two swept states, from: {', '.join(STATE_NAMES)}")
+    p.add_argument("--ranges", type=ranges_list, required=True, metavar="A:B,C:D",
+                   help="their ranges (the map's edges); numbers or multiples of pi; write --ranges=-pi/2:pi/2,-5:5 "
+                        "when the first starts with -pi")
+    p.add_argument("--resolution", type=positive_int, default=100, metavar="R",
+                   help=f"cells per axis, 2 ... {MAX_RESOLUTION} (default: %(default)s)")
+    p.add_argument("--eps", type=finite, default=0.0, metavar="E", help="the plant's eps (default: 0)")
+    p.add_argument("--fixed", type=fixed_list, default={}, metavar="NAME=VALUE,...",
+                   help="values of states that are not swept (default: the paper's x0)")
+    p.add_argument("--t-final", type=positive, default=DEFAULTS["t_final"], metavar="T",
+                   help="horizon; cells neither converged nor diverged by then are undecided (default: %(default)s)")
+    p.add_argument("--controller", type=named("controller", controller_names), default="paper", metavar="NAME",
+                   help=f"controller: {', '.join(controller_names())} (default: paper)")
+    p.add_argument("--converge-tol", type=positive, default=DEFAULTS["converge_tol"], metavar="TOL",
+                   help="converged (early stop) once |state - target| < TOL (default: %(default)s)")
+    p.add_argument("--settle-tol", type=positive, default=DEFAULTS["settle_tol"], metavar="TOL",
+                   help="settling time: |state - target| below TOL for good (default: %(default)s)")
+    p.add_argument("--diverge-bound", type=positive, default=DEFAULTS["diverge_bound"], metavar="B",
+                   help="diverged once |state - target| > B (default: %(default)g); the law's transients can "
+                        "pass 1e6 and still converge: raise B (up to 1e300) to tell them apart, at a cost")
+    p.add_argument("--rtol", type=positive, default=DEFAULTS["rtol"], metavar="R",
+                   help="relative tolerance of dop853 (default: %(default)s)")
+    add_run_options(p, "roa", DEFAULTS["chunk_size"])
+    p.set_defaults(run=run)
+
+
+_OPTION_OF = {"ranges/fixed": "--ranges/--fixed", "axes": "--axes", "ranges": "--ranges", "resolution": "--resolution", "fixed": "--fixed",
+              "converge_tol": "--converge-tol", "settle_tol": "--settle-tol", "diverge_bound": "--diverge-bound",
+              "rtol": "--rtol"}
+
+
+def _as_option(exc: PvtolInputError) -> PvtolInputError:
+    """The library's message with the option's name in front ("axes: …" → "--axes: …")."""
+    msg = str(exc)
+    first = re.split(r"[ :]", msg, maxsplit=1)[0]
+    if first not in _OPTION_OF:
+        return exc
+    rest = msg[len(first) + 2:] if msg.startswith(f"{first}: ") else msg
+    return PvtolInputError(f"{_OPTION_OF[first]}: {rest}")
+
+
+def _report(m, files) -> str:
+    from ..analysis.roa import ROA_OUTCOMES, describe
+
+    g = m.grid
+    c = m.counts()
+    s = m.settings
+    lines = [f"# Region of attraction: {g.axes[0]} × {g.axes[1]}, ε = {m.eps:g}", "",
+             f"Slice: {g.axes[0]} ∈ [{g.ranges[0][0]:.6g}, {g.ranges[0][1]:.6g}], "
+             f"{g.axes[1]} ∈ [{g.ranges[1][0]:.6g}, {g.ranges[1][1]:.6g}], {g.resolution} × {g.resolution} cell "
+             f"centres; fixed: " + ", ".join(f"{k} = {v:.6g}" for k, v in g.fixed.items()) + ".", "",
+             f"Controller {s['controller']['name']}; dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon "
+             f"{s['t_final']:g} s with early stop at ‖state‖ < {s['converge_tol']:g}; diverged above "
+             f"{s['diverge_bound']:g} (beyond the bound, not necessarily unbounded: the law's transients can pass "
+             f"it and converge; raise --diverge-bound to check); settling tolerance {s['settle_tol']:g}.", "",
+             "| class | cells |", "|---|---:|"]
+    lines += [f"| {name} | {c[name]} |" for name in ROA_OUTCOMES]
+    lines += ["", describe(m), "", f"Simulation time in this run: {m.run_time:.1f} s.", ""]
+    lines += [f"![{f}]({f})" for f in files] + [""]
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from ..analysis.roa import describe, plan_map, run_map
+    from ..analysis.runner import write_json, write_npz
+
+    try:  # every argument checked before the folder is made or anything runs
+        plan = plan_map(args.axes, args.ranges, args.resolution, eps=args.eps, fixed=args.fixed,
+                        controller=args.controller, t_final=args.t_final, converge_tol=args.converge_tol,
+                        settle_tol=args.settle_tol, diverge_bound=args.diverge_bound, rtol=args.rtol,
+                        chunk_size=args.chunk_size)
+    except PvtolInputError as exc:
+        raise _as_option(exc) from None
+    opts = run_options(args)
+    folder = opts["folder"]
+    m = run_map(plan, **opts)
+
+    print(describe(m), flush=True)
+    print(f"simulated in {m.run_time:.1f} s", flush=True)
+    wrote(write_npz(folder / "roa.npz", m.arrays()))
+    wrote(write_json(folder / "summary.json", m.to_dict()))
+    from ..viz import save_figure
+    from ..viz.roa import plot_roa_outcomes, plot_roa_settling
+
+    figs = {"roa_outcomes.png": plot_roa_outcomes, "roa_settling.png": plot_roa_settling}
+    for name, plot in figs.items():
+        wrote(save_figure(plot(m), folder / name))
+    wrote(write_text(folder / "report.md", _report(m, list(figs))))
+    return 0
