@@ -1,7 +1,12 @@
 """The ``pvtol`` command line.
 
-    pvtol reproduce [--out DIR]          the paper's section 5: figures, trajectories, summary
+    pvtol reproduce                      the paper's section 5: figures, trajectories, summary
     pvtol simulate --x0 X,Y,TH,XD,YD,THD one closed-loop run: summary line, CSV/NPZ, plot
+    pvtol theorem                        Theorem 1 over a million initial states
+    pvtol lyapunov                       the section-4 Lyapunov argument along trajectories
+    pvtol margin                         the interval of ε where hover stays locally stable
+    pvtol sweep PARAM --from A --to B --step S    one parameter against the outcomes
+    pvtol roa --axes A,B --ranges ...    a region-of-attraction slice
     pvtol --version
 
 Each command parses its options, calls one library function, writes files and prints a summary.
@@ -19,8 +24,8 @@ from .. import PvtolInputError, __version__
 from ._common import EXIT_INTERRUPTED, EXIT_USAGE, Parser
 
 #: the commands, each a module of this package with add_parser(sub), run(args), VALUE_OPTIONS
-COMMANDS = ("reproduce", "simulate")
-_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+COMMANDS = ("reproduce", "simulate", "roa", "theorem", "lyapunov", "margin", "sweep")
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan|pi)", re.IGNORECASE)
 
 
 def _command_modules():
