@@ -141,14 +141,23 @@ def wrote(path) -> None:
     print(f"wrote {path}", flush=True)
 
 
-def positive_int(text: str) -> int:
+def whole_number(text: str, *, least: int = 1) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {least}, got {text!r}") from None
+    if value < least:
+        raise argparse.ArgumentTypeError(f"must be >= {least}, got {value}")
     return value
+
+
+def positive_int(text: str) -> int:
+    return whole_number(text, least=1)
+
+
+def seed(text: str) -> int:
+    """A random seed: a whole number >= 0."""
+    return whole_number(text, least=0)
 
 
 #: options of add_run_options that take a value

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import math
 
-from ._common import RUN_VALUE_OPTIONS, add_run_options, positive, positive_int, run_options, write_text, wrote
+from ._common import RUN_VALUE_OPTIONS, add_run_options, positive, positive_int, run_options, seed, write_text, wrote
 
 VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--dt-out", "--rtol", "--atol", *RUN_VALUE_OPTIONS)
 
 
 def add_parser(sub) -> None:
     from ..analysis.lyapunov import DEFAULTS
-    from .theorem import _seed
 
     p = sub.add_parser(
         "lyapunov", allow_abbrev=False, help="check V-dot <= 0 after |r2| < 1/10 (section 4) on sampled trajectories",
@@ -22,7 +21,7 @@ def add_parser(sub) -> None:
     p.add_argument("--n", type=positive_int, default=DEFAULTS["n"], metavar="N",
                    help="number of initial states (default: %(default)s)")
     p.add_argument("--box", metavar="NAME=LO:HI,...", help="change ranges of the box (as in pvtol theorem)")
-    p.add_argument("--seed", type=_seed, default=DEFAULTS["seed"], metavar="S", help="Sobol seed (default: %(default)s)")
+    p.add_argument("--seed", type=seed, default=DEFAULTS["seed"], metavar="S", help="Sobol seed (default: %(default)s)")
     p.add_argument("--t-final", type=positive, default=DEFAULTS["t_final"], metavar="T",
                    help="horizon in s (default: %(default)s)")
     p.add_argument("--dt-out", type=positive, default=DEFAULTS["dt_out"], metavar="DT",

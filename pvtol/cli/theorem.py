@@ -6,22 +6,10 @@ import csv
 import io
 import math
 
-from ._common import RUN_VALUE_OPTIONS, add_run_options, positive, positive_int, run_options, write_text, wrote
+from ._common import RUN_VALUE_OPTIONS, add_run_options, positive, positive_int, run_options, seed, write_text, wrote
 
 VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--rtol", "--atol", "--converge-tol", "--diverge-bound", "--n-check",
                  *RUN_VALUE_OPTIONS)
-
-
-def _seed(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
 
 
 def add_parser(sub) -> None:
@@ -39,7 +27,7 @@ def add_parser(sub) -> None:
     p.add_argument("--box", metavar="NAME=LO:HI,...",
                    help="change ranges of the box, names x,y,theta,x_dot,y_dot,theta_dot, |theta| < pi/2 "
                         f"(default: {box_text(DEFAULT_BOX)})")
-    p.add_argument("--seed", type=_seed, default=DEFAULTS["seed"], metavar="S",
+    p.add_argument("--seed", type=seed, default=DEFAULTS["seed"], metavar="S",
                    help="seed of the scrambled Sobol sequence (default: %(default)s)")
     p.add_argument("--t-final", type=positive, default=DEFAULTS["t_final"], metavar="T",
                    help="horizon in s; not converged by then = undecided (default: %(default)s)")
