@@ -70,3 +70,21 @@ def test_dask_scheduler_gives_the_local_result(tmp_path):
     for k in local:
         np.testing.assert_array_equal(local[k], remote[k], err_msg=k)
     assert len(list((tmp_path / "chunks").glob("chunk_*.npz"))) == 3
+
+
+def test_a_command_runs_its_chunks_on_a_dask_cluster(tmp_path, capsys):
+    """`--scheduler` end to end: pvtol roa on a LocalCluster (loopback) equals the local run."""
+    distributed = pytest.importorskip("distributed")
+    from pvtol.cli.main import main
+
+    args = ["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--resolution", "4", "--chunk-size", "5",
+            "--t-final", "20", "--no-progress"]
+    assert main([*args, "--out", str(tmp_path / "local")]) == 0
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        assert main([*args, "--out", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address]) == 0
+    local, remote = (np.load(tmp_path / d / "roa.npz") for d in ("local", "dask"))
+    assert set(local.files) == set(remote.files)
+    for k in local.files:
+        np.testing.assert_array_equal(local[k], remote[k], err_msg=k)
+    assert len(list((tmp_path / "dask" / "chunks").glob("chunk_*.npz"))) == 4  # 16 cells in chunks of 5
