@@ -7,6 +7,7 @@
     pvtol margin                         the interval of ε where hover stays locally stable
     pvtol sweep PARAM --from A --to B --step S    one parameter against the outcomes
     pvtol roa --axes A,B --ranges ...    a region-of-attraction slice
+    pvtol compare                        every controller on one suite (the benchmark)
     pvtol --version
 
 Each command parses its options, calls one library function, writes files and prints a summary.
@@ -24,7 +25,7 @@ from .. import PvtolInputError, __version__
 from ._common import EXIT_INTERRUPTED, EXIT_USAGE, Parser
 
 #: the commands, each a module of this package with add_parser(sub), run(args), VALUE_OPTIONS
-COMMANDS = ("reproduce", "simulate", "roa", "theorem", "lyapunov", "margin", "sweep")
+COMMANDS = ("reproduce", "simulate", "roa", "theorem", "lyapunov", "margin", "sweep", "compare")
 _NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan|pi)", re.IGNORECASE)
 
 

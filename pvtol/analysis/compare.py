@@ -1,0 +1,167 @@
+"""Every controller on one suite, on equal terms: the benchmark of issue 4.
+
+The suite varies one thing at a time from the nominal case (ε = 0, continuous feedback, no
+limits, no noise):
+
+    eps=0.1, eps=0.3, eps=0.5      the plant's ε
+    hold=10ms, hold=50ms           sample-and-hold (zero-order hold, first sample at t = 0)
+    thrust[0,4]                    u1 ∈ [0, 4]
+    noise                          Gaussian measurement noise σ = 0.01 on every state, hold 10 ms
+
+Every controller is built with the true ε of the case as its nominal model (the same knowledge
+for all; the paper's law is designed on ε = 0 and ignores it). Each (controller, case) runs
+
+- the paper's initial state (2, 4, π/3, 3, 1, 1),
+- a fixed Sobol sample of initial states (scrambled, seed 0) in the box
+  x, y ∈ [−5, 5], θ ∈ [−π/3, π/3], ẋ, ẏ ∈ [−3, 3], θ̇ ∈ [−1, 1],
+- a standard region-of-attraction slice: θ × θ̇ over (−π/2, π/2) × [−5, 5], the other states at
+  the paper's initial state, on a square grid of cell centres,
+
+over a 40 s horizon with an early stop at ‖state‖ < 1e-3 (under noise: < 0.05, about 3σ√6).
+Per (controller, case): the converged fraction of the sample, the median and 95th percentile
+settling time (‖state‖ < 1e-2 for good) of the converged ones, the worst peak |u1|, the lowest
+u1 (does it need negative thrust?), the worst peak |u2|, the median control effort
+∫ ‖u − u_hover‖² dt, the paper's example's outcome, and the converged fraction of the slice.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import controllers as _controllers
+from .._validate import PvtolInputError
+from ..model import Params
+from .reproduce import PAPER_X0
+from .runner import OUTCOMES, classify, run_chunks, simulate_metrics
+
+BOX_LO = np.array([-5.0, -5.0, -np.pi / 3, -3.0, -3.0, -1.0])
+BOX_HI = -BOX_LO
+T_FINAL = 40.0
+CONVERGE_TOL = 1e-3
+NOISE_SIGMA = 0.01
+NOISE_CONVERGE_TOL = 0.05
+
+#: the suite: name → what differs from the nominal case
+CASES: dict[str, dict] = {
+    "nominal": {},
+    "eps=0.1": {"eps": 0.1},
+    "eps=0.3": {"eps": 0.3},
+    "eps=0.5": {"eps": 0.5},
+    "hold=10ms": {"hold": 0.01},
+    "hold=50ms": {"hold": 0.05},
+    "thrust[0,4]": {"u_min": (0.0, -np.inf), "u_max": (4.0, np.inf)},
+    "noise": {"hold": 0.01, "noise": NOISE_SIGMA},
+}
+
+#: the columns of the comparison, in order
+METRICS = ("converged_fraction", "settling_median", "settling_p95", "peak_u1", "min_u1", "peak_u2",
+           "effort_median", "example_outcome", "example_settling", "roa_converged_fraction")
+
+
+def sample_states(n: int, seed: int = 0) -> np.ndarray:
+    """The suite's fixed Sobol sample: n states in the box (n rounded up to a power of two)."""
+    from scipy.stats import qmc
+
+    m = max(0, int(np.ceil(np.log2(max(n, 1)))))
+    return qmc.scale(qmc.Sobol(6, scramble=True, seed=seed).random_base2(m), BOX_LO, BOX_HI)
+
+
+def roa_slice(resolution: int) -> np.ndarray:
+    """The standard slice: θ × θ̇ cell centres over (−π/2, π/2) × [−5, 5], the rest at the paper's x0."""
+    th = -np.pi / 2 + (np.arange(resolution) + 0.5) * np.pi / resolution
+    thd = -5 + (np.arange(resolution) + 0.5) * 10 / resolution
+    grid = np.tile(np.array(PAPER_X0), (resolution * resolution, 1))
+    grid[:, 2] = np.repeat(th, resolution)
+    grid[:, 5] = np.tile(thd, resolution)
+    return grid
+
+
+def _case_kwargs(case: dict) -> dict:
+    kw = {k: v for k, v in case.items() if k in ("hold", "u_min", "u_max", "noise")}
+    kw["converge_tol"] = NOISE_CONVERGE_TOL if case.get("noise") else CONVERGE_TOL
+    return kw
+
+
+def run_pair(payload: dict) -> dict[str, np.ndarray]:
+    """One (controller, case): a job for run_chunks; one row of metrics."""
+    case = CASES[payload["case"]]
+    eps = float(case.get("eps", 0.0))
+    ctrl = _controllers.make(payload["controller"], model=Params(eps=eps))
+    states = np.vstack([np.array(PAPER_X0)[None], payload["sample"], payload["roa"]])
+    m = simulate_metrics({"x0": states, "t_final": T_FINAL, "eps": eps, "controller": ctrl, **_case_kwargs(case)})
+    outcome = classify(m["status"])
+    n_sample = len(payload["sample"])
+    ex, smp, roa = slice(0, 1), slice(1, 1 + n_sample), slice(1 + n_sample, None)
+    conv = outcome[smp] == 0
+    settle = m["settling_time"][smp][conv]
+    row = {
+        "converged_fraction": np.mean(conv),
+        "settling_median": np.median(settle) if settle.size else np.nan,
+        "settling_p95": np.percentile(settle, 95) if settle.size else np.nan,
+        "peak_u1": np.nanmax(m["peak_u1"][smp]),
+        "min_u1": np.nanmin(m["min_u1"][smp]),
+        "peak_u2": np.nanmax(m["peak_u2"][smp]),
+        "effort_median": np.median(m["effort"][smp]),
+        "example_outcome": outcome[ex][0],
+        "example_settling": m["settling_time"][ex][0],
+        "roa_converged_fraction": np.mean(outcome[roa] == 0) if outcome[roa].size else np.nan,
+    }
+    return {k: np.array([v], dtype=float) for k, v in row.items()}
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    controllers: tuple[str, ...]
+    cases: tuple[str, ...]
+    table: dict[str, np.ndarray]   # metric → (n_controllers, n_cases)
+    n_sample: int
+    roa_resolution: int
+
+    def rows(self) -> list[dict]:
+        """One dict per (controller, case), in controller-major order."""
+        out = []
+        for i, c in enumerate(self.controllers):
+            for j, k in enumerate(self.cases):
+                row = {"controller": c, "case": k}
+                for m in METRICS:
+                    v = float(self.table[m][i, j])
+                    row[m] = OUTCOMES[int(v)] if m == "example_outcome" else v
+                out.append(row)
+        return out
+
+    def to_markdown(self, metric: str = "converged_fraction") -> str:
+        """One metric as a controllers × cases table."""
+        fmt = (lambda v: OUTCOMES[int(v)]) if metric == "example_outcome" else (lambda v: f"{v:.3g}")
+        lines = ["| controller | " + " | ".join(self.cases) + " |", "|---|" + "--:|" * len(self.cases)]
+        for i, c in enumerate(self.controllers):
+            lines.append(f"| {c} | " + " | ".join(fmt(v) if np.isfinite(v) else "—" for v in self.table[metric][i])
+                         + " |")
+        return "\n".join(lines)
+
+
+def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, cases=None, folder=None,
+            resume: bool = False, scheduler: str | None = None, progress: bool = True) -> Comparison:
+    """Run the suite for each controller (default: all registered) and each case (default: all)."""
+    names = tuple(_controllers.available() if controllers is None else controllers)
+    for name in names:
+        if name not in _controllers.REGISTRY:
+            raise PvtolInputError(f"unknown controller {name!r}; valid: {', '.join(_controllers.available())}")
+    case_names = tuple(CASES if cases is None else cases)
+    for k in case_names:
+        if k not in CASES:
+            raise PvtolInputError(f"unknown case {k!r}; valid: {', '.join(CASES)}")
+    if not names or not case_names:
+        raise PvtolInputError("give at least one controller and one case")
+    if n_sample < 1 or roa_resolution < 1:
+        raise PvtolInputError("n_sample and roa_resolution must be >= 1")
+    sample = sample_states(n_sample)
+    roa = roa_slice(roa_resolution)
+    jobs = [{"controller": c, "case": k, "sample": sample, "roa": roa} for c in names for k in case_names]
+    settings = {"controllers": names, "cases": case_names, "n_sample": len(sample), "roa": roa_resolution,
+                "t_final": T_FINAL}
+    out = run_chunks(run_pair, jobs, folder=folder, settings=settings, resume=resume, scheduler=scheduler,
+                     progress=progress, desc="compare")
+    table = {m: out[m].reshape(len(names), len(case_names)) for m in METRICS}
+    return Comparison(names, case_names, table, len(sample), roa_resolution)

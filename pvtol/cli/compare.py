@@ -1,0 +1,69 @@
+"""`pvtol compare`: every controller on one suite (the benchmark)."""
+
+from __future__ import annotations
+
+import csv
+import io
+
+from ._common import RUN_VALUE_OPTIONS, add_run_options, positive_int, run_options, write_text, wrote
+
+VALUE_OPTIONS = ("--controllers", "--cases", "--n-sample", "--roa-resolution", *RUN_VALUE_OPTIONS)
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(p.strip() for p in text.split(",") if p.strip())
+
+
+def add_parser(sub) -> None:
+    from ..analysis.compare import CASES
+
+    p = sub.add_parser("compare", allow_abbrev=False, help="benchmark the controllers side by side",
+                       description="Run every controller on one suite: the paper's initial state, a Sobol sample "
+                                   "of initial states and a theta x theta_dot ROA slice, for the cases "
+                                   f"{', '.join(CASES)}. Writes compare.csv (one row per controller and case), "
+                                   "compare.md, summary.json, compare.png (bars per metric) and example.png (the "
+                                   "paper's example for every controller).")
+    p.add_argument("--controllers", type=_names, metavar="A,B,...", help="controllers (default: all)")
+    p.add_argument("--cases", type=_names, metavar="A,B,...", help=f"cases (default: all of {', '.join(CASES)})")
+    p.add_argument("--n-sample", type=positive_int, default=64, metavar="N",
+                   help="sampled initial states, rounded up to a power of two (default: %(default)s)")
+    p.add_argument("--roa-resolution", type=positive_int, default=16, metavar="R",
+                   help="cells per side of the ROA slice (default: %(default)s)")
+    add_run_options(p, "compare", 1)
+    p.set_defaults(run=run)
+
+
+def _csv(rows: list[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
+def run(args) -> int:
+    import numpy as np
+
+    import pvtol
+    from ..analysis.compare import METRICS, compare
+    from ..analysis.runner import write_json
+    from ..viz import plot_states_and_inputs, save_figure
+    from ..viz.compare import plot_comparison
+
+    opts = run_options(args)
+    out = opts["folder"]
+    comp = compare(args.controllers, cases=args.cases, n_sample=args.n_sample, roa_resolution=args.roa_resolution,
+                   **opts)
+    tables = "\n\n".join(f"### {m}\n\n{comp.to_markdown(m)}" for m in METRICS)
+    print(comp.to_markdown("converged_fraction"), flush=True)
+    wrote(write_text(out / "compare.csv", _csv(comp.rows())))
+    wrote(write_text(out / "compare.md", f"# pvtol compare\n\n{tables}\n"))
+    wrote(write_json(out / "summary.json", {"controllers": comp.controllers, "cases": comp.cases,
+                                            "n_sample": comp.n_sample, "roa_resolution": comp.roa_resolution,
+                                            "rows": comp.rows()}))
+    wrote(save_figure(plot_comparison(comp), out / "compare.png"))
+    example = {name: pvtol.simulate(pvtol.PAPER_X0, 20.0, controller=name, t_eval=np.linspace(0, 20, 401))
+               for name in comp.controllers}
+    wrote(save_figure(plot_states_and_inputs(example, title="The paper's example, every controller (ε = 0)"),
+                      out / "example.png"))
+    return 0
