@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import pvtol
+from pvtol.cli.main import COMMANDS
 from pvtol.cli.main import main
 
 HEADER = "t,x,y,theta,x_dot,y_dot,theta_dot,u1,u2"
@@ -49,10 +50,15 @@ def test_version(capsys):
     assert code == 0 and out.strip() == f"pvtol {pvtol.__version__}" and err == ""
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["reproduce", "--help"], ["simulate", "--help"]])
+@pytest.mark.parametrize("argv", [["--help"]] + [[name, "--help"] for name in COMMANDS])
 def test_help(capsys, argv):
     code, out, err = run(capsys, *argv)
-    assert code == 0 and out.startswith("usage: pvtol") and err == ""
+    assert code == 0 and out.startswith(f"usage: pvtol {argv[0] if len(argv) > 1 else ''}".rstrip()) and err == ""
+
+
+def test_top_level_help_lists_every_command(capsys):
+    code, out, _ = run(capsys, "--help")
+    assert code == 0 and all(name in out for name in COMMANDS)
 
 
 # -- reproduce
