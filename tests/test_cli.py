@@ -223,7 +223,7 @@ BAD = [
     (["simulate", *X0, "--dt-out", "50"], "--dt-out", "t_final"),
     (["simulate", *X0, "--dt", "0.01"], "--dt", "rk4"),
     (["simulate", *X0, "--method", "rk4", "--dt", "0"], "--dt", "> 0"),
-    (["simulate", *X0, "--controller", "lqr"], "--controller", "valid: paper"),
+    (["simulate", *X0, "--controller", "pid"], "--controller", "unknown controller 'pid'; valid: "),
     (["simulate", *X0, "--method", "euler"], "--method", "valid: rk4, dopri5, dop853"),
     (["simulate", *X0, "--gains", "2,1,2,1,-2,1"], "--gains", "Hurwitz"),
     (["simulate", *X0, "--gains", "2,1,2"], "--gains", "expected 6"),

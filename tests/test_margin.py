@@ -13,6 +13,9 @@ import pvtol
 from pvtol.analysis import margin as M
 from pvtol.cli.main import main
 
+#: the message for an unknown controller lists every registered name
+VALID_CONTROLLERS = f"valid: {', '.join(pvtol.controllers.available())}"
+
 # the paper law linearized at hover by hand: u1 = 1 − y − 2ẏ, u2 = x + 4ẋ − 6θ − 4θ̇
 K_BY_HAND = np.array([[0, -1, 0, 0, -2, 0], [1, 0, -6, 4, 0, -4]], dtype=float)
 
@@ -109,7 +112,7 @@ def test_cli_margin_end_to_end(tmp_path, capsys):
         np.testing.assert_allclose(z["K"], K_BY_HAND, atol=1e-12)
 
 
-@pytest.mark.parametrize("argv, needle", [(["--controller", "nope"], "valid: paper"), (["--tol", "-1"], "--tol"),
+@pytest.mark.parametrize("argv, needle", [(["--controller", "nope"], VALID_CONTROLLERS), (["--tol", "-1"], "--tol"),
                                           (["--eps-far", "x"], "--eps-far")])
 def test_cli_margin_bad_input(tmp_path, capsys, argv, needle):
     assert main(["margin", "--out", str(tmp_path / "m"), *argv]) == 2

@@ -13,6 +13,9 @@ import pvtol
 from pvtol.analysis import roa, runner
 from pvtol.cli.main import main
 
+#: the message for an unknown controller lists every registered name
+VALID_CONTROLLERS = f"valid: {', '.join(pvtol.controllers.available())}"
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 HALF_PI = math.pi / 2
 # near the edge of the domain at eps = 0.3: converged and diverged cells, and cells outside |theta| < pi/2
@@ -120,7 +123,7 @@ def test_figures(edge_map):
     (dict(fixed={"z": 0.1}), "unknown state 'z'"),
     (dict(axes=("x", "y"), fixed={"theta": 2.0}), "no cell of the slice lies in the paper law's domain"),
     (dict(converge_tol=0.1), "converge_tol = 0.1 must be below settle_tol"),
-    (dict(controller="nope"), "unknown controller 'nope'; valid: paper"),
+    (dict(controller="nope"), f"unknown controller 'nope'; {VALID_CONTROLLERS}"),
     (dict(rtol=0.0), "rtol"),
 ])
 def test_bad_input_is_refused_with_the_fix(kw, match, tmp_path):
@@ -227,7 +230,7 @@ def _with(option, value):
     (["roa", "--axes", "x,y", "--ranges", "-1:1,-1:1", "--fixed", "theta=pi/2"],
      "--ranges/--fixed: no cell of the slice lies in the paper law's domain"),
     (_with("--converge-tol", "0.5"), "--converge-tol: converge_tol = 0.5 must be below settle_tol"),
-    (_with("--controller", "nope"), "--controller: unknown controller 'nope'; valid: paper"),
+    (_with("--controller", "nope"), f"--controller: unknown controller 'nope'; {VALID_CONTROLLERS}"),
 ])
 def test_cli_bad_input_exit_2_one_line(tmp_path, capsys, argv, needle):
     out = tmp_path / "never"

@@ -15,6 +15,9 @@ from pvtol.model import from_olfati_saber, linearize, to_olfati_saber, vector_fi
 
 from conftest import PAPER_X0
 
+#: the message for an unknown controller lists every registered name
+VALID_CONTROLLERS = f"valid: {', '.join(pvtol.controllers.available())}"
+
 
 def test_error_type_is_a_value_error():
     assert issubclass(PvtolInputError, ValueError)
@@ -33,8 +36,8 @@ SIMULATE_CASES = [
     ({"x0": [0, 0, np.pi / 2, 0, 0, 0]}, ["x0", "theta", "pi/2"]),
     ({"x0": [0, 0, -2.0, 0, 0, 0]}, ["x0", "theta"]),
     ({"x0": [[0, 0, 0, 0, 0, 0], [0, 0, 1.6, 0, 0, 0]]}, ["x0", "theta", "row 1"]),
-    ({"controller": "pid"}, ["unknown controller", "'pid'", "valid: paper"]),
-    ({"controller": 42}, ["unknown controller", "valid: paper"]),
+    ({"controller": "pid"}, ["unknown controller", "'pid'", re.escape(VALID_CONTROLLERS)]),
+    ({"controller": 42}, ["unknown controller", re.escape(VALID_CONTROLLERS)]),
     ({"method": "euler"}, ["unknown method", "'euler'", "rk4", "dopri5", "dop853"]),
     ({"method": "rk4", "dt": 0.0}, ["dt", "> 0"]),
     ({"method": "rk4", "dt": -1e-3}, ["dt", "> 0"]),
