@@ -88,3 +88,22 @@ def test_zero_noise_is_noiseless_bit_for_bit():
 def test_bad_block_options_are_named(kwargs, word):
     with pytest.raises(PvtolInputError, match=word):
         pvtol.simulate(PAPER_X0, 1.0, **kwargs)
+
+
+def test_distances_to_the_target_take_theta_modulo_2pi():
+    """A roll-over that ends at hover is the same hover: θ = 2π converges, θ = π does not."""
+    hover = lambda t, s: (1.0, 0.0)  # noqa: E731
+    at_2pi = pvtol.simulate([0, 0, 2 * np.pi, 0, 0, 0], 1.0, controller=hover, converge_tol=1e-6)
+    assert at_2pi.status == pvtol.Status.CONVERGED and at_2pi.final_norm < 1e-12
+    inverted = lambda t, s: (-1.0, 0.0)  # noqa: E731  (upside down, negative thrust holds altitude)
+    at_pi = pvtol.simulate([0, 0, np.pi, 0, 0, 0], 1.0, controller=inverted, converge_tol=1e-6)
+    assert at_pi.status != pvtol.Status.CONVERGED and at_pi.final_norm == pytest.approx(np.pi)
+
+
+def test_the_delay_is_on_the_actuator_not_on_the_controllers_own_states():
+    """A controller state with derivative 1 is a clock: it keeps time from t = 0 whatever the delay."""
+    clock = pvtol.PythonController(fn=lambda t, s: (1.0, 0.0, 1.0), n_own_states=1)
+    t = np.linspace(0, 1, 11)
+    for delay in (0.0, 0.3):
+        res = pvtol.simulate(HOVER, 1.0, controller=clock, hold=0.1, delay=delay, t_eval=t)
+        np.testing.assert_allclose(res.controller_states[:, 0], t, atol=1e-12)

@@ -4,7 +4,9 @@ The system is  ṡ = field(t, s, u),  u = clip(law(t, s), lo, hi)  (continuous f
 sampled: at t_k = k·hold (first sample at t = 0) the law reads the measured state s(t_k) + σ·ξ_k
 (ξ_k standard Gaussian, seeded per trajectory; σ = 0 by default), and its clipped output is
 applied from t_k + delay until the next one arrives (zero-order hold; before the first arrives,
-the hover input uref is applied). Steps end at every sampling and arrival instant.
+the hover input uref is applied). The derivatives of the law's own states are held from t_k:
+the delay is on the actuator, not inside the controller. Steps end at every sampling and
+arrival instant.
 `field` and `law` are first-class compiled functions (signatures in :mod:`pvtol._nbtypes`);
 nothing here knows what they model. The state is the plant's ``n_plant`` components followed by
 the law's own states, whose derivatives the law writes.
@@ -37,8 +39,8 @@ FINISHED, CONVERGED, DIVERGED, LEFT_DOMAIN, STEP_LIMIT = 0, 1, 2, 3, 4
 O_T_FINAL, O_RTOL, O_ATOL, O_DT, O_HOLD, O_CONV_TOL, O_DIV_BOUND, O_SETTLE_TOL, O_FIRST_STEP, O_DELAY = range(10)
 N_FOPTS = 10
 # --- layout of the integer options vector
-I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR, I_QUEUE = range(7)
-N_IOPTS = 7
+I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR, I_QUEUE, I_ANGLE = range(8)
+N_IOPTS = 8
 # --- counters per trajectory
 C_ACCEPTED, C_REJECTED, C_EVALS = range(3)
 
@@ -84,7 +86,7 @@ def _take(work, start, length):
 @njit(cache=True, error_model="numpy")
 def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n_queue: int) -> int:
     """Length of the float scratch buffer solve_one needs per trajectory."""
-    return 2 * (n_stages + 1) * n + 10 * n + 6 * n_inputs + n_pp + n_cp + n_queue * (1 + n_inputs + n)
+    return 2 * (n_stages + 1) * n + 10 * n + 6 * n_inputs + n_pp + n_cp + n_queue * (1 + n_inputs)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -198,10 +200,13 @@ def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, n_
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _plant_norm(y, ref, n_plant):
+def _plant_norm(y, ref, n_plant, angle):
+    """‖y − ref‖ over the plant's states; component `angle` (if >= 0) is taken modulo 2π."""
     acc = 0.0
     for k in range(n_plant):
         d = y[k] - ref[k]
+        if k == angle and (d > np.pi or d < -np.pi):  # only then: keeps ordinary angles exact
+            d = (d + np.pi) % (2.0 * np.pi) - np.pi
         acc += d * d
     return np.sqrt(acc)
 
@@ -225,19 +230,19 @@ def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
 
 @njit(cache=True, error_model="numpy")
 def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, n_plant,
-              ref, tol):
+              ref, tol, angle):
     """(τ, side steps taken): τ in (0, h] where ‖state(t + τ) − ref‖ = tol, by regula falsi
     (Illinois) on exact steps. ‖·‖ − tol is > 0 at τ = 0 and < 0 at τ = h. Falls back to the
     bracket's end if a side step fails."""
     n = y.size
     lo_t = 0.0
     hi_t = h
-    f_lo = _plant_norm(y, ref, n_plant) - tol
+    f_lo = _plant_norm(y, ref, n_plant, angle) - tol
     for k in range(n):
         Ks[0, k] = k0[k]
     if _stages(field, law, A, b, c, t, y, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, n_plant) != 0:
         return h, 1
-    f_hi = _plant_norm(yside, ref, n_plant) - tol
+    f_hi = _plant_norm(yside, ref, n_plant, angle) - tol
     side = 0
     steps = 1
     for _ in range(60):
@@ -252,7 +257,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
         if _stages(field, law, A, b, c, t, y, tau, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi,
                    n_plant) != 0:
             return hi_t, steps
-        f = _plant_norm(yside, ref, n_plant) - tol
+        f = _plant_norm(yside, ref, n_plant, angle) - tol
         if abs(f) <= 1e-9 * tol:
             return tau, steps
         if f > 0.0:
@@ -293,6 +298,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     n_plant = iopts[I_N_PLANT]
     dual = iopts[I_DUAL_ERR] != 0
     n_queue = iopts[I_QUEUE]
+    angle = iopts[I_ANGLE]  # a plant state that is an angle (its distance to ref is taken mod 2π), or -1
     delay = fopts[O_DELAY]
 
     n = y0.size
@@ -327,10 +333,9 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     cp, off = _take(work, off, cp_in.size)
     ymeas, off = _take(work, off, n)  # the state the law reads at a sampling instant
     unew, off = _take(work, off, nu)
-    # inputs computed but not applied yet (delay): a ring of n_queue (arrival time, u, derivatives)
+    # inputs computed but not applied yet (delay): a ring of n_queue (arrival time, u)
     q_time, off = _take(work, off, n_queue)
     q_u, off = _take(work, off, n_queue * nu)
-    q_d, off = _take(work, off, n_queue * n)
     for k in range(work.size):
         work[k] = 0.0
     for k in range(n):
@@ -396,17 +401,16 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
             q_time[slot] = t + delay
             for i in range(nu):
                 q_u[slot * nu + i] = min(max(unew[i], lo[i]), hi[i])
-            for k in range(n_plant, n):
-                q_d[slot * n + k] = dtmp[k]
+            for k in range(n_plant, n):  # the law's own states integrate from the sample on
+                dch[k - n_plant] = dtmp[k]
             q_count += 1
+            k1_valid = False
             k_sample += 1
             t_sample = k_sample * hold
         # --- arrivals: an input applied from now on (held until the next arrival)
         while q_count > 0 and q_time[q_head] <= t + tiny:
             for i in range(nu):
                 uh[i] = q_u[q_head * nu + i]
-            for k in range(n_plant, n):
-                dch[k - n_plant] = q_d[q_head * n + k]
             q_head = (q_head + 1) % n_queue
             q_count -= 1
             k1_valid = False
@@ -428,7 +432,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
                 u_out[j, i] = u_cur[i]
             j += 1
         # --- metrics at this accepted point
-        norm = _plant_norm(y, xref, n_plant)
+        norm = _plant_norm(y, xref, n_plant, angle)
         q = 0.0
         for i in range(nu):
             d = u_cur[i] - uref[i]
@@ -556,7 +560,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
                         metrics[lay_umin + i] = min(metrics[lay_umin + i], u_side[i])
             j += 1
         # --- remember the step if ‖state − ref‖ falls below settle_tol inside it
-        if norm >= settle_tol and _plant_norm(ynew, xref, n_plant) < settle_tol:
+        if norm >= settle_tol and _plant_norm(ynew, xref, n_plant, angle) < settle_tol:
             t_x = t
             h_x = hstep
             t_x_end = t_new
@@ -581,7 +585,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     if below and status != DIVERGED and t_x_end == t_enter:
         # the crossing happened inside the step [t_x, t_x + h_x]: find it by exact side steps
         tau, sides = _crossing(field, law, A, b, c, t_x, y_x, k0_x, h_x, Ks, ytmp, dtmp, yside, pp, cp, u_side,
-                               held, uh_x, dch_x, lo, hi, n_plant, xref, settle_tol)
+                               held, uh_x, dch_x, lo, hi, n_plant, xref, settle_tol, angle)
         t_enter = t_x + tau
         n_eval += sides * (s - 1)
     metrics[lay_eff] = effort

@@ -4,10 +4,10 @@ State order, written once here: (x, y, theta, x_dot, y_dot, theta_dot); inputs (
 (thrust, rolling moment). Batches put the batch axis first and the state axis last.
 """
 
-from .params import Params, STATE_NAMES, INPUT_NAMES, N_STATES, N_INPUTS
+from .params import ANGLE_STATE, Params, STATE_NAMES, INPUT_NAMES, N_STATES, N_INPUTS
 from .dynamics import vector_field, accelerations, field
 from .coordinates import to_olfati_saber, from_olfati_saber, ubar1
 from .linearize import linearize
 
-__all__ = ["Params", "STATE_NAMES", "INPUT_NAMES", "N_STATES", "N_INPUTS", "vector_field",
+__all__ = ["ANGLE_STATE", "Params", "STATE_NAMES", "INPUT_NAMES", "N_STATES", "N_INPUTS", "vector_field",
            "accelerations", "field", "to_olfati_saber", "from_olfati_saber", "ubar1", "linearize"]

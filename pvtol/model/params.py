@@ -12,6 +12,8 @@ STATE_NAMES = ("x", "y", "theta", "x_dot", "y_dot", "theta_dot")
 INPUT_NAMES = ("u1", "u2")
 N_STATES = len(STATE_NAMES)
 N_INPUTS = len(INPUT_NAMES)
+#: the state that is an angle: distances to a target take it modulo 2π
+ANGLE_STATE = STATE_NAMES.index("theta")
 
 
 @dataclass(frozen=True)

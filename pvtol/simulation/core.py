@@ -11,7 +11,7 @@ from .. import controllers as _controllers
 from .._nbtypes import FIELD_SIG, LAW_SIG, by_address
 from .._validate import PvtolInputError, choice, finite_array, finite_float
 from ..integrators import METHODS, kernel as K
-from ..model import N_INPUTS, N_STATES, field
+from ..model import ANGLE_STATE, N_INPUTS, N_STATES, field
 from .result import SimulationResult
 
 DEFAULTS = dict(method="dop853", rtol=1e-8, atol=1e-10, rk4_dt=1e-3, n_eval=201, diverge_bound=1e6,
@@ -123,7 +123,8 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
         delay:      input delay: the input computed at sample t_k is applied from t_k + delay;
                     before the first arrives, the hover input (g, 0) is applied; needs hold.
     Outcomes
-        converge_tol: stop a trajectory as CONVERGED once ‖state − target‖ < converge_tol.
+        converge_tol: stop a trajectory as CONVERGED once ‖state − target‖ < converge_tol
+                    (in every such distance θ counts modulo 2π: a roll-over ends at the same hover).
         diverge_bound: DIVERGED once ‖state − target‖ exceeds it (or on a non-finite state).
         settle_tol:  settling time = when ‖state − target‖ falls below this for good.
 
@@ -211,8 +212,9 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
            K.O_FIRST_STEP, K.O_DELAY]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle, h0, delay]
     iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
     n_queue = int(math.ceil(delay / hold)) + 2 if hold > 0 else 1  # inputs in flight at once, at most
-    iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE]] = [
-        tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None, n_queue]
+    iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE,
+           K.I_ANGLE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None,
+                          n_queue, ANGLE_STATE]
 
     Y_OUT = np.full((n, grid.size, N_STATES + nc), np.nan)
     U_OUT = np.full((n, grid.size, N_INPUTS), np.nan)
