@@ -1,0 +1,152 @@
+"""LQR at hover: the linear-optimal baseline.
+
+Stands in for the optimal-control design of F. Lin, W. Zhang & R. D. Brandt, "Robust hovering
+control of a PVTOL aircraft", IEEE Trans. Control Systems Technology 7(3), 1999, which
+the paper compares itself with. Lin et al. turn a robust-control problem (uncertainty in ε and
+other parameters) into an LQ optimal-control problem whose cost carries the uncertainty bound;
+their exact weights and bounds are not reproduced here. This is the plain LQR on the nominal
+linearization, the design their method reduces to (as we read it) when the uncertainty bound
+is zero: a **reconstruction** of the class of law, not of their numbers.
+
+The plant linearized at hover (θ = 0, u = (g, 0)) with the nominal ε (:func:`pvtol.model.linearize`):
+
+    δẍ = −g δθ + ε δu2,   δÿ = δu1,   δθ̈ = δu2,     i.e.  δṡ = A δs + B δu
+
+K minimizes ∫ (δsᵀ Q δs + δuᵀ R δu) dt: with P the stabilizing solution of the continuous
+algebraic Riccati equation AᵀP + PA − P B R⁻¹ Bᵀ P + Q = 0 (``scipy.linalg.solve_continuous_are``),
+
+    K = R⁻¹ Bᵀ P,      u = u_hover − K (s − s*),   u_hover = (g, 0),  s* = (x*, y*, 0, 0, 0, 0)
+
+computed once, in Python, at construction, and handed to the compiled law through
+``params_array``. The law is linear and defined everywhere (no domain); its region of attraction
+on the nonlinear plant is not global (it has no notion of |θ| < π/2).
+
+Default weights Q = I₆, R = I₂. The model is normalized (g = 1, unit mass and inertia), so unit
+weights weigh a unit error in every state and a unit input deviation alike; and for ε = 0 they
+give Butterworth closed-loop poles of radius 1 (y loop: the 2nd-order pattern, −0.866 ± 0.5i;
+x–θ chain: the 4th-order one, −0.951 ± 0.309i, −0.588 ± 0.809i) — the same 1 rad/s bandwidth as
+the paper's law, whose six poles all sit at −1, so the two are compared at like speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from .._nbtypes import LAW_SIG
+from .._validate import PvtolInputError, finite_float
+from ..model import N_INPUTS, N_STATES, Params, linearize
+from .base import Controller
+
+#: offset of K (row-major, 2 × 6) in the law's parameter vector p = [g, x*, y*, K...]
+_K0 = 3
+
+
+@njit(cache=True, error_model="numpy")
+def lqr_input(x, y, th, xd, yd, thd, g, xs, ys, k):
+    """(u1, u2) = (g, 0) − K (s − s*), K row-major in k (12,); scalars (compiled) or arrays (``.py_func``)."""
+    e0 = x - xs
+    e1 = y - ys
+    u1 = g - (k[0] * e0 + k[1] * e1 + k[2] * th + k[3] * xd + k[4] * yd + k[5] * thd)
+    u2 = -(k[6] * e0 + k[7] * e1 + k[8] * th + k[9] * xd + k[10] * yd + k[11] * thd)
+    return u1, u2
+
+
+@njit(LAW_SIG, cache=True, error_model="numpy")
+def lqr_law(t, s, p, u, ds):
+    """p = [g, x*, y*, K00 … K05, K10 … K15]."""
+    r = lqr_input(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[_K0:])
+    u[0] = r[0]
+    u[1] = r[1]
+    return 0
+
+
+def _weight(name: str, value, n: int, *, definite: bool) -> tuple[tuple[float, ...], ...]:
+    """A symmetric n × n weight from n diagonal entries or a full matrix; checked (semi)definite."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise PvtolInputError(f"{name} must be {n} diagonal weights or an {n}x{n} matrix, got {value!r}") from None
+    if arr.shape == (n,):
+        arr = np.diag(arr)
+    if arr.shape != (n, n):
+        raise PvtolInputError(f"{name} must be {n} diagonal weights or an {n}x{n} matrix, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise PvtolInputError(f"{name} must be finite, got {arr.tolist()}")
+    if not np.allclose(arr, arr.T, rtol=1e-12, atol=0.0):
+        raise PvtolInputError(f"{name} must be symmetric, got {arr.tolist()}")
+    lo = float(np.linalg.eigvalsh(arr).min())
+    if definite and not lo > 0:
+        raise PvtolInputError(f"{name} must be positive definite (smallest eigenvalue {lo:.3g}); "
+                              f"e.g. {name} = {[1.0] * n}")
+    if not definite and lo < -1e-12 * max(1.0, float(np.abs(arr).max())):
+        raise PvtolInputError(f"{name} must be positive semidefinite (smallest eigenvalue {lo:.3g})")
+    return tuple(tuple(float(v) for v in row) for row in arr)
+
+
+@dataclass(frozen=True)
+class LQRController(Controller):
+    """LQR at hover on the nominal linearization (see the module docstring).
+
+    Q: state weight, 6 diagonal entries or a 6x6 symmetric positive semidefinite matrix
+       (default: identity). R: input weight, 2 entries or a 2x2 positive definite matrix
+       (default: identity). model: the nominal model (ε and g of the linearization).
+    target: the hover point (x*, y*). ``K`` (2 × 6) is computed at construction."""
+
+    Q: tuple = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    R: tuple = (1.0, 1.0)
+    model: Params = field(default_factory=Params)
+    target: tuple[float, float] = (0.0, 0.0)
+    K: tuple = field(init=False, repr=False)
+
+    name = "lqr"
+    law = staticmethod(lqr_law)
+
+    def __post_init__(self):
+        from scipy.linalg import solve_continuous_are
+
+        if not isinstance(self.model, Params):
+            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
+        try:
+            xs, ys = self.target
+        except (TypeError, ValueError):
+            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
+        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
+        Q = _weight("Q", self.Q, N_STATES, definite=False)
+        R = _weight("R", self.R, N_INPUTS, definite=True)
+        object.__setattr__(self, "Q", Q)
+        object.__setattr__(self, "R", R)
+        A, B = linearize(self.model)
+        Qm, Rm = np.array(Q), np.array(R)
+        try:
+            P = solve_continuous_are(A, B, Qm, Rm)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise PvtolInputError(f"Q, R: the Riccati equation has no stabilizing solution ({exc}); every mode of "
+                                  "the hover linearization must be seen by Q (e.g. Q positive definite)") from None
+        K = np.linalg.solve(Rm, B.T @ P)
+        ev = np.linalg.eigvals(A - B @ K)
+        top = float(np.max(ev.real))
+        # strictly inside: a mode Q does not see stays at 0 up to rounding (e.g. -3e-16)
+        if not (np.all(np.isfinite(K)) and top < -1e-9 * max(1.0, float(np.abs(ev).max()))):
+            raise PvtolInputError(f"Q, R: the LQR gain does not stabilize hover (max Re lambda = {top:.3g}); "
+                                  "Q must see every mode that does not decay by itself (e.g. Q positive definite)")
+        object.__setattr__(self, "K", tuple(tuple(float(v) for v in row) for row in K))
+
+    @property
+    def gain(self) -> np.ndarray:
+        """K, (2, 6): u = u_hover − K (state − reference_state)."""
+        return np.array(self.K)
+
+    def closed_loop_matrix(self) -> np.ndarray:
+        """A − B K of the nominal linearization at hover."""
+        A, B = linearize(self.model)
+        return A - B @ self.gain
+
+    def params_array(self) -> np.ndarray:
+        return np.array([self.model.gravity, *self.target, *self.gain.ravel()])
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "Q": [list(r) for r in self.Q], "R": [list(r) for r in self.R],
+                "K": [list(r) for r in self.K], "model": self.model.to_dict(), "target": list(self.target)}
