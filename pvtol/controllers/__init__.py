@@ -6,11 +6,25 @@ import functools
 
 from .._validate import PvtolInputError
 from .base import Controller
+from .bounded import BoundedController
+from .flatness import FlatnessController, FlatnessGains
+from .hauser import HauserController, HauserGains
+from .lqr import LQRController
+from .olfati_saber import OlfatiSaberController, OlfatiSaberGains
 from .paper import PaperController, PaperGains
+from .paper_eps import PaperEpsController
 from .python import PythonController
+from .teel import TeelController
 
 #: controller classes by name, as accepted by ``simulate(controller=...)`` and the CLI
 REGISTRY: dict[str, type[Controller]] = {"paper": PaperController}
+REGISTRY["paper-eps"] = PaperEpsController
+REGISTRY["lqr"] = LQRController
+REGISTRY["olfati-saber"] = OlfatiSaberController
+REGISTRY["hauser"] = HauserController
+REGISTRY["flatness"] = FlatnessController
+REGISTRY["teel"] = TeelController
+REGISTRY["bounded"] = BoundedController
 
 
 @functools.cache
@@ -43,3 +57,6 @@ def make(name_or_controller, **options) -> Controller:
 
 
 __all__ = ["Controller", "PaperController", "PaperGains", "PythonController", "REGISTRY", "available", "make"]
+__all__ += ["FlatnessController", "FlatnessGains", "HauserController", "HauserGains"]
+__all__ += ["LQRController", "OlfatiSaberController", "OlfatiSaberGains", "PaperEpsController"]
+__all__ += ["BoundedController", "TeelController"]
