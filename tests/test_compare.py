@@ -74,3 +74,23 @@ def test_cli_bad_input_is_one_line(capsys, tmp_path):
     assert main(["compare", "--controllers", "paper,nope", "--out", str(tmp_path / "x"), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "nope" in err[0] and "Traceback" not in err[0]
+
+
+@pytest.mark.parametrize("name", pvtol.controllers.available())
+def test_every_controller_flies_the_paper_example_from_the_command_line(name, tmp_path, capsys):
+    out = tmp_path / f"{name}.npz"
+    assert main(["simulate", "--x0", "2,4,1.0471975511965976,3,1,1", "--controller", name, "--t-final", "5",
+                 "--out", str(out)]) == 0
+    res = pvtol.SimulationResult.load(out)
+    assert res.meta["controller"]["name"] == name and np.all(np.isfinite(res.states))
+
+
+def test_model_eps_reaches_the_controller(tmp_path):
+    out = tmp_path / "r.npz"
+    assert main(["simulate", "--x0", "2,4,1,3,1,1", "--controller", "paper-eps", "--eps", "0.3", "--model-eps", "0.3",
+                 "--t-final", "30", "--out", str(out)]) == 0
+    res = pvtol.SimulationResult.load(out)
+    assert res.meta["controller"]["model"]["eps"] == 0.3
+    direct = pvtol.simulate([2, 4, 1, 3, 1, 1], 30.0, eps=0.3, controller=pvtol.controllers.make(
+        "paper-eps", model=pvtol.Params(eps=0.3)), t_eval=res.t)
+    np.testing.assert_array_equal(res.states, direct.states)

@@ -17,7 +17,8 @@ for all; the paper's law is designed on ε = 0 and ignores it). Each (controller
 - a standard region-of-attraction slice: θ × θ̇ over (−π/2, π/2) × [−5, 5], the other states at
   the paper's initial state, on a square grid of cell centres,
 
-over a 40 s horizon with an early stop at ‖state‖ < 1e-3 (under noise: < 0.05, about 3σ√6).
+over a 120 s horizon (long enough for the slow saturated laws: speed shows in the settling
+times) with an early stop at ‖state‖ < 1e-3 (under noise: < 0.05, about 3σ√6).
 Per (controller, case): the converged fraction of the sample, the median and 95th percentile
 settling time (‖state‖ < 1e-2 for good) of the converged ones, the worst peak |u1|, the lowest
 u1 (does it need negative thrust?), the worst peak |u2|, the median control effort
@@ -38,7 +39,7 @@ from .runner import OUTCOMES, classify, run_chunks, simulate_metrics
 
 BOX_LO = np.array([-5.0, -5.0, -np.pi / 3, -3.0, -3.0, -1.0])
 BOX_HI = -BOX_LO
-T_FINAL = 40.0
+T_FINAL = 120.0
 CONVERGE_TOL = 1e-3
 NOISE_SIGMA = 0.01
 NOISE_CONVERGE_TOL = 0.05

@@ -5,7 +5,7 @@ from __future__ import annotations
 from .. import PvtolInputError
 from ._common import check_file, controller_names, finite, method_names, named, nonnegative, numbers, positive, wrote
 
-VALUE_OPTIONS = ("--x0", "--gains", "--eps", "--t-final", "--rtol", "--atol", "--dt-out", "--dt", "--out", "--plot",
+VALUE_OPTIONS = ("--x0", "--gains", "--eps", "--model-eps", "--t-final", "--rtol", "--atol", "--dt-out", "--dt", "--out", "--plot",
                  "--controller", "--method")
 
 
@@ -19,6 +19,9 @@ def add_parser(sub) -> None:
                      help="initial state; |THETA| < pi/2 for the paper law (write --x0=-1,... for a "
                           "negative first value if your shell needs it)")
     sim.add_argument("--eps", type=finite, default=0.0, metavar="E", help="the plant's eps (default: 0)")
+    sim.add_argument("--model-eps", type=finite, default=0.0, metavar="E",
+                     help="the controller's nominal eps, for the laws that use it (paper-eps, lqr, flatness, "
+                          "olfati-saber; the paper law ignores it) (default: 0)")
     sim.add_argument("--t-final", type=positive, default=20.0, metavar="T", help="horizon (default: 20)")
     sim.add_argument("--controller", type=named("controller", controller_names), default="paper",
                      metavar="NAME", help=f"controller: {', '.join(controller_names())} (default: paper)")
@@ -65,6 +68,12 @@ def run(args) -> int:
         ctrl = make(args.controller, **options)
     except PvtolInputError as exc:
         raise PvtolInputError(f"--gains: {exc}" if options else str(exc)) from None
+    if args.model_eps:  # the controller's nominal ε (paper-eps, lqr, flatness, olfati-saber use it)
+        from dataclasses import replace
+
+        from ..model import Params
+
+        ctrl = replace(ctrl, model=Params(eps=args.model_eps, gravity=ctrl.model.gravity))
     import numpy as np
 
     why = ctrl.domain_error(np.array([args.x0]))
