@@ -24,7 +24,6 @@ from pvtol.controllers import (LQRController, OlfatiSaberController, OlfatiSaber
                                PaperEpsController, available, make)
 from pvtol.controllers.lqr import lqr_input
 from pvtol.controllers.olfati_saber import olfati_saber_terms
-from pvtol.controllers.paper import paper_terms
 from pvtol.controllers.paper_eps import paper_eps_terms
 from pvtol.model import linearize, to_olfati_saber
 

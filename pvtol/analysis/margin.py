@@ -45,7 +45,7 @@ import numpy as np
 
 from .._validate import PvtolInputError, finite_float
 from ..controllers import make as _make_controller
-from ..controllers.paper import PaperController, paper_terms
+from ..controllers.paper import PaperController
 from ..model import N_INPUTS, N_STATES, Params, linearize
 
 #: defaults: bisection tolerance, how far out the eigenvalue scan goes, the reported grid's size
@@ -60,13 +60,14 @@ SAMPLE_EPS = (-1000.0, -100.0, -10.0, -1.0, 0.1, 0.2, 0.3, 0.5, 0.7)
 
 
 def _complex_step_paper(ctrl: PaperController, ref: np.ndarray, h: float = 1e-30) -> np.ndarray:
-    """∂(u1, u2)/∂state of the paper law by complex step: exact to rounding (no subtraction)."""
+    """∂(u1, u2)/∂state of the paper law (or a variant of it) by complex step on its NumPy source
+    ``terms_fn.py_func``: exact to rounding (no subtraction)."""
     p = ctrl.params_array()
     K = np.zeros((N_INPUTS, N_STATES))
     for j in range(N_STATES):
         s = ref.astype(complex)
         s[j] += 1j * h
-        u = paper_terms.py_func(*s, *p)[:2]
+        u = ctrl.terms_fn.py_func(*s, *p)[:2]
         K[:, j] = [np.imag(v) / h for v in u]
     return K
 

@@ -109,6 +109,7 @@ class PaperController(Controller):
 
     name = "paper"
     law = staticmethod(paper_law)
+    terms_fn = staticmethod(paper_terms)  # (u1, u2, r1, r2, ν1, ν̇1) from (state…, params_array()…)
 
     def __post_init__(self):
         if not isinstance(self.gains, PaperGains):
@@ -121,8 +122,11 @@ class PaperController(Controller):
                 raise PvtolInputError(f"gains must be PaperGains or a dict with keys y, x, nu; got {self.gains!r}")
         if not isinstance(self.model, Params):
             raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
-        xs, ys = (finite_float("target x*", self.target[0]), finite_float("target y*", self.target[1]))
-        object.__setattr__(self, "target", (xs, ys))
+        try:
+            xs, ys = self.target
+        except (TypeError, ValueError):
+            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
+        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
 
     def params_array(self) -> np.ndarray:
         return np.array([*self.gains.as_array(), self.model.gravity, *self.target])
@@ -131,7 +135,7 @@ class PaperController(Controller):
         bad = ~(np.abs(x0[:, 2]) < HALF_PI)
         if np.any(bad):
             i = int(np.argmax(bad))
-            return (f"theta = {x0[i, 2]:.6g} (row {i}) is outside the paper law's domain |theta| < pi/2 "
+            return (f"theta = {x0[i, 2]:.6g} (row {i}) is outside the {self.name} law's domain |theta| < pi/2 "
                     f"= {HALF_PI:.6f}; start from an attitude with |theta| < pi/2")
         return None
 
@@ -141,8 +145,7 @@ class PaperController(Controller):
         why = self.domain_error(s.reshape(-1, s.shape[-1]))  # rows of any (…, 6) array
         if why:
             raise PvtolInputError(why)
-        p = self.params_array()
-        vals = paper_terms.py_func(*np.moveaxis(s, -1, 0), *p)
+        vals = self.terms_fn.py_func(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "r1", "r2", "nu1", "nu1_dot"), vals))
 
     def to_dict(self) -> dict:

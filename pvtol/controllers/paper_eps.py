@@ -27,17 +27,14 @@ paper's law, to the last bit. Defined for |θ| < π/2, like the paper's.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
-from .._validate import PvtolInputError, finite_float
-from ..model import Params
 from ..model.coordinates import os_coordinates
-from .base import Controller
-from .paper import HALF_PI, PaperGains, paper_terms
+from .paper import HALF_PI, PaperController, paper_terms
 
 
 @njit(cache=True, error_model="numpy")
@@ -62,59 +59,17 @@ def paper_eps_law(t, s, p, u, ds):
 
 
 @dataclass(frozen=True)
-class PaperEpsController(Controller):
+class PaperEpsController(PaperController):
     """The paper's law (8), (17) in the coordinates (3)–(5) for the known ε = ``model.eps``.
 
     gains: :class:`PaperGains` (or a dict with keys y, x, nu), as for the paper's law.
     model: the nominal model; its ε is the coupling the coordinates remove (default 0: then this
-           is exactly the paper's law). target: the hover point (x*, y*)."""
-
-    gains: PaperGains = field(default_factory=PaperGains)
-    model: Params = field(default_factory=Params)
-    target: tuple[float, float] = (0.0, 0.0)
+           is exactly the paper's law). target: the hover point (x*, y*). Validation, domain and
+    ``terms`` (the paper's signals evaluated in (z, w, θ, ż, ẇ, θ̇)) are the paper law's."""
 
     name = "paper-eps"
     law = staticmethod(paper_eps_law)
-
-    def __post_init__(self):
-        if not isinstance(self.gains, PaperGains):
-            if isinstance(self.gains, dict):
-                unknown = sorted(set(self.gains) - {"y", "x", "nu"})
-                if unknown:
-                    raise PvtolInputError(f"gains: unknown loop(s) {', '.join(map(str, unknown))}; valid: y, x, nu")
-                object.__setattr__(self, "gains", PaperGains(**self.gains))
-            else:
-                raise PvtolInputError(f"gains must be PaperGains or a dict with keys y, x, nu; got {self.gains!r}")
-        if not isinstance(self.model, Params):
-            raise PvtolInputError(f"model must be pvtol.Params (its eps is the coupling to remove), "
-                                  f"got {type(self.model).__name__}")
-        try:
-            xs, ys = self.target
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
-        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
+    terms_fn = staticmethod(paper_eps_terms)
 
     def params_array(self) -> np.ndarray:
-        return np.array([*self.gains.as_array(), self.model.gravity, *self.target, self.model.eps])
-
-    def domain_error(self, x0):
-        bad = ~(np.abs(x0[:, 2]) < HALF_PI)
-        if np.any(bad):
-            i = int(np.argmax(bad))
-            return (f"theta = {x0[i, 2]:.6g} (row {i}) is outside the paper-eps law's domain |theta| < pi/2 "
-                    f"= {HALF_PI:.6f}; start from an attitude with |theta| < pi/2")
-        return None
-
-    def terms(self, state) -> dict[str, np.ndarray]:
-        """The law's signals at states (…, 6): u1, u2, and r1, r2, nu1, nu1_dot of the paper's law
-        evaluated in the Olfati-Saber coordinates (z, w, θ, ż, ẇ, θ̇)."""
-        s = np.asarray(state, dtype=float)
-        why = self.domain_error(s.reshape(-1, s.shape[-1]))
-        if why:
-            raise PvtolInputError(why)
-        vals = paper_eps_terms.py_func(*np.moveaxis(s, -1, 0), *self.params_array())
-        return dict(zip(("u1", "u2", "r1", "r2", "nu1", "nu1_dot"), vals))
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "gains": self.gains.to_dict(), "model": self.model.to_dict(),
-                "target": list(self.target)}
+        return np.append(super().params_array(), self.model.eps)
