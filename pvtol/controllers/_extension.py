@@ -36,7 +36,6 @@ import numpy as np
 from numba import njit
 
 from .._validate import PvtolInputError, finite_float
-from ..model import Params
 
 #: default coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 = (s + 1)⁴
 DEFAULT_QUARTIC = (4.0, 6.0, 4.0, 1.0)
@@ -119,13 +118,7 @@ class ExtensionMixin:
             else:
                 raise PvtolInputError(f"gains must be {gt.__name__} or a dict with keys {', '.join(loops)}; "
                                       f"got {self.gains!r}")
-        if not isinstance(self.model, Params):
-            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
-        try:
-            xs, ys = self.target
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
-        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
+        self._check_model_and_target()
         if self.initial_thrust is not None:
             xi0 = finite_float("initial_thrust", self.initial_thrust)
             if xi0 == 0:

@@ -20,8 +20,8 @@ import numpy as np
 from numba import njit, types
 
 from .._nbtypes import LawType
-from .._validate import PvtolInputError, finite_array
-from ..model import N_STATES, N_INPUTS
+from .._validate import PvtolInputError, finite_array, finite_float
+from ..model import N_INPUTS, N_STATES, Params
 
 
 @njit(types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]), cache=True,
@@ -44,6 +44,17 @@ class Controller:
     parallel_safe: ClassVar[bool] = True  # False for laws that call back into Python
     law = None
     target: tuple[float, float] = (0.0, 0.0)
+
+    def _check_model_and_target(self) -> None:
+        """Validate ``model`` (a Params) and ``target`` (a pair of finite numbers) of a frozen
+        dataclass controller, in place: the checks every controller's __post_init__ shares."""
+        if not isinstance(self.model, Params):
+            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
+        try:
+            xs, ys = self.target
+        except (TypeError, ValueError):
+            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
+        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
 
     def params_array(self) -> np.ndarray:
         raise NotImplementedError

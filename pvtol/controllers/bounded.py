@@ -120,8 +120,7 @@ class BoundedController(Controller):
     law = staticmethod(bounded_law)
 
     def __post_init__(self):
-        if not isinstance(self.model, Params):
-            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
+        self._check_model_and_target()
         for name in ("ky", "kx", "ktheta"):
             object.__setattr__(self, name, _positive_pair(name, getattr(self, name)))
         g = self.model.gravity
@@ -149,11 +148,6 @@ class BoundedController(Controller):
                 f"(g - y_level)) = {self.theta_max:.6g}), so the thrust law is exact over the reference's range; "
                 "lower cos_min or x_level")
         object.__setattr__(self, "cos_min", c)
-        try:
-            xs, ys = self.target
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
-        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
 
     @property
     def theta_max(self) -> float:

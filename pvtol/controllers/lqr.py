@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from .._nbtypes import LAW_SIG
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError
 from ..model import N_INPUTS, N_STATES, Params, linearize
 from .base import Controller
 
@@ -107,13 +107,7 @@ class LQRController(Controller):
     def __post_init__(self):
         from scipy.linalg import solve_continuous_are
 
-        if not isinstance(self.model, Params):
-            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
-        try:
-            xs, ys = self.target
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
-        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
+        self._check_model_and_target()
         Q = _weight("Q", self.Q, N_STATES, definite=False)
         R = _weight("R", self.R, N_INPUTS, definite=True)
         object.__setattr__(self, "Q", Q)

@@ -187,8 +187,7 @@ class OlfatiSaberController(Controller):
             else:
                 raise PvtolInputError(f"gains must be OlfatiSaberGains or a dict with keys z, w, theta; "
                                       f"got {self.gains!r}")
-        if not isinstance(self.model, Params):
-            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
+        self._check_model_and_target()
         try:
             lz, lw = self.limits
         except (TypeError, ValueError):
@@ -205,11 +204,6 @@ class OlfatiSaberController(Controller):
             raise PvtolInputError(f"speeds must be a pair (V_z, V_w) of cruise speeds, got {self.speeds!r}") from None
         object.__setattr__(self, "speeds", (finite_float("speeds V_z", vz, positive=True),
                                             finite_float("speeds V_w", vw, positive=True)))
-        try:
-            xs, ys = self.target
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
-        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
 
     @property
     def saturation_levels(self) -> tuple[float, float, float, float]:

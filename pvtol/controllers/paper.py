@@ -120,13 +120,7 @@ class PaperController(Controller):
                 object.__setattr__(self, "gains", PaperGains(**self.gains))
             else:
                 raise PvtolInputError(f"gains must be PaperGains or a dict with keys y, x, nu; got {self.gains!r}")
-        if not isinstance(self.model, Params):
-            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
-        try:
-            xs, ys = self.target
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
-        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
+        self._check_model_and_target()
 
     def params_array(self) -> np.ndarray:
         return np.array([*self.gains.as_array(), self.model.gravity, *self.target])

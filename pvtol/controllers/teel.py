@@ -136,8 +136,7 @@ class TeelController(Controller):
     law = staticmethod(teel_law)
 
     def __post_init__(self):
-        if not isinstance(self.model, Params):
-            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
+        self._check_model_and_target()
         object.__setattr__(self, "rate", finite_float("rate", self.rate, positive=True))
         object.__setattr__(self, "levels", _levels("levels", self.levels, 4))
         object.__setattr__(self, "altitude_rate", finite_float("altitude_rate", self.altitude_rate, positive=True))
@@ -151,11 +150,6 @@ class TeelController(Controller):
             raise PvtolInputError(
                 f"altitude_rate * altitude_levels[1] = {self.altitude_rate * self.altitude_levels[1]:g} must be "
                 f"< g = {g:g} so that the thrust stays positive; lower the rate or the outer altitude level")
-        try:
-            xs, ys = self.target
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
-        object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
 
     @property
     def u2_bound(self) -> float:
