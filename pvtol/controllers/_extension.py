@@ -106,18 +106,7 @@ class ExtensionMixin:
     _gains_type: type = None
 
     def _validate(self):
-        gt = self._gains_type
-        if not isinstance(self.gains, gt):
-            loops = gt.LOOPS
-            if isinstance(self.gains, dict):
-                unknown = sorted(set(self.gains) - set(loops))
-                if unknown:
-                    raise PvtolInputError(f"gains: unknown output(s) {', '.join(map(str, unknown))}; valid: "
-                                          f"{', '.join(loops)}")
-                object.__setattr__(self, "gains", gt(**self.gains))
-            else:
-                raise PvtolInputError(f"gains must be {gt.__name__} or a dict with keys {', '.join(loops)}; "
-                                      f"got {self.gains!r}")
+        self._coerce_gains(self._gains_type, self._gains_type.LOOPS, what="output")
         self._check_model_and_target()
         if self.initial_thrust is not None:
             xi0 = finite_float("initial_thrust", self.initial_thrust)

@@ -45,6 +45,18 @@ class Controller:
     law = None
     target: tuple[float, float] = (0.0, 0.0)
 
+    def _coerce_gains(self, gains_type: type, loops, what: str = "loop") -> None:
+        """Accept ``gains`` as a gains_type or as a dict of its loops; anything else is an error."""
+        if isinstance(self.gains, gains_type):
+            return
+        if not isinstance(self.gains, dict):
+            raise PvtolInputError(f"gains must be {gains_type.__name__} or a dict with keys {', '.join(loops)}; "
+                                  f"got {self.gains!r}")
+        unknown = sorted(set(self.gains) - set(loops))
+        if unknown:
+            raise PvtolInputError(f"gains: unknown {what}(s) {', '.join(map(str, unknown))}; valid: {', '.join(loops)}")
+        object.__setattr__(self, "gains", gains_type(**self.gains))
+
     def _check_model_and_target(self) -> None:
         """Validate ``model`` (a Params) and ``target`` (a pair of finite numbers) of a frozen
         dataclass controller, in place: the checks every controller's __post_init__ shares."""

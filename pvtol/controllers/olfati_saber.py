@@ -177,16 +177,7 @@ class OlfatiSaberController(Controller):
     law = staticmethod(olfati_saber_law)
 
     def __post_init__(self):
-        if not isinstance(self.gains, OlfatiSaberGains):
-            if isinstance(self.gains, dict):
-                unknown = sorted(set(self.gains) - {"z", "w", "theta"})
-                if unknown:
-                    raise PvtolInputError(f"gains: unknown loop(s) {', '.join(map(str, unknown))}; "
-                                          "valid: z, w, theta")
-                object.__setattr__(self, "gains", OlfatiSaberGains(**self.gains))
-            else:
-                raise PvtolInputError(f"gains must be OlfatiSaberGains or a dict with keys z, w, theta; "
-                                      f"got {self.gains!r}")
+        self._coerce_gains(OlfatiSaberGains, ("z", "w", "theta"))
         self._check_model_and_target()
         try:
             lz, lw = self.limits

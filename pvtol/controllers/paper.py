@@ -112,14 +112,7 @@ class PaperController(Controller):
     terms_fn = staticmethod(paper_terms)  # (u1, u2, r1, r2, ν1, ν̇1) from (state…, params_array()…)
 
     def __post_init__(self):
-        if not isinstance(self.gains, PaperGains):
-            if isinstance(self.gains, dict):
-                unknown = sorted(set(self.gains) - {"y", "x", "nu"})
-                if unknown:
-                    raise PvtolInputError(f"gains: unknown loop(s) {', '.join(map(str, unknown))}; valid: y, x, nu")
-                object.__setattr__(self, "gains", PaperGains(**self.gains))
-            else:
-                raise PvtolInputError(f"gains must be PaperGains or a dict with keys y, x, nu; got {self.gains!r}")
+        self._coerce_gains(PaperGains, ("y", "x", "nu"))
         self._check_model_and_target()
 
     def params_array(self) -> np.ndarray:
