@@ -98,6 +98,34 @@ def quartic_poles(coeffs) -> np.ndarray:
     return np.roots([1.0, *coeffs])
 
 
+class QuarticGains:
+    """Base of the gains of the two outputs, each (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0;
+    a subclass declares the two fields, named as in ``LOOPS``."""
+
+    LOOPS: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        for name in self.LOOPS:
+            object.__setattr__(self, name, hurwitz_quartic(name, getattr(self, name)))
+
+    @classmethod
+    def from_poles(cls, **poles):
+        """Gains placing the four poles of each output's error dynamics (default: all at −1)."""
+        unknown = sorted(set(poles) - set(cls.LOOPS))
+        if unknown:
+            raise PvtolInputError(f"from_poles: unknown output(s) {', '.join(unknown)}; valid: {', '.join(cls.LOOPS)}")
+        return cls(**{name: quartic_from_poles(name, poles.get(name, (-1.0,) * 4)) for name in cls.LOOPS})
+
+    def poles(self) -> dict[str, np.ndarray]:
+        return {name: quartic_poles(getattr(self, name)) for name in self.LOOPS}
+
+    def as_array(self) -> np.ndarray:
+        return np.array([c for name in self.LOOPS for c in getattr(self, name)])
+
+    def to_dict(self) -> dict:
+        return {name: list(getattr(self, name)) for name in self.LOOPS}
+
+
 class ExtensionMixin:
     """Validation and bookkeeping shared by the two dataclasses (fields gains, model, target,
     initial_thrust). Controller states: (ξ, ξ̇), starting at (initial_thrust or g, 0)."""

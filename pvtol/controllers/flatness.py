@@ -57,8 +57,7 @@ from numba import njit
 
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from ..model import Params
-from ._extension import DEFAULT_QUARTIC, ExtensionMixin, extension_terms, hurwitz_quartic, quartic_from_poles, \
-    quartic_poles
+from ._extension import DEFAULT_QUARTIC, ExtensionMixin, QuarticGains, extension_terms
 from .base import Controller
 
 
@@ -94,31 +93,13 @@ def flatness_law(t, s, p, u, ds):
 
 
 @dataclass(frozen=True)
-class FlatnessGains:
+class FlatnessGains(QuarticGains):
     """Coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 for the flat outputs z, w."""
 
     z: tuple[float, float, float, float] = DEFAULT_QUARTIC
     w: tuple[float, float, float, float] = DEFAULT_QUARTIC
 
     LOOPS: ClassVar[tuple[str, ...]] = ("z", "w")
-
-    def __post_init__(self):
-        for name in self.LOOPS:
-            object.__setattr__(self, name, hurwitz_quartic(name, getattr(self, name)))
-
-    @classmethod
-    def from_poles(cls, z=(-1.0,) * 4, w=(-1.0,) * 4) -> "FlatnessGains":
-        """Gains placing the four poles of each flat output's error dynamics."""
-        return cls(z=quartic_from_poles("z", z), w=quartic_from_poles("w", w))
-
-    def poles(self) -> dict[str, np.ndarray]:
-        return {name: quartic_poles(getattr(self, name)) for name in self.LOOPS}
-
-    def as_array(self) -> np.ndarray:
-        return np.array([*self.z, *self.w])
-
-    def to_dict(self) -> dict:
-        return {name: list(getattr(self, name)) for name in self.LOOPS}
 
 
 @dataclass(frozen=True)

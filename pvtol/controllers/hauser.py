@@ -54,8 +54,7 @@ from numba import njit
 
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from ..model import Params
-from ._extension import DEFAULT_QUARTIC, ExtensionMixin, extension_terms, hurwitz_quartic, quartic_from_poles, \
-    quartic_poles
+from ._extension import DEFAULT_QUARTIC, ExtensionMixin, QuarticGains, extension_terms
 from .base import Controller
 
 
@@ -81,31 +80,13 @@ def hauser_law(t, s, p, u, ds):
 
 
 @dataclass(frozen=True)
-class HauserGains:
+class HauserGains(QuarticGains):
     """Coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 for the x and y errors."""
 
     x: tuple[float, float, float, float] = DEFAULT_QUARTIC
     y: tuple[float, float, float, float] = DEFAULT_QUARTIC
 
     LOOPS: ClassVar[tuple[str, ...]] = ("x", "y")
-
-    def __post_init__(self):
-        for name in self.LOOPS:
-            object.__setattr__(self, name, hurwitz_quartic(name, getattr(self, name)))
-
-    @classmethod
-    def from_poles(cls, x=(-1.0,) * 4, y=(-1.0,) * 4) -> "HauserGains":
-        """Gains placing the four poles of each output's error dynamics."""
-        return cls(x=quartic_from_poles("x", x), y=quartic_from_poles("y", y))
-
-    def poles(self) -> dict[str, np.ndarray]:
-        return {name: quartic_poles(getattr(self, name)) for name in self.LOOPS}
-
-    def as_array(self) -> np.ndarray:
-        return np.array([*self.x, *self.y])
-
-    def to_dict(self) -> dict:
-        return {name: list(getattr(self, name)) for name in self.LOOPS}
 
 
 @dataclass(frozen=True)
