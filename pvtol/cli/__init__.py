@@ -1,5 +1,10 @@
 """The ``pvtol`` command line (argparse, standard library only): see :mod:`pvtol.cli.main`.
 
 The entry point is ``pvtol.cli.main:main``; this package does not import it, so that
-``python -m pvtol.cli.main`` runs without a double import.
+``python -m pvtol.cli.main`` runs without a double import. Nothing here imports more than the
+standard library: the command line's start-up stays small and interruptible.
 """
+
+#: exit status of a usage error (bad input), and of Ctrl-C (128 + SIGINT)
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130

@@ -9,9 +9,7 @@ from pathlib import Path
 
 from .. import PvtolInputError
 from .._validate import choice
-
-EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
+from . import EXIT_USAGE
 
 
 class Parser(argparse.ArgumentParser):

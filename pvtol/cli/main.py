@@ -21,8 +21,10 @@ import importlib
 import re
 import sys
 
-from .. import PvtolInputError, __version__
-from ._common import EXIT_INTERRUPTED, EXIT_USAGE, Parser
+from . import EXIT_INTERRUPTED, EXIT_USAGE
+
+# Start-up imports only the standard library at module level: everything else is imported inside
+# main(), where Ctrl-C is caught, so an interrupt at any moment gives one line and exit 130.
 
 #: the commands, each a module of this package with add_parser(sub), run(args), VALUE_OPTIONS
 COMMANDS = ("reproduce", "simulate", "roa", "theorem", "lyapunov", "margin", "sweep", "compare")
@@ -33,7 +35,10 @@ def _command_modules():
     return [importlib.import_module(f"{__package__}.{name}") for name in COMMANDS]
 
 
-def build_parser() -> Parser:
+def build_parser():
+    from .. import __version__
+    from ._common import Parser
+
     parser = Parser(prog="pvtol", allow_abbrev=False,
                     description="The PVTOL aircraft and the Fantoni-Lozano-Castillo (2002) stabilizing law.")
     parser.add_argument("--version", action="version", version=f"pvtol {__version__}")
@@ -75,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     prog = "pvtol"
     args = None
     try:
+        from .._validate import PvtolInputError
+
         parser = build_parser()
         try:
             args = parser.parse_args(_glue_negative_values(argv))
@@ -82,15 +89,38 @@ def main(argv: list[str] | None = None) -> int:
             return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
         prog = f"pvtol {args.command}"
         return args.run(args)
-    except PvtolInputError as exc:
-        return _fail(prog, str(exc))
-    except OSError as exc:
-        return _fail(prog, _os_message(exc))
     except KeyboardInterrupt:
+        return _interrupted(prog, args)
+    except Exception as exc:  # noqa: BLE001 - sorted below; anything else is a bug and keeps its traceback
+        try:
+            return _known_error(prog, exc)
+        except KeyboardInterrupt:
+            return _interrupted(prog, args)
+
+
+def _known_error(prog: str, exc: Exception) -> int:
+    """Exit status 2 and one line for the errors a user can cause and fix; re-raise the rest."""
+    from .._validate import PvtolInputError
+
+    if isinstance(exc, PvtolInputError):
+        return _fail(prog, str(exc))
+    if isinstance(exc, OSError):
+        return _fail(prog, _os_message(exc))
+    raise exc
+
+
+def _interrupted(prog: str, args) -> int:
+    """Ctrl-C: one line, exit 130; a second Ctrl-C while saying so is ignored."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
         resumable = args is not None and getattr(args, "resumable", False)
         hint = " (finished chunks are saved: run again with --resume)" if resumable else ""
-        print(f"{prog}: interrupted{hint}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        print(f"{prog}: interrupted{hint}", file=sys.stderr, flush=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

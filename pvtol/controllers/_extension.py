@@ -33,15 +33,15 @@ real poles also give a step response without overshoot.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._validate import PvtolInputError, finite_float
 
 #: default coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 = (s + 1)⁴
 DEFAULT_QUARTIC = (4.0, 6.0, 4.0, 1.0)
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def extension_terms(p1, p2, th, p1d, p2d, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, p1s, p2s):
     """(u2, ξ̈, v1, v2) of the decoupling law on model (E); scalars (compiled) or arrays/sympy
     (``.py_func``). Gains (a3..a0) for p1, (b3..b0) for p2; (p1s, p2s) the output target."""

@@ -17,15 +17,16 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
-from .._nbtypes import LawType
+from .._jit import compiled, jit
+from .._nbtypes import LAW_SIG, LawType, by_address
 from .._validate import PvtolInputError, finite_array, finite_float
 from ..model import N_INPUTS, N_STATES, Params
 
 
-@njit(types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]), cache=True,
-      error_model="numpy")
+@jit(types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]),
+     error_model="numpy")
 def _evaluate_law(law, S, P, U):
     """law at each row of S; returns the status of each row."""
     n = S.shape[0]
@@ -100,7 +101,7 @@ class Controller:
         p = self.params_array()
         P = np.array(np.broadcast_to(p, (len(full), p.size)), order="C")
         U = np.zeros((len(full), N_INPUTS))
-        status = _evaluate_law(self.law, full, P, U)
+        status = compiled(_evaluate_law).entry_point(by_address(self.law, LAW_SIG), full, P, U)
         if np.any(status != 0):
             raise PvtolInputError(f"controller {self.name!r} is undefined at state row {int(np.argmax(status != 0))}")
         return U if s.ndim == 2 else U[0]

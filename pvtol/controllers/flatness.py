@@ -53,15 +53,15 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from ..model import Params
 from ._extension import DEFAULT_QUARTIC, ExtensionMixin, QuarticGains, extension_terms
 from .base import Controller
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def flat_output(x, y, th, xd, yd, thd, eps):
     """(z, w, ż, ẇ): the flat output z = x − ε sin θ, w = y + ε cos θ and its velocity."""
     s = np.sin(th)
@@ -69,7 +69,7 @@ def flat_output(x, y, th, xd, yd, thd, eps):
     return x - eps * s, y + eps * c, xd - eps * c * thd, yd - eps * s * thd
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def flatness_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, eps, zs, ws):
     """(u1, u2, ξ̈, v1, v2) of the law, (zs, ws) the flat target; scalars (compiled) or
     arrays/sympy (``.py_func``)."""
@@ -78,7 +78,7 @@ def flatness_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b
     return xi + eps * thd * thd, u2, xidd, v1, v2
 
 
-@njit(LAW_SIG, cache=True, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy")
 def flatness_law(t, s, p, u, ds):
     """s = [plant(6), ξ = ū1, ξ̇]; p = [k_z(4), k_w(4), g, ε, z*, w*]."""
     if not abs(s[6]) > 0.0:  # ξ = 0, or NaN

@@ -50,22 +50,22 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from ..model import Params
 from ._extension import DEFAULT_QUARTIC, ExtensionMixin, QuarticGains, extension_terms
 from .base import Controller
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def hauser_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, xs, ys):
     """(u1, u2, ξ̈, v1, v2) of the law; scalars (compiled) or arrays/sympy (``.py_func``)."""
     u2, xidd, v1, v2 = extension_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, xs, ys)
     return xi + 0.0 * th, u2, xidd, v1, v2
 
 
-@njit(LAW_SIG, cache=True, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy")
 def hauser_law(t, s, p, u, ds):
     """s = [plant(6), ξ, ξ̇]; p = [k_x(4), k_y(4), g, x*, y*]."""
     if not abs(s[6]) > 0.0:  # ξ = 0, or NaN

@@ -33,8 +33,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._nbtypes import LAW_SIG
 from .._validate import PvtolInputError
 from ..model import N_INPUTS, N_STATES, Params, linearize
@@ -44,7 +44,7 @@ from .base import Controller
 _K0 = 3
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def lqr_input(x, y, th, xd, yd, thd, g, xs, ys, k):
     """(u1, u2) = (g, 0) − K (s − s*), K row-major in k (12,); scalars (compiled) or arrays (``.py_func``)."""
     e0 = x - xs
@@ -54,7 +54,7 @@ def lqr_input(x, y, th, xd, yd, thd, g, xs, ys, k):
     return u1, u2
 
 
-@njit(LAW_SIG, cache=True, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy")
 def lqr_law(t, s, p, u, ds):
     """p = [g, x*, y*, K00 … K05, K10 … K15]."""
     r = lqr_input(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[_K0:])

@@ -63,8 +63,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._validate import PvtolInputError, finite_float
 from .._nbtypes import LAW_SIG
 from ..model import Params
@@ -73,7 +73,7 @@ from .base import Controller
 from .paper import _hurwitz_pair
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def _sat(s, lim):
     """σ_L(s) = L tanh(s / L) (slope 1 at 0, |σ| < L) and its first two derivatives."""
     t = np.tanh(s / lim)
@@ -81,7 +81,7 @@ def _sat(s, lim):
     return lim * t, d1, -2.0 * t * d1 / lim
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def _loop(q, qd, qdd, qddd, a, b, lim, speed):
     """v = −σ_L(a m), m = q̇ + σ_V(c q), c = b / a, and v̇, v̈ from the derivatives of q."""
     c = b / a
@@ -93,7 +93,7 @@ def _loop(q, qd, qdd, qddd, a, b, lim, speed):
     return -sl, -sl1 * a * md, -sl2 * a * a * md * md - sl1 * a * mdd
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def olfati_saber_terms(x, y, th, xd, yd, thd, az, bz, aw, bw, at, bt, lz, lw, vz, vw, g, xs, ys, eps):
     """(u1, u2, θ_d, θ̇_d, F_z, F_w) of the law; scalars (compiled) or arrays (``.py_func``)."""
     z, w, th, zd, wd, thd = os_coordinates(x, y, th, xd, yd, thd, eps)
@@ -124,7 +124,7 @@ def olfati_saber_terms(x, y, th, xd, yd, thd, az, bz, aw, bw, at, bt, lz, lw, vz
     return ub + eps * thd * thd, u2, th_d, thd_d, fz, fw
 
 
-@njit(LAW_SIG, cache=True, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy")
 def olfati_saber_law(t, s, p, u, ds):
     """p = [a_z, b_z, a_w, b_w, a_th, b_th, L_z, L_w, V_z, V_w, g, x*, y*, eps]."""
     r = olfati_saber_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],

@@ -24,8 +24,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from .._validate import PvtolInputError, finite_float
 from ..model import Params
@@ -34,7 +34,7 @@ from .base import Controller
 HALF_PI = np.pi / 2
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     """(u1, u2, r1, r2, ν1, ν̇1) of the law; scalars (compiled) or arrays (``.py_func``)."""
     c = np.cos(th)
@@ -55,7 +55,7 @@ def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     return u1, u2, r1, r2, nu, nud
 
 
-@njit(LAW_SIG, cache=True, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy")
 def paper_law(t, s, p, u, ds):
     """p = [a_y, b_y, a_x, b_x, a_nu, b_nu, g, x*, y*]."""
     if not abs(s[2]) < HALF_PI:

@@ -30,14 +30,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from ..model.coordinates import os_coordinates
 from .paper import HALF_PI, PaperController, paper_terms
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def paper_eps_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys, eps):
     """(u1, u2, r1, r2, ν1, ν̇1): the paper's terms at the Olfati-Saber state, u1 = ū1 + ε θ̇²;
     scalars (compiled) or arrays (``.py_func``)."""
@@ -46,7 +46,7 @@ def paper_eps_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys, ep
     return ub1 + eps * thd * thd, u2, r1, r2, nu, nud
 
 
-@njit(LAW_SIG, cache=True, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy")
 def paper_eps_law(t, s, p, u, ds):
     """p = [a_y, b_y, a_x, b_x, a_nu, b_nu, g, x*, y*, eps]."""
     if not abs(s[2]) < HALF_PI:

@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from numba import njit, objmode
+from numba import objmode
 
+from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from .._validate import PvtolInputError
 from .base import Controller
@@ -47,7 +48,7 @@ def _call(slot: int, t: float, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> 
     return 0
 
 
-@njit(LAW_SIG, cache=True, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy")
 def python_bridge_law(t, s, p, u, ds):
     slot = int(p[0])
     with objmode(status="int64"):

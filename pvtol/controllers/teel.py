@@ -59,21 +59,21 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._nbtypes import LAW_SIG
 from .._validate import PvtolInputError, finite_float
 from ..model import Params
 from .base import Controller
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def sat(s, level):
     """The linear saturation σ_L(s) = min(max(s, −L), L); scalars or arrays (``.py_func``)."""
     return np.minimum(np.maximum(s, -level), level)
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def teel_terms(x, y, th, xd, yd, thd, lam, l1, l2, l3, l4, mu, m1, m2, cmin, g, xs, ys):
     """(u1, u2, r2, z̄1, z̄2, z̄3, z̄4) of the law; scalars (compiled) or arrays (``.py_func``)."""
     ey = y - ys
@@ -88,7 +88,7 @@ def teel_terms(x, y, th, xd, yd, thd, lam, l1, l2, l3, l4, mu, m1, m2, cmin, g, 
     return u1, u2, r2, z1, z2, z3, z4
 
 
-@njit(LAW_SIG, cache=True, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy")
 def teel_law(t, s, p, u, ds):
     """p = [λ, L̄1, L̄2, L̄3, L̄4, μ, ℓ1, ℓ2, c_min, g, x*, y*]; defined for every state."""
     r = teel_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],

@@ -27,9 +27,10 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import carray, njit, prange, types
+from numba import carray, prange, types
 from numba.extending import intrinsic
 
+from .._jit import compiled, jit
 from .._nbtypes import FieldType, LawType
 
 # --- status codes of a trajectory (see pvtol.integrators.Status)
@@ -66,7 +67,7 @@ def _address_as_pointer(typingctx, addr):
     return ptr(types.uintp), codegen
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@jit(error_model="numpy", inline="always")
 def _carve(work, start, length):
     """work[start:start + length] as an array without a reference count.
 
@@ -77,19 +78,19 @@ def _carve(work, start, length):
     return carray(_address_as_pointer(work.ctypes.data + 8 * start), length)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@jit(error_model="numpy", inline="always")
 def _take(work, start, length):
     """(view of the next `length` floats of work, offset after it): see _carve."""
     return _carve(work, start, length), start + length
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n_queue: int) -> int:
     """Length of the float scratch buffer solve_one needs per trajectory."""
     return 2 * (n_stages + 1) * n + 10 * n + 6 * n_inputs + n_pp + n_cp + n_queue * (1 + n_inputs)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@jit(error_model="numpy", inline="always")
 def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant):
     """Closed-loop derivative at (t, y) into ds; the applied input into u. Returns a status."""
     if held:
@@ -106,7 +107,7 @@ def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant):
     return field(t, y, u, pp, ds)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@jit(error_model="numpy", inline="always")
 def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh, dch, lo, hi, n_plant):
     """Stages 2..s of one step (K[0] = f(t, y) given) and y_new. Returns a status.
 
@@ -141,7 +142,7 @@ def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh
     return 0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@jit(error_model="numpy", inline="always")
 def _rms(v, scale):
     acc = 0.0
     for k in range(v.size):
@@ -150,7 +151,7 @@ def _rms(v, scale):
     return np.sqrt(acc / v.size)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@jit(error_model="numpy", inline="always")
 def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
     n = y.size
     m = e.size
@@ -174,7 +175,7 @@ def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
     return abs(h) * a5 / np.sqrt(deno * n)
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant, order, rtol, atol, h_max):
     n = y.size
     scale = np.empty(n)
@@ -199,7 +200,7 @@ def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, n_
     return min(100 * h0, h1, h_max)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@jit(error_model="numpy", inline="always")
 def _plant_norm(y, ref, n_plant, angle):
     """‖y − ref‖ over the plant's states; component `angle` (if >= 0) is taken modulo 2π."""
     acc = 0.0
@@ -211,7 +212,7 @@ def _plant_norm(y, ref, n_plant, angle):
     return np.sqrt(acc)
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
     """Whether the law's domain ends within a tiny Euler step y + τ f, τ ≤ 1e-6 (1 + |t|).
 
@@ -228,7 +229,7 @@ def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, n_plant,
               ref, tol, angle):
     """(τ, side steps taken): τ in (0, h] where ‖state(t + τ) − ref‖ = tol, by regula falsi
@@ -273,7 +274,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
     return hi_t, steps
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref, noise,
               y_out, u_out, metrics, counts, work):
     """Integrate one trajectory. Writes y_out (M, n), u_out (M, nu), metrics, counts; ``work``
@@ -605,7 +606,7 @@ _BATCH_SIG = types.void(FieldType, LawType, _f2, _v, _v, _v, _v, _v, types.int64
                         _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v)
 
 
-@njit(_BATCH_SIG, cache=True, parallel=True, error_model="numpy")
+@jit(_BATCH_SIG, parallel=True, error_model="numpy")
 def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, NOISE,
                          Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory of the batch, spread over the cores (compiled laws only)."""
@@ -618,7 +619,7 @@ def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP
         T_END[i] = te
 
 
-@njit(_BATCH_SIG, cache=True, error_model="numpy")
+@jit(_BATCH_SIG, error_model="numpy")
 def solve_batch_serial(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, NOISE,
                        Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory in turn: for laws that call back into Python."""
@@ -637,7 +638,6 @@ def entry_point(driver):
     The drivers have one fixed signature; resolving the types of their 23 arguments (two of
     them compiled functions) costs more than integrating a short trajectory. Every argument
     must already be exactly of the declared type: fresh C-ordered float64/int64 arrays.
-    Cached: numba rebuilds its table of overloads on every look-up.
+    Compiled (or loaded from the cache) on first use, not at import.
     """
-    (compiled,) = driver.overloads.values()
-    return compiled.entry_point
+    return compiled(driver).entry_point

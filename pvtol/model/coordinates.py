@@ -8,13 +8,13 @@ In (z, w, θ) the model with ε takes the ε = 0 form  z̈ = −sin θ ū1,  ẅ
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._validate import finite_array, finite_float
 from .params import N_STATES
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def os_coordinates(x, y, th, xd, yd, thd, eps):
     """(x, y, θ, ẋ, ẏ, θ̇) → (z, w, θ, ż, ẇ, θ̇)."""
     s = np.sin(th)
@@ -22,7 +22,7 @@ def os_coordinates(x, y, th, xd, yd, thd, eps):
     return x - eps * s, y + eps * (c - 1.0), th, xd - eps * c * thd, yd - eps * s * thd, thd
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def os_coordinates_inverse(z, w, th, zd, wd, thd, eps):
     """(z, w, θ, ż, ẇ, θ̇) → (x, y, θ, ẋ, ẏ, θ̇)."""
     s = np.sin(th)

@@ -11,14 +11,14 @@ kernels and, through its ``py_func``, evaluated by NumPy for the Python API.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import jit
 from .._nbtypes import FIELD_SIG
 from .._validate import PvtolInputError, finite_array
 from .params import Params, N_STATES, N_INPUTS
 
 
-@njit(cache=True, error_model="numpy")
+@jit(error_model="numpy")
 def accelerations(theta, u1, u2, eps, gravity):
     """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``.py_func``)."""
     s = np.sin(theta)
@@ -26,7 +26,7 @@ def accelerations(theta, u1, u2, eps, gravity):
     return -s * u1 + eps * c * u2, c * u1 + eps * s * u2 - gravity, u2 + 0.0 * theta
 
 
-@njit(FIELD_SIG, cache=True, error_model="numpy")
+@jit(FIELD_SIG, error_model="numpy")
 def field(t, s, u, p, ds):
     """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity]."""
     xdd, ydd, thdd = accelerations(s[2], u[0], u[1], p[0], p[1])

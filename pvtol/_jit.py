@@ -1,0 +1,200 @@
+"""Compiled code: numba's ``njit`` with pvtol's own on-disk cache, compiled only when needed.
+
+Two rules, and why:
+
+- **Nothing compiles at import.** :func:`jit` never compiles eagerly, even when given a
+  signature: the signature is applied on first use (:func:`compiled`, or numba's own call-time
+  compilation). ``pvtol --version``, ``pvtol --help`` and ``import pvtol`` compile nothing.
+- **The cache lives outside the installed package**, in a per-user folder
+  (:func:`cache_root`; the environment variable ``PVTOL_CACHE_DIR`` overrides it). numba's
+  default writes ``__pycache__/*.nbi|*.nbc`` next to the sources; pip does not know those files,
+  so an uninstall left ``site-packages/pvtol/`` behind as a namespace package that shadowed a
+  later editable install. Inside the root, one folder per (Python, numba, pvtol source) —
+  the source counted as a hash of every ``.py`` file of the package, so editing any module
+  invalidates every compiled function (numba's own cache misses changes in a callee's file),
+  and a regular and an editable install of the same source share one cache.
+
+When no cache can be written (the folder cannot be created, is not writable, or the disk is
+full) pvtol says so once on stderr and compiles in memory; a damaged cache file counts as a miss.
+This module relies on numba's caching classes (``numba.core.caching``), which are internal:
+if they move, caching is off (and said once) rather than anything failing.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import sys
+from pathlib import Path
+
+import numba
+from numba.core import caching as _caching
+
+#: environment variable naming the cache root
+ENV = "PVTOL_CACHE_DIR"
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+#: every dispatcher made by :func:`jit`, in creation order (see :func:`n_compiled`)
+DISPATCHERS: list = []
+_said: set[str] = set()
+
+
+def default_cache_root() -> Path:
+    """The per-user cache folder of the platform, ``pvtol`` inside it."""
+    if sys.platform == "win32":
+        base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
+    elif sys.platform == "darwin":
+        base = Path.home() / "Library" / "Caches"
+    else:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "pvtol"
+
+
+def cache_root() -> Path:
+    """``$PVTOL_CACHE_DIR`` if set (and not empty), else :func:`default_cache_root`."""
+    value = os.environ.get(ENV, "")
+    return Path(value).expanduser() if value else default_cache_root()
+
+
+@functools.cache
+def source_hash() -> str:
+    """A hash of the package's Python sources (relative path and bytes of every ``.py``)."""
+    h = hashlib.sha256()
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        h.update(path.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0")
+        h.update(path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """Where this interpreter, numba and pvtol source keep their compiled code."""
+    tag = f"py{sys.version_info[0]}{sys.version_info[1]}-numba{numba.__version__}-{source_hash()}"
+    return cache_root() / tag
+
+
+def say_once(key: str, message: str) -> None:
+    """One line on stderr, at most once per process for each key."""
+    if key not in _said:
+        _said.add(key)
+        print(f"pvtol: {message}", file=sys.stderr, flush=True)
+
+
+def _no_cache(reason) -> None:
+    say_once("cache", f"cannot use the compiled-code cache in {cache_dir()} ({reason}); compiling in memory, so "
+                      f"every new process compiles again (about 30 s). Set {ENV} to a writable folder to keep it.")
+
+
+class _Locator(_caching._CacheLocator):
+    """numba cache locator: pvtol's cache folder, one subfolder per package folder."""
+
+    def __init__(self, py_func, py_file):
+        self._lineno = py_func.__code__.co_firstlineno
+        folder = Path(py_file).resolve().parent
+        try:
+            sub = folder.relative_to(PACKAGE_DIR).as_posix() or "."
+        except ValueError:  # not a pvtol module: keep its folders apart
+            sub = "_other/" + hashlib.sha1(str(folder).encode()).hexdigest()[:16]
+        self._path = str(cache_dir() / sub)
+
+    def get_cache_path(self):
+        return self._path
+
+    def get_source_stamp(self):
+        return source_hash()
+
+    def get_disambiguator(self):
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        self = cls(py_func, py_file)
+        self.ensure_cache_path()  # OSError when the folder cannot be made or written
+        return self
+
+
+class _Impl(_caching.CompileResultCacheImpl):
+    _locator_classes = [_Locator]
+
+
+class _FunctionCache(_caching.FunctionCache):
+    _impl_class = _Impl
+
+
+class _LazyCache(_caching._Cache):
+    """A function's cache, opened on first use (so import touches no folder), degrading to no
+    cache with one line on stderr when it cannot be written, and to a miss when a file is bad."""
+
+    def __init__(self, py_func):
+        self._py_func = py_func
+        self._cache = None
+
+    def _open(self):
+        if self._cache is None:
+            try:
+                self._cache = _FunctionCache(self._py_func)
+            except (OSError, RuntimeError) as exc:  # RuntimeError: numba found no locator
+                _no_cache(exc)
+                self._cache = _caching.NullCache()
+        return self._cache
+
+    @property
+    def cache_path(self):
+        return self._open().cache_path
+
+    def load_overload(self, sig, target_context):
+        try:
+            return self._open().load_overload(sig, target_context)
+        except Exception:  # noqa: BLE001 - a truncated or foreign cache file: compile instead
+            return None
+
+    def save_overload(self, sig, data):
+        try:
+            self._open().save_overload(sig, data)
+        except OSError as exc:  # full disk, folder removed meanwhile: the compiled code stays in memory
+            _no_cache(exc)
+
+    def enable(self):
+        self._open().enable()
+
+    def disable(self):
+        self._open().disable()
+
+    def flush(self):
+        self._open().flush()
+
+
+def jit(signature=None, **options):
+    """``numba.njit(**options)`` with pvtol's cache; ``signature`` is recorded, not compiled.
+
+    Use ``@jit(SIG, error_model="numpy")`` or ``@jit(inline="always", ...)``; compile a recorded
+    signature with :func:`compiled`. ``cache`` is always on and not an option here.
+    """
+    if "cache" in options:
+        raise TypeError("pvtol._jit.jit caches always; drop the cache option")
+
+    def wrap(func):
+        disp = numba.njit(**options)(func)
+        try:
+            disp._cache = _LazyCache(disp.py_func)
+        except (AttributeError, TypeError) as exc:  # numba's internals moved: no disk cache
+            _no_cache(exc)
+        disp.pvtol_signature = signature
+        DISPATCHERS.append(disp)
+        return disp
+
+    return wrap
+
+
+def compiled(disp, signature=None):
+    """The compile result of ``disp`` for ``signature`` (default: the one given to :func:`jit`),
+    compiling it (or loading it from the cache) on first use."""
+    sig = signature if signature is not None else disp.pvtol_signature
+    if sig is None:
+        raise TypeError(f"{disp.py_func.__name__} has no recorded signature; pass one")
+    return disp.get_compile_result(sig)
+
+
+def n_compiled() -> int:
+    """How many compiled versions pvtol's functions have in this process (0 right after import)."""
+    return sum(len(d.overloads) for d in DISPATCHERS)
