@@ -31,6 +31,8 @@ from pathlib import Path
 import numba
 from numba.core import caching as _caching
 
+from ._interrupt import watched
+
 #: environment variable naming the cache root
 ENV = "PVTOL_CACHE_DIR"
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -192,9 +194,41 @@ def compiled(disp, signature=None):
     sig = signature if signature is not None else disp.pvtol_signature
     if sig is None:
         raise TypeError(f"{disp.py_func.__name__} has no recorded signature; pass one")
-    return disp.get_compile_result(sig)
+    if tuple(sig.args) in disp.overloads:
+        return disp.overloads[tuple(sig.args)]
+    with watched():
+        return disp.get_compile_result(sig)
 
 
 def n_compiled() -> int:
     """How many compiled versions pvtol's functions have in this process (0 right after import)."""
     return sum(len(d.overloads) for d in DISPATCHERS)
+
+
+def _is_cache_folder(path: Path) -> bool:
+    """A folder :func:`cache_dir` made: py<XY>-numba<version>-<16 hex digits>."""
+    name = path.name
+    head, _, digest = name.rpartition("-")
+    return (path.is_dir() and not path.is_symlink() and name.startswith("py") and "-numba" in head
+            and len(digest) == 16 and all(c in "0123456789abcdef" for c in digest))
+
+
+def cache_info() -> dict:
+    """Where the cache is and what it holds: {"root", "current", "folders", "files", "bytes"}."""
+    root = cache_root()
+    folders = sorted(p for p in root.iterdir() if _is_cache_folder(p)) if root.is_dir() else []
+    files = [f for p in folders for f in p.rglob("*") if f.is_file()]
+    return {"root": str(root), "current": str(cache_dir()), "folders": [p.name for p in folders],
+            "files": len(files), "bytes": sum(f.stat().st_size for f in files)}
+
+
+def clear_cache() -> int:
+    """Delete every folder of compiled code under :func:`cache_root` (nothing else there is
+    touched, so a PVTOL_CACHE_DIR shared with other files is safe); returns how many."""
+    import shutil
+
+    root = cache_root()
+    folders = [p for p in root.iterdir() if _is_cache_folder(p)] if root.is_dir() else []
+    for p in folders:
+        shutil.rmtree(p)
+    return len(folders)

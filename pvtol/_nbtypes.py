@@ -51,8 +51,11 @@ def by_address(dispatcher, signature):
     """The fastest form of a compiled function to hand a kernel (falls back to the dispatcher)."""
     key = (id(dispatcher), id(signature))
     if key not in _COMPILED:
-        try:
-            _COMPILED[key] = CompiledFunction(dispatcher, signature)
-        except (ImportError, AttributeError, TypeError):  # numba moved the private helper
-            _COMPILED[key] = dispatcher
+        from ._interrupt import watched
+
+        with watched():  # compiles the function on first use
+            try:
+                _COMPILED[key] = CompiledFunction(dispatcher, signature)
+            except (ImportError, AttributeError, TypeError):  # numba moved the private helper
+                _COMPILED[key] = dispatcher
     return _COMPILED[key]

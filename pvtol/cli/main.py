@@ -8,6 +8,7 @@
     pvtol sweep PARAM --from A --to B --step S    one parameter against the outcomes
     pvtol roa --axes A,B --ranges ...    a region-of-attraction slice
     pvtol compare                        every controller on one suite (the benchmark)
+    pvtol cache [--clear]                where the compiled code is kept; empty it
     pvtol --version
 
 Each command parses its options, calls one library function, writes files and prints a summary.
@@ -27,7 +28,7 @@ from . import EXIT_INTERRUPTED, EXIT_USAGE
 # main(), where Ctrl-C is caught, so an interrupt at any moment gives one line and exit 130.
 
 #: the commands, each a module of this package with add_parser(sub), run(args), VALUE_OPTIONS
-COMMANDS = ("reproduce", "simulate", "roa", "theorem", "lyapunov", "margin", "sweep", "compare")
+COMMANDS = ("reproduce", "simulate", "roa", "theorem", "lyapunov", "margin", "sweep", "compare", "cache")
 _NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan|pi)", re.IGNORECASE)
 
 
@@ -76,26 +77,45 @@ def _os_message(exc: OSError) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line on argv (default sys.argv[1:]); returns the exit status."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    prog = "pvtol"
-    args = None
-    try:
-        from .._validate import PvtolInputError
+    from .. import _interrupt  # standard library only
 
-        parser = build_parser()
-        try:
-            args = parser.parse_args(_glue_negative_values(argv))
-        except SystemExit as exc:  # --help, --version, usage errors
-            return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
-        prog = f"pvtol {args.command}"
-        return args.run(args)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    state = {"prog": "pvtol", "args": None}
+    _interrupt.requested = False
+    previous = _set_ctrl_c(_interrupt.on_sigint)
+    try:
+        return _run(argv, state)
     except KeyboardInterrupt:
-        return _interrupted(prog, args)
+        return _interrupted(state)
     except Exception as exc:  # noqa: BLE001 - sorted below; anything else is a bug and keeps its traceback
+        if _interrupt.requested:  # a Ctrl-C that surfaced as another error (see pvtol._interrupt)
+            return _interrupted(state)
         try:
-            return _known_error(prog, exc)
+            return _known_error(state["prog"], exc)
         except KeyboardInterrupt:
-            return _interrupted(prog, args)
+            return _interrupted(state)
+    finally:
+        _set_ctrl_c(previous)
+
+
+def _run(argv: list[str], state: dict) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(_glue_negative_values(argv))
+    except SystemExit as exc:  # --help, --version, usage errors
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
+    state.update(prog=f"pvtol {args.command}", args=args)
+    return args.run(args)
+
+
+def _set_ctrl_c(handler):
+    """Install a SIGINT handler (main thread only); returns the one it replaces."""
+    import signal
+    import threading
+
+    if handler is None or threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, handler)
 
 
 def _known_error(prog: str, exc: Exception) -> int:
@@ -109,17 +129,17 @@ def _known_error(prog: str, exc: Exception) -> int:
     raise exc
 
 
-def _interrupted(prog: str, args) -> int:
+def _interrupted(state: dict) -> int:
     """Ctrl-C: one line, exit 130; a second Ctrl-C while saying so is ignored."""
     import signal
 
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = _set_ctrl_c(signal.SIG_IGN)
     try:
-        resumable = args is not None and getattr(args, "resumable", False)
-        hint = " (finished chunks are saved: run again with --resume)" if resumable else ""
-        print(f"{prog}: interrupted{hint}", file=sys.stderr, flush=True)
+        args = state["args"]
+        hint = " (finished chunks are saved: run again with --resume)" if getattr(args, "resumable", False) else ""
+        print(f"{state['prog']}: interrupted{hint}", file=sys.stderr, flush=True)
     finally:
-        signal.signal(signal.SIGINT, previous)
+        _set_ctrl_c(previous)
     return EXIT_INTERRUPTED
 
 

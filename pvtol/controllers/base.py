@@ -19,6 +19,7 @@ from typing import ClassVar
 import numpy as np
 from numba import types
 
+from .._interrupt import held
 from .._jit import compiled, jit
 from .._nbtypes import LAW_SIG, LawType, by_address
 from .._validate import PvtolInputError, finite_array, finite_float
@@ -101,7 +102,9 @@ class Controller:
         p = self.params_array()
         P = np.array(np.broadcast_to(p, (len(full), p.size)), order="C")
         U = np.zeros((len(full), N_INPUTS))
-        status = compiled(_evaluate_law).entry_point(by_address(self.law, LAW_SIG), full, P, U)
+        evaluate, law = compiled(_evaluate_law).entry_point, by_address(self.law, LAW_SIG)
+        with held():
+            status = evaluate(law, full, P, U)
         if np.any(status != 0):
             raise PvtolInputError(f"controller {self.name!r} is undefined at state row {int(np.argmax(status != 0))}")
         return U if s.ndim == 2 else U[0]

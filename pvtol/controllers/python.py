@@ -17,6 +17,7 @@ from typing import Callable
 import numpy as np
 from numba import objmode
 
+from .. import _interrupt
 from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from .._validate import PvtolInputError
@@ -32,6 +33,8 @@ PYTHON_ERROR = 2
 def _call(slot: int, t: float, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> int:
     ctrl = _REGISTRY[slot]
     try:
+        if _interrupt.pending:  # Ctrl-C, held while the kernel runs: stop at this callback
+            raise KeyboardInterrupt
         out = np.asarray(ctrl.fn(t, s.copy()), dtype=float).ravel()
     except BaseException as exc:  # handed back to simulate(), which raises it
         _ERRORS.setdefault(slot, exc)

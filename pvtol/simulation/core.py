@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from .. import controllers as _controllers
+from .._interrupt import held
 from .._nbtypes import FIELD_SIG, LAW_SIG, by_address
 from .._validate import PvtolInputError, choice, finite_array, finite_float
 from ..integrators import METHODS, kernel as K
@@ -225,9 +226,10 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     # threads cost more than they give for a handful of trajectories
     parallel = ctrl.parallel_safe and n >= PARALLEL_MIN_BATCH
     run = K.entry_point(K.solve_batch_parallel if parallel else K.solve_batch_serial)
-    run(by_address(field, FIELD_SIG), by_address(ctrl.law, LAW_SIG), *_tableau_arrays(tab), fopts, iopts, Y0,
-        _c(grid), PP, CP, _c(lo), _c(hi), XREF, UREF, NOISE,
-        Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END)
+    plant_field, law = by_address(field, FIELD_SIG), by_address(ctrl.law, LAW_SIG)
+    with held():  # Ctrl-C waits for the compiled call (see pvtol._interrupt)
+        run(plant_field, law, *_tableau_arrays(tab), fopts, iopts, Y0, _c(grid), PP, CP, _c(lo), _c(hi), XREF, UREF,
+            NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END)
     take_error = getattr(ctrl, "take_error", None)
     if take_error is not None and (exc := take_error()) is not None:
         raise exc

@@ -1,0 +1,95 @@
+"""Ctrl-C (SIGINT) around compiled code: never lost, never turned into another error.
+
+Python raises ``KeyboardInterrupt`` between bytecodes, which inside numba, llvmlite and C
+extensions can land where it does harm (found by interrupting ``pvtol roa`` at random moments):
+
+- in the arguments' unboxing of a compiled call, numba's generated code unpickles each
+  first-class function's signature and does not check for failure, so the interrupt becomes
+  ``TypeError: _get_jit_address() missing 1 required positional argument``;
+- in llvmlite's object-cache callback during a compile, Python can only print the exception
+  ("Exception ignored on calling ctypes callback function") and drop it: the run goes on;
+- inside a C extension's import (numpy's), it becomes an ``ImportError``.
+
+:func:`held` runs compiled code with Ctrl-C held until it returns (it cannot interrupt compiled
+code anyway: Python handles signals only between bytecodes), then raises it. :func:`watched`
+compiles with Ctrl-C raising at once, as usual, but one dropped inside a callback is raised
+when the compile returns, and Python's printout of it is suppressed. :func:`on_sigint` is
+Python's behaviour plus a record (:data:`requested`), so that the command line can tell an
+interrupt that surfaced as another exception. All step aside outside the main thread or when a
+program has its own Ctrl-C handler.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+import threading
+
+#: a Ctrl-C arrived while one of this module's handlers was installed
+requested = False
+#: a Ctrl-C is held by :func:`held` and waits to be raised (a Python controller's bridge reads it)
+pending = False
+
+
+def on_sigint(signum, frame):
+    """Ctrl-C as Python's KeyboardInterrupt, remembered in :data:`requested`."""
+    global requested
+    requested = True
+    raise KeyboardInterrupt
+
+
+def _ours() -> bool:
+    return (threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) in (signal.default_int_handler, on_sigint))
+
+
+@contextlib.contextmanager
+def held():
+    """Hold Ctrl-C while the body runs; raise KeyboardInterrupt when it returns."""
+    global pending
+    if not _ours():
+        yield
+        return
+
+    def record(signum, frame):
+        global pending, requested
+        pending = requested = True
+
+    pending = False
+    previous = signal.signal(signal.SIGINT, record)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pending:
+        pending = False
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def watched():
+    """Ctrl-C raises at once; one that a C callback dropped is raised when the body returns."""
+    if not _ours():
+        yield
+        return
+    hit = []
+    default_hook = sys.unraisablehook
+
+    def interrupt(signum, frame):
+        hit.append(signum)
+        on_sigint(signum, frame)
+
+    def hook(unraisable):
+        if not issubclass(unraisable.exc_type, KeyboardInterrupt):
+            default_hook(unraisable)
+
+    previous = signal.signal(signal.SIGINT, interrupt)
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        sys.unraisablehook = default_hook
+    if hit:
+        raise KeyboardInterrupt
