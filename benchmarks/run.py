@@ -16,8 +16,9 @@ The batch: N initial states drawn uniformly (seed 0) from the box x, y ∈ [−5
 a sample of it, trajectory by trajectory.
 
 Times are medians over --repeats runs; the machine is shared, so read ratios, not absolutes.
-Compile time is measured in fresh processes: with an empty numba cache, then with the cache
-that run left behind.
+Start-up (benchmarks/startup.py) is measured in fresh processes: `pvtol --version`, `pvtol --help`
+and `import pvtol` with an empty compiled-code cache, and the first simulation with an empty cache
+(the compile) and with the cache that run left behind.
 """
 
 from __future__ import annotations
@@ -25,9 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -38,6 +37,8 @@ import pvtol
 from pvtol.analysis.closed_form import paper_closed_form
 from pvtol.controllers.paper import paper_terms
 from pvtol.model.dynamics import accelerations
+
+from startup import startup_times
 
 T_FINAL = 20.0
 RTOL, ATOL = 1e-8, 1e-10
@@ -65,26 +66,14 @@ def median_time(fn, repeats: int) -> float:
     return float(np.median(times))
 
 
-def compile_times() -> dict:
-    code = ("import time; t = time.perf_counter(); import pvtol; "
-            "pvtol.simulate(pvtol.PAPER_X0, 1.0); pvtol.simulate([pvtol.PAPER_X0] * 16, 1.0); "
-            "print(time.perf_counter() - t)")
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        run = lambda: float(subprocess.run([sys.executable, "-c", code], env=env, check=True,  # noqa: E731
-                                           capture_output=True, text=True).stdout.strip())
-        cold = run()
-        warm = run()
-    return {"cold_s": cold, "warm_s": warm}
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--batch", type=int, default=100_000, help="trajectories in the batch (default 100000)")
     ap.add_argument("--repeats", type=int, default=7, help="timed runs per contender (default 7)")
     ap.add_argument("--scipy-sample", type=int, default=200, help="batch members scipy integrates (default 200)")
     ap.add_argument("--json", help="also write the figures to this JSON file")
-    ap.add_argument("--skip-compile", action="store_true", help="skip the fresh-process compile timing")
+    ap.add_argument("--skip-compile", action="store_true", help="skip the fresh-process start-up and compile timing")
+    ap.add_argument("--startup-repeats", type=int, default=5, help="fresh processes per start-up figure (default 5)")
     args = ap.parse_args(argv)
 
     import control
@@ -175,10 +164,10 @@ def main(argv=None) -> int:
 
     out = {"single": contenders, "batch": batch, "numba_threads": int(os.environ.get("NUMBA_NUM_THREADS", 0)) or None}
     if not args.skip_compile:
-        out["compile"] = comp = compile_times()
-        print(f"\nStart-up in a fresh process (import + first two simulate calls): empty numba cache "
-              f"{comp['cold_s']:.1f} s, warm cache {comp['warm_s']:.2f} s -> compile about "
-              f"{comp['cold_s'] - comp['warm_s']:.1f} s, paid once per install")
+        out["startup"] = st = startup_times(args.startup_repeats)
+        print("\nStart-up in fresh processes (benchmarks/startup.py; empty compiled-code cache unless said):")
+        for label, t in st.items():
+            print(f"  {label}: {t:.2f} s")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)
