@@ -5,9 +5,8 @@ nominal model) is simulated from the paper's initial state (section 5) and from 
 initial states in a box, with an early stop once ‖state‖ < converge_tol. Per value: the outcome
 of the example, its settling time and input peaks; over the sample the fraction that converged
 (:func:`pvtol.analysis.runner.classify`), the median and 95th percentile of the settling time (of
-the converged ones), and the peaks of |u1|, u1's minimum and |u2|'s peak. Then the **edges**: the
-largest values on each side of the nominal for which the paper's example still converges, each
-refined between grid points by bisection of the example's outcome.
+the converged ones), and the peaks of |u1|, u1's minimum and |u2|'s peak. Then the **edges** of
+the paper's example, one on each side of the nominal (see :func:`edge_side`).
 
 Parameters (:data:`PARAMS`), each acting on one block, the rest at :class:`Setup`'s values:
 
@@ -24,8 +23,20 @@ Parameters (:data:`PARAMS`), each acting on one block, the rest at :class:`Setup
 Outcomes: converged = reached ‖state‖ < converge_tol within t_final (with measurement noise the
 state never settles to 0: the ball is max(converge_tol, NOISE_BALL σ), the settling tolerance
 max(settle_tol, NOISE_BALL σ)); diverged; left the law's domain (|θ| reached π/2); undecided.
-An edge is "converges at the last grid value, not at the next": the outcome need not be
-monotone in the parameter, so values beyond an edge may converge again (the grid shows them).
+Edges. The example's outcome need not be monotone in the parameter: between two grid values
+it can flip several times (hold, ε = 0: it fails at 0.1406 s, converges again on [0.1425,
+0.1432], fails from 0.1433 s), so bisecting a grid bracket can land on any crossing. An edge is
+therefore found in three steps, on each side: (1) from the anchor (the converging grid value
+nearest the nominal) outward along the grid to the first grid value that fails; (2) a dense
+check of every value anchor ± k δ between the two (δ = ``dense_step``, by default the grid's
+spacing / DENSE_PER_STEP), in which the first failure from the anchor is taken; (3) bisection
+to ``edge_tol`` between it and the last dense value that converges. The claim is then: the
+example converges at every value checked in [anchor, edge] (every multiple of δ from the anchor,
+and the bisection's points); it fails at the first failure. Values beyond it that converge
+again are listed as windows, from the dense check (up to the first grid failure) and from the
+grid (beyond it). A failure narrower than δ can hide between dense values: the resolution is
+part of every claim, and every output states it. With no grid failure the dense check runs to
+the grid's end, so "converges to the grid's end" is a claim at resolution δ too.
 
 Sobol sample: scrambled (seed ``seed``) in :data:`DEFAULT_BOX`, x, y ∈ [−5, 5], θ ∈ [−π/3, π/3],
 ẋ, ẏ ∈ [−3, 3], θ̇ ∈ [−1, 1] (the benchmark's box), the same states for every value.
@@ -54,6 +65,15 @@ DEFAULT_SETTLE_TOL = 1e-2
 DEFAULT_N_SAMPLE = 64
 DEFAULT_SEED = 0
 DEFAULT_EDGE_TOL = 1e-4
+#: the dense check's default resolution: the grid's mean spacing / DENSE_PER_STEP (step 0.005: 1e-4)
+DENSE_PER_STEP = 50
+#: parameters pvtol.simulate takes per trajectory: their dense checks run batched
+BATCHED = ("eps", "gravity")
+#: values per batched simulate call of a dense check (bounds the memory of the REST_DT grid)
+DENSE_BATCH = 512
+#: how the edges are found, for reports (format with dense_step and tol)
+EDGE_METHOD = ("from the converging grid value nearest the nominal outward to the first grid failure; every value "
+               "between checked at resolution {dense_step:g}; the first failure from the nominal bisected to {tol:g}")
 #: the sampling period used for noise and delay sweeps unless one is given
 DEFAULT_SAMPLED_HOLD = 0.01
 #: with noise σ, "converged" means ‖state‖ < max(converge_tol, NOISE_BALL σ)
@@ -62,6 +82,8 @@ NOISE_BALL = 3.0
 DEFAULT_BOX = ((-5.0, 5.0), (-5.0, 5.0), (-math.pi / 3, math.pi / 3), (-3.0, 3.0), (-3.0, 3.0), (-1.0, 1.0))
 #: most values a sweep grid may have
 MAX_VALUES = 10_001
+#: most values the dense checks of one sweep may simulate (the default resolution never exceeds it)
+MAX_DENSE = DENSE_PER_STEP * (MAX_VALUES - 1)
 
 
 @dataclass(frozen=True)
@@ -248,9 +270,9 @@ REST_DT = 0.05
 
 
 def _run(x0, t_final, kw, equilibrium=None, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL):
-    """simulate + per-trajectory metrics + outcome code. With an offset rest state: outcome and
-    settling time from the distance to it on a REST_DT output grid (converged = finished within
-    converge_tol of it at t_final)."""
+    """simulate + per-trajectory metrics + outcome code. With an offset rest state (shape (6,), or
+    (N, 6): one per trajectory): outcome and settling time from the distance to it on a REST_DT
+    output grid (converged = finished within converge_tol of it at t_final)."""
     if equilibrium is None:
         res = simulate(x0, t_final, t_eval=[t_final], **kw)
         out = trajectory_metrics(res)
@@ -259,7 +281,9 @@ def _run(x0, t_final, kw, equilibrium=None, converge_tol=DEFAULT_CONVERGE_TOL, s
     grid = np.linspace(0.0, t_final, max(2, int(round(t_final / REST_DT)) + 1))
     res = simulate(x0, t_final, t_eval=grid, **kw)
     out = trajectory_metrics(res)
-    d = np.linalg.norm(np.atleast_3d(res.states_all)[..., :N_STATES] - equilibrium, axis=-1)   # (N, M)
+    eq = np.asarray(equilibrium, dtype=float)
+    eq = eq[:, None, :] if eq.ndim == 2 else eq
+    d = np.linalg.norm(np.atleast_3d(res.states_all)[..., :N_STATES] - eq, axis=-1)   # (N, M)
     out["final_norm"] = d[:, -1]
     codes = classify(out["status"])
     codes[(out["status"] == Status.FINISHED) & (d[:, -1] < converge_tol)] = 0
@@ -292,10 +316,40 @@ def example_outcome(setup: Setup, *, controller="paper", x0=PAPER_X0, t_final=DE
     return int(out["outcome"][0])
 
 
+def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0=PAPER_X0,
+                     t_final=DEFAULT_T_FINAL, converge_tol=DEFAULT_CONVERGE_TOL,
+                     settle_tol=DEFAULT_SETTLE_TOL) -> np.ndarray:
+    """The example's outcome code at each of ``values`` of ``param`` (the rest at setup), the same
+    as :func:`example_outcome` value by value. eps and gravity (which pvtol.simulate takes per
+    trajectory) run batched, DENSE_BATCH values a call; the other parameters one call a value."""
+    values = np.asarray(values, dtype=float).ravel()
+    example = dict(controller=controller, x0=x0, t_final=t_final, converge_tol=converge_tol, settle_tol=settle_tol)
+    batched = np.full(values.size, param in BATCHED)
+    if param == "gravity":   # at g = g_nominal a run stops early at converge_tol; a mismatched one does not
+        batched &= values != setup.g_nominal
+    codes = np.empty(values.size, dtype=np.int64)
+    for i in np.flatnonzero(~batched):
+        codes[i] = example_outcome(setup.with_value(param, values[i]), **example)
+    x0 = np.asarray(x0, dtype=float)[None]
+    for part in chunked(np.flatnonzero(batched), DENSE_BATCH):
+        first = setup.with_value(param, values[part[0]])
+        kw = first.simulate_kwargs(controller, converge_tol=converge_tol, settle_tol=settle_tol)
+        kw[param] = values[part]
+        if param == "gravity":
+            eq = np.array([setup.with_value(param, v).equilibrium(controller) for v in values[part]])
+        else:
+            eq = first.equilibrium(controller)
+        codes[part] = _run(x0, t_final, kw, eq, *first.ball(converge_tol, settle_tol))["outcome"]
+    return codes
+
+
 def refine_edge(param: str, good: float, bad: float, setup: Setup, *, tol: float = DEFAULT_EDGE_TOL,
                 **example) -> tuple[float, float, int]:
     """Bisect between a value where the example converges (good) and one where it does not (bad)
-    to |bad − good| <= tol. Returns (good, bad, outcome code at bad)."""
+    to |bad − good| <= tol. Returns (good, bad, outcome code at bad): every value it checked up to
+    good converged, bad is the first it checked that did not. Between good and bad the outcome
+    may flip any number of times: bisection finds *a* crossing, so :func:`edge_side` first
+    narrows the bracket to one dense step next to the first failure from the nominal."""
     bad_code = example_outcome(setup.with_value(param, bad), **example)
     if bad_code == 0 or example_outcome(setup.with_value(param, good), **example) != 0:
         raise PvtolInputError(f"refine_edge: need convergence at {param} = {good:g} and none at {bad:g}")
@@ -311,32 +365,114 @@ def refine_edge(param: str, good: float, bad: float, setup: Setup, *, tol: float
     return good, bad, bad_code
 
 
-def _edges(param: str, values: np.ndarray, ok: np.ndarray, codes: np.ndarray, setup: Setup, tol: float,
+def dense_step_for(values, dense_step: float | None = None) -> float:
+    """The dense check's resolution: dense_step, or the grid's mean spacing / DENSE_PER_STEP
+    (DEFAULT_EDGE_TOL for a one-value grid, which has nothing to check between). At most
+    MAX_DENSE values may lie in the grid's span."""
+    v = np.asarray(values, dtype=float)
+    span = float(v.max() - v.min()) if v.size else 0.0
+    if dense_step is None:
+        return span / (v.size - 1) / DENSE_PER_STEP if span > 0 else DEFAULT_EDGE_TOL
+    step = finite_float("dense_step", dense_step, positive=True)
+    if span / step > MAX_DENSE:
+        raise PvtolInputError(f"dense_step = {step:g} puts {span / step:.0f} values in the grid's span {span:g}; "
+                              f"at most {MAX_DENSE}: use a larger --dense-step")
+    return step
+
+
+def _windows(values: np.ndarray, ok: np.ndarray) -> list[list[float]]:
+    """The runs of consecutive ok values, as [low, high], in the order of values."""
+    out, i = [], 0
+    while i < len(values):
+        if not ok[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < len(values) and ok[j + 1]:
+            j += 1
+        out.append(sorted([float(values[i]), float(values[j])]))
+        i = j + 1
+    return out
+
+
+def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, tol: float = DEFAULT_EDGE_TOL,
+              **example) -> dict:
+    """The edge on one side. outward: grid values from the anchor (where the example converges)
+    outward, codes: the example's outcome at each. Walks to the first grid failure, checks every
+    value anchor ± k dense_step before it (to the grid's end if none fails), takes the first
+    dense failure and bisects between it and the dense value before it to tol.
+
+    Returns {"anchor", "dense_step", "dense_checked": how many dense values were simulated,
+    "value": the edge (None: every value checked to the grid's end converges),
+    "converges_to_grid_end" (when value is None), "first_failure", "beyond": the outcome there,
+    "grid": [last converging, first failing grid value] (None without a grid failure),
+    "reconverging": {"dense": [[low, high], ...], "grid": [...]}: the windows beyond the first
+    failure where the example converges again, outward, on the dense check and on the grid}."""
+    outward = np.asarray(outward, dtype=float)
+    codes = np.asarray(codes)
+    anchor = float(outward[0])
+    fails = np.flatnonzero(codes != 0)
+    j = int(fails[0]) if fails.size else len(outward) - 1
+    end = float(outward[j])
+    n = max(0, math.ceil(abs(end - anchor) / dense_step - 1e-9) - 1)
+    lattice = anchor + math.copysign(dense_step, end - anchor) * np.arange(1, n + 1)
+    lattice = np.array([float(f"{x:.15g}") for x in lattice])   # 0.1425, not 0.14250000000000002
+    dense = np.concatenate([[anchor], lattice, [end]])
+    dense_codes = np.concatenate([[0], example_outcomes(param, lattice, setup, **example), [codes[j]]])
+    out = {"anchor": anchor, "dense_step": dense_step, "dense_checked": int(n)}
+    f = np.flatnonzero(dense_codes != 0)
+    if f.size == 0:
+        return {**out, "value": None, "converges_to_grid_end": end}
+    f = int(f[0])
+    good, bad, code = refine_edge(param, float(dense[f - 1]), float(dense[f]), setup, tol=tol, **example)
+    return {**out, "value": good, "first_failure": bad, "beyond": OUTCOMES[code],
+            "grid": [float(outward[j - 1]), end] if fails.size else None,
+            "reconverging": {"dense": _windows(dense[f + 1:], dense_codes[f + 1:] == 0),
+                             "grid": _windows(outward[j + 1:], codes[j + 1:] == 0)}}
+
+
+def _edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, tol: float, dense_step: float,
            example: dict) -> dict:
-    """From the converging grid value nearest the nominal, outward each way to the first failure,
-    then bisection. None where the example converges up to that end of the grid."""
+    """Anchor: the converging grid value nearest the nominal (the largest or smallest converging
+    one for a nominal ±inf); from it :func:`edge_side` downward and upward."""
     spec = PARAMS[param]
-    out = {"anchor": None, "lower": None, "upper": None}
-    if not np.any(ok):
+    out = {"anchor": None, "lower": None, "upper": None, "tol": tol, "dense_step": dense_step,
+           "method": EDGE_METHOD.format(dense_step=dense_step, tol=tol)}
+    order = np.argsort(values, kind="stable")
+    values, codes = values[order], codes[order]
+    conv = np.flatnonzero(codes == 0)
+    if conv.size == 0:
         return out
-    conv = np.flatnonzero(ok)
     if math.isinf(spec.nominal):
         anchor = int(conv[-1] if spec.nominal > 0 else conv[0])
     else:
         anchor = int(conv[np.argmin(np.abs(values[conv] - spec.nominal))])
     out["anchor"] = float(values[anchor])
-    for side, step in (("lower", -1), ("upper", 1)):
-        i = anchor
-        while 0 <= i + step < len(values) and ok[i + step]:
-            i += step
-        if not 0 <= i + step < len(values):
-            out[side] = {"value": None, "converges_to_grid_end": float(values[i]), "beyond": None}
-            continue
-        good, bad, code = refine_edge(param, float(values[i]), float(values[i + step]), setup, tol=tol, **example)
-        rest = ok[i + step::step] if step > 0 else ok[i + step::-1]
-        out[side] = {"value": good, "first_failure": bad, "beyond": OUTCOMES[code],
-                     "grid": [float(values[i]), float(values[i + step])], "reconverging": int(np.sum(rest))}
+    for side, part in (("lower", slice(anchor, None, -1)), ("upper", slice(anchor, None))):
+        out[side] = edge_side(param, values[part], codes[part], setup, dense_step=dense_step, tol=tol, **example)
     return out
+
+
+def _interval(w) -> str:
+    return f"{w[0]:.6g}" if w[0] == w[1] else f"[{w[0]:.6g}, {w[1]:.6g}]"
+
+
+def side_text(side: str, e: dict, max_windows: int | None = 3) -> str:
+    """One side of an edge in words (at most max_windows re-converging windows of each kind)."""
+    span = sorted([e["anchor"], e["value"] if e["value"] is not None else e["converges_to_grid_end"]])
+    claim = f"every value in [{span[0]:.6g}, {span[1]:.6g}] converges at resolution {e['dense_step']:g}"
+    if e["value"] is None:
+        return f"{side}: converges to the grid's end {span[side == 'upper']:.6g}" + (
+            f" ({claim})" if span[0] < span[1] else "")
+    again = []
+    for kind in ("dense", "grid"):
+        w = e["reconverging"][kind]
+        if w:
+            shown = ", ".join(_interval(x) for x in w[:max_windows])
+            more = f" and {len(w) - max_windows} more" if max_windows is not None and len(w) > max_windows else ""
+            again.append(f"{shown}{more} on the {'dense check' if kind == 'dense' else 'grid'}")
+    again = ("converges again in " + "; ".join(again)) if again else "no value checked beyond it converges again"
+    return f"{side}: {e['value']:.6g} (first failure {e['first_failure']:.6g}: {e['beyond']}; {again}; {claim})"
 
 
 # ---------------------------------------------------------------- the sweep
@@ -369,17 +505,15 @@ class SweepResult:
         return {"param": self.param, "meaning": PARAMS[self.param].meaning, "nominal": PARAMS[self.param].nominal,
                 "settings": self.settings, "edges": self.edges, "values": rows}
 
-    def edge_text(self) -> str:
-        parts = []
-        for side in ("lower", "upper"):
-            e = self.edges.get(side)
-            if e is None:
-                continue
-            if e["value"] is None:
-                parts.append(f"{side}: converges to the grid's end {e['converges_to_grid_end']:g}")
-            else:
-                parts.append(f"{side}: {e['value']:.6g} (next: {e['beyond']} at {e['first_failure']:.6g})")
+    def edge_text(self, max_windows: int | None = 3) -> str:
+        """Both edges in one line (see :func:`side_text`); max_windows None lists every window."""
+        parts = [side_text(side, self.edges[side], max_windows) for side in ("lower", "upper") if self.edges.get(side)]
         return "; ".join(parts) if parts else "the example converges at no grid value"
+
+    def edges_markdown(self) -> str:
+        """The edges as a markdown list, every re-converging window listed."""
+        lines = [f"- {side_text(side, self.edges[side], None)}" for side in ("lower", "upper") if self.edges.get(side)]
+        return "\n".join(lines) if lines else "- the example converges at no grid value"
 
     def to_markdown(self) -> str:
         head = ("| " + self.param + " | example | t_settle | peak \\|u1\\| | min u1 | peak \\|u2\\| | converged | "
@@ -408,13 +542,16 @@ def _nan_stat(fn, a):
 def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=PAPER_X0,
           n_sample: int = DEFAULT_N_SAMPLE, box=DEFAULT_BOX, seed: int = DEFAULT_SEED,
           t_final: float = DEFAULT_T_FINAL, converge_tol: float = DEFAULT_CONVERGE_TOL,
-          settle_tol: float = DEFAULT_SETTLE_TOL, edge_tol: float = DEFAULT_EDGE_TOL, chunk_size: int = 512,
-          folder=None, resume: bool = False, progress: bool = True, scheduler: str | None = None) -> SweepResult:
+          settle_tol: float = DEFAULT_SETTLE_TOL, edge_tol: float = DEFAULT_EDGE_TOL, dense_step: float | None = None,
+          chunk_size: int = 512, folder=None, resume: bool = False, progress: bool = True,
+          scheduler: str | None = None) -> SweepResult:
     """Sweep ``param`` over ``values``, the rest of the closed loop at ``setup``.
 
     x0: the example's initial state (default: the paper's). n_sample: Sobol initial states in
     ``box`` (0: the example only). The run is a list of chunks (at most chunk_size trajectories,
-    one parameter value each), saved in ``folder`` as they finish and resumable."""
+    one parameter value each), saved in ``folder`` as they finish and resumable. Then the edges
+    (module docstring): a dense check at resolution dense_step (default: the grid's mean spacing
+    / DENSE_PER_STEP) and bisection to edge_tol; neither is part of the chunks."""
     spec = _param(param)
     if spec.needs_hold and setup.hold is None:  # one sampling period for every value, 0 included
         setup = replace(setup, hold=DEFAULT_SAMPLED_HOLD)
@@ -427,6 +564,7 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
     converge_tol = finite_float("converge_tol", converge_tol, positive=True)
     settle_tol = finite_float("settle_tol", settle_tol, positive=True)
     edge_tol = finite_float("edge_tol", edge_tol, positive=True)
+    dense_step = dense_step_for(values, dense_step)
     ctrl = _make_controller(controller)
     why = ctrl.domain_error(x0[None])
     if why:
@@ -478,8 +616,7 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
         smp["peak_u2_max"][i] = _nan_stat(np.max, raw["peak_u2"][m])
     example_kw = dict(controller=controller, x0=tuple(x0), t_final=t_final,
                       converge_tol=converge_tol, settle_tol=settle_tol)
-    edges = _edges(param, values, ex["outcome"] == 0, ex["outcome"], setup, edge_tol, example_kw)
-    edges["tol"] = edge_tol
+    edges = _edges(param, values, ex["outcome"], setup, edge_tol, dense_step, example_kw)
     return SweepResult(param=param, values=values, settings=settings, example=ex, sample=smp, edges=edges,
                        trajectories={k: raw[k] for k in TRAJECTORY_KEYS})
 
@@ -488,37 +625,31 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
 
 
 def example_edge(param: str, *, start: float, stop: float, step: float, setup: Setup = Setup(),
-                 tol: float = DEFAULT_EDGE_TOL, **example) -> dict:
-    """The paper's example only: scan ``param`` on the grid start, start ± step, …, stop (start
-    must converge), find the first grid value that does not, and bisect between it and the one
-    before to tol. Returns {"value": the edge (None: converges on the whole grid),
-    "first_failure", "beyond": the outcome there, "last_converging": the farthest grid value that
-    converges (beyond the edge when the boundary is ragged), "reconverging": how many grid values
-    beyond the edge converge again}."""
+                 tol: float = DEFAULT_EDGE_TOL, dense_step: float | None = None, **example) -> dict:
+    """The paper's example only: the edge from ``start`` (which must converge) toward ``stop``
+    on the grid start, start ± step, …, stop, found as a sweep's (:func:`edge_side`: first grid
+    failure, dense check at resolution dense_step, default step / DENSE_PER_STEP, bisection to
+    tol). Returns edge_side's dict with "param", "setup", "grid": [start, stop, step] and
+    "last_converging": the farthest grid value that converges."""
     values = grid_values(min(start, stop), max(start, stop), step)
     if start > stop:
         values = values[::-1]
-    codes = np.array([example_outcome(setup.with_value(param, v), **example) for v in values])
+    dense_step = dense_step_for(values, dense_step)
+    codes = example_outcomes(param, values, setup, **example)
     if codes[0] != 0:
         raise PvtolInputError(f"the example does not converge at the start {param} = {values[0]:g}")
-    out = {"param": param, "setup": setup.to_dict(), "grid": [float(values[0]), float(values[-1]), float(step)],
-           "last_converging": float(values[np.flatnonzero(codes == 0)[-1]])}
-    fails = np.flatnonzero(codes != 0)
-    if fails.size == 0:
-        return {**out, "value": None, "converges_to": float(values[-1]), "reconverging": 0}
-    i = int(fails[0])
-    good, bad, code = refine_edge(param, float(values[i - 1]), float(values[i]), setup, tol=tol, **example)
-    return {**out, "value": good, "first_failure": bad, "beyond": OUTCOMES[code],
-            "reconverging": int(np.sum(codes[i:] == 0))}
+    side = edge_side(param, values, codes, setup, dense_step=dense_step, tol=tol, **example)
+    return {"param": param, "setup": setup.to_dict(), "grid": [float(values[0]), float(values[-1]), float(step)],
+            "last_converging": float(values[np.flatnonzero(codes == 0)[-1]]), **side}
 
 
 def largest_hold(eps: float = 0.0, *, step: float = 0.001, stop: float = 0.5, tol: float = DEFAULT_EDGE_TOL,
-                 **example) -> dict:
-    """Largest sample-and-hold period h (zero-order hold, first sample at t = 0) below which the
-    paper's example converges, for a plant with ε: scan h = step, 2 step, … up to stop, bisect at
-    the first failure (see :func:`example_edge`; the boundary is ragged, so also the largest h of
-    the scan that converges)."""
-    return example_edge("hold", start=step, stop=stop, step=step, setup=Setup(eps=eps), tol=tol, **example)
+                 dense_step: float | None = None, **example) -> dict:
+    """Largest sample-and-hold period h (zero-order hold, first sample at t = 0) up to which the
+    paper's example converges at every h checked, for a plant with ε: :func:`example_edge` from
+    h = step toward stop (the outcome flips back and forth beyond it: see "reconverging")."""
+    return example_edge("hold", start=step, stop=stop, step=step, setup=Setup(eps=eps), tol=tol,
+                        dense_step=dense_step, **example)
 
 
 def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAULT_T_FINAL,
@@ -555,5 +686,6 @@ def limits_map(u1_max_values, u2_max_values, *, u1_min: float = 0.0, setup: Setu
 
 
 __all__ = ["PARAMS", "Setup", "SweepResult", "sweep", "sweep_job", "grid_values", "check_values", "sobol_states",
-           "example_outcome", "refine_edge", "example_edge", "largest_hold", "thrust_floor", "limits_map",
+           "example_outcome", "example_outcomes", "refine_edge", "edge_side", "side_text", "dense_step_for",
+           "example_edge", "largest_hold", "thrust_floor", "limits_map",
            "controller_for", "DEFAULT_BOX", "DEFAULT_SAMPLED_HOLD", "NOISE_BALL"]
