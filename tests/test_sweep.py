@@ -137,7 +137,7 @@ def test_cli_sweep_end_to_end_and_resume(tmp_path, capsys):
             "--no-progress", "--edge-tol", "1e-3"]
     assert main(argv) == 0
     text = capsys.readouterr().out
-    assert "example converges up to" in text
+    assert "example's edges" in text
     data = json.loads((out / "sweep.json").read_text())
     assert [row["value"] for row in data["values"]] == pytest.approx([0.05, 0.15, 0.25])
     assert 0.05 <= data["edges"]["upper"]["value"] < 0.15

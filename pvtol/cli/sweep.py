@@ -9,7 +9,7 @@ from ._common import (RUN_VALUE_OPTIONS, add_run_options, controller_names, fini
                       positive, run_options, write_text, wrote)
 
 VALUE_OPTIONS = ("--from", "--to", "--step", "--x0", "--n-sample", "--eps", "--t-final", "--controller", "--hold",
-                 "--u1-min", "--u1-max", "--u2-max", "--converge-tol", "--seed", "--edge-tol") + RUN_VALUE_OPTIONS
+                 "--u1-min", "--u1-max", "--u2-max", "--converge-tol", "--seed", "--edge-tol", "--dense-step") + RUN_VALUE_OPTIONS
 
 
 def _param_names():
@@ -26,8 +26,11 @@ def add_parser(sub) -> None:
                                    "and a Sobol sample of initial states in the box x, y in [-5, 5], theta in "
                                    "[-pi/3, pi/3], xdot, ydot in [-3, 3], thetadot in [-1, 1]; converged fraction, "
                                    "median / 95th percentile settling time, peak |u1|, min u1, peak |u2|; and the "
-                                   "largest values on each side of the nominal for which the example converges, "
-                                   "refined by bisection. Writes sweep.json, sweep.npz, sweep.png, report.md.")
+                                   "edges of the example on each side of the nominal: the first grid failure, a "
+                                   "dense check of every value between at resolution --dense-step (the first "
+                                   "failure from the nominal is the edge), bisection to --edge-tol, and the "
+                                   "windows beyond it where the example converges again. Writes sweep.json, "
+                                   "sweep.npz, sweep.png, report.md.")
     p.add_argument("param", type=named("sweep parameter", _param_names), metavar="PARAM",
                    help=f"one of: {', '.join(_param_names())}")
     p.add_argument("--from", dest="start", type=finite, required=True, metavar="A", help="first value")
@@ -50,6 +53,9 @@ def add_parser(sub) -> None:
                         "sigma))")
     p.add_argument("--edge-tol", type=positive, default=S.DEFAULT_EDGE_TOL, metavar="TOL",
                    help="bisection tolerance of the edges (default: %(default)s)")
+    p.add_argument("--dense-step", type=positive, default=None, metavar="D",
+                   help="resolution of the dense check below each edge (default: the grid step / "
+                        f"{S.DENSE_PER_STEP})")
     p.add_argument("--seed", type=int, default=S.DEFAULT_SEED, metavar="N",
                    help="seed of the Sobol scrambling and of the noise (default: %(default)s)")
     p.add_argument("--controller", type=named("controller", controller_names), default="paper", metavar="NAME",
@@ -78,6 +84,10 @@ def run(args) -> int:
     except PvtolInputError as exc:
         raise PvtolInputError(f"--u1-min/--u1-max/--hold: {exc}") from None
     values = S.check_values(args.param, values, setup)
+    try:
+        dense_step = S.dense_step_for(values, args.dense_step)
+    except PvtolInputError as exc:
+        raise PvtolInputError(f"--dense-step: {exc}") from None
     x0 = PAPER_X0 if args.x0 is None else args.x0
     from ..controllers import make
 
@@ -87,17 +97,18 @@ def run(args) -> int:
     opts = run_options(args)
     res = S.sweep(args.param, values, setup=setup, controller=args.controller, x0=x0, n_sample=args.n_sample,
                   seed=args.seed, t_final=args.t_final, converge_tol=args.converge_tol, edge_tol=args.edge_tol,
-                  chunk_size=args.chunk_size, **opts)
+                  dense_step=dense_step, chunk_size=args.chunk_size, **opts)
     out = opts["folder"]
     print(f"sweep {args.param} over {len(values)} values, example + {args.n_sample} Sobol states each", flush=True)
-    print(f"example converges up to: {res.edge_text()}", flush=True)
+    print(f"example's edges: {res.edge_text()}", flush=True)
     wrote(write_json(out / "sweep.json", res.to_dict()))
     wrote(write_npz(out / "sweep.npz", res.arrays()))
     wrote(save_figure(plot_sweep(res), out / "sweep.png"))
     text = (f"# pvtol {__version__}: sweep of {args.param} ({S.PARAMS[args.param].meaning})\n\n"
             f"Fixed: {res.settings['setup']}; t_final {args.t_final:g} s; converged = ||state|| < "
             f"{args.converge_tol:g}; {args.n_sample} Sobol initial states per value.\n\n"
-            f"Paper's example converges up to (bisection to {args.edge_tol:g}): {res.edge_text()}.\n\n"
+            f"Paper's example, edges ({S.EDGE_METHOD.format(dense_step=dense_step, tol=args.edge_tol)}):\n\n"
+            f"{res.edges_markdown()}\n\n"
             f"{res.to_markdown()}\n\n![sweep](sweep.png)\n")
     wrote(write_text(out / "report.md", text))
     return 0

@@ -63,9 +63,28 @@ _SWEEP_PANELS = (
 )
 
 
+def _mark_edges(ax, edges: dict, legend: bool) -> None:
+    """The example's edges dashed; with legend, also the windows beyond them where it converges
+    again shaded, and a legend stating the dense check's resolution."""
+    again = []
+    for side in ("lower", "upper"):
+        e = edges.get(side)
+        if e and e.get("value") is not None:
+            ax.axvline(e["value"], color="C3", linestyle="--", linewidth=0.9,
+                       label=f"{side} edge {e['value']:.6g}" if legend else None)
+            again += e["reconverging"]["dense"] + e["reconverging"]["grid"]
+    if not legend:
+        return
+    for k, (lo, hi) in enumerate(again):
+        ax.axvspan(lo, hi, color="C2", alpha=0.3, linewidth=0, label=None if k else "converges again")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, title=f"dense check at {edges.get('dense_step', math.nan):g}", title_fontsize=7)
+
+
 def plot_sweep(result, *, title: str | None = None, figsize=(10.0, 8.0)):
     """Each metric of a SweepResult against the swept parameter (six panels), with the example's
-    edges marked. Returns the Figure."""
+    edges marked (their dense check's resolution in the title and the outcome panel's legend).
+    Returns the Figure."""
     from matplotlib.figure import Figure
 
     from ..analysis.runner import OUTCOMES
@@ -84,10 +103,7 @@ def plot_sweep(result, *, title: str | None = None, figsize=(10.0, 8.0)):
                     ax.plot(v, y, style, marker=".", markersize=3, label=name)
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=7)
-        for side in ("lower", "upper"):
-            e = result.edges.get(side)
-            if e and e.get("value") is not None:
-                ax.axvline(e["value"], color="C3", linestyle="--", linewidth=0.9)
+        _mark_edges(ax, result.edges, legend=series is None)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     for ax in axes[-2:]:
@@ -98,7 +114,8 @@ def plot_sweep(result, *, title: str | None = None, figsize=(10.0, 8.0)):
             if lim[1] > 1e4:
                 ax.set_yscale("symlog")
     fig.suptitle(title or f"Sweep of {result.param}: paper example and {result.settings.get('n_sample')} Sobol "
-                          "initial states (edges of the example's convergence dashed)")
+                          "initial states\nthe example's edges dashed: its first failure from the nominal, "
+                          f"every value between checked at {result.edges.get('dense_step', math.nan):g}")
     return fig
 
 
