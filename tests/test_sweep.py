@@ -88,13 +88,125 @@ def test_edges_bracket_the_change_of_outcome(eps_sweep):
     assert low["value"] is None and low["converges_to_grid_end"] == 0.0
 
 
+def converges(t_final=S.DEFAULT_T_FINAL, **kw):
+    """The paper's example straight from pvtol.simulate (not through the sweep module): converged?"""
+    res = pvtol.simulate(pvtol.PAPER_X0, t_final, converge_tol=S.DEFAULT_CONVERGE_TOL, t_eval=[t_final], **kw)
+    return res.status == pvtol.Status.CONVERGED
+
+
+def lattice(start, stop, step):
+    """start, start + step, … up to stop (both ways), rounded like a decimal grid."""
+    n = int(math.floor(abs(stop - start) / step + 1e-9))
+    return np.round(start + math.copysign(step, stop - start) * np.arange(n + 1), 12)
+
+
+def runs_of(values, ok):
+    """[first, last] of each run of consecutive values where ok."""
+    runs, start = [], None
+    for i, o in enumerate(list(ok) + [False]):
+        if o and start is None:
+            start = i
+        elif not o and start is not None:
+            runs.append([values[start], values[i - 1]])
+            start = None
+    return runs
+
+
+def assert_every_value_converges(values, **kw):
+    failing = [v for v in values if not converges(hold=v, **kw)]
+    assert not failing, f"the claim covers {failing[:5]}, which do not converge"
+
+
 def test_largest_hold_and_the_thrust_floor():
+    # grid 0.05, 0.1, …: 0.15 is the first grid failure; the dense check (default step 0.05/50 = 0.001)
+    # finds one at 0.141, before it, and the windows where it converges again between 0.141 and 0.15
     h = S.largest_hold(0.0, step=0.05, stop=0.3, tol=1e-3)
-    assert 0.1 < h["value"] < 0.2 and h["first_failure"] - h["value"] <= 1e-3
-    assert S.example_outcome(S.Setup(hold=h["value"])) == 0
-    assert S.example_outcome(S.Setup(hold=h["first_failure"])) != 0
+    assert h["dense_step"] == pytest.approx(0.001) and h["grid"] == pytest.approx([0.1, 0.15])
+    assert 0.14 <= h["value"] < h["first_failure"] <= 0.141 and h["first_failure"] - h["value"] <= 1e-3
+    assert_every_value_converges(list(lattice(0.05, 0.14, 0.001)) + [h["value"]])
+    assert not converges(hold=h["first_failure"])
+    again = [v for v in lattice(0.141, 0.149, 0.001) if converges(hold=v)]
+    assert again and h["reconverging"]["dense"] == [[v, v] for v in again]   # isolated values on this lattice
     tf = S.thrust_floor()
     assert tf["unbounded"]["min_u1"] < -10 and tf["u1>=0"]["min_u1"] >= 0.0
+
+
+def test_the_issue_hold_edge_is_the_first_failure_from_the_nominal(tmp_path, capsys):
+    # issue 7: the old edge bisected the grid bracket [0.14, 0.145] and landed on its last crossing, 0.1432,
+    # though 0.141 does not converge
+    assert converges(hold=0.14) and not converges(hold=0.145) and not converges(hold=0.141)
+    out = tmp_path / "h"
+    assert main(["sweep", "hold", "--from", "0", "--to", "0.2", "--step", "0.005", "--n-sample", "0",
+                 "--out", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    data = json.loads((out / "sweep.json").read_text())
+    up = data["edges"]["upper"]
+    assert data["edges"]["dense_step"] == up["dense_step"] == pytest.approx(1e-4)   # 0.005 / 50
+    assert up["grid"] == pytest.approx([0.14, 0.145]) and up["value"] < 0.141
+    # the claim: every value 0, 1e-4, …, up to the edge converges, checked here one simulate at a time
+    dense = lattice(0.0, 0.145, 1e-4)
+    ok = np.array([converges(hold=v) for v in dense])
+    k = int(np.argmin(ok))                                   # the first dense failure from h = 0
+    assert not ok[k] and np.all(ok[:k])
+    assert dense[k - 1] <= up["value"] < up["first_failure"] <= dense[k] + 1e-12
+    assert converges(hold=up["value"]) and not converges(hold=up["first_failure"])
+    # beyond it the example converges again (the old edge, 0.1432, is in such a window): every dense value
+    # that converges beyond the first failure lies in a listed window, and every listed window converges
+    windows = up["reconverging"]["dense"]
+    assert windows and any(lo <= 0.1432 <= hi for lo, hi in windows)
+    np.testing.assert_allclose(windows, runs_of(dense[k + 1:], ok[k + 1:]), rtol=0, atol=1e-12)
+    # the resolution and the windows are stated in every output
+    report = (out / "report.md").read_text()
+    for where in (text, report):
+        assert f"every value in [0, {up['value']:.6g}] converges at resolution 0.0001" in where
+        assert f"[{windows[0][0]:.6g}, {windows[0][1]:.6g}]" in where
+
+
+def test_reconverging_windows_on_the_dense_check_and_on_the_grid():
+    # hold: 0.13 and 0.14 converge, 0.145 does not, 0.1472 converges again, 0.15 does not
+    grid = [0.13, 0.14, 0.145, 0.1472, 0.15]
+    assert [converges(hold=h) for h in grid] == [True, True, False, True, False]
+    r = S.sweep("hold", grid, n_sample=0, dense_step=1e-4, progress=False)
+    up = r.edges["upper"]
+    assert up["anchor"] == 0.13 and up["dense_checked"] == 149 and up["grid"] == [0.14, 0.145]
+    assert up["reconverging"]["grid"] == [[0.1472, 0.1472]]
+    dense = lattice(0.13, 0.145, 1e-4)[1:-1]
+    ok = np.array([converges(hold=v) for v in dense])
+    k = int(np.argmin(ok))
+    assert np.all(ok[:k]) and dense[k - 1] <= up["value"] < up["first_failure"] <= dense[k] + 1e-12
+    np.testing.assert_allclose(up["reconverging"]["dense"], runs_of(dense[k + 1:], ok[k + 1:]), rtol=0, atol=1e-12)
+    assert "on the dense check" in r.edge_text() and "0.1472 on the grid" in r.edge_text()
+
+
+def test_converging_at_every_grid_value_is_not_a_claim_between_them():
+    # both grid values converge, but 0.1406 between them does not: the edge is there, not "the grid's end"
+    r = S.sweep("hold", [0.13, 0.1425], n_sample=0, dense_step=1e-4, progress=False)
+    up = r.edges["upper"]
+    assert up["grid"] is None and up["value"] is not None and not converges(hold=up["first_failure"])
+    assert_every_value_converges(lattice(0.13, up["value"], 1e-4))
+    assert up["reconverging"]["dense"][-1][1] == 0.1425        # the grid's end converges again
+    tidy = S.sweep("hold", [0.13, 0.14], n_sample=0, dense_step=1e-3, progress=False).edges["upper"]
+    assert tidy["value"] is None and tidy["converges_to_grid_end"] == 0.14 and tidy["dense_checked"] == 9
+    assert_every_value_converges(lattice(0.13, 0.14, 1e-3))
+
+
+def test_the_lower_edge_walks_down_from_the_nominal():
+    r = S.sweep("eps", [-2.0, -1.0, 0.0], n_sample=0, t_final=200.0, progress=False)
+    low, up = r.edges["lower"], r.edges["upper"]
+    assert up["value"] is None and low["dense_step"] == pytest.approx(0.02) and low["grid"] == [-1.0, -2.0]
+    dense = lattice(0.0, -2.0, 0.02)
+    ok = converges(t_final=200.0, eps=dense)                # one batched simulate, eps per trajectory
+    k = int(np.argmin(ok))
+    assert np.all(ok[:k]) and dense[k] - 1e-12 <= low["first_failure"] < low["value"] <= dense[k - 1]
+    assert converges(t_final=200.0, eps=low["value"]) and not converges(t_final=200.0, eps=low["first_failure"])
+    assert r.edge_text().startswith(f"lower: {low['value']:.6g} (first failure")
+
+
+def test_batched_dense_checks_equal_one_value_at_a_time():
+    for param, values in (("eps", np.linspace(0.7, 0.85, 13)), ("gravity", [0.12, 0.15, 1.0, 2.0, 4.5])):
+        batched = S.example_outcomes(param, values, S.Setup(), t_final=60.0)
+        one = [S.example_outcome(S.Setup().with_value(param, v), t_final=60.0) for v in values]
+        assert batched.tolist() == one and len(set(one)) > 1, param
 
 
 @needs_noise_delay
@@ -142,6 +254,8 @@ def test_cli_sweep_end_to_end_and_resume(tmp_path, capsys):
     assert [row["value"] for row in data["values"]] == pytest.approx([0.05, 0.15, 0.25])
     assert 0.05 <= data["edges"]["upper"]["value"] < 0.15
     assert data["edges"]["upper"]["grid"] == pytest.approx([0.05, 0.15])
+    assert data["edges"]["dense_step"] == pytest.approx(0.002) and data["edges"]["tol"] == 1e-3   # 0.1 / 50
+    assert "resolution 0.002" in text and "resolution 0.002" in (out / "report.md").read_text()
     assert (out / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with np.load(out / "sweep.npz") as z:
         assert z["trajectory_status"].shape == (15,)
@@ -157,6 +271,8 @@ def test_cli_sweep_end_to_end_and_resume(tmp_path, capsys):
     (["sweep", "gravity", "--from", "0", "--to", "1", "--step", "0.5"], "gravity must be > 0"),
     (["sweep", "eps", "--from", "0", "--to", "1", "--step", "-1"], "--step"),
     (["sweep", "eps", "--from", "0", "--to", "1", "--step", "1", "--x0", "0,0,2,0,0,0"], "--x0"),
+    (["sweep", "eps", "--from", "0", "--to", "1", "--step", "0.5", "--dense-step", "1e-9"], "--dense-step"),
+    (["sweep", "eps", "--from", "0", "--to", "1", "--step", "0.5", "--dense-step", "0"], "--dense-step"),
 ])
 def test_cli_sweep_bad_input(tmp_path, capsys, argv, needle):
     assert main(argv + ["--out", str(tmp_path / "s"), "--no-progress"]) == 2
