@@ -202,6 +202,13 @@ def test_the_lower_edge_walks_down_from_the_nominal():
     assert r.edge_text().startswith(f"lower: {low['value']:.6g} (first failure")
 
 
+def test_a_small_hold_is_decided_by_the_loop_not_by_the_step_limit():
+    # a step per sample: at h = 1e-4 the default 200,000 steps end the run at t = 20 s, before ε = 0.3 converges
+    cut = pvtol.simulate(pvtol.PAPER_X0, 40.0, eps=0.3, hold=1e-4, converge_tol=1e-3, t_eval=[40.0])
+    assert cut.status == pvtol.Status.STEP_LIMIT and converges(eps=0.3, hold=1e-4, max_steps=10**6)
+    assert S.example_outcome(S.Setup(eps=0.3, hold=1e-4)) == 0
+
+
 def test_batched_dense_checks_equal_one_value_at_a_time():
     for param, values in (("eps", np.linspace(0.7, 0.85, 13)), ("gravity", [0.12, 0.15, 1.0, 2.0, 4.5])):
         batched = S.example_outcomes(param, values, S.Setup(), t_final=60.0)

@@ -54,7 +54,7 @@ from .._validate import PvtolInputError, finite_array, finite_float
 from ..controllers import make as _make_controller
 from ..model import N_STATES, Params
 from ..integrators import Status
-from ..simulation import simulate
+from ..simulation import DEFAULTS as SIM_DEFAULTS, simulate
 from .reproduce import PAPER_X0
 from .runner import OUTCOMES, chunked, classify, run_chunks, trajectory_metrics
 
@@ -272,7 +272,11 @@ REST_DT = 0.05
 def _run(x0, t_final, kw, equilibrium=None, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL):
     """simulate + per-trajectory metrics + outcome code. With an offset rest state (shape (6,), or
     (N, 6): one per trajectory): outcome and settling time from the distance to it on a REST_DT
-    output grid (converged = finished within converge_tol of it at t_final)."""
+    output grid (converged = finished within converge_tol of it at t_final). A sampled run takes
+    a step per sample at least: max_steps leaves room for t_final / hold of them, so that the step
+    limit, not the closed loop, never decides a small hold's outcome."""
+    if kw.get("hold", 0) > 0:
+        kw = {**kw, "max_steps": SIM_DEFAULTS["max_steps"] + math.ceil(t_final / kw["hold"])}
     if equilibrium is None:
         res = simulate(x0, t_final, t_eval=[t_final], **kw)
         out = trajectory_metrics(res)
