@@ -334,7 +334,7 @@ def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0
     codes = np.empty(values.size, dtype=np.int64)
     for i in np.flatnonzero(~batched):
         codes[i] = example_outcome(setup.with_value(param, values[i]), **example)
-    x0 = np.asarray(x0, dtype=float)[None]
+    X0 = np.asarray(x0, dtype=float)[None]
     for part in chunked(np.flatnonzero(batched), DENSE_BATCH):
         first = setup.with_value(param, values[part[0]])
         kw = first.simulate_kwargs(controller, converge_tol=converge_tol, settle_tol=settle_tol)
@@ -343,7 +343,7 @@ def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0
             eq = np.array([setup.with_value(param, v).equilibrium(controller) for v in values[part]])
         else:
             eq = first.equilibrium(controller)
-        codes[part] = _run(x0, t_final, kw, eq, *first.ball(converge_tol, settle_tol))["outcome"]
+        codes[part] = _run(X0, t_final, kw, eq, *first.ball(converge_tol, settle_tol))["outcome"]
     return codes
 
 
@@ -386,17 +386,8 @@ def dense_step_for(values, dense_step: float | None = None) -> float:
 
 def _windows(values: np.ndarray, ok: np.ndarray) -> list[list[float]]:
     """The runs of consecutive ok values, as [low, high], in the order of values."""
-    out, i = [], 0
-    while i < len(values):
-        if not ok[i]:
-            i += 1
-            continue
-        j = i
-        while j + 1 < len(values) and ok[j + 1]:
-            j += 1
-        out.append(sorted([float(values[i]), float(values[j])]))
-        i = j + 1
-    return out
+    flips = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(ok, dtype=int), [0]])))
+    return [sorted([float(values[a]), float(values[b - 1])]) for a, b in zip(flips[::2], flips[1::2])]
 
 
 def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, tol: float = DEFAULT_EDGE_TOL,
@@ -408,8 +399,8 @@ def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, to
 
     Returns {"anchor", "dense_step", "dense_checked": how many dense values were simulated,
     "value": the edge (None: every value checked to the grid's end converges),
-    "converges_to_grid_end" (when value is None), "first_failure", "beyond": the outcome there,
-    "grid": [last converging, first failing grid value] (None without a grid failure),
+    "converges_to_grid_end" (that end, when value is None), "first_failure", "beyond": the
+    outcome there, "grid": [last converging, first failing grid value] (None: none fails),
     "reconverging": {"dense": [[low, high], ...], "grid": [...]}: the windows beyond the first
     failure where the example converges again, outward, on the dense check and on the grid}."""
     outward = np.asarray(outward, dtype=float)
@@ -423,14 +414,15 @@ def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, to
     lattice = np.array([float(f"{x:.15g}") for x in lattice])   # 0.1425, not 0.14250000000000002
     dense = np.concatenate([[anchor], lattice, [end]])
     dense_codes = np.concatenate([[0], example_outcomes(param, lattice, setup, **example), [codes[j]]])
-    out = {"anchor": anchor, "dense_step": dense_step, "dense_checked": int(n)}
+    out = {"anchor": anchor, "dense_step": dense_step, "dense_checked": int(n), "value": None,
+           "converges_to_grid_end": None, "first_failure": None, "beyond": None,
+           "grid": [float(outward[j - 1]), end] if fails.size else None}
     f = np.flatnonzero(dense_codes != 0)
     if f.size == 0:
-        return {**out, "value": None, "converges_to_grid_end": end}
+        return {**out, "converges_to_grid_end": end, "reconverging": {"dense": [], "grid": []}}
     f = int(f[0])
     good, bad, code = refine_edge(param, float(dense[f - 1]), float(dense[f]), setup, tol=tol, **example)
     return {**out, "value": good, "first_failure": bad, "beyond": OUTCOMES[code],
-            "grid": [float(outward[j - 1]), end] if fails.size else None,
             "reconverging": {"dense": _windows(dense[f + 1:], dense_codes[f + 1:] == 0),
                              "grid": _windows(outward[j + 1:], codes[j + 1:] == 0)}}
 
