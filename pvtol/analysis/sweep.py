@@ -24,8 +24,8 @@ Outcomes: converged = reached ‖state‖ < converge_tol within t_final (with me
 state never settles to 0: the ball is max(converge_tol, NOISE_BALL σ), the settling tolerance
 max(settle_tol, NOISE_BALL σ)); diverged; left the law's domain (|θ| reached π/2); undecided.
 Edges. The example's outcome need not be monotone in the parameter: between two grid values
-it can flip several times (hold, ε = 0: it fails at 0.1406 s, converges again on [0.1425,
-0.1432], fails from 0.1433 s), so bisecting a grid bracket can land on any crossing. An edge is
+it can flip several times (hold, ε = 0, checked every 1e-4 s: it fails at 0.1406 s, converges
+again from 0.1425 to 0.1432 s), so bisecting a grid bracket can land on any crossing. An edge is
 therefore found in three steps, on each side: (1) from the anchor (the converging grid value
 nearest the nominal) outward along the grid to the first grid value that fails; (2) a dense
 check of every value anchor ± k δ between the two (δ = ``dense_step``, by default the grid's
