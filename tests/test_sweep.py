@@ -5,6 +5,9 @@ from __future__ import annotations
 import inspect
 import json
 import math
+import re
+import shlex
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -309,3 +312,27 @@ def test_limits_map_and_its_plot():
 
     fig = plot_limits_map(lm)
     assert fig.axes and fig.axes[0].get_xlabel() == r"$u_{1,\max}$"
+
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("question", ["largest ε > 0 that converges", "largest sampling period, ε = 0.3",
+                                      "largest sampling period (zero-order hold, first sample at 0), ε = 0"])
+def test_the_readme_sweep_edges_are_true_of_every_value_they_cover(tmp_path, capsys, question):
+    row = next(line for line in README.read_text(encoding="utf-8").splitlines() if line.startswith(f"| {question} |"))
+    figure = float(re.search(r"\*\*(−?[0-9.]+)", row).group(1).replace("−", "-"))
+    argv = shlex.split(re.search(r"`(pvtol sweep [^`]*)`", row).group(1))[1:]
+    assert main(argv + ["--out", str(tmp_path / "s"), "--no-progress"]) == 0
+    up = json.loads((tmp_path / "s" / "sweep.json").read_text())["edges"]["upper"]
+    stated = float(re.search(r"\] at ([0-9.e-]+)", row).group(1))         # "every … in [0, b] at δ"
+    assert up["value"] - 1e-4 < figure <= up["value"] and stated == pytest.approx(up["dense_step"])
+    opt = lambda name, default: float(argv[argv.index(name) + 1]) if name in argv else default  # noqa: E731
+    t_final, eps = opt("--t-final", S.DEFAULT_T_FINAL), opt("--eps", 0.0)
+    dense = list(lattice(0.0, figure, up["dense_step"])) + [figure]
+    if argv[1] == "eps":
+        assert np.all(converges(t_final=t_final, eps=np.array(dense)))
+    else:   # a step per sample: room for all of them
+        assert_every_value_converges(dense, t_final=t_final, eps=eps, max_steps=10**6)
+    assert not converges(t_final=t_final, max_steps=10**6, **{"eps": eps, argv[1]: up["first_failure"]})
