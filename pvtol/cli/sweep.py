@@ -9,7 +9,8 @@ from ._common import (RUN_VALUE_OPTIONS, add_run_options, controller_names, fini
                       positive, run_options, write_text, wrote)
 
 VALUE_OPTIONS = ("--from", "--to", "--step", "--x0", "--n-sample", "--eps", "--t-final", "--controller", "--hold",
-                 "--u1-min", "--u1-max", "--u2-max", "--converge-tol", "--seed", "--edge-tol", "--dense-step") + RUN_VALUE_OPTIONS
+                 "--u1-min", "--u1-max", "--u2-max", "--converge-tol", "--seed", "--edge-tol",
+                 "--dense-step") + RUN_VALUE_OPTIONS
 
 
 def _param_names():
