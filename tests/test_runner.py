@@ -13,7 +13,7 @@ def _square(payload):
     CALLS.append(int(payload[0]))
     if payload[0] == 99:
         raise RuntimeError("job 99 fails")
-    return {"x": payload ** 2, "first": np.array([payload[0]])}
+    return {"x": payload ** 2, "first": np.full(len(payload), payload[0])}  # arrays share the row axis
 
 
 def test_runs_in_order_and_concatenates(tmp_path):
@@ -21,7 +21,7 @@ def test_runs_in_order_and_concatenates(tmp_path):
     assert [len(j) for j in jobs] == [3, 3, 3, 1]
     out = runner.run_chunks(_square, jobs, folder=tmp_path, settings={"a": 1}, progress=False)
     np.testing.assert_array_equal(out["x"], np.arange(10.0) ** 2)
-    np.testing.assert_array_equal(out["first"], [0, 3, 6, 9])
+    np.testing.assert_array_equal(out["first"], [0, 0, 0, 3, 3, 3, 6, 6, 6, 9])
     assert len(list((tmp_path / "chunks").glob("chunk_*.npz"))) == 4
 
 

@@ -163,6 +163,6 @@ def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, c
     settings = {"controllers": names, "cases": case_names, "n_sample": len(sample), "roa": roa_resolution,
                 "t_final": T_FINAL}
     out = run_chunks(run_pair, jobs, folder=folder, settings=settings, resume=resume, scheduler=scheduler,
-                     progress=progress, desc="compare")
+                     progress=progress, desc="compare", rows=lambda job: 1)
     table = {m: out[m].reshape(len(names), len(case_names)) for m in METRICS}
     return Comparison(names, case_names, table, len(sample), roa_resolution)

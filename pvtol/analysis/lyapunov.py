@@ -36,7 +36,7 @@ from ..controllers import PaperController
 from ..model import N_STATES
 from ..simulation import simulate
 from . import closed_form as _cf
-from .runner import chunked, run_chunks
+from .runner import chunked, run_chunks, x0_rows
 from .theorem import DEFAULT_BOX, _count, _seed, check_box, sobol_states
 
 #: |r2| threshold of the paper
@@ -227,7 +227,7 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
     jobs = [{"x0": c, **sim} for c in chunked(X, chunk_size)]
     settings = {"analysis": "lyapunov", "n": n, "box": box, "seed": seed, "chunk_size": chunk_size, **sim}
     data = run_chunks(lyapunov_chunk, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
-                      scheduler=scheduler, desc="lyapunov")
+                      scheduler=scheduler, desc="lyapunov", rows=x0_rows)
     ex = lyapunov_along(np.array([PAPER_X0]), **sim, keep_series=True)
     P = lyapunov_matrix()
     T = data["T"]

@@ -279,7 +279,7 @@ def run_map(plan: RoaPlan, *, folder=None, resume: bool = False, progress: bool 
     """Simulate a planned map (``runner.run_chunks``: chunks saved in folder, resumable)."""
     start = time.perf_counter()
     res = runner.run_chunks(_job, plan.jobs, folder=folder, settings={"kind": "roa", **plan.settings},
-                            resume=resume, progress=progress, scheduler=scheduler, desc="roa")
+                            resume=resume, progress=progress, scheduler=scheduler, desc="roa", rows=runner.x0_rows)
     run_time = time.perf_counter() - start
 
     r, out = plan.grid.resolution, plan.outside

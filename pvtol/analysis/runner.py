@@ -5,8 +5,10 @@ module-level function ``fn(payload) -> dict[str, np.ndarray]`` whose arrays shar
 (one row per trajectory). :func:`run_chunks` runs them in order and saves each result as
 ``<folder>/chunks/chunk_<i>.npz`` the moment it is done, with a manifest describing the run.
 An interrupted run (Ctrl-C, a crash, a killed job) keeps every finished chunk; calling again
-with ``resume=True`` and the same settings loads them and runs only the rest. Final files are
-written with :func:`write_json` / :func:`write_npz`, atomically.
+with ``resume=True`` and the same settings loads those that pass verification and runs only the
+rest. The folder is owned by one run at a time. What the folder promises and how it is checked:
+:mod:`pvtol.analysis.store`. Final files are written with :func:`write_json` /
+:func:`write_npz`, atomically.
 
 ``scheduler=ADDRESS`` sends the jobs to a Dask distributed scheduler (``dask[distributed]``
 must be installed; nothing else needs Dask); results are saved as they arrive.
@@ -14,9 +16,7 @@ must be installed; nothing else needs Dask); results are saved as they arrive.
 
 from __future__ import annotations
 
-import hashlib
-import json
-import math
+import contextlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -24,118 +24,57 @@ import numpy as np
 
 from .._validate import PvtolInputError
 from ..integrators import Status
-from ..simulation import SimulationResult, atomic_write, simulate
-
-MANIFEST = "manifest.json"
-
-
-def _chunk_path(folder: Path, i: int) -> Path:
-    return folder / "chunks" / f"chunk_{i:06d}.npz"
-
-
-def _fingerprint(settings: dict) -> str:
-    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-def write_json(path, obj) -> Path:
-    """JSON (NaN/inf as null), written atomically."""
-    def clean(v):
-        if isinstance(v, dict):
-            return {str(k): clean(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        if isinstance(v, np.ndarray):
-            return clean(v.tolist())
-        if isinstance(v, (np.integer,)):
-            return int(v)
-        if isinstance(v, (float, np.floating)):
-            return float(v) if math.isfinite(v) else None
-        return v
-
-    text = json.dumps(clean(obj), indent=2, allow_nan=False) + "\n"
-
-    def write(tmp):
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-
-    return atomic_write(path, write)
-
-
-def write_npz(path, arrays: dict) -> Path:
-    def write(tmp):
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-
-    return atomic_write(path, write)
-
-
-def _prepare(folder: Path, settings: dict, n_jobs: int, resume: bool) -> set[int]:
-    """Check the folder against the run; return the indices of chunks already done."""
-    chunks = folder / "chunks"
-    manifest = chunks / MANIFEST
-    want = {"fingerprint": _fingerprint(settings), "n_jobs": n_jobs, "settings": settings}
-    if manifest.exists():
-        try:
-            have = json.loads(manifest.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise PvtolInputError(f"{manifest} is unreadable ({exc}); remove the folder {folder} or choose another")
-        if not resume:
-            raise PvtolInputError(f"{folder} holds chunks of an earlier run: pass --resume (resume=True) to "
-                                  f"continue it, or choose another output folder")
-        if have.get("fingerprint") != want["fingerprint"] or have.get("n_jobs") != n_jobs:
-            raise PvtolInputError(f"{folder} holds chunks of a run with other settings; resume only with the "
-                                  f"same settings, or choose another output folder")
-        return {i for i in range(n_jobs) if _chunk_path(folder, i).exists()}
-    chunks.mkdir(parents=True, exist_ok=True)
-    write_json(manifest, want)
-    return set()
-
-
-def _load_chunk(path: Path) -> dict[str, np.ndarray]:
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise PvtolInputError(f"chunk {path} is damaged ({exc}); delete it and run again with --resume") from None
+from ..simulation import SimulationResult, simulate
+from .store import ChunkStore, owned_folder, write_json, write_npz  # noqa: F401 - write_*: the analyses' writers
 
 
 def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, settings: dict | None = None,
-               resume: bool = False, progress: bool = True, scheduler: str | None = None,
-               desc: str = "chunks") -> dict[str, np.ndarray]:
+               resume: bool = False, progress: bool = True, scheduler: str | None = None, desc: str = "chunks",
+               rows: Callable[[object], int] | None = None,
+               check: Callable[[object, dict], str | None] | None = None) -> dict[str, np.ndarray]:
     """Run fn on every job, saving each result in ``folder`` as it finishes; concatenate them.
 
     settings: a JSON-able description of the run, stored in the manifest: resuming with other
     settings is refused. Without a folder nothing is saved (and nothing can be resumed).
+    rows(job): how many rows the job's arrays have; check(job, arrays): why arrays cannot be that
+    job's result (None if they can). Both verify saved chunks before a resume uses them, and fresh
+    results before they are saved (see :mod:`pvtol.analysis.store`).
     """
     from tqdm.auto import tqdm
 
     n = len(jobs)
-    folder = Path(folder) if folder is not None else None
-    done = _prepare(folder, settings or {}, n, resume) if folder is not None else set()
-    results: dict[int, dict] = {i: _load_chunk(_chunk_path(folder, i)) for i in sorted(done)}
-    todo = [i for i in range(n) if i not in results]
-
-    def keep(i, out):
-        out = {k: np.asarray(v) for k, v in out.items()}
+    n_rows = (lambda i: None) if rows is None else (lambda i: int(rows(jobs[i])))
+    own = (lambda i, a: None) if check is None else (lambda i, a: check(jobs[i], a))
+    with contextlib.ExitStack() as stack:
+        results: dict[int, dict] = {}
+        store = None
         if folder is not None:
-            write_npz(_chunk_path(folder, i), out)
-        results[i] = out
+            stack.enter_context(owned_folder(folder))
+            store = ChunkStore(Path(folder), settings or {}, n, resume=resume)
+            results = store.load_verified(n_rows, own)
+        todo = [i for i in range(n) if i not in results]
 
-    with tqdm(total=n, initial=len(done), desc=desc, unit="chunk", disable=not progress, leave=False) as bar:
-        if scheduler is None:
-            for i in todo:
-                keep(i, fn(jobs[i]))
-                bar.update(1)
-        else:
-            try:
-                from distributed import Client, as_completed
-            except ImportError:
-                raise PvtolInputError("--scheduler needs Dask: pip install 'pvtol[dask]'") from None
-            with Client(scheduler) as client:
-                futures = {client.submit(fn, jobs[i], pure=False): i for i in todo}
-                for fut in as_completed(futures):
-                    keep(futures[fut], fut.result())
+        def keep(i, out):
+            out = {k: np.asarray(v) for k, v in out.items()}
+            if store is not None:
+                store.save(i, out, rows=n_rows(i), check=lambda a: own(i, a))
+            results[i] = out
+
+        with tqdm(total=n, initial=len(results), desc=desc, unit="chunk", disable=not progress, leave=False) as bar:
+            if scheduler is None:
+                for i in todo:
+                    keep(i, fn(jobs[i]))
                     bar.update(1)
+            else:
+                try:
+                    from distributed import Client, as_completed
+                except ImportError:
+                    raise PvtolInputError("--scheduler needs Dask: pip install 'pvtol[dask]'") from None
+                with Client(scheduler) as client:
+                    futures = {client.submit(fn, jobs[i], pure=False): i for i in todo}
+                    for fut in as_completed(futures):
+                        keep(futures[fut], fut.result())
+                        bar.update(1)
     if not results:
         return {}
     keys = results[0].keys()
@@ -162,6 +101,11 @@ def simulate_metrics(payload: dict) -> dict[str, np.ndarray]:
     kwargs = dict(payload)
     kwargs.setdefault("t_eval", [kwargs["t_final"]])
     return trajectory_metrics(simulate(**kwargs))
+
+
+def x0_rows(job: dict) -> int:
+    """Rows of a job that simulates ``job["x0"]``: one per initial state (``rows`` of run_chunks)."""
+    return len(job["x0"])
 
 
 def chunked(x: np.ndarray, size: int) -> list[np.ndarray]:

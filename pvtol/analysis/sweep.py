@@ -56,7 +56,7 @@ from ..model import N_STATES, Params
 from ..integrators import Status
 from ..simulation import DEFAULTS as SIM_DEFAULTS, simulate
 from .reproduce import PAPER_X0
-from .runner import OUTCOMES, chunked, classify, run_chunks, trajectory_metrics
+from .runner import OUTCOMES, chunked, classify, run_chunks, trajectory_metrics, x0_rows
 
 #: defaults of a sweep
 DEFAULT_T_FINAL = 40.0
@@ -309,6 +309,16 @@ def sweep_job(payload: dict) -> dict[str, np.ndarray]:
     out["value_index"] = np.full(n, payload["value_index"], dtype=np.int64)
     out["row"] = np.arange(payload["first_row"], payload["first_row"] + n, dtype=np.int64)
     return out
+
+
+def _job_identity(payload: dict, arrays: dict) -> str | None:
+    """Why arrays are not sweep_job(payload)'s result, by its identity columns (run_chunks' check)."""
+    n = len(payload["x0"])
+    if not np.array_equal(arrays.get("value_index"), np.full(n, payload["value_index"])):
+        return f"its value_index is not {payload['value_index']} on every row"
+    if not np.array_equal(arrays.get("row"), np.arange(payload["first_row"], payload["first_row"] + n)):
+        return f"its rows are not {payload['first_row']}..{payload['first_row'] + n - 1}"
+    return None
 
 
 def example_outcome(setup: Setup, *, controller="paper", x0=PAPER_X0, t_final=DEFAULT_T_FINAL,
@@ -581,7 +591,7 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
                 "chunk_size": int(chunk_size),
                 "noise_ball": NOISE_BALL}
     raw = run_chunks(sweep_job, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
-                     scheduler=scheduler, desc=f"sweep {param}")
+                     scheduler=scheduler, desc=f"sweep {param}", rows=x0_rows, check=_job_identity)
     codes = raw["outcome"]
     nv = len(values)
     ex_rows = (raw["row"] == 0)

@@ -51,7 +51,7 @@ from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, STATE_NAMES
 from ..simulation import simulate
 from . import closed_form as _cf
-from .runner import OUTCOMES, chunked, classify, run_chunks
+from .runner import OUTCOMES, chunked, classify, run_chunks, x0_rows
 
 HALF_PI = math.pi / 2
 #: distance of the default box's θ range from the law's singularity at ±π/2
@@ -418,7 +418,7 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
     jobs = [{"x0": c, **sim} for c in chunked(X, chunk_size)]
     settings = {"analysis": "theorem", "n": n, "box": box, "seed": seed, "chunk_size": chunk_size, **sim}
     data = run_chunks(theorem_chunk, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
-                      scheduler=scheduler, desc="theorem")
+                      scheduler=scheduler, desc="theorem", rows=x0_rows)
     outcome = classify(data["status"])
 
     # re-check everything that did not converge

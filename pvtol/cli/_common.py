@@ -113,13 +113,10 @@ def check_file(option: str, path: str, suffixes) -> Path:
 
 
 def prepare_folder(option: str, path: str) -> Path:
+    """The results folder of a command, which its run owns and has created (pvtol.cli.main)."""
     p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise PvtolInputError(f"{option}: {path} exists and is not a folder")
-    if not p.exists():
-        if not p.parent.is_dir():
-            raise PvtolInputError(f"{option}: folder {p.parent} does not exist; create it first")
-        p.mkdir()
+    if not p.is_dir():
+        raise PvtolInputError(f"{option}: {path} is not a folder")
     if not os.access(p, os.W_OK | os.X_OK):
         raise PvtolInputError(f"{option}: folder {p} is not writable")
     return p
@@ -174,7 +171,7 @@ def add_run_options(parser, default_out: str, chunk_size: int) -> None:
     parser.add_argument("--chunk-size", type=positive_int, default=chunk_size, metavar="N",
                         help="trajectories per saved chunk (default: %(default)s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.set_defaults(resumable=True)
+    parser.set_defaults(resumable=True, writes_folder=True)
 
 
 def run_options(args) -> dict:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import re
 import sys
+import warnings
 
 from . import EXIT_INTERRUPTED, EXIT_USAGE
 
@@ -105,7 +106,15 @@ def _run(argv: list[str], state: dict) -> int:
     except SystemExit as exc:  # --help, --version, usage errors
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
     state.update(prog=f"pvtol {args.command}", args=args)
-    return args.run(args)
+    with warnings.catch_warnings():
+        warnings.showwarning = lambda message, *rest, **kw: print(f"{state['prog']}: warning: {message}",
+                                                                   file=sys.stderr, flush=True)
+        if getattr(args, "writes_folder", False):  # the run owns its --out folder (pvtol.analysis.store)
+            from ..analysis.store import owned_folder
+
+            with owned_folder(args.out, what="--out"):
+                return args.run(args)
+        return args.run(args)
 
 
 def _set_ctrl_c(handler):

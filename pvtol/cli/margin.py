@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
                    help="bisection tolerance on each end (default: %(default)s)")
     p.add_argument("--eps-far", type=positive, default=DEFAULT_EPS_FAR, metavar="E",
                    help="how far out in |eps| the eigenvalue scan looks (default: %(default)s)")
-    p.set_defaults(run=run)
+    p.set_defaults(run=run, writes_folder=True)
 
 
 def run(args) -> int:

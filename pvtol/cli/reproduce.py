@@ -21,7 +21,7 @@ def add_parser(sub) -> None:
                      help="horizon in seconds (default: %(default)s, the span of the paper's figures)")
     rep.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
                      help="spacing of the output grid (default: %(default)s)")
-    rep.set_defaults(run=run)
+    rep.set_defaults(run=run, writes_folder=True)
 
 
 def run(args) -> int:

@@ -1,0 +1,378 @@
+"""A results folder: who owns it, what run it holds, and chunks that are verified before use.
+
+Three promises, each kept here and tested in ``tests/test_store.py`` and ``tests/test_faults.py``:
+
+- **One owner.** :func:`owned_folder` holds an exclusive lock on ``<folder>/.pvtol-lock`` (an
+  OS file lock: it ends with the process, so a killed run leaves no stale lock; the file is
+  removed when the run ends) for the whole run. A second run on the folder, in this process or another, is refused with a message
+  naming the owner (process, host, start time, command). A run that fails before writing
+  anything removes the folder it created, so bad input leaves no folder behind.
+- **One run per folder.** ``chunks/manifest.json`` fingerprints the settings; resuming with
+  other settings, or starting afresh over an earlier run, is refused.
+- **No chunk used unverified.** Each chunk is written atomically, carries its own index and the
+  run's fingerprint, and is recorded in ``chunks/journal.jsonl`` (one JSON line: index, SHA-256,
+  rows, the name, dtype and shape of every array). On resume a chunk is used only if the journal
+  records it, its bytes hash to the recorded value, it loads without pickles, it names this
+  chunk and this run, its arrays have the recorded keys, dtypes and shapes (the same for every
+  chunk, the expected number of rows) and their values lie in their domains (status and outcome
+  codes, counts, the job's own row numbers). Anything else is named in a
+  :class:`ResultsFolderWarning`, deleted and computed again. Fresh results (from this process
+  or from Dask workers) pass the same structural checks before they are saved.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime
+import hashlib
+import io
+import json
+import math
+import os
+import socket
+import sys
+import threading
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .._validate import PvtolInputError
+from ..integrators import Status
+from ..simulation import atomic_write
+
+LOCK = ".pvtol-lock"
+CHUNKS = "chunks"
+MANIFEST = "manifest.json"
+JOURNAL = "journal.jsonl"
+#: the manifest's format; a folder of another format is refused (its chunks cannot be verified)
+FORMAT = 2
+#: arrays every chunk file carries about itself
+_INDEX, _RUN = "__chunk_index__", "__run__"
+#: value domains of the arrays that have one, by name
+_CODES = {"status": {int(s) for s in Status}, "outcome": {0, 1, 2, 3}}
+_COUNTS = ("n_steps", "value_index", "row")
+
+
+class ResultsFolderWarning(UserWarning):
+    """A chunk of a results folder failed verification: it was discarded and is computed again."""
+
+
+# ---------------------------------------------------------------- ownership
+
+_held: dict[str, int] = {}  # folder (resolved) -> thread that holds it
+_held_lock = threading.Lock()
+
+
+def _owner_text(raw: bytes) -> str:
+    try:
+        info = json.loads(raw.decode("utf-8"))
+        cmd = info.get("command", "")
+        cmd = cmd if len(cmd) <= 80 else cmd[:77] + "..."
+        return f"process {info['pid']} on {info['host']}, started {info['started']} ({cmd})"
+    except (ValueError, KeyError, TypeError, AttributeError):
+        return "another process"
+
+
+def _try_lock(fd: int) -> bool:
+    if os.name == "nt":  # pragma: no cover - not exercised on this project's machines
+        import msvcrt
+
+        os.lseek(fd, 1 << 20, os.SEEK_SET)  # lock a byte past the owner text, which stays readable
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+            return True
+        except OSError:
+            return False
+    import fcntl
+
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except BlockingIOError:
+        return False
+
+
+def _make_folder(path: Path, what: str) -> bool:
+    """Create the folder if missing (its parent must exist); whether it was created."""
+    if path.exists() or path.is_symlink():
+        if not path.is_dir():
+            raise PvtolInputError(f"{what}: {path} exists and is not a folder; give a folder name")
+        return False
+    if not path.parent.is_dir():
+        raise PvtolInputError(f"{what}: folder {path.parent} does not exist; create it first")
+    try:
+        path.mkdir()
+    except FileExistsError:  # made by a run that started at the same instant
+        return False
+    return True
+
+
+def _acquire(path: Path, what: str) -> int:
+    """An fd holding the lock of ``path`` (a folder); PvtolInputError naming the owner if taken."""
+    lock = path / LOCK
+    for _ in range(100):
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise PvtolInputError(f"{what}: cannot write in {path} ({exc.strerror}); choose a writable "
+                                  "folder") from None
+        if not _try_lock(fd):
+            os.lseek(fd, 0, os.SEEK_SET)
+            owner = _owner_text(os.read(fd, 4096))
+            os.close(fd)
+            raise PvtolInputError(f"{what}: {path} is in use by {owner}; wait until it finishes, or choose "
+                                  f"another {what}")
+        try:
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:  # not a lock file its previous owner removed while we opened it
+            return fd
+        os.close(fd)
+    raise PvtolInputError(f"{what}: could not take the lock of {path}; try again")
+
+
+@contextlib.contextmanager
+def owned_folder(folder, *, what: str = "folder"):
+    """Own ``folder`` (created if missing) for the body: see the module's docstring.
+
+    ``what`` names the folder in messages (``--out`` on the command line). Nesting in the same
+    thread is allowed (the command line owns the folder its analysis writes chunks into)."""
+    if str(folder) == "":
+        raise PvtolInputError(f"{what}: empty folder name; give a folder")
+    path = Path(folder)
+    key = str(path.resolve())
+    with _held_lock:
+        holder = _held.get(key)
+    if holder == threading.get_ident():
+        yield path
+        return
+    if holder is not None:
+        raise PvtolInputError(f"{what}: {path} is in use by another run in this process; choose another {what}")
+    created = _make_folder(path, what)
+    fd = _acquire(path, what)
+    finished = False
+    try:
+        info = {"pid": os.getpid(), "host": socket.gethostname(),
+                "started": datetime.datetime.now().isoformat(timespec="seconds"), "command": " ".join(sys.argv)}
+        os.ftruncate(fd, 0)
+        os.write(fd, json.dumps(info).encode("utf-8"))
+        with _held_lock:
+            _held[key] = threading.get_ident()
+        yield path
+        finished = True
+    finally:
+        with _held_lock:
+            _held.pop(key, None)
+        with contextlib.suppress(OSError):
+            (path / LOCK).unlink()  # while still holding it: see _acquire
+        os.close(fd)  # releases the lock
+        if not finished and created:
+            with contextlib.suppress(OSError):
+                path.rmdir()  # only if the run wrote nothing into it
+
+
+# ---------------------------------------------------------------- the run's chunks
+
+def fingerprint(settings: dict) -> str:
+    return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def chunk_path(folder: Path, i: int) -> Path:
+    return folder / CHUNKS / f"chunk_{i:06d}.npz"
+
+
+def _layout(arrays: dict) -> dict[str, list]:
+    return {k: [str(a.dtype), list(a.shape)] for k, a in arrays.items()}
+
+
+def check_arrays(arrays: dict, *, rows: int | None, schema: dict | None,
+                 check: Callable[[dict], str | None] | None = None) -> str | None:
+    """Why ``arrays`` cannot be a chunk of this run (None if it can).
+
+    rows: expected length of every array's first axis (None: only equal among them); schema:
+    {key: [dtype, shape tail]} every chunk of the run shares (None: not known yet); check: the
+    analysis' own test of the job's identity columns."""
+    if not arrays:
+        return "it holds no arrays"
+    lengths = set()
+    for k, a in arrays.items():
+        if not isinstance(a, np.ndarray) or a.ndim == 0:
+            return f"array {k!r} is not an array with a row axis"
+        if a.dtype.kind not in "biuf":
+            return f"array {k!r} has dtype {a.dtype}, not numbers"
+        lengths.add(a.shape[0])
+    if len(lengths) != 1:
+        return f"its arrays have different numbers of rows ({sorted(lengths)})"
+    n = lengths.pop()
+    if rows is not None and n != rows:
+        return f"it has {n} rows where its job has {rows}"
+    if schema is not None:
+        if set(arrays) != set(schema):
+            missing, extra = sorted(set(schema) - set(arrays)), sorted(set(arrays) - set(schema))
+            return f"its arrays differ from the run's (missing {missing or 'none'}, unexpected {extra or 'none'})"
+        for k, (dtype, tail) in schema.items():
+            a = arrays[k]
+            if str(a.dtype) != dtype or list(a.shape[1:]) != list(tail):
+                return f"array {k!r} is {a.dtype} {list(a.shape[1:])} per row where the run has {dtype} {tail}"
+    for k, codes in _CODES.items():
+        if k in arrays and arrays[k].size:
+            a = arrays[k]
+            if a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a))):
+                return f"array {k!r} holds values that are not whole codes"
+            bad = np.setdiff1d(np.unique(a.astype(np.int64)), sorted(codes))
+            if bad.size:
+                return f"array {k!r} holds unknown codes {bad[:5].tolist()} (valid: {sorted(codes)})"
+    for k in _COUNTS:
+        if k in arrays and arrays[k].size and (arrays[k].dtype.kind not in "iu" or arrays[k].min() < 0):
+            return f"array {k!r} must hold whole numbers >= 0"
+    return check(arrays) if check is not None else None
+
+
+class ChunkStore:
+    """The chunks of one run in ``<folder>/chunks`` (see the module's docstring)."""
+
+    def __init__(self, folder: Path, settings: dict, n_jobs: int, *, resume: bool, what: str = "folder"):
+        self.folder = Path(folder)
+        self.dir = self.folder / CHUNKS
+        self.run = fingerprint(settings)
+        self.n_jobs = n_jobs
+        self.schema: dict | None = None
+        manifest = self.dir / MANIFEST
+        want = {"format": FORMAT, "fingerprint": self.run, "n_jobs": n_jobs, "settings": settings}
+        if manifest.exists() or manifest.is_symlink():
+            try:
+                have = json.loads(manifest.read_text(encoding="utf-8"))
+                if not isinstance(have, dict):
+                    raise ValueError("not a JSON object")
+            except (OSError, ValueError) as exc:
+                raise PvtolInputError(f"{what}: {manifest} is unreadable ({exc}): this folder's run cannot be "
+                                      f"continued; delete {self.folder} or choose another {what}") from None
+            if not resume:
+                raise PvtolInputError(f"{what}: {self.folder} holds chunks of an earlier run: pass --resume "
+                                      f"(resume=True) to continue it, or choose another {what}")
+            if have.get("format") != FORMAT:
+                raise PvtolInputError(f"{what}: {self.folder} was written by another version of pvtol (format "
+                                      f"{have.get('format', 1)}, this one writes {FORMAT}); its chunks cannot be "
+                                      f"verified: delete the folder or choose another {what}")
+            if have.get("fingerprint") != self.run or have.get("n_jobs") != n_jobs:
+                raise PvtolInputError(f"{what}: {self.folder} holds chunks of a run with other settings; resume "
+                                      f"only with the same settings, or choose another {what}")
+        else:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            write_json(manifest, want)
+
+    def _journal(self) -> dict[int, dict]:
+        """The journal's last valid record per chunk index (unreadable lines are ignored: their
+        chunks count as unrecorded)."""
+        out: dict[int, dict] = {}
+        try:
+            text = (self.dir / JOURNAL).read_text(encoding="utf-8", errors="replace")
+        except FileNotFoundError:
+            return out
+        for line in text.splitlines():
+            try:
+                rec = json.loads(line)
+                i = rec["index"]
+                if (isinstance(i, int) and 0 <= i < self.n_jobs and isinstance(rec["sha256"], str)
+                        and isinstance(rec["arrays"], dict)):
+                    out[i] = rec
+            except (ValueError, KeyError, TypeError):
+                continue
+        return out
+
+    def load_verified(self, rows: Callable[[int], int | None], check: Callable[[int, dict], str | None]):
+        """{index: arrays} of every saved chunk that passes verification; bad ones are named in a
+        ResultsFolderWarning and deleted."""
+        journal = self._journal()
+        on_disk = {int(p.name[6:12]) for p in self.dir.glob("chunk_??????.npz") if p.name[6:12].isdigit()}
+        good: dict[int, dict] = {}
+        for i in sorted((on_disk | set(journal)) - {j for j in on_disk if j >= self.n_jobs}):
+            arrays, why = self._read(i, journal.get(i), rows(i), lambda a, i=i: check(i, a))
+            if why is None:
+                good[i] = arrays
+                self.schema = self.schema or _layout_tail(arrays)
+                continue
+            path = chunk_path(self.folder, i)
+            warnings.warn(ResultsFolderWarning(f"chunk {i} ({path}) {why}: discarded, computing it again"),
+                          stacklevel=3)
+            with contextlib.suppress(OSError):
+                path.unlink()
+        return good
+
+    def _read(self, i: int, rec: dict | None, rows: int | None, check) -> tuple[dict | None, str | None]:
+        path = chunk_path(self.folder, i)
+        if rec is None:
+            return None, "is not recorded in the journal (the run stopped while saving it)"
+        if not path.is_file() or path.is_symlink():
+            return None, "is missing or not a regular file"
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            return None, f"cannot be read ({exc.strerror})"
+        if hashlib.sha256(data).hexdigest() != rec["sha256"]:
+            return None, "does not match its checksum in the journal (damaged or replaced)"
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+                arrays = {k: npz[k] for k in npz.files}
+        except Exception as exc:  # noqa: BLE001 - any failure to parse is a damaged chunk
+            return None, f"is not a readable .npz archive ({type(exc).__name__})"
+        index, run = arrays.pop(_INDEX, None), arrays.pop(_RUN, None)
+        if index is None or index.shape != () or int(index) != i:
+            return None, f"is not chunk {i} (it says {None if index is None else index.tolist()})"
+        if run is None or str(run) != self.run:
+            return None, "belongs to another run"
+        if _layout(arrays) != rec["arrays"]:
+            return None, "holds other arrays than the journal records"
+        why = check_arrays(arrays, rows=rows, schema=self.schema, check=check)
+        return (arrays, None) if why is None else (None, why)
+
+    def save(self, i: int, arrays: dict, *, rows: int | None, check: Callable[[dict], str | None] | None) -> None:
+        """Verify fresh results for chunk i and save them (the file, then its journal record)."""
+        why = check_arrays(arrays, rows=rows, schema=self.schema, check=check)
+        if why is not None:
+            raise RuntimeError(f"chunk {i}: the job returned results that cannot be saved: {why} (do the workers "
+                               f"run the same pvtol version?)")
+        self.schema = self.schema or _layout_tail(arrays)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **arrays, **{_INDEX: np.array(i), _RUN: np.array(self.run)})
+        data = buf.getvalue()
+        atomic_write(chunk_path(self.folder, i), lambda tmp: Path(tmp).write_bytes(data))
+        record = {"index": i, "sha256": hashlib.sha256(data).hexdigest(), "rows": int(next(iter(arrays.values())).shape[0]),
+                  "arrays": _layout(arrays)}
+        with open(self.dir / JOURNAL, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(record) + "\n")
+
+
+def _layout_tail(arrays: dict) -> dict[str, list]:
+    return {k: [str(a.dtype), list(a.shape[1:])] for k, a in arrays.items()}
+
+
+def write_json(path, obj) -> Path:
+    """JSON (NaN/inf as null), written atomically."""
+    def clean(v):
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, np.ndarray):
+            return clean(v.tolist())
+        if isinstance(v, (np.integer,)):
+            return int(v)
+        if isinstance(v, (float, np.floating)):
+            return float(v) if math.isfinite(v) else None
+        return v
+
+    text = json.dumps(clean(obj), indent=2, allow_nan=False) + "\n"
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+
+
+def write_npz(path, arrays: dict) -> Path:
+    """A compressed .npz, written atomically."""
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+
+    return atomic_write(path, write)
