@@ -29,6 +29,7 @@ import io
 import json
 import math
 import os
+import shutil
 import socket
 import sys
 import threading
@@ -50,9 +51,10 @@ JOURNAL = "journal.jsonl"
 FORMAT = 2
 #: arrays every chunk file carries about itself
 _INDEX, _RUN = "__chunk_index__", "__run__"
-#: value domains of the arrays that have one, by name
-_CODES = {"status": {int(s) for s in Status}, "outcome": {0, 1, 2, 3}}
+#: value domains of the arrays that have one, by name: codes, counts, fractions
+_CODES = {"status": {int(s) for s in Status}, "outcome": {0, 1, 2, 3}, "example_outcome": {0, 1, 2, 3}}
 _COUNTS = ("n_steps", "value_index", "row")
+_FRACTIONS = ("converged_fraction", "roa_converged_fraction")
 
 
 class ResultsFolderWarning(UserWarning):
@@ -228,6 +230,9 @@ def check_arrays(arrays: dict, *, rows: int | None, schema: dict | None,
     for k in _COUNTS:
         if k in arrays and arrays[k].size and (arrays[k].dtype.kind not in "iu" or arrays[k].min() < 0):
             return f"array {k!r} must hold whole numbers >= 0"
+    for k in _FRACTIONS:
+        if k in arrays and np.any((arrays[k] < 0) | (arrays[k] > 1)):  # NaN (nothing to count) passes
+            return f"array {k!r} holds values outside [0, 1]"
     return check(arrays) if check is not None else None
 
 
@@ -298,7 +303,9 @@ class ChunkStore:
             path = chunk_path(self.folder, i)
             warnings.warn(ResultsFolderWarning(f"chunk {i} ({path}) {why}: discarded, computing it again"),
                           stacklevel=3)
-            with contextlib.suppress(OSError):
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            elif path.exists() or path.is_symlink():
                 path.unlink()
         return good
 
@@ -342,8 +349,9 @@ class ChunkStore:
         atomic_write(chunk_path(self.folder, i), lambda tmp: Path(tmp).write_bytes(data))
         record = {"index": i, "sha256": hashlib.sha256(data).hexdigest(), "rows": int(next(iter(arrays.values())).shape[0]),
                   "arrays": _layout(arrays)}
-        with open(self.dir / JOURNAL, "a", encoding="utf-8") as fh:
-            fh.write(json.dumps(record) + "\n")
+        with open(self.dir / JOURNAL, "a+b") as fh:
+            torn = fh.tell() > 0 and (fh.seek(fh.tell() - 1), fh.read(1))[1] != b"\n"  # a run killed mid-line
+            fh.write((b"\n" if torn else b"") + json.dumps(record).encode("utf-8") + b"\n")
 
 
 def _layout_tail(arrays: dict) -> dict[str, list]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 
 from ._common import RUN_VALUE_OPTIONS, add_run_options, positive_int, run_options, write_text, wrote
 
@@ -11,7 +12,8 @@ VALUE_OPTIONS = ("--controllers", "--cases", "--n-sample", "--roa-resolution", *
 
 
 def _names(text: str) -> tuple[str, ...]:
-    return tuple(p.strip() for p in text.split(",") if p.strip())
+    """Comma-separated names; a comma inside brackets belongs to the name (the case thrust[0,4])."""
+    return tuple(p.strip() for p in re.split(r",(?![^\[]*\])", text) if p.strip())
 
 
 def add_parser(sub) -> None:
