@@ -199,3 +199,14 @@ def test_ctrl_c_at_many_random_moments(tmp_path):
     kinds = _check_interrupts(_interrupt_runs(tmp_path, [rng.uniform(0.0, 2.0) for _ in range(100)]))
     print(f"SIGINT at 100 random moments: {kinds}")
     assert kinds["interrupted"] >= 50
+
+
+def test_a_closed_output_pipe_ends_quietly(tmp_path):
+    """`pvtol ... | head -1`: the reader leaves early; no traceback, the status of SIGPIPE."""
+    exe = shutil.which("pvtol", path=os.path.dirname(sys.executable)) or shutil.which("pvtol")
+    proc = subprocess.Popen([exe, "reproduce", "--t-final", "2", "--out", str(tmp_path / "r")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # before pvtol writes its first line
+    err = proc.stderr.read()
+    proc.stderr.close()
+    assert proc.wait(timeout=300) == 141 and err == ""

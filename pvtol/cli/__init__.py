@@ -5,6 +5,7 @@ The entry point is ``pvtol.cli.main:main``; this package does not import it, so 
 standard library: the command line's start-up stays small and interruptible.
 """
 
-#: exit status of a usage error (bad input), and of Ctrl-C (128 + SIGINT)
+#: exit status of a usage error (bad input), of Ctrl-C (128 + SIGINT), of a closed output pipe (128 + SIGPIPE)
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141

@@ -23,7 +23,7 @@ import re
 import sys
 import warnings
 
-from . import EXIT_INTERRUPTED, EXIT_USAGE
+from . import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USAGE
 
 # Start-up imports only the standard library at module level: everything else is imported inside
 # main(), where Ctrl-C is caught, so an interrupt at any moment gives one line and exit 130.
@@ -133,6 +133,11 @@ def _known_error(prog: str, exc: Exception) -> int:
 
     if isinstance(exc, PvtolInputError):
         return _fail(prog, str(exc))
+    if isinstance(exc, BrokenPipeError):  # the reader went away (pvtol ... | head): stop quietly, as on SIGPIPE
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     if isinstance(exc, OSError):
         return _fail(prog, _os_message(exc))
     raise exc
@@ -145,7 +150,8 @@ def _interrupted(state: dict) -> int:
     previous = _set_ctrl_c(signal.SIG_IGN)
     try:
         args = state["args"]
-        hint = " (finished chunks are saved: run again with --resume)" if getattr(args, "resumable", False) else ""
+        hint = (f" (finished chunks are saved in {args.out}: run again with --resume)"
+                if getattr(args, "resumable", False) else "")
         print(f"{state['prog']}: interrupted{hint}", file=sys.stderr, flush=True)
     finally:
         _set_ctrl_c(previous)
