@@ -8,15 +8,19 @@ extensions can land where it does harm (found by interrupting ``pvtol roa`` at r
   ``TypeError: _get_jit_address() missing 1 required positional argument``;
 - in llvmlite's object-cache callback during a compile, Python can only print the exception
   ("Exception ignored on calling ctypes callback function") and drop it: the run goes on;
-- inside a C extension's import (numpy's), it becomes an ``ImportError``.
+- inside a C extension's import (numpy's), it becomes an ``ImportError``;
+- inside a C or Cython callback that cannot raise (scipy's Sobol initialisation, llvmlite's
+  callbacks), Python prints it as "Exception ignored in ..." and drops it: the run goes on.
 
 :func:`held` runs compiled code with Ctrl-C held until it returns (it cannot interrupt compiled
 code anyway: Python handles signals only between bytecodes), then raises it. :func:`watched`
 compiles with Ctrl-C raising at once, as usual, but one dropped inside a callback is raised
-when the compile returns, and Python's printout of it is suppressed. :func:`on_sigint` is
+when the compile returns. :func:`catching` replaces Python's printout of a dropped interrupt by
+a note (:data:`dropped`) that :func:`checkpoint` turns back into KeyboardInterrupt; the runner
+calls it after every chunk, the command line before it reports success. :func:`on_sigint` is
 Python's behaviour plus a record (:data:`requested`), so that the command line can tell an
-interrupt that surfaced as another exception. All step aside outside the main thread or when a
-program has its own Ctrl-C handler.
+interrupt that surfaced as another exception. held and watched step aside outside the main
+thread or when a program has its own Ctrl-C handler.
 """
 
 from __future__ import annotations
@@ -30,6 +34,36 @@ import threading
 requested = False
 #: a Ctrl-C is held by :func:`held` and waits to be raised (a Python controller's bridge reads it)
 pending = False
+#: a KeyboardInterrupt was dropped by a callback that could not raise it (see :func:`catching`)
+dropped = False
+
+
+@contextlib.contextmanager
+def catching():
+    """While the body runs, an interrupt a callback drops is noted in :data:`dropped` instead of
+    printed; other unraisable exceptions go to the hook that was there before."""
+    previous = sys.unraisablehook
+
+    def hook(unraisable):
+        global dropped
+        if issubclass(unraisable.exc_type, KeyboardInterrupt):
+            dropped = True
+        else:
+            previous(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = previous
+
+
+def checkpoint() -> None:
+    """Raise KeyboardInterrupt if one was dropped since the last checkpoint."""
+    global dropped
+    if dropped:
+        dropped = False
+        raise KeyboardInterrupt
 
 
 def on_sigint(signum, frame):
@@ -74,22 +108,17 @@ def watched():
         yield
         return
     hit = []
-    default_hook = sys.unraisablehook
 
     def interrupt(signum, frame):
         hit.append(signum)
         on_sigint(signum, frame)
 
-    def hook(unraisable):
-        if not issubclass(unraisable.exc_type, KeyboardInterrupt):
-            default_hook(unraisable)
-
     previous = signal.signal(signal.SIGINT, interrupt)
-    sys.unraisablehook = hook
     try:
-        yield
+        with catching():
+            yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        sys.unraisablehook = default_hook
+    checkpoint()
     if hit:
         raise KeyboardInterrupt

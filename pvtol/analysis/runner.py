@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._interrupt import checkpoint
 from .._validate import PvtolInputError
 from ..integrators import Status
 from ..simulation import SimulationResult, simulate
@@ -59,6 +60,7 @@ def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, set
             if store is not None:
                 store.save(i, out, rows=n_rows(i), check=lambda a: own(i, a))
             results[i] = out
+            checkpoint()  # a Ctrl-C a C callback dropped during the chunk stops here, its result saved
 
         with tqdm(total=n, initial=len(results), desc=desc, unit="chunk", disable=not progress, leave=False) as bar:
             if scheduler is None:

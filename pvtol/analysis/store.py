@@ -33,6 +33,7 @@ import shutil
 import socket
 import sys
 import threading
+import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -67,14 +68,19 @@ _held: dict[str, int] = {}  # folder (resolved) -> thread that holds it
 _held_lock = threading.Lock()
 
 
-def _owner_text(raw: bytes) -> str:
-    try:
-        info = json.loads(raw.decode("utf-8"))
-        cmd = info.get("command", "")
-        cmd = cmd if len(cmd) <= 80 else cmd[:77] + "..."
-        return f"process {info['pid']} on {info['host']}, started {info['started']} ({cmd})"
-    except (ValueError, KeyError, TypeError, AttributeError):
-        return "another process"
+def _owner_text(fd: int) -> str:
+    """Who holds the lock, from the lock file (re-read for a moment: the owner writes it just
+    after taking the lock)."""
+    for _ in range(50):
+        try:
+            os.lseek(fd, 0, os.SEEK_SET)
+            info = json.loads(os.read(fd, 4096).decode("utf-8"))
+            cmd = info.get("command", "")
+            cmd = cmd if len(cmd) <= 80 else cmd[:77] + "..."
+            return f"process {info['pid']} on {info['host']}, started {info['started']} ({cmd})"
+        except (ValueError, KeyError, TypeError, AttributeError, OSError):
+            time.sleep(0.01)
+    return "another process"
 
 
 def _try_lock(fd: int) -> bool:
@@ -121,8 +127,7 @@ def _acquire(path: Path, what: str) -> int:
             raise PvtolInputError(f"{what}: cannot write in {path} ({exc.strerror}); choose a writable "
                                   "folder") from None
         if not _try_lock(fd):
-            os.lseek(fd, 0, os.SEEK_SET)
-            owner = _owner_text(os.read(fd, 4096))
+            owner = _owner_text(fd)
             os.close(fd)
             raise PvtolInputError(f"{what}: {path} is in use by {owner}; wait until it finishes, or choose "
                                   f"another {what}")
@@ -159,8 +164,10 @@ def owned_folder(folder, *, what: str = "folder"):
     try:
         info = {"pid": os.getpid(), "host": socket.gethostname(),
                 "started": datetime.datetime.now().isoformat(timespec="seconds"), "command": " ".join(sys.argv)}
-        os.ftruncate(fd, 0)
-        os.write(fd, json.dumps(info).encode("utf-8"))
+        text = json.dumps(info).encode("utf-8")
+        os.lseek(fd, 0, os.SEEK_SET)
+        os.write(fd, text)
+        os.ftruncate(fd, len(text))
         with _held_lock:
             _held[key] = threading.get_ident()
         yield path

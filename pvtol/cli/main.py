@@ -82,10 +82,13 @@ def main(argv: list[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     state = {"prog": "pvtol", "args": None}
-    _interrupt.requested = False
+    _interrupt.requested = _interrupt.dropped = False
     previous = _set_ctrl_c(_interrupt.on_sigint)
     try:
-        return _run(argv, state)
+        with _interrupt.catching():
+            code = _run(argv, state)
+            _interrupt.checkpoint()  # an interrupt a callback dropped: not a success
+        return code
     except KeyboardInterrupt:
         return _interrupted(state)
     except Exception as exc:  # noqa: BLE001 - sorted below; anything else is a bug and keeps its traceback
