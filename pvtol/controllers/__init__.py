@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 
-from .._validate import PvtolInputError
+from .._validate import PvtolInputError, _show
 from .base import Controller
 from .bounded import BoundedController
 from .flatness import FlatnessController, FlatnessGains
@@ -44,16 +44,20 @@ def make(name_or_controller, **options) -> Controller:
             raise PvtolInputError("controller options go to the controller's constructor, not with an object")
         return name_or_controller
     if callable(name_or_controller) and not isinstance(name_or_controller, str):
-        return PythonController(fn=name_or_controller, label=getattr(name_or_controller, "__name__", "python"),
-                                **options)
-    if not isinstance(name_or_controller, str) or name_or_controller not in REGISTRY:
-        raise PvtolInputError(f"unknown controller {name_or_controller!r}; valid: {', '.join(available())}")
-    if not options:
+        cls, label = PythonController, str(getattr(name_or_controller, "__name__", "python"))
+        options = {"fn": name_or_controller, "label": label, **options}
+    elif not isinstance(name_or_controller, str) or name_or_controller not in REGISTRY:
+        raise PvtolInputError(f"unknown controller {_show(name_or_controller)}; valid: {', '.join(available())}")
+    elif not options:
         return _default(name_or_controller)
+    else:
+        cls, label = REGISTRY[name_or_controller], name_or_controller
     try:
-        return REGISTRY[name_or_controller](**options)
-    except TypeError as exc:
-        raise PvtolInputError(f"controller {name_or_controller!r}: {exc}") from None
+        return cls(**options)
+    except PvtolInputError:
+        raise
+    except TypeError as exc:  # an unknown option
+        raise PvtolInputError(f"controller {label!r}: {exc}") from None
 
 
 __all__ = ["Controller", "PaperController", "PaperGains", "PythonController", "REGISTRY", "available", "make"]

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, _kind, _show, finite_float, items
 
 #: default coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 = (s + 1)⁴
 DEFAULT_QUARTIC = (4.0, 6.0, 4.0, 1.0)
@@ -60,11 +60,8 @@ def extension_terms(p1, p2, th, p1d, p2d, thd, xi, xid, a3, a2, a1, a0, b3, b2, 
 
 def hurwitz_quartic(name: str, coeffs) -> tuple[float, float, float, float]:
     """(k3, k2, k1, k0) validated: s⁴ + k3 s³ + k2 s² + k1 s + k0 must be Hurwitz (Routh)."""
-    try:
-        k3, k2, k1, k0 = coeffs
-    except (TypeError, ValueError):
-        raise PvtolInputError(f"gains {name} must be four numbers (k3, k2, k1, k0) of s^4 + k3 s^3 + k2 s^2 + k1 s "
-                              f"+ k0, got {coeffs!r}") from None
+    k3, k2, k1, k0 = items(f"gains {name}", coeffs, 4, "four numbers (k3, k2, k1, k0) of s^4 + k3 s^3 + k2 s^2 "
+                                                         "+ k1 s + k0")
     k3, k2, k1, k0 = (finite_float(f"gains {name} {lab}", v) for lab, v in zip(("k3", "k2", "k1", "k0"),
                                                                                    (k3, k2, k1, k0)))
     poly = f"s^4 + {k3:g} s^3 + {k2:g} s^2 + {k1:g} s + {k0:g}"
@@ -79,17 +76,20 @@ def hurwitz_quartic(name: str, coeffs) -> tuple[float, float, float, float]:
 
 def quartic_from_poles(name: str, poles) -> tuple[float, float, float, float]:
     """(k3, k2, k1, k0) of ∏(s − p) for four poles (complex ones in conjugate pairs)."""
+    vals = items(f"poles {name}", poles, 4, "four numbers")
+    if any(_kind(v) not in (None, "a complex number") for v in vals):
+        raise PvtolInputError(f"poles {name} must be four numbers, got {_show(poles)}")
     try:
-        roots = np.asarray(poles, dtype=complex)
-    except (TypeError, ValueError):
-        raise PvtolInputError(f"poles {name} must be four numbers, got {poles!r}") from None
-    if roots.shape != (4,) or not np.all(np.isfinite(roots)):
-        raise PvtolInputError(f"poles {name} must be four finite numbers, got {poles!r}")
+        roots = np.asarray(vals, dtype=complex)
+    except (TypeError, ValueError, OverflowError):
+        raise PvtolInputError(f"poles {name} must be four numbers, got {_show(poles)}") from None
+    if not np.all(np.isfinite(roots)):
+        raise PvtolInputError(f"poles {name} must be four finite numbers, got {_show(poles)}")
     coeffs = np.poly(roots)
     if np.max(np.abs(coeffs.imag)) > 1e-9 * max(1.0, np.max(np.abs(coeffs.real))):
-        raise PvtolInputError(f"poles {name} = {poles!r}: complex poles must come in conjugate pairs")
+        raise PvtolInputError(f"poles {name} = {_show(poles)}: complex poles must come in conjugate pairs")
     if np.any(roots.real >= 0):
-        raise PvtolInputError(f"poles {name} = {poles!r}: every pole needs a negative real part")
+        raise PvtolInputError(f"poles {name} = {_show(poles)}: every pole needs a negative real part")
     return hurwitz_quartic(name, tuple(float(v) for v in coeffs.real[1:]))
 
 

@@ -22,7 +22,7 @@ from numba import types
 from .._interrupt import held
 from .._jit import compiled, jit
 from .._nbtypes import LAW_SIG, LawType, by_address
-from .._validate import PvtolInputError, finite_array, finite_float
+from .._validate import PvtolInputError, _show, finite_array, finite_float, items
 from ..model import N_INPUTS, N_STATES, Params
 
 
@@ -53,7 +53,7 @@ class Controller:
             return
         if not isinstance(self.gains, dict):
             raise PvtolInputError(f"gains must be {gains_type.__name__} or a dict with keys {', '.join(loops)}; "
-                                  f"got {self.gains!r}")
+                                  f"got {_show(self.gains)}")
         unknown = sorted(set(self.gains) - set(loops))
         if unknown:
             raise PvtolInputError(f"gains: unknown {what}(s) {', '.join(map(str, unknown))}; valid: {', '.join(loops)}")
@@ -62,12 +62,12 @@ class Controller:
     def _check_model_and_target(self) -> None:
         """Validate ``model`` (a Params) and ``target`` (a pair of finite numbers) of a frozen
         dataclass controller, in place: the checks every controller's __post_init__ shares."""
-        if not isinstance(self.model, Params):
-            raise PvtolInputError(f"model must be pvtol.Params, got {type(self.model).__name__}")
-        try:
-            xs, ys = self.target
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"target must be a pair (x*, y*), got {self.target!r}") from None
+        Params.check(self.model, "model")
+        self._check_target()
+
+    def _check_target(self) -> None:
+        """Validate ``target``, the hover point (x*, y*): a pair of finite numbers."""
+        xs, ys = items("target", self.target, 2, "a pair (x*, y*)")
         object.__setattr__(self, "target", (finite_float("target x*", xs), finite_float("target y*", ys)))
 
     def params_array(self) -> np.ndarray:

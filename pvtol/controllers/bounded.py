@@ -50,7 +50,7 @@ import numpy as np
 
 from .._jit import jit
 from .._nbtypes import LAW_SIG
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
 from .base import Controller
 
@@ -89,10 +89,7 @@ def bounded_law(t, s, p, u, ds):
 
 
 def _positive_pair(name, pair) -> tuple[float, float]:
-    try:
-        a, b = pair
-    except (TypeError, ValueError):
-        raise PvtolInputError(f"{name} must be a pair (k_p, k_d), got {pair!r}") from None
+    a, b = items(name, pair, 2, "a pair (k_p, k_d)")
     return finite_float(f"{name} k_p", a, positive=True), finite_float(f"{name} k_d", b, positive=True)
 
 
@@ -130,10 +127,7 @@ class BoundedController(Controller):
                                   "and the attitude reference bounded; lower it")
         object.__setattr__(self, "y_level", ly)
         object.__setattr__(self, "x_level", finite_float("x_level", self.x_level, positive=True))
-        try:
-            m1, m2 = self.theta_levels
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"theta_levels must be a pair (M1, M2), got {self.theta_levels!r}") from None
+        m1, m2 = items("theta_levels", self.theta_levels, 2, "a pair (M1, M2)")
         m1 = finite_float("theta_levels M1", m1, positive=True)
         m2 = finite_float("theta_levels M2", m2, positive=True)
         if not m1 < m2 / 2:

@@ -30,16 +30,19 @@ the paper's law, whose six poles all sit at −1, so the two are compared at lik
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .._jit import jit
 from .._nbtypes import LAW_SIG
-from .._validate import PvtolInputError
+from .._validate import PvtolInputError, finite_array
 from ..model import N_INPUTS, N_STATES, Params, linearize
 from .base import Controller
 
+#: largest weight entry: beyond it the Riccati solution and K overflow
+_MAX_WEIGHT = 1e100
 #: offset of K (row-major, 2 × 6) in the law's parameter vector p = [g, x*, y*, K...]
 _K0 = 3
 
@@ -65,19 +68,18 @@ def lqr_law(t, s, p, u, ds):
 
 def _weight(name: str, value, n: int, *, definite: bool) -> tuple[tuple[float, ...], ...]:
     """A symmetric n × n weight from n diagonal entries or a full matrix; checked (semi)definite."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise PvtolInputError(f"{name} must be {n} diagonal weights or an {n}x{n} matrix, got {value!r}") from None
+    arr = finite_array(name, value)
     if arr.shape == (n,):
         arr = np.diag(arr)
     if arr.shape != (n, n):
         raise PvtolInputError(f"{name} must be {n} diagonal weights or an {n}x{n} matrix, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise PvtolInputError(f"{name} must be finite, got {arr.tolist()}")
     if not np.allclose(arr, arr.T, rtol=1e-12, atol=0.0):
         raise PvtolInputError(f"{name} must be symmetric, got {arr.tolist()}")
-    lo = float(np.linalg.eigvalsh(arr).min())
+    with np.errstate(all="ignore"):
+        lo = float(np.linalg.eigvalsh(arr).min()) if np.abs(arr).max() < _MAX_WEIGHT else math.nan
+    if not math.isfinite(lo):
+        raise PvtolInputError(f"{name}: entries up to {np.abs(arr).max():.3g} are too large to work with; "
+                              f"keep them below {_MAX_WEIGHT:g} (rescale Q and R together)")
     if definite and not lo > 0:
         raise PvtolInputError(f"{name} must be positive definite (smallest eigenvalue {lo:.3g}); "
                               f"e.g. {name} = {[1.0] * n}")
@@ -119,8 +121,9 @@ class LQRController(Controller):
         except (np.linalg.LinAlgError, ValueError) as exc:
             raise PvtolInputError(f"Q, R: the Riccati equation has no stabilizing solution ({exc}); every mode of "
                                   "the hover linearization must be seen by Q (e.g. Q positive definite)") from None
-        K = np.linalg.solve(Rm, B.T @ P)
-        ev = np.linalg.eigvals(A - B @ K)
+        with np.errstate(all="ignore"):
+            K = np.linalg.solve(Rm, B.T @ P)
+            ev = np.linalg.eigvals(A - B @ K) if np.all(np.isfinite(K)) else np.array([math.nan])
         top = float(np.max(ev.real))
         # strictly inside: a mode Q does not see stays at 0 up to rounding (e.g. -3e-16)
         if not (np.all(np.isfinite(K)) and top < -1e-9 * max(1.0, float(np.abs(ev).max()))):

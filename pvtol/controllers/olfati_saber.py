@@ -65,7 +65,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import jit
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, finite_float, items
 from .._nbtypes import LAW_SIG
 from ..model import Params
 from ..model.coordinates import os_coordinates
@@ -179,20 +179,14 @@ class OlfatiSaberController(Controller):
     def __post_init__(self):
         self._coerce_gains(OlfatiSaberGains, ("z", "w", "theta"))
         self._check_model_and_target()
-        try:
-            lz, lw = self.limits
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"limits must be a pair (l_z, l_w) of fractions of g, got {self.limits!r}") from None
+        lz, lw = items("limits", self.limits, 2, "a pair (l_z, l_w) of fractions of g")
         lz = finite_float("limits l_z", lz, positive=True)
         lw = finite_float("limits l_w", lw, positive=True)
         if not lw < 1.0:
             raise PvtolInputError(f"limits l_w = {lw} must be < 1: the vertical command g (1 + l_w sat) must stay "
                                   "above 0 so the desired thrust points up; e.g. l_w = 0.5")
         object.__setattr__(self, "limits", (lz, lw))
-        try:
-            vz, vw = self.speeds
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"speeds must be a pair (V_z, V_w) of cruise speeds, got {self.speeds!r}") from None
+        vz, vw = items("speeds", self.speeds, 2, "a pair (V_z, V_w) of cruise speeds")
         object.__setattr__(self, "speeds", (finite_float("speeds V_z", vz, positive=True),
                                             finite_float("speeds V_w", vw, positive=True)))
 

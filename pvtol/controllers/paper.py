@@ -27,7 +27,7 @@ import numpy as np
 
 from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
 from .base import Controller
 
@@ -67,10 +67,7 @@ def paper_law(t, s, p, u, ds):
 
 
 def _hurwitz_pair(name, pair) -> tuple[float, float]:
-    try:
-        a, b = pair
-    except (TypeError, ValueError):
-        raise PvtolInputError(f"gains {name} must be a pair (a, b) of s² + a s + b, got {pair!r}") from None
+    a, b = items(f"gains {name}", pair, 2, "a pair (a, b) of s² + a s + b")
     a = finite_float(f"gains {name} a", a)
     b = finite_float(f"gains {name} b", b)
     if a <= 0 or b <= 0:

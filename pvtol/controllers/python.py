@@ -20,7 +20,7 @@ from numba import objmode
 from .. import _interrupt
 from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
-from .._validate import PvtolInputError
+from .._validate import PvtolInputError, _show, whole_number
 from .base import Controller
 
 #: live Python laws by slot; the compiled bridge finds its function through p[0]
@@ -28,6 +28,8 @@ _REGISTRY: dict[int, "PythonController"] = {}
 _ERRORS: dict[int, BaseException] = {}
 _SLOTS = itertools.count()
 PYTHON_ERROR = 2
+#: most states of a Python controller's own (each is integrated with the plant's six)
+MAX_OWN_STATES = 1000
 
 
 def _call(slot: int, t: float, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> int:
@@ -73,7 +75,11 @@ class PythonController(Controller):
 
     def __post_init__(self):
         if not callable(self.fn):
-            raise PvtolInputError(f"PythonController needs a callable fn(t, state) -> (u1, u2), got {self.fn!r}")
+            raise PvtolInputError(f"PythonController needs a callable fn(t, state) -> (u1, u2), got {_show(self.fn)}")
+        if not isinstance(self.label, str):
+            raise PvtolInputError(f"label must be a string, got {_show(self.label)}")
+        object.__setattr__(self, "n_own_states", whole_number("n_own_states", self.n_own_states, most=MAX_OWN_STATES))
+        self._check_target()
         _REGISTRY[self.slot] = self
 
     @property

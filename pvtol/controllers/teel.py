@@ -62,7 +62,7 @@ import numpy as np
 
 from .._jit import jit
 from .._nbtypes import LAW_SIG
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
 from .base import Controller
 
@@ -99,12 +99,7 @@ def teel_law(t, s, p, u, ds):
 
 
 def _levels(name: str, value, n: int) -> tuple[float, ...]:
-    try:
-        vals = tuple(value)
-    except TypeError:
-        raise PvtolInputError(f"{name} must be {n} numbers, got {value!r}") from None
-    if len(vals) != n:
-        raise PvtolInputError(f"{name} must be {n} numbers (innermost first), got {len(vals)}: {value!r}")
+    vals = items(name, value, n, f"{n} numbers (innermost first)")
     vals = tuple(finite_float(f"{name}[{i}]", v, positive=True) for i, v in enumerate(vals))
     for i in range(n - 1):
         if not vals[i] < vals[i + 1] / 2:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit
-from .._validate import finite_array, finite_float
+from .._validate import PvtolInputError, finite_array, finite_float
 from .params import N_STATES
 
 
@@ -48,4 +48,12 @@ def from_olfati_saber(zw, eps: float) -> np.ndarray:
 
 def ubar1(u1, theta_dot, eps: float):
     """The input of the transformed model (5): ū1 = u1 − ε θ̇²."""
-    return np.asarray(u1, dtype=float) - finite_float("eps", eps) * np.asarray(theta_dot, dtype=float) ** 2
+    u1 = finite_array("u1", u1, ndim=None)
+    theta_dot = finite_array("theta_dot", theta_dot, ndim=None)
+    eps = finite_float("eps", eps)
+    try:
+        np.broadcast_shapes(u1.shape, theta_dot.shape)
+    except ValueError:
+        raise PvtolInputError(f"u1 (shape {u1.shape}) and theta_dot (shape {theta_dot.shape}) must have one "
+                              "shape, or shapes that broadcast") from None
+    return u1 - eps * theta_dot ** 2

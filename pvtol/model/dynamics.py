@@ -43,8 +43,7 @@ def vector_field(state, u, params: Params = Params()) -> np.ndarray:
     """d(state)/dt for a state of shape (6,) or (N, 6) and an input of shape (2,) or (N, 2)."""
     s = finite_array("state", state, last=N_STATES)
     u = finite_array("u", u, last=N_INPUTS)
-    if not isinstance(params, Params):
-        raise TypeError(f"params must be a pvtol.Params, got {type(params).__name__}")
+    params = Params.check(params)
     if s.ndim == 2 and u.ndim == 2 and len(s) != len(u):
         raise PvtolInputError(f"state has {len(s)} rows but u has {len(u)}; pass one input per state or one (2,) input")
     xdd, ydd, thdd = accelerations.py_func(s[..., 2], u[..., 0], u[..., 1], params.eps, params.gravity)

@@ -13,6 +13,7 @@ def linearize(params: Params = Params(), state=None, u=None) -> tuple[np.ndarray
 
     Hover at any (x*, y*) has the same Jacobians: the field does not depend on x or y.
     """
+    params = Params.check(params)
     s = np.zeros(N_STATES) if state is None else finite_array("state", state, last=N_STATES, ndim=(1,))
     u = params.hover_input if u is None else finite_array("u", u, last=N_INPUTS, ndim=(1,))
     th, u1, u2, eps = s[2], u[0], u[1], params.eps

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import finite_float
+from .._validate import PvtolInputError, finite_float
 
 STATE_NAMES = ("x", "y", "theta", "x_dot", "y_dot", "theta_dot")
 INPUT_NAMES = ("u1", "u2")
@@ -30,6 +30,13 @@ class Params:
     def __post_init__(self):
         object.__setattr__(self, "eps", finite_float("eps", self.eps))
         object.__setattr__(self, "gravity", finite_float("gravity", self.gravity, positive=True))
+
+    @staticmethod
+    def check(params, name: str = "params") -> "Params":
+        """params itself, if it is a Params (a PvtolInputError, which is also a TypeError, if not)."""
+        if not isinstance(params, Params):
+            raise PvtolInputError(f"{name} must be pvtol.Params, got {type(params).__name__}")
+        return params
 
     @property
     def hover_input(self) -> np.ndarray:
