@@ -10,7 +10,8 @@ import numpy as np
 from .. import controllers as _controllers
 from .._interrupt import held
 from .._nbtypes import FIELD_SIG, LAW_SIG, by_address
-from .._validate import PvtolInputError, choice, finite_array, finite_float
+from .._validate import (PvtolInputError, check_memory, choice, finite_array, finite_float, float_array, label,
+                         whole_number)
 from ..integrators import METHODS, kernel as K
 from ..model import ANGLE_STATE, N_INPUTS, N_STATES, field
 from .result import SimulationResult
@@ -22,7 +23,10 @@ PARALLEL_MIN_BATCH = 8
 
 def _per_trajectory(name: str, value) -> np.ndarray:
     """A number or a 1-D array of numbers, as a 1-D array."""
-    return np.atleast_1d(finite_array(name, value, ndim=(0, 1)))
+    arr = np.atleast_1d(finite_array(name, value, ndim=(0, 1)))
+    if arr.size == 0:
+        raise PvtolInputError(f"{name} is empty; give a number, or one per trajectory")
+    return arr
 
 
 def _c(a) -> np.ndarray:
@@ -32,18 +36,22 @@ def _c(a) -> np.ndarray:
 
 #: largest output grid output_grid builds (memory guard: 6 states + 2 inputs per point)
 MAX_OUTPUT_POINTS = 10_000_000
+#: largest max_steps (more is no limit at all: a trajectory would run for days)
+MAX_STEPS = 10 ** 15
 
 
 def output_grid(t_final: float, dt_out: float, *, name: str = "dt_out") -> np.ndarray:
     """Output times 0, dt_out, 2 dt_out, …, ending exactly at t_final."""
     t_final = finite_float("t_final", t_final, positive=True)
     dt_out = finite_float(name, dt_out, positive=True)
+    name, tf = label(name), label("t_final")
     if dt_out > t_final:
-        raise PvtolInputError(f"{name} = {dt_out} is longer than t_final = {t_final}; use {name} <= t_final")
-    n = math.ceil(t_final / dt_out * (1 - 1e-12))
-    if n + 1 > MAX_OUTPUT_POINTS:
-        raise PvtolInputError(f"{name} = {dt_out} over t_final = {t_final} gives {n + 1} output times; "
-                              f"at most {MAX_OUTPUT_POINTS}: use a larger {name}")
+        raise PvtolInputError(f"{name} = {dt_out} is longer than {tf} = {t_final}; use {name} <= {tf}")
+    ratio = t_final / dt_out * (1 - 1e-12)  # may be inf: dt_out = 1e-300
+    if not ratio + 1 <= MAX_OUTPUT_POINTS:
+        raise PvtolInputError(f"{name} = {dt_out} over {tf} = {t_final} gives {ratio + 1:.4g} output times; "
+                              f"at most {MAX_OUTPUT_POINTS}: use {name} >= {t_final / (MAX_OUTPUT_POINTS - 1):.3g}")
+    n = math.ceil(ratio)
     grid = np.arange(n + 1) * dt_out
     grid[-1] = t_final
     return grid
@@ -79,14 +87,37 @@ def _tableau_arrays(tab) -> tuple[np.ndarray, ...]:
 def _bounds(u_min, u_max) -> tuple[np.ndarray, np.ndarray]:
     if u_min is None and u_max is None:
         return _NO_BOUNDS
-    lo = np.full(N_INPUTS, -np.inf) if u_min is None else np.array(u_min, dtype=float).reshape(-1)
-    hi = np.full(N_INPUTS, np.inf) if u_max is None else np.array(u_max, dtype=float).reshape(-1)
+    lo = np.full(N_INPUTS, -np.inf) if u_min is None else float_array("u_min", u_min).reshape(-1)
+    hi = np.full(N_INPUTS, np.inf) if u_max is None else float_array("u_max", u_max).reshape(-1)
     for name, b in (("u_min", lo), ("u_max", hi)):
         if b.shape != (N_INPUTS,) or np.any(np.isnan(b)):
             raise PvtolInputError(f"{name} must be (u1, u2) bounds (use ±inf for none), got {b}")
     if np.any(lo >= hi):
         raise PvtolInputError(f"u_min {lo} must be below u_max {hi} in every input")
     return lo, hi
+
+
+def _queue_length(t_final: float, hold: float, delay: float, max_steps: int) -> int:
+    """Inputs in flight at once, at most (the kernel's delay queue): those sampled within one
+    delay, and never more than the samples of the whole horizon or one per attempted step."""
+    if hold == 0:
+        return 1
+    horizon = (t_final * (1 + 1e-12) + 1e-12) / hold + 1  # may be inf: hold = 1e-300
+    return int(math.ceil(min(delay / hold, horizon, max_steps + 1.0))) + 2
+
+
+def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n_stages: int) -> None:
+    """Refuse a batch whose arrays would not fit in memory, before allocating any of them: the
+    outputs (counted twice: results are copied on their way out), the per-trajectory rows, and
+    the kernel's scratch of each thread."""
+    import numba
+
+    outputs = n * n_out * (n_all + N_INPUTS)  # states and inputs at every output time
+    rows = n * (n_all + n_params + 3 * N_STATES + 4 * N_INPUTS + K.n_metrics(N_INPUTS, N_STATES) + 6)
+    work = K.workspace_size(n_all, N_INPUTS, n_stages, 2, n_params, n_queue) * max(1, numba.get_num_threads())
+    check_memory(f"a batch of {n} trajectories (x0) x {n_out} output times (t_eval)", 8.0 * (2 * outputs + rows + work),
+                 "give fewer output times (t_eval=[t_final] keeps only the final state), simulate the batch in "
+                 "parts, or lower max_steps when delay/hold is large")
 
 
 def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = DEFAULTS["method"],
@@ -153,11 +184,9 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
                               "give each either once or once per trajectory")
     n = sizes.pop() if sizes else 1
     single = single and n == 1
-    X0 = _c(np.broadcast_to(X0, (n, N_STATES)))
-    PP = _c(np.column_stack([np.broadcast_to(eps_arr, n), np.broadcast_to(g_arr, n)]))
 
     ctrl = _controllers.make(controller)
-    why = ctrl.domain_error(X0)
+    why = ctrl.domain_error(X0)  # before broadcasting: a repeated x0 is checked once
     if why:
         raise PvtolInputError(f"x0: {why}")
 
@@ -167,7 +196,8 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     atol = finite_float("atol", atol, nonnegative=True)
     if tab.adaptive:
         if rtol < 1e-13:
-            raise PvtolInputError(f"rtol = {rtol} is below what double precision can deliver; use rtol >= 1e-13")
+            raise PvtolInputError(f"{label('rtol')} = {rtol} is below what double precision can deliver; use "
+                                  f"{label('rtol')} >= 1e-13")
         if dt is not None:
             raise PvtolInputError(f"dt is the fixed step of method 'rk4'; method {method!r} is adaptive: "
                                   "set rtol/atol (or first_step) instead")
@@ -175,7 +205,7 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     else:
         dt_val = finite_float("dt", DEFAULTS["rk4_dt"] if dt is None else dt, positive=True)
         if dt_val > t_final:
-            raise PvtolInputError(f"dt = {dt_val} is longer than t_final = {t_final}")
+            raise PvtolInputError(f"{label('dt')} = {dt_val} is longer than {label('t_final')} = {t_final}")
     h0 = 0.0 if first_step is None else finite_float("first_step", first_step, positive=True)
     hold = finite_float("hold", hold, nonnegative=True)
     sigma = finite_array("noise", noise, ndim=(0, 1))
@@ -189,19 +219,21 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     if hold == 0 and (delay > 0 or np.any(sigma > 0)):
         raise PvtolInputError("noise and delay act on a sampled controller: give hold > 0 (the sampling period), "
                               "e.g. hold=0.01")
-    if isinstance(noise_seed, bool) or not isinstance(noise_seed, (int, np.integer)) or noise_seed < 0:
-        raise PvtolInputError(f"noise_seed must be a whole number >= 0, got {noise_seed!r}")
+    noise_seed = whole_number("noise_seed", noise_seed)
     lo, hi = _bounds(u_min, u_max)
     conv = 0.0 if converge_tol is None else finite_float("converge_tol", converge_tol, positive=True)
     div = finite_float("diverge_bound", diverge_bound, positive=True)
     settle = finite_float("settle_tol", settle_tol, positive=True)
-    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-        raise PvtolInputError(f"max_steps must be a positive whole number, got {max_steps!r}")
+    max_steps = whole_number("max_steps", max_steps, least=1, most=MAX_STEPS)
     grid = _time_grid(t_eval, t_final)
 
     nc = ctrl.n_states
-    Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]))
     p = ctrl.params_array()
+    n_queue = _queue_length(t_final, hold, delay, max_steps)
+    _check_memory(n, grid.size, N_STATES + nc, p.size, n_queue, tab.stages)
+    X0 = _c(np.broadcast_to(X0, (n, N_STATES)))
+    PP = _c(np.column_stack([np.broadcast_to(eps_arr, n), np.broadcast_to(g_arr, n)]))
+    Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]))
     CP = _c(np.broadcast_to(p, (n, p.size)))
     XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
     UREF = _c(np.stack([PP[:, 1], np.zeros(n)], axis=-1))
@@ -212,7 +244,6 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     fopts[[K.O_T_FINAL, K.O_RTOL, K.O_ATOL, K.O_DT, K.O_HOLD, K.O_CONV_TOL, K.O_DIV_BOUND, K.O_SETTLE_TOL,
            K.O_FIRST_STEP, K.O_DELAY]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle, h0, delay]
     iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
-    n_queue = int(math.ceil(delay / hold)) + 2 if hold > 0 else 1  # inputs in flight at once, at most
     iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE,
            K.I_ANGLE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None,
                           n_queue, ANGLE_STATE]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import PvtolInputError
+from .._validate import PvtolInputError, _show, regular_file
 from .._version import __version__
 from ..integrators import Status
 from ..integrators import kernel as K
@@ -27,6 +27,7 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
     path = Path(path)
     if not path.parent.exists():
         raise PvtolInputError(f"cannot write {path}: folder {path.parent} does not exist")
+    regular_file(f"cannot write {path}", path, exists=False)  # a FIFO or device would be replaced
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
     os.close(fd)
     try:
@@ -39,6 +40,83 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def _impossible(arrays: dict, meta) -> str | None:
+    """Why arrays and meta (as read from a file) cannot be a simulation's result, or None.
+    Converts the arrays in place to the dtypes the simulator writes."""
+    if not isinstance(meta, dict):
+        return "its metadata is not a JSON object"
+    for key in _ARRAYS:
+        a = arrays[key]
+        if a.dtype.kind not in "iuf":
+            return f"{key} holds {a.dtype} values, not numbers"
+        whole = key in ("status_codes", "counts")
+        if whole and a.dtype.kind == "f":
+            if not np.all(np.isfinite(a) & (a == np.round(a))):
+                return f"{key} holds values that are not whole numbers"
+        arrays[key] = a.astype(np.int64 if whole else np.float64)
+    t, status, states = arrays["t"], arrays["status_codes"], arrays["states_all"]
+    if status.ndim != 1 or status.size == 0 or t.ndim != 1 or t.size == 0:
+        return "t and status_codes must be non-empty 1-D arrays"
+    n, m = status.size, t.size
+    shapes = {"states_all": (n, m, max(N_STATES, states.shape[-1]) if states.ndim == 3 else -1),
+              "inputs_all": (n, m, N_INPUTS), "metrics": (n, K.n_metrics(N_INPUTS, N_STATES)), "counts": (n, 3),
+              "end_times": (n,), "plant": (n, 2)}
+    for key, shape in shapes.items():
+        if arrays[key].shape != shape:
+            return f"{key} has shape {arrays[key].shape}, expected {shape} for {n} trajectories and {m} times"
+    unknown = ~np.isin(status, [s.value for s in Status])
+    if unknown.any():
+        return f"unknown status code {status[unknown][0]} (valid: {', '.join(f'{s.value} {s.name.lower()}' for s in Status)})"
+    if not (np.all(np.isfinite(t)) and t[0] >= 0 and np.all(np.diff(t) > 0)):
+        return "its times t are not finite, >= 0 and strictly increasing"
+    t_end, plant = arrays["end_times"], arrays["plant"]
+    if not (np.all(np.isfinite(t_end)) and np.all(t_end >= 0)):
+        return "its end times are not finite and >= 0"
+    if not (np.all(np.isfinite(plant)) and np.all(plant[:, 1] > 0)):
+        return "its plant parameters (eps, gravity) are not finite with gravity > 0"
+    if np.any(arrays["counts"] < 0):
+        return "its step counts are negative"
+    # a finished trajectory is finite at every output time, a converged one before it stopped
+    before = np.where((status == Status.FINISHED)[:, None], True, t[None, :] < t_end[:, None] * (1 - 1e-12))
+    ok = np.isin(status, (Status.FINISHED, Status.CONVERGED))
+    bad = ok & np.any(before & ~np.all(np.isfinite(states), axis=-1), axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        return f"trajectory {i} is marked {Status(status[i]).name.lower()} but has non-finite states before its end"
+    return _inconsistent_meta(meta, n, t, t_end, plant, states.shape[-1] - N_STATES)
+
+
+def _inconsistent_meta(meta: dict, n: int, t, t_end, plant, n_controller_states: int) -> str | None:
+    from ..controllers import REGISTRY
+
+    if not isinstance(meta.get("single", False), bool) or (meta.get("single") and n != 1):
+        return f"its metadata says single = {_show(meta.get('single'))} for {n} trajectories"
+    for key, names in (("state_names", STATE_NAMES), ("input_names", INPUT_NAMES)):
+        if key in meta and meta[key] != list(names):
+            return f"its {key} are {_show(meta[key])}, not {list(names)}"
+    if "t_final" in meta:
+        tf = meta["t_final"]
+        if isinstance(tf, bool) or not isinstance(tf, (int, float)) or not 0 < tf < float("inf"):
+            return f"its t_final {_show(tf)} is not a number > 0"
+        if t[-1] > tf * (1 + 1e-12) or np.any(t_end > tf * (1 + 1e-9)):
+            return f"its times or end times go beyond its t_final = {tf}"
+    recorded = meta.get("plant")
+    if isinstance(recorded, dict):
+        for j, key in enumerate(("eps", "gravity")):
+            try:
+                same = np.array_equal(np.broadcast_to(np.asarray(recorded.get(key), dtype=float), n), plant[:, j])
+            except (TypeError, ValueError):
+                same = False
+            if not same:
+                return f"its metadata's plant {key} {_show(recorded.get(key))} differs from its plant array"
+    ctrl = meta.get("controller")
+    name = ctrl.get("name") if isinstance(ctrl, dict) else None
+    if isinstance(name, str) and name in REGISTRY and REGISTRY[name].n_states != n_controller_states:
+        return (f"its controller {name!r} has {REGISTRY[name].n_states} own states but the file holds "
+                f"{n_controller_states}")
+    return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +156,8 @@ class SimulationResult:
     def trajectory(self, i: int) -> "SimulationResult":
         """Trajectory i of a batch as a single-trajectory result."""
         n = len(self)
+        if isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)):
+            raise PvtolInputError(f"trajectory index must be a whole number, got {_show(i)}")
         if not -n <= i < n:
             raise PvtolInputError(f"trajectory index {i} out of range for a batch of {n}")
         i %= n
@@ -189,7 +269,7 @@ class SimulationResult:
     def save(self, path) -> Path:
         """Write a .npz with the arrays and JSON metadata (parameters, controller, method, version)."""
         path = Path(path)
-        if path.suffix != ".npz":
+        if path.suffix.lower() != ".npz":
             raise PvtolInputError(f"save() writes .npz files; got {path.name!r}")
         arrays = {name: getattr(self, name) for name in _ARRAYS}
         meta = json.dumps({**self.meta, "single": self.single})
@@ -202,7 +282,12 @@ class SimulationResult:
 
     @classmethod
     def load(cls, path) -> "SimulationResult":
-        path = Path(path)
+        """Read a result written by :meth:`save`, checking that its contents are possible."""
+        try:
+            path = Path(path)
+        except TypeError:
+            raise PvtolInputError(f"path must be a file name, got {_show(path)}") from None
+        regular_file("load", path, exists=True)  # reading a FIFO or a device would hang
         try:
             data = np.load(path, allow_pickle=False)
             if not isinstance(data, np.lib.npyio.NpzFile):  # a bare .npy array
@@ -217,20 +302,15 @@ class SimulationResult:
             raise PvtolInputError(f"no such file: {path}") from None
         except PvtolInputError:
             raise
-        # EOFError: empty file; BadZipFile / zlib.error: corrupt or truncated archive
-        except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-            raise PvtolInputError(f"{path} is not a readable pvtol .npz result ({exc})") from None
-        n = arrays["status_codes"].shape[0] if arrays["status_codes"].ndim == 1 else -1
-        m = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
-        shapes_ok = (isinstance(meta, dict) and n >= 0 and m >= 0
-                     and arrays["states_all"].shape[:2] == (n, m) and arrays["states_all"].ndim == 3
-                     and arrays["states_all"].shape[2] >= N_STATES and arrays["inputs_all"].shape == (n, m, N_INPUTS)
-                     and arrays["metrics"].shape == (n, K.n_metrics(N_INPUTS, N_STATES))
-                     and arrays["counts"].shape == (n, 3) and arrays["end_times"].shape == (n,)
-                     and arrays["plant"].shape == (n, 2))
-        if not shapes_ok:
-            raise PvtolInputError(f"{path} is not a pvtol result: its arrays or metadata are malformed")
-        single = bool(meta.pop("single", False))
+        # EOFError: empty file; BadZipFile / zlib.error: corrupt or truncated archive; RecursionError:
+        # absurdly nested JSON; NotImplementedError: a zip compression numpy cannot read
+        except (ValueError, OSError, EOFError, RecursionError, NotImplementedError, zipfile.BadZipFile,
+                zlib.error) as exc:
+            raise PvtolInputError(f"{path} is not a readable pvtol .npz result ({_show(str(exc))})") from None
+        why = _impossible(arrays, meta)
+        if why:
+            raise PvtolInputError(f"{path} is not a pvtol result: {why}")
+        single = meta.pop("single", False)
         return cls(**arrays, single=single, meta=meta)
 
     def to_csv(self, path) -> Path:
