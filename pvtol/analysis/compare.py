@@ -27,15 +27,16 @@ u1 (does it need negative thrust?), the worst peak |u2|, the median control effo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import controllers as _controllers
-from .._validate import PvtolInputError
-from ..model import Params
+from .._validate import PvtolInputError, _show, check_memory, choice, label, whole_number
+from ..model import N_STATES, Params
 from .reproduce import PAPER_X0
-from .runner import OUTCOMES, classify, run_chunks, simulate_metrics
+from .runner import METRIC_KEYS, OUTCOMES, classify, run_chunks, simulate_metrics
 
 BOX_LO = np.array([-5.0, -5.0, -np.pi / 3, -3.0, -3.0, -1.0])
 BOX_HI = -BOX_LO
@@ -142,21 +143,33 @@ class Comparison:
         return "\n".join(lines)
 
 
+def _names(what: str, value, valid: list[str]) -> tuple[str, ...]:
+    """A non-empty list of distinct names from valid (None: all of them)."""
+    if value is None:
+        return tuple(valid)
+    arg = label(f"{what}s")
+    if isinstance(value, str) or not isinstance(value, (list, tuple)):
+        raise PvtolInputError(f"{arg} must be a list of names, got {_show(value)}; e.g. [{valid[0]!r}]")
+    names = tuple(choice(what, v, valid) for v in value)
+    if not names:
+        raise PvtolInputError(f"{arg}: give at least one {what}; valid: {', '.join(valid)}")
+    twice = sorted({v for v in names if names.count(v) > 1})
+    if twice:
+        raise PvtolInputError(f"{arg}: {', '.join(twice)} given twice; give each {what} once")
+    return names
+
+
 def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, cases=None, folder=None,
             resume: bool = False, scheduler: str | None = None, progress: bool = True) -> Comparison:
     """Run the suite for each controller (default: all registered) and each case (default: all)."""
-    names = tuple(_controllers.available() if controllers is None else controllers)
-    for name in names:
-        if name not in _controllers.REGISTRY:
-            raise PvtolInputError(f"unknown controller {name!r}; valid: {', '.join(_controllers.available())}")
-    case_names = tuple(CASES if cases is None else cases)
-    for k in case_names:
-        if k not in CASES:
-            raise PvtolInputError(f"unknown case {k!r}; valid: {', '.join(CASES)}")
-    if not names or not case_names:
-        raise PvtolInputError("give at least one controller and one case")
-    if n_sample < 1 or roa_resolution < 1:
-        raise PvtolInputError("n_sample and roa_resolution must be >= 1")
+    names = _names("controller", controllers, _controllers.available())
+    case_names = _names("case", cases, list(CASES))
+    n_sample = whole_number("n_sample", n_sample, least=1)
+    roa_resolution = whole_number("roa_resolution", roa_resolution, least=1)
+    rows = 2 ** math.ceil(math.log2(n_sample)) + roa_resolution ** 2 + 1  # states of each job
+    ns, rr = label("n_sample"), label("roa_resolution")
+    check_memory(f"{ns} = {n_sample} and {rr} = {roa_resolution} ({rows} initial states per run)",
+                 8.0 * 4 * rows * (N_STATES + len(METRIC_KEYS) + 6), f"use a smaller {ns} or {rr}")
     sample = sample_states(n_sample)
     roa = roa_slice(roa_resolution)
     jobs = [{"controller": c, "case": k, "sample": sample, "roa": roa} for c in names for k in case_names]

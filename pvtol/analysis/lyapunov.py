@@ -31,13 +31,13 @@ import math
 
 import numpy as np
 
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, check_memory, finite_float, label
 from ..controllers import PaperController
 from ..model import N_STATES
-from ..simulation import simulate
+from ..simulation import output_grid, simulate
 from . import closed_form as _cf
 from .runner import chunked, run_chunks, x0_rows
-from .theorem import DEFAULT_BOX, _count, _seed, check_box, sobol_states
+from .theorem import DEFAULT_BOX, _count, _seed, check_box, check_sample_size, sobol_states
 
 #: |r2| threshold of the paper
 R2_THRESHOLD = 0.1
@@ -152,8 +152,6 @@ def lyapunov_along(X0, *, t_final: float = DEFAULTS["t_final"], dt_out: float = 
     With keep_series, also t (M,), V, vdot, r2 (N, M)."""
     from scipy.integrate import cumulative_trapezoid
 
-    from ..simulation import output_grid
-
     ctrl = controller or PaperController()
     X = np.atleast_2d(np.asarray(X0, dtype=float))
     t = output_grid(t_final, dt_out)
@@ -221,7 +219,12 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
     t_final = finite_float("t_final", t_final, positive=True)
     dt_out = finite_float("dt_out", dt_out, positive=True)
     chunk_size = _count("chunk_size", chunk_size)
-    sim = {"t_final": t_final, "dt_out": dt_out, "rtol": float(rtol), "atol": float(atol)}
+    sim = {"t_final": t_final, "dt_out": dt_out, "rtol": finite_float("rtol", rtol), "atol": finite_float("atol", atol)}
+    rows, m = min(n, chunk_size), output_grid(t_final, dt_out).size
+    # each chunk keeps some 30 series (states, inputs, V, V-dot and the law's signals) per trajectory
+    check_memory(f"chunks of {rows} trajectories x {m} output times", 8.0 * 30 * rows * m,
+                 f"use a larger {label('dt_out')}, a shorter {label('t_final')} or a smaller {label('chunk_size')}")
+    check_sample_size(n, 2 * N_STATES + 2 * len(CHUNK_KEYS))
     X = sobol_states(n, box, seed)
     lyapunov_along(X[:1], **{**sim, "t_final": min(t_final, 10 * dt_out)})  # validate settings before any chunk
     jobs = [{"x0": c, **sim} for c in chunked(X, chunk_size)]

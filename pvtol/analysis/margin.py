@@ -43,7 +43,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, finite_array, finite_float, label
 from ..controllers import make as _make_controller
 from ..controllers.paper import PaperController
 from ..model import N_INPUTS, N_STATES, Params, linearize
@@ -52,6 +52,12 @@ from ..model import N_INPUTS, N_STATES, Params, linearize
 DEFAULT_TOL = 1e-4
 DEFAULT_EPS_FAR = 1e3
 DEFAULT_GRID_POINTS = 401
+#: bounds of tol: finer cannot be resolved in double precision (the ends sit where eigenvalues
+#: cross the axis), coarser says nothing (the paper's law ends at 0.8)
+TOL_RANGE = (1e-12, 0.1)
+#: largest eps_far: beyond it the decay rate of J(ε) (for the paper's law ≈ −10/ε²) falls below
+#: the rounding of its eigenvalues (≈ 1e-16 |ε|), and the scan's answers are noise
+MAX_EPS_FAR = 1e5
 #: ε at which the decay rate (max Re λ) is reported, where inside the interval
 SAMPLE_EPS = (-1000.0, -100.0, -10.0, -1.0, 0.1, 0.2, 0.3, 0.5, 0.7)
 
@@ -383,9 +389,18 @@ def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAUL
     """The Hurwitz interval containing 0 of any affine family J(ε) = J0 + ε J1 (the engine of
     :func:`stability_interval`; see the module docstring for the three methods)."""
     tol = finite_float("tol", tol, positive=True)
+    if not TOL_RANGE[0] <= tol <= TOL_RANGE[1]:
+        raise PvtolInputError(f"{label('tol')} must be in {TOL_RANGE[0]:g} ... {TOL_RANGE[1]:g}, got {tol:g}")
     eps_far = finite_float("eps_far", eps_far, positive=True)
-    J0, J1 = np.asarray(J0, dtype=float), np.asarray(J1, dtype=float)
-    if J0.ndim != 2 or J0.shape[0] != J0.shape[1] or J1.shape != J0.shape:
+    if eps_far > MAX_EPS_FAR:
+        raise PvtolInputError(f"{label('eps_far')} must be at most {MAX_EPS_FAR:g}, got {eps_far:g}: beyond it the eigenvalues "
+                              "of J(eps) are too inexact to tell stable from unstable")
+    if grid is not None:
+        grid = finite_array("grid", grid, ndim=(1,))
+        if grid.size == 0 or np.abs(grid).max() > MAX_EPS_FAR:
+            raise PvtolInputError(f"grid must hold 1 or more values of eps with |eps| <= {MAX_EPS_FAR:g}")
+    J0, J1 = finite_array("J0", J0, ndim=(2,)), finite_array("J1", J1, ndim=(2,))
+    if J0.shape[0] != J0.shape[1] or J1.shape != J0.shape or J0.size == 0:
         raise PvtolInputError(f"J0, J1 must be square matrices of one shape, got {J0.shape} and {J1.shape}")
 
     def jac(e):

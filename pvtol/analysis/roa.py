@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import controllers as _controllers
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, _show, finite_float, items, label, whole_number
 from .._version import __version__
 from ..model import STATE_NAMES
 from . import runner
@@ -68,7 +68,7 @@ DEFAULTS = dict(t_final=60.0, converge_tol=1e-3, settle_tol=1e-2, rtol=1e-8, ato
 
 def _axis_name(what: str, name) -> str:
     if not isinstance(name, str) or name not in STATE_NAMES:
-        raise PvtolInputError(f"{what}: unknown state {name!r}; valid: {', '.join(STATE_NAMES)}")
+        raise PvtolInputError(f"{label(what)}: unknown state {_show(name)}; valid: {', '.join(STATE_NAMES)}")
     return name
 
 
@@ -114,33 +114,32 @@ def make_grid(axes: Sequence[str], ranges, resolution: int, fixed: Mapping[str, 
     """Validate a slice: two distinct state names, two ranges (a, b) with a < b, R >= 2, and
     fixed values (by state name) for states that are not swept; the others from PAPER_X0."""
     if isinstance(axes, str) or not isinstance(axes, Sequence) or len(axes) != 2:
-        raise PvtolInputError(f"axes: give exactly two state names, e.g. ('theta', 'theta_dot'); got {axes!r}; "
+        raise PvtolInputError(f"{label('axes')}: give exactly two state names, e.g. ('theta', 'theta_dot'); got {_show(axes)}; "
                               f"valid names: {', '.join(STATE_NAMES)}")
     axes = tuple(_axis_name("axes", a) for a in axes)
     if axes[0] == axes[1]:
-        raise PvtolInputError(f"axes: {axes[0]!r} is given twice; sweep two different states")
-    try:
-        pairs = [tuple(r) for r in ranges]
-    except TypeError:
-        pairs = []
-    if len(pairs) != 2 or any(len(p) != 2 for p in pairs):
-        raise PvtolInputError(f"ranges: give one (low, high) pair per axis, two in all; got {ranges!r}")
+        raise PvtolInputError(f"{label('axes')}: {axes[0]!r} is given twice; sweep two different states")
+    form = "one (low, high) pair per axis, two in all"
+    pairs = [items("ranges", r, 2, form) for r in items("ranges", ranges, 2, form)]
     clean = []
     for name, (a, b) in zip(axes, pairs):
         a = finite_float(f"ranges ({name} low)", a)
         b = finite_float(f"ranges ({name} high)", b)
         if not a < b:
-            raise PvtolInputError(f"ranges: the range of {name} must have low < high, got {a:g}:{b:g}")
+            raise PvtolInputError(f"{label('ranges')}: the range of {name} must have low < high, got {a:g}:{b:g}")
         clean.append((a, b))
     if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)):
-        raise PvtolInputError(f"resolution must be a whole number >= 2, got {resolution!r}")
+        raise PvtolInputError(f"{label('resolution')} must be a whole number >= 2, got {_show(resolution)}")
     if not 2 <= resolution <= MAX_RESOLUTION:
-        raise PvtolInputError(f"resolution must be in 2 … {MAX_RESOLUTION} (cells per axis), got {resolution}")
+        raise PvtolInputError(f"{label('resolution')} must be in 2 … {MAX_RESOLUTION} (cells per axis), got "
+                              f"{resolution}")
+    if fixed is not None and not isinstance(fixed, Mapping):
+        raise PvtolInputError(f"{label('fixed')} must be a dict state name -> value, got {_show(fixed)}")
     base = list(map(float, PAPER_X0))
     for name, value in dict(fixed or {}).items():
         name = _axis_name("fixed", name)
         if name in axes:
-            raise PvtolInputError(f"fixed: {name} is also a swept axis; drop {name}={value} from fixed "
+            raise PvtolInputError(f"{label('fixed')}: {name} is also a swept axis; drop {name}={value} from fixed "
                                   f"or sweep another state")
         base[STATE_NAMES.index(name)] = finite_float(f"fixed {name}", value)
     return RoaGrid(axes, tuple(clean), int(resolution), tuple(base))
@@ -252,15 +251,16 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
     converge_tol = finite_float("converge_tol", converge_tol, positive=True)
     settle_tol = finite_float("settle_tol", settle_tol, positive=True)
     if not converge_tol < settle_tol:
-        raise PvtolInputError(f"converge_tol = {converge_tol:g} must be below settle_tol = {settle_tol:g}: a "
-                              "trajectory stops at converge_tol, before it could settle; lower converge_tol")
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise PvtolInputError(f"chunk_size must be a whole number >= 1, got {chunk_size!r}")
+        ct, st = label("converge_tol"), label("settle_tol")
+        raise PvtolInputError(f"{ct} = {converge_tol:g} must be below {st} = {settle_tol:g}: a trajectory stops at "
+                              f"{ct}, before it could settle; lower {ct}")
+    chunk_size = whole_number("chunk_size", chunk_size, least=1)
 
     X = grid.initial_states()
     out = outside_domain(ctrl, X)
     if out.all():
-        raise PvtolInputError(f"ranges/fixed: no cell of the slice lies in the {ctrl.name} law's domain "
+        raise PvtolInputError(f"{label('ranges')}/{label('fixed')}: no cell of the slice lies in the {ctrl.name} "
+                              "law's domain "
                               f"({ctrl.domain_error(X[:1])}); change the ranges or the fixed values")
     sim = dict(t_final=t_final, eps=eps, controller=controller if isinstance(controller, str) else ctrl,
                converge_tol=converge_tol, settle_tol=settle_tol, rtol=rtol, atol=atol, diverge_bound=diverge_bound,

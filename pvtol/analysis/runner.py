@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .._interrupt import checkpoint
-from .._validate import PvtolInputError
+from .._validate import PvtolInputError, scheduler_address
 from ..integrators import Status
 from ..simulation import SimulationResult, simulate
 from .store import ChunkStore, owned_folder, write_json, write_npz  # noqa: F401 - write_*: the analyses' writers
@@ -43,6 +43,7 @@ def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, set
     """
     from tqdm.auto import tqdm
 
+    scheduler = scheduler_address("scheduler", scheduler)
     n = len(jobs)
     n_rows = (lambda i: None) if rows is None else (lambda i: int(rows(jobs[i])))
     own = (lambda i, a: None) if check is None else (lambda i, a: check(jobs[i], a))

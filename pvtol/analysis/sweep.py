@@ -50,7 +50,8 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from .._validate import PvtolInputError, finite_array, finite_float
+from .._validate import (PvtolInputError, check_memory, finite_array, finite_float, label, real_float,
+                         whole_number)
 from ..controllers import make as _make_controller
 from ..model import N_STATES, Params
 from ..integrators import Status
@@ -142,19 +143,25 @@ class Setup:
     def check(self, where: str = "setup") -> "Setup":
         for name in ("eps", "gravity", "g_nominal", "noise", "delay"):
             finite_float(f"{where} {name}", getattr(self, name))
+        for name in ("u1_min", "u1_max", "u2_max"):
+            real_float(f"{where} {name}", getattr(self, name))
+        if self.hold is not None:
+            finite_float(f"{where} hold", self.hold)
+        whole_number(f"{where} noise_seed", self.noise_seed)
         if self.gravity <= 0 or self.g_nominal <= 0:
             raise PvtolInputError(f"{where}: gravity and g_nominal must be > 0, got {self.gravity}, {self.g_nominal}")
         if self.noise < 0 or self.delay < 0:
             raise PvtolInputError(f"{where}: noise and delay must be >= 0, got {self.noise}, {self.delay}")
-        if self.hold is not None and (not math.isfinite(self.hold) or self.hold < 0):
-            raise PvtolInputError(f"{where}: hold must be >= 0, got {self.hold}")
+        hold, lo, hi, u2 = (label(k) for k in ("hold", "u1_min", "u1_max", "u2_max"))
+        if self.hold is not None and self.hold < 0:
+            raise PvtolInputError(f"{where}: {hold} must be >= 0, got {self.hold}")
         if (self.noise > 0 or self.delay > 0) and self.effective_hold() == 0:
-            raise PvtolInputError(f"{where}: noise and delay need a sampled controller: give hold > 0 "
+            raise PvtolInputError(f"{where}: noise and delay need a sampled controller: give {hold} > 0 "
                                   f"(e.g. {DEFAULT_SAMPLED_HOLD})")
-        if math.isnan(self.u1_min) or math.isnan(self.u1_max) or not self.u1_min < self.u1_max:
-            raise PvtolInputError(f"{where}: need u1_min < u1_max, got u1_min = {self.u1_min}, u1_max = {self.u1_max}")
+        if not self.u1_min < self.u1_max:
+            raise PvtolInputError(f"{where}: need {lo} < {hi}, got {lo} = {self.u1_min}, {hi} = {self.u1_max}")
         if not self.u2_max > 0:
-            raise PvtolInputError(f"{where}: u2_max must be > 0, got {self.u2_max}")
+            raise PvtolInputError(f"{where}: {u2} must be > 0, got {self.u2_max}")
         return self
 
     def ball(self, converge_tol: float, settle_tol: float) -> tuple[float, float]:
@@ -219,10 +226,11 @@ def grid_values(start: float, stop: float, step: float) -> np.ndarray:
     step = finite_float("--step", step, positive=True)
     if stop < start:
         raise PvtolInputError(f"--to = {stop} is below --from = {start}; give --from <= --to")
-    n = int(math.floor((stop - start) / step * (1 + 1e-12) + 1e-9)) + 1
-    if n > MAX_VALUES:
-        raise PvtolInputError(f"--from {start} --to {stop} --step {step} gives {n} values; at most {MAX_VALUES}: "
-                              "use a larger --step")
+    count = (stop - start) / step * (1 + 1e-12) + 1e-9  # may be inf: a span of 2e308, a step of 1e-300
+    if not count < MAX_VALUES:
+        raise PvtolInputError(f"--from {start} --to {stop} --step {step} gives {count + 1:.4g} values; at most "
+                              f"{MAX_VALUES}: use a larger --step")
+    n = int(math.floor(count)) + 1
     v = start + step * np.arange(n)
     if abs(v[-1] - stop) <= 1e-9 * max(1.0, abs(stop)):
         v[-1] = stop
@@ -235,6 +243,10 @@ def check_values(param: str, values, setup: Setup) -> np.ndarray:
     v = finite_array("values", values, ndim=(1,))
     if v.size == 0:
         raise PvtolInputError("values: the sweep grid is empty")
+    if v.size > MAX_VALUES:
+        raise PvtolInputError(f"values: {v.size} values; at most {MAX_VALUES}: use a coarser grid")
+    if np.any(np.diff(v) <= 0):
+        raise PvtolInputError(f"values must be strictly increasing (distinct, in order), got {v.tolist()[:8]}")
     bad = v < spec.lower if spec.closed else v <= spec.lower
     if np.any(bad):
         op = ">=" if spec.closed else ">"
@@ -251,9 +263,11 @@ def sobol_states(n: int, box=DEFAULT_BOX, seed: int = DEFAULT_SEED) -> np.ndarra
     """n scrambled-Sobol initial states in box ((lo, hi) per state), (n, 6)."""
     from scipy.stats import qmc
 
+    n = whole_number("n_sample", n)
+    seed = whole_number("seed", seed)
     if n == 0:
         return np.zeros((0, N_STATES))
-    box = np.asarray(box, dtype=float)
+    box = finite_array("box", box, ndim=(2,))
     if box.shape != (N_STATES, 2) or np.any(box[:, 0] > box[:, 1]):
         raise PvtolInputError(f"box must be 6 (lo, hi) pairs with lo <= hi, got {box.tolist()}")
     with warnings.catch_warnings():  # n need not be a power of 2 (a prefix of the sequence)
@@ -559,12 +573,17 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
     (module docstring): a dense check at resolution dense_step (default: the grid's mean spacing
     / DENSE_PER_STEP) and bisection to edge_tol; neither is part of the chunks."""
     spec = _param(param)
+    if not isinstance(setup, Setup):
+        raise PvtolInputError(f"setup must be a pvtol.analysis.sweep.Setup, got {type(setup).__name__}")
     if spec.needs_hold and setup.hold is None:  # one sampling period for every value, 0 included
         setup = replace(setup, hold=DEFAULT_SAMPLED_HOLD)
     setup = setup.check()
     values = check_values(param, values, setup)
-    if isinstance(n_sample, bool) or not isinstance(n_sample, (int, np.integer)) or n_sample < 0:
-        raise PvtolInputError(f"n_sample must be a whole number >= 0, got {n_sample!r}")
+    n_sample = whole_number("n_sample", n_sample)
+    chunk_size = whole_number("chunk_size", chunk_size, least=1)
+    # per trajectory and value: the job's states and the TRAJECTORY_KEYS, kept and concatenated
+    check_memory(f"{len(values)} values x {n_sample + 1} initial states", 8.0 * 4 * len(values) * (n_sample + 1)
+                 * (N_STATES + len(TRAJECTORY_KEYS) + 8), "use fewer values or a smaller n_sample")
     x0 = finite_array("x0", x0, last=N_STATES, ndim=(1,))
     t_final = finite_float("t_final", t_final, positive=True)
     converge_tol = finite_float("converge_tol", converge_tol, positive=True)

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import PvtolInputError, finite_float
+from .._validate import PvtolInputError, check_memory, finite_float, items, label, whole_number
 from ..controllers import PaperController
 from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, STATE_NAMES
@@ -110,10 +110,7 @@ def check_box(box, *, option: str = "box") -> dict[str, tuple[float, float]]:
                               f"{', '.join(STATE_NAMES)}")
     out = {}
     for name in STATE_NAMES:
-        try:
-            lo, hi = box.get(name, DEFAULT_BOX[name])
-        except (TypeError, ValueError):
-            raise PvtolInputError(f"{option}: {name} must be a (low, high) pair, got {box.get(name)!r}") from None
+        lo, hi = items(f"{option} {name}", box.get(name, DEFAULT_BOX[name]), 2, "a (low, high) pair")
         lo = finite_float(f"{option} {name} low", lo)
         hi = finite_float(f"{option} {name} high", hi)
         if not lo < hi:
@@ -149,15 +146,25 @@ def sobol_states(n: int, box=None, seed: int = 0) -> np.ndarray:
 
 
 def _count(name, n) -> int:
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise PvtolInputError(f"{name} must be a whole number >= 1, got {n!r}")
-    return int(n)
+    return whole_number(name, n, least=1)
 
 
 def _seed(seed) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise PvtolInputError(f"seed must be a whole number >= 0, got {seed!r}")
-    return int(seed)
+    return whole_number("seed", seed)
+
+
+def check_sample_size(n: int, floats_per_state: int) -> None:
+    """Refuse, before sampling, n states whose arrays (floats_per_state each) would not fit in memory."""
+    check_memory(f"{label('n')} = {n} initial states", 8.0 * n * floats_per_state, f"use a smaller {label('n')}")
+
+
+def _scaled(name: str, value: float, factor: float, why: str) -> float:
+    """value, checked to stay finite when multiplied by factor (why: where that happens)."""
+    if not abs(value) * factor < math.inf:
+        name = label(name)
+        raise PvtolInputError(f"{name} = {value:g} is too large: {why} uses {factor:g} times it; "
+                              f"use {name} <= {1.7e308 / factor:.3g}")
+    return value
 
 
 # ------------------------------------------------------------------ simulation in chunks
@@ -404,13 +411,18 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
     n = _count("n", n)
     box = check_box(DEFAULT_BOX if box is None else box)
     seed = _seed(seed)
-    t_final = finite_float("t_final", t_final, positive=True)
+    t_final = _scaled("t_final", finite_float("t_final", t_final, positive=True), RECHECK["horizon_factor"],
+                      "the re-check")
     converge_tol = finite_float("converge_tol", converge_tol, positive=True)
     chunk_size = _count("chunk_size", chunk_size)
-    if isinstance(n_check, bool) or not isinstance(n_check, (int, np.integer)) or n_check < 0:
-        raise PvtolInputError(f"n_check must be a whole number >= 0, got {n_check!r}")
-    sim = {"t_final": t_final, "rtol": float(rtol), "atol": float(atol), "converge_tol": converge_tol,
-           "diverge_bound": float(diverge_bound), "settle_tol": float(settle_tol), "max_steps": int(max_steps)}
+    n_check = whole_number("n_check", n_check)
+    n_check_edge = whole_number("n_check_edge", n_check_edge)
+    diverge_bound = _scaled("diverge_bound", finite_float("diverge_bound", diverge_bound, positive=True),
+                            RECHECK["bound_factor"], "the re-check")
+    sim = {"t_final": t_final, "rtol": finite_float("rtol", rtol), "atol": finite_float("atol", atol),
+           "converge_tol": converge_tol, "diverge_bound": diverge_bound,
+           "settle_tol": finite_float("settle_tol", settle_tol), "max_steps": whole_number("max_steps", max_steps)}
+    check_sample_size(n, 2 * N_STATES + 2 * len(CHUNK_KEYS) + 4)
     X = sobol_states(n, box, seed)
     # validate the simulation settings once, on one state, before any chunk runs
     simulate(X[:1], min(t_final, 1e-3), t_eval=[min(t_final, 1e-3)],
