@@ -220,7 +220,7 @@ BAD = [
     (["simulate", *X0, "--atol", "-1"], "--atol", ">= 0"),
     (["simulate", *X0, "--dt-out", "0"], "--dt-out", "> 0"),
     (["simulate", *X0, "--dt-out", "-0.01"], "--dt-out", "> 0"),
-    (["simulate", *X0, "--dt-out", "50"], "--dt-out", "t_final"),
+    (["simulate", *X0, "--dt-out", "50"], "--dt-out", "--t-final"),
     (["simulate", *X0, "--dt", "0.01"], "--dt", "rk4"),
     (["simulate", *X0, "--method", "rk4", "--dt", "0"], "--dt", "> 0"),
     (["simulate", *X0, "--controller", "pid"], "--controller", "unknown controller 'pid'; valid: "),

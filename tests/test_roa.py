@@ -223,13 +223,13 @@ def _with(option, value):
     (_with("--ranges", "0:1"), "--ranges: expected two ranges A:B,C:D"),
     (_with("--ranges", "1:0,0:1"), "--ranges: the range of theta must have low < high"),
     (_with("--ranges", "a:1,0:1"), "--ranges: 'a' is not a number"),
-    (_with("--resolution", "1"), "--resolution: resolution must be in 2"),
+    (_with("--resolution", "1"), "--resolution must be in 2"),
     (_with("--fixed", "theta=0.1"), "--fixed: theta is also a swept axis; drop theta=0.1"),
     (_with("--fixed", "q=1"), "--fixed: unknown state 'q'; valid: x, y"),
     (_with("--fixed", "x"), "--fixed: 'x' is malformed: write NAME=VALUE"),
     (["roa", "--axes", "x,y", "--ranges", "-1:1,-1:1", "--fixed", "theta=pi/2"],
      "--ranges/--fixed: no cell of the slice lies in the paper law's domain"),
-    (_with("--converge-tol", "0.5"), "--converge-tol: converge_tol = 0.5 must be below settle_tol"),
+    (_with("--converge-tol", "0.5"), "--converge-tol = 0.5 must be below --settle-tol"),
     (_with("--controller", "nope"), f"--controller: unknown controller 'nope'; {VALID_CONTROLLERS}"),
 ])
 def test_cli_bad_input_exit_2_one_line(tmp_path, capsys, argv, needle):

@@ -5,21 +5,85 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 from pathlib import Path
 
 from .. import PvtolInputError
-from .._validate import choice
+from .._validate import _show, choice, regular_file, scheduler_address, shorten
 from . import EXIT_USAGE
+
+#: longest error line (the echoed values in it are shortened first, see one_line)
+MAX_MESSAGE = 400
+#: argparse's own messages that echo what was typed: (before, the echo, after)
+_ARGPARSE_ECHOES = (re.compile(r"^(.*invalid choice: )(.*)( \(choose from .*\))$"),
+                    re.compile(r"^(.*invalid .+? value: )(.*)()$"),
+                    re.compile(r"^(.*unrecognized arguments: )(.*)()$"))
+
+
+def one_line(message: str) -> str:
+    """An error message as one short line: whitespace collapsed, the value argparse echoes
+    shortened as the package's own messages shorten theirs (_validate._show), the whole capped."""
+    text = " ".join(str(message).split())
+    for pattern in _ARGPARSE_ECHOES:
+        m = pattern.match(text)
+        if m:
+            text = m.group(1) + shorten(m.group(2)) + m.group(3)
+            break
+    return shorten(text, MAX_MESSAGE)
+
+
+class _Once:
+    """Mixin of the parser's store actions: an option given twice is an error, not "the last
+    one wins" (which hides a mistyped command line, and results depend on the options)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        given = parser.__dict__.setdefault("_given", {})
+        if self.dest in given and option_string is not None:
+            raise argparse.ArgumentError(self, f"given twice ({given[self.dest]} and {option_string}); give it once")
+        given[self.dest] = option_string
+        super().__call__(parser, namespace, values, option_string)
+
+
+class _StoreOnce(_Once, argparse._StoreAction):
+    pass
+
+
+class _StoreTrueOnce(_Once, argparse._StoreTrueAction):
+    pass
 
 
 class Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one short line (no usage block) and exit status 2."""
+    """An ArgumentParser whose errors are one short line (no usage block) and exit status 2,
+    where an option may be given once, and where every option that takes a value gets one."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.register("action", None, _StoreOnce)
+        self.register("action", "store", _StoreOnce)
+        self.register("action", "store_true", _StoreTrueOnce)
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._given = {}
+        namespace, extras = super().parse_known_args(args, namespace)
+        for action in self._actions:
+            # "--out=--": argparse drops the "--" and stores [] without calling the type function
+            if action.option_strings and action.nargs is None and getattr(namespace, action.dest, None) == []:
+                self.error(f"argument {'/'.join(action.option_strings)}: expected one argument")
+        return namespace, extras
 
     def error(self, message):  # noqa: D401 - argparse API
-        message = " ".join(str(message).split())
+        message = one_line(message)
         if message.startswith("argument "):
             message = message[len("argument "):]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def option_labels(parser: argparse.ArgumentParser, command: str) -> dict[str, str]:
+    """The options of a command by the library argument they set ("t_final": "--t-final"), for
+    _validate.labels: the library's messages then name the options as the user typed them."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return {a.dest: a.option_strings[-1] for a in sub.choices[command]._actions
+            if a.option_strings and a.dest not in ("help", argparse.SUPPRESS)}
 
 
 # -- value parsers (argparse `type=`): raise ArgumentTypeError with the fix
@@ -28,13 +92,13 @@ def number(text: str, *, positive=False, nonnegative=False) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number, got {_show(text)}") from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {_show(text)}")
     if positive and value <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+        raise argparse.ArgumentTypeError(f"must be > 0, got {shorten(text.strip())}")
     if nonnegative and value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {shorten(text.strip())}")
     return value
 
 
@@ -61,10 +125,10 @@ def numbers(count: int):
             try:
                 v = float(p)
             except ValueError:
-                raise argparse.ArgumentTypeError(f"{p!r} is not a number (expected {count} comma-separated "
+                raise argparse.ArgumentTypeError(f"{_show(p)} is not a number (expected {count} comma-separated "
                                                  "numbers)") from None
             if not math.isfinite(v):
-                raise argparse.ArgumentTypeError(f"{p!r} is not finite; give {count} finite numbers")
+                raise argparse.ArgumentTypeError(f"{_show(p)} is not finite; give {count} finite numbers")
             values.append(v)
         return tuple(values)
 
@@ -83,6 +147,23 @@ def named(kind: str, valid):
     return parse
 
 
+def path(text: str) -> str:
+    """A file or folder name: not empty (which would mean the current folder), no NUL byte."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a file or folder name, got nothing")
+    if "\0" in text:
+        raise argparse.ArgumentTypeError(f"{_show(text)} holds a NUL byte, which no file name can")
+    return text
+
+
+def scheduler(text: str) -> str:
+    """A Dask scheduler address, its form checked before any work."""
+    try:
+        return scheduler_address("address", text)
+    except PvtolInputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def controller_names():
     from ..controllers import available
 
@@ -99,10 +180,9 @@ def method_names():
 
 def check_file(option: str, path: str, suffixes) -> Path:
     p = Path(path)
-    if p.is_dir():
-        raise PvtolInputError(f"{option}: {path} is a folder; give a file name")
+    regular_file(option, p, exists=False)  # a folder, a FIFO or a device: not a file to write
     if p.suffix.lower() not in suffixes:
-        raise PvtolInputError(f"{option}: cannot tell the file type of {path!r}; "
+        raise PvtolInputError(f"{option}: cannot tell the file type of {_show(path)}; "
                               f"give a name ending in {' or '.join(suffixes)}")
     folder = p.parent
     if not folder.is_dir():
@@ -140,14 +220,18 @@ def whole_number(text: str, *, least: int = 1) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= {least}, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {least}, got {_show(text)}") from None
     if value < least:
-        raise argparse.ArgumentTypeError(f"must be >= {least}, got {value}")
+        raise argparse.ArgumentTypeError(f"must be >= {least}, got {shorten(str(value))}")
     return value
 
 
 def positive_int(text: str) -> int:
     return whole_number(text, least=1)
+
+
+def nonnegative_int(text: str) -> int:
+    return whole_number(text, least=0)
 
 
 def seed(text: str) -> int:
@@ -161,11 +245,11 @@ RUN_VALUE_OPTIONS = ("--out", "--scheduler", "--chunk-size")
 
 def add_run_options(parser, default_out: str, chunk_size: int) -> None:
     """--out, --resume, --scheduler, --chunk-size, --no-progress: the options of every long run."""
-    parser.add_argument("--out", default=default_out, metavar="DIR",
+    parser.add_argument("--out", type=path, default=default_out, metavar="DIR",
                         help="results folder, created if missing (default: %(default)s)")
     parser.add_argument("--resume", action="store_true",
                         help="continue an interrupted run in --out: finished chunks are kept, not redone")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
+    parser.add_argument("--scheduler", type=scheduler, metavar="ADDRESS",
                         help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 "
                              "(default: the local cores; needs pip install 'pvtol[dask]')")
     parser.add_argument("--chunk-size", type=positive_int, default=chunk_size, metavar="N",

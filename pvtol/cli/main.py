@@ -66,7 +66,9 @@ def _glue_negative_values(argv: list[str]) -> list[str]:
 
 
 def _fail(prog: str, message: str) -> int:
-    print(f"{prog}: error: {' '.join(message.split())}", file=sys.stderr)
+    from ._common import one_line
+
+    print(f"{prog}: error: {one_line(message)}", file=sys.stderr)
     return EXIT_USAGE
 
 
@@ -109,7 +111,11 @@ def _run(argv: list[str], state: dict) -> int:
     except SystemExit as exc:  # --help, --version, usage errors
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
     state.update(prog=f"pvtol {args.command}", args=args)
-    with warnings.catch_warnings():
+    from .._validate import labels
+    from ._common import option_labels
+
+    # the library's messages name the options as typed: "--t-final", not "t_final"
+    with warnings.catch_warnings(), labels(option_labels(parser, args.command)):
         warnings.showwarning = lambda message, *rest, **kw: print(f"{state['prog']}: warning: {message}",
                                                                    file=sys.stderr, flush=True)
         if getattr(args, "writes_folder", False):  # the run owns its --out folder (pvtol.analysis.store)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._common import controller_names, named, positive, prepare_folder, write_text, wrote
+from ._common import controller_names, named, path, positive, prepare_folder, write_text, wrote
 
 VALUE_OPTIONS = ("--controller", "--out", "--tol", "--eps-far")
 
@@ -19,7 +19,7 @@ def add_parser(sub) -> None:
                                    "margin.npz, margin.png and report.md. A sub-second computation: no chunks.")
     p.add_argument("--controller", type=named("controller", controller_names), default="paper", metavar="NAME",
                    help=f"controller: {', '.join(controller_names())} (default: paper)")
-    p.add_argument("--out", default="margin", metavar="DIR", help="results folder, created if missing "
+    p.add_argument("--out", type=path, default="margin", metavar="DIR", help="results folder, created if missing "
                                                                   "(default: %(default)s)")
     p.add_argument("--tol", type=positive, default=DEFAULT_TOL, metavar="T",
                    help="bisection tolerance on each end (default: %(default)s)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from .. import __version__
-from ._common import positive, prepare_folder, write_text, wrote
+from ._common import path, positive, prepare_folder, write_text, wrote
 
 VALUE_OPTIONS = ("--out", "--t-final", "--dt-out")
 
@@ -15,7 +15,7 @@ def add_parser(sub) -> None:
                          description="Run the paper's section-5 example (x0 = (2, 4, pi/3, 3, 1, 1)) for "
                                      "eps = 0, 0.1, 0.2, 0.3; write Figs. 2 and 3 for eps = 0.3 and 0 (PNG), "
                                      "each trajectory (CSV), and the summary table (summary.md, summary.json).")
-    rep.add_argument("--out", default="reproduce", metavar="DIR",
+    rep.add_argument("--out", type=path, default="reproduce", metavar="DIR",
                      help="output folder, created if missing (default: %(default)s)")
     rep.add_argument("--t-final", type=positive, default=20.0, metavar="T",
                      help="horizon in seconds (default: %(default)s, the span of the paper's figures)")

@@ -12,7 +12,7 @@ import argparse
 import math
 import re
 
-from .. import PvtolInputError
+from .._validate import _show
 from ._common import (add_run_options, controller_names, finite, named, positive, positive_int, run_options,
                       write_text, wrote)
 
@@ -29,16 +29,16 @@ def value(text: str) -> float:
     if m:
         sign, k, d = m.groups()
         if d is not None and float(d) == 0:
-            raise argparse.ArgumentTypeError(f"{text!r}: division by zero")
+            raise argparse.ArgumentTypeError(f"{_show(text)}: division by zero")
         v = (float(k) if k else 1.0) * math.pi / (float(d) if d else 1.0)
         return -v if sign == "-" else v
     try:
         v = float(t)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number (numbers or multiples of pi such as "
+        raise argparse.ArgumentTypeError(f"{_show(text)} is not a number (numbers or multiples of pi such as "
                                          "-pi/2)") from None
     if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+        raise argparse.ArgumentTypeError(f"{_show(text)} is not finite")
     return v
 
 
@@ -46,19 +46,19 @@ def axes_list(text: str) -> tuple[str, ...]:
     parts = tuple(p.strip() for p in text.split(","))
     if len(parts) != 2 or "" in parts:
         raise argparse.ArgumentTypeError(f"expected two comma-separated state names such as theta,theta_dot; "
-                                         f"got {text!r}")
+                                         f"got {_show(text)}")
     return parts
 
 
 def ranges_list(text: str) -> tuple[tuple[float, float], ...]:
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"expected two ranges A:B,C:D (one per axis), got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected two ranges A:B,C:D (one per axis), got {_show(text)}")
     out = []
     for p in parts:
         ends = p.split(":")
         if len(ends) != 2 or "" in (e.strip() for e in ends):
-            raise argparse.ArgumentTypeError(f"range {p!r} is malformed: write LOW:HIGH, e.g. -1.5:1.5 or -pi/2:pi/2")
+            raise argparse.ArgumentTypeError(f"range {_show(p)} is malformed: write LOW:HIGH, e.g. -1.5:1.5 or -pi/2:pi/2")
         out.append((value(ends[0]), value(ends[1])))
     return tuple(out)
 
@@ -68,7 +68,7 @@ def fixed_list(text: str) -> dict[str, float]:
     for p in (q.strip() for q in text.split(",")):
         name, sep, v = p.partition("=")
         if not sep or not name.strip() or not v.strip():
-            raise argparse.ArgumentTypeError(f"{p!r} is malformed: write NAME=VALUE[,NAME=VALUE...], e.g. x=0,y=1")
+            raise argparse.ArgumentTypeError(f"{_show(p)} is malformed: write NAME=VALUE[,NAME=VALUE...], e.g. x=0,y=1")
         name = name.strip()
         if name in out:
             raise argparse.ArgumentTypeError(f"{name} is given twice")
@@ -114,21 +114,6 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-_OPTION_OF = {"ranges/fixed": "--ranges/--fixed", "axes": "--axes", "ranges": "--ranges", "resolution": "--resolution", "fixed": "--fixed",
-              "converge_tol": "--converge-tol", "settle_tol": "--settle-tol", "diverge_bound": "--diverge-bound",
-              "rtol": "--rtol"}
-
-
-def _as_option(exc: PvtolInputError) -> PvtolInputError:
-    """The library's message with the option's name in front ("axes: …" → "--axes: …")."""
-    msg = str(exc)
-    first = re.split(r"[ :]", msg, maxsplit=1)[0]
-    if first not in _OPTION_OF:
-        return exc
-    rest = msg[len(first) + 2:] if msg.startswith(f"{first}: ") else msg
-    return PvtolInputError(f"{_OPTION_OF[first]}: {rest}")
-
-
 def _report(m, files) -> str:
     from ..analysis.roa import ROA_OUTCOMES, describe
 
@@ -154,13 +139,11 @@ def run(args) -> int:
     from ..analysis.roa import describe, plan_map, run_map
     from ..analysis.runner import write_json, write_npz
 
-    try:  # every argument checked before the folder is made or anything runs
-        plan = plan_map(args.axes, args.ranges, args.resolution, eps=args.eps, fixed=args.fixed,
-                        controller=args.controller, t_final=args.t_final, converge_tol=args.converge_tol,
-                        settle_tol=args.settle_tol, diverge_bound=args.diverge_bound, rtol=args.rtol,
-                        chunk_size=args.chunk_size)
-    except PvtolInputError as exc:
-        raise _as_option(exc) from None
+    # every argument checked before the folder is made or anything runs
+    plan = plan_map(args.axes, args.ranges, args.resolution, eps=args.eps, fixed=args.fixed,
+                    controller=args.controller, t_final=args.t_final, converge_tol=args.converge_tol,
+                    settle_tol=args.settle_tol, diverge_bound=args.diverge_bound, rtol=args.rtol,
+                    chunk_size=args.chunk_size)
     opts = run_options(args)
     folder = opts["folder"]
     m = run_map(plan, **opts)

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from .. import PvtolInputError
-from ._common import check_file, controller_names, finite, method_names, named, nonnegative, numbers, positive, wrote
+from ._common import (check_file, controller_names, finite, method_names, named, nonnegative, numbers, path, positive,
+                      wrote)
 
 VALUE_OPTIONS = ("--x0", "--gains", "--eps", "--model-eps", "--t-final", "--rtol", "--atol", "--dt-out", "--dt", "--out", "--plot",
                  "--controller", "--method")
@@ -37,8 +38,8 @@ def add_parser(sub) -> None:
                      help=f"fixed step of rk4 (default: {DEFAULTS['rk4_dt']})")
     sim.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
                      help="spacing of the output grid (default: %(default)s)")
-    sim.add_argument("--out", metavar="FILE", help="write the trajectory: FILE.csv (table) or FILE.npz (full result)")
-    sim.add_argument("--plot", metavar="FILE", help="write Fig. 3-style plot of states and inputs (.png, .pdf, .svg)")
+    sim.add_argument("--out", type=path, metavar="FILE", help="write the trajectory: FILE.csv (table) or FILE.npz (full result)")
+    sim.add_argument("--plot", type=path, metavar="FILE", help="write Fig. 3-style plot of states and inputs (.png, .pdf, .svg)")
     sim.set_defaults(run=run)
 
 
@@ -47,9 +48,9 @@ def run(args) -> int:
     from ..simulation import output_grid
     from ..controllers import make
 
-    out = check_file("--out", args.out, (".csv", ".npz")) if args.out else None
+    out = check_file("--out", args.out, (".csv", ".npz")) if args.out is not None else None
     plot = None
-    if args.plot:
+    if args.plot is not None:
         from ..viz import FIGURE_FORMATS
 
         plot = check_file("--plot", args.plot, FIGURE_FORMATS)
@@ -79,7 +80,7 @@ def run(args) -> int:
     why = ctrl.domain_error(np.array([args.x0]))
     if why:
         raise PvtolInputError(f"--x0: {why}")
-    grid = output_grid(args.t_final, args.dt_out, name="--dt-out")
+    grid = output_grid(args.t_final, args.dt_out)
     res = pvtol.simulate(args.x0, args.t_final, eps=args.eps, controller=ctrl, method=args.method, rtol=args.rtol,
                          atol=args.atol, dt=args.dt, t_eval=grid)
     print(res.summary(), flush=True)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 from .. import PvtolInputError
-from ._common import (RUN_VALUE_OPTIONS, add_run_options, controller_names, finite, named, nonnegative, numbers,
-                      positive, run_options, write_text, wrote)
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, controller_names, finite, named, nonnegative,
+                      nonnegative_int, numbers, positive, run_options, seed, write_text, wrote)
 
 VALUE_OPTIONS = ("--from", "--to", "--step", "--x0", "--n-sample", "--eps", "--t-final", "--controller", "--hold",
                  "--u1-min", "--u1-max", "--u2-max", "--converge-tol", "--seed", "--edge-tol",
@@ -39,7 +39,7 @@ def add_parser(sub) -> None:
     p.add_argument("--step", type=positive, required=True, metavar="S", help="grid spacing")
     p.add_argument("--x0", type=numbers(6), default=None, metavar="X,Y,THETA,XDOT,YDOT,THETADOT",
                    help="the example's initial state (default: the paper's 2,4,pi/3,3,1,1)")
-    p.add_argument("--n-sample", type=int, default=S.DEFAULT_N_SAMPLE, metavar="N",
+    p.add_argument("--n-sample", type=nonnegative_int, default=S.DEFAULT_N_SAMPLE, metavar="N",
                    help="Sobol initial states per value, 0 for the example only (default: %(default)s)")
     p.add_argument("--eps", type=finite, default=0.0, metavar="E", help="plant eps when not swept (default: 0)")
     p.add_argument("--hold", type=nonnegative, default=None, metavar="H",
@@ -57,7 +57,7 @@ def add_parser(sub) -> None:
     p.add_argument("--dense-step", type=positive, default=None, metavar="D",
                    help="resolution of the dense check below each edge (default: the grid step / "
                         f"{S.DENSE_PER_STEP})")
-    p.add_argument("--seed", type=int, default=S.DEFAULT_SEED, metavar="N",
+    p.add_argument("--seed", type=seed, default=S.DEFAULT_SEED, metavar="N",
                    help="seed of the Sobol scrambling and of the noise (default: %(default)s)")
     p.add_argument("--controller", type=named("controller", controller_names), default="paper", metavar="NAME",
                    help=f"controller: {', '.join(controller_names())} (default: paper)")
@@ -73,10 +73,6 @@ def run(args) -> int:
     from ..viz import save_figure
     from ..viz.robustness import plot_sweep
 
-    if args.n_sample < 0:
-        raise PvtolInputError(f"--n-sample: must be >= 0, got {args.n_sample}")
-    if args.seed < 0:
-        raise PvtolInputError(f"--seed: must be >= 0, got {args.seed}")
     values = S.grid_values(args.start, args.stop, args.step)
     setup = S.Setup(eps=args.eps, hold=args.hold, u1_min=args.u1_min, u1_max=args.u1_max, u2_max=args.u2_max,
                     noise_seed=args.seed)

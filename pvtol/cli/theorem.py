@@ -6,7 +6,8 @@ import csv
 import io
 import math
 
-from ._common import RUN_VALUE_OPTIONS, add_run_options, positive, positive_int, run_options, seed, write_text, wrote
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, nonnegative_int, positive, positive_int, run_options, seed,
+                      write_text, wrote)
 
 VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--rtol", "--atol", "--converge-tol", "--diverge-bound", "--n-check",
                  *RUN_VALUE_OPTIONS)
@@ -40,7 +41,7 @@ def add_parser(sub) -> None:
     p.add_argument("--diverge-bound", type=positive, default=DEFAULTS["diverge_bound"], metavar="B",
                    help="diverged once |state| > B (default: %(default)s; transients from near the edge "
                         "legitimately reach ~1e11)")
-    p.add_argument("--n-check", type=int, default=DEFAULTS["n_check"], metavar="M",
+    p.add_argument("--n-check", type=nonnegative_int, default=DEFAULTS["n_check"], metavar="M",
                    help="states of the independent LTV check (the first M, plus the "
                         f"{DEFAULTS['n_check_edge']} closest to the edge; 0: none; default: %(default)s)")
     add_run_options(p, "theorem", DEFAULTS["chunk_size"])
@@ -111,15 +112,12 @@ def run(args) -> int:
 
     import numpy as np
 
-    from .. import PvtolInputError
     from ..analysis.runner import OUTCOMES, write_json, write_npz
     from ..analysis.theorem import CSV_COLUMNS, parse_box, run_theorem
     from ..viz.plots import save_figure
     from ..viz.theorem import plot_peak_growth
 
     box = parse_box(args.box) if args.box is not None else None
-    if args.n_check < 0:
-        raise PvtolInputError(f"--n-check must be >= 0, got {args.n_check}")
     opts = run_options(args)
     out = opts["folder"]
     t0 = time.perf_counter()
