@@ -239,7 +239,9 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
     from .theorem import percentiles
 
     example_vdot_fd = np.gradient(ex["V"][0], ex["t"])
-    fd_err = np.nanmax(np.abs(example_vdot_fd[1:-1] - ex["vdot"][0, 1:-1])) / np.nanmax(np.abs(ex["vdot"][0]))
+    fd_err = math.nan  # the check needs interior output times: at least three
+    if ex["t"].size >= 3:
+        fd_err = np.nanmax(np.abs(example_vdot_fd[1:-1] - ex["vdot"][0, 1:-1])) / np.nanmax(np.abs(ex["vdot"][0]))
     summary = {
         "claim": "section 4: V = z'Pz + 2 int_t^inf r3^2, A'P + PA = -2I, and dV/dt < 0 once |r2| < 1/10",
         "P": P.tolist(), "guaranteed_r2_bound": guaranteed_r2_bound(), "r2_threshold": R2_THRESHOLD,
