@@ -249,6 +249,16 @@ def check_memory(what: str, nbytes: float, fix: str) -> None:
 # ---------------------------------------------------------------- files and addresses
 
 
+def file_path(name: str, value):
+    """value as a pathlib.Path (a str or os.PathLike; not a number, not None)."""
+    from pathlib import Path
+
+    try:
+        return Path(value)
+    except TypeError:
+        raise PvtolInputError(f"{label(name)} must be a file name (a str or a path), got {_show(value)}") from None
+
+
 def regular_file(name: str, path, *, exists: bool) -> None:
     """path is (exists=True) or may become (exists=False: missing, or a regular file to replace)
     a regular file: not a folder, a FIFO or a device, which reading would hang on or writing
@@ -275,8 +285,8 @@ SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
 
 
 def scheduler_address(name: str, value) -> str | None:
-    """A Dask scheduler address of the form [PROTOCOL://]HOST[:PORT] (None: run locally),
-    checked before any work is done."""
+    """A Dask scheduler address of the form [PROTOCOL://]HOST:PORT (None: run locally), checked
+    before any work is done: Dask itself finds a malformed one only when it connects."""
     name = label(name)
     if value is None:
         return None
@@ -292,18 +302,15 @@ def scheduler_address(name: str, value) -> str | None:
     if proto == "inproc":
         ok = bool(rest) and rest.isprintable() and " " not in rest
     else:
-        host, port = rest, None
-        if rest.startswith("["):  # [IPv6]:port
+        if rest.startswith("["):  # [IPv6]:PORT
             host, close, tail = rest[1:].partition("]")
-            ok = bool(close) and (not tail or tail.startswith(":"))
-            port = tail[1:] if tail else None
+            ok, port = bool(close) and tail.startswith(":"), tail[1:]
         else:
-            host, colon, port = rest.rpartition(":") if ":" in rest else (rest, "", None)
+            host, _, port = rest.rpartition(":")
             ok = ":" not in host
-        ok = ok and bool(host) and all(c.isalnum() or c in "-._:%" for c in host)
-        if ok and port is not None:
-            ok = port.isdigit() and port.isascii() and 1 <= int(port) <= 65535
+        ok = (ok and 0 < len(host) <= 253 and host.isascii() and all(c.isalnum() or c in "-._:%" for c in host)
+              and port.isdigit() and port.isascii() and 1 <= int(port) <= 65535)
     if not ok:
         raise PvtolInputError(f"{name}: {_show(value)} is not a scheduler address; write "
-                              f"[PROTOCOL://]HOST[:PORT] with a port in 1 ... 65535 ({example})")
+                              f"[PROTOCOL://]HOST:PORT with a port in 1 ... 65535 ({example})")
     return value

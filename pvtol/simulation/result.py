@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import PvtolInputError, _show, regular_file
+from .._validate import PvtolInputError, _show, file_path, regular_file
 from .._version import __version__
 from ..integrators import Status
 from ..integrators import kernel as K
@@ -24,7 +24,7 @@ _ARRAYS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes",
 
 def atomic_write(path: str | os.PathLike, write) -> Path:
     """Call write(tmp_path) and move the file into place, so a reader never sees half a file."""
-    path = Path(path)
+    path = file_path("path", path)
     if not path.parent.exists():
         raise PvtolInputError(f"cannot write {path}: folder {path.parent} does not exist")
     regular_file(f"cannot write {path}", path, exists=False)  # a FIFO or device would be replaced
@@ -268,7 +268,7 @@ class SimulationResult:
     # -- files
     def save(self, path) -> Path:
         """Write a .npz with the arrays and JSON metadata (parameters, controller, method, version)."""
-        path = Path(path)
+        path = file_path("path", path)
         if path.suffix.lower() != ".npz":
             raise PvtolInputError(f"save() writes .npz files; got {path.name!r}")
         arrays = {name: getattr(self, name) for name in _ARRAYS}
@@ -283,10 +283,7 @@ class SimulationResult:
     @classmethod
     def load(cls, path) -> "SimulationResult":
         """Read a result written by :meth:`save`, checking that its contents are possible."""
-        try:
-            path = Path(path)
-        except TypeError:
-            raise PvtolInputError(f"path must be a file name, got {_show(path)}") from None
+        path = file_path("path", path)
         regular_file("load", path, exists=True)  # reading a FIFO or a device would hang
         try:
             data = np.load(path, allow_pickle=False)
