@@ -265,11 +265,11 @@ def sobol_states(n: int, box=DEFAULT_BOX, seed: int = DEFAULT_SEED) -> np.ndarra
 
     n = whole_number("n_sample", n)
     seed = whole_number("seed", seed)
-    if n == 0:
-        return np.zeros((0, N_STATES))
     box = finite_array("box", box, ndim=(2,))
     if box.shape != (N_STATES, 2) or np.any(box[:, 0] > box[:, 1]):
         raise PvtolInputError(f"box must be 6 (lo, hi) pairs with lo <= hi, got {box.tolist()}")
+    if n == 0:
+        return np.zeros((0, N_STATES))
     with warnings.catch_warnings():  # n need not be a power of 2 (a prefix of the sequence)
         warnings.simplefilter("ignore")
         u = qmc.Sobol(d=N_STATES, scramble=True, seed=seed).random(n)
