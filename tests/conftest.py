@@ -84,6 +84,23 @@ def symbolic(func):
                               f.__closure__)
 
 
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """The counts of the large fuzz run (-m fuzz), also kept in the pytest cache (pvtol/fuzz)."""
+    import fuzzing
+
+    if not fuzzing.large_run(config) or not fuzzing.REPORT:
+        return
+    tr = terminalreporter
+    tr.section("fuzz counts")
+    for suite, counts in fuzzing.REPORT.items():
+        tr.write_line(f"{suite}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+        for category, examples in fuzzing.EXAMPLES.get(suite, {}).items():
+            for text in examples:
+                tr.write_line(f"  {category}: {text}")
+    if getattr(config, "cache", None) is not None:  # not with -p no:cacheprovider
+        config.cache.set("pvtol/fuzz", {s: dict(c) for s, c in fuzzing.REPORT.items()})
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20020721)
