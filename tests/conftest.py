@@ -94,6 +94,9 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     tr.section("fuzz counts")
     for suite, counts in fuzzing.REPORT.items():
         tr.write_line(f"{suite}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+        kinds = fuzzing.KINDS.get(suite)
+        if kinds:
+            tr.write_line("  by type: " + ", ".join(f"{k} {v}" for k, v in kinds.most_common()))
         for category, examples in fuzzing.EXAMPLES.get(suite, {}).items():
             for text in examples:
                 tr.write_line(f"  {category}: {text}")

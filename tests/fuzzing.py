@@ -23,6 +23,8 @@ FUZZ_CASES = int(os.environ.get("PVTOL_FUZZ_CASES", 10_000))
 REPORT: dict[str, Counter] = {}
 #: a few failing cases per suite and category, for the report
 EXAMPLES: dict[str, dict[str, list[str]]] = {}
+#: failures per suite by what failed (the exception type of a traceback or a foreign exception)
+KINDS: dict[str, Counter] = {}
 #: longest time one case may take (a hang, e.g. reading a FIFO, fails the case instead of the run)
 CASE_SECONDS = 120
 
@@ -41,6 +43,7 @@ class Tally:
         self.counts: Counter = Counter()
         REPORT.setdefault(suite, Counter())
         EXAMPLES.setdefault(suite, {})
+        KINDS.setdefault(suite, Counter())
 
     def case(self, kind: str) -> None:
         """One more case; kind: "valid", "invalid" or "edge" (either outcome is right)."""
@@ -49,9 +52,11 @@ class Tally:
         REPORT[self.suite]["cases"] += 1
         REPORT[self.suite][kind] += 1
 
-    def fail(self, category: str, case: str, detail: str) -> None:
+    def fail(self, category: str, case: str, detail: str, kind: str | None = None) -> None:
         self.counts[category] += 1
         REPORT[self.suite][category] += 1
+        if kind:
+            KINDS[self.suite][f"{category}: {kind}"] += 1
         examples = EXAMPLES[self.suite].setdefault(category, [])
         if len(examples) < 5:
             examples.append(f"{case[:600]}\n    -> {detail[:600]}")

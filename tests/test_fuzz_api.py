@@ -481,9 +481,20 @@ def _prepare(name: str, args: dict) -> dict:
     return args
 
 
-def _describe(name, positional, kwargs, bad) -> str:
-    from pvtol._validate import _show
+def _show(value) -> str:
+    """A short picture of a value (the harness's own, so that it never fails on what it shows)."""
+    import reprlib
 
+    r = reprlib.Repr()
+    r.maxstring = r.maxother = 60
+    try:
+        text = r.repr(value)
+    except Exception:  # noqa: BLE001
+        text = f"<{type(value).__name__}>"
+    return " ".join(text.split())[:120]
+
+
+def _describe(name, positional, kwargs, bad) -> str:
     parts = [_show(v) for v in positional] + [f"{k}={_show(v)}" for k, v in kwargs.items()]
     return f"{name}({', '.join(parts)})   [{'bad ' + ', '.join(bad) if bad else 'valid'}]"
 
@@ -503,7 +514,7 @@ def run_call(name: str, args: dict, bad: list, tally: Tally) -> None:
         tally.fail("warning", case, f"{ours[0].category.__name__}: {ours[0].message} ({ours[0].filename}:"
                                     f"{ours[0].lineno})")
     if outcome is not None:
-        tally.fail(*outcome[:1], case, outcome[1])
+        tally.fail(outcome[0], case, outcome[1], *outcome[2:])
 
 
 def _call(entry: Entry, positional, kwargs, invalid: bool):
@@ -523,7 +534,7 @@ def _call(entry: Entry, positional, kwargs, invalid: bool):
     except CaseTimeout as exc:
         return "hang", str(exc)
     except Exception as exc:  # noqa: BLE001 - the point: nothing but PvtolInputError
-        return "foreign_exception", f"{type(exc).__module__}.{type(exc).__name__}: {exc}"[:1500]
+        return "foreign_exception", f"{type(exc).__module__}.{type(exc).__name__}: {exc}"[:1500], type(exc).__name__
     if invalid:
         return "accepted_invalid", f"returned {type(result).__name__}"
     return None
@@ -668,7 +679,7 @@ def _check_load(path, possible, case, tally: Tally):
     except CaseTimeout as exc:
         return tally.fail("hang", case, str(exc))
     except Exception as exc:  # noqa: BLE001
-        return tally.fail("foreign_exception", case, f"{type(exc).__name__}: {exc}"[:1500])
+        return tally.fail("foreign_exception", case, f"{type(exc).__name__}: {exc}"[:1500], type(exc).__name__)
     if possible is False:
         tally.fail("accepted_invalid", case, "loaded")
 

@@ -399,7 +399,7 @@ def run_case(argv: list[str], valid: bool, notes, tally: Tally, command: str) ->
         except CaseTimeout as exc:
             return tally.fail("hang", case, str(exc))
         except BaseException as exc:  # noqa: BLE001 - nothing may escape main
-            return tally.fail("traceback", case, f"{type(exc).__name__}: {exc}"[:2000])
+            return tally.fail("traceback", case, f"{type(exc).__name__}: {exc}"[:2000], type(exc).__name__)
     stdout, stderr = out.getvalue(), err.getvalue()
     ours = [w for w in caught if "/pvtol/" in str(w.filename).replace("\\", "/")]
     if ours:
