@@ -231,6 +231,7 @@ SPECS: dict[str, Command] = {
         "--t-final": number(["1", "2"], POS_BAD, always=True),
         "--converge-tol": number(["1e-3", "0.1"], POS_BAD),
         "--edge-tol": number(["0.01", "0.1"], POS_BAD, always=True),
+        "--dense-step": number(["0.02", "0.05"], POS_BAD + ["1e-300"], always=True),
         "--seed": number(["0", "3"], NONNEGINT_BAD),
         "--controller": Opt(valid=CONTROLLERS, invalid=NAME_BAD),
         **RUN,
@@ -266,6 +267,8 @@ SPECS: dict[str, Command] = {
         "--roa-resolution": number(["1", "2"], POSINT_BAD + ["100000"], always=True),
         **RUN,
     }, valid_percent=4),
+    # run with PVTOL_CACHE_DIR in the fuzz's own folder (see cache_dir_of): --clear removes nothing real
+    "cache": Command({"--clear": FLAG}, valid_percent=30),
 }
 
 #: options that do not exist (and near misses of ones that do)
@@ -351,7 +354,11 @@ def cases(draw, command: str, valid_percent: int):
             dropped.add(draw(st.sampled_from(required)))
             notes.append("missing required")
         else:
-            dangling = draw(st.sampled_from([n for n, o in spec.options.items() if not o.flag and n != "PARAM"]))
+            takes_value = [n for n, o in spec.options.items() if not o.flag and n != "PARAM"]
+            if not takes_value:
+                extra += ["--bogus"]
+                continue
+            dangling = draw(st.sampled_from(takes_value))
             notes.append(f"{dangling} without a value")
     valid = n_bad == 0 and not (spec.invalid_when and spec.invalid_when(values))
     if not n_bad and not valid:
@@ -384,6 +391,26 @@ def _library_names(command: str) -> list[re.Pattern]:
             if a.option_strings and "_" in a.dest]
 
 
+@contextlib.contextmanager
+def cache_dir_of(command: str):
+    """For `pvtol cache`, a compiled-code cache folder of its own (an empty one in the current
+    folder), so that `--clear` never deletes the cache every other run (and user) relies on."""
+    if command != "cache":
+        yield
+        return
+    import os
+
+    old = os.environ.get("PVTOL_CACHE_DIR")
+    os.environ["PVTOL_CACHE_DIR"] = os.path.abspath("compiled-code-cache")
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["PVTOL_CACHE_DIR"]
+        else:
+            os.environ["PVTOL_CACHE_DIR"] = old
+
+
 def run_case(argv: list[str], valid: bool, notes, tally: Tally, command: str) -> None:
     shown = " ".join(repr(a) if (" " in a or not a) else a for a in argv)
     shown = shown if len(shown) < 400 else shown[:400] + "..."
@@ -391,7 +418,7 @@ def run_case(argv: list[str], valid: bool, notes, tally: Tally, command: str) ->
     out, err = io.StringIO(), io.StringIO()
     tally.case("valid" if valid else "invalid")
     with warnings.catch_warnings(record=True) as caught, contextlib.redirect_stdout(out), \
-            contextlib.redirect_stderr(err):
+            contextlib.redirect_stderr(err), cache_dir_of(command):
         warnings.simplefilter("always")
         try:
             with time_limit():
@@ -406,6 +433,8 @@ def run_case(argv: list[str], valid: bool, notes, tally: Tally, command: str) ->
         tally.fail("warning", case, f"{ours[0].category.__name__}: {ours[0].message} ({ours[0].filename})")
     if "Traceback" in stderr:
         return tally.fail("traceback", case, stderr[-2000:])
+    if ": warning: " in stderr:
+        tally.fail("warning", case, stderr[-600:])
     if valid:
         if code != 0:
             tally.fail("error_on_valid", case, f"exit {code}: {stderr.strip()[-600:]}")
@@ -491,6 +520,7 @@ VALID = {
             "--out", "{fresh}", "--no-progress"],
     "compare": ["--controllers", "paper", "--cases", "nominal", "--n-sample", "1", "--roa-resolution", "1",
                 "--out", "{fresh}", "--no-progress"],
+    "cache": ["--clear"],
 }
 
 

@@ -403,8 +403,8 @@ def dense_step_for(values, dense_step: float | None = None) -> float:
         return span / (v.size - 1) / DENSE_PER_STEP if span > 0 else DEFAULT_EDGE_TOL
     step = finite_float("dense_step", dense_step, positive=True)
     if span / step > MAX_DENSE:
-        raise PvtolInputError(f"dense_step = {step:g} puts {span / step:.0f} values in the grid's span {span:g}; "
-                              f"at most {MAX_DENSE}: use a larger --dense-step")
+        raise PvtolInputError(f"{label('dense_step')} = {step:g} puts {span / step:.0f} values in the grid's span "
+                              f"{span:g}; at most {MAX_DENSE}: use a larger --dense-step")
     return step
 
 

@@ -81,10 +81,7 @@ def run(args) -> int:
     except PvtolInputError as exc:
         raise PvtolInputError(f"--u1-min/--u1-max/--hold: {exc}") from None
     values = S.check_values(args.param, values, setup)
-    try:
-        dense_step = S.dense_step_for(values, args.dense_step)
-    except PvtolInputError as exc:
-        raise PvtolInputError(f"--dense-step: {exc}") from None
+    dense_step = S.dense_step_for(values, args.dense_step)
     x0 = PAPER_X0 if args.x0 is None else args.x0
     from ..controllers import make
 
