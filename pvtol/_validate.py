@@ -273,7 +273,8 @@ def regular_file(name: str, path, *, exists: bool) -> None:
             raise PvtolInputError(f"{name}: no such file: {path}") from None
         return
     except (OSError, ValueError) as exc:  # ValueError: an embedded NUL byte
-        raise PvtolInputError(f"{name}: cannot use {_show(str(path))}: {getattr(exc, 'strerror', None) or exc}") from None
+        why = getattr(exc, "strerror", None) or exc
+        raise PvtolInputError(f"{name}: cannot use {_show(str(path))}: {why}") from None
     if stat.S_ISDIR(mode):
         raise PvtolInputError(f"{name}: {path} is a folder; give a file name")
     if not stat.S_ISREG(mode):

@@ -39,10 +39,10 @@ from pvtol.analysis import compare as CMP, lyapunov as LY, margin as MG, roa as 
 from pvtol.model import from_olfati_saber, linearize, to_olfati_saber, ubar1, vector_field
 from pvtol.simulation import output_grid
 
-from fuzzing import FUZZ_CASES, CaseTimeout, Tally, hostile, time_limit  # noqa: F401 (fixture)
+from fuzzing import FUZZ_CASES, CaseTimeout, Tally, hostile, time_limit  # noqa: F401 (hostile: a fixture)
 
 #: cases per entry point in the default run
-FUZZ_DEFAULT = 15
+FUZZ_DEFAULT = 20
 NAN, INF = math.nan, math.inf
 PAPER_X0 = pvtol.PAPER_X0
 
@@ -203,13 +203,15 @@ CONTROLLER_ENTRIES = {
                    invalid={"gains": BAD_PAPER_GAINS, **COMMON_BAD}, use=_ctrl_use),
     "paper-eps": Entry(C.PaperEpsController, valid={"gains": PAPER_GAINS, **COMMON},
                        invalid={"gains": BAD_PAPER_GAINS, **COMMON_BAD}, use=_ctrl_use),
-    "lqr": Entry(C.LQRController, valid={"Q": [(1.0,) * 6, np.eye(6), [2] * 6], "R": [(1.0, 1.0), np.eye(2) * 2], **COMMON},
+    "lqr": Entry(C.LQRController, valid={"Q": [(1.0,) * 6, np.eye(6), [2] * 6], "R": [(1.0, 1.0), np.eye(2) * 2],
+                                         **COMMON},
                  invalid={"Q": ["abc", [1] * 5, np.full((6, 6), NAN), np.triu(np.ones((6, 6))), [-1] * 6, [1e300] * 6,
                                 ["1"] * 6, np.zeros(6), [True] * 6, {}, np.full(6, 1 + 1j)],
                           "R": [(0, 1), (-1, 1), [1], "1", (NAN, 1), [[1, 2], [3, 4]]], **COMMON_BAD}, use=_ctrl_use),
     "olfati-saber": Entry(C.OlfatiSaberController, valid={
         "gains": [{"z": (2, 1)}, {"theta": [3, 2]}], "limits": [(0.5, 0.5), (0.3, 0.9)], "speeds": [(2, 2), (1, 3)],
-        **COMMON}, invalid={"gains": [3, "abc", {"q": (1, 1)}, {"z": "21"}, {"z": (-1, 1)}], "limits": [(0.5, 1.0), (0, 0.5)] + BAD_PAIR,
+        **COMMON}, invalid={"gains": [3, "abc", {"q": (1, 1)}, {"z": "21"}, {"z": (-1, 1)}],
+                            "limits": [(0.5, 1.0), (0, 0.5)] + BAD_PAIR,
                             "speeds": [(0, 1), (-1, 1)] + BAD_PAIR, **COMMON_BAD}, use=_ctrl_use),
     "hauser": Entry(C.HauserController, valid={"gains": [lambda: C.HauserGains(), *QUARTIC],
                                                "initial_thrust": [None, 1.0, -0.5], **COMMON},
@@ -231,8 +233,9 @@ CONTROLLER_ENTRIES = {
         "ktheta": [(4.0, 4.0)], "theta_levels": [(1.0, 4.0), (0.5, 3.0)], "cos_min": [0.5], **COMMON},
         invalid={"ky": BAD_PAIR + [(0, 1)], "y_level": BAD_POSITIVE + [1.0, 5.0], "kx": [(-1, 1), "ab"],
                  "x_level": BAD_POSITIVE, "ktheta": [(1,), (NAN, 1)], "theta_levels": [(2.0, 4.0), (1,)] + BAD_PAIR,
-                 "cos_min": [0.9, 0, "0.5", NAN], **COMMON_BAD}, use=_ctrl_use),
-    "python": Entry(C.PythonController, positional=("fn",), valid={"fn": [lambda: _py_law], "label": ["law"], "n_own_states": [0],
+                 "cos_min": [0.99, 0, "0.5", NAN], **COMMON_BAD}, use=_ctrl_use),
+    "python": Entry(C.PythonController, positional=("fn",), valid={"fn": [lambda: _py_law], "label": ["law"],
+                                                                   "n_own_states": [0],
                                                "target": GOOD_TARGET},
                     invalid={"fn": [3, None, "f", Opaque()], "label": [3, None, b"x"],
                              "n_own_states": [-1, 1.5, "1", True, 10 ** 9], "target": BAD_TARGET},
@@ -315,7 +318,8 @@ THEOREM = Entry(TH.run_theorem, positional=("n",), fixed={"progress": False}, va
     "max_steps": [1000, 200_000], "chunk_size": [1, 2, 10 ** 6], "n_check": [0, 1], "n_check_edge": [0, 1]},
     invalid={"n": BAD_COUNT + [0, 10 ** 15], "box": BOX_BAD, "seed": BAD_COUNT, "t_final": BAD_POSITIVE + [1e308],
              "rtol": BAD_POSITIVE + [1e-14], "atol": BAD_NONNEG, "converge_tol": BAD_POSITIVE,
-             "diverge_bound": BAD_POSITIVE + [1e306], "settle_tol": BAD_POSITIVE, "max_steps": BAD_COUNT + [0, 10 ** 30],
+             "diverge_bound": BAD_POSITIVE + [1e306], "settle_tol": BAD_POSITIVE,
+             "max_steps": BAD_COUNT + [0, 10 ** 30],
              "chunk_size": BAD_COUNT + [0], "n_check": BAD_COUNT, "n_check_edge": BAD_COUNT,
              "scheduler": ["", "tcp://", "tcp://h:0", "nope://h:1", 8786, "a b"]},
     invalid_when=_rtol_invalid, use=lambda r: r.summary["counts"])

@@ -32,10 +32,10 @@ from hypothesis import HealthCheck, Phase, given, settings, strategies as st
 
 from pvtol.cli.main import COMMANDS, build_parser, main
 
-from fuzzing import FUZZ_CASES, CaseTimeout, Tally, hostile, large_run, time_limit  # noqa: F401 (fixture)
+from fuzzing import FUZZ_CASES, CaseTimeout, Tally, hostile, time_limit  # noqa: F401 (hostile: a fixture)
 
 #: cases per command in the default run
-FUZZ_DEFAULT = 12
+FUZZ_DEFAULT = 20
 HALF_PI = math.pi / 2
 
 # ---------------------------------------------------------------- value pools
@@ -135,7 +135,8 @@ def sweep_invalid(o: dict) -> bool:
     param, ctrl = o["PARAM"], o.get("--controller", "paper")
     ends = (float(o["--from"]), float(o["--to"]))
     count = (ends[1] - ends[0]) / float(o["--step"]) + 1
-    if not count <= 10_001 or (param in SWEEP_POSITIVE and ends[0] <= 0) or (param in SWEEP_NONNEGATIVE and ends[0] < 0):
+    if (not count <= 10_001 or (param in SWEEP_POSITIVE and ends[0] <= 0)
+            or (param in SWEEP_NONNEGATIVE and ends[0] < 0)):
         return True
     lo = [x if param == "u1_min" else _f(o.get("--u1-min"), -math.inf) for x in ends]
     hi = [x if param == "u1_max" else _f(o.get("--u1-max"), math.inf) for x in ends]
@@ -472,7 +473,7 @@ _QUIET = [HealthCheck.too_slow, HealthCheck.function_scoped_fixture, HealthCheck
 
 def _fuzz(command: str, hostile, n: int, strict: bool) -> Tally:
     tally = Tally("cli", strict=strict)
-    percent = SPECS[command].valid_percent if not strict else 20
+    percent = SPECS[command].valid_percent  # the smallest valid run of each: test_a_valid_run_exits_0
     extra = {} if strict else {"database": None, "phases": [Phase.explicit, Phase.generate]}
 
     @settings(max_examples=n, deadline=None, suppress_health_check=_QUIET, **extra)

@@ -393,8 +393,8 @@ def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAUL
         raise PvtolInputError(f"{label('tol')} must be in {TOL_RANGE[0]:g} ... {TOL_RANGE[1]:g}, got {tol:g}")
     eps_far = finite_float("eps_far", eps_far, positive=True)
     if eps_far > MAX_EPS_FAR:
-        raise PvtolInputError(f"{label('eps_far')} must be at most {MAX_EPS_FAR:g}, got {eps_far:g}: beyond it the eigenvalues "
-                              "of J(eps) are too inexact to tell stable from unstable")
+        raise PvtolInputError(f"{label('eps_far')} must be at most {MAX_EPS_FAR:g}, got {eps_far:g}: beyond it the "
+                              "eigenvalues of J(eps) are too inexact to tell stable from unstable")
     if grid is not None:
         grid = finite_array("grid", grid, ndim=(1,))
         if grid.size == 0 or np.abs(grid).max() > MAX_EPS_FAR:

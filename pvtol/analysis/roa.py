@@ -114,8 +114,8 @@ def make_grid(axes: Sequence[str], ranges, resolution: int, fixed: Mapping[str, 
     """Validate a slice: two distinct state names, two ranges (a, b) with a < b, R >= 2, and
     fixed values (by state name) for states that are not swept; the others from PAPER_X0."""
     if isinstance(axes, str) or not isinstance(axes, Sequence) or len(axes) != 2:
-        raise PvtolInputError(f"{label('axes')}: give exactly two state names, e.g. ('theta', 'theta_dot'); got {_show(axes)}; "
-                              f"valid names: {', '.join(STATE_NAMES)}")
+        raise PvtolInputError(f"{label('axes')}: give exactly two state names, e.g. ('theta', 'theta_dot'); got "
+                              f"{_show(axes)}; valid names: {', '.join(STATE_NAMES)}")
     axes = tuple(_axis_name("axes", a) for a in axes)
     if axes[0] == axes[1]:
         raise PvtolInputError(f"{label('axes')}: {axes[0]!r} is given twice; sweep two different states")

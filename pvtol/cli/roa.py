@@ -58,7 +58,8 @@ def ranges_list(text: str) -> tuple[tuple[float, float], ...]:
     for p in parts:
         ends = p.split(":")
         if len(ends) != 2 or "" in (e.strip() for e in ends):
-            raise argparse.ArgumentTypeError(f"range {_show(p)} is malformed: write LOW:HIGH, e.g. -1.5:1.5 or -pi/2:pi/2")
+            raise argparse.ArgumentTypeError(f"range {_show(p)} is malformed: write LOW:HIGH, e.g. -1.5:1.5 or "
+                                             "-pi/2:pi/2")
         out.append((value(ends[0]), value(ends[1])))
     return tuple(out)
 

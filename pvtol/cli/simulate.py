@@ -38,8 +38,10 @@ def add_parser(sub) -> None:
                      help=f"fixed step of rk4 (default: {DEFAULTS['rk4_dt']})")
     sim.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
                      help="spacing of the output grid (default: %(default)s)")
-    sim.add_argument("--out", type=path, metavar="FILE", help="write the trajectory: FILE.csv (table) or FILE.npz (full result)")
-    sim.add_argument("--plot", type=path, metavar="FILE", help="write Fig. 3-style plot of states and inputs (.png, .pdf, .svg)")
+    sim.add_argument("--out", type=path, metavar="FILE",
+                     help="write the trajectory: FILE.csv (table) or FILE.npz (full result)")
+    sim.add_argument("--plot", type=path, metavar="FILE",
+                     help="write Fig. 3-style plot of states and inputs (.png, .pdf, .svg)")
     sim.set_defaults(run=run)
 
 

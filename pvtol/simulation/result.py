@@ -68,7 +68,8 @@ def _impossible(arrays: dict, meta) -> str | None:
             return f"{key} has shape {arrays[key].shape}, expected {shape} for {n} trajectories and {m} times"
     unknown = ~np.isin(status, [s.value for s in Status])
     if unknown.any():
-        return f"unknown status code {status[unknown][0]} (valid: {', '.join(f'{s.value} {s.name.lower()}' for s in Status)})"
+        valid = ", ".join(f"{s.value} {s.name.lower()}" for s in Status)
+        return f"unknown status code {status[unknown][0]} (valid: {valid})"
     if not (np.all(np.isfinite(t)) and t[0] >= 0 and np.all(np.diff(t) > 0)):
         return "its times t are not finite, >= 0 and strictly increasing"
     t_end, plant = arrays["end_times"], arrays["plant"]
