@@ -112,12 +112,16 @@ def simulate_invalid(o: dict) -> bool:
             or (ctrl in HALF_PLANE and _theta_out(o.get("--x0"))))
 
 
+def _value(text: str) -> float:
+    """A number of the table, possibly a multiple of pi ("-pi/4")."""
+    return float(eval(text.strip().replace("pi", repr(math.pi))))  # noqa: S307 - the table's own strings
+
+
 def roa_invalid(o: dict) -> bool:
     axes = o["--axes"].split(",")
-    fixed = dict(p.split("=") for p in o["--fixed"].split(",")) if "--fixed" in o else {}
-    ranges = [tuple(float(eval(v.replace("pi", repr(math.pi)))) for v in r.split(":"))  # noqa: S307 (the table's own)
-              for r in o["--ranges"].split(",")]
-    theta = {"theta": 1.0471975511965976, **{k: float(v) for k, v in fixed.items()}}.get("theta")
+    fixed = {k.strip(): _value(v) for k, v in (p.split("=") for p in o["--fixed"].split(","))} if "--fixed" in o else {}
+    ranges = [tuple(_value(v) for v in r.split(":")) for r in o["--ranges"].split(",")]
+    theta = {"theta": 1.0471975511965976, **fixed}.get("theta")
     if "theta" in axes:  # cell centres in (lo, hi): is any inside |theta| < pi/2?
         lo, hi = ranges[axes.index("theta")]
         inside = lo < HALF_PI and hi > -HALF_PI
