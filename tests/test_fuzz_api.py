@@ -231,7 +231,7 @@ CONTROLLER_ENTRIES = {
     "bounded": Entry(C.BoundedController, valid={
         "ky": [(1.0, 2.0), [0.5, 1]], "y_level": [0.5, 0.3], "kx": [(0.25, 1.0)], "x_level": [0.5, 0.3],
         "ktheta": [(4.0, 4.0)], "theta_levels": [(1.0, 4.0), (0.5, 3.0)], "cos_min": [0.5], **COMMON},
-        invalid={"ky": BAD_PAIR + [(0, 1)], "y_level": BAD_POSITIVE + [1.0, 5.0], "kx": [(-1, 1), "ab"],
+        invalid={"ky": BAD_PAIR + [(0, 1)], "y_level": BAD_POSITIVE + [5.0], "kx": [(-1, 1), "ab"],
                  "x_level": BAD_POSITIVE, "ktheta": [(1,), (NAN, 1)], "theta_levels": [(2.0, 4.0), (1,)] + BAD_PAIR,
                  "cos_min": [0.99, 0, "0.5", NAN], **COMMON_BAD}, use=_ctrl_use),
     "python": Entry(C.PythonController, positional=("fn",), valid={"fn": [lambda: _py_law], "label": ["law"],

@@ -106,7 +106,7 @@ def simulate_invalid(o: dict) -> bool:
     t_final = _f(o.get("--t-final"), 20.0)
     return ((o.get("--gains") is not None and ctrl != "paper")
             or ("--dt" in o and method != "rk4")
-            or ("--dt" in o and float(o["--dt"]) > t_final)
+            or (method == "rk4" and _f(o.get("--dt"), 1e-3) > t_final)  # rk4's step, given or its default
             or (method != "rk4" and _f(o.get("--rtol"), 1e-8) < 1e-13)
             or not _grid_ok(t_final, _f(o.get("--dt-out"), 0.01))
             or (ctrl in HALF_PLANE and _theta_out(o.get("--x0"))))
