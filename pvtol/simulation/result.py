@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
+import tokenize
+import warnings
 import zipfile
 import zlib
 from dataclasses import dataclass, field, replace
@@ -12,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import PvtolInputError, _show, file_path, regular_file
+from .._validate import PvtolInputError, _show, check_memory, file_path, regular_file
 from .._version import __version__
 from ..integrators import Status
 from ..integrators import kernel as K
@@ -40,6 +43,38 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+#: what reading a damaged archive raises: EOFError (empty file), BadZipFile / zlib.error (corrupt or
+#: truncated), NotImplementedError / RuntimeError (a compression or encryption zipfile cannot read),
+#: TokenError (a damaged array header), RecursionError (absurdly nested JSON), MemoryError (a shape
+#: numpy tried to allocate anyway), ValueError and OSError (the rest)
+_UNREADABLE = (ValueError, OSError, EOFError, NotImplementedError, RuntimeError, MemoryError, zipfile.BadZipFile,
+               zlib.error, tokenize.TokenError)
+
+
+def _declared_bytes(path, data) -> int:
+    """The bytes the archive's arrays will take, from their headers alone, each checked against
+    the size of its member: numpy allocates what a header says before it reads, so a damaged
+    header could ask for terabytes."""
+    from numpy.lib import format as npy
+
+    total = 0
+    names = set(data.zip.namelist())
+    for key in (*_ARRAYS, "meta"):
+        info = data.zip.getinfo(f"{key}.npy" if f"{key}.npy" in names else key)
+        with data.zip.open(info) as fh:
+            read_header = {(1, 0): npy.read_array_header_1_0, (2, 0): npy.read_array_header_2_0}.get(
+                npy.read_magic(fh))
+            if read_header is None:  # another version: numpy's own checks decide
+                continue
+            shape, _, dtype = read_header(fh)
+        nbytes = math.prod(shape) * dtype.itemsize
+        if nbytes > info.file_size:
+            raise PvtolInputError(f"{path} is not a readable pvtol .npz result: its {key} promises {nbytes} bytes, "
+                                  f"the archive holds {info.file_size}")
+        total += nbytes
+    return total
 
 
 def _impossible(arrays: dict, meta) -> str | None:
@@ -287,23 +322,24 @@ class SimulationResult:
         path = file_path("path", path)
         regular_file("load", path, exists=True)  # reading a FIFO or a device would hang
         try:
-            data = np.load(path, allow_pickle=False)
-            if not isinstance(data, np.lib.npyio.NpzFile):  # a bare .npy array
-                raise PvtolInputError(f"{path} is not a pvtol result: a single array, not an .npz archive")
-            with data:
-                missing = [k for k in (*_ARRAYS, "meta") if k not in data.files]
-                if missing:
-                    raise PvtolInputError(f"{path} is not a pvtol result: missing {', '.join(missing)}")
-                arrays = {k: data[k] for k in _ARRAYS}
-                meta = json.loads(str(data["meta"]))
+            with warnings.catch_warnings():  # numpy's note on a header it had to repair: the contents are checked
+                warnings.simplefilter("ignore")
+                data = np.load(path, allow_pickle=False)
+                if not isinstance(data, np.lib.npyio.NpzFile):  # a bare .npy array
+                    raise PvtolInputError(f"{path} is not a pvtol result: a single array, not an .npz archive")
+                with data:
+                    missing = [k for k in (*_ARRAYS, "meta") if k not in data.files]
+                    if missing:
+                        raise PvtolInputError(f"{path} is not a pvtol result: missing {', '.join(missing)}")
+                    check_memory(f"loading {path}", 2.0 * _declared_bytes(path, data),
+                                 "load it on a machine with more memory")
+                    arrays = {k: data[k] for k in _ARRAYS}
+                    meta = json.loads(str(data["meta"]))
         except FileNotFoundError:
             raise PvtolInputError(f"no such file: {path}") from None
         except PvtolInputError:
             raise
-        # EOFError: empty file; BadZipFile / zlib.error: corrupt or truncated archive; RecursionError:
-        # absurdly nested JSON; NotImplementedError: a zip compression numpy cannot read
-        except (ValueError, OSError, EOFError, RecursionError, NotImplementedError, zipfile.BadZipFile,
-                zlib.error) as exc:
+        except _UNREADABLE as exc:
             raise PvtolInputError(f"{path} is not a readable pvtol .npz result ({_show(str(exc))})") from None
         why = _impossible(arrays, meta)
         if why:
