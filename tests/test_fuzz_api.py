@@ -21,16 +21,18 @@ Default run: FUZZ_DEFAULT cases per entry point. ``pytest -m fuzz``: FUZZ_CASES 
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
 import warnings
+import zipfile
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, given, settings, strategies as st
+from hypothesis import HealthCheck, Phase, assume, given, settings, strategies as st
 
 import pvtol
 from pvtol import Params, PvtolInputError, SimulationResult
@@ -688,8 +690,24 @@ def _check_load(path, possible, case, tally: Tally):
         tally.fail("accepted_invalid", case, "loaded")
 
 
+def _huge_header(path, arrays):
+    """An archive whose t.npy header promises 10^12 values (8 TB) over 8 bytes of data."""
+    from numpy.lib import format as npy
+
+    with zipfile.ZipFile(path, "w") as z:
+        for key, value in arrays.items():
+            buf = io.BytesIO()
+            if key == "t":
+                npy.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False, "shape": (10 ** 12,)})
+                buf.write(b"\0" * 8)
+            else:
+                np.save(buf, value)
+            z.writestr(f"{key}.npy", buf.getvalue())
+    return path
+
+
 @pytest.mark.parametrize("damage", ["empty", "half", "one byte short", "text", "zip magic only", "random", "npy",
-                                    "folder", "fifo", "device", "missing", "not a path"])
+                                    "folder", "fifo", "device", "missing", "not a path", "huge header"])
 def test_load_hostile_files(saved, hostile, damage, tmp_path):
     path, _ = saved["batch"]
     ok = path.read_bytes()
@@ -708,6 +726,8 @@ def test_load_hostile_files(saved, hostile, damage, tmp_path):
         target = type(path)("/dev/zero")
     elif damage == "missing":
         target = hostile.root / "missing" / "x.npz"
+    elif damage == "huge header":
+        target = _huge_header(tmp_path / "huge.npz", saved["batch"][1])
     tally = Tally("api-load", strict=True)
     if damage == "not a path":
         with pytest.raises(PvtolInputError):
@@ -739,6 +759,55 @@ def test_load_flipped_bytes(saved, tmp_path):
         _check_load(target, None, f"flips {changes}", tally)
 
     one()
+
+
+@st.composite
+def tamperings(draw):
+    """A saved result changed by one or two of TAMPER, saved compressed or not, and maybe a few bytes flipped."""
+    flips = st.lists(st.tuples(st.integers(0, 10 ** 6), st.integers(1, 255)), min_size=1, max_size=3)
+    return (draw(st.sampled_from(["single", "batch"])),
+            draw(st.lists(st.sampled_from(sorted(TAMPER)), min_size=1, max_size=2, unique=True)),
+            [] if draw(st.booleans()) else draw(flips), draw(st.booleans()))
+
+
+def _load_fuzz(saved, folder, n: int, strict: bool) -> Tally:
+    tally = Tally("api", strict=strict)
+    extra = {} if strict else {"database": None, "phases": [Phase.explicit, Phase.generate]}
+
+    @settings(max_examples=n, deadline=None, suppress_health_check=_QUIET, **extra)
+    @given(tamperings())
+    def one(case):
+        tag, changes, flips, compressed = case
+        arrays = dict(saved[tag][1])
+        try:
+            for change in changes:
+                arrays = TAMPER[change][0](arrays)
+        except (KeyError, IndexError, ValueError, TypeError, RecursionError):  # the second needs what the first removed
+            assume(False)
+        path = folder / "fuzzed.npz"
+        (np.savez_compressed if compressed else np.savez)(path, **arrays)
+        if flips:
+            data = bytearray(path.read_bytes())
+            for i, x in flips:
+                data[i % len(data)] ^= x
+            path.write_bytes(bytes(data))
+        possible = None if flips else all(TAMPER[c][1] for c in changes)  # a flip may hit nothing that matters
+        _check_load(path, possible, f"load {tag}: {' + '.join(changes)}; flips {flips}", tally)
+
+    one()
+    return tally
+
+
+def test_load_fuzz(saved, tmp_path):
+    """Tampered contents, combined, and flipped bytes: a PvtolInputError naming the file, or a usable result."""
+    assert _load_fuzz(saved, tmp_path, FUZZ_DEFAULT, strict=True).counts["cases"] >= 1
+
+
+@pytest.mark.fuzz
+def test_load_fuzz_large(saved, tmp_path):
+    tally = _load_fuzz(saved, tmp_path, 1000, strict=False)
+    assert tally.counts["cases"] >= 900  # a few drawn pairs of changes do not combine (assume)
+    assert not tally.failures(), tally.failures()
 
 
 def test_load_truncated_anywhere(saved, tmp_path):
