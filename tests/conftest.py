@@ -93,7 +93,9 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     tr = terminalreporter
     tr.section("fuzz counts")
     for suite, counts in fuzzing.REPORT.items():
-        tr.write_line(f"{suite}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+        shown = ("cases", "valid", "invalid", "edge", *fuzzing.CATEGORIES.get(suite, ()))
+        extra = sorted(set(counts) - set(shown))  # a category a suite does not list: shown too
+        tr.write_line(f"{suite}: " + ", ".join(f"{k} {counts.get(k, 0)}" for k in (*shown, *extra)))
         kinds = fuzzing.KINDS.get(suite)
         if kinds:
             tr.write_line("  by type: " + ", ".join(f"{k} {v}" for k, v in kinds.most_common()))

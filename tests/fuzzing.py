@@ -19,6 +19,10 @@ import pytest
 
 #: cases of the large run, per suite (CLI, API); PVTOL_FUZZ_CASES changes it (e.g. a quick look)
 FUZZ_CASES = int(os.environ.get("PVTOL_FUZZ_CASES", 10_000))
+#: the failure categories each suite reports (zeros included)
+CATEGORIES = {"cli": ("traceback", "exit0_on_invalid", "wrong_exit", "error_on_valid", "bad_message", "warning",
+                      "hang"),
+              "api": ("foreign_exception", "accepted_invalid", "error_on_valid", "bad_message", "warning", "hang")}
 #: what the large run found, per suite: category -> count (printed by conftest.py)
 REPORT: dict[str, Counter] = {}
 #: a few failing cases per suite and category, for the report
