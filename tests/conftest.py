@@ -109,3 +109,55 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20020721)
+
+
+# ---------------------------------------------------------------- damaged results-folder chunks
+
+#: the ways a chunk file gets damaged on disk, by a copy or by a hand edit
+CHUNK_DAMAGE = ("truncated", "empty", "flipped bytes", "wrong keys", "wrong shape", "another chunk's file",
+                "code out of range")
+
+
+def npz_arrays(source) -> dict:
+    """Every array of an .npz file (a path or bytes)."""
+    import io
+
+    with np.load(io.BytesIO(source) if isinstance(source, bytes) else source) as f:
+        return {k: f[k] for k in f.files}
+
+
+def npz_bytes(arrays: dict) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
+
+
+def damage_chunk(kind: str, path, other) -> dict | None:
+    """Damage the chunk file at ``path`` (kind from CHUNK_DAMAGE; ``other``: another chunk's file
+    with as many rows). Returns the arrays the file now holds when it is still an archive."""
+    raw = path.read_bytes()
+    if kind == "truncated":
+        path.write_bytes(raw[: len(raw) // 3])
+    elif kind == "empty":
+        path.write_bytes(b"")
+    elif kind == "flipped bytes":
+        b = bytearray(raw)
+        for k in range(40, len(b), max(1, len(b) // 7)):
+            b[k] ^= 0x55
+        path.write_bytes(bytes(b))
+    else:
+        arrays = npz_arrays(other if kind == "another chunk's file" else path)
+        key = next(k for k in ("status", "example_outcome") if k in arrays)  # an array with a domain
+        if kind == "wrong keys":
+            arrays["other"] = arrays.pop(key)
+        elif kind == "wrong shape":
+            arrays[key] = arrays[key][:-1] if len(arrays[key]) > 1 else np.concatenate([arrays[key]] * 2)
+        elif kind == "code out of range":
+            arrays[key] = arrays[key] + 7
+        elif kind != "another chunk's file":
+            raise ValueError(kind)
+        path.write_bytes(npz_bytes(arrays))
+        return arrays
+    return None

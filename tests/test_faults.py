@@ -9,7 +9,6 @@ the counts."""
 from __future__ import annotations
 
 import errno
-import io
 import os
 import random
 import shutil
@@ -22,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import CHUNK_DAMAGE, damage_chunk
 from pvtol.analysis import store
 from pvtol.cli.main import main
 
@@ -36,7 +36,7 @@ COMMANDS = {
     "compare": (["compare", "--controllers", "paper,lqr", "--cases", "nominal,eps=0.3,thrust[0,4]", "--n-sample", "4",
                  "--roa-resolution", "2"], "compare.csv"),
 }
-DAMAGE = ("truncated", "empty", "flipped bytes", "wrong keys", "wrong shape", "another chunk's file", "code out of range")
+DAMAGE = CHUNK_DAMAGE
 
 
 def _argv(name: str, out: Path, *extra: str) -> list[str]:
@@ -68,39 +68,6 @@ def references(tmp_path_factory):
     return out
 
 
-def _load(path: Path) -> dict:
-    with np.load(path) as f:
-        return {k: f[k] for k in f.files}
-
-
-def _damage(kind: str, chunks: Path, i: int, n: int) -> None:
-    """Damage chunk i of n the way a disk, a copy or a hand edit would (the journal untouched)."""
-    path = chunks / f"chunk_{i:06d}.npz"
-    raw = path.read_bytes()
-    if kind == "truncated":
-        path.write_bytes(raw[: len(raw) // 3])
-    elif kind == "empty":
-        path.write_bytes(b"")
-    elif kind == "flipped bytes":
-        b = bytearray(raw)
-        b[len(b) // 2] ^= 0x55
-        path.write_bytes(bytes(b))
-    elif kind == "another chunk's file":
-        shutil.copyfile(chunks / f"chunk_{(i + 1) % n:06d}.npz", path)
-    else:
-        arrays = _load(path)
-        key = next(k for k in ("status", "example_outcome") if k in arrays)
-        if kind == "wrong keys":
-            arrays["other"] = arrays.pop(key)
-        elif kind == "wrong shape":
-            arrays[key] = arrays[key][:-1] if len(arrays[key]) > 1 else np.concatenate([arrays[key]] * 2)
-        else:  # code out of range
-            arrays[key] = arrays[key] + 7
-        buf = io.BytesIO()
-        np.savez_compressed(buf, **arrays)
-        path.write_bytes(buf.getvalue())
-
-
 def _damage_then_resume(name, kind, tmp_path, references, capsys, rng) -> None:
     out = tmp_path / f"{name}-{kind.replace(' ', '_')}"
     assert main(_argv(name, out)) == 0
@@ -108,7 +75,7 @@ def _damage_then_resume(name, kind, tmp_path, references, capsys, rng) -> None:
     chunks = out / "chunks"
     n = len(list(chunks.glob("chunk_*.npz")))
     victim = rng.randrange(n)
-    _damage(kind, chunks, victim, n)
+    damage_chunk(kind, chunks / f"chunk_{victim:06d}.npz", chunks / f"chunk_{(victim + 1) % n:06d}.npz")
     code = main(_argv(name, out, "--resume"))
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 0, err

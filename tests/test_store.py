@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import signal
 import subprocess
@@ -16,6 +15,7 @@ import numpy as np
 import pytest
 
 import pvtol
+from conftest import CHUNK_DAMAGE, damage_chunk, npz_arrays, npz_bytes
 from pvtol.analysis import runner, store
 from pvtol.cli.main import main
 
@@ -50,63 +50,32 @@ def reference(tmp_path):
 
 # ---------------------------------------------------------------- damage, then resume
 
-def _npz_bytes(arrays) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
-
-
 def _record(index: int, data: bytes, arrays: dict) -> dict:
     """A journal record that agrees with these bytes (a consistent forgery)."""
     layout = {k: [str(a.dtype), list(a.shape)] for k, a in arrays.items() if not k.startswith("__")}
-    return {"index": index, "sha256": hashlib.sha256(data).hexdigest(), "rows": len(arrays["status"]),
+    return {"index": index, "sha256": hashlib.sha256(data).hexdigest(), "rows": len(arrays["value"]),
             "arrays": layout}
 
 
-def _load(path):
-    with np.load(path) as f:
-        return {k: f[k] for k in f.files}
-
-
 def _damage(kind: str, folder, i: int) -> None:
+    """The disk's, a copy's or a hand edit's damage, with the journal forged to match it (so that
+    the checks behind the checksum must catch it), and two kinds of the folder's own."""
     path = store.chunk_path(folder, i)
-    raw = path.read_bytes()
-    if kind == "truncated":
-        path.write_bytes(raw[: len(raw) // 2])
-    elif kind == "empty":
-        path.write_bytes(b"")
-    elif kind == "flipped bytes":
-        b = bytearray(raw)
-        for k in range(40, len(b), max(1, len(b) // 7)):
-            b[k] ^= 0xFF
-        path.write_bytes(bytes(b))
-    elif kind == "not a file":
+    journal = folder / "chunks" / store.JOURNAL
+    if kind == "not a file":
         path.unlink()
         path.mkdir()
     elif kind == "missing from the journal":
-        journal = folder / "chunks" / store.JOURNAL
         lines = [line for line in journal.read_text().splitlines() if json.loads(line)["index"] != i]
         journal.write_text("".join(line + "\n" for line in lines) + '{"index": 0, "sha2')  # and a torn last line
-    elif kind in ("wrong keys", "wrong shape", "status out of range", "another chunk's file"):
-        arrays = _load(path)
-        if kind == "wrong keys":
-            arrays["velue"] = arrays.pop("value")
-        elif kind == "wrong shape":
-            arrays["state"] = arrays["state"][:, :5]
-        elif kind == "status out of range":
-            arrays["status"] = arrays["status"] + 7
-        else:
-            arrays = _load(store.chunk_path(folder, (i + 2) % len(JOBS)))  # same row count, another index
-        data = _npz_bytes(arrays)
-        path.write_bytes(data)
-        with open(folder / "chunks" / store.JOURNAL, "a") as fh:  # the checksum would catch it: pass that layer
-            fh.write(json.dumps(_record(i, data, arrays)) + "\n")
     else:
-        raise ValueError(kind)
+        arrays = damage_chunk(kind, path, store.chunk_path(folder, (i + 2) % len(JOBS)))  # same rows, other index
+        if arrays is not None:
+            with open(journal, "a") as fh:
+                fh.write(json.dumps(_record(i, path.read_bytes(), arrays)) + "\n")
 
 
-DAMAGE = ("truncated", "empty", "flipped bytes", "not a file", "missing from the journal", "wrong keys", "wrong shape",
-          "status out of range", "another chunk's file")
+DAMAGE = (*CHUNK_DAMAGE, "not a file", "missing from the journal")
 
 
 @pytest.mark.parametrize("kind", DAMAGE)
@@ -132,10 +101,10 @@ def test_each_layer_of_verification_alone(tmp_path):
     folder = tmp_path / "run"
     _run(folder)
     cs = store.ChunkStore(folder, {"kind": "test"}, len(JOBS), resume=True)
-    good = _load(store.chunk_path(folder, 1))
+    good = npz_arrays(store.chunk_path(folder, 1))
 
     def verdict(arrays):
-        data = _npz_bytes(arrays)
+        data = npz_bytes(arrays)
         store.chunk_path(folder, 1).write_bytes(data)
         forged = _record(1, data, arrays)
         cs.schema = {k: [str(a.dtype), list(a.shape[1:])] for k, a in good.items() if not k.startswith("__")}
