@@ -346,18 +346,23 @@ def example_outcome(setup: Setup, *, controller="paper", x0=PAPER_X0, t_final=DE
 
 def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0=PAPER_X0,
                      t_final=DEFAULT_T_FINAL, converge_tol=DEFAULT_CONVERGE_TOL,
-                     settle_tol=DEFAULT_SETTLE_TOL) -> np.ndarray:
+                     settle_tol=DEFAULT_SETTLE_TOL, progress: bool = False) -> np.ndarray:
     """The example's outcome code at each of ``values`` of ``param`` (the rest at setup), the same
     as :func:`example_outcome` value by value. eps and gravity (which pvtol.simulate takes per
-    trajectory) run batched, DENSE_BATCH values a call; the other parameters one call a value."""
+    trajectory) run batched, DENSE_BATCH values a call; the other parameters one call a value.
+    progress: a progress bar over the values."""
+    from tqdm.auto import tqdm
+
     values = np.asarray(values, dtype=float).ravel()
     example = dict(controller=controller, x0=x0, t_final=t_final, converge_tol=converge_tol, settle_tol=settle_tol)
     batched = np.full(values.size, param in BATCHED)
     if param == "gravity":   # at g = g_nominal a run stops early at converge_tol; a mismatched one does not
         batched &= values != setup.g_nominal
     codes = np.empty(values.size, dtype=np.int64)
+    bar = tqdm(total=values.size, desc=f"dense check of {param}", unit="value", disable=not progress, leave=False)
     for i in np.flatnonzero(~batched):
         codes[i] = example_outcome(setup.with_value(param, values[i]), **example)
+        bar.update(1)
     X0 = np.asarray(x0, dtype=float)[None]
     for part in chunked(np.flatnonzero(batched), DENSE_BATCH):
         first = setup.with_value(param, values[part[0]])
@@ -368,6 +373,8 @@ def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0
         else:
             eq = first.equilibrium(controller)
         codes[part] = _run(X0, t_final, kw, eq, *first.ball(converge_tol, settle_tol))["outcome"]
+        bar.update(len(part))
+    bar.close()
     return codes
 
 
@@ -415,7 +422,7 @@ def _windows(values: np.ndarray, ok: np.ndarray) -> list[list[float]]:
 
 
 def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, tol: float = DEFAULT_EDGE_TOL,
-              **example) -> dict:
+              progress: bool = False, **example) -> dict:
     """The edge on one side. outward: grid values from the anchor (where the example converges)
     outward, codes: the example's outcome at each. Walks to the first grid failure, checks every
     value anchor ± k dense_step before it (to the grid's end if none fails), takes the first
@@ -437,7 +444,8 @@ def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, to
     lattice = anchor + math.copysign(dense_step, end - anchor) * np.arange(1, n + 1)
     lattice = np.array([float(f"{x:.15g}") for x in lattice])   # 0.1425, not 0.14250000000000002
     dense = np.concatenate([[anchor], lattice, [end]])
-    dense_codes = np.concatenate([[0], example_outcomes(param, lattice, setup, **example), [codes[j]]])
+    dense_codes = np.concatenate([[0], example_outcomes(param, lattice, setup, progress=progress, **example),
+                                  [codes[j]]])
     out = {"anchor": anchor, "dense_step": dense_step, "dense_checked": int(n), "value": None,
            "converges_to_grid_end": None, "first_failure": None, "beyond": None,
            "grid": [float(outward[j - 1]), end] if fails.size else None}
@@ -452,7 +460,7 @@ def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, to
 
 
 def _edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, tol: float, dense_step: float,
-           example: dict) -> dict:
+           example: dict, progress: bool = False) -> dict:
     """Anchor: the converging grid value nearest the nominal (the largest or smallest converging
     one for a nominal ±inf); from it :func:`edge_side` downward and upward."""
     spec = PARAMS[param]
@@ -469,7 +477,8 @@ def _edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, tol:
         anchor = int(conv[np.argmin(np.abs(values[conv] - spec.nominal))])
     out["anchor"] = float(values[anchor])
     for side, part in (("lower", slice(anchor, None, -1)), ("upper", slice(anchor, None))):
-        out[side] = edge_side(param, values[part], codes[part], setup, dense_step=dense_step, tol=tol, **example)
+        out[side] = edge_side(param, values[part], codes[part], setup, dense_step=dense_step, tol=tol,
+                              progress=progress, **example)
     return out
 
 
@@ -641,7 +650,7 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
         smp["peak_u2_max"][i] = _nan_stat(np.max, raw["peak_u2"][m])
     example_kw = dict(controller=controller, x0=tuple(x0), t_final=t_final,
                       converge_tol=converge_tol, settle_tol=settle_tol)
-    edges = _edges(param, values, ex["outcome"], setup, edge_tol, dense_step, example_kw)
+    edges = _edges(param, values, ex["outcome"], setup, edge_tol, dense_step, example_kw, progress)
     return SweepResult(param=param, values=values, settings=settings, example=ex, sample=smp, edges=edges,
                        trajectories={k: raw[k] for k in TRAJECTORY_KEYS})
 
