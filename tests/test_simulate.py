@@ -400,3 +400,16 @@ def test_meta_records_the_run():
     assert m["controller"]["target"] == [1.0, 2.0]
     assert (m["method"], m["rtol"], m["atol"], m["hold"]) == ("dopri5", 1e-7, 1e-9, 0.1)
     assert m["plant"] == {"eps": 0.2, "gravity": 1.0} and m["u_min"] == [-9, -9] and m["u_max"] == [9, 9]
+
+
+def test_summary_of_a_trajectory_that_blows_up_at_once_warns_nothing():
+    """A plant with ε = 1e300 diverges in its first step: its final norm is NaN (found by the fuzz)."""
+    import warnings
+
+    law = pvtol.controllers.make("olfati-saber", model=pvtol.Params(eps=-0.3))
+    res = pvtol.simulate([0, 0, 1.6, 0, 0, 0], 5.0, eps=1e300, controller=law, method="rk4", dt=0.01)
+    assert res.status == pvtol.Status.DIVERGED and np.isnan(res.final_norm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        line = res.summary()
+    assert line.startswith("diverged 1; final |state| nan; peak |u1| ")

@@ -296,10 +296,16 @@ class SimulationResult:
     def summary(self) -> str:
         """One line: status, final ‖state‖, peak inputs (worst over the batch)."""
         counts = ", ".join(f"{k} {v}" for k, v in self.status_counts().items() if v)
-        return (f"{counts}; final |state| {np.nanmax(np.atleast_1d(self.final_norm)):.3g}; "
-                f"peak |u1| {np.nanmax(np.atleast_1d(self.peak_u1)):.4g}, "
-                f"min u1 {np.nanmin(np.atleast_1d(self.min_u1)):.4g}, "
-                f"peak |u2| {np.nanmax(np.atleast_1d(self.peak_u2)):.4g}")
+
+        def worst(reduce, values):  # nan when every value is nan (a state that blew up at once)
+            v = np.atleast_1d(values)
+            v = v[~np.isnan(v)]
+            return reduce(v) if v.size else np.nan
+
+        return (f"{counts}; final |state| {worst(np.max, self.final_norm):.3g}; "
+                f"peak |u1| {worst(np.max, self.peak_u1):.4g}, "
+                f"min u1 {worst(np.min, self.min_u1):.4g}, "
+                f"peak |u2| {worst(np.max, self.peak_u2):.4g}")
 
     # -- files
     def save(self, path) -> Path:
