@@ -10,7 +10,8 @@ extensions can land where it does harm (found by interrupting ``pvtol roa`` at r
   ("Exception ignored on calling ctypes callback function") and drop it: the run goes on;
 - inside a C extension's import (numpy's), it becomes an ``ImportError``;
 - inside a C or Cython callback that cannot raise (scipy's Sobol initialisation, llvmlite's
-  callbacks), Python prints it as "Exception ignored in ..." and drops it: the run goes on.
+  callbacks), Python prints it as "Exception ignored in ..." and drops it: the run goes on;
+  C code that calls ``PyErr_Print`` during an import does the same through ``sys.excepthook``.
 
 :func:`held` runs compiled code with Ctrl-C held until it returns (it cannot interrupt compiled
 code anyway: Python handles signals only between bytecodes), then raises it. :func:`watched`
@@ -40,22 +41,31 @@ dropped = False
 
 @contextlib.contextmanager
 def catching():
-    """While the body runs, an interrupt a callback drops is noted in :data:`dropped` instead of
-    printed; other unraisable exceptions go to the hook that was there before."""
-    previous = sys.unraisablehook
+    """While the body runs, an interrupt that C code prints and drops (through
+    ``sys.unraisablehook``, or ``sys.excepthook`` from ``PyErr_Print``, as an extension's import
+    can) is noted in :data:`dropped` instead of printed; other exceptions go to the hooks that
+    were there before."""
+    previous_unraisable, previous_except = sys.unraisablehook, sys.excepthook
 
-    def hook(unraisable):
+    def unraisable_hook(unraisable):
         global dropped
         if issubclass(unraisable.exc_type, KeyboardInterrupt):
             dropped = True
         else:
-            previous(unraisable)
+            previous_unraisable(unraisable)
 
-    sys.unraisablehook = hook
+    def except_hook(exc_type, exc, tb):
+        global dropped
+        if issubclass(exc_type, KeyboardInterrupt):
+            dropped = True
+        else:
+            previous_except(exc_type, exc, tb)
+
+    sys.unraisablehook, sys.excepthook = unraisable_hook, except_hook
     try:
         yield
     finally:
-        sys.unraisablehook = previous
+        sys.unraisablehook, sys.excepthook = previous_unraisable, previous_except
 
 
 def checkpoint() -> None:

@@ -20,11 +20,16 @@ signal.signal(signal.SIGINT, _interrupted_at_start)
 
 
 def main() -> int:
+    from .. import _interrupt
     from .main import main as run
 
-    code = run()
-    if code == EXIT_INTERRUPTED:
-        # An interrupt can leave half-built llvmlite objects whose finalizers then fail while the
-        # interpreter exits ("Exception ignored in ... __del__"): the one line said it all.
-        sys.unraisablehook = lambda unraisable: None
-    return code
+    default = sys.unraisablehook
+
+    def quiet_after_ctrl_c(unraisable):
+        # An interrupt can leave half-built llvmlite objects whose finalizers fail later, up to the
+        # interpreter's exit ("Exception ignored in ... __del__"): the one line has said it all.
+        if not _interrupt.requested:
+            default(unraisable)
+
+    sys.unraisablehook = quiet_after_ctrl_c
+    return run()
