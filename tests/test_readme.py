@@ -1,42 +1,67 @@
-"""The README's Python examples run as written, and say what they do."""
+"""The README's Python examples run as written, each on its own, and say what they do."""
 
 import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
 
 
-def _python_blocks() -> list[str]:
-    return re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
+@pytest.fixture(scope="module")
+def ran(tmp_path_factory):
+    """Each block executed once, in a namespace of its own, in an empty folder (they write files)."""
+    import os
+
+    here = os.getcwd()
+    out = []
+    for k, block in enumerate(BLOCKS):
+        os.chdir(tmp_path_factory.mktemp(f"block{k}"))
+        try:
+            namespace: dict = {}
+            exec(compile(block, f"README.md, python block {k}", "exec"), namespace)
+            out.append((block, namespace, Path.cwd()))
+        finally:
+            os.chdir(here)
+    return out
 
 
-def test_readme_python_example_runs(tmp_path, monkeypatch):
-    blocks = _python_blocks()
-    assert blocks, "the README has a Python example"
-    monkeypatch.chdir(tmp_path)  # it writes run.npz and run.csv
-    namespace: dict = {}
-    exec(compile(blocks[0], "README.md", "exec"), namespace)
-    batch, sweep, res = namespace["batch"], namespace["sweep"], namespace["res"]
+def _block(ran, marker: str):
+    """The namespace and folder of the one block whose text contains marker."""
+    found = [(ns, cwd) for block, ns, cwd in ran if marker in block]
+    assert len(found) == 1, f"one README block should contain {marker!r}"
+    return found[0]
+
+
+def test_every_block_runs_on_its_own(ran):
+    assert len(ran) == len(BLOCKS) >= 3  # the fixture raised if any block failed on its own
+
+
+def test_the_reproduce_block_computes_what_the_text_says(ran):
+    ns, _ = _block(ran, "rep = pvtol.reproduce()")
+    assert round(float(ns["u1_start"]), 6) == -10.0
+    assert 0.3 < ns["y_apart"] < 0.35 and round(float(ns["theta_apart"]), 2) == 0.87
+    assert [round(float(v), 1) for v in ns["x_peaks"]] == [13.9, 10.8]
+
+
+def test_the_library_example_runs_and_its_comments_hold(ran):
+    ns, cwd = _block(ran, "X0 = np.random.default_rng(0)")
+    batch, sweep, res = ns["batch"], ns["sweep"], ns["res"]
     assert batch.status_counts()["finished"] == len(batch) == 10_000
     assert len(sweep) == 51 and np.allclose(sweep.eps, np.linspace(0, 0.5, 51))
     # the limited, sampled run respects its actuator limits and hovers at its target
     assert np.all(res.inputs[:, 0] >= 0) and np.all(res.inputs[:, 0] <= 4)
     assert np.all(np.abs(res.inputs[:, 1]) <= 10)
     assert np.allclose(res.states[-1, :2], (1.0, 2.0), atol=1e-2)
-    assert (tmp_path / "run.npz").exists() and (tmp_path / "run.csv").exists()
+    assert (cwd / "run.npz").exists() and (cwd / "run.csv").exists()
 
 
-def test_readme_analysis_example_runs_and_its_comments_hold(tmp_path, monkeypatch):
-    blocks = _python_blocks()
-    assert len(blocks) >= 2, "the README has an example of the analyses"
-    monkeypatch.chdir(tmp_path)
-    namespace: dict = {}
-    exec(compile(blocks[0], "README.md", "exec"), namespace)  # the second block uses the first's imports
-    exec(compile(blocks[1], "README.md", "exec"), namespace)
-    assert namespace["th"].summary["counts"]["converged"] == 4096
-    m = namespace["m"]
+def test_the_analysis_example_runs_and_its_comments_hold(ran):
+    ns, _ = _block(ran, "theorem.run_theorem(4096")
+    assert ns["th"].summary["counts"]["converged"] == 4096
+    m = ns["m"]
     assert m.eps_min is None and abs(m.eps_max - 0.8) < 1e-3
-    assert sum(namespace["slice_"].counts().values()) == 40 * 40
-    assert namespace["table"].table["converged_fraction"].shape == (2, 2)
+    assert sum(ns["slice_"].counts().values()) == 40 * 40
+    assert ns["table"].table["converged_fraction"].shape == (2, 2)

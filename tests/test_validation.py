@@ -47,6 +47,7 @@ SIMULATE_CASES = [
     ({"rtol": 0.0}, ["rtol", "> 0"]),
     ({"rtol": -1e-6}, ["rtol", "> 0"]),
     ({"rtol": 1e-16}, ["rtol", "1e-13"]),
+    ({"method": "rk4", "rtol": 1e-14}, ["rtol", "1e-13"]),
     ({"rtol": np.nan}, ["rtol", "finite"]),
     ({"atol": -1.0}, ["atol", ">= 0"]),
     ({"t_final": 0.0}, ["t_final", "> 0"]),

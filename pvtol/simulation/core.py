@@ -194,10 +194,10 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     tab = METHODS[method]
     rtol = finite_float("rtol", rtol, positive=True)
     atol = finite_float("atol", atol, nonnegative=True)
+    if rtol < 1e-13:  # checked for 'rk4' too (which ignores it): a value that can never work is refused
+        raise PvtolInputError(f"{label('rtol')} = {rtol} is below what double precision can deliver; use "
+                              f"{label('rtol')} >= 1e-13")
     if tab.adaptive:
-        if rtol < 1e-13:
-            raise PvtolInputError(f"{label('rtol')} = {rtol} is below what double precision can deliver; use "
-                                  f"{label('rtol')} >= 1e-13")
         if dt is not None:
             raise PvtolInputError(f"dt is the fixed step of method 'rk4'; method {method!r} is adaptive: "
                                   "set rtol/atol (or first_step) instead")
