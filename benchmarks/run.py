@@ -135,6 +135,20 @@ def main(argv=None) -> int:
         print(f"| {label} | {c['time_final_s'] * 1e3:.3f} ms | {c['ratio_final']:.0f} | {c['time_grid_s'] * 1e3:.3f} ms "
               f"| {c['ratio_grid']:.0f} | {c['y_err_vs_closed_form']:.2e} | {c['max_state_err_vs_reference']:.2e} |")
 
+    def python_law(t, s):
+        """The paper's law as a user writes it in Python (the package's own expression, not compiled)."""
+        return paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)[:2]
+
+    def run_python_law():
+        return pvtol.simulate(X0, T_FINAL, controller=python_law, rtol=RTOL, atol=ATOL, t_eval=GRID)
+
+    t_py = median_time(run_python_law, args.repeats)
+    same = bool(np.array_equal(run_python_law().states, runners["pvtol.simulate (dop853, rtol 1e-8)"](GRID)))
+    python_law_fig = {"time_s": t_py, "compiled_time_s": ours["time_grid_s"], "ratio": t_py / ours["time_grid_s"],
+                      "bitwise_equal": same}
+    print(f"\nThe paper's law written in Python (controller=function), same example and grid: {t_py * 1e3:.2f} ms, "
+          f"{python_law_fig['ratio']:.0f}x the compiled law; states bit for bit equal: {same}")
+
     rng = np.random.default_rng(0)
     X = BOX_LO + (BOX_HI - BOX_LO) * rng.random((args.batch, 6))
     pvtol.simulate(X[:64], T_FINAL, rtol=RTOL, atol=ATOL, t_eval=[0.0, T_FINAL])  # warm-up
@@ -162,7 +176,7 @@ def main(argv=None) -> int:
     print(f"  scipy solve_ivp DOP853, one by one on {len(sample)} of them: {t_scipy * 1e3:.2f} ms each "
           f"-> pvtol is {batch['ratio_scipy_to_pvtol']:.0f}x faster per trajectory")
 
-    out = {"single": contenders, "batch": batch, "numba_threads": int(os.environ.get("NUMBA_NUM_THREADS", 0)) or None}
+    out = {"single": contenders, "python_law": python_law_fig, "batch": batch, "numba_threads": int(os.environ.get("NUMBA_NUM_THREADS", 0)) or None}
     if not args.skip_compile:
         out["startup"] = st = startup_times(args.startup_repeats)
         print("\nStart-up in fresh processes (benchmarks/startup.py; empty compiled-code cache unless said):")
