@@ -84,10 +84,25 @@ def symbolic(func):
                               f.__closure__)
 
 
+#: one line per large fault-injection test (what it tried and what happened), shown at the end
+REPORTED: list[str] = []
+
+
+def report(line: str) -> None:
+    """Record a test's counts for the run's closing summary (and print them, for ``-s``)."""
+    REPORTED.append(line)
+    print(line)
+
+
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
-    """The counts of the large fuzz run (-m fuzz), also kept in the pytest cache (pvtol/fuzz)."""
+    """The counts of the large fault runs (-m faults) and fuzz run (-m fuzz); the fuzz counts are
+    also kept in the pytest cache (pvtol/fuzz)."""
     import fuzzing
 
+    if REPORTED:
+        terminalreporter.section("fault counts")
+        for line in REPORTED:
+            terminalreporter.write_line(line)
     if not fuzzing.large_run(config) or not fuzzing.REPORT:
         return
     tr = terminalreporter

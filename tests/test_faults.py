@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import CHUNK_DAMAGE, damage_chunk
+from conftest import CHUNK_DAMAGE, damage_chunk, report
 from pvtol.analysis import store
 from pvtol.cli.main import main
 
@@ -132,7 +132,7 @@ def test_many_kills_and_interrupts(tmp_path, references, capsys):
         sig = signal.SIGKILL if k % 2 else signal.SIGINT
         kind = _stopped_then_resumed(name, sig, rng.uniform(0.2, 4.0), tmp_path / f"run{k}", references, capsys)
         counts[(sig.name, kind)] = counts.get((sig.name, kind), 0) + 1
-    print(f"kills and interrupts, then --resume, all equal to the uninterrupted run: {counts}")
+    report(f"kills and interrupts, then --resume, all equal to the uninterrupted run: {counts}")
 
 
 # ---------------------------------------------------------------- two writers at the same instant
@@ -160,7 +160,7 @@ def test_two_writers_at_the_same_instant(tmp_path, references):
 @pytest.mark.faults
 def test_a_hundred_pairs_of_writers(tmp_path, references):
     in_use = sum(_two_writers("roa", tmp_path / f"run{k}", references)[1] for k in range(100))
-    print(f"100 pairs of same-instant writers: 100 with one refused and one result equal to the reference "
+    report(f"100 pairs of same-instant writers: 100 with one refused and one result equal to the reference "
           f"({in_use} refused while the other ran, {100 - in_use} after it had finished)")
 
 

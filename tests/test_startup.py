@@ -23,6 +23,8 @@ import pvtol
 from pvtol import _jit
 from pvtol.cli.main import main
 
+from conftest import report
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -197,7 +199,7 @@ def test_ctrl_c_at_any_moment_gives_one_line_and_130(tmp_path):
 def test_ctrl_c_at_many_random_moments(tmp_path):
     rng = random.Random(11)
     kinds = _check_interrupts(_interrupt_runs(tmp_path, [rng.uniform(0.0, 2.0) for _ in range(100)]))
-    print(f"SIGINT at 100 random moments: {kinds}")
+    report(f"SIGINT at 100 random moments: {kinds}")
     assert kinds["interrupted"] >= 50
 
 
