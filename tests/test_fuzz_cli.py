@@ -107,7 +107,7 @@ def simulate_invalid(o: dict) -> bool:
     return ((o.get("--gains") is not None and ctrl != "paper")
             or ("--dt" in o and method != "rk4")
             or (method == "rk4" and _f(o.get("--dt"), 1e-3) > t_final)  # rk4's step, given or its default
-            or (method != "rk4" and _f(o.get("--rtol"), 1e-8) < 1e-13)
+            or _f(o.get("--rtol"), 1e-8) < 1e-13  # refused for rk4 too, which ignores it
             or not _grid_ok(t_final, _f(o.get("--dt-out"), 0.01))
             or (ctrl in HALF_PLANE and _theta_out(o.get("--x0"))))
 
