@@ -131,6 +131,7 @@ class ExtensionMixin:
     initial_thrust). Controller states: (ξ, ξ̇), starting at (initial_thrust or g, 0)."""
 
     n_states = 2
+    own_state_names = ("xi", "xi_dot")
     _gains_type: type = None
 
     def _validate(self):

@@ -76,6 +76,12 @@ class Controller:
     def to_dict(self) -> dict:
         raise NotImplementedError
 
+    @property
+    def own_state_names(self) -> tuple[str, ...]:
+        """Names of the controller's own states (they follow the plant's six): c0, c1, … unless
+        a controller names them."""
+        return tuple(f"c{i}" for i in range(self.n_states))
+
     def initial_states(self, x0: np.ndarray) -> np.ndarray:
         """Initial controller states for plant states x0 (N, 6): (N, n_states)."""
         return np.zeros((x0.shape[0], self.n_states))

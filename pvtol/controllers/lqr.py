@@ -26,6 +26,10 @@ weights weigh a unit error in every state and a unit input deviation alike; and 
 give Butterworth closed-loop poles of radius 1 (y loop: the 2nd-order pattern, −0.866 ± 0.5i;
 x–θ chain: the 4th-order one, −0.951 ± 0.309i, −0.588 ± 0.809i) — the same 1 rad/s bandwidth as
 the paper's law, whose six poles all sit at −1, so the two are compared at like speed.
+
+A gain designed elsewhere (e.g. ``control.lqr`` of python-control, or a pole placement) is used as
+it is with ``LQRController.from_gain(K)``: the same law, K given instead of Q and R; it must
+stabilize the nominal linearization (the model it was designed on: pass it as ``model``).
 """
 
 from __future__ import annotations
@@ -93,25 +97,44 @@ class LQRController(Controller):
     """LQR at hover on the nominal linearization (see the module docstring).
 
     Q: state weight, 6 diagonal entries or a 6x6 symmetric positive semidefinite matrix
-       (default: identity). R: input weight, 2 entries or a 2x2 positive definite matrix
-       (default: identity). model: the nominal model (ε and g of the linearization).
-    target: the hover point (x*, y*). ``K`` (2 × 6) is computed at construction."""
+       (default None: identity). R: input weight, 2 entries or a 2x2 positive definite matrix
+       (default None: identity). model: the nominal model (ε and g of the linearization).
+    target: the hover point (x*, y*). ``K`` (2 × 6) is computed at construction, or given as
+    ``fixed_gain`` (see :meth:`from_gain`; then Q and R stay None)."""
 
-    Q: tuple = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
-    R: tuple = (1.0, 1.0)
+    Q: tuple | None = None
+    R: tuple | None = None
     model: Params = field(default_factory=Params)
     target: tuple[float, float] = (0.0, 0.0)
+    fixed_gain: tuple | None = field(default=None, repr=False)
     K: tuple = field(init=False, repr=False)
 
     name = "lqr"
     law = staticmethod(lqr_law)
 
+    @classmethod
+    def from_gain(cls, K, *, model: Params = Params(), target=(0.0, 0.0)) -> "LQRController":
+        """The law u = u_hover − K (s − s*) with a given 2 × 6 gain K (Q and R unused); K must
+        make the nominal linearization of ``model`` at hover stable."""
+        return cls(fixed_gain=K, model=model, target=target)
+
     def __post_init__(self):
+        self._check_model_and_target()
+        if self.fixed_gain is not None:
+            if self.Q is not None or self.R is not None:
+                raise PvtolInputError("give the LQR weights Q and R, or a gain K (fixed_gain, from_gain), not both")
+            K = finite_array("K", self.fixed_gain, ndim=(2,))
+            if K.shape != (N_INPUTS, N_STATES):
+                raise PvtolInputError(f"K must be a {N_INPUTS}x{N_STATES} gain (u = u_hover - K (state - target)), "
+                                      f"got shape {K.shape}")
+            self._check_stabilizes(K, "K")
+            object.__setattr__(self, "fixed_gain", tuple(tuple(float(v) for v in row) for row in K))
+            object.__setattr__(self, "K", self.fixed_gain)
+            return
         from scipy.linalg import solve_continuous_are
 
-        self._check_model_and_target()
-        Q = _weight("Q", self.Q, N_STATES, definite=False)
-        R = _weight("R", self.R, N_INPUTS, definite=True)
+        Q = _weight("Q", (1.0,) * N_STATES if self.Q is None else self.Q, N_STATES, definite=False)
+        R = _weight("R", (1.0,) * N_INPUTS if self.R is None else self.R, N_INPUTS, definite=True)
         object.__setattr__(self, "Q", Q)
         object.__setattr__(self, "R", R)
         A, B = linearize(self.model)
@@ -123,13 +146,22 @@ class LQRController(Controller):
                                   "the hover linearization must be seen by Q (e.g. Q positive definite)") from None
         with np.errstate(all="ignore"):
             K = np.linalg.solve(Rm, B.T @ P)
+        self._check_stabilizes(K, "Q, R")
+        object.__setattr__(self, "K", tuple(tuple(float(v) for v in row) for row in K))
+
+    def _check_stabilizes(self, K: np.ndarray, what: str) -> None:
+        """Refuse a gain under which the nominal hover linearization is not exponentially stable."""
+        A, B = linearize(self.model)
+        with np.errstate(all="ignore"):
             ev = np.linalg.eigvals(A - B @ K) if np.all(np.isfinite(K)) else np.array([math.nan])
         top = float(np.max(ev.real))
         # strictly inside: a mode Q does not see stays at 0 up to rounding (e.g. -3e-16)
         if not (np.all(np.isfinite(K)) and top < -1e-9 * max(1.0, float(np.abs(ev).max()))):
+            if what == "K":
+                raise PvtolInputError(f"K does not stabilize hover of the nominal model {self.model} (max Re lambda "
+                                      f"of A - B K = {top:.3g}); pass the model K was designed on as model=")
             raise PvtolInputError(f"Q, R: the LQR gain does not stabilize hover (max Re lambda = {top:.3g}); "
                                   "Q must see every mode that does not decay by itself (e.g. Q positive definite)")
-        object.__setattr__(self, "K", tuple(tuple(float(v) for v in row) for row in K))
 
     @property
     def gain(self) -> np.ndarray:
@@ -145,5 +177,8 @@ class LQRController(Controller):
         return np.array([self.model.gravity, *self.target, *self.gain.ravel()])
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "Q": [list(r) for r in self.Q], "R": [list(r) for r in self.R],
-                "K": [list(r) for r in self.K], "model": self.model.to_dict(), "target": list(self.target)}
+        # a given gain has no weights: Q and R are recorded as None
+        weights = {"Q": None, "R": None} if self.fixed_gain is not None else \
+            {"Q": [list(r) for r in self.Q], "R": [list(r) for r in self.R]}
+        return {"name": self.name, **weights, "K": [list(r) for r in self.K], "model": self.model.to_dict(),
+                "target": list(self.target)}

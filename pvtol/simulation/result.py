@@ -353,6 +353,29 @@ class SimulationResult:
         single = meta.pop("single", False)
         return cls(**arrays, single=single, meta=meta)
 
+    def to_pandas(self):
+        """A pandas DataFrame of the time series (needs pandas: ``pip install "pvtol[pandas]"``).
+
+        Columns: the states x, y, theta, x_dot, y_dot, theta_dot and the applied inputs u1, u2
+        (the columns of :meth:`to_csv`; a controller's own states stay in ``controller_states``).
+        A single trajectory is indexed by ``t``; a batch by a MultiIndex (``trajectory``, ``t``),
+        so ``df.loc[i]`` is trajectory i (as ``trajectory(i).to_pandas()``) and
+        ``df.reset_index()`` the tidy frame of the CSV. Rows after a trajectory ended are kept,
+        NaN (``df.dropna()`` drops them). For python-control's (signal, time) layout see
+        :func:`pvtol.interop.control.to_timeresponse`."""
+        from .._optional import require
+
+        pd = require("pandas", "pandas", "SimulationResult.to_pandas()")
+        n, m = len(self), self.t.size
+        table = np.concatenate([self.states_all[..., :N_STATES], self.inputs_all], axis=-1).reshape(n * m, -1)
+        columns = list(STATE_NAMES + INPUT_NAMES)
+        if self.single:
+            index = pd.Index(self.t.copy(), name="t")
+        else:
+            index = pd.MultiIndex.from_arrays([np.repeat(np.arange(n), m), np.tile(self.t, n)],
+                                              names=["trajectory", "t"])
+        return pd.DataFrame(table.copy(), index=index, columns=columns)
+
     def to_csv(self, path) -> Path:
         """CSV with header t,x,y,theta,x_dot,y_dot,theta_dot,u1,u2 (batches: a leading
         `trajectory` column)."""
