@@ -23,7 +23,7 @@ _NAMES = {
     "PvtolInputError": "._validate", "PAPER_X0": ".analysis.reproduce", "reproduce": ".analysis.reproduce",
 }
 #: subpackages reachable as attributes (``pvtol.controllers.make``) after ``import pvtol``
-_SUBPACKAGES = ("analysis", "cli", "controllers", "integrators", "model", "simulation", "viz", "_nbtypes")
+_SUBPACKAGES = ("analysis", "cli", "controllers", "integrators", "interop", "model", "simulation", "viz", "_nbtypes")
 
 __all__ = [*_NAMES, "__version__"]
 
