@@ -65,3 +65,14 @@ def test_the_analysis_example_runs_and_its_comments_hold(ran):
     assert m.eps_min is None and abs(m.eps_max - 0.8) < 1e-3
     assert sum(ns["slice_"].counts().values()) == 40 * 40
     assert ns["table"].table["converged_fraction"].shape == (2, 2)
+
+
+def test_the_python_control_example_runs_and_its_comments_hold(ran):
+    import pvtol
+
+    ns, _ = _block(ran, "closed_loop_system(")
+    assert np.abs(ns["lin"].A - ns["A"]).max() < 1e-6 and np.abs(ns["lin"].B - ns["B"]).max() < 1e-6
+    assert np.allclose(ns["K"], pvtol.controllers.LQRController(model=pvtol.Params(eps=0.3)).gain, rtol=1e-9)
+    assert np.array_equal(ns["lqr"].gain, ns["K"])
+    assert 1e-10 < ns["gap"] < 1e-8  # "4e-9": the same trajectory
+    assert ns["tr"].outputs.shape == (6, 201) and ns["df"].shape == (201, 8)
