@@ -231,6 +231,10 @@ def test_to_timeresponse_reports_failure_and_checks_its_arguments(batch):
         IC.to_timeresponse(np.zeros((3, 6)))
     with pytest.raises(PvtolInputError, match="controller_state_names must be 0 strings"):
         IC.to_timeresponse(batch, controller_state_names=["xi"])
+    hauser = pvtol.simulate(PAPER_X0, 1.0, controller="hauser", t_eval=[0.0, 1.0])
+    assert IC.to_timeresponse(hauser, controller_state_names=("a", "b")).state_labels[-2:] == ["a", "b"]
+    with pytest.raises(PvtolInputError, match="controller_state_names must be 2 strings"):
+        IC.to_timeresponse(hauser, controller_state_names="ab")  # a string is not a list of names
 
 
 def test_to_pandas_single(single):

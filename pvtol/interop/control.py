@@ -239,8 +239,9 @@ def to_timeresponse(result: SimulationResult, *, controller_state_names=None):
     if not isinstance(result, SimulationResult):
         raise PvtolInputError(f"result must be a pvtol.SimulationResult, got {type(result).__name__}")
     nc = result.states_all.shape[-1] - N_STATES
-    own = _own_names(result, nc) if controller_state_names is None else list(controller_state_names)
-    if len(own) != nc or not all(isinstance(s, str) for s in own):
+    given = controller_state_names
+    own = _own_names(result, nc) if given is None else list(given) if isinstance(given, (list, tuple)) else None
+    if own is None or len(own) != nc or not all(isinstance(s, str) and s for s in own):
         raise PvtolInputError(f"controller_state_names must be {nc} strings (the result has {nc} controller "
                               f"states), got {_show(controller_state_names)}")
     states = np.moveaxis(result.states_all, -1, 0)       # (6 + nc, N, M)
