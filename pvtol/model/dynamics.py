@@ -1,7 +1,7 @@
-"""The vector field of eq. (1):
+"""The vector field of eq. (1), with an optional linear drag d (0 in the paper):
 
-    ẍ = −sin θ · u1 + ε cos θ · u2
-    ÿ =  cos θ · u1 + ε sin θ · u2 − g
+    ẍ = −sin θ · u1 + ε cos θ · u2 − d ẋ
+    ÿ =  cos θ · u1 + ε sin θ · u2 − g − d ẏ
     θ̈ =  u2
 
 `accelerations` is the one place these equations are written. It is compiled for the
@@ -19,17 +19,25 @@ from .params import Params, N_STATES, N_INPUTS
 
 
 @jit(error_model="numpy")
-def accelerations(theta, u1, u2, eps, gravity):
-    """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``.py_func``)."""
+def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
+    """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``.py_func``).
+
+    The drag term is added only when drag != 0, so that the paper's model (drag 0) is computed
+    by exactly the same operations as before drag existed: bit for bit the same results."""
     s = np.sin(theta)
     c = np.cos(theta)
-    return -s * u1 + eps * c * u2, c * u1 + eps * s * u2 - gravity, u2 + 0.0 * theta
+    xdd = -s * u1 + eps * c * u2
+    ydd = c * u1 + eps * s * u2 - gravity
+    if drag != 0.0:
+        xdd = xdd - drag * x_dot
+        ydd = ydd - drag * y_dot
+    return xdd, ydd, u2 + 0.0 * theta
 
 
 @jit(FIELD_SIG, error_model="numpy")
 def field(t, s, u, p, ds):
-    """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity]."""
-    xdd, ydd, thdd = accelerations(s[2], u[0], u[1], p[0], p[1])
+    """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity, drag]."""
+    xdd, ydd, thdd = accelerations(s[2], u[0], u[1], p[0], p[1], p[2], s[3], s[4])
     ds[0] = s[3]
     ds[1] = s[4]
     ds[2] = s[5]
@@ -46,5 +54,6 @@ def vector_field(state, u, params: Params = Params()) -> np.ndarray:
     params = Params.check(params)
     if s.ndim == 2 and u.ndim == 2 and len(s) != len(u):
         raise PvtolInputError(f"state has {len(s)} rows but u has {len(u)}; pass one input per state or one (2,) input")
-    xdd, ydd, thdd = accelerations.py_func(s[..., 2], u[..., 0], u[..., 1], params.eps, params.gravity)
+    xdd, ydd, thdd = accelerations.py_func(s[..., 2], u[..., 0], u[..., 1], params.eps, params.gravity, params.drag,
+                                          s[..., 3], s[..., 4])
     return np.stack(np.broadcast_arrays(s[..., 3], s[..., 4], s[..., 5], xdd, ydd, thdd), axis=-1)

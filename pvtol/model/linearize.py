@@ -1,4 +1,4 @@
-"""Analytic linearization of eq. (1)."""
+"""Analytic linearization of eq. (1) (with its optional linear drag)."""
 
 from __future__ import annotations
 
@@ -22,6 +22,8 @@ def linearize(params: Params = Params(), state=None, u=None) -> tuple[np.ndarray
     A[0, 3] = A[1, 4] = A[2, 5] = 1.0
     A[3, 2] = -cs * u1 - eps * sn * u2
     A[4, 2] = -sn * u1 + eps * cs * u2
+    if params.drag:  # only then: the drag-free Jacobian keeps its exact zeros
+        A[3, 3] = A[4, 4] = -params.drag
     B = np.zeros((N_STATES, N_INPUTS))
     B[3] = (-sn, eps * cs)
     B[4] = (cs, eps * sn)

@@ -22,14 +22,19 @@ class Params:
 
     eps:     coupling of the rolling moment into the lateral acceleration (the paper's ε).
     gravity: gravitational acceleration; the paper normalizes it to 1.
+    drag:    linear drag coefficient per unit mass (>= 0): ẍ gets −drag·ẋ and ÿ gets −drag·ẏ,
+             as in python-control's ducted-fan model (c/m there, here in normalized time);
+             0, the default, is the paper's model. `pvtol.Aircraft` computes it from c [N s/m].
     """
 
     eps: float = 0.0
     gravity: float = 1.0
+    drag: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "eps", finite_float("eps", self.eps))
         object.__setattr__(self, "gravity", finite_float("gravity", self.gravity, positive=True))
+        object.__setattr__(self, "drag", finite_float("drag", self.drag, nonnegative=True))
 
     @staticmethod
     def check(params, name: str = "params") -> "Params":
@@ -44,8 +49,13 @@ class Params:
         return np.array([self.gravity, 0.0])
 
     def as_array(self) -> np.ndarray:
-        """The parameter vector the compiled field reads: [eps, gravity]."""
-        return np.array([self.eps, self.gravity])
+        """The parameter vector the compiled field reads: [eps, gravity, drag]."""
+        return np.array([self.eps, self.gravity, self.drag])
 
     def to_dict(self) -> dict:
-        return {"eps": self.eps, "gravity": self.gravity}
+        """eps and gravity, and drag when it is not 0 (so that the records of drag-free runs, and
+        the fingerprints of results folders made before drag existed, stay as they were)."""
+        out = {"eps": self.eps, "gravity": self.gravity}
+        if self.drag:
+            out["drag"] = self.drag
+        return out
