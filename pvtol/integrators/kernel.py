@@ -1,6 +1,7 @@
 """One compiled Runge–Kutta stepper for controlled ODEs, batched.
 
-The system is  ṡ = field(t, s, u),  u = clip(law(t, s), lo, hi)  (continuous feedback), or
+The system is  ṡ = field(t, s, u),  u = clip(law(t, s), lo, hi)  (continuous feedback; clip also
+bounds |u[1]| by k·max(u[0], 0) when the option O_U2_PER_U1 = k >= 0, see _limit), or
 sampled: at t_k = k·hold (first sample at t = 0) the law reads the measured state s(t_k) + σ·ξ_k
 (ξ_k standard Gaussian, seeded per trajectory; σ = 0 by default), and its clipped output is
 applied from t_k + delay until the next one arrives (zero-order hold; before the first arrives,
@@ -37,8 +38,9 @@ from .._nbtypes import FieldType, LawType
 FINISHED, CONVERGED, DIVERGED, LEFT_DOMAIN, STEP_LIMIT = 0, 1, 2, 3, 4
 
 # --- layout of the float options vector
-O_T_FINAL, O_RTOL, O_ATOL, O_DT, O_HOLD, O_CONV_TOL, O_DIV_BOUND, O_SETTLE_TOL, O_FIRST_STEP, O_DELAY = range(10)
-N_FOPTS = 10
+(O_T_FINAL, O_RTOL, O_ATOL, O_DT, O_HOLD, O_CONV_TOL, O_DIV_BOUND, O_SETTLE_TOL, O_FIRST_STEP, O_DELAY,
+ O_U2_PER_U1) = range(11)
+N_FOPTS = 11
 # --- layout of the integer options vector
 I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR, I_QUEUE, I_ANGLE = range(8)
 N_IOPTS = 8
@@ -91,7 +93,19 @@ def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n
 
 
 @jit(error_model="numpy", inline="always")
-def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant):
+def _limit(u, lo, hi, kr):
+    """The actuator limits, in place: each input clipped to [lo, hi]; then, if kr >= 0, input 1
+    clipped to |u[1]| <= kr·max(u[0], 0) (a bound proportional to input 0; 0 where u[0] <= 0).
+    kr < 0: no such bound (the default)."""
+    for i in range(u.size):
+        u[i] = min(max(u[i], lo[i]), hi[i])
+    if kr >= 0.0 and u.size > 1:
+        bound = kr * max(u[0], 0.0)
+        u[1] = min(max(u[1], -bound), bound)
+
+
+@jit(error_model="numpy", inline="always")
+def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant):
     """Closed-loop derivative at (t, y) into ds; the applied input into u. Returns a status."""
     if held:
         for i in range(u.size):
@@ -102,13 +116,12 @@ def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant):
         st = law(t, y, cp, u, ds)
         if st != 0:
             return st
-        for i in range(u.size):
-            u[i] = min(max(u[i], lo[i]), hi[i])
+        _limit(u, lo, hi, kr)
     return field(t, y, u, pp, ds)
 
 
 @jit(error_model="numpy", inline="always")
-def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh, dch, lo, hi, n_plant):
+def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh, dch, lo, hi, kr, n_plant):
     """Stages 2..s of one step (K[0] = f(t, y) given) and y_new. Returns a status.
 
     Each stage is evaluated into the scratch vector dy and copied into row i of K: handing the
@@ -125,7 +138,7 @@ def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh
                     ytmp[k] += a * K[j, k]
         for k in range(n):
             ytmp[k] = y[k] + h * ytmp[k]
-        st = _eval(field, law, t + c[i] * h, ytmp, pp, cp, u, dy, held, uh, dch, lo, hi, n_plant)
+        st = _eval(field, law, t + c[i] * h, ytmp, pp, cp, u, dy, held, uh, dch, lo, hi, kr, n_plant)
         if st != 0:
             return st
         for k in range(n):
@@ -176,7 +189,7 @@ def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
 
 
 @jit(error_model="numpy")
-def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant, order, rtol, atol, h_max):
+def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant, order, rtol, atol, h_max):
     n = y.size
     scale = np.empty(n)
     for k in range(n):
@@ -188,7 +201,7 @@ def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, n_
     y1 = np.empty(n)
     for k in range(n):
         y1[k] = y[k] + h0 * f0[k]
-    if _eval(field, law, t + h0, y1, pp, cp, u, ds, held, uh, dch, lo, hi, n_plant) != 0:
+    if _eval(field, law, t + h0, y1, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant) != 0:
         return h0
     for k in range(n):
         y1[k] = ds[k] - f0[k]
@@ -230,7 +243,7 @@ def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
 
 
 @jit(error_model="numpy")
-def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, n_plant,
+def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr, n_plant,
               ref, tol, angle):
     """(τ, side steps taken): τ in (0, h] where ‖state(t + τ) − ref‖ = tol, by regula falsi
     (Illinois) on exact steps. ‖·‖ − tol is > 0 at τ = 0 and < 0 at τ = h. Falls back to the
@@ -241,7 +254,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
     f_lo = _plant_norm(y, ref, n_plant, angle) - tol
     for k in range(n):
         Ks[0, k] = k0[k]
-    if _stages(field, law, A, b, c, t, y, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, n_plant) != 0:
+    if _stages(field, law, A, b, c, t, y, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr, n_plant) != 0:
         return h, 1
     f_hi = _plant_norm(yside, ref, n_plant, angle) - tol
     side = 0
@@ -255,7 +268,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
         for k in range(n):
             Ks[0, k] = k0[k]
         steps += 1
-        if _stages(field, law, A, b, c, t, y, tau, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi,
+        if _stages(field, law, A, b, c, t, y, tau, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr,
                    n_plant) != 0:
             return hi_t, steps
         f = _plant_norm(yside, ref, n_plant, angle) - tol
@@ -301,6 +314,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     n_queue = iopts[I_QUEUE]
     angle = iopts[I_ANGLE]  # a plant state that is an angle (its distance to ref is taken mod 2π), or -1
     delay = fopts[O_DELAY]
+    kr = fopts[O_U2_PER_U1]  # |u[1]| <= kr·max(u[0], 0) after the box limits; < 0: off
 
     n = y0.size
     nu = lo.size
@@ -400,8 +414,9 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
                 break
             slot = (q_head + q_count) % n_queue
             q_time[slot] = t + delay
+            _limit(unew, lo, hi, kr)
             for i in range(nu):
-                q_u[slot * nu + i] = min(max(unew[i], lo[i]), hi[i])
+                q_u[slot * nu + i] = unew[i]
             for k in range(n_plant, n):  # the law's own states integrate from the sample on
                 dch[k - n_plant] = dtmp[k]
             q_count += 1
@@ -416,7 +431,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
             q_count -= 1
             k1_valid = False
         if not k1_valid:
-            st = _eval(field, law, t, y, pp, cp, u, dtmp, held, uh, dch, lo, hi, n_plant)
+            st = _eval(field, law, t, y, pp, cp, u, dtmp, held, uh, dch, lo, hi, kr, n_plant)
             for k in range(n):
                 K[0, k] = dtmp[k]
             n_eval += 1
@@ -474,7 +489,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
         if adaptive:
             if first:
                 if h <= 0.0:
-                    h = _initial_step(field, law, t, y, K[0], pp, cp, u, dtmp, held, uh, dch, lo, hi,
+                    h = _initial_step(field, law, t, y, K[0], pp, cp, u, dtmp, held, uh, dch, lo, hi, kr,
                                       n_plant, err_order, rtol, atol, t_stop - t)
                     n_eval += 1
                 first = False
@@ -488,10 +503,11 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
             if t + hstep * (1.0 + 1e-10) >= t_stop:
                 hstep = t_stop - t
             t_new = t_stop if hstep == t_stop - t else t + hstep
-            st = _stages(field, law, A, b, c, t, y, hstep, K, ytmp, dtmp, ynew, pp, cp, u, held, uh, dch, lo, hi, n_plant)
+            st = _stages(field, law, A, b, c, t, y, hstep, K, ytmp, dtmp, ynew, pp, cp, u, held, uh, dch, lo, hi, kr,
+                         n_plant)
             n_eval += s - 1
             if st == 0 and adaptive and not fsal:
-                st = _eval(field, law, t_new, ynew, pp, cp, u, dtmp, held, uh, dch, lo, hi, n_plant)
+                st = _eval(field, law, t_new, ynew, pp, cp, u, dtmp, held, uh, dch, lo, hi, kr, n_plant)
                 for k in range(n):
                     K[s, k] = dtmp[k]
                 n_eval += 1
@@ -539,7 +555,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
                 Ks[0, k] = K[0, k]
             hs = t_out[j] - t
             n_eval += s - 1
-            if _stages(field, law, A, b, c, t, y, hs, Ks, ytmp, dtmp, yside, pp, cp, u_side, held, uh, dch, lo, hi,
+            if _stages(field, law, A, b, c, t, y, hs, Ks, ytmp, dtmp, yside, pp, cp, u_side, held, uh, dch, lo, hi, kr,
                        n_plant) == 0:
                 for k in range(n):
                     y_out[j, k] = yside[k]
@@ -550,8 +566,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
                     for i in range(nu):
                         u_side[i] = uh[i]
                 elif law(t_out[j], yside, cp, u_side, dtmp) == 0:
-                    for i in range(nu):
-                        u_side[i] = min(max(u_side[i], lo[i]), hi[i])
+                    _limit(u_side, lo, hi, kr)
                 else:
                     ok = False
                 if ok:
@@ -586,7 +601,7 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     if below and status != DIVERGED and t_x_end == t_enter:
         # the crossing happened inside the step [t_x, t_x + h_x]: find it by exact side steps
         tau, sides = _crossing(field, law, A, b, c, t_x, y_x, k0_x, h_x, Ks, ytmp, dtmp, yside, pp, cp, u_side,
-                               held, uh_x, dch_x, lo, hi, n_plant, xref, settle_tol, angle)
+                               held, uh_x, dch_x, lo, hi, kr, n_plant, xref, settle_tol, angle)
         t_enter = t_x + tau
         n_eval += sides * (s - 1)
     metrics[lay_eff] = effort
