@@ -629,7 +629,12 @@ TAMPER = {
     "boolean inputs": (lambda a: {**a, "inputs_all": np.ones(a["inputs_all"].shape, bool)}, False),
     "negative counts": (lambda a: {**a, "counts": -np.ones_like(a["counts"])}, False),
     "NaN end time": (lambda a: {**a, "end_times": np.full_like(a["end_times"], NAN)}, False),
-    "zero gravity": (lambda a: {**a, "plant": a["plant"] * [1.0, 0.0]}, False),
+    "zero gravity": (lambda a: {**a, "plant": a["plant"] * [1.0, 0.0, 1.0]}, False),
+    "negative drag": (lambda a: {**a, "plant": a["plant"] - [0.0, 0.0, 1.0]}, False),
+    "drag differs from its metadata": (lambda a: {**a, "plant": a["plant"] + [0.0, 0.0, 1.0]}, False),
+    "no drag column (written before drag)": (lambda a: _with_meta({**a, "plant": a["plant"][:, :2]},
+                                                                  plant={k: v for k, v in _meta(a)["plant"].items()
+                                                                         if k != "drag"}), True),
     "metrics width": (lambda a: {**a, "metrics": a["metrics"][:, :-1]}, False),
     "states width": (lambda a: {**a, "states_all": a["states_all"][..., :5]}, False),
     "missing member": (lambda a: {k: v for k, v in a.items() if k != "plant"}, False),

@@ -399,7 +399,8 @@ def test_meta_records_the_run():
     assert m["controller"]["gains"] == {"y": [3.0, 2.0], "x": [2.0, 1.0], "nu": [2.0, 1.0]}
     assert m["controller"]["target"] == [1.0, 2.0]
     assert (m["method"], m["rtol"], m["atol"], m["hold"]) == ("dopri5", 1e-7, 1e-9, 0.1)
-    assert m["plant"] == {"eps": 0.2, "gravity": 1.0} and m["u_min"] == [-9, -9] and m["u_max"] == [9, 9]
+    assert m["plant"] == {"eps": 0.2, "gravity": 1.0, "drag": 0.0} and m["u_min"] == [-9, -9] and m["u_max"] == [9, 9]
+    assert m["u2_per_u1"] is None
 
 
 def test_summary_of_a_trajectory_that_blows_up_at_once_warns_nothing():

@@ -122,7 +122,7 @@ def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n
 
 def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = DEFAULTS["method"],
              rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"], dt: float | None = None,
-             t_eval=None, gravity=1.0, hold: float = 0.0, u_min=None, u_max=None,
+             t_eval=None, gravity=1.0, drag=0.0, hold: float = 0.0, u_min=None, u_max=None, u2_per_u1=None,
              converge_tol: float | None = None, diverge_bound: float = DEFAULTS["diverge_bound"],
              settle_tol: float = DEFAULTS["settle_tol"], max_steps: int = DEFAULTS["max_steps"],
              first_step: float | None = None, noise=0.0, noise_seed: int = 0, delay: float = 0.0,
@@ -135,6 +135,9 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     Plant (the true aircraft; the controller keeps its own nominal model)
         eps:        ε of eq. (1), a number or one per trajectory (then x0 (6,) is repeated).
         gravity:    g, a number or one per trajectory (paper: 1).
+        drag:       linear drag d >= 0 (ẍ gets −d ẋ, ÿ gets −d ẏ), a number or one per
+                    trajectory; 0 (the default) is the paper's model. For a real aircraft use
+                    ``**aircraft.plant_kwargs()`` (see pvtol.Aircraft), which sets eps, gravity, drag.
     Controller
         controller: a name (see ``pvtol.controllers.available()``), a Controller object, or a
                     Python function fn(t, state) -> (u1, u2) (slow path).
@@ -149,6 +152,10 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     Blocks applied by the simulator
         hold:       sample-and-hold period (0: continuous feedback); first sample at t = 0.
         u_min, u_max: actuator bounds on (u1, u2), applied to the controller's output.
+        u2_per_u1:  k >= 0: |u2| <= k·u1, applied after u_min/u_max (the rolling moment comes
+                    from a lateral force that is a fraction of the thrust; python-control's
+                    ducted fan clips |F1| <= 0.1 F2, which is k = 0.1/ε). Where u1 <= 0, u2 = 0.
+                    None (default): no such limit. ``Aircraft.u2_per_u1(ratio)`` converts.
         noise:      standard deviation of Gaussian measurement noise on the state the controller
                     reads at each sample: a number (all six states) or one per state; needs hold.
         noise_seed: seed of the noise; trajectory i of a batch uses stream i of it.
@@ -178,10 +185,13 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     g_arr = _per_trajectory("gravity", gravity)
     if np.any(g_arr <= 0):
         raise PvtolInputError(f"gravity must be > 0, got {g_arr[g_arr <= 0][0]}")
-    sizes = {X0.shape[0], eps_arr.size, g_arr.size} - {1}
+    d_arr = _per_trajectory("drag", drag)
+    if np.any(d_arr < 0):
+        raise PvtolInputError(f"{label('drag')} must be >= 0 (a damping), got {d_arr[d_arr < 0][0]}")
+    sizes = {X0.shape[0], eps_arr.size, g_arr.size, d_arr.size} - {1}
     if len(sizes) > 1:
-        raise PvtolInputError(f"x0 has {X0.shape[0]} rows, eps {eps_arr.size} values and gravity {g_arr.size}: "
-                              "give each either once or once per trajectory")
+        raise PvtolInputError(f"x0 has {X0.shape[0]} rows, eps {eps_arr.size} values, gravity {g_arr.size} and "
+                              f"drag {d_arr.size}: give each either once or once per trajectory")
     n = sizes.pop() if sizes else 1
     single = single and n == 1
 
@@ -221,6 +231,7 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
                               "e.g. hold=0.01")
     noise_seed = whole_number("noise_seed", noise_seed)
     lo, hi = _bounds(u_min, u_max)
+    ratio = -1.0 if u2_per_u1 is None else finite_float("u2_per_u1", u2_per_u1, nonnegative=True)
     conv = 0.0 if converge_tol is None else finite_float("converge_tol", converge_tol, positive=True)
     div = finite_float("diverge_bound", diverge_bound, positive=True)
     settle = finite_float("settle_tol", settle_tol, positive=True)
@@ -232,7 +243,7 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
     n_queue = _queue_length(t_final, hold, delay, max_steps)
     _check_memory(n, grid.size, N_STATES + nc, p.size, n_queue, tab.stages)
     X0 = _c(np.broadcast_to(X0, (n, N_STATES)))
-    PP = _c(np.column_stack([np.broadcast_to(eps_arr, n), np.broadcast_to(g_arr, n)]))
+    PP = _c(np.column_stack([np.broadcast_to(eps_arr, n), np.broadcast_to(g_arr, n), np.broadcast_to(d_arr, n)]))
     Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]))
     CP = _c(np.broadcast_to(p, (n, p.size)))
     XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
@@ -242,7 +253,8 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
 
     fopts = np.zeros(K.N_FOPTS)
     fopts[[K.O_T_FINAL, K.O_RTOL, K.O_ATOL, K.O_DT, K.O_HOLD, K.O_CONV_TOL, K.O_DIV_BOUND, K.O_SETTLE_TOL,
-           K.O_FIRST_STEP, K.O_DELAY]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle, h0, delay]
+           K.O_FIRST_STEP, K.O_DELAY, K.O_U2_PER_U1]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle, h0,
+                                                         delay, ratio]
     iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
     iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE,
            K.I_ANGLE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None,
@@ -267,10 +279,12 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
 
     meta = {
         "plant": {"eps": eps_arr.tolist() if eps_arr.size > 1 else float(eps_arr[0]),
-                  "gravity": g_arr.tolist() if g_arr.size > 1 else float(g_arr[0])},
+                  "gravity": g_arr.tolist() if g_arr.size > 1 else float(g_arr[0]),
+                  "drag": d_arr.tolist() if d_arr.size > 1 else float(d_arr[0])},
         "controller": ctrl.to_dict(),
         "method": method, "rtol": rtol, "atol": atol, "dt": dt_val or None, "first_step": h0 or None,
-        "hold": hold, "u_min": lo.tolist(), "u_max": hi.tolist(), "t_final": t_final,
+        "hold": hold, "u_min": lo.tolist(), "u_max": hi.tolist(), "u2_per_u1": None if ratio < 0 else ratio,
+        "t_final": t_final,
         "noise": sigma.tolist(), "noise_seed": int(noise_seed), "delay": delay,
         "converge_tol": converge_tol, "diverge_bound": div, "settle_tol": settle, "max_steps": int(max_steps),
     }

@@ -95,9 +95,11 @@ def _impossible(arrays: dict, meta) -> str | None:
     if status.ndim != 1 or status.size == 0 or t.ndim != 1 or t.size == 0:
         return "t and status_codes must be non-empty 1-D arrays"
     n, m = status.size, t.size
+    if arrays["plant"].shape == (n, 2):  # written before the plant had a drag: the paper's model, drag 0
+        arrays["plant"] = np.column_stack([arrays["plant"], np.zeros(n)])
     shapes = {"states_all": (n, m, max(N_STATES, states.shape[-1]) if states.ndim == 3 else -1),
               "inputs_all": (n, m, N_INPUTS), "metrics": (n, K.n_metrics(N_INPUTS, N_STATES)), "counts": (n, 3),
-              "end_times": (n,), "plant": (n, 2)}
+              "end_times": (n,), "plant": (n, 3)}
     for key, shape in shapes.items():
         if arrays[key].shape != shape:
             return f"{key} has shape {arrays[key].shape}, expected {shape} for {n} trajectories and {m} times"
@@ -110,8 +112,8 @@ def _impossible(arrays: dict, meta) -> str | None:
     t_end, plant = arrays["end_times"], arrays["plant"]
     if not (np.all(np.isfinite(t_end)) and np.all(t_end >= 0)):
         return "its end times are not finite and >= 0"
-    if not (np.all(np.isfinite(plant)) and np.all(plant[:, 1] > 0)):
-        return "its plant parameters (eps, gravity) are not finite with gravity > 0"
+    if not (np.all(np.isfinite(plant)) and np.all(plant[:, 1] > 0) and np.all(plant[:, 2] >= 0)):
+        return "its plant parameters (eps, gravity, drag) are not finite with gravity > 0 and drag >= 0"
     if np.any(arrays["counts"] < 0):
         return "its step counts are negative"
     # a finished trajectory is finite at every output time, a converged one before it stopped
@@ -140,13 +142,14 @@ def _inconsistent_meta(meta: dict, n: int, t, t_end, plant, n_controller_states:
             return f"its times or end times go beyond its t_final = {tf}"
     recorded = meta.get("plant")
     if isinstance(recorded, dict):
-        for j, key in enumerate(("eps", "gravity")):
+        for j, key in enumerate(("eps", "gravity", "drag")):
+            value = recorded.get(key, 0.0) if key == "drag" else recorded.get(key)  # drag: absent before it existed
             try:
-                same = np.array_equal(np.broadcast_to(np.asarray(recorded.get(key), dtype=float), n), plant[:, j])
+                same = np.array_equal(np.broadcast_to(np.asarray(value, dtype=float), n), plant[:, j])
             except (TypeError, ValueError):
                 same = False
             if not same:
-                return f"its metadata's plant {key} {_show(recorded.get(key))} differs from its plant array"
+                return f"its metadata's plant {key} {_show(value)} differs from its plant array"
     ctrl = meta.get("controller")
     name = ctrl.get("name") if isinstance(ctrl, dict) else None
     if isinstance(name, str) and name in REGISTRY and REGISTRY[name].n_states != n_controller_states:
@@ -172,7 +175,7 @@ class SimulationResult:
     counts: np.ndarray       # (N, 3): accepted steps, rejected steps, field evaluations
     status_codes: np.ndarray  # (N,)
     end_times: np.ndarray    # (N,): when each trajectory ended (see t_end)
-    plant: np.ndarray        # (N, 2): true eps and gravity of each trajectory
+    plant: np.ndarray        # (N, 3): true eps, gravity and drag of each trajectory
     single: bool = False
     meta: dict = field(default_factory=dict)
 
@@ -198,7 +201,8 @@ class SimulationResult:
             raise PvtolInputError(f"trajectory index {i} out of range for a batch of {n}")
         i %= n
         sl = slice(i, i + 1)
-        meta = {**self.meta, "plant": {"eps": float(self.plant[i, 0]), "gravity": float(self.plant[i, 1])}}
+        meta = {**self.meta, "plant": {"eps": float(self.plant[i, 0]), "gravity": float(self.plant[i, 1]),
+                                       "drag": float(self.plant[i, 2])}}
         return replace(self, states_all=self.states_all[sl], inputs_all=self.inputs_all[sl], metrics=self.metrics[sl],
                        counts=self.counts[sl], status_codes=self.status_codes[sl], end_times=self.end_times[sl],
                        plant=self.plant[sl], single=True, meta=meta)
@@ -292,6 +296,11 @@ class SimulationResult:
     @property
     def eps(self):
         return self._one(self.plant[:, 0])
+
+    @property
+    def drag(self):
+        """The plant's linear drag (0: the paper's model)."""
+        return self._one(self.plant[:, 2])
 
     def summary(self) -> str:
         """One line: status, final ‖state‖, peak inputs (worst over the batch)."""
