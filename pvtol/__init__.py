@@ -19,6 +19,7 @@ from ._version import __version__
 _NAMES = {
     "simulate": ".simulation", "SimulationResult": ".simulation", "Status": ".simulation",
     "Params": ".model", "STATE_NAMES": ".model", "INPUT_NAMES": ".model",
+    "Aircraft": ".model.aircraft", "aircraft_presets": ".model.aircraft",
     "PaperController": ".controllers", "PaperGains": ".controllers", "PythonController": ".controllers",
     "PvtolInputError": "._validate", "PAPER_X0": ".analysis.reproduce", "reproduce": ".analysis.reproduce",
 }

@@ -7,7 +7,7 @@ from ._common import (check_file, controller_names, finite, method_names, named,
                       wrote)
 
 VALUE_OPTIONS = ("--x0", "--gains", "--eps", "--model-eps", "--t-final", "--rtol", "--atol", "--dt-out", "--dt", "--out", "--plot",
-                 "--controller", "--method")
+                 "--controller", "--method", "--aircraft", "--u2-per-u1", "--lateral-per-thrust")
 
 
 def add_parser(sub) -> None:
@@ -18,12 +18,26 @@ def add_parser(sub) -> None:
                                      "summary, optionally write the trajectory and a plot.")
     sim.add_argument("--x0", type=numbers(6), required=True, metavar="X,Y,THETA,XDOT,YDOT,THETADOT",
                      help="initial state; |THETA| < pi/2 for the paper law (write --x0=-1,... for a "
-                          "negative first value if your shell needs it)")
-    sim.add_argument("--eps", type=finite, default=0.0, metavar="E", help="the plant's eps (default: 0)")
-    sim.add_argument("--model-eps", type=finite, default=0.0, metavar="E",
+                          "negative first value if your shell needs it); with --aircraft in SI: m, m, rad, m/s, "
+                          "m/s, rad/s")
+    sim.add_argument("--aircraft", metavar="SPEC",
+                     help="a physical aircraft, SI units: a preset (" + ", ".join(_presets()) + ") or "
+                          "m=KG,J=KG_M2,r=M[,g=M_S2][,c=N_S_M][,L=M] (L: the length unit, default 1 m). The "
+                          "plant's eps and drag come from it, --x0, --t-final, --dt-out and --dt are read in SI, "
+                          "and the printed line and --out are in SI")
+    sim.add_argument("--eps", type=finite, default=None, metavar="E",
+                     help="the plant's eps (default: 0; with --aircraft: the aircraft's, and --eps is refused)")
+    sim.add_argument("--model-eps", type=finite, default=None, metavar="E",
                      help="the controller's nominal eps, for the laws that use it (paper-eps, lqr, flatness, "
-                          "olfati-saber; the paper law ignores it) (default: 0)")
-    sim.add_argument("--t-final", type=positive, default=20.0, metavar="T", help="horizon (default: 20)")
+                          "olfati-saber; the paper law ignores it) (default: 0; with --aircraft: the aircraft's)")
+    sim.add_argument("--u2-per-u1", type=nonnegative, default=None, metavar="K",
+                     help="limit the rolling moment by the thrust: |u2| <= K u1, applied after the controller "
+                          "(u2 = 0 where u1 <= 0) (default: no limit)")
+    sim.add_argument("--lateral-per-thrust", type=nonnegative, default=None, metavar="R",
+                     help="with --aircraft: limit the lateral force by the thrust, |F1| <= R F2 (python-control's "
+                          "ducted fan: 0.1); the same limit as --u2-per-u1 R/eps")
+    sim.add_argument("--t-final", type=positive, default=20.0, metavar="T",
+                     help="horizon (default: 20; with --aircraft in seconds)")
     sim.add_argument("--controller", type=named("controller", controller_names), default="paper",
                      metavar="NAME", help=f"controller: {', '.join(controller_names())} (default: paper)")
     sim.add_argument("--gains", type=numbers(6), metavar="AY,BY,AX,BX,ANU,BNU",
@@ -35,11 +49,12 @@ def add_parser(sub) -> None:
     sim.add_argument("--atol", type=nonnegative, default=DEFAULTS["atol"], metavar="A",
                      help="absolute tolerance, adaptive methods (default: %(default)s)")
     sim.add_argument("--dt", type=positive, default=None, metavar="H",
-                     help=f"fixed step of rk4 (default: {DEFAULTS['rk4_dt']})")
+                     help=f"fixed step of rk4 (default: {DEFAULTS['rk4_dt']}; with --aircraft in seconds)")
     sim.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
-                     help="spacing of the output grid (default: %(default)s)")
+                     help="spacing of the output grid (default: %(default)s; with --aircraft in seconds)")
     sim.add_argument("--out", type=path, metavar="FILE",
-                     help="write the trajectory: FILE.csv (table) or FILE.npz (full result)")
+                     help="write the trajectory: FILE.csv (table) or FILE.npz (full result); with --aircraft "
+                          "the CSV is in SI (units in its header) and the NPZ adds the SI arrays")
     sim.add_argument("--plot", type=path, metavar="FILE",
                      help="write Fig. 3-style plot of states and inputs (.png, .pdf, .svg)")
     sim.set_defaults(run=run)
@@ -71,26 +86,75 @@ def run(args) -> int:
         ctrl = make(args.controller, **options)
     except PvtolInputError as exc:
         raise PvtolInputError(f"--gains: {exc}" if options else str(exc)) from None
-    if args.model_eps:  # the controller's nominal ε (paper-eps, lqr, flatness, olfati-saber use it)
+    aircraft = _aircraft(args)
+    model_eps = args.model_eps if args.model_eps is not None else (aircraft.eps if aircraft else 0.0)
+    if model_eps:  # the controller's nominal ε (paper-eps, lqr, flatness, olfati-saber use it)
         from dataclasses import replace
 
         from ..model import Params
 
-        ctrl = replace(ctrl, model=Params(eps=args.model_eps, gravity=ctrl.model.gravity))
+        ctrl = replace(ctrl, model=Params(eps=model_eps, gravity=ctrl.model.gravity))
     import numpy as np
 
-    why = ctrl.domain_error(np.array([args.x0]))
+    x0 = np.array(args.x0) if aircraft is None else aircraft.state_from_si(args.x0)
+    why = ctrl.domain_error(np.array([x0]))
     if why:
         raise PvtolInputError(f"--x0: {why}")
-    grid = output_grid(args.t_final, args.dt_out)
-    res = pvtol.simulate(args.x0, args.t_final, eps=args.eps, controller=ctrl, method=args.method, rtol=args.rtol,
-                         atol=args.atol, dt=args.dt, t_eval=grid)
-    print(res.summary(), flush=True)
+    grid = output_grid(args.t_final, args.dt_out)  # in seconds with --aircraft: the messages say what was typed
+    t_final, dt = args.t_final, args.dt
+    plant = {"eps": 0.0 if args.eps is None else args.eps}
+    if aircraft is not None:
+        t_final, grid = aircraft.time_from_si(t_final), aircraft.time_from_si(grid)
+        dt = None if dt is None else aircraft.time_from_si(dt)
+        plant = aircraft.plant_kwargs()
+    res = pvtol.simulate(x0, t_final, **plant, controller=ctrl, method=args.method, rtol=args.rtol,
+                         atol=args.atol, dt=dt, t_eval=grid, u2_per_u1=_u2_per_u1(args, aircraft))
+    if aircraft is not None:
+        from dataclasses import replace
+
+        res = replace(res, meta={**res.meta, "aircraft": aircraft.to_dict()})
+    shown = res if aircraft is None else res.to_si(aircraft)
+    print(shown.summary(), flush=True)
     if out is not None:
-        wrote(res.to_csv(out) if out.suffix.lower() == ".csv" else res.save(out))
+        wrote(shown.to_csv(out) if out.suffix.lower() == ".csv" else shown.save(out))
     if plot is not None:
         from ..viz import plot_states_and_inputs, save_figure
 
-        title = f"PVTOL, {ctrl.name} law, ε = {args.eps:g}, x0 = ({', '.join(f'{v:g}' for v in args.x0)})"
-        wrote(save_figure(plot_states_and_inputs(res, title=title), plot))
+        where = (f"ε = {plant['eps']:g}, x0 = ({', '.join(f'{v:g}' for v in args.x0)})" if aircraft is None else
+                 f"aircraft {aircraft._describe()} (ε = {aircraft.eps:.3g}), normalized units")
+        wrote(save_figure(plot_states_and_inputs(res, title=f"PVTOL, {ctrl.name} law, {where}"), plot))
     return 0
+
+
+def _presets():
+    from ..model.aircraft import PRESETS  # numpy and the validators only: no numba at --help
+
+    return list(PRESETS)
+
+
+def _aircraft(args):
+    """The --aircraft of the command line (None without it), its conflicts checked."""
+    if args.aircraft is None:
+        if args.lateral_per_thrust is not None:
+            raise PvtolInputError("--lateral-per-thrust: is a limit in SI forces and needs --aircraft; without one "
+                                  "use --u2-per-u1")
+        return None
+    if args.eps is not None:
+        raise PvtolInputError("--eps: the plant's eps comes from --aircraft; give one of them, not both")
+    from ..model.aircraft import Aircraft
+
+    try:
+        return Aircraft.from_spec(args.aircraft)
+    except PvtolInputError as exc:
+        raise PvtolInputError(f"--aircraft: {exc}") from None
+
+
+def _u2_per_u1(args, aircraft):
+    if args.lateral_per_thrust is None:
+        return args.u2_per_u1
+    if args.u2_per_u1 is not None:
+        raise PvtolInputError("--lateral-per-thrust: sets the same limit as --u2-per-u1; give one of them")
+    try:
+        return aircraft.u2_per_u1(args.lateral_per_thrust)
+    except PvtolInputError as exc:
+        raise PvtolInputError(f"--lateral-per-thrust: {exc}") from None

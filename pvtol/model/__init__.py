@@ -8,6 +8,8 @@ from .params import ANGLE_STATE, Params, STATE_NAMES, INPUT_NAMES, N_STATES, N_I
 from .dynamics import vector_field, accelerations, field
 from .coordinates import to_olfati_saber, from_olfati_saber, ubar1
 from .linearize import linearize
+from .aircraft import Aircraft, aircraft_presets
 
 __all__ = ["ANGLE_STATE", "Params", "STATE_NAMES", "INPUT_NAMES", "N_STATES", "N_INPUTS", "vector_field",
-           "accelerations", "field", "to_olfati_saber", "from_olfati_saber", "ubar1", "linearize"]
+           "accelerations", "field", "to_olfati_saber", "from_olfati_saber", "ubar1", "linearize",
+           "Aircraft", "aircraft_presets"]

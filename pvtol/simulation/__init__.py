@@ -3,5 +3,7 @@
 from ..integrators import Status
 from .core import DEFAULTS, output_grid, simulate
 from .result import CSV_HEADER, SimulationResult, atomic_write
+from .si import SIResult
 
-__all__ = ["simulate", "output_grid", "SimulationResult", "Status", "CSV_HEADER", "DEFAULTS", "atomic_write"]
+__all__ = ["simulate", "output_grid", "SimulationResult", "SIResult", "Status", "CSV_HEADER", "DEFAULTS",
+           "atomic_write"]

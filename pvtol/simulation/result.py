@@ -316,6 +316,16 @@ class SimulationResult:
                 f"min u1 {worst(np.min, self.min_u1):.4g}, "
                 f"peak |u2| {worst(np.max, self.peak_u2):.4g}")
 
+    def to_si(self, aircraft=None):
+        """This result in SI units for ``aircraft`` (a :class:`pvtol.Aircraft`; default: the one the
+        result records, as a file saved by ``pvtol simulate --aircraft`` does): a
+        :class:`pvtol.simulation.SIResult` with t [s], states [m, m, rad, m/s, m/s, rad/s], inputs
+        (thrust [N], rolling moment [N m]) and the lateral force F1 [N]. The result must have been
+        simulated for that aircraft (``**aircraft.plant_kwargs()``); otherwise PvtolInputError."""
+        from .si import SIResult
+
+        return SIResult.of(self, aircraft)
+
     # -- files
     def save(self, path) -> Path:
         """Write a .npz with the arrays and JSON metadata (parameters, controller, method, version)."""
