@@ -86,10 +86,14 @@ class Aircraft:
         object.__setattr__(self, "c", finite_float("c", self.c, nonnegative=True))
         if not isinstance(self.name, str):
             raise PvtolInputError(f"name must be a string, got {_show(self.name)}")
-        if not (math.isfinite(self.eps) and math.isfinite(self.drag) and self.time_unit > 0
-                and math.isfinite(self.time_unit) and math.isfinite(self.m * self.g)):
+        try:  # every scale of the map must be a positive finite number (eps and drag may be 0)
+            scales = [*self.state_scale, *self.input_scale, self.time_unit]
+            usable = all(0 < v < math.inf for v in scales) and math.isfinite(self.eps) and math.isfinite(self.drag)
+        except (ZeroDivisionError, OverflowError):  # a product that underflowed to 0, or overflowed
+            usable = False
+        if not usable:
             raise PvtolInputError(f"aircraft {self._describe()} gives a normalized model beyond the float range "
-                                  f"(eps {self.eps}, time unit {self.time_unit} s); use values of a real vehicle")
+                                  "(a scale of the map is 0 or infinite); use the figures of a real vehicle")
 
     # -- the scales
     @property
