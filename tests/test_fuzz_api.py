@@ -110,7 +110,7 @@ def _simulate_invalid(a: dict) -> bool:
     method = a.get("method", "dop853")
     t_final = a["t_final"]
     n_rows = np.atleast_2d(np.asarray(a["x0"], float)).shape[0]
-    sizes = {n_rows, _len(a.get("eps", 0.0)), _len(a.get("gravity", 1.0))} - {1}
+    sizes = {n_rows, _len(a.get("eps", 0.0)), _len(a.get("gravity", 1.0)), _len(a.get("drag", 0.0))} - {1}
     t_eval = a.get("t_eval")
     hold = a.get("hold", 0.0)
     u_min, u_max = a.get("u_min"), a.get("u_max")
@@ -141,6 +141,8 @@ SIMULATE = Entry(pvtol.simulate, positional=("x0", "t_final"), valid={
     "dt": [None, 0.01, 1e-300],
     "t_eval": [None, T_FINAL, np.linspace(0, 0.5, 5)],
     "gravity": [1.0, 2, [1.0, 1.5]],
+    "drag": [0.0, 0.05, [0.0, 0.2], np.float32(0.1), 1e300],
+    "u2_per_u1": [None, 0.0, 0.5, 1e300],
     "hold": [0.0, 0.01, 1e-300],
     "u_min": [None, (0.0, -1.0), np.array([-INF, -2.0])], "u_max": [None, (5.0, 1.0), [INF, 2.0]],
     "converge_tol": [None, 1e-3], "diverge_bound": [1e6, 10.0], "settle_tol": [1e-2],
@@ -158,6 +160,8 @@ SIMULATE = Entry(pvtol.simulate, positional=("x0", "t_final"), valid={
     "dt": BAD_POSITIVE_OR_NONE, "t_eval": [[], [0.0, 5.0, 5.0], [3.0, 2.0], [-1.0, 0.1], [[0.0, 0.1]], [0.0, NAN],
                                          "abc", ["0", "0.1"], [True, False], [1e308]],
     "gravity": BAD_POSITIVE + [[], [1.0, -1.0]],
+    "drag": BAD_NONNEG + [[], [0.1, -0.1], [[0.1]], ["0.1"]],
+    "u2_per_u1": [v for v in BAD_NONNEG if v is not None],
     "hold": BAD_NONNEG, "u_min": [(1.0,), "ab", (NAN, 0.0), ("0", "1"), 3.0, (1.0, 2.0, 3.0)],
     "u_max": [(1.0,), "ab", (NAN, 0.0), [True, True]],
     "converge_tol": BAD_POSITIVE_OR_NONE, "diverge_bound": BAD_POSITIVE, "settle_tol": BAD_POSITIVE,
@@ -175,8 +179,28 @@ def _params_use(p):
     return p.as_array(), p.to_dict()
 
 
-PARAMS = Entry(Params, valid={"eps": [0.0, 0.3, -2, np.float32(0.1)], "gravity": [1.0, 9.81, 2]},
-               invalid={"eps": BAD_NUMBER, "gravity": BAD_POSITIVE}, use=_params_use)
+PARAMS = Entry(Params, valid={"eps": [0.0, 0.3, -2, np.float32(0.1)], "gravity": [1.0, 9.81, 2],
+                              "drag": [0.0, 0.05, 1e300]},
+               invalid={"eps": BAD_NUMBER, "gravity": BAD_POSITIVE, "drag": BAD_NONNEG}, use=_params_use)
+
+
+def _aircraft_use(ac):
+    """Every conversion of a valid aircraft works and round-trips; its record is JSON."""
+    s = np.array([1.0, -2.0, 0.3, 0.5, -0.5, 0.1])
+    assert np.allclose(ac.state_from_si(ac.state_to_si(s)), s)
+    u = np.array([1.2, -0.3])
+    assert np.allclose(ac.inputs_from_si(ac.inputs_to_si(u)), u)
+    assert pvtol.Aircraft.from_dict(json.loads(json.dumps(ac.to_dict()))) == ac
+    return ac.params(), ac.plant_kwargs(), ac.forces(u), ac.time_to_si(1.0)
+
+
+AIRCRAFT = Entry(pvtol.Aircraft, positional=("m", "J", "r"), valid={
+    "m": [4.0, 0.027, 1, np.float64(2.5)], "J": [0.0475, 1.4e-5, 2], "r": [0.25, 1, INF, np.float32(0.1)],
+    "g": [9.81, 9.8, 1.62], "c": [0.0, 0.05, 3], "length_unit": [1.0, 0.25, 100.0], "name": ["", "mine"],
+}, invalid={
+    "m": BAD_POSITIVE, "J": BAD_POSITIVE, "r": [v for v in BAD_POSITIVE if not (isinstance(v, (float, np.floating)) and v == INF)],
+    "g": BAD_POSITIVE, "c": BAD_NONNEG, "length_unit": BAD_POSITIVE, "name": [3, None, b"x", ["a"]],
+}, use=_aircraft_use)
 
 
 def _ctrl_use(c):
@@ -438,7 +462,7 @@ REPRODUCE = Entry(pvtol.reproduce, fixed={"t_final": 0.5, "dt_out": 0.25}, valid
              "settle_tol": BAD_POSITIVE},
     invalid_when=_repro_invalid, use=lambda r: (r.to_markdown(), r.to_dict()))
 
-ENTRIES = {"simulate": SIMULATE, "Params": PARAMS, "make": MAKE, "controller call": CALL, "output_grid": OUTPUT_GRID,
+ENTRIES = {"simulate": SIMULATE, "Params": PARAMS, "Aircraft": AIRCRAFT, "make": MAKE, "controller call": CALL, "output_grid": OUTPUT_GRID,
            "vector_field": VECTOR_FIELD, "linearize": LINEARIZE, "to_olfati_saber": TO_OS,
            "from_olfati_saber": FROM_OS, "ubar1": UBAR1, "run_theorem": THEOREM, "run_lyapunov": LYAPUNOV,
            "stability_interval": MARGIN, "plan_map": PLAN_MAP, "roa_map": ROA_MAP, "sweep": SWEEP,

@@ -100,8 +100,24 @@ def _theta_out(x0_text) -> bool:
     return x0_text is not None and not abs(float(x0_text.split(",")[2])) < HALF_PI
 
 
+AIRCRAFT_BAD = ["", "--", "bogus", "Ducted-Fan", "m=4,J=0.0475", "J=1,r=1", "m=4,J=0.0475,r=0.25,q=1",
+                "m=-4,J=0.0475,r=0.25", "m=0,J=1,r=1", "m=nan,J=1,r=1", "m=4,J=abc,r=1", "m=4,J=1,r=0", "m=4,J=1,r=-inf",
+                "m=4,J=inf,r=1", "m=4,m=4,J=1,r=1", "m=4,,J=1,r=1", "m=4;J=1;r=1", "m=1,J=1,r=1,c=-1", "m=1,J=1,r=1,g=0",
+                "m=1,J=1,r=1,L=0", "m=1e-300,J=1e300,r=1e-300", "m=1,J=1,r=1,L=1e999", "=1,m=1,J=1,r=1", "x" * 3000]
+
+
+def _no_lateral_force(spec: str) -> bool:
+    """Whether an aircraft of the table has r = inf (then a lateral-force limit is refused)."""
+    return spec == "quadrotor-plane" or "r=inf" in spec.replace(" ", "")
+
+
 def simulate_invalid(o: dict) -> bool:
     ctrl = o.get("--controller", "paper")
+    aircraft = o.get("--aircraft")
+    if "--lateral-per-thrust" in o and (aircraft is None or _no_lateral_force(aircraft) or "--u2-per-u1" in o):
+        return True
+    if aircraft is not None and "--eps" in o:  # the plant's eps comes from the aircraft
+        return True
     method = o.get("--method", "dop853")
     t_final = _f(o.get("--t-final"), 20.0)
     return ((o.get("--gains") is not None and ctrl != "paper")
@@ -187,6 +203,11 @@ SPECS: dict[str, Command] = {
         "--dt-out": number(["0.01", "0.1", "0.5", "1e-300"], POS_BAD),
         "--out": Opt(valid=["{fresh}.csv", "{fresh}.npz", "{fresh}.CSV"], invalid=file_bad(".csv")),
         "--plot": Opt(valid=["{fresh}.png", "{fresh}.svg"], invalid=file_bad(".png") + ["{root}/x.jpg"]),
+        "--aircraft": Opt(valid=["ducted-fan", "quadrotor-plane", "m=4,J=0.0475,r=0.25", " m = 1 ,J=0.01,r=0.1,c=0.1,L=0.5",
+                                 "m=0.03,J=1.4e-5,r=inf,g=9.81"],
+                          invalid=AIRCRAFT_BAD),
+        "--u2-per-u1": number(["0", "0.5", "10", "1e300"], NONNEG_BAD),
+        "--lateral-per-thrust": number(["0", "0.1", "1e-300"], NONNEG_BAD),
     }, simulate_invalid, valid_percent=30),
     "reproduce": Command({
         "--out": Opt(valid=["{fresh}"], invalid=FOLDER_BAD),
