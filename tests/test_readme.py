@@ -65,3 +65,13 @@ def test_the_analysis_example_runs_and_its_comments_hold(ran):
     assert m.eps_min is None and abs(m.eps_max - 0.8) < 1e-3
     assert sum(ns["slice_"].counts().values()) == 40 * 40
     assert ns["table"].table["converged_fraction"].shape == (2, 2)
+
+
+def test_the_aircraft_example_computes_what_the_text_says(ran):
+    ns, cwd = _block(ran, 'fan = pvtol.Aircraft.preset("ducted-fan")')
+    fan = ns["fan"]
+    assert (round(fan.eps, 4), round(fan.time_unit, 4), round(fan.drag, 5)) == (0.0475, 0.3194, 0.00399)
+    assert round(float(ns["settle"]), 2) == 3.53 and round(float(ns["settle_limited"]), 2) == 3.43
+    assert [round(float(v), 1) for v in ns["thrust"]] == [-41.0, 49.8]
+    assert ns["lim"].status_names == "finished" and np.all(ns["lim"].inputs[:, 0] >= 0)
+    assert (cwd / "fan.csv").read_text().startswith("t [s],x [m],y [m]")
