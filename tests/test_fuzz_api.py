@@ -198,7 +198,8 @@ AIRCRAFT = Entry(pvtol.Aircraft, positional=("m", "J", "r"), valid={
     "m": [4.0, 0.027, 1, np.float64(2.5)], "J": [0.0475, 1.4e-5, 2], "r": [0.25, 1, INF, np.float32(0.1)],
     "g": [9.81, 9.8, 1.62], "c": [0.0, 0.05, 3], "length_unit": [1.0, 0.25, 100.0], "name": ["", "mine"],
 }, invalid={
-    "m": BAD_POSITIVE, "J": BAD_POSITIVE, "r": [v for v in BAD_POSITIVE if not (isinstance(v, (float, np.floating)) and v == INF)],
+    "m": BAD_POSITIVE, "J": BAD_POSITIVE,
+    "r": [v for v in BAD_POSITIVE if not (isinstance(v, (float, np.floating)) and v == INF)],  # r = inf is valid
     "g": BAD_POSITIVE, "c": BAD_NONNEG, "length_unit": BAD_POSITIVE, "name": [3, None, b"x", ["a"]],
 }, use=_aircraft_use)
 
@@ -462,7 +463,8 @@ REPRODUCE = Entry(pvtol.reproduce, fixed={"t_final": 0.5, "dt_out": 0.25}, valid
              "settle_tol": BAD_POSITIVE},
     invalid_when=_repro_invalid, use=lambda r: (r.to_markdown(), r.to_dict()))
 
-ENTRIES = {"simulate": SIMULATE, "Params": PARAMS, "Aircraft": AIRCRAFT, "make": MAKE, "controller call": CALL, "output_grid": OUTPUT_GRID,
+ENTRIES = {"simulate": SIMULATE, "Params": PARAMS, "Aircraft": AIRCRAFT, "make": MAKE, "controller call": CALL,
+           "output_grid": OUTPUT_GRID,
            "vector_field": VECTOR_FIELD, "linearize": LINEARIZE, "to_olfati_saber": TO_OS,
            "from_olfati_saber": FROM_OS, "ubar1": UBAR1, "run_theorem": THEOREM, "run_lyapunov": LYAPUNOV,
            "stability_interval": MARGIN, "plan_map": PLAN_MAP, "roa_map": ROA_MAP, "sweep": SWEEP,

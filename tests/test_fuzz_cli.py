@@ -101,9 +101,10 @@ def _theta_out(x0_text) -> bool:
 
 
 AIRCRAFT_BAD = ["", "--", "bogus", "Ducted-Fan", "m=4,J=0.0475", "J=1,r=1", "m=4,J=0.0475,r=0.25,q=1",
-                "m=-4,J=0.0475,r=0.25", "m=0,J=1,r=1", "m=nan,J=1,r=1", "m=4,J=abc,r=1", "m=4,J=1,r=0", "m=4,J=1,r=-inf",
-                "m=4,J=inf,r=1", "m=4,m=4,J=1,r=1", "m=4,,J=1,r=1", "m=4;J=1;r=1", "m=1,J=1,r=1,c=-1", "m=1,J=1,r=1,g=0",
-                "m=1,J=1,r=1,L=0", "m=1e-300,J=1e300,r=1e-300", "m=1,J=1,r=1,L=1e999", "=1,m=1,J=1,r=1", "x" * 3000]
+                "m=-4,J=0.0475,r=0.25", "m=0,J=1,r=1", "m=nan,J=1,r=1", "m=4,J=abc,r=1", "m=4,J=1,r=0",
+                "m=4,J=1,r=-inf", "m=4,J=inf,r=1", "m=4,m=4,J=1,r=1", "m=4,,J=1,r=1", "m=4;J=1;r=1",
+                "m=1,J=1,r=1,c=-1", "m=1,J=1,r=1,g=0", "m=1,J=1,r=1,L=0", "m=1e-300,J=1e300,r=1e-300",
+                "m=1,J=1,r=1,L=1e999", "=1,m=1,J=1,r=1", "x" * 3000]
 
 
 def _no_lateral_force(spec: str) -> bool:
@@ -203,8 +204,8 @@ SPECS: dict[str, Command] = {
         "--dt-out": number(["0.01", "0.1", "0.5", "1e-300"], POS_BAD),
         "--out": Opt(valid=["{fresh}.csv", "{fresh}.npz", "{fresh}.CSV"], invalid=file_bad(".csv")),
         "--plot": Opt(valid=["{fresh}.png", "{fresh}.svg"], invalid=file_bad(".png") + ["{root}/x.jpg"]),
-        "--aircraft": Opt(valid=["ducted-fan", "quadrotor-plane", "m=4,J=0.0475,r=0.25", " m = 1 ,J=0.01,r=0.1,c=0.1,L=0.5",
-                                 "m=0.03,J=1.4e-5,r=inf,g=9.81"],
+        "--aircraft": Opt(valid=["ducted-fan", "quadrotor-plane", "m=4,J=0.0475,r=0.25",
+                                 " m = 1 ,J=0.01,r=0.1,c=0.1,L=0.5", "m=0.03,J=1.4e-5,r=inf,g=9.81"],
                           invalid=AIRCRAFT_BAD),
         "--u2-per-u1": number(["0", "0.5", "10", "1e300"], NONNEG_BAD),
         "--lateral-per-thrust": number(["0", "0.1", "1e-300"], NONNEG_BAD),

@@ -135,7 +135,8 @@ class SIResult:
                              "si_inputs": [f"thrust [{INPUT_UNITS[0]}]", f"rolling moment [{INPUT_UNITS[1]}]"],
                              "si_lateral_force": "N"}}
         arrays = {name: getattr(res, name) for name in _ARRAYS}
-        si = {"si_t": self.t, "si_states": self.states, "si_inputs": self.inputs, "si_lateral_force": self.lateral_force}
+        si = {"si_t": self.t, "si_states": self.states, "si_inputs": self.inputs,
+              "si_lateral_force": self.lateral_force}
         text = json.dumps(meta)  # as SimulationResult.save: ±inf bounds are written as JSON's Infinity
 
         def write(tmp):
