@@ -76,3 +76,13 @@ def test_the_python_control_example_runs_and_its_comments_hold(ran):
     assert np.array_equal(ns["lqr"].gain, ns["K"])
     assert 1e-10 < ns["gap"] < 1e-8  # "4e-9": the same trajectory
     assert ns["tr"].outputs.shape == (6, 201) and ns["df"].shape == (201, 8)
+
+
+def test_the_aircraft_example_computes_what_the_text_says(ran):
+    ns, cwd = _block(ran, 'fan = pvtol.Aircraft.preset("ducted-fan")')
+    fan = ns["fan"]
+    assert (round(fan.eps, 4), round(fan.time_unit, 4), round(fan.drag, 5)) == (0.0475, 0.3194, 0.00399)
+    assert round(float(ns["settle"]), 2) == 3.53 and round(float(ns["settle_limited"]), 2) == 3.43
+    assert [round(float(v), 1) for v in ns["thrust"]] == [-41.0, 49.8]
+    assert ns["lim"].status_names == "finished" and np.all(ns["lim"].inputs[:, 0] >= 0)
+    assert (cwd / "fan.csv").read_text().startswith("t [s],x [m],y [m]")
