@@ -450,15 +450,16 @@ COMPARE = Entry(CMP.compare, fixed={"progress": False, "controllers": ["paper"],
 def _repro_invalid(a):
     t, d = a.get("t_final", 20.0), a.get("dt_out", 0.01)
     return d > t or not _theta_ok(a.get("x0", PAPER_X0), a.get("controller", "paper")) or \
-        (a.get("method", "dop853") != "rk4" and _rtol_invalid(a))
+        _rtol_invalid(a)
 
 
 REPRODUCE = Entry(pvtol.reproduce, fixed={"t_final": 0.5, "dt_out": 0.25}, valid={
     "eps_values": [(0, 0.1), [0.3], 0.2, np.array([0.0, 0.3])], "t_final": [0.5, 1.0], "dt_out": [0.25, 0.5],
-    "x0": [PAPER_X0, (0, 0, 0.2, 0, 0, 0)], "controller": ["paper", "lqr"], "method": ["dop853", "rk4"],
+    "x0": [PAPER_X0, (0, 0, 0.2, 0, 0, 0), (0, 0, 1.6, 0, 0, 0)], "controller": ["paper", "lqr"],
+    "method": ["dop853", "rk4"],
     "rtol": [1e-8, 1e-6], "atol": [1e-10], "settle_tol": [1e-2]},
     invalid={"eps_values": [[], [0.1, 0.1], [NAN], "0.1", [[0.1]], [True], None], "t_final": BAD_POSITIVE,
-             "dt_out": BAD_POSITIVE + [1e-300], "x0": BAD_STATE[:14] + [(0, 0, 1.6, 0, 0, 0)], "controller": BAD_NAME,
+             "dt_out": BAD_POSITIVE + [1e-300], "x0": BAD_STATE[:14], "controller": BAD_NAME,
              "method": ["euler", None], "rtol": BAD_POSITIVE + [1e-14], "atol": BAD_NONNEG,
              "settle_tol": BAD_POSITIVE},
     invalid_when=_repro_invalid, use=lambda r: (r.to_markdown(), r.to_dict()))

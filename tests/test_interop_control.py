@@ -36,7 +36,7 @@ def test_plant_has_named_signals_and_the_params_of_Params():
     plant = IC.plant_system(Params(eps=0.3, gravity=2.0))
     assert plant.state_labels == plant.output_labels == list(STATE_NAMES)
     assert plant.input_labels == list(INPUT_NAMES)
-    assert plant.params == Params(eps=0.3, gravity=2.0).to_dict()
+    assert plant.params == {"eps": 0.3, "gravity": 2.0, "drag": 0.0}  # every parameter, drag included
     assert plant.name == "pvtol" and IC.plant_system(name="aircraft").name == "aircraft"
 
 
@@ -51,11 +51,12 @@ def test_plant_dynamics_is_vector_field_and_params_can_be_passed_at_call_time():
     np.testing.assert_array_equal(plant.dynamics(0.0, x, u, params={"k_other": 5.0}), plant.dynamics(0.0, x, u))
 
 
-@pytest.mark.parametrize("eps, point", [(0.3, "hover"), (0.3, "off-hover"), (-0.7, "off-hover")])
-def test_control_linearize_of_the_plant_equals_pvtol_linearize(eps, point):
+@pytest.mark.parametrize("eps, drag, point", [(0.3, 0.0, "hover"), (0.3, 0.0, "off-hover"), (-0.7, 0.0, "off-hover"),
+                                             (0.3, 0.25, "off-hover")])
+def test_control_linearize_of_the_plant_equals_pvtol_linearize(eps, drag, point):
     """python-control differentiates numerically (forward differences, step 1e-6): equal to
     the analytic Jacobians up to that error, ~ step x second derivative (here below 1e-6)."""
-    params = Params(eps=eps)
+    params = Params(eps=eps, drag=drag)
     x, u = (np.zeros(6), params.hover_input) if point == "hover" else OFF_HOVER
     lin = ct.linearize(IC.plant_system(params), x, u)
     A, B = linearize(params, x, u)
@@ -63,7 +64,7 @@ def test_control_linearize_of_the_plant_equals_pvtol_linearize(eps, point):
     np.testing.assert_allclose(lin.B, B, rtol=0, atol=2e-6)
     np.testing.assert_allclose(lin.C, np.eye(6), atol=1e-12)
     # the parameters passed at linearization time are the ones used
-    lin0 = ct.linearize(IC.plant_system(Params()), x, u, params={"eps": eps})
+    lin0 = ct.linearize(IC.plant_system(Params()), x, u, params={"eps": eps, "drag": drag})
     np.testing.assert_allclose(lin0.A, A, rtol=0, atol=2e-6)
     np.testing.assert_allclose(lin0.B, B, rtol=0, atol=2e-6)
     # the check can fail: ε moves the Jacobians by far more than the tolerance
@@ -206,7 +207,7 @@ def test_to_timeresponse_single(single):
     np.testing.assert_array_equal(tr.inputs, single.inputs.T)
     np.testing.assert_array_equal(tr.outputs["theta"], single.states[:, 2])  # signals by name
     np.testing.assert_array_equal(tr.states["xi"], single.controller_states[:, 0])
-    assert tr.success and tr.message == "finished 1" and tr.params == {"eps": 0.0, "gravity": 1.0}
+    assert tr.success and tr.message == "finished 1" and tr.params == {"eps": 0.0, "gravity": 1.0, "drag": 0.0}
     t, y = tr
     assert t is tr.time and y.shape == (6, 11)
 

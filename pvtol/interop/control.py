@@ -93,13 +93,13 @@ def plant_system(params: Params = Params(), *, name: str = PLANT_NAME):
 
     States x, y, theta, x_dot, y_dot, theta_dot; inputs u1, u2; outputs the states (same
     names). ``params`` (a :class:`pvtol.Params`) gives the default parameter values
-    (``sys.params``, e.g. {"eps": 0.0, "gravity": 1.0}); python-control lets any of them be
+    (``sys.params``, e.g. {"eps": 0.0, "gravity": 1.0, "drag": 0.0}); python-control lets any of them be
     overridden at simulation or linearization time (``params={"eps": 0.3}``)."""
     ct = _control()
     params = Params.check(params)
     return ct.nlsys(_PlantField(), lambda t, x, u, p: np.asarray(x, dtype=float), inputs=list(INPUT_NAMES),
                     states=list(STATE_NAMES), outputs=list(STATE_NAMES), name=_name(name, PLANT_NAME),
-                    params=params.to_dict())
+                    params={k: getattr(params, k) for k in _PARAM_NAMES})
 
 
 class _LawBlock:
