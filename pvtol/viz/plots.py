@@ -1,26 +1,39 @@
 """Time-response figures of the paper's section 5 (Figs. 2 and 3).
 
 One skeleton (:func:`_time_panels`) draws every plot: a grid of panels sharing the time axis,
-one line per result, a legend when several results are overlaid. Figures are created with
-``matplotlib.figure.Figure`` (no pyplot, no global state, no GUI backend), so they work headless
-and never pop up; matplotlib is imported only when a function is called.
+one line per result, a legend when several results are overlaid, reference lines where the law
+changes character (θ = ±π/2, the edge of the paper law's domain; u1 = 0, no thrust). Labels come
+from the notation table :mod:`pvtol.viz._labels`. Without ``axes=`` the figure is created through
+``matplotlib.pyplot`` (so ``plt.show()`` shows it and ``plt.close(fig)`` frees it); matplotlib is
+imported only when a function is called.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 
 from .._validate import PvtolInputError
-from ..model import N_STATES
+from ..model import STATE_NAMES
 from ..simulation import SimulationResult, atomic_write
+from . import _figure
+from ._labels import equals, label, symbol
 
-#: axis names of the six states and the two inputs (mathtext), in the package's state order
-STATE_LABELS = (r"$x$", r"$y$", r"$\theta$", r"$\dot{x}$", r"$\dot{y}$", r"$\dot{\theta}$")
-INPUT_LABELS = (r"$u_1$", r"$u_2$")
+#: axis symbols of the six states and the two inputs (mathtext), in the package's state order
+STATE_LABELS = tuple(symbol(name) for name in STATE_NAMES)
+INPUT_LABELS = (symbol("u1"), symbol("u2"))
 #: file formats save_figure accepts (by suffix)
 FIGURE_FORMATS = (".png", ".pdf", ".svg")
+#: the reference lines of Figs. 2-3: quantity -> ((value, legend label or None), ...); each set
+#: is labelled once
+REFERENCE_LINES = {
+    "theta": ((math.pi / 2, r"$\theta = \pm\pi/2$"), (-math.pi / 2, None)),
+    "u1": ((0.0, r"$u_1 = 0$"),),
+}
+#: the style of a reference line
+REFERENCE_STYLE = dict(color="0.35", linestyle="--", linewidth=0.8)
 
 
 def _series(results, labels) -> list[tuple[str, SimulationResult]]:
@@ -50,80 +63,102 @@ def _series(results, labels) -> list[tuple[str, SimulationResult]]:
         if len(labels) != len(flat):
             raise PvtolInputError(f"labels: got {len(labels)} labels for {len(flat)} trajectories")
         return list(zip(labels, (s for _, s in flat)))
-    return [(key if key is not None else f"ε = {float(s.eps):g}", s) for key, s in flat]
+    return [(key if key is not None else equals("eps", float(s.eps)), s) for key, s in flat]
 
 
-def _time_panels(series, panels, *, ncols: int, title: str | None, figsize):
-    """The one skeleton: panels[k] = (y-axis label, function(result) -> values over result.t),
-    laid out column by column on a grid with ``ncols`` columns and a shared time axis."""
-    from matplotlib.figure import Figure
+def _reference_lines(ax, name: str) -> None:
+    """The reference lines of quantity ``name`` (REFERENCE_LINES), thin and dashed, with a small
+    legend of their own in the panel (each set labelled once)."""
+    refs = REFERENCE_LINES.get(name, ())
+    lines = [ax.axhline(y, label=text if text else "_nolegend_", gid=f"reference:{name}", **REFERENCE_STYLE)
+             for y, text in refs]
+    labelled = [line for line in lines if not line.get_label().startswith("_")]
+    if labelled:
+        ax.legend(handles=labelled, fontsize=7, loc="best", framealpha=0.8)
 
-    nrows = -(-len(panels) // ncols)
-    fig = Figure(figsize=figsize, layout="constrained")
-    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
-    for k, (ylabel, values) in enumerate(panels):
-        ax = axes[k % nrows, k // nrows]
-        for label, res in series:
-            ax.plot(res.t, values(res), label=label, linewidth=1.2)
-        ax.set_ylabel(ylabel)
+
+def _time_panels(series, panels, *, nrows: int, title: str | None, figsize, axes):
+    """The one skeleton: panels[k] = (quantity name, function(result) -> values over result.t),
+    laid out column by column on an (nrows, 2) grid with a shared time axis, or drawn into the
+    caller's ``axes`` (one per panel, in panel order)."""
+    what = ", ".join(name for name, _ in panels)
+    fig, cells, owned = _figure.panel_axes(axes, len(panels), nrows=nrows, ncols=2, figsize=figsize,
+                                           what=f"one per panel: {what}", column_major=True, sharex=True)
+    for k, (ax, (name, values)) in enumerate(zip(cells, panels)):
+        for text, res in series:
+            ax.plot(res.t, values(res), label=text, linewidth=1.2)
+        _reference_lines(ax, name)
+        ax.set_ylabel(label(name))
         ax.grid(True, alpha=0.3)
-    for ax in axes[-1]:
-        ax.set_xlabel(r"$t$")
-    for k in range(len(panels), nrows * ncols):  # unused cells
-        axes[k % nrows, k // nrows].set_visible(False)
+        if not owned or k % nrows == nrows - 1 or k == len(panels) - 1:  # the bottom of each column
+            ax.set_xlabel(label("t"))
     if len(series) > 1:
-        handles, names = axes[0, 0].get_legend_handles_labels()
-        fig.legend(handles, names, loc="outside lower center", ncols=min(len(series), 6), frameon=False)
-    if title:
-        fig.suptitle(title)
+        handles, names = cells[0].get_legend_handles_labels()
+        _figure.legend_below(fig, cells[0], handles, names, owned=owned, ncols=min(len(series), 6))
+    _figure.title(fig, cells[0], title, owned)
     return fig
 
 
+def _controller_name(series) -> str | None:
+    names = {str(s.meta.get("controller", {}).get("name", "paper")) for _, s in series}
+    return names.pop() if len(names) == 1 else None
+
+
 def _default_title(series, what: str) -> str:
-    if len(series) == 1:
-        return f"PVTOL, paper law: {what}, {series[0][0]}"
-    return f"PVTOL, paper law: {what}"
+    name = _controller_name(series)
+    head = f"PVTOL, {name} law: {what}" if name else f"PVTOL: {what}"
+    return f"{head}, {series[0][0]}" if len(series) == 1 else head
 
 
 def _state_panels():
-    return [(STATE_LABELS[k], (lambda r, k=k: r.states[:, k])) for k in range(N_STATES)]
+    return [(name, (lambda r, k=k: r.states[:, k])) for k, name in enumerate(STATE_NAMES)]
 
 
-def plot_states(results, *, title: str | None = None, labels=None, figsize=(9.0, 7.0)):
-    """Fig. 2 of the paper: x, y, θ (left) and ẋ, ẏ, θ̇ (right) against time.
+def plot_states(results, *, title: str | None = None, labels=None, figsize=(9.0, 7.0), axes=None):
+    """Fig. 2 of the paper: x, y, θ (left) and ẋ, ẏ, θ̇ (right) against time, θ = ±π/2 dashed.
 
     results: a single-trajectory SimulationResult, a batch (one line per trajectory), a sequence
              of results, or a mapping label -> result (overlaid, with a legend).
     labels:  legend labels, one per trajectory (default "ε = …").
+    axes:    six matplotlib Axes to draw into, in state order (x, y, θ, ẋ, ẏ, θ̇); default a
+             new pyplot figure.
     Returns the matplotlib Figure.
     """
     series = _series(results, labels)
-    return _time_panels(series, _state_panels(), ncols=2,
+    return _time_panels(series, _state_panels(), nrows=3, axes=axes,
                         title=_default_title(series, "states") if title is None else title, figsize=figsize)
 
 
-def plot_states_and_inputs(results, *, title: str | None = None, labels=None, figsize=(9.0, 9.0)):
-    """Fig. 3 of the paper: the six states and the two inputs u1 (thrust), u2 (rolling moment).
+def plot_states_and_inputs(results, *, title: str | None = None, labels=None, figsize=(9.0, 9.0), axes=None):
+    """Fig. 3 of the paper: the six states and the two inputs u1 (thrust), u2 (rolling moment);
+    θ = ±π/2 and u1 = 0 dashed.
 
-    Same arguments as :func:`plot_states`. Returns the matplotlib Figure.
+    Same arguments as :func:`plot_states`; ``axes``: eight Axes, in the order x, y, θ, u1 (left
+    column), ẋ, ẏ, θ̇, u2 (right column). Returns the matplotlib Figure.
     """
     series = _series(results, labels)
     panels = _state_panels()
-    panels = panels[:3] + [(INPUT_LABELS[0], lambda r: r.inputs[:, 0])] + panels[3:] + \
-        [(INPUT_LABELS[1], lambda r: r.inputs[:, 1])]
-    return _time_panels(series, panels, ncols=2,
+    panels = panels[:3] + [("u1", lambda r: r.inputs[:, 0])] + panels[3:] + [("u2", lambda r: r.inputs[:, 1])]
+    return _time_panels(series, panels, nrows=4, axes=axes,
                         title=_default_title(series, "states and inputs") if title is None else title,
                         figsize=figsize)
 
 
-def save_figure(fig, path, *, dpi: int = 120) -> Path:
-    """Write fig to path (format from the suffix: .png, .pdf or .svg), atomically."""
-    path = Path(path)
-    fmt = path.suffix.lower()
-    if fmt not in FIGURE_FORMATS:
-        raise PvtolInputError(f"cannot save a figure as {path.name!r}: use one of {', '.join(FIGURE_FORMATS)}")
-    return atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt[1:], dpi=dpi))
+def save_figure(fig, path, *, dpi: int = 120, close: bool = False) -> Path:
+    """Write fig to path (format from the suffix: .png, .pdf or .svg), atomically. With
+    ``close``, the figure is closed afterwards (pyplot frees it), also when writing failed."""
+    try:
+        path = Path(path)
+        fmt = path.suffix.lower()
+        if fmt not in FIGURE_FORMATS:
+            raise PvtolInputError(f"cannot save a figure as {path.name!r}: use one of {', '.join(FIGURE_FORMATS)}")
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt[1:], dpi=dpi))
+    finally:
+        if close:
+            import matplotlib.pyplot as plt
+
+            plt.close(fig)
 
 
 __all__ = ["plot_states", "plot_states_and_inputs", "save_figure", "STATE_LABELS", "INPUT_LABELS",
-           "FIGURE_FORMATS"]
+           "FIGURE_FORMATS", "REFERENCE_LINES"]
