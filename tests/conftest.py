@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import os
+import sys
 import types
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # the figures are drawn headless (before matplotlib is imported)
 
 import numpy as np
 import pytest
@@ -104,6 +107,16 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
                 tr.write_line(f"  {category}: {text}")
     if getattr(config, "cache", None) is not None:  # not with -p no:cacheprovider
         config.cache.set("pvtol/fuzz", {s: dict(c) for s, c in fuzzing.REPORT.items()})
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Every pyplot figure a test opened is closed after it (the plot functions return pyplot-managed
+    figures); a test that checks for open figures does so before this runs."""
+    yield
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")
 
 
 @pytest.fixture

@@ -311,7 +311,7 @@ def test_limits_map_and_its_plot():
     from pvtol.viz.robustness import plot_limits_map
 
     fig = plot_limits_map(lm)
-    assert fig.axes and fig.axes[0].get_xlabel() == r"$u_{1,\max}$"
+    assert fig.axes and fig.axes[0].get_xlabel() == r"$u_{1,\max}$ [L/T²]"
 
 
 README = Path(__file__).resolve().parents[1] / "README.md"

@@ -216,6 +216,28 @@ def wrote(path) -> None:
     print(f"wrote {path}", flush=True)
 
 
+class closing_figures:
+    """Around a command: every pyplot figure it opened is closed when it ends, also on an error
+    (the commands close each figure once saved; this catches the rest). Does not import
+    matplotlib: a command that draws nothing pays nothing."""
+
+    def __enter__(self):
+        import sys
+
+        plt = sys.modules.get("matplotlib.pyplot")
+        self.before = set(plt.get_fignums()) if plt is not None else set()
+        return self
+
+    def __exit__(self, *exc):
+        import sys
+
+        plt = sys.modules.get("matplotlib.pyplot")
+        if plt is not None:
+            for num in set(plt.get_fignums()) - self.before:
+                plt.close(num)
+        return False
+
+
 def whole_number(text: str, *, least: int = 1) -> int:
     try:
         value = int(text)

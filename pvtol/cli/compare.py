@@ -50,6 +50,7 @@ def run(args) -> int:
     from ..analysis.compare import METRICS, compare
     from ..analysis.runner import write_json
     from ..viz import plot_states_and_inputs, save_figure
+    from ..viz._labels import equals
     from ..viz.compare import plot_comparison
 
     opts = run_options(args)
@@ -63,9 +64,9 @@ def run(args) -> int:
     wrote(write_json(out / "summary.json", {"controllers": comp.controllers, "cases": comp.cases,
                                             "n_sample": comp.n_sample, "roa_resolution": comp.roa_resolution,
                                             "rows": comp.rows()}))
-    wrote(save_figure(plot_comparison(comp), out / "compare.png"))
+    wrote(save_figure(plot_comparison(comp), out / "compare.png", close=True))
     example = {name: pvtol.simulate(pvtol.PAPER_X0, 20.0, controller=name, t_eval=np.linspace(0, 20, 401))
                for name in comp.controllers}
-    wrote(save_figure(plot_states_and_inputs(example, title="The paper's example, every controller (ε = 0)"),
-                      out / "example.png"))
+    title = f"The paper's example, every controller ({equals('eps', 0)})"
+    wrote(save_figure(plot_states_and_inputs(example, title=title), out / "example.png", close=True))
     return 0

@@ -86,7 +86,7 @@ def run(args) -> int:
                                           "example_V": ex["V"][0], "example_vdot": ex["vdot"][0],
                                           "example_r2": ex["r2"][0]}))
     wrote(save_figure(plot_lyapunov(ex["t"], ex["V"][0], ex["vdot"][0], float(ex["T"][0])),
-                      out / "lyapunov_example.png"))
+                      out / "lyapunov_example.png", close=True))
     wrote(write_text(out / "report.md", report_markdown(s, wall)))
     T = s["T"]
     print(f"lyapunov: {s['n']:,} trajectories; T median {T['p50']:.3g}, max {T['max']:.3g}; violations of "

@@ -112,10 +112,10 @@ def _run(argv: list[str], state: dict) -> int:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
     state.update(prog=f"pvtol {args.command}", args=args)
     from .._validate import labels
-    from ._common import option_labels
+    from ._common import closing_figures, option_labels
 
     # the library's messages name the options as typed: "--t-final", not "t_final"
-    with warnings.catch_warnings(), labels(option_labels(parser, args.command)):
+    with warnings.catch_warnings(), labels(option_labels(parser, args.command)), closing_figures():
         warnings.showwarning = lambda message, *rest, **kw: print(f"{state['prog']}: warning: {message}",
                                                                    file=sys.stderr, flush=True)
         if getattr(args, "writes_folder", False):  # the run owns its --out folder (pvtol.analysis.store)

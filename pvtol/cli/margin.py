@@ -43,7 +43,7 @@ def run(args) -> int:
     wrote(write_json(out / "margin.json", res.to_dict()))
     wrote(write_npz(out / "margin.npz", {"eps": res.grid, "eigenvalues": res.eigenvalues, "hurwitz": res.hurwitz,
                                          "routh_hurwitz": res.routh, "K": res.K, "char_poly_in_eps": res.char_poly}))
-    wrote(save_figure(plot_margin(res), out / "margin.png"))
+    wrote(save_figure(plot_margin(res), out / "margin.png", close=True))
     wrote(write_text(out / "report.md", f"# pvtol {__version__}: margin in eps, controller {args.controller}\n\n"
                                         f"{res.to_markdown()}\n\n![eigenvalues](margin.png)\n"))
     return 0

@@ -41,7 +41,7 @@ def run(args) -> int:
     wrote(write_text(out / "summary.json", json.dumps(rep.to_dict(), indent=2, allow_nan=False) + "\n"))
     for e in (max(rep.eps), 0.0):
         res = rep.result(e)
-        wrote(save_figure(plot_states(res), out / f"fig2_states_eps{e:g}.png"))
-        wrote(save_figure(plot_states_and_inputs(res), out / f"fig3_states_inputs_eps{e:g}.png"))
-    wrote(save_figure(plot_states_and_inputs(rep.batch), out / "fig3_states_inputs_all_eps.png"))
+        wrote(save_figure(plot_states(res), out / f"fig2_states_eps{e:g}.png", close=True))
+        wrote(save_figure(plot_states_and_inputs(res), out / f"fig3_states_inputs_eps{e:g}.png", close=True))
+    wrote(save_figure(plot_states_and_inputs(rep.batch), out / "fig3_states_inputs_all_eps.png", close=True))
     return 0

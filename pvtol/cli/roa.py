@@ -158,6 +158,6 @@ def run(args) -> int:
 
     figs = {"roa_outcomes.png": plot_roa_outcomes, "roa_settling.png": plot_roa_settling}
     for name, plot in figs.items():
-        wrote(save_figure(plot(m), folder / name))
+        wrote(save_figure(plot(m), folder / name, close=True))
     wrote(write_text(folder / "report.md", _report(m, list(figs))))
     return 0

@@ -20,8 +20,13 @@ signal.signal(signal.SIGINT, _interrupted_at_start)
 
 
 def main() -> int:
+    import os
+
     from .. import _interrupt
     from .main import main as run
+
+    # the commands write figures to files: no GUI backend (a user's MPLBACKEND is kept)
+    os.environ.setdefault("MPLBACKEND", "agg")
 
     default = sys.unraisablehook
 

@@ -90,7 +90,8 @@ def run(args) -> int:
         wrote(res.to_csv(out) if out.suffix.lower() == ".csv" else res.save(out))
     if plot is not None:
         from ..viz import plot_states_and_inputs, save_figure
+        from ..viz._labels import equals
 
-        title = f"PVTOL, {ctrl.name} law, ε = {args.eps:g}, x0 = ({', '.join(f'{v:g}' for v in args.x0)})"
-        wrote(save_figure(plot_states_and_inputs(res, title=title), plot))
+        title = f"PVTOL, {ctrl.name} law, {equals('eps', args.eps)}, $x_0$ = ({', '.join(f'{v:g}' for v in args.x0)})"
+        wrote(save_figure(plot_states_and_inputs(res, title=title), plot, close=True))
     return 0

@@ -97,7 +97,7 @@ def run(args) -> int:
     print(f"example's edges: {res.edge_text()}", flush=True)
     wrote(write_json(out / "sweep.json", res.to_dict()))
     wrote(write_npz(out / "sweep.npz", res.arrays()))
-    wrote(save_figure(plot_sweep(res), out / "sweep.png"))
+    wrote(save_figure(plot_sweep(res), out / "sweep.png", close=True))
     text = (f"# pvtol {__version__}: sweep of {args.param} ({S.PARAMS[args.param].meaning})\n\n"
             f"Fixed: {res.settings['setup']}; t_final {args.t_final:g} s; converged = ||state|| < "
             f"{args.converge_tol:g}; {args.n_sample} Sobol initial states per value.\n\n"

@@ -136,7 +136,7 @@ def run(args) -> int:
             for x, o, r in zip(res.candidates, res.candidate_outcomes, res.recheck_outcomes)]
     wrote(write_text(out / "candidates.csv", _csv(cand, CSV_COLUMNS + ("recheck_outcome",))))
     wrote(save_figure(plot_peak_growth(res.x0[:, 2], res.data["peak_u1"], res.data["peak_u2"], s["peak_growth"]),
-                      out / "peak_growth.png"))
+                      out / "peak_growth.png", close=True))
     wrote(write_text(out / "report.md", report_markdown(s, wall)))
     c = s["counts"]
     print(f"theorem: {s['n']:,} states, converged {c['converged']:,}, diverged {c['diverged']:,}, left_domain "

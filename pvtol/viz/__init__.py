@@ -1,6 +1,8 @@
-"""Figures (matplotlib, imported lazily inside each function). Every function returns a
-``matplotlib.figure.Figure`` built without pyplot; nothing is shown. Save with
-:func:`save_figure` or ``fig.savefig``.
+"""Figures (matplotlib, imported lazily inside each function). Every plot function draws on
+``ax=``/``axes=`` when given, else on a new figure created through ``matplotlib.pyplot`` (so
+``plt.show()`` shows it in a script or notebook and ``plt.close(fig)`` frees it), and returns the
+Figure; nothing is shown. Labels and units come from one notation table, :mod:`pvtol.viz._labels`.
+Save with :func:`save_figure` (``close=True`` frees the figure) or ``fig.savefig``.
 """
 
 from .plots import FIGURE_FORMATS, plot_states, plot_states_and_inputs, save_figure

@@ -103,16 +103,17 @@ def unit(name: str, units: str = "normalized") -> str | None:
     return getattr(_quantity(name), choice("units", units, UNIT_SYSTEMS))
 
 
-def label(name: str, units: str = "normalized", *, prefix: str = "") -> str:
+def label(name: str, units: str = "normalized", *, prefix: str = "", suffix: str = "") -> str:
     """An axis label, ``symbol [unit]``: ``label("x_dot") == r"$\\dot{x}$ [L/T]"``,
-    ``label("u1", "si") == r"$u_1$ [N]"``. ``prefix`` goes before the symbol ("median ")."""
+    ``label("u1", "si") == r"$u_1$ [N]"``. ``prefix`` and ``suffix`` go around the symbol
+    (``label("settling_time", prefix="median ")``)."""
     from .._validate import PvtolInputError
 
     q, u = _quantity(name), unit(name, units)
     if u is None:
         raise PvtolInputError(f"name: {name!r} ({q.words}) has no single unit in units={units!r}; "
                               f"plot it in normalized units")
-    return f"{prefix}{q.text}" + (f" [{u}]" if u else "")
+    return f"{prefix}{q.text}{suffix}" + (f" [{u}]" if u else "")
 
 
 def equals(name: str, value, fmt: str = "g") -> str:
