@@ -65,3 +65,10 @@ def test_the_analysis_example_runs_and_its_comments_hold(ran):
     assert m.eps_min is None and abs(m.eps_max - 0.8) < 1e-3
     assert sum(ns["slice_"].counts().values()) == 40 * 40
     assert ns["table"].table["converged_fraction"].shape == (2, 2)
+
+
+def test_the_figures_block_draws_into_your_axes_and_its_comments_hold(ran):
+    ns, cwd = _block(ran, "plot_states_and_inputs(res, axes=axes.ravel())")
+    assert ns["names"] == (r"$\dot{\theta}$ [rad/T]", r"$u_1$ [N]")
+    assert (cwd / "fig3.png").stat().st_size > 1000
+    assert all(ax.has_data() for ax in ns["axes"].ravel())  # the eight panels drawn into the given Axes

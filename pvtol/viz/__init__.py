@@ -5,6 +5,8 @@ Figure; nothing is shown. Labels and units come from one notation table, :mod:`p
 Save with :func:`save_figure` (``close=True`` frees the figure) or ``fig.savefig``.
 """
 
+from ._labels import UNIT_SYSTEMS, equals, label, symbol, unit
 from .plots import FIGURE_FORMATS, plot_states, plot_states_and_inputs, save_figure
 
-__all__ = ["plot_states", "plot_states_and_inputs", "save_figure", "FIGURE_FORMATS"]
+__all__ = ["plot_states", "plot_states_and_inputs", "save_figure", "FIGURE_FORMATS", "label", "symbol", "unit",
+           "equals", "UNIT_SYSTEMS"]
