@@ -20,7 +20,7 @@ from pvtol.analysis.compare import Comparison
 from pvtol.analysis.roa import ROA_OUTCOMES, RoaGrid, RoaMap
 from pvtol.model import STATE_NAMES
 from pvtol.simulation import SimulationResult
-from pvtol.viz import _labels, plot_states, plot_states_and_inputs, save_figure
+from pvtol.viz import _labels, plots, plot_states, plot_states_and_inputs, save_figure
 from pvtol.viz.compare import BAR_METRICS, BEYOND, NO_VALUE, axis_limits, plot_comparison
 from pvtol.viz.robustness import LOG_SPAN, input_scale, plot_limits_map, plot_margin, plot_sweep
 from pvtol.viz.roa import OUTCOME_COLORS, plot_roa_outcomes, plot_roa_settling
@@ -209,6 +209,35 @@ def test_fig_3_draws_each_result_with_its_data_and_a_legend_below():
     data = [ln.get_ydata() for ln in u2.lines if not ln.get_gid()]
     np.testing.assert_array_equal(data[0], a.inputs[:, 1])
     assert [t.get_text() for t in fig.legends[0].get_texts()] == [r"$\varepsilon$ = 0", r"$\varepsilon$ = 0.3"]
+
+
+def test_a_runaway_result_does_not_flatten_the_others_in_figs_2_and_3():
+    t = np.linspace(0.0, 10.0, 101)
+    tame = result(n=101)
+    tame.states_all[0] = np.exp(-t)[:, None] * np.array([2.0, 4.0, 1.0, 3.0, 1.0, 1.0])  # decays to hover
+    wild = result(n=101)
+    wild.states_all[0] = np.exp(t / 2)[:, None] * np.array([2.0, 4.0, 1.0, 3.0, 1.0, 1.0])  # runs away
+    wild.states_all[0, 60:, 1] = np.nan  # samples after it ended
+    assert not plots.diverging(tame) and plots.diverging(wild)
+    tame.t[:] = wild.t[:] = t
+    fig = plot_states({"tame": tame, "wild": wild})
+    x = next(ax for ax in fig.axes if ax.get_ylabel() == _labels.label("x"))
+    lo, hi = x.get_ylim()
+    low, pad = 2 * math.exp(-10), 0.05 * (2 - 2 * math.exp(-10))
+    assert (lo, hi) == pytest.approx((low - pad, 2 + pad))  # the tame one's range, 5 % margins
+    theta = next(ax for ax in fig.axes if ax.get_ylabel() == _labels.label("theta"))
+    assert theta.get_ylim() == pytest.approx((-math.pi / 2 - 0.05 * math.pi, math.pi / 2 + 0.05 * math.pi))
+    marks = [ln for ln in x.lines if ln.get_gid() == plots.BEYOND]
+    assert len(marks) == 1 and marks[0].get_ydata()[0] == pytest.approx(hi) and marks[0].get_marker() == "^"
+    first_out = t[np.argmax(2 * np.exp(t / 2) > hi)]
+    assert marks[0].get_xdata()[0] == first_out
+    assert sum(ln.get_gid() == plots.BEYOND for ax in fig.axes for ln in ax.lines) == 6  # one per panel
+    legend = [tx.get_text() for tx in fig.legends[0].get_texts()]
+    assert legend == ["tame", "wild (runs away: off scale ▲▼)"]
+    # no runaway, or all of them: the usual autoscaled panels
+    fig = plot_states({"a": wild, "b": wild})
+    assert not any(ln.get_gid() == plots.BEYOND for ax in fig.axes for ln in ax.lines)
+    assert fig.axes[0].get_ylim()[1] > 100
 
 
 # -- ROA maps

@@ -14,6 +14,7 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import numpy as np
 
 from .._validate import PvtolInputError
 from ..model import STATE_NAMES
@@ -34,6 +35,8 @@ REFERENCE_LINES = {
 }
 #: the style of a reference line
 REFERENCE_STYLE = dict(color="0.35", linestyle="--", linewidth=0.8)
+#: gid of the marker where a runaway result leaves a panel's scale
+BEYOND = "beyond-axis"
 
 
 def _series(results, labels) -> list[tuple[str, SimulationResult]]:
@@ -77,17 +80,70 @@ def _reference_lines(ax, name: str) -> None:
         ax.legend(handles=labelled, fontsize=7, loc="best", framealpha=0.8)
 
 
+def diverging(res: SimulationResult) -> bool:
+    """Whether a single-trajectory result runs away: its status is diverged, left_domain or
+    step_limit, or its last finite state is farther from the hover target than its first (θ
+    counted modulo 2π, as in every distance of the package)."""
+    if res.status_names in ("diverged", "left_domain", "step_limit"):
+        return True
+    states = np.array(res.states, dtype=float)
+    finite = np.all(np.isfinite(states), axis=1)
+    if not finite.any():
+        return True
+    target = np.zeros(states.shape[1])
+    target[:2] = res.meta.get("controller", {}).get("target", (0.0, 0.0))
+    d = states[finite] - target
+    d[:, 2] = (d[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    dist = np.linalg.norm(d, axis=1)
+    return bool(dist[-1] > dist[0])
+
+
+def _keep_in_scale(ax, name: str, tame: list, wild: list) -> None:
+    """Set the panel's y-limits from the tame series (and the panel's reference lines) when a wild
+    one leaves them; each wild series gets a triangle at the edge where it first leaves the view
+    (gid BEYOND), in its colour."""
+    values = [v[np.isfinite(v)] for _, v in tame] + [np.array([y for y, _ in REFERENCE_LINES.get(name, ())])]
+    values = np.concatenate(values)
+    if values.size == 0:
+        return
+    lo, hi = float(values.min()), float(values.max())
+    pad = 0.05 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.05
+    lo, hi = lo - pad, hi + pad
+    out = False
+    for line, v in wild:
+        t = line.get_xdata()
+        leaves = np.flatnonzero(np.isfinite(v) & ((v > hi) | (v < lo)))
+        if leaves.size:
+            i = leaves[0]
+            ax.plot([t[i]], [hi if v[i] > hi else lo], marker="^" if v[i] > hi else "v", color=line.get_color(),
+                    markersize=6, linestyle="none", clip_on=False, gid=BEYOND, zorder=5)
+            out = True
+    if out:
+        ax.set_ylim(lo, hi)
+
+
 def _time_panels(series, panels, *, nrows: int, title: str | None, figsize, axes):
     """The one skeleton: panels[k] = (quantity name, function(result) -> values over result.t),
     laid out column by column on an (nrows, 2) grid with a shared time axis, or drawn into the
-    caller's ``axes`` (one per panel, in panel order)."""
+    caller's ``axes`` (one per panel, in panel order). When some of several results run away
+    (:func:`diverging`) and others do not, each panel is scaled to the others and the runaways
+    leave it, marked, so that they cannot flatten the rest."""
     what = ", ".join(name for name, _ in panels)
     fig, cells, owned = _figure.panel_axes(axes, len(panels), nrows=nrows, ncols=2, figsize=figsize,
                                            what=f"one per panel: {what}", column_major=True, sharex=True)
+    wild = [diverging(res) for _, res in series] if len(series) > 1 else [False]
+    if all(wild):
+        wild = [False] * len(series)
     for k, (ax, (name, values)) in enumerate(zip(cells, panels)):
-        for text, res in series:
-            ax.plot(res.t, values(res), label=text, linewidth=1.2)
+        drawn = {True: [], False: []}
+        for (text, res), runs_away in zip(series, wild):
+            v = np.asarray(values(res), dtype=float)
+            line, = ax.plot(res.t, v, label=f"{text} (runs away: off scale ▲▼)" if runs_away else text,
+                            linewidth=1.2)
+            drawn[runs_away].append((line, v))
         _reference_lines(ax, name)
+        if drawn[True]:
+            _keep_in_scale(ax, name, drawn[False], drawn[True])
         ax.set_ylabel(label(name))
         ax.grid(True, alpha=0.3)
         if not owned or k % nrows == nrows - 1 or k == len(panels) - 1:  # the bottom of each column
@@ -161,4 +217,4 @@ def save_figure(fig, path, *, dpi: int = 120, close: bool = False) -> Path:
 
 
 __all__ = ["plot_states", "plot_states_and_inputs", "save_figure", "STATE_LABELS", "INPUT_LABELS",
-           "FIGURE_FORMATS", "REFERENCE_LINES"]
+           "FIGURE_FORMATS", "REFERENCE_LINES", "diverging"]
