@@ -86,3 +86,10 @@ def test_the_aircraft_example_computes_what_the_text_says(ran):
     assert [round(float(v), 1) for v in ns["thrust"]] == [-41.0, 49.8]
     assert ns["lim"].status_names == "finished" and np.all(ns["lim"].inputs[:, 0] >= 0)
     assert (cwd / "fan.csv").read_text().startswith("t [s],x [m],y [m]")
+
+
+def test_the_figures_block_draws_into_your_axes_and_its_comments_hold(ran):
+    ns, cwd = _block(ran, "plot_states_and_inputs(res, axes=axes.ravel())")
+    assert ns["names"] == (r"$\dot{\theta}$ [rad/T]", r"$u_1$ [N]")
+    assert (cwd / "fig3.png").stat().st_size > 1000
+    assert all(ax.has_data() for ax in ns["axes"].ravel())  # the eight panels drawn into the given Axes

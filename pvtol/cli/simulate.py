@@ -119,10 +119,11 @@ def run(args) -> int:
         wrote(shown.to_csv(out) if out.suffix.lower() == ".csv" else shown.save(out))
     if plot is not None:
         from ..viz import plot_states_and_inputs, save_figure
+        from ..viz._labels import equals
 
-        where = (f"ε = {plant['eps']:g}, x0 = ({', '.join(f'{v:g}' for v in args.x0)})" if aircraft is None else
-                 f"aircraft {aircraft._describe()} (ε = {aircraft.eps:.3g}), normalized units")
-        wrote(save_figure(plot_states_and_inputs(res, title=f"PVTOL, {ctrl.name} law, {where}"), plot))
+        where = (f"{equals('eps', plant['eps'])}, $x_0$ = ({', '.join(f'{v:g}' for v in args.x0)})" if aircraft is None
+                 else f"aircraft {aircraft._describe()} ({equals('eps', aircraft.eps)}), normalized units")
+        wrote(save_figure(plot_states_and_inputs(res, title=f"PVTOL, {ctrl.name} law, {where}"), plot, close=True))
     return 0
 
 
