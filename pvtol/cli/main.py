@@ -8,6 +8,7 @@
     pvtol sweep PARAM --from A --to B --step S    one parameter against the outcomes
     pvtol roa --axes A,B --ranges ...    a region-of-attraction slice
     pvtol compare                        every controller on one suite (the benchmark)
+    pvtol animate --out FILE.gif         an animation of the aircraft (GIF, MP4, HTML)
     pvtol cache [--clear]                where the compiled code is kept; empty it
     pvtol --version
 
@@ -29,7 +30,7 @@ from . import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USAGE
 # main(), where Ctrl-C is caught, so an interrupt at any moment gives one line and exit 130.
 
 #: the commands, each a module of this package with add_parser(sub), run(args), VALUE_OPTIONS
-COMMANDS = ("reproduce", "simulate", "roa", "theorem", "lyapunov", "margin", "sweep", "compare", "cache")
+COMMANDS = ("reproduce", "simulate", "roa", "theorem", "lyapunov", "margin", "sweep", "compare", "animate", "cache")
 _NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan|pi)", re.IGNORECASE)
 
 

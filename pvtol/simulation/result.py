@@ -307,6 +307,15 @@ class SimulationResult:
                 f"min u1 {worst(np.min, self.min_u1):.4g}, "
                 f"peak |u2| {worst(np.max, self.peak_u2):.4g}")
 
+    # -- pictures
+    def animate(self, **kwargs):
+        """An animation of this result's trajectories (a :class:`pvtol.viz.animate.Animation`: save it
+        as .gif/.mp4/.html, or show it in a notebook); the keywords are those of
+        :func:`pvtol.viz.animate.animate`."""
+        from ..viz.animate import animate  # viz sits above simulation: imported only when called
+
+        return animate(self, **kwargs)
+
     # -- files
     def save(self, path) -> Path:
         """Write a .npz with the arrays and JSON metadata (parameters, controller, method, version)."""
