@@ -272,6 +272,24 @@ SPECS: dict[str, Command] = {
         "--roa-resolution": number(["1", "2"], POSINT_BAD + ["100000"], always=True),
         **RUN,
     }, valid_percent=4),
+    "animate": Command({
+        "--out": Opt(valid=["{fresh}.gif", "{fresh}.html", "{fresh}.GIF"],
+                     invalid=file_bad(".png") + ["{root}/x.avi"], required=True),
+        "--input": Opt(valid=[], invalid=["{dir}", "{root}/fifo.npz", "{missing}/x.npz", "{file}", "", "/dev/null"]),
+        "--x0": Opt(valid=["2,4,1.0471975511965976,3,1,1", "0,0,0.2,0,0,0", "-1,0.5,0,0,0,0"], invalid=SIX_BAD),
+        "--eps": number(["0", "0,0.3", "-0.1"], [v for v in NUM_BAD if v != "1,2"] + ["0,", ",0", "0,nan"]),
+        "--controllers": Opt(valid=["paper", "teel", "paper,lqr"],
+                             invalid=[v for v in NAME_BAD if v != "paper,lqr"] + ["paper,paper", ",", "paper,"]),
+        "--t-final": number(["0.5", "1"], POS_BAD, always=True),
+        "--dt-out": number(["0.1", "0.25"], POS_BAD + ["1e-300"]),
+        "--layout": Opt(valid=["overlay", "side-by-side"], invalid=["", "grid", "Overlay", "--"]),
+        "--fps": number(["5", "25"], POS_BAD),
+        "--speed": number(["1", "2", "1e-300"], POS_BAD),
+        "--trail": number(["0", "3", "1e300"], NONNEG_BAD),
+        "--max-frames": number(["1", "2", "3"], POSINT_BAD, always=True),
+        "--dpi": number(["10", "20"], POS_BAD + ["1e300", "1"], always=True),
+        "--no-inputs": FLAG, "--no-progress": FLAG,
+    }, valid_percent=10),
     # run with PVTOL_CACHE_DIR in the fuzz's own folder (see cache_dir_of): --clear removes nothing real
     "cache": Command({"--clear": FLAG}, valid_percent=30),
 }
@@ -525,6 +543,7 @@ VALID = {
             "--out", "{fresh}", "--no-progress"],
     "compare": ["--controllers", "paper", "--cases", "nominal", "--n-sample", "1", "--roa-resolution", "1",
                 "--out", "{fresh}", "--no-progress"],
+    "animate": ["--t-final", "0.5", "--max-frames", "2", "--dpi", "10", "--out", "{fresh}.gif", "--no-progress"],
     "cache": ["--clear"],
 }
 

@@ -120,13 +120,14 @@ def _load(text: str):
 
 
 def run(args) -> int:
-    from ..viz.animate import ANIMATION_FORMATS, animate, check_format
+    from ..viz.animate import ANIMATION_FORMATS, animate, check_dpi, check_format
 
     out = check_file("--out", args.out, ANIMATION_FORMATS)
     try:
         check_format(out.suffix)
     except PvtolInputError as exc:
         raise PvtolInputError(f"--out: {exc}") from None
+    check_dpi(args.dpi)  # before any work, as the output path
     if args.input is not None:
         given = [f"--{k.replace('_', '-')}" for k in SIMULATION_OPTIONS if getattr(args, k) is not None]
         if given:

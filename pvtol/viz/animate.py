@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import PvtolInputError, _show, choice, finite_float, whole_number
+from .._validate import PvtolInputError, _show, choice, finite_float, label, whole_number
 from ._runs import common_title, default_size, extent, input_scales, interpolate, runs
 from .aircraft import AircraftDrawing
 
@@ -33,6 +33,8 @@ DEFAULT_MAX_FRAMES = 600
 MAX_COLUMNS = 4
 #: alpha of a run that has ended
 ENDED_ALPHA = 0.35
+#: the resolutions save() accepts (dots per inch): a frame of a few pixels up to one of hundreds of megapixels
+DPI_RANGE = (10.0, 1000.0)
 #: the largest .html file save() writes, in MB (matplotlib drops the frames beyond it; its default for
 #: notebooks, to_html, is 20 MB)
 HTML_EMBED_LIMIT_MB = 500.0
@@ -51,6 +53,15 @@ def check_format(suffix: str) -> str:
         raise PvtolInputError("cannot write .mp4: matplotlib finds no ffmpeg on this machine; install ffmpeg, or "
                               "write a .gif or an .html instead")
     return suffix
+
+
+def check_dpi(dpi) -> float:
+    """A resolution in DPI_RANGE (dots per inch of the frames)."""
+    dpi = finite_float("dpi", dpi, positive=True)
+    if not DPI_RANGE[0] <= dpi <= DPI_RANGE[1]:
+        raise PvtolInputError(f"{label('dpi')} must be in [{DPI_RANGE[0]:g}, {DPI_RANGE[1]:g}] (dots per inch of the "
+                              f"frames), got {dpi:g}")
+    return dpi
 
 
 def writer(suffix: str, fps: float):
@@ -131,6 +142,11 @@ class Animation:
     def n_frames(self) -> int:
         return len(self.times)
 
+    @property
+    def title(self) -> str:
+        """The title of the frame drawn last (the time included)."""
+        return self._title_artist.get_text()
+
     def draw_frame(self, k: int) -> list:
         """Draw frame k (0 <= k < n_frames) on the figure; returns the artists that changed."""
         from matplotlib.colors import to_rgba
@@ -176,7 +192,7 @@ class Animation:
 
         path = file_path("path", path)
         suffix = path.suffix.lower()
-        dpi = finite_float("dpi", dpi, positive=True)
+        dpi = check_dpi(dpi)
         chosen = self.writer_for(suffix)
         bar = None
         if progress:
