@@ -65,3 +65,14 @@ def test_the_analysis_example_runs_and_its_comments_hold(ran):
     assert m.eps_min is None and abs(m.eps_max - 0.8) < 1e-3
     assert sum(ns["slice_"].counts().values()) == 40 * 40
     assert ns["table"].table["converged_fraction"].shape == (2, 2)
+
+
+def test_the_animation_block_writes_what_it_says(ran):
+    from PIL import Image
+
+    ns, _ = _block(ran, "res.animate(fps=5, speed=4")
+    assert ns["anim"].n_frames == 26 and ns["anim"].speed == 4
+    with Image.open(ns["gif"]) as im:
+        assert im.n_frames == 26
+    assert (ns["folder"] / "path.png").stat().st_size > 0
+    assert len(ns["side"].axes) == 2 and ns["side"].n_frames == 50
