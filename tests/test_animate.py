@@ -236,6 +236,9 @@ def test_the_trail_fades_and_covers_its_time(example):
     np.testing.assert_allclose(segments[-1][1], anim.frame_states[0, 30, :2])
     alpha = anim.trails[0].get_colors()[:, 3]
     assert np.all(np.diff(alpha) > 0) and alpha[-1] > 0.9 and alpha[0] < 0.3
+    whole = animate(coarse.trajectory(0), fps=10, trail=math.inf, max_frames=1000)
+    whole.draw_frame(30)
+    assert len(whole.trails[0].get_segments()) == 30 and np.all(whole.trails[0].get_colors()[:, 3] == 1.0)
     none = animate(coarse.trajectory(0), fps=10, trail=0, max_frames=1000)
     none.draw_frame(30)
     assert len(none.trails[0].get_segments()) == 0
@@ -261,7 +264,9 @@ def test_bad_arguments_are_refused(example):
     for kwargs, needle in [({"layout": "grid"}, "layout"), ({"fps": 0}, "fps"), ({"speed": -1}, "speed"),
                            ({"trail": -1}, "trail"), ({"max_frames": 0}, "max_frames"),
                            ({"labels": ["a"]}, "labels"), ({"xlim": (1, 0)}, "xlim"), ({"ax": "x"}, "ax"),
-                           ({"t_start": 5, "t_stop": 1}, "t_start"), ({"fps": math.nan}, "fps")]:
+                           ({"t_start": 5, "t_stop": 1}, "t_start"), ({"fps": math.nan}, "fps"),
+                           ({"trail": np.array([1.0, 2.0])}, "trail"), ({"trail": -math.inf}, "trail"),
+                           ({"figsize": (4, 0)}, "figsize"), ({"figsize": 4}, "figsize")]:
         with pytest.raises(PvtolInputError, match=needle):
             animate(coarse, **kwargs)
     with pytest.raises(PvtolInputError, match="SimulationResult"):

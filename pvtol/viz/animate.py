@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import PvtolInputError, _show, choice, finite_float, label, whole_number
+from .._validate import PvtolInputError, _show, choice, finite_float, items, label, real_float, whole_number
 from ._runs import common_title, default_size, extent, input_scales, interpolate, runs
 from .aircraft import AircraftDrawing
 
@@ -291,12 +291,17 @@ def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0,
     layout = choice("layout", layout, LAYOUTS)
     fps = finite_float("fps", fps, positive=True)
     speed = finite_float("speed", speed, positive=True)
-    trail = float(finite_float("trail", trail, nonnegative=True) if trail != math.inf else math.inf)
+    trail = real_float("trail", trail)  # inf: the whole path
+    if trail < 0:
+        raise PvtolInputError(f"{label('trail')} must be >= 0 (0: no trail, inf: the whole path), got {trail:g}")
     max_frames = whole_number("max_frames", max_frames, least=1)
     size = default_size(rs) if size is None else finite_float("size", size, positive=True)
     if not isinstance(inputs, bool):
         raise PvtolInputError(f"inputs must be True or False, got {_show(inputs)}")
     xlim, ylim = _limits("xlim", xlim), _limits("ylim", ylim)
+    if figsize is not None:
+        figsize = items("figsize", figsize, 2, "a pair (width, height) in inches")
+        figsize = tuple(finite_float("figsize", v, positive=True) for v in figsize)
     first, last = min(float(r.result.t[0]) for r in rs), max(float(r.result.t[-1]) for r in rs)
     t_start = first if t_start is None else finite_float("t_start", t_start)
     t_stop = last if t_stop is None else finite_float("t_stop", t_stop)
