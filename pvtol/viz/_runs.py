@@ -147,11 +147,11 @@ def interpolate(run: Run, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
 
 def input_scales(rs: list[Run], size: float) -> tuple[float, float]:
     """(thrust_scale, moment_scale) for AircraftDrawing: the largest |u1| of the runs draws an
-    arrow of 1.5 half-spans, the largest |u2| sweeps 270°; inputs of hover (u1 = g) and less stay
+    arrow of 2.5 half-spans, the largest |u2| sweeps 270°; inputs of hover (u1 = g) and less stay
     visible because the scale is linear."""
     u = np.concatenate([r.inputs for r in rs])
     peaks = [float(np.nanmax(np.abs(u[:, j]))) if np.isfinite(u[:, j]).any() else 0.0 for j in range(2)]
-    thrust = 1.5 * size / peaks[0] if peaks[0] > 0 else size
+    thrust = 2.5 * size / peaks[0] if peaks[0] > 0 else size
     moment = 1.5 * math.pi / peaks[1] if peaks[1] > 0 else math.pi / 4
     return thrust, moment
 

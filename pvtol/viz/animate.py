@@ -273,7 +273,7 @@ def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0,
     size:
         the aircraft's half-span in data units; default 5 % of the paths' extent.
     inputs:
-        draw the thrust vector and the rolling moment (the largest |u1| of the runs draws 1.5
+        draw the thrust vector and the rolling moment (the largest |u1| of the runs draws 2.5
         half-spans, the largest |u2| sweeps 270°).
     title:
         the fixed part of the title; default the controller and ε the runs share (the time is added).
@@ -310,7 +310,7 @@ def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0,
     times, speed = frame_times(t_start, t_stop, fps, speed, max_frames)
     run_axes = _axes_arg(ax, layout, len(rs))
 
-    pad = 2.2 * size
+    pad = 2.6 * size
     x0, x1, y0, y1 = extent(rs)
     xlim = xlim or (x0 - pad, x1 + pad)
     ylim = ylim or (y0 - pad, y1 + pad)

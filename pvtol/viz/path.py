@@ -47,7 +47,7 @@ def plot_path(results, *, ax=None, labels=None, every: float | None = None, size
         the aircraft's half-span in data units; default 5 % of the paths' extent.
     inputs:
         draw the thrust vector and the rolling moment at each instant (see
-        :class:`~pvtol.viz.aircraft.AircraftDrawing`; the largest |u1| of the runs draws 1.5
+        :class:`~pvtol.viz.aircraft.AircraftDrawing`; the largest |u1| of the runs draws 2.5
         half-spans).
     title:
         the Axes' title; default the controller and ε that the runs share.
@@ -106,7 +106,7 @@ def plot_path(results, *, ax=None, labels=None, every: float | None = None, size
     if ylim is not None:
         ax.set_ylim(*ylim)
     if xlim is None or ylim is None:
-        pad = 2.2 * size  # room for the wing, the fans and the arrows around a path's ends
+        pad = 2.6 * size  # room for the wing, the fans and the arrows around a path's ends
         x0, x1, y0, y1 = extent(rs)
         if xlim is None:
             ax.set_xlim(x0 - pad, x1 + pad)
