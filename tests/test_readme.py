@@ -93,3 +93,14 @@ def test_the_figures_block_draws_into_your_axes_and_its_comments_hold(ran):
     assert ns["names"] == (r"$\dot{\theta}$ [rad/T]", r"$u_1$ [N]")
     assert (cwd / "fig3.png").stat().st_size > 1000
     assert all(ax.has_data() for ax in ns["axes"].ravel())  # the eight panels drawn into the given Axes
+
+
+def test_the_animation_block_writes_what_it_says(ran):
+    from PIL import Image
+
+    ns, _ = _block(ran, "res.animate(fps=5, speed=4")
+    assert ns["anim"].n_frames == 26 and ns["anim"].speed == 4
+    with Image.open(ns["gif"]) as im:
+        assert im.n_frames == 26
+    assert (ns["folder"] / "path.png").stat().st_size > 0
+    assert len(ns["side"].axes) == 2 and ns["side"].n_frames == 50
