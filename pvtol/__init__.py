@@ -17,7 +17,7 @@ from ._version import __version__
 
 #: public name -> the module that defines it
 _NAMES = {
-    "simulate": ".simulation", "SimulationResult": ".simulation", "Status": ".simulation",
+    "simulate": ".simulation", "step": ".simulation", "SimulationResult": ".simulation", "Status": ".simulation",
     "Params": ".model", "STATE_NAMES": ".model", "INPUT_NAMES": ".model",
     "PaperController": ".controllers", "PaperGains": ".controllers", "PythonController": ".controllers",
     "PvtolInputError": "._validate", "PAPER_X0": ".analysis.reproduce", "reproduce": ".analysis.reproduce",
