@@ -3,6 +3,6 @@
 from ..integrators import Status
 from .core import DEFAULTS, output_grid, simulate
 from .result import CSV_HEADER, SimulationResult, atomic_write
-from .step import step
+from .openloop import step
 
 __all__ = ["simulate", "step", "output_grid", "SimulationResult", "Status", "CSV_HEADER", "DEFAULTS", "atomic_write"]

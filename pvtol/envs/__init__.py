@@ -1,0 +1,30 @@
+"""Reinforcement-learning environments (gymnasium; ``pip install "pvtol[gym]"``).
+
+``import pvtol.envs`` registers ``"pvtol/Hover-v0"``:
+
+    >>> import gymnasium, pvtol.envs
+    >>> env = gymnasium.make("pvtol/Hover-v0", eps=0.3)                    # one aircraft
+    >>> envs = gymnasium.make_vec("pvtol/Hover-v0", num_envs=4096)         # one compiled call per step
+
+Without the import, ``gymnasium.make("pvtol.envs:pvtol/Hover-v0")`` imports this module itself
+(gymnasium 1.x has no plugin entry points: it discovers third-party environments only by an
+import). The task is described in :mod:`pvtol.envs.hover`.
+"""
+
+from __future__ import annotations
+
+try:
+    import gymnasium
+except ImportError as exc:  # pragma: no cover - the core install has no gymnasium
+    raise ImportError('pvtol.envs needs gymnasium: pip install "pvtol[gym]"') from exc
+
+from ._core import HoverConfig
+from .hover import HoverEnv, HoverVectorEnv, paper_baseline, paper_policy
+
+ENV_ID = "pvtol/Hover-v0"
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="pvtol.envs.hover:HoverEnv",
+                       vector_entry_point="pvtol.envs.hover:HoverVectorEnv")
+
+__all__ = ["ENV_ID", "HoverConfig", "HoverEnv", "HoverVectorEnv", "paper_baseline", "paper_policy"]
