@@ -6,11 +6,12 @@ Needs the `gym` extra (gymnasium). Measured, each as the median over --repeats t
 enough steps to last about --seconds:
 
 - HoverVectorEnv(N).step (one compiled call for N aircraft: dynamics, reward, termination,
-  autoreset) in env-steps/s (N × vector steps per second), actions fixed at the hover input
+  autoreset), on one thread (its default) and, from N = 256 on, on all cores, in env-steps/s (N × vector steps per second), actions fixed at the hover input
   plus a small perturbation, so that episodes end and autoreset is exercised (horizon 200);
 - gymnasium's SyncVectorEnv of N HoverEnv: the usual way to vectorize a Python env (capped at
   --sync-max envs, it is slow);
-- pvtol.step (validated) and step_unchecked (the env's call) on N states, in steps/s;
+- pvtol.step (validated; one thread, and its default: threads from 256 rows on) and
+  step_unchecked (one thread, the env's call) on N states, in steps/s;
 - a NumPy-vectorized RK4 of the same ODE (eq. (1), one step of 0.02) on N states: what a user
   without pvtol would write.
 
@@ -78,14 +79,24 @@ def main(argv=None) -> int:
     rng = np.random.default_rng(0)
     rows = []
     print(f"numba threads: {numba.get_num_threads()}, repeats {args.repeats}; rates are medians")
-    print(f"{'N':>6} | {'vector env':>12} | {'SyncVectorEnv':>13} | {'ratio':>6} | {'pvtol.step':>12} | "
-          f"{'unchecked':>12} | {'NumPy RK4':>12} | {'ratio':>6}")
+    print("HoverVectorEnv.step in env-steps/s (1 thread, its default; all cores); SyncVectorEnv of HoverEnv; "
+          "pvtol.step in steps/s (1 thread; default threads; step_unchecked, 1 thread); NumPy RK4 in steps/s; "
+          "ratios: the better pvtol figure over its contender")
+    print(f"{'N':>6} | {'vector env':>12} | {'all cores':>12} | {'SyncVectorEnv':>13} | {'ratio':>6} | "
+          f"{'pvtol.step':>12} | {'default':>12} | {'unchecked':>12} | {'NumPy RK4':>12} | {'ratio':>6}")
     for n in sizes:
         venv = HoverVectorEnv(n, **opts)
         venv.reset(seed=0)
         act = np.tile(np.array([1.0, 0.0], dtype=np.float32), (n, 1))
         act += rng.normal(0, 0.3, act.shape).astype(np.float32)
-        vec = median_rate(lambda: venv.step(act), n, args.repeats, args.seconds)
+        # one thread first: after a parallel call OpenMP's workers spin for a while, taking the
+        # core from whatever runs next on a 2-core machine
+        vec1 = median_rate(lambda: venv.step(act), n, args.repeats, args.seconds)
+        vec = vec1
+        if n >= 256:
+            venvp = HoverVectorEnv(n, parallel=True, **opts)
+            venvp.reset(seed=0)
+            vec = median_rate(lambda: venvp.step(act), n, args.repeats, args.seconds)
         sync = None
         if n <= args.sync_max:
             senv = gymnasium.vector.SyncVectorEnv([lambda: HoverEnv(**opts) for _ in range(n)])
@@ -95,18 +106,23 @@ def main(argv=None) -> int:
         U = np.ascontiguousarray(np.tile([1.0, 0.0], (n, 1)))
         out = np.empty_like(S)
         P = plant_rows(None, n)
-        st = median_rate(lambda: pvtol.step(S, U, 0.02, out=out), n, args.repeats, args.seconds)
-        unc = median_rate(lambda: step_unchecked(S, U, P, 0.02, 1, out), n, args.repeats, args.seconds)
         npy = median_rate(lambda: numpy_rk4(S, U, 0.02), n, args.repeats, args.seconds)
+        st1 = median_rate(lambda: pvtol.step(S, U, 0.02, out=out, parallel=False), n, args.repeats, args.seconds)
+        unc = median_rate(lambda: step_unchecked(S, U, P, 0.02, 1, out, parallel=False), n, args.repeats,
+                          args.seconds)
+        st = median_rate(lambda: pvtol.step(S, U, 0.02, out=out), n, args.repeats, args.seconds)
         assert np.allclose(numpy_rk4(S, U, 0.02), pvtol.step(S, U, 0.02), rtol=0, atol=1e-13)
-        row = dict(n=n, vector_env=vec, sync_vector_env=sync, step=st, step_unchecked=unc, numpy_rk4=npy)
+        row = dict(n=n, vector_env=vec, vector_env_1thread=vec1, sync_vector_env=sync, step=st, step_1thread=st1,
+                   step_unchecked=unc, numpy_rk4=npy)
         rows.append(row)
-        ratio = f"{vec / sync:6.0f}" if sync else f"{'':>6}"
-        print(f"{n:>6} | {vec:12.4g} | {sync if sync else float('nan'):13.4g} | {ratio} | {st:12.4g} | "
-              f"{unc:12.4g} | {npy:12.4g} | {st / npy:6.1f}")
+        best, best_step = max(vec, vec1), max(st, st1)
+        ratio = f"{best / sync:6.0f}" if sync else f"{'':>6}"
+        print(f"{n:>6} | {vec1:12.4g} | {vec:12.4g} | {sync if sync else float('nan'):13.4g} | {ratio} | "
+              f"{st1:12.4g} | {st:12.4g} | {unc:12.4g} | {npy:12.4g} | {best_step / npy:6.1f}")
     big = max(rows, key=lambda r: r["n"])
-    print(f"target >= 1e6 env-steps/s at N = {big['n']}: {big['vector_env']:.3g} "
-          f"({'met' if big['vector_env'] >= 1e6 else 'NOT met'})")
+    for key in ("vector_env_1thread", "vector_env"):
+        print(f"target >= 1e6 env-steps/s at N = {big['n']} ({key}): {big[key]:.3g} "
+              f"({'met' if big[key] >= 1e6 else 'NOT met'})")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump({"rows": rows, "threads": numba.get_num_threads()}, fh, indent=2)

@@ -264,12 +264,13 @@ def _start(i, S, P, UH, TGT, INIT, QUEUE, LANE, RS, RE, EPS, fopt, iopt, mode):
     LANE[i, L_STEPS] = 0
     LANE[i, L_COUNT] = 0
     LANE[i, L_ENDED] = 0
-    return ekey
 
 
 @jit(error_model="numpy", inline="always")
 def _lanes(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt, OBS, REW,
            TERM, TRUNC, start, stop, work):
+    """Lanes [start, stop), in three passes: start episodes or apply inputs and price them; the
+    open-loop step of the stepping lanes in one go; termination and observations."""
     h = fopt[F_H]
     dt = fopt[F_DT]
     box = fopt[F_BOX]
@@ -280,51 +281,56 @@ def _lanes(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE
     noisy = iopt[I_NOISY] != 0
     n = S.shape[1]
     xi = np.zeros(n)
+    stepping = np.zeros(stop - start, dtype=np.bool_)
     for i in range(start, stop):
         mode = LANE[i, L_MODE]
         if mode == MODE_STEP and iopt[I_AUTORESET] != 0 and LANE[i, L_ENDED] != 0:
             mode = MODE_RESET
         if mode != MODE_STEP:
-            ekey = _start(i, S, P, UH, TGT, INIT, QUEUE, LANE, RS, RE, EPS, fopt, iopt, mode)
+            _start(i, S, P, UH, TGT, INIT, QUEUE, LANE, RS, RE, EPS, fopt, iopt, mode)
             LANE[i, L_MODE] = MODE_STEP
             REW[i] = 0.0
             TERM[i] = False
             TRUNC[i] = False
+            continue
+        stepping[i - start] = True
+        a0 = min(max(ACT[i, 0], LO[0]), HI[0])
+        a1 = min(max(ACT[i, 1], LO[1]), HI[1])
+        if delay > 0:
+            hd = LANE[i, L_QHEAD]
+            u0 = QUEUE[i, hd, 0]
+            u1 = QUEUE[i, hd, 1]
+            QUEUE[i, hd, 0] = a0
+            QUEUE[i, hd, 1] = a1
+            LANE[i, L_QHEAD] = (hd + 1) % delay
         else:
-            ekey = episode_key(LANE[i, L_KEY], LANE[i, L_EPISODE])
-            a0 = min(max(ACT[i, 0], LO[0]), HI[0])
-            a1 = min(max(ACT[i, 1], LO[1]), HI[1])
-            if delay > 0:
-                hd = LANE[i, L_QHEAD]
-                u0 = QUEUE[i, hd, 0]
-                u1 = QUEUE[i, hd, 1]
-                QUEUE[i, hd, 0] = a0
-                QUEUE[i, hd, 1] = a1
-                LANE[i, L_QHEAD] = (hd + 1) % delay
-            else:
-                u0 = a0
-                u1 = a1
-            cost = 0.0
-            for k in range(n):
-                e = S[i, k] - TGT[k]
-                cost += QC[k] * e * e
-            d0 = u0 - UH[0]
-            d1 = u1 - UH[1]
-            cost += RC[0] * d0 * d0 + RC[1] * d1 * d1
-            ACT[i, 0] = u0  # the applied input, read by the step and by the caller
-            ACT[i, 1] = u1
-            _step._block(A, b, c, S, ACT, P, h, substeps, S, i, i + 1, work)
+            u0 = a0
+            u1 = a1
+        cost = 0.0
+        for k in range(n):
+            e = S[i, k] - TGT[k]
+            cost += QC[k] * e * e
+        d0 = u0 - UH[0]
+        d1 = u1 - UH[1]
+        cost += RC[0] * d0 * d0 + RC[1] * d1 * d1
+        REW[i] = -cost * dt
+        ACT[i, 0] = u0  # the applied input, read by the step and by the caller
+        ACT[i, 1] = u1
+    _step._block(A, b, c, S, ACT, P, h, substeps, S, start, stop, work, stepping)
+    for i in range(start, stop):
+        if stepping[i - start]:
             LANE[i, L_STEPS] += 1
             crashed = not (abs(S[i, 2]) < HALF_PI and abs(S[i, 0] - TGT[0]) <= box and abs(S[i, 1] - TGT[1]) <= box)
             for k in range(n):
                 if not np.isfinite(S[i, k]):
                     crashed = True
-            REW[i] = -cost * dt - (penalty if crashed else 0.0)
+            if crashed:
+                REW[i] -= penalty
             TERM[i] = crashed
             TRUNC[i] = (not crashed) and LANE[i, L_STEPS] >= horizon
             LANE[i, L_ENDED] = 1 if (TERM[i] or TRUNC[i]) else 0
         if noisy:
-            _normals(ekey, LANE[i, L_COUNT], xi)
+            _normals(episode_key(LANE[i, L_KEY], LANE[i, L_EPISODE]), LANE[i, L_COUNT], xi)
         LANE[i, L_COUNT] += 1
         for k in range(n):
             OBS[i, k] = np.float32(S[i, k] - TGT[k] + SIGMA[k] * xi[k])

@@ -81,7 +81,7 @@ class _Renderer:
             self._plt = None
         from ..viz.aircraft import AircraftDrawing
 
-        ax = self.fig.add_axes((0.08, 0.08, 0.88, 0.88))
+        ax = self.fig.add_axes((0.12, 0.1, 0.84, 0.82))
         (x0, y0), b = cfg.target, cfg.box
         ax.set_xlim(x0 - b, x0 + b)
         ax.set_ylim(y0 - b, y0 + b)
@@ -89,7 +89,7 @@ class _Renderer:
         ax.set_xlabel("x")
         ax.set_ylabel("y")
         ax.plot([x0], [y0], marker="+", markersize=12, color="0.4", linestyle="none")
-        self.drawing = AircraftDrawing(ax, size=0.08 * b, color="C0", thrust_scale=0.04 * b)
+        self.drawing = AircraftDrawing(ax, size=0.1 * b, color="C0")  # hover thrust: an arrow of one half-span
         self.title = ax.set_title("")
         self.mode = mode
 
@@ -204,13 +204,15 @@ class HoverVectorEnv(VectorEnv):
     terminated or was truncated is reset by the next ``step``, which ignores its action and
     returns its first observation with reward 0 (``AutoresetMode.NEXT_STEP``).
     ``reset(options=...)``: "state" ((6,) or (N, 6)) and "eps" (a number or (N,)).
-    ``parallel``: spread the aircraft over the cores (default: from 256 of them on; on a machine
-    shared with other work a single thread can be faster, see benchmarks/gym.py).
+    ``parallel``: spread the aircraft over the cores. Off by default: one thread already gives
+    over 1e6 env-steps/s at N = 4096, a training loop's network wants the other cores, and on a
+    machine shared with other work a descheduled thread holds up every call (benchmarks/gym.py
+    measures both).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, render_mode: str | None = None, *, parallel: bool | None = None, **options):
+    def __init__(self, num_envs: int, render_mode: str | None = None, *, parallel: bool = False, **options):
         self.num_envs = whole_number("num_envs", num_envs, least=1, most=MAX_ENVS)
         if render_mode is not None:
             raise PvtolInputError(f"HoverVectorEnv draws nothing (render_mode must be None, got {_show(render_mode)}); "
@@ -220,7 +222,9 @@ class HoverVectorEnv(VectorEnv):
         self.single_observation_space, self.single_action_space = _spaces(self.config)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._lanes = Lanes(self.config, self.num_envs, autoreset=True, parallel=parallel)
+        if not isinstance(parallel, (bool, np.bool_)):
+            raise PvtolInputError(f"parallel must be True or False, got {_show(parallel)}")
+        self._lanes = Lanes(self.config, self.num_envs, autoreset=True, parallel=bool(parallel))
         self._seeded = False
 
     @property

@@ -51,9 +51,10 @@ def _held_law(t, s, p, u, ds):
 
 
 @jit(error_model="numpy", inline="always")
-def _block(A, b, c, S, U, P, h, substeps, OUT, start, stop, work):
-    """Rows [start, stop): OUT[i] = S[i] advanced by substeps steps h under U[i]. Returns how
-    many of these rows had a non-finite state, input or parameter (their OUT is still written)."""
+def _block(A, b, c, S, U, P, h, substeps, OUT, start, stop, work, mask):
+    """Rows [start, stop): OUT[i] = S[i] advanced by substeps steps h under U[i]; only the rows
+    with mask[i - start] when mask is not empty. Returns how many of these rows had a non-finite
+    state, input or parameter (their OUT is still written)."""
     n = N_STATES
     s = b.size
     n_p = P.shape[1]
@@ -69,7 +70,10 @@ def _block(A, b, c, S, U, P, h, substeps, OUT, start, stop, work):
     p, off = K._take(work, off, n_p)
     dch = ytmp[:0]  # the plant has no controller states
     bad = 0
+    masked = mask.size > 0
     for i in range(start, stop):
+        if masked and not mask[i - start]:
+            continue
         ok = True
         for k in range(n):
             y[k] = S[i, k]
@@ -107,7 +111,7 @@ STEP_SIG = types.int64(_f2, _v, _v, _f2, _f2, _f2, types.float64, types.int64, _
 @jit(STEP_SIG, error_model="numpy")
 def _step_serial(A, b, c, S, U, P, h, substeps, OUT):
     work = np.empty((b.size + 1) * N_STATES + 4 * N_STATES + 2 * N_INPUTS + P.shape[1])
-    return _block(A, b, c, S, U, P, h, substeps, OUT, 0, S.shape[0], work)
+    return _block(A, b, c, S, U, P, h, substeps, OUT, 0, S.shape[0], work, np.zeros(0, dtype=np.bool_))
 
 
 @jit(STEP_SIG, parallel=True, error_model="numpy")
@@ -118,7 +122,8 @@ def _step_parallel(A, b, c, S, U, P, h, substeps, OUT):
     bad = 0
     for j in prange(n_blocks):
         work = np.empty(size)
-        bad += _block(A, b, c, S, U, P, h, substeps, OUT, j * BLOCK, min(n, (j + 1) * BLOCK), work)
+        bad += _block(A, b, c, S, U, P, h, substeps, OUT, j * BLOCK, min(n, (j + 1) * BLOCK), work,
+                      np.zeros(0, dtype=np.bool_))
     return bad
 
 
@@ -135,20 +140,22 @@ def tableau_arrays(method: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tuple(np.array(a, dtype=np.float64, order="C") for a in (tab.A, tab.b, tab.c))
 
 
-def step_unchecked(S, U, P, h: float, substeps: int, out, method: str = "rk4") -> int:
+def step_unchecked(S, U, P, h: float, substeps: int, out, method: str = "rk4", parallel: bool | None = None) -> int:
     """The compiled step without any check: ``out[i] = S[i]`` advanced by ``substeps`` steps of
     length ``h`` under ``U[i]``, parameters ``P[i]`` (or ``P[0]`` for all when P has one row).
 
     S, U, P, out: C-ordered float64 arrays of shapes (N, 6), (N, 2), (1 or N, n_p), (N, 6); out
     may be S itself. Returns how many rows had a non-finite state, input or parameter. Wrong
     kinds of arrays are not caught here and can crash the process: use :func:`step` unless the
-    arrays are your own.
+    arrays are your own. ``parallel``: None chooses threads from PARALLEL_MIN_ROWS rows on.
     """
     A, b, c = tableau_arrays(method)
     # No pvtol._interrupt.held() here: it costs ~10 µs (two signal.signal calls), more than the
     # call itself for small N, and this code calls no Python, so a Ctrl-C is raised by Python as
     # soon as the compiled call returns anyway.
-    return _entry(S.shape[0] >= PARALLEL_MIN_ROWS)(A, b, c, S, U, P, float(h), int(substeps), out)
+    if parallel is None:
+        parallel = S.shape[0] >= PARALLEL_MIN_ROWS
+    return _entry(bool(parallel))(A, b, c, S, U, P, float(h), int(substeps), out)
 
 
 def _fast_array(name: str, value, last: int) -> np.ndarray:
@@ -207,7 +214,7 @@ def plant_rows(params, n: int, *, eps=None, gravity=None, drag=None) -> np.ndarr
 
 
 def step(states, inputs, dt, *, params=None, eps=None, gravity=None, drag=None, method: str = "rk4",
-         substeps: int = 1, out=None) -> np.ndarray:
+         substeps: int = 1, out=None, parallel: bool | None = None) -> np.ndarray:
     """Advance ``states`` by ``dt`` under ``inputs`` held constant over the step (zero-order hold).
 
     states:   (6,) or (N, 6), the order of ``pvtol.STATE_NAMES`` (x, y, θ, ẋ, ẏ, θ̇).
@@ -221,6 +228,9 @@ def step(states, inputs, dt, *, params=None, eps=None, gravity=None, drag=None, 
     substeps: equal steps per call (h = dt / substeps).
     out:      an optional (N, 6) C-ordered float64 array for the result (``states`` itself is
               allowed: in place). Without it a new array is returned.
+    parallel: spread the rows over the cores; default (None): from 256 rows on. Threads pay
+              off on a quiet machine (about 2× on 2 cores); on one shared with other work a
+              thread that is descheduled holds up the call, and one thread can be faster.
 
     Returns the new states, of the shape of ``states``. A state that blows up comes back
     non-finite: a result, not an error. Bad input raises :class:`pvtol.PvtolInputError`.
@@ -247,7 +257,9 @@ def step(states, inputs, dt, *, params=None, eps=None, gravity=None, drag=None, 
             raise PvtolInputError(f"{label('out')} must be a writable C-ordered float64 array of shape {S.shape} "
                                   f"(like states), got {got}")
         OUT = out.reshape(n, N_STATES)
-    bad = step_unchecked(S2, U, P, dt / substeps, substeps, OUT, method)
+    if parallel is not None and not isinstance(parallel, (bool, np.bool_)):
+        raise PvtolInputError(f"parallel must be True, False or None, got {parallel!r}")
+    bad = step_unchecked(S2, U, P, dt / substeps, substeps, OUT, method, parallel)
     if bad:
         for name, arr in (("states", S2), ("inputs", U), ("params", P)):
             rows = np.flatnonzero(~np.all(np.isfinite(arr), axis=1))
