@@ -342,3 +342,13 @@ def test_paper_policy_is_the_paper_law_and_its_baseline_is_the_readme_figure():
     # the README states: mean return -2.63 over 100 episodes (seeds 0..99), none terminated
     assert round(float(returns.mean()), 2) == -2.63
     assert returns.min() > -E.HoverConfig().crash_penalty
+
+
+def test_the_core_never_imports_gymnasium_and_a_missing_one_names_the_extra():
+    code = ("import sys, pvtol, pvtol.analysis, pvtol.cli.main, pvtol.viz; pvtol.step([0, 0, 0, 0, 0, 0], [1, 0], 0.02); "
+            "print('gymnasium' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False"]
+    code = "import sys; sys.modules['gymnasium'] = None; import pvtol.envs"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode != 0 and 'pip install "pvtol[gym]"' in run.stderr
