@@ -65,3 +65,10 @@ def test_the_analysis_example_runs_and_its_comments_hold(ran):
     assert m.eps_min is None and abs(m.eps_max - 0.8) < 1e-3
     assert sum(ns["slice_"].counts().values()) == 40 * 40
     assert ns["table"].table["converged_fraction"].shape == (2, 2)
+
+
+def test_the_gymnasium_block_runs_the_paper_law_to_the_horizon(ran):
+    ns, _ = _block(ran, 'gymnasium.make("pvtol/Hover-v0"')
+    assert ns["S1"].shape == (4096, 6) and ns["batch"].shape == (4096, 6) and ns["rewards"].shape == (4096,)
+    assert ns["truncated"] is True and ns["terminated"] is False  # the loop ended at the horizon
+    assert ns["env"].unwrapped.steps == 1000 and -20 < ns["episode_return"] < 0
