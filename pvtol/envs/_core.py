@@ -348,7 +348,7 @@ ENV_SIG = types.void(_f2, _v, _v, _f2, _f2, _f2, _v, _v, _v, _v, _v, _v, _v, _v,
 @jit(ENV_SIG, error_model="numpy")
 def env_step_serial(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt,
                     OBS, REW, TERM, TRUNC):
-    work = np.empty((b.size + 1) * N_STATES + 4 * N_STATES + 2 * N_INPUTS + P.shape[1])
+    work = np.empty(_step.work_size(b.size, P.shape[1]))
     _lanes(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt, OBS, REW,
            TERM, TRUNC, 0, S.shape[0], work)
 
@@ -358,7 +358,7 @@ def env_step_parallel(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, 
                       OBS, REW, TERM, TRUNC):
     n = S.shape[0]
     block = _step.BLOCK
-    size = (b.size + 1) * N_STATES + 4 * N_STATES + 2 * N_INPUTS + P.shape[1]
+    size = _step.work_size(b.size, P.shape[1])
     for j in prange((n + block - 1) // block):
         work = np.empty(size)
         _lanes(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt, OBS,

@@ -5,10 +5,9 @@ This is the zero-order hold of one sampling period without a controller: for eac
     s_i(t + dt) = Φ_dt(s_i(t); u_i),    ṡ = field(s, u, p_i)  with u_i constant on [t, t + dt],
 
 computed by ``substeps`` equal steps h = dt / substeps of a Runge–Kutta method of
-:mod:`pvtol.integrators` (its propagating solution; a fixed step, no error control). The plant is
-the compiled field :func:`pvtol.model.dynamics.field` reading p = ``Params.as_array()``, and the
-stages are those of the simulator's own stepper (``pvtol.integrators.kernel._stages``): no second
-copy of the equations or of the Runge–Kutta loop.
+:mod:`pvtol.integrators` (its tableau's propagating solution; a fixed step, no error control).
+The plant is the compiled field :func:`pvtol.model.dynamics.field` reading p = ``Params.as_array()``
+(so drag, or any later parameter of the field, is picked up): no second copy of the equations.
 
 Accuracy of the default (rk4, one step per call), measured against scipy's DOP853 at rtol 1e-13
 (``tests/test_step.py``): for dt = 0.02 on states with |θ| ≤ 1.2, velocities up to 2 and inputs
@@ -44,10 +43,40 @@ PARALLEL_MIN_ROWS = 256
 MAX_SUBSTEPS = 1_000_000
 
 
-@jit(error_model="numpy")
-def _held_law(t, s, p, u, ds):
-    """Never called: the stepper runs with the input held, so it reads no law."""
-    return 0
+@jit(error_model="numpy", inline="always")
+def _rk_step(A, b, y, h, u, p, Kst, ytmp, dy, ynew):
+    """ynew = one explicit Runge–Kutta step of length h from y under the held input u: the
+    tableau's stages of the compiled plant field (autonomous, so the nodes c are not needed).
+
+    The simulator's ``kernel._stages`` is the same combination, carrying what a closed loop needs
+    (the law, clipping, held derivatives of controller states); this open-loop step has none of it."""
+    n = y.size
+    s = b.size
+    field(0.0, y, u, p, dy)
+    for k in range(n):
+        Kst[0, k] = dy[k]
+    for i in range(1, s):
+        for k in range(n):
+            ytmp[k] = 0.0
+        for j in range(i):
+            a = A[i, j]
+            if a != 0.0:
+                for k in range(n):
+                    ytmp[k] += a * Kst[j, k]
+        for k in range(n):
+            ytmp[k] = y[k] + h * ytmp[k]
+        field(0.0, ytmp, u, p, dy)
+        for k in range(n):
+            Kst[i, k] = dy[k]
+    for k in range(n):
+        ynew[k] = 0.0
+    for j in range(s):
+        bj = b[j]
+        if bj != 0.0:
+            for k in range(n):
+                ynew[k] += bj * Kst[j, k]
+    for k in range(n):
+        ynew[k] = y[k] + h * ynew[k]
 
 
 @jit(error_model="numpy", inline="always")
@@ -59,16 +88,16 @@ def _block(A, b, c, S, U, P, h, substeps, OUT, start, stop, work, mask):
     s = b.size
     n_p = P.shape[1]
     shared_p = P.shape[0] == 1
-    Kst, off = K._take(work, 0, (s + 1) * n)
-    Kst = Kst.reshape((s + 1, n))
+    # every array handed to the compiled field is carved from work, without a reference count
+    # (see pvtol.integrators.kernel._carve)
+    Kst, off = K._take(work, 0, s * n)
+    Kst = Kst.reshape((s, n))
     y, off = K._take(work, off, n)
     ytmp, off = K._take(work, off, n)
     ynew, off = K._take(work, off, n)
     dy, off = K._take(work, off, n)
     u, off = K._take(work, off, N_INPUTS)
-    lo, off = K._take(work, off, N_INPUTS)  # unread: the input is held, not clipped
     p, off = K._take(work, off, n_p)
-    dch = ytmp[:0]  # the plant has no controller states
     bad = 0
     masked = mask.size > 0
     for i in range(start, stop):
@@ -88,10 +117,7 @@ def _block(A, b, c, S, U, P, h, substeps, OUT, start, stop, work, mask):
         if not ok:
             bad += 1
         for _ in range(substeps):
-            field(0.0, y, u, p, dy)
-            for k in range(n):
-                Kst[0, k] = dy[k]
-            K._stages(field, _held_law, A, b, c, 0.0, y, h, Kst, ytmp, dy, ynew, p, p, u, True, u, dch, lo, lo, n)
+            _rk_step(A, b, y, h, u, p, Kst, ytmp, dy, ynew)
             for k in range(n):
                 y[k] = ynew[k]
         for k in range(n):
@@ -99,8 +125,10 @@ def _block(A, b, c, S, U, P, h, substeps, OUT, start, stop, work, mask):
     return bad
 
 
-def _work_size(n_stages: int, n_p: int) -> int:
-    return (n_stages + 1) * N_STATES + 4 * N_STATES + 2 * N_INPUTS + n_p
+@jit(error_model="numpy", inline="always")
+def work_size(n_stages, n_p):
+    """Length of the scratch buffer _block needs."""
+    return n_stages * N_STATES + 4 * N_STATES + N_INPUTS + n_p
 
 
 _f2 = types.float64[:, ::1]
@@ -110,7 +138,7 @@ STEP_SIG = types.int64(_f2, _v, _v, _f2, _f2, _f2, types.float64, types.int64, _
 
 @jit(STEP_SIG, error_model="numpy")
 def _step_serial(A, b, c, S, U, P, h, substeps, OUT):
-    work = np.empty((b.size + 1) * N_STATES + 4 * N_STATES + 2 * N_INPUTS + P.shape[1])
+    work = np.empty(work_size(b.size, P.shape[1]))
     return _block(A, b, c, S, U, P, h, substeps, OUT, 0, S.shape[0], work, np.zeros(0, dtype=np.bool_))
 
 
@@ -118,7 +146,7 @@ def _step_serial(A, b, c, S, U, P, h, substeps, OUT):
 def _step_parallel(A, b, c, S, U, P, h, substeps, OUT):
     n = S.shape[0]
     n_blocks = (n + BLOCK - 1) // BLOCK
-    size = (b.size + 1) * N_STATES + 4 * N_STATES + 2 * N_INPUTS + P.shape[1]
+    size = work_size(b.size, P.shape[1])
     bad = 0
     for j in prange(n_blocks):
         work = np.empty(size)
