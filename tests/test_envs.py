@@ -250,6 +250,10 @@ def test_vector_env_autoresets_on_the_next_step():
     obs, r, term, trunc, _ = venv.step(np.tile(np.array([4.0, 4.0]), (2, 1)))  # ignored: a reset
     assert np.array_equal(r, [0, 0]) and not term.any() and not trunc.any()
     assert np.all(np.abs(obs) <= np.array(venv.config.init_box, dtype=np.float32))
+
+
+@pytest.mark.slow  # compiling the threaded env step takes about 15 s on a cold cache
+def test_the_threaded_vector_env_equals_the_serial_one():
     # seeds as a list, and one parallel env equals the serial one
     a = E.HoverVectorEnv(300, noise=0.01)
     b = E.HoverVectorEnv(300, noise=0.01, parallel=True)
