@@ -104,3 +104,10 @@ def test_the_animation_block_writes_what_it_says(ran):
         assert im.n_frames == 26
     assert (ns["folder"] / "path.png").stat().st_size > 0
     assert len(ns["side"].axes) == 2 and ns["side"].n_frames == 50
+
+
+def test_the_gymnasium_block_runs_the_paper_law_to_the_horizon(ran):
+    ns, _ = _block(ran, 'gymnasium.make("pvtol/Hover-v0"')
+    assert ns["S1"].shape == (4096, 6) and ns["batch"].shape == (4096, 6) and ns["rewards"].shape == (4096,)
+    assert ns["truncated"] is True and ns["terminated"] is False  # the loop ended at the horizon
+    assert ns["env"].unwrapped.steps == 1000 and -20 < ns["episode_return"] < 0

@@ -3,7 +3,8 @@
 from ..integrators import Status
 from .core import DEFAULTS, output_grid, simulate
 from .result import CSV_HEADER, SimulationResult, atomic_write
+from .openloop import step
 from .si import SIResult
 
-__all__ = ["simulate", "output_grid", "SimulationResult", "SIResult", "Status", "CSV_HEADER", "DEFAULTS",
+__all__ = ["simulate", "step", "output_grid", "SimulationResult", "SIResult", "Status", "CSV_HEADER", "DEFAULTS",
            "atomic_write"]
