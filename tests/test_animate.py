@@ -145,7 +145,7 @@ def test_plot_path_draws_the_result_x_y(example):
         np.testing.assert_array_equal(line.get_xdata(), fine.states[i, :, 0])
         np.testing.assert_array_equal(line.get_ydata(), fine.states[i, :, 1])
     assert ax.get_aspect() == 1.0
-    assert "x" in ax.get_xlabel() and "y" in ax.get_ylabel() and "normalized" in ax.get_xlabel()
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("$x$ [L]", "$y$ [L]")  # the notation table, normalized units
     assert "paper" in ax.get_title()
     # start (circle) at x0 for both runs
     starts = [line for line in ax.lines if line.get_marker() == "o"]

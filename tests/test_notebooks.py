@@ -1,12 +1,14 @@
 """The notebooks in examples/ run from top to bottom, as a reader runs them.
 
 Each notebook's code cells are executed in order in one namespace (what a Jupyter kernel does,
-without needing one): a cell that raises fails the test, and the notebooks' own asserts check
-their figures against the package.
+without needing one); a cell's last expression is displayed as Jupyter displays it, through its
+``_repr_html_`` when it has one (an animation renders all its frames). A cell that raises fails
+the test, and the notebooks' own asserts check their figures against the package.
 """
 
 from __future__ import annotations
 
+import ast
 import json
 from pathlib import Path
 
@@ -27,6 +29,19 @@ def code_cells(path: Path) -> list[str]:
     return ["".join(c["source"]) for c in cells]
 
 
+def _run_cell(source: str, name: str, namespace: dict) -> None:
+    """Run a cell; display its last expression as Jupyter would (HTML when the object has it)."""
+    tree = ast.parse(source, name)
+    last = tree.body.pop() if tree.body and isinstance(tree.body[-1], ast.Expr) else None
+    exec(compile(tree, name, "exec"), namespace)
+    if last is not None:
+        value = eval(compile(ast.Expression(last.value), name, "eval"), namespace)
+        shown = getattr(value, "_repr_html_", None)
+        if callable(shown):
+            html = shown()
+            assert isinstance(html, str) and html, f"{name}: _repr_html_ returned {html!r}"
+
+
 def test_there_are_notebooks():
     names = [p.name for p in NOTEBOOKS]
     assert "01_the_paper.ipynb" in names and "02_your_own_controller.ipynb" in names
@@ -41,7 +56,7 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     try:
         for i, source in enumerate(code_cells(path)):
             try:
-                exec(compile(source, f"{path.name}[cell {i}]", "exec"), namespace)
+                _run_cell(source, f"{path.name}[cell {i}]", namespace)
             except Exception as exc:
                 raise AssertionError(f"{path.name}: code cell {i} failed: {exc!r}\n{source}") from exc
     finally:

@@ -86,6 +86,7 @@ def test_the_aircraft_example_computes_what_the_text_says(ran):
     assert [round(float(v), 1) for v in ns["thrust"]] == [-41.0, 49.8]
     assert ns["lim"].status_names == "finished" and np.all(ns["lim"].inputs[:, 0] >= 0)
     assert (cwd / "fan.csv").read_text().startswith("t [s],x [m],y [m]")
+    assert {a.get_ylabel() for a in ns["fig"].axes} >= {"$x$ [m]", "$u_1$ [N]", "$u_2$ [N m]"}  # "in s, m, ..., N m"
 
 
 def test_the_figures_block_draws_into_your_axes_and_its_comments_hold(ran):

@@ -397,3 +397,52 @@ def test_the_cli_closes_its_figures_when_saving_fails(tmp_path, capsys, monkeypa
     assert main(["margin", "--out", str(tmp_path / "m")]) == 2
     assert "No space left" in capsys.readouterr().err
     assert plt.get_fignums() == [keep.number]
+
+
+# ---------------------------------------------------------------- SI units (res.to_si(aircraft))
+
+@pytest.fixture(scope="module")
+def fan_run():
+    fan = pvtol.Aircraft.preset("ducted-fan").with_length_unit(0.5)  # L != 1 m: a missing scale shows
+    x0 = fan.state_from_si([1.0, 2.0, 0.3, 0.0, 0.0, 0.0])
+    res = pvtol.simulate(x0, fan.time_from_si(6.0), **fan.plant_kwargs(), t_eval=np.linspace(0, fan.time_from_si(6), 61))
+    return fan, res, res.to_si(fan)
+
+
+def test_figs_of_an_si_result_are_in_si_units_and_si_values(fan_run):
+    fan, res, si = fan_run
+    fig = plot_states_and_inputs(si)
+    by_label = {ax.get_ylabel(): ax for ax in fig.axes}
+    assert set(by_label) == {"$x$ [m]", "$y$ [m]", r"$\theta$ [rad]", "$u_1$ [N]", r"$\dot{x}$ [m/s]",
+                             r"$\dot{y}$ [m/s]", r"$\dot{\theta}$ [rad/s]", "$u_2$ [N m]"}
+    assert {ax.get_xlabel() for ax in fig.axes} - {""} == {"$t$ [s]"}
+    line = by_label["$x$ [m]"].lines[0]
+    np.testing.assert_allclose(line.get_xdata(), si.t)
+    np.testing.assert_allclose(line.get_ydata(), si.states[:, 0])
+    np.testing.assert_allclose(by_label["$u_1$ [N]"].lines[0].get_ydata(), si.inputs[:, 0])
+    np.testing.assert_allclose(si.states[:, 0], res.states[:, 0] * 0.5)  # metres, not length units
+    normal = plot_states(res)
+    assert normal.axes[0].get_ylabel() == "$x$ [L]"
+
+
+def test_path_and_animation_of_an_si_result_are_in_metres_and_seconds(fan_run):
+    from pvtol.viz import animate, plot_path
+
+    fan, res, si = fan_run
+    ax = plot_path(si).axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("$x$ [m]", "$y$ [m]")
+    path = max(ax.lines, key=lambda ln: len(ln.get_xdata()))
+    np.testing.assert_allclose(path.get_xdata(), si.states[:, 0])
+    np.testing.assert_allclose(path.get_ydata(), si.states[:, 1])
+    anim = animate(si, max_frames=5)
+    assert anim.times[-1] == pytest.approx(6.0)  # seconds of the SI run
+    anim.draw_frame(4)
+    assert anim._title_artist.get_text().split("t = ")[1].startswith("6.00 s")
+    np.testing.assert_allclose(anim.frame_states[0, -1, :2], si.states[-1, :2], rtol=1e-12)
+
+
+def test_si_and_normalized_results_cannot_share_a_figure(fan_run):
+    _, res, si = fan_run
+    for draw in (plot_states, lambda r: pvtol.viz.plot_path(r)):
+        with pytest.raises(PvtolInputError, match="SI results .* cannot share a figure"):
+            draw([si, res])

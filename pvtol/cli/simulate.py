@@ -122,8 +122,8 @@ def run(args) -> int:
         from ..viz._labels import equals
 
         where = (f"{equals('eps', plant['eps'])}, $x_0$ = ({', '.join(f'{v:g}' for v in args.x0)})" if aircraft is None
-                 else f"aircraft {aircraft._describe()} ({equals('eps', aircraft.eps)}), normalized units")
-        wrote(save_figure(plot_states_and_inputs(res, title=f"PVTOL, {ctrl.name} law, {where}"), plot, close=True))
+                 else f"aircraft {aircraft._describe()} ({equals('eps', aircraft.eps)})")
+        wrote(save_figure(plot_states_and_inputs(shown, title=f"PVTOL, {ctrl.name} law, {where}"), plot, close=True))
     return 0
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from .._validate import PvtolInputError, _show
 from ..model import N_STATES
 from ..simulation import SimulationResult
+from ._units import drawable, units_of
 
 #: most runs one figure or animation draws (a larger batch: pick trajectories with result.trajectory(i))
 MAX_RUNS = 32
@@ -32,6 +33,7 @@ class Run:
     eps: float
     status: str
     target: tuple[float, float] | None
+    units: str = "normalized"  # "si" for a result converted with to_si (drawn in m, s, N)
 
     @property
     def t_last(self) -> float:
@@ -63,7 +65,8 @@ def describe(controller: str, eps: float, *, law: bool = True) -> str:
 def runs(results, labels=None) -> list[Run]:
     """The single trajectories of a result, a batch, a sequence or a mapping {label: result}, each
     with its finite samples and a label: the given one, or what tells it apart from the others
-    (its ε, its controller or both)."""
+    (its ε, its controller or both). Results converted with ``to_si`` are drawn in SI."""
+    results, _ = drawable(results)
     if isinstance(results, Mapping):
         if labels is not None:
             raise PvtolInputError("labels: give labels either as the mapping's keys or as labels=, not both")
@@ -102,7 +105,7 @@ def runs(results, labels=None) -> list[Run]:
         ok = np.all(np.isfinite(states), axis=1)
         if not ok.any():
             raise PvtolInputError(f"results: trajectory {key!r} has no finite state to draw")
-        out.append(Run(key, s, s.t[ok], states[ok], s.inputs[ok], name, e, s.status_names, _target(s)))
+        out.append(Run(key, s, s.t[ok], states[ok], s.inputs[ok], name, e, s.status_names, _target(s), units_of(s)))
     return out
 
 

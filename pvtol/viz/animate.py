@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .._validate import PvtolInputError, _show, choice, finite_float, items, label, real_float, whole_number
+from ._labels import label as axis_label
 from ._runs import common_title, default_size, extent, input_scales, interpolate, runs
 from .aircraft import AircraftDrawing
 
@@ -179,7 +180,9 @@ class Animation:
         return changed + [self._title_artist]
 
     def _set_title(self, t: float) -> None:
-        clock = f"t = {t:.2f}" + (f"  ({self.speed:.3g}× speed)" if abs(self.speed - 1.0) > 1e-9 else "")
+        clock = f"t = {t:.2f}{' s' if self.runs[0].units == 'si' else ''}"
+        if abs(self.speed - 1.0) > 1e-9:
+            clock += f"  ({self.speed:.3g}× speed)"
         self._title_artist.set_text(f"{self._title}   {clock}" if self._title else clock)
 
     # -- output
@@ -342,12 +345,12 @@ def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0,
         a.set_ylim(*ylim)
         a.set_aspect("equal", adjustable="box")
         a.grid(True, alpha=0.3)
-        a.set_xlabel(r"$x$ (normalized length)")
+        a.set_xlabel(axis_label("x", rs[0].units))
         for target in {r.target for r, ra in zip(rs, run_axes) if ra is a and r.target is not None}:
             a.plot(*target, "+", color="0.4", markersize=10, markeredgewidth=1.2, zorder=1)
     for a in used:
         if a.get_subplotspec() is None or a.get_subplotspec().is_first_col():
-            a.set_ylabel(r"$y$ (normalized length)")
+            a.set_ylabel(axis_label("y", rs[0].units))
     if layout == "side-by-side":
         for r, a in zip(rs, run_axes):
             a.set_title(r.label, fontsize="medium")

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from .._validate import PvtolInputError, _show, finite_float
+from ._labels import label as axis_label
 from ._runs import common_title, default_size, extent, input_scales, interpolate, runs
 from .aircraft import AircraftDrawing
 
@@ -112,8 +113,8 @@ def plot_path(results, *, ax=None, labels=None, every: float | None = None, size
             ax.set_xlim(x0 - pad, x1 + pad)
         if ylim is None:
             ax.set_ylim(y0 - pad, y1 + pad)
-    ax.set_xlabel(r"$x$ (normalized length)")
-    ax.set_ylabel(r"$y$ (normalized length)")
+    ax.set_xlabel(axis_label("x", rs[0].units))
+    ax.set_ylabel(axis_label("y", rs[0].units))
     ax.grid(True, alpha=0.3)
     ax.set_title(common_title(rs) if title is None else str(title))
     if legend and len(rs) > 1:

@@ -21,6 +21,7 @@ from ..model import STATE_NAMES
 from ..simulation import SimulationResult, atomic_write
 from . import _figure
 from ._labels import equals, label, symbol
+from ._units import drawable
 
 #: axis symbols of the six states and the two inputs (mathtext), in the package's state order
 STATE_LABELS = tuple(symbol(name) for name in STATE_NAMES)
@@ -39,8 +40,10 @@ REFERENCE_STYLE = dict(color="0.35", linestyle="--", linewidth=0.8)
 BEYOND = "beyond-axis"
 
 
-def _series(results, labels) -> list[tuple[str, SimulationResult]]:
-    """(label, single-trajectory result) pairs from a result, a batch, a sequence or a mapping."""
+def _series(results, labels) -> tuple[list[tuple[str, SimulationResult]], str]:
+    """(label, single-trajectory result) pairs from a result, a batch, a sequence or a mapping, and
+    the unit system they are drawn in (SI for results converted with ``to_si``)."""
+    results, units = drawable(results)
     if isinstance(results, Mapping):
         items = [(str(k), v) for k, v in results.items()]
         if labels is not None:
@@ -65,8 +68,8 @@ def _series(results, labels) -> list[tuple[str, SimulationResult]]:
         labels = [str(x) for x in labels]
         if len(labels) != len(flat):
             raise PvtolInputError(f"labels: got {len(labels)} labels for {len(flat)} trajectories")
-        return list(zip(labels, (s for _, s in flat)))
-    return [(key if key is not None else equals("eps", float(s.eps)), s) for key, s in flat]
+        return list(zip(labels, (s for _, s in flat))), units
+    return [(key if key is not None else equals("eps", float(s.eps)), s) for key, s in flat], units
 
 
 def _reference_lines(ax, name: str) -> None:
@@ -122,7 +125,7 @@ def _keep_in_scale(ax, name: str, tame: list, wild: list) -> None:
         ax.set_ylim(lo, hi)
 
 
-def _time_panels(series, panels, *, nrows: int, title: str | None, figsize, axes):
+def _time_panels(series, panels, *, nrows: int, title: str | None, figsize, axes, units: str = "normalized"):
     """The one skeleton: panels[k] = (quantity name, function(result) -> values over result.t),
     laid out column by column on an (nrows, 2) grid with a shared time axis, or drawn into the
     caller's ``axes`` (one per panel, in panel order). When some of several results run away
@@ -144,10 +147,10 @@ def _time_panels(series, panels, *, nrows: int, title: str | None, figsize, axes
         _reference_lines(ax, name)
         if drawn[True]:
             _keep_in_scale(ax, name, drawn[False], drawn[True])
-        ax.set_ylabel(label(name))
+        ax.set_ylabel(label(name, units))
         ax.grid(True, alpha=0.3)
         if not owned or k % nrows == nrows - 1 or k == len(panels) - 1:  # the bottom of each column
-            ax.set_xlabel(label("t"))
+            ax.set_xlabel(label("t", units))
     if len(series) > 1:
         handles, names = cells[0].get_legend_handles_labels()
         _figure.legend_below(fig, cells[0], handles, names, owned=owned, ncols=min(len(series), 6))
@@ -174,14 +177,15 @@ def plot_states(results, *, title: str | None = None, labels=None, figsize=(9.0,
     """Fig. 2 of the paper: x, y, θ (left) and ẋ, ẏ, θ̇ (right) against time, θ = ±π/2 dashed.
 
     results: a single-trajectory SimulationResult, a batch (one line per trajectory), a sequence
-             of results, or a mapping label -> result (overlaid, with a legend).
+             of results, or a mapping label -> result (overlaid, with a legend); results
+             converted with ``res.to_si(aircraft)`` are drawn in SI (s, m, rad, N, N m).
     labels:  legend labels, one per trajectory (default "ε = …").
     axes:    six matplotlib Axes to draw into, in state order (x, y, θ, ẋ, ẏ, θ̇); default a
              new pyplot figure.
     Returns the matplotlib Figure.
     """
-    series = _series(results, labels)
-    return _time_panels(series, _state_panels(), nrows=3, axes=axes,
+    series, units = _series(results, labels)
+    return _time_panels(series, _state_panels(), nrows=3, axes=axes, units=units,
                         title=_default_title(series, "states") if title is None else title, figsize=figsize)
 
 
@@ -192,10 +196,10 @@ def plot_states_and_inputs(results, *, title: str | None = None, labels=None, fi
     Same arguments as :func:`plot_states`; ``axes``: eight Axes, in the order x, y, θ, u1 (left
     column), ẋ, ẏ, θ̇, u2 (right column). Returns the matplotlib Figure.
     """
-    series = _series(results, labels)
+    series, units = _series(results, labels)
     panels = _state_panels()
     panels = panels[:3] + [("u1", lambda r: r.inputs[:, 0])] + panels[3:] + [("u2", lambda r: r.inputs[:, 1])]
-    return _time_panels(series, panels, nrows=4, axes=axes,
+    return _time_panels(series, panels, nrows=4, axes=axes, units=units,
                         title=_default_title(series, "states and inputs") if title is None else title,
                         figsize=figsize)
 
