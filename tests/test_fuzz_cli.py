@@ -301,7 +301,9 @@ SPECS: dict[str, Command] = {
         "--x0": Opt(valid=["2,4,1.0471975511965976,3,1,1", "0,0,0.2,0,0,0", "-1,0.5,0,0,0,0"], invalid=SIX_BAD),
         "--eps": number(["0", "0,0.3", "-0.1"], [v for v in NUM_BAD if v != "1,2"] + ["0,", ",0", "0,nan"]),
         "--controllers": Opt(valid=["paper", "teel", "paper,lqr"],
-                             invalid=[v for v in NAME_BAD if v != "paper,lqr"] + ["paper,paper", ",", "paper,"]),
+                             # a list, like compare's: spaces around a name are allowed, so "paper " is valid
+                             invalid=[v for v in NAME_BAD if v not in ("paper,lqr", "paper ")]
+                             + ["paper,paper", ",", "paper,"]),
         "--t-final": number(["0.5", "1"], POS_BAD, always=True),
         "--dt-out": number(["0.1", "0.25"], POS_BAD + ["1e-300"]),
         "--layout": Opt(valid=["overlay", "side-by-side"], invalid=["", "grid", "Overlay", "--"]),
