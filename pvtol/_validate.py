@@ -11,6 +11,7 @@ import contextlib
 import contextvars
 import math
 import os
+import re
 import reprlib
 from typing import Iterable
 
@@ -125,6 +126,34 @@ def finite_float(name: str, value, *, positive: bool = False, nonnegative: bool 
     return out
 
 
+#: a multiple of pi as typed: pi, -pi/2, 3pi/4, 0.5*pi, 2*pi/3 (also with the letter π)
+_PI_TEXT = re.compile(r"^([+-]?)(?:(\d+(?:\.\d*)?|\.\d+)\*?)?(?:pi|π)(?:/(\d+(?:\.\d*)?|\.\d+))?$", re.IGNORECASE)
+
+
+def number_text(text: str) -> float:
+    """A number as typed on the command line or in a spec: a decimal number (``-1.5``, ``1e-3``)
+    or a multiple of pi (``pi``, ``-pi/2``, ``3pi/4``, ``0.5*pi``). The one parser every command
+    uses; raises ValueError (the caller names the argument) for anything else, for a division
+    by zero and for a value that is not finite."""
+    t = str(text).strip()
+    m = _PI_TEXT.match(t)
+    if m:
+        sign, k, d = m.groups()
+        if d is not None and float(d) == 0:
+            raise ValueError(f"{_show(text)} divides by zero")
+        v = (float(k) if k else 1.0) * math.pi / (float(d) if d else 1.0)
+        v = -v if sign == "-" else v
+    else:
+        try:
+            v = float(t)
+        except ValueError:
+            raise ValueError(f"{_show(text)} is not a number (a decimal number or a multiple of pi such as "
+                             "-pi/2)") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{_show(text)} is not finite; give a finite number")
+    return v
+
+
 def whole_number(name: str, value, *, least: int = 0, most: int | None = None) -> int:
     """A Python int in [least, most]; floats (even 3.0), strings and booleans are refused."""
     name = label(name)
@@ -199,6 +228,14 @@ def items(name: str, value, count: int, form: str) -> tuple:
 
 
 def choice(name: str, value, valid: Iterable[str]) -> str:
+    """``value`` if it is one of ``valid``; a table with a ``resolve`` method (the integrators'
+    METHODS) also maps its aliases and other spellings to the canonical name."""
+    resolve = getattr(valid, "resolve", None)
+    if resolve is not None:
+        canonical = resolve(value)
+        if canonical is None:
+            raise PvtolInputError(f"unknown {name} {_show(value)}; valid: {valid.valid_text()}")
+        return canonical
     valid = list(valid)
     if not isinstance(value, str) or value not in valid:
         raise PvtolInputError(f"unknown {name} {_show(value)}; valid: {', '.join(valid)}")

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import PvtolInputError, check_memory, finite_float, items, label, whole_number
+from .._validate import PvtolInputError, check_memory, finite_float, items, label, number_text, whole_number
 from ..controllers import PaperController
 from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, STATE_NAMES
@@ -94,9 +94,10 @@ def parse_box(text: str, *, option: str = "--box") -> dict[str, tuple[float, flo
         if not sep:
             raise PvtolInputError(f"{option}: {part.strip()!r}: give the range as LOW:HIGH, e.g. {name}=-1:1")
         try:
-            box[name] = (float(lo), float(hi))
+            box[name] = (number_text(lo), number_text(hi))
         except ValueError:
-            raise PvtolInputError(f"{option}: {part.strip()!r}: LOW and HIGH must be numbers") from None
+            raise PvtolInputError(f"{option}: {part.strip()!r}: LOW and HIGH must be finite numbers or multiples "
+                                  "of pi (e.g. -pi/3)") from None
     return check_box(box, option=option)
 
 

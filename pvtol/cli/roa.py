@@ -9,37 +9,20 @@ R × R grid of cell centres), roa_outcomes.png, roa_settling.png and report.md.
 from __future__ import annotations
 
 import argparse
-import math
-import re
 
-from .._validate import _show
+from .._validate import _show, number_text
 from ._common import (add_run_options, controller_names, finite, named, positive, positive_int, run_options,
                       write_text, wrote)
 
 VALUE_OPTIONS = ("--axes", "--ranges", "--resolution", "--eps", "--fixed", "--t-final", "--controller",
                  "--converge-tol", "--settle-tol", "--diverge-bound", "--rtol", "--out", "--scheduler", "--chunk-size")
 
-_PI = re.compile(r"^([+-]?)(\d+(?:\.\d*)?|\.\d+)?\*?pi(?:/(\d+(?:\.\d*)?|\.\d+))?$", re.IGNORECASE)
-
-
 def value(text: str) -> float:
-    """A finite number, or a multiple of pi: pi, -pi/2, 3pi/4, 0.5*pi."""
-    t = text.strip()
-    m = _PI.match(t)
-    if m:
-        sign, k, d = m.groups()
-        if d is not None and float(d) == 0:
-            raise argparse.ArgumentTypeError(f"{_show(text)}: division by zero")
-        v = (float(k) if k else 1.0) * math.pi / (float(d) if d else 1.0)
-        return -v if sign == "-" else v
+    """A finite number, or a multiple of pi: pi, -pi/2, 3pi/4, 0.5*pi (the parser of every command)."""
     try:
-        v = float(t)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{_show(text)} is not a number (numbers or multiples of pi such as "
-                                         "-pi/2)") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{_show(text)} is not finite")
-    return v
+        return number_text(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def axes_list(text: str) -> tuple[str, ...]:
