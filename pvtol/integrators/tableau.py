@@ -118,4 +118,33 @@ def _dop853() -> ButcherTableau:
 
 DOP853 = _dop853()
 
-METHODS: dict[str, ButcherTableau] = {t.name: t for t in (RK4, DOPRI5, DOP853)}
+class MethodTable(dict):
+    """name -> tableau, whose names are matched without regard to case and which takes scipy's
+    names where the method is the same: ``RK45`` (scipy's Dormand–Prince 5(4)) is dopri5,
+    ``DOP853`` is dop853. Lookups by the validators go through :meth:`resolve`; the dict itself
+    (iteration, ``[]``) holds the canonical names only."""
+
+    #: other names of the same methods (lower case): scipy.integrate.solve_ivp's
+    ALIASES = {"rk45": "dopri5"}
+    #: scipy's methods that are not these (named in the refusal)
+    OTHERS = ("RK23", "Radau", "BDF", "LSODA")
+
+    def resolve(self, value) -> str | None:
+        """The canonical name of ``value`` ("RK45" -> "dopri5", "DOP853" -> "dop853"), or None."""
+        if not isinstance(value, str):
+            return None
+        if value in self:
+            return value
+        key = value.lower()
+        lower = {name.lower(): name for name in self}
+        key = self.ALIASES.get(key, key)
+        return lower.get(key)
+
+    def valid_text(self) -> str:
+        """The valid names for a message: the names, the aliases, what is not available."""
+        aliases = ", ".join(f"{a.upper()} = {c}" for a, c in self.ALIASES.items() if c in self)
+        return (f"{', '.join(self)} (any case; scipy's {aliases}, DOP853 = dop853; scipy's "
+                f"{', '.join(self.OTHERS)} are not available)")
+
+
+METHODS: MethodTable = MethodTable({t.name: t for t in (RK4, DOPRI5, DOP853)})
