@@ -492,4 +492,4 @@ def test_cli_u2_per_u1_changes_the_outcome(capsys):
     code, out, _ = _run(capsys, "simulate", "--x0", "2,4,1.0471975511965976,3,1,1", "--u2-per-u1", "0.5")
     assert code == 0 and not out.startswith("finished")
     code, out, _ = _run(capsys, "simulate", "--x0", "2,4,1.0471975511965976,3,1,1")
-    assert code == 0 and out.startswith("finished 1")
+    assert code == 0 and out.startswith("finished; ")

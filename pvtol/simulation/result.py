@@ -290,8 +290,16 @@ class SimulationResult:
         return self._one(self.counts[:, K.C_REJECTED])
 
     @property
-    def n_evals(self):
+    def nfev(self):
+        """Evaluations of the right-hand side (plant field and law), per trajectory: scipy's name."""
         return self._one(self.counts[:, K.C_EVALS])
+
+    @property
+    def n_evals(self):
+        """Deprecated alias of :attr:`nfev` (scipy's name), kept so that older code still runs."""
+        warnings.warn("SimulationResult.n_evals is deprecated: use nfev (the same counts, scipy's name)",
+                      DeprecationWarning, stacklevel=2)
+        return self.nfev
 
     @property
     def eps(self):
@@ -302,9 +310,18 @@ class SimulationResult:
         """The plant's linear drag (0: the paper's model)."""
         return self._one(self.plant[:, 2])
 
+    def status_text(self) -> str:
+        """A single run's status ("finished", "converged at t = 12.3"), a batch's counts
+        ("finished 3, diverged 1"): the head of :meth:`summary`."""
+        if self.single:
+            name = self.status_names
+            return name if name == "finished" else f"{name} at t = {float(self.t_end):.4g}"
+        return ", ".join(f"{k} {v}" for k, v in self.status_counts().items() if v)
+
     def summary(self) -> str:
-        """One line: status, final ‖state‖, peak inputs (worst over the batch)."""
-        counts = ", ".join(f"{k} {v}" for k, v in self.status_counts().items() if v)
+        """One line: the status (a batch: the status counts), final ‖state‖, peak inputs (worst
+        over the batch)."""
+        counts = self.status_text()
 
         def worst(reduce, values):  # nan when every value is nan (a state that blew up at once)
             v = np.atleast_1d(values)

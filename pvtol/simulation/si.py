@@ -73,7 +73,9 @@ class SIResult:
         """One line in SI (worst over a batch): status, when the runs ended, the final distance to
         the target, the peaks of the applied thrust and rolling moment (over the integrator's
         steps and the output times, as SimulationResult.summary)."""
-        counts = ", ".join(f"{k} {v}" for k, v in self.result.status_counts().items() if v)
+        res = self.result
+        counts = (res.status_names if res.single else
+                  ", ".join(f"{k} {v}" for k, v in res.status_counts().items() if v))
 
         def worst(reduce, values):
             v = np.asarray(values, dtype=float).ravel()
