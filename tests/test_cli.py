@@ -147,7 +147,7 @@ def test_simulate_csv_and_plot(tmp_path, capsys):
                          "--out", str(csv_path), "--plot", str(png))
     assert code == 0 and err == ""
     lines = out.splitlines()
-    assert lines[0].startswith("finished 1; final |state|") and "peak |u1|" in lines[0]
+    assert lines[0].startswith("finished; final |state|") and "peak |u1|" in lines[0]
     assert f"wrote {csv_path}" in lines and f"wrote {png}" in lines
     table = read_csv(csv_path)
     assert table.shape == (21, 9) and table[-1, 0] == pytest.approx(2.0)
@@ -170,10 +170,10 @@ def test_simulate_npz(tmp_path, capsys):
 def test_simulate_options(tmp_path, capsys):
     # negative first value of --x0, rk4 with its step, custom gains, loose tolerances
     code, out, err = run(capsys, "simulate", "--x0", "-1,0,0,0,0,0", "--method", "rk4", "--dt", "0.01", *SHORT)
-    assert code == 0 and out.startswith("finished 1"), err
+    assert code == 0 and out.startswith("finished; "), err
     code, out, err = run(capsys, "simulate", "--x0", "1,1,0,0,0,0", "--gains", "3,2,3,2,3,2",
                          "--method", "dopri5", "--rtol", "1e-6", "--atol", "1e-9", "--eps", "-0.1", *SHORT)
-    assert code == 0 and out.startswith("finished 1"), err
+    assert code == 0 and out.startswith("finished; "), err
 
 
 def test_entry_point_in_a_subprocess(tmp_path):
@@ -182,7 +182,7 @@ def test_entry_point_in_a_subprocess(tmp_path):
                            "--out", str(path)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
-    assert proc.stdout.startswith("finished 1")
+    assert proc.stdout.startswith("finished; ")
     assert path.read_text().splitlines()[0] == HEADER
     bad = subprocess.run([sys.executable, "-m", "pvtol.cli.main", "simulate", "--x0", "1,2,3"],
                          capture_output=True, text=True, timeout=300)

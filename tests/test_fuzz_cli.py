@@ -49,6 +49,7 @@ POSINT_BAD = INT_BAD + ["0", "-1"]
 NONNEGINT_BAD = INT_BAD + ["-1"]
 SIX_BAD = ["1,2,3", "1,2,3,4,5,6,7", "1,,2,3,4,5", "nan,0,0,0,0,0", "0,0,0,inf,0,0", "a,0,0,0,0,0", "", "--",
            "0;0;0;0;0;0", "0,0,0,0,0,0,", ",".join(["1"] * 1000), "0,0,1e999,0,0,0"]
+BOUNDS_BAD = ["nan,0", "1", "1,2,3", "a,0", "", "--", "0,", ",0", "1e999,0"]
 NAME_BAD = ["", "pid", "Paper", "paper ", "x" * 3000, "--", "paper,lqr", "PAPER"]
 CONTROLLERS = ["paper", "paper-eps", "lqr", "olfati-saber", "hauser", "flatness", "teel", "bounded"]
 #: the laws defined only for |theta| < pi/2
@@ -117,7 +118,13 @@ def simulate_invalid(o: dict) -> bool:
     aircraft = o.get("--aircraft")
     if "--lateral-per-thrust" in o and (aircraft is None or _no_lateral_force(aircraft) or "--u2-per-u1" in o):
         return True
-    if aircraft is not None and "--eps" in o:  # the plant's eps comes from the aircraft
+    if aircraft is not None and ("--eps" in o or "--gravity" in o or "--drag" in o):  # they come from the aircraft
+        return True
+    noisy = "--noise" in o and any(float(v) for v in o["--noise"].split(","))
+    if _f(o.get("--hold"), 0.0) == 0 and (noisy or _f(o.get("--delay"), 0.0) > 0):  # they need a sampled law
+        return True
+    lo, hi = (o.get("--u-min", "-inf,-inf").split(","), o.get("--u-max", "inf,inf").split(","))
+    if any(float(a) >= float(b) for a, b in zip(lo, hi)):
         return True
     method = o.get("--method", "dop853")
     t_final = _f(o.get("--t-final"), 20.0)
@@ -197,7 +204,8 @@ SPECS: dict[str, Command] = {
         "--t-final": number(["0.5", "1", "2", "1e-300", "1e300"], POS_BAD),
         "--controller": Opt(valid=CONTROLLERS, invalid=NAME_BAD),
         "--gains": Opt(valid=["2,1,2,1,2,1", "3,2,3,2,3,2"], invalid=SIX_BAD + ["2,1,2,1,-2,1", "0,1,2,1,2,1"]),
-        "--method": Opt(valid=["rk4", "dopri5", "dop853"], invalid=["euler", "", "RK4", "--"]),
+        "--method": Opt(valid=["rk4", "dopri5", "dop853", "RK4", "DOP853", "RK45"],
+                        invalid=["euler", "", "Radau", "LSODA", "RK23", "--"]),
         "--rtol": number(["1e-6", "1e-8", "1e-14", "1e-300"], POS_BAD),
         "--atol": number(["0", "1e-10", "1e-6"], NONNEG_BAD),
         "--dt": number(["0.01", "0.1", "1e-300"], POS_BAD),
@@ -209,6 +217,21 @@ SPECS: dict[str, Command] = {
                           invalid=AIRCRAFT_BAD),
         "--u2-per-u1": number(["0", "0.5", "10", "1e300"], NONNEG_BAD),
         "--lateral-per-thrust": number(["0", "0.1", "1e-300"], NONNEG_BAD),
+        "--gravity": number(["1", "0.5", "9.81"], POS_BAD),
+        "--drag": number(["0", "0.1"], NONNEG_BAD),
+        "--target": Opt(valid=["0,0", "1,-1", "pi/4,0"], invalid=["1", "1,2,3", "nan,0", "a,0", "", "--", "inf,0"]),
+        "--hold": number(["0", "0.01", "0.05"], NONNEG_BAD),
+        "--u-min": Opt(valid=["0,-inf", "-10,-10", "-inf,-inf"], invalid=BOUNDS_BAD),
+        "--u-max": Opt(valid=["10,10", "inf,inf", "20,inf"], invalid=BOUNDS_BAD),
+        "--noise": Opt(valid=["0", "0.01", "0,0,0.01,0,0,0"],
+                       invalid=[v for v in NONNEG_BAD if v != "1,2"] + ["0.1,0.1", "0,0,0,0,0,-1", "0,0,0,0,0,0,0"]),
+        "--noise-seed": number(["0", "7"], NONNEGINT_BAD),
+        "--delay": number(["0", "0.02"], NONNEG_BAD),
+        "--converge-tol": number(["1e-3", "0.1"], POS_BAD),
+        "--diverge-bound": number(["1e6", "10"], POS_BAD),
+        "--settle-tol": number(["1e-2", "0.5"], POS_BAD),
+        "--max-steps": number(["1", "100000"], POSINT_BAD + ["1" + "0" * 16]),
+        "--first-step": number(["1e-3", "1e-4"], POS_BAD),
     }, simulate_invalid, valid_percent=30),
     "reproduce": Command({
         "--out": Opt(valid=["{fresh}"], invalid=FOLDER_BAD),
@@ -293,6 +316,7 @@ SPECS: dict[str, Command] = {
         "--n-sample": number(["1", "2"], POSINT_BAD + ["1000000000000"], always=True),
         "--roa-resolution": number(["1", "2"], POSINT_BAD + ["100000"], always=True),
         **RUN,
+        "--chunk-size": number(["1"], POSINT_BAD + ["2"]),  # a chunk is one (controller, case) pair
     }, valid_percent=4),
     "animate": Command({
         "--out": Opt(valid=["{fresh}.gif", "{fresh}.html", "{fresh}.GIF"],
@@ -579,10 +603,11 @@ def test_a_valid_run_exits_0(command, hostile):
     assert tally.counts["valid"] == 1 and not tally.failures()
 
 
-@pytest.mark.parametrize("argv, code", [([], 2), (["--bogus"], 2), (["nonsense"], 2), (["Simulate"], 2),
+@pytest.mark.parametrize("argv, code", [([], 0), (["--bogus"], 2), (["nonsense"], 2), (["Simulate"], 2),
                                         (["--version"], 0), (["--help"], 0), (["simulate=1"], 2), (["-"], 2)])
 def test_top_level(argv, code, hostile):
-    """Without a command: a usage error is one line and exit 2; --version and --help exit 0."""
+    """Without a command: a usage error is one line and exit 2; --version, --help and nothing at all
+    (which prints the help) exit 0."""
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         assert main(list(argv)) == code

@@ -9,7 +9,7 @@ import re
 from pathlib import Path
 
 from .. import PvtolInputError
-from .._validate import _show, choice, regular_file, scheduler_address, shorten
+from .._validate import _show, choice, number_text, regular_file, scheduler_address, shorten
 from . import EXIT_USAGE
 
 #: longest error line (the echoed values in it are shortened first, see one_line)
@@ -89,12 +89,12 @@ def option_labels(parser: argparse.ArgumentParser, command: str) -> dict[str, st
 # -- value parsers (argparse `type=`): raise ArgumentTypeError with the fix
 
 def number(text: str, *, positive=False, nonnegative=False) -> float:
+    """A finite number or a multiple of pi (pvtol._validate.number_text: the one parser of every
+    command's numbers)."""
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {_show(text)}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {_show(text)}")
+        value = number_text(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
     if positive and value <= 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {shorten(text.strip())}")
     if nonnegative and value < 0:
@@ -114,26 +114,46 @@ def nonnegative(text):
     return number(text, nonnegative=True)
 
 
-def numbers(count: int):
+def numbers(count: int, *, least: int | None = None):
+    """``count`` comma-separated numbers (each as :func:`number`); with ``least``, also a
+    single number, repeated ``count`` times (``--noise 0.01`` for all six states)."""
     def parse(text: str) -> tuple[float, ...]:
         parts = [p.strip() for p in text.split(",")]
+        if len(parts) == 1 and least == 1 and parts[0] != "":
+            parts = parts * count
         if len(parts) != count or any(p == "" for p in parts):
             got = len([p for p in parts if p != ""])
-            raise argparse.ArgumentTypeError(f"expected {count} comma-separated numbers, got {got}")
+            one = "one number or " if least == 1 else ""
+            raise argparse.ArgumentTypeError(f"expected {one}{count} comma-separated numbers, got {got}")
         values = []
         for p in parts:
             try:
-                v = float(p)
-            except ValueError:
-                raise argparse.ArgumentTypeError(f"{_show(p)} is not a number (expected {count} comma-separated "
-                                                 "numbers)") from None
-            if not math.isfinite(v):
-                raise argparse.ArgumentTypeError(f"{_show(p)} is not finite; give {count} finite numbers")
-            values.append(v)
+                values.append(number_text(p))
+            except ValueError as exc:
+                raise argparse.ArgumentTypeError(f"{exc} (expected {count} comma-separated numbers)") from None
         return tuple(values)
 
     parse.__name__ = f"{count} numbers"
     return parse
+
+
+def bounds(text: str) -> tuple[float, float]:
+    """An actuator bound on (u1, u2): two comma-separated numbers, each finite, a multiple of pi,
+    or inf / -inf for "no bound on this input" (``--u-min 0,-inf``)."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 2 or "" in parts:
+        raise argparse.ArgumentTypeError(f"expected two comma-separated numbers U1,U2 (inf or -inf: no bound), "
+                                         f"got {_show(text)}")
+    out = []
+    for p in parts:
+        if p.lower() in ("inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"):
+            out.append(float(p))
+            continue
+        try:
+            out.append(number_text(p))
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(f"{exc} (expected U1,U2; inf or -inf: no bound)") from None
+    return tuple(out)
 
 
 def named(kind: str, valid):
@@ -173,7 +193,7 @@ def controller_names():
 def method_names():
     from ..integrators import METHODS
 
-    return list(METHODS)
+    return METHODS  # its resolve(): any case, scipy's names as aliases
 
 
 # -- output paths: checked before any work is done
@@ -265,8 +285,9 @@ def seed(text: str) -> int:
 RUN_VALUE_OPTIONS = ("--out", "--scheduler", "--chunk-size")
 
 
-def add_run_options(parser, default_out: str, chunk_size: int) -> None:
-    """--out, --resume, --scheduler, --chunk-size, --no-progress: the options of every long run."""
+def add_run_options(parser, default_out: str, chunk_size: int, chunk_help: str | None = None) -> None:
+    """--out, --resume, --overwrite, --scheduler, --chunk-size, --no-progress: the options of every
+    long run. ``chunk_help``: the help of --chunk-size where a chunk is not a set of trajectories."""
     parser.add_argument("--out", type=path, default=default_out, metavar="DIR",
                         help="results folder, created if missing (default: %(default)s)")
     parser.add_argument("--resume", action="store_true",
@@ -275,7 +296,7 @@ def add_run_options(parser, default_out: str, chunk_size: int) -> None:
                         help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 "
                              "(default: the local cores; needs pip install 'pvtol[dask]')")
     parser.add_argument("--chunk-size", type=positive_int, default=chunk_size, metavar="N",
-                        help="trajectories per saved chunk (default: %(default)s)")
+                        help=chunk_help or "trajectories per saved chunk (default: %(default)s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(resumable=True, writes_folder=True)
 

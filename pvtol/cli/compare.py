@@ -31,7 +31,9 @@ def add_parser(sub) -> None:
                    help="sampled initial states, rounded up to a power of two (default: %(default)s)")
     p.add_argument("--roa-resolution", type=positive_int, default=16, metavar="R",
                    help="cells per side of the ROA slice (default: %(default)s)")
-    add_run_options(p, "compare", 1)
+    add_run_options(p, "compare", 1, chunk_help="pairs per saved chunk: a chunk is one (controller, case) pair, one "
+                                               "controller run on one case's whole suite (the example, the sample "
+                                               "and the ROA slice); only 1 is supported (default: %(default)s)")
     p.set_defaults(run=run)
 
 
@@ -53,6 +55,11 @@ def run(args) -> int:
     from ..viz._labels import equals
     from ..viz.compare import plot_comparison
 
+    if args.chunk_size != 1:
+        from .. import PvtolInputError
+
+        raise PvtolInputError(f"--chunk-size: compare saves one (controller, case) pair per chunk; give 1 (the "
+                              f"default), not {args.chunk_size}")
     opts = run_options(args)
     out = opts["folder"]
     comp = compare(args.controllers, cases=args.cases, n_sample=args.n_sample, roa_resolution=args.roa_resolution,

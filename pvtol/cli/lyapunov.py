@@ -26,8 +26,10 @@ def add_parser(sub) -> None:
                    help="horizon in s (default: %(default)s)")
     p.add_argument("--dt-out", type=positive, default=DEFAULTS["dt_out"], metavar="DT",
                    help="output grid on which V-dot is checked (default: %(default)s)")
-    p.add_argument("--rtol", type=positive, default=DEFAULTS["rtol"], metavar="R", help="(default: %(default)s)")
-    p.add_argument("--atol", type=positive, default=DEFAULTS["atol"], metavar="A", help="(default: %(default)s)")
+    p.add_argument("--rtol", type=positive, default=DEFAULTS["rtol"], metavar="R",
+                   help="relative tolerance of the simulation, dop853 (default: %(default)s)")
+    p.add_argument("--atol", type=positive, default=DEFAULTS["atol"], metavar="A",
+                   help="absolute tolerance of the simulation, dop853 (default: %(default)s)")
     add_run_options(p, "lyapunov", DEFAULTS["chunk_size"])
     p.set_defaults(run=run)
 

@@ -11,6 +11,7 @@
     pvtol animate --out FILE.gif         an animation of the aircraft (GIF, MP4, HTML)
     pvtol cache [--clear]                where the compiled code is kept; empty it
     pvtol --version
+    pvtol                                this list (as pvtol --help)
 
 Each command parses its options, calls one library function, writes files and prints a summary.
 Bad input gives one line on stderr and exit status 2, never a traceback; Ctrl-C gives 130.
@@ -45,7 +46,9 @@ def build_parser():
     parser = Parser(prog="pvtol", allow_abbrev=False,
                     description="The PVTOL aircraft and the Fantoni-Lozano-Castillo (2002) stabilizing law.")
     parser.add_argument("--version", action="version", version=f"pvtol {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    # not required: `pvtol` alone prints this help (exit 0) rather than a usage error
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=False,
+                                help="one of the commands below; `pvtol COMMAND --help` for its options")
     for module in _command_modules():
         module.add_parser(sub)
     return parser
@@ -111,6 +114,9 @@ def _run(argv: list[str], state: dict) -> int:
         args = parser.parse_args(_glue_negative_values(argv))
     except SystemExit as exc:  # --help, --version, usage errors
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
+    if args.command is None:  # `pvtol` alone: the help, as `pvtol --help`
+        parser.print_help()
+        return 0
     state.update(prog=f"pvtol {args.command}", args=args)
     from .._validate import labels
     from ._common import closing_figures, option_labels

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import math
+
 from .. import PvtolInputError
-from ._common import (check_file, controller_names, finite, method_names, named, nonnegative, numbers, path, positive,
-                      wrote)
+from ._common import (bounds, check_file, controller_names, finite, method_names, named, nonnegative, numbers, path,
+                      positive, positive_int, seed, wrote)
 
 VALUE_OPTIONS = ("--x0", "--gains", "--eps", "--model-eps", "--t-final", "--rtol", "--atol", "--dt-out", "--dt", "--out", "--plot",
-                 "--controller", "--method", "--aircraft", "--u2-per-u1", "--lateral-per-thrust")
+                 "--controller", "--method", "--aircraft", "--u2-per-u1", "--lateral-per-thrust", "--gravity", "--drag",
+                 "--hold", "--u-min", "--u-max", "--noise", "--noise-seed", "--delay", "--target", "--converge-tol",
+                 "--diverge-bound", "--settle-tol", "--max-steps", "--first-step")
+
+#: the arguments of pvtol.simulate whose flag is not "--" + the name with "-" for "_"
+FLAG_OF = {"t_eval": "--dt-out"}
 
 
 def add_parser(sub) -> None:
@@ -17,7 +24,7 @@ def add_parser(sub) -> None:
                          description="Simulate the closed loop from one initial state; print a one-line "
                                      "summary, optionally write the trajectory and a plot.")
     sim.add_argument("--x0", type=numbers(6), required=True, metavar="X,Y,THETA,XDOT,YDOT,THETADOT",
-                     help="initial state; |THETA| < pi/2 for the paper law (write --x0=-1,... for a "
+                     help="initial state, numbers or multiples of pi (2,4,pi/3,3,1,1); |THETA| < pi/2 for the paper law (write --x0=-1,... for a "
                           "negative first value if your shell needs it); with --aircraft in SI: m, m, rad, m/s, "
                           "m/s, rad/s")
     sim.add_argument("--aircraft", metavar="SPEC",
@@ -43,7 +50,8 @@ def add_parser(sub) -> None:
     sim.add_argument("--gains", type=numbers(6), metavar="AY,BY,AX,BX,ANU,BNU",
                      help="paper law: s^2 + a s + b for the y loop, the x loop and nu1 (default: 2,1,2,1,2,1)")
     sim.add_argument("--method", type=named("method", method_names), default=DEFAULTS["method"],
-                     metavar="NAME", help=f"integrator: {', '.join(method_names())} (default: %(default)s)")
+                     metavar="NAME", help=f"integrator: {', '.join(method_names())}, in any case; scipy's RK45 (= dopri5) "
+                          "and DOP853 are accepted (default: %(default)s)")
     sim.add_argument("--rtol", type=positive, default=DEFAULTS["rtol"], metavar="R",
                      help="relative tolerance, adaptive methods (default: %(default)s)")
     sim.add_argument("--atol", type=nonnegative, default=DEFAULTS["atol"], metavar="A",
@@ -52,6 +60,44 @@ def add_parser(sub) -> None:
                      help=f"fixed step of rk4 (default: {DEFAULTS['rk4_dt']}; with --aircraft in seconds)")
     sim.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
                      help="spacing of the output grid (default: %(default)s; with --aircraft in seconds)")
+    sim.add_argument("--first-step", type=positive, default=None, metavar="H",
+                     help="initial step of the adaptive methods (default: chosen automatically; with --aircraft in "
+                          "seconds)")
+    sim.add_argument("--max-steps", type=positive_int, default=DEFAULTS["max_steps"], metavar="N",
+                     help="attempted steps before the run stops with status step_limit (default: %(default)s)")
+    sim.add_argument("--gravity", type=positive, default=None, metavar="G",
+                     help="the plant's gravity g; the controller keeps its nominal g = 1 (default: 1; with "
+                          "--aircraft: refused, the aircraft's g is used)")
+    sim.add_argument("--drag", type=nonnegative, default=None, metavar="D",
+                     help="the plant's linear drag d: x'' gets -d x', y'' gets -d y' (default: 0, the paper's "
+                          "model; with --aircraft: refused, the aircraft's c is used)")
+    sim.add_argument("--target", type=numbers(2), default=None, metavar="X,Y",
+                     help="the controller's hover point (x*, y*) (default: 0,0; with --aircraft in m)")
+    sim.add_argument("--hold", type=nonnegative, default=0.0, metavar="H",
+                     help="sample-and-hold period (zero-order hold, first sample at t = 0); 0: continuous feedback "
+                          "(default: 0; with --aircraft in seconds)")
+    sim.add_argument("--u-min", type=bounds, default=None, metavar="U1,U2",
+                     help="lower bounds on (u1, u2), applied to the controller's output, e.g. 0,-inf for thrust "
+                          ">= 0 (default: none; with --aircraft in N and N m)")
+    sim.add_argument("--u-max", type=bounds, default=None, metavar="U1,U2",
+                     help="upper bounds on (u1, u2), e.g. 4,inf (default: none; with --aircraft in N and N m)")
+    sim.add_argument("--noise", type=numbers(6, least=1), default=None, metavar="SIGMA[,...]",
+                     help="standard deviation of Gaussian noise on the state the controller reads at each sample: "
+                          "one number for all six states or six; needs --hold (default: 0; with --aircraft in SI "
+                          "state units)")
+    sim.add_argument("--noise-seed", type=seed, default=0, metavar="N",
+                     help="seed of the noise (default: %(default)s)")
+    sim.add_argument("--delay", type=nonnegative, default=0.0, metavar="TAU",
+                     help="input delay: the input computed at sample t_k is applied from t_k + TAU, the hover input "
+                          "before the first arrives; needs --hold (default: 0; with --aircraft in seconds)")
+    sim.add_argument("--converge-tol", type=positive, default=None, metavar="TOL",
+                     help="stop early with status converged once |state - target| < TOL, normalized units "
+                          "(default: no early stop)")
+    sim.add_argument("--diverge-bound", type=positive, default=DEFAULTS["diverge_bound"], metavar="B",
+                     help="status diverged once |state - target| > B, normalized units (default: %(default)g)")
+    sim.add_argument("--settle-tol", type=positive, default=DEFAULTS["settle_tol"], metavar="TOL",
+                     help="settling time: when |state - target| fell below TOL for good, normalized units "
+                          "(default: %(default)s)")
     sim.add_argument("--out", type=path, metavar="FILE",
                      help="write the trajectory: FILE.csv (table) or FILE.npz (full result); with --aircraft "
                           "the CSV is in SI (units in its header) and the NPZ adds the SI arrays")
@@ -76,6 +122,15 @@ def run(args) -> int:
     if args.dt is not None and METHODS[args.method].adaptive:
         raise PvtolInputError(f"--dt: is the fixed step of --method rk4; --method {args.method} is adaptive: "
                               "set --rtol/--atol instead, or use --method rk4")
+    lo = (-math.inf, -math.inf) if args.u_min is None else args.u_min
+    hi = (math.inf, math.inf) if args.u_max is None else args.u_max
+    if any(a >= b for a, b in zip(lo, hi)):
+        raise PvtolInputError(f"--u-min/--u-max: the lower bound must be below the upper one for each input, got "
+                              f"--u-min {','.join(f'{v:g}' for v in lo)} and --u-max {','.join(f'{v:g}' for v in hi)}")
+    if args.hold == 0 and (args.delay > 0 or (args.noise is not None and any(args.noise))):
+        which = "--delay" if args.delay > 0 else "--noise"
+        raise PvtolInputError(f"{which}: acts on a sampled controller: give --hold > 0 (the sampling period), "
+                              "e.g. --hold 0.01")
     options = {}
     if args.gains is not None:
         if args.controller != "paper":
@@ -87,6 +142,14 @@ def run(args) -> int:
     except PvtolInputError as exc:
         raise PvtolInputError(f"--gains: {exc}" if options else str(exc)) from None
     aircraft = _aircraft(args)
+    if args.target is not None:
+        from dataclasses import replace
+
+        target = args.target if aircraft is None else tuple(aircraft.state_from_si([*args.target, 0, 0, 0, 0])[:2])
+        try:
+            ctrl = replace(ctrl, target=tuple(float(v) for v in target))
+        except PvtolInputError as exc:
+            raise PvtolInputError(f"--target: {exc}") from None
     model_eps = args.model_eps if args.model_eps is not None else (aircraft.eps if aircraft else 0.0)
     if model_eps:  # the controller's nominal ε (paper-eps, lqr, flatness, olfati-saber use it)
         from dataclasses import replace
@@ -102,13 +165,21 @@ def run(args) -> int:
         raise PvtolInputError(f"--x0: {why}")
     grid = output_grid(args.t_final, args.dt_out)  # in seconds with --aircraft: the messages say what was typed
     t_final, dt = args.t_final, args.dt
-    plant = {"eps": 0.0 if args.eps is None else args.eps}
+    plant = {"eps": 0.0 if args.eps is None else args.eps, "gravity": 1.0 if args.gravity is None else args.gravity,
+             "drag": 0.0 if args.drag is None else args.drag}
+    times = {"hold": args.hold, "delay": args.delay, "first_step": args.first_step}
+    limits = {"u_min": args.u_min, "u_max": args.u_max, "noise": 0.0 if args.noise is None else args.noise}
     if aircraft is not None:
         t_final, grid = aircraft.time_from_si(t_final), aircraft.time_from_si(grid)
         dt = None if dt is None else aircraft.time_from_si(dt)
+        times = {k: None if v is None else float(aircraft.time_from_si(v)) for k, v in times.items()}
+        scale = {"u_min": aircraft.input_scale, "u_max": aircraft.input_scale, "noise": aircraft.state_scale}
+        limits = {k: None if v is None else np.asarray(v, dtype=float) / scale[k] for k, v in limits.items()}
         plant = aircraft.plant_kwargs()
     res = pvtol.simulate(x0, t_final, **plant, controller=ctrl, method=args.method, rtol=args.rtol,
-                         atol=args.atol, dt=dt, t_eval=grid, u2_per_u1=_u2_per_u1(args, aircraft))
+                         atol=args.atol, dt=dt, t_eval=grid, u2_per_u1=_u2_per_u1(args, aircraft), **times, **limits,
+                         noise_seed=args.noise_seed, converge_tol=args.converge_tol,
+                         diverge_bound=args.diverge_bound, settle_tol=args.settle_tol, max_steps=args.max_steps)
     if aircraft is not None:
         from dataclasses import replace
 
@@ -140,8 +211,10 @@ def _aircraft(args):
             raise PvtolInputError("--lateral-per-thrust: is a limit in SI forces and needs --aircraft; without one "
                                   "use --u2-per-u1")
         return None
-    if args.eps is not None:
-        raise PvtolInputError("--eps: the plant's eps comes from --aircraft; give one of them, not both")
+    for option, given in (("--eps", args.eps), ("--gravity", args.gravity), ("--drag", args.drag)):
+        if given is not None:
+            name = option[2:]
+            raise PvtolInputError(f"{option}: the plant's {name} comes from --aircraft; give one of them, not both")
     from ..model.aircraft import Aircraft
 
     try:
