@@ -39,6 +39,7 @@ max Re λ drops from −1 to −0.56 at ε = 0.1 and −0.48 at ε = 0.3, the pa
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -285,9 +286,12 @@ class MarginResult:
     def to_dict(self) -> dict:
         ev = self.eigenvalues
         return {
-            "eps_min": self.eps_min, "eps_max": self.eps_max, "interval": self.interval_text(),
+            # an unbounded end is -inf / inf (the attributes say None)
+            "eps_min": -math.inf if self.eps_min is None else self.eps_min,
+            "eps_max": math.inf if self.eps_max is None else self.eps_max, "interval": self.interval_text(),
             "tol": self.tol, "eps_far": self.eps_far, "controller": self.controller, "K": self.K.tolist(),
-            "exact_ends_from_hurwitz_determinants": {"eps_min": self.exact_min, "eps_max": self.exact_max},
+            "exact_ends_from_hurwitz_determinants": {"eps_min": -math.inf if self.exact_min is None else self.exact_min,
+                                                      "eps_max": math.inf if self.exact_max is None else self.exact_max},
             "routh_agrees_with_eigenvalues": self.routh_agrees, "checks": self.checks,
             "char_poly_in_eps": {"order": "row k: coefficient of s^(6-k), as ascending powers of eps",
                                  "coefficients": self.char_poly.tolist(), "fit_residual": self.char_poly_residual},

@@ -65,9 +65,9 @@ def _nanmax(a, axis=None):
 
 
 def _num(v):
-    """A float for JSON: NaN/inf become None."""
-    v = float(v)
-    return v if math.isfinite(v) else None
+    """A Python float (NaN and ±inf kept: pvtol.analysis.store.write_json writes them as "NaN",
+    "inf", "-inf")."""
+    return float(v)
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,7 +119,7 @@ class Reproduction:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        """The setup and the summary as plain JSON-able values (NaN → None)."""
+        """The setup and the summary as plain values (NaN kept; see pvtol.analysis.store.write_json)."""
         def clean(v):
             if isinstance(v, dict):
                 return {k: clean(x) for k, x in v.items()}

@@ -52,7 +52,7 @@ def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, set
         store = None
         if folder is not None:
             stack.enter_context(owned_folder(folder))
-            store = ChunkStore(Path(folder), settings or {}, n, resume=resume)
+            store = ChunkStore(Path(folder), settings or {}, n, resume=resume, analysis=desc.split()[0])
             results = store.load_verified(n_rows, own)
         todo = [i for i in range(n) if i not in results]
 

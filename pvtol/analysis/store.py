@@ -246,14 +246,17 @@ def check_arrays(arrays: dict, *, rows: int | None, schema: dict | None,
 class ChunkStore:
     """The chunks of one run in ``<folder>/chunks`` (see the module's docstring)."""
 
-    def __init__(self, folder: Path, settings: dict, n_jobs: int, *, resume: bool, what: str = "folder"):
+    def __init__(self, folder: Path, settings: dict, n_jobs: int, *, resume: bool, what: str = "folder",
+                 analysis: str | None = None):
         self.folder = Path(folder)
         self.dir = self.folder / CHUNKS
         self.run = fingerprint(settings)
         self.n_jobs = n_jobs
         self.schema: dict | None = None
         manifest = self.dir / MANIFEST
-        want = {"format": FORMAT, "fingerprint": self.run, "n_jobs": n_jobs, "settings": settings}
+        # "analysis": which analysis wrote the chunks (read by --overwrite; not part of the fingerprint,
+        # so folders written before it was recorded still resume)
+        want = {"format": FORMAT, "fingerprint": self.run, "n_jobs": n_jobs, "analysis": analysis, "settings": settings}
         if manifest.exists() or manifest.is_symlink():
             try:
                 have = json.loads(manifest.read_text(encoding="utf-8"))
@@ -264,7 +267,8 @@ class ChunkStore:
                                       f"continued; delete {self.folder} or choose another {what}") from None
             if not resume:
                 raise PvtolInputError(f"{what}: {self.folder} holds chunks of an earlier run: pass --resume "
-                                      f"(resume=True) to continue it, or choose another {what}")
+                                      f"(resume=True) to continue it, --overwrite to replace it, or choose another "
+                                      f"{what}")
             if have.get("format") != FORMAT:
                 raise PvtolInputError(f"{what}: {self.folder} was written by another version of pvtol (format "
                                       f"{have.get('format', 1)}, this one writes {FORMAT}); its chunks cannot be "
@@ -365,23 +369,56 @@ def _layout_tail(arrays: dict) -> dict[str, list]:
     return {k: [str(a.dtype), list(a.shape[1:])] for k, a in arrays.items()}
 
 
-def write_json(path, obj) -> Path:
-    """JSON (NaN/inf as null), written atomically."""
-    def clean(v):
-        if isinstance(v, dict):
-            return {str(k): clean(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        if isinstance(v, np.ndarray):
-            return clean(v.tolist())
-        if isinstance(v, (np.integer,)):
-            return int(v)
-        if isinstance(v, (float, np.floating)):
-            return float(v) if math.isfinite(v) else None
-        return v
+#: how every results JSON writes the numbers JSON has no literal for (``json.dumps`` would write
+#: NaN / Infinity, which is not JSON; ``null`` would make them indistinguishable)
+NON_FINITE = {"NaN": math.nan, "inf": math.inf, "-inf": -math.inf}
+NON_FINITE_TEXT = ('numbers that are not finite are the strings "NaN" (undefined, e.g. a settling time that never '
+                   'came), "inf" and "-inf" (unbounded, e.g. no lower end); null means "no value" (not applicable)')
 
-    text = json.dumps(clean(obj), indent=2, allow_nan=False) + "\n"
+
+def _name_of(v: float) -> str:
+    return "NaN" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+
+
+def encode_json(v):
+    """``v`` as JSON-able values: arrays as lists, NumPy scalars as Python ones, NaN and ±inf as
+    the strings "NaN", "inf", "-inf" (see NON_FINITE_TEXT)."""
+    if isinstance(v, dict):
+        return {str(k): encode_json(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [encode_json(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return encode_json(v.tolist())
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else _name_of(float(v))
+    return v
+
+
+def decode_json(v):
+    """The inverse of :func:`encode_json` on parsed JSON: "NaN", "inf", "-inf" back to floats."""
+    if isinstance(v, dict):
+        return {k: decode_json(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [decode_json(x) for x in v]
+    if isinstance(v, str) and v in NON_FINITE:
+        return NON_FINITE[v]
+    return v
+
+
+def write_json(path, obj) -> Path:
+    """JSON (non-finite numbers as "NaN", "inf", "-inf": :func:`encode_json`), written atomically."""
+    text = json.dumps(encode_json(obj), indent=2, allow_nan=False) + "\n"
     return atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+
+
+def read_json(path):
+    """A results JSON of any command, with "NaN", "inf", "-inf" read back as floats. Files written
+    before these strings (non-finite numbers as null) read as they are."""
+    return decode_json(json.loads(Path(path).read_text(encoding="utf-8")))
 
 
 def write_npz(path, arrays: dict) -> Path:

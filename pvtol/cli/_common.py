@@ -292,6 +292,7 @@ def add_run_options(parser, default_out: str, chunk_size: int, chunk_help: str |
                         help="results folder, created if missing (default: %(default)s)")
     parser.add_argument("--resume", action="store_true",
                         help="continue an interrupted run in --out: finished chunks are kept, not redone")
+    add_overwrite(parser)
     parser.add_argument("--scheduler", type=scheduler, metavar="ADDRESS",
                         help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 "
                              "(default: the local cores; needs pip install 'pvtol[dask]')")
@@ -299,6 +300,14 @@ def add_run_options(parser, default_out: str, chunk_size: int, chunk_help: str |
                         help=chunk_help or "trajectories per saved chunk (default: %(default)s)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(resumable=True, writes_folder=True)
+
+
+def add_overwrite(parser) -> None:
+    """--overwrite, on every command that writes a folder (pvtol.cli._folder.prepare)."""
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an earlier run of this command in --out: its own files (those its report.md "
+                             "lists) and chunks/ are deleted first, nothing else; refused while another run owns "
+                             "the folder, and for a folder of another command (default: refuse an earlier run)")
 
 
 def run_options(args) -> dict:

@@ -4,9 +4,27 @@ from __future__ import annotations
 
 import math
 
-from ._common import RUN_VALUE_OPTIONS, add_run_options, positive, positive_int, run_options, seed, write_text, wrote
+from ._common import RUN_VALUE_OPTIONS, add_run_options, positive, positive_int, run_options, seed, wrote
 
 VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--dt-out", "--rtol", "--atol", *RUN_VALUE_OPTIONS)
+
+
+FILES = {
+    "summary.json": "P, the threshold, T percentiles, V-dot after T, violations, the example; the run record",
+    "report.md": "this report",
+    "lyapunov.npz": "x0 (N, 6) and the per-trajectory data; example_t, example_V, example_vdot, example_r2 "
+                    "along the paper's example",
+    "lyapunov_example.png": "V(t) and V-dot(t) along the paper's example",
+}
+DEFINITIONS = {
+    "z, r2, r3": "the section-4 coordinates of the paper's law; r2 = -a_y y_dot - b_y y",
+    "P": "the solution of A'P + PA = -2I",
+    "V": "z'Pz + 2 int_t^inf r3^2 dt (the tail beyond the horizon from the closed form)",
+    "V-dot": "2 z'P z-dot - 2 r3^2",
+    "T": "the time after which |r2| < 1/10 for good (undetermined: not by the horizon)",
+    "violation": "V-dot > 0 at some t >= T on the output grid",
+    "guaranteed_r2_bound": "the sharp |r2| below which V-dot < 0 for every r3 (the paper needs 1/10)",
+}
 
 
 def add_parser(sub) -> None:
@@ -68,7 +86,7 @@ def run(args) -> int:
     import time
 
     from ..analysis.lyapunov import run_lyapunov
-    from ..analysis.runner import write_json, write_npz
+    from ..analysis.runner import write_npz
     from ..analysis.theorem import parse_box
     from ..viz.plots import save_figure
     from ..viz.theorem import plot_lyapunov
@@ -83,13 +101,21 @@ def run(args) -> int:
     s = res["summary"]
     s["wall_time_s"] = wall
     ex = res["example"]
-    wrote(write_json(out / "summary.json", s))
+    from ._folder import STATUSES, UNITS, simulation_settings, write_report, write_summary
+
+    wrote(write_summary(out, args, s, units=UNITS, files=FILES))
     wrote(write_npz(out / "lyapunov.npz", {"x0": res["x0"], **res["data"], "example_t": ex["t"],
                                           "example_V": ex["V"][0], "example_vdot": ex["vdot"][0],
                                           "example_r2": ex["r2"][0]}))
     wrote(save_figure(plot_lyapunov(ex["t"], ex["V"][0], ex["vdot"][0], float(ex["T"][0])),
                       out / "lyapunov_example.png", close=True))
-    wrote(write_text(out / "report.md", report_markdown(s, wall)))
+    settings = [f"{s['n']:,} scrambled-Sobol initial states, seed {args.seed}, eps = 0, the paper's law",
+                "box: " + ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in s["box"].items()),
+                *simulation_settings(s["simulation"])]
+    wrote(write_report(out, args, title=f"Section 4 numerically: {s['n']:,} trajectories, eps = 0",
+                       settings=settings, results=report_markdown(s, wall).split("\n", 1)[1],
+                       definitions={**DEFINITIONS, **{f"status {k}": v for k, v in STATUSES.items()}}, units=UNITS,
+                       files=FILES))
     T = s["T"]
     print(f"lyapunov: {s['n']:,} trajectories; T median {T['p50']:.3g}, max {T['max']:.3g}; violations of "
           f"V-dot <= 0 after T: {s['violations']}; {wall:.1f} s", flush=True)

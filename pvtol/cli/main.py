@@ -118,6 +118,10 @@ def _run(argv: list[str], state: dict) -> int:
         parser.print_help()
         return 0
     state.update(prog=f"pvtol {args.command}", args=args)
+    import datetime
+
+    args.argv = list(argv)  # as typed: the results folder records the exact command line
+    args.started = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
     from .._validate import labels
     from ._common import closing_figures, option_labels
 
@@ -128,7 +132,12 @@ def _run(argv: list[str], state: dict) -> int:
         if getattr(args, "writes_folder", False):  # the run owns its --out folder (pvtol.analysis.store)
             from ..analysis.store import owned_folder
 
+            from pathlib import Path
+
+            from ._folder import prepare
+
             with owned_folder(args.out, what="--out"):
+                prepare(Path(args.out), args, importlib.import_module(f"{__package__}.{args.command}").FILES)
                 return args.run(args)
         return args.run(args)
 

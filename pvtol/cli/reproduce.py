@@ -2,12 +2,36 @@
 
 from __future__ import annotations
 
-import json
-
 from .. import __version__
-from ._common import path, positive, prepare_folder, write_text, wrote
+from ._common import add_overwrite, path, positive, prepare_folder, write_text, wrote
 
 VALUE_OPTIONS = ("--out", "--t-final", "--dt-out")
+
+#: the files of the folder (names or patterns): what report.md lists, what --overwrite removes
+FILES = {
+    "summary.json": "the table and the setup (x0, eps, horizon, method, tolerances), with the run record",
+    "report.md": "this report",
+    "summary.md": "the table alone, as printed",
+    "trajectory_eps*.csv": "each trajectory: t, x, y, theta, x_dot, y_dot, theta_dot, u1, u2 on the output grid",
+    "fig2_states_eps*.png": "Fig. 2: the states, for the largest eps and eps = 0",
+    "fig3_states_inputs_eps*.png": "Fig. 3: states and inputs, for the largest eps and eps = 0",
+    "fig3_states_inputs_all_eps.png": "Fig. 3 for every eps, overlaid",
+}
+COLUMNS = {
+    "eps": "the plant's coupling (the law is designed on eps = 0)",
+    "status": "the simulation's status (see below)",
+    "t_settle / settling_time": "when ||state|| fell below settle_tol for good, found exactly (not read off a grid)",
+    "peak |u1| / peak_abs_u1, min u1 / min_u1, peak |u2| / peak_abs_u2": "over the integrator's steps and the "
+                                                                          "output grid",
+    "max |theta| / max_abs_theta": "the largest |theta| reached",
+    "final ||state|| / final_norm": "||state|| at t_final",
+    "max dev. from eps=0 / max_deviation": "the largest |state_eps(t) - state_0(t)| over the output grid and the "
+                                            "six states",
+    "worst state / worst_state": "the state where that deviation is largest",
+    "max rel. dev. / max_relative_deviation": "per state, the deviation divided by that state's peak in the "
+                                              "eps = 0 run; the largest of the six",
+    "deviation": "(summary.json) the per-state maximum deviation, by state name",
+}
 
 
 def add_parser(sub) -> None:
@@ -21,6 +45,7 @@ def add_parser(sub) -> None:
                      help="horizon in seconds (default: %(default)s, the span of the paper's figures)")
     rep.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
                      help="spacing of the output grid (default: %(default)s)")
+    add_overwrite(rep)
     rep.set_defaults(run=run, writes_folder=True)
 
 
@@ -38,7 +63,17 @@ def run(args) -> int:
         wrote(res.to_csv(out / f"trajectory_eps{e:g}.csv"))
     wrote(write_text(out / "summary.md", f"# pvtol {__version__}: the paper's section 5\n\n"
                                            f"{rep.to_markdown()}\n"))
-    wrote(write_text(out / "summary.json", json.dumps(rep.to_dict(), indent=2, allow_nan=False) + "\n"))
+    from ._folder import METRICS, STATUSES, UNITS, write_report, write_summary
+
+    wrote(write_summary(out, args, rep.to_dict(), units=UNITS, files=FILES))
+    d = rep.to_dict()
+    settings = [f"x0 = {tuple(d['x0'])} (x, y, theta, x_dot, y_dot, theta_dot)", f"plant eps = {d['eps']}",
+                f"controller: {d['controller']}", f"method {d['method']}, rtol {d['rtol']}, atol {d['atol']}",
+                f"horizon t_final = {d['t_final']:g}, output grid every {d['dt_out']:g}", f"settle_tol {d['settle_tol']}"]
+    wrote(write_report(out, args, title=f"The paper's section 5 (pvtol {__version__})", settings=settings,
+                       results=rep.to_markdown(), definitions={**COLUMNS, **{f"status {k}": v for k, v in
+                                                                            STATUSES.items()}, **METRICS},
+                       units=UNITS, files=FILES))
     for e in (max(rep.eps), 0.0):
         res = rep.result(e)
         wrote(save_figure(plot_states(res), out / f"fig2_states_eps{e:g}.png", close=True))

@@ -11,11 +11,26 @@ from __future__ import annotations
 import argparse
 
 from .._validate import _show, number_text
-from ._common import (add_run_options, controller_names, finite, named, positive, positive_int, run_options,
-                      write_text, wrote)
+from ._common import add_run_options, controller_names, finite, named, positive, positive_int, run_options, wrote
 
 VALUE_OPTIONS = ("--axes", "--ranges", "--resolution", "--eps", "--fixed", "--t-final", "--controller",
                  "--converge-tol", "--settle-tol", "--diverge-bound", "--rtol", "--out", "--scheduler", "--chunk-size")
+
+FILES = {
+    "summary.json": "the slice, counts per outcome, converged fraction, settling and peak statistics, settings; "
+                    "the run record",
+    "report.md": "this report",
+    "roa.npz": "outcome codes, settling times, peak |u1|, |u2| on the R x R grid of cell centres",
+    "roa_outcomes.png": "the outcome of every cell",
+    "roa_settling.png": "the settling time of every converged cell",
+}
+DEFINITIONS = {
+    "cell": "one initial state: the two swept states at a cell centre of the R x R grid, the others fixed",
+    "outcome_codes": "the codes of roa.npz's outcome array: 0 converged, 1 diverged, 2 left_domain, 3 undecided, "
+                     "4 outside_domain",
+    "converged_fraction": "converged cells / simulated cells",
+}
+
 
 def value(text: str) -> float:
     """A finite number, or a multiple of pi: pi, -pi/2, 3pi/4, 0.5*pi (the parser of every command)."""
@@ -121,7 +136,7 @@ def _report(m, files) -> str:
 
 def run(args) -> int:
     from ..analysis.roa import describe, plan_map, run_map
-    from ..analysis.runner import write_json, write_npz
+    from ..analysis.runner import write_npz
 
     # every argument checked before the folder is made or anything runs
     plan = plan_map(args.axes, args.ranges, args.resolution, eps=args.eps, fixed=args.fixed,
@@ -135,12 +150,22 @@ def run(args) -> int:
     print(describe(m), flush=True)
     print(f"simulated in {m.run_time:.1f} s", flush=True)
     wrote(write_npz(folder / "roa.npz", m.arrays()))
-    wrote(write_json(folder / "summary.json", m.to_dict()))
+    from ._folder import METRICS, OUTCOMES, UNITS, write_report, write_summary
+
+    wrote(write_summary(folder, args, m.to_dict(), units=UNITS, files=FILES))
     from ..viz import save_figure
     from ..viz.roa import plot_roa_outcomes, plot_roa_settling
 
     figs = {"roa_outcomes.png": plot_roa_outcomes, "roa_settling.png": plot_roa_settling}
     for name, plot in figs.items():
         wrote(save_figure(plot(m), folder / name, close=True))
-    wrote(write_text(folder / "report.md", _report(m, list(figs))))
+    body = _report(m, list(figs)).split("\n", 1)[1]
+    s = m.settings
+    settings = [f"controller {s['controller']['name']}; plant eps = {m.eps:g}",
+                f"dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon t_final = {s['t_final']:g}",
+                f"early stop converge_tol {s['converge_tol']:g}; diverge_bound {s['diverge_bound']:g}; settle_tol "
+                f"{s['settle_tol']:g}", f"resolution {m.grid.resolution} x {m.grid.resolution}"]
+    wrote(write_report(folder, args, title=f"Region of attraction: {m.grid.axes[0]} x {m.grid.axes[1]}, eps = {m.eps:g}",
+                       settings=settings, results=body, definitions={**DEFINITIONS, **OUTCOMES, **METRICS},
+                       units=UNITS, files=FILES))
     return 0

@@ -6,11 +6,28 @@ import math
 
 from .. import PvtolInputError
 from ._common import (RUN_VALUE_OPTIONS, add_run_options, controller_names, finite, named, nonnegative,
-                      nonnegative_int, numbers, positive, run_options, seed, write_text, wrote)
+                      nonnegative_int, numbers, positive, run_options, seed, wrote)
 
 VALUE_OPTIONS = ("--from", "--to", "--step", "--x0", "--n-sample", "--eps", "--t-final", "--controller", "--hold",
                  "--u1-min", "--u1-max", "--u2-max", "--converge-tol", "--seed", "--edge-tol",
                  "--dense-step") + RUN_VALUE_OPTIONS
+
+
+FILES = {
+    "summary.json": "param, its meaning and nominal value, the settings, the edges, one row per value; the run record",
+    "report.md": "this report",
+    "sweep.npz": "the per-value arrays of the example and the sample",
+    "sweep.png": "the outcomes, settling times and input peaks against the parameter",
+}
+DEFINITIONS = {
+    "value": "the swept parameter's value of the row",
+    "example_outcome, example_*": "the paper's example (or --x0) at that value: its outcome and metrics",
+    "converged_fraction": "the share of the Sobol sample that converged",
+    "settling_median, settling_p95": "median / 95th percentile settling time of the converged sample states",
+    "edge": "the first value, going outward from the nominal, where the example fails: grid failure, dense check "
+            "of every value between at --dense-step, bisection to --edge-tol",
+    "windows": "values beyond the edge where the example converges again",
+}
 
 
 def _param_names():
@@ -69,7 +86,7 @@ def run(args) -> int:
     from .. import __version__
     from ..analysis import sweep as S
     from ..analysis.reproduce import PAPER_X0
-    from ..analysis.runner import write_json, write_npz
+    from ..analysis.runner import write_npz
     from ..viz import save_figure
     from ..viz.robustness import plot_sweep
 
@@ -95,14 +112,20 @@ def run(args) -> int:
     out = opts["folder"]
     print(f"sweep {args.param} over {len(values)} values, example + {args.n_sample} Sobol states each", flush=True)
     print(f"example's edges: {res.edge_text()}", flush=True)
-    wrote(write_json(out / "sweep.json", res.to_dict()))
+    from ._folder import METRICS, OUTCOMES, UNITS, write_report, write_summary
+
+    wrote(write_summary(out, args, res.to_dict(), units={**UNITS, "value": S.PARAMS[args.param].meaning},
+                        files=FILES))
     wrote(write_npz(out / "sweep.npz", res.arrays()))
     wrote(save_figure(plot_sweep(res), out / "sweep.png", close=True))
-    text = (f"# pvtol {__version__}: sweep of {args.param} ({S.PARAMS[args.param].meaning})\n\n"
-            f"Fixed: {res.settings['setup']}; t_final {args.t_final:g} s; converged = ||state|| < "
-            f"{args.converge_tol:g}; {args.n_sample} Sobol initial states per value.\n\n"
-            f"Paper's example, edges ({S.EDGE_METHOD.format(dense_step=dense_step, tol=args.edge_tol)}):\n\n"
-            f"{res.edges_markdown()}\n\n"
-            f"{res.to_markdown()}\n\n![sweep](sweep.png)\n")
-    wrote(write_text(out / "report.md", text))
+    settings = [f"swept: {args.param} ({S.PARAMS[args.param].meaning}), {len(values)} values from {values[0]:g} to "
+                f"{values[-1]:g}, step {args.step:g}", f"fixed: {res.settings['setup']}",
+                f"controller {args.controller}; example x0 = {tuple(x0)}; {args.n_sample} Sobol initial states per "
+                f"value (seed {args.seed})", f"horizon t_final = {args.t_final:g}; converged = ||state|| < "
+                f"{args.converge_tol:g}; dense step {dense_step:g}, edge tolerance {args.edge_tol:g}"]
+    results = (f"Paper's example, edges ({S.EDGE_METHOD.format(dense_step=dense_step, tol=args.edge_tol)}):\n\n"
+               f"{res.edges_markdown()}\n\n{res.to_markdown()}\n\n![sweep](sweep.png)")
+    wrote(write_report(out, args, title=f"Sweep of {args.param} (pvtol {__version__})", settings=settings,
+                       results=results, definitions={**DEFINITIONS, **OUTCOMES, **METRICS},
+                       units={**UNITS, "value": S.PARAMS[args.param].meaning}, files=FILES))
     return 0

@@ -13,6 +13,28 @@ VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--rtol", "--atol", "--c
                  *RUN_VALUE_OPTIONS)
 
 
+FILES = {
+    "summary.json": "counts, fractions, re-check, percentiles, peak growth, independent check; the run record",
+    "report.md": "this report",
+    "theorem.npz": "x0 (N, 6), outcome (N,) codes into outcome_names, and the per-trajectory metrics",
+    "counterexamples.csv": "initial states that did not converge after the re-check (x0 and outcome)",
+    "candidates.csv": "initial states that did not converge in the first pass, with the re-check's outcome",
+    "peak_growth.png": "peak |u1|, |u2| against delta = pi/2 - |theta0|",
+}
+DEFINITIONS = {
+    "Theorem 1": "every initial state with |theta0| < pi/2 converges to hover under the paper's law (eps = 0)",
+    "re-check": "the non-converged trajectories simulated again at rtol 1e-12 over a longer horizon",
+    "counterexample": "a state that still does not converge after the re-check",
+    "pNN": "the NN-th percentile over the trajectories (of the converged ones for the times)",
+    "converge_time": "when the run stopped early (||state|| < converge_tol)",
+    "max_abs_x, max_abs_x_dot": "the largest |x|, |x_dot| along the trajectory",
+    "delta": "pi/2 - |theta0|, the distance of the initial angle from the law's singularity",
+    "slopes": "log-log slopes of the peak inputs against delta (bin medians, maxima, all points)",
+    "independent check": "x from the closed-form linear time-varying equation of section 4 (y and nu1 in closed form, "
+                         "scipy DOP853 at 1e-12) against the simulation: relative and absolute disagreement",
+}
+
+
 def add_parser(sub) -> None:
     from ..analysis.theorem import DEFAULT_BOX, DEFAULTS, box_text
 
@@ -112,7 +134,7 @@ def run(args) -> int:
 
     import numpy as np
 
-    from ..analysis.runner import OUTCOMES, write_json, write_npz
+    from ..analysis.runner import OUTCOMES, write_npz
     from ..analysis.theorem import CSV_COLUMNS, parse_box, run_theorem
     from ..viz.plots import save_figure
     from ..viz.theorem import plot_peak_growth
@@ -126,7 +148,9 @@ def run(args) -> int:
     wall = time.perf_counter() - t0
     s = res.summary
     s["wall_time_s"] = wall
-    wrote(write_json(out / "summary.json", s))
+    from ._folder import METRICS, OUTCOMES as OUTCOME_DEFS, UNITS, simulation_settings, write_summary
+
+    wrote(write_summary(out, args, s, units=UNITS, files=FILES))
     wrote(write_npz(out / "theorem.npz", {"x0": res.x0, "outcome": res.outcome, "outcome_names": np.array(OUTCOMES),
                                          **res.data}))
     rows = [[*map(repr, map(float, x)), OUTCOMES[int(o)]] for x, o in zip(res.counterexamples,
@@ -137,7 +161,14 @@ def run(args) -> int:
     wrote(write_text(out / "candidates.csv", _csv(cand, CSV_COLUMNS + ("recheck_outcome",))))
     wrote(save_figure(plot_peak_growth(res.x0[:, 2], res.data["peak_u1"], res.data["peak_u2"], s["peak_growth"]),
                       out / "peak_growth.png", close=True))
-    wrote(write_text(out / "report.md", report_markdown(s, wall)))
+    from ._folder import write_report
+
+    body = report_markdown(s, wall).split("\n", 1)[1]  # its title is the report's
+    settings = [f"{args.n:,} scrambled-Sobol initial states, seed {args.seed}, eps = 0, the paper's law",
+                "box: " + ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in s["box"].items()),
+                *simulation_settings(s["simulation"])]
+    wrote(write_report(out, args, title=f"Theorem 1 at scale: {s['n']:,} initial states", settings=settings,
+                       results=body, definitions={**DEFINITIONS, **OUTCOME_DEFS, **METRICS}, units=UNITS, files=FILES))
     c = s["counts"]
     print(f"theorem: {s['n']:,} states, converged {c['converged']:,}, diverged {c['diverged']:,}, left_domain "
           f"{c['left_domain']:,}, undecided {c['undecided']:,}; counterexamples {s['counterexamples']}; "
