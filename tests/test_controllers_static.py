@@ -272,7 +272,7 @@ def test_cli_simulate_and_margin(name, tmp_path, capsys):
     assert main(["margin", "--controller", name, "--out", str(folder)]) == 0
     text = capsys.readouterr().out
     assert name in text and "agrees" in text
-    data = json.loads((folder / "margin.json").read_text())
+    data = json.loads((folder / "summary.json").read_text())
     assert data["controller"]["name"] == name
 
 

@@ -102,8 +102,8 @@ def test_cli_margin_end_to_end(tmp_path, capsys):
     assert main(["margin", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "(-inf, 0.8000)" in text
-    data = json.loads((out / "margin.json").read_text())
-    assert data["eps_min"] is None and abs(data["eps_max"] - 0.8) <= 1e-4
+    data = json.loads((out / "summary.json").read_text())
+    assert data["eps_min"] == "-inf" and abs(data["eps_max"] - 0.8) <= 1e-4  # unbounded below: "-inf", not null
     grid = data["grid"]
     assert len(grid["eps"]) == len(grid["eigenvalues_real"]) and len(grid["eigenvalues_real"][0]) == 6
     assert (out / "margin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -142,7 +142,7 @@ def test_the_issue_hold_edge_is_the_first_failure_from_the_nominal(tmp_path, cap
     assert main(["sweep", "hold", "--from", "0", "--to", "0.2", "--step", "0.005", "--n-sample", "0",
                  "--out", str(out), "--no-progress"]) == 0
     text = capsys.readouterr().out
-    data = json.loads((out / "sweep.json").read_text())
+    data = json.loads((out / "summary.json").read_text())
     up = data["edges"]["upper"]
     assert data["edges"]["dense_step"] == up["dense_step"] == pytest.approx(1e-4)   # 0.005 / 50
     assert up["grid"] == pytest.approx([0.14, 0.145]) and up["value"] < 0.141
@@ -260,7 +260,7 @@ def test_cli_sweep_end_to_end_and_resume(tmp_path, capsys):
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "example's edges" in text
-    data = json.loads((out / "sweep.json").read_text())
+    data = json.loads((out / "summary.json").read_text())
     assert [row["value"] for row in data["values"]] == pytest.approx([0.05, 0.15, 0.25])
     assert 0.05 <= data["edges"]["upper"]["value"] < 0.15
     assert data["edges"]["upper"]["grid"] == pytest.approx([0.05, 0.15])
@@ -272,7 +272,8 @@ def test_cli_sweep_end_to_end_and_resume(tmp_path, capsys):
     assert main(argv) == 2 and "--resume" in capsys.readouterr().err   # a used folder needs --resume
     assert main(argv + ["--resume"]) == 0
     capsys.readouterr()
-    assert json.loads((out / "sweep.json").read_text()) == data
+    again = json.loads((out / "summary.json").read_text())
+    assert again.pop("run")["argv"][-1] == "--resume" and again == {k: v for k, v in data.items() if k != "run"}
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -325,7 +326,7 @@ def test_the_readme_sweep_edges_are_true_of_every_value_they_cover(tmp_path, cap
     figure = float(re.search(r"\*\*(−?[0-9.]+)", row).group(1).replace("−", "-"))
     argv = shlex.split(re.search(r"`(pvtol sweep [^`]*)`", row).group(1))[1:]
     assert main(argv + ["--out", str(tmp_path / "s"), "--no-progress"]) == 0
-    up = json.loads((tmp_path / "s" / "sweep.json").read_text())["edges"]["upper"]
+    up = json.loads((tmp_path / "s" / "summary.json").read_text())["edges"]["upper"]
     stated = float(re.search(r"\] at ([0-9.e-]+)", row).group(1))         # "every … in [0, b] at δ"
     assert up["value"] - 1e-4 < figure <= up["value"] and stated == pytest.approx(up["dense_step"])
     opt = lambda name, default: float(argv[argv.index(name) + 1]) if name in argv else default  # noqa: E731
