@@ -80,7 +80,7 @@ def number(valid, bad=NUM_BAD, **kw):
 
 
 FLAG = Opt(valid=[None], invalid=["=1", "=yes"], flag=True)
-RUN = {"--out": Opt(valid=["{fresh}"], invalid=FOLDER_BAD), "--resume": FLAG, "--no-progress": FLAG,
+RUN = {"--out": Opt(valid=["{fresh}"], invalid=FOLDER_BAD), "--resume": FLAG, "--overwrite": FLAG, "--no-progress": FLAG,
        "--scheduler": Opt(valid=[], invalid=SCHEDULER_BAD),
        "--chunk-size": number(["1", "2", "1000"], POSINT_BAD)}
 BOX = Opt(valid=["x=-1:1", "theta=-1:1,y=0:1", "theta_dot=-0.5:0.5", " x = -1 : 1 "],
@@ -237,6 +237,7 @@ SPECS: dict[str, Command] = {
         "--out": Opt(valid=["{fresh}"], invalid=FOLDER_BAD),
         "--t-final": number(["0.5", "1"], POS_BAD + ["1e300"], always=True),
         "--dt-out": number(["0.1", "0.5", "0.05"], POS_BAD + ["1e-300"], always=True),
+        "--overwrite": FLAG,
     }, reproduce_invalid, valid_percent=4),
     "theorem": Command({
         "--n": number(["1", "2", "3"], POSINT_BAD + ["1000000000000000"], always=True),
@@ -265,6 +266,7 @@ SPECS: dict[str, Command] = {
         "--out": Opt(valid=["{fresh}"], invalid=FOLDER_BAD),
         "--tol": number(["1e-4", "1e-3"], POS_BAD + ["1", "1e-13", "1e300"]),
         "--eps-far": number(["10", "1000"], POS_BAD + ["1e6", "1e300"]),
+        "--overwrite": FLAG,
     }, margin_invalid, valid_percent=10),
     "sweep": Command({
         "PARAM": Opt(invalid=["mass", "", "EPS", "--"], required=True),
@@ -429,7 +431,8 @@ def cases(draw, command: str, valid_percent: int):
                 continue
             dangling = draw(st.sampled_from(takes_value))
             notes.append(f"{dangling} without a value")
-    valid = n_bad == 0 and not (spec.invalid_when and spec.invalid_when(values))
+    both = "--overwrite" in values and "--resume" in values  # replace and continue: refused together
+    valid = n_bad == 0 and not both and not (spec.invalid_when and spec.invalid_when(values))
     if not n_bad and not valid:
         notes.append("cross-option rule")
     argv = [command]

@@ -133,8 +133,11 @@ def test_short_horizon_reports_not_settled():
     r = reproduce((0.0, 0.3), t_final=3.0, dt_out=0.05)
     assert all(math.isnan(row["settling_time"]) for row in r.rows)
     assert "not settled" in r.to_markdown()
-    d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
-    assert d["rows"][0]["settling_time"] is None
+    assert math.isnan(r.to_dict()["rows"][0]["settling_time"])  # kept NaN; the writer spells it "NaN"
+    from pvtol.analysis.store import encode_json
+
+    d = json.loads(json.dumps(encode_json(r.to_dict()), allow_nan=False))
+    assert d["rows"][0]["settling_time"] == "NaN"
 
 
 def test_eps_zero_is_added_as_reference():
