@@ -354,7 +354,7 @@ def test_cli_animates_a_saved_result(tmp_path, example):
     (["--out", "{dir}/a.mp4"], "--out: cannot write .mp4: matplotlib finds no ffmpeg"),
     (["--out", "{dir}/missing/a.gif"], "--out: folder"),
     (["--eps", "0,,0.3", "--out", "{dir}/a.gif"], "--eps: expected comma-separated numbers"),
-    (["--eps", "0,nan", "--out", "{dir}/a.gif"], "--eps: must be a finite number"),
+    (["--eps", "0,nan", "--out", "{dir}/a.gif"], "--eps: 'nan' is not finite"),
     (["--controllers", "paper,nope", "--out", "{dir}/a.gif"], "--controllers: unknown controller 'nope'"),
     (["--controllers", "paper,paper", "--out", "{dir}/a.gif"], "--controllers: paper given twice"),
     (["--x0", "0,0,1.6,0,0,0", "--out", "{dir}/a.gif"], "--x0: "),

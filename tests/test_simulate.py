@@ -413,4 +413,4 @@ def test_summary_of_a_trajectory_that_blows_up_at_once_warns_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         line = res.summary()
-    assert line.startswith("diverged 1; final |state| nan; peak |u1| ")
+    assert line.startswith("diverged at t = 0.01; final |state| nan; peak |u1| ")
