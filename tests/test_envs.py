@@ -279,13 +279,17 @@ def test_render_rgb_array_draws_the_aircraft():
     env.close()
 
 
-@pytest.mark.skipif("drag" not in Params.__dataclass_fields__, reason="this branch's Params has no drag yet")
 def test_drag_reaches_the_plant():
     env = E.HoverEnv(drag=0.8)
     env.reset(seed=0)
     s = env.state
     env.step(HOVER)
     assert np.array_equal(env.state, pvtol.step(s, HOVER, 0.02, params=Params(drag=0.8)))
+
+
+def test_method_names_take_any_case_and_scipy_aliases():
+    assert E.HoverEnv(method="DOP853").config.method == "dop853"
+    assert E.HoverEnv(method="RK45").config.method == "dopri5"
 
 
 @pytest.mark.parametrize("make, words", [
@@ -297,6 +301,7 @@ def test_drag_reaches_the_plant():
     (lambda: E.HoverEnv(noise=[0.1, 0.2]), ["noise", "6"]),
     (lambda: E.HoverEnv(delay=1.5), ["delay"]),
     (lambda: E.HoverEnv(method="euler"), ["method", "rk4"]),
+    (lambda: E.HoverEnv(drag=-0.1), ["drag", ">= 0"]),
     (lambda: E.HoverEnv(u1_min=2, u1_max=1), ["u1_min"]),
     (lambda: E.HoverEnv(init_box=(1, 1, 1.6, 0, 0, 0)), ["init_box", "π/2"]),
     (lambda: E.HoverEnv(render_mode="ascii"), ["render_mode"]),

@@ -9,7 +9,6 @@ from pvtol import Params, PvtolInputError
 from pvtol.model import vector_field
 from pvtol.simulation.openloop import plant_rows, step_unchecked
 
-HAS_DRAG = "drag" in Params.__dataclass_fields__
 
 
 def _sample(n, seed=0):
@@ -85,7 +84,6 @@ def test_substeps_are_equal_steps():
     assert np.array_equal(once, manual)
 
 
-@pytest.mark.skipif(not HAS_DRAG, reason="this branch's Params has no drag yet (issue8-units adds it)")
 def test_drag_is_read_from_params():
     S, U = _sample(20)
     p = Params(eps=0.2, drag=0.7)

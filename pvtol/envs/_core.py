@@ -22,7 +22,7 @@ import numpy as np
 from numba import prange, types
 
 from .._jit import compiled, jit
-from .._validate import (PvtolInputError, _show, finite_array, finite_float, items, label, no_extra_kwargs,
+from .._validate import (PvtolInputError, _show, choice, finite_array, finite_float, items, label, no_extra_kwargs,
                          whole_number)
 from ..integrators import METHODS
 from ..model import N_INPUTS, N_STATES, Params
@@ -103,16 +103,13 @@ class HoverConfig:
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         set_("dt", finite_float("dt", self.dt, positive=True))
         set_("substeps", whole_number("substeps", self.substeps, least=1, most=_step.MAX_SUBSTEPS))
-        if not isinstance(self.method, str) or self.method not in METHODS:
-            raise PvtolInputError(f"unknown method {_show(self.method)}; valid: {', '.join(METHODS)}")
+        set_("method", choice("method", self.method, METHODS))  # any case; scipy's names as aliases
         set_("horizon", whole_number("horizon", self.horizon, least=1))
         set_("eps", finite_float("eps", self.eps))
         if self.eps_range is not None:
             set_("eps_range", _pair("eps_range", self.eps_range, ordered=True))
         set_("gravity", finite_float("gravity", self.gravity, positive=True))
-        set_("drag", finite_float("drag", self.drag))
-        if self.drag != 0.0 and "drag" not in Params.__dataclass_fields__:
-            raise PvtolInputError("drag: this version of pvtol.Params has no drag; leave drag at 0")
+        set_("drag", finite_float("drag", self.drag, nonnegative=True))
         set_("target", _pair("target", self.target))
         set_("init_box", _per_state("init_box", self.init_box))
         if self.init_box[2] >= HALF_PI:
