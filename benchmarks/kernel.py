@@ -1,0 +1,328 @@
+"""The batch kernel and the single-run path, new code against the landed code, in one run.
+
+    python benchmarks/kernel.py [--baseline main] [--batch 100000] [--rk4-batch 20000] [--rk4-t 1]
+                                [--repeats 3] [--json FILE]
+
+Two worker processes, one importing this checkout's `pvtol`, one importing the `pvtol` of git
+revision --baseline (extracted with `git archive` into a temporary folder; --baseline none skips
+it), run the same workloads in turns (landed, new, landed, new, ...), so that both see the same
+load on a shared machine; each figure is the median of --repeats timed runs after a warm-up.
+
+Workloads (those of issue 9's targets table that this code touches):
+
+- batch: --batch initial states drawn uniformly (seed 0) from the README's box (x, y in [-5, 5],
+  theta in [-pi/3, pi/3], x_dot, y_dot in [-3, 3], theta_dot in [-1, 1]), the paper's law at
+  eps = 0, 20 s, dop853 rtol 1e-8 atol 1e-10, output at t = 0 and 20 only ("final"), and on the
+  default 201 output times ("201": the new code by its continuous extension, and by exact steps,
+  interpolate=False, which is what the landed code does);
+- rk4: --rk4-batch states of the same box, method "rk4", dt = 1e-3, over --rk4-t seconds, final
+  state only: trajectory-steps per second;
+- one trajectory: the paper's example (x0 = (2, 4, pi/3, 3, 1, 1), 20 s, rtol 1e-8), final state
+  and 201 outputs, through `pvtol.simulate` and (new code) `pvtol.Simulator(...).run`.
+
+The arithmetic limit: a measured peak loop of packed fused multiply-adds (numba, fastmath, on
+every core) gives the machine's flop rate; the flops of one RK4 step of the paper's closed loop
+are counted by running the package's own law and field (their ``py_func``) on a counting number
+type, plus the Runge-Kutta combinations, with sin and cos priced as a branch-free polynomial
+(SIN_COS_FLOPS). fraction = (trajectory-steps/s x flops per step) / peak flops/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+T_FINAL = 20.0
+RTOL, ATOL = 1e-8, 1e-10
+BOX_LO = np.array([-5, -5, -np.pi / 3, -3, -3, -1.0])
+BOX_HI = -BOX_LO
+#: flops priced for one sin or one cos: range reduction (3 FMA) and an odd/even polynomial of
+#: degree ~21 by Horner (11 FMA), 2 flops per FMA (engine-facts: such a sincos vectorizes)
+SIN_COS_FLOPS = 2 * (3 + 11)
+
+
+# ----------------------------------------------------------------------------- worker side
+
+def _box(n: int) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    return BOX_LO + (BOX_HI - BOX_LO) * rng.random((n, 6))
+
+
+def _median(fn, repeats: int) -> float:
+    fn()  # warm-up (and compile)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def _workloads(args) -> dict:
+    """name -> (callable, unit count): what one call does, and how many trajectories (or steps)."""
+    import pvtol
+
+    new = hasattr(pvtol, "Simulator")
+    X = _box(args.batch)
+    Xr = _box(args.rk4_batch)
+    x0 = np.array(pvtol.PAPER_X0)
+    final = [0.0, T_FINAL]
+    kw = dict(rtol=RTOL, atol=ATOL)
+    w = {
+        "batch_final": (lambda: pvtol.simulate(X, T_FINAL, t_eval=final, **kw), args.batch),
+        "batch_201_exact": (lambda: pvtol.simulate(X, T_FINAL, **kw, **({"interpolate": False} if new else {})),
+                            args.batch),
+        "rk4": (lambda: pvtol.simulate(Xr, args.rk4_t, method="rk4", dt=1e-3, t_eval=[0.0, args.rk4_t]),
+                args.rk4_batch * round(args.rk4_t / 1e-3)),
+        "single_simulate_final": (lambda: pvtol.simulate(x0, T_FINAL, t_eval=final, **kw), 1),
+        "single_simulate_201": (lambda: pvtol.simulate(x0, T_FINAL, **kw), 1),
+    }
+    if new:
+        w["batch_201"] = (lambda: pvtol.simulate(X, T_FINAL, **kw), args.batch)
+        sim_f = pvtol.Simulator(t_final=T_FINAL, t_eval=final, **kw)
+        sim_g = pvtol.Simulator(t_final=T_FINAL, **kw)
+        w["single_run_final"] = (lambda: sim_f.run(x0), 1)
+        w["single_run_201"] = (lambda: sim_g.run(x0), 1)
+        w["single_simulate_201_exact"] = (lambda: pvtol.simulate(x0, T_FINAL, interpolate=False, **kw), 1)
+    else:
+        w["batch_201"] = w["batch_201_exact"]
+    return w
+
+
+def worker(args) -> int:
+    """Answer one JSON line per request on stdin: {"name": ..., "repeats": ...} -> {"time_s", "units"}."""
+    import pvtol
+
+    w = _workloads(args)
+    print(json.dumps({"ready": sorted(w), "pvtol": str(Path(pvtol.__file__).parent)}), flush=True)
+    for line in sys.stdin:
+        req = json.loads(line)
+        name = req["name"]
+        if name not in w:
+            print(json.dumps({"name": name, "missing": True}), flush=True)
+            continue
+        fn, units = w[name]
+        # a single trajectory is timed in loops of many calls (timer resolution), the rest one call each
+        inner = 200 if name.startswith("single") else 1
+        t = _median(lambda: [fn() for _ in range(inner)], req["repeats"]) / inner
+        print(json.dumps({"name": name, "time_s": t, "units": units}), flush=True)
+    return 0
+
+
+# ----------------------------------------------------------------------------- arithmetic limit
+
+class _Count:
+    """A number that counts the arithmetic done on it (shared tally in _Count.n)."""
+
+    n = {"flop": 0, "sincos": 0}
+
+    def __init__(self, v):
+        self.v = float(v.v if isinstance(v, _Count) else v)
+
+    def _op(self, other, f, rev=False):
+        _Count.n["flop"] += 1
+        o = other.v if isinstance(other, _Count) else float(other)
+        return _Count(f(o, self.v) if rev else f(self.v, o))
+
+    __add__ = lambda s, o: s._op(o, float.__add__)
+    __radd__ = lambda s, o: s._op(o, float.__add__, True)
+    __sub__ = lambda s, o: s._op(o, float.__sub__)
+    __rsub__ = lambda s, o: s._op(o, float.__sub__, True)
+    __mul__ = lambda s, o: s._op(o, float.__mul__)
+    __rmul__ = lambda s, o: s._op(o, float.__mul__, True)
+    __truediv__ = lambda s, o: s._op(o, float.__truediv__)
+    __rtruediv__ = lambda s, o: s._op(o, float.__truediv__, True)
+
+    def __neg__(self):
+        return _Count(-self.v)  # a sign flip folds into the next FMA
+
+    def __abs__(self):
+        return _Count(abs(self.v))
+
+    def __lt__(self, o):
+        return self.v < (o.v if isinstance(o, _Count) else o)
+
+    def __ne__(self, o):
+        return self.v != (o.v if isinstance(o, _Count) else o)
+
+    def sin(self):
+        _Count.n["sincos"] += 1
+        return _Count(math.sin(self.v))
+
+    def cos(self):
+        _Count.n["sincos"] += 1
+        return _Count(math.cos(self.v))
+
+
+def rk4_step_flops() -> dict:
+    """Flops of one RK4 step of the paper's closed loop (eps = 0, default gains): 4 stages of law
+    + field, counted on the package's own expressions, and the RK combinations of 6 states."""
+    from pvtol.controllers.paper import paper_terms
+    from pvtol.model.dynamics import accelerations
+
+    _Count.n = {"flop": 0, "sincos": 0}
+    s = [_Count(v) for v in (2.0, 4.0, 1.0, 3.0, 1.0, 1.0)]
+    r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
+    accelerations.py_func(s[2], r[0], r[1], 0.0, 1.0)
+    stage = dict(_Count.n)
+    # one sin and one cos of theta serve law and field in a specialized kernel: 2 priced, not 4
+    stage_flops = stage["flop"] + 2 * SIN_COS_FLOPS
+    combos = 3 * 6 * 2 + 6 * 4 * 2  # y + a h K for stages 2..4; y + h (b1 K1 + ... + b4 K4)
+    return {"stage_arith_flops": stage["flop"], "stage_sincos_calls": stage["sincos"],
+            "sin_cos_flops_each": SIN_COS_FLOPS, "per_step": 4 * stage_flops + combos}
+
+
+def peak_fma(seconds: float = 1.0) -> dict:
+    """Measured packed-FMA rate of this machine on every core (flops/s, an FMA counting 2)."""
+    import numba
+    from numba import njit, prange
+
+    lanes = 64  # 8 zmm or 16 ymm accumulators: enough independent chains to hide the FMA latency
+
+    @njit(parallel=True, fastmath=True, error_model="numpy")
+    def loop(acc, iters):
+        for c in prange(acc.shape[0]):
+            a = acc[c].copy()
+            for _ in range(iters):
+                for k in range(lanes):
+                    a[k] = a[k] * 0.999999 + 1e-7
+            acc[c] = a
+        return acc
+
+    threads = numba.get_num_threads()
+    acc = np.ones((threads, lanes))
+    loop(acc, 10)
+    iters = 1_000_000
+    while True:
+        t0 = time.perf_counter()
+        loop(acc, iters)
+        dt = time.perf_counter() - t0
+        if dt > 0.2:
+            break
+        iters *= 4
+    best = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        loop(acc, iters)
+        best.append(time.perf_counter() - t0)
+    t = float(np.median(best))
+    packed = "vfmadd" in "".join(loop.inspect_asm().values()) and any(
+        r in "".join(loop.inspect_asm().values()) for r in ("ymm", "zmm"))
+    return {"flops_per_s": 2 * threads * lanes * iters / t, "threads": threads, "packed_fma_in_asm": packed}
+
+
+# ----------------------------------------------------------------------------- orchestration
+
+class Worker:
+    def __init__(self, label: str, path: Path, args):
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--batch", str(args.batch),
+               "--rk4-batch", str(args.rk4_batch), "--rk4-t", str(args.rk4_t)]
+        env = {**os.environ, "PYTHONPATH": str(path)}
+        self.label = label
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
+                                     cwd=tempfile.gettempdir())
+        hello = json.loads(self.proc.stdout.readline())
+        self.names, self.where = set(hello["ready"]), hello["pvtol"]
+
+    def ask(self, name: str, repeats: int) -> dict:
+        self.proc.stdin.write(json.dumps({"name": name, "repeats": repeats}) + "\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait()
+
+
+def landed_tree(rev: str, dest: Path) -> Path:
+    """The package of git revision rev, extracted under dest (dest/pvtol)."""
+    data = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev, "pvtol"], check=True,
+                          capture_output=True).stdout
+    tar = dest / "landed.tar"
+    tar.write_bytes(data)
+    with tarfile.open(tar) as tf:
+        tf.extractall(dest, filter="data")
+    return dest
+
+
+ORDER = ["single_simulate_final", "single_simulate_201", "single_simulate_201_exact", "single_run_final",
+         "single_run_201", "batch_final", "batch_201", "batch_201_exact", "rk4"]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--baseline", default="main", help="git revision of the landed code ('none': skip it)")
+    ap.add_argument("--batch", type=int, default=100_000)
+    ap.add_argument("--rk4-batch", type=int, default=20_000)
+    ap.add_argument("--rk4-t", type=float, default=1.0, help="horizon of the rk4 workload, s (default 1)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--only", nargs="*", help="workloads to run (default: all)")
+    ap.add_argument("--json", help="also write the figures to this JSON file")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker:
+        return worker(args)
+
+    flops = rk4_step_flops()
+    peak = peak_fma()
+    print(f"peak packed FMA loop: {peak['flops_per_s']:.3g} flop/s on {peak['threads']} threads "
+          f"(packed FMA in its assembly: {peak['packed_fma_in_asm']}); one RK4 step of the paper's closed loop: "
+          f"{flops['per_step']} flops ({flops['stage_arith_flops']} arithmetic per stage + 2 x "
+          f"{SIN_COS_FLOPS} for sin and cos; RK combinations)")
+    limit = peak["flops_per_s"] / flops["per_step"]
+    print(f"arithmetic limit: {limit:.3g} RK4 trajectory-steps/s\n")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        workers = [Worker("new", ROOT, args)]
+        if args.baseline != "none":
+            workers.insert(0, Worker(f"landed ({args.baseline})", landed_tree(args.baseline, Path(tmp)), args))
+        results: dict[str, dict[str, dict]] = {}
+        for name in [n for n in ORDER if not args.only or n in args.only]:
+            for w in workers:
+                if name in w.names:
+                    r = w.ask(name, args.repeats)
+                    results.setdefault(name, {})[w.label] = r
+                    rate = r["units"] / r["time_s"]
+                    what = "µs" if name.startswith("single") else ("steps/s" if name == "rk4" else "traj/s")
+                    fig = f"{r['time_s'] * 1e6:.1f} µs" if what == "µs" else f"{rate:,.0f} {what}"
+                    print(f"  {name:28s} {w.label:18s} {fig}", flush=True)
+        for w in workers:
+            w.close()
+
+    print("\n| workload | landed | new | new / landed (rate) |\n|---|--:|--:|--:|")
+    out = {"flops": flops, "peak": peak, "arithmetic_limit_steps_per_s": limit, "workloads": results}
+    for name, by in results.items():
+        new = by.get("new")
+        old = next((v for k, v in by.items() if k != "new"), None)
+        single = name.startswith("single")
+
+        def show(r):
+            if r is None:
+                return "–"
+            return f"{r['time_s'] * 1e6:.1f} µs" if single else f"{r['units'] / r['time_s']:,.0f}/s"
+
+        ratio = f"{old['time_s'] / new['time_s']:.2f}×" if new and old else "–"
+        print(f"| {name} | {show(old)} | {show(new)} | {ratio} |")
+        if name == "rk4" and new:
+            frac = new["units"] / new["time_s"] / limit
+            out["rk4_fraction_of_limit"] = frac
+            print(f"|   rk4, fraction of the arithmetic limit | | {frac:.1%} | |")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
