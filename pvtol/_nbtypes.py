@@ -59,3 +59,21 @@ def by_address(dispatcher, signature):
             except (ImportError, AttributeError, TypeError):  # numba moved the private helper
                 _COMPILED[key] = dispatcher
     return _COMPILED[key]
+
+
+_ADDRESSES: dict[tuple[int, int], tuple[object, int]] = {}
+
+
+def address_of(dispatcher, signature) -> int:
+    """The address of the C wrapper of a compiled function for signature (compiling it on first
+    use), as the kernels' drivers take it: an integer, which a call unboxes without running any
+    Python code. The dispatcher is kept alive here, so the address stays valid."""
+    key = (id(dispatcher), id(signature))
+    if key not in _ADDRESSES:
+        from numba.experimental.function_type import _get_wrapper_address
+
+        from ._interrupt import watched
+
+        with watched():  # compiles the function on first use
+            _ADDRESSES[key] = (dispatcher, _get_wrapper_address(dispatcher, signature))
+    return _ADDRESSES[key][1]

@@ -74,7 +74,7 @@ def test_the_python_control_example_runs_and_its_comments_hold(ran):
     assert np.abs(ns["lin"].A - ns["A"]).max() < 1e-6 and np.abs(ns["lin"].B - ns["B"]).max() < 1e-6
     assert np.allclose(ns["K"], pvtol.controllers.LQRController(model=pvtol.Params(eps=0.3)).gain, rtol=1e-9)
     assert np.array_equal(ns["lqr"].gain, ns["K"])
-    assert 1e-10 < ns["gap"] < 1e-8  # "4e-9": the same trajectory
+    assert ns["gap"] < 1e-12  # "5e-14": scipy's DOP853 and pvtol's take the same steps and interpolate alike
     assert ns["tr"].outputs.shape == (6, 201) and ns["df"].shape == (201, 8)
 
 

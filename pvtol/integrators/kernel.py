@@ -13,9 +13,19 @@ nothing here knows what they model. The state is the plant's ``n_plant`` compone
 the law's own states, whose derivatives the law writes.
 
 Each trajectory of a batch is integrated on its own, with its own step size, by the same code,
-so a batch gives bit for bit what each member gives alone. Output at the requested times is
-computed by an exact Runge–Kutta "side step" from the last accepted step, so the output grid
-never changes the trajectory itself (no interpolation error, no shortened steps).
+so a batch gives bit for bit what each member gives alone. The output grid never changes the
+trajectory itself (no shortened steps): an output time inside an accepted step is served by the
+method's continuous extension (I_DENSE = 1; DOP853's 7th-order interpolant, with its three extra
+stages evaluated once per step that holds an output, or dopri5's 4th-order one, free), or by an
+exact Runge–Kutta "side step" from the step's start (I_DENSE = 0, and always for methods without
+one, such as rk4). A step whose extra stages cannot be evaluated (the law's domain ends inside
+it) serves its outputs by side steps.
+
+The field and the law are handed to the drivers as the addresses of their compiled C wrappers
+(integers), not as numba function objects: unboxing a function object runs Python code (numba
+unpickles its signature and calls the object), where a Ctrl-C becomes another error; unboxing
+integers and arrays runs none, so a Ctrl-C during a call waits until it returns (see
+pvtol._interrupt and pvtol.simulation.core).
 
 Step-size control follows Hairer, Nørsett & Wanner (Solving ODEs I, II.4): RMS norm of the
 error scaled by atol + rtol·max(|y|, |y_new|), safety 0.9, factors in [0.2, 10], no increase
@@ -28,7 +38,9 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from llvmlite import ir
 from numba import carray, prange, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 from .._jit import compiled, jit
@@ -42,8 +54,8 @@ FINISHED, CONVERGED, DIVERGED, LEFT_DOMAIN, STEP_LIMIT = 0, 1, 2, 3, 4
  O_U2_PER_U1) = range(11)
 N_FOPTS = 11
 # --- layout of the integer options vector
-I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR, I_QUEUE, I_ANGLE = range(8)
-N_IOPTS = 8
+I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR, I_QUEUE, I_ANGLE, I_DENSE = range(9)
+N_IOPTS = 9
 # --- counters per trajectory
 C_ACCEPTED, C_REJECTED, C_EVALS = range(3)
 
@@ -69,6 +81,28 @@ def _address_as_pointer(typingctx, addr):
     return ptr(types.uintp), codegen
 
 
+def _function_from_address(ftype):
+    @intrinsic
+    def as_function(typingctx, addr):
+        """A first-class function value of type ftype calling the C wrapper at address addr."""
+
+        def codegen(context, builder, signature, args):
+            sfunc = cgutils.create_struct_proxy(ftype)(context, builder)
+            voidptr = context.get_value_type(types.voidptr)
+            sfunc.c_addr = builder.inttoptr(args[0], voidptr)
+            sfunc.py_addr = ir.Constant(voidptr, None)
+            sfunc.jit_addr = ir.Constant(voidptr, None)  # null: calls go through c_addr
+            return sfunc._getvalue()
+
+        return ftype(types.uintp), codegen
+
+    return as_function
+
+
+_as_field = _function_from_address(FieldType)
+_as_law = _function_from_address(LawType)
+
+
 @jit(error_model="numpy", inline="always")
 def _carve(work, start, length):
     """work[start:start + length] as an array without a reference count.
@@ -87,9 +121,12 @@ def _take(work, start, length):
 
 
 @jit(error_model="numpy")
-def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n_queue: int) -> int:
-    """Length of the float scratch buffer solve_one needs per trajectory."""
-    return 2 * (n_stages + 1) * n + 10 * n + 6 * n_inputs + n_pp + n_cp + n_queue * (1 + n_inputs)
+def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n_queue: int, n_extra: int,
+                   n_dense: int) -> int:
+    """Length of the float scratch buffer solve_one needs per trajectory (n_extra: extra stages of
+    the continuous extension; n_dense: its coefficient rows F)."""
+    return ((2 * (n_stages + 1) + n_extra + n_dense) * n + 10 * n + 6 * n_inputs + n_pp + n_cp
+            + n_queue * (1 + n_inputs))
 
 
 @jit(error_model="numpy", inline="always")
@@ -288,11 +325,13 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
 
 
 @jit(error_model="numpy")
-def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref, noise,
+def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref, noise,
               y_out, u_out, metrics, counts, work):
     """Integrate one trajectory. Writes y_out (M, n), u_out (M, nu), metrics, counts; ``work``
     is scratch of length workspace_size(...), kept alive by the caller. noise = [seed, σ_0, …]
-    with one σ per plant state.
+    with one σ per plant state. A, c: the method's extended tableau (ButcherTableau.extended:
+    its stages, f_new, the extra stages of its continuous extension); W (rows, s + 1 + extra):
+    the continuous extension's weights (ButcherTableau.dense; no rows: none).
 
     Returns (status, t_end). Output rows after t_end are left as they were (NaN-filled by the
     caller).
@@ -315,6 +354,9 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     angle = iopts[I_ANGLE]  # a plant state that is an angle (its distance to ref is taken mod 2π), or -1
     delay = fopts[O_DELAY]
     kr = fopts[O_U2_PER_U1]  # |u[1]| <= kr·max(u[0], 0) after the box limits; < 0: off
+    n_rows = A.shape[0]  # rows of K: s stages, f_new, the extra stages of the continuous extension
+    n_dense = W.shape[0]
+    dense = iopts[I_DENSE] != 0 and n_dense > 0 and adaptive
 
     n = y0.size
     nu = lo.size
@@ -325,8 +367,10 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
     expo = -1.0 / (err_order + 1) if adaptive else 0.0
 
     # every array handed to field/law is carved from `work` (see _carve); sizes as in workspace_size
-    K, off = _take(work, 0, (s + 1) * n)
-    K = K.reshape((s + 1, n))
+    K, off = _take(work, 0, n_rows * n)
+    K = K.reshape((n_rows, n))
+    F, off = _take(work, off, n_dense * n)  # the continuous extension of the current step
+    F = F.reshape((n_dense, n))
     Ks, off = _take(work, off, (s + 1) * n)  # side steps to output times
     Ks = Ks.reshape((s + 1, n))
     y, off = _take(work, off, n)
@@ -549,14 +593,52 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
         if adaptive:
             for i in range(nu):
                 u_cur[i] = u[i]
-        # --- side steps to output times strictly inside (t, t_new)
+        # --- outputs strictly inside (t, t_new): continuous extension, or side steps
+        interp = False
+        if dense and j < M and t_out[j] < t_new - tiny:
+            interp = True
+            for i in range(s + 1, n_rows):  # the extension's extra stages, once for the step
+                for k in range(n):
+                    acc = 0.0
+                    for jj in range(i):
+                        a = A[i, jj]
+                        if a != 0.0:
+                            acc += a * K[jj, k]
+                    ytmp[k] = y[k] + hstep * acc
+                n_eval += 1
+                if _eval(field, law, t + c[i] * hstep, ytmp, pp, cp, u_side, dtmp, held, uh, dch, lo, hi, kr,
+                         n_plant) != 0:
+                    interp = False
+                    break
+                for k in range(n):
+                    K[i, k] = dtmp[k]
+            if interp:
+                for r in range(n_dense):
+                    for k in range(n):
+                        acc = 0.0
+                        for jj in range(n_rows):
+                            w = W[r, jj]
+                            if w != 0.0:
+                                acc += w * K[jj, k]
+                        F[r, k] = hstep * acc
         while j < M and t_out[j] < t_new - tiny:
-            for k in range(n):
-                Ks[0, k] = K[0, k]
-            hs = t_out[j] - t
-            n_eval += s - 1
-            if _stages(field, law, A, b, c, t, y, hs, Ks, ytmp, dtmp, yside, pp, cp, u_side, held, uh, dch, lo, hi, kr,
-                       n_plant) == 0:
+            ok = True
+            if interp:
+                # Hairer's form: y + θ(F0 + (1−θ)(F1 + θ(F2 + (1−θ)(F3 + …))))
+                th = (t_out[j] - t) / hstep
+                for k in range(n):
+                    acc = 0.0
+                    for r in range(n_dense - 1, -1, -1):
+                        acc = (F[r, k] + acc) * (th if r % 2 == 0 else 1.0 - th)
+                    yside[k] = y[k] + acc
+            else:
+                for k in range(n):
+                    Ks[0, k] = K[0, k]
+                hs = t_out[j] - t
+                n_eval += s - 1
+                ok = _stages(field, law, A, b, c, t, y, hs, Ks, ytmp, dtmp, yside, pp, cp, u_side, held, uh, dch,
+                             lo, hi, kr, n_plant) == 0
+            if ok:
                 for k in range(n):
                     y_out[j, k] = yside[k]
                 for k in range(n_plant):
@@ -616,31 +698,43 @@ def solve_one(field, law, A, b, c, e, e3, fopts, iopts, y0, t_out, pp_in, cp_in,
 _f2 = types.float64[:, ::1]
 _f3 = types.float64[:, :, ::1]
 _v = types.float64[::1]
-_BATCH_SIG = types.void(FieldType, LawType, _f2, _v, _v, _v, _v, _v, types.int64[::1],
+_BATCH_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1],
                         _f2, _v, _f2, _f2, _v, _v, _f2, _f2, _f2,
                         _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v)
 
 
+@jit(error_model="numpy")
+def _work_length(Y0, lo, b, A, W, PP, CP, iopts):
+    return workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1], iopts[I_QUEUE],
+                          A.shape[0] - b.size - 1, W.shape[0])
+
+
 @jit(_BATCH_SIG, parallel=True, error_model="numpy")
-def solve_batch_parallel(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, NOISE,
-                         Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
-    """Every trajectory of the batch, spread over the cores (compiled laws only)."""
-    size = workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1], iopts[I_QUEUE])
+def solve_batch_parallel(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
+                         UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
+    """Every trajectory of the batch, spread over the cores (compiled laws only). field_addr and
+    law_addr: addresses of the compiled C wrappers of the field and the law (see the module's
+    docstring); A, c extended and W as solve_one takes them."""
+    field = _as_field(field_addr)
+    law = _as_law(law_addr)
+    size = _work_length(Y0, lo, b, A, W, PP, CP, iopts)
     for i in prange(Y0.shape[0]):
         work = np.empty(size)
-        st, te = solve_one(field, law, A, b, c, e, e3, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
+        st, te = solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
                            XREF[i], UREF[i], NOISE[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
         STATUS[i] = st
         T_END[i] = te
 
 
 @jit(_BATCH_SIG, error_model="numpy")
-def solve_batch_serial(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, NOISE,
-                       Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
-    """Every trajectory in turn: for laws that call back into Python."""
-    work = np.empty(workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1], iopts[I_QUEUE]))
+def solve_batch_serial(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
+                       UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
+    """Every trajectory in turn: for laws that call back into Python, and small batches."""
+    field = _as_field(field_addr)
+    law = _as_law(law_addr)
+    work = np.empty(_work_length(Y0, lo, b, A, W, PP, CP, iopts))
     for i in range(Y0.shape[0]):
-        st, te = solve_one(field, law, A, b, c, e, e3, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
+        st, te = solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
                            XREF[i], UREF[i], NOISE[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
         STATUS[i] = st
         T_END[i] = te
@@ -650,8 +744,8 @@ def solve_batch_serial(field, law, A, b, c, e, e3, fopts, iopts, Y0, t_out, PP, 
 def entry_point(driver):
     """The compiled code of a batch driver, called without numba's per-call type resolution.
 
-    The drivers have one fixed signature; resolving the types of their 23 arguments (two of
-    them compiled functions) costs more than integrating a short trajectory. Every argument
+    The drivers have one fixed signature; resolving the types of their 25 arguments costs more
+    than integrating a short trajectory. Every argument
     must already be exactly of the declared type: fresh C-ordered float64/int64 arrays.
     Compiled (or loaded from the cache) on first use, not at import.
     """

@@ -27,6 +27,13 @@ class ButcherTableau:
     Embedded pairs add ``error_order`` and error weights ``e`` of length s + 1 applied to the
     s stages and to f(t + h, y_new); DOP853 adds a second (3rd-order) estimator ``e3`` that is
     combined with ``e`` as in Hairer's code. ``fsal``: the last stage is f(t + h, y_new).
+
+    Continuous extension (dense output), for adaptive methods: the stages are K[0..s-1], then
+    K[s] = f(t + h, y_new) (the last stage itself when ``fsal``), then ``extra_c.size`` extra
+    stages K[s+1+i] = f(t + extra_c[i] h, y + h Σ_j extra_A[i, j] K[j]) (j < s+1+i). Within a
+    step, y(t + θh) = y + θ(F0 + (1−θ)(F1 + θ(F2 + (1−θ)(F3 + …)))) with F_r = h Σ_j W[r, j] K[j]
+    and W = :attr:`dense`: Hairer's form (contd5, contd8), whose first three rows follow from b
+    (y(1) = y_new, y'(0) = f(t, y), y'(1) = f(t + h, y_new)) and whose others are ``dense_d``.
     """
 
     name: str
@@ -38,10 +45,14 @@ class ButcherTableau:
     e: np.ndarray | None = None
     e3: np.ndarray | None = None
     fsal: bool = False
+    dense_d: np.ndarray | None = None
+    extra_A: np.ndarray | None = None
+    extra_c: np.ndarray | None = None
+    dense_order: int | None = None
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
-        for name in ("A", "b", "c", "e", "e3"):
+        for name in ("A", "b", "c", "e", "e3", "dense_d", "extra_A", "extra_c"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, _frozen(getattr(self, name)))
         s = len(self.b)
@@ -68,6 +79,68 @@ class ButcherTableau:
             raise ValueError(f"tableau {self.name}: e3 needs e")
         if self.fsal and not (np.array_equal(self.A[-1], self.b) and self.c[-1] == 1.0):
             raise ValueError(f"tableau {self.name}: fsal needs the last row of A equal to b and c[-1] = 1")
+
+        if self.dense_d is not None:
+            self._check_dense()
+
+    def _check_dense(self):
+        s = self.stages
+        n_x = 0 if self.extra_c is None else self.extra_c.size
+        total = s + 1 + n_x
+        if self.e is None or self.dense_order is None:
+            raise ValueError(f"tableau {self.name}: dense output needs an adaptive method (e) and dense_order")
+        if self.dense_d.ndim != 2 or self.dense_d.shape[1] != total:
+            raise ValueError(f"tableau {self.name}: dense_d must have {total} columns (stages, f_new, extra stages)")
+        if n_x:
+            if self.extra_A is None or self.extra_A.shape != (n_x, total):
+                raise ValueError(f"tableau {self.name}: extra_A must be ({n_x}, {total})")
+            for i in range(n_x):
+                if np.any(self.extra_A[i, s + 1 + i:] != 0):
+                    raise ValueError(f"tableau {self.name}: extra stage {i} may use only the stages before it")
+                if abs(self.extra_A[i].sum() - self.extra_c[i]) > 1e-13:
+                    raise ValueError(f"tableau {self.name}: rows of extra_A must sum to extra_c")
+        elif self.extra_A is not None:
+            raise ValueError(f"tableau {self.name}: extra_A needs extra_c")
+
+    @property
+    def n_extra(self) -> int:
+        """Extra stages of the continuous extension (0 without one)."""
+        return 0 if self.extra_c is None else self.extra_c.size
+
+    @property
+    def has_dense(self) -> bool:
+        return self.dense_d is not None
+
+    @property
+    def f_new_stage(self) -> int:
+        """The row of K that holds f(t + h, y_new)."""
+        return self.stages - 1 if self.fsal else self.stages
+
+    @property
+    def dense(self) -> np.ndarray | None:
+        """W of the continuous extension (see the class docstring), or None."""
+        if self.dense_d is None:
+            return None
+        s, total = self.stages, self.stages + 1 + self.n_extra
+        b = np.zeros(total)
+        b[:s] = self.b
+        first, last = np.zeros(total), np.zeros(total)
+        first[0] = 1.0
+        last[self.f_new_stage] = 1.0
+        return _frozen(np.vstack([b, first - b, 2 * b - first - last, self.dense_d]))
+
+    @property
+    def extended(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, c) over every row of K: the stages, f_new (row s; b and 1 unless fsal), the extra
+        stages; square, (s + 1 + n_extra)."""
+        s, total = self.stages, self.stages + 1 + self.n_extra
+        A, c = np.zeros((total, total)), np.zeros(total)
+        A[:s, :s], c[:s] = self.A, self.c
+        if not self.fsal:
+            A[s, :s], c[s] = self.b, 1.0
+        if self.n_extra:
+            A[s + 1:], c[s + 1:] = self.extra_A, self.extra_c
+        return A, c
 
     @property
     def stages(self) -> int:
@@ -103,6 +176,10 @@ DOPRI5 = ButcherTableau(
     # b − b̂ (Dormand & Prince 1980), over the 7 stages and f_new (which FSAL makes stage 7)
     e=[71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40, 0],
     fsal=True,
+    # Hairer's dopri5 contd5: the 4th-order continuous extension, no extra stage
+    dense_d=[[-12715105075 / 11282082432, 0, 87487479700 / 32700410799, -10690763975 / 1880347072,
+              701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29380423, 0]],
+    dense_order=4,
     description="Dormand–Prince 5(4), adaptive, first same as last",
 )
 
@@ -111,8 +188,14 @@ def _dop853() -> ButcherTableau:
     A = np.zeros((12, 12))
     for i, j, v in _d.A_ENTRIES:
         A[i, j] = v
+    extra = np.zeros((3, 16))
+    for i, j, v in _d.A_EXTRA_ENTRIES:
+        extra[i - 13, j] = v
+    D = np.zeros((4, 16))
+    for i, j, v in _d.D_ENTRIES:
+        D[i, j] = v
     return ButcherTableau(name="dop853", A=A, b=_d.B, c=_d.C, order=8, error_order=7,
-                          e=_d.E5, e3=_d.E3,
+                          e=_d.E5, e3=_d.E3, dense_d=D, extra_A=extra, extra_c=_d.C_EXTRA, dense_order=7,
                           description="Dormand–Prince 8(5,3) as in Hairer's DOP853, adaptive")
 
 

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import functools
+import inspect
 import math
 
 import numpy as np
 
 from .. import controllers as _controllers
 from .._interrupt import held
-from .._nbtypes import FIELD_SIG, LAW_SIG, by_address
+from .._nbtypes import FIELD_SIG, LAW_SIG, address_of
 from .._validate import (PvtolInputError, check_memory, choice, finite_array, finite_float, float_array, label,
                          whole_number)
 from ..integrators import METHODS, kernel as K
@@ -75,13 +76,17 @@ _NO_BOUNDS = (np.full(N_INPUTS, -np.inf), np.full(N_INPUTS, np.inf))
 
 @functools.cache
 def _tableau_arrays(tab) -> tuple[np.ndarray, ...]:
-    """A, b, c, e, e3 of a method as the kernel takes them (e, e3 zero where the method has none).
+    """A, b, c, e, e3, W of a method as the kernel takes them: A and c extended by f_new and the
+    continuous extension's extra stages (ButcherTableau.extended), e and e3 zero where the method
+    has none, W the extension's weights (no rows without one).
 
     Cached per tableau object (hashed by identity), not per name: METHODS is a public dict, and
     a tableau registered under a name used before must not get the old one's coefficients."""
     zeros = np.zeros(tab.stages + 1)
-    return tuple(_c(a) for a in (tab.A, tab.b, tab.c, zeros if tab.e is None else tab.e,
-                                 zeros if tab.e3 is None else tab.e3))
+    A, c = tab.extended
+    W = np.zeros((0, A.shape[0])) if tab.dense is None else tab.dense
+    return tuple(_c(a) for a in (A, tab.b, c, zeros if tab.e is None else tab.e,
+                                 zeros if tab.e3 is None else tab.e3, W))
 
 
 def _bounds(u_min, u_max) -> tuple[np.ndarray, np.ndarray]:
@@ -106,34 +111,66 @@ def _queue_length(t_final: float, hold: float, delay: float, max_steps: int) -> 
     return int(math.ceil(min(delay / hold, horizon, max_steps + 1.0))) + 2
 
 
-def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n_stages: int) -> None:
+#: requests below this many bytes are not checked against the machine's memory (reading it costs
+#: more than a short simulation)
+SMALL_REQUEST = 2 ** 26
+
+
+def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, tab) -> None:
     """Refuse a batch whose arrays would not fit in memory, before allocating any of them: the
     outputs (counted twice: results are copied on their way out), the per-trajectory rows, and
     the kernel's scratch of each thread."""
-    import numba
-
     outputs = n * n_out * (n_all + N_INPUTS)  # states and inputs at every output time
     rows = n * (n_all + n_params + 3 * N_STATES + 4 * N_INPUTS + K.n_metrics(N_INPUTS, N_STATES) + 6)
-    work = K.workspace_size(n_all, N_INPUTS, n_stages, 2, n_params, n_queue) * max(1, numba.get_num_threads())
+    n_dense = 0 if tab.dense is None else tab.dense.shape[0]
+    work = ((2 * (tab.stages + 1) + tab.n_extra + n_dense + 10) * n_all + 6 * N_INPUTS + 3 + n_params
+            + n_queue * (1 + N_INPUTS))  # kernel.workspace_size, without compiling it
+    if 8.0 * (2 * outputs + rows + 64 * work) < SMALL_REQUEST:
+        return
+    import numba
+
+    work *= max(1, numba.get_num_threads())
     check_memory(f"a batch of {n} trajectories (x0) x {n_out} output times (t_eval)", 8.0 * (2 * outputs + rows + work),
                  "give fewer output times (t_eval=[t_final] keeps only the final state), simulate the batch in "
                  "parts, or lower max_steps when delay/hold is large")
 
 
-def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = DEFAULTS["method"],
-             rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"], dt: float | None = None,
-             t_eval=None, gravity=1.0, drag=0.0, hold: float = 0.0, u_min=None, u_max=None, u2_per_u1=None,
-             converge_tol: float | None = None, diverge_bound: float = DEFAULTS["diverge_bound"],
-             settle_tol: float = DEFAULTS["settle_tol"], max_steps: int = DEFAULTS["max_steps"],
-             first_step: float | None = None, noise=0.0, noise_seed: int = 0, delay: float = 0.0,
-             **unknown) -> SimulationResult:
-    """Simulate the PVTOL closed loop from x0 over [0, t_final].
+def _unknown(func: str, unknown: dict, valid) -> None:
+    if unknown:
+        raise PvtolInputError(f"{func}() got unknown argument(s) {', '.join(sorted(unknown))}; "
+                              f"valid: {', '.join(valid)}")
+
+
+def _states(x0) -> np.ndarray:
+    """x0 as a finite float array (6,) or (N, 6): the quick checks of the common cases (a float
+    array, a list of six numbers), else finite_array's full check and its messages."""
+    if type(x0) is np.ndarray:
+        X0 = x0 if x0.dtype == np.float64 else None
+    elif type(x0) in (list, tuple) and len(x0) == N_STATES and all(type(v) in (float, int) for v in x0):
+        X0 = np.array(x0, dtype=np.float64)
+    else:
+        X0 = None
+    if X0 is None or X0.ndim not in (1, 2) or X0.shape[-1] != N_STATES or not math.isfinite(X0.sum()):
+        X0 = finite_array("x0", x0, last=N_STATES)
+    return X0
+
+
+class Simulator:
+    """The PVTOL closed loop, validated and compiled once, then run from many initial states.
+
+        sim = pvtol.Simulator("paper", t_final=20.0, eps=0.3)
+        res = sim.run([2, 4, 1.0, 3, 1, 1])      # one trajectory
+        res = sim.run(x0_batch)                   # (N, 6): a batch
+
+    Every option is checked here, once; :meth:`run` checks only the initial states (finite, shape,
+    inside the controller's domain) and calls the compiled kernel, which is compiled (or loaded
+    from the cache) on the first run. ``pvtol.simulate(x0, t_final, **options)`` is
+    ``Simulator(t_final=t_final, **options).run(x0)``, bit for bit.
 
     Essentials
-        x0:         initial state(s) (x, y, θ, ẋ, ẏ, θ̇), shape (6,) or (N, 6).
         t_final:    horizon (> 0).
     Plant (the true aircraft; the controller keeps its own nominal model)
-        eps:        ε of eq. (1), a number or one per trajectory (then x0 (6,) is repeated).
+        eps:        ε of eq. (1), a number or one per trajectory (then a single x0 is repeated).
         gravity:    g, a number or one per trajectory (paper: 1).
         drag:       linear drag d >= 0 (ẍ gets −d ẋ, ÿ gets −d ẏ), a number or one per
                     trajectory; 0 (the default) is the paper's model. For a real aircraft use
@@ -147,8 +184,13 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
         dt:         the step of "rk4" (default 1e-3).
         first_step: initial step of the adaptive methods (default: chosen automatically).
         max_steps:  attempted steps per trajectory before status STEP_LIMIT.
-        t_eval:     output times in [0, t_final] (default 201 evenly spaced); each is reached by
-                    an exact step from the last accepted one, so it does not alter the trajectory.
+        t_eval:     output times in [0, t_final] (default 201 evenly spaced). They never alter
+                    the trajectory (no step is shortened to meet them).
+        interpolate: True (default): an output time inside a step is served by the method's
+                    continuous extension (dop853: 7th order, 3 extra field evaluations per step
+                    that holds outputs; dopri5: 4th order, none); False: by an exact Runge–Kutta
+                    step from the step's start (one step per output: exact to the method's own
+                    error, ~12 evaluations per output with dop853). "rk4" always steps exactly.
     Blocks applied by the simulator
         hold:       sample-and-hold period (0: continuous feedback); first sample at t = 0.
         u_min, u_max: actuator bounds on (u1, u2), applied to the controller's output.
@@ -169,124 +211,203 @@ def simulate(x0, t_final: float, *, eps=0.0, controller="paper", method: str = D
 
     A trajectory that fails ends with its own status; it never stops the others.
     """
-    if unknown:
-        import inspect
 
-        valid = [p for p in inspect.signature(simulate).parameters if p != "unknown"]
-        raise PvtolInputError(f"simulate() got unknown argument(s) {', '.join(sorted(unknown))}; "
-                              f"valid: {', '.join(valid)}")
-    x0 = finite_array("x0", x0, last=N_STATES)
-    single = x0.ndim == 1
-    X0 = np.atleast_2d(x0)
-    if X0.shape[0] == 0:
-        raise PvtolInputError("x0 has no rows; give at least one initial state")
-    t_final = finite_float("t_final", t_final, positive=True)
-    eps_arr = _per_trajectory("eps", eps)
-    g_arr = _per_trajectory("gravity", gravity)
-    if np.any(g_arr <= 0):
-        raise PvtolInputError(f"gravity must be > 0, got {g_arr[g_arr <= 0][0]}")
-    d_arr = _per_trajectory("drag", drag)
-    if np.any(d_arr < 0):
-        raise PvtolInputError(f"{label('drag')} must be >= 0 (a damping), got {d_arr[d_arr < 0][0]}")
-    sizes = {X0.shape[0], eps_arr.size, g_arr.size, d_arr.size} - {1}
-    if len(sizes) > 1:
-        raise PvtolInputError(f"x0 has {X0.shape[0]} rows, eps {eps_arr.size} values, gravity {g_arr.size} and "
-                              f"drag {d_arr.size}: give each either once or once per trajectory")
-    n = sizes.pop() if sizes else 1
-    single = single and n == 1
+    def __init__(self, controller="paper", *, t_final: float, eps=0.0, method: str = DEFAULTS["method"],
+                 rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"], dt: float | None = None,
+                 t_eval=None, gravity=1.0, drag=0.0, hold: float = 0.0, u_min=None, u_max=None, u2_per_u1=None,
+                 converge_tol: float | None = None, diverge_bound: float = DEFAULTS["diverge_bound"],
+                 settle_tol: float = DEFAULTS["settle_tol"], max_steps: int = DEFAULTS["max_steps"],
+                 first_step: float | None = None, noise=0.0, noise_seed: int = 0, delay: float = 0.0,
+                 interpolate: bool = True, **unknown):
+        _unknown("Simulator", unknown, SIMULATOR_OPTIONS)
+        t_final = finite_float("t_final", t_final, positive=True)
+        eps_arr = _per_trajectory("eps", eps)
+        g_arr = _per_trajectory("gravity", gravity)
+        if np.any(g_arr <= 0):
+            raise PvtolInputError(f"gravity must be > 0, got {g_arr[g_arr <= 0][0]}")
+        d_arr = _per_trajectory("drag", drag)
+        if np.any(d_arr < 0):
+            raise PvtolInputError(f"{label('drag')} must be >= 0 (a damping), got {d_arr[d_arr < 0][0]}")
+        sizes = {eps_arr.size, g_arr.size, d_arr.size} - {1}
+        if len(sizes) > 1:
+            raise PvtolInputError(f"eps has {eps_arr.size} values, gravity {g_arr.size} and drag {d_arr.size}: give "
+                                  "each either once or once per trajectory")
+        self._n_plant = sizes.pop() if sizes else 1  # trajectories the plant arrays fix (1: any)
 
-    ctrl = _controllers.make(controller)
-    why = ctrl.domain_error(X0)  # before broadcasting: a repeated x0 is checked once
-    if why:
-        raise PvtolInputError(f"x0: {why}")
+        ctrl = _controllers.make(controller)
+        method = choice("method", method, METHODS)
+        tab = METHODS[method]
+        rtol = finite_float("rtol", rtol, positive=True)
+        atol = finite_float("atol", atol, nonnegative=True)
+        if rtol < 1e-13:  # checked for 'rk4' too (which ignores it): a value that can never work is refused
+            raise PvtolInputError(f"{label('rtol')} = {rtol} is below what double precision can deliver; use "
+                                  f"{label('rtol')} >= 1e-13")
+        if tab.adaptive:
+            if dt is not None:
+                raise PvtolInputError(f"dt is the fixed step of method 'rk4'; method {method!r} is adaptive: "
+                                      "set rtol/atol (or first_step) instead")
+            dt_val = 0.0
+        else:
+            dt_val = finite_float("dt", DEFAULTS["rk4_dt"] if dt is None else dt, positive=True)
+            if dt_val > t_final:
+                raise PvtolInputError(f"{label('dt')} = {dt_val} is longer than {label('t_final')} = {t_final}")
+        h0 = 0.0 if first_step is None else finite_float("first_step", first_step, positive=True)
+        hold = finite_float("hold", hold, nonnegative=True)
+        sigma = finite_array("noise", noise, ndim=(0, 1))
+        if sigma.ndim == 1 and sigma.shape != (N_STATES,):
+            raise PvtolInputError(f"noise must be a number or one standard deviation per state ({N_STATES}), "
+                                  f"got {sigma.size} values")
+        sigma = np.broadcast_to(sigma, (N_STATES,))
+        if np.any(sigma < 0):
+            raise PvtolInputError(f"noise must be >= 0 (standard deviations), got {sigma}")
+        delay = finite_float("delay", delay, nonnegative=True)
+        if hold == 0 and (delay > 0 or np.any(sigma > 0)):
+            raise PvtolInputError("noise and delay act on a sampled controller: give hold > 0 (the sampling "
+                                  "period), e.g. hold=0.01")
+        noise_seed = whole_number("noise_seed", noise_seed)
+        if not isinstance(interpolate, (bool, np.bool_)):
+            raise PvtolInputError(f"{label('interpolate')} must be True (outputs from the method's continuous "
+                                  f"extension) or False (an exact step per output), got {interpolate!r}")
+        lo, hi = _bounds(u_min, u_max)
+        ratio = -1.0 if u2_per_u1 is None else finite_float("u2_per_u1", u2_per_u1, nonnegative=True)
+        conv = 0.0 if converge_tol is None else finite_float("converge_tol", converge_tol, positive=True)
+        div = finite_float("diverge_bound", diverge_bound, positive=True)
+        settle = finite_float("settle_tol", settle_tol, positive=True)
+        max_steps = whole_number("max_steps", max_steps, least=1, most=MAX_STEPS)
+        grid = _time_grid(t_eval, t_final)
 
-    method = choice("method", method, METHODS)
-    tab = METHODS[method]
-    rtol = finite_float("rtol", rtol, positive=True)
-    atol = finite_float("atol", atol, nonnegative=True)
-    if rtol < 1e-13:  # checked for 'rk4' too (which ignores it): a value that can never work is refused
-        raise PvtolInputError(f"{label('rtol')} = {rtol} is below what double precision can deliver; use "
-                              f"{label('rtol')} >= 1e-13")
-    if tab.adaptive:
-        if dt is not None:
-            raise PvtolInputError(f"dt is the fixed step of method 'rk4'; method {method!r} is adaptive: "
-                                  "set rtol/atol (or first_step) instead")
-        dt_val = 0.0
-    else:
-        dt_val = finite_float("dt", DEFAULTS["rk4_dt"] if dt is None else dt, positive=True)
-        if dt_val > t_final:
-            raise PvtolInputError(f"{label('dt')} = {dt_val} is longer than {label('t_final')} = {t_final}")
-    h0 = 0.0 if first_step is None else finite_float("first_step", first_step, positive=True)
-    hold = finite_float("hold", hold, nonnegative=True)
-    sigma = finite_array("noise", noise, ndim=(0, 1))
-    if sigma.ndim == 1 and sigma.shape != (N_STATES,):
-        raise PvtolInputError(f"noise must be a number or one standard deviation per state ({N_STATES}), "
-                              f"got {sigma.size} values")
-    sigma = np.broadcast_to(sigma, (N_STATES,))
-    if np.any(sigma < 0):
-        raise PvtolInputError(f"noise must be >= 0 (standard deviations), got {sigma}")
-    delay = finite_float("delay", delay, nonnegative=True)
-    if hold == 0 and (delay > 0 or np.any(sigma > 0)):
-        raise PvtolInputError("noise and delay act on a sampled controller: give hold > 0 (the sampling period), "
-                              "e.g. hold=0.01")
-    noise_seed = whole_number("noise_seed", noise_seed)
-    lo, hi = _bounds(u_min, u_max)
-    ratio = -1.0 if u2_per_u1 is None else finite_float("u2_per_u1", u2_per_u1, nonnegative=True)
-    conv = 0.0 if converge_tol is None else finite_float("converge_tol", converge_tol, positive=True)
-    div = finite_float("diverge_bound", diverge_bound, positive=True)
-    settle = finite_float("settle_tol", settle_tol, positive=True)
-    max_steps = whole_number("max_steps", max_steps, least=1, most=MAX_STEPS)
-    grid = _time_grid(t_eval, t_final)
+        self.controller = ctrl
+        self.t = grid
+        self._tab = tab
+        self._arrays = _tableau_arrays(tab)
+        self._eps, self._g, self._d, self._sigma = eps_arr, g_arr, d_arr, sigma
+        self._noise_seed = int(noise_seed)
+        self._n_queue = _queue_length(t_final, hold, delay, max_steps)
+        self._params = ctrl.params_array()
+        self._lo, self._hi = _c(lo), _c(hi)
+        self._grid = _c(grid)
+        fopts = np.zeros(K.N_FOPTS)
+        fopts[[K.O_T_FINAL, K.O_RTOL, K.O_ATOL, K.O_DT, K.O_HOLD, K.O_CONV_TOL, K.O_DIV_BOUND, K.O_SETTLE_TOL,
+               K.O_FIRST_STEP, K.O_DELAY, K.O_U2_PER_U1]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle,
+                                                             h0, delay, ratio]
+        iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
+        iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE,
+               K.I_ANGLE, K.I_DENSE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES,
+                                        tab.e3 is not None, self._n_queue, ANGLE_STATE, bool(interpolate)]
+        self._fopts, self._iopts = fopts, iopts
+        self._rows: dict[int, tuple] = {}  # per batch size: the per-trajectory rows (built once)
+        self._addresses = None  # (field, law): compiled on the first run
+        self.meta = {
+            "plant": {"eps": eps_arr.tolist() if eps_arr.size > 1 else float(eps_arr[0]),
+                      "gravity": g_arr.tolist() if g_arr.size > 1 else float(g_arr[0]),
+                      "drag": d_arr.tolist() if d_arr.size > 1 else float(d_arr[0])},
+            "controller": ctrl.to_dict(),
+            "method": method, "rtol": rtol, "atol": atol, "dt": dt_val or None, "first_step": h0 or None,
+            "interpolate": bool(interpolate),
+            "hold": hold, "u_min": lo.tolist(), "u_max": hi.tolist(), "u2_per_u1": None if ratio < 0 else ratio,
+            "t_final": t_final,
+            "noise": sigma.tolist(), "noise_seed": int(noise_seed), "delay": delay,
+            "converge_tol": converge_tol, "diverge_bound": div, "settle_tol": settle, "max_steps": int(max_steps),
+        }
 
-    nc = ctrl.n_states
-    p = ctrl.params_array()
-    n_queue = _queue_length(t_final, hold, delay, max_steps)
-    _check_memory(n, grid.size, N_STATES + nc, p.size, n_queue, tab.stages)
-    X0 = _c(np.broadcast_to(X0, (n, N_STATES)))
-    PP = _c(np.column_stack([np.broadcast_to(eps_arr, n), np.broadcast_to(g_arr, n), np.broadcast_to(d_arr, n)]))
-    Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]))
-    CP = _c(np.broadcast_to(p, (n, p.size)))
-    XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
-    UREF = _c(np.stack([PP[:, 1], np.zeros(n)], axis=-1))
-    seeds = np.random.SeedSequence(int(noise_seed)).generate_state(n) if np.any(sigma > 0) else np.zeros(n)
-    NOISE = _c(np.column_stack([seeds.astype(np.float64), np.broadcast_to(sigma, (n, N_STATES))]))
+    def _per_row(self, n: int) -> tuple:
+        """PP, CP, XREF, UREF, NOISE for n trajectories (read-only for the kernel; built once per n)."""
+        rows = self._rows.get(n)
+        if rows is None:
+            ctrl = self.controller
+            PP = _c(np.column_stack([np.broadcast_to(self._eps, n), np.broadcast_to(self._g, n),
+                                     np.broadcast_to(self._d, n)]))
+            CP = _c(np.broadcast_to(self._params, (n, self._params.size)))
+            XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
+            UREF = _c(np.stack([PP[:, 1], np.zeros(n)], axis=-1))
+            seeds = (np.random.SeedSequence(self._noise_seed).generate_state(n) if np.any(self._sigma > 0)
+                     else np.zeros(n))
+            NOISE = _c(np.column_stack([seeds.astype(np.float64), np.broadcast_to(self._sigma, (n, N_STATES))]))
+            for a in (PP, CP, XREF, UREF, NOISE):
+                a.setflags(write=False)
+            rows = (PP, CP, XREF, UREF, NOISE)
+            if len(self._rows) > 8:
+                self._rows.clear()
+            self._rows[n] = rows
+        return rows
 
-    fopts = np.zeros(K.N_FOPTS)
-    fopts[[K.O_T_FINAL, K.O_RTOL, K.O_ATOL, K.O_DT, K.O_HOLD, K.O_CONV_TOL, K.O_DIV_BOUND, K.O_SETTLE_TOL,
-           K.O_FIRST_STEP, K.O_DELAY, K.O_U2_PER_U1]] = [t_final, rtol, atol, dt_val, hold, conv, div, settle, h0,
-                                                         delay, ratio]
-    iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
-    iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE,
-           K.I_ANGLE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES, tab.e3 is not None,
-                          n_queue, ANGLE_STATE]
+    def run(self, x0) -> SimulationResult:
+        """Simulate from x0: one initial state (6,) or a batch (N, 6)."""
+        X0 = _states(x0)
+        single = X0.ndim == 1
+        if X0.ndim == 1:
+            X0 = X0[None, :]
+        n_x = X0.shape[0]
+        if n_x == 0:
+            raise PvtolInputError("x0 has no rows; give at least one initial state")
+        if n_x != 1 and self._n_plant != 1 and n_x != self._n_plant:
+            raise PvtolInputError(f"x0 has {n_x} rows but eps, gravity or drag give {self._n_plant} values: give "
+                                  "each either once or once per trajectory")
+        n = max(n_x, self._n_plant)
+        single = single and n == 1
+        ctrl = self.controller
+        why = ctrl.domain_error(X0)  # before broadcasting: a repeated x0 is checked once
+        if why:
+            raise PvtolInputError(f"x0: {why}")
+        nc = ctrl.n_states
+        M = self._grid.size
+        _check_memory(n, M, N_STATES + nc, self._params.size, self._n_queue, self._tab)
+        if n_x != n:
+            X0 = np.broadcast_to(X0, (n, N_STATES))
+        Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]) if nc else X0)
+        PP, CP, XREF, UREF, NOISE = self._per_row(n)
+        Y_OUT = np.full((n, M, N_STATES + nc), np.nan)
+        U_OUT = np.full((n, M, N_INPUTS), np.nan)
+        METRICS = np.zeros((n, K.n_metrics(N_INPUTS, N_STATES)))
+        COUNTS = np.zeros((n, 3), dtype=np.int64)
+        STATUS = np.zeros(n, dtype=np.int64)
+        T_END = np.zeros(n)
+        if self._addresses is None:
+            self._addresses = (address_of(field, FIELD_SIG), address_of(ctrl.law, LAW_SIG))
+        # threads cost more than they give for a handful of trajectories
+        parallel = ctrl.parallel_safe and n >= PARALLEL_MIN_BATCH
+        run = K.entry_point(K.solve_batch_parallel if parallel else K.solve_batch_serial)
+        args = (*self._addresses, *self._arrays, self._fopts, self._iopts, Y0, self._grid, PP, CP, self._lo,
+                self._hi, XREF, UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END)
+        if ctrl.parallel_safe:
+            # No Python code runs in this call (integers and arrays are unboxed in C; see
+            # pvtol.integrators.kernel), so a Ctrl-C during it is raised when it returns, as held()
+            # would, without held()'s two signal.signal calls.
+            run(*args)
+        else:
+            with held():  # a Python law runs Python code in the call: Ctrl-C waits for it
+                run(*args)
+            take_error = getattr(ctrl, "take_error", None)
+            if take_error is not None and (exc := take_error()) is not None:
+                raise exc
+        return SimulationResult.from_kernel(self.t, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP.copy(), single,
+                                            dict(self.meta))
 
-    Y_OUT = np.full((n, grid.size, N_STATES + nc), np.nan)
-    U_OUT = np.full((n, grid.size, N_INPUTS), np.nan)
-    METRICS = np.zeros((n, K.n_metrics(N_INPUTS, N_STATES)))
-    COUNTS = np.zeros((n, 3), dtype=np.int64)
-    STATUS = np.zeros(n, dtype=np.int64)
-    T_END = np.zeros(n)
-    # threads cost more than they give for a handful of trajectories
-    parallel = ctrl.parallel_safe and n >= PARALLEL_MIN_BATCH
-    run = K.entry_point(K.solve_batch_parallel if parallel else K.solve_batch_serial)
-    plant_field, law = by_address(field, FIELD_SIG), by_address(ctrl.law, LAW_SIG)
-    with held():  # Ctrl-C waits for the compiled call (see pvtol._interrupt)
-        run(plant_field, law, *_tableau_arrays(tab), fopts, iopts, Y0, _c(grid), PP, CP, _c(lo), _c(hi), XREF, UREF,
-            NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END)
-    take_error = getattr(ctrl, "take_error", None)
-    if take_error is not None and (exc := take_error()) is not None:
-        raise exc
 
-    meta = {
-        "plant": {"eps": eps_arr.tolist() if eps_arr.size > 1 else float(eps_arr[0]),
-                  "gravity": g_arr.tolist() if g_arr.size > 1 else float(g_arr[0]),
-                  "drag": d_arr.tolist() if d_arr.size > 1 else float(d_arr[0])},
-        "controller": ctrl.to_dict(),
-        "method": method, "rtol": rtol, "atol": atol, "dt": dt_val or None, "first_step": h0 or None,
-        "hold": hold, "u_min": lo.tolist(), "u_max": hi.tolist(), "u2_per_u1": None if ratio < 0 else ratio,
-        "t_final": t_final,
-        "noise": sigma.tolist(), "noise_seed": int(noise_seed), "delay": delay,
-        "converge_tol": converge_tol, "diverge_bound": div, "settle_tol": settle, "max_steps": int(max_steps),
-    }
-    return SimulationResult.from_kernel(grid, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP, single, meta)
+SIMULATOR_OPTIONS = [p for p in inspect.signature(Simulator).parameters if p != "unknown"]
 
+
+def simulate(x0, t_final: float, **options) -> SimulationResult:
+    """Simulate the PVTOL closed loop from x0 over [0, t_final]: ``Simulator(t_final=t_final,
+    **options).run(x0)`` (see :class:`Simulator` for every option).
+
+        x0:         initial state(s) (x, y, θ, ẋ, ẏ, θ̇), shape (6,) or (N, 6).
+        t_final:    horizon (> 0).
+
+    To run many times with the same options, build a :class:`Simulator` once: it validates and
+    prepares once, and each run then costs little more than the integration.
+    """
+    valid = ["x0", "t_final", *SIMULATOR_OPTIONS]
+    _unknown("simulate", {k: v for k, v in options.items() if k not in SIMULATOR_OPTIONS}, valid)
+    return Simulator(t_final=t_final, **options).run(x0)
+
+
+def _simulate_signature() -> inspect.Signature:
+    """simulate's documented signature: x0, t_final, then Simulator's options (written once)."""
+    params = [inspect.Parameter("x0", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+              inspect.Parameter("t_final", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=float)]
+    params += [p for name, p in inspect.signature(Simulator).parameters.items() if name not in ("t_final", "unknown")]
+    return inspect.Signature(params, return_annotation=SimulationResult)
+
+
+simulate.__signature__ = _simulate_signature()
