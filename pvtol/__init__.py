@@ -17,7 +17,7 @@ from ._version import __version__
 
 #: public name -> the module that defines it
 _NAMES = {
-    "simulate": ".simulation", "step": ".simulation", "SimulationResult": ".simulation", "Status": ".simulation",
+    "simulate": ".simulation", "Simulator": ".simulation", "step": ".simulation", "SimulationResult": ".simulation", "Status": ".simulation",
     "Params": ".model", "STATE_NAMES": ".model", "INPUT_NAMES": ".model",
     "Aircraft": ".model.aircraft", "aircraft_presets": ".model.aircraft",
     "PaperController": ".controllers", "PaperGains": ".controllers", "PythonController": ".controllers",

@@ -1,10 +1,10 @@
 """The simulator: owns time, feedback (continuous or sample-and-hold) and actuator limits."""
 
 from ..integrators import Status
-from .core import DEFAULTS, output_grid, simulate
+from .core import DEFAULTS, Simulator, output_grid, simulate
 from .result import CSV_HEADER, SimulationResult, atomic_write
 from .openloop import step
 from .si import SIResult
 
-__all__ = ["simulate", "step", "output_grid", "SimulationResult", "SIResult", "Status", "CSV_HEADER", "DEFAULTS",
+__all__ = ["simulate", "Simulator", "step", "output_grid", "SimulationResult", "SIResult", "Status", "CSV_HEADER", "DEFAULTS",
            "atomic_write"]

@@ -116,15 +116,13 @@ def _queue_length(t_final: float, hold: float, delay: float, max_steps: int) -> 
 SMALL_REQUEST = 2 ** 26
 
 
-def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, tab) -> None:
+def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n_rows: int) -> None:
     """Refuse a batch whose arrays would not fit in memory, before allocating any of them: the
     outputs (counted twice: results are copied on their way out), the per-trajectory rows, and
-    the kernel's scratch of each thread."""
+    the kernel's scratch of each thread (n_rows: its rows of stages and dense-output coefficients)."""
     outputs = n * n_out * (n_all + N_INPUTS)  # states and inputs at every output time
     rows = n * (n_all + n_params + 3 * N_STATES + 4 * N_INPUTS + K.n_metrics(N_INPUTS, N_STATES) + 6)
-    n_dense = 0 if tab.dense is None else tab.dense.shape[0]
-    work = ((2 * (tab.stages + 1) + tab.n_extra + n_dense + 10) * n_all + 6 * N_INPUTS + 3 + n_params
-            + n_queue * (1 + N_INPUTS))  # kernel.workspace_size, without compiling it
+    work = (n_rows + 10) * n_all + 6 * N_INPUTS + 3 + n_params + n_queue * (1 + N_INPUTS)  # kernel.workspace_size
     if 8.0 * (2 * outputs + rows + 64 * work) < SMALL_REQUEST:
         return
     import numba
@@ -280,6 +278,8 @@ class Simulator:
         self.t = grid
         self._tab = tab
         self._arrays = _tableau_arrays(tab)
+        A, b, W = self._arrays[0], self._arrays[1], self._arrays[5]
+        self._work_rows = A.shape[0] + b.size + 1 + W.shape[0]  # K, the side steps' Ks, F
         self._eps, self._g, self._d, self._sigma = eps_arr, g_arr, d_arr, sigma
         self._noise_seed = int(noise_seed)
         self._n_queue = _queue_length(t_final, hold, delay, max_steps)
@@ -351,7 +351,7 @@ class Simulator:
             raise PvtolInputError(f"x0: {why}")
         nc = ctrl.n_states
         M = self._grid.size
-        _check_memory(n, M, N_STATES + nc, self._params.size, self._n_queue, self._tab)
+        _check_memory(n, M, N_STATES + nc, self._params.size, self._n_queue, self._work_rows)
         if n_x != n:
             X0 = np.broadcast_to(X0, (n, N_STATES))
         Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]) if nc else X0)

@@ -1,0 +1,242 @@
+"""pvtol.Simulator (validate and prepare once, run many times) and the kernel's continuous
+extension (outputs inside a step served by the method's interpolant, interpolate=True)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import pvtol
+from pvtol import PvtolInputError, Simulator, simulate
+from pvtol.controllers.paper import paper_terms
+from pvtol.integrators import DOP853, DOPRI5, RK4
+from pvtol.model.dynamics import accelerations
+
+X0 = np.array(pvtol.PAPER_X0)
+DATA = Path(__file__).parent / "data"
+FIELDS = ("states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times", "plant")
+
+
+def _same(a, b) -> bool:
+    """Bit for bit: every array of the two results equal (NaN where NaN)."""
+    return all(np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True) for f in FIELDS) and np.array_equal(a.t, b.t)
+
+
+def _closed_loop(eps):
+    def f(t, s):
+        r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
+        return [s[3], s[4], s[5], *accelerations.py_func(s[2], r[0], r[1], eps, 1.0)]
+    return f
+
+
+# ----------------------------------------------------------------------------- Simulator
+
+CASES = [
+    dict(controller="paper", t_final=20.0, eps=0.3),
+    dict(controller="paper", t_final=8.0, eps=[0.0, 0.2, 0.4], gravity=[1.0, 1.1, 0.9]),
+    dict(controller="hauser", t_final=6.0, eps=0.1),  # own states
+    dict(controller="paper", t_final=5.0, hold=0.05, noise=0.01, noise_seed=3, delay=0.02, u_min=[0, -3],
+         u_max=[4, 3]),
+    dict(controller="paper", t_final=3.0, method="rk4", dt=2e-3, converge_tol=1e-3),
+    dict(controller="lqr", t_final=10.0, method="dopri5", interpolate=False, t_eval=np.linspace(0, 10, 37)),
+]
+
+
+@pytest.mark.parametrize("kw", CASES, ids=lambda kw: f"{kw['controller']}-{kw.get('method', 'dop853')}")
+def test_simulate_is_simulator_run_bit_for_bit(kw):
+    x = X0 if not isinstance(kw.get("eps"), list) else np.array([X0, X0 * 0.5, X0 * -0.3])
+    opts = {k: v for k, v in kw.items() if k != "t_final"}
+    a = simulate(x, kw["t_final"], **opts)
+    sim = Simulator(**kw)
+    b = sim.run(x)
+    assert _same(a, b)
+    assert b.meta == a.meta and b.single == a.single
+
+
+def test_a_simulator_runs_again_and_again_the_same():
+    sim = Simulator(t_final=10.0, eps=0.2)
+    a = sim.run(X0)
+    other = sim.run(np.array([X0 * 0.5, -X0 * 0.2]))  # another batch size in between
+    b = sim.run(X0)
+    assert _same(a, b)
+    assert not np.array_equal(other.states_all[0], a.states_all[0])
+    assert _same(other.trajectory(1), sim.run(-X0 * 0.2))
+    b.plant[:] = 9.0  # a result's arrays are its own: the next run is unaffected
+    assert _same(a, sim.run(X0))
+    assert sim.run(list(pvtol.PAPER_X0)).states_all.tolist() == a.states_all.tolist()
+
+
+def test_simulator_checks_options_at_construction_and_states_at_run():
+    with pytest.raises(PvtolInputError, match="rtol"):
+        Simulator(t_final=1.0, rtol=-1.0)
+    with pytest.raises(PvtolInputError, match=r"unknown argument.*bogus.*valid:.*interpolate"):
+        Simulator(t_final=1.0, bogus=1)
+    with pytest.raises(PvtolInputError, match=r"unknown argument.*bogus.*valid: x0, t_final"):
+        simulate(X0, 1.0, bogus=1)
+    with pytest.raises(PvtolInputError, match="interpolate"):
+        Simulator(t_final=1.0, interpolate="yes")
+    with pytest.raises(PvtolInputError, match="eps has 2 values, gravity 3"):
+        Simulator(t_final=1.0, eps=[0, 1], gravity=[1, 1, 1])
+    sim = Simulator(t_final=1.0, eps=[0.0, 0.1])
+    for bad, pattern in [([np.nan, 0, 0, 0, 0, 0], "x0"), ([0, 0, 0], "x0"), (np.zeros((3, 6)), "3 rows.*2 values"),
+                         ([0, 0, 2.0, 0, 0, 0], "domain"), (np.zeros((0, 6)), "no rows"), ("abc", "x0")]:
+        with pytest.raises(PvtolInputError, match=pattern):
+            sim.run(bad)
+    assert len(sim.run(X0)) == 2  # one x0, two plants: repeated
+
+
+def test_simulate_signature_lists_the_simulator_options():
+    import inspect
+
+    params = inspect.signature(simulate).parameters
+    assert list(params)[:2] == ["x0", "t_final"]
+    assert {"noise", "delay", "interpolate", "controller", "rtol"} <= set(params)
+    assert params["rtol"].default == Simulator.__init__.__kwdefaults__["rtol"]
+
+
+def test_ctrl_c_during_runs_is_a_keyboard_interrupt(tmp_path):
+    """SIGINT at many moments of a loop of Simulator.run (compiled law, no held() around the
+    compiled call): always KeyboardInterrupt, never another error, and runs after it still work."""
+    script = textwrap.dedent("""
+        import os, random, signal, threading, time
+        import numpy as np, pvtol
+        sim = pvtol.Simulator(t_final=20.0)
+        batch = pvtol.Simulator(t_final=20.0, t_eval=[20.0])
+        x0 = np.array(pvtol.PAPER_X0)
+        X = np.tile(x0, (64, 1))
+        ref = sim.run(x0).states
+        sim.run(x0); batch.run(X)
+        rng = random.Random(5)
+        kinds = {}
+        for i in range(40):
+            delay = rng.uniform(0.0, 0.004)
+            try:
+                threading.Timer(delay, os.kill, (os.getpid(), signal.SIGINT)).start()
+                t0 = time.perf_counter()
+                while time.perf_counter() - t0 < 30.0:  # the timer thread waits for the GIL
+                    (sim if i % 2 else batch).run(X if i % 2 == 0 else x0)
+                kinds["none"] = kinds.get("none", 0) + 1
+            except KeyboardInterrupt:
+                kinds["KeyboardInterrupt"] = kinds.get("KeyboardInterrupt", 0) + 1
+            except BaseException as exc:
+                kinds[type(exc).__name__] = kinds.get(type(exc).__name__, 0) + 1
+        assert np.array_equal(sim.run(x0).states, ref)
+        print(kinds)
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600,
+                         env={**os.environ, "PYTHONPATH": str(Path(__file__).parent.parent)})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "{'KeyboardInterrupt': 40}", out.stdout + out.stderr
+
+
+# ----------------------------------------------------------------------------- continuous extension
+
+def test_tableau_continuous_extensions_have_their_order():
+    """One step of each method's interpolant on a smooth ODE: the error at θ = 0.37 shrinks as
+    h^(dense_order + 1); W's first rows give y(1) = y_new and y'(0) = f(t, y)."""
+    def f(t, y):
+        return np.array([y[1], -y[0] + np.cos(2 * t)])
+
+    def exact(t):
+        return solve_ivp(f, (0, t), [1.0, 0.5], method="DOP853", rtol=1e-13, atol=1e-15).y[:, -1]
+
+    for tab in (DOPRI5, DOP853):
+        A, c = tab.extended
+        W = tab.dense
+        assert np.allclose(W[0, :tab.stages], tab.b) and W[1, 0] + W[0, 0] == 1.0
+        errs = []
+        for h in (0.4, 0.2, 0.1):
+            K = np.zeros((A.shape[0], 2))
+            for i in range(A.shape[0]):
+                if not (i == tab.stages and tab.fsal):
+                    K[i] = f(c[i] * h, np.array([1.0, 0.5]) + h * A[i] @ K)
+            F = h * W @ K
+            acc = np.zeros(2)
+            for r in range(len(F) - 1, -1, -1):
+                acc = (F[r] + acc) * (0.37 if r % 2 == 0 else 0.63)
+            errs.append(np.max(np.abs(np.array([1.0, 0.5]) + acc - exact(0.37 * h))))
+        orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+        assert np.all(np.abs(orders - (tab.dense_order + 1)) < 0.3), (tab.name, orders)
+    assert not RK4.has_dense
+
+
+@pytest.mark.parametrize("eps", [0.0, 0.3])
+def test_dense_output_is_scipys_dop853_dense_output(eps):
+    """The same method, step-size control and interpolant as scipy's DOP853: at the same
+    tolerances the 201 outputs agree to rounding (exact steps would differ from scipy by the
+    interpolant's error, ~1e-8 here)."""
+    t = np.linspace(0, 20, 201)
+    ref = solve_ivp(_closed_loop(eps), (0, 20), X0, method="DOP853", rtol=1e-10, atol=1e-10, t_eval=t).y.T
+    dense = simulate(X0, 20.0, eps=eps, rtol=1e-10, atol=1e-10, t_eval=t)
+    exact = simulate(X0, 20.0, eps=eps, rtol=1e-10, atol=1e-10, t_eval=t, interpolate=False)
+    assert np.max(np.abs(dense.states - ref)) < 1e-12
+    assert np.max(np.abs(exact.states - ref)) > 1e-10
+
+
+@pytest.mark.parametrize("method", ["dop853", "dopri5"])
+def test_outputs_never_change_the_trajectory(method):
+    """Interpolated or exact, the steps are the same: final state, end time, accepted and
+    rejected steps and settling time bit for bit; the outputs differ by the interpolant's error;
+    the interpolant costs at most its extra stages once per step."""
+    t = np.linspace(0, 20, 401)
+    d = simulate(X0, 20.0, method=method, t_eval=t)
+    e = simulate(X0, 20.0, method=method, t_eval=t, interpolate=False)
+    assert np.array_equal(d.states[-1], e.states[-1]) and np.array_equal(d.states[0], e.states[0])
+    assert np.array_equal(d.counts[..., :2], e.counts[..., :2]) and d.t_end == e.t_end
+    assert d.settling_time == e.settling_time
+    scale = np.max(np.abs(e.states), axis=0)
+    assert np.max(np.abs(d.states - e.states) / scale) < (2e-6 if method == "dop853" else 2e-7)
+    assert np.max(np.abs(d.inputs - e.inputs)) < 1e-4
+    extra = {"dop853": 3, "dopri5": 0}[method]
+    plain = simulate(X0, 20.0, method=method, t_eval=[20.0])
+    assert d.counts[0, 2] <= plain.counts[0, 2] + extra * d.counts[0, 0]
+    assert e.counts[0, 2] > (3 if method == "dop853" else 1) * d.counts[0, 2]
+
+
+def test_against_the_landed_kernel_at_rtol_1e_10():
+    """tests/data/landed_reference.npz (python tests/data/landed_reference.py): the landed
+    kernel's states and inputs. Exact steps: the same numbers, bit for bit; the continuous
+    extension: within its own error (measured 1.7e-8 of a component's largest value at
+    eps = 0, the README's figure), on the same steps."""
+    ref = np.load(DATA / "landed_reference.npz")
+    for name, kw in [("paper_rtol1e-10", dict(eps=0.0)), ("paper_eps0.3_rtol1e-10", dict(eps=0.3))]:
+        for interpolate, bound in [(False, 1e-9), (True, 3e-8)]:
+            r = simulate(X0, 20.0, rtol=1e-10, atol=1e-10, interpolate=interpolate, **kw)
+            for key, new in (("states", r.states), ("inputs", r.inputs)):
+                old = ref[f"{name}/{key}"]
+                rel = np.max(np.abs(new - old) / np.max(np.abs(old), axis=0))
+                assert rel <= bound, (name, interpolate, key, rel)
+            if not interpolate:
+                assert np.array_equal(r.states, ref[f"{name}/states"]), name
+                assert np.array_equal(r.counts, ref[f"{name}/counts"]), name
+            else:
+                assert np.array_equal(r.counts[..., :2], ref[f"{name}/counts"][..., :2]), name
+
+
+def test_dense_output_with_hold_delay_early_stop_and_domain():
+    """Sampled inputs are held between step boundaries, so an output inside a step gets the held
+    input exactly; early stop leaves the outputs after t_end NaN; a trajectory leaving the law's
+    domain ends alike in both modes; a batch member is bit for bit itself alone."""
+    t = np.linspace(0, 10, 301)
+    kw = dict(t_eval=t, hold=0.05, delay=0.02, converge_tol=0.2)
+    X = np.array([X0, X0 * 0.3, [0, 0, 1.5, 0, 0, 4.0]])  # the last rolls past pi/2
+    d = simulate(X, 10.0, **kw)
+    e = simulate(X, 10.0, interpolate=False, **kw)
+    assert list(d.status_names) == list(e.status_names) == ["finished", "converged", "left_domain"]
+    assert np.array_equal(d.end_times, e.end_times)
+    assert np.array_equal(d.inputs_all, e.inputs_all, equal_nan=True)  # held inputs: the same samples
+    after = t[None, :] > d.end_times[:, None] * (1 + 1e-12)
+    assert np.all(np.isnan(d.states_all[..., 0][after])) and np.all(np.isfinite(d.states_all[..., 0][~after]))
+    fin = np.isfinite(e.states_all)
+    assert np.max(np.abs(d.states_all[fin] - e.states_all[fin])) < 1e-6
+    for i in range(len(X)):
+        assert _same(d.trajectory(i), simulate(X[i], 10.0, **kw))
+    # peaks are taken over steps and outputs: alike to the interpolant's error
+    assert np.allclose(d.metrics, e.metrics, rtol=1e-5, atol=1e-7, equal_nan=True)
