@@ -240,3 +240,27 @@ def test_dense_output_with_hold_delay_early_stop_and_domain():
         assert _same(d.trajectory(i), simulate(X[i], 10.0, **kw))
     # peaks are taken over steps and outputs: alike to the interpolant's error
     assert np.allclose(d.metrics, e.metrics, rtol=1e-5, atol=1e-7, equal_nan=True)
+
+
+def test_simulate_reuses_a_simulator_only_for_the_same_options(monkeypatch):
+    from pvtol.integrators import METHODS, ButcherTableau
+    from pvtol.simulation import core
+
+    a = simulate(X0, 2.0, rtol=1e-9)
+    b = simulate(X0, 2.0, rtol=1e-9)
+    assert _same(a, b) and a.states_all is not b.states_all and a.meta is not b.meta
+    assert _same(simulate(X0, 2.0, rtol=1e-9, t_eval=[0.0, 1.0, 2.0]), Simulator(t_final=2.0, rtol=1e-9,
+                                                                                 t_eval=[0.0, 1.0, 2.0]).run(X0))
+    simulate(X0, 2.0, max_steps=100)
+    with pytest.raises(PvtolInputError, match="max_steps"):
+        simulate(X0, 2.0, max_steps=100.5)  # not the Simulator of max_steps=100
+    with pytest.raises(PvtolInputError, match="interpolate"):
+        simulate(X0, 2.0, interpolate=1)  # 1 is not True here
+    # a method registered anew under a used name is used at once (the key holds the tableau)
+    simulate(X0, 2.0, method="rk4")
+    tab = METHODS["rk4"]
+    half = ButcherTableau(name="rk4", A=tab.A, b=tab.b, c=tab.c, order=4)
+    monkeypatch.setitem(METHODS, "rk4", half)
+    assert core._options_key(2.0, {"method": "rk4"}) != (core._options_key(2.0, {"method": "rk4"})[0],
+                                                         (id(core._controllers.REGISTRY["paper"]), id(tab)))
+    assert core._options_key(2.0, {"eps": np.zeros(3)}) is None  # arrays: never reused

@@ -326,9 +326,10 @@ class Simulator:
             for a in (PP, CP, XREF, UREF, NOISE):
                 a.setflags(write=False)
             rows = (PP, CP, XREF, UREF, NOISE)
-            if len(self._rows) > 8:
-                self._rows.clear()
-            self._rows[n] = rows
+            if n <= 4096:  # kept for small batches only (a large one is built in a fraction of its run)
+                if len(self._rows) > 8:
+                    self._rows.clear()
+                self._rows[n] = rows
         return rows
 
     def run(self, x0) -> SimulationResult:
@@ -395,11 +396,55 @@ def simulate(x0, t_final: float, **options) -> SimulationResult:
         t_final:    horizon (> 0).
 
     To run many times with the same options, build a :class:`Simulator` once: it validates and
-    prepares once, and each run then costs little more than the integration.
+    prepares once, and each run then costs little more than the integration. (simulate keeps
+    the last few Simulators built from plain options, numbers, strings and short lists, and
+    reuses one when the same options come again: the same checks passed, the same result.)
     """
-    valid = ["x0", "t_final", *SIMULATOR_OPTIONS]
-    _unknown("simulate", {k: v for k, v in options.items() if k not in SIMULATOR_OPTIONS}, valid)
-    return Simulator(t_final=t_final, **options).run(x0)
+    key = _options_key(t_final, options)
+    sim = _RECENT.get(key) if key is not None else None
+    if sim is None:
+        valid = ["x0", "t_final", *SIMULATOR_OPTIONS]
+        _unknown("simulate", {k: v for k, v in options.items() if k not in SIMULATOR_OPTIONS}, valid)
+        sim = Simulator(t_final=t_final, **options)
+        if key is not None:
+            if len(_RECENT) >= 16:
+                _RECENT.pop(next(iter(_RECENT)))
+            _RECENT[key] = sim
+    return sim.run(x0)
+
+
+#: Simulators simulate built, by _options_key (oldest first)
+_RECENT: dict = {}
+_PLAIN = (float, int, bool, str, type(None))
+
+
+def _plain(value):
+    """value as a hashable key that tells apart everything validation tells apart (the type with
+    the value: 1, 1.0 and True are three keys), or None where it cannot (arrays, objects)."""
+    if type(value) in _PLAIN:
+        return type(value), value
+    if type(value) in (list, tuple) and len(value) <= 8 and all(type(v) in _PLAIN for v in value):
+        return type(value), tuple((type(v), v) for v in value)
+    return None
+
+
+def _options_key(t_final, options: dict):
+    """A key for simulate's reuse of a Simulator, or None (not reusable: an array, a controller
+    object or function, a method or controller name the registries do not hold as they did)."""
+    items = [("t_final", _plain(t_final))]
+    for name, value in options.items():
+        k = _plain(value)
+        if k is None:
+            return None
+        items.append((name, k))
+    if any(k is None for _, k in items):
+        return None
+    ctrl = options.get("controller", "paper")
+    method = options.get("method", DEFAULTS["method"])
+    # a controller class or tableau registered under a used name must not find the old Simulator
+    registered = (id(_controllers.REGISTRY.get(ctrl)) if isinstance(ctrl, str) else 0,
+                  id(METHODS.get(method)) if isinstance(method, str) else 0)
+    return tuple(sorted(items)), registered
 
 
 def _simulate_signature() -> inspect.Signature:
