@@ -8,8 +8,10 @@ equations (the package's own `paper_terms` and `accelerations`), twice: as NumPy
 user writes a right-hand side for scipy or python-control, and compiled with numba, their best
 case, where what is compared is the integration loop alone. Accuracy is the largest error in y(t) against the closed form
 y = (y0 + (ẏ0 + y0) t) e^−t (exact at ε = 0) and the largest error in any state against scipy's
-DOP853 at rtol = atol = 1e-13. pvtol reaches each output time by an exact step (no interpolation),
-which costs about one step per output; scipy interpolates its dense output.
+DOP853 at rtol = atol = 1e-13. pvtol serves output times by DOP853's continuous extension, as
+scipy does (3 extra evaluations per step that holds outputs), or, with interpolate=False, by an
+exact step to each (about one step per output, no interpolation error); both are timed, and
+`pvtol.Simulator.run` (validated and prepared once) beside `pvtol.simulate`.
 
 The batch: N initial states drawn uniformly (seed 0) from the box x, y ∈ [−5, 5], θ ∈ [−π/3, π/3],
 ẋ, ẏ ∈ [−3, 3], θ̇ ∈ [−1, 1], output at t = 0 and 20 only. scipy's rate on the batch is measured on
@@ -104,6 +106,7 @@ def main(argv=None) -> int:
 
     sys_np = control.nlsys(lambda t, x, u, params: numpy_rhs(t, x), None, inputs=0, outputs=6, states=6,
                            name="pvtol_closed_loop_numpy")
+    simulators = {len(T): pvtol.Simulator(t_final=T_FINAL, rtol=RTOL, atol=ATOL, t_eval=T) for T in grids.values()}
     runners = {
         "python-control, NumPy rhs (defaults: RK45)": lambda T: control.input_output_response(
             sys_np, T, 0.0, X0).states.T,
@@ -115,6 +118,9 @@ def main(argv=None) -> int:
         "python-control, compiled rhs (DOP853, rtol 1e-8)": pc(dict(method="DOP853", rtol=RTOL, atol=ATOL)),
         "scipy solve_ivp, compiled rhs (RK45, rtol 1e-8)": sp("RK45"),
         "scipy solve_ivp, compiled rhs (DOP853, rtol 1e-8)": sp("DOP853"),
+        "pvtol.simulate (dop853, rtol 1e-8, exact steps to outputs)": lambda T: pvtol.simulate(
+            X0, T_FINAL, rtol=RTOL, atol=ATOL, t_eval=T, interpolate=False).states,
+        "pvtol.Simulator.run (dop853, rtol 1e-8)": lambda T: simulators[len(T)].run(X0).states,
         "pvtol.simulate (dop853, rtol 1e-8)": lambda T: pvtol.simulate(X0, T_FINAL, rtol=RTOL, atol=ATOL,
                                                                         t_eval=T).states,
     }
