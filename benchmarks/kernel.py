@@ -20,6 +20,9 @@ Workloads (those of issue 9's targets table that this code touches):
 - one trajectory: the paper's example (x0 = (2, 4, pi/3, 3, 1, 1), 20 s, rtol 1e-8), final state
   and 201 outputs, through `pvtol.simulate` and (new code) `pvtol.Simulator(...).run`.
 
+Accuracy of the outputs: the paper's example on 201 times, continuous extension and exact steps,
+against scipy DOP853 at 1e-13 (the new code only).
+
 The arithmetic limit: a measured peak loop of packed fused multiply-adds (numba, fastmath, on
 every core) gives the machine's flop rate; the flops of one RK4 step of the paper's closed loop
 are counted by running the package's own law and field (their ``py_func``) on a counting number
@@ -101,6 +104,34 @@ def _workloads(args) -> dict:
     return w
 
 
+def accuracy() -> dict:
+    """The paper's example on 201 outputs: largest error of the continuous extension and of exact
+    steps against scipy DOP853 at rtol = atol = 1e-13 (NumPy rhs), and between the two, relative
+    to each state's largest value, per method and rtol (atol = rtol / 100)."""
+    import pvtol
+    from pvtol.controllers.paper import paper_terms
+    from pvtol.model.dynamics import accelerations
+    from scipy.integrate import solve_ivp
+
+    def f(t, s):
+        r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
+        return [s[3], s[4], s[5], *accelerations.py_func(s[2], r[0], r[1], 0.0, 1.0)]
+
+    x0, grid = np.array(pvtol.PAPER_X0), np.linspace(0, T_FINAL, 201)
+    ref = solve_ivp(f, (0, T_FINAL), x0, method="DOP853", rtol=1e-13, atol=1e-13, t_eval=grid).y.T
+    scale = np.max(np.abs(ref), axis=0)
+    out = {}
+    for method in ("dop853", "dopri5"):
+        for rtol in (1e-8, 1e-10):
+            d = pvtol.simulate(x0, T_FINAL, method=method, rtol=rtol, atol=rtol / 100).states
+            e = pvtol.simulate(x0, T_FINAL, method=method, rtol=rtol, atol=rtol / 100, interpolate=False).states
+            out[f"{method} rtol {rtol:g}"] = {
+                "dense_vs_reference": float(np.max(np.abs(d - ref))),
+                "exact_vs_reference": float(np.max(np.abs(e - ref))),
+                "dense_vs_exact_relative": float(np.max(np.abs(d - e) / scale))}
+    return out
+
+
 def worker(args) -> int:
     """Answer one JSON line per request on stdin: {"name": ..., "repeats": ...} -> {"time_s", "units"}."""
     import pvtol
@@ -110,6 +141,10 @@ def worker(args) -> int:
     for line in sys.stdin:
         req = json.loads(line)
         name = req["name"]
+        if name == "accuracy":
+            print(json.dumps({"name": name, "errors": accuracy() if hasattr(pvtol, "Simulator") else None}),
+                  flush=True)
+            continue
         if name not in w:
             print(json.dumps({"name": name, "missing": True}), flush=True)
             continue
@@ -298,11 +333,13 @@ def main(argv=None) -> int:
                     what = "µs" if name.startswith("single") else ("steps/s" if name == "rk4" else "traj/s")
                     fig = f"{r['time_s'] * 1e6:.1f} µs" if what == "µs" else f"{rate:,.0f} {what}"
                     print(f"  {name:28s} {w.label:18s} {fig}", flush=True)
+        errors = workers[-1].ask("accuracy", 1)["errors"]
         for w in workers:
             w.close()
 
     print("\n| workload | landed | new | new / landed (rate) |\n|---|--:|--:|--:|")
-    out = {"flops": flops, "peak": peak, "arithmetic_limit_steps_per_s": limit, "workloads": results}
+    out = {"flops": flops, "peak": peak, "arithmetic_limit_steps_per_s": limit, "workloads": results,
+           "accuracy": errors}
     for name, by in results.items():
         new = by.get("new")
         old = next((v for k, v in by.items() if k != "new"), None)
@@ -319,6 +356,12 @@ def main(argv=None) -> int:
             frac = new["units"] / new["time_s"] / limit
             out["rk4_fraction_of_limit"] = frac
             print(f"|   rk4, fraction of the arithmetic limit | | {frac:.1%} | |")
+    if errors:
+        print("\nOutputs of the paper's example (201 times) against scipy DOP853 at 1e-13; atol = rtol / 100:\n")
+        print("| method, rtol | continuous extension | exact steps | extension vs exact, relative |\n|---|--:|--:|--:|")
+        for k, v in errors.items():
+            print(f"| {k} | {v['dense_vs_reference']:.2e} | {v['exact_vs_reference']:.2e} | "
+                  f"{v['dense_vs_exact_relative']:.2e} |")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))
     return 0

@@ -613,7 +613,15 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                 for k in range(n):
                     K[i, k] = dtmp[k]
             if interp:
-                for r in range(n_dense):
+                # rows 0-2 of W are y(1) = y_new, y'(0) = f(t, y), y'(1) = f(t + h, y_new) (see
+                # ButcherTableau.dense): computed from those directly, as Hairer does; the others by W
+                fl = s - 1 if fsal else s
+                for k in range(n):
+                    d0 = ynew[k] - y[k]
+                    F[0, k] = d0
+                    F[1, k] = hstep * K[0, k] - d0
+                    F[2, k] = d0 - hstep * K[fl, k] - F[1, k]
+                for r in range(3, n_dense):
                     for k in range(n):
                         acc = 0.0
                         for jj in range(n_rows):

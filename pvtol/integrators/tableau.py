@@ -33,7 +33,8 @@ class ButcherTableau:
     stages K[s+1+i] = f(t + extra_c[i] h, y + h Σ_j extra_A[i, j] K[j]) (j < s+1+i). Within a
     step, y(t + θh) = y + θ(F0 + (1−θ)(F1 + θ(F2 + (1−θ)(F3 + …)))) with F_r = h Σ_j W[r, j] K[j]
     and W = :attr:`dense`: Hairer's form (contd5, contd8), whose first three rows follow from b
-    (y(1) = y_new, y'(0) = f(t, y), y'(1) = f(t + h, y_new)) and whose others are ``dense_d``.
+    (y(1) = y_new, y'(0) = f(t, y), y'(1) = f(t + h, y_new); the kernel computes those three
+    from y, y_new and the two f directly) and whose others are ``dense_d``.
     """
 
     name: str
