@@ -309,6 +309,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.worker:
         return worker(args)
+    sys.path.insert(0, str(ROOT))  # the flop count reads this checkout's law and field
 
     flops = rk4_step_flops()
     peak = peak_fma()

@@ -263,4 +263,10 @@ def test_simulate_reuses_a_simulator_only_for_the_same_options(monkeypatch):
     monkeypatch.setitem(METHODS, "rk4", half)
     assert core._options_key(2.0, {"method": "rk4"}) != (core._options_key(2.0, {"method": "rk4"})[0],
                                                          (id(core._controllers.REGISTRY["paper"]), id(tab)))
-    assert core._options_key(2.0, {"eps": np.zeros(3)}) is None  # arrays: never reused
+    assert core._options_key(2.0, {"eps": np.zeros(3)}) != core._options_key(2.0, {"eps": [0.0, 0.0, 0.0]})
+    assert core._options_key(2.0, {"eps": np.zeros(3)}) != core._options_key(2.0, {"eps": np.zeros(3, dtype=int)})
+    assert core._options_key(2.0, {"eps": np.zeros(5000)}) is None  # a large array: not kept
+    grid = np.linspace(0, 2, 5)
+    a = simulate(X0, 2.0, t_eval=grid)
+    grid[1] = 0.1  # the caller's array changed: another key, and the result follows it
+    assert simulate(X0, 2.0, t_eval=grid).t[1] == 0.1 and a.t[1] == 0.5

@@ -397,8 +397,9 @@ def simulate(x0, t_final: float, **options) -> SimulationResult:
 
     To run many times with the same options, build a :class:`Simulator` once: it validates and
     prepares once, and each run then costs little more than the integration. (simulate keeps
-    the last few Simulators built from plain options, numbers, strings and short lists, and
-    reuses one when the same options come again: the same checks passed, the same result.)
+    the last few Simulators built from plain options, numbers, strings, short lists and small
+    arrays, and reuses one when the same options come again: the same checks passed, the same
+    result.)
     """
     key = _options_key(t_final, options)
     sim = _RECENT.get(key) if key is not None else None
@@ -425,6 +426,8 @@ def _plain(value):
         return type(value), value
     if type(value) in (list, tuple) and len(value) <= 8 and all(type(v) in _PLAIN for v in value):
         return type(value), tuple((type(v), v) for v in value)
+    if type(value) is np.ndarray and value.dtype.kind in "fi" and value.size <= 1024:  # e.g. a t_eval grid
+        return np.ndarray, value.dtype.str, value.shape, value.tobytes()
     return None
 
 
