@@ -85,7 +85,7 @@ def test_simulator_checks_options_at_construction_and_states_at_run():
     with pytest.raises(PvtolInputError, match="eps has 2 values, gravity 3"):
         Simulator(t_final=1.0, eps=[0, 1], gravity=[1, 1, 1])
     sim = Simulator(t_final=1.0, eps=[0.0, 0.1])
-    for bad, pattern in [([np.nan, 0, 0, 0, 0, 0], "x0"), ([0, 0, 0], "x0"), (np.zeros((3, 6)), "3 rows.*2 values"),
+    for bad, pattern in [([np.nan, 0, 0, 0, 0, 0], "x0"), ([0, 0, 0], "x0"), (np.zeros((3, 6)), "3 rows, eps 2 values"),
                          ([0, 0, 2.0, 0, 0, 0], "domain"), (np.zeros((0, 6)), "no rows"), ("abc", "x0")]:
         with pytest.raises(PvtolInputError, match=pattern):
             sim.run(bad)

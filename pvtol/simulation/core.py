@@ -228,8 +228,8 @@ class Simulator:
             raise PvtolInputError(f"{label('drag')} must be >= 0 (a damping), got {d_arr[d_arr < 0][0]}")
         sizes = {eps_arr.size, g_arr.size, d_arr.size} - {1}
         if len(sizes) > 1:
-            raise PvtolInputError(f"eps has {eps_arr.size} values, gravity {g_arr.size} and drag {d_arr.size}: give "
-                                  "each either once or once per trajectory")
+            raise PvtolInputError(f"eps has {eps_arr.size} values, gravity {g_arr.size} and drag {d_arr.size}: "
+                                  "give each either once or once per trajectory")
         self._n_plant = sizes.pop() if sizes else 1  # trajectories the plant arrays fix (1: any)
 
         ctrl = _controllers.make(controller)
@@ -342,8 +342,8 @@ class Simulator:
         if n_x == 0:
             raise PvtolInputError("x0 has no rows; give at least one initial state")
         if n_x != 1 and self._n_plant != 1 and n_x != self._n_plant:
-            raise PvtolInputError(f"x0 has {n_x} rows but eps, gravity or drag give {self._n_plant} values: give "
-                                  "each either once or once per trajectory")
+            raise PvtolInputError(f"x0 has {n_x} rows, eps {self._eps.size} values, gravity {self._g.size} and drag "
+                                  f"{self._d.size}: give each either once or once per trajectory")
         n = max(n_x, self._n_plant)
         single = single and n == 1
         ctrl = self.controller
