@@ -97,6 +97,22 @@ def test_each_flag_changes_the_run(capsys):
         assert code == 0 and out != ref, (extra, err)
 
 
+def test_exact_outputs_is_interpolate_false(tmp_path, capsys):
+    """--exact-outputs: each output reached by an exact step, as pvtol.simulate(interpolate=False)."""
+    outs = {}
+    for name, extra in (("dense", []), ("exact", ["--exact-outputs"])):
+        outs[name] = tmp_path / f"{name}.npz"
+        code, _, err = run(capsys, "simulate", "--x0", PAPER_X0, "--t-final", "3", "--dt-out", "0.1",
+                           *extra, "--out", str(outs[name]))
+        assert code == 0, err
+    grid = np.linspace(0, 3, 31)
+    for name, interpolate in (("dense", True), ("exact", False)):
+        ref = pvtol.simulate([2, 4, math.pi / 3, 3, 1, 1], 3.0, t_eval=grid, interpolate=interpolate)
+        np.testing.assert_array_equal(pvtol.SimulationResult.load(outs[name]).states, ref.states)
+    dense, exact = (pvtol.SimulationResult.load(outs[k]).states for k in ("dense", "exact"))
+    assert not np.array_equal(dense, exact) and np.allclose(dense, exact, rtol=1e-5, atol=1e-6)
+
+
 def test_noise_takes_one_or_six_values(capsys):
     base = ["simulate", "--x0", "0.5,0.5,0.3,0,0,0", "--t-final", "2", "--hold", "0.05"]
     _, one, _ = run(capsys, *base, "--noise", "0.01")

@@ -232,6 +232,7 @@ SPECS: dict[str, Command] = {
         "--settle-tol": number(["1e-2", "0.5"], POS_BAD),
         "--max-steps": number(["1", "100000"], POSINT_BAD + ["1" + "0" * 16]),
         "--first-step": number(["1e-3", "1e-4"], POS_BAD),
+        "--exact-outputs": FLAG,
     }, simulate_invalid, valid_percent=30),
     "reproduce": Command({
         "--out": Opt(valid=["{fresh}"], invalid=FOLDER_BAD),

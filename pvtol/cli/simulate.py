@@ -14,7 +14,7 @@ VALUE_OPTIONS = ("--x0", "--gains", "--eps", "--model-eps", "--t-final", "--rtol
                  "--diverge-bound", "--settle-tol", "--max-steps", "--first-step")
 
 #: the arguments of pvtol.simulate whose flag is not "--" + the name with "-" for "_"
-FLAG_OF = {"t_eval": "--dt-out"}
+FLAG_OF = {"t_eval": "--dt-out", "interpolate": "--exact-outputs"}
 
 
 def add_parser(sub) -> None:
@@ -63,6 +63,9 @@ def add_parser(sub) -> None:
     sim.add_argument("--first-step", type=positive, default=None, metavar="H",
                      help="initial step of the adaptive methods (default: chosen automatically; with --aircraft in "
                           "seconds)")
+    sim.add_argument("--exact-outputs", action="store_true",
+                     help="reach each output time by an exact step instead of the method's continuous extension "
+                          "(slower; the outputs then carry only the step's error)")
     sim.add_argument("--max-steps", type=positive_int, default=DEFAULTS["max_steps"], metavar="N",
                      help="attempted steps before the run stops with status step_limit (default: %(default)s)")
     sim.add_argument("--gravity", type=positive, default=None, metavar="G",
@@ -179,7 +182,8 @@ def run(args) -> int:
     res = pvtol.simulate(x0, t_final, **plant, controller=ctrl, method=args.method, rtol=args.rtol,
                          atol=args.atol, dt=dt, t_eval=grid, u2_per_u1=_u2_per_u1(args, aircraft), **times, **limits,
                          noise_seed=args.noise_seed, converge_tol=args.converge_tol,
-                         diverge_bound=args.diverge_bound, settle_tol=args.settle_tol, max_steps=args.max_steps)
+                         diverge_bound=args.diverge_bound, settle_tol=args.settle_tol, max_steps=args.max_steps,
+                         interpolate=not args.exact_outputs)
     if aircraft is not None:
         from dataclasses import replace
 
