@@ -45,6 +45,8 @@ from pathlib import Path
 
 import numpy as np
 
+from timing import median_time
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 T_FINAL = 20.0
@@ -61,16 +63,6 @@ SIN_COS_FLOPS = 2 * (3 + 11)
 def _box(n: int) -> np.ndarray:
     rng = np.random.default_rng(0)
     return BOX_LO + (BOX_HI - BOX_LO) * rng.random((n, 6))
-
-
-def _median(fn, repeats: int) -> float:
-    fn()  # warm-up (and compile)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def _workloads(args) -> dict:
@@ -151,7 +143,7 @@ def worker(args) -> int:
         fn, units = w[name]
         # a single trajectory is timed in loops of many calls (timer resolution), the rest one call each
         inner = 200 if name.startswith("single") else 1
-        t = _median(lambda: [fn() for _ in range(inner)], req["repeats"]) / inner
+        t = median_time(lambda: [fn() for _ in range(inner)], req["repeats"]) / inner
         print(json.dumps({"name": name, "time_s": t, "units": units}), flush=True)
     return 0
 

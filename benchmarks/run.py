@@ -41,6 +41,7 @@ from pvtol.controllers.paper import paper_terms
 from pvtol.model.dynamics import accelerations
 
 from startup import startup_times
+from timing import median_time
 
 T_FINAL = 20.0
 RTOL, ATOL = 1e-8, 1e-10
@@ -56,16 +57,6 @@ def closed_loop(s, eps):
     r = paper_terms(s[0], s[1], s[2], s[3], s[4], s[5], 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
     xdd, ydd, thdd = accelerations(s[2], r[0], r[1], eps, 1.0)
     return np.array([s[3], s[4], s[5], xdd, ydd, thdd])
-
-
-def median_time(fn, repeats: int) -> float:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def main(argv=None) -> int:
