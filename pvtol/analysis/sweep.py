@@ -592,7 +592,7 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
     chunk_size = whole_number("chunk_size", chunk_size, least=1)
     # per trajectory and value: the job's states and the TRAJECTORY_KEYS, kept and concatenated
     check_memory(f"{len(values)} values x {n_sample + 1} initial states", 8.0 * 4 * len(values) * (n_sample + 1)
-                 * (N_STATES + len(TRAJECTORY_KEYS) + 8), "use fewer values or a smaller n_sample")
+                 * (N_STATES + len(TRAJECTORY_KEYS) + 8), f"use fewer values or a smaller {label('n_sample')}")
     x0 = finite_array("x0", x0, last=N_STATES, ndim=(1,))
     t_final = finite_float("t_final", t_final, positive=True)
     converge_tol = finite_float("converge_tol", converge_tol, positive=True)
