@@ -421,7 +421,8 @@ def cases(draw, command: str, valid_percent: int):
             doubled.append((name, draw(st.sampled_from(spec.options[name].valid or spec.options[name].invalid))))
             notes.append(f"{name} twice")
         elif kind == "missing":
-            required = [n for n, o in spec.options.items() if o.required]
+            # not one given twice: dropping its first copy would leave it once, a valid command
+            required = [n for n, o in spec.options.items() if o.required and n not in {d for d, _ in doubled}]
             if not required:
                 extra += ["--bogus"]
                 continue
