@@ -101,7 +101,7 @@ def test_cli_margin_end_to_end(tmp_path, capsys):
     out = tmp_path / "m"
     assert main(["margin", "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "(-inf, 0.8000)" in text
+    assert "(-inf, 0.8000)" in text and "eps_min = -inf," in text  # the printed end says -inf, not None
     data = json.loads((out / "summary.json").read_text())
     assert data["eps_min"] == "-inf" and abs(data["eps_max"] - 0.8) <= 1e-4  # unbounded below: "-inf", not null
     grid = data["grid"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from ._common import add_overwrite, controller_names, named, path, positive, prepare_folder, wrote
 
 VALUE_OPTIONS = ("--controller", "--out", "--tol", "--eps-far")
@@ -56,7 +58,8 @@ def run(args) -> int:
     out = prepare_folder("--out", args.out)
     res = stability_interval(args.controller, tol=args.tol, eps_far=args.eps_far)
     print(f"{args.controller}: J(eps) Hurwitz for eps in {res.interval_text()} "
-          f"(eps_min = {res.eps_min}, eps_max = {res.eps_max}; Routh check "
+          f"(eps_min = {-math.inf if res.eps_min is None else res.eps_min}, "
+          f"eps_max = {math.inf if res.eps_max is None else res.eps_max}; Routh check "
           f"{'agrees' if res.routh_agrees else 'DISAGREES'})", flush=True)
     from ._folder import UNITS, write_report, write_summary
 
