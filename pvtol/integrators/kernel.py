@@ -158,37 +158,44 @@ def _eval(field, law, t, y, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant):
 
 
 @jit(error_model="numpy", inline="always")
+def stage_point(A, K, i, y, h, ytmp):
+    """ytmp = y + h·Σ_{j<i} A[i, j]·K[j]: the point where stage i of a Runge–Kutta step of length h
+    evaluates the field (K holds the stages before it). Shared by every stepper of the package."""
+    for k in range(y.size):
+        acc = 0.0
+        for j in range(i):
+            a = A[i, j]
+            if a != 0.0:
+                acc += a * K[j, k]
+        ytmp[k] = y[k] + h * acc
+
+
+@jit(error_model="numpy", inline="always")
+def step_end(b, K, y, h, ynew):
+    """ynew = y + h·Σ_j b[j]·K[j]: the step's result from its stages."""
+    for k in range(y.size):
+        acc = 0.0
+        for j in range(b.size):
+            bj = b[j]
+            if bj != 0.0:
+                acc += bj * K[j, k]
+        ynew[k] = y[k] + h * acc
+
+
+@jit(error_model="numpy", inline="always")
 def _stages(field, law, A, b, c, t, y, h, K, ytmp, dy, ynew, pp, cp, u, held, uh, dch, lo, hi, kr, n_plant):
     """Stages 2..s of one step (K[0] = f(t, y) given) and y_new. Returns a status.
 
     Each stage is evaluated into the scratch vector dy and copied into row i of K: handing the
     compiled functions a fresh row view of K per stage costs more than the copy."""
-    n = y.size
-    s = b.size
-    for i in range(1, s):
-        for k in range(n):
-            ytmp[k] = 0.0
-        for j in range(i):
-            a = A[i, j]
-            if a != 0.0:
-                for k in range(n):
-                    ytmp[k] += a * K[j, k]
-        for k in range(n):
-            ytmp[k] = y[k] + h * ytmp[k]
+    for i in range(1, b.size):
+        stage_point(A, K, i, y, h, ytmp)
         st = _eval(field, law, t + c[i] * h, ytmp, pp, cp, u, dy, held, uh, dch, lo, hi, kr, n_plant)
         if st != 0:
             return st
-        for k in range(n):
+        for k in range(y.size):
             K[i, k] = dy[k]
-    for k in range(n):
-        ynew[k] = 0.0
-    for j in range(s):
-        bj = b[j]
-        if bj != 0.0:
-            for k in range(n):
-                ynew[k] += bj * K[j, k]
-    for k in range(n):
-        ynew[k] = y[k] + h * ynew[k]
+    step_end(b, K, y, h, ynew)
     return 0
 
 
@@ -598,13 +605,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
         if dense and j < M and t_out[j] < t_new - tiny:
             interp = True
             for i in range(s + 1, n_rows):  # the extension's extra stages, once for the step
-                for k in range(n):
-                    acc = 0.0
-                    for jj in range(i):
-                        a = A[i, jj]
-                        if a != 0.0:
-                            acc += a * K[jj, k]
-                    ytmp[k] = y[k] + hstep * acc
+                stage_point(A, K, i, y, hstep, ytmp)
                 n_eval += 1
                 if _eval(field, law, t + c[i] * hstep, ytmp, pp, cp, u_side, dtmp, held, uh, dch, lo, hi, kr,
                          n_plant) != 0:

@@ -46,37 +46,19 @@ MAX_SUBSTEPS = 1_000_000
 @jit(error_model="numpy", inline="always")
 def _rk_step(A, b, y, h, u, p, Kst, ytmp, dy, ynew):
     """ynew = one explicit Runge–Kutta step of length h from y under the held input u: the
-    tableau's stages of the compiled plant field (autonomous, so the nodes c are not needed).
-
-    The simulator's ``kernel._stages`` is the same combination, carrying what a closed loop needs
-    (the law, clipping, held derivatives of controller states); this open-loop step has none of it."""
+    tableau's stages of the compiled plant field (autonomous, so the nodes c are not needed),
+    combined by the simulator's own ``kernel.stage_point`` / ``kernel.step_end``; the closed loop's
+    extras of ``kernel._stages`` (the law, clipping, controller states) are not needed here."""
     n = y.size
-    s = b.size
     field(0.0, y, u, p, dy)
     for k in range(n):
         Kst[0, k] = dy[k]
-    for i in range(1, s):
-        for k in range(n):
-            ytmp[k] = 0.0
-        for j in range(i):
-            a = A[i, j]
-            if a != 0.0:
-                for k in range(n):
-                    ytmp[k] += a * Kst[j, k]
-        for k in range(n):
-            ytmp[k] = y[k] + h * ytmp[k]
+    for i in range(1, b.size):
+        K.stage_point(A, Kst, i, y, h, ytmp)
         field(0.0, ytmp, u, p, dy)
         for k in range(n):
             Kst[i, k] = dy[k]
-    for k in range(n):
-        ynew[k] = 0.0
-    for j in range(s):
-        bj = b[j]
-        if bj != 0.0:
-            for k in range(n):
-                ynew[k] += bj * Kst[j, k]
-    for k in range(n):
-        ynew[k] = y[k] + h * ynew[k]
+    K.step_end(b, Kst, y, h, ynew)
 
 
 @jit(error_model="numpy", inline="always")
