@@ -13,10 +13,9 @@ import). The task is described in :mod:`pvtol.envs.hover`.
 
 from __future__ import annotations
 
-try:
-    import gymnasium
-except ImportError as exc:  # pragma: no cover - the core install has no gymnasium
-    raise ImportError('pvtol.envs needs gymnasium: pip install "pvtol[gym]"') from exc
+from .._optional import require
+
+gymnasium = require("gymnasium", "gym", "pvtol.envs (the gymnasium environments)")
 
 from ._core import HoverConfig
 from .hover import HoverEnv, HoverVectorEnv, paper_baseline, paper_policy
