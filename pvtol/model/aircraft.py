@@ -229,7 +229,9 @@ class Aircraft:
 
     @classmethod
     def from_spec(cls, spec: str) -> "Aircraft":
-        """A preset name, or "m=4,J=0.0475,r=0.25[,g=9.81][,c=0.05][,L=1]" (SI units; L: the length unit)."""
+        """The Aircraft of ``spec``: a preset name, or ``"m=4,J=0.0475,r=0.25[,g=9.81][,c=0.05][,L=1]"``
+        (SI units; L: the length unit). Returns an Aircraft; raises PvtolInputError for an unknown
+        preset, a malformed spec or an invalid value."""
         if not isinstance(spec, str):
             raise PvtolInputError(f"aircraft spec must be a string, got {_show(spec)}")
         text = spec.strip()

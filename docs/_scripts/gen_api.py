@@ -1,0 +1,55 @@
+"""The API reference: one page per public module, rendered by mkdocstrings from the docstrings.
+
+The public names are ``pvtol.__all__`` and the ``__all__`` of each public subpackage (a module
+without ``__all__``: its names that do not start with an underscore). ``tests/test_docstrings.py``
+checks that each of them has a docstring saying what it takes, returns and raises.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from pathlib import Path
+
+import mkdocs_gen_files
+
+sys.path.insert(0, str(Path(__file__).parent))
+from public_api import PUBLIC_MODULES, public_names, top_level_home  # noqa: E402
+
+import pvtol  # noqa: E402
+
+nav = []
+index = ["# API reference", "",
+         "Every public name of pvtol, from its docstring. `import pvtol` gives the names below (each imported on "
+         "first use); the subpackages and modules have a page each.", "",
+         "| name | what it is | documented in |", "|---|---|---|"]
+for name in pvtol.__all__:
+    if name == "__version__":
+        index.append(f"| `pvtol.__version__` | the version, `{pvtol.__version__}` | |")
+        continue
+    home = top_level_home(name)
+    obj = getattr(pvtol, name)
+    first = ((getattr(obj, "__doc__", None) or "").strip().splitlines() or [""])[0] if callable(obj) else "a constant"
+    first = first.replace("|", "\\|")
+    page = "index.md" if home == "pvtol._validate" else f"{home}.md"
+    index.append(f"| [`pvtol.{name}`][{home}.{name}] | {first} | [`{home}`]({page}) |")
+index += ["", "## `pvtol`: the names of the top level that no subpackage page shows", "",
+          "::: pvtol._validate.PvtolInputError", "    options:", "      show_root_full_path: false", ""]
+with mkdocs_gen_files.open("reference/api/index.md", "w") as f:
+    f.write("\n".join(index))
+nav.append("* [pvtol](index.md)")
+
+for module in PUBLIC_MODULES:
+    mod = importlib.import_module(module)
+    names = public_names(module)
+    lines = [f"# `{module}`", "", f"::: {module}", "    options:", "      show_root_heading: false",
+             "      show_root_toc_entry: false"]
+    if names:
+        lines += ["      members:"] + [f"        - {n}" for n in names]
+    with mkdocs_gen_files.open(f"reference/api/{module}.md", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    mkdocs_gen_files.set_edit_path(f"reference/api/{module}.md", mod.__file__)
+    nav.append(f"* [{module}]({module}.md)")
+
+with mkdocs_gen_files.open("reference/api/SUMMARY.md", "w") as f:
+    f.write("\n".join(nav) + "\n")
