@@ -8,6 +8,8 @@ checks that each of them has a docstring saying what it takes, returns and raise
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import inspect
 import sys
 from pathlib import Path
 
@@ -44,8 +46,14 @@ for module in PUBLIC_MODULES:
     names = public_names(module)
     lines = [f"# `{module}`", "", f"::: {module}", "    options:", "      show_root_heading: false",
              "      show_root_toc_entry: false"]
+    # a name that is also a submodule (pvtol.model.linearize, the function, shadows pvtol.model.linearize,
+    # the module): griffe finds the module, so the object is rendered at the path that defines it
+    shadowed = [n for n in names if importlib.util.find_spec(f"{module}.{n}") is not None
+                and not inspect.ismodule(getattr(mod, n))] if hasattr(mod, "__path__") else []
     if names:
-        lines += ["      members:"] + [f"        - {n}" for n in names]
+        lines += ["      members:"] + [f"        - {n}" for n in names if n not in shadowed]
+    for n in shadowed:
+        lines += ["", f"::: {getattr(mod, n).__module__}.{n}", "    options:", "      show_root_full_path: true"]
     with mkdocs_gen_files.open(f"reference/api/{module}.md", "w") as f:
         f.write("\n".join(lines) + "\n")
     mkdocs_gen_files.set_edit_path(f"reference/api/{module}.md", mod.__file__)

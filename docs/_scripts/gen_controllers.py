@@ -43,8 +43,8 @@ def interval(m) -> str:
 names = pvtol.controllers.available()
 comparison = C.compare(names, progress=False, **COMPARE_SIZE)
 cols = {"converged_fraction": "converged (sample)", "roa_converged_fraction": "ROA slice",
-        "settling_median": "median settling", "peak_u1": "worst peak |u1|", "min_u1": "lowest u1",
-        "peak_u2": "worst peak |u2|", "effort_median": "median effort", "example_outcome": "paper's example"}
+        "settling_median": "median settling", "peak_u1": "worst peak \\|u1\\|", "min_u1": "lowest u1",
+        "peak_u2": "worst peak \\|u2\\|", "effort_median": "median effort", "example_outcome": "paper's example"}
 rows = {(r["controller"], r["case"]): r for r in comparison.rows()}
 
 nav = ["* [The controllers, side by side](index.md)"]

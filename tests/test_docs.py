@@ -1,0 +1,146 @@
+"""The documentation site: a strict build succeeds, writes nothing into the source tree, and its
+generated pages say what the code says (controllers, CLI, API); a broken link or an example that
+raises fails the build."""
+
+from __future__ import annotations
+
+import argparse
+import html
+import importlib
+import inspect
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "docs" / "_scripts"))
+from public_api import PUBLIC_MODULES, public_names  # noqa: E402
+
+pytest.importorskip("mkdocs")
+pytest.importorskip("mkdocstrings")
+pytest.importorskip("markdown_exec")
+
+
+def _env() -> dict:
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONDONTWRITEBYTECODE="1", MPLBACKEND="Agg",
+               DISABLE_MKDOCS_2_WARNING="true", NO_MKDOCS_2_WARNING="1")
+    return env
+
+
+def _build(config: Path, site: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(config), "-d", str(site)],
+                          cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=900)
+
+
+def _tree() -> dict[str, tuple[int, int]]:
+    """Every file of the source tree (not .git, not byte code) with its size and mtime."""
+    out = {}
+    for path in ROOT.rglob("*"):
+        rel = path.relative_to(ROOT)
+        if path.is_file() and rel.parts[0] != ".git" and "__pycache__" not in rel.parts \
+                and rel.parts[0] not in (".pytest_cache", ".hypothesis"):
+            st = path.stat()
+            out[rel.as_posix()] = (st.st_size, st.st_mtime_ns)
+    return out
+
+
+def _text(page: Path) -> str:
+    """The visible text of a built page's article."""
+    s = page.read_text(encoding="utf-8")
+    s = s[s.find("<article"):s.find("</article>")]
+    return html.unescape(re.sub(r"<[^>]+>", "", s))
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    site = tmp_path_factory.mktemp("site")
+    before = _tree()
+    proc = _build(ROOT / "mkdocs.yml", site)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-6000:]
+    assert _tree() == before, "the docs build wrote into the source tree"
+    return site
+
+
+def test_strict_build_succeeds_and_has_every_section(site):
+    for page in ["index.html", "getting-started/index.html", "paper/simulation/index.html",
+                 "paper/claims-at-scale/index.html", "gallery/index.html", "reference/cli/index.html",
+                 "reference/api/index.html", "guides/own-controller/index.html"]:
+        assert (site / page).is_file(), page
+    # the paper and gallery figures are drawn by the build (inline SVG), not pasted PNGs
+    for page in ["paper/simulation", "paper/claims-at-scale", "gallery", "controllers"]:
+        text = (site / page / "index.html").read_text(encoding="utf-8")
+        article = text[text.find("<article"):text.find("</article>")]
+        assert "<svg" in article and not re.search(r"<img[^>]*\.png", article), page
+    assert "data:image/gif;base64," in (site / "gallery" / "index.html").read_text(encoding="utf-8")
+
+
+def test_every_controller_has_a_page_that_agrees_with_the_code(site):
+    import pvtol
+    from pvtol.analysis import margin
+
+    for name in pvtol.controllers.available():
+        text = _text(site / "controllers" / name / "index.html")
+        cls = pvtol.controllers.REGISTRY[name]
+        assert cls.__name__ in text and repr(pvtol.controllers.make(name))[:60] in text
+        try:
+            m = margin.stability_interval(name)
+            assert f"{m.eps_max:.4g})" in text, name
+        except pvtol.PvtolInputError as exc:
+            assert str(exc) in text
+        assert "nominal" in text and "thrust[0,4]" in text
+        first = next(line.strip() for line in sys.modules[cls.__module__].__doc__.splitlines() if line.strip())
+        assert html.unescape(first) in text, name
+
+
+def test_the_cli_reference_lists_every_command_and_option_of_the_parsers(site):
+    from pvtol.cli.main import COMMANDS, build_parser
+
+    text = _text(site / "reference" / "cli" / "index.html")
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(sub.choices) == set(COMMANDS)
+    for name, parser in sub.choices.items():
+        assert f"pvtol {name}" in text
+        for action in parser._actions:
+            for opt in action.option_strings:
+                assert opt in text, (name, opt)
+            if action.help and len(action.help) > 20:
+                assert " ".join(action.help.split())[:20] in " ".join(text.split()), (name, action.dest)
+
+
+def test_the_api_reference_documents_every_public_name(site):
+    import pvtol
+
+    ids = set()
+    for page in (site / "reference" / "api").rglob("index.html"):
+        ids |= set(re.findall(r'id="([^"]+)"', page.read_text(encoding="utf-8")))
+    for module in PUBLIC_MODULES:
+        mod = importlib.import_module(module)
+        for name in public_names(module):
+            if inspect.ismodule(getattr(mod, name)):   # pvtol.integrators.kernel: a module, not a name to render
+                continue
+            home = getattr(getattr(mod, name), "__module__", module)  # a name shadowing its submodule: its own path
+            assert f"{module}.{name}" in ids or f"{home}.{name}" in ids, f"{module}.{name}"
+    index = _text(site / "reference" / "api" / "index.html")
+    for name in pvtol.__all__:
+        assert f"pvtol.{name}" in index
+
+
+def test_a_broken_link_or_an_example_that_raises_fails_the_strict_build(tmp_path):
+    """The site's own settings (validation, strict, markdown-exec) on a two-page site."""
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "index.md").write_text("# ok\n\n[a page that is not there](missing.md)\n")
+    (docs / "raises.md").write_text('# raises\n\n```python exec="on"\nraise ValueError("from the example")\n```\n')
+    config = tmp_path / "mkdocs.yml"
+    for page, needle in [("index.md", "missing.md"), ("raises.md", "from the example")]:
+        other = "raises.md" if page == "index.md" else "index.md"
+        (docs / other).rename(tmp_path / other)
+        config.write_text(f"INHERIT: {ROOT / 'mkdocs.yml'}\ndocs_dir: {docs}\nnav: [{page}]\n"
+                          "plugins: [search, markdown-exec]\n")
+        proc = _build(config, tmp_path / "site")
+        assert proc.returncode != 0 and needle in proc.stdout + proc.stderr, proc.stderr[-3000:]
+        (tmp_path / other).rename(docs / other)
