@@ -1,4 +1,6 @@
-"""The README's Python examples run as written, each on its own, and say what they do."""
+"""The Python examples of the README and of the docs pages run as written, each on its own, and say
+what they do. A docs page's ```python blocks are run here; its ```python exec="on" blocks are run by
+the docs build (tests/test_docs.py), so they are not collected here."""
 
 import re
 from pathlib import Path
@@ -6,8 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+#: the README and every docs page (the README's sections moved to docs/ as one page each)
+SOURCES = [README, *sorted((ROOT / "docs").rglob("*.md"))]
+BLOCKS = [(f"{path.relative_to(ROOT)}, python block {k}", block) for path in SOURCES
+          for k, block in enumerate(re.findall(r"```python\n(.*?)```", path.read_text(encoding="utf-8"), flags=re.S))]
 
 
 @pytest.fixture(scope="module")
@@ -17,11 +23,11 @@ def ran(tmp_path_factory):
 
     here = os.getcwd()
     out = []
-    for k, block in enumerate(BLOCKS):
+    for k, (where, block) in enumerate(BLOCKS):
         os.chdir(tmp_path_factory.mktemp(f"block{k}"))
         try:
             namespace: dict = {}
-            exec(compile(block, f"README.md, python block {k}", "exec"), namespace)
+            exec(compile(block, where, "exec"), namespace)
             out.append((block, namespace, Path.cwd()))
         finally:
             os.chdir(here)
@@ -31,7 +37,7 @@ def ran(tmp_path_factory):
 def _block(ran, marker: str):
     """The namespace and folder of the one block whose text contains marker."""
     found = [(ns, cwd) for block, ns, cwd in ran if marker in block]
-    assert len(found) == 1, f"one README block should contain {marker!r}"
+    assert len(found) == 1, f"one block of the README or the docs should contain {marker!r}"
     return found[0]
 
 
@@ -112,3 +118,9 @@ def test_the_gymnasium_block_runs_the_paper_law_to_the_horizon(ran):
     assert ns["S1"].shape == (4096, 6) and ns["batch"].shape == (4096, 6) and ns["rewards"].shape == (4096,)
     assert ns["truncated"] is True and ns["terminated"] is False  # the loop ended at the horizon
     assert ns["env"].unwrapped.steps == 1000 and -20 < ns["episode_return"] < 0
+
+
+def test_the_dask_guide_runs_on_a_cluster_and_gets_the_local_result(ran):
+    ns, _ = _block(ran, "distributed.LocalCluster(")
+    assert ns["same"] is True
+    assert ns["chunks"] == [f"chunk_{i:06d}.npz" for i in range(4)]

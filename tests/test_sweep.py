@@ -315,7 +315,8 @@ def test_limits_map_and_its_plot():
     assert fig.axes and fig.axes[0].get_xlabel() == r"$u_{1,\max}$ [L/T²]"
 
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+#: the sweep table (the README's "What the paper's claims look like at scale", now a docs page)
+README = Path(__file__).resolve().parents[1] / "docs" / "paper" / "claims-at-scale.md"
 
 
 @pytest.mark.slow

@@ -193,6 +193,9 @@ def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: fl
     deviation from the ε = 0 run: max over the output grid and the six states of
     |state_ε(t) − state_0(t)|, with the state where it occurs, the per-state values, and the
     largest per-state deviation relative to that state's peak |value| in the ε = 0 run.
+
+    Returns a Reproduction (the batch, the table's rows, the settings). Raises PvtolInputError for
+    an invalid ε, horizon, grid, x0 or simulator option.
     """
     eps_arr = finite_array("eps_values", eps_values, ndim=(0, 1)).reshape(-1)
     if eps_arr.size == 0:

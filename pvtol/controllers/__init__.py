@@ -34,11 +34,19 @@ def _default(name: str) -> Controller:
 
 
 def available() -> list[str]:
+    """Returns the names of the registered controllers, sorted (what ``make``, ``simulate(controller=...)``
+    and ``--controller`` accept). Takes nothing and raises nothing."""
     return sorted(REGISTRY)
 
 
 def make(name_or_controller, **options) -> Controller:
-    """A controller object from a name (with its options) or an existing controller."""
+    """A controller object from a name (with its options) or an existing controller.
+
+    name_or_controller: a registered name (see available()) with its options, a Controller (returned
+    as it is; no options), or a Python function fn(t, state) -> (u1, u2) (wrapped in a
+    PythonController). Returns the Controller. Raises PvtolInputError for an unknown name (listing
+    the valid ones), an unknown or invalid option, or options given with a Controller object.
+    """
     if isinstance(name_or_controller, Controller):
         if options:
             raise PvtolInputError("controller options go to the controller's constructor, not with an object")

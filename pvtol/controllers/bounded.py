@@ -101,7 +101,11 @@ class BoundedController(Controller):
     y_level (L_y < g), x_level (L_x): bounds of the desired accelerations r2, r1;
     theta_levels (M1 < M2/2): inner and outer saturation of the rolling moment, |u2| < M2;
     cos_min (c_min ≤ cos θ_max): thrust cap, u1 ∈ (g − L_y, (g + L_y)/c_min).
-    ``model`` is the nominal model (its ε is ignored); ``target`` the hover point (x*, y*)."""
+    ``model`` is the nominal model (its ε is ignored); ``target`` the hover point (x*, y*).
+
+    Raises PvtolInputError for gains or levels that are not finite and positive, inconsistent
+    levels, an invalid model or target.
+    """
 
     ky: tuple[float, float] = (1.0, 2.0)
     y_level: float = 0.5

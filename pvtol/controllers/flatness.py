@@ -94,7 +94,10 @@ def flatness_law(t, s, p, u, ds):
 
 @dataclass(frozen=True)
 class FlatnessGains(QuarticGains):
-    """Coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 for the flat outputs z, w."""
+    """Coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 for the flat outputs z, w.
+
+    Raises PvtolInputError if a quartic is not Hurwitz or a coefficient is not finite.
+    """
 
     z: tuple[float, float, float, float] = DEFAULT_QUARTIC
     w: tuple[float, float, float, float] = DEFAULT_QUARTIC
@@ -107,7 +110,12 @@ class FlatnessController(ExtensionMixin, Controller):
     """Martin–Devasia–Paden flat-output linearization, ū1 doubly extended.
 
     ``model`` is the nominal model (its ε defines the flat output; exact for a plant with that
-    ε); ``target`` the hover point (x*, y*); ``initial_thrust`` ξ(0) = ū1(0) (default: g)."""
+    ε); ``target`` the hover point (x*, y*); ``initial_thrust`` ξ(0) = ū1(0) (default: g).
+
+    gains: a FlatnessGains (or a dict of its loops); model: the nominal Params (its ε is compensated
+    exactly); target: the hover point. Raises PvtolInputError for gains that are not Hurwitz, an
+    invalid model or target.
+    """
 
     gains: FlatnessGains = field(default_factory=FlatnessGains)
     model: Params = field(default_factory=Params)

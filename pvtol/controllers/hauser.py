@@ -81,7 +81,10 @@ def hauser_law(t, s, p, u, ds):
 
 @dataclass(frozen=True)
 class HauserGains(QuarticGains):
-    """Coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 for the x and y errors."""
+    """Coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 for the x and y errors.
+
+    Raises PvtolInputError if a quartic is not Hurwitz or a coefficient is not finite.
+    """
 
     x: tuple[float, float, float, float] = DEFAULT_QUARTIC
     y: tuple[float, float, float, float] = DEFAULT_QUARTIC
@@ -94,7 +97,12 @@ class HauserController(ExtensionMixin, Controller):
     """Hauser–Sastry–Meyer approximate linearization, outputs (x, y), thrust doubly extended.
 
     ``model`` is the nominal model (its ε is ignored: the design neglects ε; its g is used);
-    ``target`` the hover point (x*, y*); ``initial_thrust`` ξ(0) (default: g)."""
+    ``target`` the hover point (x*, y*); ``initial_thrust`` ξ(0) (default: g).
+
+    gains: a HauserGains (or a dict of its loops); model: the nominal Params (its ε is neglected by
+    design); target: the hover point. Raises PvtolInputError for gains that are not Hurwitz, an
+    invalid model or target.
+    """
 
     gains: HauserGains = field(default_factory=HauserGains)
     model: Params = field(default_factory=Params)

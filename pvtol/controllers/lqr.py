@@ -100,7 +100,12 @@ class LQRController(Controller):
        (default None: identity). R: input weight, 2 entries or a 2x2 positive definite matrix
        (default None: identity). model: the nominal model (ε and g of the linearization).
     target: the hover point (x*, y*). ``K`` (2 × 6) is computed at construction, or given as
-    ``fixed_gain`` (see :meth:`from_gain`; then Q and R stay None)."""
+    ``fixed_gain`` (see :meth:`from_gain`; then Q and R stay None).
+
+    Raises PvtolInputError for Q or R that are not finite symmetric (semi)definite matrices of the
+    right shape, a gain that does not stabilize the nominal linearization, an invalid model or
+    target.
+    """
 
     Q: tuple | None = None
     R: tuple | None = None

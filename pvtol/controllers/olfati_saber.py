@@ -137,7 +137,11 @@ def olfati_saber_law(t, s, p, u, ds):
 @dataclass(frozen=True)
 class OlfatiSaberGains:
     """Coefficients (a, b) of s² + a s + b of the z and w position loops (velocity and position
-    gains at hover) and of the attitude-tracking loop."""
+    gains at hover) and of the attitude-tracking loop.
+
+    z, w, theta: the (a, b) of s² + a s + b for the z, w and θ loops. Raises PvtolInputError if a
+    polynomial is not Hurwitz or a value is not finite.
+    """
 
     z: tuple[float, float] = (2.0, 1.0)
     w: tuple[float, float] = (2.0, 1.0)
@@ -165,7 +169,11 @@ class OlfatiSaberController(Controller):
     speeds: (V_z, V_w), the cruise speeds the inner saturations ask for far from the target
             (> 0; default (2, 2)).
     model:  nominal model; its ε is removed by the coordinates (any size), its g is used.
-    target: the hover point (x*, y*)."""
+    target: the hover point (x*, y*).
+
+    Raises PvtolInputError for gains or bounds that are not finite and positive, an invalid model or
+    target.
+    """
 
     gains: OlfatiSaberGains = field(default_factory=OlfatiSaberGains)
     limits: tuple[float, float] = (0.5, 0.5)

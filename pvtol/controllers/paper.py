@@ -78,7 +78,11 @@ def _hurwitz_pair(name, pair) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class PaperGains:
-    """Coefficients (a, b) of s² + a s + b for the y loop (r2), the x loop (r1) and ν1."""
+    """Coefficients (a, b) of s² + a s + b for the y loop (r2), the x loop (r1) and ν1.
+
+    y, x, nu: the (a, b) of s² + a s + b for the y, x and ν1 loops. Raises PvtolInputError if a
+    polynomial is not Hurwitz (a, b > 0) or a value is not finite.
+    """
 
     y: tuple[float, float] = (2.0, 1.0)
     x: tuple[float, float] = (2.0, 1.0)
@@ -98,7 +102,12 @@ class PaperGains:
 @dataclass(frozen=True)
 class PaperController(Controller):
     """The paper's law (8), (17). ``model`` is the nominal model (its ε is ignored: the law is
-    designed on ε = 0); ``target`` the hover point (x*, y*)."""
+    designed on ε = 0); ``target`` the hover point (x*, y*).
+
+    gains: a PaperGains (or a dict of its loops y, x, nu; default s² + 2s + 1 each); model: the
+    nominal Params; target: the hover point (x*, y*). Raises PvtolInputError for gains that are not
+    Hurwitz, an invalid model or a target that is not two finite numbers.
+    """
 
     gains: PaperGains = field(default_factory=PaperGains)
     model: Params = field(default_factory=Params)

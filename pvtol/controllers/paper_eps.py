@@ -65,7 +65,11 @@ class PaperEpsController(PaperController):
     gains: :class:`PaperGains` (or a dict with keys y, x, nu), as for the paper's law.
     model: the nominal model; its ε is the coupling the coordinates remove (default 0: then this
            is exactly the paper's law). target: the hover point (x*, y*). Validation, domain and
-    ``terms`` (the paper's signals evaluated in (z, w, θ, ż, ẇ, θ̇)) are the paper law's."""
+    ``terms`` (the paper's signals evaluated in (z, w, θ, ż, ẇ, θ̇)) are the paper law's.
+
+    Takes the options of PaperController (gains, model, target) and raises PvtolInputError for the
+    same invalid values.
+    """
 
     name = "paper-eps"
     law = staticmethod(paper_eps_law)

@@ -63,6 +63,11 @@ def python_bridge_law(t, s, p, u, ds):
 
 @dataclass(frozen=True, eq=False)
 class PythonController(Controller):
+    """A Python function as a controller (the slow path: the kernel calls back into Python).
+
+    fn: the function fn(t, state) -> (u1, u2); label: its name in results; target: the hover point;
+    n_own_states: the number of its own states (0). Raises PvtolInputError for an fn that is not callable, a label that is not a string
+    or an invalid target; a value fn returns of the wrong size is an error when it is called."""
     fn: Callable = None
     label: str = "python"
     n_own_states: int = 0

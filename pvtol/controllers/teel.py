@@ -117,7 +117,11 @@ class TeelController(Controller):
     rate (λ) and levels (L̄1..L̄4, innermost first, each < half the next) for the x–θ chain;
     altitude_rate (μ) and altitude_levels (ℓ1 < ℓ2/2, with μ ℓ2 < g) for the altitude;
     cos_min (c_min in (0, 1]) caps the thrust. |u2| ≤ λ L̄4, u1 ∈ [g − μℓ2, (g + μℓ2)/c_min].
-    ``model`` is the nominal model (its ε is ignored); ``target`` the hover point (x*, y*)."""
+    ``model`` is the nominal model (its ε is ignored); ``target`` the hover point (x*, y*).
+
+    Raises PvtolInputError for a rate, levels or floor that are not finite and positive, levels that
+    break Teel's condition (each less than half the next), an invalid model or target.
+    """
 
     rate: float = 1.0
     levels: tuple[float, float, float, float] = (0.3, 0.65, 1.4, 3.0)

@@ -71,6 +71,9 @@ class HoverConfig:
     crash_penalty: subtracted from the reward of the step that terminates.
     noise:         σ of the Gaussian noise added to each observation (a number or one per state).
     delay:         whole steps between an action and its application (the hover input before).
+
+    Raises PvtolInputError for an option that is not finite, out of its range (dt, horizon, box,
+    costs), or an unknown method.
     """
 
     dt: float = 0.02

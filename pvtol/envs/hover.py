@@ -208,6 +208,9 @@ class HoverVectorEnv(VectorEnv):
     over 1e6 env-steps/s at N = 4096, a training loop's network wants the other cores, and on a
     machine shared with other work a descheduled thread holds up every call (benchmarks/gym.py
     measures both).
+
+    render_mode: None (vector envs do not render). Raises PvtolInputError for a num_envs that is not
+    a positive whole number or an invalid task option (as HoverEnv).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -287,6 +290,9 @@ def paper_policy(obs, *, gravity: float = 1.0) -> np.ndarray:
     observation past the law's domain still gives an input. Returns u = (u1, u2) (float64),
     not clipped: the env clips it to its action box (u1 ≥ 0 by default, where the law would at
     times ask for negative thrust, and |u| ≤ 4).
+
+    gravity: the nominal gravity of the law (1). Returns the action(s) as float32, (2,) or (N, 2).
+    Raises nothing for a finite observation; the θ clip keeps the law defined.
     """
     s = np.array(obs, dtype=np.float64)
     lim = math.pi / 2 - 1e-9
@@ -309,7 +315,11 @@ def _paper(gravity: float):
 def paper_baseline(n_episodes: int = 100, seed: int = 0, **options) -> np.ndarray:
     """The return of each of ``n_episodes`` episodes of the paper's law (:func:`paper_policy`)
     on the hover task, episode k seeded with seed + k (run side by side in one
-    :class:`HoverVectorEnv`; each env's first episode counts). ``options``: those of the env."""
+    :class:`HoverVectorEnv`; each env's first episode counts). ``options``: those of the env.
+
+    Returns the episode returns, an array of shape (n_episodes,). Raises PvtolInputError for an
+    n_episodes or seed that is not a whole number, or an invalid task option.
+    """
     n = whole_number("n_episodes", n_episodes, least=1, most=MAX_ENVS)
     env = HoverVectorEnv(n, **options)
     obs, _ = env.reset(seed=seed)

@@ -64,6 +64,9 @@ class Aircraft:
     length_unit: L, the metres per normalized length unit (> 0; default 1 m, so positions read
        in metres; :meth:`with_eps` chooses L for a given ε instead).
     name: a label (presets set it); not part of equality.
+
+    Raises PvtolInputError for a mass, inertia, arm, gravity, drag or length unit that is not a
+    finite positive number (r may be inf; c ≥ 0).
     """
 
     m: float
@@ -293,7 +296,10 @@ PRESETS = {
 
 
 def aircraft_presets() -> dict[str, Aircraft]:
-    """Every named aircraft, by name (their sources: ``pvtol.model.aircraft.PRESETS[name]["source"]``)."""
+    """Every named aircraft, by name (their sources: ``pvtol.model.aircraft.PRESETS[name]["source"]``).
+
+    Returns a dict: preset name → Aircraft (at L = 1 m); takes nothing and raises nothing.
+    """
     return {name: Aircraft.preset(name) for name in PRESETS}
 
 

@@ -37,17 +37,29 @@ def _apply(fn, name, state, eps):
 
 
 def to_olfati_saber(state, eps: float) -> np.ndarray:
-    """State (…, 6) in (x, y, θ, ẋ, ẏ, θ̇) → (z, w, θ, ż, ẇ, θ̇)."""
+    """State (…, 6) in (x, y, θ, ẋ, ẏ, θ̇) → (z, w, θ, ż, ẇ, θ̇).
+
+    state: states (…, 6); eps: the coupling. Returns an array of the same shape. Raises
+    PvtolInputError for a non-finite array of the wrong shape or a non-finite eps.
+    """
     return _apply(os_coordinates, "state", state, eps)
 
 
 def from_olfati_saber(zw, eps: float) -> np.ndarray:
-    """Inverse of :func:`to_olfati_saber`."""
+    """Inverse of :func:`to_olfati_saber`.
+
+    zw: states (…, 6) in (z, w, θ, ż, ẇ, θ̇); eps: the coupling. Returns the states in (x, y, θ, ẋ,
+    ẏ, θ̇). Raises PvtolInputError for a non-finite array of the wrong shape or a non-finite eps.
+    """
     return _apply(os_coordinates_inverse, "zw", zw, eps)
 
 
 def ubar1(u1, theta_dot, eps: float):
-    """The input of the transformed model (5): ū1 = u1 − ε θ̇²."""
+    """The input of the transformed model (5): ū1 = u1 − ε θ̇².
+
+    u1: the thrust; theta_dot: θ̇; eps: the coupling (numbers or arrays). Returns ū1. Raises
+    PvtolInputError for values that are not finite.
+    """
     u1 = finite_array("u1", u1, ndim=None)
     theta_dot = finite_array("theta_dot", theta_dot, ndim=None)
     eps = finite_float("eps", eps)

@@ -23,7 +23,12 @@ def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
     """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``.py_func``).
 
     The drag term is added only when drag != 0, so that the paper's model (drag 0) is computed
-    by exactly the same operations as before drag existed: bit for bit the same results."""
+    by exactly the same operations as before drag existed: bit for bit the same results.
+
+    theta, u1, u2, x_dot, y_dot: the attitude, inputs and velocities (scalars or arrays); eps,
+    gravity, drag: the plant. Returns (ẍ, ÿ, θ̈). A compiled expression: it does not validate and
+    never raises (NaN in, NaN out).
+    """
     s = np.sin(theta)
     c = np.cos(theta)
     xdd = -s * u1 + eps * c * u2
@@ -36,7 +41,12 @@ def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
 
 @jit(FIELD_SIG, error_model="numpy")
 def field(t, s, u, p, ds):
-    """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity, drag]."""
+    """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity, drag].
+
+    t: time; s: the state (its first six entries); u: the input (u1, u2); p: the plant's parameters;
+    ds: written with d(state)/dt. Returns nothing. For the compiled kernels: it does not validate
+    and never raises.
+    """
     xdd, ydd, thdd = accelerations(s[2], u[0], u[1], p[0], p[1], p[2], s[3], s[4])
     ds[0] = s[3]
     ds[1] = s[4]
@@ -48,7 +58,11 @@ def field(t, s, u, p, ds):
 
 
 def vector_field(state, u, params: Params = Params()) -> np.ndarray:
-    """d(state)/dt for a state of shape (6,) or (N, 6) and an input of shape (2,) or (N, 2)."""
+    """d(state)/dt for a state of shape (6,) or (N, 6) and an input of shape (2,) or (N, 2).
+
+    u: the input(s) (u1, u2); params: the plant (Params). Returns an array of the state's shape.
+    Raises PvtolInputError for shapes that do not match or values that are not finite.
+    """
     s = finite_array("state", state, last=N_STATES)
     u = finite_array("u", u, last=N_INPUTS)
     params = Params.check(params)

@@ -12,6 +12,10 @@ def linearize(params: Params = Params(), state=None, u=None) -> tuple[np.ndarray
     """Jacobians (A, B) = (∂f/∂state, ∂f/∂u) at (state, u); default: hover at the origin, u = (g, 0).
 
     Hover at any (x*, y*) has the same Jacobians: the field does not depend on x or y.
+
+    params: the plant (Params; default the paper's); state, u: the point (default hover). Returns
+    (A, B) of shapes (6, 6) and (6, 2). Raises PvtolInputError for a state or input of the wrong
+    shape or not finite.
     """
     params = Params.check(params)
     s = np.zeros(N_STATES) if state is None else finite_array("state", state, last=N_STATES, ndim=(1,))

@@ -25,6 +25,9 @@ class Params:
     drag:    linear drag coefficient per unit mass (>= 0): ẍ gets −drag·ẋ and ÿ gets −drag·ẏ,
              as in python-control's ducted-fan model (c/m there, here in normalized time);
              0, the default, is the paper's model. `pvtol.Aircraft` computes it from c [N s/m].
+
+    Raises PvtolInputError for a value that is not finite, a gravity that is not positive or a
+    negative drag.
     """
 
     eps: float = 0.0

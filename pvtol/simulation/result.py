@@ -26,7 +26,12 @@ _ARRAYS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes",
 
 
 def atomic_write(path: str | os.PathLike, write) -> Path:
-    """Call write(tmp_path) and move the file into place, so a reader never sees half a file."""
+    """Call write(tmp_path) and move the file into place, so a reader never sees half a file.
+
+    path: the file to write (its folder must exist); write: a function that writes the file it is
+    given. Returns the Path written. Raises PvtolInputError for a path that is not a writable file
+    path or whose folder is missing; an error in write leaves no file behind.
+    """
     path = file_path("path", path)
     if not path.parent.exists():
         raise PvtolInputError(f"cannot write {path}: folder {path.parent} does not exist")
@@ -166,6 +171,11 @@ class SimulationResult:
     values are scalars; for a batch, ``states`` is (N, M, 6) and per-trajectory values (N,).
     Samples after a trajectory ended (``t_end``) are NaN. Peaks, minima and the control effort
     are taken over the accepted integration steps and output times.
+
+    Made by simulate (and load), not by hand: t, states_all, inputs_all, metrics, counts,
+    status_codes, end_times, plant and meta are the kernel's output arrays and the run's
+    description. Methods raise PvtolInputError for bad arguments (an index out of range, an
+    unwritable path, a file that is not a result).
     """
 
     t: np.ndarray

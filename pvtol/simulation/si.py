@@ -27,6 +27,9 @@ class SIResult:
     inputs (thrust F2 [N], rolling moment τ = r F1 [N m]), (M, 2) or (N, M, 2);
     lateral_force F1 [N], (M,) or (N, M) (python-control's first input; 0 when r = inf);
     t_end [s]; result: the normalized result it was made from; aircraft.
+
+    Made by SimulationResult.to_si(aircraft); its methods raise PvtolInputError for bad arguments
+    (an unwritable path).
     """
 
     t: np.ndarray

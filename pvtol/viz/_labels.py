@@ -93,20 +93,32 @@ def _quantity(name: str) -> Quantity:
 
 
 def symbol(name: str) -> str:
-    """The quantity's symbol or short text (mathtext), without unit: ``symbol("theta") == r"$\\theta$"``."""
+    """The quantity's symbol or short text (mathtext), without unit: ``symbol("theta") == r"$\\theta$"``.
+
+    name: a quantity of the notation table. Returns the text. Raises PvtolInputError for an unknown
+    name.
+    """
     return _quantity(name).text
 
 
 def unit(name: str, units: str = "normalized") -> str | None:
     """The quantity's unit in ``units`` ("normalized" or "si"); "" for a categorical axis, None
-    when the quantity has no single unit in that system."""
+    when the quantity has no single unit in that system.
+
+    name: a quantity of the notation table. Returns the unit text. Raises PvtolInputError for an
+    unknown name or unit system.
+    """
     return getattr(_quantity(name), choice("units", units, UNIT_SYSTEMS))
 
 
 def label(name: str, units: str = "normalized", *, prefix: str = "", suffix: str = "") -> str:
     """An axis label, ``symbol [unit]``: ``label("x_dot") == r"$\\dot{x}$ [L/T]"``,
     ``label("u1", "si") == r"$u_1$ [N]"``. ``prefix`` and ``suffix`` go around the symbol
-    (``label("settling_time", prefix="median ")``)."""
+    (``label("settling_time", prefix="median ")``).
+
+    name: a quantity of the notation table; units: "normalized" or "si"; prefix, suffix: text around
+    the symbol. Returns the label. Raises PvtolInputError for an unknown name or unit system.
+    """
     from .._validate import PvtolInputError
 
     q, u = _quantity(name), unit(name, units)
@@ -117,7 +129,11 @@ def label(name: str, units: str = "normalized", *, prefix: str = "", suffix: str
 
 
 def equals(name: str, value, fmt: str = "g") -> str:
-    """``symbol = value`` for titles and legends: ``equals("eps", 0.3) == r"$\\varepsilon$ = 0.3"``."""
+    """``symbol = value`` for titles and legends: ``equals("eps", 0.3) == r"$\\varepsilon$ = 0.3"``.
+
+    name: a quantity of the notation table; value: a number; fmt: its format spec. Returns the text.
+    Raises PvtolInputError for an unknown name.
+    """
     return f"{symbol(name)} = {value:{fmt}}"
 
 

@@ -80,6 +80,8 @@ class AircraftDrawing:
 
     See the module's docstring for the convention. :meth:`update` moves the drawing and returns
     its artists (for blitting); :attr:`artists` lists them; :meth:`remove` takes them off the Axes.
+
+    Raises PvtolInputError for a size or scale that is not a finite positive number.
     """
 
     def __init__(self, ax, *, size: float = 1.0, color=None, label: str | None = None, thrust_scale: float | None = None,

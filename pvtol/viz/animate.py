@@ -100,6 +100,10 @@ class Animation:
     simulation time of each frame), ``fps``, ``speed`` (simulation time per second of video),
     ``runs`` (what is drawn: label, samples, controller, ε, status), ``drawings`` (one
     :class:`~pvtol.viz.aircraft.AircraftDrawing` per run) and ``trails`` (one LineCollection per run).
+
+    Made by animate() (run_axes, rs, trail, inputs, title, title_artist and size are its drawing
+    state), not by hand; save() raises PvtolInputError for an unknown format, a dpi that is not
+    positive or an unwritable path.
     """
 
     def __init__(self, figure, run_axes, rs, times, *, fps, speed, trail, inputs, title, title_artist, size):
@@ -287,6 +291,8 @@ def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0,
         figure (created with pyplot and closed again, so that a notebook shows only the animation).
     figsize:
         (width, height) in inches of a new figure; default from the paths' extent.
+
+    Returns an Animation.
     """
     from .path import _limits
 

@@ -60,6 +60,9 @@ def plot_path(results, *, ax=None, labels=None, every: float | None = None, size
     Returns the Figure. The path is the first line drawn for each run (``ax.lines``) and holds the
     result's x and y samples as they are (NaN after a trajectory ended). Start: a circle; last known
     state: a square; the controller's hover target: a grey plus. Equal aspect: a metre is a metre.
+
+    Raises PvtolInputError for results that are not simulation results, or a non-positive every or
+    size.
     """
     from matplotlib.axes import Axes
 

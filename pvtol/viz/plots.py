@@ -183,6 +183,9 @@ def plot_states(results, *, title: str | None = None, labels=None, figsize=(9.0,
     axes:    six matplotlib Axes to draw into, in state order (x, y, θ, ẋ, ẏ, θ̇); default a
              new pyplot figure.
     Returns the matplotlib Figure.
+
+    title: the figure's title (default: from the runs); figsize: the new figure's size in inches.
+    Raises PvtolInputError for results that are not simulation results or axes of the wrong count.
     """
     series, units = _series(results, labels)
     return _time_panels(series, _state_panels(), nrows=3, axes=axes, units=units,
@@ -195,6 +198,10 @@ def plot_states_and_inputs(results, *, title: str | None = None, labels=None, fi
 
     Same arguments as :func:`plot_states`; ``axes``: eight Axes, in the order x, y, θ, u1 (left
     column), ẋ, ẏ, θ̇, u2 (right column). Returns the matplotlib Figure.
+
+    results: one result, a list, or a dict label → result; title, labels, figsize, axes as in
+    plot_states. Returns the Figure. Raises PvtolInputError for results that are not simulation
+    results or axes of the wrong count.
     """
     series, units = _series(results, labels)
     panels = _state_panels()
@@ -206,7 +213,11 @@ def plot_states_and_inputs(results, *, title: str | None = None, labels=None, fi
 
 def save_figure(fig, path, *, dpi: int = 120, close: bool = False) -> Path:
     """Write fig to path (format from the suffix: .png, .pdf or .svg), atomically. With
-    ``close``, the figure is closed afterwards (pyplot frees it), also when writing failed."""
+    ``close``, the figure is closed afterwards (pyplot frees it), also when writing failed.
+
+    dpi: the resolution. Returns the Path written. Raises PvtolInputError for an unknown format or
+    an unwritable path.
+    """
     try:
         path = Path(path)
         fmt = path.suffix.lower()
