@@ -144,3 +144,16 @@ def test_a_broken_link_or_an_example_that_raises_fails_the_strict_build(tmp_path
         proc = _build(config, tmp_path / "site")
         assert proc.returncode != 0 and needle in proc.stdout + proc.stderr, proc.stderr[-3000:]
         (tmp_path / other).rename(docs / other)
+
+
+def test_the_readme_links_into_the_docs_sources_and_every_link_resolves():
+    """The site is not hosted: the README links to docs/*.md (relative links that work on a code host)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    links = re.findall(r"\]\(([^)#\s]+)\)", readme)
+    assert len([link for link in links if link.startswith("docs/") and link.endswith(".md")]) >= 15
+    for link in links:
+        assert "://" not in link and (ROOT / link).is_file(), link
+    nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
+    for page in sorted((ROOT / "docs").rglob("*.md")):   # every hand-written page is in the site's navigation
+        rel = page.relative_to(ROOT / "docs").as_posix()
+        assert rel in nav or rel == "controllers/index.md" and "controllers/" in nav, page  # its folder's SUMMARY
