@@ -129,21 +129,24 @@ def test_the_api_reference_documents_every_public_name(site):
         assert f"pvtol.{name}" in index
 
 
-def test_a_broken_link_or_an_example_that_raises_fails_the_strict_build(tmp_path):
-    """The site's own settings (validation, strict, markdown-exec) on a two-page site."""
+@pytest.mark.parametrize("text, needle", [
+    ("[a page that is not there](missing.md)", "missing.md"),
+    ("[a name that is not there][pvtol.no_such_name]", "pvtol.no_such_name"),
+    ('```python exec="on"\nraise ValueError("from the example")\n```', "from the example"),
+], ids=["broken link", "missing reference", "example that raises"])
+def test_a_broken_link_a_missing_reference_or_an_example_that_raises_fails_the_strict_build(tmp_path, text, needle):
+    """The site's own settings (validation, strict, autorefs, markdown-exec) on a one-page site; the
+    same page without the fault builds."""
     docs = tmp_path / "docs"
     docs.mkdir()
-    (docs / "index.md").write_text("# ok\n\n[a page that is not there](missing.md)\n")
-    (docs / "raises.md").write_text('# raises\n\n```python exec="on"\nraise ValueError("from the example")\n```\n')
     config = tmp_path / "mkdocs.yml"
-    for page, needle in [("index.md", "missing.md"), ("raises.md", "from the example")]:
-        other = "raises.md" if page == "index.md" else "index.md"
-        (docs / other).rename(tmp_path / other)
-        config.write_text(f"INHERIT: {ROOT / 'mkdocs.yml'}\ndocs_dir: {docs}\nnav: [{page}]\n"
-                          "plugins: [search, markdown-exec]\n")
-        proc = _build(config, tmp_path / "site")
-        assert proc.returncode != 0 and needle in proc.stdout + proc.stderr, proc.stderr[-3000:]
-        (tmp_path / other).rename(docs / other)
+    config.write_text(f"INHERIT: {ROOT / 'mkdocs.yml'}\ndocs_dir: {docs}\nnav: [index.md]\n"
+                      "plugins: [search, autorefs, markdown-exec]\n")
+    (docs / "index.md").write_text("# fine\n\nNothing wrong here.\n")
+    assert _build(config, tmp_path / "ok").returncode == 0
+    (docs / "index.md").write_text(f"# faulty\n\n{text}\n")
+    proc = _build(config, tmp_path / "site")
+    assert proc.returncode != 0 and needle in proc.stdout + proc.stderr, proc.stderr[-3000:]
 
 
 def test_the_readme_links_into_the_docs_sources_and_every_link_resolves():

@@ -4,6 +4,7 @@ reference (docs/, mkdocstrings) is rendered from these docstrings."""
 
 from __future__ import annotations
 
+import enum
 import importlib
 import inspect
 import re
@@ -40,6 +41,8 @@ def _source_file(obj) -> str:
 
 def _params(obj) -> list[str]:
     """The named parameters a user passes (the constructor's for a class)."""
+    if inspect.isclass(obj) and issubclass(obj, enum.Enum):   # made from a value, not constructed
+        return []
     target = getattr(obj, "py_func", obj)
     try:
         sig = inspect.signature(target)
