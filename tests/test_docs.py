@@ -89,8 +89,10 @@ def test_every_controller_has_a_page_that_agrees_with_the_code(site):
         try:
             m = margin.stability_interval(name)
             assert f"{m.eps_max:.4g})" in text, name
-        except pvtol.PvtolInputError as exc:
-            assert str(exc) in text
+        except pvtol.PvtolInputError as exc:  # dynamic: the same engine on the extended closed loop
+            assert str(exc) in text and "affine_interval" in text and "ε ∈ (" in text
+        if name == "hauser":  # (s + 1)⁴ (s⁴ + 4(1 − ε) s³ + (6 − ε) s² + 4 s + 1): Hurwitz iff ε < 0.8
+            assert "ε ∈ (−∞, 0.8)" in text
         assert "nominal" in text and "thrust[0,4]" in text
         first = next(line.strip() for line in sys.modules[cls.__module__].__doc__.splitlines() if line.strip())
         assert html.unescape(first) in text, name

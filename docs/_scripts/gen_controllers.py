@@ -40,6 +40,30 @@ def interval(m) -> str:
     return f"ε ∈ ({lo}, {hi})"
 
 
+def extended_interval(ctrl, h: float = 1e-5):
+    """The Hurwitz interval in the plant's ε of a dynamic controller's closed loop (plant + its states)."""
+    import numpy as np
+
+    from pvtol.model import accelerations
+
+    p = ctrl.params_array()
+    n = 6 + ctrl.n_states
+    hover = np.concatenate([ctrl.reference_state, ctrl.initial_states(ctrl.reference_state[None, :])[0]])
+
+    def rhs(y, eps):
+        u, ds = np.zeros(2), np.zeros(n)
+        status = ctrl.law.py_func(0.0, y, p, u, ds)
+        assert status == 0, "the law is defined near hover"
+        a = accelerations.py_func(y[2], u[0], u[1], eps, ctrl.model.gravity)
+        return np.array([*y[3:6], *a, *ds[6:]])
+
+    def jacobian(eps):
+        return np.column_stack([(rhs(hover + h * e, eps) - rhs(hover - h * e, eps)) / (2 * h) for e in np.eye(n)])
+
+    J0 = jacobian(0.0)
+    return margin.affine_interval(J0, jacobian(1.0) - J0, what=f"the {ctrl.name} closed loop")
+
+
 names = pvtol.controllers.available()
 comparison = C.compare(names, progress=False, **COMPARE_SIZE)
 cols = {"converged_fraction": "converged (sample)", "roa_converged_fraction": "ROA slice",
@@ -56,8 +80,14 @@ for name in names:
         margin_text = (f"Designed on ε = 0 (its default nominal model), hover is locally exponentially stable for the "
                        f"plant's **{interval(margin.stability_interval(name))}** (`pvtol margin --controller {name}`; "
                        f"bisection to {margin.DEFAULT_TOL:g}).")
-    except pvtol.PvtolInputError as exc:  # dynamic controllers: the analysis says why it does not apply
-        margin_text = f"`pvtol margin --controller {name}` does not apply: {exc}."
+    except pvtol.PvtolInputError as exc:  # dynamic controllers: the same engine on the extended closed loop
+        m = extended_interval(ctrl)
+        margin_text = (f"`pvtol margin --controller {name}` takes static state feedback only ({exc}). "
+                       f"This build linearizes the extended closed loop instead (the plant and the controller's "
+                       f"{ctrl.n_states} own states, by central differences of the law's and the field's own "
+                       f"source at hover) and hands J(ε) = J0 + ε J1 to the engine of `pvtol margin`, "
+                       f"`pvtol.analysis.margin.affine_interval`: hover is locally exponentially stable for the "
+                       f"plant's **{interval(m)}** (designed on ε = 0; bisection to {margin.DEFAULT_TOL:g}).")
     recon = reconstruction(module.__doc__ or "")
     page = [f"# `{name}`: {cls.__name__}", "",
             f"`pvtol.controllers.make({name!r})`, `pvtol simulate --controller {name}`; "
