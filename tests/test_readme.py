@@ -124,3 +124,20 @@ def test_the_dask_guide_runs_on_a_cluster_and_gets_the_local_result(ran):
     ns, _ = _block(ran, "distributed.LocalCluster(")
     assert ns["same"] is True
     assert ns["chunks"] == [f"chunk_{i:06d}.npz" for i in range(4)]
+
+
+def test_the_getting_started_command_lines_run(tmp_path, monkeypatch, capsys):
+    """The `pvtol ...` lines of the getting-started page, as typed (through the CLI's own main)."""
+    import shlex
+
+    from pvtol.cli.main import main
+
+    page = (ROOT / "docs" / "getting-started.md").read_text(encoding="utf-8")
+    lines = [line.split("#")[0].strip() for block in re.findall(r"```bash\n(.*?)```", page, flags=re.S)
+             for line in block.splitlines() if line.startswith("pvtol ")]
+    assert len(lines) == 2
+    monkeypatch.chdir(tmp_path)
+    for line in lines:
+        assert main(shlex.split(line)[1:]) == 0, line
+    assert (tmp_path / "run.csv").read_text().startswith("t,x,y,theta") and (tmp_path / "run.png").stat().st_size > 0
+    assert (tmp_path / "margin" / "summary.json").is_file()
