@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import inspect
+import re
 import sys
 from pathlib import Path
 
@@ -31,7 +32,9 @@ for name in pvtol.__all__:
         continue
     home = top_level_home(name)
     obj = getattr(pvtol, name)
-    first = ((getattr(obj, "__doc__", None) or "").strip().splitlines() or [""])[0] if callable(obj) else "a constant"
+    doc = inspect.cleandoc(getattr(obj, "__doc__", None) or "") if callable(obj) else ""
+    para = " ".join(doc.split("\n\n")[0].split())             # the docstring's first paragraph, on one line
+    first = re.split(r"(?<=[.:;])\s", para, maxsplit=1)[0] if callable(obj) else "a constant"
     first = first.replace("|", "\\|")
     page = "index.md" if home == "pvtol._validate" else f"{home}.md"
     index.append(f"| [`pvtol.{name}`][{home}.{name}] | {first} | [`{home}`]({page}) |")
