@@ -79,12 +79,15 @@ class SympyNumpy:
         self.sin, self.cos, self.tan, self.sqrt = sympy.sin, sympy.cos, sympy.tan, sympy.sqrt
         self.pi = sympy.pi
 
+    def sincos(self, x):  # pvtol._trig's
+        return self.sin(x), self.cos(x)
+
 
 def symbolic(func):
-    """``func.py_func`` with ``np`` re-bound to sympy's functions."""
+    """``func.py_func`` with ``np`` and ``trig`` (pvtol._trig) re-bound to sympy's functions."""
     f = func.py_func
-    return types.FunctionType(f.__code__, {**f.__globals__, "np": SympyNumpy()}, f.__name__, f.__defaults__,
-                              f.__closure__)
+    return types.FunctionType(f.__code__, {**f.__globals__, "np": SympyNumpy(), "trig": SympyNumpy()}, f.__name__,
+                              f.__defaults__, f.__closure__)
 
 
 #: one line per large fault-injection test (what it tried and what happened), shown at the end

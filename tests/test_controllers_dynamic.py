@@ -22,10 +22,10 @@ DEFAULT_POLY8 = np.poly([-1.0] * 8)  # (s + 1)⁸: both outputs' (s + 1)⁴
 
 
 def deep_symbolic(func):
-    """``func.py_func`` with ``np`` re-bound to sympy, and every compiled helper it calls
+    """``func.py_func`` with ``np`` and ``trig`` re-bound to sympy, and every compiled helper it calls
     re-bound the same way (the package's own source, evaluated on sympy expressions)."""
     f = func.py_func
-    glb = {**f.__globals__, "np": SympyNumpy()}
+    glb = {**f.__globals__, "np": SympyNumpy(), "trig": SympyNumpy()}  # trig: pvtol._trig
     for name in f.__code__.co_names:
         obj = f.__globals__.get(name)
         if hasattr(obj, "py_func"):

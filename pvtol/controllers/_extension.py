@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _trig as trig
 from .._jit import jit
 from .._validate import PvtolInputError, _kind, _show, finite_float, items
 
@@ -45,8 +46,7 @@ DEFAULT_QUARTIC = (4.0, 6.0, 4.0, 1.0)
 def extension_terms(p1, p2, th, p1d, p2d, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, p1s, p2s):
     """(u2, ξ̈, v1, v2) of the decoupling law on model (E); scalars (compiled) or arrays/sympy
     (``.py_func``). Gains (a3..a0) for p1, (b3..b0) for p2; (p1s, p2s) the output target."""
-    s = np.sin(th)
-    c = np.cos(th)
+    s, c = trig.sincos(th)
     p1dd = -s * xi
     p2dd = c * xi - g
     p1ddd = -c * thd * xi - s * xid

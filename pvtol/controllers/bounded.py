@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import _trig as trig
 from .._jit import jit
 from .._nbtypes import LAW_SIG
 from .._validate import PvtolInputError, finite_float, items
@@ -58,7 +59,7 @@ from .base import Controller
 @jit(error_model="numpy")
 def bounded_terms(x, y, th, xd, yd, thd, kyp, kyd, ly, kxp, kxd, lx, ktp, ktd, m1, m2, cmin, g, xs, ys):
     """(u1, u2, r1, r2, θ_ref, θ̇_ref) of the law; scalars (compiled) or arrays (``.py_func``)."""
-    c = np.cos(th)
+    c = trig.cos(th)
     sy = kyd * yd + kyp * (y - ys)
     ty = np.tanh(sy / ly)
     r2 = -ly * ty
@@ -67,7 +68,7 @@ def bounded_terms(x, y, th, xd, yd, thd, kyp, kyd, ly, kxp, kxd, lx, ktp, ktd, m
     r1 = -lx * tx
     d = g + r2
     u1 = d / np.maximum(c, cmin)
-    xdd = -np.sin(th) * u1  # nominal model (ε = 0) under u1
+    xdd = -trig.sin(th) * u1  # nominal model (ε = 0) under u1
     ydd = c * u1 - g
     r1d = -(1.0 - tx * tx) * (kxd * xdd + kxp * xd)
     r2d = -(1.0 - ty * ty) * (kyd * ydd + kyp * yd)

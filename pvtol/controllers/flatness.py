@@ -54,6 +54,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .. import _trig as trig
 from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from ..model import Params
@@ -64,8 +65,7 @@ from .base import Controller
 @jit(error_model="numpy")
 def flat_output(x, y, th, xd, yd, thd, eps):
     """(z, w, ż, ẇ): the flat output z = x − ε sin θ, w = y + ε cos θ and its velocity."""
-    s = np.sin(th)
-    c = np.cos(th)
+    s, c = trig.sincos(th)
     return x - eps * s, y + eps * c, xd - eps * c * thd, yd - eps * s * thd
 
 

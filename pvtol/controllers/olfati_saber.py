@@ -64,6 +64,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import _trig as trig
 from .._jit import jit
 from .._validate import PvtolInputError, finite_float, items
 from .._nbtypes import LAW_SIG
@@ -97,8 +98,7 @@ def _loop(q, qd, qdd, qddd, a, b, lim, speed):
 def olfati_saber_terms(x, y, th, xd, yd, thd, az, bz, aw, bw, at, bt, lz, lw, vz, vw, g, xs, ys, eps):
     """(u1, u2, θ_d, θ̇_d, F_z, F_w) of the law; scalars (compiled) or arrays (``.py_func``)."""
     z, w, th, zd, wd, thd = os_coordinates(x, y, th, xd, yd, thd, eps)
-    sn = np.sin(th)
-    cs = np.cos(th)
+    sn, cs = trig.sincos(th)
     # the bounded loops, first without their derivatives: F = (v_z, g + v_w), ū1 = b(θ)·F
     fz = _loop(z - xs, zd, 0.0, 0.0, az, bz, lz, vz)[0]
     fw = g + _loop(w - ys, wd, 0.0, 0.0, aw, bw, lw, vw)[0]

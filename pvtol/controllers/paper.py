@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import _trig as trig
 from .._jit import jit
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from .._validate import PvtolInputError, finite_float, items
@@ -37,8 +38,8 @@ HALF_PI = np.pi / 2
 @jit(error_model="numpy")
 def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     """(u1, u2, r1, r2, ν1, ν̇1) of the law; scalars (compiled) or arrays (``.py_func``)."""
-    c = np.cos(th)
-    tn = np.sin(th) / c
+    c = trig.cos(th)
+    tn = trig.sin(th) / c
     sec2 = 1.0 + tn * tn
     ig = 1.0 / g
     r2 = -ay * yd - by * (y - ys)

@@ -60,6 +60,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import _trig as trig
 from .._jit import jit
 from .._nbtypes import LAW_SIG
 from .._validate import PvtolInputError, finite_float, items
@@ -78,7 +79,7 @@ def teel_terms(x, y, th, xd, yd, thd, lam, l1, l2, l3, l4, mu, m1, m2, cmin, g, 
     """(u1, u2, r2, z̄1, z̄2, z̄3, z̄4) of the law; scalars (compiled) or arrays (``.py_func``)."""
     ey = y - ys
     r2 = -mu * sat(yd + sat(yd + mu * ey, m1), m2)
-    u1 = (g + r2) / np.maximum(np.cos(th), cmin)
+    u1 = (g + r2) / np.maximum(trig.cos(th), cmin)
     lam2 = lam * lam
     z4 = -thd
     z3 = -lam * th - thd

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _trig as trig
 from .._jit import jit
 from .._validate import PvtolInputError, finite_array, finite_float
 from .params import N_STATES
@@ -17,16 +18,14 @@ from .params import N_STATES
 @jit(error_model="numpy")
 def os_coordinates(x, y, th, xd, yd, thd, eps):
     """(x, y, θ, ẋ, ẏ, θ̇) → (z, w, θ, ż, ẇ, θ̇)."""
-    s = np.sin(th)
-    c = np.cos(th)
+    s, c = trig.sincos(th)
     return x - eps * s, y + eps * (c - 1.0), th, xd - eps * c * thd, yd - eps * s * thd, thd
 
 
 @jit(error_model="numpy")
 def os_coordinates_inverse(z, w, th, zd, wd, thd, eps):
     """(z, w, θ, ż, ẇ, θ̇) → (x, y, θ, ẋ, ẏ, θ̇)."""
-    s = np.sin(th)
-    c = np.cos(th)
+    s, c = trig.sincos(th)
     return z + eps * s, w - eps * (c - 1.0), th, zd + eps * c * thd, wd + eps * s * thd, thd
 
 

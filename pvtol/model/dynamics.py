@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _trig as trig
 from .._jit import jit
 from .._nbtypes import FIELD_SIG
 from .._validate import PvtolInputError, finite_array
@@ -24,8 +25,7 @@ def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
 
     The drag term is added only when drag != 0, so that the paper's model (drag 0) is computed
     by exactly the same operations as before drag existed: bit for bit the same results."""
-    s = np.sin(theta)
-    c = np.cos(theta)
+    s, c = trig.sincos(theta)
     xdd = -s * u1 + eps * c * u2
     ydd = c * u1 + eps * s * u2 - gravity
     if drag != 0.0:
