@@ -202,9 +202,11 @@ def test_outputs_never_change_the_trajectory(method):
 
 def test_against_the_landed_kernel_at_rtol_1e_10():
     """tests/data/landed_reference.npz (python tests/data/landed_reference.py): the landed
-    kernel's states and inputs. Exact steps: the same numbers, bit for bit; the continuous
-    extension: within its own error (measured 1.7e-8 of a component's largest value at
-    eps = 0, the README's figure), on the same steps."""
+    kernel's states and inputs. Exact steps: the same steps (counts bit for bit) and the same
+    numbers to rounding: the landed kernel took sin and cos from libm, the current one from
+    pvtol._trig, which differs from libm by at most 1 ulp (measured 4.5e-14 of a component's
+    largest value after 84 steps); the continuous extension: within its own error (measured
+    1.7e-8 at eps = 0, the README's figure), on the same steps."""
     ref = np.load(DATA / "landed_reference.npz")
     for name, kw in [("paper_rtol1e-10", dict(eps=0.0)), ("paper_eps0.3_rtol1e-10", dict(eps=0.3))]:
         for interpolate, bound in [(False, 1e-9), (True, 3e-8)]:
@@ -214,7 +216,8 @@ def test_against_the_landed_kernel_at_rtol_1e_10():
                 rel = np.max(np.abs(new - old) / np.max(np.abs(old), axis=0))
                 assert rel <= bound, (name, interpolate, key, rel)
             if not interpolate:
-                assert np.array_equal(r.states, ref[f"{name}/states"]), name
+                old = ref[f"{name}/states"]
+                assert np.max(np.abs(r.states - old) / np.max(np.abs(old), axis=0)) <= 1e-12, name
                 assert np.array_equal(r.counts, ref[f"{name}/counts"]), name
             else:
                 assert np.array_equal(r.counts[..., :2], ref[f"{name}/counts"][..., :2]), name
