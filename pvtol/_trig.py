@@ -1,11 +1,12 @@
-"""Branch-free sin, cos and tan for the compiled kernels (and, through ``.py_func``, for NumPy).
+"""Branch-free sin, cos and tan for the compiled kernels, that also run on NumPy arrays.
 
 Why: ``np.sin``/``np.cos`` compile to scalar calls into the C math library; a call inside a loop
 stops LLVM from vectorizing that loop. These functions are straight-line arithmetic (multiplies,
 adds, ``rint``/``floor``, ``min``/``max``): no data-dependent branch, no table, no call, so a
-loop over lanes that evaluates them compiles to packed (``…pd``) instructions. They also run
-unchanged on NumPy arrays (real or complex: the complex-step derivatives of the controllers'
-``*_terms`` go through them) via ``.py_func``, giving bit for bit what the compiled code gives.
+loop over lanes that evaluates them compiles to packed (``…pd``) instructions. Called from
+Python they are NumPy code (arrays, Python floats, complex numbers: the complex-step
+derivatives of the controllers' ``*_terms`` go through them) and give bit for bit what the
+compiled code gives.
 
 Method (all four share one argument reduction; :func:`sincos` returns both from one):
 
@@ -24,33 +25,39 @@ Method (all four share one argument reduction; :func:`sincos` returns both from 
 
 No FMA anywhere: numba does not contract ``a*b + c`` (no fastmath), NumPy cannot, so the two
 paths agree bit for bit; LLVM still vectorizes (``vmulpd``/``vaddpd`` on ymm/zmm registers).
+Callers must not be compiled with ``fastmath``: reassociation and "no signed zeros" would undo
+the TwoSum and Dekker error terms and the sign of sin(−0).
 
-Every function is ``inline="always"``: numba then inlines it into its caller's IR, so a caller's
-loop sees straight-line arithmetic. Without it the call stays a call to another compiled
-function, and LLVM does not vectorize a loop around it (measured: the loop ``out[i] = cos(a[i])``
-compiles to 87 packed ymm instructions inlined, to none through a non-inlined wrapper). The cost is
-compile time in each caller (a few seconds), paid once per cache.
+In compiled code every function is inlined into its caller's IR (``inline="always"``, through
+``numba.extending.overload`` on the same source), so a caller's loop sees straight-line
+arithmetic: a call to a compiled function that is not inlined leaves the loop around it scalar
+(measured: ``out[i] = cos(a[i])`` compiles to 87 packed ymm instructions inlined, to none through
+a non-inlined wrapper). The cost is compile time in each caller, paid once per cache. They are
+not ``pvtol._jit.jit`` dispatchers because a law's ``.py_func`` on arrays would then compile an
+array version of each on first use (see the end of this module).
 
-Not SVML: numba uses Intel's SVML only when the ``icc_rt`` package (Intel's runtime, hundreds of
-megabytes, x86 only) is installed, and then only inside loops numba vectorizes itself; the
-kernels would depend on an optional binary and give results that differ by platform. These
-polynomials are portable, deterministic, and as fast (``benchmarks/trig.py``).
+Not SVML: numba vectorizes libm calls into SVML ones only when the Intel runtime (``icc_rt``,
+x86 only) is installed *and* llvmlite was built with Intel's SVML patch; the llvmlite wheel here
+is not (``llvmlite.binding.targets.has_svml()`` is False), so installing the runtime changes
+nothing. It would also make the kernels' results depend on an optional binary and the platform.
+These polynomials are portable and deterministic, and ``benchmarks/trig.py`` measures them
+against libm.
 
 Measured error against a correctly rounded reference (``python benchmarks/trig.py --accuracy``,
 and tests/test_trig.py on seeded samples; the README's Design section has the figures): below
 1 ulp for sin, cos and tan (0.78, 0.78 and 0.93 at most on 7·10^6 points) for
 |x| ≤ 2^21·π/2 ≈ 3.29e6, which holds every θ a simulation integrates with the default
 ``diverge_bound`` of 1e6 on the state norm. Beyond that range ``k·PIO2_1`` is no longer exact and
-the absolute error grows like |x|·2^−53 (about 1e-7 at |x| = 1e9, 0.1 at 1e15); above about 2^52
-the result is a finite number in [−1, 1] but no longer sin x (the spacing of doubles exceeds π
-there). ±inf and NaN give NaN, as NumPy does.
+the absolute error grows like |x|·2^−53 (about 1e-7 at |x| = 1e9, 0.1 at 1e15); from about
+2^53 on the result is a finite number in [−1, 1] but no longer sin x (doubles are then 2 or more
+apart). ±inf and NaN give NaN, as NumPy does.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._jit import jit
+from numba.extending import overload
 
 # π/2 in four parts (fdlibm / musl __rem_pio2): PIO2_1, PIO2_2 have at most 32 significant bits,
 # PIO2_3 28, so k·PIO2_i is exact for |k| ≤ 2^21; PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T = π/2 to
@@ -88,7 +95,6 @@ C5 = 2.08757232129817482790e-09
 C6 = -1.13596475577881948265e-11
 
 
-@jit(inline="always", error_model="numpy")
 def _reduce(x):
     """(r, y, a, b): x = k·π/2 + r + y with |r| ≤ π/4 (+ rounding), and the quadrant weights
     a, b of sin x = a·sin(r + y) − b·cos(r + y), cos x = a·cos(r + y) + b·sin(r + y)."""
@@ -115,7 +121,6 @@ def _reduce(x):
     return r, y, a, b
 
 
-@jit(inline="always", error_model="numpy")
 def _sin_kernel(x, y):
     """sin(x + y) for |x| ≤ π/4, |y| ≤ ulp(x)/2 (fdlibm __kernel_sin with its tail)."""
     z = x * x
@@ -124,7 +129,6 @@ def _sin_kernel(x, y):
     return x - ((z * (0.5 * y - v * r) - y) - v * S1)
 
 
-@jit(inline="always", error_model="numpy")
 def _cos_kernel(x, y):
     """cos(x + y) for |x| ≤ π/4, |y| ≤ ulp(x)/2 (fdlibm __kernel_cos, compensated 1 − x²/2)."""
     z = x * x
@@ -135,9 +139,8 @@ def _cos_kernel(x, y):
     return w + (((1.0 - w) - hz) + (z * r - x * y))
 
 
-@jit(inline="always", error_model="numpy")
 def sincos(x):
-    """(sin x, cos x) from one argument reduction; scalars (compiled) or arrays (``.py_func``)."""
+    """(sin x, cos x) from one argument reduction; scalars (compiled) or arrays (NumPy)."""
     r, y, a, b = _reduce(x)
     s = _sin_kernel(r, y)
     c = _cos_kernel(r, y)
@@ -145,21 +148,18 @@ def sincos(x):
     return a * s - b * c, a * c + b * s
 
 
-@jit(inline="always", error_model="numpy")
 def sin(x):
-    """sin x, branch-free; scalars (compiled) or arrays (``.py_func``). See the module docstring."""
+    """sin x, branch-free; scalars (compiled) or arrays (NumPy). See the module docstring."""
     return sincos(x)[0]
 
 
-@jit(inline="always", error_model="numpy")
 def cos(x):
-    """cos x, branch-free; scalars (compiled) or arrays (``.py_func``). See the module docstring."""
+    """cos x, branch-free; scalars (compiled) or arrays (NumPy). See the module docstring."""
     return sincos(x)[1]
 
 
-@jit(inline="always", error_model="numpy")
 def tan(x):
-    """tan x, branch-free; scalars (compiled) or arrays (``.py_func``).
+    """tan x, branch-free; scalars (compiled) or arrays (NumPy).
 
     N/D with N = sin x, D = cos x (odd quadrants: −cos r / sin r) carried with their rounding
     errors (N + Nl, D + Dl), and one correction of the quotient with the exact residual
@@ -194,3 +194,51 @@ def tan(x):
     err = ((th * dh - p) + th * dd + tl * dh) + tl * dd  # t·d = p + err exactly
     # t − (t·(d + dl) − (n + nl)) / d, with the residual negated so that tan(−0) stays −0
     return t - (((p - n) + err) - (nl - t * dl)) / d
+
+
+# ---------------------------------------------------------------- compiled: inlined into every caller
+#
+# From Python these are plain NumPy functions: a law's ``.py_func`` evaluated on arrays (or on a
+# Python float, or complex numbers for a complex-step derivative) runs them as NumPy code and
+# compiles nothing. Inside compiled code numba takes the same source as the implementation and
+# inlines it into the caller's IR (``inline="always"``), so a caller's loop over lanes sees
+# straight-line arithmetic it can vectorize. (As ``pvtol._jit.jit`` dispatchers, a ``.py_func``
+# called on arrays compiled an array version of each: 12 s for ``PaperController().terms`` on a
+# 2-D array, 63 s on a 3-D one, measured on the loaded machine; and a non-inlined call to a
+# compiled function leaves a loop around it scalar.) There is nothing to cache here: the code
+# is compiled as part of each caller, and cached with it.
+
+
+@overload(_reduce, inline="always")
+def _reduce_compiled(x):
+    return _reduce
+
+
+@overload(_sin_kernel, inline="always")
+def _sin_kernel_compiled(x, y):
+    return _sin_kernel
+
+
+@overload(_cos_kernel, inline="always")
+def _cos_kernel_compiled(x, y):
+    return _cos_kernel
+
+
+@overload(sincos, inline="always")
+def _sincos_compiled(x):
+    return sincos
+
+
+@overload(sin, inline="always")
+def _sin_compiled(x):
+    return sin
+
+
+@overload(cos, inline="always")
+def _cos_compiled(x):
+    return cos
+
+
+@overload(tan, inline="always")
+def _tan_compiled(x):
+    return tan

@@ -291,7 +291,7 @@ def test_the_field_with_drag_zero_is_eq_1_exactly_and_drag_damps_velocities():
     rng = np.random.default_rng(5)
     s, u = rng.normal(size=(50, 6)), rng.normal(size=(50, 2))
     th = s[:, 2]
-    sin, cos = _trig.sin.py_func(th), _trig.cos.py_func(th)  # the field's sin and cos (within 1 ulp of libm's)
+    sin, cos = _trig.sin(th), _trig.cos(th)  # the field's sin and cos (within 1 ulp of libm's)
     eq1 = np.stack([s[:, 3], s[:, 4], s[:, 5], -sin * u[:, 0] + 0.2 * cos * u[:, 1],
                     cos * u[:, 0] + 0.2 * sin * u[:, 1] - 1.0, u[:, 1]], axis=-1)
     assert np.array_equal(vector_field(s, u, Params(eps=0.2)), eq1)

@@ -4,8 +4,8 @@ Checked: the documented ulp bound against a correctly rounded reference (80-bit 
 mpmath where long double is only a double) on seeded samples across |x| ≤ 2^21·π/2 and dense
 near the multiples of π/4 (where the reduction cancels and where the quadrant changes); exact
 values and signed zeros; odd/even symmetry bit for bit; NaN and ±inf give NaN; huge arguments
-give finite values in [−1, 1]; the NumPy path (``.py_func``, real and complex) is bit for bit the
-compiled one; and the compiled loop ``out[i] = cos(a[i])`` is vectorized (packed instructions, no
+give finite values in [−1, 1]; the NumPy path (a call from Python, real and complex) is bit for
+bit the compiled one and compiles nothing; and the compiled loop ``out[i] = cos(a[i])`` is vectorized (packed instructions, no
 call) where the same loop with ``np.cos`` is not — so a branch or a libm call put back fails here.
 """
 
@@ -116,7 +116,7 @@ def test_the_long_double_reference_is_itself_right():
 
 def test_exact_values_and_signed_zeros():
     x = np.array([0.0, -0.0])
-    for out in (compiled(x), np.array([f.py_func(x) for f in (trig.sin, trig.cos, trig.tan)])):
+    for out in (compiled(x), np.array([f(x) for f in (trig.sin, trig.cos, trig.tan)])):
         assert out[0, 0] == 0 and not np.signbit(out[0, 0])
         assert out[0, 1] == 0 and np.signbit(out[0, 1])  # sin(−0) = −0
         assert out[1, 0] == 1.0 and out[1, 1] == 1.0
@@ -137,7 +137,9 @@ def test_odd_and_even_bit_for_bit():
 
 def test_nan_and_inf_give_nan_and_huge_arguments_stay_in_range():
     bad = np.array([np.nan, np.inf, -np.inf])
-    for out in (compiled(bad), np.array([f.py_func(bad) for f in (trig.sin, trig.cos, trig.tan)])):
+    with np.errstate(invalid="ignore"):  # NumPy warns, as np.sin(inf) does
+        numpy_path = np.array([f(bad) for f in (trig.sin, trig.cos, trig.tan)])
+    for out in (compiled(bad), numpy_path):
         assert np.isnan(out).all()
     huge = np.array([2.0 ** 60, -1e100, 1e300, np.finfo(float).max, -np.finfo(float).max])
     out = compiled(huge)
@@ -145,17 +147,18 @@ def test_nan_and_inf_give_nan_and_huge_arguments_stay_in_range():
     np.testing.assert_allclose(out[0] ** 2 + out[1] ** 2, 1.0, atol=1e-15)  # a point on the circle, still
 
 
-def test_sincos_is_sin_and_cos_and_numpy_path_is_the_compiled_one_bit_for_bit():
+def test_sincos_is_sin_and_cos_and_the_numpy_path_is_the_compiled_one_bit_for_bit():
     x = np.concatenate([sample(np.random.default_rng(5), 40_000), [0.0, -0.0, np.nan, np.inf, 1e300]])
     got = compiled(x)
     np.testing.assert_array_equal(got[3], got[0])
     np.testing.assert_array_equal(got[4], got[1])
-    py = [trig.sin.py_func(x), trig.cos.py_func(x), trig.tan.py_func(x), *trig.sincos.py_func(x)]
+    with np.errstate(invalid="ignore"):
+        py = [trig.sin(x), trig.cos(x), trig.tan(x), *trig.sincos(x)]
     for a, b in zip(got, py):
         np.testing.assert_array_equal(a, b)
         assert (np.signbit(a) == np.signbit(b))[~np.isnan(a)].all()
     one = compiled([0.7, -2.5])
-    assert (trig.sin.py_func(0.7), trig.cos.py_func(-2.5)) == (one[0, 0], one[1, 1])  # Python floats too
+    assert (trig.sin(0.7), trig.cos(-2.5)) == (one[0, 0], one[1, 1])  # Python floats too
 
 
 def test_complex_step_derivatives_through_the_numpy_path():
@@ -164,10 +167,10 @@ def test_complex_step_derivatives_through_the_numpy_path():
     x = np.linspace(-10.0, 10.0, 2001)
     h = 1e-30
     z = x + 1j * h
-    np.testing.assert_allclose(trig.sin.py_func(z).imag / h, np.cos(x), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(trig.cos.py_func(z).imag / h, -np.sin(x), rtol=0, atol=1e-15)
-    np.testing.assert_allclose(trig.tan.py_func(z).imag / h, 1.0 / np.cos(x) ** 2, rtol=1e-14)
-    np.testing.assert_array_equal(trig.sin.py_func(z).real, trig.sin.py_func(x))
+    np.testing.assert_allclose(trig.sin(z).imag / h, np.cos(x), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(trig.cos(z).imag / h, -np.sin(x), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(trig.tan(z).imag / h, 1.0 / np.cos(x) ** 2, rtol=1e-14)
+    np.testing.assert_array_equal(trig.sin(z).real, trig.sin(x))
 
 
 # ---------------------------------------------------------------- vectorization
@@ -202,3 +205,20 @@ def test_a_cos_loop_compiles_to_packed_instructions_and_the_libm_one_does_not():
     # the control: np.cos is a call into libm and leaves the loop scalar
     assert re.search(r"\$cos\b", libm)
     assert not [r for r in PACKED.findall(libm) if r in "yz"]
+
+
+def test_the_python_api_on_arrays_compiles_nothing():
+    """A law's terms and the vector field on arrays of any shape run the trig functions as NumPy
+    code (as dispatchers they compiled an array version per shape: 12 s, 63 s for 3-D, once)."""
+    from pvtol import _jit
+    from pvtol.controllers import PaperController
+    from pvtol.model import to_olfati_saber, vector_field
+
+    before = _jit.n_compiled()
+    states = np.random.default_rng(0).uniform(-1.0, 1.0, (3, 4, 6))
+    terms = PaperController().terms(states)
+    assert terms["u1"].shape == (3, 4)
+    np.testing.assert_allclose(terms["u1"], (1.0 - 2 * states[..., 4] - states[..., 1]) / np.cos(states[..., 2]),
+                               rtol=1e-15)
+    assert vector_field(states[0], np.ones(2)).shape == (4, 6) and to_olfati_saber(states[1], 0.1).shape == (4, 6)
+    assert _jit.n_compiled() == before
