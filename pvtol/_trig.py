@@ -139,8 +139,8 @@ def _cos_kernel(x, y):
     return w + (((1.0 - w) - hz) + (z * r - x * y))
 
 
-def sincos(x):
-    """(sin x, cos x) from one argument reduction; scalars (compiled) or arrays (NumPy)."""
+def _sincos(x):
+    """(sin x, cos x) from one argument reduction."""
     r, y, a, b = _reduce(x)
     s = _sin_kernel(r, y)
     c = _cos_kernel(r, y)
@@ -148,20 +148,16 @@ def sincos(x):
     return a * s - b * c, a * c + b * s
 
 
-def sin(x):
-    """sin x, branch-free; scalars (compiled) or arrays (NumPy). See the module docstring."""
-    return sincos(x)[0]
+def _sin(x):
+    return _sincos(x)[0]
 
 
-def cos(x):
-    """cos x, branch-free; scalars (compiled) or arrays (NumPy). See the module docstring."""
-    return sincos(x)[1]
+def _cos(x):
+    return _sincos(x)[1]
 
 
-def tan(x):
-    """tan x, branch-free; scalars (compiled) or arrays (NumPy).
-
-    N/D with N = sin x, D = cos x (odd quadrants: −cos r / sin r) carried with their rounding
+def _tan(x):
+    """tan x: N/D with N = sin x, D = cos x (odd quadrants: −cos r / sin r) carried with their rounding
     errors (N + Nl, D + Dl), and one correction of the quotient with the exact residual
     N − t·D (Dekker's product, Veltkamp's split: no FMA, so NumPy gives the same bits): the plain
     N/D is off by up to 2.9 ulp, this by at most 1 (see the module docstring)."""
@@ -196,49 +192,65 @@ def tan(x):
     return t - (((p - n) + err) - (nl - t * dl)) / d
 
 
+# ---------------------------------------------------------------- the public functions
+
+
+def _blockwise(func, x):
+    """func(x), on a large array in blocks that stay in cache (the ~90 temporaries of the
+    arithmetic on a whole 10^6-element array made it memory-bound: 4x slower); same bits."""
+    if not isinstance(x, np.ndarray) or x.size <= BLOCK:
+        return func(x)
+    flat = x.reshape(-1)
+    parts = [func(flat[i:i + BLOCK]) for i in range(0, flat.size, BLOCK)]
+    if isinstance(parts[0], tuple):
+        return tuple(np.concatenate([p[j] for p in parts]).reshape(x.shape) for j in range(len(parts[0])))
+    return np.concatenate(parts).reshape(x.shape)
+
+
+#: elements per block of the NumPy path
+BLOCK = 4096
+
+
+def sincos(x):
+    """(sin x, cos x) from one argument reduction; scalars (compiled) or arrays (NumPy)."""
+    return _blockwise(_sincos, x)
+
+
+def sin(x):
+    """sin x, branch-free; scalars (compiled) or arrays (NumPy). See the module docstring."""
+    return _blockwise(_sin, x)
+
+
+def cos(x):
+    """cos x, branch-free; scalars (compiled) or arrays (NumPy). See the module docstring."""
+    return _blockwise(_cos, x)
+
+
+def tan(x):
+    """tan x, branch-free; scalars (compiled) or arrays (NumPy). See :func:`_tan`."""
+    return _blockwise(_tan, x)
+
+
 # ---------------------------------------------------------------- compiled: inlined into every caller
 #
 # From Python these are plain NumPy functions: a law's ``.py_func`` evaluated on arrays (or on a
 # Python float, or complex numbers for a complex-step derivative) runs them as NumPy code and
-# compiles nothing. Inside compiled code numba takes the same source as the implementation and
-# inlines it into the caller's IR (``inline="always"``), so a caller's loop over lanes sees
-# straight-line arithmetic it can vectorize. (As ``pvtol._jit.jit`` dispatchers, a ``.py_func``
-# called on arrays compiled an array version of each: 12 s for ``PaperController().terms`` on a
-# 2-D array, 63 s on a 3-D one, measured on the loaded machine; and a non-inlined call to a
-# compiled function leaves a loop around it scalar.) There is nothing to cache here: the code
-# is compiled as part of each caller, and cached with it.
+# compiles nothing. Inside compiled code numba takes the arithmetic (the same source) as the
+# implementation and inlines it into the caller's IR (``inline="always"``), so a caller's loop
+# over lanes sees straight-line arithmetic it can vectorize. (As ``pvtol._jit.jit`` dispatchers,
+# a ``.py_func`` called on arrays compiled an array version of each: 12 s for
+# ``PaperController().terms`` on a 2-D array, 63 s on a 3-D one, measured on the loaded machine;
+# and a non-inlined call to a compiled function leaves a loop around it scalar.) There is nothing
+# to cache here: the code is compiled as part of each caller, and cached with it.
 
 
-@overload(_reduce, inline="always")
-def _reduce_compiled(x):
-    return _reduce
+def _inline_in_compiled_code(func, impl):
+    typer = (lambda x: impl) if func.__code__.co_argcount == 1 else (lambda x, y: impl)
+    overload(func, inline="always")(typer)
 
 
-@overload(_sin_kernel, inline="always")
-def _sin_kernel_compiled(x, y):
-    return _sin_kernel
-
-
-@overload(_cos_kernel, inline="always")
-def _cos_kernel_compiled(x, y):
-    return _cos_kernel
-
-
-@overload(sincos, inline="always")
-def _sincos_compiled(x):
-    return sincos
-
-
-@overload(sin, inline="always")
-def _sin_compiled(x):
-    return sin
-
-
-@overload(cos, inline="always")
-def _cos_compiled(x):
-    return cos
-
-
-@overload(tan, inline="always")
-def _tan_compiled(x):
-    return tan
+for _f in (_reduce, _sin_kernel, _cos_kernel, _sincos, _sin, _cos, _tan):
+    _inline_in_compiled_code(_f, _f)
+for _f, _impl in ((sincos, _sincos), (sin, _sin), (cos, _cos), (tan, _tan)):
+    _inline_in_compiled_code(_f, _impl)
+del _f, _impl

@@ -157,6 +157,9 @@ def test_sincos_is_sin_and_cos_and_the_numpy_path_is_the_compiled_one_bit_for_bi
     for a, b in zip(got, py):
         np.testing.assert_array_equal(a, b)
         assert (np.signbit(a) == np.signbit(b))[~np.isnan(a)].all()
+    block = x[:40_000].reshape(200, 200)  # the NumPy path in blocks (trig.BLOCK): shape and bits kept
+    np.testing.assert_array_equal(trig.cos(block), got[1][:40_000].reshape(200, 200))
+    np.testing.assert_array_equal(trig.sincos(block.T)[0], got[0][:40_000].reshape(200, 200).T)
     one = compiled([0.7, -2.5])
     assert (trig.sin(0.7), trig.cos(-2.5)) == (one[0, 0], one[1, 1])  # Python floats too
 
