@@ -32,8 +32,15 @@ from .store import ChunkStore, owned_folder, write_json, write_npz  # noqa: F401
 def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, settings: dict | None = None,
                resume: bool = False, progress: bool = True, scheduler: str | None = None, desc: str = "chunks",
                rows: Callable[[object], int] | None = None,
-               check: Callable[[object, dict], str | None] | None = None) -> dict[str, np.ndarray]:
+               check: Callable[[object, dict], str | None] | None = None,
+               sink: Callable[[int, dict], None] | None = None) -> dict[str, np.ndarray]:
     """Run fn on every job, saving each result in ``folder`` as it finishes; concatenate them.
+
+    sink(i, arrays): given, every chunk's result (resumed ones as they are verified, fresh ones
+    as they finish: not in index order with a scheduler) goes to it and is then dropped, and
+    nothing is concatenated (the return value is ``{}``): memory then holds one chunk at a time,
+    whatever the number of jobs. ``jobs`` may be any sequence (e.g. one that makes job i when
+    asked for it).
 
     settings: a JSON-able description of the run, stored in the manifest: resuming with other
     settings is refused. Without a folder nothing is saved (and nothing can be resumed).
@@ -53,14 +60,18 @@ def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, set
         if folder is not None:
             stack.enter_context(owned_folder(folder))
             store = ChunkStore(Path(folder), settings or {}, n, resume=resume, analysis=desc.split()[0])
-            results = store.load_verified(n_rows, own)
+            results = store.load_verified(n_rows, own, keep=sink)
         todo = [i for i in range(n) if i not in results]
 
         def keep(i, out):
             out = {k: np.asarray(v) for k, v in out.items()}
             if store is not None:
                 store.save(i, out, rows=n_rows(i), check=lambda a: own(i, a))
-            results[i] = out
+            if sink is None:
+                results[i] = out
+            else:
+                sink(i, out)
+                results[i] = None
             checkpoint()  # a Ctrl-C a C callback dropped during the chunk stops here, its result saved
 
         with tqdm(total=n, initial=len(results), desc=desc, unit="chunk", disable=not progress, leave=False) as bar:
@@ -78,7 +89,7 @@ def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, set
                     for fut in as_completed(futures):
                         keep(futures[fut], fut.result())
                         bar.update(1)
-    if not results:
+    if not results or sink is not None:
         return {}
     keys = results[0].keys()
     return {k: np.concatenate([results[i][k] for i in range(n)]) for k in keys}

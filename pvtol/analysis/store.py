@@ -299,17 +299,23 @@ class ChunkStore:
                 continue
         return out
 
-    def load_verified(self, rows: Callable[[int], int | None], check: Callable[[int, dict], str | None]):
+    def load_verified(self, rows: Callable[[int], int | None], check: Callable[[int, dict], str | None],
+                      keep: Callable[[int, dict], None] | None = None):
         """{index: arrays} of every saved chunk that passes verification; bad ones are named in a
-        ResultsFolderWarning and deleted."""
+        ResultsFolderWarning and deleted. keep(i, arrays): given, each good chunk goes to it
+        instead and the dict maps its index to None (one chunk in memory at a time)."""
         journal = self._journal()
         on_disk = {int(p.name[6:12]) for p in self.dir.glob("chunk_??????.npz") if p.name[6:12].isdigit()}
         good: dict[int, dict] = {}
         for i in sorted((on_disk | set(journal)) - {j for j in on_disk if j >= self.n_jobs}):
             arrays, why = self._read(i, journal.get(i), rows(i), lambda a, i=i: check(i, a))
             if why is None:
-                good[i] = arrays
                 self.schema = self.schema or _layout_tail(arrays)
+                if keep is None:
+                    good[i] = arrays
+                else:
+                    keep(i, arrays)
+                    good[i] = None
                 continue
             path = chunk_path(self.folder, i)
             warnings.warn(ResultsFolderWarning(f"chunk {i} ({path}) {why}: discarded, computing it again"),

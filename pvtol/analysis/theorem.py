@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,6 +51,7 @@ from ..controllers import PaperController
 from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, STATE_NAMES
 from ..simulation import simulate
+from . import _stream
 from . import closed_form as _cf
 from .runner import OUTCOMES, chunked, classify, run_chunks, x0_rows
 
@@ -131,19 +133,75 @@ def box_text(box) -> str:
 def sobol_states(n: int, box=None, seed: int = 0) -> np.ndarray:
     """n initial states (n, 6): the first n points of a scrambled Sobol sequence (scipy.stats.qmc,
     seeded), scaled to the box. A prefix of a Sobol sequence is itself well spread; powers of 2
-    keep its balance properties exactly."""
+    keep its balance properties exactly. Rows a…b of it are :func:`sobol_block` (a, b − a): the
+    same numbers, so a run that draws its sample chunk by chunk sees the same states."""
+    n = _count("n", n)
+    return sobol_block(0, n, check_box(DEFAULT_BOX if box is None else box), _seed(seed))
+
+
+def _sobol_engine(seed: int, start: int):
     from scipy.stats import qmc
 
-    n = _count("n", n)
-    box = check_box(DEFAULT_BOX if box is None else box)
+    engine = qmc.Sobol(d=N_STATES, scramble=True, seed=seed)
+    if start:
+        engine.fast_forward(start)
+    return engine
+
+
+def _scale(u: np.ndarray, box) -> np.ndarray:
     lo = np.array([box[k][0] for k in STATE_NAMES])
     hi = np.array([box[k][1] for k in STATE_NAMES])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # "balance properties ... power of 2"
-        u = qmc.Sobol(d=N_STATES, scramble=True, seed=_seed(seed)).random(n)
     X = lo + u * (hi - lo)
     X[:, 2] = np.clip(X[:, 2], lo[2], hi[2])
     return X
+
+
+def _draw(engine, count: int) -> np.ndarray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "balance properties ... power of 2"
+        return engine.random(count)
+
+
+def sobol_block(start: int, count: int, box, seed: int) -> np.ndarray:
+    """Rows start … start + count − 1 of :func:`sobol_states` (box and seed already validated)."""
+    return _scale(_draw(_sobol_engine(seed, start), count), box)
+
+
+class SobolJobs(Sequence):
+    """The jobs of a theorem run, made when asked for: job i simulates rows i·chunk_size … of the
+    Sobol sample, drawn then (the engine continues from the previous chunk when they are asked
+    for in order), so the sample is never held whole. The last job made is kept (run_chunks
+    asks for a job more than once)."""
+
+    def __init__(self, n: int, chunk_size: int, box, seed: int, sim: dict):
+        self.n, self.chunk_size, self.box, self.seed, self.sim = n, chunk_size, box, seed, sim
+        self._engine, self._next = None, None
+        self._last = (None, None)
+
+    def __len__(self) -> int:
+        return -(-self.n // self.chunk_size)
+
+    def offset(self, i: int) -> int:
+        return i * self.chunk_size
+
+    def x0(self, i: int) -> np.ndarray:
+        if not 0 <= i < len(self):
+            raise IndexError(i)
+        if self._last[0] == i:
+            return self._last[1]
+        start = self.offset(i)
+        count = min(self.chunk_size, self.n - start)
+        if self._engine is None or self._next != start:
+            self._engine = _sobol_engine(self.seed, start)
+        X = _scale(_draw(self._engine, count), self.box)
+        self._next = start + count
+        self._last = (i, X)
+        return X
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        return {"x0": self.x0(i), **self.sim}
 
 
 def _count(name, n) -> int:
@@ -401,6 +459,172 @@ def _recheck(X, t_final, settings) -> np.ndarray:
     return classify(np.atleast_1d(res.status))
 
 
+#: the per-trajectory quantities whose percentiles the summary reports
+PERCENTILE_KEYS = ("peak_u1", "peak_u2", "settling_time", "converge_time", "max_abs_theta", "max_abs_x",
+                   "max_abs_x_dot", "n_steps")
+WORST_KEYS = ("peak_u1", "peak_u2", "settling_time", "max_abs_theta", "max_abs_x", "max_abs_x_dot")
+
+
+def summary_statistics(X, data: dict, outcome, *, in_memory_rows: int | None = None, block: int | None = None) -> dict:
+    """The summary's percentiles, not_settled, worst and peak_growth from the per-state arrays
+    (memory maps of a streamed run, or arrays). Up to ``in_memory_rows`` states
+    (:data:`pvtol.analysis._stream.IN_MEMORY_ROWS`) they are computed in memory by
+    :func:`percentiles`, :func:`_worst` and :func:`peak_growth`; above, in blocks of ``block``
+    rows with the same results (exact order statistics; the all-points slopes from running
+    sums, equal to np.polyfit's to rounding), so that memory does not grow with n."""
+    n = len(outcome)
+    in_memory_rows = _stream.IN_MEMORY_ROWS if in_memory_rows is None else in_memory_rows
+    block = _stream.BLOCK if block is None else block
+    if n <= in_memory_rows:
+        Xa = np.asarray(X)
+        d = {k: np.asarray(v) for k, v in data.items()}
+        values = {**d, "converge_time": np.where(np.asarray(outcome) == 0, d["t_end"], np.nan)}
+        out = {"percentiles": {k: percentiles(values[k]) for k in PERCENTILE_KEYS},
+               "not_settled": int(np.sum(~np.isfinite(d["settling_time"]))),
+               "worst": {key: _worst(d[key], Xa) for key in WORST_KEYS},
+               "peak_growth": peak_growth(Xa[:, 2], d["peak_u1"], d["peak_u2"])}
+        _stream.release(X, outcome, *data.values())
+        return out
+
+    def column(k, b):
+        if k == "converge_time":
+            return np.where(_stream.read(outcome, b) == 0, _stream.read(data["t_end"], b), np.nan)
+        return _stream.read(data[k], b).astype(float)
+
+    def source(b):
+        vals = [column(k, b) for k in PERCENTILE_KEYS]
+        groups = [np.where(np.isfinite(v), g, -1) for g, v in enumerate(vals)]
+        return np.concatenate(vals), np.concatenate(groups)
+
+    names = ("p50", "p90", "p99", "p99.9", "max")
+    table = _stream.percentiles_of(source, n, len(PERCENTILE_KEYS), PERCENTILES, block)
+    worst = {}
+    for key in WORST_KEYS:
+        best, at = -np.inf, None
+        for b in _stream.blocks(n, block):
+            v = _stream.read(data[key], b).astype(float)
+            v = np.where(np.isfinite(v), v, -np.inf)
+            i = int(np.argmax(v))
+            if v[i] > best:  # strictly: the first maximum, as np.argmax over the whole column
+                best, at = v[i], b.start + i
+        worst[key] = {"value": math.nan, "state": None} if at is None else {"value": float(best),
+                                                                          "state": _stream.read(X, at).tolist()}
+    not_settled = sum(int(np.sum(~np.isfinite(_stream.read(data["settling_time"], b))))
+                      for b in _stream.blocks(n, block))
+    return {"percentiles": {k: dict(zip(names, row)) for k, row in zip(PERCENTILE_KEYS, table)},
+            "not_settled": not_settled, "worst": worst,
+            "peak_growth": peak_growth_streamed(lambda b: _stream.read(X, (b, 2)), data["peak_u1"], data["peak_u2"], n,
+                                                block)}
+
+
+def _median(stats, g, count):
+    """np.median of a group from its order statistics (the mean of the middle two when even)."""
+    hi = count // 2
+    if count % 2:
+        return stats[(g, hi)]
+    return float((np.float64(stats[(g, hi - 1)]) + np.float64(stats[(g, hi)])) / 2)
+
+
+def peak_growth_streamed(theta0, peak_u1, peak_u2, n: int, block: int = _stream.BLOCK) -> dict:
+    """:func:`peak_growth` in blocks of rows: ``theta0(block_slice)`` gives θ0 of those rows; the
+    peaks are arrays or memory maps. Same table (exact medians, 99th percentiles and maxima per
+    bin); the all-points slopes from centred running sums instead of np.polyfit."""
+    blk = list(_stream.blocks(n, block))
+    dmin = math.inf
+    for b in blk:
+        d = HALF_PI - np.abs(np.asarray(theta0(b), dtype=float))
+        d = d[np.isfinite(d) & (d > 0)]
+        if d.size:
+            dmin = min(dmin, float(d.min()))
+    if dmin == math.inf:
+        raise PvtolInputError("delta: no positive values to bin")
+    edges = delta_bins(np.array([dmin]))
+    nb = len(edges) - 1
+
+    def parts(b):
+        delta = HALF_PI - np.abs(np.asarray(theta0(b), dtype=float))
+        which = np.minimum(np.digitize(delta, edges) - 1, nb - 1)
+        return delta, which, _stream.read(peak_u1, b).astype(float), _stream.read(peak_u2, b).astype(float)
+
+    def source(b):
+        _, which, p1, p2 = parts(b)
+        return (np.concatenate([p1, p2]),
+                np.concatenate([np.where(np.isfinite(p1), which, -1), np.where(np.isfinite(p2), which + nb, -1)]))
+
+    count = np.zeros(nb, dtype=np.int64)
+    for b in blk:
+        count += np.bincount(parts(b)[1], minlength=nb)[:nb]
+    finite = _stream.group_counts(source, n, 2 * nb, block)
+    want = []
+    for g in range(2 * nb):
+        c = int(finite[g])
+        if c:
+            want += [(g, (c - 1) // 2), (g, c // 2), (g, c - 1)]
+            lo, hi, _ = _stream.percentile_ranks(c, 99.0)
+            want += [(g, lo), (g, hi)]
+    stats = _stream.order_statistics(source, n, want, block)
+    rows = []
+    for i in range(nb):
+        row = {"delta_lo": float(edges[i]), "delta_hi": float(edges[i + 1]), "count": int(count[i])}
+        for name, g in (("u1", i), ("u2", nb + i)):
+            c = int(finite[g])
+            if not c:
+                row[f"median_{name}"] = row[f"p99_{name}"] = row[f"max_{name}"] = math.nan
+                continue
+            lo, hi, t = _stream.percentile_ranks(c, 99.0)
+            row[f"median_{name}"] = _median(stats, g, c)
+            row[f"p99_{name}"] = _stream._lerp(stats[(g, lo)], stats[(g, hi)], t)
+            row[f"max_{name}"] = stats[(g, c - 1)]
+        rows.append(row)
+    # all-points slopes: least squares of log10(peak) on log10(delta) over delta <= FIT_DELTA_MAX, two passes
+    sums = {name: np.zeros(3) for name in ("u1", "u2")}  # count, sum x, sum y
+
+    def points(b):
+        delta, _, p1, p2 = parts(b)
+        near = delta <= FIT_DELTA_MAX
+        for name, v in (("u1", p1), ("u2", p2)):
+            x, y = delta[near], v[near]
+            ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+            yield name, np.log10(x[ok]), np.log10(y[ok])
+
+    for b in blk:
+        for name, x, y in points(b):
+            sums[name] += (x.size, x.sum(), y.sum())
+    centred = {name: np.zeros(2) for name in sums}  # sum dx dy, sum dx^2
+    for b in blk:
+        for name, x, y in points(b):
+            c, sx, sy = sums[name]
+            if c:
+                dx = x - sx / c
+                centred[name] += (np.dot(dx, y - sy / c), np.dot(dx, dx))
+    centre = np.array([math.sqrt(r["delta_lo"] * r["delta_hi"]) for r in rows])
+    use = np.array([r["delta_hi"] <= FIT_DELTA_MAX * (1 + 1e-12) and r["count"] >= FIT_MIN_COUNT for r in rows])
+    slopes = {}
+    for name in ("u1", "u2"):
+        med = np.array([r[f"median_{name}"] for r in rows])
+        mx = np.array([r[f"max_{name}"] for r in rows])
+        sxy, sxx = centred[name]
+        all_points = float(sxy / sxx) if sums[name][0] >= 2 and sxx > 0 else math.nan
+        slopes[name] = {"median": _fit_slope(centre[use], med[use]), "max": _fit_slope(centre[use], mx[use]),
+                        "all_points": all_points}
+    return {"bins": rows, "slopes": slopes, "fit_delta_max": FIT_DELTA_MAX, "fit_min_count": FIT_MIN_COUNT,
+            "fit_bins": int(use.sum())}
+
+
+def _check_subsample_streamed(X, n_check: int, n_edge: int, block: int = _stream.BLOCK) -> np.ndarray:
+    """:func:`check_subsample` in blocks (the same indices: ties broken by index, as a stable sort)."""
+    n = len(X)
+    first = np.arange(min(n_check, n))
+    best_d, best_i = np.zeros(0), np.zeros(0, dtype=np.int64)
+    if n_edge > 0:
+        for b in _stream.blocks(n, block):
+            d = np.concatenate([best_d, HALF_PI - np.abs(_stream.read(X, (b, 2)).astype(float))])
+            i = np.concatenate([best_i, np.arange(b.start, b.stop, dtype=np.int64)])
+            keep = np.lexsort((i, d))[:n_edge]
+            best_d, best_i = d[keep], i[keep]
+    return np.unique(np.concatenate([first, best_i]))
+
+
 def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"],
                 t_final: float = DEFAULTS["t_final"], rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
                 converge_tol: float = DEFAULTS["converge_tol"], diverge_bound: float = DEFAULTS["diverge_bound"],
@@ -423,25 +647,36 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
     sim = {"t_final": t_final, "rtol": finite_float("rtol", rtol), "atol": finite_float("atol", atol),
            "converge_tol": converge_tol, "diverge_bound": diverge_bound,
            "settle_tol": finite_float("settle_tol", settle_tol), "max_steps": whole_number("max_steps", max_steps)}
-    check_sample_size(n, 2 * N_STATES + 2 * len(CHUNK_KEYS) + 4)
-    X = sobol_states(n, box, seed)
+    if folder is None:  # the result's arrays live in memory: x0, outcome and CHUNK_KEYS per state
+        check_sample_size(n, N_STATES + len(CHUNK_KEYS) + 1)
+    jobs = SobolJobs(n, chunk_size, box, seed, sim)
     # validate the simulation settings once, on one state, before any chunk runs
-    simulate(X[:1], min(t_final, 1e-3), t_eval=[min(t_final, 1e-3)],
+    simulate(jobs.x0(0)[:1], min(t_final, 1e-3), t_eval=[min(t_final, 1e-3)],
              **{k: v for k, v in sim.items() if k != "t_final"})
-    jobs = [{"x0": c, **sim} for c in chunked(X, chunk_size)]
     settings = {"analysis": "theorem", "n": n, "box": box, "seed": seed, "chunk_size": chunk_size, **sim}
-    data = run_chunks(theorem_chunk, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
-                      scheduler=scheduler, desc="theorem", rows=x0_rows)
-    outcome = classify(data["status"])
+    # every per-state array goes to Columns (memory maps in a scratch folder of the results folder,
+    # removed when the run ends) as each chunk arrives: nothing of size n is held in memory
+    with _stream.columns(n, folder) as cols:
+        def sink(i, arrays):
+            x0 = jobs.x0(i)
+            cols.add(jobs.offset(i), {"x0": x0, "outcome": classify(arrays["status"]), **arrays})
+
+        run_chunks(theorem_chunk, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
+                   scheduler=scheduler, desc="theorem", rows=x0_rows, sink=sink)
+        arrays = dict(cols.arrays)
+    X, outcome = arrays.pop("x0"), arrays.pop("outcome")
+    data = {k: arrays[k] for k in CHUNK_KEYS}
 
     # re-check everything that did not converge
-    cand = np.flatnonzero(outcome != 0)
+    cand = np.concatenate([np.flatnonzero(_stream.read(outcome, b) != 0) + b.start for b in _stream.blocks(n)])
     checked = cand[:RECHECK["max_count"]]
     re = np.full(cand.size, -1, dtype=np.int64)
-    re[:checked.size] = _recheck(X[checked], t_final, sim)
-    first_bad = np.isin(outcome[cand], (1, 2))
+    re[:checked.size] = _recheck(_stream.read(X, checked), t_final, sim)
+    cand_outcome = _stream.read(outcome, cand)
+    first_bad = np.isin(cand_outcome, (1, 2))
     confirmed = cand[np.isin(re, (1, 2))]
-    counts = {name: int(np.sum(outcome == k)) for k, name in enumerate(OUTCOMES)}
+    count = sum(np.bincount(_stream.read(outcome, b), minlength=len(OUTCOMES)) for b in _stream.blocks(n))
+    counts = {name: int(count[k]) for k, name in enumerate(OUTCOMES)}
 
     summary = {
         "theorem": "Theorem 1 (Fantoni, Lozano & Castillo 2002): with eps = 0 every state with |theta(0)| < pi/2 "
@@ -460,25 +695,16 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
                     "first_pass_diverged_or_left": int(first_bad.sum()),
                     "after": {name: int(np.sum(re == k)) for k, name in enumerate(OUTCOMES)}},
         "counterexamples": int(confirmed.size),
-        "percentiles": {"peak_u1": percentiles(data["peak_u1"]), "peak_u2": percentiles(data["peak_u2"]),
-                        "settling_time": percentiles(data["settling_time"]),
-                        "converge_time": percentiles(np.where(outcome == 0, data["t_end"], np.nan)),
-                        "max_abs_theta": percentiles(data["max_abs_theta"]),
-                        "max_abs_x": percentiles(data["max_abs_x"]),
-                        "max_abs_x_dot": percentiles(data["max_abs_x_dot"]),
-                        "n_steps": percentiles(data["n_steps"])},
-        "not_settled": int(np.sum(~np.isfinite(data["settling_time"]))),
-        "worst": {key: _worst(data[key], X) for key in ("peak_u1", "peak_u2", "settling_time", "max_abs_theta",
-                                                      "max_abs_x", "max_abs_x_dot")},
-        "peak_growth": peak_growth(X[:, 2], data["peak_u1"], data["peak_u2"]),
+        **summary_statistics(X, data, outcome),
     }
     check = {}
     if n_check > 0:
-        idx = check_subsample(X, n_check, n_check_edge)
-        check = ltv_check(X[idx], rtol=rtol, atol=atol, max_steps=max_steps, diverge_bound=diverge_bound)
+        idx = (check_subsample(_stream.read(X, slice(None)), n_check, n_check_edge) if n <= _stream.IN_MEMORY_ROWS
+               else _check_subsample_streamed(X, n_check, n_check_edge))
+        check = ltv_check(_stream.read(X, idx), rtol=rtol, atol=atol, max_steps=max_steps, diverge_bound=diverge_bound)
         summary["independent_check"] = {k: v for k, v in check.items() if k != "worst_rel"}
         summary["independent_check"]["subsample"] = (f"the first {min(n_check, n)} states of the Sobol sample and "
                                                      f"the {n_check_edge} with theta0 closest to +-pi/2")
-    return TheoremResult(x0=X, data=data, outcome=outcome, summary=summary, counterexamples=X[confirmed],
-                         counterexample_outcomes=re[np.isin(re, (1, 2))], candidates=X[cand],
-                         candidate_outcomes=outcome[cand], recheck_outcomes=re, check=check)
+    return TheoremResult(x0=X, data=data, outcome=outcome, summary=summary, counterexamples=_stream.read(X, confirmed),
+                         counterexample_outcomes=re[np.isin(re, (1, 2))], candidates=_stream.read(X, cand),
+                         candidate_outcomes=cand_outcome, recheck_outcomes=re, check=check)

@@ -134,7 +134,8 @@ def run(args) -> int:
 
     import numpy as np
 
-    from ..analysis.runner import OUTCOMES, write_npz
+    from ..analysis._stream import release, write_npz
+    from ..analysis.runner import OUTCOMES
     from ..analysis.theorem import CSV_COLUMNS, parse_box, run_theorem
     from ..viz.plots import save_figure
     from ..viz.theorem import plot_peak_growth
@@ -151,6 +152,7 @@ def run(args) -> int:
     from ._folder import METRICS, OUTCOMES as OUTCOME_DEFS, UNITS, simulation_settings, write_summary
 
     wrote(write_summary(out, args, s, units=UNITS, files=FILES))
+    # written a block at a time: a streamed run's arrays are memory maps, maybe larger than memory
     wrote(write_npz(out / "theorem.npz", {"x0": res.x0, "outcome": res.outcome, "outcome_names": np.array(OUTCOMES),
                                          **res.data}))
     rows = [[*map(repr, map(float, x)), OUTCOMES[int(o)]] for x, o in zip(res.counterexamples,
@@ -160,7 +162,8 @@ def run(args) -> int:
             for x, o, r in zip(res.candidates, res.candidate_outcomes, res.recheck_outcomes)]
     wrote(write_text(out / "candidates.csv", _csv(cand, CSV_COLUMNS + ("recheck_outcome",))))
     wrote(save_figure(plot_peak_growth(res.x0[:, 2], res.data["peak_u1"], res.data["peak_u2"], s["peak_growth"]),
-                      out / "peak_growth.png", close=True))
+                      out / "peak_growth.png", close=True))  # a subset of at most 20,000 points
+    release(res.x0, res.data["peak_u1"], res.data["peak_u2"])
     from ._folder import write_report
 
     body = report_markdown(s, wall).split("\n", 1)[1]  # its title is the report's

@@ -28,17 +28,18 @@ def plot_peak_growth(theta0, peak_u1, peak_u2, growth: dict, *, max_points: int 
     theta0 = np.asarray(theta0, dtype=float)
     if theta0.ndim != 1 or theta0.size == 0:
         raise PvtolInputError("theta0 must be a non-empty 1-D array")
-    delta = math.pi / 2 - np.abs(theta0)
-    pick = np.arange(delta.size)
-    if delta.size > max_points:
-        pick = np.sort(np.random.default_rng(seed).choice(delta.size, max_points, replace=False))
+    # only the drawn subset is read (theta0 and the peaks may be memory maps of a run larger than memory)
+    pick = np.arange(theta0.size)
+    if theta0.size > max_points:
+        pick = np.sort(np.random.default_rng(seed).choice(theta0.size, max_points, replace=False))
+    delta = math.pi / 2 - np.abs(theta0[pick])
     rows = growth["bins"]
     centre = np.array([math.sqrt(r["delta_lo"] * r["delta_hi"]) for r in rows])
     fig, cells, owned = _figure.panel_axes(axes, 2, nrows=1, ncols=2, figsize=figsize, what="peak |u1|, peak |u2|")
     for ax, name, peak in ((cells[0], "u1", peak_u1), (cells[1], "u2", peak_u2)):
         peak = np.asarray(peak, dtype=float)
         ok = np.isfinite(peak[pick]) & (peak[pick] > 0)
-        ax.loglog(delta[pick][ok], peak[pick][ok], ".", markersize=1.5, alpha=0.3, color="0.5",
+        ax.loglog(delta[ok], peak[pick][ok], ".", markersize=1.5, alpha=0.3, color="0.5",
                   label=f"trajectories ({ok.sum():,})", rasterized=True)
         med = np.array([r[f"median_{name}"] for r in rows])
         mx = np.array([r[f"max_{name}"] for r in rows])
