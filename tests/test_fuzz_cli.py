@@ -300,7 +300,7 @@ SPECS: dict[str, Command] = {
         "--ranges": Opt(valid=["-1:1,-1:1", "-0.5:0.5,0:1", "-pi/4:pi/4,-1:1", "1.6:3,-1:1"],
                         invalid=["0:1", "1:0,0:1", "a:1,0:1", "-1-1,0:1", "", "nan:1,0:1", "1:2:3,0:1",
                                  "pi/0:1,0:1", "1e999:2,0:1", "--", "0:1,0:1,0:1"], required=True),
-        "--resolution": number(["2", "3"], POSINT_BAD + ["1", "2001"], always=True),
+        "--resolution": number(["2", "3"], POSINT_BAD + ["1", "4001"], always=True),
         "--eps": number(["0", "0.3"]),
         "--fixed": Opt(valid=["x=0", "y_dot=0.5", "theta=1.6", " x = pi/8 "],
                        invalid=["q=1", "x", "x=1,x=2", "x=nan", "=1", "", "x=1e999", "x=abc"]),

@@ -86,13 +86,15 @@ class Columns:
 
 
 def release(*arrays) -> None:
-    """Drop the resident pages of memory-mapped arrays (written back first): a map's pages count
-    in the process's resident memory until released, so a streamed pass releases each map after
-    each block it touched. Arrays that are not maps are left alone."""
+    """Drop the resident pages of memory-mapped arrays from this process: a map's pages count in
+    its resident memory until released, so a streamed pass releases each map after each block it
+    touched. The maps are shared file maps, so written pages stay in the file (the kernel keeps
+    them dirty and writes them back; :meth:`Columns.close` flushes). Where madvise is missing
+    (not Linux or macOS) this does nothing and the maps' pages stay resident until reclaimed.
+    Arrays that are not maps are left alone."""
     for a in arrays:
         m = getattr(a, "_mmap", None)
         if isinstance(a, np.memmap) and m is not None and hasattr(m, "madvise") and hasattr(mmap, "MADV_DONTNEED"):
-            a.flush()
             m.madvise(mmap.MADV_DONTNEED)
 
 

@@ -52,14 +52,15 @@ from .. import controllers as _controllers
 from .._validate import PvtolInputError, _show, finite_float, items, label, whole_number
 from .._version import __version__
 from ..model import STATE_NAMES
-from . import runner
+from . import _stream, runner
 from .reproduce import PAPER_X0
 
 #: the outcome classes of a map, in code order: runner.OUTCOMES and one more
 ROA_OUTCOMES = runner.OUTCOMES + ("outside_domain",)
 CONVERGED, DIVERGED, LEFT_DOMAIN, UNDECIDED, OUTSIDE_DOMAIN = range(len(ROA_OUTCOMES))
-#: largest resolution accepted (R² trajectories)
-MAX_RESOLUTION = 2000
+#: largest resolution accepted (R² trajectories: 16 million; a map streams its cells in chunks,
+#: so memory holds the four R × R result grids, 25 bytes per cell, and one chunk)
+MAX_RESOLUTION = 4000
 DEFAULTS = dict(t_final=60.0, converge_tol=1e-3, settle_tol=1e-2, rtol=1e-8, atol=1e-10, diverge_bound=1e6,
                 max_steps=50_000, chunk_size=20_000)
 
@@ -96,13 +97,19 @@ class RoaGrid:
         """The four states held fixed, by name."""
         return {n: float(v) for n, v in zip(STATE_NAMES, self.base) if n not in self.axes}
 
-    def initial_states(self) -> np.ndarray:
-        """(R², 6): row i·R + j is cell (values0[i], values1[j])."""
+    def initial_states(self, cells=None) -> np.ndarray:
+        """(R², 6): row i·R + j is cell (values0[i], values1[j]). cells: only those rows (a
+        slice or an index array of cells), without making the others."""
         v0, v1 = self.values
-        X = np.tile(np.asarray(self.base, dtype=float), (self.resolution ** 2, 1))
-        a, b = np.meshgrid(v0, v1, indexing="ij")
-        X[:, self.indices[0]] = a.ravel()
-        X[:, self.indices[1]] = b.ravel()
+        r = self.resolution
+        if cells is None or isinstance(cells, slice):
+            rows = range(r * r)[cells or slice(None)]
+            k = np.arange(rows.start, rows.stop, rows.step, dtype=np.int64)
+        else:
+            k = np.asarray(cells, dtype=np.int64)
+        X = np.tile(np.asarray(self.base, dtype=float), (len(k), 1))
+        X[:, self.indices[0]] = v0[k // r]
+        X[:, self.indices[1]] = v1[k % r]
         return X
 
     def to_dict(self) -> dict:
@@ -217,12 +224,45 @@ def cell_order(n: int) -> np.ndarray:
     (which cluster, e.g. near |θ| = π/2) are shared evenly between chunks and between the threads
     of each chunk (numba splits a batch into contiguous blocks). Pure arithmetic, so that a
     resumed run puts its saved chunks back in the same cells."""
-    if n <= 2:
-        return np.arange(n)
+    return cell_order_part(n, 0, n)
+
+
+def _stride(n: int) -> int:
     s = max(1, int(n * 0.6180339887498949))
     while math.gcd(s, n) != 1:
         s += 1
-    return (np.arange(n, dtype=np.int64) * s) % n
+    return s
+
+
+def cell_order_part(n: int, start: int, stop: int) -> np.ndarray:
+    """``cell_order(n)[start:stop]``, without making the rest."""
+    k = np.arange(start, stop, dtype=np.int64)
+    if n <= 2:
+        return k
+    return (k * _stride(n)) % n
+
+
+class RoaJobs(Sequence):
+    """The jobs of a map, made when asked for: job i simulates positions i·chunk_size … of the
+    inside cells in :func:`cell_order`, its initial states made then (the grid is never held
+    whole). ``cells(i)``: the grid cell of each of job i's rows."""
+
+    def __init__(self, grid: RoaGrid, inside, n_inside: int, chunk_size: int, sim: dict):
+        self.grid, self.inside, self.n_inside, self.chunk_size, self.sim = grid, inside, n_inside, chunk_size, sim
+
+    def __len__(self) -> int:
+        return -(-self.n_inside // self.chunk_size)
+
+    def cells(self, i: int) -> np.ndarray:
+        if not 0 <= i < len(self):
+            raise IndexError(i)
+        pos = cell_order_part(self.n_inside, i * self.chunk_size, min(self.n_inside, (i + 1) * self.chunk_size))
+        return pos if self.inside is None else self.inside[pos]
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        return {"x0": self.grid.initial_states(self.cells(i)), **self.sim}
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,7 +273,7 @@ class RoaPlan:
     grid: RoaGrid
     eps: float
     outside: np.ndarray  # (R²,) bool
-    jobs: list           # the inside cells in cell_order, chunked
+    jobs: Sequence       # the inside cells in cell_order, chunked (RoaJobs)
     settings: dict
 
 
@@ -256,17 +296,18 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
                               f"{ct}, before it could settle; lower {ct}")
     chunk_size = whole_number("chunk_size", chunk_size, least=1)
 
-    X = grid.initial_states()
-    out = outside_domain(ctrl, X)
+    n_cells = grid.resolution ** 2
+    out = np.concatenate([outside_domain(ctrl, grid.initial_states(b)) for b in _stream.blocks(n_cells)])
     if out.all():
         raise PvtolInputError(f"{label('ranges')}/{label('fixed')}: no cell of the slice lies in the {ctrl.name} "
                               "law's domain "
-                              f"({ctrl.domain_error(X[:1])}); change the ranges or the fixed values")
+                              f"({ctrl.domain_error(grid.initial_states(slice(0, 1)))}); change the ranges or the "
+                              "fixed values")
     sim = dict(t_final=t_final, eps=eps, controller=controller if isinstance(controller, str) else ctrl,
                converge_tol=converge_tol, settle_tol=settle_tol, rtol=rtol, atol=atol, diverge_bound=diverge_bound,
                max_steps=max_steps)
-    order = cell_order(int(np.sum(~out)))
-    jobs = [{"x0": c, **sim} for c in runner.chunked(X[~out][order], int(chunk_size))]
+    inside = np.flatnonzero(~out) if out.any() else None  # None: every cell
+    jobs = RoaJobs(grid, inside, int(np.sum(~out)), int(chunk_size), sim)
     # the simulator validates the rest (rtol, atol, diverge_bound, max_steps): on one cell, briefly
     runner.simulate_metrics({**jobs[0], "x0": jobs[0]["x0"][:1], "t_final": min(t_final, 1e-3)})
     settings = {**grid.to_dict(), "cell_order": "golden stride", "eps": eps, "controller": ctrl.to_dict(), "method": "dop853",
@@ -277,25 +318,26 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
 def run_map(plan: RoaPlan, *, folder=None, resume: bool = False, progress: bool = False,
             scheduler: str | None = None) -> RoaMap:
     """Simulate a planned map (``runner.run_chunks``: chunks saved in folder, resumable)."""
+    r = plan.grid.resolution
+    # each chunk's cells are written into the grids as it arrives: no array of all results besides them
+    outcome = np.full(r * r, OUTSIDE_DOMAIN, dtype=np.int64)
+    settling = np.full(r * r, np.nan)
+    peaks = [np.full(r * r, np.nan) for _ in range(2)]
+
+    def sink(i, res):
+        cells = plan.jobs.cells(i)
+        code = runner.classify(res["status"])
+        outcome[cells] = code
+        settling[cells] = np.where(code == CONVERGED, res["settling_time"], np.nan)
+        for a, key in zip(peaks, ("peak_u1", "peak_u2")):
+            a[cells] = res[key]
+
     start = time.perf_counter()
-    res = runner.run_chunks(_job, plan.jobs, folder=folder, settings={"kind": "roa", **plan.settings},
-                            resume=resume, progress=progress, scheduler=scheduler, desc="roa", rows=runner.x0_rows)
+    runner.run_chunks(_job, plan.jobs, folder=folder, settings={"kind": "roa", **plan.settings}, resume=resume,
+                      progress=progress, scheduler=scheduler, desc="roa", rows=runner.x0_rows, sink=sink)
     run_time = time.perf_counter() - start
-
-    r, out = plan.grid.resolution, plan.outside
-    inside = np.flatnonzero(~out)[cell_order(int(np.sum(~out)))]  # the cell of each simulated row
-
-    def scatter(values, fill):
-        a = np.full(r * r, fill, dtype=np.asarray(values).dtype)
-        a[inside] = values
-        return a
-
-    outcome = scatter(runner.classify(res["status"]), OUTSIDE_DOMAIN)
-    settling = scatter(res["settling_time"], np.nan)
-    settling[outcome != CONVERGED] = np.nan
-    peaks = [scatter(res[key], np.nan).reshape(r, r) for key in ("peak_u1", "peak_u2")]
-    return RoaMap(plan.grid, plan.eps, outcome.reshape(r, r), settling.reshape(r, r), *peaks,
-                  settings=dict(plan.settings), run_time=run_time)
+    return RoaMap(plan.grid, plan.eps, outcome.reshape(r, r), settling.reshape(r, r),
+                  *(a.reshape(r, r) for a in peaks), settings=dict(plan.settings), run_time=run_time)
 
 
 def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume: bool = False,
@@ -330,7 +372,7 @@ def describe(m: RoaMap) -> str:
     bad = (m.outcome != CONVERGED) & (m.outcome != OUTSIDE_DOMAIN)
     if bad.any():
         v0, v1 = m.grid.values
-        i, j = np.nonzero(bad)
+        i, j = np.flatnonzero(bad.any(axis=1)), np.flatnonzero(bad.any(axis=0))  # rows and columns holding one
         parts.append(f"Cells that did not converge lie within {a0} ∈ [{v0[i.min()]:.4g}, {v0[i.max()]:.4g}], "
                      f"{a1} ∈ [{v1[j.min()]:.4g}, {v1[j.max()]:.4g}] (cell centres).")
     else:

@@ -39,6 +39,7 @@ seconds each, so an interrupted run loses little).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
 from collections.abc import Sequence
@@ -53,7 +54,8 @@ from ..model import N_INPUTS, N_STATES, STATE_NAMES
 from ..simulation import simulate
 from . import _stream
 from . import closed_form as _cf
-from .runner import OUTCOMES, chunked, classify, run_chunks, x0_rows
+from .runner import OUTCOMES, chunked, classify, run_chunks, x0_rows  # noqa: F401 - chunked: re-exported
+from .store import owned_folder
 
 HALF_PI = math.pi / 2
 #: distance of the default box's θ range from the law's singularity at ±π/2
@@ -656,7 +658,11 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
     settings = {"analysis": "theorem", "n": n, "box": box, "seed": seed, "chunk_size": chunk_size, **sim}
     # every per-state array goes to Columns (memory maps in a scratch folder of the results folder,
     # removed when the run ends) as each chunk arrives: nothing of size n is held in memory
-    with _stream.columns(n, folder) as cols:
+    with contextlib.ExitStack() as stack:
+        if folder is not None:  # owned for the whole run (run_chunks owns it again, nested), scratch inside
+            stack.enter_context(owned_folder(folder))
+        cols = stack.enter_context(_stream.columns(n, folder))
+
         def sink(i, arrays):
             x0 = jobs.x0(i)
             cols.add(jobs.offset(i), {"x0": x0, "outcome": classify(arrays["status"]), **arrays})
