@@ -1,0 +1,96 @@
+"""Peak memory of `pvtol theorem` and `pvtol roa` against the number of states (issue 9, item 5).
+
+    python benchmarks/memory.py [--n 1e5 1e6 1e7] [--only theorem roa] [--chunk-size 20000]
+                                [--json FILE]
+
+Each run is the command line in a child process of its own (``python -m pvtol ...``, output to a
+fresh temporary folder), started by a launcher process that has no other child: the command's peak
+resident memory is the launcher's ``getrusage(RUSAGE_CHILDREN).ru_maxrss``; the wall time is
+measured around it. The theorem runs
+the default settings at --n states; the ROA map is the README's slice (θ × θ̇ over
+(−π/2, π/2) × (−5, 5), ε = 0.3) at R = round(√n) cells per axis (n = 10⁷: 3163 × 3163).
+A "floor" row is the same command at n = 1,000 (import, compiled code, NumPy, matplotlib):
+what no run can go below. Memory that does not grow with n shows as the same peak for every n;
+what a run must hold whatever the chunks (ROA: its four R × R result grids, 25 bytes per cell)
+is listed beside it. The machine is shared: the wall times are for orientation only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+ROA_SLICE = ["--axes", "theta,theta_dot", "--ranges=-pi/2:pi/2,-5:5", "--eps", "0.3"]
+
+
+def command(kind: str, n: int, out: Path, chunk_size: int | None = None) -> list[str]:
+    cmd = [sys.executable, "-m", "pvtol", kind]
+    if kind == "theorem":
+        cmd += ["--n", str(n)]
+    else:
+        cmd += [*ROA_SLICE, "--resolution", str(max(2, round(math.sqrt(n))))]
+    if chunk_size:
+        cmd += ["--chunk-size", str(chunk_size)]
+    return cmd + ["--out", str(out), "--no-progress"]
+
+
+#: a launcher process whose only child is the command: its RUSAGE_CHILDREN peak is the command's
+LAUNCHER = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[2:]); "
+            "open(sys.argv[1], 'w').write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)); "
+            "sys.exit(r.returncode)")
+
+
+def measure(cmd: list[str], env: dict | None = None) -> dict:
+    """Wall time and peak resident memory (bytes) of one child process running cmd."""
+    env = {**os.environ, **(env or {})}
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p)
+    with tempfile.TemporaryDirectory() as tmp:
+        peak = Path(tmp) / "maxrss"
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-c", LAUNCHER, str(peak), *cmd], env=env, capture_output=True,
+                              text=True)
+        wall = time.perf_counter() - t0
+        if proc.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr[-2000:]}")
+        rss = int(peak.read_text()) * (1 if sys.platform == "darwin" else 1024)  # Linux: KiB
+    return {"wall_s": wall, "peak_rss_bytes": rss, "stdout": proc.stdout.strip().splitlines()[-1:]}
+
+
+def run(kind: str, n: int, chunk_size: int | None = None) -> dict:
+    with tempfile.TemporaryDirectory(dir=os.environ.get("PVTOL_BENCH_TMP")) as tmp:
+        r = measure(command(kind, n, Path(tmp) / "out", chunk_size))
+    cells = max(2, round(math.sqrt(n))) ** 2 if kind == "roa" else n
+    return {"kind": kind, "n": cells, **r}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--n", nargs="+", type=float, default=[1e5, 1e6, 1e7], help="numbers of states")
+    ap.add_argument("--only", nargs="+", choices=["theorem", "roa"], default=["theorem", "roa"])
+    ap.add_argument("--chunk-size", type=int, help="--chunk-size of the commands (default: theirs, 20000)")
+    ap.add_argument("--no-floor", action="store_true", help="skip the n = 1,000 floor row")
+    ap.add_argument("--json", help="also write the figures to this JSON file")
+    args = ap.parse_args(argv)
+    rows = []
+    print("| command | states | wall | peak resident memory |\n|---|--:|--:|--:|", flush=True)
+    for kind in args.only:
+        for n in ([1000] if not args.no_floor else []) + [int(v) for v in args.n]:
+            r = run(kind, n, args.chunk_size)
+            rows.append(r)
+            print(f"| pvtol {kind} | {r['n']:,} | {r['wall_s']:.1f} s | {r['peak_rss_bytes'] / 2**20:,.0f} MiB |",
+                  flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
