@@ -36,7 +36,10 @@ converges, as Theorem 1 says. Raise diverge_bound (up to ~1e300) to separate the
 truly failing cells then run until max_steps or the end of the domain.
 
 Cells are simulated in :func:`cell_order`, not row by row, so that the costly cells near the
-edge of the domain are spread over every chunk and thread.
+edge of the domain are spread over every chunk and thread. Each chunk's initial states are made
+when its job is (:class:`RoaJobs`) and its results are written into the map's grids as it
+arrives, so a map holds its four R × R grids (25 bytes per cell: 250 MB at 10⁷ cells) and one
+chunk, whatever R (up to :data:`MAX_RESOLUTION`).
 """
 
 from __future__ import annotations

@@ -35,6 +35,16 @@ this buys: at 1e-7 the worst state of the check disagreed by 1e-4 relative in θ
 6e-6, at 1e-10 by 1e-7), diverge_bound 1e12 (legitimate transients from near the edge reach
 ~1e11 in x and ẋ, far above simulate's default 1e6; a larger box edge may need a larger bound), chunks of 20,000 trajectories (50 chunks, a few
 seconds each, so an interrupted run loses little).
+
+**Runs larger than memory** (:mod:`pvtol.analysis._stream`): the Sobol sample is drawn chunk by
+chunk when each job is made (:class:`SobolJobs`; the same numbers as :func:`sobol_states`, so
+the results do not depend on the chunk size), and each chunk's results go, as they arrive, into
+per-state columns: memory maps in a scratch folder of the results folder when there is one
+(removed when the run ends; :class:`TheoremResult`'s arrays are then those maps), arrays
+otherwise. Above 2^20 states the summary is reduced from the columns in blocks of 2^20 rows:
+exact percentiles (a radix selection, the very numbers np.percentile gives), the peak-growth
+bins likewise and the all-points slopes from running sums. So with a results folder the memory
+of a run does not grow with n (`python benchmarks/memory.py`).
 """
 
 from __future__ import annotations
