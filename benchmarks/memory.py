@@ -10,9 +10,10 @@ measured around it. The theorem runs
 the default settings at --n states; the ROA map is the README's slice (θ × θ̇ over
 (−π/2, π/2) × (−5, 5), ε = 0.3) at R = round(√n) cells per axis (n = 10⁷: 3163 × 3163).
 A "floor" row is the same command at n = 1,000 (import, compiled code, NumPy, matplotlib):
-what no run can go below. Memory that does not grow with n shows as the same peak for every n;
-what a run must hold whatever the chunks (ROA: its four R × R result grids, 25 bytes per cell)
-is listed beside it. The machine is shared: the wall times are for orientation only.
+what no run can go below. Memory that does not grow with n shows as the same peak for every n,
+except what a run must hold by design: a ROA map's R × R result grids and domain mask (33 bytes
+per cell, 330 MB at 10⁷ cells, plus the figures drawn from them). The machine is shared: the wall
+times are for orientation only.
 """
 
 from __future__ import annotations

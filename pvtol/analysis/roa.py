@@ -38,8 +38,9 @@ truly failing cells then run until max_steps or the end of the domain.
 Cells are simulated in :func:`cell_order`, not row by row, so that the costly cells near the
 edge of the domain are spread over every chunk and thread. Each chunk's initial states are made
 when its job is (:class:`RoaJobs`) and its results are written into the map's grids as it
-arrives, so a map holds its four R × R grids (25 bytes per cell: 250 MB at 10⁷ cells) and one
-chunk, whatever R (up to :data:`MAX_RESOLUTION`).
+arrives: a map holds its four R × R result grids and the domain mask (33 bytes per cell, 41 when
+some cells are outside the domain: 330–410 MB at 10⁷ cells) and one chunk, whatever R (up to
+:data:`MAX_RESOLUTION`).
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ from .reproduce import PAPER_X0
 ROA_OUTCOMES = runner.OUTCOMES + ("outside_domain",)
 CONVERGED, DIVERGED, LEFT_DOMAIN, UNDECIDED, OUTSIDE_DOMAIN = range(len(ROA_OUTCOMES))
 #: largest resolution accepted (R² trajectories: 16 million; a map streams its cells in chunks,
-#: so memory holds the four R × R result grids, 25 bytes per cell, and one chunk)
+#: so memory holds the four R × R result grids, 33 bytes per cell, and one chunk)
 MAX_RESOLUTION = 4000
 DEFAULTS = dict(t_final=60.0, converge_tol=1e-3, settle_tol=1e-2, rtol=1e-8, atol=1e-10, diverge_bound=1e6,
                 max_steps=50_000, chunk_size=20_000)
