@@ -487,16 +487,22 @@ def summary_statistics(X, data: dict, outcome, *, in_memory_rows: int | None = N
     n = len(outcome)
     in_memory_rows = _stream.IN_MEMORY_ROWS if in_memory_rows is None else in_memory_rows
     block = _stream.BLOCK if block is None else block
-    if n <= in_memory_rows:
-        Xa = np.asarray(X)
-        d = {k: np.asarray(v) for k, v in data.items()}
-        values = {**d, "converge_time": np.where(np.asarray(outcome) == 0, d["t_end"], np.nan)}
-        out = {"percentiles": {k: percentiles(values[k]) for k in PERCENTILE_KEYS},
-               "not_settled": int(np.sum(~np.isfinite(d["settling_time"]))),
-               "worst": {key: _worst(d[key], Xa) for key in WORST_KEYS},
-               "peak_growth": peak_growth(Xa[:, 2], d["peak_u1"], d["peak_u2"])}
-        _stream.release(X, outcome, *data.values())
-        return out
+    if n <= in_memory_rows:  # a column or three at a time (copies; memory maps released after each)
+        def col(k):
+            if k == "converge_time":
+                return np.where(_stream.read(outcome, slice(None)) == 0, _stream.read(data["t_end"], slice(None)),
+                                np.nan)
+            return _stream.read(data[k], slice(None))
+
+        pct = {k: percentiles(col(k)) for k in PERCENTILE_KEYS}
+        not_settled = int(np.sum(~np.isfinite(col("settling_time"))))
+        worst = {}
+        for key in WORST_KEYS:
+            v = np.where(np.isfinite(col(key)), col(key), -np.inf)
+            worst[key] = ({"value": math.nan, "state": None} if not np.isfinite(v).any() else
+                          {"value": float(v[np.argmax(v)]), "state": _stream.read(X, int(np.argmax(v))).tolist()})
+        growth = peak_growth(_stream.read(X, (slice(None), 2)), col("peak_u1"), col("peak_u2"))
+        return {"percentiles": pct, "not_settled": not_settled, "worst": worst, "peak_growth": growth}
 
     def column(k, b):
         if k == "converge_time":
