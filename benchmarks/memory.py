@@ -1,7 +1,7 @@
 """Peak memory of `pvtol theorem` and `pvtol roa` against the number of states (issue 9, item 5).
 
     python benchmarks/memory.py [--n 1e5 1e6 1e7] [--only theorem roa] [--chunk-size 20000]
-                                [--json FILE]
+                                [--cheap] [--json FILE]
 
 Each run is the command line in a child process of its own (``python -m pvtol ...``, output to a
 fresh temporary folder), started by a launcher process that has no other child: the command's peak
@@ -9,6 +9,8 @@ resident memory is the launcher's ``getrusage(RUSAGE_CHILDREN).ru_maxrss``; the 
 measured around it. The theorem runs
 the default settings at --n states; the ROA map is the README's slice (θ × θ̇ over
 (−π/2, π/2) × (−5, 5), ε = 0.3) at R = round(√n) cells per axis (n = 10⁷: 3163 × 3163).
+--cheap makes every trajectory cheaper (:data:`CHEAP`: a smaller box, looser tolerances, an
+earlier stop), which changes the time and not what is held in memory.
 A "floor" row is the same command at n = 1,000 (import, compiled code, NumPy, matplotlib):
 what no run can go below. Memory that does not grow with n shows as the same peak for every n,
 except what a run must hold by design: a ROA map's R × R result grids and domain mask (33 bytes
@@ -32,8 +34,15 @@ ROOT = Path(__file__).resolve().parent.parent
 ROA_SLICE = ["--axes", "theta,theta_dot", "--ranges=-pi/2:pi/2,-5:5", "--eps", "0.3"]
 
 
-def command(kind: str, n: int, out: Path, chunk_size: int | None = None) -> list[str]:
-    cmd = [sys.executable, "-m", "pvtol", kind]
+#: --cheap: settings that make each trajectory cheaper (a smaller box, looser tolerances, an
+#: earlier stop) without changing what is held in memory: for a 10^7 run on a loaded machine
+CHEAP = {"theorem": ["--box", "theta=-1:1,x=-2:2,y=-2:2,x_dot=-1:1,y_dot=-1:1,theta_dot=-1:1", "--rtol", "1e-6",
+                     "--atol", "1e-8", "--t-final", "30", "--converge-tol", "1e-2", "--n-check", "10"],
+         "roa": ["--rtol", "1e-6", "--t-final", "30", "--converge-tol", "1e-3"]}
+
+
+def command(kind: str, n: int, out: Path, chunk_size: int | None = None, cheap: bool = False) -> list[str]:
+    cmd = [sys.executable, "-m", "pvtol", kind, *(CHEAP[kind] if cheap else [])]
     if kind == "theorem":
         cmd += ["--n", str(n)]
     else:
@@ -65,11 +74,11 @@ def measure(cmd: list[str], env: dict | None = None) -> dict:
     return {"wall_s": wall, "peak_rss_bytes": rss, "stdout": proc.stdout.strip().splitlines()[-1:]}
 
 
-def run(kind: str, n: int, chunk_size: int | None = None) -> dict:
-    with tempfile.TemporaryDirectory(dir=os.environ.get("PVTOL_BENCH_TMP")) as tmp:
-        r = measure(command(kind, n, Path(tmp) / "out", chunk_size))
+def run(kind: str, n: int, chunk_size: int | None = None, cheap: bool = False) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        r = measure(command(kind, n, Path(tmp) / "out", chunk_size, cheap))
     cells = max(2, round(math.sqrt(n))) ** 2 if kind == "roa" else n
-    return {"kind": kind, "n": cells, **r}
+    return {"kind": kind, "n": cells, "cheap": cheap, **r}
 
 
 def main(argv=None) -> int:
@@ -77,6 +86,7 @@ def main(argv=None) -> int:
     ap.add_argument("--n", nargs="+", type=float, default=[1e5, 1e6, 1e7], help="numbers of states")
     ap.add_argument("--only", nargs="+", choices=["theorem", "roa"], default=["theorem", "roa"])
     ap.add_argument("--chunk-size", type=int, help="--chunk-size of the commands (default: theirs, 20000)")
+    ap.add_argument("--cheap", action="store_true", help="cheaper trajectories, same memory layout (CHEAP)")
     ap.add_argument("--no-floor", action="store_true", help="skip the n = 1,000 floor row")
     ap.add_argument("--json", help="also write the figures to this JSON file")
     args = ap.parse_args(argv)
@@ -84,7 +94,7 @@ def main(argv=None) -> int:
     print("| command | states | wall | peak resident memory |\n|---|--:|--:|--:|", flush=True)
     for kind in args.only:
         for n in ([1000] if not args.no_floor else []) + [int(v) for v in args.n]:
-            r = run(kind, n, args.chunk_size)
+            r = run(kind, n, args.chunk_size, args.cheap)
             rows.append(r)
             print(f"| pvtol {kind} | {r['n']:,} | {r['wall_s']:.1f} s | {r['peak_rss_bytes'] / 2**20:,.0f} MiB |",
                   flush=True)

@@ -64,7 +64,7 @@ from ..model import N_INPUTS, N_STATES, STATE_NAMES
 from ..simulation import simulate
 from . import _stream
 from . import closed_form as _cf
-from .runner import OUTCOMES, chunked, classify, run_chunks, x0_rows  # noqa: F401 - chunked: re-exported
+from .runner import OUTCOMES, classify, run_chunks, x0_rows
 from .store import owned_folder
 
 HALF_PI = math.pi / 2
