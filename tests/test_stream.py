@@ -128,3 +128,14 @@ def test_theorem_memory_does_not_grow_with_n(tmp_path, monkeypatch):
     assert large - small < 1_000_000, (small, large)
     np.testing.assert_array_equal(res.x0[:4000], T.sobol_states(4_000))  # the same sample, streamed
     assert not list((tmp_path / "b").glob(".pvtol-columns-*"))  # the scratch folder is gone
+
+
+def test_roa_figures_draw_a_bounded_subsample_of_a_large_map():
+    from pvtol.viz import roa as V
+
+    small = np.arange(12 * 12).reshape(12, 12)
+    assert V._drawn(small) is small
+    big = np.arange(2500 * 2500).reshape(2500, 2500)
+    d = V._drawn(big)
+    assert d.shape == (834, 834) and max(d.shape) <= V.MAX_DRAWN
+    assert d[0, 0] == big[1, 1] and d[1, 2] == big[4, 7]  # the middle cell of each 3 x 3 block

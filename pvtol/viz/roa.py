@@ -50,6 +50,18 @@ def _title(m: RoaMap, what: str, title):
            f"{_fixed_text(m)}"
 
 
+#: cells per axis drawn at most: a larger map is drawn from every k-th cell, k = ceil(R / MAX_DRAWN)
+#: (the figures are about this many pixels wide, so nothing visible is lost; imshow's copies of a
+#: 3163 x 3163 grid would need a gigabyte). Counts in the legends are of every cell.
+MAX_DRAWN = 1000
+
+
+def _drawn(a: np.ndarray) -> np.ndarray:
+    """The (R, R) grid a, or for R > MAX_DRAWN the middle cell of every k × k block."""
+    k = -(-a.shape[0] // MAX_DRAWN)
+    return a if k == 1 else a[k // 2::k, k // 2::k]
+
+
 def plot_roa_outcomes(m: RoaMap, *, title: str | None = None, figsize=(7.5, 6.5), ax=None):
     """Each cell coloured by its outcome class (OUTCOME_COLORS), with a legend giving each
     class's count. Returns the Figure."""
@@ -60,7 +72,7 @@ def plot_roa_outcomes(m: RoaMap, *, title: str | None = None, figsize=(7.5, 6.5)
     extent = _axes_setup(ax, m)
     n = len(ROA_OUTCOMES)
     cmap = ListedColormap(OUTCOME_COLORS[:n])
-    ax.imshow(m.outcome.T, origin="lower", extent=extent, aspect="auto", cmap=cmap,
+    ax.imshow(_drawn(m.outcome).T, origin="lower", extent=extent, aspect="auto", cmap=cmap,
               norm=BoundaryNorm(np.arange(n + 1) - 0.5, n), interpolation="nearest")
     counts = m.counts()
     handles = [Patch(facecolor=OUTCOME_COLORS[k], edgecolor="0.3", linewidth=0.5,
@@ -82,12 +94,13 @@ def plot_roa_settling(m: RoaMap, *, title: str | None = None, figsize=(7.5, 6.5)
     a0, b0, a1, b1 = extent
     ax.add_patch(Rectangle((a0, a1), b0 - a0, b1 - a1, facecolor=MASKED_FACE, edgecolor="0.55", hatch=MASKED_HATCH,
                            linewidth=0, zorder=0, gid="not-converged"))
-    data = np.ma.masked_where(m.outcome != CONVERGED, m.settling_time)
+    outcome = _drawn(m.outcome)
+    data = np.ma.masked_where(outcome != CONVERGED, _drawn(m.settling_time))
     im = ax.imshow(data.T, origin="lower", extent=extent, aspect="auto", cmap=SETTLING_CMAP,
                    interpolation="nearest", zorder=1)
     tol = m.settings.get("settle_tol", 1e-2)
     fig.colorbar(im, ax=ax, label=label("settling_time", suffix=f" (‖state‖ < {tol:g} for good)"))
-    masked = int(np.ma.count_masked(data))
+    masked = int(np.sum(m.outcome != CONVERGED))  # of every cell, drawn or not
     if masked:
         handle = Patch(facecolor=MASKED_FACE, edgecolor="0.55", hatch=MASKED_HATCH,
                        label=f"not converged / outside the domain ({masked})")
