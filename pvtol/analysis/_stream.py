@@ -14,7 +14,9 @@ Three pieces make that so; each holds at most one chunk or one :data:`BLOCK` of 
 - :func:`blocks`: the row ranges a reduction walks through.
 
 Reductions that fit under :data:`IN_MEMORY_ROWS` rows are done in memory by the code that
-always did them (the results are then identical to earlier versions); larger ones stream.
+always did them (the results are then identical to earlier versions); larger ones stream. The
+selection is exact but not fast: nine passes of NumPy over the columns (about 5 s per 10⁶ states
+on a quiet machine for the theorem's summary), against one pass of the simulator that made them.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-#: rows per block of a streamed reduction (8 MiB per float64 column)
-BLOCK = 1 << 20
+#: rows per block of a streamed reduction (1 MiB per float64 column; a selection pass over the
+#: theorem's eight percentile columns holds about ten such arrays of eight columns: ~80 MB)
+BLOCK = 1 << 17
 #: runs of at most this many states reduce their summaries in memory, as before streaming existed
 IN_MEMORY_ROWS = 1 << 21
 
