@@ -346,12 +346,12 @@ def target_table(out: dict, args) -> list[tuple]:
         if "batch" in out:
             rows.append((f"diffrax Dopri8 vmap batch of {d['n']:,} (trajectories/s)",
                          rate(d["batch_trajectories_per_s"]), "(peer)",
-                         f"pvtol {out['batch']['final']['trajectories_per_s'] / d['batch_trajectories_per_s']:.0f}× "
+                         f"pvtol {out['batch']['final']['trajectories_per_s'] / d['batch_trajectories_per_s']:.1f}× "
                          "faster"))
         if "single" in out:
             t_sim = out["single"]["pvtol.simulate (dop853, rtol 1e-8)"]["time_final_s"]
             rows.append(("diffrax one trajectory, final state", us(d["single_time_s"]), "(peer)",
-                         f"pvtol.simulate {d['single_time_s'] / t_sim:.0f}× faster"))
+                         f"pvtol.simulate {d['single_time_s'] / t_sim:.1f}× faster"))
     elif "diffrax" in out:
         rows.append(("diffrax", "skipped (not installed)", "(peer)", "–"))
     return rows
