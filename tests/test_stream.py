@@ -137,5 +137,5 @@ def test_roa_figures_draw_a_bounded_subsample_of_a_large_map():
     assert V._drawn(small) is small
     big = np.arange(2500 * 2500).reshape(2500, 2500)
     d = V._drawn(big)
-    assert d.shape == (834, 834) and max(d.shape) <= V.MAX_DRAWN
+    assert d.shape == (833, 833) and max(d.shape) <= V.MAX_DRAWN  # rows 1, 4, ..., 2497
     assert d[0, 0] == big[1, 1] and d[1, 2] == big[4, 7]  # the middle cell of each 3 x 3 block
