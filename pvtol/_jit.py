@@ -118,6 +118,12 @@ class _Locator(_caching._CacheLocator):
 class _Impl(_caching.CompileResultCacheImpl):
     _locator_classes = [_Locator]
 
+    def check_cachable(self, cres):
+        """Whether a compile result can be cached; False, silently, for one that cannot (e.g. a
+        generic function's copy specialized for dispatcher arguments, which has dynamic globals:
+        the cached caller holds that code, see pvtol.integrators.lanes)."""
+        return not (cres.library.has_dynamic_globals or any(not x.can_cache for x in cres.lifted))
+
 
 class _FunctionCache(_caching.FunctionCache):
     _impl_class = _Impl

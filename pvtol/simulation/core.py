@@ -297,6 +297,14 @@ class Simulator:
         self._fopts, self._iopts = fopts, iopts
         self._rows: dict[int, tuple] = {}  # per batch size: the per-trajectory rows (built once)
         self._addresses = None  # (field, law): compiled on the first run
+        # the lane kernel (pvtol.integrators.lanes) for built-in compiled laws under continuous
+        # feedback; sampled feedback (hold, noise, delay), a user's compiled law and a Python law
+        # keep the scalar kernel
+        self._lane_driver = None
+        if hold == 0 and ctrl.parallel_safe:
+            from . import lanes
+
+            self._lane_driver = lanes.driver_for(ctrl.law)
         self.meta = {
             "plant": {"eps": eps_arr.tolist() if eps_arr.size > 1 else float(eps_arr[0]),
                       "gravity": g_arr.tolist() if g_arr.size > 1 else float(g_arr[0]),
@@ -365,6 +373,14 @@ class Simulator:
         T_END = np.zeros(n)
         if self._addresses is None:
             self._addresses = (address_of(field, FIELD_SIG), address_of(ctrl.law, LAW_SIG))
+        if self._lane_driver is not None:
+            # no Python code runs in this call: a Ctrl-C is raised when it returns (see below)
+            from . import lanes
+
+            lanes.run(self._lane_driver, (*self._addresses, *self._arrays, self._fopts, self._iopts, Y0, self._grid, PP, CP, self._lo,
+                                          self._hi, XREF, UREF, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END), n)
+            return SimulationResult.from_kernel(self.t, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP.copy(),
+                                                single, dict(self.meta))
         # threads cost more than they give for a handful of trajectories
         parallel = ctrl.parallel_safe and n >= PARALLEL_MIN_BATCH
         run = K.entry_point(K.solve_batch_parallel if parallel else K.solve_batch_serial)

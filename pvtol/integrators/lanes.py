@@ -1,0 +1,669 @@
+"""The lane-batched stepper: trajectories advanced in lockstep lanes (SIMD across trajectories).
+
+The same method, step-size control, statuses, metrics and outputs as :func:`kernel.solve_one`,
+for continuous feedback (no hold, noise or delay) and with outputs inside a step served by the
+continuous extension (``I_DENSE = 1``; rk4 and any step whose extra stages leave the law's
+domain serve them by exact side steps, as solve_one does). ``LANES`` trajectories are in flight
+at once in a chunk; each lane has its own time, step size, accept/reject, status, counters,
+metrics and output cursor, and a lane whose trajectory ends takes the chunk's next initial
+state, so lanes stay busy.
+
+Layout. Every per-lane quantity the Runge–Kutta arithmetic touches is stored state-major,
+lane-minor: ``K[row, k, lane]``, ``Y[k, lane]``, ``U[i, lane]``, the plant's and the law's
+parameters ``PPL[k, lane]``, ``CPL[k, lane]``. The stage combinations run with the lane index
+innermost (unit stride: packed loads, multiplies and adds), and the field and the law are
+called for each lane on *lane views* (:func:`_lane_view`: a 1-D array whose element k is
+``X[k, lane]``, stride ``LANES``, no reference count), so that ``s[2]`` in a law is a load of
+``Y[2, lane]``: unit stride across the lane loop.
+
+Specialization. ``field`` and ``law`` are compiled functions passed *as dispatchers* (not
+addresses): the functions here are generic, and a caller that names a law as a module global
+(pvtol.simulation.lanes: one short driver per built-in controller) gets a copy specialized
+with direct calls that LLVM inlines into the lane loop, so no indirect call sits in it. Such a
+module-level driver is cached by numba (a function taking a dispatcher as an argument, or a
+closure over one, is not). A user's own compiled law or a Python law keeps the scalar kernel
+(kernel.solve_batch_*): compiling a specialized lane kernel for it would cost more than it saves.
+
+Same answers. The lane loops do, for each lane, exactly the operations solve_one does, in the
+same order (fastmath is off, so LLVM neither contracts a·b + c into an FMA nor reassociates
+sums: a packed lane and a scalar one give the same bits). So a trajectory gives the same bits
+in any lane, alone or in any batch, and the same bits as the scalar kernel whenever the law
+and field themselves compute the same in both (tests/test_lanes.py checks both).
+
+Vectorization is checked on the generated assembly by :func:`packed_instructions` (used by
+benchmarks/kernel.py, which prints it, and by tests/test_lanes.py on the lane arithmetic).
+Whether the field and law vectorize depends on them: a scalar library call (libm's sin and
+cos) inside them keeps their part of the lane loop scalar; branch-free trigonometry lets it
+vectorize.
+
+Rare, costly cases take a per-lane scalar path inside the lane kernel, through the scalar
+kernel's own functions (same arithmetic): the automatic initial step, the side steps of a step
+whose extension cannot be evaluated, the refinement of the settling-time crossing, the check
+that the law's domain ends within reach when the step size underflows, and outputs' inputs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from .._jit import jit
+from . import kernel as _k
+from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _crossing,
+                     _initial_step, _limit, _plant_norm, _stages)
+
+#: lanes in flight per chunk (a multiple of every vector width: 8 doubles fill a zmm register)
+LANES = 8
+#: trajectories per chunk of a parallel batch (chunks are dealt out to the threads in turn)
+CHUNK = 16 * LANES
+
+# per-lane integer state, rows of LI
+(L_IDX, L_PHASE, L_K1V, L_FIRST, L_J, L_NACC, L_NREJ, L_NEVAL, L_REJ, L_BELOW, L_STAT, L_EXTRA) = range(12)
+N_LI = 12
+# per-lane float state, rows of LF
+(F_T, F_H, F_EFF, F_QPREV, F_TPREV, F_TENTER, F_TX, F_HX, F_TXE, F_NORM, F_HSTEP, F_TNEW, F_TSTOP) = range(13)
+N_LF = 13
+# lane phases
+IDLE, POINT, ATTEMPT, ACCEPTED = 0, 1, 2, 3
+
+
+@intrinsic
+def _lane_view(typingctx, addr, length, stride):
+    """A 1-D float64 array of `length` elements at address `addr`, `stride` elements apart, with
+    no owner (no reference count; the caller keeps the memory alive)."""
+    arrty = types.Array(types.float64, 1, "A")
+
+    def codegen(context, builder, signature, args):
+        a, n, st = args
+        ary = context.make_array(arrty)(context, builder)
+        ptr = builder.inttoptr(a, context.get_value_type(types.CPointer(types.float64)))
+        item = context.get_constant(types.intp, 8)
+        context.populate_array(ary, data=ptr, shape=cgutils.pack_array(builder, [n]),
+                               strides=cgutils.pack_array(builder, [builder.mul(st, item)]), itemsize=item,
+                               meminfo=None)
+        return ary._getvalue()
+
+    return arrty(types.uintp, types.intp, types.intp), codegen
+
+
+@jit(error_model="numpy", inline="always")
+def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
+    """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
+    into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
+    its field evaluated anyway (its results are never used): no branch leaves the lane loop."""
+    n = X.shape[0]
+    nu = U.shape[0]
+    npp = PPL.shape[0]
+    ncp = CPL.shape[0]
+    xa = X.ctypes.data
+    pa = PPL.ctypes.data
+    ca = CPL.ctypes.data
+    ua = U.ctypes.data
+    da = DS.ctypes.data
+    for l in range(LANES):
+        s = _lane_view(xa + 8 * l, n, LANES)
+        p = _lane_view(pa + 8 * l, npp, LANES)
+        cp = _lane_view(ca + 8 * l, ncp, LANES)
+        u = _lane_view(ua + 8 * l, nu, LANES)
+        ds = _lane_view(da + 8 * l, n, LANES)
+        st = law(TS[l], s, cp, u, ds)
+        _limit(u, lo, hi, kr)
+        ST[l] = st | field(TS[l], s, u, p, ds)
+
+
+@jit(error_model="numpy", inline="always")
+def _combine(coef, i, K, Y, HS, OUT, ACC):
+    """OUT[k, l] = Y[k, l] + HS[l]·Σ_{j<i} coef[j]·K[j, k, l], each lane exactly as
+    kernel.stage_point / kernel.step_end compute it (zero coefficients skipped, same order)."""
+    n = Y.shape[0]
+    for k in range(n):
+        for l in range(LANES):
+            ACC[l] = 0.0
+        for j in range(i):
+            a = coef[j]
+            if a != 0.0:
+                for l in range(LANES):
+                    ACC[l] += a * K[j, k, l]
+        for l in range(LANES):
+            OUT[k, l] = Y[k, l] + HS[l] * ACC[l]
+
+
+@jit(error_model="numpy", inline="always")
+def _error_lanes(K, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3):
+    """kernel._error_norm for every lane, into ERR."""
+    n = Y.shape[0]
+    m = e.size
+    for l in range(LANES):
+        A5[l] = 0.0
+        A3[l] = 0.0
+    for k in range(n):
+        for l in range(LANES):
+            E5[l] = 0.0
+            E3[l] = 0.0
+        for j in range(m):
+            ej = e[j]
+            e3j = e3[j]
+            for l in range(LANES):
+                E5[l] += ej * K[j, k, l]
+                if dual:
+                    E3[l] += e3j * K[j, k, l]
+        for l in range(LANES):
+            sc = atol + rtol * max(abs(Y[k, l]), abs(YN[k, l]))
+            A5[l] += (E5[l] / sc) ** 2
+            A3[l] += (E3[l] / sc) ** 2
+    for l in range(LANES):
+        if not dual:
+            ERR[l] = abs(HS[l]) * np.sqrt(A5[l] / n)
+        else:
+            deno = A5[l] + 0.01 * A3[l]
+            if deno <= 0.0:
+                deno = 1.0
+            ERR[l] = abs(HS[l]) * A5[l] / np.sqrt(deno * n)
+
+
+@jit(error_model="numpy")
+def _start(l, i, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
+    """Load trajectory i into lane l."""
+    n = Y0.shape[1]
+    for k in range(n):
+        Y[k, l] = Y0[i, k]
+    for r in range(K.shape[0]):
+        for k in range(n):
+            K[r, k, l] = 0.0
+    for k in range(PP.shape[1]):
+        PPL[k, l] = PP[i, k]
+    for k in range(CP.shape[1]):
+        CPL[k, l] = CP[i, k]
+    for r in range(N_LI):
+        LI[r, l] = 0
+    LI[L_IDX, l] = i
+    LI[L_PHASE, l] = POINT
+    LI[L_FIRST, l] = 1
+    LF[F_T, l] = 0.0
+    LF[F_H, l] = fopts[_k.O_FIRST_STEP] if fopts[_k.O_FIRST_STEP] > 0 else 0.0
+    LF[F_EFF, l] = 0.0
+    LF[F_QPREV, l] = 0.0
+    LF[F_TPREV, l] = 0.0
+    LF[F_TENTER, l] = np.nan
+    LF[F_TX, l] = np.nan
+    LF[F_HX, l] = 0.0
+    LF[F_TXE, l] = np.nan
+    LF[F_NORM, l] = np.inf
+    for ii in range(nu):
+        METRICS[i, ii] = -np.inf
+        METRICS[i, nu + ii] = np.inf
+    for k in range(n_plant):
+        METRICS[i, 2 * nu + k] = 0.0
+
+
+@jit(error_model="numpy")
+def _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XREF, LI, LF, YX, K0X, Ks, w1, w2, w3, u1,
+            z1, z2, METRICS, COUNTS, STATUS, T_END):
+    """Trajectory of lane l ends with status: the settling crossing refined (as solve_one does,
+    by exact side steps, scalar), the final metrics, counts, status and end time written."""
+    i = LI[L_IDX, l]
+    nu = lo.size
+    n_plant = iopts[_k.I_N_PLANT]
+    s = b.size
+    below = LI[L_BELOW, l] != 0
+    t_enter = LF[F_TENTER, l]
+    if below and status != DIVERGED and LF[F_TXE, l] == t_enter:
+        tau, sides = _crossing(field_f, law_f, A, b, c, LF[F_TX, l], YX[l], K0X[l], LF[F_HX, l], Ks, w1, w2, w3, PP[i],
+                               CP[i], u1, False, z1, z2, lo, hi, fopts[_k.O_U2_PER_U1], n_plant, XREF[i],
+                               fopts[_k.O_SETTLE_TOL], iopts[_k.I_ANGLE])
+        t_enter = LF[F_TX, l] + tau
+        LI[L_NEVAL, l] += sides * (s - 1)
+    lay = 2 * nu + n_plant
+    METRICS[i, lay] = LF[F_EFF, l]
+    METRICS[i, lay + 1] = t_enter if (below and status != DIVERGED) else np.nan
+    METRICS[i, lay + 2] = LF[F_NORM, l]
+    COUNTS[i, _k.C_ACCEPTED] = LI[L_NACC, l]
+    COUNTS[i, _k.C_REJECTED] = LI[L_NREJ, l]
+    COUNTS[i, _k.C_EVALS] = LI[L_NEVAL, l]
+    STATUS[i] = status
+    T_END[i] = LF[F_T, l]
+    LI[L_PHASE, l] = IDLE
+
+
+@jit(error_model="numpy", inline="always")
+def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, Y_OUT, U_OUT,
+                METRICS, COUNTS, STATUS, T_END, first, stop):
+    """Trajectories first..stop-1 of the batch, LANES at a time. Arguments as
+    kernel.solve_batch_* take them (continuous feedback: no noise rows); results written in
+    place. The options must not ask for hold, noise or delay (see pvtol.simulation.core)."""
+    t_final = fopts[_k.O_T_FINAL]
+    rtol = fopts[_k.O_RTOL]
+    atol = fopts[_k.O_ATOL]
+    dt = fopts[_k.O_DT]
+    conv_tol = fopts[_k.O_CONV_TOL]
+    div_bound = fopts[_k.O_DIV_BOUND]
+    settle_tol = fopts[_k.O_SETTLE_TOL]
+    kr = fopts[_k.O_U2_PER_U1]
+    err_order = iopts[_k.I_ERR_ORDER]
+    adaptive = iopts[_k.I_ADAPTIVE] != 0
+    fsal = iopts[_k.I_FSAL] != 0
+    max_steps = iopts[_k.I_MAX_STEPS]
+    n_plant = iopts[_k.I_N_PLANT]
+    dual = iopts[_k.I_DUAL_ERR] != 0
+    angle = iopts[_k.I_ANGLE]
+    n_rows = A.shape[0]
+    n_dense = W.shape[0]
+    dense = iopts[_k.I_DENSE] != 0 and n_dense > 0 and adaptive
+    n = Y0.shape[1]
+    nu = lo.size
+    s = b.size
+    M = t_out.size
+    tiny = 1e-12 * max(1.0, t_final)
+    expo = -1.0 / (err_order + 1) if adaptive else 0.0
+    last = s - 1 if fsal else s  # the row of K holding f(t_new, y_new)
+
+    K = np.zeros((n_rows, n, LANES))
+    Y = np.zeros((n, LANES))
+    YT = np.zeros((n, LANES))
+    YN = np.zeros((n, LANES))
+    DS = np.zeros((n, LANES))
+    U = np.zeros((nu, LANES))
+    UC = np.zeros((nu, LANES))  # the input at each lane's current point
+    PPL = np.zeros((PP.shape[1], LANES))
+    CPL = np.zeros((CP.shape[1], LANES))
+    TS = np.zeros(LANES)
+    HS = np.zeros(LANES)
+    ACC = np.zeros(LANES)
+    ERR = np.zeros(LANES)
+    A5 = np.zeros(LANES)
+    A3 = np.zeros(LANES)
+    E5 = np.zeros(LANES)
+    E3 = np.zeros(LANES)
+    ST = np.zeros(LANES, dtype=np.int64)
+    SA = np.zeros(LANES, dtype=np.int64)  # status of the attempt (first failing evaluation)
+    LI = np.zeros((N_LI, LANES), dtype=np.int64)
+    LF = np.zeros((N_LF, LANES))
+    YX = np.zeros((LANES, n))  # per lane: start and first stage of the step of the last downward crossing
+    K0X = np.zeros((LANES, n))
+    # scratch of the per-lane scalar paths (contiguous, one trajectory)
+    Ks = np.zeros((s + 1, n))
+    F = np.zeros((max(n_dense, 1), n))
+    y1 = np.zeros(n)
+    f1 = np.zeros(n)
+    w1 = np.zeros(n)
+    w2 = np.zeros(n)
+    w3 = np.zeros(n)
+    u1 = np.zeros(nu)
+    z1 = np.zeros(nu)  # the held input of the scalar functions: unused (no hold here)
+    z2 = np.zeros(n)   # the held law-state derivatives: unused
+    lay_sabs = 2 * nu
+
+    nxt = first
+    for l in range(LANES):
+        if nxt < stop:
+            _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+            nxt += 1
+
+    while True:
+        # ---------------- points: every lane that has just arrived at a point (accepted a step, or started)
+        while True:
+            any_point = False
+            any_k0 = False
+            for l in range(LANES):
+                if LI[L_PHASE, l] == POINT:
+                    any_point = True
+                    if LI[L_K1V, l] == 0:
+                        any_k0 = True
+            if not any_point:
+                break
+            if any_k0:
+                for l in range(LANES):
+                    TS[l] = LF[F_T, l]
+                _eval_lanes(field, law, TS, Y, PPL, CPL, U, DS, ST, lo, hi, kr)
+            for l in range(LANES):
+                if LI[L_PHASE, l] != POINT:
+                    continue
+                i = LI[L_IDX, l]
+                t = LF[F_T, l]
+                status = -1
+                if LI[L_K1V, l] == 0:
+                    for k in range(n):
+                        K[0, k, l] = DS[k, l]
+                    LI[L_NEVAL, l] += 1
+                    if ST[l] != 0:
+                        status = LEFT_DOMAIN
+                    else:
+                        for ii in range(nu):
+                            UC[ii, l] = U[ii, l]
+                if status < 0:
+                    # outputs at exactly this time
+                    j = LI[L_J, l]
+                    while j < M and t_out[j] <= t + tiny:
+                        for k in range(n):
+                            Y_OUT[i, j, k] = Y[k, l]
+                        for ii in range(nu):
+                            U_OUT[i, j, ii] = UC[ii, l]
+                        j += 1
+                    LI[L_J, l] = j
+                    # metrics at this accepted point
+                    for k in range(n):
+                        y1[k] = Y[k, l]
+                    norm = _plant_norm(y1, XREF[i], n_plant, angle)
+                    LF[F_NORM, l] = norm
+                    q = 0.0
+                    for ii in range(nu):
+                        ucur = UC[ii, l]
+                        d = ucur - UREF[i, ii]
+                        q += d * d
+                        METRICS[i, ii] = max(METRICS[i, ii], ucur)
+                        METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
+                    for k in range(n_plant):
+                        METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(y1[k]))
+                    if t > 0.0:
+                        LF[F_EFF, l] += 0.5 * (LF[F_QPREV, l] + q) * (t - LF[F_TPREV, l])
+                    if norm >= settle_tol:
+                        LI[L_BELOW, l] = 0
+                    elif LI[L_BELOW, l] == 0:
+                        LI[L_BELOW, l] = 1
+                        LF[F_TENTER, l] = t
+                    LF[F_QPREV, l] = q
+                    LF[F_TPREV, l] = t
+                    # termination
+                    if not np.isfinite(norm) or norm > div_bound:
+                        status = DIVERGED
+                    elif conv_tol > 0.0 and norm < conv_tol:
+                        status = CONVERGED
+                    elif t >= t_final - tiny:
+                        status = FINISHED
+                    elif LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
+                        status = STEP_LIMIT
+                if status >= 0:
+                    _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XREF, LI, LF, YX, K0X, Ks,
+                            w1, w2, w3, u1, z1, z2, METRICS, COUNTS, STATUS, T_END)
+                    if nxt < stop:
+                        _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+                        nxt += 1
+                    continue
+                # the step to come
+                LF[F_TSTOP, l] = t_final
+                if adaptive:
+                    if LI[L_FIRST, l] != 0:
+                        if LF[F_H, l] <= 0.0:
+                            for k in range(n):
+                                f1[k] = K[0, k, l]
+                            LF[F_H, l] = _initial_step(field_f, law_f, t, y1, f1, PP[i], CP[i], u1, w1, False, z1, z2, lo,
+                                                       hi, kr, n_plant, err_order, rtol, atol, t_final - t)
+                            LI[L_NEVAL, l] += 1
+                        LI[L_FIRST, l] = 0
+                else:
+                    LF[F_H, l] = dt
+                LI[L_REJ, l] = 0
+                LI[L_PHASE, l] = ATTEMPT
+
+        any_busy = False
+        for l in range(LANES):
+            if LI[L_PHASE, l] == ATTEMPT:
+                any_busy = True
+        if not any_busy:
+            break
+
+        # ---------------- one attempt for every lane (idle lanes recompute their last step: unused)
+        for l in range(LANES):
+            t = LF[F_T, l]
+            hstep = LF[F_H, l]
+            t_stop = LF[F_TSTOP, l]
+            if t + hstep * (1.0 + 1e-10) >= t_stop:
+                hstep = t_stop - t
+            LF[F_TNEW, l] = t_stop if hstep == t_stop - t else t + hstep
+            HS[l] = hstep
+            SA[l] = 0
+        for r in range(1, s):
+            for k in range(n):
+                for l in range(LANES):
+                    ACC[l] = 0.0
+                for jj in range(r):
+                    a = A[r, jj]
+                    if a != 0.0:
+                        for l in range(LANES):
+                            ACC[l] += a * K[jj, k, l]
+                for l in range(LANES):
+                    YT[k, l] = Y[k, l] + HS[l] * ACC[l]
+            cr = c[r]
+            for l in range(LANES):
+                TS[l] = LF[F_T, l] + cr * HS[l]
+            _eval_lanes(field, law, TS, YT, PPL, CPL, U, DS, ST, lo, hi, kr)
+            for l in range(LANES):
+                if SA[l] == 0:
+                    SA[l] = ST[l]
+            for k in range(n):
+                for l in range(LANES):
+                    K[r, k, l] = DS[k, l]
+        _combine(b, s, K, Y, HS, YN, ACC)
+        if adaptive and not fsal:
+            for l in range(LANES):
+                TS[l] = LF[F_TNEW, l]
+            _eval_lanes(field, law, TS, YN, PPL, CPL, U, DS, ST, lo, hi, kr)
+            for k in range(n):
+                for l in range(LANES):
+                    K[s, k, l] = DS[k, l]
+            for l in range(LANES):
+                if SA[l] == 0:
+                    if LI[L_PHASE, l] == ATTEMPT:
+                        LI[L_NEVAL, l] += 1
+                    SA[l] = ST[l]
+        if adaptive:
+            _error_lanes(K, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3)
+
+        # ---------------- accept or reject, per lane
+        any_extra = False
+        for l in range(LANES):
+            if LI[L_PHASE, l] != ATTEMPT:
+                continue
+            LI[L_EXTRA, l] = 0
+            LI[L_NEVAL, l] += s - 1
+            t = LF[F_T, l]
+            hstep = HS[l]
+            status = -1
+            accepted = True
+            if not adaptive:
+                if SA[l] != 0:
+                    status = LEFT_DOMAIN
+                    accepted = False
+            else:
+                err = np.inf
+                if SA[l] == 0:
+                    err = ERR[l]
+                    if not np.isfinite(err):
+                        err = np.inf
+                if err <= 1.0:
+                    if err == 0.0:
+                        factor = 10.0
+                    else:
+                        factor = min(10.0, 0.9 * err ** expo)
+                    if LI[L_REJ, l] != 0:
+                        factor = min(1.0, factor)
+                    LF[F_H, l] = hstep * factor
+                else:
+                    accepted = False
+                    LI[L_NREJ, l] += 1
+                    LI[L_REJ, l] = 1
+                    if SA[l] != 0:
+                        h = 0.5 * hstep
+                    else:
+                        h = hstep * max(0.2, 0.9 * err ** expo)
+                    LF[F_H, l] = h
+                    if h < 1e-12 * max(1.0, abs(t)) or LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
+                        status = STEP_LIMIT
+                        if h < 1e-12 * max(1.0, abs(t)):
+                            i = LI[L_IDX, l]
+                            for k in range(n):
+                                y1[k] = Y[k, l]
+                                f1[k] = K[0, k, l]
+                            if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
+                                status = LEFT_DOMAIN
+            if status >= 0:
+                _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XREF, LI, LF, YX, K0X, Ks, w1,
+                        w2, w3, u1, z1, z2, METRICS, COUNTS, STATUS, T_END)
+                if nxt < stop:
+                    _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+                    nxt += 1
+                continue
+            if not accepted:
+                continue  # another attempt, with the new step size
+            if adaptive:
+                for ii in range(nu):
+                    UC[ii, l] = U[ii, l]
+            j = LI[L_J, l]
+            if dense and j < M and t_out[j] < LF[F_TNEW, l] - tiny:
+                LI[L_EXTRA, l] = 1
+                any_extra = True
+            LI[L_PHASE, l] = ACCEPTED  # finished below, after the extra stages
+
+        # ---------------- the continuous extension's extra stages, for every lane when one needs them
+        if any_extra:
+            for l in range(LANES):
+                SA[l] = 0
+                LI[L_EXTRA, l] *= 1 + n_rows  # 1 + n_rows: no failure; else 1 + the failing row
+            for r in range(s + 1, n_rows):
+                for k in range(n):
+                    for l in range(LANES):
+                        ACC[l] = 0.0
+                    for jj in range(r):
+                        a = A[r, jj]
+                        if a != 0.0:
+                            for l in range(LANES):
+                                ACC[l] += a * K[jj, k, l]
+                    for l in range(LANES):
+                        YT[k, l] = Y[k, l] + HS[l] * ACC[l]
+                cr = c[r]
+                for l in range(LANES):
+                    TS[l] = LF[F_T, l] + cr * HS[l]
+                _eval_lanes(field, law, TS, YT, PPL, CPL, U, DS, ST, lo, hi, kr)
+                for l in range(LANES):
+                    if SA[l] == 0 and ST[l] != 0:
+                        SA[l] = ST[l]
+                        if LI[L_EXTRA, l] != 0:
+                            LI[L_EXTRA, l] = 1 + r
+                for k in range(n):
+                    for l in range(LANES):
+                        K[r, k, l] = DS[k, l]
+
+        # ---------------- accepted lanes: outputs inside the step, the crossing record, the new point
+        for l in range(LANES):
+            if LI[L_PHASE, l] != ACCEPTED:
+                continue
+            LI[L_PHASE, l] = POINT
+            i = LI[L_IDX, l]
+            t = LF[F_T, l]
+            hstep = HS[l]
+            t_new = LF[F_TNEW, l]
+            j = LI[L_J, l]
+            extra = LI[L_EXTRA, l]
+            interp = False
+            if extra != 0:
+                first_bad = extra - 1  # n_rows: none
+                LI[L_NEVAL, l] += min(first_bad + 1, n_rows) - (s + 1)
+                interp = first_bad == n_rows
+                if interp:
+                    fl = s - 1 if fsal else s
+                    for k in range(n):
+                        d0 = YN[k, l] - Y[k, l]
+                        F[0, k] = d0
+                        F[1, k] = hstep * K[0, k, l] - d0
+                        F[2, k] = d0 - hstep * K[fl, k, l] - F[1, k]
+                    for r in range(3, n_dense):
+                        for k in range(n):
+                            acc = 0.0
+                            for jj in range(n_rows):
+                                w = W[r, jj]
+                                if w != 0.0:
+                                    acc += w * K[jj, k, l]
+                            F[r, k] = hstep * acc
+            if j < M and t_out[j] < t_new - tiny:
+                for k in range(n):
+                    y1[k] = Y[k, l]
+                    Ks[0, k] = K[0, k, l]
+                while j < M and t_out[j] < t_new - tiny:
+                    ok = True
+                    if interp:
+                        th = (t_out[j] - t) / hstep
+                        for k in range(n):
+                            acc = 0.0
+                            for r in range(n_dense - 1, -1, -1):
+                                acc = (F[r, k] + acc) * (th if r % 2 == 0 else 1.0 - th)
+                            w3[k] = y1[k] + acc
+                    else:
+                        for k in range(n):
+                            Ks[0, k] = K[0, k, l]
+                        LI[L_NEVAL, l] += s - 1
+                        ok = _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], CP[i], u1, False,
+                                     z1, z2, lo, hi, kr, n_plant) == 0
+                    if ok:
+                        for k in range(n):
+                            Y_OUT[i, j, k] = w3[k]
+                        for k in range(n_plant):
+                            METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(w3[k]))
+                        if law(t_out[j], w3, CP[i], u1, w2) == 0:
+                            _limit(u1, lo, hi, kr)
+                            for ii in range(nu):
+                                U_OUT[i, j, ii] = u1[ii]
+                                METRICS[i, ii] = max(METRICS[i, ii], u1[ii])
+                                METRICS[i, nu + ii] = min(METRICS[i, nu + ii], u1[ii])
+                    j += 1
+                LI[L_J, l] = j
+            # remember the step if ‖state − ref‖ falls below settle_tol inside it
+            if LF[F_NORM, l] >= settle_tol:
+                for k in range(n):
+                    w1[k] = YN[k, l]
+                if _plant_norm(w1, XREF[i], n_plant, angle) < settle_tol:
+                    LF[F_TX, l] = t
+                    LF[F_HX, l] = hstep
+                    LF[F_TXE, l] = t_new
+                    for k in range(n):
+                        YX[l, k] = Y[k, l]
+                        K0X[l, k] = K[0, k, l]
+            for k in range(n):
+                Y[k, l] = YN[k, l]
+            LF[F_T, l] = t_new
+            LI[L_NACC, l] += 1
+            if adaptive:
+                for k in range(n):
+                    K[0, k, l] = K[last, k, l]
+                LI[L_K1V, l] = 1
+            else:
+                LI[L_K1V, l] = 0
+
+
+@jit(error_model="numpy", inline="always")
+def solve_chunks(field, law, field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
+                 UREF, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, size, k0, kstep):
+    """Chunks k0, k0 + kstep, k0 + 2 kstep, … of `size` trajectories each (solve_chunk).
+
+    ``field`` and ``law`` (dispatchers) are called directly in the lane loops; the rare scalar
+    paths call them through their compiled C wrappers at field_addr, law_addr (as the scalar
+    kernel does). This function and solve_chunk are inlined into their caller, so that no
+    dispatcher is ever passed as a value to a compiled call: such a value is a pointer to a
+    Python object, which makes the caller uncachable."""
+    field_f = _k._as_field(field_addr)
+    law_f = _k._as_law(law_addr)
+    N = Y0.shape[0]
+    for ch in range(k0, (N + size - 1) // size, kstep):
+        solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
+                    Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, ch * size, min(N, (ch + 1) * size))
+
+
+_f2 = types.float64[:, ::1]
+_f3 = types.float64[:, :, ::1]
+_v = types.float64[::1]
+#: the signature of every per-controller driver (pvtol.simulation.lanes)
+LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1], _f2, _v, _f2, _f2, _v, _v, _f2, _f2,
+                       _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v, types.int64, types.int64, types.int64)
+
+
+def packed_instructions(dispatcher, signature=None) -> dict[str, int]:
+    """Counts of packed double-precision arithmetic in a compiled function's assembly:
+    {"vmulpd", "vaddpd", "vfmadd", "ymm", "zmm"} (vector multiplies, adds, fused multiply-adds;
+    lines naming a 256- or 512-bit register)."""
+    sig = signature if signature is not None else dispatcher.pvtol_signature
+    asm = dispatcher.inspect_asm(sig if sig is None else sig.args)
+    lines = asm.splitlines()
+    return {"vmulpd": sum("vmulpd" in x for x in lines), "vaddpd": sum("vaddpd" in x for x in lines),
+            "vfmadd": sum("vfmadd" in x and "pd" in x for x in lines), "ymm": sum("ymm" in x for x in lines),
+            "zmm": sum("zmm" in x for x in lines)}
