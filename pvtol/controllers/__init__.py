@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 
+from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from .._validate import PvtolInputError, _show
 from .base import Controller
 from .bounded import BoundedController
@@ -60,7 +61,7 @@ def make(name_or_controller, **options) -> Controller:
         raise PvtolInputError(f"controller {label!r}: {exc}") from None
 
 
-__all__ = ["Controller", "PaperController", "PaperGains", "PythonController", "REGISTRY", "available", "make"]
+__all__ = ["LAW_SIG", "OUT_OF_DOMAIN", "Controller", "PaperController", "PaperGains", "PythonController", "REGISTRY", "available", "make"]
 __all__ += ["FlatnessController", "FlatnessGains", "HauserController", "HauserGains"]
 __all__ += ["LQRController", "OlfatiSaberController", "OlfatiSaberGains", "PaperEpsController"]
 __all__ += ["BoundedController", "TeelController"]

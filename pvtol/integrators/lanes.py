@@ -54,8 +54,8 @@ from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _crossing,
                      _initial_step, _limit, _plant_norm, _stages)
 
-#: lanes in flight per chunk (a multiple of every vector width: 8 doubles fill a zmm register)
-LANES = 8
+#: lanes in flight per chunk, at most (fewer when the chunk has fewer trajectories)
+LANES = 16
 #: trajectories per chunk of a parallel batch (chunks are dealt out to the threads in turn)
 CHUNK = 16 * LANES
 
@@ -70,90 +70,97 @@ IDLE, POINT, ATTEMPT, ACCEPTED = 0, 1, 2, 3
 
 
 @intrinsic
-def _lane_view(typingctx, addr, length, stride):
-    """A 1-D float64 array of `length` elements at address `addr`, `stride` elements apart, with
-    no owner (no reference count; the caller keeps the memory alive)."""
-    arrty = types.Array(types.float64, 1, "A")
+def _lane_view(typingctx, arr, lane):
+    """Column `lane` of a C-ordered (rows, lanes) float array as a 1-D array of its rows (stride
+    one row), with no owner: no reference count; the caller keeps `arr` alive. Its data
+    pointer is the array's own pointer advanced by `lane` elements (not an integer address
+    turned into a pointer), so that LLVM can follow the accesses through it and vectorize."""
+    view = types.Array(types.float64, 1, "A")
 
     def codegen(context, builder, signature, args):
-        a, n, st = args
-        ary = context.make_array(arrty)(context, builder)
-        ptr = builder.inttoptr(a, context.get_value_type(types.CPointer(types.float64)))
+        src = context.make_array(signature.args[0])(context, builder, args[0])
+        ary = context.make_array(view)(context, builder)
+        data = builder.gep(src.data, [args[1]], inbounds=True)
+        rows = builder.extract_value(src.shape, 0)
         item = context.get_constant(types.intp, 8)
-        context.populate_array(ary, data=ptr, shape=cgutils.pack_array(builder, [n]),
-                               strides=cgutils.pack_array(builder, [builder.mul(st, item)]), itemsize=item,
-                               meminfo=None)
+        stride = builder.mul(builder.extract_value(src.shape, 1), item)
+        context.populate_array(ary, data=data, shape=cgutils.pack_array(builder, [rows]),
+                               strides=cgutils.pack_array(builder, [stride]), itemsize=item, meminfo=None)
         return ary._getvalue()
 
-    return arrty(types.uintp, types.intp, types.intp), codegen
+    return view(arr, types.intp), codegen
 
 
 @jit(error_model="numpy", inline="always")
 def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
+    nl = TS.size  # lanes in use (a run-time count: see solve_chunk)
     """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
     into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
     its field evaluated anyway (its results are never used): no branch leaves the lane loop."""
-    n = X.shape[0]
     nu = U.shape[0]
-    npp = PPL.shape[0]
-    ncp = CPL.shape[0]
-    xa = X.ctypes.data
-    pa = PPL.ctypes.data
-    ca = CPL.ctypes.data
-    ua = U.ctypes.data
-    da = DS.ctypes.data
-    for l in range(LANES):
-        s = _lane_view(xa + 8 * l, n, LANES)
-        p = _lane_view(pa + 8 * l, npp, LANES)
-        cp = _lane_view(ca + 8 * l, ncp, LANES)
-        u = _lane_view(ua + 8 * l, nu, LANES)
-        ds = _lane_view(da + 8 * l, n, LANES)
-        st = law(TS[l], s, cp, u, ds)
-        _limit(u, lo, hi, kr)
-        ST[l] = st | field(TS[l], s, u, p, ds)
+    # three loops over the lanes, each without an inner loop: LLVM vectorizes innermost loops only
+    for l in range(nl):
+        ST[l] = law(TS[l], _lane_view(X, l), _lane_view(CPL, l), _lane_view(U, l), _lane_view(DS, l))
+    for i in range(nu):  # kernel._limit, lane by lane
+        lo_i = lo[i]
+        hi_i = hi[i]
+        for l in range(nl):
+            U[i, l] = min(max(U[i, l], lo_i), hi_i)
+    if kr >= 0.0 and nu > 1:
+        for l in range(nl):
+            bound = kr * max(U[0, l], 0.0)
+            U[1, l] = min(max(U[1, l], -bound), bound)
+    for l in range(nl):
+        ST[l] |= field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l))
 
 
 @jit(error_model="numpy", inline="always")
-def _combine(coef, i, K, Y, HS, OUT, ACC):
+def _combine(coef, i, K, Y, HSX, OUT, ACC):
     """OUT[k, l] = Y[k, l] + HS[l]·Σ_{j<i} coef[j]·K[j, k, l], each lane exactly as
-    kernel.stage_point / kernel.step_end compute it (zero coefficients skipped, same order)."""
-    n = Y.shape[0]
-    for k in range(n):
-        for l in range(LANES):
-            ACC[l] = 0.0
-        for j in range(i):
-            a = coef[j]
-            if a != 0.0:
-                for l in range(LANES):
-                    ACC[l] += a * K[j, k, l]
-        for l in range(LANES):
-            OUT[k, l] = Y[k, l] + HS[l] * ACC[l]
+    kernel.stage_point / kernel.step_end compute it (zero coefficients skipped, same order),
+    over the flattened (states × lanes) arrays: one long unit-stride loop per coefficient.
+    HSX[k·lanes + l] = HS[l]; ACC: scratch of that size."""
+    m = Y.size
+    Kf = K.reshape((K.shape[0], m))
+    Yf = Y.reshape(m)
+    Of = OUT.reshape(m)
+    for q in range(m):
+        ACC[q] = 0.0
+    for j in range(i):
+        a = coef[j]
+        if a != 0.0:
+            for q in range(m):
+                ACC[q] += a * Kf[j, q]
+    for q in range(m):
+        Of[q] = Yf[q] + HSX[q] * ACC[q]
 
 
 @jit(error_model="numpy", inline="always")
 def _error_lanes(K, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3):
-    """kernel._error_norm for every lane, into ERR."""
-    n = Y.shape[0]
-    m = e.size
-    for l in range(LANES):
+    """kernel._error_norm for every lane, into ERR (E5, E3: scratch of states × lanes)."""
+    n, nl = Y.shape
+    m = Y.size
+    Kf = K.reshape((K.shape[0], m))
+    for q in range(m):
+        E5[q] = 0.0
+        E3[q] = 0.0
+    for j in range(e.size):
+        ej = e[j]
+        for q in range(m):
+            E5[q] += ej * Kf[j, q]
+        if dual:
+            e3j = e3[j]
+            for q in range(m):
+                E3[q] += e3j * Kf[j, q]
+    for l in range(nl):
         A5[l] = 0.0
         A3[l] = 0.0
     for k in range(n):
-        for l in range(LANES):
-            E5[l] = 0.0
-            E3[l] = 0.0
-        for j in range(m):
-            ej = e[j]
-            e3j = e3[j]
-            for l in range(LANES):
-                E5[l] += ej * K[j, k, l]
-                if dual:
-                    E3[l] += e3j * K[j, k, l]
-        for l in range(LANES):
+        for l in range(nl):
             sc = atol + rtol * max(abs(Y[k, l]), abs(YN[k, l]))
-            A5[l] += (E5[l] / sc) ** 2
-            A3[l] += (E3[l] / sc) ** 2
-    for l in range(LANES):
+            A5[l] += (E5[k * nl + l] / sc) ** 2
+            A3[l] += (E3[k * nl + l] / sc) ** 2
+    for l in range(nl):
         if not dual:
             ERR[l] = abs(HS[l]) * np.sqrt(A5[l] / n)
         else:
@@ -228,8 +235,8 @@ def _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XR
 
 
 @jit(error_model="numpy", inline="always")
-def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, Y_OUT, U_OUT,
-                METRICS, COUNTS, STATUS, T_END, first, stop):
+def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
+                Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, first, stop):
     """Trajectories first..stop-1 of the batch, LANES at a time. Arguments as
     kernel.solve_batch_* take them (continuous feedback: no noise rows); results written in
     place. The options must not ask for hold, noise or delay (see pvtol.simulation.core)."""
@@ -259,29 +266,33 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
     expo = -1.0 / (err_order + 1) if adaptive else 0.0
     last = s - 1 if fsal else s  # the row of K holding f(t_new, y_new)
 
-    K = np.zeros((n_rows, n, LANES))
-    Y = np.zeros((n, LANES))
-    YT = np.zeros((n, LANES))
-    YN = np.zeros((n, LANES))
-    DS = np.zeros((n, LANES))
-    U = np.zeros((nu, LANES))
-    UC = np.zeros((nu, LANES))  # the input at each lane's current point
-    PPL = np.zeros((PP.shape[1], LANES))
-    CPL = np.zeros((CP.shape[1], LANES))
-    TS = np.zeros(LANES)
-    HS = np.zeros(LANES)
-    ACC = np.zeros(LANES)
-    ERR = np.zeros(LANES)
-    A5 = np.zeros(LANES)
-    A3 = np.zeros(LANES)
-    E5 = np.zeros(LANES)
-    E3 = np.zeros(LANES)
-    ST = np.zeros(LANES, dtype=np.int64)
-    SA = np.zeros(LANES, dtype=np.int64)  # status of the attempt (first failing evaluation)
-    LI = np.zeros((N_LI, LANES), dtype=np.int64)
-    LF = np.zeros((N_LF, LANES))
-    YX = np.zeros((LANES, n))  # per lane: start and first stage of the step of the last downward crossing
-    K0X = np.zeros((LANES, n))
+    # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
+    # remainder, instead of judging a known short trip count not worth it); one for one trajectory
+    nl = max(1, min(LANES, stop - first))
+    K = np.zeros((n_rows, n, nl))
+    Y = np.zeros((n, nl))
+    YT = np.zeros((n, nl))
+    YN = np.zeros((n, nl))
+    DS = np.zeros((n, nl))
+    U = np.zeros((nu, nl))
+    UC = np.zeros((nu, nl))  # the input at each lane's current point
+    PPL = np.zeros((PP.shape[1], nl))
+    CPL = np.zeros((CP.shape[1], nl))
+    TS = np.zeros(nl)
+    HS = np.zeros(nl)
+    HSX = np.zeros(n * nl)  # HS[l] at every (state, lane)
+    ACC = np.zeros(n * nl)
+    ERR = np.zeros(nl)
+    A5 = np.zeros(nl)
+    A3 = np.zeros(nl)
+    E5 = np.zeros(n * nl)
+    E3 = np.zeros(n * nl)
+    ST = np.zeros(nl, dtype=np.int64)
+    SA = np.zeros(nl, dtype=np.int64)  # status of the attempt (first failing evaluation)
+    LI = np.zeros((N_LI, nl), dtype=np.int64)
+    LF = np.zeros((N_LF, nl))
+    YX = np.zeros((nl, n))  # per lane: start and first stage of the step of the last downward crossing
+    K0X = np.zeros((nl, n))
     # scratch of the per-lane scalar paths (contiguous, one trajectory)
     Ks = np.zeros((s + 1, n))
     F = np.zeros((max(n_dense, 1), n))
@@ -296,7 +307,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
     lay_sabs = 2 * nu
 
     nxt = first
-    for l in range(LANES):
+    for l in range(nl):
         if nxt < stop:
             _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
             nxt += 1
@@ -306,7 +317,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
         while True:
             any_point = False
             any_k0 = False
-            for l in range(LANES):
+            for l in range(nl):
                 if LI[L_PHASE, l] == POINT:
                     any_point = True
                     if LI[L_K1V, l] == 0:
@@ -314,10 +325,10 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
             if not any_point:
                 break
             if any_k0:
-                for l in range(LANES):
+                for l in range(nl):
                     TS[l] = LF[F_T, l]
                 _eval_lanes(field, law, TS, Y, PPL, CPL, U, DS, ST, lo, hi, kr)
-            for l in range(LANES):
+            for l in range(nl):
                 if LI[L_PHASE, l] != POINT:
                     continue
                 i = LI[L_IDX, l]
@@ -388,8 +399,8 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                         if LF[F_H, l] <= 0.0:
                             for k in range(n):
                                 f1[k] = K[0, k, l]
-                            LF[F_H, l] = _initial_step(field_f, law_f, t, y1, f1, PP[i], CP[i], u1, w1, False, z1, z2, lo,
-                                                       hi, kr, n_plant, err_order, rtol, atol, t_final - t)
+                            LF[F_H, l] = _initial_step(field_f, law_f, t, y1, f1, PP[i], CP[i], u1, w1, False, z1,
+                                                       z2, lo, hi, kr, n_plant, err_order, rtol, atol, t_final - t)
                             LI[L_NEVAL, l] += 1
                         LI[L_FIRST, l] = 0
                 else:
@@ -398,14 +409,14 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 LI[L_PHASE, l] = ATTEMPT
 
         any_busy = False
-        for l in range(LANES):
+        for l in range(nl):
             if LI[L_PHASE, l] == ATTEMPT:
                 any_busy = True
         if not any_busy:
             break
 
         # ---------------- one attempt for every lane (idle lanes recompute their last step: unused)
-        for l in range(LANES):
+        for l in range(nl):
             t = LF[F_T, l]
             hstep = LF[F_H, l]
             t_stop = LF[F_TSTOP, l]
@@ -414,36 +425,24 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
             LF[F_TNEW, l] = t_stop if hstep == t_stop - t else t + hstep
             HS[l] = hstep
             SA[l] = 0
+        for k in range(n):
+            for l in range(nl):
+                HSX[k * nl + l] = HS[l]
         for r in range(1, s):
-            for k in range(n):
-                for l in range(LANES):
-                    ACC[l] = 0.0
-                for jj in range(r):
-                    a = A[r, jj]
-                    if a != 0.0:
-                        for l in range(LANES):
-                            ACC[l] += a * K[jj, k, l]
-                for l in range(LANES):
-                    YT[k, l] = Y[k, l] + HS[l] * ACC[l]
+            _combine(A[r], r, K, Y, HSX, YT, ACC)
             cr = c[r]
-            for l in range(LANES):
+            for l in range(nl):
                 TS[l] = LF[F_T, l] + cr * HS[l]
-            _eval_lanes(field, law, TS, YT, PPL, CPL, U, DS, ST, lo, hi, kr)
-            for l in range(LANES):
+            _eval_lanes(field, law, TS, YT, PPL, CPL, U, K[r], ST, lo, hi, kr)
+            for l in range(nl):
                 if SA[l] == 0:
                     SA[l] = ST[l]
-            for k in range(n):
-                for l in range(LANES):
-                    K[r, k, l] = DS[k, l]
-        _combine(b, s, K, Y, HS, YN, ACC)
+        _combine(b, s, K, Y, HSX, YN, ACC)
         if adaptive and not fsal:
-            for l in range(LANES):
+            for l in range(nl):
                 TS[l] = LF[F_TNEW, l]
-            _eval_lanes(field, law, TS, YN, PPL, CPL, U, DS, ST, lo, hi, kr)
-            for k in range(n):
-                for l in range(LANES):
-                    K[s, k, l] = DS[k, l]
-            for l in range(LANES):
+            _eval_lanes(field, law, TS, YN, PPL, CPL, U, K[s], ST, lo, hi, kr)
+            for l in range(nl):
                 if SA[l] == 0:
                     if LI[L_PHASE, l] == ATTEMPT:
                         LI[L_NEVAL, l] += 1
@@ -453,7 +452,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
 
         # ---------------- accept or reject, per lane
         any_extra = False
-        for l in range(LANES):
+        for l in range(nl):
             if LI[L_PHASE, l] != ATTEMPT:
                 continue
             LI[L_EXTRA, l] = 0
@@ -518,35 +517,23 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
 
         # ---------------- the continuous extension's extra stages, for every lane when one needs them
         if any_extra:
-            for l in range(LANES):
+            for l in range(nl):
                 SA[l] = 0
                 LI[L_EXTRA, l] *= 1 + n_rows  # 1 + n_rows: no failure; else 1 + the failing row
             for r in range(s + 1, n_rows):
-                for k in range(n):
-                    for l in range(LANES):
-                        ACC[l] = 0.0
-                    for jj in range(r):
-                        a = A[r, jj]
-                        if a != 0.0:
-                            for l in range(LANES):
-                                ACC[l] += a * K[jj, k, l]
-                    for l in range(LANES):
-                        YT[k, l] = Y[k, l] + HS[l] * ACC[l]
+                _combine(A[r], r, K, Y, HSX, YT, ACC)
                 cr = c[r]
-                for l in range(LANES):
+                for l in range(nl):
                     TS[l] = LF[F_T, l] + cr * HS[l]
-                _eval_lanes(field, law, TS, YT, PPL, CPL, U, DS, ST, lo, hi, kr)
-                for l in range(LANES):
+                _eval_lanes(field, law, TS, YT, PPL, CPL, U, K[r], ST, lo, hi, kr)
+                for l in range(nl):
                     if SA[l] == 0 and ST[l] != 0:
                         SA[l] = ST[l]
                         if LI[L_EXTRA, l] != 0:
                             LI[L_EXTRA, l] = 1 + r
-                for k in range(n):
-                    for l in range(LANES):
-                        K[r, k, l] = DS[k, l]
 
         # ---------------- accepted lanes: outputs inside the step, the crossing record, the new point
-        for l in range(LANES):
+        for l in range(nl):
             if LI[L_PHASE, l] != ACCEPTED:
                 continue
             LI[L_PHASE, l] = POINT
@@ -593,14 +580,14 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                         for k in range(n):
                             Ks[0, k] = K[0, k, l]
                         LI[L_NEVAL, l] += s - 1
-                        ok = _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], CP[i], u1, False,
-                                     z1, z2, lo, hi, kr, n_plant) == 0
+                        ok = _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], CP[i], u1,
+                                     False, z1, z2, lo, hi, kr, n_plant) == 0
                     if ok:
                         for k in range(n):
                             Y_OUT[i, j, k] = w3[k]
                         for k in range(n_plant):
                             METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(w3[k]))
-                        if law(t_out[j], w3, CP[i], u1, w2) == 0:
+                        if law_f(t_out[j], w3, CP[i], u1, w2) == 0:
                             _limit(u1, lo, hi, kr)
                             for ii in range(nu):
                                 U_OUT[i, j, ii] = u1[ii]
@@ -653,17 +640,20 @@ _f2 = types.float64[:, ::1]
 _f3 = types.float64[:, :, ::1]
 _v = types.float64[::1]
 #: the signature of every per-controller driver (pvtol.simulation.lanes)
-LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1], _f2, _v, _f2, _f2, _v, _v, _f2, _f2,
-                       _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v, types.int64, types.int64, types.int64)
+LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1], _f2, _v, _f2, _f2,
+                       _v, _v, _f2, _f2, _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v, types.int64,
+                       types.int64, types.int64)
 
 
 def packed_instructions(dispatcher, signature=None) -> dict[str, int]:
-    """Counts of packed double-precision arithmetic in a compiled function's assembly:
-    {"vmulpd", "vaddpd", "vfmadd", "ymm", "zmm"} (vector multiplies, adds, fused multiply-adds;
-    lines naming a 256- or 512-bit register)."""
+    """Counts of packed double-precision arithmetic in a compiled function's assembly (for
+    ``signature``: numba argument types, or a signature; default: the one it was given):
+    {"vmulpd", "vaddpd", "vdivpd", "vfmadd", "ymm", "zmm"} (packed multiplies, adds, divides, fused
+    multiply-adds; lines naming a 256- or 512-bit register)."""
     sig = signature if signature is not None else dispatcher.pvtol_signature
-    asm = dispatcher.inspect_asm(sig if sig is None else sig.args)
-    lines = asm.splitlines()
+    args = tuple(getattr(sig, "args", sig))
+    lines = dispatcher.inspect_asm(args).splitlines()
     return {"vmulpd": sum("vmulpd" in x for x in lines), "vaddpd": sum("vaddpd" in x for x in lines),
+            "vdivpd": sum("vdivpd" in x for x in lines),
             "vfmadd": sum("vfmadd" in x and "pd" in x for x in lines), "ymm": sum("ymm" in x for x in lines),
             "zmm": sum("zmm" in x for x in lines)}

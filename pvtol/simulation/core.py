@@ -377,8 +377,9 @@ class Simulator:
             # no Python code runs in this call: a Ctrl-C is raised when it returns (see below)
             from . import lanes
 
-            lanes.run(self._lane_driver, (*self._addresses, *self._arrays, self._fopts, self._iopts, Y0, self._grid, PP, CP, self._lo,
-                                          self._hi, XREF, UREF, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END), n)
+            lanes.run(self._lane_driver, (*self._addresses, *self._arrays, self._fopts, self._iopts, Y0, self._grid, PP,
+                                          CP, self._lo, self._hi, XREF, UREF, Y_OUT, U_OUT, METRICS, COUNTS, STATUS,
+                                          T_END), n)
             return SimulationResult.from_kernel(self.t, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP.copy(),
                                                 single, dict(self.meta))
         # threads cost more than they give for a handful of trajectories

@@ -10,73 +10,104 @@ To add a built-in controller, add a driver below (the same three lines) and an e
 from __future__ import annotations
 
 import concurrent.futures
+import types
 
 import numba
+from numba.core.registry import CPUDispatcher
 
 from .._jit import jit
-from ..controllers.bounded import bounded_law
-from ..controllers.flatness import flatness_law
-from ..controllers.hauser import hauser_law
-from ..controllers.lqr import lqr_law
-from ..controllers.olfati_saber import olfati_saber_law
-from ..controllers.paper import paper_law
-from ..controllers.paper_eps import paper_eps_law
-from ..controllers.teel import teel_law
+from ..controllers import bounded, flatness, hauser, lqr, olfati_saber, paper, paper_eps, teel
 from ..integrators.lanes import CHUNK, LANES, LANES_SIG, solve_chunks
-from ..model.dynamics import field
+from ..model import dynamics
+
+
+def inlined(disp, _memo={}):
+    """A copy of the compiled function `disp` that numba inlines into its caller (inline="always"),
+    with every compiled function it calls (a global of its module) inlined in turn: the same
+    Python function (same code, same source file), so the equations stay written once.
+
+    Why: LLVM does not inline a law into the lane loop by itself (with its array arguments it is
+    above LLVM's inlining threshold), and a call in the loop keeps it from being vectorized."""
+    key = id(disp)
+    if key not in _memo:
+        f = disp.py_func
+        glob = dict(f.__globals__)  # a copy: the module itself is left as it is
+        for name in f.__code__.co_names:
+            value = glob.get(name)
+            if isinstance(value, CPUDispatcher) and value is not disp:
+                glob[name] = inlined(value)
+        copy = types.FunctionType(f.__code__, glob, f.__name__, f.__defaults__, f.__closure__)
+        copy.__qualname__, copy.__module__, copy.__doc__ = f.__qualname__, f.__module__, f.__doc__
+        _memo[key] = jit(inline="always", error_model="numpy")(copy)
+    return _memo[key]
+
+
+field = inlined(dynamics.field)
+paper_law = inlined(paper.paper_law)
+paper_eps_law = inlined(paper_eps.paper_eps_law)
+lqr_law = inlined(lqr.lqr_law)
+olfati_saber_law = inlined(olfati_saber.olfati_saber_law)
+hauser_law = inlined(hauser.hauser_law)
+flatness_law = inlined(flatness.flatness_law)
+teel_law = inlined(teel.teel_law)
+bounded_law = inlined(bounded.bounded_law)
 
 
 @jit(LANES_SIG, error_model="numpy", nogil=True)
-def paper(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, size, k0, step):
-    solve_chunks(field, paper_law, fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T,
-                 size, k0, step)
+def paper_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+    solve_chunks(field, paper_law, fa, la,
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
 
 
 @jit(LANES_SIG, error_model="numpy", nogil=True)
-def paper_eps(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, size, k0, step):
-    solve_chunks(field, paper_eps_law, fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T,
-                 size, k0, step)
+def paper_eps_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+    solve_chunks(field, paper_eps_law, fa, la,
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
 
 
 @jit(LANES_SIG, error_model="numpy", nogil=True)
-def lqr(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, size, k0, step):
-    solve_chunks(field, lqr_law, fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T,
-                 size, k0, step)
+def lqr_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+    solve_chunks(field, lqr_law, fa, la,
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
 
 
 @jit(LANES_SIG, error_model="numpy", nogil=True)
-def olfati_saber(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, size, k0, step):
-    solve_chunks(field, olfati_saber_law, fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T,
-                 size, k0, step)
+def olfati_saber_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k,
+                        step):
+    solve_chunks(field, olfati_saber_law, fa, la,
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
 
 
 @jit(LANES_SIG, error_model="numpy", nogil=True)
-def hauser(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, size, k0, step):
-    solve_chunks(field, hauser_law, fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T,
-                 size, k0, step)
+def hauser_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+    solve_chunks(field, hauser_law, fa, la,
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
 
 
 @jit(LANES_SIG, error_model="numpy", nogil=True)
-def flatness(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, size, k0, step):
-    solve_chunks(field, flatness_law, fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T,
-                 size, k0, step)
+def flatness_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+    solve_chunks(field, flatness_law, fa, la,
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
 
 
 @jit(LANES_SIG, error_model="numpy", nogil=True)
-def teel(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, size, k0, step):
-    solve_chunks(field, teel_law, fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T,
-                 size, k0, step)
+def teel_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+    solve_chunks(field, teel_law, fa, la,
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
 
 
 @jit(LANES_SIG, error_model="numpy", nogil=True)
-def bounded(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, size, k0, step):
-    solve_chunks(field, bounded_law, fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T,
-                 size, k0, step)
+def bounded_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+    solve_chunks(field, bounded_law, fa, la,
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
 
 
 #: the lane driver of each built-in law (by identity: a subclass with its own law is not here)
-DRIVERS = {id(paper_law): paper, id(paper_eps_law): paper_eps, id(lqr_law): lqr, id(olfati_saber_law): olfati_saber,
-           id(hauser_law): hauser, id(flatness_law): flatness, id(teel_law): teel, id(bounded_law): bounded}
+DRIVERS = {id(paper.paper_law): paper_driver, id(paper_eps.paper_eps_law): paper_eps_driver,
+           id(lqr.lqr_law): lqr_driver,
+           id(olfati_saber.olfati_saber_law): olfati_saber_driver, id(hauser.hauser_law): hauser_driver,
+           id(flatness.flatness_law): flatness_driver, id(teel.teel_law): teel_driver,
+           id(bounded.bounded_law): bounded_driver}
 
 
 def driver_for(law):

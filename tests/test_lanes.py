@@ -1,0 +1,167 @@
+"""The lane kernel (pvtol.integrators.lanes, drivers in pvtol.simulation.lanes) against the scalar
+kernel (pvtol.integrators.kernel.solve_one): the same trajectories, bit for bit, in every mode the
+lane kernel serves; and the vectorization of its lane loops, read from the generated assembly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pvtol
+from pvtol import Simulator
+from pvtol.simulation import lanes as drivers
+
+X0 = np.array(pvtol.PAPER_X0)
+FIELDS = ("states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times")
+BOX_LO = np.array([-5, -5, -np.pi / 3, -3, -3, -1.0])
+
+
+def _box(n, seed=0):
+    return BOX_LO + (-2 * BOX_LO) * np.random.default_rng(seed).random((n, 6))
+
+
+def _both(x0, **kw):
+    """(lane kernel's result, scalar kernel's result) of the same Simulator options."""
+    lane = Simulator(**kw)
+    assert lane._lane_driver is not None, "these options should run on the lane kernel"
+    scalar = Simulator(**kw)
+    scalar._lane_driver = None  # the scalar kernel, as for sampled feedback and user laws
+    return lane.run(x0), scalar.run(x0)
+
+
+def _assert_same(a, b):
+    for f in FIELDS:
+        assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), f
+
+
+# every mode the lane kernel serves, each on a batch (several chunks and lanes) of the README's box
+MODES = [
+    dict(t_final=20.0, t_eval=[0.0, 20.0]),  # the benchmark's final-state workload
+    dict(t_final=20.0),  # 201 outputs by the continuous extension
+    dict(t_final=10.0, interpolate=False, t_eval=np.linspace(0, 10, 23)),  # exact side steps
+    dict(t_final=10.0, method="dopri5", rtol=1e-7),
+    dict(t_final=2.0, method="rk4", dt=2e-3),
+    dict(t_final=10.0, eps=0.3, u_min=[0.2, -1.5], u_max=[3.0, 1.5], converge_tol=1e-3),  # limits, early stop
+    dict(t_final=10.0, eps=0.2, u2_per_u1=0.5, settle_tol=0.05),
+    dict(t_final=10.0, diverge_bound=7.0),  # some diverge
+    dict(t_final=10.0, max_steps=40),  # step limit
+]
+
+
+@pytest.mark.parametrize("kw", MODES, ids=lambda kw: ",".join(f"{k}" for k in kw if k != "t_final") or "default")
+def test_lane_kernel_is_the_scalar_kernel_bit_for_bit(kw):
+    X = _box(70, seed=len(kw))
+    X[3, 2] = 1.5707  # at the edge of the law's domain: leaves it
+    a, b = _both(X, **kw)
+    _assert_same(a, b)
+
+
+def test_the_modes_reach_every_status_and_metric():
+    """The cases above are not vacuous: between them they stop early, diverge, leave the domain,
+    hit the step limit, settle inside a step and saturate."""
+    seen = set()
+    for kw in MODES:
+        X = _box(70, seed=len(kw))
+        X[3, 2] = 1.5707
+        r = Simulator(**kw).run(X)
+        seen |= set(r.status_names)
+    assert {"finished", "converged", "diverged", "left_domain", "step_limit"} <= seen
+    r = Simulator(**MODES[5]).run(_box(70, seed=len(MODES[5])))
+    assert np.any(r.peak_u1 == 3.0) and np.any(np.isfinite(r.settling_time))
+
+
+def test_per_trajectory_plant_and_every_lane_alone():
+    """Per-trajectory eps and gravity; each member of a batch is bit for bit itself alone (alone
+    it runs in one lane, in the batch in one of LANES)."""
+    n = 37
+    X = _box(n, seed=5)
+    eps = np.linspace(0.0, 0.4, n)
+    g = np.linspace(0.9, 1.1, n)
+    sim = Simulator(t_final=8.0, eps=eps, gravity=g)
+    batch = sim.run(X)
+    for i in (0, 1, 15, 16, 17, 36):
+        alone = Simulator(t_final=8.0, eps=eps[i], gravity=g[i]).run(X[i])
+        for f in FIELDS:
+            assert np.array_equal(getattr(batch.trajectory(i), f), getattr(alone, f), equal_nan=True), (i, f)
+
+
+@pytest.mark.parametrize("name", sorted(set(pvtol.controllers.available())))
+def test_every_registered_controller_runs_on_lanes(name):
+    ctrl = pvtol.controllers.make(name)
+    assert drivers.driver_for(ctrl.law) is not None
+    X = _box(20, seed=1) * 0.3
+    a, b = _both(X, controller=name, t_final=5.0, eps=0.1)
+    _assert_same(a, b)
+
+
+def test_sampled_feedback_and_user_laws_keep_the_scalar_kernel():
+    from numba import njit
+
+    from pvtol.controllers import LAW_SIG
+
+    assert Simulator(t_final=1.0, hold=0.01)._lane_driver is None
+    assert Simulator(controller=lambda t, s: (1.0, 0.0), t_final=1.0)._lane_driver is None
+
+    @njit(LAW_SIG)
+    def hover(t, s, p, u, ds):
+        u[0] = 1.0
+        u[1] = 0.0
+        return 0
+
+    class Hover(pvtol.controllers.PaperController):
+        law = staticmethod(hover)
+
+    sim = Simulator(controller=Hover(), t_final=1.0)
+    assert sim._lane_driver is None
+    r = sim.run(np.zeros(6))
+    assert np.allclose(r.states[-1], 0.0)
+
+
+def test_lane_loops_are_vectorized():
+    """The lane loops compile to packed double-precision arithmetic on ymm/zmm registers: the
+    stage combinations always, and the evaluation of the field and the law for a law without a
+    library call (a branch-free one, as eq. (1)'s field would be with polynomial sin and cos)."""
+    from numba import njit
+
+    from pvtol.integrators import lanes
+
+    @njit(inline="always")
+    def law(t, s, p, u, ds):
+        if not abs(s[2]) < 1.5:
+            return 1
+        u[0] = (p[0] - s[1] * p[1]) / (1.0 + s[2] * s[2])
+        u[1] = -p[2] * s[5] - p[3] * s[2]
+        return 0
+
+    @njit(inline="always")
+    def field(t, s, u, p, ds):
+        ds[0] = s[3]
+        ds[1] = s[4]
+        ds[2] = s[5]
+        ds[3] = -s[2] * u[0] + p[0] * u[1]
+        ds[4] = u[0] - p[1]
+        ds[5] = u[1]
+        return 0
+
+    @njit(error_model="numpy")
+    def probe(TS, X, PPL, CPL, U, DS, ST, lo, hi, coef, K, HS, ACC):
+        lanes._eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, 0.5)
+        lanes._combine(coef, coef.size, K, X, HS, DS, ACC)  # HS, ACC: one per (state, lane)
+
+    nl = 16
+    args = (np.zeros(nl), np.random.rand(6, nl), np.ones((3, nl)), np.ones((4, nl)), np.zeros((2, nl)),
+            np.zeros((6, nl)), np.zeros(nl, dtype=np.int64), np.full(2, -5.0), np.full(2, 5.0), np.ones(4),
+            np.random.rand(4, 6, nl), np.ones(6 * nl), np.zeros(6 * nl))
+    probe(*args)
+    counts = lanes.packed_instructions(probe, probe.signatures[0])
+    assert counts["vdivpd"] > 0 and counts["vmulpd"] > 0 and counts["vaddpd"] > 0, counts
+    assert counts["ymm"] + counts["zmm"] > 0, counts
+    # and the lanes computed what one lane at a time computes
+    TS, X, PPL, CPL, U, DS, ST, lo, hi, coef, K, HS, ACC = args
+    for l in range(nl):
+        s = X[:, l]
+        if abs(s[2]) < 1.5:
+            u0 = np.clip((1.0 - s[1]) / (1.0 + s[2] * s[2]), -5, 5)
+            u1 = np.clip(-s[5] - s[2], -5, 5)
+            u1 = np.clip(u1, -0.5 * max(u0, 0), 0.5 * max(u0, 0))
+            assert U[0, l] == u0 and U[1, l] == u1
