@@ -133,6 +133,15 @@ def worker(args) -> int:
     for line in sys.stdin:
         req = json.loads(line)
         name = req["name"]
+        if name == "asm":  # packed arithmetic in the paper's lane driver (new code only)
+            try:
+                from pvtol.integrators.lanes import packed_instructions
+                from pvtol.simulation.lanes import paper_driver
+            except ImportError:
+                print(json.dumps({"name": name, "counts": None}), flush=True)
+                continue
+            print(json.dumps({"name": name, "counts": packed_instructions(paper_driver)}), flush=True)
+            continue
         if name == "accuracy":
             print(json.dumps({"name": name, "errors": accuracy() if hasattr(pvtol, "Simulator") else None}),
                   flush=True)
@@ -196,13 +205,30 @@ class _Count:
 def rk4_step_flops() -> dict:
     """Flops of one RK4 step of the paper's closed loop (eps = 0, default gains): 4 stages of law
     + field, counted on the package's own expressions, and the RK combinations of 6 states."""
+    import types
+
+    from pvtol.controllers import paper
     from pvtol.controllers.paper import paper_terms
+    from pvtol.model import dynamics
     from pvtol.model.dynamics import accelerations
 
+    # the compiled trig (pvtol._trig, where present) cannot take a counting number: count it as
+    # priced below instead
+    shim = types.SimpleNamespace(sin=lambda x: x.sin(), cos=lambda x: x.cos(), sincos=lambda x: (x.sin(), x.cos()))
+    saved = {m: getattr(m, "trig", None) for m in (paper, dynamics)}
+    for m in saved:
+        m.trig = shim
     _Count.n = {"flop": 0, "sincos": 0}
     s = [_Count(v) for v in (2.0, 4.0, 1.0, 3.0, 1.0, 1.0)]
-    r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
-    accelerations.py_func(s[2], r[0], r[1], 0.0, 1.0)
+    try:
+        r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
+        accelerations.py_func(s[2], r[0], r[1], 0.0, 1.0)
+    finally:
+        for m, t in saved.items():
+            if t is None:
+                del m.trig
+            else:
+                m.trig = t
     stage = dict(_Count.n)
     # one sin and one cos of theta serve law and field in a specialized kernel: 2 priced, not 4
     stage_flops = stage["flop"] + 2 * SIN_COS_FLOPS
@@ -327,12 +353,23 @@ def main(argv=None) -> int:
                     fig = f"{r['time_s'] * 1e6:.1f} µs" if what == "µs" else f"{rate:,.0f} {what}"
                     print(f"  {name:28s} {w.label:18s} {fig}", flush=True)
         errors = workers[-1].ask("accuracy", 1)["errors"]
+        asm = workers[-1].ask("asm", 1)["counts"]
         for w in workers:
             w.close()
 
     print("\n| workload | landed | new | new / landed (rate) |\n|---|--:|--:|--:|")
     out = {"flops": flops, "peak": peak, "arithmetic_limit_steps_per_s": limit, "workloads": results,
-           "accuracy": errors}
+           "accuracy": errors, "lane_driver_asm": asm}
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    if load:
+        out["load_average"] = load
+        print(f"\nload average at the end (1, 5, 15 min): {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}")
+    if asm:
+        print(f"packed double-precision instructions in the paper's lane driver: {asm['vmulpd']} vmulpd, "
+              f"{asm['vaddpd']} vaddpd, {asm['vdivpd']} vdivpd, {asm['vfmadd']} vfmadd…pd; lines naming ymm "
+              f"{asm['ymm']}, zmm {asm['zmm']}")
+        if not (asm["vmulpd"] and asm["vdivpd"] and asm["ymm"] + asm["zmm"]):
+            print("WARNING: the lane loops did not vectorize (no packed multiply/divide on ymm/zmm)")
     for name, by in results.items():
         new = by.get("new")
         old = next((v for k, v in by.items() if k != "new"), None)

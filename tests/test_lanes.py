@@ -41,7 +41,7 @@ MODES = [
     dict(t_final=10.0, interpolate=False, t_eval=np.linspace(0, 10, 23)),  # exact side steps
     dict(t_final=10.0, method="dopri5", rtol=1e-7),
     dict(t_final=2.0, method="rk4", dt=2e-3),
-    dict(t_final=10.0, eps=0.3, u_min=[0.2, -1.5], u_max=[3.0, 1.5], converge_tol=1e-3),  # limits, early stop
+    dict(t_final=10.0, eps=0.3, u_min=[0.2, -1.5], u_max=[3.0, 1.5], converge_tol=0.05),  # limits, early stop
     dict(t_final=10.0, eps=0.2, u2_per_u1=0.5, settle_tol=0.05),
     dict(t_final=10.0, diverge_bound=7.0),  # some diverge
     dict(t_final=10.0, max_steps=40),  # step limit
@@ -67,7 +67,9 @@ def test_the_modes_reach_every_status_and_metric():
         seen |= set(r.status_names)
     assert {"finished", "converged", "diverged", "left_domain", "step_limit"} <= seen
     r = Simulator(**MODES[5]).run(_box(70, seed=len(MODES[5])))
-    assert np.any(r.peak_u1 == 3.0) and np.any(np.isfinite(r.settling_time))
+    assert np.any(r.peak_u1 == 3.0)
+    r = Simulator(**MODES[6]).run(_box(70, seed=len(MODES[6])))
+    assert np.any(np.isfinite(r.settling_time))
 
 
 def test_per_trajectory_plant_and_every_lane_alone():

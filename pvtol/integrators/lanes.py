@@ -52,7 +52,7 @@ from numba.extending import intrinsic
 from .._jit import jit
 from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _crossing,
-                     _initial_step, _limit, _plant_norm, _stages)
+                     _initial_step, _limit, _stages)
 
 #: lanes in flight per chunk, at most (fewer when the chunk has fewer trajectories)
 LANES = 16
@@ -168,6 +168,18 @@ def _error_lanes(K, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3):
             if deno <= 0.0:
                 deno = 1.0
             ERR[l] = abs(HS[l]) * A5[l] / np.sqrt(deno * n)
+
+
+@jit(error_model="numpy", inline="always")
+def _lane_norm(X, l, XREF, i, n_plant, angle):
+    """kernel._plant_norm of lane l of X against XREF[i] (the same arithmetic, no array view)."""
+    acc = 0.0
+    for k in range(n_plant):
+        d = X[k, l] - XREF[i, k]
+        if k == angle and (d > np.pi or d < -np.pi):
+            d = (d + np.pi) % (2.0 * np.pi) - np.pi
+        acc += d * d
+    return np.sqrt(acc)
 
 
 @jit(error_model="numpy")
@@ -302,6 +314,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
     w2 = np.zeros(n)
     w3 = np.zeros(n)
     u1 = np.zeros(nu)
+    cp1 = np.zeros(CP.shape[1])
     z1 = np.zeros(nu)  # the held input of the scalar functions: unused (no hold here)
     z2 = np.zeros(n)   # the held law-state derivatives: unused
     lay_sabs = 2 * nu
@@ -354,9 +367,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                         j += 1
                     LI[L_J, l] = j
                     # metrics at this accepted point
-                    for k in range(n):
-                        y1[k] = Y[k, l]
-                    norm = _plant_norm(y1, XREF[i], n_plant, angle)
+                    norm = _lane_norm(Y, l, XREF, i, n_plant, angle)
                     LF[F_NORM, l] = norm
                     q = 0.0
                     for ii in range(nu):
@@ -366,7 +377,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                         METRICS[i, ii] = max(METRICS[i, ii], ucur)
                         METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
                     for k in range(n_plant):
-                        METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(y1[k]))
+                        METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(Y[k, l]))
                     if t > 0.0:
                         LF[F_EFF, l] += 0.5 * (LF[F_QPREV, l] + q) * (t - LF[F_TPREV, l])
                     if norm >= settle_tol:
@@ -398,6 +409,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                     if LI[L_FIRST, l] != 0:
                         if LF[F_H, l] <= 0.0:
                             for k in range(n):
+                                y1[k] = Y[k, l]
                                 f1[k] = K[0, k, l]
                             LF[F_H, l] = _initial_step(field_f, law_f, t, y1, f1, PP[i], CP[i], u1, w1, False, z1,
                                                        z2, lo, hi, kr, n_plant, err_order, rtol, atol, t_final - t)
@@ -428,109 +440,118 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
         for k in range(n):
             for l in range(nl):
                 HSX[k * nl + l] = HS[l]
-        for r in range(1, s):
-            _combine(A[r], r, K, Y, HSX, YT, ACC)
-            cr = c[r]
-            for l in range(nl):
-                TS[l] = LF[F_T, l] + cr * HS[l]
-            _eval_lanes(field, law, TS, YT, PPL, CPL, U, K[r], ST, lo, hi, kr)
-            for l in range(nl):
-                if SA[l] == 0:
-                    SA[l] = ST[l]
-        _combine(b, s, K, Y, HSX, YN, ACC)
-        if adaptive and not fsal:
-            for l in range(nl):
-                TS[l] = LF[F_TNEW, l]
-            _eval_lanes(field, law, TS, YN, PPL, CPL, U, K[s], ST, lo, hi, kr)
-            for l in range(nl):
-                if SA[l] == 0:
-                    if LI[L_PHASE, l] == ATTEMPT:
-                        LI[L_NEVAL, l] += 1
-                    SA[l] = ST[l]
-        if adaptive:
-            _error_lanes(K, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3)
-
-        # ---------------- accept or reject, per lane
+        # the stages (and f(t_new, y_new) for a method that is not FSAL), then, when a lane needs
+        # them, the continuous extension's extra stages: one evaluation site for all rows (each site
+        # is a copy of the inlined law and field: compile time)
         any_extra = False
-        for l in range(nl):
-            if LI[L_PHASE, l] != ATTEMPT:
-                continue
-            LI[L_EXTRA, l] = 0
-            LI[L_NEVAL, l] += s - 1
-            t = LF[F_T, l]
-            hstep = HS[l]
-            status = -1
-            accepted = True
-            if not adaptive:
-                if SA[l] != 0:
-                    status = LEFT_DOMAIN
-                    accepted = False
+        for ps in range(2):
+            if ps == 0:
+                r0, r1 = 1, (s + 1 if adaptive and not fsal else s)
             else:
-                err = np.inf
-                if SA[l] == 0:
-                    err = ERR[l]
-                    if not np.isfinite(err):
-                        err = np.inf
-                if err <= 1.0:
-                    if err == 0.0:
-                        factor = 10.0
-                    else:
-                        factor = min(10.0, 0.9 * err ** expo)
-                    if LI[L_REJ, l] != 0:
-                        factor = min(1.0, factor)
-                    LF[F_H, l] = hstep * factor
+                if not any_extra:
+                    break
+                for l in range(nl):
+                    SA[l] = 0
+                    LI[L_EXTRA, l] *= 1 + n_rows  # 1 + n_rows: no failure; else 1 + the failing row
+                r0, r1 = s + 1, n_rows
+            for r in range(r0, r1):
+                if r == s:
+                    _combine(b, s, K, Y, HSX, YN, ACC)
+                    for l in range(nl):
+                        TS[l] = LF[F_TNEW, l]
+                    X = YN
                 else:
-                    accepted = False
-                    LI[L_NREJ, l] += 1
-                    LI[L_REJ, l] = 1
-                    if SA[l] != 0:
-                        h = 0.5 * hstep
-                    else:
-                        h = hstep * max(0.2, 0.9 * err ** expo)
-                    LF[F_H, l] = h
-                    if h < 1e-12 * max(1.0, abs(t)) or LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
-                        status = STEP_LIMIT
-                        if h < 1e-12 * max(1.0, abs(t)):
-                            i = LI[L_IDX, l]
-                            for k in range(n):
-                                y1[k] = Y[k, l]
-                                f1[k] = K[0, k, l]
-                            if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
-                                status = LEFT_DOMAIN
-            if status >= 0:
-                _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XREF, LI, LF, YX, K0X, Ks, w1,
-                        w2, w3, u1, z1, z2, METRICS, COUNTS, STATUS, T_END)
-                if nxt < stop:
-                    _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-                    nxt += 1
-                continue
-            if not accepted:
-                continue  # another attempt, with the new step size
+                    _combine(A[r], r, K, Y, HSX, YT, ACC)
+                    cr = c[r]
+                    for l in range(nl):
+                        TS[l] = LF[F_T, l] + cr * HS[l]
+                    X = YT
+                _eval_lanes(field, law, TS, X, PPL, CPL, U, K[r], ST, lo, hi, kr)
+                if r < s:
+                    for l in range(nl):
+                        if SA[l] == 0:
+                            SA[l] = ST[l]
+                elif r == s:
+                    for l in range(nl):
+                        if SA[l] == 0:
+                            if LI[L_PHASE, l] == ATTEMPT:
+                                LI[L_NEVAL, l] += 1
+                            SA[l] = ST[l]
+                else:
+                    for l in range(nl):
+                        if SA[l] == 0 and ST[l] != 0:
+                            SA[l] = ST[l]
+                            if LI[L_EXTRA, l] != 0:
+                                LI[L_EXTRA, l] = 1 + r
+            if ps == 1:
+                break
+            if not (adaptive and not fsal):
+                _combine(b, s, K, Y, HSX, YN, ACC)
             if adaptive:
-                for ii in range(nu):
-                    UC[ii, l] = U[ii, l]
-            j = LI[L_J, l]
-            if dense and j < M and t_out[j] < LF[F_TNEW, l] - tiny:
-                LI[L_EXTRA, l] = 1
-                any_extra = True
-            LI[L_PHASE, l] = ACCEPTED  # finished below, after the extra stages
-
-        # ---------------- the continuous extension's extra stages, for every lane when one needs them
-        if any_extra:
+                _error_lanes(K, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3)
+            # ---------------- accept or reject, per lane
             for l in range(nl):
-                SA[l] = 0
-                LI[L_EXTRA, l] *= 1 + n_rows  # 1 + n_rows: no failure; else 1 + the failing row
-            for r in range(s + 1, n_rows):
-                _combine(A[r], r, K, Y, HSX, YT, ACC)
-                cr = c[r]
-                for l in range(nl):
-                    TS[l] = LF[F_T, l] + cr * HS[l]
-                _eval_lanes(field, law, TS, YT, PPL, CPL, U, K[r], ST, lo, hi, kr)
-                for l in range(nl):
-                    if SA[l] == 0 and ST[l] != 0:
-                        SA[l] = ST[l]
-                        if LI[L_EXTRA, l] != 0:
-                            LI[L_EXTRA, l] = 1 + r
+                if LI[L_PHASE, l] != ATTEMPT:
+                    continue
+                LI[L_EXTRA, l] = 0
+                LI[L_NEVAL, l] += s - 1
+                t = LF[F_T, l]
+                hstep = HS[l]
+                status = -1
+                accepted = True
+                if not adaptive:
+                    if SA[l] != 0:
+                        status = LEFT_DOMAIN
+                        accepted = False
+                else:
+                    err = np.inf
+                    if SA[l] == 0:
+                        err = ERR[l]
+                        if not np.isfinite(err):
+                            err = np.inf
+                    if err <= 1.0:
+                        if err == 0.0:
+                            factor = 10.0
+                        else:
+                            factor = min(10.0, 0.9 * err ** expo)
+                        if LI[L_REJ, l] != 0:
+                            factor = min(1.0, factor)
+                        LF[F_H, l] = hstep * factor
+                    else:
+                        accepted = False
+                        LI[L_NREJ, l] += 1
+                        LI[L_REJ, l] = 1
+                        if SA[l] != 0:
+                            h = 0.5 * hstep
+                        else:
+                            h = hstep * max(0.2, 0.9 * err ** expo)
+                        LF[F_H, l] = h
+                        if h < 1e-12 * max(1.0, abs(t)) or LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
+                            status = STEP_LIMIT
+                            if h < 1e-12 * max(1.0, abs(t)):
+                                i = LI[L_IDX, l]
+                                for k in range(n):
+                                    y1[k] = Y[k, l]
+                                    f1[k] = K[0, k, l]
+                                if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
+                                    status = LEFT_DOMAIN
+                if status >= 0:
+                    _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XREF, LI, LF, YX, K0X,
+                            Ks, w1, w2, w3, u1, z1, z2, METRICS, COUNTS, STATUS, T_END)
+                    if nxt < stop:
+                        _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+                        nxt += 1
+                    continue
+                if not accepted:
+                    continue  # another attempt, with the new step size
+                if adaptive:
+                    for ii in range(nu):
+                        UC[ii, l] = U[ii, l]
+                j = LI[L_J, l]
+                if dense and j < M and t_out[j] < LF[F_TNEW, l] - tiny:
+                    LI[L_EXTRA, l] = 1
+                    any_extra = True
+                LI[L_PHASE, l] = ACCEPTED  # finished below, after the extra stages
 
         # ---------------- accepted lanes: outputs inside the step, the crossing record, the new point
         for l in range(nl):
@@ -567,6 +588,8 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 for k in range(n):
                     y1[k] = Y[k, l]
                     Ks[0, k] = K[0, k, l]
+                for k in range(cp1.size):  # the law's parameters, contiguous (no view of CP per output)
+                    cp1[k] = CP[i, k]
                 while j < M and t_out[j] < t_new - tiny:
                     ok = True
                     if interp:
@@ -580,14 +603,14 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                         for k in range(n):
                             Ks[0, k] = K[0, k, l]
                         LI[L_NEVAL, l] += s - 1
-                        ok = _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], CP[i], u1,
+                        ok = _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], cp1, u1,
                                      False, z1, z2, lo, hi, kr, n_plant) == 0
                     if ok:
                         for k in range(n):
                             Y_OUT[i, j, k] = w3[k]
                         for k in range(n_plant):
                             METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(w3[k]))
-                        if law_f(t_out[j], w3, CP[i], u1, w2) == 0:
+                        if law_f(t_out[j], w3, cp1, u1, w2) == 0:
                             _limit(u1, lo, hi, kr)
                             for ii in range(nu):
                                 U_OUT[i, j, ii] = u1[ii]
@@ -597,9 +620,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 LI[L_J, l] = j
             # remember the step if ‖state − ref‖ falls below settle_tol inside it
             if LF[F_NORM, l] >= settle_tol:
-                for k in range(n):
-                    w1[k] = YN[k, l]
-                if _plant_norm(w1, XREF[i], n_plant, angle) < settle_tol:
+                if _lane_norm(YN, l, XREF, i, n_plant, angle) < settle_tol:
                     LF[F_TX, l] = t
                     LF[F_HX, l] = hstep
                     LF[F_TXE, l] = t_new
