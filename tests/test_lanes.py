@@ -73,8 +73,8 @@ def test_the_modes_reach_every_status_and_metric():
 
 
 def test_per_trajectory_plant_and_every_lane_alone():
-    """Per-trajectory eps and gravity; each member of a batch is bit for bit itself alone (alone
-    it runs in one lane, in the batch in one of LANES)."""
+    """Per-trajectory eps and gravity; each member of a batch (on the lane kernel, in one of its
+    lanes) is bit for bit itself alone (on the scalar kernel) and itself in the last of 8 lanes."""
     n = 37
     X = _box(n, seed=5)
     eps = np.linspace(0.0, 0.4, n)
@@ -83,8 +83,10 @@ def test_per_trajectory_plant_and_every_lane_alone():
     batch = sim.run(X)
     for i in (0, 1, 15, 16, 17, 36):
         alone = Simulator(t_final=8.0, eps=eps[i], gravity=g[i]).run(X[i])
+        in_lanes = Simulator(t_final=8.0, eps=eps[i], gravity=g[i]).run(np.repeat(X[i:i + 1], 8, axis=0))
         for f in FIELDS:
             assert np.array_equal(getattr(batch.trajectory(i), f), getattr(alone, f), equal_nan=True), (i, f)
+            assert np.array_equal(getattr(in_lanes.trajectory(7), f), getattr(alone, f), equal_nan=True), (i, f)
 
 
 @pytest.mark.parametrize("name", sorted(set(pvtol.controllers.available())))

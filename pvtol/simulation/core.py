@@ -20,6 +20,10 @@ from .result import SimulationResult
 DEFAULTS = dict(method="dop853", rtol=1e-8, atol=1e-10, rk4_dt=1e-3, n_eval=201, diverge_bound=1e6,
                 settle_tol=1e-2, max_steps=200_000)
 PARALLEL_MIN_BATCH = 8
+#: batches of at least this many trajectories run on the lane kernel (pvtol.integrators.lanes);
+#: fewer on the scalar kernel, which is faster for a handful (measured: one trajectory in one lane
+#: took twice the scalar kernel's time). Both give the same bits (tests/test_lanes.py).
+LANE_MIN_BATCH = 8
 
 
 def _per_trajectory(name: str, value) -> np.ndarray:
@@ -373,7 +377,7 @@ class Simulator:
         T_END = np.zeros(n)
         if self._addresses is None:
             self._addresses = (address_of(field, FIELD_SIG), address_of(ctrl.law, LAW_SIG))
-        if self._lane_driver is not None:
+        if self._lane_driver is not None and n >= LANE_MIN_BATCH:
             # no Python code runs in this call: a Ctrl-C is raised when it returns (see below)
             from . import lanes
 
