@@ -364,7 +364,10 @@ def main(argv=None) -> int:
     if load:
         out["load_average"] = load
         print(f"\nload average at the end (1, 5, 15 min): {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}")
-    if asm:
+    if asm is not None and not any(asm.values()):
+        print("the paper's lane driver was loaded from the compiled-code cache, whose assembly numba does not "
+              "keep: set PVTOL_CACHE_DIR to an empty folder to count its packed instructions")
+    elif asm:
         print(f"packed double-precision instructions in the paper's lane driver: {asm['vmulpd']} vmulpd, "
               f"{asm['vaddpd']} vaddpd, {asm['vdivpd']} vdivpd, {asm['vfmadd']} vfmadd…pd; lines naming ymm "
               f"{asm['ymm']}, zmm {asm['zmm']}")
