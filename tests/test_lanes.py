@@ -23,6 +23,9 @@ def _box(n, seed=0):
 def _both(x0, **kw):
     """(lane kernel's result, scalar kernel's result) of the same Simulator options."""
     lane = Simulator(**kw)
+    if kw.get("interpolate") is False:  # runs on the scalar kernel; its lane path is checked all the same
+        assert lane._lane_driver is None
+        lane._lane_driver = drivers.driver_for(lane.controller.law)
     assert lane._lane_driver is not None, "these options should run on the lane kernel"
     scalar = Simulator(**kw)
     scalar._lane_driver = None  # the scalar kernel, as for sampled feedback and user laws
@@ -104,6 +107,8 @@ def test_sampled_feedback_and_user_laws_keep_the_scalar_kernel():
     from pvtol.controllers import LAW_SIG
 
     assert Simulator(t_final=1.0, hold=0.01)._lane_driver is None
+    assert Simulator(t_final=1.0, interpolate=False)._lane_driver is None
+    assert Simulator(t_final=1.0, method="rk4", interpolate=False)._lane_driver is not None
     assert Simulator(controller=lambda t, s: (1.0, 0.0), t_final=1.0)._lane_driver is None
 
     @njit(LAW_SIG)

@@ -302,10 +302,11 @@ class Simulator:
         self._rows: dict[int, tuple] = {}  # per batch size: the per-trajectory rows (built once)
         self._addresses = None  # (field, law): compiled on the first run
         # the lane kernel (pvtol.integrators.lanes) for built-in compiled laws under continuous
-        # feedback; sampled feedback (hold, noise, delay), a user's compiled law and a Python law
-        # keep the scalar kernel
+        # feedback; sampled feedback (hold, noise, delay), a user's compiled law, a Python law and
+        # exact steps to the outputs of an adaptive method (interpolate=False: one scalar side step
+        # per output and lane, measured 0.6x the scalar kernel) keep the scalar kernel
         self._lane_driver = None
-        if hold == 0 and ctrl.parallel_safe:
+        if hold == 0 and ctrl.parallel_safe and (interpolate or not tab.adaptive):
             from . import lanes
 
             self._lane_driver = lanes.driver_for(ctrl.law)
