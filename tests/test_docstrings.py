@@ -17,10 +17,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "_scripts"))
 from public_api import STRICT_MODULES, public_names  # noqa: E402
 
-#: files another change rewrites (the lane-batched kernel of issue 9): their gaps are listed, not fixed here
-ELSEWHERE = ("pvtol/integrators/", "pvtol/simulation/core.py")
-
-
 def _public_objects():
     seen = {}
     for module in STRICT_MODULES:
@@ -82,9 +78,7 @@ def problems(obj) -> list[str]:
 PUBLIC = _public_objects()
 
 
-@pytest.mark.parametrize("qualname, obj", [
-    pytest.param(q, o, marks=pytest.mark.xfail(reason="rewritten by issue 9's kernel change; listed there", strict=False))
-    if _source_file(o).startswith(ELSEWHERE) else (q, o) for q, o in PUBLIC], ids=[q for q, _ in PUBLIC])
+@pytest.mark.parametrize("qualname, obj", PUBLIC, ids=[q for q, _ in PUBLIC])
 def test_public_name_says_what_it_takes_returns_and_raises(qualname, obj):
     assert problems(obj) == [], f"{qualname} ({_source_file(obj)}): " + "; ".join(problems(obj))
 

@@ -35,6 +35,12 @@ class ButcherTableau:
     and W = :attr:`dense`: Hairer's form (contd5, contd8), whose first three rows follow from b
     (y(1) = y_new, y'(0) = f(t, y), y'(1) = f(t + h, y_new); the kernel computes those three
     from y, y_new and the two f directly) and whose others are ``dense_d``.
+
+    ``name``: the method's name (as ``method=`` takes it); ``extra_A``, ``extra_c``: the extension's
+    extra stages; ``dense_order``: the order of the continuous extension (None: no extension);
+    ``description``: one line for humans. Raises ValueError when the arrays do not make an explicit
+    consistent method (shapes, A strictly lower triangular, rows of A summing to c, b summing to 1;
+    checked on construction).
     """
 
     name: str

@@ -46,7 +46,12 @@ MAX_STEPS = 10 ** 15
 
 
 def output_grid(t_final: float, dt_out: float, *, name: str = "dt_out") -> np.ndarray:
-    """Output times 0, dt_out, 2 dt_out, …, ending exactly at t_final."""
+    """Output times 0, dt_out, 2 dt_out, …, ending exactly at t_final.
+
+    t_final, dt_out: positive numbers, dt_out <= t_final; name: how dt_out is called in error
+    messages (e.g. a CLI flag). Returns the times as a float array. Raises PvtolInputError for a
+    non-positive or non-finite value, dt_out > t_final, or more than MAX_OUTPUT_POINTS times.
+    """
     t_final = finite_float("t_final", t_final, positive=True)
     dt_out = finite_float(name, dt_out, positive=True)
     name, tf = label(name), label("t_final")
@@ -212,6 +217,9 @@ class Simulator:
         settle_tol:  settling time = when ‖state − target‖ falls below this for good.
 
     A trajectory that fails ends with its own status; it never stops the others.
+
+    Raises PvtolInputError (a ValueError and a TypeError) for an unknown or invalid option: the
+    message names the argument and the fix.
     """
 
     def __init__(self, controller="paper", *, t_final: float, eps=0.0, method: str = DEFAULTS["method"],
@@ -346,7 +354,13 @@ class Simulator:
         return rows
 
     def run(self, x0) -> SimulationResult:
-        """Simulate from x0: one initial state (6,) or a batch (N, 6)."""
+        """Simulate from x0: one initial state (6,) or a batch (N, 6).
+
+        Returns a :class:`SimulationResult` (a batch's arrays have a leading trajectory axis).
+        Raises PvtolInputError for an x0 that is not finite, of the wrong shape, or outside the
+        controller's domain (e.g. |θ| ≥ π/2 for the paper's law); an exception raised by a Python
+        controller is raised again. A trajectory that fails numerically is a status, not an error.
+        """
         X0 = _states(x0)
         single = X0.ndim == 1
         if X0.ndim == 1:
@@ -416,6 +430,16 @@ def simulate(x0, t_final: float, **options) -> SimulationResult:
 
         x0:         initial state(s) (x, y, θ, ẋ, ẏ, θ̇), shape (6,) or (N, 6).
         t_final:    horizon (> 0).
+
+        options:    the keyword options of :class:`Simulator`, described there: controller,
+                    eps, method, rtol, atol, dt, t_eval, gravity, drag, hold, u_min, u_max,
+                    u2_per_u1, converge_tol, diverge_bound, settle_tol, max_steps, first_step,
+                    noise, noise_seed, delay, interpolate.
+
+    Returns a :class:`SimulationResult` (for a batch, arrays with a leading trajectory axis).
+    Raises PvtolInputError (a ValueError and a TypeError) for an unknown option, an invalid value
+    or an initial state outside the controller's domain, naming the argument and the fix; a
+    trajectory that fails numerically ends with its own status instead.
 
     To run many times with the same options, build a :class:`Simulator` once: it validates and
     prepares once, and each run then costs little more than the integration. (simulate keeps
