@@ -9,11 +9,17 @@ import pytest
 
 import pvtol
 from pvtol import Simulator
-from pvtol.simulation import lanes as drivers
+from pvtol.simulation import core, lanes as drivers
 
 X0 = np.array(pvtol.PAPER_X0)
 FIELDS = ("states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times")
 BOX_LO = np.array([-5, -5, -np.pi / 3, -3, -3, -1.0])
+
+
+@pytest.fixture(autouse=True)
+def _lanes_from_8(monkeypatch):
+    """The batches here are small (tens of states): let them run on the lane kernel all the same."""
+    monkeypatch.setattr(core, "LANE_MIN_BATCH", 8)
 
 
 def _box(n, seed=0):
@@ -92,8 +98,11 @@ def test_per_trajectory_plant_and_every_lane_alone():
             assert np.array_equal(getattr(in_lanes.trajectory(7), f), getattr(alone, f), equal_nan=True), (i, f)
 
 
-@pytest.mark.parametrize("name", sorted(set(pvtol.controllers.available())))
+@pytest.mark.parametrize("name", [pytest.param(n, marks=() if n == "paper" else pytest.mark.slow)
+                                  for n in sorted(set(pvtol.controllers.available()))])
 def test_every_registered_controller_runs_on_lanes(name):
+    """(The paper's in the default run; the others, each a lane driver to compile on a fresh cache,
+    about a minute apiece, under `pytest -m slow`.)"""
     ctrl = pvtol.controllers.make(name)
     assert drivers.driver_for(ctrl.law) is not None
     X = _box(20, seed=1) * 0.3
