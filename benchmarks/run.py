@@ -54,6 +54,7 @@ import pvtol
 from pvtol.analysis.closed_form import paper_closed_form
 from pvtol.controllers.paper import paper_terms
 from pvtol.model.dynamics import accelerations
+from pvtol.simulation.core import LANE_MIN_BATCH
 
 from startup import startup_times
 from timing import median_time
@@ -170,8 +171,11 @@ def _box(n: int) -> np.ndarray:
 def batch(args) -> dict:
     """The README's box batch: final state only and the default 201 outputs; scipy on a sample."""
     X = _box(args.batch)
-    pvtol.simulate(X[:64], T_FINAL, rtol=RTOL, atol=ATOL, t_eval=[0.0, T_FINAL])  # warm-up
-    pvtol.simulate(X[:64], T_FINAL, rtol=RTOL, atol=ATOL)
+    # warm-up: as many states as make simulate take the lane kernel, so its compile (or cache
+    # load) is not timed (fewer run on the scalar kernel, see LANE_MIN_BATCH)
+    warm = X[:max(64, min(len(X), LANE_MIN_BATCH))]
+    pvtol.simulate(warm, T_FINAL, rtol=RTOL, atol=ATOL, t_eval=[0.0, T_FINAL])
+    pvtol.simulate(warm, T_FINAL, rtol=RTOL, atol=ATOL)
     out = {"n": args.batch, "cores": os.cpu_count()}
     for name, t_eval in (("final", [0.0, T_FINAL]), ("201", None)):
         times = []
