@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "_scripts"))
 from public_api import STRICT_MODULES, public_names  # noqa: E402
 
+
 def _public_objects():
     seen = {}
     for module in STRICT_MODULES:
