@@ -164,7 +164,8 @@ def test_lane_loops_are_vectorized():
     @njit(error_model="numpy")
     def probe(TS, X, PPL, CPL, U, DS, ST, lo, hi, coef, K, HS, ACC):
         lanes._eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, 0.5)
-        lanes._combine(coef, coef.size, K, X, HS, DS, ACC)  # HS, ACC: one per (state, lane)
+        m = X.size  # _combine takes the (states x lanes) arrays flattened; HS, ACC: one per (state, lane)
+        lanes._combine(coef, coef.size, K.reshape((K.shape[0], m)), X.reshape(m), HS, DS.reshape(m), ACC)
 
     nl = 16
     args = (np.zeros(nl), np.random.rand(6, nl), np.ones((3, nl)), np.ones((4, nl)), np.zeros((2, nl)),

@@ -79,7 +79,7 @@ def bounded_terms(x, y, th, xd, yd, thd, kyp, kyd, ly, kxp, kxd, lx, ktp, ktd, m
     return u1, u2, r1, r2, th_ref, thd_ref
 
 
-@jit(LAW_SIG, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy", _nrt=False)
 def bounded_law(t, s, p, u, ds):
     """p = [k_yp, k_yd, L_y, k_xp, k_xd, L_x, k_θp, k_θd, M1, M2, c_min, g, x*, y*]."""
     r = bounded_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],

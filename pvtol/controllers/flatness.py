@@ -78,7 +78,7 @@ def flatness_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b
     return xi + eps * thd * thd, u2, xidd, v1, v2
 
 
-@jit(LAW_SIG, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy", _nrt=False)
 def flatness_law(t, s, p, u, ds):
     """s = [plant(6), ξ = ū1, ξ̇]; p = [k_z(4), k_w(4), g, ε, z*, w*]."""
     if not abs(s[6]) > 0.0:  # ξ = 0, or NaN

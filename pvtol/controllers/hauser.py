@@ -65,7 +65,7 @@ def hauser_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0,
     return xi + 0.0 * th, u2, xidd, v1, v2
 
 
-@jit(LAW_SIG, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy", _nrt=False)
 def hauser_law(t, s, p, u, ds):
     """s = [plant(6), ξ, ξ̇]; p = [k_x(4), k_y(4), g, x*, y*]."""
     if not abs(s[6]) > 0.0:  # ξ = 0, or NaN

@@ -61,7 +61,7 @@ def lqr_input(x, y, th, xd, yd, thd, g, xs, ys, k):
     return u1, u2
 
 
-@jit(LAW_SIG, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy", _nrt=False)
 def lqr_law(t, s, p, u, ds):
     """p = [g, x*, y*, K00 … K05, K10 … K15]."""
     r = lqr_input(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[_K0:])

@@ -124,7 +124,7 @@ def olfati_saber_terms(x, y, th, xd, yd, thd, az, bz, aw, bw, at, bt, lz, lw, vz
     return ub + eps * thd * thd, u2, th_d, thd_d, fz, fw
 
 
-@jit(LAW_SIG, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy", _nrt=False)
 def olfati_saber_law(t, s, p, u, ds):
     """p = [a_z, b_z, a_w, b_w, a_th, b_th, L_z, L_w, V_z, V_w, g, x*, y*, eps]."""
     r = olfati_saber_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],

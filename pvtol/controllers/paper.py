@@ -56,7 +56,7 @@ def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     return u1, u2, r1, r2, nu, nud
 
 
-@jit(LAW_SIG, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy", _nrt=False)
 def paper_law(t, s, p, u, ds):
     """p = [a_y, b_y, a_x, b_x, a_nu, b_nu, g, x*, y*]."""
     if not abs(s[2]) < HALF_PI:

@@ -46,7 +46,7 @@ def paper_eps_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys, ep
     return ub1 + eps * thd * thd, u2, r1, r2, nu, nud
 
 
-@jit(LAW_SIG, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy", _nrt=False)
 def paper_eps_law(t, s, p, u, ds):
     """p = [a_y, b_y, a_x, b_x, a_nu, b_nu, g, x*, y*, eps]."""
     if not abs(s[2]) < HALF_PI:

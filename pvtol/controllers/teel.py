@@ -89,7 +89,7 @@ def teel_terms(x, y, th, xd, yd, thd, lam, l1, l2, l3, l4, mu, m1, m2, cmin, g, 
     return u1, u2, r2, z1, z2, z3, z4
 
 
-@jit(LAW_SIG, error_model="numpy")
+@jit(LAW_SIG, error_model="numpy", _nrt=False)
 def teel_law(t, s, p, u, ds):
     """p = [λ, L̄1, L̄2, L̄3, L̄4, μ, ℓ1, ℓ2, c_min, g, x*, y*]; defined for every state."""
     r = teel_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],

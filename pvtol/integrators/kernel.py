@@ -120,6 +120,13 @@ def _take(work, start, length):
     return _carve(work, start, length), start + length
 
 
+@jit(error_model="numpy", inline="always")
+def _view(work, start, length):
+    """(work[start:start + length], offset after it), for a function compiled without numba's
+    reference counting (``_nrt=False``: its array views carry no count), such as solve_one."""
+    return work[start:start + length], start + length
+
+
 @jit(error_model="numpy")
 def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n_queue: int, n_extra: int,
                    n_dense: int) -> int:
@@ -232,17 +239,36 @@ def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
     return abs(h) * a5 / np.sqrt(deno * n)
 
 
+@jit(error_model="numpy", inline="always")
+def step_factor(err, expo, rejected):
+    """The next step's size over this one's after an accepted step of scaled error err <= 1:
+    10 if err == 0, else min(10, 0.9·err^expo); at most 1 right after a rejection (both kernels)."""
+    factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** expo)
+    return min(1.0, factor) if rejected else factor
+
+
+@jit(error_model="numpy", inline="always")
+def dense_point(F, n_dense, th, y, out):
+    """The continuous extension at θ = (t − t_step)/h, into out: Hairer's nested form
+    y + θ(F0 + (1−θ)(F1 + θ(F2 + (1−θ)(F3 + …)))) over rows F[0:n_dense] (both kernels)."""
+    for k in range(y.size):
+        acc = 0.0
+        for r in range(n_dense - 1, -1, -1):
+            acc = (F[r, k] + acc) * (th if r % 2 == 0 else 1.0 - th)
+        out[k] = y[k] + acc
+
+
 @jit(error_model="numpy")
-def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant, order, rtol, atol, h_max):
+def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant, order, rtol, atol, h_max,
+                  scale, y1):
+    """Hairer, Nørsett & Wanner's starting step; scale, y1: scratch of y's size."""
     n = y.size
-    scale = np.empty(n)
     for k in range(n):
         scale[k] = atol + rtol * abs(y[k])
     d0 = _rms(y, scale)
     d1 = _rms(f0, scale)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, h_max)
-    y1 = np.empty(n)
     for k in range(n):
         y1[k] = y[k] + h0 * f0[k]
     if _eval(field, law, t + h0, y1, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant) != 0:
@@ -331,7 +357,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
     return hi_t, steps
 
 
-@jit(error_model="numpy")
+@jit(error_model="numpy", _nrt=False)
 def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref, noise,
               y_out, u_out, metrics, counts, work):
     """Integrate one trajectory. Writes y_out (M, n), u_out (M, nu), metrics, counts; ``work``
@@ -374,34 +400,34 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
     expo = -1.0 / (err_order + 1) if adaptive else 0.0
 
     # every array handed to field/law is carved from `work` (see _carve); sizes as in workspace_size
-    K, off = _take(work, 0, n_rows * n)
+    K, off = _view(work, 0, n_rows * n)
     K = K.reshape((n_rows, n))
-    F, off = _take(work, off, n_dense * n)  # the continuous extension of the current step
+    F, off = _view(work, off, n_dense * n)  # the continuous extension of the current step
     F = F.reshape((n_dense, n))
-    Ks, off = _take(work, off, (s + 1) * n)  # side steps to output times
+    Ks, off = _view(work, off, (s + 1) * n)  # side steps to output times
     Ks = Ks.reshape((s + 1, n))
-    y, off = _take(work, off, n)
-    ytmp, off = _take(work, off, n)
-    ynew, off = _take(work, off, n)
-    yside, off = _take(work, off, n)
-    dtmp, off = _take(work, off, n)
-    dch, off = _take(work, off, n)  # held derivatives of the law's states: entries [0, n - n_plant)
-    u, off = _take(work, off, nu)
-    u_cur, off = _take(work, off, nu)
-    u_side, off = _take(work, off, nu)
-    uh, off = _take(work, off, nu)
+    y, off = _view(work, off, n)
+    ytmp, off = _view(work, off, n)
+    ynew, off = _view(work, off, n)
+    yside, off = _view(work, off, n)
+    dtmp, off = _view(work, off, n)
+    dch, off = _view(work, off, n)  # held derivatives of the law's states: entries [0, n - n_plant)
+    u, off = _view(work, off, nu)
+    u_cur, off = _view(work, off, nu)
+    u_side, off = _view(work, off, nu)
+    uh, off = _view(work, off, nu)
     # the step in which ‖state − ref‖ last fell below settle_tol: start, first stage, held input
-    y_x, off = _take(work, off, n)
-    k0_x, off = _take(work, off, n)
-    dch_x, off = _take(work, off, n)
-    uh_x, off = _take(work, off, nu)
-    pp, off = _take(work, off, pp_in.size)
-    cp, off = _take(work, off, cp_in.size)
-    ymeas, off = _take(work, off, n)  # the state the law reads at a sampling instant
-    unew, off = _take(work, off, nu)
+    y_x, off = _view(work, off, n)
+    k0_x, off = _view(work, off, n)
+    dch_x, off = _view(work, off, n)
+    uh_x, off = _view(work, off, nu)
+    pp, off = _view(work, off, pp_in.size)
+    cp, off = _view(work, off, cp_in.size)
+    ymeas, off = _view(work, off, n)  # the state the law reads at a sampling instant
+    unew, off = _view(work, off, nu)
     # inputs computed but not applied yet (delay): a ring of n_queue (arrival time, u)
-    q_time, off = _take(work, off, n_queue)
-    q_u, off = _take(work, off, n_queue * nu)
+    q_time, off = _view(work, off, n_queue)
+    q_u, off = _view(work, off, n_queue * nu)
     for k in range(work.size):
         work[k] = 0.0
     for k in range(n):
@@ -541,7 +567,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
             if first:
                 if h <= 0.0:
                     h = _initial_step(field, law, t, y, K[0], pp, cp, u, dtmp, held, uh, dch, lo, hi, kr,
-                                      n_plant, err_order, rtol, atol, t_stop - t)
+                                      n_plant, err_order, rtol, atol, t_stop - t, ytmp, ynew)
                     n_eval += 1
                 first = False
         else:
@@ -571,13 +597,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                 if not np.isfinite(err):
                     err = np.inf
             if err <= 1.0:
-                if err == 0.0:
-                    factor = 10.0
-                else:
-                    factor = min(10.0, 0.9 * err ** expo)
-                if rejected:
-                    factor = min(1.0, factor)
-                h = hstep * factor
+                h = hstep * step_factor(err, expo, rejected)
                 break
             n_rej += 1
             rejected = True
@@ -633,13 +653,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
         while j < M and t_out[j] < t_new - tiny:
             ok = True
             if interp:
-                # Hairer's form: y + θ(F0 + (1−θ)(F1 + θ(F2 + (1−θ)(F3 + …))))
-                th = (t_out[j] - t) / hstep
-                for k in range(n):
-                    acc = 0.0
-                    for r in range(n_dense - 1, -1, -1):
-                        acc = (F[r, k] + acc) * (th if r % 2 == 0 else 1.0 - th)
-                    yside[k] = y[k] + acc
+                dense_point(F, n_dense, (t_out[j] - t) / hstep, y, yside)
             else:
                 for k in range(n):
                     Ks[0, k] = K[0, k]

@@ -52,7 +52,7 @@ from numba.extending import intrinsic
 from .._jit import jit
 from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _crossing,
-                     _initial_step, _limit, _stages)
+                     _initial_step, _limit, _stages, dense_point, step_factor)
 
 #: lanes in flight per chunk, at most (fewer when the chunk has fewer trajectories)
 LANES = 16
@@ -115,15 +115,12 @@ def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
 
 
 @jit(error_model="numpy", inline="always")
-def _combine(coef, i, K, Y, HSX, OUT, ACC):
+def _combine(coef, i, Kf, Yf, HSX, Of, ACC):
     """OUT[k, l] = Y[k, l] + HS[l]·Σ_{j<i} coef[j]·K[j, k, l], each lane exactly as
     kernel.stage_point / kernel.step_end compute it (zero coefficients skipped, same order),
-    over the flattened (states × lanes) arrays: one long unit-stride loop per coefficient.
-    HSX[k·lanes + l] = HS[l]; ACC: scratch of that size."""
-    m = Y.size
-    Kf = K.reshape((K.shape[0], m))
-    Yf = Y.reshape(m)
-    Of = OUT.reshape(m)
+    over the flattened (states × lanes) arrays Kf (rows × states·lanes), Yf, Of: one long
+    unit-stride loop per coefficient. HSX[k·lanes + l] = HS[l]; ACC: scratch of that size."""
+    m = Yf.size
     for q in range(m):
         ACC[q] = 0.0
     for j in range(i):
@@ -136,11 +133,11 @@ def _combine(coef, i, K, Y, HSX, OUT, ACC):
 
 
 @jit(error_model="numpy", inline="always")
-def _error_lanes(K, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3):
-    """kernel._error_norm for every lane, into ERR (E5, E3: scratch of states × lanes)."""
+def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3):
+    """kernel._error_norm for every lane, into ERR (Kf: K flattened as _combine takes it; E5, E3:
+    scratch of states × lanes)."""
     n, nl = Y.shape
     m = Y.size
-    Kf = K.reshape((K.shape[0], m))
     for q in range(m):
         E5[q] = 0.0
         E3[q] = 0.0
@@ -246,12 +243,82 @@ def _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XR
     LI[L_PHASE, l] = IDLE
 
 
+def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: int, s: int) -> int:
+    """Length of the float64 scratch that solve_chunk carves for LANES lanes (see _carve_lanes):
+    n states, n_rows rows of stages, nu inputs, n_pp and n_cp plant and law parameters, n_dense
+    rows of the continuous extension, s stages. Its last LANES·(2 + N_LI) entries hold integers."""
+    per_lane = n * (n_rows + 10) + 2 * nu + n_pp + n_cp + 5 + N_LF + 2 + N_LI
+    return LANES * per_lane + n * (s + 1 + max(n_dense, 1) + 6) + 2 * nu + n_cp
+
+
+@jit(error_model="numpy", inline="always")
+def _cut(buf, off, size):
+    """(buf[off:off + size], off + size)."""
+    return buf[off:off + size], off + size
+
+
+@jit(error_model="numpy", inline="always")
+def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
+    """The lane kernel's scratch arrays for nl <= LANES lanes, as views of WF, zeroed (its tail
+    seen as int64 for the integer arrays); sizes as lane_workspace counts them. The drivers are compiled without
+    numba's reference counting (``_nrt=False``: no atomic count on every view and call, which
+    measured as a quarter of the run time), so they allocate nothing: the caller hands them
+    this buffer (pvtol.simulation.lanes.run, one per thread)."""
+    nf = 0
+    for i in range(WF.size):
+        WF[i] = 0.0  # also integer 0
+    K, nf = _cut(WF, nf, n_rows * n * nl)
+    Y, nf = _cut(WF, nf, n * nl)
+    YT, nf = _cut(WF, nf, n * nl)
+    YN, nf = _cut(WF, nf, n * nl)
+    DS, nf = _cut(WF, nf, n * nl)
+    U, nf = _cut(WF, nf, nu * nl)
+    UC, nf = _cut(WF, nf, nu * nl)  # the input at each lane's current point
+    PPL, nf = _cut(WF, nf, n_pp * nl)
+    CPL, nf = _cut(WF, nf, n_cp * nl)
+    TS, nf = _cut(WF, nf, nl)
+    HS, nf = _cut(WF, nf, nl)
+    HSX, nf = _cut(WF, nf, n * nl)  # HS[l] at every (state, lane)
+    ACC, nf = _cut(WF, nf, n * nl)
+    ERR, nf = _cut(WF, nf, nl)
+    A5, nf = _cut(WF, nf, nl)
+    A3, nf = _cut(WF, nf, nl)
+    E5, nf = _cut(WF, nf, n * nl)
+    E3, nf = _cut(WF, nf, n * nl)
+    LF, nf = _cut(WF, nf, N_LF * nl)
+    YX, nf = _cut(WF, nf, nl * n)  # per lane: start and first stage of the step of the last downward crossing
+    K0X, nf = _cut(WF, nf, nl * n)
+    # scratch of the per-lane scalar paths (contiguous, one trajectory)
+    Ks, nf = _cut(WF, nf, (s + 1) * n)
+    F, nf = _cut(WF, nf, max(n_dense, 1) * n)
+    y1, nf = _cut(WF, nf, n)
+    f1, nf = _cut(WF, nf, n)
+    w1, nf = _cut(WF, nf, n)
+    w2, nf = _cut(WF, nf, n)
+    w3, nf = _cut(WF, nf, n)
+    u1, nf = _cut(WF, nf, nu)
+    cp1, nf = _cut(WF, nf, n_cp)
+    z1, nf = _cut(WF, nf, nu)  # the held input of the scalar functions: unused (no hold here)
+    z2, nf = _cut(WF, nf, n)   # the held law-state derivatives: unused
+    WI = WF[WF.size - LANES * (2 + N_LI):].view(np.int64)
+    ni = 0
+    ST, ni = _cut(WI, ni, nl)
+    SA, ni = _cut(WI, ni, nl)  # status of the attempt (first failing evaluation)
+    LI, ni = _cut(WI, ni, N_LI * nl)
+    return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
+            DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
+            CPL.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF.reshape((N_LF, nl)),
+            YX.reshape((nl, n)), K0X.reshape((nl, n)), Ks.reshape((s + 1, n)), F.reshape((max(n_dense, 1), n)),
+            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, LI.reshape((N_LI, nl)))
+
+
 @jit(error_model="numpy", inline="always")
 def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
-                Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, first, stop):
+                Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, WF, first, stop):
     """Trajectories first..stop-1 of the batch, LANES at a time. Arguments as
     kernel.solve_batch_* take them (continuous feedback: no noise rows); results written in
-    place. The options must not ask for hold, noise or delay (see pvtol.simulation.core)."""
+    place; WF: scratch of lane_workspace's size. The options must not ask for hold, noise or
+    delay (see pvtol.simulation.core)."""
     t_final = fopts[_k.O_T_FINAL]
     rtol = fopts[_k.O_RTOL]
     atol = fopts[_k.O_ATOL]
@@ -281,42 +348,13 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
     # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
     nl = max(1, min(LANES, stop - first))
-    K = np.zeros((n_rows, n, nl))
-    Y = np.zeros((n, nl))
-    YT = np.zeros((n, nl))
-    YN = np.zeros((n, nl))
-    DS = np.zeros((n, nl))
-    U = np.zeros((nu, nl))
-    UC = np.zeros((nu, nl))  # the input at each lane's current point
-    PPL = np.zeros((PP.shape[1], nl))
-    CPL = np.zeros((CP.shape[1], nl))
-    TS = np.zeros(nl)
-    HS = np.zeros(nl)
-    HSX = np.zeros(n * nl)  # HS[l] at every (state, lane)
-    ACC = np.zeros(n * nl)
-    ERR = np.zeros(nl)
-    A5 = np.zeros(nl)
-    A3 = np.zeros(nl)
-    E5 = np.zeros(n * nl)
-    E3 = np.zeros(n * nl)
-    ST = np.zeros(nl, dtype=np.int64)
-    SA = np.zeros(nl, dtype=np.int64)  # status of the attempt (first failing evaluation)
-    LI = np.zeros((N_LI, nl), dtype=np.int64)
-    LF = np.zeros((N_LF, nl))
-    YX = np.zeros((nl, n))  # per lane: start and first stage of the step of the last downward crossing
-    K0X = np.zeros((nl, n))
-    # scratch of the per-lane scalar paths (contiguous, one trajectory)
-    Ks = np.zeros((s + 1, n))
-    F = np.zeros((max(n_dense, 1), n))
-    y1 = np.zeros(n)
-    f1 = np.zeros(n)
-    w1 = np.zeros(n)
-    w2 = np.zeros(n)
-    w3 = np.zeros(n)
-    u1 = np.zeros(nu)
-    cp1 = np.zeros(CP.shape[1])
-    z1 = np.zeros(nu)  # the held input of the scalar functions: unused (no hold here)
-    z2 = np.zeros(n)   # the held law-state derivatives: unused
+    (K, Y, YT, YN, DS, U, UC, PPL, CPL, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, Ks, F, y1, f1, w1, w2, w3,
+     u1, cp1, z1, z2, ST, SA, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
+    # the same memory flattened (states × lanes), as _combine and _error_lanes take it
+    Kf = K.reshape((n_rows, n * nl))
+    Yf = Y.reshape(n * nl)
+    YTf = YT.reshape(n * nl)
+    YNf = YN.reshape(n * nl)
     lay_sabs = 2 * nu
 
     nxt = first
@@ -412,7 +450,8 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                                 y1[k] = Y[k, l]
                                 f1[k] = K[0, k, l]
                             LF[F_H, l] = _initial_step(field_f, law_f, t, y1, f1, PP[i], CP[i], u1, w1, False, z1,
-                                                       z2, lo, hi, kr, n_plant, err_order, rtol, atol, t_final - t)
+                                                       z2, lo, hi, kr, n_plant, err_order, rtol, atol, t_final - t,
+                                                       w2, w3)
                             LI[L_NEVAL, l] += 1
                         LI[L_FIRST, l] = 0
                 else:
@@ -456,12 +495,12 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 r0, r1 = s + 1, n_rows
             for r in range(r0, r1):
                 if r == s:
-                    _combine(b, s, K, Y, HSX, YN, ACC)
+                    _combine(b, s, Kf, Yf, HSX, YNf, ACC)
                     for l in range(nl):
                         TS[l] = LF[F_TNEW, l]
                     X = YN
                 else:
-                    _combine(A[r], r, K, Y, HSX, YT, ACC)
+                    _combine(A[r], r, Kf, Yf, HSX, YTf, ACC)
                     cr = c[r]
                     for l in range(nl):
                         TS[l] = LF[F_T, l] + cr * HS[l]
@@ -486,9 +525,9 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
             if ps == 1:
                 break
             if not (adaptive and not fsal):
-                _combine(b, s, K, Y, HSX, YN, ACC)
+                _combine(b, s, Kf, Yf, HSX, YNf, ACC)
             if adaptive:
-                _error_lanes(K, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3)
+                _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3)
             # ---------------- accept or reject, per lane
             for l in range(nl):
                 if LI[L_PHASE, l] != ATTEMPT:
@@ -510,13 +549,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                         if not np.isfinite(err):
                             err = np.inf
                     if err <= 1.0:
-                        if err == 0.0:
-                            factor = 10.0
-                        else:
-                            factor = min(10.0, 0.9 * err ** expo)
-                        if LI[L_REJ, l] != 0:
-                            factor = min(1.0, factor)
-                        LF[F_H, l] = hstep * factor
+                        LF[F_H, l] = hstep * step_factor(err, expo, LI[L_REJ, l] != 0)
                     else:
                         accepted = False
                         LI[L_NREJ, l] += 1
@@ -593,12 +626,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 while j < M and t_out[j] < t_new - tiny:
                     ok = True
                     if interp:
-                        th = (t_out[j] - t) / hstep
-                        for k in range(n):
-                            acc = 0.0
-                            for r in range(n_dense - 1, -1, -1):
-                                acc = (F[r, k] + acc) * (th if r % 2 == 0 else 1.0 - th)
-                            w3[k] = y1[k] + acc
+                        dense_point(F, n_dense, (t_out[j] - t) / hstep, y1, w3)
                     else:
                         for k in range(n):
                             Ks[0, k] = K[0, k, l]
@@ -641,7 +669,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
 
 @jit(error_model="numpy", inline="always")
 def solve_chunks(field, law, field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
-                 UREF, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, size, k0, kstep):
+                 UREF, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, WF, size, k0, kstep):
     """Chunks k0, k0 + kstep, k0 + 2 kstep, … of `size` trajectories each (solve_chunk).
 
     ``field`` and ``law`` (dispatchers) are called directly in the lane loops; the rare scalar
@@ -654,7 +682,7 @@ def solve_chunks(field, law, field_addr, law_addr, A, b, c, e, e3, W, fopts, iop
     N = Y0.shape[0]
     for ch in range(k0, (N + size - 1) // size, kstep):
         solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
-                    Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, ch * size, min(N, (ch + 1) * size))
+                    Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, WF, ch * size, min(N, (ch + 1) * size))
 
 
 _f2 = types.float64[:, ::1]
@@ -662,8 +690,8 @@ _f3 = types.float64[:, :, ::1]
 _v = types.float64[::1]
 #: the signature of every per-controller driver (pvtol.simulation.lanes)
 LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1], _f2, _v, _f2, _f2,
-                       _v, _v, _f2, _f2, _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v, types.int64,
-                       types.int64, types.int64)
+                       _v, _v, _f2, _f2, _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v, _v,
+                       types.int64, types.int64, types.int64)
 
 
 def packed_instructions(dispatcher, signature=None) -> dict[str, int]:

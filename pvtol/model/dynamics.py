@@ -39,7 +39,7 @@ def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
     return xdd, ydd, u2 + 0.0 * theta
 
 
-@jit(FIELD_SIG, error_model="numpy")
+@jit(FIELD_SIG, error_model="numpy", _nrt=False)
 def field(t, s, u, p, ds):
     """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity, drag].
 

@@ -13,11 +13,12 @@ import concurrent.futures
 import types
 
 import numba
+import numpy as np
 from numba.core.registry import CPUDispatcher
 
 from .._jit import jit
 from ..controllers import bounded, flatness, hauser, lqr, olfati_saber, paper, paper_eps, teel
-from ..integrators.lanes import CHUNK, LANES, LANES_SIG, solve_chunks
+from ..integrators.lanes import CHUNK, LANES, LANES_SIG, lane_workspace, solve_chunks
 from ..model import dynamics
 
 
@@ -53,53 +54,54 @@ teel_law = inlined(teel.teel_law)
 bounded_law = inlined(bounded.bounded_law)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True)
-def paper_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
+def paper_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
     solve_chunks(field, paper_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True)
-def paper_eps_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
+def paper_eps_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k,
+                     step):
     solve_chunks(field, paper_eps_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True)
-def lqr_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
+def lqr_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
     solve_chunks(field, lqr_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True)
-def olfati_saber_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k,
+@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
+def olfati_saber_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k,
                         step):
     solve_chunks(field, olfati_saber_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True)
-def hauser_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
+def hauser_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
     solve_chunks(field, hauser_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True)
-def flatness_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
+def flatness_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
     solve_chunks(field, flatness_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True)
-def teel_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
+def teel_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
     solve_chunks(field, teel_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True)
-def bounded_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step):
+@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
+def bounded_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
     solve_chunks(field, bounded_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, n, k, step)
+                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
 
 
 #: the lane driver of each built-in law (by identity: a subclass with its own law is not here)
@@ -121,14 +123,21 @@ _POOL: list = []
 def run(driver, args: tuple, n: int) -> None:
     """Run a lane driver over a batch of n trajectories: in this thread when one set of lanes
     holds them, else in chunks (of up to CHUNK trajectories, at least four per thread) dealt out
-    in turn to numba's number of threads (the drivers release the GIL)."""
+    in turn to numba's number of threads (the drivers release the GIL). ``args``: the driver's
+    arguments up to T_END; each thread gets its own scratch (lane_workspace)."""
     from ..integrators.kernel import entry_point
 
     call = entry_point(driver)
+    A, b, W, Y0, PP, CP, lo = args[2], args[3], args[7], args[10], args[12], args[13], args[14]
+    size_work = lane_workspace(Y0.shape[1], A.shape[0], lo.size, PP.shape[1], CP.shape[1], W.shape[0], b.size)
+
+    def scratch():
+        return np.empty(size_work)
+
     n_threads = numba.config.NUMBA_NUM_THREADS  # as numba's own parallel code (NUMBA_NUM_THREADS)
     threads = min(n_threads, (n + LANES - 1) // LANES)
     if threads <= 1:
-        call(*args, max(n, 1), 0, 1)
+        call(*args, scratch(), max(n, 1), 0, 1)
         return
     size = min(CHUNK, max(LANES, -(-n // (4 * threads))))
     if not _POOL:
@@ -136,7 +145,7 @@ def run(driver, args: tuple, n: int) -> None:
     from .._interrupt import held
 
     with held():  # a Ctrl-C waits until every thread has returned
-        futures = [_POOL[0].submit(call, *args, size, k, threads) for k in range(1, threads)]
-        call(*args, size, 0, threads)
+        futures = [_POOL[0].submit(call, *args, scratch(), size, k, threads) for k in range(1, threads)]
+        call(*args, scratch(), size, 0, threads)
         for f in futures:
             f.result()
