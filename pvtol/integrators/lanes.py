@@ -115,12 +115,10 @@ def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
 
 
 @jit(error_model="numpy", inline="always")
-def _combine(coef, i, Kf, Yf, HSX, Of, ACC):
-    """OUT[k, l] = Y[k, l] + HS[l]·Σ_{j<i} coef[j]·K[j, k, l], each lane exactly as
-    kernel.stage_point / kernel.step_end compute it (zero coefficients skipped, same order),
-    over the flattened (states × lanes) arrays Kf (rows × states·lanes), Yf, Of: one long
-    unit-stride loop per coefficient. HSX[k·lanes + l] = HS[l]; ACC: scratch of that size."""
-    m = Yf.size
+def _sum_rows(coef, i, Kf, ACC):
+    """ACC[q] = Σ_{j<i} coef[j]·Kf[j, q], zero coefficients skipped, in the order j = 0, 1, … (as
+    the scalar kernel sums each component): one long unit-stride loop per coefficient."""
+    m = ACC.size
     for q in range(m):
         ACC[q] = 0.0
     for j in range(i):
@@ -128,8 +126,36 @@ def _combine(coef, i, Kf, Yf, HSX, Of, ACC):
         if a != 0.0:
             for q in range(m):
                 ACC[q] += a * Kf[j, q]
-    for q in range(m):
+
+
+@jit(error_model="numpy", inline="always")
+def _combine(coef, i, Kf, Yf, HSX, Of, ACC):
+    """OUT[k, l] = Y[k, l] + HS[l]·Σ_{j<i} coef[j]·K[j, k, l], each lane exactly as
+    kernel.stage_point / kernel.step_end compute it (zero coefficients skipped, same order),
+    over the flattened (states × lanes) arrays Kf (rows × states·lanes), Yf, Of.
+    HSX[k·lanes + l] = HS[l]; ACC: scratch of that size."""
+    _sum_rows(coef, i, Kf, ACC)
+    for q in range(Yf.size):
         Of[q] = Yf[q] + HSX[q] * ACC[q]
+
+
+@jit(error_model="numpy", inline="always")
+def _dense_lanes(W, n_dense, fl, K, Kf, Y, YN, HS, HSX, FL, FLf, ACC):
+    """The continuous extension's coefficients of every lane's step, FL[r, k, l] (FLf: FL
+    flattened to rows × states·lanes), each lane exactly as kernel.solve_one computes F: rows 0–2
+    from the step's ends and slopes (fl: the row of K holding f(t_new, y_new)), rows 3… as
+    h·Σ_j W[r, j]·K[j] (zero weights skipped, same order)."""
+    n, nl = Y.shape
+    for k in range(n):
+        for l in range(nl):
+            d0 = YN[k, l] - Y[k, l]
+            FL[0, k, l] = d0
+            FL[1, k, l] = HS[l] * K[0, k, l] - d0
+            FL[2, k, l] = d0 - HS[l] * K[fl, k, l] - FL[1, k, l]
+    for r in range(3, n_dense):
+        _sum_rows(W[r], W.shape[1], Kf, ACC)
+        for q in range(ACC.size):
+            FLf[r, q] = HSX[q] * ACC[q]
 
 
 @jit(error_model="numpy", inline="always")
@@ -247,7 +273,7 @@ def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: 
     """Length of the float64 scratch that solve_chunk carves for LANES lanes (see _carve_lanes):
     n states, n_rows rows of stages, nu inputs, n_pp and n_cp plant and law parameters, n_dense
     rows of the continuous extension, s stages. Its last LANES·(2 + N_LI) entries hold integers."""
-    per_lane = n * (n_rows + 10) + 2 * nu + n_pp + n_cp + 5 + N_LF + 2 + N_LI
+    per_lane = n * (n_rows + max(n_dense, 1) + 10) + 2 * nu + n_pp + n_cp + 5 + N_LF + 2 + N_LI
     return LANES * per_lane + n * (s + 1 + max(n_dense, 1) + 6) + 2 * nu + n_cp
 
 
@@ -288,6 +314,7 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     LF, nf = _cut(WF, nf, N_LF * nl)
     YX, nf = _cut(WF, nf, nl * n)  # per lane: start and first stage of the step of the last downward crossing
     K0X, nf = _cut(WF, nf, nl * n)
+    FL, nf = _cut(WF, nf, max(n_dense, 1) * n * nl)  # the continuous extension's coefficients, per lane
     # scratch of the per-lane scalar paths (contiguous, one trajectory)
     Ks, nf = _cut(WF, nf, (s + 1) * n)
     F, nf = _cut(WF, nf, max(n_dense, 1) * n)
@@ -308,7 +335,8 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
             DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
             CPL.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF.reshape((N_LF, nl)),
-            YX.reshape((nl, n)), K0X.reshape((nl, n)), Ks.reshape((s + 1, n)), F.reshape((max(n_dense, 1), n)),
+            YX.reshape((nl, n)), K0X.reshape((nl, n)), FL.reshape((max(n_dense, 1), n, nl)), Ks.reshape((s + 1, n)),
+            F.reshape((max(n_dense, 1), n)),
             y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, LI.reshape((N_LI, nl)))
 
 
@@ -348,13 +376,14 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
     # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
     nl = max(1, min(LANES, stop - first))
-    (K, Y, YT, YN, DS, U, UC, PPL, CPL, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, Ks, F, y1, f1, w1, w2, w3,
-     u1, cp1, z1, z2, ST, SA, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
+    (K, Y, YT, YN, DS, U, UC, PPL, CPL, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, FL, Ks, F, y1, f1, w1, w2,
+     w3, u1, cp1, z1, z2, ST, SA, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
     # the same memory flattened (states × lanes), as _combine and _error_lanes take it
     Kf = K.reshape((n_rows, n * nl))
     Yf = Y.reshape(n * nl)
     YTf = YT.reshape(n * nl)
     YNf = YN.reshape(n * nl)
+    FLf = FL.reshape((FL.shape[0], n * nl))
     lay_sabs = 2 * nu
 
     nxt = first
@@ -587,6 +616,8 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 LI[L_PHASE, l] = ACCEPTED  # finished below, after the extra stages
 
         # ---------------- accepted lanes: outputs inside the step, the crossing record, the new point
+        if any_extra:  # the continuous extension's coefficients, every lane at once (used where interp)
+            _dense_lanes(W, n_dense, s - 1 if fsal else s, K, Kf, Y, YN, HS, HSX, FL, FLf, ACC)
         for l in range(nl):
             if LI[L_PHASE, l] != ACCEPTED:
                 continue
@@ -602,21 +633,10 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 first_bad = extra - 1  # n_rows: none
                 LI[L_NEVAL, l] += min(first_bad + 1, n_rows) - (s + 1)
                 interp = first_bad == n_rows
-                if interp:
-                    fl = s - 1 if fsal else s
-                    for k in range(n):
-                        d0 = YN[k, l] - Y[k, l]
-                        F[0, k] = d0
-                        F[1, k] = hstep * K[0, k, l] - d0
-                        F[2, k] = d0 - hstep * K[fl, k, l] - F[1, k]
-                    for r in range(3, n_dense):
+                if interp:  # this lane's coefficients, computed for all lanes above
+                    for r in range(n_dense):
                         for k in range(n):
-                            acc = 0.0
-                            for jj in range(n_rows):
-                                w = W[r, jj]
-                                if w != 0.0:
-                                    acc += w * K[jj, k, l]
-                            F[r, k] = hstep * acc
+                            F[r, k] = FL[r, k, l]
             if j < M and t_out[j] < t_new - tiny:
                 for k in range(n):
                     y1[k] = Y[k, l]
