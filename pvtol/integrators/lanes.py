@@ -159,11 +159,15 @@ def _dense_lanes(W, n_dense, fl, K, Kf, Y, YN, HS, HSX, FL, FLf, ACC):
 
 
 @jit(error_model="numpy", inline="always")
-def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3):
-    """kernel._error_norm for every lane, into ERR (Kf: K flattened as _combine takes it; E5, E3:
-    scratch of states × lanes)."""
+def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, SC):
+    """kernel._error_norm for every lane, into ERR (Kf: K flattened as _combine takes it; E5, E3,
+    SC: scratch of states × lanes). The same operations as the scalar norm, in the same order per
+    lane; each loop writes one array, so that LLVM vectorizes it (one loop writing A5 and A3 and
+    reading four arrays stayed scalar: too many runtime alias checks)."""
     n, nl = Y.shape
     m = Y.size
+    Yf = Y.reshape(m)
+    YNf = YN.reshape(m)
     for q in range(m):
         E5[q] = 0.0
         E3[q] = 0.0
@@ -175,14 +179,20 @@ def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3):
             e3j = e3[j]
             for q in range(m):
                 E3[q] += e3j * Kf[j, q]
+    for q in range(m):
+        SC[q] = atol + rtol * max(abs(Yf[q]), abs(YNf[q]))
+    for q in range(m):
+        E5[q] = (E5[q] / SC[q]) ** 2
+    for q in range(m):
+        E3[q] = (E3[q] / SC[q]) ** 2
     for l in range(nl):
         A5[l] = 0.0
         A3[l] = 0.0
     for k in range(n):
         for l in range(nl):
-            sc = atol + rtol * max(abs(Y[k, l]), abs(YN[k, l]))
-            A5[l] += (E5[k * nl + l] / sc) ** 2
-            A3[l] += (E3[k * nl + l] / sc) ** 2
+            A5[l] += E5[k * nl + l]
+        for l in range(nl):
+            A3[l] += E3[k * nl + l]
     for l in range(nl):
         if not dual:
             ERR[l] = abs(HS[l]) * np.sqrt(A5[l] / n)
@@ -556,7 +566,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
             if not (adaptive and not fsal):
                 _combine(b, s, Kf, Yf, HSX, YNf, ACC)
             if adaptive:
-                _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3)
+                _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, ACC)
             # ---------------- accept or reject, per lane
             for l in range(nl):
                 if LI[L_PHASE, l] != ATTEMPT:
