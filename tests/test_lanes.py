@@ -184,3 +184,25 @@ def test_lane_loops_are_vectorized():
             u1 = np.clip(-s[5] - s[2], -5, 5)
             u1 = np.clip(u1, -0.5 * max(u0, 0), 0.5 * max(u0, 0))
             assert U[0, l] == u0 and U[1, l] == u1
+
+
+@pytest.mark.parametrize("method, n_extra", [("dop853", 0), ("dopri5", 0), ("rk4", 0), ("dop853", 3)])
+def test_the_scratch_is_carved_whole_without_overlap(method, n_extra):
+    """lane_workspace counts exactly what _carve_lanes takes: every scratch array is a view of the
+    one buffer, no two overlap, and together they cover it (a count too small would leave a
+    view short, one too large memory unused); the integer arrays are its tail, seen as int64."""
+    from pvtol.integrators import lanes
+    from pvtol.simulation.core import _tableau_arrays
+
+    A, b, c, e, e3, W = _tableau_arrays(pvtol.integrators.METHODS[method])
+    n, nu, n_pp, n_cp = 6 + n_extra, 2, 3, 9
+    size = lanes.lane_workspace(n, A.shape[0], nu, n_pp, n_cp, W.shape[0], b.size)
+    WF = np.zeros(size)
+    views = lanes._carve_lanes.py_func(WF, lanes.LANES, n, A.shape[0], nu, n_pp, n_cp, W.shape[0], b.size)
+    start = WF.__array_interface__["data"][0]
+    spans = sorted((v.__array_interface__["data"][0] - start, v.nbytes) for v in views)
+    assert all(np.shares_memory(v, WF) for v in views)
+    assert spans[0][0] == 0 and sum(nb for _, nb in spans) == WF.nbytes
+    assert all(a + na == b for (a, na), (b, _) in zip(spans, spans[1:]))  # contiguous, no overlap
+    ints = [v for v in views if v.dtype == np.int64]
+    assert len(ints) == 6 and max(v.__array_interface__["data"][0] - start + v.nbytes for v in ints) == WF.nbytes
