@@ -108,6 +108,7 @@ class Entry:
 
 def _simulate_invalid(a: dict) -> bool:
     method = a.get("method", "dop853")
+    method = method.lower() if isinstance(method, str) else method  # "RK4" is rk4 (any case)
     t_final = a["t_final"]
     n_rows = np.atleast_2d(np.asarray(a["x0"], float)).shape[0]
     sizes = {n_rows, _len(a.get("eps", 0.0)), _len(a.get("gravity", 1.0)), _len(a.get("drag", 0.0))} - {1}
@@ -136,7 +137,7 @@ SIMULATE = Entry(pvtol.simulate, positional=("x0", "t_final"), valid={
     "t_final": [0.5, 1.0, 2, np.float64(1.0), 1e300],
     "eps": [0.0, 0.3, [0.0, 0.1], np.float32(0.2)],
     "controller": ["paper", "teel", "hauser", lambda: C.PaperController(target=(0.5, -0.5)), lambda: _py_law],
-    "method": ["dop853", "dopri5", "rk4"],
+    "method": ["dop853", "dopri5", "rk4", "RK4"],  # RK4: another spelling (METHODS.resolve)
     "rtol": [1e-6, 1e-8], "atol": [0.0, 1e-10],
     "dt": [None, 0.01, 1e-300],
     "t_eval": [None, T_FINAL, np.linspace(0, 0.5, 5)],
@@ -155,7 +156,7 @@ SIMULATE = Entry(pvtol.simulate, positional=("x0", "t_final"), valid={
     "t_final": BAD_POSITIVE,
     "eps": BAD_NUMBER + [[], [[0.1]], [0.1, NAN], ["0.1"]],
     "controller": BAD_NAME,
-    "method": ["euler", "", None, 3, "RK4"],
+    "method": ["euler", "", None, 3, "RK 4"],
     "rtol": BAD_POSITIVE, "atol": BAD_NONNEG,
     "dt": BAD_POSITIVE_OR_NONE, "t_eval": [[], [0.0, 5.0, 5.0], [3.0, 2.0], [-1.0, 0.1], [[0.0, 0.1]], [0.0, NAN],
                                          "abc", ["0", "0.1"], [True, False], [1e308]],

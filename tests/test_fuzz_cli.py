@@ -127,6 +127,7 @@ def simulate_invalid(o: dict) -> bool:
     if any(float(a) >= float(b) for a, b in zip(lo, hi)):
         return True
     method = o.get("--method", "dop853")
+    method = {"RK4": "rk4", "DOP853": "dop853", "RK45": "dopri5"}.get(method, method)  # the table's other spellings
     t_final = _f(o.get("--t-final"), 20.0)
     return ((o.get("--gains") is not None and ctrl != "paper")
             or ("--dt" in o and method != "rk4")

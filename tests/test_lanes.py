@@ -205,4 +205,4 @@ def test_the_scratch_is_carved_whole_without_overlap(method, n_extra):
     assert spans[0][0] == 0 and sum(nb for _, nb in spans) == WF.nbytes
     assert all(a + na == b for (a, na), (b, _) in zip(spans, spans[1:]))  # contiguous, no overlap
     ints = [v for v in views if v.dtype == np.int64]
-    assert len(ints) == 6 and max(v.__array_interface__["data"][0] - start + v.nbytes for v in ints) == WF.nbytes
+    assert len(ints) == 3 and max(v.__array_interface__["data"][0] - start + v.nbytes for v in ints) == WF.nbytes

@@ -92,12 +92,13 @@ def _lane_view(typingctx, arr, lane):
 
 
 @jit(error_model="numpy", inline="always")
-def _law_lanes(law, TS, X, CPL, U, DS, ST, lo, hi, kr):
-    """The law's input at every lane (TS[l], X[:, l]) into U[:, l], limited as kernel._limit
-    limits it; its status into ST[l] (DS[:, l]: the derivatives of the law's own states)."""
+def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
     nl = TS.size  # lanes in use (a run-time count: see solve_chunk)
+    """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
+    into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
+    its field evaluated anyway (its results are never used): no branch leaves the lane loop."""
     nu = U.shape[0]
-    # loops over the lanes, each without an inner loop: LLVM vectorizes innermost loops only
+    # three loops over the lanes, each without an inner loop: LLVM vectorizes innermost loops only
     for l in range(nl):
         ST[l] = law(TS[l], _lane_view(X, l), _lane_view(CPL, l), _lane_view(U, l), _lane_view(DS, l))
     for i in range(nu):  # kernel._limit, lane by lane
@@ -109,35 +110,8 @@ def _law_lanes(law, TS, X, CPL, U, DS, ST, lo, hi, kr):
         for l in range(nl):
             bound = kr * max(U[0, l], 0.0)
             U[1, l] = min(max(U[1, l], -bound), bound)
-
-
-@jit(error_model="numpy", inline="always")
-def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
-    """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
-    into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
-    its field evaluated anyway (its results are never used): no branch leaves the lane loop."""
-    _law_lanes(law, TS, X, CPL, U, DS, ST, lo, hi, kr)
-    for l in range(TS.size):
+    for l in range(nl):
         ST[l] |= field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l))
-
-
-@jit(error_model="numpy", inline="always")
-def _flush_outputs(law, cnt, TO, XO, CPLO, UO, DSO, STO, IO, JO, lo, hi, kr, U_OUT, METRICS):
-    """The applied input at the cnt buffered output points (time TO[p], state XO[:, p], the law's
-    parameters CPLO[:, p] of trajectory IO[p]) computed in lanes, then written to U_OUT[IO[p],
-    JO[p]] with the input peaks updated, in buffer order, where the law is defined there (as the
-    scalar kernel does at each output, one at a time)."""
-    _law_lanes(law, TO[:cnt], XO, CPLO, UO, DSO, STO, lo, hi, kr)
-    nu = lo.size
-    for p in range(cnt):
-        if STO[p] == 0:
-            i = IO[p]
-            j = JO[p]
-            for ii in range(nu):
-                u = UO[ii, p]
-                U_OUT[i, j, ii] = u
-                METRICS[i, ii] = max(METRICS[i, ii], u)
-                METRICS[i, nu + ii] = min(METRICS[i, nu + ii], u)
 
 
 @jit(error_model="numpy", inline="always")
@@ -308,8 +282,8 @@ def _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XR
 def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: int, s: int) -> int:
     """Length of the float64 scratch that solve_chunk carves for LANES lanes (see _carve_lanes):
     n states, n_rows rows of stages, nu inputs, n_pp and n_cp plant and law parameters, n_dense
-    rows of the continuous extension, s stages. Its last LANES·(5 + N_LI) entries hold integers."""
-    per_lane = n * (n_rows + max(n_dense, 1) + 12) + 3 * nu + n_pp + 2 * n_cp + 6 + N_LF + 5 + N_LI
+    rows of the continuous extension, s stages. Its last LANES·(2 + N_LI) entries hold integers."""
+    per_lane = n * (n_rows + max(n_dense, 1) + 10) + 2 * nu + n_pp + n_cp + 5 + N_LF + 2 + N_LI
     return LANES * per_lane + n * (s + 1 + max(n_dense, 1) + 6) + 2 * nu + n_cp
 
 
@@ -351,12 +325,6 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     YX, nf = _cut(WF, nf, nl * n)  # per lane: start and first stage of the step of the last downward crossing
     K0X, nf = _cut(WF, nf, nl * n)
     FL, nf = _cut(WF, nf, max(n_dense, 1) * n * nl)  # the continuous extension's coefficients, per lane
-    # the buffer of output points whose inputs are computed together (_flush_outputs)
-    XO, nf = _cut(WF, nf, n * nl)
-    TO, nf = _cut(WF, nf, nl)
-    CPLO, nf = _cut(WF, nf, n_cp * nl)
-    UO, nf = _cut(WF, nf, nu * nl)
-    DSO, nf = _cut(WF, nf, n * nl)
     # scratch of the per-lane scalar paths (contiguous, one trajectory)
     Ks, nf = _cut(WF, nf, (s + 1) * n)
     F, nf = _cut(WF, nf, max(n_dense, 1) * n)
@@ -369,21 +337,17 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     cp1, nf = _cut(WF, nf, n_cp)
     z1, nf = _cut(WF, nf, nu)  # the held input of the scalar functions: unused (no hold here)
     z2, nf = _cut(WF, nf, n)   # the held law-state derivatives: unused
-    WI = WF[WF.size - LANES * (5 + N_LI):].view(np.int64)
+    WI = WF[WF.size - LANES * (2 + N_LI):].view(np.int64)
     ni = 0
     ST, ni = _cut(WI, ni, nl)
     SA, ni = _cut(WI, ni, nl)  # status of the attempt (first failing evaluation)
     LI, ni = _cut(WI, ni, N_LI * nl)
-    STO, ni = _cut(WI, ni, nl)
-    IO, ni = _cut(WI, ni, nl)
-    JO, ni = _cut(WI, ni, nl)
     return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
             DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
             CPL.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF.reshape((N_LF, nl)),
             YX.reshape((nl, n)), K0X.reshape((nl, n)), FL.reshape((max(n_dense, 1), n, nl)), Ks.reshape((s + 1, n)),
             F.reshape((max(n_dense, 1), n)),
-            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, LI.reshape((N_LI, nl)), XO.reshape((n, nl)), TO,
-            CPLO.reshape((n_cp, nl)), UO.reshape((nu, nl)), DSO.reshape((n, nl)), STO, IO, JO)
+            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, LI.reshape((N_LI, nl)))
 
 
 @jit(error_model="numpy", inline="always")
@@ -423,8 +387,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
     nl = max(1, min(LANES, stop - first))
     (K, Y, YT, YN, DS, U, UC, PPL, CPL, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, FL, Ks, F, y1, f1, w1, w2,
-     w3, u1, cp1, z1, z2, ST, SA, LI, XO, TO, CPLO, UO, DSO, STO, IO, JO) = _carve_lanes(
-        WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
+     w3, u1, cp1, z1, z2, ST, SA, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
     # the same memory flattened (states × lanes), as _combine and _error_lanes take it
     Kf = K.reshape((n_rows, n * nl))
     Yf = Y.reshape(n * nl)
@@ -665,73 +628,54 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
         # ---------------- accepted lanes: outputs inside the step, the crossing record, the new point
         if any_extra:  # the continuous extension's coefficients, every lane at once (used where interp)
             _dense_lanes(W, n_dense, s - 1 if fsal else s, K, Kf, Y, YN, HS, HSX, FL, FLf, ACC)
-        # Each lane's outputs inside its step go into a buffer of up to nl output points (their
-        # states written at once); the inputs there are computed for the whole buffer in lanes
-        # (_flush_outputs, one call site: the law is inlined there once) when it is full and at
-        # the end, in buffer order: per trajectory the order the scalar kernel updates in.
-        l = 0
-        cnt = 0
-        resume = False  # lane l's outputs were cut short by a full buffer: its step is set up
-        interp = False
-        while True:
-            if cnt == nl or (l == nl and cnt > 0):
-                _flush_outputs(law, cnt, TO, XO, CPLO, UO, DSO, STO, IO, JO, lo, hi, kr, U_OUT, METRICS)
-                cnt = 0
-            if l == nl:
-                break
+        for l in range(nl):
             if LI[L_PHASE, l] != ACCEPTED:
-                l += 1
                 continue
+            LI[L_PHASE, l] = POINT
             i = LI[L_IDX, l]
             t = LF[F_T, l]
             hstep = HS[l]
             t_new = LF[F_TNEW, l]
             j = LI[L_J, l]
-            if not resume:
-                extra = LI[L_EXTRA, l]
-                interp = False
-                if extra != 0:
-                    first_bad = extra - 1  # n_rows: none
-                    LI[L_NEVAL, l] += min(first_bad + 1, n_rows) - (s + 1)
-                    interp = first_bad == n_rows
-                    if interp:  # this lane's coefficients, computed for all lanes above
-                        for r in range(n_dense):
-                            for k in range(n):
-                                F[r, k] = FL[r, k, l]
-                if j < M and t_out[j] < t_new - tiny:
-                    for k in range(n):
-                        y1[k] = Y[k, l]
-                    for k in range(cp1.size):  # the law's parameters, contiguous (no view of CP per side step)
-                        cp1[k] = CP[i, k]
-            while cnt < nl and j < M and t_out[j] < t_new - tiny:
-                ok = True
-                if interp:
-                    dense_point(F, n_dense, (t_out[j] - t) / hstep, y1, w3)
-                else:
-                    for k in range(n):
-                        Ks[0, k] = K[0, k, l]
-                    LI[L_NEVAL, l] += s - 1
-                    ok = _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], cp1, u1,
-                                 False, z1, z2, lo, hi, kr, n_plant) == 0
-                if ok:
-                    for k in range(n):
-                        Y_OUT[i, j, k] = w3[k]
-                        XO[k, cnt] = w3[k]
-                    for k in range(n_plant):
-                        METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(w3[k]))
-                    for k in range(cp1.size):
-                        CPLO[k, cnt] = CPL[k, l]
-                    TO[cnt] = t_out[j]
-                    IO[cnt] = i
-                    JO[cnt] = j
-                    cnt += 1
-                j += 1
-            LI[L_J, l] = j
+            extra = LI[L_EXTRA, l]
+            interp = False
+            if extra != 0:
+                first_bad = extra - 1  # n_rows: none
+                LI[L_NEVAL, l] += min(first_bad + 1, n_rows) - (s + 1)
+                interp = first_bad == n_rows
+                if interp:  # this lane's coefficients, computed for all lanes above
+                    for r in range(n_dense):
+                        for k in range(n):
+                            F[r, k] = FL[r, k, l]
             if j < M and t_out[j] < t_new - tiny:
-                resume = True  # the buffer is full: flushed above, then this lane goes on
-                continue
-            resume = False
-            LI[L_PHASE, l] = POINT
+                for k in range(n):
+                    y1[k] = Y[k, l]
+                    Ks[0, k] = K[0, k, l]
+                for k in range(cp1.size):  # the law's parameters, contiguous (no view of CP per output)
+                    cp1[k] = CP[i, k]
+                while j < M and t_out[j] < t_new - tiny:
+                    ok = True
+                    if interp:
+                        dense_point(F, n_dense, (t_out[j] - t) / hstep, y1, w3)
+                    else:
+                        for k in range(n):
+                            Ks[0, k] = K[0, k, l]
+                        LI[L_NEVAL, l] += s - 1
+                        ok = _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], cp1, u1,
+                                     False, z1, z2, lo, hi, kr, n_plant) == 0
+                    if ok:
+                        for k in range(n):
+                            Y_OUT[i, j, k] = w3[k]
+                        for k in range(n_plant):
+                            METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(w3[k]))
+                        if law_f(t_out[j], w3, cp1, u1, w2) == 0:
+                            _limit(u1, lo, hi, kr)
+                            for ii in range(nu):
+                                U_OUT[i, j, ii] = u1[ii]
+                                METRICS[i, ii] = max(METRICS[i, ii], u1[ii])
+                                METRICS[i, nu + ii] = min(METRICS[i, nu + ii], u1[ii])
+                    j += 1
+                LI[L_J, l] = j
             # remember the step if ‖state − ref‖ falls below settle_tol inside it
             if LF[F_NORM, l] >= settle_tol:
                 if _lane_norm(YN, l, XREF, i, n_plant, angle) < settle_tol:
@@ -751,7 +695,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 LI[L_K1V, l] = 1
             else:
                 LI[L_K1V, l] = 0
-            l += 1
+
 
 @jit(error_model="numpy", inline="always")
 def solve_chunks(field, law, field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
