@@ -92,6 +92,79 @@ def test_simulator_checks_options_at_construction_and_states_at_run():
     assert len(sim.run(X0)) == 2  # one x0, two plants: repeated
 
 
+def test_results_own_their_arrays_and_meta():
+    """What a Simulator prepares once (per-batch-size rows and output templates, the description
+    each result's meta is copied from on first read) never leaks from one result into another."""
+    import pickle
+    from dataclasses import replace
+
+    sim = Simulator(t_final=5.0, eps=0.1, u_min=[0.0, -2.0])
+    a, ref = sim.run(X0), sim.run(X0)
+    assert list(a.meta)[:3] == ["pvtol_version", "state_names", "input_names"]
+    assert {k: v for k, v in a.meta.items() if k not in ("pvtol_version", "state_names", "input_names")} == sim.meta
+    meta = sim.meta
+    a.meta["plant"]["eps"] = 9.0  # nested values too
+    a.meta["controller"]["name"] = "other"
+    a.meta["u_min"][0] = -7.0
+    for f in ("t", *FIELDS):
+        getattr(a, f)[...] = 7
+    sim.meta["method"] = "rk4"  # a copy: changes nothing
+    b = sim.run(X0)
+    assert _same(b, ref) and b.meta == ref.meta == {**a.meta, "plant": ref.meta["plant"],
+                                                    "controller": ref.meta["controller"], "u_min": [0.0, -2.0]}
+    assert sim.meta == meta and b.meta["method"] == "dop853" and b.meta["plant"]["eps"] == 0.1
+    c = sim.run(X0)  # meta not read before: pickled, replaced and copied like any result
+    assert pickle.loads(pickle.dumps(c)).meta == ref.meta and replace(c, single=True).meta == ref.meta
+    assert _same(pickle.loads(pickle.dumps(c)), ref)
+    with pytest.raises(AttributeError, match="no attribute 'bogus'"):
+        c.bogus  # noqa: B018
+
+
+def test_memory_is_checked_at_every_run_of_a_large_request(monkeypatch):
+    """The per-batch-size cache skips the memory check only where it is skipped anyway (a small
+    request, a matter of sizes alone); a large one is checked at every run, as memory changes."""
+    from pvtol.simulation import core
+
+    calls = []
+    monkeypatch.setattr(core, "SMALL_REQUEST", 1)  # every request counts as large
+    monkeypatch.setattr(core, "check_memory", lambda what, nbytes, fix: calls.append(nbytes))
+    sim = Simulator(t_final=1.0)
+    sim.run(X0)
+    sim.run(X0)
+    assert len(calls) == 2
+    monkeypatch.setattr(core, "check_memory", lambda *a: (_ for _ in ()).throw(PvtolInputError("memory")))
+    with pytest.raises(PvtolInputError, match="memory"):
+        sim.run(X0)
+
+
+def test_quick_checks_of_one_state_decide_as_the_full_ones():
+    """x0 of shape (6,) and the paper law's domain test on one row take short paths: the same
+    decisions and messages as the general ones, and nothing of an earlier x0 is kept."""
+    from pvtol.controllers.paper import HALF_PI
+
+    ctrl = pvtol.controllers.make("paper")
+    for theta in (0.0, HALF_PI, -HALF_PI, np.nextafter(HALF_PI, 0), -np.nextafter(HALF_PI, 0), 3.0, np.nan, np.inf):
+        one = np.array([[0, 0, theta, 0, 0, 0]])
+        two = np.array([[0, 0, 0.0, 0, 0, 0], one[0]])  # two rows: the general path
+        slow = ctrl.domain_error(two)
+        assert (ctrl.domain_error(one) is None) == (slow is None)
+        if slow is not None:
+            assert ctrl.domain_error(one) == slow.replace("(row 1)", "(row 0)")
+    sim = Simulator(t_final=2.0)
+    x = X0.copy()
+    ref = sim.run(x)
+    x[2] = 2.0  # the caller's array changed: checked again
+    with pytest.raises(PvtolInputError, match="domain"):
+        sim.run(x)
+    x[2] = np.nan
+    with pytest.raises(PvtolInputError, match="x0"):
+        sim.run(x)
+    x[:] = X0
+    assert _same(sim.run(x), ref)
+    with np.errstate(over="ignore"):  # finite states whose sum overflows are finite: not refused
+        assert sim.run(np.array([1e308, 1e308, 0, 0, 0, 0])).status == pvtol.Status.DIVERGED
+
+
 def test_simulate_signature_lists_the_simulator_options():
     import inspect
 

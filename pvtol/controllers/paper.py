@@ -126,6 +126,8 @@ class PaperController(Controller):
         return np.array([*self.gains.as_array(), self.model.gravity, *self.target])
 
     def domain_error(self, x0):
+        if x0.shape[0] == 1 and abs(x0[0, 2]) < HALF_PI:  # one state inside: the same test, no temporaries
+            return None
         bad = ~(np.abs(x0[:, 2]) < HALF_PI)
         if np.any(bad):
             i = int(np.argmax(bad))

@@ -13,9 +13,10 @@ from .._interrupt import held
 from .._nbtypes import FIELD_SIG, LAW_SIG, address_of
 from .._validate import (PvtolInputError, check_memory, choice, finite_array, finite_float, float_array, label,
                          whole_number)
+from .._version import __version__
 from ..integrators import METHODS, kernel as K
-from ..model import ANGLE_STATE, N_INPUTS, N_STATES, field
-from .result import SimulationResult
+from ..model import ANGLE_STATE, INPUT_NAMES, N_INPUTS, N_STATES, STATE_NAMES, field
+from .result import SimulationResult, plain_copy
 
 DEFAULTS = dict(method="dop853", rtol=1e-8, atol=1e-10, rk4_dt=1e-3, n_eval=201, diverge_bound=1e6,
                 settle_tol=1e-2, max_steps=200_000)
@@ -128,21 +129,50 @@ def _queue_length(t_final: float, hold: float, delay: float, max_steps: int) -> 
 SMALL_REQUEST = 2 ** 26
 
 
+def _request(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n_rows: int) -> tuple[int, int, int]:
+    """The elements a batch asks for: (outputs, per-trajectory rows, one thread's kernel scratch)."""
+    outputs = n * n_out * (n_all + N_INPUTS)  # states and inputs at every output time
+    rows = n * (n_all + n_params + 3 * N_STATES + 4 * N_INPUTS + K.n_metrics(N_INPUTS, N_STATES) + 6)
+    work = (n_rows + 10) * n_all + 6 * N_INPUTS + 3 + n_params + n_queue * (1 + N_INPUTS)  # kernel.workspace_size
+    return outputs, rows, work
+
+
+def _small_request(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n_rows: int) -> bool:
+    """Whether a batch asks for less than SMALL_REQUEST bytes (then no memory check is done):
+    this depends on the sizes alone, so a Simulator decides it once per batch size."""
+    outputs, rows, work = _request(n, n_out, n_all, n_params, n_queue, n_rows)
+    return 8.0 * (2 * outputs + rows + 64 * work) < SMALL_REQUEST
+
+
 def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n_rows: int) -> None:
     """Refuse a batch whose arrays would not fit in memory, before allocating any of them: the
     outputs (counted twice: results are copied on their way out), the per-trajectory rows, and
     the kernel's scratch of each thread (n_rows: its rows of stages and dense-output coefficients)."""
-    outputs = n * n_out * (n_all + N_INPUTS)  # states and inputs at every output time
-    rows = n * (n_all + n_params + 3 * N_STATES + 4 * N_INPUTS + K.n_metrics(N_INPUTS, N_STATES) + 6)
-    work = (n_rows + 10) * n_all + 6 * N_INPUTS + 3 + n_params + n_queue * (1 + N_INPUTS)  # kernel.workspace_size
-    if 8.0 * (2 * outputs + rows + 64 * work) < SMALL_REQUEST:
+    if _small_request(n, n_out, n_all, n_params, n_queue, n_rows):
         return
     import numba
 
+    outputs, rows, work = _request(n, n_out, n_all, n_params, n_queue, n_rows)
     work *= max(1, numba.get_num_threads())
     check_memory(f"a batch of {n} trajectories (x0) x {n_out} output times (t_eval)", 8.0 * (2 * outputs + rows + work),
                  "give fewer output times (t_eval=[t_final] keeps only the final state), simulate the batch in "
                  "parts, or lower max_steps when delay/hold is large")
+
+
+#: a batch size's output arrays are copied from filled templates (kept by the Simulator) when
+#: they take at most this many bytes together: a copy costs a third of np.full's time
+TEMPLATE_BYTES = 2 ** 18
+
+
+class _Plan:
+    """What a Simulator prepares once per batch size n: the per-trajectory rows, whether the
+    memory check can be skipped (it depends on the sizes alone), and, for small outputs, filled
+    templates of the output arrays, copied at each run."""
+
+    __slots__ = ("rows", "small", "templates")
+
+    def __init__(self, rows: tuple, small: bool, templates):
+        self.rows, self.small, self.templates = rows, small, templates
 
 
 def _unknown(func: str, unknown: dict, valid) -> None:
@@ -155,6 +185,8 @@ def _states(x0) -> np.ndarray:
     """x0 as a finite float array (6,) or (N, 6): the quick checks of the common cases (a float
     array, a list of six numbers), else finite_array's full check and its messages."""
     if type(x0) is np.ndarray:
+        if x0.dtype == np.float64 and x0.shape == (N_STATES,) and math.isfinite(sum(x0.tolist())):
+            return x0  # one state: six Python floats sum faster than numpy reduces them
         X0 = x0 if x0.dtype == np.float64 else None
     elif type(x0) in (list, tuple) and len(x0) == N_STATES and all(type(v) in (float, int) for v in x0):
         X0 = np.array(x0, dtype=np.float64)
@@ -219,7 +251,11 @@ class Simulator:
         diverge_bound: DIVERGED once ‖state − target‖ exceeds it (or on a non-finite state).
         settle_tol:  settling time = when ‖state − target‖ falls below this for good.
 
-    A trajectory that fails ends with its own status; it never stops the others.
+    A trajectory that fails ends with its own status; it never stops the others. Each result
+    owns its arrays and its ``meta`` (a copy of :attr:`meta`, made when it is first read), so
+    changing one result changes no other result and not the Simulator; :attr:`meta` itself is a
+    new copy at each access. What :meth:`run` needs per batch size (the per-trajectory rows, the
+    memory decision, filled output arrays to copy) is made on the first run of that size.
 
     Raises PvtolInputError (a ValueError and a TypeError) for an unknown or invalid option: the
     message names the argument and the fix.
@@ -310,8 +346,8 @@ class Simulator:
                K.I_ANGLE, K.I_DENSE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, int(max_steps), N_STATES,
                                         tab.e3 is not None, self._n_queue, ANGLE_STATE, bool(interpolate)]
         self._fopts, self._iopts = fopts, iopts
-        self._rows: dict[int, tuple] = {}  # per batch size: the per-trajectory rows (built once)
-        self._addresses = None  # (field, law): compiled on the first run
+        self._plans: dict[int, _Plan] = {}  # per batch size (small ones): what run prepares once
+        self._head = None  # the kernel's first arguments: field and law (compiled on the first run), tableau, options
         # the lane kernel (pvtol.integrators.lanes) for built-in compiled laws under continuous
         # feedback; sampled feedback (hold, noise, delay), a user's compiled law, a Python law and
         # exact steps to the outputs of an adaptive method (interpolate=False: one scalar side step
@@ -321,7 +357,7 @@ class Simulator:
             from . import lanes
 
             self._lane_driver = lanes.driver_for(ctrl.law)
-        self.meta = {
+        self._meta = {
             "plant": {"eps": eps_arr.tolist() if eps_arr.size > 1 else float(eps_arr[0]),
                       "gravity": g_arr.tolist() if g_arr.size > 1 else float(g_arr[0]),
                       "drag": d_arr.tolist() if d_arr.size > 1 else float(d_arr[0])},
@@ -334,27 +370,46 @@ class Simulator:
             "converge_tol": converge_tol, "diverge_bound": div, "settle_tol": settle, "max_steps": int(max_steps),
         }
 
-    def _per_row(self, n: int) -> tuple:
-        """PP, CP, XREF, UREF, NOISE for n trajectories (read-only for the kernel; built once per n)."""
-        rows = self._rows.get(n)
-        if rows is None:
-            ctrl = self.controller
-            PP = _c(np.column_stack([np.broadcast_to(self._eps, n), np.broadcast_to(self._g, n),
-                                     np.broadcast_to(self._d, n)]))
-            CP = _c(np.broadcast_to(self._params, (n, self._params.size)))
-            XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
-            UREF = _c(np.stack([PP[:, 1], np.zeros(n)], axis=-1))
-            seeds = (np.random.SeedSequence(self._noise_seed).generate_state(n) if np.any(self._sigma > 0)
-                     else np.zeros(n))
-            NOISE = _c(np.column_stack([seeds.astype(np.float64), np.broadcast_to(self._sigma, (n, N_STATES))]))
-            for a in (PP, CP, XREF, UREF, NOISE):
-                a.setflags(write=False)
-            rows = (PP, CP, XREF, UREF, NOISE)
-            if n <= 4096:  # kept for small batches only (a large one is built in a fraction of its run)
-                if len(self._rows) > 8:
-                    self._rows.clear()
-                self._rows[n] = rows
-        return rows
+        # what every result's meta holds (each result copies it when its meta is first read)
+        self._result_meta = {"pvtol_version": __version__, "state_names": list(STATE_NAMES),
+                             "input_names": list(INPUT_NAMES), **self._meta}
+
+    @property
+    def meta(self) -> dict:
+        """The description of the runs (plant, controller, method, tolerances, blocks, outcomes)
+        as plain data: a new copy at each access, so that changing it changes neither this
+        Simulator nor its results (each result's ``meta`` holds it, with the version and the
+        state and input names)."""
+        return plain_copy(self._meta)
+
+    def _plan(self, n: int) -> _Plan:
+        """PP, CP, XREF, UREF, NOISE for n trajectories (read-only for the kernel), the memory
+        decision and the output templates: built once per n (kept for small batches only)."""
+        ctrl = self.controller
+        PP = _c(np.column_stack([np.broadcast_to(self._eps, n), np.broadcast_to(self._g, n),
+                                 np.broadcast_to(self._d, n)]))
+        CP = _c(np.broadcast_to(self._params, (n, self._params.size)))
+        XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
+        UREF = _c(np.stack([PP[:, 1], np.zeros(n)], axis=-1))
+        seeds = (np.random.SeedSequence(self._noise_seed).generate_state(n) if np.any(self._sigma > 0)
+                 else np.zeros(n))
+        NOISE = _c(np.column_stack([seeds.astype(np.float64), np.broadcast_to(self._sigma, (n, N_STATES))]))
+        for a in (PP, CP, XREF, UREF, NOISE):
+            a.setflags(write=False)
+        n_all, M = N_STATES + ctrl.n_states, self._grid.size
+        small = _small_request(n, M, n_all, self._params.size, self._n_queue, self._work_rows)
+        shapes = (((n, M, n_all), np.nan, np.float64), ((n, M, N_INPUTS), np.nan, np.float64),
+                  ((n, K.n_metrics(N_INPUTS, N_STATES)), 0, np.float64), ((n, 3), 0, np.int64), (n, 0, np.int64),
+                  (n, 0, np.float64))
+        templates = None
+        if 8 * n * (M * (n_all + N_INPUTS) + K.n_metrics(N_INPUTS, N_STATES) + 5) <= TEMPLATE_BYTES:
+            templates = tuple(np.full(shape, value, dtype=dtype) for shape, value, dtype in shapes)
+        plan = _Plan((PP, CP, XREF, UREF, NOISE), small, templates)
+        if n <= 4096:  # kept for small batches only (a large one is built in a fraction of its run)
+            if len(self._plans) > 8:
+                self._plans.clear()
+            self._plans[n] = plan
+        return plan
 
     def run(self, x0) -> SimulationResult:
         """Simulate from x0: one initial state (6,) or a batch (N, 6).
@@ -366,62 +421,70 @@ class Simulator:
         """
         X0 = _states(x0)
         single = X0.ndim == 1
-        if X0.ndim == 1:
+        if single:
             X0 = X0[None, :]
         n_x = X0.shape[0]
         if n_x == 0:
             raise PvtolInputError("x0 has no rows; give at least one initial state")
-        if n_x != 1 and self._n_plant != 1 and n_x != self._n_plant:
+        n_plant = self._n_plant
+        if n_x != 1 and n_plant != 1 and n_x != n_plant:
             raise PvtolInputError(f"x0 has {n_x} rows, eps {self._eps.size} values, gravity {self._g.size} and drag "
                                   f"{self._d.size}: give each either once or once per trajectory")
-        n = max(n_x, self._n_plant)
+        n = n_x if n_x >= n_plant else n_plant
         single = single and n == 1
         ctrl = self.controller
         why = ctrl.domain_error(X0)  # before broadcasting: a repeated x0 is checked once
         if why:
             raise PvtolInputError(f"x0: {why}")
         nc = ctrl.n_states
-        M = self._grid.size
-        _check_memory(n, M, N_STATES + nc, self._params.size, self._n_queue, self._work_rows)
+        plan = self._plans.get(n)
+        if plan is None or not plan.small:  # checked before any array of the batch is made
+            _check_memory(n, self._grid.size, N_STATES + nc, self._params.size, self._n_queue, self._work_rows)
+            if plan is None:
+                plan = self._plan(n)
         if n_x != n:
             X0 = np.broadcast_to(X0, (n, N_STATES))
         Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]) if nc else X0)
-        PP, CP, XREF, UREF, NOISE = self._per_row(n)
-        Y_OUT = np.full((n, M, N_STATES + nc), np.nan)
-        U_OUT = np.full((n, M, N_INPUTS), np.nan)
-        METRICS = np.zeros((n, K.n_metrics(N_INPUTS, N_STATES)))
-        COUNTS = np.zeros((n, 3), dtype=np.int64)
-        STATUS = np.zeros(n, dtype=np.int64)
-        T_END = np.zeros(n)
-        if self._addresses is None:
-            self._addresses = (address_of(field, FIELD_SIG), address_of(ctrl.law, LAW_SIG))
+        PP, CP, XREF, UREF, NOISE = plan.rows
+        if plan.templates is not None:
+            Y, U, MET, CNT, ST, TE = plan.templates
+            Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END = Y.copy(), U.copy(), MET.copy(), CNT.copy(), ST.copy(), TE.copy()
+        else:
+            M = self._grid.size
+            Y_OUT = np.full((n, M, N_STATES + nc), np.nan)
+            U_OUT = np.full((n, M, N_INPUTS), np.nan)
+            METRICS = np.zeros((n, K.n_metrics(N_INPUTS, N_STATES)))
+            COUNTS = np.zeros((n, 3), dtype=np.int64)
+            STATUS = np.zeros(n, dtype=np.int64)
+            T_END = np.zeros(n)
+        head = self._head
+        if head is None:
+            head = self._head = (address_of(field, FIELD_SIG), address_of(ctrl.law, LAW_SIG), *self._arrays,
+                                 self._fopts, self._iopts)
         if self._lane_driver is not None and n >= LANE_MIN_BATCH:
             # no Python code runs in this call: a Ctrl-C is raised when it returns (see below)
             from . import lanes
 
-            lanes.run(self._lane_driver, (*self._addresses, *self._arrays, self._fopts, self._iopts, Y0, self._grid, PP,
-                                          CP, self._lo, self._hi, XREF, UREF, Y_OUT, U_OUT, METRICS, COUNTS, STATUS,
-                                          T_END), n)
-            return SimulationResult.from_kernel(self.t, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP.copy(),
-                                                single, dict(self.meta))
-        # threads cost more than they give for a handful of trajectories
-        parallel = ctrl.parallel_safe and n >= PARALLEL_MIN_BATCH
-        run = K.entry_point(K.solve_batch_parallel if parallel else K.solve_batch_serial)
-        args = (*self._addresses, *self._arrays, self._fopts, self._iopts, Y0, self._grid, PP, CP, self._lo,
-                self._hi, XREF, UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END)
-        if ctrl.parallel_safe:
-            # No Python code runs in this call (integers and arrays are unboxed in C; see
-            # pvtol.integrators.kernel), so a Ctrl-C during it is raised when it returns, as held()
-            # would, without held()'s two signal.signal calls.
-            run(*args)
+            lanes.run(self._lane_driver, (*head, Y0, self._grid, PP, CP, self._lo, self._hi, XREF, UREF, Y_OUT, U_OUT,
+                                          METRICS, COUNTS, STATUS, T_END), n)
+        elif ctrl.parallel_safe:
+            # threads cost more than they give for a handful of trajectories. No Python code runs in
+            # this call (integers and arrays are unboxed in C; see pvtol.integrators.kernel), so a
+            # Ctrl-C during it is raised when it returns, as held() would, without held()'s two
+            # signal.signal calls.
+            K.entry_point(K.solve_batch_parallel if n >= PARALLEL_MIN_BATCH else K.solve_batch_serial)(
+                *head, Y0, self._grid, PP, CP, self._lo, self._hi, XREF, UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS,
+                STATUS, T_END)
         else:
+            run = K.entry_point(K.solve_batch_serial)
             with held():  # a Python law runs Python code in the call: Ctrl-C waits for it
-                run(*args)
+                run(*head, Y0, self._grid, PP, CP, self._lo, self._hi, XREF, UREF, NOISE, Y_OUT, U_OUT, METRICS,
+                    COUNTS, STATUS, T_END)
             take_error = getattr(ctrl, "take_error", None)
             if take_error is not None and (exc := take_error()) is not None:
                 raise exc
-        return SimulationResult.from_kernel(self.t, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP.copy(), single,
-                                            dict(self.meta))
+        return SimulationResult._of_run(self.t.copy(), Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP.copy(), single,
+                                        self._result_meta)
 
 
 SIMULATOR_OPTIONS = [p for p in inspect.signature(Simulator).parameters if p != "unknown"]
@@ -483,14 +546,15 @@ def _plain(value):
 def _options_key(t_final, options: dict):
     """A key for simulate's reuse of a Simulator, or None (not reusable: an array, a controller
     object or function, a method or controller name the registries do not hold as they did)."""
-    items = [("t_final", _plain(t_final))]
+    k = _plain(t_final)
+    if k is None:
+        return None
+    items = [("t_final", k)]
     for name, value in options.items():
         k = _plain(value)
         if k is None:
             return None
         items.append((name, k))
-    if any(k is None for _, k in items):
-        return None
     ctrl = options.get("controller", "paper")
     method = options.get("method", DEFAULTS["method"])
     # a controller class or tableau registered under a used name must not find the old Simulator

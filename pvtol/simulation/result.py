@@ -25,6 +25,23 @@ CSV_HEADER = ("t",) + STATE_NAMES + INPUT_NAMES
 _ARRAYS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times", "plant")
 
 
+def plain_copy(value):
+    """A deep copy of plain data (dicts, lists, tuples of numbers, strings, None), fast for
+    those; anything else is copied by copy.deepcopy."""
+    kind = type(value)
+    if kind in (float, int, str, bool, type(None)):
+        return value
+    if kind is dict:
+        return {k: plain_copy(v) for k, v in value.items()}
+    if kind is list:
+        return [plain_copy(v) for v in value]
+    if kind is tuple:
+        return tuple(plain_copy(v) for v in value)
+    import copy
+
+    return copy.deepcopy(value)
+
+
 def atomic_write(path: str | os.PathLike, write) -> Path:
     """Call write(tmp_path) and move the file into place, so a reader never sees half a file.
 
@@ -174,7 +191,8 @@ class SimulationResult:
 
     Made by simulate (and load), not by hand: t, states_all, inputs_all, metrics, counts,
     status_codes, end_times, plant and meta are the kernel's output arrays and the run's
-    description. Methods raise PvtolInputError for bad arguments (an index out of range, an
+    description; each result owns its arrays and its meta (changing them changes no other
+    result). Methods raise PvtolInputError for bad arguments (an index out of range, an
     unwritable path, a file that is not a result).
     """
 
@@ -194,6 +212,24 @@ class SimulationResult:
         meta = {"pvtol_version": __version__, "state_names": list(STATE_NAMES),
                 "input_names": list(INPUT_NAMES), **meta}
         return cls(t, Y, U, metrics, counts, status, end_times, plant, single, meta)
+
+    @classmethod
+    def _of_run(cls, t, Y, U, metrics, counts, status, end_times, plant, single, meta_source):
+        """A Simulator's result, made without the dataclass's __init__ (one object.__setattr__
+        per field, a third of a short run's Python time): the arrays are the run's own; ``meta``
+        is made on first read, a copy of meta_source (the Simulator's description, never changed)."""
+        self = object.__new__(cls)
+        self.__dict__.update(t=t, states_all=Y, inputs_all=U, metrics=metrics, counts=counts, status_codes=status,
+                             end_times=end_times, plant=plant, single=single, _meta_source=meta_source)
+        return self
+
+    def __getattr__(self, name):
+        # called only for an attribute not found otherwise: the meta of a result made by _of_run,
+        # on its first read (setdefault: two threads reading it at once get one dict)
+        d = self.__dict__
+        if name == "meta" and "_meta_source" in d:
+            return d.setdefault("meta", plain_copy(d["_meta_source"]))
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # -- shape helpers
     def _one(self, arr):
