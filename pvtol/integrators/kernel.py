@@ -399,7 +399,8 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
     tiny = 1e-12 * max(1.0, t_final)
     expo = -1.0 / (err_order + 1) if adaptive else 0.0
 
-    # every array handed to field/law is carved from `work` (see _carve); sizes as in workspace_size
+    # every scratch array is a view of `work` (no reference count: solve_one is compiled with
+    # _nrt=False, see _view); sizes as in workspace_size
     K, off = _view(work, 0, n_rows * n)
     K = K.reshape((n_rows, n))
     F, off = _view(work, off, n_dense * n)  # the continuous extension of the current step

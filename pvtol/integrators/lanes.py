@@ -8,6 +8,12 @@ at once in a chunk; each lane has its own time, step size, accept/reject, status
 metrics and output cursor, and a lane whose trajectory ends takes the chunk's next initial
 state, so lanes stay busy.
 
+No reference counting. The drivers are compiled with numba's ``_nrt=False``: no view, reshape
+or call takes an atomic reference count (with them, numba's NRT_incref/NRT_decref were a quarter
+of a batch's run time under perf). So nothing here allocates: the scratch of a chunk is one
+float64 buffer per thread, handed in by pvtol.simulation.lanes.run (sized by lane_workspace)
+and carved into views by _carve_lanes.
+
 Layout. Every per-lane quantity the Runge–Kutta arithmetic touches is stored state-major,
 lane-minor: ``K[row, k, lane]``, ``Y[k, lane]``, ``U[i, lane]``, the plant's and the law's
 parameters ``PPL[k, lane]``, ``CPL[k, lane]``. The stage combinations run with the lane index
@@ -296,10 +302,8 @@ def _cut(buf, off, size):
 @jit(error_model="numpy", inline="always")
 def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     """The lane kernel's scratch arrays for nl <= LANES lanes, as views of WF, zeroed (its tail
-    seen as int64 for the integer arrays); sizes as lane_workspace counts them. The drivers are compiled without
-    numba's reference counting (``_nrt=False``: no atomic count on every view and call, which
-    measured as a quarter of the run time), so they allocate nothing: the caller hands them
-    this buffer (pvtol.simulation.lanes.run, one per thread)."""
+    seen as int64 for the integer arrays); sizes as lane_workspace counts them (the drivers
+    allocate nothing: see the module's docstring)."""
     nf = 0
     for i in range(WF.size):
         WF[i] = 0.0  # also integer 0

@@ -448,7 +448,8 @@ class Simulator:
         PP, CP, XREF, UREF, NOISE = plan.rows
         if plan.templates is not None:
             Y, U, MET, CNT, ST, TE = plan.templates
-            Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END = Y.copy(), U.copy(), MET.copy(), CNT.copy(), ST.copy(), TE.copy()
+            Y_OUT, U_OUT, METRICS = Y.copy(), U.copy(), MET.copy()
+            COUNTS, STATUS, T_END = CNT.copy(), ST.copy(), TE.copy()
         else:
             M = self._grid.size
             Y_OUT = np.full((n, M, N_STATES + nc), np.nan)
