@@ -123,7 +123,8 @@ def _take(work, start, length):
 @jit(error_model="numpy", inline="always")
 def _view(work, start, length):
     """(work[start:start + length], offset after it), for a function compiled without numba's
-    reference counting (``_nrt=False``: its array views carry no count), such as solve_one."""
+    reference counting (``_nrt=False``: its array views carry no count): solve_one, and the lane
+    kernel's scratch (lanes._carve_lanes)."""
     return work[start:start + length], start + length
 
 

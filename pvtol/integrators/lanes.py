@@ -58,7 +58,7 @@ from numba.extending import intrinsic
 from .._jit import jit
 from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _crossing,
-                     _initial_step, _limit, _stages, dense_point, step_factor)
+                     _initial_step, _limit, _stages, _view, dense_point, step_factor)
 
 #: lanes in flight per chunk, at most (fewer when the chunk has fewer trajectories)
 LANES = 16
@@ -294,12 +294,6 @@ def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: 
 
 
 @jit(error_model="numpy", inline="always")
-def _cut(buf, off, size):
-    """(buf[off:off + size], off + size)."""
-    return buf[off:off + size], off + size
-
-
-@jit(error_model="numpy", inline="always")
 def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     """The lane kernel's scratch arrays for nl <= LANES lanes, as views of WF, zeroed (its tail
     seen as int64 for the integer arrays); sizes as lane_workspace counts them (the drivers
@@ -307,45 +301,45 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     nf = 0
     for i in range(WF.size):
         WF[i] = 0.0  # also integer 0
-    K, nf = _cut(WF, nf, n_rows * n * nl)
-    Y, nf = _cut(WF, nf, n * nl)
-    YT, nf = _cut(WF, nf, n * nl)
-    YN, nf = _cut(WF, nf, n * nl)
-    DS, nf = _cut(WF, nf, n * nl)
-    U, nf = _cut(WF, nf, nu * nl)
-    UC, nf = _cut(WF, nf, nu * nl)  # the input at each lane's current point
-    PPL, nf = _cut(WF, nf, n_pp * nl)
-    CPL, nf = _cut(WF, nf, n_cp * nl)
-    TS, nf = _cut(WF, nf, nl)
-    HS, nf = _cut(WF, nf, nl)
-    HSX, nf = _cut(WF, nf, n * nl)  # HS[l] at every (state, lane)
-    ACC, nf = _cut(WF, nf, n * nl)
-    ERR, nf = _cut(WF, nf, nl)
-    A5, nf = _cut(WF, nf, nl)
-    A3, nf = _cut(WF, nf, nl)
-    E5, nf = _cut(WF, nf, n * nl)
-    E3, nf = _cut(WF, nf, n * nl)
-    LF, nf = _cut(WF, nf, N_LF * nl)
-    YX, nf = _cut(WF, nf, nl * n)  # per lane: start and first stage of the step of the last downward crossing
-    K0X, nf = _cut(WF, nf, nl * n)
-    FL, nf = _cut(WF, nf, max(n_dense, 1) * n * nl)  # the continuous extension's coefficients, per lane
+    K, nf = _view(WF, nf, n_rows * n * nl)
+    Y, nf = _view(WF, nf, n * nl)
+    YT, nf = _view(WF, nf, n * nl)
+    YN, nf = _view(WF, nf, n * nl)
+    DS, nf = _view(WF, nf, n * nl)
+    U, nf = _view(WF, nf, nu * nl)
+    UC, nf = _view(WF, nf, nu * nl)  # the input at each lane's current point
+    PPL, nf = _view(WF, nf, n_pp * nl)
+    CPL, nf = _view(WF, nf, n_cp * nl)
+    TS, nf = _view(WF, nf, nl)
+    HS, nf = _view(WF, nf, nl)
+    HSX, nf = _view(WF, nf, n * nl)  # HS[l] at every (state, lane)
+    ACC, nf = _view(WF, nf, n * nl)
+    ERR, nf = _view(WF, nf, nl)
+    A5, nf = _view(WF, nf, nl)
+    A3, nf = _view(WF, nf, nl)
+    E5, nf = _view(WF, nf, n * nl)
+    E3, nf = _view(WF, nf, n * nl)
+    LF, nf = _view(WF, nf, N_LF * nl)
+    YX, nf = _view(WF, nf, nl * n)  # per lane: start and first stage of the step of the last downward crossing
+    K0X, nf = _view(WF, nf, nl * n)
+    FL, nf = _view(WF, nf, max(n_dense, 1) * n * nl)  # the continuous extension's coefficients, per lane
     # scratch of the per-lane scalar paths (contiguous, one trajectory)
-    Ks, nf = _cut(WF, nf, (s + 1) * n)
-    F, nf = _cut(WF, nf, max(n_dense, 1) * n)
-    y1, nf = _cut(WF, nf, n)
-    f1, nf = _cut(WF, nf, n)
-    w1, nf = _cut(WF, nf, n)
-    w2, nf = _cut(WF, nf, n)
-    w3, nf = _cut(WF, nf, n)
-    u1, nf = _cut(WF, nf, nu)
-    cp1, nf = _cut(WF, nf, n_cp)
-    z1, nf = _cut(WF, nf, nu)  # the held input of the scalar functions: unused (no hold here)
-    z2, nf = _cut(WF, nf, n)   # the held law-state derivatives: unused
+    Ks, nf = _view(WF, nf, (s + 1) * n)
+    F, nf = _view(WF, nf, max(n_dense, 1) * n)
+    y1, nf = _view(WF, nf, n)
+    f1, nf = _view(WF, nf, n)
+    w1, nf = _view(WF, nf, n)
+    w2, nf = _view(WF, nf, n)
+    w3, nf = _view(WF, nf, n)
+    u1, nf = _view(WF, nf, nu)
+    cp1, nf = _view(WF, nf, n_cp)
+    z1, nf = _view(WF, nf, nu)  # the held input of the scalar functions: unused (no hold here)
+    z2, nf = _view(WF, nf, n)   # the held law-state derivatives: unused
     WI = WF[WF.size - LANES * (2 + N_LI):].view(np.int64)
     ni = 0
-    ST, ni = _cut(WI, ni, nl)
-    SA, ni = _cut(WI, ni, nl)  # status of the attempt (first failing evaluation)
-    LI, ni = _cut(WI, ni, N_LI * nl)
+    ST, ni = _view(WI, ni, nl)
+    SA, ni = _view(WI, ni, nl)  # status of the attempt (first failing evaluation)
+    LI, ni = _view(WI, ni, N_LI * nl)
     return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
             DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
             CPL.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF.reshape((N_LF, nl)),
