@@ -128,7 +128,7 @@ def run(driver, args: tuple, n: int) -> None:
     from ..integrators.kernel import entry_point
 
     call = entry_point(driver)
-    A, b, W, Y0, PP, CP, lo = args[2], args[3], args[7], args[10], args[12], args[13], args[14]
+    _, _, A, b, _, _, _, W, _, _, Y0, _, PP, CP, lo = args[:15]  # as the drivers name them (LANES_SIG)
     size_work = lane_workspace(Y0.shape[1], A.shape[0], lo.size, PP.shape[1], CP.shape[1], W.shape[0], b.size)
 
     def scratch():
