@@ -169,10 +169,16 @@ class _Plan:
     memory check can be skipped (it depends on the sizes alone), and, for small outputs, filled
     templates of the output arrays, copied at each run."""
 
-    __slots__ = ("rows", "small", "templates")
+    __slots__ = ("rows", "small", "outputs", "templates")
 
-    def __init__(self, rows: tuple, small: bool, templates):
-        self.rows, self.small, self.templates = rows, small, templates
+    def __init__(self, rows: tuple, small: bool, outputs: tuple, templates):
+        self.rows, self.small, self.outputs, self.templates = rows, small, outputs, templates
+
+    def fresh_outputs(self) -> tuple:
+        """Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END for one run, filled as the kernel expects."""
+        if self.templates is not None:
+            return tuple(a.copy() for a in self.templates)
+        return tuple(np.full(shape, value, dtype=dtype) for shape, value, dtype in self.outputs)
 
 
 def _unknown(func: str, unknown: dict, valid) -> None:
@@ -398,13 +404,13 @@ class Simulator:
             a.setflags(write=False)
         n_all, M = N_STATES + ctrl.n_states, self._grid.size
         small = _small_request(n, M, n_all, self._params.size, self._n_queue, self._work_rows)
-        shapes = (((n, M, n_all), np.nan, np.float64), ((n, M, N_INPUTS), np.nan, np.float64),
-                  ((n, K.n_metrics(N_INPUTS, N_STATES)), 0, np.float64), ((n, 3), 0, np.int64), (n, 0, np.int64),
-                  (n, 0, np.float64))
-        templates = None
-        if 8 * n * (M * (n_all + N_INPUTS) + K.n_metrics(N_INPUTS, N_STATES) + 5) <= TEMPLATE_BYTES:
-            templates = tuple(np.full(shape, value, dtype=dtype) for shape, value, dtype in shapes)
-        plan = _Plan((PP, CP, XREF, UREF, NOISE), small, templates)
+        # (shape, fill, dtype) of Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END
+        outputs = (((n, M, n_all), np.nan, np.float64), ((n, M, N_INPUTS), np.nan, np.float64),
+                   ((n, K.n_metrics(N_INPUTS, N_STATES)), 0, np.float64), ((n, 3), 0, np.int64), ((n,), 0, np.int64),
+                   ((n,), 0, np.float64))
+        plan = _Plan((PP, CP, XREF, UREF, NOISE), small, outputs, None)
+        if sum(8 * math.prod(shape) for shape, _, _ in outputs) <= TEMPLATE_BYTES:
+            plan.templates = plan.fresh_outputs()
         if n <= 4096:  # kept for small batches only (a large one is built in a fraction of its run)
             if len(self._plans) > 8:
                 self._plans.clear()
@@ -446,18 +452,9 @@ class Simulator:
             X0 = np.broadcast_to(X0, (n, N_STATES))
         Y0 = _c(np.hstack([X0, ctrl.initial_states(X0)]) if nc else X0)
         PP, CP, XREF, UREF, NOISE = plan.rows
-        if plan.templates is not None:
-            Y, U, MET, CNT, ST, TE = plan.templates
-            Y_OUT, U_OUT, METRICS = Y.copy(), U.copy(), MET.copy()
-            COUNTS, STATUS, T_END = CNT.copy(), ST.copy(), TE.copy()
-        else:
-            M = self._grid.size
-            Y_OUT = np.full((n, M, N_STATES + nc), np.nan)
-            U_OUT = np.full((n, M, N_INPUTS), np.nan)
-            METRICS = np.zeros((n, K.n_metrics(N_INPUTS, N_STATES)))
-            COUNTS = np.zeros((n, 3), dtype=np.int64)
-            STATUS = np.zeros(n, dtype=np.int64)
-            T_END = np.zeros(n)
+        outs = plan.fresh_outputs()
+        Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END = outs
+        rows = (Y0, self._grid, PP, CP, self._lo, self._hi, XREF, UREF)  # the kernels' arguments after head
         head = self._head
         if head is None:
             head = self._head = (address_of(field, FIELD_SIG), address_of(ctrl.law, LAW_SIG), *self._arrays,
@@ -466,21 +463,18 @@ class Simulator:
             # no Python code runs in this call: a Ctrl-C is raised when it returns (see below)
             from . import lanes
 
-            lanes.run(self._lane_driver, (*head, Y0, self._grid, PP, CP, self._lo, self._hi, XREF, UREF, Y_OUT, U_OUT,
-                                          METRICS, COUNTS, STATUS, T_END), n)
+            lanes.run(self._lane_driver, (*head, *rows, *outs), n)
         elif ctrl.parallel_safe:
             # threads cost more than they give for a handful of trajectories. No Python code runs in
             # this call (integers and arrays are unboxed in C; see pvtol.integrators.kernel), so a
             # Ctrl-C during it is raised when it returns, as held() would, without held()'s two
             # signal.signal calls.
             K.entry_point(K.solve_batch_parallel if n >= PARALLEL_MIN_BATCH else K.solve_batch_serial)(
-                *head, Y0, self._grid, PP, CP, self._lo, self._hi, XREF, UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS,
-                STATUS, T_END)
+                *head, *rows, NOISE, *outs)
         else:
             run = K.entry_point(K.solve_batch_serial)
             with held():  # a Python law runs Python code in the call: Ctrl-C waits for it
-                run(*head, Y0, self._grid, PP, CP, self._lo, self._hi, XREF, UREF, NOISE, Y_OUT, U_OUT, METRICS,
-                    COUNTS, STATUS, T_END)
+                run(*head, *rows, NOISE, *outs)
             take_error = getattr(ctrl, "take_error", None)
             if take_error is not None and (exc := take_error()) is not None:
                 raise exc
