@@ -275,7 +275,8 @@ def test_outputs_never_change_the_trajectory(method):
 
 def test_against_the_landed_kernel_at_rtol_1e_10():
     """tests/data/landed_reference.npz (python tests/data/landed_reference.py): the landed
-    kernel's states and inputs. Exact steps: the same steps (counts bit for bit) and the same
+    kernel's states and inputs. Exact steps: the same steps (accepted and rejected counts bit for
+    bit; one side step fewer of the settling time's refinement) and the same
     numbers to rounding: the landed kernel took sin and cos from libm, the current one from
     pvtol._trig, which differs from libm by at most 1 ulp (measured 4.5e-14 of a component's
     largest value after 84 steps); the continuous extension: within its own error (measured
@@ -288,12 +289,14 @@ def test_against_the_landed_kernel_at_rtol_1e_10():
                 old = ref[f"{name}/{key}"]
                 rel = np.max(np.abs(new - old) / np.max(np.abs(old), axis=0))
                 assert rel <= bound, (name, interpolate, key, rel)
+            assert np.array_equal(r.counts[..., :2], ref[f"{name}/counts"][..., :2]), name
             if not interpolate:
                 old = ref[f"{name}/states"]
                 assert np.max(np.abs(r.states - old) / np.max(np.abs(old), axis=0)) <= 1e-12, name
-                assert np.array_equal(r.counts, ref[f"{name}/counts"]), name
-            else:
-                assert np.array_equal(r.counts[..., :2], ref[f"{name}/counts"][..., :2]), name
+                # evaluations: the landed kernel's, less one side step of the settling time's
+                # refinement (its first probe repeated the crossing step, whose end is now reused)
+                assert np.isfinite(r.settling_time), name
+                assert r.counts[0, 2] == ref[f"{name}/counts"][0, 2] - (DOP853.b.size - 1), name
 
 
 def test_dense_output_with_hold_delay_early_stop_and_domain():

@@ -313,29 +313,49 @@ def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
     return False
 
 
+@jit(error_model="numpy", inline="always")
+def crossing_tau(lo_t, hi_t, f_lo, f_hi):
+    """The next probe of the settling crossing's regula falsi inside the bracket (lo_t, hi_t) of
+    values f_lo > 0 > f_hi: the secant's root, or the middle if that is not strictly inside
+    (both kernels)."""
+    tau = hi_t - f_hi * (hi_t - lo_t) / (f_hi - f_lo)
+    if not (lo_t < tau < hi_t):
+        tau = 0.5 * (lo_t + hi_t)
+    return tau
+
+
+@jit(error_model="numpy", inline="always")
+def crossing_bracket(tau, f, lo_t, hi_t, f_lo, f_hi, side):
+    """(lo_t, hi_t, f_lo, f_hi, side) after a probe at tau of value f (Illinois: the end kept a
+    second time in a row has its value halved; side: which end moved last, -1 low, 1 high)."""
+    if f > 0.0:
+        if side == -1:
+            f_hi *= 0.5
+        return tau, hi_t, f, f_hi, -1
+    if side == 1:
+        f_lo *= 0.5
+    return lo_t, tau, f_lo, f, 1
+
+
 @jit(error_model="numpy")
-def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr, n_plant,
-              ref, tol, angle):
+def _crossing(field, law, A, b, c, t, y, k0, h, f_end, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr,
+              n_plant, ref, tol, angle):
     """(τ, side steps taken): τ in (0, h] where ‖state(t + τ) − ref‖ = tol, by regula falsi
-    (Illinois) on exact steps. ‖·‖ − tol is > 0 at τ = 0 and < 0 at τ = h. Falls back to the
-    bracket's end if a side step fails."""
+    (Illinois) on exact steps. ‖·‖ − tol is > 0 at τ = 0 and is f_end < 0 at τ = h (known from
+    the step itself, which a side step of length h would repeat bit for bit). Falls back to the
+    bracket's end if a side step fails. The lane kernel runs the same iteration on its lanes
+    (pvtol.integrators.lanes: crossing_tau, the same arithmetic)."""
     n = y.size
     lo_t = 0.0
     hi_t = h
     f_lo = _plant_norm(y, ref, n_plant, angle) - tol
-    for k in range(n):
-        Ks[0, k] = k0[k]
-    if _stages(field, law, A, b, c, t, y, h, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr, n_plant) != 0:
-        return h, 1
-    f_hi = _plant_norm(yside, ref, n_plant, angle) - tol
+    f_hi = f_end
     side = 0
-    steps = 1
+    steps = 0
     for _ in range(60):
         if hi_t - lo_t <= 1e-13 * max(1.0, abs(t)):
             break
-        tau = hi_t - f_hi * (hi_t - lo_t) / (f_hi - f_lo)
-        if not (lo_t < tau < hi_t):
-            tau = 0.5 * (lo_t + hi_t)
+        tau = crossing_tau(lo_t, hi_t, f_lo, f_hi)
         for k in range(n):
             Ks[0, k] = k0[k]
         steps += 1
@@ -345,16 +365,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, Ks, ytmp, dy, yside, pp, cp, u, 
         f = _plant_norm(yside, ref, n_plant, angle) - tol
         if abs(f) <= 1e-9 * tol:
             return tau, steps
-        if f > 0.0:
-            lo_t, f_lo = tau, f
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        else:
-            hi_t, f_hi = tau, f
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
+        lo_t, hi_t, f_lo, f_hi, side = crossing_bracket(tau, f, lo_t, hi_t, f_lo, f_hi, side)
     return hi_t, steps
 
 
@@ -464,6 +475,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
     t_x = np.nan  # start, length and end of the step of the last downward crossing
     h_x = 0.0
     t_x_end = np.nan
+    f_x = 0.0  # ‖state − ref‖ − settle_tol at its end
 
     t = 0.0
     j = 0
@@ -683,7 +695,9 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                         metrics[lay_umin + i] = min(metrics[lay_umin + i], u_side[i])
             j += 1
         # --- remember the step if ‖state − ref‖ falls below settle_tol inside it
-        if norm >= settle_tol and _plant_norm(ynew, xref, n_plant, angle) < settle_tol:
+        norm_new = _plant_norm(ynew, xref, n_plant, angle) if norm >= settle_tol else np.inf
+        if norm_new < settle_tol:
+            f_x = norm_new - settle_tol
             t_x = t
             h_x = hstep
             t_x_end = t_new
@@ -707,7 +721,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
 
     if below and status != DIVERGED and t_x_end == t_enter:
         # the crossing happened inside the step [t_x, t_x + h_x]: find it by exact side steps
-        tau, sides = _crossing(field, law, A, b, c, t_x, y_x, k0_x, h_x, Ks, ytmp, dtmp, yside, pp, cp, u_side,
+        tau, sides = _crossing(field, law, A, b, c, t_x, y_x, k0_x, h_x, f_x, Ks, ytmp, dtmp, yside, pp, cp, u_side,
                                held, uh_x, dch_x, lo, hi, kr, n_plant, xref, settle_tol, angle)
         t_enter = t_x + tau
         n_eval += sides * (s - 1)

@@ -44,8 +44,10 @@ vectorize.
 
 Rare, costly cases take a per-lane scalar path inside the lane kernel, through the scalar
 kernel's own functions (same arithmetic): the automatic initial step, the side steps of a step
-whose extension cannot be evaluated, the refinement of the settling-time crossing, the check
-that the law's domain ends within reach when the step size underflows, and outputs' inputs.
+whose extension cannot be evaluated, the check that the law's domain ends within reach when the
+step size underflows, and outputs' inputs. The refinement of the settling-time crossing runs on
+the lanes: a lane whose trajectory has ended goes to REFINE and takes kernel._crossing's probes
+(exact steps from the crossing step's start) as attempts alongside the other lanes' steps.
 """
 
 from __future__ import annotations
@@ -57,8 +59,8 @@ from numba.extending import intrinsic
 
 from .._jit import jit
 from . import kernel as _k
-from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _crossing,
-                     _initial_step, _limit, _stages, _view, dense_point, step_factor)
+from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _initial_step,
+                     _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, step_factor)
 
 #: lanes in flight per chunk, at most (fewer when the chunk has fewer trajectories)
 LANES = 16
@@ -66,13 +68,16 @@ LANES = 16
 CHUNK = 16 * LANES
 
 # per-lane integer state, rows of LI
-(L_IDX, L_PHASE, L_K1V, L_FIRST, L_J, L_NACC, L_NREJ, L_NEVAL, L_REJ, L_BELOW, L_STAT, L_EXTRA) = range(12)
-N_LI = 12
+(L_IDX, L_PHASE, L_K1V, L_FIRST, L_J, L_NACC, L_NREJ, L_NEVAL, L_REJ, L_BELOW, L_STAT, L_EXTRA, L_SIDE, L_SIDES,
+ L_RIT) = range(15)
+N_LI = 15
 # per-lane float state, rows of LF
-(F_T, F_H, F_EFF, F_QPREV, F_TPREV, F_TENTER, F_TX, F_HX, F_TXE, F_NORM, F_HSTEP, F_TNEW, F_TSTOP) = range(13)
-N_LF = 13
-# lane phases
-IDLE, POINT, ATTEMPT, ACCEPTED = 0, 1, 2, 3
+(F_T, F_H, F_EFF, F_QPREV, F_TPREV, F_TENTER, F_TX, F_HX, F_TXE, F_NORM, F_HSTEP, F_TNEW, F_TSTOP, F_FX, F_RLO, F_RHI,
+ F_FLO, F_FHI, F_TAU) = range(19)
+N_LF = 19
+# lane phases (REFINE: the trajectory has ended; its lane takes the exact steps of the settling
+# crossing's regula falsi, one probe per attempt of the other lanes)
+IDLE, POINT, ATTEMPT, ACCEPTED, REFINE = 0, 1, 2, 3, 4
 
 
 @intrinsic
@@ -256,33 +261,95 @@ def _start(l, i, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant
         METRICS[i, 2 * nu + k] = 0.0
 
 
-@jit(error_model="numpy")
-def _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XREF, LI, LF, YX, K0X, Ks, w1, w2, w3, u1,
-            z1, z2, METRICS, COUNTS, STATUS, T_END):
-    """Trajectory of lane l ends with status: the settling crossing refined (as solve_one does,
-    by exact side steps, scalar), the final metrics, counts, status and end time written."""
+@jit(error_model="numpy", inline="always")
+def _close(l, t_enter, s, nu, n_plant, LI, LF, METRICS, COUNTS, STATUS):
+    """Lane l's trajectory is done: its metrics (t_enter: the settling time, or NaN), counts and
+    status (LI[L_STAT]) written; the lane is free."""
     i = LI[L_IDX, l]
-    nu = lo.size
-    n_plant = iopts[_k.I_N_PLANT]
-    s = b.size
-    below = LI[L_BELOW, l] != 0
-    t_enter = LF[F_TENTER, l]
-    if below and status != DIVERGED and LF[F_TXE, l] == t_enter:
-        tau, sides = _crossing(field_f, law_f, A, b, c, LF[F_TX, l], YX[l], K0X[l], LF[F_HX, l], Ks, w1, w2, w3, PP[i],
-                               CP[i], u1, False, z1, z2, lo, hi, fopts[_k.O_U2_PER_U1], n_plant, XREF[i],
-                               fopts[_k.O_SETTLE_TOL], iopts[_k.I_ANGLE])
-        t_enter = LF[F_TX, l] + tau
-        LI[L_NEVAL, l] += sides * (s - 1)
+    LI[L_NEVAL, l] += LI[L_SIDES, l] * (s - 1)
     lay = 2 * nu + n_plant
     METRICS[i, lay] = LF[F_EFF, l]
-    METRICS[i, lay + 1] = t_enter if (below and status != DIVERGED) else np.nan
+    METRICS[i, lay + 1] = t_enter
     METRICS[i, lay + 2] = LF[F_NORM, l]
     COUNTS[i, _k.C_ACCEPTED] = LI[L_NACC, l]
     COUNTS[i, _k.C_REJECTED] = LI[L_NREJ, l]
     COUNTS[i, _k.C_EVALS] = LI[L_NEVAL, l]
-    STATUS[i] = status
-    T_END[i] = LF[F_T, l]
+    STATUS[i] = LI[L_STAT, l]
     LI[L_PHASE, l] = IDLE
+
+
+@jit(error_model="numpy", inline="always")
+def _refine_next(l, LI, LF):
+    """The top of kernel._crossing's iteration for lane l: True when the crossing is found
+    (τ = the bracket's upper end, in LF[F_TAU]); else the next probe's τ in LF[F_TAU]."""
+    lo_t = LF[F_RLO, l]
+    hi_t = LF[F_RHI, l]
+    if LI[L_RIT, l] >= 60 or hi_t - lo_t <= 1e-13 * max(1.0, abs(LF[F_T, l])):
+        LF[F_TAU, l] = hi_t
+        return True
+    LI[L_RIT, l] += 1
+    LI[L_SIDES, l] += 1
+    LF[F_TAU, l] = crossing_tau(lo_t, hi_t, LF[F_FLO, l], LF[F_FHI, l])
+    return False
+
+
+@jit(error_model="numpy")
+def _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END):
+    """Trajectory of lane l ends with status: its end time written; then either its metrics
+    (_close; True: the lane is free) or, if its settling crossing lies inside a step, the lane
+    set to REFINE on that step (False): kernel._crossing's regula falsi, each probe an attempt
+    of the lanes (_refine_probe), the same arithmetic as solve_one's side steps."""
+    i = LI[L_IDX, l]
+    T_END[i] = LF[F_T, l]
+    LI[L_STAT, l] = status
+    below = LI[L_BELOW, l] != 0 and status != DIVERGED
+    if not (below and LF[F_TXE, l] == LF[F_TENTER, l]):
+        _close(l, LF[F_TENTER, l] if below else np.nan, s, nu, n_plant, LI, LF, METRICS, COUNTS, STATUS)
+        return True
+    n = Y.shape[0]
+    for k in range(n):
+        Y[k, l] = YX[l, k]
+        K[0, k, l] = K0X[l, k]
+    LF[F_T, l] = LF[F_TX, l]
+    LF[F_RLO, l] = 0.0
+    LF[F_RHI, l] = LF[F_HX, l]
+    LF[F_FLO, l] = _lane_norm(Y, l, XREF, i, n_plant, angle) - settle_tol
+    LF[F_FHI, l] = LF[F_FX, l]
+    LI[L_SIDE, l] = 0
+    LI[L_RIT, l] = 0
+    LI[L_PHASE, l] = REFINE
+    if _refine_next(l, LI, LF):
+        _close(l, LF[F_TX, l] + LF[F_TAU, l], s, nu, n_plant, LI, LF, METRICS, COUNTS, STATUS)
+        return True
+    return False
+
+
+@jit(error_model="numpy")
+def _refine_probe(l, failed, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS, COUNTS, STATUS):
+    """Lane l (REFINE) has taken the probe step of length LF[F_TAU] to YN (failed: a stage left
+    the law's domain): the rest of kernel._crossing's iteration. True when the crossing is found
+    and the trajectory closed (the lane is free)."""
+    tau = LF[F_TAU, l]
+    done = failed
+    t_cross = LF[F_RHI, l]
+    if not failed:
+        f = _lane_norm(YN, l, XREF, LI[L_IDX, l], n_plant, angle) - settle_tol
+        if abs(f) <= 1e-9 * settle_tol:
+            done = True
+            t_cross = tau
+        else:
+            lo_t, hi_t, f_lo, f_hi, side = crossing_bracket(tau, f, LF[F_RLO, l], LF[F_RHI, l], LF[F_FLO, l],
+                                                            LF[F_FHI, l], LI[L_SIDE, l])
+            LF[F_RLO, l] = lo_t
+            LF[F_RHI, l] = hi_t
+            LF[F_FLO, l] = f_lo
+            LF[F_FHI, l] = f_hi
+            LI[L_SIDE, l] = side
+            done = _refine_next(l, LI, LF)
+            t_cross = LF[F_TAU, l]
+    if done:
+        _close(l, LF[F_TX, l] + t_cross, s, nu, n_plant, LI, LF, METRICS, COUNTS, STATUS)
+    return done
 
 
 def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: int, s: int) -> int:
@@ -472,9 +539,8 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                     elif LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
                         status = STEP_LIMIT
                 if status >= 0:
-                    _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XREF, LI, LF, YX, K0X, Ks,
-                            w1, w2, w3, u1, z1, z2, METRICS, COUNTS, STATUS, T_END)
-                    if nxt < stop:
+                    if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
+                               COUNTS, STATUS, T_END) and nxt < stop:
                         _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
                         nxt += 1
                     continue
@@ -498,21 +564,26 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
 
         any_busy = False
         for l in range(nl):
-            if LI[L_PHASE, l] == ATTEMPT:
+            if LI[L_PHASE, l] == ATTEMPT or LI[L_PHASE, l] == REFINE:
                 any_busy = True
         if not any_busy:
             break
 
-        # ---------------- one attempt for every lane (idle lanes recompute their last step: unused)
+        # ---------------- one attempt for every lane (idle lanes recompute their last step: unused;
+        # a REFINE lane takes its probe step)
         for l in range(nl):
             t = LF[F_T, l]
+            SA[l] = 0
+            if LI[L_PHASE, l] == REFINE:
+                HS[l] = LF[F_TAU, l]
+                LF[F_TNEW, l] = t + HS[l]
+                continue
             hstep = LF[F_H, l]
             t_stop = LF[F_TSTOP, l]
             if t + hstep * (1.0 + 1e-10) >= t_stop:
                 hstep = t_stop - t
             LF[F_TNEW, l] = t_stop if hstep == t_stop - t else t + hstep
             HS[l] = hstep
-            SA[l] = 0
         for k in range(n):
             for l in range(nl):
                 HSX[k * nl + l] = HS[l]
@@ -547,11 +618,10 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                     for l in range(nl):
                         if SA[l] == 0:
                             SA[l] = ST[l]
-                elif r == s:
+                elif r == s:  # f(t_new, y_new): not part of a REFINE lane's probe
                     for l in range(nl):
-                        if SA[l] == 0:
-                            if LI[L_PHASE, l] == ATTEMPT:
-                                LI[L_NEVAL, l] += 1
+                        if SA[l] == 0 and LI[L_PHASE, l] == ATTEMPT:
+                            LI[L_NEVAL, l] += 1
                             SA[l] = ST[l]
                 else:
                     for l in range(nl):
@@ -565,8 +635,14 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 _combine(b, s, Kf, Yf, HSX, YNf, ACC)
             if adaptive:
                 _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, ACC)
-            # ---------------- accept or reject, per lane
+            # ---------------- accept or reject, per lane; a REFINE lane's probe
             for l in range(nl):
+                if LI[L_PHASE, l] == REFINE:
+                    if _refine_probe(l, SA[l] != 0, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS,
+                                     COUNTS, STATUS) and nxt < stop:
+                        _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+                        nxt += 1
+                    continue
                 if LI[L_PHASE, l] != ATTEMPT:
                     continue
                 LI[L_EXTRA, l] = 0
@@ -606,9 +682,8 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                                 if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
                                     status = LEFT_DOMAIN
                 if status >= 0:
-                    _finish(field_f, law_f, l, status, A, b, c, fopts, iopts, PP, CP, lo, hi, XREF, LI, LF, YX, K0X,
-                            Ks, w1, w2, w3, u1, z1, z2, METRICS, COUNTS, STATUS, T_END)
-                    if nxt < stop:
+                    if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
+                               COUNTS, STATUS, T_END) and nxt < stop:
                         _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
                         nxt += 1
                     continue
@@ -676,7 +751,9 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 LI[L_J, l] = j
             # remember the step if ‖state − ref‖ falls below settle_tol inside it
             if LF[F_NORM, l] >= settle_tol:
-                if _lane_norm(YN, l, XREF, i, n_plant, angle) < settle_tol:
+                norm_new = _lane_norm(YN, l, XREF, i, n_plant, angle)
+                if norm_new < settle_tol:
+                    LF[F_FX, l] = norm_new - settle_tol
                     LF[F_TX, l] = t
                     LF[F_HX, l] = hstep
                     LF[F_TXE, l] = t_new
