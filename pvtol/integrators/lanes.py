@@ -468,235 +468,243 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
             nxt += 1
 
     while True:
-        # ---------------- points: every lane that has just arrived at a point (accepted a step, or started)
-        while True:
-            any_point = False
-            any_k0 = False
-            for l in range(nl):
-                if LI[L_PHASE, l] == POINT:
-                    any_point = True
-                    if LI[L_K1V, l] == 0:
-                        any_k0 = True
-            if not any_point:
+        # One round. Row 0: f(t, y) at the points of the lanes that need it (a trajectory just
+        # started, or rk4's every point), then every lane at a point processed (outputs, metrics,
+        # termination, the step to come). Rows 1…: one attempt of every lane in ATTEMPT or
+        # REFINE, then, when a lane needs them, the continuous extension's extra stages. Last,
+        # the accepted steps finished. Every evaluation goes through the one _eval_lanes call
+        # below: each call site is a copy of the inlined law and field, compiled anew (one site
+        # fewer took the paper's driver's first compile from 66 to 56 s, and ran 1.04× faster).
+        # A lane started while the points are processed waits for the next round.
+        need_k0 = False
+        for l in range(nl):
+            if LI[L_PHASE, l] == POINT and LI[L_K1V, l] == 0:
+                need_k0 = True
+        any_busy = False
+        any_extra = False
+        for r in range(n_rows):
+            if r > s and not any_extra:
                 break
-            if any_k0:
+            evaluate = True
+            if r == 0:
+                evaluate = need_k0
                 for l in range(nl):
                     TS[l] = LF[F_T, l]
-                _eval_lanes(field, law, TS, Y, PPL, CPL, U, DS, ST, lo, hi, kr)
-            for l in range(nl):
-                if LI[L_PHASE, l] != POINT:
-                    continue
-                i = LI[L_IDX, l]
-                t = LF[F_T, l]
-                status = -1
-                if LI[L_K1V, l] == 0:
-                    for k in range(n):
-                        K[0, k, l] = DS[k, l]
-                    LI[L_NEVAL, l] += 1
-                    if ST[l] != 0:
-                        status = LEFT_DOMAIN
-                    else:
-                        for ii in range(nu):
-                            UC[ii, l] = U[ii, l]
-                if status < 0:
-                    # outputs at exactly this time
-                    j = LI[L_J, l]
-                    while j < M and t_out[j] <= t + tiny:
-                        for k in range(n):
-                            Y_OUT[i, j, k] = Y[k, l]
-                        for ii in range(nu):
-                            U_OUT[i, j, ii] = UC[ii, l]
-                        j += 1
-                    LI[L_J, l] = j
-                    # metrics at this accepted point
-                    norm = _lane_norm(Y, l, XREF, i, n_plant, angle)
-                    LF[F_NORM, l] = norm
-                    q = 0.0
-                    for ii in range(nu):
-                        ucur = UC[ii, l]
-                        d = ucur - UREF[i, ii]
-                        q += d * d
-                        METRICS[i, ii] = max(METRICS[i, ii], ucur)
-                        METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
-                    for k in range(n_plant):
-                        METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(Y[k, l]))
-                    if t > 0.0:
-                        LF[F_EFF, l] += 0.5 * (LF[F_QPREV, l] + q) * (t - LF[F_TPREV, l])
-                    if norm >= settle_tol:
-                        LI[L_BELOW, l] = 0
-                    elif LI[L_BELOW, l] == 0:
-                        LI[L_BELOW, l] = 1
-                        LF[F_TENTER, l] = t
-                    LF[F_QPREV, l] = q
-                    LF[F_TPREV, l] = t
-                    # termination
-                    if not np.isfinite(norm) or norm > div_bound:
-                        status = DIVERGED
-                    elif conv_tol > 0.0 and norm < conv_tol:
-                        status = CONVERGED
-                    elif t >= t_final - tiny:
-                        status = FINISHED
-                    elif LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
-                        status = STEP_LIMIT
-                if status >= 0:
-                    if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
-                               COUNTS, STATUS, T_END) and nxt < stop:
-                        _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-                        nxt += 1
-                    continue
-                # the step to come
-                LF[F_TSTOP, l] = t_final
-                if adaptive:
-                    if LI[L_FIRST, l] != 0:
-                        if LF[F_H, l] <= 0.0:
-                            for k in range(n):
-                                y1[k] = Y[k, l]
-                                f1[k] = K[0, k, l]
-                            LF[F_H, l] = _initial_step(field_f, law_f, t, y1, f1, PP[i], CP[i], u1, w1, False, z1,
-                                                       z2, lo, hi, kr, n_plant, err_order, rtol, atol, t_final - t,
-                                                       w2, w3)
-                            LI[L_NEVAL, l] += 1
-                        LI[L_FIRST, l] = 0
-                else:
-                    LF[F_H, l] = dt
-                LI[L_REJ, l] = 0
-                LI[L_PHASE, l] = ATTEMPT
-
-        any_busy = False
-        for l in range(nl):
-            if LI[L_PHASE, l] == ATTEMPT or LI[L_PHASE, l] == REFINE:
-                any_busy = True
-        if not any_busy:
-            break
-
-        # ---------------- one attempt for every lane (idle lanes recompute their last step: unused;
-        # a REFINE lane takes its probe step)
-        for l in range(nl):
-            t = LF[F_T, l]
-            SA[l] = 0
-            if LI[L_PHASE, l] == REFINE:
-                HS[l] = LF[F_TAU, l]
-                LF[F_TNEW, l] = t + HS[l]
-                continue
-            hstep = LF[F_H, l]
-            t_stop = LF[F_TSTOP, l]
-            if t + hstep * (1.0 + 1e-10) >= t_stop:
-                hstep = t_stop - t
-            LF[F_TNEW, l] = t_stop if hstep == t_stop - t else t + hstep
-            HS[l] = hstep
-        for k in range(n):
-            for l in range(nl):
-                HSX[k * nl + l] = HS[l]
-        # the stages (and f(t_new, y_new) for a method that is not FSAL), then, when a lane needs
-        # them, the continuous extension's extra stages: one evaluation site for all rows (each site
-        # is a copy of the inlined law and field: compile time)
-        any_extra = False
-        for ps in range(2):
-            if ps == 0:
-                r0, r1 = 1, (s + 1 if adaptive and not fsal else s)
-            else:
-                if not any_extra:
-                    break
+                X = Y
+                D = DS
+            elif r == s:
+                _combine(b, s, Kf, Yf, HSX, YNf, ACC)
+                evaluate = adaptive and not fsal  # f(t_new, y_new), the next step's first stage
                 for l in range(nl):
+                    TS[l] = LF[F_TNEW, l]
+                X = YN
+                D = K[s]
+            else:
+                _combine(A[r], r, Kf, Yf, HSX, YTf, ACC)
+                cr = c[r]
+                for l in range(nl):
+                    TS[l] = LF[F_T, l] + cr * HS[l]
+                X = YT
+                D = K[r]
+            if evaluate:
+                _eval_lanes(field, law, TS, X, PPL, CPL, U, D, ST, lo, hi, kr)
+            if r == 0:
+                # ---------------- points: every lane that has arrived at a point (accepted a step, or started)
+                for l in range(nl):
+                    if LI[L_PHASE, l] != POINT:
+                        continue
+                    i = LI[L_IDX, l]
+                    t = LF[F_T, l]
+                    status = -1
+                    if LI[L_K1V, l] == 0:
+                        for k in range(n):
+                            K[0, k, l] = DS[k, l]
+                        LI[L_NEVAL, l] += 1
+                        if ST[l] != 0:
+                            status = LEFT_DOMAIN
+                        else:
+                            for ii in range(nu):
+                                UC[ii, l] = U[ii, l]
+                    if status < 0:
+                        # outputs at exactly this time
+                        j = LI[L_J, l]
+                        while j < M and t_out[j] <= t + tiny:
+                            for k in range(n):
+                                Y_OUT[i, j, k] = Y[k, l]
+                            for ii in range(nu):
+                                U_OUT[i, j, ii] = UC[ii, l]
+                            j += 1
+                        LI[L_J, l] = j
+                        # metrics at this accepted point
+                        norm = _lane_norm(Y, l, XREF, i, n_plant, angle)
+                        LF[F_NORM, l] = norm
+                        q = 0.0
+                        for ii in range(nu):
+                            ucur = UC[ii, l]
+                            d = ucur - UREF[i, ii]
+                            q += d * d
+                            METRICS[i, ii] = max(METRICS[i, ii], ucur)
+                            METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
+                        for k in range(n_plant):
+                            METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(Y[k, l]))
+                        if t > 0.0:
+                            LF[F_EFF, l] += 0.5 * (LF[F_QPREV, l] + q) * (t - LF[F_TPREV, l])
+                        if norm >= settle_tol:
+                            LI[L_BELOW, l] = 0
+                        elif LI[L_BELOW, l] == 0:
+                            LI[L_BELOW, l] = 1
+                            LF[F_TENTER, l] = t
+                        LF[F_QPREV, l] = q
+                        LF[F_TPREV, l] = t
+                        # termination
+                        if not np.isfinite(norm) or norm > div_bound:
+                            status = DIVERGED
+                        elif conv_tol > 0.0 and norm < conv_tol:
+                            status = CONVERGED
+                        elif t >= t_final - tiny:
+                            status = FINISHED
+                        elif LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
+                            status = STEP_LIMIT
+                    if status >= 0:
+                        if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
+                                   COUNTS, STATUS, T_END) and nxt < stop:
+                            _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+                            nxt += 1
+                        continue
+                    # the step to come
+                    LF[F_TSTOP, l] = t_final
+                    if adaptive:
+                        if LI[L_FIRST, l] != 0:
+                            if LF[F_H, l] <= 0.0:
+                                for k in range(n):
+                                    y1[k] = Y[k, l]
+                                    f1[k] = K[0, k, l]
+                                LF[F_H, l] = _initial_step(field_f, law_f, t, y1, f1, PP[i], CP[i], u1, w1, False, z1,
+                                                           z2, lo, hi, kr, n_plant, err_order, rtol, atol, t_final - t,
+                                                           w2, w3)
+                                LI[L_NEVAL, l] += 1
+                            LI[L_FIRST, l] = 0
+                    else:
+                        LF[F_H, l] = dt
+                    LI[L_REJ, l] = 0
+                    LI[L_PHASE, l] = ATTEMPT
+
+                for l in range(nl):
+                    if LI[L_PHASE, l] == ATTEMPT or LI[L_PHASE, l] == REFINE:
+                        any_busy = True
+                if not any_busy:
+                    break
+                # ---------------- one attempt for every lane (idle lanes recompute their last step:
+                # unused; a REFINE lane takes its probe step)
+                for l in range(nl):
+                    t = LF[F_T, l]
                     SA[l] = 0
-                    LI[L_EXTRA, l] *= 1 + n_rows  # 1 + n_rows: no failure; else 1 + the failing row
-                r0, r1 = s + 1, n_rows
-            for r in range(r0, r1):
-                if r == s:
-                    _combine(b, s, Kf, Yf, HSX, YNf, ACC)
+                    if LI[L_PHASE, l] == REFINE:
+                        HS[l] = LF[F_TAU, l]
+                        LF[F_TNEW, l] = t + HS[l]
+                        continue
+                    hstep = LF[F_H, l]
+                    t_stop = LF[F_TSTOP, l]
+                    if t + hstep * (1.0 + 1e-10) >= t_stop:
+                        hstep = t_stop - t
+                    LF[F_TNEW, l] = t_stop if hstep == t_stop - t else t + hstep
+                    HS[l] = hstep
+                for k in range(n):
                     for l in range(nl):
-                        TS[l] = LF[F_TNEW, l]
-                    X = YN
-                else:
-                    _combine(A[r], r, Kf, Yf, HSX, YTf, ACC)
-                    cr = c[r]
-                    for l in range(nl):
-                        TS[l] = LF[F_T, l] + cr * HS[l]
-                    X = YT
-                _eval_lanes(field, law, TS, X, PPL, CPL, U, K[r], ST, lo, hi, kr)
-                if r < s:
-                    for l in range(nl):
-                        if SA[l] == 0:
-                            SA[l] = ST[l]
-                elif r == s:  # f(t_new, y_new): not part of a REFINE lane's probe
+                        HSX[k * nl + l] = HS[l]
+            elif r < s:
+                for l in range(nl):
+                    if SA[l] == 0:
+                        SA[l] = ST[l]
+            elif r == s:
+                if evaluate:  # not part of a REFINE lane's probe
                     for l in range(nl):
                         if SA[l] == 0 and LI[L_PHASE, l] == ATTEMPT:
                             LI[L_NEVAL, l] += 1
                             SA[l] = ST[l]
-                else:
-                    for l in range(nl):
-                        if SA[l] == 0 and ST[l] != 0:
-                            SA[l] = ST[l]
-                            if LI[L_EXTRA, l] != 0:
-                                LI[L_EXTRA, l] = 1 + r
-            if ps == 1:
-                break
-            if not (adaptive and not fsal):
-                _combine(b, s, Kf, Yf, HSX, YNf, ACC)
-            if adaptive:
-                _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, ACC)
-            # ---------------- accept or reject, per lane; a REFINE lane's probe
-            for l in range(nl):
-                if LI[L_PHASE, l] == REFINE:
-                    if _refine_probe(l, SA[l] != 0, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS,
-                                     COUNTS, STATUS) and nxt < stop:
-                        _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-                        nxt += 1
-                    continue
-                if LI[L_PHASE, l] != ATTEMPT:
-                    continue
-                LI[L_EXTRA, l] = 0
-                LI[L_NEVAL, l] += s - 1
-                t = LF[F_T, l]
-                hstep = HS[l]
-                status = -1
-                accepted = True
-                if not adaptive:
-                    if SA[l] != 0:
-                        status = LEFT_DOMAIN
-                        accepted = False
-                else:
-                    err = np.inf
-                    if SA[l] == 0:
-                        err = ERR[l]
-                        if not np.isfinite(err):
-                            err = np.inf
-                    if err <= 1.0:
-                        LF[F_H, l] = hstep * step_factor(err, expo, LI[L_REJ, l] != 0)
-                    else:
-                        accepted = False
-                        LI[L_NREJ, l] += 1
-                        LI[L_REJ, l] = 1
-                        if SA[l] != 0:
-                            h = 0.5 * hstep
-                        else:
-                            h = hstep * max(0.2, 0.9 * err ** expo)
-                        LF[F_H, l] = h
-                        if h < 1e-12 * max(1.0, abs(t)) or LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
-                            status = STEP_LIMIT
-                            if h < 1e-12 * max(1.0, abs(t)):
-                                i = LI[L_IDX, l]
-                                for k in range(n):
-                                    y1[k] = Y[k, l]
-                                    f1[k] = K[0, k, l]
-                                if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
-                                    status = LEFT_DOMAIN
-                if status >= 0:
-                    if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
-                               COUNTS, STATUS, T_END) and nxt < stop:
-                        _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-                        nxt += 1
-                    continue
-                if not accepted:
-                    continue  # another attempt, with the new step size
                 if adaptive:
-                    for ii in range(nu):
-                        UC[ii, l] = U[ii, l]
-                j = LI[L_J, l]
-                if dense and j < M and t_out[j] < LF[F_TNEW, l] - tiny:
-                    LI[L_EXTRA, l] = 1
-                    any_extra = True
-                LI[L_PHASE, l] = ACCEPTED  # finished below, after the extra stages
+                    _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, ACC)
+                # ---------------- accept or reject, per lane; a REFINE lane's probe
+                for l in range(nl):
+                    if LI[L_PHASE, l] == REFINE:
+                        if _refine_probe(l, SA[l] != 0, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS,
+                                         COUNTS, STATUS) and nxt < stop:
+                            _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+                            nxt += 1
+                        continue
+                    if LI[L_PHASE, l] != ATTEMPT:
+                        continue
+                    LI[L_EXTRA, l] = 0
+                    LI[L_NEVAL, l] += s - 1
+                    t = LF[F_T, l]
+                    hstep = HS[l]
+                    status = -1
+                    accepted = True
+                    if not adaptive:
+                        if SA[l] != 0:
+                            status = LEFT_DOMAIN
+                            accepted = False
+                    else:
+                        err = np.inf
+                        if SA[l] == 0:
+                            err = ERR[l]
+                            if not np.isfinite(err):
+                                err = np.inf
+                        if err <= 1.0:
+                            LF[F_H, l] = hstep * step_factor(err, expo, LI[L_REJ, l] != 0)
+                        else:
+                            accepted = False
+                            LI[L_NREJ, l] += 1
+                            LI[L_REJ, l] = 1
+                            if SA[l] != 0:
+                                h = 0.5 * hstep
+                            else:
+                                h = hstep * max(0.2, 0.9 * err ** expo)
+                            LF[F_H, l] = h
+                            if h < 1e-12 * max(1.0, abs(t)) or LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
+                                status = STEP_LIMIT
+                                if h < 1e-12 * max(1.0, abs(t)):
+                                    i = LI[L_IDX, l]
+                                    for k in range(n):
+                                        y1[k] = Y[k, l]
+                                        f1[k] = K[0, k, l]
+                                    if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
+                                        status = LEFT_DOMAIN
+                    if status >= 0:
+                        if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
+                                   COUNTS, STATUS, T_END) and nxt < stop:
+                            _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+                            nxt += 1
+                        continue
+                    if not accepted:
+                        continue  # another attempt, with the new step size
+                    if adaptive:
+                        for ii in range(nu):
+                            UC[ii, l] = U[ii, l]
+                    j = LI[L_J, l]
+                    if dense and j < M and t_out[j] < LF[F_TNEW, l] - tiny:
+                        LI[L_EXTRA, l] = 1
+                        any_extra = True
+                    LI[L_PHASE, l] = ACCEPTED  # finished below, after the extra stages
+
+                if any_extra:
+                    for l in range(nl):
+                        SA[l] = 0
+                        LI[L_EXTRA, l] *= 1 + n_rows  # 1 + n_rows: no failure; else 1 + the failing row
+            else:  # the continuous extension's extra stages
+                for l in range(nl):
+                    if SA[l] == 0 and ST[l] != 0:
+                        SA[l] = ST[l]
+                        if LI[L_EXTRA, l] != 0:
+                            LI[L_EXTRA, l] = 1 + r
+        if not any_busy:
+            waiting = False  # lanes started in this round's points, not yet evaluated
+            for l in range(nl):
+                if LI[L_PHASE, l] == POINT:
+                    waiting = True
+            if not waiting:
+                break
+            continue
 
         # ---------------- accepted lanes: outputs inside the step, the crossing record, the new point
         if any_extra:  # the continuous extension's coefficients, every lane at once (used where interp)
