@@ -22,13 +22,15 @@ called for each lane on *lane views* (:func:`_lane_view`: a 1-D array whose elem
 ``X[k, lane]``, stride ``LANES``, no reference count), so that ``s[2]`` in a law is a load of
 ``Y[2, lane]``: unit stride across the lane loop.
 
-Specialization. ``field`` and ``law`` are compiled functions passed *as dispatchers* (not
-addresses): the functions here are generic, and a caller that names a law as a module global
-(pvtol.simulation.lanes: one short driver per built-in controller) gets a copy specialized
-with direct calls that LLVM inlines into the lane loop, so no indirect call sits in it. Such a
-module-level driver is cached by numba (a function taking a dispatcher as an argument, or a
-closure over one, is not). A user's own compiled law or a Python law keeps the scalar kernel
-(kernel.solve_batch_*): compiling a specialized lane kernel for it would cost more than it saves.
+Specialization. :func:`solve_lanes` calls the field and the law as the globals FIELD and LAW,
+placeholders here; :func:`specialized` makes a copy of it whose globals are one plant's field
+and one controller's law (numba-inlined copies: pvtol.simulation.lanes.inlined, one driver per
+built-in controller), so that the calls in the lane loop are direct and inlined, and no
+indirect call sits in it. Each copy is a module-level function of its own name, which numba
+caches (a function taking a dispatcher as an argument, or a closure over one, is not); the
+lane loop's helpers take the field and law as dispatcher arguments and are inlined into it. A
+user's own compiled law or a Python law keeps the scalar kernel (kernel.solve_batch_*):
+compiling a specialized lane kernel for it would cost more than it saves.
 
 Same answers. The lane loops do, for each lane, exactly the operations solve_one does, in the
 same order (fastmath is off, so LLVM neither contracts a·b + c into an FMA nor reassociates
@@ -51,6 +53,8 @@ the lanes: a lane whose trajectory has ended goes to REFINE and takes kernel._cr
 """
 
 from __future__ import annotations
+
+import types as pytypes
 
 import numpy as np
 from numba import types
@@ -104,7 +108,7 @@ def _lane_view(typingctx, arr, lane):
 
 @jit(error_model="numpy", inline="always")
 def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
-    nl = TS.size  # lanes in use (a run-time count: see solve_chunk)
+    nl = TS.size  # lanes in use (a run-time count: see solve_lanes)
     """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
     into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
     its field evaluated anyway (its results are never used): no branch leaves the lane loop."""
@@ -353,7 +357,7 @@ def _refine_probe(l, failed, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF
 
 
 def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: int, s: int) -> int:
-    """Length of the float64 scratch that solve_chunk carves for LANES lanes (see _carve_lanes):
+    """Length of the float64 scratch that solve_lanes carves for LANES lanes (see _carve_lanes):
     n states, n_rows rows of stages, nu inputs, n_pp and n_cp plant and law parameters, n_dense
     rows of the continuous extension, s stages. Its last LANES·(2 + N_LI) entries hold integers."""
     per_lane = n * (n_rows + max(n_dense, 1) + 10) + 2 * nu + n_pp + n_cp + 5 + N_LF + 2 + N_LI
@@ -416,12 +420,42 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
 
 
 @jit(error_model="numpy", inline="always")
-def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
-                Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, WF, first, stop):
-    """Trajectories first..stop-1 of the batch, LANES at a time. Arguments as
-    kernel.solve_batch_* take them (continuous feedback: no noise rows); results written in
-    place; WF: scratch of lane_workspace's size. The options must not ask for hold, noise or
-    delay (see pvtol.simulation.core)."""
+def _following(i, size, kstep):
+    """The trajectory after i in a thread's stream: chunks k0, k0 + kstep, … of `size` each."""
+    i += 1
+    if i % size == 0:
+        i += (kstep - 1) * size
+    return i
+
+
+@jit(error_model="numpy", inline="always")
+def _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
+    """Lane l takes trajectory nxt, this thread's next one, if any are left: (next, left) after it."""
+    if left > 0:
+        _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+        return _following(nxt, size, kstep), left - 1
+    return nxt, left
+
+
+#: the plant's field and the controller's law of solve_lanes: placeholders, replaced in each
+#: per-controller copy (specialized)
+FIELD = LAW = None
+
+
+def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, Y_OUT,
+                U_OUT, METRICS, COUNTS, STATUS, T_END, WF, size, k0, kstep):
+    """The lane kernel (its compiled copies: :func:`specialized`). Trajectories of chunks k0,
+    k0 + kstep, k0 + 2 kstep, … of `size` each, taken in turn by LANES lanes (a lane whose
+    trajectory ends takes the next one, across chunks). Arguments as kernel.solve_batch_* take
+    them (continuous feedback: no noise rows); results written in place; WF: scratch of
+    lane_workspace's size. The options must not ask for hold, noise or delay (see
+    pvtol.simulation.core).
+
+    The globals FIELD and LAW (compiled functions, inline copies) are called directly in the lane
+    loops; the rare scalar paths call the field and the law through their compiled C wrappers at
+    field_addr, law_addr (as the scalar kernel does)."""
+    field_f = _k._as_field(field_addr)
+    law_f = _k._as_law(law_addr)
     t_final = fopts[_k.O_T_FINAL]
     rtol = fopts[_k.O_RTOL]
     atol = fopts[_k.O_ATOL]
@@ -448,9 +482,15 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
     expo = -1.0 / (err_order + 1) if adaptive else 0.0
     last = s - 1 if fsal else s  # the row of K holding f(t_new, y_new)
 
+    # this thread's trajectories
+    N = Y0.shape[0]
+    left = 0
+    for ch in range(k0, (N + size - 1) // size, kstep):
+        left += min(N, (ch + 1) * size) - ch * size
+    nxt = k0 * size
     # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
-    nl = max(1, min(LANES, stop - first))
+    nl = max(1, min(LANES, left))
     (K, Y, YT, YN, DS, U, UC, PPL, CPL, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, FL, Ks, F, y1, f1, w1, w2,
      w3, u1, cp1, z1, z2, ST, SA, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
     # the same memory flattened (states × lanes), as _combine and _error_lanes take it
@@ -461,11 +501,8 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
     FLf = FL.reshape((FL.shape[0], n * nl))
     lay_sabs = 2 * nu
 
-    nxt = first
     for l in range(nl):
-        if nxt < stop:
-            _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-            nxt += 1
+        nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
 
     while True:
         # One round. Row 0: f(t, y) at the points of the lanes that need it (a trajectory just
@@ -507,7 +544,7 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 X = YT
                 D = K[r]
             if evaluate:
-                _eval_lanes(field, law, TS, X, PPL, CPL, U, D, ST, lo, hi, kr)
+                _eval_lanes(FIELD, LAW, TS, X, PPL, CPL, U, D, ST, lo, hi, kr)
             if r == 0:
                 # ---------------- points: every lane that has arrived at a point (accepted a step, or started)
                 for l in range(nl):
@@ -567,9 +604,9 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                             status = STEP_LIMIT
                     if status >= 0:
                         if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
-                                   COUNTS, STATUS, T_END) and nxt < stop:
-                            _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-                            nxt += 1
+                                   COUNTS, STATUS, T_END):
+                            nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF,
+                                                 METRICS, nu, n_plant)
                         continue
                     # the step to come
                     LF[F_TSTOP, l] = t_final
@@ -628,9 +665,9 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 for l in range(nl):
                     if LI[L_PHASE, l] == REFINE:
                         if _refine_probe(l, SA[l] != 0, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS,
-                                         COUNTS, STATUS) and nxt < stop:
-                            _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-                            nxt += 1
+                                         COUNTS, STATUS):
+                            nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF,
+                                                 METRICS, nu, n_plant)
                         continue
                     if LI[L_PHASE, l] != ATTEMPT:
                         continue
@@ -672,9 +709,9 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                                         status = LEFT_DOMAIN
                     if status >= 0:
                         if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
-                                   COUNTS, STATUS, T_END) and nxt < stop:
-                            _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-                            nxt += 1
+                                   COUNTS, STATUS, T_END):
+                            nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF,
+                                                 METRICS, nu, n_plant)
                         continue
                     if not accepted:
                         continue  # another attempt, with the new step size
@@ -780,24 +817,6 @@ def solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0,
                 LI[L_K1V, l] = 0
 
 
-@jit(error_model="numpy", inline="always")
-def solve_chunks(field, law, field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
-                 UREF, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, WF, size, k0, kstep):
-    """Chunks k0, k0 + kstep, k0 + 2 kstep, … of `size` trajectories each (solve_chunk).
-
-    ``field`` and ``law`` (dispatchers) are called directly in the lane loops; the rare scalar
-    paths call them through their compiled C wrappers at field_addr, law_addr (as the scalar
-    kernel does). This function and solve_chunk are inlined into their caller, so that no
-    dispatcher is ever passed as a value to a compiled call: such a value is a pointer to a
-    Python object, which makes the caller uncachable."""
-    field_f = _k._as_field(field_addr)
-    law_f = _k._as_law(law_addr)
-    N = Y0.shape[0]
-    for ch in range(k0, (N + size - 1) // size, kstep):
-        solve_chunk(field, law, field_f, law_f, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF,
-                    Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, WF, ch * size, min(N, (ch + 1) * size))
-
-
 _f2 = types.float64[:, ::1]
 _f3 = types.float64[:, :, ::1]
 _v = types.float64[::1]
@@ -805,6 +824,22 @@ _v = types.float64[::1]
 LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1], _f2, _v, _f2, _f2,
                        _v, _v, _f2, _f2, _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v, _v,
                        types.int64, types.int64, types.int64)
+
+
+def specialized(field, law, name: str):
+    """The lane kernel for one plant field and law (compiled functions numba inlines: see
+    pvtol.simulation.lanes.inlined): a copy of :func:`solve_lanes` whose globals FIELD and LAW
+    are them, compiled with LANES_SIG on first use and cached under `name` (each copy its own
+    cache entry). A copy rather than a generic function inlined into one driver per law: numba
+    deep-copies an inlined function's IR once per block with its whole scope, which took 23 of
+    the 55 s of the paper's driver's first compile."""
+    f = solve_lanes
+    glob = dict(f.__globals__)  # a copy: this module's own FIELD and LAW stay placeholders
+    glob["FIELD"] = field
+    glob["LAW"] = law
+    copy = pytypes.FunctionType(f.__code__, glob, name, f.__defaults__, f.__closure__)
+    copy.__qualname__, copy.__module__, copy.__doc__ = name, f.__module__, f.__doc__
+    return jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)(copy)
 
 
 def packed_instructions(dispatcher, signature=None) -> dict[str, int]:

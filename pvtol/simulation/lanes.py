@@ -1,10 +1,10 @@
-"""One lane-kernel driver per built-in controller: the generic lane stepper
-(:func:`pvtol.integrators.lanes.solve_lanes`) with the plant's field and the controller's law
-named as module globals, so that numba specializes it with direct calls, inlined into the lane
-loops, and caches the result (see pvtol.integrators.lanes). Each driver is compiled, or loaded
-from the cache, on its first use only: a command compiles the controllers it runs.
+"""One lane-kernel driver per built-in controller: the lane stepper
+(:func:`pvtol.integrators.lanes.solve_lanes`) specialized for the plant's field and the
+controller's law, so that numba calls them directly, inlined into the lane loops, and caches the
+result under the driver's name (pvtol.integrators.lanes.specialized). Each driver is compiled,
+or loaded from the cache, on its first use only: a command compiles the controllers it runs.
 
-To add a built-in controller, add a driver below (the same three lines) and an entry in DRIVERS.
+To add a built-in controller, add its law to DRIVERS.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from numba.core.registry import CPUDispatcher
 
 from .._jit import jit
 from ..controllers import bounded, flatness, hauser, lqr, olfati_saber, paper, paper_eps, teel
-from ..integrators.lanes import CHUNK, LANES, LANES_SIG, lane_workspace, solve_chunks
+from ..integrators.lanes import CHUNK, LANES, lane_workspace, specialized
 from ..model import dynamics
 
 
@@ -44,72 +44,16 @@ def inlined(disp, _memo={}):
 
 
 field = inlined(dynamics.field)
-paper_law = inlined(paper.paper_law)
-paper_eps_law = inlined(paper_eps.paper_eps_law)
-lqr_law = inlined(lqr.lqr_law)
-olfati_saber_law = inlined(olfati_saber.olfati_saber_law)
-hauser_law = inlined(hauser.hauser_law)
-flatness_law = inlined(flatness.flatness_law)
-teel_law = inlined(teel.teel_law)
-bounded_law = inlined(bounded.bounded_law)
 
 
-@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
-def paper_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
-    solve_chunks(field, paper_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
-
-
-@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
-def paper_eps_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k,
-                     step):
-    solve_chunks(field, paper_eps_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
-
-
-@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
-def lqr_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
-    solve_chunks(field, lqr_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
-
-
-@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
-def olfati_saber_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k,
-                        step):
-    solve_chunks(field, olfati_saber_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
-
-
-@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
-def hauser_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
-    solve_chunks(field, hauser_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
-
-
-@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
-def flatness_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
-    solve_chunks(field, flatness_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
-
-
-@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
-def teel_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
-    solve_chunks(field, teel_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
-
-
-@jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)
-def bounded_driver(fa, la, A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step):
-    solve_chunks(field, bounded_law, fa, la,
-                 A, b, c, e, e3, W, fo, io, Y0, t, PP, CP, lo, hi, XR, UR, Y, U, M, C, S, T, WF, n, k, step)
-
-
-#: the lane driver of each built-in law (by identity: a subclass with its own law is not here)
-DRIVERS = {id(paper.paper_law): paper_driver, id(paper_eps.paper_eps_law): paper_eps_driver,
-           id(lqr.lqr_law): lqr_driver,
-           id(olfati_saber.olfati_saber_law): olfati_saber_driver, id(hauser.hauser_law): hauser_driver,
-           id(flatness.flatness_law): flatness_driver, id(teel.teel_law): teel_driver,
-           id(bounded.bounded_law): bounded_driver}
+#: the lane driver of each built-in law, by the law's identity (a subclass with its own law is
+#: not here): the lane kernel specialized for it, compiled (or loaded from the cache) on first use
+DRIVERS = {id(law): specialized(field, inlined(law), f"{name}_driver")
+           for name, law in [("paper", paper.paper_law), ("paper_eps", paper_eps.paper_eps_law), ("lqr", lqr.lqr_law),
+                             ("olfati_saber", olfati_saber.olfati_saber_law), ("hauser", hauser.hauser_law),
+                             ("flatness", flatness.flatness_law), ("teel", teel.teel_law),
+                             ("bounded", bounded.bounded_law)]}
+paper_driver = DRIVERS[id(paper.paper_law)]
 
 
 def driver_for(law):
