@@ -26,7 +26,8 @@ from .._interrupt import checkpoint
 from .._validate import PvtolInputError, scheduler_address
 from ..integrators import Status
 from ..simulation import SimulationResult, simulate
-from .store import ChunkStore, owned_folder, write_json, write_npz  # noqa: F401 - write_*: the analyses' writers
+from ._stream import write_npz  # noqa: F401 - the analyses' writers, with write_json
+from .store import ChunkStore, owned_folder, write_json  # noqa: F401
 
 
 def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, settings: dict | None = None,

@@ -43,6 +43,7 @@ import numpy as np
 from .._validate import PvtolInputError
 from ..integrators import Status
 from ..simulation import atomic_write
+from ._stream import npz_bytes
 
 LOCK = ".pvtol-lock"
 CHUNKS = "chunks"
@@ -360,9 +361,7 @@ class ChunkStore:
             raise RuntimeError(f"chunk {i}: the job returned results that cannot be saved: {why} (do the workers "
                                f"run the same pvtol version?)")
         self.schema = self.schema or _layout_tail(arrays)
-        buf = io.BytesIO()
-        np.savez_compressed(buf, **arrays, **{_INDEX: np.array(i), _RUN: np.array(self.run)})
-        data = buf.getvalue()
+        data = npz_bytes({**arrays, _INDEX: np.array(i), _RUN: np.array(self.run)})
         atomic_write(chunk_path(self.folder, i), lambda tmp: Path(tmp).write_bytes(data))
         record = {"index": i, "sha256": hashlib.sha256(data).hexdigest(), "rows": int(next(iter(arrays.values())).shape[0]),
                   "arrays": _layout(arrays)}
@@ -427,10 +426,3 @@ def read_json(path):
     return decode_json(json.loads(Path(path).read_text(encoding="utf-8")))
 
 
-def write_npz(path, arrays: dict) -> Path:
-    """A compressed .npz, written atomically."""
-    def write(tmp):
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-
-    return atomic_write(path, write)
