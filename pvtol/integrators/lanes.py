@@ -4,14 +4,14 @@ The same method, step-size control, statuses, metrics and outputs as :func:`kern
 for continuous feedback (no hold, noise or delay) and with outputs inside a step served by the
 continuous extension (``I_DENSE = 1``; rk4 and any step whose extra stages leave the law's
 domain serve them by exact side steps, as solve_one does). ``LANES`` trajectories are in flight
-at once in a chunk; each lane has its own time, step size, accept/reject, status, counters,
-metrics and output cursor, and a lane whose trajectory ends takes the chunk's next initial
+at once in a thread; each lane has its own time, step size, accept/reject, status, counters,
+metrics and output cursor, and a lane whose trajectory ends takes the thread's next initial
 state, so lanes stay busy.
 
 No reference counting. The drivers are compiled with numba's ``_nrt=False``: no view, reshape
 or call takes an atomic reference count (with them, numba's NRT_incref/NRT_decref were a quarter
-of a batch's run time under perf). So nothing here allocates: the scratch of a chunk is one
-float64 buffer per thread, handed in by pvtol.simulation.lanes.run (sized by lane_workspace)
+of a batch's run time under perf). So nothing here allocates: the scratch is one float64
+buffer per thread, handed in by pvtol.simulation.lanes.run (sized by lane_workspace)
 and carved into views by _carve_lanes.
 
 Layout. Every per-lane quantity the Runge–Kutta arithmetic touches is stored state-major,
@@ -66,7 +66,7 @@ from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _initial_step,
                      _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, step_factor)
 
-#: lanes in flight per chunk, at most (fewer when the chunk has fewer trajectories)
+#: lanes in flight per thread, at most (fewer when the thread has fewer trajectories)
 LANES = 16
 #: trajectories per chunk of a parallel batch (chunks are dealt out to the threads in turn)
 CHUNK = 16 * LANES
