@@ -437,6 +437,17 @@ def _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF
     return nxt, left
 
 
+@jit(error_model="numpy", inline="always")
+def _end(l, status, nxt, left, size, kstep, s, nu, n_plant, settle_tol, angle, XREF, Y0, PP, CP, fopts, Y, K, PPL, CPL,
+         LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END):
+    """Lane l's trajectory ends with status (_finish); if that leaves the lane free, it takes the
+    thread's next trajectory (_refill): (next, left) after it."""
+    if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS, COUNTS, STATUS,
+               T_END):
+        return _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+    return nxt, left
+
+
 #: the plant's field and the controller's law of solve_lanes: placeholders, replaced in each
 #: per-controller copy (specialized)
 FIELD = LAW = None
@@ -603,10 +614,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         elif LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
                             status = STEP_LIMIT
                     if status >= 0:
-                        if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
-                                   COUNTS, STATUS, T_END):
-                            nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF,
-                                                 METRICS, nu, n_plant)
+                        nxt, left = _end(l, status, nxt, left, size, kstep, s, nu, n_plant, settle_tol, angle, XREF, Y0,
+                                         PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
                         continue
                     # the step to come
                     LF[F_TSTOP, l] = t_final
@@ -708,10 +717,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                                     if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
                                         status = LEFT_DOMAIN
                     if status >= 0:
-                        if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS,
-                                   COUNTS, STATUS, T_END):
-                            nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF,
-                                                 METRICS, nu, n_plant)
+                        nxt, left = _end(l, status, nxt, left, size, kstep, s, nu, n_plant, settle_tol, angle, XREF, Y0,
+                                         PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
                         continue
                     if not accepted:
                         continue  # another attempt, with the new step size
