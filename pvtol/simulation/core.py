@@ -13,10 +13,9 @@ from .._interrupt import held
 from .._nbtypes import FIELD_SIG, LAW_SIG, address_of
 from .._validate import (PvtolInputError, check_memory, choice, finite_array, finite_float, float_array, label,
                          whole_number)
-from .._version import __version__
 from ..integrators import METHODS, kernel as K
-from ..model import ANGLE_STATE, INPUT_NAMES, N_INPUTS, N_STATES, STATE_NAMES, field
-from .result import SimulationResult, plain_copy
+from ..model import ANGLE_STATE, N_INPUTS, N_STATES, field
+from .result import SimulationResult, plain_copy, result_meta
 
 DEFAULTS = dict(method="dop853", rtol=1e-8, atol=1e-10, rk4_dt=1e-3, n_eval=201, diverge_bound=1e6,
                 settle_tol=1e-2, max_steps=200_000)
@@ -378,8 +377,7 @@ class Simulator:
         }
 
         # what every result's meta holds (each result copies it when its meta is first read)
-        self._result_meta = {"pvtol_version": __version__, "state_names": list(STATE_NAMES),
-                             "input_names": list(INPUT_NAMES), **self._meta}
+        self._result_meta = result_meta(self._meta)
 
     @property
     def meta(self) -> dict:

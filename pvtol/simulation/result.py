@@ -42,6 +42,13 @@ def plain_copy(value):
     return copy.deepcopy(value)
 
 
+def result_meta(description: dict) -> dict:
+    """What a simulation result's meta holds: the pvtol version, the state and input names, then
+    the run's description (a Simulator's meta)."""
+    return {"pvtol_version": __version__, "state_names": list(STATE_NAMES), "input_names": list(INPUT_NAMES),
+            **description}
+
+
 def atomic_write(path: str | os.PathLike, write) -> Path:
     """Call write(tmp_path) and move the file into place, so a reader never sees half a file.
 
@@ -206,12 +213,6 @@ class SimulationResult:
     plant: np.ndarray        # (N, 3): true eps, gravity and drag of each trajectory
     single: bool = False
     meta: dict = field(default_factory=dict)
-
-    @classmethod
-    def from_kernel(cls, t, Y, U, metrics, counts, status, end_times, plant, single, meta):
-        meta = {"pvtol_version": __version__, "state_names": list(STATE_NAMES),
-                "input_names": list(INPUT_NAMES), **meta}
-        return cls(t, Y, U, metrics, counts, status, end_times, plant, single, meta)
 
     @classmethod
     def _of_run(cls, t, Y, U, metrics, counts, status, end_times, plant, single, meta_source):
