@@ -76,9 +76,9 @@ CHUNK = 16 * LANES
  L_RIT) = range(15)
 N_LI = 15
 # per-lane float state, rows of LF
-(F_T, F_H, F_EFF, F_QPREV, F_TPREV, F_TENTER, F_TX, F_HX, F_TXE, F_NORM, F_HSTEP, F_TNEW, F_TSTOP, F_FX, F_RLO, F_RHI,
- F_FLO, F_FHI, F_TAU) = range(19)
-N_LF = 19
+(F_T, F_H, F_EFF, F_QPREV, F_TPREV, F_TENTER, F_TX, F_HX, F_TXE, F_NORM, F_TNEW, F_FX, F_RLO, F_RHI, F_FLO, F_FHI,
+ F_TAU) = range(17)
+N_LF = 17
 # lane phases (REFINE: the trajectory has ended; its lane takes the exact steps of the settling
 # crossing's regula falsi, one probe per attempt of the other lanes)
 IDLE, POINT, ATTEMPT, ACCEPTED, REFINE = 0, 1, 2, 3, 4
@@ -618,7 +618,6 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                                          PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
                         continue
                     # the step to come
-                    LF[F_TSTOP, l] = t_final
                     if adaptive:
                         if LI[L_FIRST, l] != 0:
                             if LF[F_H, l] <= 0.0:
@@ -650,10 +649,10 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         LF[F_TNEW, l] = t + HS[l]
                         continue
                     hstep = LF[F_H, l]
-                    t_stop = LF[F_TSTOP, l]
-                    if t + hstep * (1.0 + 1e-10) >= t_stop:
-                        hstep = t_stop - t
-                    LF[F_TNEW, l] = t_stop if hstep == t_stop - t else t + hstep
+                    # no hold or delay here: a step stops only at t_final (solve_one's t_stop)
+                    if t + hstep * (1.0 + 1e-10) >= t_final:
+                        hstep = t_final - t
+                    LF[F_TNEW, l] = t_final if hstep == t_final - t else t + hstep
                     HS[l] = hstep
                 for k in range(n):
                     for l in range(nl):
