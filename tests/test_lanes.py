@@ -163,7 +163,7 @@ def test_lane_loops_are_vectorized():
 
     @njit(error_model="numpy")
     def probe(TS, X, PPL, CPL, U, DS, ST, lo, hi, coef, K, HS, ACC):
-        lanes._eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, 0.5)
+        lanes._eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, 0.5, True)
         m = X.size  # _combine takes the (states x lanes) arrays flattened; HS, ACC: one per (state, lane)
         lanes._combine(coef, coef.size, K.reshape((K.shape[0], m)), X.reshape(m), HS, DS.reshape(m), ACC)
 
@@ -205,4 +205,4 @@ def test_the_scratch_is_carved_whole_without_overlap(method, n_extra):
     assert spans[0][0] == 0 and sum(nb for _, nb in spans) == WF.nbytes
     assert all(a + na == b for (a, na), (b, _) in zip(spans, spans[1:]))  # contiguous, no overlap
     ints = [v for v in views if v.dtype == np.int64]
-    assert len(ints) == 3 and max(v.__array_interface__["data"][0] - start + v.nbytes for v in ints) == WF.nbytes
+    assert len(ints) == 5 and max(v.__array_interface__["data"][0] - start + v.nbytes for v in ints) == WF.nbytes

@@ -46,8 +46,10 @@ vectorize.
 
 Rare, costly cases take a per-lane scalar path inside the lane kernel, through the scalar
 kernel's own functions (same arithmetic): the automatic initial step, the side steps of a step
-whose extension cannot be evaluated, the check that the law's domain ends within reach when the
-step size underflows, and outputs' inputs. The refinement of the settling-time crossing runs on
+whose extension cannot be evaluated, and the check that the law's domain ends within reach when
+the step size underflows. Outputs the extension serves are taken in blocks, one per slot of the
+lanes, from all lanes' accepted steps (kernel.dense_point's arithmetic per output), and the law
+gives their inputs for the whole block in one lane evaluation. The refinement of the settling-time crossing runs on
 the lanes: a lane whose trajectory has ended goes to REFINE and takes kernel._crossing's probes
 (exact steps from the crossing step's start) as attempts alongside the other lanes' steps.
 """
@@ -64,7 +66,7 @@ from numba.extending import intrinsic
 from .._jit import jit
 from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _initial_step,
-                     _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, step_factor)
+                     _limit, _stages, _view, crossing_bracket, crossing_tau, step_factor)
 
 #: lanes in flight per thread, at most (fewer when the thread has fewer trajectories)
 LANES = 16
@@ -107,11 +109,12 @@ def _lane_view(typingctx, arr, lane):
 
 
 @jit(error_model="numpy", inline="always")
-def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
-    nl = TS.size  # lanes in use (a run-time count: see solve_lanes)
+def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too):
     """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
     into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
-    its field evaluated anyway (its results are never used): no branch leaves the lane loop."""
+    its field evaluated anyway (its results are never used): no branch leaves the lane loop.
+    field_too False: the law and the limits only (an output's input; DS: the law's scratch)."""
+    nl = TS.size  # lanes in use (a run-time count: see solve_lanes)
     nu = U.shape[0]
     # three loops over the lanes, each without an inner loop: LLVM vectorizes innermost loops only
     for l in range(nl):
@@ -125,8 +128,9 @@ def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr):
         for l in range(nl):
             bound = kr * max(U[0, l], 0.0)
             U[1, l] = min(max(U[1, l], -bound), bound)
-    for l in range(nl):
-        ST[l] |= field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l))
+    if field_too:
+        for l in range(nl):
+            ST[l] |= field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l))
 
 
 @jit(error_model="numpy", inline="always")
@@ -171,6 +175,27 @@ def _dense_lanes(W, n_dense, fl, K, Kf, Y, YN, HS, HSX, FL, FLf, ACC):
         _sum_rows(W[r], W.shape[1], Kf, ACC)
         for q in range(ACC.size):
             FLf[r, q] = HSX[q] * ACC[q]
+
+
+@jit(error_model="numpy", inline="always")
+def _dense_slot(FL, n_dense, th, Y, l, OUT, slot):
+    """kernel.dense_point of lane l's step (coefficients FL[:, :, l], start Y[:, l]) at θ = th,
+    into OUT[:, slot]: the same operations in the same order."""
+    for k in range(Y.shape[0]):
+        acc = 0.0
+        for r in range(n_dense - 1, -1, -1):
+            acc = (FL[r, k, l] + acc) * (th if r % 2 == 0 else 1.0 - th)
+        OUT[k, slot] = Y[k, l] + acc
+
+
+@jit(error_model="numpy", inline="always")
+def _output_pending(l, M, t_out, tiny, n_rows, LI, LF):
+    """Whether lane l has an output inside the step it has just accepted that the continuous
+    extension serves (its extra stages all evaluated: L_EXTRA = 1 + n_rows)."""
+    if LI[L_PHASE, l] != ACCEPTED or LI[L_EXTRA, l] != 1 + n_rows:
+        return False
+    j = LI[L_J, l]
+    return j < M and t_out[j] < LF[F_TNEW, l] - tiny
 
 
 @jit(error_model="numpy", inline="always")
@@ -359,9 +384,9 @@ def _refine_probe(l, failed, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF
 def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: int, s: int) -> int:
     """Length of the float64 scratch that solve_lanes carves for LANES lanes (see _carve_lanes):
     n states, n_rows rows of stages, nu inputs, n_pp and n_cp plant and law parameters, n_dense
-    rows of the continuous extension, s stages. Its last LANES·(2 + N_LI) entries hold integers."""
-    per_lane = n * (n_rows + max(n_dense, 1) + 10) + 2 * nu + n_pp + n_cp + 5 + N_LF + 2 + N_LI
-    return LANES * per_lane + n * (s + 1 + max(n_dense, 1) + 6) + 2 * nu + n_cp
+    rows of the continuous extension, s stages. Its last LANES·(4 + N_LI) entries hold integers."""
+    per_lane = n * (n_rows + max(n_dense, 1) + 10) + 2 * nu + n_pp + 2 * n_cp + 5 + N_LF + 4 + N_LI
+    return LANES * per_lane + n * (s + 1 + 6) + 2 * nu + n_cp
 
 
 @jit(error_model="numpy", inline="always")
@@ -381,6 +406,7 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     UC, nf = _view(WF, nf, nu * nl)  # the input at each lane's current point
     PPL, nf = _view(WF, nf, n_pp * nl)
     CPL, nf = _view(WF, nf, n_cp * nl)
+    OCP, nf = _view(WF, nf, n_cp * nl)  # an output block's law parameters, per slot
     TS, nf = _view(WF, nf, nl)
     HS, nf = _view(WF, nf, nl)
     HSX, nf = _view(WF, nf, n * nl)  # HS[l] at every (state, lane)
@@ -396,7 +422,6 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     FL, nf = _view(WF, nf, max(n_dense, 1) * n * nl)  # the continuous extension's coefficients, per lane
     # scratch of the per-lane scalar paths (contiguous, one trajectory)
     Ks, nf = _view(WF, nf, (s + 1) * n)
-    F, nf = _view(WF, nf, max(n_dense, 1) * n)
     y1, nf = _view(WF, nf, n)
     f1, nf = _view(WF, nf, n)
     w1, nf = _view(WF, nf, n)
@@ -406,17 +431,18 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     cp1, nf = _view(WF, nf, n_cp)
     z1, nf = _view(WF, nf, nu)  # the held input of the scalar functions: unused (no hold here)
     z2, nf = _view(WF, nf, n)   # the held law-state derivatives: unused
-    WI = WF[WF.size - LANES * (2 + N_LI):].view(np.int64)
+    WI = WF[WF.size - LANES * (4 + N_LI):].view(np.int64)
     ni = 0
     ST, ni = _view(WI, ni, nl)
     SA, ni = _view(WI, ni, nl)  # status of the attempt (first failing evaluation)
+    OI, ni = _view(WI, ni, nl)  # an output block's trajectory and output index, per slot
+    OJ, ni = _view(WI, ni, nl)
     LI, ni = _view(WI, ni, N_LI * nl)
     return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
             DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
-            CPL.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF.reshape((N_LF, nl)),
+            CPL.reshape((n_cp, nl)), OCP.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF.reshape((N_LF, nl)),
             YX.reshape((nl, n)), K0X.reshape((nl, n)), FL.reshape((max(n_dense, 1), n, nl)), Ks.reshape((s + 1, n)),
-            F.reshape((max(n_dense, 1), n)),
-            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, LI.reshape((N_LI, nl)))
+            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, nl)))
 
 
 @jit(error_model="numpy", inline="always")
@@ -502,8 +528,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
     nl = max(1, min(LANES, left))
-    (K, Y, YT, YN, DS, U, UC, PPL, CPL, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, FL, Ks, F, y1, f1, w1, w2,
-     w3, u1, cp1, z1, z2, ST, SA, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
+    (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, FL, Ks, y1, f1,
+     w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
     # the same memory flattened (states × lanes), as _combine and _error_lanes take it
     Kf = K.reshape((n_rows, n * nl))
     Yf = Y.reshape(n * nl)
@@ -520,21 +546,50 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
         # started, or rk4's every point), then every lane at a point processed (outputs, metrics,
         # termination, the step to come). Rows 1…: one attempt of every lane in ATTEMPT or
         # REFINE, then, when a lane needs them, the continuous extension's extra stages. Last,
-        # the accepted steps finished. Every evaluation goes through the one _eval_lanes call
-        # below: each call site is a copy of the inlined law and field, compiled anew (one site
-        # fewer took the paper's driver's first compile from 66 to 56 s, and ran 1.04× faster).
-        # A lane started while the points are processed waits for the next round.
+        # Rows n_rows…: output blocks, each up to one output per lane's slot, taken in turn from
+        # the accepted lanes' outputs inside their steps that the continuous extension serves
+        # (the state from the extension, the input from the law alone, evaluated for the whole
+        # block at once), until none is left. Last, the accepted steps finished. Every
+        # evaluation goes through the one _eval_lanes call below: each call site is a copy of
+        # the inlined law and field, compiled anew (one site fewer took the paper's driver's
+        # first compile from 66 to 56 s, and ran 1.04× faster). A lane started while the points
+        # are processed waits for the next round.
         need_k0 = False
         for l in range(nl):
             if LI[L_PHASE, l] == POINT and LI[L_K1V, l] == 0:
                 need_k0 = True
         any_busy = False
         any_extra = False
-        for r in range(n_rows):
+        oc = 0  # the lane whose outputs fill the next output block
+        nslot = 0  # the outputs in it
+        for r in range(n_rows + M + 1):  # at most M output blocks, and the one that finds none
             if r > s and not any_extra:
                 break
             evaluate = True
-            if r == 0:
+            CPX = CPL
+            if r >= n_rows:  # an output block
+                if r == n_rows:  # the continuous extension's coefficients, every lane at once
+                    _dense_lanes(W, n_dense, s - 1 if fsal else s, K, Kf, Y, YN, HS, HSX, FL, FLf, ACC)
+                nslot = 0
+                while oc < nl and nslot < nl:
+                    if not _output_pending(oc, M, t_out, tiny, n_rows, LI, LF):
+                        oc += 1
+                        continue
+                    j = LI[L_J, oc]
+                    TS[nslot] = t_out[j]
+                    _dense_slot(FL, n_dense, (t_out[j] - LF[F_T, oc]) / HS[oc], Y, oc, YT, nslot)
+                    for k in range(CPL.shape[0]):
+                        OCP[k, nslot] = CPL[k, oc]
+                    OI[nslot] = LI[L_IDX, oc]
+                    OJ[nslot] = j
+                    LI[L_J, oc] = j + 1
+                    nslot += 1
+                if nslot == 0:
+                    break
+                X = YT
+                D = DS
+                CPX = OCP
+            elif r == 0:
                 evaluate = need_k0
                 for l in range(nl):
                     TS[l] = LF[F_T, l]
@@ -555,8 +610,23 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 X = YT
                 D = K[r]
             if evaluate:
-                _eval_lanes(FIELD, LAW, TS, X, PPL, CPL, U, D, ST, lo, hi, kr)
-            if r == 0:
+                _eval_lanes(FIELD, LAW, TS, X, PPL, CPX, U, D, ST, lo, hi, kr, r < n_rows)
+            if r >= n_rows:
+                # ---------------- the block's outputs: state, input (where the law holds), metrics
+                for q in range(nslot):
+                    i = OI[q]
+                    j = OJ[q]
+                    for k in range(n):
+                        Y_OUT[i, j, k] = YT[k, q]
+                    for k in range(n_plant):
+                        METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(YT[k, q]))
+                    if ST[q] == 0:
+                        for ii in range(nu):
+                            ucur = U[ii, q]
+                            U_OUT[i, j, ii] = ucur
+                            METRICS[i, ii] = max(METRICS[i, ii], ucur)
+                            METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
+            elif r == 0:
                 # ---------------- points: every lane that has arrived at a point (accepted a step, or started)
                 for l in range(nl):
                     if LI[L_PHASE, l] != POINT:
@@ -734,7 +804,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     for l in range(nl):
                         SA[l] = 0
                         LI[L_EXTRA, l] *= 1 + n_rows  # 1 + n_rows: no failure; else 1 + the failing row
-            else:  # the continuous extension's extra stages
+            else:  # the continuous extension's extra stages (r < n_rows)
                 for l in range(nl):
                     if SA[l] == 0 and ST[l] != 0:
                         SA[l] = ST[l]
@@ -749,9 +819,9 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 break
             continue
 
-        # ---------------- accepted lanes: outputs inside the step, the crossing record, the new point
-        if any_extra:  # the continuous extension's coefficients, every lane at once (used where interp)
-            _dense_lanes(W, n_dense, s - 1 if fsal else s, K, Kf, Y, YN, HS, HSX, FL, FLf, ACC)
+        # ---------------- accepted lanes: outputs inside the step by exact side steps (where the
+        # extension could not serve them: the output passes above served the others), the
+        # crossing record, the new point
         for l in range(nl):
             if LI[L_PHASE, l] != ACCEPTED:
                 continue
@@ -762,15 +832,9 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
             t_new = LF[F_TNEW, l]
             j = LI[L_J, l]
             extra = LI[L_EXTRA, l]
-            interp = False
             if extra != 0:
                 first_bad = extra - 1  # n_rows: none
                 LI[L_NEVAL, l] += min(first_bad + 1, n_rows) - (s + 1)
-                interp = first_bad == n_rows
-                if interp:  # this lane's coefficients, computed for all lanes above
-                    for r in range(n_dense):
-                        for k in range(n):
-                            F[r, k] = FL[r, k, l]
             if j < M and t_out[j] < t_new - tiny:
                 for k in range(n):
                     y1[k] = Y[k, l]
@@ -778,16 +842,11 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 for k in range(cp1.size):  # the law's parameters, contiguous (no view of CP per output)
                     cp1[k] = CP[i, k]
                 while j < M and t_out[j] < t_new - tiny:
-                    ok = True
-                    if interp:
-                        dense_point(F, n_dense, (t_out[j] - t) / hstep, y1, w3)
-                    else:
-                        for k in range(n):
-                            Ks[0, k] = K[0, k, l]
-                        LI[L_NEVAL, l] += s - 1
-                        ok = _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], cp1, u1,
-                                     False, z1, z2, lo, hi, kr, n_plant) == 0
-                    if ok:
+                    for k in range(n):
+                        Ks[0, k] = K[0, k, l]
+                    LI[L_NEVAL, l] += s - 1
+                    if _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], cp1, u1, False, z1,
+                               z2, lo, hi, kr, n_plant) == 0:
                         for k in range(n):
                             Y_OUT[i, j, k] = w3[k]
                         for k in range(n_plant):
