@@ -180,6 +180,7 @@ def batch(args) -> dict:
     for name, t_eval in (("final", [0.0, T_FINAL]), ("201", None)):
         times = []
         for _ in range(max(1, args.repeats // 2)):
+            bres = None  # one result at a time, as a user's loop holds them (the 201 outputs' take 1.3 GB)
             t0 = time.perf_counter()
             bres = pvtol.simulate(X, T_FINAL, rtol=RTOL, atol=ATOL, **({"t_eval": t_eval} if t_eval else {}))
             times.append(time.perf_counter() - t0)
@@ -187,6 +188,13 @@ def batch(args) -> dict:
         out[name] = {"time_s": t, "trajectories_per_s": args.batch / t, "per_trajectory_us": t / args.batch * 1e6,
                      "status_counts": bres.status_counts(), "median_steps": float(np.median(bres.n_steps)),
                      "repeats": len(times)}
+    # what the machine takes to give the 201 outputs' arrays fresh memory: numpy filling arrays of
+    # their size (the last result still held, so the memory is new), timed after the runs
+    t0 = time.perf_counter()
+    fresh = [np.full(a.shape, np.nan) for a in (bres.states_all, bres.inputs_all)]
+    out["201"]["fresh_memory_s"] = time.perf_counter() - t0
+    out["201"]["output_bytes"] = sum(a.nbytes for a in fresh)
+    del fresh, bres
     sample = X[: args.scipy_sample]
     t0 = time.perf_counter()
     for x in sample:
@@ -202,6 +210,9 @@ def batch(args) -> dict:
         print(f"  pvtol.simulate, {name} output(s): {r['time_s']:.2f} s = {r['trajectories_per_s']:,.0f} "
               f"trajectories/s ({r['per_trajectory_us']:.1f} µs each; median {r['median_steps']:.0f} steps); "
               f"status {r['status_counts']}")
+    r = out["201"]
+    print(f"  numpy filling arrays of the 201 outputs' size ({r['output_bytes'] / 1e9:.2f} GB) in fresh memory: "
+          f"{r['fresh_memory_s']:.2f} s (how much of the 201-output time is the machine's first touch of memory)")
     print(f"  scipy solve_ivp DOP853, one by one on {len(sample)} of them: {t_scipy * 1e3:.2f} ms each "
           f"-> pvtol is {out['ratio_scipy_to_pvtol']:.0f}x faster per trajectory")
     return out
