@@ -49,9 +49,10 @@ kernel's own functions (same arithmetic): the automatic initial step, the side s
 whose extension cannot be evaluated, and the check that the law's domain ends within reach when
 the step size underflows. Outputs the extension serves are taken in blocks, one per slot of the
 lanes, from all lanes' accepted steps (kernel.dense_point's arithmetic per output), and the law
-gives their inputs for the whole block in one lane evaluation. The refinement of the settling-time crossing runs on
-the lanes: a lane whose trajectory has ended goes to REFINE and takes kernel._crossing's probes
-(exact steps from the crossing step's start) as attempts alongside the other lanes' steps.
+gives their inputs for the whole block in one lane evaluation. The refinement of the
+settling-time crossing runs on the lanes: a lane whose trajectory has ended goes to REFINE and
+takes kernel._crossing's probes (exact steps from the crossing step's start) as attempts
+alongside the other lanes' steps.
 """
 
 from __future__ import annotations
@@ -440,7 +441,8 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     LI, ni = _view(WI, ni, N_LI * nl)
     return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
             DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
-            CPL.reshape((n_cp, nl)), OCP.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF.reshape((N_LF, nl)),
+            CPL.reshape((n_cp, nl)), OCP.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3,
+            LF.reshape((N_LF, nl)),
             YX.reshape((nl, n)), K0X.reshape((nl, n)), FL.reshape((max(n_dense, 1), n, nl)), Ks.reshape((s + 1, n)),
             y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, nl)))
 
@@ -529,7 +531,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
     nl = max(1, min(LANES, left))
     (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, FL, Ks, y1, f1,
-     w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
+     w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1],
+                                                                     n_dense, s)
     # the same memory flattened (states × lanes), as _combine and _error_lanes take it
     Kf = K.reshape((n_rows, n * nl))
     Yf = Y.reshape(n * nl)
@@ -820,7 +823,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
             continue
 
         # ---------------- accepted lanes: outputs inside the step by exact side steps (where the
-        # extension could not serve them: the output passes above served the others), the
+        # extension could not serve them: the output blocks above served the others), the
         # crossing record, the new point
         for l in range(nl):
             if LI[L_PHASE, l] != ACCEPTED:
