@@ -137,15 +137,57 @@ def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too):
 @jit(error_model="numpy", inline="always")
 def _sum_rows(coef, i, Kf, ACC):
     """ACC[q] = Σ_{j<i} coef[j]·Kf[j, q], zero coefficients skipped, in the order j = 0, 1, … (as
-    the scalar kernel sums each component): one long unit-stride loop per coefficient."""
+    the scalar kernel sums each component): unit-stride loops over q, each adding up to four
+    coefficients' terms in that order (ACC[q] + a·K[j, q] + a'·K[j', q] + …, one addition at a
+    time: the same roundings as one term per loop, with a quarter of the loads and stores of ACC)."""
     m = ACC.size
     for q in range(m):
         ACC[q] = 0.0
+    cnt = 0
+    j0 = j1 = j2 = 0
+    a0 = a1 = a2 = 0.0
     for j in range(i):
         a = coef[j]
-        if a != 0.0:
+        if a == 0.0:
+            continue
+        if cnt == 0:
+            j0, a0, cnt = j, a, 1
+        elif cnt == 1:
+            j1, a1, cnt = j, a, 2
+        elif cnt == 2:
+            j2, a2, cnt = j, a, 3
+        else:
             for q in range(m):
-                ACC[q] += a * Kf[j, q]
+                ACC[q] = (((ACC[q] + a0 * Kf[j0, q]) + a1 * Kf[j1, q]) + a2 * Kf[j2, q]) + a * Kf[j, q]
+            cnt = 0
+    if cnt == 1:
+        for q in range(m):
+            ACC[q] += a0 * Kf[j0, q]
+    elif cnt == 2:
+        for q in range(m):
+            ACC[q] = (ACC[q] + a0 * Kf[j0, q]) + a1 * Kf[j1, q]
+    elif cnt == 3:
+        for q in range(m):
+            ACC[q] = ((ACC[q] + a0 * Kf[j0, q]) + a1 * Kf[j1, q]) + a2 * Kf[j2, q]
+
+
+@jit(error_model="numpy", inline="always")
+def _add_terms(coef, Kf, ACC):
+    """ACC[q] += Σ_j coef[j]·Kf[j, q] over every j (zero coefficients included), in the order
+    j = 0, 1, …, one addition at a time; up to four terms per unit-stride loop over q."""
+    m = ACC.size
+    nj = coef.size
+    j = 0
+    while j + 4 <= nj:
+        c0, c1, c2, c3 = coef[j], coef[j + 1], coef[j + 2], coef[j + 3]
+        for q in range(m):
+            ACC[q] = (((ACC[q] + c0 * Kf[j, q]) + c1 * Kf[j + 1, q]) + c2 * Kf[j + 2, q]) + c3 * Kf[j + 3, q]
+        j += 4
+    while j < nj:
+        c0 = coef[j]
+        for q in range(m):
+            ACC[q] += c0 * Kf[j, q]
+        j += 1
 
 
 @jit(error_model="numpy", inline="always")
@@ -212,14 +254,9 @@ def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, SC
     for q in range(m):
         E5[q] = 0.0
         E3[q] = 0.0
-    for j in range(e.size):
-        ej = e[j]
-        for q in range(m):
-            E5[q] += ej * Kf[j, q]
-        if dual:
-            e3j = e3[j]
-            for q in range(m):
-                E3[q] += e3j * Kf[j, q]
+    _add_terms(e, Kf, E5)
+    if dual:
+        _add_terms(e3, Kf, E3)
     for q in range(m):
         SC[q] = atol + rtol * max(abs(Yf[q]), abs(YNf[q]))
     for q in range(m):
