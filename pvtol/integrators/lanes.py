@@ -48,7 +48,7 @@ Rare, costly cases take a per-lane scalar path inside the lane kernel, through t
 kernel's own functions (same arithmetic): the automatic initial step, the side steps of a step
 whose extension cannot be evaluated, and the check that the law's domain ends within reach when
 the step size underflows. Outputs the extension serves are taken in blocks, one per slot of the
-lanes, from all lanes' accepted steps (kernel.dense_point's arithmetic per output), and the law
+lanes, from all lanes' accepted steps (kernel.dense_point for each output), and the law
 gives their inputs for the whole block in one lane evaluation. The refinement of the
 settling-time crossing runs on the lanes: a lane whose trajectory has ended goes to REFINE and
 takes kernel._crossing's probes (exact steps from the crossing step's start) as attempts
@@ -67,7 +67,7 @@ from numba.extending import intrinsic
 from .._jit import jit
 from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _initial_step,
-                     _limit, _stages, _view, crossing_bracket, crossing_tau, step_factor)
+                     _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, step_factor)
 
 #: lanes in flight per thread, at most (fewer when the thread has fewer trajectories)
 LANES = 16
@@ -218,17 +218,6 @@ def _dense_lanes(W, n_dense, fl, K, Kf, Y, YN, HS, HSX, FL, FLf, ACC):
         _sum_rows(W[r], W.shape[1], Kf, ACC)
         for q in range(ACC.size):
             FLf[r, q] = HSX[q] * ACC[q]
-
-
-@jit(error_model="numpy", inline="always")
-def _dense_slot(FL, n_dense, th, Y, l, OUT, slot):
-    """kernel.dense_point of lane l's step (coefficients FL[:, :, l], start Y[:, l]) at θ = th,
-    into OUT[:, slot]: the same operations in the same order."""
-    for k in range(Y.shape[0]):
-        acc = 0.0
-        for r in range(n_dense - 1, -1, -1):
-            acc = (FL[r, k, l] + acc) * (th if r % 2 == 0 else 1.0 - th)
-        OUT[k, slot] = Y[k, l] + acc
 
 
 @jit(error_model="numpy", inline="always")
@@ -585,8 +574,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
         # One round. Row 0: f(t, y) at the points of the lanes that need it (a trajectory just
         # started, or rk4's every point), then every lane at a point processed (outputs, metrics,
         # termination, the step to come). Rows 1…: one attempt of every lane in ATTEMPT or
-        # REFINE, then, when a lane needs them, the continuous extension's extra stages. Last,
-        # Rows n_rows…: output blocks, each up to one output per lane's slot, taken in turn from
+        # REFINE, then, when a lane needs them, the continuous extension's extra stages. Rows
+        # n_rows…: output blocks, each up to one output per lane's slot, taken in turn from
         # the accepted lanes' outputs inside their steps that the continuous extension serves
         # (the state from the extension, the input from the law alone, evaluated for the whole
         # block at once), until none is left. Last, the accepted steps finished. Every
@@ -617,7 +606,9 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         continue
                     j = LI[L_J, oc]
                     TS[nslot] = t_out[j]
-                    _dense_slot(FL, n_dense, (t_out[j] - LF[F_T, oc]) / HS[oc], Y, oc, YT, nslot)
+                    # the output's state into slot nslot of YT, from lane oc's coefficients
+                    dense_point(FL[:, :, oc], n_dense, (t_out[j] - LF[F_T, oc]) / HS[oc], _lane_view(Y, oc),
+                                _lane_view(YT, nslot))
                     for k in range(CPL.shape[0]):
                         OCP[k, nslot] = CPL[k, oc]
                     OI[nslot] = LI[L_IDX, oc]
