@@ -186,6 +186,41 @@ def test_lane_loops_are_vectorized():
             assert U[0, l] == u0 and U[1, l] == u1
 
 
+def test_lane_loops_use_512_bit_registers_where_the_cpu_has_them():
+    """_prefer_wide_vectors (called first in solve_lanes) lets LLVM's loop vectorizer use zmm
+    registers: LLVM's own default on many AVX-512 CPUs is 256 bits. The same lane loop, with and
+    without it, gives the same bits."""
+    import llvmlite.binding as ll
+    from numba import njit
+
+    from pvtol.integrators import lanes
+
+    if "+avx512f" not in ll.get_host_cpu_features().flatten().split(","):
+        pytest.skip("this CPU has no AVX-512")
+
+    def make(wide):
+        @njit(error_model="numpy")
+        def probe(coef, K, HS, Y, O, ACC):
+            if wide:
+                lanes._prefer_wide_vectors()
+            lanes._combine(coef, coef.size, K, Y, HS, O, ACC)
+        return probe
+
+    rng = np.random.default_rng(3)
+    m = 6 * lanes.LANES
+    args = (rng.random(7), rng.random((7, m)), rng.random(m), rng.random(m))
+    out = []
+    for wide in (True, False):
+        probe = make(wide)
+        O = np.zeros(m)
+        probe(*args, O, np.zeros(m))
+        out.append(O)
+        counts = lanes.packed_instructions(probe, probe.signatures[0])
+        if wide:
+            assert counts["zmm"] > 0, counts
+    assert np.array_equal(out[0], out[1])
+
+
 @pytest.mark.parametrize("method, n_extra", [("dop853", 0), ("dopri5", 0), ("rk4", 0), ("dop853", 3)])
 def test_the_scratch_is_carved_whole_without_overlap(method, n_extra):
     """lane_workspace counts exactly what _carve_lanes takes: every scratch array is a view of the

@@ -109,6 +109,21 @@ def _lane_view(typingctx, arr, lane):
     return view(arr, types.intp), codegen
 
 
+@intrinsic
+def _prefer_wide_vectors(typingctx):
+    """Mark the calling function ``"prefer-vector-width"="512"`` for LLVM: its loop vectorizer
+    may then use 512-bit registers (8 lanes per instruction) where the CPU has them. LLVM's
+    default on x86 CPUs with AVX-512 is 256 bits (the "prefer-256-bit" tuning); a CPU without
+    AVX-512 keeps its widest registers, so the attribute is harmless there. Same operations,
+    lane by lane, in wider registers: the same bits. llvmlite's attribute set accepts only
+    LLVM's named attributes, so this string attribute goes in through the set's own ``add``."""
+    def codegen(context, builder, signature, args):
+        set.add(builder.function.attributes, '"prefer-vector-width"="512"')
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
 @jit(error_model="numpy", inline="always")
 def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too):
     """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
@@ -519,6 +534,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     The globals FIELD and LAW (compiled functions, inline copies) are called directly in the lane
     loops; the rare scalar paths call the field and the law through their compiled C wrappers at
     field_addr, law_addr (as the scalar kernel does)."""
+    _prefer_wide_vectors()  # 512-bit lane loops where the CPU has them
     field_f = _k._as_field(field_addr)
     law_f = _k._as_law(law_addr)
     t_final = fopts[_k.O_T_FINAL]
