@@ -70,7 +70,7 @@ from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _bo
                      _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, step_factor)
 
 #: lanes in flight per thread, at most (fewer when the thread has fewer trajectories)
-LANES = 16
+LANES = 32
 #: trajectories per chunk of a parallel batch (chunks are dealt out to the threads in turn)
 CHUNK = 16 * LANES
 
