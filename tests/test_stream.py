@@ -97,6 +97,32 @@ def test_write_npz_in_blocks_reads_back(tmp_path):
             np.testing.assert_array_equal(z[k], a)
 
 
+def test_write_npz_deflates_what_shrinks_and_stores_the_rest(tmp_path):
+    """Codes and counts (which deflate shrinks to a few percent) are deflated; random floats
+    (whose low bits deflate cannot shrink) are stored; both read back as they were written, and
+    a damaged stored member is caught by its CRC."""
+    import zipfile
+
+    rng = np.random.default_rng(5)
+    arrays = {"codes": rng.integers(0, 4, 50_000), "floats": rng.random((20_000, 3)),
+              "nan_floats": np.full(30_000, np.nan), "tiny": rng.random(8)}
+    S.write_npz(tmp_path / "f.npz", arrays, size=4096)
+    with zipfile.ZipFile(tmp_path / "f.npz") as zf:
+        kinds = {i.filename[:-4]: i.compress_type for i in zf.infolist()}
+    assert kinds == {"codes": zipfile.ZIP_DEFLATED, "floats": zipfile.ZIP_STORED,
+                     "nan_floats": zipfile.ZIP_DEFLATED, "tiny": zipfile.ZIP_DEFLATED}
+    with np.load(tmp_path / "f.npz") as z:
+        for k, a in arrays.items():
+            np.testing.assert_array_equal(z[k], a)
+    data = bytearray((tmp_path / "f.npz").read_bytes())
+    with zipfile.ZipFile(tmp_path / "f.npz") as zf:
+        info = zf.getinfo("floats.npy")
+    data[info.header_offset + 30 + len("floats.npy") + 20 + 1000] ^= 0xFF  # inside the member's data
+    (tmp_path / "g.npz").write_bytes(bytes(data))
+    with np.load(tmp_path / "g.npz") as z, pytest.raises(zipfile.BadZipFile, match="CRC"):
+        z["floats"]
+
+
 def _peak_bytes(n, folder, monkeypatch):
     """tracemalloc peak of a theorem run of n states in chunks of 500, the simulator replaced by a
     cheap stand-in (the kernel's own work is per chunk and not what is measured here)."""

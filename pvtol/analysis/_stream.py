@@ -25,9 +25,10 @@ import contextlib
 import io
 import math
 import mmap
-import zipfile
 import shutil
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
@@ -113,14 +114,34 @@ def read(a, index) -> np.ndarray:
 #: theorem run's arrays level 1 compresses 2.1× faster into a file 2.5 % larger (at 10⁶ states
 #: level 6 took 9 of the run's 31 s)
 NPZ_LEVEL = 1
+#: an array is deflated when a trial deflate of its first TRIAL_BYTES shrinks them to at most
+#: DEFLATE_RATIO of their size, else stored: the results of a run's continuous quantities (times,
+#: peaks, norms) are floats whose low bits are noise to deflate, which shrank them by 4–7 % at
+#: 40 MB/s (at 10⁶ states, 2.6 s of a theorem run's final file and 1.6 s of its chunks), while
+#: codes and counts shrink to a few percent
+TRIAL_BYTES = 1 << 16
+DEFLATE_RATIO = 0.5
+
+
+def _compression(a: np.ndarray) -> int:
+    """ZIP_DEFLATED or ZIP_STORED for array `a` (see DEFLATE_RATIO)."""
+    if a.nbytes <= TRIAL_BYTES:
+        return zipfile.ZIP_DEFLATED  # small: deflate costs nothing
+    rows = max(1, TRIAL_BYTES // max(1, a[:1].nbytes))
+    raw = np.ascontiguousarray(a[:rows]).tobytes()
+    z = zlib.compressobj(NPZ_LEVEL, zlib.DEFLATED, -15)
+    packed = len(z.compress(raw)) + len(z.flush())
+    return zipfile.ZIP_DEFLATED if packed <= DEFLATE_RATIO * len(raw) else zipfile.ZIP_STORED
 
 
 def _write_zip(target, arrays: dict, size: int) -> None:
-    """An .npz of `arrays` into `target` (a path or a binary file), a block of rows at a time."""
+    """An .npz of `arrays` into `target` (a path or a binary file), a block of rows at a time; each
+    array deflated or stored (:func:`_compression`), as ``np.load`` reads either."""
     with zipfile.ZipFile(target, mode="w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_LEVEL,
                          allowZip64=True) as zf:
         for name, a in arrays.items():
             a = a if isinstance(a, np.ndarray) else np.asarray(a)
+            zf.compression = _compression(a)  # the method of the members opened from now on
             with zf.open(name + ".npy", mode="w", force_zip64=True) as fh:
                 np.lib.format.write_array_header_1_0(fh, np.lib.format.header_data_from_array_1_0(a))
                 if a.ndim == 0:
@@ -132,9 +153,9 @@ def _write_zip(target, arrays: dict, size: int) -> None:
 
 
 def write_npz(path, arrays: dict, size: int = BLOCK) -> Path:
-    """What ``np.savez_compressed`` writes (at deflate level :data:`NPZ_LEVEL`), written
-    atomically a block of rows at a time (memory maps released after each block), so that arrays
-    larger than memory can be saved."""
+    """An .npz file that ``np.load`` reads (each array deflated at level :data:`NPZ_LEVEL` where
+    that pays, else stored: :func:`_compression`), written atomically a block of rows at a time
+    (memory maps released after each block), so that arrays larger than memory can be saved."""
     from ..simulation import atomic_write
 
     return atomic_write(path, lambda tmp: _write_zip(tmp, arrays, size))
