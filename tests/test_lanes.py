@@ -110,6 +110,46 @@ def test_every_registered_controller_runs_on_lanes(name):
     _assert_same(a, b)
 
 
+@pytest.mark.slow
+def test_norms_with_the_angle_wrapped_are_the_scalar_kernels():
+    """States whose angle is more than pi from the reference's: the lane loops' norms leave the
+    wrap to _lane_norm, lane by lane (lqr's law is defined at every angle; a lane driver to
+    compile, so under `pytest -m slow`)."""
+    X = _box(40, seed=9) * 0.3
+    X[:, 2] = np.linspace(-7.0, 7.0, len(X))
+    a, b = _both(X, controller="lqr", t_final=3.0, diverge_bound=50.0)
+    _assert_same(a, b)
+    assert np.any(np.abs(X[:, 2]) > np.pi) and np.all(np.isfinite(a.final_norm))
+
+
+def test_lane_norms_flag_the_lanes_whose_angle_wraps():
+    """_lane_norms gives _lane_norm's bits wherever it does not flag a lane, and flags exactly the
+    lanes whose angle lies more than pi from the reference's."""
+    from numba import njit
+
+    from pvtol.integrators import lanes
+
+    @njit(error_model="numpy")
+    def probe(X, LF, XREF, NRM, WR, ONE):
+        lanes._lane_norms(X, LF, 6, 2, NRM, WR)
+        for l in range(NRM.size):
+            ONE[l] = lanes._lane_norm(X, l, XREF, l, 6, 2)
+
+    nl, n = 24, 6
+    rng = np.random.default_rng(11)
+    X = rng.normal(0.0, 2.0, (n, nl))
+    X[2] = np.linspace(-8.0, 8.0, nl)
+    XREF = rng.normal(0.0, 0.5, (nl, n))
+    LF = np.zeros((lanes.N_LF + 2 * n, nl))
+    LF[lanes.N_LF:lanes.N_LF + n] = XREF.T
+    NRM, ONE, WR = np.zeros(nl), np.zeros(nl), np.zeros(nl, dtype=np.int64)
+    probe(X, LF, XREF, NRM, WR, ONE)
+    wraps = np.abs(X[2] - XREF[:, 2]) > np.pi
+    assert 0 < wraps.sum() < nl
+    np.testing.assert_array_equal(WR != 0, wraps)
+    assert np.array_equal(NRM[~wraps], ONE[~wraps])
+
+
 def test_sampled_feedback_and_user_laws_keep_the_scalar_kernel():
     from numba import njit
 
@@ -240,4 +280,4 @@ def test_the_scratch_is_carved_whole_without_overlap(method, n_extra):
     assert spans[0][0] == 0 and sum(nb for _, nb in spans) == WF.nbytes
     assert all(a + na == b for (a, na), (b, _) in zip(spans, spans[1:]))  # contiguous, no overlap
     ints = [v for v in views if v.dtype == np.int64]
-    assert len(ints) == 5 and max(v.__array_interface__["data"][0] - start + v.nbytes for v in ints) == WF.nbytes
+    assert len(ints) == 7 and max(v.__array_interface__["data"][0] - start + v.nbytes for v in ints) == WF.nbytes

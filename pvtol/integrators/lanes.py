@@ -82,6 +82,10 @@ N_LI = 15
 (F_T, F_H, F_EFF, F_QPREV, F_TPREV, F_TENTER, F_TX, F_HX, F_TXE, F_NORM, F_TNEW, F_FX, F_RLO, F_RHI, F_FLO, F_FHI,
  F_TAU) = range(17)
 N_LF = 17
+# LF's rows after those N_LF, 2 n of them (n: the states): n rows of the plant's reference state
+# XREF[i] (the first n_plant used), then n of the largest |state| at the lane's points so far
+# (merged into METRICS when the trajectory closes): lane-minor, so that lane loops compute the
+# norms and those metrics (:func:`_lf_rows`)
 # lane phases (REFINE: the trajectory has ended; its lane takes the exact steps of the settling
 # crossing's regula falsi, one probe per attempt of the other lanes)
 IDLE, POINT, ATTEMPT, ACCEPTED, REFINE = 0, 1, 2, 3, 4
@@ -297,8 +301,39 @@ def _lane_norm(X, l, XREF, i, n_plant, angle):
     return np.sqrt(acc)
 
 
+@jit(error_model="numpy", inline="always")
+def _lf_rows(LF):
+    """(first row of the reference state, first row of the largest |state|) in LF."""
+    n = (LF.shape[0] - N_LF) // 2
+    return N_LF, N_LF + n
+
+
+@jit(error_model="numpy", inline="always")
+def _lane_norms(X, LF, n_plant, angle, NRM, WR):
+    """NRM[l] = _lane_norm of lane l of X against the lane's reference (LF's rows), for every lane,
+    in lane loops (the same arithmetic, in the same order); WR[l] = 1 where the angle's difference
+    lies outside [-pi, pi]: there the norm wraps it, which these loops do not (the caller
+    recomputes those lanes with _lane_norm)."""
+    nl = NRM.size
+    xr0 = _lf_rows(LF)[0]
+    for l in range(nl):
+        NRM[l] = 0.0
+    for k in range(n_plant):
+        for l in range(nl):
+            d = X[k, l] - LF[xr0 + k, l]
+            NRM[l] += d * d
+    for l in range(nl):
+        NRM[l] = np.sqrt(NRM[l])
+    for l in range(nl):
+        WR[l] = 0
+    if 0 <= angle < n_plant:
+        for l in range(nl):
+            d = X[angle, l] - LF[xr0 + angle, l]
+            WR[l] = 1 if d > np.pi or d < -np.pi else 0
+
+
 @jit(error_model="numpy")
-def _start(l, i, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
+def _start(l, i, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
     """Load trajectory i into lane l."""
     n = Y0.shape[1]
     for k in range(n):
@@ -325,6 +360,10 @@ def _start(l, i, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant
     LF[F_HX, l] = 0.0
     LF[F_TXE, l] = np.nan
     LF[F_NORM, l] = np.inf
+    xr0, mx0 = _lf_rows(LF)
+    for k in range(n_plant):
+        LF[xr0 + k, l] = XREF[i, k]
+        LF[mx0 + k, l] = 0.0
     for ii in range(nu):
         METRICS[i, ii] = -np.inf
         METRICS[i, nu + ii] = np.inf
@@ -338,6 +377,9 @@ def _close(l, t_enter, s, nu, n_plant, LI, LF, METRICS, COUNTS, STATUS):
     status (LI[L_STAT]) written; the lane is free."""
     i = LI[L_IDX, l]
     LI[L_NEVAL, l] += LI[L_SIDES, l] * (s - 1)
+    mx0 = _lf_rows(LF)[1]
+    for k in range(n_plant):  # the points' largest |state| (the output blocks' went to METRICS directly)
+        METRICS[i, 2 * nu + k] = max(METRICS[i, 2 * nu + k], LF[mx0 + k, l])
     lay = 2 * nu + n_plant
     METRICS[i, lay] = LF[F_EFF, l]
     METRICS[i, lay + 1] = t_enter
@@ -426,8 +468,8 @@ def _refine_probe(l, failed, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF
 def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: int, s: int) -> int:
     """Length of the float64 scratch that solve_lanes carves for LANES lanes (see _carve_lanes):
     n states, n_rows rows of stages, nu inputs, n_pp and n_cp plant and law parameters, n_dense
-    rows of the continuous extension, s stages. Its last LANES·(4 + N_LI) entries hold integers."""
-    per_lane = n * (n_rows + max(n_dense, 1) + 10) + 2 * nu + n_pp + 2 * n_cp + 5 + N_LF + 4 + N_LI
+    rows of the continuous extension, s stages. Its last LANES·(6 + N_LI) entries hold integers."""
+    per_lane = n * (n_rows + max(n_dense, 1) + 12) + 2 * nu + n_pp + 2 * n_cp + 6 + N_LF + 6 + N_LI
     return LANES * per_lane + n * (s + 1 + 6) + 2 * nu + n_cp
 
 
@@ -458,7 +500,8 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     A3, nf = _view(WF, nf, nl)
     E5, nf = _view(WF, nf, n * nl)
     E3, nf = _view(WF, nf, n * nl)
-    LF, nf = _view(WF, nf, N_LF * nl)
+    LF, nf = _view(WF, nf, (N_LF + 2 * n) * nl)
+    NRM, nf = _view(WF, nf, nl)  # the lanes' norms (_lane_norms)
     YX, nf = _view(WF, nf, nl * n)  # per lane: start and first stage of the step of the last downward crossing
     K0X, nf = _view(WF, nf, nl * n)
     FL, nf = _view(WF, nf, max(n_dense, 1) * n * nl)  # the continuous extension's coefficients, per lane
@@ -473,19 +516,21 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     cp1, nf = _view(WF, nf, n_cp)
     z1, nf = _view(WF, nf, nu)  # the held input of the scalar functions: unused (no hold here)
     z2, nf = _view(WF, nf, n)   # the held law-state derivatives: unused
-    WI = WF[WF.size - LANES * (4 + N_LI):].view(np.int64)
+    WI = WF[WF.size - LANES * (6 + N_LI):].view(np.int64)
     ni = 0
     ST, ni = _view(WI, ni, nl)
     SA, ni = _view(WI, ni, nl)  # status of the attempt (first failing evaluation)
     OI, ni = _view(WI, ni, nl)  # an output block's trajectory and output index, per slot
     OJ, ni = _view(WI, ni, nl)
     LI, ni = _view(WI, ni, N_LI * nl)
+    PS, ni = _view(WI, ni, nl)  # a lane's status at its point this round (-1: none, -2: not at a point)
+    WR, ni = _view(WI, ni, nl)  # _lane_norms' lanes to recompute
     return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
             DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
             CPL.reshape((n_cp, nl)), OCP.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3,
-            LF.reshape((N_LF, nl)),
+            LF.reshape((N_LF + 2 * n, nl)), NRM,
             YX.reshape((nl, n)), K0X.reshape((nl, n)), FL.reshape((max(n_dense, 1), n, nl)), Ks.reshape((s + 1, n)),
-            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, nl)))
+            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, nl)), PS, WR)
 
 
 @jit(error_model="numpy", inline="always")
@@ -498,10 +543,10 @@ def _following(i, size, kstep):
 
 
 @jit(error_model="numpy", inline="always")
-def _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
+def _refill(l, nxt, left, size, kstep, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
     """Lane l takes trajectory nxt, this thread's next one, if any are left: (next, left) after it."""
     if left > 0:
-        _start(l, nxt, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+        _start(l, nxt, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
         return _following(nxt, size, kstep), left - 1
     return nxt, left
 
@@ -513,7 +558,8 @@ def _end(l, status, nxt, left, size, kstep, s, nu, n_plant, settle_tol, angle, X
     thread's next trajectory (_refill): (next, left) after it."""
     if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS, COUNTS, STATUS,
                T_END):
-        return _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+        return _refill(l, nxt, left, size, kstep, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu,
+                       n_plant)
     return nxt, left
 
 
@@ -572,9 +618,10 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
     nl = max(1, min(LANES, left))
-    (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, YX, K0X, FL, Ks, y1, f1,
-     w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1], CP.shape[1],
-                                                                     n_dense, s)
+    (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, NRM, YX, K0X, FL, Ks, y1,
+     f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI, PS, WR) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1],
+                                                                             CP.shape[1], n_dense, s)
+    mx0 = _lf_rows(LF)[1]
     # the same memory flattened (states × lanes), as _combine and _error_lanes take it
     Kf = K.reshape((n_rows, n * nl))
     Yf = Y.reshape(n * nl)
@@ -584,7 +631,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     lay_sabs = 2 * nu
 
     for l in range(nl):
-        nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
+        nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu,
+                            n_plant)
 
     while True:
         # One round. Row 0: f(t, y) at the points of the lanes that need it (a trajectory just
@@ -674,22 +722,38 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                             METRICS[i, ii] = max(METRICS[i, ii], ucur)
                             METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
             elif r == 0:
-                # ---------------- points: every lane that has arrived at a point (accepted a step, or started)
+                # ---------------- points: every lane that has arrived at a point (accepted a step, or
+                # started). First the first stage of the lanes that started (PS: each lane's status)
                 for l in range(nl):
+                    PS[l] = -2
                     if LI[L_PHASE, l] != POINT:
                         continue
-                    i = LI[L_IDX, l]
-                    t = LF[F_T, l]
-                    status = -1
+                    PS[l] = -1
                     if LI[L_K1V, l] == 0:
                         for k in range(n):
                             K[0, k, l] = DS[k, l]
                         LI[L_NEVAL, l] += 1
                         if ST[l] != 0:
-                            status = LEFT_DOMAIN
+                            PS[l] = LEFT_DOMAIN
                         else:
                             for ii in range(nu):
                                 UC[ii, l] = U[ii, l]
+                # the norms and the largest |state| of the lanes at a point, in lane loops
+                _lane_norms(Y, LF, n_plant, angle, NRM, WR)
+                for l in range(nl):
+                    if WR[l] != 0 and PS[l] == -1:
+                        NRM[l] = _lane_norm(Y, l, XREF, LI[L_IDX, l], n_plant, angle)
+                for k in range(n_plant):
+                    for l in range(nl):
+                        m = LF[mx0 + k, l]
+                        LF[mx0 + k, l] = max(m, abs(Y[k, l])) if PS[l] == -1 else m
+                # then the rest, lane by lane
+                for l in range(nl):
+                    status = PS[l]
+                    if status == -2:
+                        continue
+                    i = LI[L_IDX, l]
+                    t = LF[F_T, l]
                     if status < 0:
                         # outputs at exactly this time
                         j = LI[L_J, l]
@@ -701,7 +765,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                             j += 1
                         LI[L_J, l] = j
                         # metrics at this accepted point
-                        norm = _lane_norm(Y, l, XREF, i, n_plant, angle)
+                        norm = NRM[l]
                         LF[F_NORM, l] = norm
                         q = 0.0
                         for ii in range(nu):
@@ -710,8 +774,6 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                             q += d * d
                             METRICS[i, ii] = max(METRICS[i, ii], ucur)
                             METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
-                        for k in range(n_plant):
-                            METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(Y[k, l]))
                         if t > 0.0:
                             LF[F_EFF, l] += 0.5 * (LF[F_QPREV, l] + q) * (t - LF[F_TPREV, l])
                         if norm >= settle_tol:
@@ -791,8 +853,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     if LI[L_PHASE, l] == REFINE:
                         if _refine_probe(l, SA[l] != 0, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS,
                                          COUNTS, STATUS):
-                            nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, fopts, Y, K, PPL, CPL, LI, LF,
-                                                 METRICS, nu, n_plant)
+                            nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL,
+                                                 LI, LF, METRICS, nu, n_plant)
                         continue
                     if LI[L_PHASE, l] != ATTEMPT:
                         continue
@@ -869,6 +931,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
         # ---------------- accepted lanes: outputs inside the step by exact side steps (where the
         # extension could not serve them: the output blocks above served the others), the
         # crossing record, the new point
+        _lane_norms(YN, LF, n_plant, angle, NRM, WR)
         for l in range(nl):
             if LI[L_PHASE, l] != ACCEPTED:
                 continue
@@ -908,7 +971,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 LI[L_J, l] = j
             # remember the step if ‖state − ref‖ falls below settle_tol inside it
             if LF[F_NORM, l] >= settle_tol:
-                norm_new = _lane_norm(YN, l, XREF, i, n_plant, angle)
+                norm_new = NRM[l] if WR[l] == 0 else _lane_norm(YN, l, XREF, i, n_plant, angle)
                 if norm_new < settle_tol:
                     LF[F_FX, l] = norm_new - settle_tol
                     LF[F_TX, l] = t
