@@ -118,8 +118,9 @@ NPZ_LEVEL = 1
 #: DEFLATE_RATIO of their size, else stored: the results of a run's continuous quantities (times,
 #: peaks, norms) are floats whose low bits are noise to deflate, which shrank them by 4–7 % at
 #: 40 MB/s (at 10⁶ states, 2.6 s of a theorem run's final file and 1.6 s of its chunks), while
-#: codes and counts shrink to a few percent
-TRIAL_BYTES = 1 << 16
+#: codes and counts shrink to a few percent. (Trials of 64 KiB took 0.7 s of that run: 13 arrays
+#: in each of 50 chunks.)
+TRIAL_BYTES = 1 << 13
 DEFLATE_RATIO = 0.5
 
 

@@ -40,6 +40,8 @@ and field themselves compute the same in both (tests/test_lanes.py checks both).
 
 Vectorization is checked on the generated assembly by :func:`packed_instructions` (used by
 benchmarks/kernel.py, which prints it, and by tests/test_lanes.py on the lane arithmetic).
+:func:`solve_lanes` asks LLVM for 512-bit vectors (:func:`_prefer_wide_vectors`): on many CPUs
+with AVX-512 LLVM would otherwise vectorize for 256 bits.
 Whether the field and law vectorize depends on them: a scalar library call (libm's sin and
 cos) inside them keeps their part of the lane loop scalar; branch-free trigonometry lets it
 vectorize.
