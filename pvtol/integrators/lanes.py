@@ -119,8 +119,8 @@ def _lane_view(typingctx, arr, lane):
 def _prefer_wide_vectors(typingctx):
     """Mark the calling function ``"prefer-vector-width"="512"`` for LLVM: its loop vectorizer
     may then use 512-bit registers (8 lanes per instruction) where the CPU has them. LLVM's
-    default on x86 CPUs with AVX-512 is 256 bits (the "prefer-256-bit" tuning); a CPU without
-    AVX-512 keeps its widest registers, so the attribute is harmless there. Same operations,
+    default on many x86 CPUs with AVX-512 is 256 bits (their "prefer-256-bit" tuning); a CPU
+    without AVX-512 keeps its widest registers, so the attribute is harmless there. Same operations,
     lane by lane, in wider registers: the same bits. llvmlite's attribute set accepts only
     LLVM's named attributes, so this string attribute goes in through the set's own ``add``."""
     def codegen(context, builder, signature, args):
