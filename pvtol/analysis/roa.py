@@ -56,6 +56,7 @@ from .. import controllers as _controllers
 from .._validate import PvtolInputError, _show, finite_float, items, label, whole_number
 from .._version import __version__
 from ..model import STATE_NAMES
+from ..simulation import Simulator
 from . import _stream, runner
 from .reproduce import PAPER_X0
 
@@ -312,8 +313,9 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
                max_steps=max_steps)
     inside = np.flatnonzero(~out) if out.any() else None  # None: every cell
     jobs = RoaJobs(grid, inside, int(np.sum(~out)), int(chunk_size), sim)
-    # the simulator validates the rest (rtol, atol, diverge_bound, max_steps): on one cell, briefly
-    runner.simulate_metrics({**jobs[0], "x0": jobs[0]["x0"][:1], "t_final": min(t_final, 1e-3)})
+    # the simulator validates the rest (rtol, atol, diverge_bound, max_steps) when it is made, with
+    # nothing run and no compiled code loaded (a run of one cell loaded the scalar kernel: 0.6-1 s)
+    Simulator(**sim)
     settings = {**grid.to_dict(), "cell_order": "golden stride", "eps": eps, "controller": ctrl.to_dict(), "method": "dop853",
                 **{k: v for k, v in sim.items() if k not in ("eps", "controller")}, "chunk_size": int(chunk_size)}
     return RoaPlan(grid, eps, out, jobs, settings)

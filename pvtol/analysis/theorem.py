@@ -61,7 +61,7 @@ from .._validate import PvtolInputError, check_memory, finite_float, items, labe
 from ..controllers import PaperController
 from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, STATE_NAMES
-from ..simulation import simulate
+from ..simulation import Simulator, simulate
 from . import _stream
 from . import closed_form as _cf
 from .runner import OUTCOMES, classify, run_chunks, x0_rows
@@ -668,9 +668,9 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
     if folder is None:  # the result's arrays live in memory: x0, outcome and CHUNK_KEYS per state
         check_sample_size(n, N_STATES + len(CHUNK_KEYS) + 1)
     jobs = SobolJobs(n, chunk_size, box, seed, sim)
-    # validate the simulation settings once, on one state, before any chunk runs
-    simulate(jobs.x0(0)[:1], min(t_final, 1e-3), t_eval=[min(t_final, 1e-3)],
-             **{k: v for k, v in sim.items() if k != "t_final"})
+    # the simulator validates the settings once, before any chunk runs, when it is made: nothing is
+    # run and no compiled code loaded (a run of one state loaded the scalar kernel: 0.6-1 s)
+    Simulator(**sim)
     settings = {"analysis": "theorem", "n": n, "box": box, "seed": seed, "chunk_size": chunk_size, **sim}
     # every per-state array goes to Columns (memory maps in a scratch folder of the results folder,
     # removed when the run ends) as each chunk arrives: nothing of size n is held in memory
