@@ -4,13 +4,11 @@ thrust; the simulator integrates them after the plant's six states."""
 
 from __future__ import annotations
 
-import types
-
 import numpy as np
 import pytest
 
 import pvtol
-from pvtol import PvtolInputError
+from pvtol import PvtolInputError, _jit
 from pvtol.controllers import FlatnessController, FlatnessGains, HauserController, HauserGains, make
 from pvtol.controllers.flatness import flatness_terms
 from pvtol.controllers.hauser import hauser_terms
@@ -24,13 +22,7 @@ DEFAULT_POLY8 = np.poly([-1.0] * 8)  # (s + 1)⁸: both outputs' (s + 1)⁴
 def deep_symbolic(func):
     """``func.py_func`` with ``np`` and ``trig`` re-bound to sympy, and every compiled helper it calls
     re-bound the same way (the package's own source, evaluated on sympy expressions)."""
-    f = func.py_func
-    glb = {**f.__globals__, "np": SympyNumpy(), "trig": SympyNumpy()}  # trig: pvtol._trig
-    for name in f.__code__.co_names:
-        obj = f.__globals__.get(name)
-        if hasattr(obj, "py_func"):
-            glb[name] = deep_symbolic(obj)
-    return types.FunctionType(f.__code__, glb, f.__name__, f.__defaults__, f.__closure__)
+    return _jit.with_callees(func, deep_symbolic, np=SympyNumpy(), trig=SympyNumpy())  # trig: pvtol._trig
 
 
 # ---------------------------------------------------------------- symbolic: the closed-loop identities

@@ -17,7 +17,9 @@ import numba
 import numpy as np
 import pytest
 
+import pvtol
 from pvtol import _trig as trig
+from pvtol import controllers
 
 #: the documented bounds (ulp, against the correctly rounded value) on |x| ≤ RANGE
 ULP_SIN_COS = 1.0
@@ -225,3 +227,25 @@ def test_the_python_api_on_arrays_compiles_nothing():
                                rtol=1e-15)
     assert vector_field(states[0], np.ones(2)).shape == (4, 6) and to_olfati_saber(states[1], 0.1).shape == (4, 6)
     assert _jit.n_compiled() == before
+
+
+@pytest.mark.parametrize("name", [n for n in controllers.available() if hasattr(controllers.make(n), "terms")])
+def test_every_controllers_terms_on_arrays_compile_nothing_and_are_the_compiled_laws_inputs(name):
+    """terms() runs the law's source as NumPy code all the way down (pvtol._jit.numpy_version):
+    with the compiled helpers it calls left compiled (``.py_func`` alone), numba compiled an array
+    version of each on first use (paper-eps 63.6 s, olfati-saber 22.6 s, flatness 11.3 s, hauser
+    5.8 s with an empty cache). Its (u1, u2) are the compiled law's inputs at the same states."""
+    from pvtol import _jit
+
+    ctrl = controllers.make(name)
+    states = np.random.default_rng(4).uniform(-1.0, 1.0, (2, 5, 6))
+    flat = states.reshape(-1, 6)
+    cstates = ctrl.initial_states(flat)
+    args = (states, cstates.reshape(2, 5, -1)) if ctrl.n_states else (states,)
+    before = _jit.n_compiled()
+    terms = ctrl.terms(*args)
+    assert _jit.n_compiled() == before, "terms() compiled an array version of a helper"
+    assert terms["u1"].shape == (2, 5)
+    res = pvtol.simulate(flat, 1e-3, controller=ctrl, t_eval=[0.0])
+    np.testing.assert_allclose(np.stack([terms["u1"], terms["u2"]], axis=-1).reshape(-1, 2), res.inputs[:, 0],
+                               rtol=1e-13, atol=1e-13)

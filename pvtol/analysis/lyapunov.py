@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 
+from .._jit import numpy_version
 from .._validate import PvtolInputError, check_memory, finite_float, label
 from ..controllers import PaperController
 from ..model import N_STATES
@@ -121,7 +122,7 @@ def signals(states: np.ndarray, controller: PaperController | None = None) -> di
     P = lyapunov_matrix(*ctrl.gains.x)
     ex = s[..., 0] - ctrl.target[0]
     xd = s[..., 3]
-    xdd = accelerations.py_func(s[..., 2], terms["u1"], terms["u2"], 0.0, g)[0]
+    xdd = numpy_version(accelerations)(s[..., 2], terms["u1"], terms["u2"], 0.0, g)[0]
     r2 = terms["r2"]
     r3 = terms["nu1"] * (g + r2)
     zPz = P[0, 0] * ex * ex + 2 * P[0, 1] * ex * xd + P[1, 1] * xd * xd

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .._jit import numpy_version
 from .._validate import PvtolInputError, finite_array, finite_float, label
 from ..controllers import make as _make_controller
 from ..controllers.paper import PaperController
@@ -74,7 +75,7 @@ def _complex_step_paper(ctrl: PaperController, ref: np.ndarray, h: float = 1e-30
     for j in range(N_STATES):
         s = ref.astype(complex)
         s[j] += 1j * h
-        u = ctrl.terms_fn.py_func(*s, *p)[:2]
+        u = numpy_version(ctrl.terms_fn)(*s, *p)[:2]
         K[:, j] = [np.imag(v) / h for v in u]
     return K
 

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit
+from .._jit import jit, numpy_version
 from .._nbtypes import LAW_SIG
 from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
@@ -58,7 +58,7 @@ from .base import Controller
 
 @jit(error_model="numpy")
 def bounded_terms(x, y, th, xd, yd, thd, kyp, kyd, ly, kxp, kxd, lx, ktp, ktd, m1, m2, cmin, g, xs, ys):
-    """(u1, u2, r1, r2, θ_ref, θ̇_ref) of the law; scalars (compiled) or arrays (``.py_func``)."""
+    """(u1, u2, r1, r2, θ_ref, θ̇_ref) of the law; scalars (compiled) or arrays (``pvtol._jit.numpy_version``)."""
     c = trig.cos(th)
     sy = kyd * yd + kyp * (y - ys)
     ty = np.tanh(sy / ly)
@@ -171,7 +171,7 @@ class BoundedController(Controller):
     def terms(self, state) -> dict[str, np.ndarray]:
         """The law's signals (u1, u2, r1, r2, theta_ref, theta_ref_dot) at states (…, 6)."""
         s = np.asarray(state, dtype=float)
-        vals = bounded_terms.py_func(*np.moveaxis(s, -1, 0), *self.params_array())
+        vals = numpy_version(bounded_terms)(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "r1", "r2", "theta_ref", "theta_ref_dot"), vals))
 
     def to_dict(self) -> dict:

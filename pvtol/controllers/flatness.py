@@ -55,7 +55,7 @@ from typing import ClassVar
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit
+from .._jit import jit, numpy_version
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from ..model import Params
 from ._extension import DEFAULT_QUARTIC, ExtensionMixin, QuarticGains, extension_terms
@@ -72,7 +72,7 @@ def flat_output(x, y, th, xd, yd, thd, eps):
 @jit(error_model="numpy")
 def flatness_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, eps, zs, ws):
     """(u1, u2, ξ̈, v1, v2) of the law, (zs, ws) the flat target; scalars (compiled) or
-    arrays/sympy (``.py_func``)."""
+    arrays/sympy (``pvtol._jit.numpy_version``)."""
     z, w, zd, wd = flat_output(x, y, th, xd, yd, thd, eps)
     u2, xidd, v1, v2 = extension_terms(z, w, th, zd, wd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, zs, ws)
     return xi + eps * thd * thd, u2, xidd, v1, v2
@@ -142,5 +142,5 @@ class FlatnessController(ExtensionMixin, Controller):
         """(u1, u2, xi_ddot, v1, v2) at plant states (…, 6) and controller states (…, 2)."""
         s = np.asarray(state, dtype=float)
         c = np.asarray(controller_states, dtype=float)
-        vals = flatness_terms.py_func(*np.moveaxis(s, -1, 0), *np.moveaxis(c, -1, 0), *self.params_array())
+        vals = numpy_version(flatness_terms)(*np.moveaxis(s, -1, 0), *np.moveaxis(c, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "xi_ddot", "v1", "v2"), vals))

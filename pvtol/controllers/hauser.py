@@ -51,7 +51,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, numpy_version
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from ..model import Params
 from ._extension import DEFAULT_QUARTIC, ExtensionMixin, QuarticGains, extension_terms
@@ -60,7 +60,7 @@ from .base import Controller
 
 @jit(error_model="numpy")
 def hauser_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, xs, ys):
-    """(u1, u2, ξ̈, v1, v2) of the law; scalars (compiled) or arrays/sympy (``.py_func``)."""
+    """(u1, u2, ξ̈, v1, v2) of the law; scalars (compiled) or arrays/sympy (``pvtol._jit.numpy_version``)."""
     u2, xidd, v1, v2 = extension_terms(x, y, th, xd, yd, thd, xi, xid, a3, a2, a1, a0, b3, b2, b1, b0, g, xs, ys)
     return xi + 0.0 * th, u2, xidd, v1, v2
 
@@ -124,5 +124,5 @@ class HauserController(ExtensionMixin, Controller):
         """(u1, u2, xi_ddot, v1, v2) at plant states (…, 6) and controller states (…, 2)."""
         s = np.asarray(state, dtype=float)
         c = np.asarray(controller_states, dtype=float)
-        vals = hauser_terms.py_func(*np.moveaxis(s, -1, 0), *np.moveaxis(c, -1, 0), *self.params_array())
+        vals = numpy_version(hauser_terms)(*np.moveaxis(s, -1, 0), *np.moveaxis(c, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "xi_ddot", "v1", "v2"), vals))

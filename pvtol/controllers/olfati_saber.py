@@ -65,7 +65,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit
+from .._jit import jit, numpy_version
 from .._validate import PvtolInputError, finite_float, items
 from .._nbtypes import LAW_SIG
 from ..model import Params
@@ -96,7 +96,7 @@ def _loop(q, qd, qdd, qddd, a, b, lim, speed):
 
 @jit(error_model="numpy")
 def olfati_saber_terms(x, y, th, xd, yd, thd, az, bz, aw, bw, at, bt, lz, lw, vz, vw, g, xs, ys, eps):
-    """(u1, u2, θ_d, θ̇_d, F_z, F_w) of the law; scalars (compiled) or arrays (``.py_func``)."""
+    """(u1, u2, θ_d, θ̇_d, F_z, F_w) of the law; scalars (compiled) or arrays (``pvtol._jit.numpy_version``)."""
     z, w, th, zd, wd, thd = os_coordinates(x, y, th, xd, yd, thd, eps)
     sn, cs = trig.sincos(th)
     # the bounded loops, first without their derivatives: F = (v_z, g + v_w), ū1 = b(θ)·F
@@ -211,7 +211,7 @@ class OlfatiSaberController(Controller):
     def terms(self, state) -> dict[str, np.ndarray]:
         """The law's signals at states (…, 6): u1, u2, theta_d, theta_d_dot, F_z, F_w."""
         s = np.asarray(state, dtype=float)
-        vals = olfati_saber_terms.py_func(*np.moveaxis(s, -1, 0), *self.params_array())
+        vals = numpy_version(olfati_saber_terms)(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "theta_d", "theta_d_dot", "F_z", "F_w"), vals))
 
     def to_dict(self) -> dict:

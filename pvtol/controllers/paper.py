@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit
+from .._jit import jit, numpy_version
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
@@ -37,7 +37,7 @@ HALF_PI = np.pi / 2
 
 @jit(error_model="numpy")
 def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
-    """(u1, u2, r1, r2, ν1, ν̇1) of the law; scalars (compiled) or arrays (``.py_func``)."""
+    """(u1, u2, r1, r2, ν1, ν̇1) of the law; scalars (compiled) or arrays (``pvtol._jit.numpy_version``)."""
     c = trig.cos(th)
     tn = trig.sin(th) / c
     sec2 = 1.0 + tn * tn
@@ -141,7 +141,7 @@ class PaperController(Controller):
         why = self.domain_error(s.reshape(-1, s.shape[-1]))  # rows of any (…, 6) array
         if why:
             raise PvtolInputError(why)
-        vals = self.terms_fn.py_func(*np.moveaxis(s, -1, 0), *self.params_array())
+        vals = numpy_version(self.terms_fn)(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "r1", "r2", "nu1", "nu1_dot"), vals))
 
     def to_dict(self) -> dict:

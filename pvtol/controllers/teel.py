@@ -61,7 +61,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit
+from .._jit import jit, numpy_version
 from .._nbtypes import LAW_SIG
 from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
@@ -70,13 +70,13 @@ from .base import Controller
 
 @jit(error_model="numpy")
 def sat(s, level):
-    """The linear saturation σ_L(s) = min(max(s, −L), L); scalars or arrays (``.py_func``)."""
+    """The linear saturation σ_L(s) = min(max(s, −L), L); scalars or arrays (``pvtol._jit.numpy_version``)."""
     return np.minimum(np.maximum(s, -level), level)
 
 
 @jit(error_model="numpy")
 def teel_terms(x, y, th, xd, yd, thd, lam, l1, l2, l3, l4, mu, m1, m2, cmin, g, xs, ys):
-    """(u1, u2, r2, z̄1, z̄2, z̄3, z̄4) of the law; scalars (compiled) or arrays (``.py_func``)."""
+    """(u1, u2, r2, z̄1, z̄2, z̄3, z̄4) of the law; scalars (compiled) or arrays (``pvtol._jit.numpy_version``)."""
     ey = y - ys
     r2 = -mu * sat(yd + sat(yd + mu * ey, m1), m2)
     u1 = (g + r2) / np.maximum(trig.cos(th), cmin)
@@ -169,7 +169,7 @@ class TeelController(Controller):
     def terms(self, state) -> dict[str, np.ndarray]:
         """The law's signals (u1, u2, r2, z1..z4 in θ-units) at states (…, 6)."""
         s = np.asarray(state, dtype=float)
-        vals = teel_terms.py_func(*np.moveaxis(s, -1, 0), *self.params_array())
+        vals = numpy_version(teel_terms)(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "r2", "z1", "z2", "z3", "z4"), vals))
 
     def to_dict(self) -> dict:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit
+from .._jit import jit, numpy_version
 from .._validate import PvtolInputError, finite_array, finite_float
 from .params import N_STATES
 
@@ -32,7 +32,7 @@ def os_coordinates_inverse(z, w, th, zd, wd, thd, eps):
 def _apply(fn, name, state, eps):
     s = finite_array(name, state, last=N_STATES)
     eps = finite_float("eps", eps)
-    return np.stack(np.broadcast_arrays(*fn.py_func(*np.moveaxis(s, -1, 0), eps)), axis=-1)
+    return np.stack(np.broadcast_arrays(*numpy_version(fn)(*np.moveaxis(s, -1, 0), eps)), axis=-1)
 
 
 def to_olfati_saber(state, eps: float) -> np.ndarray:

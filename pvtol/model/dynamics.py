@@ -5,7 +5,7 @@
     θ̈ =  u2
 
 `accelerations` is the one place these equations are written. It is compiled for the
-kernels and, through its ``py_func``, evaluated by NumPy for the Python API.
+kernels and, through ``pvtol._jit.numpy_version``, evaluated by NumPy for the Python API.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit
+from .._jit import jit, numpy_version
 from .._nbtypes import FIELD_SIG
 from .._validate import PvtolInputError, finite_array
 from .params import Params, N_STATES, N_INPUTS
@@ -21,7 +21,7 @@ from .params import Params, N_STATES, N_INPUTS
 
 @jit(error_model="numpy")
 def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
-    """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``.py_func``).
+    """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``pvtol._jit.numpy_version``).
 
     The drag term is added only when drag != 0, so that the paper's model (drag 0) is computed
     by exactly the same operations as before drag existed: bit for bit the same results.
@@ -68,6 +68,6 @@ def vector_field(state, u, params: Params = Params()) -> np.ndarray:
     params = Params.check(params)
     if s.ndim == 2 and u.ndim == 2 and len(s) != len(u):
         raise PvtolInputError(f"state has {len(s)} rows but u has {len(u)}; pass one input per state or one (2,) input")
-    xdd, ydd, thdd = accelerations.py_func(s[..., 2], u[..., 0], u[..., 1], params.eps, params.gravity, params.drag,
-                                          s[..., 3], s[..., 4])
+    xdd, ydd, thdd = numpy_version(accelerations)(s[..., 2], u[..., 0], u[..., 1], params.eps, params.gravity,
+                                                  params.drag, s[..., 3], s[..., 4])
     return np.stack(np.broadcast_arrays(s[..., 3], s[..., 4], s[..., 5], xdd, ydd, thdd), axis=-1)

@@ -10,13 +10,11 @@ To add a built-in controller, add its law to DRIVERS.
 from __future__ import annotations
 
 import concurrent.futures
-import types
 
 import numba
 import numpy as np
-from numba.core.registry import CPUDispatcher
 
-from .._jit import jit
+from .._jit import jit, with_callees
 from ..controllers import bounded, flatness, hauser, lqr, olfati_saber, paper, paper_eps, teel
 from ..integrators.lanes import CHUNK, LANES, lane_workspace, specialized
 from ..model import dynamics
@@ -31,15 +29,7 @@ def inlined(disp, _memo={}):
     above LLVM's inlining threshold), and a call in the loop keeps it from being vectorized."""
     key = id(disp)
     if key not in _memo:
-        f = disp.py_func
-        glob = dict(f.__globals__)  # a copy: the module itself is left as it is
-        for name in f.__code__.co_names:
-            value = glob.get(name)
-            if isinstance(value, CPUDispatcher) and value is not disp:
-                glob[name] = inlined(value)
-        copy = types.FunctionType(f.__code__, glob, f.__name__, f.__defaults__, f.__closure__)
-        copy.__qualname__, copy.__module__, copy.__doc__ = f.__qualname__, f.__module__, f.__doc__
-        _memo[key] = jit(inline="always", error_model="numpy")(copy)
+        _memo[key] = jit(inline="always", error_model="numpy")(with_callees(disp, inlined))
     return _memo[key]
 
 
