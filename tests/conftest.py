@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import sys
-import types
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # the figures are drawn headless (before matplotlib is imported)
 
@@ -13,6 +12,7 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 import pvtol
+from pvtol import _jit
 from pvtol.controllers.paper import paper_terms
 from pvtol.model.dynamics import accelerations
 
@@ -84,10 +84,9 @@ class SympyNumpy:
 
 
 def symbolic(func):
-    """``func.py_func`` with ``np`` and ``trig`` (pvtol._trig) re-bound to sympy's functions."""
-    f = func.py_func
-    return types.FunctionType(f.__code__, {**f.__globals__, "np": SympyNumpy(), "trig": SympyNumpy()}, f.__name__,
-                              f.__defaults__, f.__closure__)
+    """``func.py_func`` with ``np`` and ``trig`` (pvtol._trig) re-bound to sympy's functions, and
+    every compiled helper it calls re-bound the same way (pvtol._jit.with_callees)."""
+    return _jit.with_callees(func, symbolic, np=SympyNumpy(), trig=SympyNumpy())
 
 
 #: one line per large fault-injection test (what it tried and what happened), shown at the end

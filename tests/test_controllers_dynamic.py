@@ -8,21 +8,15 @@ import numpy as np
 import pytest
 
 import pvtol
-from pvtol import PvtolInputError, _jit
+from pvtol import PvtolInputError
 from pvtol.controllers import FlatnessController, FlatnessGains, HauserController, HauserGains, make
 from pvtol.controllers.flatness import flatness_terms
 from pvtol.controllers.hauser import hauser_terms
 from pvtol.model.dynamics import accelerations
 
-from conftest import SympyNumpy
+from conftest import symbolic
 
 DEFAULT_POLY8 = np.poly([-1.0] * 8)  # (s + 1)⁸: both outputs' (s + 1)⁴
-
-
-def deep_symbolic(func):
-    """``func.py_func`` with ``np`` and ``trig`` re-bound to sympy, and every compiled helper it calls
-    re-bound the same way (the package's own source, evaluated on sympy expressions)."""
-    return _jit.with_callees(func, deep_symbolic, np=SympyNumpy(), trig=SympyNumpy())  # trig: pvtol._trig
 
 
 # ---------------------------------------------------------------- symbolic: the closed-loop identities
@@ -35,8 +29,8 @@ def _lie_chain(terms, extra, eps_plant, outputs):
 
     S = sp.symbols("x y theta x_dot y_dot theta_dot xi xi_dot", real=True)
     K = sp.symbols("a3 a2 a1 a0 b3 b2 b1 b0", positive=True)
-    u1, u2, xidd, v1, v2 = deep_symbolic(terms)(*S, *K, *extra)
-    acc = deep_symbolic(accelerations)(S[2], u1, u2, eps_plant, extra[0])
+    u1, u2, xidd, v1, v2 = symbolic(terms)(*S, *K, *extra)
+    acc = symbolic(accelerations)(S[2], u1, u2, eps_plant, extra[0])
     F = [S[3], S[4], S[5], *acc, S[7], xidd]
 
     def lie(h):
