@@ -98,6 +98,23 @@ def test_per_trajectory_plant_and_every_lane_alone():
             assert np.array_equal(getattr(in_lanes.trajectory(7), f), getattr(alone, f), equal_nan=True), (i, f)
 
 
+@pytest.mark.parametrize("threads", [2, 3])
+def test_threads_taking_chunks_run_every_trajectory_once(monkeypatch, threads):
+    """Threads take the batch's chunks as they need them (a shared counter): with very unequal
+    trajectories (half start inside the converged ball and end at once) and more chunks than
+    threads, every member is still the scalar kernel's, bit for bit, and in its own row."""
+    monkeypatch.setattr(drivers.numba.config, "NUMBA_NUM_THREADS", threads)
+    n = 11 * drivers.LANES + 5
+    X = _box(n, seed=threads)
+    X[::2] *= 1e-5
+    a, b = _both(X, t_final=10.0, t_eval=[0.0, 10.0], converge_tol=1e-3)
+    names = np.asarray(a.status_names)
+    assert np.sum(names == "converged") >= n // 2 and np.any(names == "finished")
+    assert -(-n // drivers.LANES) > threads  # the threads took several chunks each
+    _assert_same(a, b)
+    assert np.array_equal(a.states_all[:, 0, :6], X)  # each row is its own state's trajectory
+
+
 @pytest.mark.parametrize("name", [pytest.param(n, marks=() if n == "paper" else pytest.mark.slow)
                                   for n in sorted(set(pvtol.controllers.available()))])
 def test_every_registered_controller_runs_on_lanes(name):

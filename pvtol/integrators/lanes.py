@@ -6,7 +6,8 @@ continuous extension (``I_DENSE = 1``; rk4 and any step whose extra stages leave
 domain serve them by exact side steps, as solve_one does). ``LANES`` trajectories are in flight
 at once in a thread; each lane has its own time, step size, accept/reject, status, counters,
 metrics and output cursor, and a lane whose trajectory ends takes the thread's next initial
-state, so lanes stay busy.
+state, so lanes stay busy; a thread takes the batch's next chunk of initial states when it
+has started every trajectory of its last one (an atomic counter), so threads stay busy too.
 
 No reference counting. The drivers are compiled with numba's ``_nrt=False``: no view, reshape
 or call takes an atomic reference count (with them, numba's NRT_incref/NRT_decref were a quarter
@@ -71,10 +72,12 @@ from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _initial_step,
                      _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, step_factor)
 
-#: lanes in flight per thread, at most (fewer when the thread has fewer trajectories)
+#: lanes in flight per thread, at most (fewer when the batch has fewer trajectories)
 LANES = 32
-#: trajectories per chunk of a parallel batch (chunks are dealt out to the threads in turn)
-CHUNK = 16 * LANES
+#: trajectories per chunk of a parallel batch, at most: each thread takes the next chunk when it
+#: needs one, so the threads end at most about one trajectory apart (with chunks of 16 lanes'
+#: worth dealt out in turn, one thread waited for the other 8 % of a theorem chunk's wall time)
+CHUNK = 4 * LANES
 
 # per-lane integer state, rows of LI
 (L_IDX, L_PHASE, L_K1V, L_FIRST, L_J, L_NACC, L_NREJ, L_NEVAL, L_REJ, L_BELOW, L_STAT, L_EXTRA, L_SIDE, L_SIDES,
@@ -535,34 +538,42 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
             y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, nl)), PS, WR)
 
 
-@jit(error_model="numpy", inline="always")
-def _following(i, size, kstep):
-    """The trajectory after i in a thread's stream: chunks k0, k0 + kstep, … of `size` each."""
-    i += 1
-    if i % size == 0:
-        i += (kstep - 1) * size
-    return i
+@intrinsic
+def _take(typingctx, counter):
+    """counter[0] += 1, atomically (an int64 array shared by the threads of a batch): the value
+    before, so that each caller gets its own."""
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.atomic_rmw("add", ary.data, context.get_constant(types.int64, 1), "monotonic")
+
+    return types.int64(counter), codegen
 
 
 @jit(error_model="numpy", inline="always")
-def _refill(l, nxt, left, size, kstep, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
-    """Lane l takes trajectory nxt, this thread's next one, if any are left: (next, left) after it."""
-    if left > 0:
+def _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
+    """Lane l takes trajectory nxt, the next of this thread's chunk (trajectories nxt … cend − 1),
+    or, the chunk used up, the first of the next chunk of `size` not yet taken by a thread (NEXT:
+    the batch's shared chunk counter), if any is left: (nxt, cend) after it."""
+    N = Y0.shape[0]
+    if nxt >= cend and nxt < N:
+        nxt = _take(NEXT) * size
+        cend = min(N, nxt + size)
+    if nxt < cend:
         _start(l, nxt, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
-        return _following(nxt, size, kstep), left - 1
-    return nxt, left
+        return nxt + 1, cend
+    return nxt, cend
 
 
 @jit(error_model="numpy", inline="always")
-def _end(l, status, nxt, left, size, kstep, s, nu, n_plant, settle_tol, angle, XREF, Y0, PP, CP, fopts, Y, K, PPL, CPL,
+def _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XREF, Y0, PP, CP, fopts, Y, K, PPL, CPL,
          LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END):
     """Lane l's trajectory ends with status (_finish); if that leaves the lane free, it takes the
-    thread's next trajectory (_refill): (next, left) after it."""
+    thread's next trajectory (_refill): (nxt, cend) after it."""
     if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS, COUNTS, STATUS,
                T_END):
-        return _refill(l, nxt, left, size, kstep, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu,
+        return _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu,
                        n_plant)
-    return nxt, left
+    return nxt, cend
 
 
 #: the plant's field and the controller's law of solve_lanes: placeholders, replaced in each
@@ -571,10 +582,12 @@ FIELD = LAW = None
 
 
 def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, Y_OUT,
-                U_OUT, METRICS, COUNTS, STATUS, T_END, WF, size, k0, kstep):
-    """The lane kernel (its compiled copies: :func:`specialized`). Trajectories of chunks k0,
-    k0 + kstep, k0 + 2 kstep, … of `size` each, taken in turn by LANES lanes (a lane whose
-    trajectory ends takes the next one, across chunks). Arguments as kernel.solve_batch_* take
+                U_OUT, METRICS, COUNTS, STATUS, T_END, WF, size, NEXT):
+    """The lane kernel (its compiled copies: :func:`specialized`). Trajectories in chunks of
+    `size`, taken in turn by LANES lanes (a lane whose trajectory ends takes the next one, across
+    chunks); each thread running a batch takes the next chunk nobody has taken (NEXT[0]: a
+    counter shared by the threads, zero at the start) when its lanes have used up the last, so
+    that the threads finish together however unequal the trajectories. Arguments as kernel.solve_batch_* take
     them (continuous feedback: no noise rows); results written in place; WF: scratch of
     lane_workspace's size. The options must not ask for hold, noise or delay (see
     pvtol.simulation.core).
@@ -611,15 +624,12 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     expo = -1.0 / (err_order + 1) if adaptive else 0.0
     last = s - 1 if fsal else s  # the row of K holding f(t_new, y_new)
 
-    # this thread's trajectories
+    # this thread's trajectories: chunks taken from NEXT as its lanes need them
     N = Y0.shape[0]
-    left = 0
-    for ch in range(k0, (N + size - 1) // size, kstep):
-        left += min(N, (ch + 1) * size) - ch * size
-    nxt = k0 * size
+    nxt = cend = 0
     # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
-    nl = max(1, min(LANES, left))
+    nl = max(1, min(LANES, N))
     (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, NRM, YX, K0X, FL, Ks, y1,
      f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI, PS, WR) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1],
                                                                              CP.shape[1], n_dense, s)
@@ -633,7 +643,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     lay_sabs = 2 * nu
 
     for l in range(nl):
-        nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu,
+        nxt, cend = _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu,
                             n_plant)
 
     while True:
@@ -795,7 +805,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         elif LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
                             status = STEP_LIMIT
                     if status >= 0:
-                        nxt, left = _end(l, status, nxt, left, size, kstep, s, nu, n_plant, settle_tol, angle, XREF, Y0,
+                        nxt, cend = _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XREF, Y0,
                                          PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
                         continue
                     # the step to come
@@ -855,7 +865,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     if LI[L_PHASE, l] == REFINE:
                         if _refine_probe(l, SA[l] != 0, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS,
                                          COUNTS, STATUS):
-                            nxt, left = _refill(l, nxt, left, size, kstep, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL,
+                            nxt, cend = _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL,
                                                  LI, LF, METRICS, nu, n_plant)
                         continue
                     if LI[L_PHASE, l] != ATTEMPT:
@@ -897,7 +907,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                                     if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
                                         status = LEFT_DOMAIN
                     if status >= 0:
-                        nxt, left = _end(l, status, nxt, left, size, kstep, s, nu, n_plant, settle_tol, angle, XREF, Y0,
+                        nxt, cend = _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XREF, Y0,
                                          PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
                         continue
                     if not accepted:
@@ -1000,7 +1010,7 @@ _v = types.float64[::1]
 #: the signature of every per-controller driver (pvtol.simulation.lanes)
 LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1], _f2, _v, _f2, _f2,
                        _v, _v, _f2, _f2, _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v, _v,
-                       types.int64, types.int64, types.int64)
+                       types.int64, types.int64[::1])
 
 
 def specialized(field, law, name: str):

@@ -56,9 +56,10 @@ _POOL: list = []
 
 def run(driver, args: tuple, n: int) -> None:
     """Run a lane driver over a batch of n trajectories: in this thread when one set of lanes
-    holds them, else in chunks (of up to CHUNK trajectories, at least four per thread) dealt out
-    in turn to numba's number of threads (the drivers release the GIL). ``args``: the driver's
-    arguments up to T_END; each thread gets its own scratch (lane_workspace)."""
+    holds them, else in chunks (of up to CHUNK trajectories, at least four per thread) that
+    numba's number of threads take as they need them (a shared counter; the drivers release
+    the GIL). ``args``: the driver's arguments up to T_END; each thread gets its own scratch
+    (lane_workspace)."""
     from ..integrators.kernel import entry_point
 
     call = entry_point(driver)
@@ -70,8 +71,9 @@ def run(driver, args: tuple, n: int) -> None:
 
     n_threads = numba.config.NUMBA_NUM_THREADS  # as numba's own parallel code (NUMBA_NUM_THREADS)
     threads = min(n_threads, (n + LANES - 1) // LANES)
+    taken = np.zeros(1, dtype=np.int64)  # the chunks the threads have taken (solve_lanes' NEXT)
     if threads <= 1:
-        call(*args, scratch(), max(n, 1), 0, 1)
+        call(*args, scratch(), max(n, 1), taken)
         return
     size = min(CHUNK, max(LANES, -(-n // (4 * threads))))
     if not _POOL:
@@ -79,7 +81,7 @@ def run(driver, args: tuple, n: int) -> None:
     from .._interrupt import held
 
     with held():  # a Ctrl-C waits until every thread has returned
-        futures = [_POOL[0].submit(call, *args, scratch(), size, k, threads) for k in range(1, threads)]
-        call(*args, scratch(), size, 0, threads)
+        futures = [_POOL[0].submit(call, *args, scratch(), size, taken) for _ in range(1, threads)]
+        call(*args, scratch(), size, taken)
         for f in futures:
             f.result()
