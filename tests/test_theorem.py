@@ -6,6 +6,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -59,6 +61,39 @@ def test_sobol_sample_is_seeded_inside_the_box_and_spread():
         assert np.all((a[:, k] >= lo) & (a[:, k] <= hi))
         # a balanced Sobol set: each half of every range holds exactly half the points
         assert np.sum(a[:, k] < 0.5 * (lo + hi)) == 256
+
+
+@pytest.mark.filterwarnings("ignore:.*balance properties:UserWarning")
+@pytest.mark.parametrize("seed", [0, 1, 7, 2**40 + 3])
+def test_sobol_points_are_scipys_engine_bit_for_bit(seed):
+    """pvtol's own scrambled Sobol (no scipy.stats import) gives the very numbers of scipy's
+    engine: fast-forwarded blocks, a prefix of any length, the sequence's last points, and every
+    dimension it supports."""
+    from scipy.stats import qmc
+
+    from pvtol.analysis import _sobol
+
+    for start, count in [(0, 1), (0, 1000), (5, 77), (20_000, 20_000), (2**20 - 3, 9), (2**30 - 4, 4)]:
+        engine = qmc.Sobol(6, scramble=True, seed=seed)
+        if start:
+            engine.fast_forward(start)
+        np.testing.assert_array_equal(_sobol.scrambled_sobol(6, seed, start, count), engine.random(count))
+    for d in range(1, _sobol.MAX_DIM + 1):
+        np.testing.assert_array_equal(_sobol.scrambled_sobol(d, seed, 0, 64),
+                                      qmc.Sobol(d, scramble=True, seed=seed).random_base2(6))
+    np.testing.assert_array_equal(_sobol.direction_numbers(6), qmc.Sobol(6, scramble=False)._sv)
+
+
+def test_sampling_imports_no_scipy_stats_and_stops_at_2_to_the_30():
+    code = ("import sys, pvtol.analysis.theorem as T, pvtol.analysis.sweep as S, pvtol.analysis.compare as C\n"
+            "T.sobol_states(100); S.sobol_states(10); C.sample_states(10)\n"
+            "print('scipy.stats' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+    with pytest.raises(pvtol.PvtolInputError, match="n must be at most 1073741824"):
+        T.sobol_states(2**30 + 1)
+    with pytest.raises(pvtol.PvtolInputError, match="at most 2\\*\\*30"):
+        T.sobol_block(2**30 - 5, 10, T.check_box(T.DEFAULT_BOX), 0)
 
 
 # -- statistics

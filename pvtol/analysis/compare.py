@@ -35,6 +35,7 @@ import numpy as np
 from .. import controllers as _controllers
 from .._validate import PvtolInputError, _show, check_memory, choice, label, whole_number
 from ..model import N_STATES, Params
+from ._sobol import scrambled_sobol
 from .reproduce import PAPER_X0
 from .runner import METRIC_KEYS, OUTCOMES, classify, run_chunks, simulate_metrics
 
@@ -63,11 +64,10 @@ METRICS = ("converged_fraction", "settling_median", "settling_p95", "peak_u1", "
 
 
 def sample_states(n: int, seed: int = 0) -> np.ndarray:
-    """The suite's fixed Sobol sample: n states in the box (n rounded up to a power of two)."""
-    from scipy.stats import qmc
-
+    """The suite's fixed Sobol sample: n states in the box (n rounded up to a power of two; the
+    points of scipy.stats.qmc.Sobol with this seed, :mod:`pvtol.analysis._sobol`)."""
     m = max(0, int(np.ceil(np.log2(max(n, 1)))))
-    return qmc.scale(qmc.Sobol(6, scramble=True, seed=seed).random_base2(m), BOX_LO, BOX_HI)
+    return BOX_LO + scrambled_sobol(6, seed, 0, 2 ** m) * (BOX_HI - BOX_LO)
 
 
 def roa_slice(resolution: int) -> np.ndarray:

@@ -38,7 +38,7 @@ from ..model import N_STATES
 from ..simulation import output_grid, simulate
 from . import closed_form as _cf
 from .runner import chunked, run_chunks, x0_rows
-from .theorem import DEFAULT_BOX, _count, _seed, check_box, check_sample_size, sobol_states
+from .theorem import DEFAULT_BOX, _count, _sample_count, _seed, check_box, check_sample_size, sobol_states
 
 #: |r2| threshold of the paper
 R2_THRESHOLD = 0.1
@@ -214,7 +214,7 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
     Returns {"x0", "data" (per trajectory), "summary", "example" (series for the plot)}."""
     from .reproduce import PAPER_X0
 
-    n = _count("n", n)
+    n = _sample_count(n)
     box = check_box(DEFAULT_BOX if box is None else box)
     seed = _seed(seed)
     t_final = finite_float("t_final", t_final, positive=True)

@@ -45,7 +45,6 @@ Sobol sample: scrambled (seed ``seed``) in :data:`DEFAULT_BOX`, x, y ∈ [−5, 
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
@@ -56,6 +55,7 @@ from ..controllers import make as _make_controller
 from ..model import N_STATES, Params
 from ..integrators import Status
 from ..simulation import DEFAULTS as SIM_DEFAULTS, simulate
+from ._sobol import MAX_POINTS, scrambled_sobol
 from .reproduce import PAPER_X0
 from .runner import OUTCOMES, chunked, classify, run_chunks, trajectory_metrics, x0_rows
 
@@ -260,19 +260,14 @@ def check_values(param: str, values, setup: Setup) -> np.ndarray:
 
 
 def sobol_states(n: int, box=DEFAULT_BOX, seed: int = DEFAULT_SEED) -> np.ndarray:
-    """n scrambled-Sobol initial states in box ((lo, hi) per state), (n, 6)."""
-    from scipy.stats import qmc
-
-    n = whole_number("n_sample", n)
+    """n scrambled-Sobol initial states in box ((lo, hi) per state), (n, 6): the first n points of
+    scipy.stats.qmc.Sobol with this seed (:mod:`pvtol.analysis._sobol`)."""
+    n = whole_number("n_sample", n, most=MAX_POINTS)
     seed = whole_number("seed", seed)
     box = finite_array("box", box, ndim=(2,))
     if box.shape != (N_STATES, 2) or np.any(box[:, 0] > box[:, 1]):
         raise PvtolInputError(f"box must be 6 (lo, hi) pairs with lo <= hi, got {box.tolist()}")
-    if n == 0:
-        return np.zeros((0, N_STATES))
-    with warnings.catch_warnings():  # n need not be a power of 2 (a prefix of the sequence)
-        warnings.simplefilter("ignore")
-        u = qmc.Sobol(d=N_STATES, scramble=True, seed=seed).random(n)
+    u = scrambled_sobol(N_STATES, seed, 0, n)  # a prefix: n need not be a power of 2
     return box[:, 0] + u * (box[:, 1] - box[:, 0])
 
 

@@ -51,7 +51,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -63,6 +62,7 @@ from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, STATE_NAMES
 from ..simulation import Simulator, simulate
 from . import _stream
+from ._sobol import MAX_POINTS, scrambled_sobol
 from . import closed_form as _cf
 from .runner import OUTCOMES, classify, run_chunks, x0_rows
 from .store import owned_folder
@@ -143,21 +143,13 @@ def box_text(box) -> str:
 
 
 def sobol_states(n: int, box=None, seed: int = 0) -> np.ndarray:
-    """n initial states (n, 6): the first n points of a scrambled Sobol sequence (scipy.stats.qmc,
-    seeded), scaled to the box. A prefix of a Sobol sequence is itself well spread; powers of 2
-    keep its balance properties exactly. Rows a…b of it are :func:`sobol_block` (a, b − a): the
-    same numbers, so a run that draws its sample chunk by chunk sees the same states."""
-    n = _count("n", n)
+    """n initial states (n, 6): the first n points of a scrambled Sobol sequence (the numbers of
+    scipy.stats.qmc.Sobol with this seed: :mod:`pvtol.analysis._sobol`), scaled to the box. A
+    prefix of a Sobol sequence is itself well spread; powers of 2 keep its balance properties
+    exactly. Rows a…b of it are :func:`sobol_block` (a, b − a): the same numbers, so a run that
+    draws its sample chunk by chunk sees the same states. n: 1 … 2**30."""
+    n = _sample_count(n)
     return sobol_block(0, n, check_box(DEFAULT_BOX if box is None else box), _seed(seed))
-
-
-def _sobol_engine(seed: int, start: int):
-    from scipy.stats import qmc
-
-    engine = qmc.Sobol(d=N_STATES, scramble=True, seed=seed)
-    if start:
-        engine.fast_forward(start)
-    return engine
 
 
 def _scale(u: np.ndarray, box) -> np.ndarray:
@@ -168,26 +160,18 @@ def _scale(u: np.ndarray, box) -> np.ndarray:
     return X
 
 
-def _draw(engine, count: int) -> np.ndarray:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # "balance properties ... power of 2"
-        return engine.random(count)
-
-
 def sobol_block(start: int, count: int, box, seed: int) -> np.ndarray:
     """Rows start … start + count − 1 of :func:`sobol_states` (box and seed already validated)."""
-    return _scale(_draw(_sobol_engine(seed, start), count), box)
+    return _scale(scrambled_sobol(N_STATES, seed, start, count), box)
 
 
 class SobolJobs(Sequence):
     """The jobs of a theorem run, made when asked for: job i simulates rows i·chunk_size … of the
-    Sobol sample, drawn then (the engine continues from the previous chunk when they are asked
-    for in order), so the sample is never held whole. The last job made is kept (run_chunks
-    asks for a job more than once)."""
+    Sobol sample, drawn then, so the sample is never held whole. The last job made is kept
+    (run_chunks asks for a job more than once)."""
 
     def __init__(self, n: int, chunk_size: int, box, seed: int, sim: dict):
         self.n, self.chunk_size, self.box, self.seed, self.sim = n, chunk_size, box, seed, sim
-        self._engine, self._next = None, None
         self._last = (None, None)
 
     def __len__(self) -> int:
@@ -202,11 +186,7 @@ class SobolJobs(Sequence):
         if self._last[0] == i:
             return self._last[1]
         start = self.offset(i)
-        count = min(self.chunk_size, self.n - start)
-        if self._engine is None or self._next != start:
-            self._engine = _sobol_engine(self.seed, start)
-        X = _scale(_draw(self._engine, count), self.box)
-        self._next = start + count
+        X = sobol_block(start, min(self.chunk_size, self.n - start), self.box, self.seed)
         self._last = (i, X)
         return X
 
@@ -218,6 +198,11 @@ class SobolJobs(Sequence):
 
 def _count(name, n) -> int:
     return whole_number(name, n, least=1)
+
+
+def _sample_count(n) -> int:
+    """The number of Sobol states asked for: 1 … 2**30 (what the sequence has)."""
+    return whole_number("n", n, least=1, most=MAX_POINTS)
 
 
 def _seed(seed) -> int:
@@ -651,7 +636,7 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
                 n_check_edge: int = DEFAULTS["n_check_edge"], folder=None, resume: bool = False,
                 progress: bool = True, scheduler: str | None = None) -> TheoremResult:
     """Test Theorem 1 on n Sobol states in ``box`` (see the module docstring for every step)."""
-    n = _count("n", n)
+    n = _sample_count(n)
     box = check_box(DEFAULT_BOX if box is None else box)
     seed = _seed(seed)
     t_final = _scaled("t_final", finite_float("t_final", t_final, positive=True), RECHECK["horizon_factor"],
