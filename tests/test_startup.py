@@ -55,6 +55,28 @@ def test_import_help_and_version_compile_nothing_and_touch_no_cache(tmp_path):
     assert not cache.exists() and proc.stderr == ""
 
 
+def test_a_command_raises_the_collectors_threshold_and_the_library_does_not(tmp_path):
+    """The command's own process collects cyclic garbage less often (loading the compiled code
+    makes hundreds of thousands of objects); importing the library and calling it leaves a
+    user's collector settings as they were."""
+    from pvtol.cli import script
+
+    proc = _python("""
+        import gc, sys
+        before = gc.get_threshold()
+        import pvtol, pvtol.analysis, pvtol.viz
+        pvtol.PaperController().terms(pvtol.PAPER_X0)
+        assert gc.get_threshold() == before, (gc.get_threshold(), before)
+        sys.argv = ["pvtol", "--version"]
+        from pvtol.cli.script import main
+        main()
+        print(gc.get_threshold())
+        """, tmp_path / "cache")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == str((script.GC_THRESHOLD, 10, 10))
+    assert script.GC_THRESHOLD > 700
+
+
 def test_cache_is_written_outside_the_package_under_the_chosen_folder(tmp_path):
     cache = tmp_path / "cache"
     proc = _python("""
