@@ -62,8 +62,8 @@ from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, STATE_NAMES
 from ..simulation import Simulator, simulate
 from . import _stream
-from ._sobol import MAX_POINTS, scrambled_sobol
 from . import closed_form as _cf
+from ._sobol import MAX_POINTS, scrambled_sobol
 from .runner import OUTCOMES, classify, run_chunks, x0_rows
 from .store import owned_folder
 

@@ -76,7 +76,7 @@ from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _bo
 LANES = 32
 #: trajectories per chunk of a parallel batch, at most: each thread takes the next chunk when it
 #: needs one, so the threads end at most about one trajectory apart (with chunks of 16 lanes'
-#: worth dealt out in turn, one thread waited for the other 8 % of a theorem chunk's wall time)
+#: worth dealt out in turn, one thread waited for the other 8-16 % of a theorem chunk's wall time)
 CHUNK = 4 * LANES
 
 # per-lane integer state, rows of LI
@@ -587,9 +587,9 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     `size`, taken in turn by LANES lanes (a lane whose trajectory ends takes the next one, across
     chunks); each thread running a batch takes the next chunk nobody has taken (NEXT[0]: a
     counter shared by the threads, zero at the start) when its lanes have used up the last, so
-    that the threads finish together however unequal the trajectories. Arguments as kernel.solve_batch_* take
-    them (continuous feedback: no noise rows); results written in place; WF: scratch of
-    lane_workspace's size. The options must not ask for hold, noise or delay (see
+    that the threads finish together however unequal the trajectories. Arguments as
+    kernel.solve_batch_* take them (continuous feedback: no noise rows); results written in
+    place; WF: scratch of lane_workspace's size. The options must not ask for hold, noise or delay (see
     pvtol.simulation.core).
 
     The globals FIELD and LAW (compiled functions, inline copies) are called directly in the lane
