@@ -60,6 +60,30 @@ def test_large_batch_equals_loop(rng):
         _row_equal(batch, i, pvtol.simulate(X[i:i + 1], 8.0, eps=eps[i], t_eval=t))
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_sampled_batch_threads_take_trajectories_in_turn(threads):
+    """Sampled feedback runs on the scalar kernel's parallel batch, whose threads take the next
+    trajectory from a shared counter: with the long trajectories all in the first half (prange's
+    own split would give them to one thread), every member is still itself alone, in its row."""
+    import numba
+
+    n = 48
+    X = np.random.default_rng(3).uniform(-2, 2, (n, 6))
+    X[:, 2] = np.linspace(-1.0, 1.0, n)
+    X[n // 2:] *= 1e-4  # these start converged
+    kw = dict(t_eval=np.linspace(0, 6, 7), hold=0.02, converge_tol=1e-3)
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        batch = pvtol.simulate(X, 6.0, **kw)
+    finally:
+        numba.set_num_threads(before)
+    assert np.sum(batch.status_codes == Status.CONVERGED) >= n // 2
+    np.testing.assert_array_equal(batch.states_all[:, 0, :6], X)
+    for i in range(n):
+        _row_equal(batch, i, pvtol.simulate(X[i:i + 1], 6.0, **kw))
+
+
 def test_batch_equals_loop_python_controller():
     """The serial kernel (laws that call back into Python) also gives each row what it gives alone."""
     p = PaperController().params_array()

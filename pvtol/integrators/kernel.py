@@ -39,7 +39,7 @@ import functools
 
 import numpy as np
 from llvmlite import ir
-from numba import carray, prange, types
+from numba import carray, get_num_threads, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
@@ -748,21 +748,41 @@ def _work_length(Y0, lo, b, A, W, PP, CP, iopts):
                           A.shape[0] - b.size - 1, W.shape[0])
 
 
+@intrinsic
+def _fetch_add(typingctx, counter):
+    """counter[0] += 1, atomically (an int64 array shared by the threads of a batch): the value
+    before, so that each caller gets its own (solve_batch_parallel's trajectories, the lane
+    batch's chunks)."""
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.atomic_rmw("add", ary.data, context.get_constant(types.int64, 1), "monotonic")
+
+    return types.int64(counter), codegen
+
+
 @jit(_BATCH_SIG, parallel=True, error_model="numpy")
 def solve_batch_parallel(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
                          UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory of the batch, spread over the cores (compiled laws only). field_addr and
     law_addr: addresses of the compiled C wrappers of the field and the law (see the module's
-    docstring); A, c extended and W as solve_one takes them."""
+    docstring); A, c extended and W as solve_one takes them. One worker per thread, each taking
+    the batch's next trajectory when it has finished its last (a shared counter): prange's own
+    split gives each thread a fixed half, and a batch whose long trajectories sit together (the
+    rows of a grid) kept one core busy and the other idle."""
     field = _as_field(field_addr)
     law = _as_law(law_addr)
     size = _work_length(Y0, lo, b, A, W, PP, CP, iopts)
-    for i in prange(Y0.shape[0]):
+    N = Y0.shape[0]
+    taken = np.zeros(1, dtype=np.int64)
+    for _ in prange(min(get_num_threads(), N)):
         work = np.empty(size)
-        st, te = solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
-                           XREF[i], UREF[i], NOISE[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
-        STATUS[i] = st
-        T_END[i] = te
+        i = _fetch_add(taken)
+        while i < N:
+            st, te = solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
+                               XREF[i], UREF[i], NOISE[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
+            STATUS[i] = st
+            T_END[i] = te
+            i = _fetch_add(taken)
 
 
 @jit(_BATCH_SIG, error_model="numpy")

@@ -7,7 +7,8 @@ domain serve them by exact side steps, as solve_one does). ``LANES`` trajectorie
 at once in a thread; each lane has its own time, step size, accept/reject, status, counters,
 metrics and output cursor, and a lane whose trajectory ends takes the thread's next initial
 state, so lanes stay busy; a thread takes the batch's next chunk of initial states when it
-has started every trajectory of its last one (an atomic counter), so threads stay busy too.
+has started every trajectory of its last one (kernel._fetch_add, an atomic counter), so
+threads stay busy too.
 
 No reference counting. The drivers are compiled with numba's ``_nrt=False``: no view, reshape
 or call takes an atomic reference count (with them, numba's NRT_incref/NRT_decref were a quarter
@@ -538,17 +539,6 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
             y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, nl)), PS, WR)
 
 
-@intrinsic
-def _take(typingctx, counter):
-    """counter[0] += 1, atomically (an int64 array shared by the threads of a batch): the value
-    before, so that each caller gets its own."""
-    def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        return builder.atomic_rmw("add", ary.data, context.get_constant(types.int64, 1), "monotonic")
-
-    return types.int64(counter), codegen
-
-
 @jit(error_model="numpy", inline="always")
 def _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant):
     """Lane l takes trajectory nxt, the next of this thread's chunk (trajectories nxt … cend − 1),
@@ -556,7 +546,7 @@ def _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, L
     the batch's shared chunk counter), if any is left: (nxt, cend) after it."""
     N = Y0.shape[0]
     if nxt >= cend and nxt < N:
-        nxt = _take(NEXT) * size
+        nxt = _k._fetch_add(NEXT) * size
         cend = min(N, nxt + size)
     if nxt < cend:
         _start(l, nxt, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
