@@ -4,6 +4,9 @@ lane kernel serves; and the vectorization of its lane loops, read from the gener
 
 from __future__ import annotations
 
+import concurrent.futures
+
+import numba
 import numpy as np
 import pytest
 
@@ -103,16 +106,46 @@ def test_threads_taking_chunks_run_every_trajectory_once(monkeypatch, threads):
     """Threads take the batch's chunks as they need them (a shared counter): with very unequal
     trajectories (half start inside the converged ball and end at once) and more chunks than
     threads, every member is still the scalar kernel's, bit for bit, and in its own row."""
-    monkeypatch.setattr(drivers.numba.config, "NUMBA_NUM_THREADS", threads)
+    monkeypatch.setattr(drivers, "_threads", lambda: threads)
     n = 11 * drivers.LANES + 5
     X = _box(n, seed=threads)
     X[::2] *= 1e-5
-    a, b = _both(X, t_final=10.0, t_eval=[0.0, 10.0], converge_tol=1e-3)
+    with concurrent.futures.ThreadPoolExecutor(threads) as pool:
+        monkeypatch.setattr(drivers, "_POOL", [pool])
+        a, b = _both(X, t_final=10.0, t_eval=[0.0, 10.0], converge_tol=1e-3)
     names = np.asarray(a.status_names)
     assert np.sum(names == "converged") >= n // 2 and np.any(names == "finished")
     assert -(-n // drivers.LANES) > threads  # the threads took several chunks each
     _assert_same(a, b)
     assert np.array_equal(a.states_all[:, 0, :6], X)  # each row is its own state's trajectory
+
+
+def test_a_lane_batch_runs_on_numbas_number_of_threads(monkeypatch):
+    """numba.set_num_threads lowers the threads of a lane batch, as it does for numba's parallel
+    code (the scalar kernel's batch): at one, the batch gives the pool no task; back at the
+    default, every other thread takes part; the same results either way."""
+    submitted = []
+
+    class Pool:  # runs each task at once, in this thread, and counts it
+        def submit(self, fn, *args):
+            submitted.append(fn)
+            done = concurrent.futures.Future()
+            done.set_result(fn(*args))
+            return done
+
+    monkeypatch.setattr(drivers, "_POOL", [Pool()])
+    X = _box(8 * drivers.LANES, seed=4)
+    default = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        one = pvtol.simulate(X, 2.0, t_eval=[0.0, 2.0])
+    finally:
+        numba.set_num_threads(default)
+    assert submitted == []
+    if default > 1:
+        every = pvtol.simulate(X, 2.0, t_eval=[0.0, 2.0])
+        assert len(submitted) == min(default, 8) - 1
+        _assert_same(one, every)
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=() if n == "paper" else pytest.mark.slow)

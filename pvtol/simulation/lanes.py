@@ -54,6 +54,19 @@ def driver_for(law):
 _POOL: list = []
 
 
+def _threads() -> int:
+    """The threads a lane batch runs on: numba's number of threads for parallel code in the
+    calling thread, as the scalar kernel's parallel batch uses (numba.set_num_threads lowers it;
+    NUMBA_NUM_THREADS, default the cores, is the most). Until numba's threading layer has started
+    (set_num_threads starts it), that is NUMBA_NUM_THREADS, read without starting the layer:
+    starting it costs about 40 ms, and the lane batch does not use it."""
+    from numba.np.ufunc import parallel
+
+    if getattr(parallel, "_is_initialized", True):
+        return numba.get_num_threads()
+    return numba.config.NUMBA_NUM_THREADS
+
+
 def run(driver, args: tuple, n: int) -> None:
     """Run a lane driver over a batch of n trajectories: in this thread when one set of lanes
     holds them, else in chunks (of up to CHUNK trajectories, at least four per thread) that
@@ -69,15 +82,15 @@ def run(driver, args: tuple, n: int) -> None:
     def scratch():
         return np.empty(size_work)
 
-    n_threads = numba.config.NUMBA_NUM_THREADS  # as numba's own parallel code (NUMBA_NUM_THREADS)
-    threads = min(n_threads, (n + LANES - 1) // LANES)
+    threads = min(_threads(), (n + LANES - 1) // LANES)
     taken = np.zeros(1, dtype=np.int64)  # the chunks the threads have taken (solve_lanes' NEXT)
     if threads <= 1:
         call(*args, scratch(), max(n, 1), taken)
         return
     size = min(CHUNK, max(LANES, -(-n // (4 * threads))))
     if not _POOL:
-        _POOL.append(concurrent.futures.ThreadPoolExecutor(n_threads, thread_name_prefix="pvtol-lanes"))
+        _POOL.append(concurrent.futures.ThreadPoolExecutor(numba.config.NUMBA_NUM_THREADS,
+                                                           thread_name_prefix="pvtol-lanes"))
     from .._interrupt import held
 
     with held():  # a Ctrl-C waits until every thread has returned
