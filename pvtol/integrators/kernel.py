@@ -254,9 +254,12 @@ def dense_point(F, n_dense, th, y, out):
     y + θ(F0 + (1−θ)(F1 + θ(F2 + (1−θ)(F3 + …)))) over rows F[0:n_dense] (both kernels).
 
     Each state's nesting is a chain of 2·n_dense dependent operations; the states are taken four
-    (then two, then one) at a time, each in its own local, so that their chains run side by side
-    (one state at a time, an output took twice as long: about 100 against 45 ns in a probe of the
-    lane kernel's call). The same operations in the same order for every state: the same bits."""
+    at a time, each in its own local, so that their chains run side by side (the rest one by
+    one). In a probe of the lane kernel's call, DOP853's output took 41–47 ns for six states and
+    42–81 ns for eight, against 60–67 and 92–139 ns one state at a time. The same operations in
+    the same order for every state: the same bits. (A block of two for the rest gave the lane
+    kernel's outputs other lanes' values in those two states, with numba 0.68; in the
+    probe it was right. The rest one by one, the form both kernels had before, is right in both.)"""
     n = y.size
     tm = 1.0 - th
     n4 = n - n % 4
@@ -272,7 +275,7 @@ def dense_point(F, n_dense, th, y, out):
         out[k + 1] = y[k + 1] + a1
         out[k + 2] = y[k + 2] + a2
         out[k + 3] = y[k + 3] + a3
-    for k in range(n4, n):  # the rest, one by one
+    for k in range(n4, n):
         acc = 0.0
         for r in range(n_dense - 1, -1, -1):
             acc = (F[r, k] + acc) * (th if r % 2 == 0 else tm)
