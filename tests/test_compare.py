@@ -37,7 +37,10 @@ def test_the_roa_slice_covers_the_strip_at_the_paper_state():
 
 @pytest.mark.parametrize("kwargs, word", [(dict(controllers=["nope"]), "unknown controller"),
                                           (dict(controllers=["paper"], cases=["sideways"]), "unknown case"),
-                                          (dict(controllers=["paper"], n_sample=0), "n_sample")])
+                                          (dict(controllers=["paper"], n_sample=0), "n_sample"),
+                                          # past the Sobol sequence's 2**30 points, named before any work
+                                          (dict(controllers=["paper"], n_sample=2**30 + 1),
+                                           "n_sample must be at most 1073741824")])
 def test_bad_names_are_refused(kwargs, word):
     with pytest.raises(pvtol.PvtolInputError, match=word):
         C.compare(progress=False, **kwargs)
