@@ -59,7 +59,8 @@ def _threads() -> int:
     calling thread, as the scalar kernel's parallel batch uses (numba.set_num_threads lowers it;
     NUMBA_NUM_THREADS, default the cores, is the most). Until numba's threading layer has started
     (set_num_threads starts it), that is NUMBA_NUM_THREADS, read without starting the layer:
-    starting it costs about 40 ms, and the lane batch does not use it."""
+    starting it costs about 40 ms, and the lane batch does not use it. (Whether it has started is
+    numba's private flag ``parallel._is_initialized``; without it, get_num_threads is called.)"""
     from numba.np.ufunc import parallel
 
     if getattr(parallel, "_is_initialized", True):
