@@ -255,11 +255,11 @@ def dense_point(F, n_dense, th, y, out):
 
     Each state's nesting is a chain of 2·n_dense dependent operations; the states are taken four
     at a time, each in its own local, so that their chains run side by side (the rest one by
-    one). Called as the lane kernel calls it (benchmarks/dense_point.py), DOP853's output took
-    41–47 ns for six states and 42–81 ns for eight, against 60–67 and 92–139 ns one state at a
-    time. The same operations in the same order for every state: the same bits. (A block of two
-    for the rest gave the lane kernel's outputs other lanes' values in those two states, with
-    numba 0.68, though it was right in the benchmark's caller. The rest one by one, the form both
+    one). Called as the lane kernel calls it (benchmarks/dense_point.py), a DOP853 output is
+    about 1.4 times as fast as one state at a time with six states, 2.2–2.4 times with eight.
+    The same operations in the same order for every state: the same bits. (A block of two for
+    the rest gave the lane kernel's outputs other lanes' values in those two states, with numba
+    0.68, though it was right in the benchmark's caller. The rest one by one, the form both
     kernels had before, is right in both.)"""
     n = y.size
     tm = 1.0 - th
