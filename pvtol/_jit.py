@@ -239,6 +239,21 @@ def numpy_version(disp, _memo={}):
     return _memo[key]
 
 
+def num_threads() -> int:
+    """The threads a batch runs on: numba's number of threads for parallel code in the calling
+    thread, what ``numba.get_num_threads()`` gives there and the scalar kernel's ``prange`` uses
+    (``numba.set_num_threads`` lowers it; ``NUMBA_NUM_THREADS``, default the cores, is the most).
+    Until numba's threading layer has started (set_num_threads starts it), that is
+    NUMBA_NUM_THREADS, read without starting the layer: starting it costs about 40 ms, and the
+    lane batch and the memory check do not need it. (Whether it has started is numba's private
+    flag ``parallel._is_initialized``; without it, get_num_threads is called.)"""
+    from numba.np.ufunc import parallel
+
+    if getattr(parallel, "_is_initialized", True):
+        return numba.get_num_threads()
+    return numba.config.NUMBA_NUM_THREADS
+
+
 def n_compiled() -> int:
     """How many compiled versions pvtol's functions have in this process (0 right after import)."""
     return sum(len(d.overloads) for d in DISPATCHERS)

@@ -106,7 +106,7 @@ def test_threads_taking_chunks_run_every_trajectory_once(monkeypatch, threads):
     """Threads take the batch's chunks as they need them (a shared counter): with very unequal
     trajectories (half start inside the converged ball and end at once) and more chunks than
     threads, every member is still the scalar kernel's, bit for bit, and in its own row."""
-    monkeypatch.setattr(drivers, "_threads", lambda: threads)
+    monkeypatch.setattr(drivers, "num_threads", lambda: threads)
     n = 11 * drivers.LANES + 5
     X = _box(n, seed=threads)
     X[::2] *= 1e-5

@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import controllers as _controllers
 from .._interrupt import held
+from .._jit import num_threads
 from .._nbtypes import FIELD_SIG, LAW_SIG, address_of
 from .._validate import (PvtolInputError, check_memory, choice, finite_array, finite_float, float_array, label,
                          whole_number)
@@ -150,10 +151,8 @@ def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n
     the kernel's scratch of each thread (n_rows: its rows of stages and dense-output coefficients)."""
     if _small_request(n, n_out, n_all, n_params, n_queue, n_rows):
         return
-    import numba
-
     outputs, rows, work = _request(n, n_out, n_all, n_params, n_queue, n_rows)
-    work *= max(1, numba.get_num_threads())
+    work *= max(1, num_threads())
     check_memory(f"a batch of {n} trajectories (x0) x {n_out} output times (t_eval)", 8.0 * (2 * outputs + rows + work),
                  "give fewer output times (t_eval=[t_final] keeps only the final state), simulate the batch in "
                  "parts, or lower max_steps when delay/hold is large")

@@ -14,7 +14,7 @@ import concurrent.futures
 import numba
 import numpy as np
 
-from .._jit import jit, with_callees
+from .._jit import jit, num_threads, with_callees
 from ..controllers import bounded, flatness, hauser, lqr, olfati_saber, paper, paper_eps, teel
 from ..integrators.lanes import CHUNK, LANES, lane_workspace, specialized
 from ..model import dynamics
@@ -54,20 +54,6 @@ def driver_for(law):
 _POOL: list = []
 
 
-def _threads() -> int:
-    """The threads a lane batch runs on: numba's number of threads for parallel code in the
-    calling thread, as the scalar kernel's parallel batch uses (numba.set_num_threads lowers it;
-    NUMBA_NUM_THREADS, default the cores, is the most). Until numba's threading layer has started
-    (set_num_threads starts it), that is NUMBA_NUM_THREADS, read without starting the layer:
-    starting it costs about 40 ms, and the lane batch does not use it. (Whether it has started is
-    numba's private flag ``parallel._is_initialized``; without it, get_num_threads is called.)"""
-    from numba.np.ufunc import parallel
-
-    if getattr(parallel, "_is_initialized", True):
-        return numba.get_num_threads()
-    return numba.config.NUMBA_NUM_THREADS
-
-
 def run(driver, args: tuple, n: int) -> None:
     """Run a lane driver over a batch of n trajectories: in this thread when one set of lanes
     holds them, else in chunks (of up to CHUNK trajectories, at least four per thread) that
@@ -83,7 +69,7 @@ def run(driver, args: tuple, n: int) -> None:
     def scratch():
         return np.empty(size_work)
 
-    threads = min(_threads(), (n + LANES - 1) // LANES)
+    threads = min(num_threads(), (n + LANES - 1) // LANES)
     taken = np.zeros(1, dtype=np.int64)  # the chunks the threads have taken (solve_lanes' NEXT)
     if threads <= 1:
         call(*args, scratch(), max(n, 1), taken)
