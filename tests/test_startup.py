@@ -78,16 +78,24 @@ def test_a_command_raises_the_collectors_threshold_and_the_library_does_not(tmp_
 
 
 def test_cache_is_written_outside_the_package_under_the_chosen_folder(tmp_path):
+    """A fresh process with PVTOL_CACHE_DIR set writes there, in one folder per package folder,
+    and nothing into the package. It compiles a small function of each of the three folders
+    (not the kernel: the next test checks the kernel's own entry, in the test process)."""
     cache = tmp_path / "cache"
     proc = _python("""
-        import pvtol
         from pvtol import _jit
-        r = pvtol.simulate(pvtol.PAPER_X0, 2.0, t_eval=[2.0])
-        print(r.status_names, _jit.n_compiled(), _jit.cache_dir())
+        from pvtol._nbtypes import FIELD_SIG, LAW_SIG, address_of
+        from pvtol.controllers.lqr import lqr_law
+        from pvtol.integrators.kernel import workspace_size
+        from pvtol.model.dynamics import field
+        assert workspace_size(6, 2, 12, 3, 9, 1, 3, 7) > 0
+        address_of(field, FIELD_SIG)
+        address_of(lqr_law, LAW_SIG)
+        print(_jit.n_compiled(), _jit.cache_dir())
         """, cache)
     assert proc.returncode == 0, proc.stderr
-    status, n_compiled, folder = proc.stdout.split()
-    assert status == "finished" and int(n_compiled) > 0
+    n_compiled, folder = proc.stdout.split()
+    assert int(n_compiled) >= 3
     assert Path(folder).parent == cache and Path(folder).name.startswith(f"py{sys.version_info[0]}")
     written = {p.suffix for p in cache.rglob("*") if p.is_file()}
     assert written == {".nbi", ".nbc"}
@@ -95,6 +103,22 @@ def test_cache_is_written_outside_the_package_under_the_chosen_folder(tmp_path):
                                                                                           "controllers"}
     package = Path(pvtol.__file__).parent
     assert not [p for p in package.rglob("*") if p.suffix in (".nbi", ".nbc")]
+
+
+def test_the_drivers_a_run_uses_are_cached():
+    """numba leaves out of the cache, silently, a function whose code holds dynamic globals
+    (pvtol._jit._Impl.check_cachable): a kernel driver that came to hold one would compile again
+    in every process (about 30 s). The scalar kernel and the paper's lane driver, after the runs
+    that use them, have their index in this process's cache folder."""
+    if "cache" in _jit._said:
+        pytest.skip("no writable compiled-code cache in this environment")
+    from pvtol.simulation.core import LANE_MIN_BATCH
+
+    pvtol.simulate(pvtol.PAPER_X0, 0.5, t_eval=[0.5])
+    pvtol.simulate([pvtol.PAPER_X0] * LANE_MIN_BATCH, 0.5, t_eval=[0.5])
+    folder = _jit.cache_dir() / "integrators"
+    for name in ("kernel.solve_batch_serial", "lanes.paper_driver"):
+        assert list(folder.glob(f"{name}-*.nbi")), f"{name} is not in the cache {folder}"
 
 
 def test_source_hash_tracks_every_module():
