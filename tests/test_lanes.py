@@ -281,12 +281,14 @@ def test_lane_loops_use_512_bit_registers_where_the_cpu_has_them():
     registers: LLVM's own default on many AVX-512 CPUs is 256 bits. The same lane loop, with and
     without it, gives the same bits."""
     import llvmlite.binding as ll
-    from numba import njit
+    from numba import config, njit
 
     from pvtol.integrators import lanes
 
-    if "+avx512f" not in ll.get_host_cpu_features().flatten().split(","):
-        pytest.skip("this CPU has no AVX-512")
+    # the features numba compiles for: the host's, unless NUMBA_CPU_FEATURES names others
+    features = config.CPU_FEATURES if config.CPU_FEATURES is not None else ll.get_host_cpu_features().flatten()
+    if "+avx512f" not in features.split(","):
+        pytest.skip("numba does not compile for AVX-512 here")
 
     def make(wide):
         @njit(error_model="numpy")
