@@ -93,6 +93,17 @@ def symbolic(func):
 REPORTED: list[str] = []
 
 
+def numba_cpu_features() -> list[str]:
+    """The CPU features numba compiles for ("+avx2", "-avx512f", ...): the host's, unless
+    NUMBA_CPU_FEATURES names others (NUMBA_CPU_NAME=generic: none). The tests that read the
+    generated x86 assembly skip without "+avx" (another CPU, or numba told to target one)."""
+    import llvmlite.binding as ll
+    from numba import config
+
+    features = config.CPU_FEATURES if config.CPU_FEATURES is not None else ll.get_host_cpu_features().flatten()
+    return features.split(",")
+
+
 def report(line: str) -> None:
     """Record a test's counts for the run's closing summary (and print them, for ``-s``)."""
     REPORTED.append(line)

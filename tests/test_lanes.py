@@ -14,6 +14,8 @@ import pvtol
 from pvtol import Simulator
 from pvtol.simulation import core, lanes as drivers
 
+from conftest import numba_cpu_features
+
 X0 = np.array(pvtol.PAPER_X0)
 FIELDS = ("states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times")
 BOX_LO = np.array([-5, -5, -np.pi / 3, -3, -3, -1.0])
@@ -262,9 +264,10 @@ def test_lane_loops_are_vectorized():
             np.zeros((6, nl)), np.zeros(nl, dtype=np.int64), np.full(2, -5.0), np.full(2, 5.0), np.ones(4),
             np.random.rand(4, 6, nl), np.ones(6 * nl), np.zeros(6 * nl))
     probe(*args)
-    counts = lanes.packed_instructions(probe, probe.signatures[0])
-    assert counts["vdivpd"] > 0 and counts["vmulpd"] > 0 and counts["vaddpd"] > 0, counts
-    assert counts["ymm"] + counts["zmm"] > 0, counts
+    if "+avx" in numba_cpu_features():  # the AVX encodings the count looks for (x86 with AVX)
+        counts = lanes.packed_instructions(probe, probe.signatures[0])
+        assert counts["vdivpd"] > 0 and counts["vmulpd"] > 0 and counts["vaddpd"] > 0, counts
+        assert counts["ymm"] + counts["zmm"] > 0, counts
     # and the lanes computed what one lane at a time computes
     TS, X, PPL, CPL, U, DS, ST, lo, hi, coef, K, HS, ACC = args
     for l in range(nl):
@@ -280,14 +283,11 @@ def test_lane_loops_use_512_bit_registers_where_the_cpu_has_them():
     """_prefer_wide_vectors (called first in solve_lanes) lets LLVM's loop vectorizer use zmm
     registers: LLVM's own default on many AVX-512 CPUs is 256 bits. The same lane loop, with and
     without it, gives the same bits."""
-    import llvmlite.binding as ll
-    from numba import config, njit
+    from numba import njit
 
     from pvtol.integrators import lanes
 
-    # the features numba compiles for: the host's, unless NUMBA_CPU_FEATURES names others
-    features = config.CPU_FEATURES if config.CPU_FEATURES is not None else ll.get_host_cpu_features().flatten()
-    if "+avx512f" not in features.split(","):
+    if "+avx512f" not in numba_cpu_features():
         pytest.skip("numba does not compile for AVX-512 here")
 
     def make(wide):

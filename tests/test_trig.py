@@ -21,6 +21,8 @@ import pvtol
 from pvtol import _trig as trig
 from pvtol import controllers
 
+from conftest import numba_cpu_features
+
 #: the documented bounds (ulp, against the correctly rounded value) on |x| ≤ RANGE
 ULP_SIN_COS = 1.0
 ULP_TAN = 1.0
@@ -203,6 +205,8 @@ def _asm(loop):
 
 
 def test_a_cos_loop_compiles_to_packed_instructions_and_the_libm_one_does_not():
+    if "+avx" not in numba_cpu_features():
+        pytest.skip("reads x86 AVX assembly; numba does not compile for AVX here")
     ours, libm = _asm(_loop_trig), _asm(_loop_libm)
     wide = [r for r in PACKED.findall(ours) if r in "yz"]
     assert len(wide) >= 20, "the cos loop is not vectorized on ymm/zmm (a branch or a call crept in?)"
