@@ -23,24 +23,22 @@ Workloads (those of issue 9's targets table that this code touches):
 Accuracy of the outputs: the paper's example on 201 times, continuous extension and exact steps,
 against scipy DOP853 at 1e-13 (the new code only).
 
-The arithmetic limit: a measured peak loop of packed fused multiply-adds (numba, fastmath, on
-every core) gives the machine's flop rate; the flops of one RK4 step of the paper's closed loop
-are counted by running the package's own law and field (their ``py_func``) on a counting number
-type, plus the Runge-Kutta combinations, with sin and cos priced as a branch-free polynomial
-(SIN_COS_FLOPS). fraction = (trajectory-steps/s x flops per step) / peak flops/s.
+The arithmetic limit (benchmarks/limits.py's): a measured peak loop of packed fused
+multiply-adds on every core gives the machine's flop rate; the flops of one RK4 step of the
+paper's closed loop are counted by running the package's own law, field and trig on a counting
+number type, plus the Runge-Kutta combinations. fraction = (trajectory-steps/s x flops per step)
+/ peak flops/s.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import subprocess
 import sys
 import tarfile
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -53,9 +51,6 @@ T_FINAL = 20.0
 RTOL, ATOL = 1e-8, 1e-10
 BOX_LO = np.array([-5, -5, -np.pi / 3, -3, -3, -1.0])
 BOX_HI = -BOX_LO
-#: flops priced for one sin or one cos: range reduction (3 FMA) and an odd/even polynomial of
-#: degree ~21 by Horner (11 FMA), 2 flops per FMA (engine-facts: such a sincos vectorizes)
-SIN_COS_FLOPS = 2 * (3 + 11)
 
 
 # ----------------------------------------------------------------------------- worker side
@@ -157,125 +152,6 @@ def worker(args) -> int:
     return 0
 
 
-# ----------------------------------------------------------------------------- arithmetic limit
-
-class _Count:
-    """A number that counts the arithmetic done on it (shared tally in _Count.n)."""
-
-    n = {"flop": 0, "sincos": 0}
-
-    def __init__(self, v):
-        self.v = float(v.v if isinstance(v, _Count) else v)
-
-    def _op(self, other, f, rev=False):
-        _Count.n["flop"] += 1
-        o = other.v if isinstance(other, _Count) else float(other)
-        return _Count(f(o, self.v) if rev else f(self.v, o))
-
-    __add__ = lambda s, o: s._op(o, float.__add__)
-    __radd__ = lambda s, o: s._op(o, float.__add__, True)
-    __sub__ = lambda s, o: s._op(o, float.__sub__)
-    __rsub__ = lambda s, o: s._op(o, float.__sub__, True)
-    __mul__ = lambda s, o: s._op(o, float.__mul__)
-    __rmul__ = lambda s, o: s._op(o, float.__mul__, True)
-    __truediv__ = lambda s, o: s._op(o, float.__truediv__)
-    __rtruediv__ = lambda s, o: s._op(o, float.__truediv__, True)
-
-    def __neg__(self):
-        return _Count(-self.v)  # a sign flip folds into the next FMA
-
-    def __abs__(self):
-        return _Count(abs(self.v))
-
-    def __lt__(self, o):
-        return self.v < (o.v if isinstance(o, _Count) else o)
-
-    def __ne__(self, o):
-        return self.v != (o.v if isinstance(o, _Count) else o)
-
-    def sin(self):
-        _Count.n["sincos"] += 1
-        return _Count(math.sin(self.v))
-
-    def cos(self):
-        _Count.n["sincos"] += 1
-        return _Count(math.cos(self.v))
-
-
-def rk4_step_flops() -> dict:
-    """Flops of one RK4 step of the paper's closed loop (eps = 0, default gains): 4 stages of law
-    + field, counted on the package's own expressions, and the RK combinations of 6 states."""
-    import types
-
-    from pvtol.controllers import paper
-    from pvtol.controllers.paper import paper_terms
-    from pvtol.model import dynamics
-    from pvtol.model.dynamics import accelerations
-
-    # the compiled trig (pvtol._trig, where present) cannot take a counting number: count it as
-    # priced below instead
-    shim = types.SimpleNamespace(sin=lambda x: x.sin(), cos=lambda x: x.cos(), sincos=lambda x: (x.sin(), x.cos()))
-    saved = {m: getattr(m, "trig", None) for m in (paper, dynamics)}
-    for m in saved:
-        m.trig = shim
-    _Count.n = {"flop": 0, "sincos": 0}
-    s = [_Count(v) for v in (2.0, 4.0, 1.0, 3.0, 1.0, 1.0)]
-    try:
-        r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
-        accelerations.py_func(s[2], r[0], r[1], 0.0, 1.0)
-    finally:
-        for m, t in saved.items():
-            if t is None:
-                del m.trig
-            else:
-                m.trig = t
-    stage = dict(_Count.n)
-    # one sin and one cos of theta serve law and field in a specialized kernel: 2 priced, not 4
-    stage_flops = stage["flop"] + 2 * SIN_COS_FLOPS
-    combos = 3 * 6 * 2 + 6 * 4 * 2  # y + a h K for stages 2..4; y + h (b1 K1 + ... + b4 K4)
-    return {"stage_arith_flops": stage["flop"], "stage_sincos_calls": stage["sincos"],
-            "sin_cos_flops_each": SIN_COS_FLOPS, "per_step": 4 * stage_flops + combos}
-
-
-def peak_fma(seconds: float = 1.0) -> dict:
-    """Measured packed-FMA rate of this machine on every core (flops/s, an FMA counting 2)."""
-    import numba
-    from numba import njit, prange
-
-    lanes = 64  # 8 zmm or 16 ymm accumulators: enough independent chains to hide the FMA latency
-
-    @njit(parallel=True, fastmath=True, error_model="numpy")
-    def loop(acc, iters):
-        for c in prange(acc.shape[0]):
-            a = acc[c].copy()
-            for _ in range(iters):
-                for k in range(lanes):
-                    a[k] = a[k] * 0.999999 + 1e-7
-            acc[c] = a
-        return acc
-
-    threads = numba.get_num_threads()
-    acc = np.ones((threads, lanes))
-    loop(acc, 10)
-    iters = 1_000_000
-    while True:
-        t0 = time.perf_counter()
-        loop(acc, iters)
-        dt = time.perf_counter() - t0
-        if dt > 0.2:
-            break
-        iters *= 4
-    best = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        loop(acc, iters)
-        best.append(time.perf_counter() - t0)
-    t = float(np.median(best))
-    packed = "vfmadd" in "".join(loop.inspect_asm().values()) and any(
-        r in "".join(loop.inspect_asm().values()) for r in ("ymm", "zmm"))
-    return {"flops_per_s": 2 * threads * lanes * iters / t, "threads": threads, "packed_fma_in_asm": packed}
-
-
 # ----------------------------------------------------------------------------- orchestration
 
 class Worker:
@@ -329,12 +205,14 @@ def main(argv=None) -> int:
         return worker(args)
     sys.path.insert(0, str(ROOT))  # the flop count reads this checkout's law and field
 
+    from limits import peak_fma, rk4_step_flops
+
     flops = rk4_step_flops()
     peak = peak_fma()
     print(f"peak packed FMA loop: {peak['flops_per_s']:.3g} flop/s on {peak['threads']} threads "
           f"(packed FMA in its assembly: {peak['packed_fma_in_asm']}); one RK4 step of the paper's closed loop: "
-          f"{flops['per_step']} flops ({flops['stage_arith_flops']} arithmetic per stage + 2 x "
-          f"{SIN_COS_FLOPS} for sin and cos; RK combinations)")
+          f"{flops['per_step']} flops (4 x {flops['per_evaluation']} per evaluation of the law and the field, "
+          f"{flops['combinations']} in the RK combinations)")
     limit = peak["flops_per_s"] / flops["per_step"]
     print(f"arithmetic limit: {limit:.3g} RK4 trajectory-steps/s\n")
 

@@ -6,9 +6,11 @@ It ends with one table: every workload of issue 9's target table, now / target /
 >= 1 meets the target). Workloads (--only; default all): single (one trajectory: pvtol.simulate,
 pvtol.Simulator.run, python-control nlsys and scipy solve_ivp, NumPy and compiled right-hand
 sides), python_law, batch (final state and 201 outputs), rk4 (trajectory-steps/s and the
-fraction of the arithmetic limit: benchmarks/kernel.py's measured peak FMA loop and flop count
-per step), theorem (`pvtol theorem` at 1,000,000 states: wall and peak memory), roa (`pvtol roa`
-400 x 400: wall and peak memory), reproduce (`pvtol reproduce` in a fresh process with an empty
+fraction of the arithmetic limit: benchmarks/limits.py's measured peak FMA loop and flop count
+per step), limits (benchmarks/limits.py: the law and the field's own evaluation rate, measured,
+and the bound it puts on the batch, rk4, one-trajectory, theorem and roa rows), theorem (`pvtol
+theorem` at 1,000,000 states: wall and peak memory), roa (`pvtol roa` 400 x 400: wall and peak
+memory), reproduce (`pvtol reproduce` in a fresh process with an empty
 PVTOL_CACHE_DIR, the compile included, then warm), diffrax (benchmarks/jax_peer.py; one line
 saying it is skipped when jax or diffrax is missing: pip install "pvtol[bench-jax]") and startup
 (benchmarks/startup.py). --quick shrinks every size (batch 20,000, rk4 5,000 states over 0.2 s,
@@ -220,7 +222,7 @@ def batch(args) -> dict:
 
 def rk4(args) -> dict:
     """method="rk4", dt = 1e-3: trajectory-steps/s and the fraction of the arithmetic limit."""
-    from kernel import peak_fma, rk4_step_flops
+    from limits import peak_fma, rk4_step_flops
 
     X = _box(args.rk4_batch)
     steps = round(args.rk4_t / 1e-3)
@@ -243,6 +245,16 @@ def _cli(args_list: list[str], env: dict | None = None) -> dict:
     from memory import measure
 
     return measure([sys.executable, "-m", "pvtol", *args_list], env)
+
+
+def law_and_field(args) -> dict:
+    """The bound the law and the field's own evaluation puts on the batch and rk4 (benchmarks/limits.py)."""
+    from limits import measure, report
+
+    print("\nWhat bounds the batch kernel: the law and the field alone (benchmarks/limits.py)")
+    r = measure(args.batch, args.rk4_batch, max(1, args.repeats // 2))
+    report(r)
+    return r
 
 
 def theorem(args) -> dict:
@@ -300,8 +312,8 @@ def startup(args) -> dict:
     return st
 
 
-WORKLOADS = {"single": single, "python_law": python_law, "batch": batch, "rk4": rk4, "theorem": theorem, "roa": roa,
-             "reproduce": reproduce, "diffrax": diffrax, "startup": startup}
+WORKLOADS = {"single": single, "python_law": python_law, "batch": batch, "rk4": rk4, "limits": law_and_field,
+             "theorem": theorem, "roa": roa, "reproduce": reproduce, "diffrax": diffrax, "startup": startup}
 
 
 def _row(rows, what, now, target, unit, *, higher=True, comparable=True):
@@ -328,6 +340,21 @@ def target_table(out: dict, args) -> list[tuple]:
         _row(rows, f"rk4 dt 1e-3, {r['n']:,} states (trajectory-steps/s)", r["steps_per_s"], 6e7,
              lambda v: f"{v:.3g}/s")
         _row(rows, "rk4, fraction of the arithmetic limit", r["fraction_of_limit"], 0.6, lambda v: f"{v:.0%}")
+    if "limits" in out:  # target / bound > 1: the target is above what the law and the field alone allow
+        L = out["limits"]
+        for key, what, unit, b, tgt, higher in (
+                ("batch", "batch, final state", rate, "bound", "target", True),
+                ("rk4", "rk4", lambda v: f"{v:.3g}/s", "bound", "target", True),
+                ("single", "one trajectory, Simulator.run, final state", lambda v: f"{v:.0f} µs", "bound_us",
+                 "target_us", False),
+                ("theorem", "pvtol theorem, 1,000,000 states", sec, "bound_s", "target_s", False),
+                ("roa", "pvtol roa 400 × 400", sec, "bound_s", "target_s", False)):
+            r = L[key]
+            ratio = r[tgt] / r[b] if higher else r[b] / r[tgt]
+            rows.append((f"{what}: the law and the field alone (measured bound; benchmarks/limits.py)", unit(r[b]),
+                         ("≥ " if higher else "≤ ") + unit(r[tgt]),
+                         f"out of reach: {ratio:.2f}× past the bound" if ratio > 1 else
+                         f"within the bound ({1 / ratio:.2f}× room)"))
     if "single" in out:
         c = out["single"]
         run, sim = c["pvtol.Simulator.run (dop853, rtol 1e-8)"], c["pvtol.simulate (dop853, rtol 1e-8)"]
