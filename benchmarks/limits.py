@@ -30,7 +30,8 @@ measures the first on its own and turns it into a bound on each batch workload o
    fused multiply-adds (:func:`peak_fma`, on one thread and on every thread) and the flops of one
    RK4 step (:func:`rk4_step_flops`): every add, multiply, divide, rounding and min/max the
    package's own law, field and trig do (counted by running their Python source on a counting
-   number), plus the Runge-Kutta combinations. No FMA in them (fastmath is off, so that the
+   number; sin and cos of one angle in one function counted once, as LLVM merges them), plus
+   the Runge-Kutta combinations. No FMA in them (fastmath is off, so that the
    compiled code gives NumPy's bits); the peak counts an FMA as two flops.
 
 The machine's two cores are virtual: the peak FMA loop on both gives about 1.5x one, not 2x (this
@@ -119,20 +120,58 @@ class _Count:
     __ne__ = lambda s, o: s._cmp(o, float.__ne__)  # noqa: E731
 
 
+class _OneReduction:
+    """pvtol._trig as the compiled law sees it: sin x and cos x of one angle cost one sincos x
+    (LLVM merges the two identical reductions and polynomials inside one function; measured:
+    a lane loop of sin and cos of one value costs what one of sincos does). The law's loop and
+    the field's are separate, so each pays its own: clear() between them."""
+
+    def __init__(self):
+        from pvtol import _trig
+
+        self._trig, self._memo = _trig, {}
+
+    def clear(self):
+        self._memo = {}
+
+    def sincos(self, x):
+        if id(x) not in self._memo:
+            self._memo[id(x)] = (x, self._trig.sincos(x))  # x kept: its id stays its own
+        return self._memo[id(x)][1]
+
+    def sin(self, x):
+        return self.sincos(x)[0]
+
+    def cos(self, x):
+        return self.sincos(x)[1]
+
+
 def rk4_step_flops() -> dict:
     """Flops of one RK4 step of the paper's closed loop (eps = 0, default gains): four stages of
-    law + field, counted on the package's own expressions (pvtol._trig's included), and the
-    Runge-Kutta combinations of 6 states."""
+    law + field, counted on the package's own expressions (pvtol._trig's included, one reduction
+    per angle and function: :class:`_OneReduction`), and the Runge-Kutta combinations of 6
+    states."""
+    from pvtol.controllers import paper
     from pvtol.controllers.paper import paper_terms
+    from pvtol.model import dynamics
     from pvtol.model.dynamics import accelerations
 
+    trig = _OneReduction()
+    saved = {m: m.trig for m in (paper, dynamics)}
     s = [_Count(v) for v in (2.0, 4.0, 1.0, 3.0, 1.0, 1.0)]
-    _Count.n = {}
-    r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
-    law = dict(_Count.n)
-    _Count.n = {}
-    accelerations.py_func(s[2], r[0], r[1], 0.0, 1.0)
-    field = dict(_Count.n)
+    try:
+        for m in saved:
+            m.trig = trig
+        _Count.n = {}
+        r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
+        law = dict(_Count.n)
+        trig.clear()
+        _Count.n = {}
+        accelerations.py_func(s[2], r[0], r[1], 0.0, 1.0)
+        field = dict(_Count.n)
+    finally:
+        for m, t in saved.items():
+            m.trig = t
     combos = 3 * 6 * 2 + 6 * 4 * 2  # y + a h K for stages 2..4; y + h (b1 K1 + ... + b4 K4)
     stage = sum(law.values()) + sum(field.values())
     return {"law": law, "field": field, "per_evaluation": stage, "combinations": combos,
