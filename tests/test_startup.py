@@ -108,16 +108,19 @@ def test_cache_is_written_outside_the_package_under_the_chosen_folder(tmp_path):
 def test_the_drivers_a_run_uses_are_cached():
     """numba leaves out of the cache, silently, a function whose code holds dynamic globals
     (pvtol._jit._Impl.check_cachable): a kernel driver that came to hold one would compile again
-    in every process (about 30 s). The scalar kernel and the paper's lane driver, after the runs
-    that use them, have their index in this process's cache folder."""
+    in every process (about 20-30 s; numba.get_num_threads() called in the scalar kernel's
+    parallel batch did that). The scalar kernel (one trajectory), its parallel batch (a small
+    batch) and the paper's lane driver (a large one), after the runs that use them, have their
+    index in this process's cache folder."""
     if "cache" in _jit._said:
         pytest.skip("no writable compiled-code cache in this environment")
-    from pvtol.simulation.core import LANE_MIN_BATCH
+    from pvtol.simulation.core import LANE_MIN_BATCH, PARALLEL_MIN_BATCH
 
     pvtol.simulate(pvtol.PAPER_X0, 0.5, t_eval=[0.5])
+    pvtol.simulate([pvtol.PAPER_X0] * PARALLEL_MIN_BATCH, 0.5, t_eval=[0.5])
     pvtol.simulate([pvtol.PAPER_X0] * LANE_MIN_BATCH, 0.5, t_eval=[0.5])
     folder = _jit.cache_dir() / "integrators"
-    for name in ("kernel.solve_batch_serial", "lanes.paper_driver"):
+    for name in ("kernel.solve_batch_serial", "kernel.solve_batch_parallel", "lanes.paper_driver"):
         assert list(folder.glob(f"{name}-*.nbi")), f"{name} is not in the cache {folder}"
 
 

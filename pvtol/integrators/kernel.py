@@ -39,7 +39,7 @@ import functools
 
 import numpy as np
 from llvmlite import ir
-from numba import carray, get_num_threads, prange, types
+from numba import carray, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
@@ -54,8 +54,11 @@ FINISHED, CONVERGED, DIVERGED, LEFT_DOMAIN, STEP_LIMIT = 0, 1, 2, 3, 4
  O_U2_PER_U1) = range(11)
 N_FOPTS = 11
 # --- layout of the integer options vector
-I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR, I_QUEUE, I_ANGLE, I_DENSE = range(9)
-N_IOPTS = 9
+# (I_THREADS: the workers of solve_batch_parallel, numba's thread count in the calling thread, set
+# by the caller for each run: numba.get_num_threads() called in compiled code is a dynamic global,
+# which keeps the function out of the cache, so it would compile again in every process)
+I_ERR_ORDER, I_ADAPTIVE, I_FSAL, I_MAX_STEPS, I_N_PLANT, I_DUAL_ERR, I_QUEUE, I_ANGLE, I_DENSE, I_THREADS = range(10)
+N_IOPTS = 10
 # --- counters per trajectory
 C_ACCEPTED, C_REJECTED, C_EVALS = range(3)
 
@@ -789,7 +792,8 @@ def solve_batch_parallel(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, 
                          UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
     """Every trajectory of the batch, spread over the cores (compiled laws only). field_addr and
     law_addr: addresses of the compiled C wrappers of the field and the law (see the module's
-    docstring); A, c extended and W as solve_one takes them. One worker per thread, each taking
+    docstring); A, c extended and W as solve_one takes them; iopts[I_THREADS]: the threads to use.
+    One worker per thread, each taking
     the batch's next trajectory when it has finished its last (a shared counter): prange's own
     split gives each thread a fixed half, and a batch whose long trajectories sit together (the
     rows of a grid) kept one core busy and the other idle."""
@@ -798,7 +802,7 @@ def solve_batch_parallel(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, 
     size = _work_length(Y0, lo, b, A, W, PP, CP, iopts)
     N = Y0.shape[0]
     taken = np.zeros(1, dtype=np.int64)
-    for _ in prange(min(get_num_threads(), N)):
+    for _ in prange(min(max(iopts[I_THREADS], 1), N)):
         work = np.empty(size)
         i = _fetch_add(taken)
         while i < N:

@@ -467,6 +467,7 @@ class Simulator:
             # this call (integers and arrays are unboxed in C; see pvtol.integrators.kernel), so a
             # Ctrl-C during it is raised when it returns, as held() would, without held()'s two
             # signal.signal calls.
+            self._iopts[K.I_THREADS] = num_threads()  # as the calling thread has it now
             K.entry_point(K.solve_batch_parallel if n >= PARALLEL_MIN_BATCH else K.solve_batch_serial)(
                 *head, *rows, NOISE, *outs)
         else:
