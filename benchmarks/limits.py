@@ -270,11 +270,11 @@ class Evaluations:
                 views.append(buf[at:at + rows * LANES].reshape(rows, LANES) if rows > 1 else buf[at:at + LANES])
                 at += rows * LANES + 8
             ts, x, ppl, cpl, u, d = views
+            status = buf[at:at + LANES].view(np.int64)  # written every round: in the same buffer
             x[:] = X[k * LANES:(k + 1) * LANES].T
             ppl[:] = np.array([0.0, 1.0, 0.0])[:, None]  # eps, g, drag
             cpl[:] = cp[:, None]
-            self.sets.append((ts, x, ppl, cpl, u, d, np.zeros(LANES, dtype=np.int64), np.full(2, -np.inf),
-                              np.full(2, np.inf)))
+            self.sets.append((ts, x, ppl, cpl, u, d, status, np.full(2, -np.inf), np.full(2, np.inf)))
         self.pool = concurrent.futures.ThreadPoolExecutor(threads)
         self.loop(2, *self.sets[0])  # compile
         self.rounds = 100_000
