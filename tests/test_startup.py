@@ -17,6 +17,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import pvtol
@@ -111,17 +112,29 @@ def test_the_drivers_a_run_uses_are_cached():
     in every process (about 20-30 s; numba.get_num_threads() called in the scalar kernel's
     parallel batch did that). The scalar kernel (one trajectory), its parallel batch (a small
     batch) and the paper's lane driver (a large one), after the runs that use them, have their
-    index in this process's cache folder."""
+    index in this process's cache folder; and no compiled function of pvtol that these runs, a
+    sampled-feedback batch and the open-loop step used is one the cache refuses."""
     if "cache" in _jit._said:
         pytest.skip("no writable compiled-code cache in this environment")
     from pvtol.simulation.core import LANE_MIN_BATCH, PARALLEL_MIN_BATCH
 
+    from pvtol.simulation import openloop
+
     pvtol.simulate(pvtol.PAPER_X0, 0.5, t_eval=[0.5])
     pvtol.simulate([pvtol.PAPER_X0] * PARALLEL_MIN_BATCH, 0.5, t_eval=[0.5])
+    pvtol.simulate([pvtol.PAPER_X0] * PARALLEL_MIN_BATCH, 0.5, t_eval=[0.5], hold=0.05)
     pvtol.simulate([pvtol.PAPER_X0] * LANE_MIN_BATCH, 0.5, t_eval=[0.5])
+    S, U, P = np.zeros((4, 6)), np.ones((4, 2)), np.array([[0.0, 1.0, 0.0]])
+    for parallel in (False, True):
+        openloop.step_unchecked(S, U, P, 0.01, 2, np.zeros((4, 6)), parallel=parallel)
     folder = _jit.cache_dir() / "integrators"
     for name in ("kernel.solve_batch_serial", "kernel.solve_batch_parallel", "lanes.paper_driver"):
         assert list(folder.glob(f"{name}-*.nbi")), f"{name} is not in the cache {folder}"
+    # and every compiled function of pvtol's these runs used: none that the cache refuses (one
+    # compiled in this process would be compiled again in the next)
+    refused = [d.py_func.__qualname__ for d in _jit.DISPATCHERS for cres in d.overloads.values()
+               if not _jit._Impl.check_cachable(None, cres)]
+    assert refused == [], f"the compiled-code cache refuses {refused}"
 
 
 def test_source_hash_tracks_every_module():
