@@ -34,8 +34,9 @@ measures the first on its own and turns it into a bound on each batch workload o
    the Runge-Kutta combinations. No FMA in them (fastmath is off, so that the
    compiled code gives NumPy's bits); the peak counts an FMA as two flops.
 
-The machine's two cores are virtual: the peak FMA loop on both gives about 1.5x one, not 2x (this
-file prints both), and the lane evaluations about 1.4x.
+The project machine's two cores are virtual: on both, the peak FMA loop gave 1.15x to 2x what it
+gives on one, and the lane evaluations 1.14x to 1.95x, depending on the moment (this file prints
+both).
 """
 
 from __future__ import annotations
