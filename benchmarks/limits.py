@@ -51,16 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-T_FINAL = 20.0
-RTOL, ATOL = 1e-8, 1e-10
-BOX_LO = np.array([-5, -5, -np.pi / 3, -3, -3, -1.0])
-BOX_HI = -BOX_LO
-PAPER_X0 = (2.0, 4.0, np.pi / 3, 3.0, 1.0, 1.0)
-
-
-def _box(n: int) -> np.ndarray:
-    return BOX_LO + (BOX_HI - BOX_LO) * np.random.default_rng(0).random((n, 6))
+from kernel import ATOL, ROOT, RTOL, T_FINAL, _box  # the README's box, as benchmarks/kernel.py draws it
 
 
 # ----------------------------------------------------------------------------- the flop count
@@ -312,13 +303,14 @@ def _chain_loop():
 
 def chain_ns(repeats: int) -> float:
     """Median ns of one law + field evaluation in a dependent chain on one thread (_chain_loop)."""
+    import pvtol
     from pvtol._nbtypes import FIELD_SIG, LAW_SIG, address_of
     from pvtol.controllers import PaperController
     from pvtol.controllers.paper import paper_law
     from pvtol.model import dynamics
 
     loop = _chain_loop()
-    args = (address_of(dynamics.field, FIELD_SIG), address_of(paper_law, LAW_SIG), np.array(PAPER_X0),
+    args = (address_of(dynamics.field, FIELD_SIG), address_of(paper_law, LAW_SIG), np.array(pvtol.PAPER_X0),
             PaperController().params_array(), np.array([0.0, 1.0, 0.0]), np.zeros(2), np.zeros(6))
     rounds = 200_000
     loop(2, *args)
@@ -371,7 +363,8 @@ def measure(batch: int = 100_000, rk4_batch: int = 20_000, repeats: int = 5) -> 
     rk4_res = rk4.run(Xr)
     rk4_evals = float(np.mean(rk4_res.nfev) / np.mean(rk4_res.n_steps))
     steps = float(np.sum(rk4_res.n_steps))
-    one_evals = float(one.run(np.array(PAPER_X0)).nfev)
+    x0 = np.array(pvtol.PAPER_X0)
+    one_evals = float(one.run(x0).nfev)
     t: dict[str, list] = {"all": [], "one": [], "batch": [], "rk4": [], "single_us": []}
     for _ in range(repeats):
         t["all"].append(ev.per_s(threads))
@@ -384,7 +377,7 @@ def measure(batch: int = 100_000, rk4_batch: int = 20_000, repeats: int = 5) -> 
         t["rk4"].append(steps / (time.perf_counter() - t0))
         t0 = time.perf_counter()
         for _ in range(100):
-            one.run(np.array(PAPER_X0))
+            one.run(x0)
         t["single_us"].append((time.perf_counter() - t0) / 100 * 1e6)
     med = {k: float(np.median(v)) for k, v in t.items()}
     chain = chain_ns(repeats)

@@ -116,9 +116,8 @@ def test_the_drivers_a_run_uses_are_cached():
     sampled-feedback batch and the open-loop step used is one the cache refuses."""
     if "cache" in _jit._said:
         pytest.skip("no writable compiled-code cache in this environment")
-    from pvtol.simulation.core import LANE_MIN_BATCH, PARALLEL_MIN_BATCH
-
     from pvtol.simulation import openloop
+    from pvtol.simulation.core import LANE_MIN_BATCH, PARALLEL_MIN_BATCH
 
     pvtol.simulate(pvtol.PAPER_X0, 0.5, t_eval=[0.5])
     pvtol.simulate([pvtol.PAPER_X0] * PARALLEL_MIN_BATCH, 0.5, t_eval=[0.5])
@@ -130,8 +129,8 @@ def test_the_drivers_a_run_uses_are_cached():
     folder = _jit.cache_dir() / "integrators"
     for name in ("kernel.solve_batch_serial", "kernel.solve_batch_parallel", "lanes.paper_driver"):
         assert list(folder.glob(f"{name}-*.nbi")), f"{name} is not in the cache {folder}"
-    # and every compiled function of pvtol's these runs used: none that the cache refuses (one
-    # compiled in this process would be compiled again in the next)
+    # and none of pvtol's compiled functions that these runs used is one the cache refuses (it
+    # would be compiled again in every process)
     refused = [d.py_func.__qualname__ for d in _jit.DISPATCHERS for cres in d.overloads.values()
                if not _jit._Impl.check_cachable(None, cres)]
     assert refused == [], f"the compiled-code cache refuses {refused}"
