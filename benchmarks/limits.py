@@ -8,8 +8,9 @@ step-size control, metrics, termination, the settling time's refinement, refills
 measures the first on its own and turns it into a bound on each batch workload of issue 9:
 
 1. **The evaluation.** The paper's law and the field at eps = 0, through the lane kernel's own
-   ``_eval_lanes`` with the paper's lane driver's inlined law and field (LANES lanes per
-   thread, 512-bit vectors where the CPU has them), repeated on states of the README's box: on
+   ``_eval_lanes_given`` with the paper's lane driver's inlined law and field and its one sine
+   and cosine of θ for both (LANES lanes per thread, 512-bit vectors where the CPU has them),
+   repeated on states of the README's box: on
    one thread, and on every thread at once (numba's thread count, as the batch uses; each thread
    its own lanes in its own memory). Lane-evaluations per second of wall time.
    And one trajectory's evaluations, one after the other on one state through the C wrappers'
@@ -30,7 +31,7 @@ measures the first on its own and turns it into a bound on each batch workload o
    fused multiply-adds (:func:`peak_fma`, on one thread and on every thread) and the flops of one
    RK4 step (:func:`rk4_step_flops`): every add, multiply, divide, rounding and min/max the
    package's own law, field and trig do (counted by running their Python source on a counting
-   number; sin and cos of one angle in one function counted once, as LLVM merges them), plus
+   number; one sine and cosine of θ per evaluation, as the paper's driver computes them), plus
    the Runge-Kutta combinations. No FMA in them (fastmath is off, so that the
    compiled code gives NumPy's bits); the peak counts an FMA as two flops.
 
@@ -112,58 +113,21 @@ class _Count:
     __ne__ = lambda s, o: s._cmp(o, float.__ne__)  # noqa: E731
 
 
-class _OneReduction:
-    """pvtol._trig as the compiled law sees it: sin x and cos x of one angle cost one sincos x
-    (LLVM merges the two identical reductions and polynomials inside one function; measured:
-    a lane loop of sin and cos of one value costs what one of sincos does). The law's loop and
-    the field's are separate, so each pays its own: clear() between them."""
-
-    def __init__(self):
-        from pvtol import _trig
-
-        self._trig, self._memo = _trig, {}
-
-    def clear(self):
-        self._memo = {}
-
-    def sincos(self, x):
-        if id(x) not in self._memo:
-            self._memo[id(x)] = (x, self._trig.sincos(x))  # x kept: its id stays its own
-        return self._memo[id(x)][1]
-
-    def sin(self, x):
-        return self.sincos(x)[0]
-
-    def cos(self, x):
-        return self.sincos(x)[1]
-
-
 def rk4_step_flops() -> dict:
-    """Flops of one RK4 step of the paper's closed loop (eps = 0, default gains): four stages of
-    law + field, counted on the package's own expressions (pvtol._trig's included, one reduction
-    per angle and function: :class:`_OneReduction`), and the Runge-Kutta combinations of 6
-    states."""
-    from pvtol.controllers import paper
+    """Flops of one RK4 step of the paper's closed loop (eps = 0, default gains) as its lane driver
+    computes it: four stages of law + field, counted on the package's own expressions
+    (pvtol._trig's included: the law's one sine and cosine of θ, which the driver hands the
+    field, pvtol.simulation.lanes.TRIG_SHARED), and the Runge-Kutta combinations of 6 states."""
     from pvtol.controllers.paper import paper_terms
-    from pvtol.model import dynamics
-    from pvtol.model.dynamics import accelerations
+    from pvtol.model.dynamics import accelerations_given
 
-    trig = _OneReduction()
-    saved = {m: m.trig for m in (paper, dynamics)}
     s = [_Count(v) for v in (2.0, 4.0, 1.0, 3.0, 1.0, 1.0)]
-    try:
-        for m in saved:
-            m.trig = trig
-        _Count.n = {}
-        r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
-        law = dict(_Count.n)
-        trig.clear()
-        _Count.n = {}
-        accelerations.py_func(s[2], r[0], r[1], 0.0, 1.0)
-        field = dict(_Count.n)
-    finally:
-        for m, t in saved.items():
-            m.trig = t
+    _Count.n = {}
+    r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
+    law = dict(_Count.n)
+    _Count.n = {}
+    accelerations_given(s[2], _Count(math.sin(1.0)), _Count(math.cos(1.0)), r[0], r[1], 0.0, 1.0, 0.0, 0.0, 0.0)
+    field = dict(_Count.n)
     combos = 3 * 6 * 2 + 6 * 4 * 2  # y + a h K for stages 2..4; y + h (b1 K1 + ... + b4 K4)
     stage = sum(law.values()) + sum(field.values())
     return {"law": law, "field": field, "per_evaluation": stage, "combinations": combos,
@@ -217,25 +181,26 @@ def peak_fma(threads: int | None = None) -> dict:
 # ----------------------------------------------------------------------------- the evaluation alone
 
 def _evaluation_loop():
-    """The compiled loop: `rounds` evaluations of every lane by the lane kernel's _eval_lanes,
-    with the paper's lane driver's law and field; θ̇ nudged by 1e-12 of its derivative each
-    round, so that no evaluation is the same as the last."""
+    """The compiled loop: `rounds` evaluations of every lane by the lane kernel's
+    _eval_lanes_given, with the paper's lane driver's law and field (and its one sine and
+    cosine of θ for both); θ̇ nudged by 1e-12 of its derivative each round, so that no
+    evaluation is the same as the last."""
     import numba
 
     from pvtol.controllers.paper import paper_law
-    from pvtol.integrators.lanes import _eval_lanes, _prefer_wide_vectors
-    from pvtol.simulation.lanes import field, inlined
+    from pvtol.integrators.lanes import _eval_lanes_given, _prefer_wide_vectors
+    from pvtol.simulation.lanes import TRIG_SHARED
 
-    law = inlined(paper_law)  # the very function the paper's driver inlines (inlined is memoized)
+    field, law, row = TRIG_SHARED[id(paper_law)]  # the very functions the paper's driver inlines
 
     @numba.njit(error_model="numpy", nogil=True, _nrt=False)
-    def rounds_of(rounds, TS, X, PPL, CPL, U, D, ST, lo, hi):
+    def rounds_of(rounds, TS, X, PPL, CPL, U, D, SN, CS, ST, lo, hi):
         _prefer_wide_vectors()
         nl = TS.size
         for i in range(rounds):
             for lane in range(nl):
                 TS[lane] = 1e-3 * i
-            _eval_lanes(field, law, TS, X, PPL, CPL, U, D, ST, lo, hi, -1.0, True)
+            _eval_lanes_given(field, law, row, TS, X, PPL, CPL, U, D, ST, lo, hi, -1.0, True, SN, CS)
             for lane in range(nl):
                 X[5, lane] += 1e-12 * D[5, lane]
         return D[3, 0]
@@ -258,15 +223,15 @@ class Evaluations:
         for k in range(threads):  # each thread's arrays in one buffer of its own (no shared cache lines)
             buf = np.zeros(4096)
             views, at = [], 0
-            for rows in (1, 6, 3, cp.size, 2, 6):
+            for rows in (1, 6, 3, cp.size, 2, 6, 1, 1):
                 views.append(buf[at:at + rows * LANES].reshape(rows, LANES) if rows > 1 else buf[at:at + LANES])
                 at += rows * LANES + 8
-            ts, x, ppl, cpl, u, d = views
+            ts, x, ppl, cpl, u, d, sn, cs = views
             status = buf[at:at + LANES].view(np.int64)  # written every round: in the same buffer
             x[:] = X[k * LANES:(k + 1) * LANES].T
             ppl[:] = np.array([0.0, 1.0, 0.0])[:, None]  # eps, g, drag
             cpl[:] = cp[:, None]
-            self.sets.append((ts, x, ppl, cpl, u, d, status, np.full(2, -np.inf), np.full(2, np.inf)))
+            self.sets.append((ts, x, ppl, cpl, u, d, sn, cs, status, np.full(2, -np.inf), np.full(2, np.inf)))
         self.pool = concurrent.futures.ThreadPoolExecutor(threads)
         self.loop(2, *self.sets[0])  # compile
         self.rounds = 100_000

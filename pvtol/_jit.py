@@ -196,6 +196,26 @@ def jit(signature=None, **options):
     return wrap
 
 
+def inline_source(func, impl=None):
+    """Make the plain Python function ``func`` one that compiled code inlines: called from
+    Python it stays plain Python (NumPy arrays, complex numbers, sympy symbols: what its
+    arithmetic accepts); called from a compiled function, numba takes ``impl`` (default: func
+    itself, the same source) as its implementation and inlines it into the caller's IR
+    (``numba.extending.overload(..., inline="always")``), so a caller's lane loop sees straight-line
+    arithmetic. func's parameters must have no defaults. Returns func (usable as a decorator).
+
+    Why not a :func:`jit` dispatcher: a compiled function's ``.py_func`` run on arrays would call
+    it compiled (and compile an array version on first use), not as NumPy; the analyses,
+    tests and benchmarks run the laws' and the field's ``.py_func`` as their NumPy source."""
+    from numba.extending import overload
+
+    names = func.__code__.co_varnames[:func.__code__.co_argcount]
+    scope: dict = {"impl": func if impl is None else impl}
+    exec(f"def typer({', '.join(names)}):\n    return impl", scope)  # the typer takes func's parameters
+    overload(func, inline="always")(scope["typer"])
+    return func
+
+
 def compiled(disp, signature=None):
     """The compile result of ``disp`` for ``signature`` (default: the one given to :func:`jit`),
     compiling it (or loading it from the cache) on first use."""

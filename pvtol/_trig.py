@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from numba.extending import overload
+from ._jit import inline_source
 
 # π/2 in four parts (fdlibm / musl __rem_pio2): PIO2_1, PIO2_2 have at most 32 significant bits,
 # PIO2_3 28, so k·PIO2_i is exact for |k| ≤ 2^21; PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T = π/2 to
@@ -244,13 +244,8 @@ def tan(x):
 # to cache here: the code is compiled as part of each caller, and cached with it.
 
 
-def _inline_in_compiled_code(func, impl):
-    typer = (lambda x: impl) if func.__code__.co_argcount == 1 else (lambda x, y: impl)
-    overload(func, inline="always")(typer)
-
-
 for _f in (_reduce, _sin_kernel, _cos_kernel, _sincos, _sin, _cos, _tan):
-    _inline_in_compiled_code(_f, _f)
+    inline_source(_f)
 for _f, _impl in ((sincos, _sincos), (sin, _sin), (cos, _cos), (tan, _tan)):
-    _inline_in_compiled_code(_f, _impl)
+    inline_source(_f, _impl)
 del _f, _impl

@@ -162,6 +162,22 @@ def test_every_registered_controller_runs_on_lanes(name):
     _assert_same(a, b)
 
 
+def test_the_papers_driver_takes_sin_and_cos_once_for_the_law_and_the_field():
+    """The paper's lane driver evaluates the variants of its law and of the field that take sin θ
+    and cos θ, computed once per lane and evaluation for both (pvtol.simulation.lanes.TRIG_SHARED);
+    the other drivers their own law and field. The batches above check that the variants give
+    the scalar kernel's bits."""
+    from pvtol.controllers import paper
+    from pvtol.model import dynamics
+
+    given = drivers.driver_for(paper.paper_law).py_func.__globals__
+    assert given["TRIG_SHARED"] and given["TRIG_ROW"] == pvtol.STATE_NAMES.index("theta")
+    assert given["LAW_GIVEN"].py_func is paper.paper_law_given
+    assert given["FIELD_GIVEN"].py_func is dynamics.field_given
+    for name in ("lqr", "bounded"):
+        assert not drivers.driver_for(pvtol.controllers.make(name).law).py_func.__globals__["TRIG_SHARED"], name
+
+
 @pytest.mark.slow
 def test_norms_with_the_angle_wrapped_are_the_scalar_kernels():
     """States whose angle is more than pi from the reference's: the lane loops' norms leave the

@@ -233,6 +233,28 @@ def test_the_python_api_on_arrays_compiles_nothing():
     assert _jit.n_compiled() == before
 
 
+def test_the_laws_and_fields_python_source_is_numpy_all_the_way_down():
+    """``paper_terms.py_func`` and ``accelerations.py_func`` (the NumPy right-hand side the
+    benchmarks hand the peers, and the source of the complex-step gain) call the parts that take
+    sin θ and cos θ (``paper_terms_given``, ``accelerations_given``) as plain Python
+    (pvtol._jit.inline_source), not as compiled functions: on arrays they compile nothing and
+    give NumPy's numbers."""
+    from pvtol import _jit
+    from pvtol.controllers.paper import paper_terms
+    from pvtol.model.dynamics import accelerations
+
+    X = np.random.default_rng(9).uniform(-1.0, 1.0, (50, 6))
+    before = _jit.n_compiled()
+    r = paper_terms.py_func(*X.T, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
+    xdd, ydd, thdd = accelerations.py_func(X[:, 2], r[0], r[1], 0.3, 1.0)
+    assert _jit.n_compiled() == before
+    th = X[:, 2]
+    np.testing.assert_allclose(r[0], (1.0 - 2 * X[:, 4] - X[:, 1]) / np.cos(th), rtol=1e-14)  # (g + r2) / cos θ
+    np.testing.assert_allclose(xdd, -np.sin(th) * r[0] + 0.3 * np.cos(th) * r[1], rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(ydd, np.cos(th) * r[0] + 0.3 * np.sin(th) * r[1] - 1.0, rtol=1e-13, atol=1e-15)
+    assert np.array_equal(thdd, r[1])
+
+
 @pytest.mark.parametrize("name", [n for n in controllers.available() if hasattr(controllers.make(n), "terms")])
 def test_every_controllers_terms_on_arrays_compile_nothing_and_are_the_compiled_laws_inputs(name):
     """terms() runs the law's source as NumPy code all the way down (pvtol._jit.numpy_version):

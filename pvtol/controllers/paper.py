@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit, numpy_version
+from .._jit import inline_source, jit, numpy_version
 from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
@@ -38,8 +38,16 @@ HALF_PI = np.pi / 2
 @jit(error_model="numpy")
 def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
     """(u1, u2, r1, r2, ν1, ν̇1) of the law; scalars (compiled) or arrays (``pvtol._jit.numpy_version``)."""
-    c = trig.cos(th)
-    tn = trig.sin(th) / c
+    sn, c = trig.sincos(th)
+    return paper_terms_given(x, y, sn, c, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys)
+
+
+@inline_source
+def paper_terms_given(x, y, sn, c, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
+    """:func:`paper_terms` with sn = sin θ and c = cos θ given (``pvtol._trig.sincos(th)``): the one
+    place the law is written. Plain Python (NumPy arrays, complex steps and sympy symbols go
+    through it), inlined into compiled callers (``pvtol._jit.inline_source``)."""
+    tn = sn / c
     sec2 = 1.0 + tn * tn
     ig = 1.0 / g
     r2 = -ay * yd - by * (y - ys)
@@ -59,9 +67,18 @@ def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
 @jit(LAW_SIG, error_model="numpy", _nrt=False)
 def paper_law(t, s, p, u, ds):
     """p = [a_y, b_y, a_x, b_x, a_nu, b_nu, g, x*, y*]."""
+    sn, cs = trig.sincos(s[2])
+    return paper_law_given(t, s, p, u, ds, sn, cs)
+
+
+@inline_source
+def paper_law_given(t, s, p, u, ds, sn, cs):
+    """:func:`paper_law` with sn = sin θ and cs = cos θ of the state's θ = s[2] given (the same
+    bits): the lane kernel's driver of this law computes them once per evaluation, for the law
+    and the plant's field (pvtol.simulation.lanes.TRIG_SHARED)."""
     if not abs(s[2]) < HALF_PI:
         return OUT_OF_DOMAIN
-    r = paper_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
+    r = paper_terms_given(s[0], s[1], sn, cs, s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
     u[0] = r[0]
     u[1] = r[1]
     return 0

@@ -32,7 +32,10 @@ indirect call sits in it. Each copy is a module-level function of its own name, 
 caches (a function taking a dispatcher as an argument, or a closure over one, is not); the
 lane loop's helpers take the field and law as dispatcher arguments and are inlined into it. A
 user's own compiled law or a Python law keeps the scalar kernel (kernel.solve_batch_*):
-compiling a specialized lane kernel for it would cost more than it saves.
+compiling a specialized lane kernel for it would cost more than it saves. A copy may also be
+given variants of the field and the law that take the sine and cosine of the angle (the
+paper's law: pvtol.simulation.lanes.TRIG_SHARED); it then computes them once per lane and
+evaluation, for both (:func:`_eval_lanes_given`), where each would compute its own.
 
 Same answers. The lane loops do, for each lane, exactly the operations solve_one does, in the
 same order (fastmath is off, so LLVM neither contracts a·b + c into an FMA nor reassociates
@@ -68,6 +71,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from .. import _trig as trig
 from .._jit import jit
 from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _initial_step,
@@ -135,17 +139,10 @@ def _prefer_wide_vectors(typingctx):
 
 
 @jit(error_model="numpy", inline="always")
-def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too):
-    """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
-    into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
-    its field evaluated anyway (its results are never used): no branch leaves the lane loop.
-    field_too False: the law and the limits only (an output's input; DS: the law's scratch)."""
-    nl = TS.size  # lanes in use (a run-time count: see solve_lanes)
+def _limit_lanes(U, lo, hi, kr, nl):
+    """kernel._limit, lane by lane, on the first nl lanes of U."""
     nu = U.shape[0]
-    # three loops over the lanes, each without an inner loop: LLVM vectorizes innermost loops only
-    for l in range(nl):
-        ST[l] = law(TS[l], _lane_view(X, l), _lane_view(CPL, l), _lane_view(U, l), _lane_view(DS, l))
-    for i in range(nu):  # kernel._limit, lane by lane
+    for i in range(nu):
         lo_i = lo[i]
         hi_i = hi[i]
         for l in range(nl):
@@ -154,9 +151,44 @@ def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too):
         for l in range(nl):
             bound = kr * max(U[0, l], 0.0)
             U[1, l] = min(max(U[1, l], -bound), bound)
+
+
+@jit(error_model="numpy", inline="always")
+def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too):
+    """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
+    into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
+    its field evaluated anyway (its results are never used): no branch leaves the lane loop.
+    field_too False: the law and the limits only (an output's input; DS: the law's scratch)."""
+    nl = TS.size  # lanes in use (a run-time count: see solve_lanes)
+    # separate loops over the lanes, each without an inner loop: LLVM vectorizes innermost loops only
+    for l in range(nl):
+        ST[l] = law(TS[l], _lane_view(X, l), _lane_view(CPL, l), _lane_view(U, l), _lane_view(DS, l))
+    _limit_lanes(U, lo, hi, kr, nl)
     if field_too:
         for l in range(nl):
             ST[l] |= field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l))
+
+
+@jit(error_model="numpy", inline="always")
+def _eval_lanes_given(field, law, row, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too, SN, CS):
+    """:func:`_eval_lanes` for a field and a law that take the sine and cosine of the state's
+    X[row] as two more arguments (e.g. pvtol.model.dynamics.field_given and
+    pvtol.controllers.paper.paper_law_given): computed once per lane, in a lane loop of their
+    own, into SN and CS, where the law and the field would each compute them (the same function
+    of the same value: the same bits). The paper's law and field spend 88 of their 232 flops
+    on each sine and cosine pair (benchmarks/limits.py)."""
+    nl = TS.size
+    for l in range(nl):
+        sn, cs = trig.sincos(X[row, l])
+        SN[l] = sn
+        CS[l] = cs
+    for l in range(nl):
+        ST[l] = law(TS[l], _lane_view(X, l), _lane_view(CPL, l), _lane_view(U, l), _lane_view(DS, l), SN[l], CS[l])
+    _limit_lanes(U, lo, hi, kr, nl)
+    if field_too:
+        for l in range(nl):
+            ST[l] |= field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l), SN[l],
+                           CS[l])
 
 
 @jit(error_model="numpy", inline="always")
@@ -475,7 +507,7 @@ def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: 
     """Length of the float64 scratch that solve_lanes carves for LANES lanes (see _carve_lanes):
     n states, n_rows rows of stages, nu inputs, n_pp and n_cp plant and law parameters, n_dense
     rows of the continuous extension, s stages. Its last LANES·(6 + N_LI) entries hold integers."""
-    per_lane = n * (n_rows + max(n_dense, 1) + 12) + 2 * nu + n_pp + 2 * n_cp + 6 + N_LF + 6 + N_LI
+    per_lane = n * (n_rows + max(n_dense, 1) + 12) + 2 * nu + n_pp + 2 * n_cp + 8 + N_LF + 6 + N_LI
     return LANES * per_lane + n * (s + 1 + 6) + 2 * nu + n_cp
 
 
@@ -508,6 +540,8 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     E3, nf = _view(WF, nf, n * nl)
     LF, nf = _view(WF, nf, (N_LF + 2 * n) * nl)
     NRM, nf = _view(WF, nf, nl)  # the lanes' norms (_lane_norms)
+    SN, nf = _view(WF, nf, nl)  # sin and cos of each lane's angle (_eval_lanes_given)
+    CS, nf = _view(WF, nf, nl)
     YX, nf = _view(WF, nf, nl * n)  # per lane: start and first stage of the step of the last downward crossing
     K0X, nf = _view(WF, nf, nl * n)
     FL, nf = _view(WF, nf, max(n_dense, 1) * n * nl)  # the continuous extension's coefficients, per lane
@@ -534,7 +568,7 @@ def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
             DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
             CPL.reshape((n_cp, nl)), OCP.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3,
-            LF.reshape((N_LF + 2 * n, nl)), NRM,
+            LF.reshape((N_LF + 2 * n, nl)), NRM, SN, CS,
             YX.reshape((nl, n)), K0X.reshape((nl, n)), FL.reshape((max(n_dense, 1), n, nl)), Ks.reshape((s + 1, n)),
             y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, nl)), PS, WR)
 
@@ -569,6 +603,11 @@ def _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XR
 #: the plant's field and the controller's law of solve_lanes: placeholders, replaced in each
 #: per-controller copy (specialized)
 FIELD = LAW = None
+#: TRIG_SHARED True: the copy evaluates FIELD_GIVEN and LAW_GIVEN instead, which take the sine
+#: and cosine of state TRIG_ROW from the lane loop (_eval_lanes_given); placeholders too
+TRIG_SHARED = False
+FIELD_GIVEN = LAW_GIVEN = None
+TRIG_ROW = -1
 
 
 def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, Y_OUT,
@@ -620,8 +659,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
     # remainder, instead of judging a known short trip count not worth it); one for one trajectory
     nl = max(1, min(LANES, N))
-    (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, NRM, YX, K0X, FL, Ks, y1,
-     f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI, PS, WR) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1],
+    (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, NRM, SN, CS, YX, K0X, FL, Ks,
+     y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI, PS, WR) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1],
                                                                              CP.shape[1], n_dense, s)
     mx0 = _lf_rows(LF)[1]
     # the same memory flattened (states × lanes), as _combine and _error_lanes take it
@@ -707,7 +746,11 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 X = YT
                 D = K[r]
             if evaluate:
-                _eval_lanes(FIELD, LAW, TS, X, PPL, CPX, U, D, ST, lo, hi, kr, r < n_rows)
+                if TRIG_SHARED:  # a constant of each compiled copy: numba compiles one of the two calls
+                    _eval_lanes_given(FIELD_GIVEN, LAW_GIVEN, TRIG_ROW, TS, X, PPL, CPX, U, D, ST, lo, hi, kr,
+                                      r < n_rows, SN, CS)
+                else:
+                    _eval_lanes(FIELD, LAW, TS, X, PPL, CPX, U, D, ST, lo, hi, kr, r < n_rows)
             if r >= n_rows:
                 # ---------------- the block's outputs: state, input (where the law holds), metrics
                 for q in range(nslot):
@@ -1003,17 +1046,25 @@ LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, t
                        types.int64, types.int64[::1])
 
 
-def specialized(field, law, name: str):
+def specialized(field, law, name: str, given=None):
     """The lane kernel for one plant field and law (compiled functions numba inlines: see
     pvtol.simulation.lanes.inlined): a copy of :func:`solve_lanes` whose globals FIELD and LAW
     are them, compiled with LANES_SIG on first use and cached under `name` (each copy its own
     cache entry). A copy rather than a generic function inlined into one driver per law: numba
     deep-copies an inlined function's IR once per block with its whole scope, which took 23 of
-    the 55 s of the paper's driver's first compile."""
+    the 55 s of the paper's driver's first compile.
+
+    given: (field_given, law_given, row), or None: the same field and law taking the sine and
+    cosine of state `row` as two more arguments (inlined compiled functions), which the copy
+    then evaluates in their place (:func:`_eval_lanes_given`); field and law still serve the
+    scalar paths."""
     f = solve_lanes
     glob = dict(f.__globals__)  # a copy: this module's own FIELD and LAW stay placeholders
     glob["FIELD"] = field
     glob["LAW"] = law
+    if given is not None:
+        glob["FIELD_GIVEN"], glob["LAW_GIVEN"], glob["TRIG_ROW"] = given
+        glob["TRIG_SHARED"] = True
     copy = pytypes.FunctionType(f.__code__, glob, name, f.__defaults__, f.__closure__)
     copy.__qualname__, copy.__module__, copy.__doc__ = name, f.__module__, f.__doc__
     return jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)(copy)

@@ -4,8 +4,9 @@
     ÿ =  cos θ · u1 + ε sin θ · u2 − g − d ẏ
     θ̈ =  u2
 
-`accelerations` is the one place these equations are written. It is compiled for the
-kernels and, through ``pvtol._jit.numpy_version``, evaluated by NumPy for the Python API.
+`accelerations_given` is the one place these equations are written (`accelerations` computes
+sin θ and cos θ for it). It is compiled for the kernels and, through
+``pvtol._jit.numpy_version``, evaluated by NumPy for the Python API.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _trig as trig
-from .._jit import jit, numpy_version
+from .._jit import inline_source, jit, numpy_version
 from .._nbtypes import FIELD_SIG
 from .._validate import PvtolInputError, finite_array
 from .params import Params, N_STATES, N_INPUTS
@@ -31,6 +32,15 @@ def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
     never raises (NaN in, NaN out).
     """
     s, c = trig.sincos(theta)
+    return accelerations_given(theta, s, c, u1, u2, eps, gravity, drag, x_dot, y_dot)
+
+
+@inline_source
+def accelerations_given(theta, s, c, u1, u2, eps, gravity, drag, x_dot, y_dot):
+    """:func:`accelerations` with s = sin θ and c = cos θ given (``pvtol._trig.sincos(theta)``):
+    the one place eq. (1) is written. Plain Python, inlined into compiled callers
+    (``pvtol._jit.inline_source``); the paper's lane driver hands it the sine and cosine its law
+    has computed (:func:`field_given`)."""
     xdd = -s * u1 + eps * c * u2
     ydd = c * u1 + eps * s * u2 - gravity
     if drag != 0.0:
@@ -47,7 +57,15 @@ def field(t, s, u, p, ds):
     ds: written with d(state)/dt. Returns nothing. For the compiled kernels: it does not validate
     and never raises.
     """
-    xdd, ydd, thdd = accelerations(s[2], u[0], u[1], p[0], p[1], p[2], s[3], s[4])
+    sn, cs = trig.sincos(s[2])
+    return field_given(t, s, u, p, ds, sn, cs)
+
+
+@inline_source
+def field_given(t, s, u, p, ds, sn, cs):
+    """:func:`field` with sn = sin θ and cs = cos θ of the state's θ = s[2] given: the same bits
+    (plain Python, inlined into compiled callers, as :func:`accelerations_given`)."""
+    xdd, ydd, thdd = accelerations_given(s[2], sn, cs, u[0], u[1], p[0], p[1], p[2], s[3], s[4])
     ds[0] = s[3]
     ds[1] = s[4]
     ds[2] = s[5]

@@ -18,6 +18,7 @@ from .._jit import jit, num_threads, with_callees
 from ..controllers import bounded, flatness, hauser, lqr, olfati_saber, paper, paper_eps, teel
 from ..integrators.lanes import CHUNK, LANES, lane_workspace, specialized
 from ..model import dynamics
+from ..model.params import ANGLE_STATE
 
 
 def inlined(disp, _memo={}):
@@ -36,9 +37,28 @@ def inlined(disp, _memo={}):
 field = inlined(dynamics.field)
 
 
+def _given(func):
+    """A plain function that compiled code inlines (pvtol._jit.inline_source) as a dispatcher
+    numba inlines: the lane kernel takes its field and law as dispatcher arguments."""
+    return jit(inline="always", error_model="numpy")(func)
+
+
+#: the laws whose driver computes sin θ and cos θ once per evaluation, for the law and the field
+#: (pvtol.integrators.lanes._eval_lanes_given), with variants of the law and the field that take
+#: them: the law and the field would otherwise each compute them, 88 flops apiece of the paper's
+#: 232 per evaluation. The same bits. To add a law here, write it as a compiled law that computes the sine
+#: and cosine of θ and calls its plain variant taking them (pvtol.controllers.paper.paper_law).
+#: By the law's identity: (the field's variant, the law's, the state whose sine and cosine they take).
+TRIG_SHARED = {id(paper.paper_law): (_given(dynamics.field_given), _given(paper.paper_law_given), ANGLE_STATE)}
+
+
+def _driver(name: str, law):
+    return specialized(field, inlined(law), f"{name}_driver", TRIG_SHARED.get(id(law)))
+
+
 #: the lane driver of each built-in law, by the law's identity (a subclass with its own law is
 #: not here): the lane kernel specialized for it, compiled (or loaded from the cache) on first use
-DRIVERS = {id(law): specialized(field, inlined(law), f"{name}_driver")
+DRIVERS = {id(law): _driver(name, law)
            for name, law in [("paper", paper.paper_law), ("paper_eps", paper_eps.paper_eps_law), ("lqr", lqr.lqr_law),
                              ("olfati_saber", olfati_saber.olfati_saber_law), ("hauser", hauser.hauser_law),
                              ("flatness", flatness.flatness_law), ("teel", teel.teel_law),
