@@ -117,7 +117,7 @@ def rk4_step_flops() -> dict:
     """Flops of one RK4 step of the paper's closed loop (eps = 0, default gains) as its lane driver
     computes it: four stages of law + field, counted on the package's own expressions
     (pvtol._trig's included: the law's one sine and cosine of θ, which the driver hands the
-    field, pvtol.simulation.lanes.TRIG_SHARED), and the Runge-Kutta combinations of 6 states."""
+    field, pvtol.simulation.lanes.TRIG_GIVEN), and the Runge-Kutta combinations of 6 states."""
     from pvtol.controllers.paper import paper_terms
     from pvtol.model.dynamics import accelerations_given
 
@@ -189,9 +189,9 @@ def _evaluation_loop():
 
     from pvtol.controllers.paper import paper_law
     from pvtol.integrators.lanes import _eval_lanes_given, _prefer_wide_vectors
-    from pvtol.simulation.lanes import TRIG_SHARED
+    from pvtol.simulation.lanes import TRIG_GIVEN
 
-    field, law, row = TRIG_SHARED[id(paper_law)]  # the very functions the paper's driver inlines
+    field, law, row = TRIG_GIVEN[id(paper_law)]  # the very functions the paper's driver inlines
 
     @numba.njit(error_model="numpy", nogil=True, _nrt=False)
     def rounds_of(rounds, TS, X, PPL, CPL, U, D, SN, CS, ST, lo, hi):

@@ -209,6 +209,8 @@ def inline_source(func, impl=None):
     tests and benchmarks run the laws' and the field's ``.py_func`` as their NumPy source."""
     from numba.extending import overload
 
+    if func.__defaults__:
+        raise TypeError(f"inline_source: {func.__name__} has default values; give every parameter without one")
     names = func.__code__.co_varnames[:func.__code__.co_argcount]
     scope: dict = {"impl": func if impl is None else impl}
     exec(f"def typer({', '.join(names)}):\n    return impl", scope)  # the typer takes func's parameters

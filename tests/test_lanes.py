@@ -164,7 +164,7 @@ def test_every_registered_controller_runs_on_lanes(name):
 
 def test_the_papers_driver_takes_sin_and_cos_once_for_the_law_and_the_field():
     """The paper's lane driver evaluates the variants of its law and of the field that take sin θ
-    and cos θ, computed once per lane and evaluation for both (pvtol.simulation.lanes.TRIG_SHARED);
+    and cos θ, computed once per lane and evaluation for both (pvtol.simulation.lanes.TRIG_GIVEN);
     the other drivers their own law and field. The batches above check that the variants give
     the scalar kernel's bits."""
     from pvtol.controllers import paper

@@ -75,7 +75,7 @@ def paper_law(t, s, p, u, ds):
 def paper_law_given(t, s, p, u, ds, sn, cs):
     """:func:`paper_law` with sn = sin θ and cs = cos θ of the state's θ = s[2] given (the same
     bits): the lane kernel's driver of this law computes them once per evaluation, for the law
-    and the plant's field (pvtol.simulation.lanes.TRIG_SHARED)."""
+    and the plant's field (pvtol.simulation.lanes.TRIG_GIVEN)."""
     if not abs(s[2]) < HALF_PI:
         return OUT_OF_DOMAIN
     r = paper_terms_given(s[0], s[1], sn, cs, s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])

@@ -34,7 +34,7 @@ lane loop's helpers take the field and law as dispatcher arguments and are inlin
 user's own compiled law or a Python law keeps the scalar kernel (kernel.solve_batch_*):
 compiling a specialized lane kernel for it would cost more than it saves. A copy may also be
 given variants of the field and the law that take the sine and cosine of the angle (the
-paper's law: pvtol.simulation.lanes.TRIG_SHARED); it then computes them once per lane and
+paper's law: pvtol.simulation.lanes.TRIG_GIVEN); it then computes them once per lane and
 evaluation, for both (:func:`_eval_lanes_given`), where each would compute its own.
 
 Same answers. The lane loops do, for each lane, exactly the operations solve_one does, in the
@@ -661,7 +661,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     nl = max(1, min(LANES, N))
     (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, NRM, SN, CS, YX, K0X, FL, Ks,
      y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI, PS, WR) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1],
-                                                                             CP.shape[1], n_dense, s)
+                                                                                 CP.shape[1], n_dense, s)
     mx0 = _lf_rows(LF)[1]
     # the same memory flattened (states × lanes), as _combine and _error_lanes take it
     Kf = K.reshape((n_rows, n * nl))

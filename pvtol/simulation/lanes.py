@@ -43,17 +43,16 @@ def _given(func):
     return jit(inline="always", error_model="numpy")(func)
 
 
-#: the laws whose driver computes sin θ and cos θ once per evaluation, for the law and the field
-#: (pvtol.integrators.lanes._eval_lanes_given), with variants of the law and the field that take
-#: them: the law and the field would otherwise each compute them, 88 flops apiece of the paper's
-#: 232 per evaluation. The same bits. To add a law here, write it as a compiled law that computes the sine
-#: and cosine of θ and calls its plain variant taking them (pvtol.controllers.paper.paper_law).
-#: By the law's identity: (the field's variant, the law's, the state whose sine and cosine they take).
-TRIG_SHARED = {id(paper.paper_law): (_given(dynamics.field_given), _given(paper.paper_law_given), ANGLE_STATE)}
+#: The laws whose driver computes sin θ and cos θ once per evaluation, for the law and the field
+#: (pvtol.integrators.lanes._eval_lanes_given), where each would compute its own (88 flops apiece
+#: of the paper's 232 per evaluation; the same bits). By the law's identity: (the field's variant
+#: and the law's that take them, the state they are of). To add a law, write its compiled law as
+#: the sine and cosine of θ handed to a plain variant taking them (pvtol.controllers.paper).
+TRIG_GIVEN = {id(paper.paper_law): (_given(dynamics.field_given), _given(paper.paper_law_given), ANGLE_STATE)}
 
 
 def _driver(name: str, law):
-    return specialized(field, inlined(law), f"{name}_driver", TRIG_SHARED.get(id(law)))
+    return specialized(field, inlined(law), f"{name}_driver", TRIG_GIVEN.get(id(law)))
 
 
 #: the lane driver of each built-in law, by the law's identity (a subclass with its own law is
