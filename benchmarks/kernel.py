@@ -135,6 +135,9 @@ def worker(args) -> int:
             except ImportError:
                 print(json.dumps({"name": name, "counts": None}), flush=True)
                 continue
+            from pvtol._jit import compiled
+
+            compiled(paper_driver)  # loaded or compiled here when no workload asked ran it (--only single_*)
             print(json.dumps({"name": name, "counts": packed_instructions(paper_driver)}), flush=True)
             continue
         if name == "accuracy":
