@@ -399,7 +399,8 @@ def report(r: dict) -> None:
         print(f"| {what} (wall) | {r[f'evaluations_per_{per}']:.0f} per {per} | {r['bound_s']:.1f} s | "
               f"(benchmarks/run.py) | | ≤ {r['target_s']:.0f} s | {r['bound_s'] / r['target_s']:.2f} |")
     print("\npast the bound: target / bound for rates, bound / target for times; above 1, the target is out of "
-          "reach of the law and the field alone on this machine, whatever the rest costs")
+          "reach of the law and the field alone on this machine at this moment's speed, whatever the rest costs "
+          "(the bound falls with the machine's load: a verdict holds for the moment it was measured at)")
 
 
 def main(argv=None) -> int:

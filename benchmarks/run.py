@@ -353,7 +353,7 @@ def target_table(out: dict, args) -> list[tuple]:
             ratio = r[tgt] / r[b] if higher else r[b] / r[tgt]
             rows.append((f"{what}: the law and the field alone (measured bound; benchmarks/limits.py)", unit(r[b]),
                          ("≥ " if higher else "≤ ") + unit(r[tgt]),
-                         f"out of reach: {ratio:.2f}× past the bound" if ratio > 1 else
+                         f"out of reach at this run's speed: {ratio:.2f}× past the bound" if ratio > 1 else
                          f"within the bound ({1 / ratio:.2f}× room)"))
     if "single" in out:
         c = out["single"]
