@@ -171,11 +171,11 @@ def test_the_papers_driver_takes_sin_and_cos_once_for_the_law_and_the_field():
     from pvtol.model import dynamics
 
     given = drivers.driver_for(paper.paper_law).py_func.__globals__
-    assert given["TRIG_SHARED"] and given["TRIG_ROW"] == pvtol.STATE_NAMES.index("theta")
+    assert given["TRIG_ROW"] == pvtol.STATE_NAMES.index("theta")
     assert given["LAW_GIVEN"].py_func is paper.paper_law_given
     assert given["FIELD_GIVEN"].py_func is dynamics.field_given
     for name in ("lqr", "bounded"):
-        assert not drivers.driver_for(pvtol.controllers.make(name).law).py_func.__globals__["TRIG_SHARED"], name
+        assert drivers.driver_for(pvtol.controllers.make(name).law).py_func.__globals__["TRIG_ROW"] < 0, name
 
 
 @pytest.mark.slow

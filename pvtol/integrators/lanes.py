@@ -603,9 +603,8 @@ def _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XR
 #: the plant's field and the controller's law of solve_lanes: placeholders, replaced in each
 #: per-controller copy (specialized)
 FIELD = LAW = None
-#: TRIG_SHARED True: the copy evaluates FIELD_GIVEN and LAW_GIVEN instead, which take the sine
-#: and cosine of state TRIG_ROW from the lane loop (_eval_lanes_given); placeholders too
-TRIG_SHARED = False
+#: TRIG_ROW >= 0: the copy evaluates FIELD_GIVEN and LAW_GIVEN instead, which take the sine and
+#: cosine of state TRIG_ROW from the lane loop (_eval_lanes_given); placeholders too (-1: none)
 FIELD_GIVEN = LAW_GIVEN = None
 TRIG_ROW = -1
 
@@ -746,7 +745,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 X = YT
                 D = K[r]
             if evaluate:
-                if TRIG_SHARED:  # a constant of each compiled copy: numba compiles one of the two calls
+                if TRIG_ROW >= 0:  # a constant of each compiled copy: numba compiles one of the two calls
                     _eval_lanes_given(FIELD_GIVEN, LAW_GIVEN, TRIG_ROW, TS, X, PPL, CPX, U, D, ST, lo, hi, kr,
                                       r < n_rows, SN, CS)
                 else:
@@ -1064,7 +1063,6 @@ def specialized(field, law, name: str, given=None):
     glob["LAW"] = law
     if given is not None:
         glob["FIELD_GIVEN"], glob["LAW_GIVEN"], glob["TRIG_ROW"] = given
-        glob["TRIG_SHARED"] = True
     copy = pytypes.FunctionType(f.__code__, glob, name, f.__defaults__, f.__closure__)
     copy.__qualname__, copy.__module__, copy.__doc__ = name, f.__module__, f.__doc__
     return jit(LANES_SIG, error_model="numpy", nogil=True, _nrt=False)(copy)
