@@ -54,7 +54,7 @@ def field(t, s, u, p, ds):
     """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity, drag].
 
     t: time; s: the state (its first six entries); u: the input (u1, u2); p: the plant's parameters;
-    ds: written with d(state)/dt. Returns nothing. For the compiled kernels: it does not validate
+    ds: written with d(state)/dt. Returns 0 (the status). For the compiled kernels: it does not validate
     and never raises.
     """
     sn, cs = trig.sincos(s[2])
