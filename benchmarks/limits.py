@@ -200,7 +200,7 @@ def _evaluation_loop():
         for i in range(rounds):
             for lane in range(nl):
                 TS[lane] = 1e-3 * i
-            _eval_lanes_given(field, law, row, TS, X, PPL, CPL, U, D, ST, lo, hi, -1.0, True, SN, CS)
+            _eval_lanes_given(field, law, row, nl, TS, X, PPL, CPL, U, D, ST, lo, hi, -1.0, True, SN, CS)
             for lane in range(nl):
                 X[5, lane] += 1e-12 * D[5, lane]
         return D[3, 0]

@@ -199,7 +199,7 @@ def test_lane_norms_flag_the_lanes_whose_angle_wraps():
 
     @njit(error_model="numpy")
     def probe(X, LF, XREF, NRM, WR, ONE):
-        lanes._lane_norms(X, LF, 6, 2, NRM, WR)
+        lanes._lane_norms(X, LF, 6, 2, NRM, WR, NRM.size)
         for l in range(NRM.size):
             ONE[l] = lanes._lane_norm(X, l, XREF, l, 6, 2)
 
@@ -270,22 +270,23 @@ def test_lane_loops_are_vectorized():
         return 0
 
     @njit(error_model="numpy")
-    def probe(TS, X, PPL, CPL, U, DS, ST, lo, hi, coef, K, HS, ACC):
-        lanes._eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, 0.5, True)
+    def probe(nl, TS, X, PPL, CPL, U, DS, ST, lo, hi, coef, K, HS, ACC):
+        lanes._eval_lanes(field, law, nl, TS, X, PPL, CPL, U, DS, ST, lo, hi, 0.5, True)
         m = X.size  # _combine takes the (states x lanes) arrays flattened; HS, ACC: one per (state, lane)
         lanes._combine(coef, coef.size, K.reshape((K.shape[0], m)), X.reshape(m), HS, DS.reshape(m), ACC)
 
-    nl = 16
-    args = (np.zeros(nl), np.random.rand(6, nl), np.ones((3, nl)), np.ones((4, nl)), np.zeros((2, nl)),
-            np.zeros((6, nl)), np.zeros(nl, dtype=np.int64), np.full(2, -5.0), np.full(2, 5.0), np.ones(4),
-            np.random.rand(4, 6, nl), np.ones(6 * nl), np.zeros(6 * nl))
-    probe(*args)
+    nl, cols = lanes.LANES - 5, lanes.LANES  # the lane arrays have LANES columns; the first nl in use
+    args = (np.zeros(cols), np.random.rand(6, cols), np.ones((3, cols)), np.ones((4, cols)), np.zeros((2, cols)),
+            np.zeros((6, cols)), np.zeros(cols, dtype=np.int64), np.full(2, -5.0), np.full(2, 5.0), np.ones(4),
+            np.random.rand(4, 6, cols), np.ones(6 * cols), np.zeros(6 * cols))
+    probe(nl, *args)
     if "+avx" in numba_cpu_features():  # the AVX encodings the count looks for (x86 with AVX)
         counts = lanes.packed_instructions(probe, probe.signatures[0])
         assert counts["vdivpd"] > 0 and counts["vmulpd"] > 0 and counts["vaddpd"] > 0, counts
         assert counts["ymm"] + counts["zmm"] > 0, counts
     # and the lanes computed what one lane at a time computes
     TS, X, PPL, CPL, U, DS, ST, lo, hi, coef, K, HS, ACC = args
+    assert np.all(U[:, nl:] == 0.0)  # the lanes not in use are left alone
     for l in range(nl):
         s = X[:, l]
         if abs(s[2]) < 1.5:
@@ -293,6 +294,41 @@ def test_lane_loops_are_vectorized():
             u1 = np.clip(-s[5] - s[2], -5, 5)
             u1 = np.clip(u1, -0.5 * max(u0, 0), 0.5 * max(u0, 0))
             assert U[0, l] == u0 and U[1, l] == u1
+
+
+def test_a_fields_status_reaches_its_lane():
+    """_eval_lanes or-s the field's status into its lane's (the law's) wherever the field gives
+    one: the field's loop leaves the status alone only where it returns 0."""
+    from numba import njit
+
+    from pvtol.integrators import lanes
+
+    @njit(inline="always")
+    def law(t, s, p, u, ds):
+        u[0] = s[0]
+        u[1] = s[1]
+        return 1 if s[0] > 0.5 else 0
+
+    @njit(inline="always")
+    def field(t, s, u, p, ds):
+        for k in range(6):
+            ds[k] = u[0] + s[k]
+        return 2 if s[1] > 0.5 else 0
+
+    @njit(error_model="numpy")
+    def probe(nl, TS, X, PPL, CPL, U, DS, ST, lo, hi):
+        lanes._eval_lanes(field, law, nl, TS, X, PPL, CPL, U, DS, ST, lo, hi, -1.0, True)
+
+    cols = lanes.LANES
+    nl = cols - 3
+    X = np.random.default_rng(2).random((6, cols))
+    U, DS, ST = np.zeros((2, cols)), np.zeros((6, cols)), np.full(cols, -7, dtype=np.int64)
+    probe(nl, np.zeros(cols), X, np.ones((3, cols)), np.ones((4, cols)), U, DS, ST, np.full(2, -9.0), np.full(2, 9.0))
+    expected = np.where(X[0, :nl] > 0.5, 1, 0) | np.where(X[1, :nl] > 0.5, 2, 0)
+    assert 0 < np.count_nonzero(expected == 3) and 0 < np.count_nonzero(expected == 0)
+    np.testing.assert_array_equal(ST[:nl], expected)
+    np.testing.assert_array_equal(DS[:, :nl], X[0, :nl] + X[:, :nl])
+    assert np.all(ST[nl:] == -7) and np.all(DS[:, nl:] == 0.0)
 
 
 def test_lane_loops_use_512_bit_registers_where_the_cpu_has_them():
@@ -341,7 +377,7 @@ def test_the_scratch_is_carved_whole_without_overlap(method, n_extra):
     n, nu, n_pp, n_cp = 6 + n_extra, 2, 3, 9
     size = lanes.lane_workspace(n, A.shape[0], nu, n_pp, n_cp, W.shape[0], b.size)
     WF = np.zeros(size)
-    views = lanes._carve_lanes.py_func(WF, lanes.LANES, n, A.shape[0], nu, n_pp, n_cp, W.shape[0], b.size)
+    views = lanes._carve_lanes.py_func(WF, n, A.shape[0], nu, n_pp, n_cp, W.shape[0], b.size)
     start = WF.__array_interface__["data"][0]
     spans = sorted((v.__array_interface__["data"][0] - start, v.nbytes) for v in views)
     assert all(np.shares_memory(v, WF) for v in views)

@@ -22,7 +22,13 @@ parameters ``PPL[k, lane]``, ``CPL[k, lane]``. The stage combinations run with t
 innermost (unit stride: packed loads, multiplies and adds), and the field and the law are
 called for each lane on *lane views* (:func:`_lane_view`: a 1-D array whose element k is
 ``X[k, lane]``, stride ``LANES``, no reference count), so that ``s[2]`` in a law is a load of
-``Y[2, lane]``: unit stride across the lane loop.
+``Y[2, lane]``: unit stride across the lane loop. Every lane array has LANES columns, whatever
+the number of lanes in use (nl, the first nl columns), so that a view's stride is a
+compile-time constant: LLVM then sees the rows of one array as one pointer plus constant
+offsets, and its run-time alias checks before a vectorized lane loop are a few per array
+rather than one per row and array. With the stride a run-time value (nl), the field's loop
+(six rows written, nine read) needed so many checks that LLVM took its vector body only for
+56 lanes or more: at 32 it ran scalar, about a tenth of a batch's time (benchmarks/limits.py).
 
 Specialization. :func:`solve_lanes` calls the field and the law as the globals FIELD and LAW,
 placeholders here; :func:`specialized` makes a copy of it whose globals are one plant's field
@@ -103,10 +109,12 @@ IDLE, POINT, ATTEMPT, ACCEPTED, REFINE = 0, 1, 2, 3, 4
 
 @intrinsic
 def _lane_view(typingctx, arr, lane):
-    """Column `lane` of a C-ordered (rows, lanes) float array as a 1-D array of its rows (stride
-    one row), with no owner: no reference count; the caller keeps `arr` alive. Its data
-    pointer is the array's own pointer advanced by `lane` elements (not an integer address
-    turned into a pointer), so that LLVM can follow the accesses through it and vectorize."""
+    """Column `lane` of a C-ordered (rows, LANES) float array as a 1-D array of its rows (stride
+    one row: LANES elements, a constant, see the module's Layout), with no owner: no reference
+    count; the caller keeps `arr` alive. `arr` must have LANES columns (every array
+    _carve_lanes makes has). Its data pointer is the array's own pointer advanced by `lane`
+    elements (not an integer address turned into a pointer), so that LLVM can follow the
+    accesses through it and vectorize."""
     view = types.Array(types.float64, 1, "A")
 
     def codegen(context, builder, signature, args):
@@ -115,7 +123,7 @@ def _lane_view(typingctx, arr, lane):
         data = builder.gep(src.data, [args[1]], inbounds=True)
         rows = builder.extract_value(src.shape, 0)
         item = context.get_constant(types.intp, 8)
-        stride = builder.mul(builder.extract_value(src.shape, 1), item)
+        stride = context.get_constant(types.intp, 8 * LANES)
         context.populate_array(ary, data=data, shape=cgutils.pack_array(builder, [rows]),
                                strides=cgutils.pack_array(builder, [stride]), itemsize=item, meminfo=None)
         return ary._getvalue()
@@ -154,30 +162,36 @@ def _limit_lanes(U, lo, hi, kr, nl):
 
 
 @jit(error_model="numpy", inline="always")
-def _eval_lanes(field, law, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too):
-    """Closed-loop derivative of every lane at (TS[l], X[:, l]) into DS[:, l]; the applied input
-    into U[:, l]; a status into ST[l] (the law's, or the field's). A lane whose law fails gets
-    its field evaluated anyway (its results are never used): no branch leaves the lane loop.
-    field_too False: the law and the limits only (an output's input; DS: the law's scratch)."""
-    nl = TS.size  # lanes in use (a run-time count: see solve_lanes)
+def _eval_lanes(field, law, nl, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too):
+    """Closed-loop derivative of each of the first nl lanes (a run-time count: see solve_lanes)
+    at (TS[l], X[:, l]) into DS[:, l]; the applied input into U[:, l]; a status into ST[l] (the
+    law's, or the field's). A lane whose law fails gets its field evaluated anyway (its results
+    are never used): no branch leaves the lane loop. field_too False: the law and the limits
+    only (an output's input; DS: the law's scratch).
+
+    The field's status is or-ed into ST only where it is not 0: a field that always returns 0
+    (eq. (1)'s) then leaves ST out of its loop. An ``ST[l] |= field(...)`` loads and stores ST
+    between the stores of DS, which LLVM cannot prove apart (both lie in the one scratch
+    buffer): it kept the field's loop from vectorizing (:func:`_lane_view`)."""
     # separate loops over the lanes, each without an inner loop: LLVM vectorizes innermost loops only
     for l in range(nl):
         ST[l] = law(TS[l], _lane_view(X, l), _lane_view(CPL, l), _lane_view(U, l), _lane_view(DS, l))
     _limit_lanes(U, lo, hi, kr, nl)
     if field_too:
         for l in range(nl):
-            ST[l] |= field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l))
+            st = field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l))
+            if st != 0:
+                ST[l] |= st
 
 
 @jit(error_model="numpy", inline="always")
-def _eval_lanes_given(field, law, row, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too, SN, CS):
+def _eval_lanes_given(field, law, row, nl, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too, SN, CS):
     """:func:`_eval_lanes` for a field and a law that take the sine and cosine of the state's
     X[row] as two more arguments (e.g. pvtol.model.dynamics.field_given and
     pvtol.controllers.paper.paper_law_given): computed once per lane, in a lane loop of their
     own, into SN and CS, where the law and the field would each compute them (the same function
     of the same value: the same bits). The paper's law and field spend 88 of their 232 flops
     on each sine and cosine pair (benchmarks/limits.py)."""
-    nl = TS.size
     for l in range(nl):
         sn, cs = trig.sincos(X[row, l])
         SN[l] = sn
@@ -187,8 +201,9 @@ def _eval_lanes_given(field, law, row, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, f
     _limit_lanes(U, lo, hi, kr, nl)
     if field_too:
         for l in range(nl):
-            ST[l] |= field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l), SN[l],
-                           CS[l])
+            st = field(TS[l], _lane_view(X, l), _lane_view(U, l), _lane_view(PPL, l), _lane_view(DS, l), SN[l], CS[l])
+            if st != 0:
+                ST[l] |= st
 
 
 @jit(error_model="numpy", inline="always")
@@ -347,12 +362,11 @@ def _lf_rows(LF):
 
 
 @jit(error_model="numpy", inline="always")
-def _lane_norms(X, LF, n_plant, angle, NRM, WR):
-    """NRM[l] = _lane_norm of lane l of X against the lane's reference (LF's rows), for every lane,
+def _lane_norms(X, LF, n_plant, angle, NRM, WR, nl):
+    """NRM[l] = _lane_norm of lane l of X against the lane's reference (LF's rows), for the first nl lanes,
     in lane loops (the same arithmetic, in the same order); WR[l] = 1 where the angle's difference
     lies outside [-pi, pi]: there the norm wraps it, which these loops do not (the caller
     recomputes those lanes with _lane_norm)."""
-    nl = NRM.size
     xr0 = _lf_rows(LF)[0]
     for l in range(nl):
         NRM[l] = 0.0
@@ -512,10 +526,12 @@ def lane_workspace(n: int, n_rows: int, nu: int, n_pp: int, n_cp: int, n_dense: 
 
 
 @jit(error_model="numpy", inline="always")
-def _carve_lanes(WF, nl, n, n_rows, nu, n_pp, n_cp, n_dense, s):
-    """The lane kernel's scratch arrays for nl <= LANES lanes, as views of WF, zeroed (its tail
-    seen as int64 for the integer arrays); sizes as lane_workspace counts them (the drivers
-    allocate nothing: see the module's docstring)."""
+def _carve_lanes(WF, n, n_rows, nu, n_pp, n_cp, n_dense, s):
+    """The lane kernel's scratch arrays, as views of WF, zeroed (its tail seen as int64 for the
+    integer arrays), each with LANES lanes however many are in use (see the module's Layout);
+    sizes as lane_workspace counts them (the drivers allocate nothing: see the module's
+    docstring)."""
+    nl = LANES
     nf = 0
     for i in range(WF.size):
         WF[i] = 0.0  # also integer 0
@@ -655,19 +671,21 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     # this thread's trajectories: chunks taken from NEXT as its lanes need them
     N = Y0.shape[0]
     nxt = cend = 0
-    # lanes in use: a run-time count (so that LLVM vectorizes the lane loops, with a scalar
-    # remainder, instead of judging a known short trip count not worth it); one for one trajectory
+    # lanes in use, the first nl of the arrays' LANES: a run-time count (so that LLVM vectorizes
+    # the lane loops, with a scalar remainder, instead of judging a known short trip count not
+    # worth it); one for one trajectory
     nl = max(1, min(LANES, N))
     (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, NRM, SN, CS, YX, K0X, FL, Ks,
-     y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI, PS, WR) = _carve_lanes(WF, nl, n, n_rows, nu, PP.shape[1],
+     y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI, PS, WR) = _carve_lanes(WF, n, n_rows, nu, PP.shape[1],
                                                                                  CP.shape[1], n_dense, s)
     mx0 = _lf_rows(LF)[1]
-    # the same memory flattened (states × lanes), as _combine and _error_lanes take it
-    Kf = K.reshape((n_rows, n * nl))
-    Yf = Y.reshape(n * nl)
-    YTf = YT.reshape(n * nl)
-    YNf = YN.reshape(n * nl)
-    FLf = FL.reshape((FL.shape[0], n * nl))
+    # the same memory flattened (states × LANES), as _combine and _error_lanes take it (their
+    # loops run over every lane, in use or not: zeros where not)
+    Kf = K.reshape((n_rows, n * LANES))
+    Yf = Y.reshape(n * LANES)
+    YTf = YT.reshape(n * LANES)
+    YNf = YN.reshape(n * LANES)
+    FLf = FL.reshape((FL.shape[0], n * LANES))
     lay_sabs = 2 * nu
 
     for l in range(nl):
@@ -746,10 +764,10 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 D = K[r]
             if evaluate:
                 if TRIG_ROW >= 0:  # a constant of each compiled copy: numba compiles one of the two calls
-                    _eval_lanes_given(FIELD_GIVEN, LAW_GIVEN, TRIG_ROW, TS, X, PPL, CPX, U, D, ST, lo, hi, kr,
+                    _eval_lanes_given(FIELD_GIVEN, LAW_GIVEN, TRIG_ROW, nl, TS, X, PPL, CPX, U, D, ST, lo, hi, kr,
                                       r < n_rows, SN, CS)
                 else:
-                    _eval_lanes(FIELD, LAW, TS, X, PPL, CPX, U, D, ST, lo, hi, kr, r < n_rows)
+                    _eval_lanes(FIELD, LAW, nl, TS, X, PPL, CPX, U, D, ST, lo, hi, kr, r < n_rows)
             if r >= n_rows:
                 # ---------------- the block's outputs: state, input (where the law holds), metrics
                 for q in range(nslot):
@@ -783,7 +801,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                             for ii in range(nu):
                                 UC[ii, l] = U[ii, l]
                 # the norms and the largest |state| of the lanes at a point, in lane loops
-                _lane_norms(Y, LF, n_plant, angle, NRM, WR)
+                _lane_norms(Y, LF, n_plant, angle, NRM, WR, nl)
                 for l in range(nl):
                     if WR[l] != 0 and PS[l] == -1:
                         NRM[l] = _lane_norm(Y, l, XREF, LI[L_IDX, l], n_plant, angle)
@@ -879,7 +897,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     HS[l] = hstep
                 for k in range(n):
                     for l in range(nl):
-                        HSX[k * nl + l] = HS[l]
+                        HSX[k * LANES + l] = HS[l]
             elif r < s:
                 for l in range(nl):
                     if SA[l] == 0:
@@ -975,7 +993,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
         # ---------------- accepted lanes: outputs inside the step by exact side steps (where the
         # extension could not serve them: the output blocks above served the others), the
         # crossing record, the new point
-        _lane_norms(YN, LF, n_plant, angle, NRM, WR)
+        _lane_norms(YN, LF, n_plant, angle, NRM, WR, nl)
         for l in range(nl):
             if LI[L_PHASE, l] != ACCEPTED:
                 continue
