@@ -331,6 +331,41 @@ def test_a_fields_status_reaches_its_lane():
     assert np.all(ST[nl:] == -7) and np.all(DS[:, nl:] == 0.0)
 
 
+def test_the_stage_sums_start_from_zero_whatever_their_scratch_holds():
+    """_sum_rows and _add_terms (fresh) give the bits of a sum started from 0.0 and taken term by
+    term in coefficient order (zero coefficients skipped by _sum_rows), whatever ACC held before
+    (NaN here), -0.0 terms included (0.0 + -0.0 is 0.0); _add_terms not fresh adds to ACC."""
+    from numba import njit
+
+    from pvtol.integrators import lanes
+
+    @njit(error_model="numpy")
+    def probe(coef, i, Kf, ACC, fresh, which):
+        if which == 0:
+            lanes._sum_rows(coef, i, Kf, ACC)
+        else:
+            lanes._add_terms(coef[:i], Kf, ACC, fresh)
+
+    rng = np.random.default_rng(5)
+    m = 24
+    for i in range(0, 13):
+        for zeros in (0.0, 0.3, 0.7):
+            coef = rng.standard_normal(12)
+            coef[rng.random(12) < zeros] = 0.0
+            Kf = rng.standard_normal((12, m))
+            Kf[:, :4] = -0.0  # lanes whose every term is -0.0
+            for which, fresh in ((0, True), (1, True), (1, False)):
+                start = rng.standard_normal(m)
+                ACC = np.full(m, np.nan) if fresh else start.copy()
+                probe(coef, i, Kf, ACC, fresh, which)
+                want = np.zeros(m) if fresh else start.copy()
+                for j in range(i):
+                    if coef[j] != 0.0 or which == 1:
+                        want = want + coef[j] * Kf[j]
+                np.testing.assert_array_equal(ACC, want)
+                assert not np.signbit(ACC[:4]).any() or not fresh
+
+
 def test_lane_loops_use_512_bit_registers_where_the_cpu_has_them():
     """_prefer_wide_vectors (called first in solve_lanes) lets LLVM's loop vectorizer use zmm
     registers: LLVM's own default on many AVX-512 CPUs is 256 bits. The same lane loop, with and

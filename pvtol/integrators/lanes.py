@@ -211,13 +211,16 @@ def _sum_rows(coef, i, Kf, ACC):
     """ACC[q] = Σ_{j<i} coef[j]·Kf[j, q], zero coefficients skipped, in the order j = 0, 1, … (as
     the scalar kernel sums each component): unit-stride loops over q, each adding up to four
     coefficients' terms in that order (ACC[q] + a·K[j, q] + a'·K[j', q] + …, one addition at a
-    time: the same roundings as one term per loop, with a quarter of the loads and stores of ACC)."""
+    time: the same roundings as one term per loop, with a quarter of the loads and stores of ACC).
+
+    The first loop starts from the literal 0.0 where the others start from ACC[q] (0.0 + x, not
+    x: the same bits as a zeroed ACC, -0.0 included), so that ACC is not zeroed first: that was
+    a call to memset per sum, 3-4 % of a batch's time."""
     m = ACC.size
-    for q in range(m):
-        ACC[q] = 0.0
     cnt = 0
     j0 = j1 = j2 = 0
     a0 = a1 = a2 = 0.0
+    more = False  # whether ACC holds terms already
     for j in range(i):
         a = coef[j]
         if a == 0.0:
@@ -230,36 +233,49 @@ def _sum_rows(coef, i, Kf, ACC):
             j2, a2, cnt = j, a, 3
         else:
             for q in range(m):
-                ACC[q] = (((ACC[q] + a0 * Kf[j0, q]) + a1 * Kf[j1, q]) + a2 * Kf[j2, q]) + a * Kf[j, q]
+                ACC[q] = ((((ACC[q] if more else 0.0) + a0 * Kf[j0, q]) + a1 * Kf[j1, q]) + a2 * Kf[j2, q]
+                          + a * Kf[j, q])
             cnt = 0
-    if cnt == 1:
+            more = True
+    if cnt == 0 and not more:
         for q in range(m):
-            ACC[q] += a0 * Kf[j0, q]
+            ACC[q] = 0.0
+    elif cnt == 1:
+        for q in range(m):
+            ACC[q] = (ACC[q] if more else 0.0) + a0 * Kf[j0, q]
     elif cnt == 2:
         for q in range(m):
-            ACC[q] = (ACC[q] + a0 * Kf[j0, q]) + a1 * Kf[j1, q]
+            ACC[q] = ((ACC[q] if more else 0.0) + a0 * Kf[j0, q]) + a1 * Kf[j1, q]
     elif cnt == 3:
         for q in range(m):
-            ACC[q] = ((ACC[q] + a0 * Kf[j0, q]) + a1 * Kf[j1, q]) + a2 * Kf[j2, q]
+            ACC[q] = (((ACC[q] if more else 0.0) + a0 * Kf[j0, q]) + a1 * Kf[j1, q]) + a2 * Kf[j2, q]
 
 
 @jit(error_model="numpy", inline="always")
-def _add_terms(coef, Kf, ACC):
+def _add_terms(coef, Kf, ACC, fresh):
     """ACC[q] += Σ_j coef[j]·Kf[j, q] over every j (zero coefficients included), in the order
-    j = 0, 1, …, one addition at a time; up to four terms per unit-stride loop over q."""
+    j = 0, 1, …, one addition at a time; up to four terms per unit-stride loop over q. fresh:
+    ACC starts from 0 (its content is ignored; the same bits as zeroing it first: _sum_rows)."""
     m = ACC.size
     nj = coef.size
+    more = not fresh  # whether ACC holds terms already
+    if nj == 0 and fresh:
+        for q in range(m):
+            ACC[q] = 0.0
     j = 0
     while j + 4 <= nj:
         c0, c1, c2, c3 = coef[j], coef[j + 1], coef[j + 2], coef[j + 3]
         for q in range(m):
-            ACC[q] = (((ACC[q] + c0 * Kf[j, q]) + c1 * Kf[j + 1, q]) + c2 * Kf[j + 2, q]) + c3 * Kf[j + 3, q]
+            ACC[q] = ((((ACC[q] if more else 0.0) + c0 * Kf[j, q]) + c1 * Kf[j + 1, q]) + c2 * Kf[j + 2, q]
+                      + c3 * Kf[j + 3, q])
         j += 4
+        more = True
     while j < nj:
         c0 = coef[j]
         for q in range(m):
-            ACC[q] += c0 * Kf[j, q]
+            ACC[q] = (ACC[q] if more else 0.0) + c0 * Kf[j, q]
         j += 1
+        more = True
 
 
 @jit(error_model="numpy", inline="always")
@@ -312,12 +328,12 @@ def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, SC
     m = Y.size
     Yf = Y.reshape(m)
     YNf = YN.reshape(m)
-    for q in range(m):
-        E5[q] = 0.0
-        E3[q] = 0.0
-    _add_terms(e, Kf, E5)
+    _add_terms(e, Kf, E5, True)
     if dual:
-        _add_terms(e3, Kf, E3)
+        _add_terms(e3, Kf, E3, True)
+    else:
+        for q in range(m):
+            E3[q] = 0.0
     for q in range(m):
         SC[q] = atol + rtol * max(abs(Yf[q]), abs(YNf[q]))
     for q in range(m):
