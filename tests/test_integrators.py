@@ -315,3 +315,34 @@ def test_other_methods_survive_subnormal_error_estimates(method):
     batch = pvtol.simulate(X, 5.0, method=method, t_eval=[5.0])
     assert np.all(batch.status_codes == pvtol.Status.FINISHED)
     assert np.all(np.abs(batch.states[:, -1, 2]) < 1e-140)
+
+
+def test_the_step_size_power_is_within_its_bound():
+    """kernel.error_power: dop853's err^(-1/8) as 1/sqrt(sqrt(sqrt(err))) is within 2.75·2^-53 of
+    the exact power, relative (50-digit reference), from 1e-300 to 1e300 and at subnormals; 0 at
+    inf; any other exponent is pow's bits. The bound is the docstring's: each root halves the
+    relative error before it, each of the four operations adds at most 2^-53."""
+    from decimal import Decimal, getcontext
+
+    from numba import njit
+
+    from pvtol.integrators.kernel import error_power
+
+    @njit
+    def powers(x, expo, out):
+        for i in range(x.size):
+            out[i] = error_power(x[i], expo)
+
+    getcontext().prec = 50
+    x = np.concatenate([10.0 ** np.random.default_rng(3).uniform(-300, 300, 4000), [1.0, 2.0, 0.5, 5e-324, 1e-310]])
+    out = np.empty_like(x)
+    powers(x, -0.125, out)
+    bound = Decimal(2.75) * Decimal(2) ** -53
+    worst = max(abs(Decimal(float(o)) / (-Decimal(float(v)).ln() / 8).exp() - 1) for o, v in zip(out, x))
+    assert worst <= bound, worst
+    libm = np.array([math.pow(v, -0.125) for v in x])  # libm's pow, as compiled code calls it
+    assert 0 < np.count_nonzero(out != libm) < x.size  # not pow's bits everywhere, nor nowhere
+    powers(np.array([np.inf]), -0.125, out[:1])
+    assert out[0] == 0.0
+    powers(x, -0.2, out)
+    np.testing.assert_array_equal(out, [math.pow(v, -0.2) for v in x])

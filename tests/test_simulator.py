@@ -277,8 +277,9 @@ def test_against_the_landed_kernel_at_rtol_1e_10():
     """tests/data/landed_reference.npz (python tests/data/landed_reference.py): the landed
     kernel's states and inputs. Exact steps: the same steps (accepted and rejected counts bit for
     bit; one side step fewer of the settling time's refinement) and the same
-    numbers to rounding: the landed kernel took sin and cos from libm, the current one from
-    pvtol._trig, which differs from libm by at most 1 ulp (measured 4.5e-14 of a component's
+    numbers to rounding: the landed kernel took sin and cos from libm and the step-size power
+    from pow, the current one from pvtol._trig (at most 1 ulp from libm) and kernel.error_power
+    (under 3 ulp from the exact power) (measured 2.7e-14 of a component's
     largest value after 84 steps); the continuous extension: within its own error (measured
     1.7e-8 at eps = 0, the README's figure), on the same steps."""
     ref = np.load(DATA / "landed_reference.npz")

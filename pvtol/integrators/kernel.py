@@ -244,11 +244,30 @@ def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
 
 
 @jit(error_model="numpy", inline="always")
+def error_power(err, expo):
+    """err^expo for the step-size controller (err > 0, or inf: 0), both kernels. For dop853's
+    expo = −1/8 as 1/√√√err: three correctly rounded square roots and a division, within
+    2.75·2^−53 of the exact power, relative (each root halves the relative error before it and
+    each operation adds at most 2^−53: under 3 ulp; tests/test_integrators.py), where libm's pow
+    took 8 % of a lane batch's samples (benchmarks/profile_lanes.py); other exponents by pow."""
+    if expo == -0.125:
+        return 1.0 / np.sqrt(np.sqrt(np.sqrt(err)))
+    return err ** expo
+
+
+@jit(error_model="numpy", inline="always")
 def step_factor(err, expo, rejected):
     """The next step's size over this one's after an accepted step of scaled error err <= 1:
     10 if err == 0, else min(10, 0.9·err^expo); at most 1 right after a rejection (both kernels)."""
-    factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** expo)
+    factor = 10.0 if err == 0.0 else min(10.0, 0.9 * error_power(err, expo))
     return min(1.0, factor) if rejected else factor
+
+
+@jit(error_model="numpy", inline="always")
+def reject_factor(err, expo):
+    """The retried step's size over the rejected one's, scaled error err > 1 (inf included):
+    max(0.2, 0.9·err^expo) (both kernels)."""
+    return max(0.2, 0.9 * error_power(err, expo))
 
 
 @jit(error_model="numpy", inline="always")
@@ -645,7 +664,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
             if st != 0:
                 h = 0.5 * hstep
             else:
-                h = hstep * max(0.2, 0.9 * err ** expo)
+                h = hstep * reject_factor(err, expo)
             if h < 1e-12 * max(1.0, abs(t)) or n_acc + n_rej >= max_steps:
                 break
         if st != 0 and not adaptive:

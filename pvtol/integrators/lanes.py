@@ -81,7 +81,8 @@ from .. import _trig as trig
 from .._jit import jit
 from . import kernel as _k
 from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _initial_step,
-                     _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, step_factor)
+                     _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, reject_factor,
+                     step_factor)
 
 #: lanes in flight per thread, at most (fewer when the batch has fewer trajectories)
 LANES = 32
@@ -961,7 +962,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                             if SA[l] != 0:
                                 h = 0.5 * hstep
                             else:
-                                h = hstep * max(0.2, 0.9 * err ** expo)
+                                h = hstep * reject_factor(err, expo)
                             LF[F_H, l] = h
                             if h < 1e-12 * max(1.0, abs(t)) or LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
                                 status = STEP_LIMIT
