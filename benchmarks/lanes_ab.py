@@ -11,7 +11,10 @@ and both drivers run the same workloads on the same `pvtol.Simulator`, alternate
 ...): the figure is the median of the paired rate ratios, this checkout / baseline, with the
 smallest and largest, and whether every result array has the same bits (it should, unless the
 change means to change them). Only lanes.py comes from the baseline: a change to another file
-(kernel.py's step_factor, the law) is in both drivers, and this does not measure it.
+(kernel.py's step_factor, the law) is in both drivers, and this does not measure it. The
+baseline's file is kept in a folder of the temporary directory named by its commit, so that its
+driver compiles once per commit (and per source of this checkout's package, which its cache
+entry depends on).
 
 Workloads (benchmarks/kernel.py's): batch, --batch states of the README's box, 20 s, dop853 rtol
 1e-8, final state only; batch_201, the same on the default 201 output times; rk4, a fifth as many
@@ -35,17 +38,25 @@ from kernel import ATOL, ROOT, RTOL, T_FINAL, _box
 ARRAYS = ("states", "inputs", "status", "n_steps", "nfev", "peak_u1", "peak_u2", "settling_time")
 
 
-def _baseline_module(rev: str, folder: Path):
+def _baseline_module(rev: str):
     """lanes.py of revision rev, loaded as pvtol.integrators.lanes_baseline (its relative imports
-    are this checkout's package)."""
+    are this checkout's package), from a folder of the temporary directory named by the
+    revision's commit: the same file for the same commit, so that its compiled driver is found in
+    the cache the next time (until this checkout's package changes)."""
+    def git(*args):
+        return subprocess.run(["git", *args], cwd=ROOT, check=True, capture_output=True, text=True).stdout
+
     try:
-        text = subprocess.run(["git", "show", f"{rev}:pvtol/integrators/lanes.py"], cwd=ROOT, check=True,
-                              capture_output=True, text=True).stdout
+        sha = git("rev-parse", "--verify", f"{rev}^{{commit}}").strip()
+        text = git("show", f"{sha}:pvtol/integrators/lanes.py")
     except (OSError, subprocess.CalledProcessError) as exc:
         raise SystemExit(f"lanes_ab.py: error: cannot read pvtol/integrators/lanes.py at --baseline {rev}: "
                          f"{getattr(exc, 'stderr', '') or exc}".strip())
+    folder = Path(tempfile.gettempdir()) / "pvtol-lanes-ab" / sha
+    folder.mkdir(parents=True, exist_ok=True)
     path = folder / "lanes_baseline.py"
-    path.write_text(text)
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
     spec = importlib.util.spec_from_file_location("pvtol.integrators.lanes_baseline", path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
@@ -67,42 +78,40 @@ def main(argv=None) -> int:
     from pvtol.controllers import paper
     from pvtol.simulation import lanes as sl
 
-    with tempfile.TemporaryDirectory() as tmp:
-        base = _baseline_module(args.baseline, Path(tmp))
-        # its own cache entry: the module's file is its own (a temporary folder: compiled each run)
-        d_base = base.specialized(sl.field, sl.inlined(paper.paper_law), "paper_driver_baseline",
-                                  sl.TRIG_GIVEN[id(paper.paper_law)])
-        d_new = sl.paper_driver
-        kw = dict(controller="paper", t_final=T_FINAL, rtol=RTOL, atol=ATOL)
-        work = {"batch": (pvtol.Simulator(**kw, t_eval=[0.0, T_FINAL]), _box(args.batch)),
-                "batch_201": (pvtol.Simulator(**kw), _box(args.batch)),
-                "rk4": (pvtol.Simulator(controller="paper", t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0]),
-                        _box(max(1000, args.batch // 5)))}
-        print(f"lanes.py of this checkout against lanes.py of {args.baseline}, paired in one process "
-              f"(rate ratio, this checkout / baseline; above 1: this checkout is faster)", flush=True)
-        for name in args.only or list(work):
-            sim, x = work[name]
-            if sim._lane_driver is not d_new:
-                raise SystemExit(f"lanes_ab.py: error: {name} does not run the paper's lane driver")
-            res = {}
-            for tag, d in (("base", d_base), ("new", d_new)):  # also the compile or the cache load
+    base = _baseline_module(args.baseline)
+    d_base = base.specialized(sl.field, sl.inlined(paper.paper_law), "paper_driver_baseline",
+                              sl.TRIG_GIVEN[id(paper.paper_law)])
+    d_new = sl.paper_driver
+    kw = dict(controller="paper", t_final=T_FINAL, rtol=RTOL, atol=ATOL)
+    work = {"batch": (pvtol.Simulator(**kw, t_eval=[0.0, T_FINAL]), _box(args.batch)),
+            "batch_201": (pvtol.Simulator(**kw), _box(args.batch)),
+            "rk4": (pvtol.Simulator(controller="paper", t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0]),
+                    _box(max(1000, args.batch // 5)))}
+    print(f"lanes.py of this checkout against lanes.py of {args.baseline}, paired in one process "
+          f"(rate ratio, this checkout / baseline; above 1: this checkout is faster)", flush=True)
+    for name in args.only or list(work):
+        sim, x = work[name]
+        if sim._lane_driver is not d_new:
+            raise SystemExit(f"lanes_ab.py: error: {name} does not run the paper's lane driver")
+        res = {}
+        for tag, d in (("base", d_base), ("new", d_new)):  # also the compile or the cache load
+            sim._lane_driver = d
+            res[tag] = sim.run(x)
+        same = all(np.array_equal(np.asarray(getattr(res["base"], a)), np.asarray(getattr(res["new"], a)),
+                                  equal_nan=True) for a in ARRAYS)
+        ratios = []
+        for p in range(args.pairs):
+            t = {}
+            order = (("base", d_base), ("new", d_new)) if p % 2 == 0 else (("new", d_new), ("base", d_base))
+            for tag, d in order:
                 sim._lane_driver = d
-                res[tag] = sim.run(x)
-            same = all(np.array_equal(np.asarray(getattr(res["base"], a)), np.asarray(getattr(res["new"], a)),
-                                      equal_nan=True) for a in ARRAYS)
-            ratios = []
-            for p in range(args.pairs):
-                t = {}
-                order = (("base", d_base), ("new", d_new)) if p % 2 == 0 else (("new", d_new), ("base", d_base))
-                for tag, d in order:
-                    sim._lane_driver = d
-                    t0 = time.perf_counter()
-                    sim.run(x)
-                    t[tag] = time.perf_counter() - t0
-                ratios.append(t["base"] / t["new"])
-            sim._lane_driver = d_new
-            print(f"  {name:10s} {np.median(ratios):.3f} (from {min(ratios):.3f} to {max(ratios):.3f}, "
-                  f"{args.pairs} pairs); same bits: {same}", flush=True)
+                t0 = time.perf_counter()
+                sim.run(x)
+                t[tag] = time.perf_counter() - t0
+            ratios.append(t["base"] / t["new"])
+        sim._lane_driver = d_new
+        print(f"  {name:10s} {np.median(ratios):.3f} (from {min(ratios):.3f} to {max(ratios):.3f}, "
+              f"{args.pairs} pairs); same bits: {same}", flush=True)
     return 0
 
 

@@ -332,19 +332,19 @@ def test_a_fields_status_reaches_its_lane():
 
 
 def test_the_stage_sums_start_from_zero_whatever_their_scratch_holds():
-    """_sum_rows and _add_terms (fresh) give the bits of a sum started from 0.0 and taken term by
-    term in coefficient order (zero coefficients skipped by _sum_rows), whatever ACC held before
-    (NaN here), -0.0 terms included (0.0 + -0.0 is 0.0); _add_terms not fresh adds to ACC."""
+    """_sum_rows and _add_terms give the bits of a sum started from 0.0 and taken term by term in
+    coefficient order (zero coefficients skipped by _sum_rows), whatever ACC held before (NaN
+    here), -0.0 terms included (0.0 + -0.0 is 0.0)."""
     from numba import njit
 
     from pvtol.integrators import lanes
 
     @njit(error_model="numpy")
-    def probe(coef, i, Kf, ACC, fresh, which):
+    def probe(coef, i, Kf, ACC, which):
         if which == 0:
             lanes._sum_rows(coef, i, Kf, ACC)
         else:
-            lanes._add_terms(coef[:i], Kf, ACC, fresh)
+            lanes._add_terms(coef[:i], Kf, ACC)
 
     rng = np.random.default_rng(5)
     m = 24
@@ -354,16 +354,15 @@ def test_the_stage_sums_start_from_zero_whatever_their_scratch_holds():
             coef[rng.random(12) < zeros] = 0.0
             Kf = rng.standard_normal((12, m))
             Kf[:, :4] = -0.0  # lanes whose every term is -0.0
-            for which, fresh in ((0, True), (1, True), (1, False)):
-                start = rng.standard_normal(m)
-                ACC = np.full(m, np.nan) if fresh else start.copy()
-                probe(coef, i, Kf, ACC, fresh, which)
-                want = np.zeros(m) if fresh else start.copy()
+            for which in (0, 1):
+                ACC = np.full(m, np.nan)
+                probe(coef, i, Kf, ACC, which)
+                want = np.zeros(m)
                 for j in range(i):
                     if coef[j] != 0.0 or which == 1:
                         want = want + coef[j] * Kf[j]
                 np.testing.assert_array_equal(ACC, want)
-                assert not np.signbit(ACC[:4]).any() or not fresh
+                assert not np.signbit(ACC[:4]).any()  # +0.0, as from a zeroed ACC
 
 
 def test_lane_loops_use_512_bit_registers_where_the_cpu_has_them():

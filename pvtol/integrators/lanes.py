@@ -253,14 +253,14 @@ def _sum_rows(coef, i, Kf, ACC):
 
 
 @jit(error_model="numpy", inline="always")
-def _add_terms(coef, Kf, ACC, fresh):
-    """ACC[q] += Σ_j coef[j]·Kf[j, q] over every j (zero coefficients included), in the order
-    j = 0, 1, …, one addition at a time; up to four terms per unit-stride loop over q. fresh:
-    ACC starts from 0 (its content is ignored; the same bits as zeroing it first: _sum_rows)."""
+def _add_terms(coef, Kf, ACC):
+    """ACC[q] = Σ_j coef[j]·Kf[j, q] over every j (zero coefficients included), in the order
+    j = 0, 1, …, one addition at a time, from 0 (what ACC held is ignored: the first loop starts
+    from the literal 0.0, as _sum_rows's); up to four terms per unit-stride loop over q."""
     m = ACC.size
     nj = coef.size
-    more = not fresh  # whether ACC holds terms already
-    if nj == 0 and fresh:
+    more = False  # whether ACC holds terms already
+    if nj == 0:
         for q in range(m):
             ACC[q] = 0.0
     j = 0
@@ -329,9 +329,9 @@ def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, SC
     m = Y.size
     Yf = Y.reshape(m)
     YNf = YN.reshape(m)
-    _add_terms(e, Kf, E5, True)
+    _add_terms(e, Kf, E5)
     if dual:
-        _add_terms(e3, Kf, E3, True)
+        _add_terms(e3, Kf, E3)
     else:
         for q in range(m):
             E3[q] = 0.0
