@@ -208,7 +208,7 @@ def _report(out: Path, top: int) -> None:
         ln = lines[i] if i >= 0 else 0
         by_line[ln] += 1
         if ln <= 0:
-            by_group["numba's own code, or no line (loop set-up, spills)" if ln == 0 or ln == -1 else "?"] += 1
+            by_group["numba's own code, or no line (loop set-up, spills)"] += 1
         elif ln in lanes_code:
             fn = lanes_code[ln]
             by_group[f"lanes.py, solve_lanes: {sections[ln]}" if fn == "solve_lanes" else f"lanes.py, {fn}"] += 1

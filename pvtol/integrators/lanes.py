@@ -548,36 +548,36 @@ def _carve_lanes(WF, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     integer arrays), each with LANES lanes however many are in use (see the module's Layout);
     sizes as lane_workspace counts them (the drivers allocate nothing: see the module's
     docstring)."""
-    nl = LANES
+    cols = LANES  # every array's lanes, in use or not
     nf = 0
     for i in range(WF.size):
         WF[i] = 0.0  # also integer 0
-    K, nf = _view(WF, nf, n_rows * n * nl)
-    Y, nf = _view(WF, nf, n * nl)
-    YT, nf = _view(WF, nf, n * nl)
-    YN, nf = _view(WF, nf, n * nl)
-    DS, nf = _view(WF, nf, n * nl)
-    U, nf = _view(WF, nf, nu * nl)
-    UC, nf = _view(WF, nf, nu * nl)  # the input at each lane's current point
-    PPL, nf = _view(WF, nf, n_pp * nl)
-    CPL, nf = _view(WF, nf, n_cp * nl)
-    OCP, nf = _view(WF, nf, n_cp * nl)  # an output block's law parameters, per slot
-    TS, nf = _view(WF, nf, nl)
-    HS, nf = _view(WF, nf, nl)
-    HSX, nf = _view(WF, nf, n * nl)  # HS[l] at every (state, lane)
-    ACC, nf = _view(WF, nf, n * nl)
-    ERR, nf = _view(WF, nf, nl)
-    A5, nf = _view(WF, nf, nl)
-    A3, nf = _view(WF, nf, nl)
-    E5, nf = _view(WF, nf, n * nl)
-    E3, nf = _view(WF, nf, n * nl)
-    LF, nf = _view(WF, nf, (N_LF + 2 * n) * nl)
-    NRM, nf = _view(WF, nf, nl)  # the lanes' norms (_lane_norms)
-    SN, nf = _view(WF, nf, nl)  # sin and cos of each lane's angle (_eval_lanes_given)
-    CS, nf = _view(WF, nf, nl)
-    YX, nf = _view(WF, nf, nl * n)  # per lane: start and first stage of the step of the last downward crossing
-    K0X, nf = _view(WF, nf, nl * n)
-    FL, nf = _view(WF, nf, max(n_dense, 1) * n * nl)  # the continuous extension's coefficients, per lane
+    K, nf = _view(WF, nf, n_rows * n * cols)
+    Y, nf = _view(WF, nf, n * cols)
+    YT, nf = _view(WF, nf, n * cols)
+    YN, nf = _view(WF, nf, n * cols)
+    DS, nf = _view(WF, nf, n * cols)
+    U, nf = _view(WF, nf, nu * cols)
+    UC, nf = _view(WF, nf, nu * cols)  # the input at each lane's current point
+    PPL, nf = _view(WF, nf, n_pp * cols)
+    CPL, nf = _view(WF, nf, n_cp * cols)
+    OCP, nf = _view(WF, nf, n_cp * cols)  # an output block's law parameters, per slot
+    TS, nf = _view(WF, nf, cols)
+    HS, nf = _view(WF, nf, cols)
+    HSX, nf = _view(WF, nf, n * cols)  # HS[l] at every (state, lane)
+    ACC, nf = _view(WF, nf, n * cols)
+    ERR, nf = _view(WF, nf, cols)
+    A5, nf = _view(WF, nf, cols)
+    A3, nf = _view(WF, nf, cols)
+    E5, nf = _view(WF, nf, n * cols)
+    E3, nf = _view(WF, nf, n * cols)
+    LF, nf = _view(WF, nf, (N_LF + 2 * n) * cols)
+    NRM, nf = _view(WF, nf, cols)  # the lanes' norms (_lane_norms)
+    SN, nf = _view(WF, nf, cols)  # sin and cos of each lane's angle (_eval_lanes_given)
+    CS, nf = _view(WF, nf, cols)
+    YX, nf = _view(WF, nf, cols * n)  # per lane: start and first stage of the step of the last downward crossing
+    K0X, nf = _view(WF, nf, cols * n)
+    FL, nf = _view(WF, nf, max(n_dense, 1) * n * cols)  # the continuous extension's coefficients, per lane
     # scratch of the per-lane scalar paths (contiguous, one trajectory)
     Ks, nf = _view(WF, nf, (s + 1) * n)
     y1, nf = _view(WF, nf, n)
@@ -591,19 +591,20 @@ def _carve_lanes(WF, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     z2, nf = _view(WF, nf, n)   # the held law-state derivatives: unused
     WI = WF[WF.size - LANES * (6 + N_LI):].view(np.int64)
     ni = 0
-    ST, ni = _view(WI, ni, nl)
-    SA, ni = _view(WI, ni, nl)  # status of the attempt (first failing evaluation)
-    OI, ni = _view(WI, ni, nl)  # an output block's trajectory and output index, per slot
-    OJ, ni = _view(WI, ni, nl)
-    LI, ni = _view(WI, ni, N_LI * nl)
-    PS, ni = _view(WI, ni, nl)  # a lane's status at its point this round (-1: none, -2: not at a point)
-    WR, ni = _view(WI, ni, nl)  # _lane_norms' lanes to recompute
-    return (K.reshape((n_rows, n, nl)), Y.reshape((n, nl)), YT.reshape((n, nl)), YN.reshape((n, nl)),
-            DS.reshape((n, nl)), U.reshape((nu, nl)), UC.reshape((nu, nl)), PPL.reshape((n_pp, nl)),
-            CPL.reshape((n_cp, nl)), OCP.reshape((n_cp, nl)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3,
-            LF.reshape((N_LF + 2 * n, nl)), NRM, SN, CS,
-            YX.reshape((nl, n)), K0X.reshape((nl, n)), FL.reshape((max(n_dense, 1), n, nl)), Ks.reshape((s + 1, n)),
-            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, nl)), PS, WR)
+    ST, ni = _view(WI, ni, cols)
+    SA, ni = _view(WI, ni, cols)  # status of the attempt (first failing evaluation)
+    OI, ni = _view(WI, ni, cols)  # an output block's trajectory and output index, per slot
+    OJ, ni = _view(WI, ni, cols)
+    LI, ni = _view(WI, ni, N_LI * cols)
+    PS, ni = _view(WI, ni, cols)  # a lane's status at its point this round (-1: none, -2: not at a point)
+    WR, ni = _view(WI, ni, cols)  # _lane_norms' lanes to recompute
+    return (K.reshape((n_rows, n, cols)), Y.reshape((n, cols)), YT.reshape((n, cols)), YN.reshape((n, cols)),
+            DS.reshape((n, cols)), U.reshape((nu, cols)), UC.reshape((nu, cols)), PPL.reshape((n_pp, cols)),
+            CPL.reshape((n_cp, cols)), OCP.reshape((n_cp, cols)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3,
+            LF.reshape((N_LF + 2 * n, cols)), NRM, SN, CS,
+            YX.reshape((cols, n)), K0X.reshape((cols, n)), FL.reshape((max(n_dense, 1), n, cols)),
+            Ks.reshape((s + 1, n)),
+            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, cols)), PS, WR)
 
 
 @jit(error_model="numpy", inline="always")
