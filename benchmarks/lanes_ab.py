@@ -9,7 +9,9 @@ row). Here `pvtol/integrators/lanes.py` of --baseline (git show) is loaded as a 
 own beside this checkout's package, specialized for the paper's law as the package's driver is,
 and both drivers run the same workloads on the same `pvtol.Simulator`, alternately (A B, B A,
 ...): the figure is the median of the paired rate ratios, this checkout / baseline, with the
-smallest and largest, and whether every result array has the same bits (it should, unless the
+smallest and largest and a distribution-free 95 % interval of the median (order statistics: at
+least 6 pairs; a 2 % change needs some 40 pairs to show on this machine), and whether every
+result array has the same bits (it should, unless the
 change means to change them). Only lanes.py comes from the baseline: a change to another file
 (kernel.py's step_factor, the law) is in both drivers, and this does not measure it. The
 baseline's file is kept in a folder of the temporary directory named by its commit, so that its
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
 import subprocess
 import sys
 import tempfile
@@ -36,6 +39,20 @@ import numpy as np
 from kernel import ATOL, ROOT, RTOL, T_FINAL, _box
 
 ARRAYS = ("states", "inputs", "status", "n_steps", "nfev", "peak_u1", "peak_u2", "settling_time")
+
+
+def median_interval(values, level: float = 0.95):
+    """A distribution-free interval for the median of the values' distribution: their k-th
+    smallest and k-th largest, k the largest with P(Binomial(n, 1/2) < k) <= (1 - level) / 2, so
+    that it holds the median with probability at least `level` whatever the distribution (the
+    pairs are taken as independent). None when there are too few values (fewer than 6 for 95 %)."""
+    v = sorted(values)
+    n = len(v)
+    tail, k = 0.0, 0
+    while k < n and tail + math.comb(n, k) / 2 ** n <= (1 - level) / 2:
+        tail += math.comb(n, k) / 2 ** n
+        k += 1
+    return None if k == 0 else (v[k - 1], v[n - k])
 
 
 def _baseline_module(rev: str):
@@ -110,8 +127,10 @@ def main(argv=None) -> int:
                 t[tag] = time.perf_counter() - t0
             ratios.append(t["base"] / t["new"])
         sim._lane_driver = d_new
+        ci = median_interval(ratios)
+        ci = "" if ci is None else f", 95 % interval of the median {ci[0]:.3f}-{ci[1]:.3f}"
         print(f"  {name:10s} {np.median(ratios):.3f} (from {min(ratios):.3f} to {max(ratios):.3f}, "
-              f"{args.pairs} pairs); same bits: {same}", flush=True)
+              f"{args.pairs} pairs{ci}); same bits: {same}", flush=True)
     return 0
 
 
