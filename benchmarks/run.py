@@ -56,7 +56,7 @@ import pvtol
 from pvtol.analysis.closed_form import paper_closed_form
 from pvtol.controllers.paper import paper_terms
 from pvtol.model.dynamics import accelerations
-from pvtol.simulation.core import LANE_MIN_BATCH
+from pvtol.simulation.core import LANE_MIN_BATCH, _filled
 
 from startup import startup_times
 from timing import median_time
@@ -190,10 +190,11 @@ def batch(args) -> dict:
         out[name] = {"time_s": t, "trajectories_per_s": args.batch / t, "per_trajectory_us": t / args.batch * 1e6,
                      "status_counts": bres.status_counts(), "median_steps": float(np.median(bres.n_steps)),
                      "repeats": len(times)}
-    # what the machine takes to give the 201 outputs' arrays fresh memory: numpy filling arrays of
-    # their size (the last result still held, so the memory is new), timed after the runs
+    # what the machine takes to give the 201 outputs' arrays fresh memory: pvtol's fill (as each run
+    # fills its outputs: pvtol.simulation.core._filled) of arrays of their size (the last result
+    # still held, so the memory is new), timed after the runs
     t0 = time.perf_counter()
-    fresh = [np.full(a.shape, np.nan) for a in (bres.states_all, bres.inputs_all)]
+    fresh = [_filled(a.shape, np.nan, np.float64) for a in (bres.states_all, bres.inputs_all)]
     out["201"]["fresh_memory_s"] = time.perf_counter() - t0
     out["201"]["output_bytes"] = sum(a.nbytes for a in fresh)
     del fresh, bres
@@ -213,7 +214,7 @@ def batch(args) -> dict:
               f"trajectories/s ({r['per_trajectory_us']:.1f} µs each; median {r['median_steps']:.0f} steps); "
               f"status {r['status_counts']}")
     r = out["201"]
-    print(f"  numpy filling arrays of the 201 outputs' size ({r['output_bytes'] / 1e9:.2f} GB) in fresh memory: "
+    print(f"  pvtol filling arrays of the 201 outputs' size ({r['output_bytes'] / 1e9:.2f} GB) in fresh memory: "
           f"{r['fresh_memory_s']:.2f} s (how much of the 201-output time is the machine's first touch of memory)")
     print(f"  scipy solve_ivp DOP853, one by one on {len(sample)} of them: {t_scipy * 1e3:.2f} ms each "
           f"-> pvtol is {out['ratio_scipy_to_pvtol']:.0f}x faster per trajectory")

@@ -137,6 +137,27 @@ def test_memory_is_checked_at_every_run_of_a_large_request(monkeypatch):
         sim.run(X0)
 
 
+def test_large_outputs_are_filled_whole_by_several_threads(monkeypatch):
+    """_filled gives np.full's array, by parts along the first axis in several threads above
+    PARALLEL_FILL_BYTES (an odd first axis: no row left out at a part's edge), in one below it."""
+    from pvtol.simulation import core
+
+    seen = []
+    real = core.threading.Thread
+
+    def counting(*args, **kw):
+        seen.append(1)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(core.threading, "Thread", counting)
+    monkeypatch.setattr(core, "num_threads", lambda: 3)
+    shape = (core.PARALLEL_FILL_BYTES // 64 + 7, 8)  # 8 floats a row: just above the threshold
+    a = core._filled(shape, np.nan, np.float64)
+    assert a.shape == shape and a.dtype == np.float64 and np.isnan(a).all() and len(seen) == 2
+    b = core._filled((5, 3), 7, np.int64)
+    assert b.dtype == np.int64 and np.array_equal(b, np.full((5, 3), 7)) and len(seen) == 2
+
+
 def test_quick_checks_of_one_state_decide_as_the_full_ones():
     """x0 of shape (6,) and the paper law's domain test on one row take short paths: the same
     decisions and messages as the general ones, and nothing of an earlier x0 is kept."""

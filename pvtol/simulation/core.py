@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import inspect
 import math
+import threading
 
 import numpy as np
 
@@ -177,7 +178,35 @@ class _Plan:
         """Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END for one run, filled as the kernel expects."""
         if self.templates is not None:
             return tuple(a.copy() for a in self.templates)
-        return tuple(np.full(shape, value, dtype=dtype) for shape, value, dtype in self.outputs)
+        return tuple(_filled(shape, value, dtype) for shape, value, dtype in self.outputs)
+
+
+#: an output array of at least this many bytes is filled by the kernel's threads, each a part
+#: (see _filled)
+PARALLEL_FILL_BYTES = 2 ** 26
+
+
+def _filled(shape, value, dtype) -> np.ndarray:
+    """np.full(shape, value, dtype), filled in parts along the first axis by num_threads()
+    threads when it takes PARALLEL_FILL_BYTES or more (numpy's fill releases the GIL). Filling
+    is the first touch of fresh memory, whose page faults are most of the cost of a large
+    output: on this project's 2-core machine one thread filled the 1.29 GB of a 100,000-state
+    batch's 201 outputs in 1.9-2.8 s, two threads in 1.4-1.6 s (benchmarks/run.py prints the
+    one-thread fill beside the batch)."""
+    a = np.empty(shape, dtype=dtype)
+    nt = num_threads()
+    n = a.shape[0] if a.ndim else 0
+    if a.nbytes < PARALLEL_FILL_BYTES or nt < 2 or n < nt:
+        a.fill(value)
+        return a
+    parts = [a[k * n // nt:(k + 1) * n // nt] for k in range(nt)]
+    threads = [threading.Thread(target=part.fill, args=(value,), daemon=True) for part in parts[1:]]
+    for t in threads:
+        t.start()
+    parts[0].fill(value)
+    for t in threads:
+        t.join()
+    return a
 
 
 def _unknown(func: str, unknown: dict, valid) -> None:
