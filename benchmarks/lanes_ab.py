@@ -11,12 +11,11 @@ and both drivers run the same workloads on the same `pvtol.Simulator`, alternate
 ...): the figure is the median of the paired rate ratios, this checkout / baseline, with the
 smallest and largest and a distribution-free 95 % interval of the median (order statistics: at
 least 6 pairs; a 2 % change needs some 40 pairs to show on this machine), and whether every
-result array has the same bits (it should, unless the
-change means to change them). Only lanes.py comes from the baseline: a change to another file
-(kernel.py's step_factor, the law) is in both drivers, and this does not measure it. The
-baseline's file is kept in a folder of the temporary directory named by its commit, so that its
-driver compiles once per commit (and per source of this checkout's package, which its cache
-entry depends on).
+result array has the same bits (it should, unless the change means to change them). Only
+lanes.py comes from the baseline: a change to another file (kernel.py's step_factor, the law) is
+in both drivers, and this does not measure it. The baseline's file is kept in a folder of the
+temporary directory named by its commit, so that its driver compiles once per commit (and per
+source of this checkout's package, which its cache entry depends on).
 
 Workloads (benchmarks/kernel.py's): batch, --batch states of the README's box, 20 s, dop853 rtol
 1e-8, final state only; batch_201, the same on the default 201 output times; rk4, a fifth as many

@@ -142,14 +142,16 @@ def test_large_outputs_are_filled_whole_by_several_threads(monkeypatch):
     PARALLEL_FILL_BYTES (an odd first axis: no row left out at a part's edge), in one below it."""
     from pvtol.simulation import core
 
+    import threading
+    import types
+
     seen = []
-    real = core.threading.Thread
 
     def counting(*args, **kw):
         seen.append(1)
-        return real(*args, **kw)
+        return threading.Thread(*args, **kw)
 
-    monkeypatch.setattr(core.threading, "Thread", counting)
+    monkeypatch.setattr(core, "threading", types.SimpleNamespace(Thread=counting))  # core's name only
     monkeypatch.setattr(core, "num_threads", lambda: 3)
     shape = (core.PARALLEL_FILL_BYTES // 64 + 7, 8)  # 8 floats a row: just above the threshold
     a = core._filled(shape, np.nan, np.float64)

@@ -190,9 +190,9 @@ def _filled(shape, value, dtype) -> np.ndarray:
     """np.full(shape, value, dtype), filled in parts along the first axis by num_threads()
     threads when it takes PARALLEL_FILL_BYTES or more (numpy's fill releases the GIL). Filling
     is the first touch of fresh memory, whose page faults are most of the cost of a large
-    output: on this project's 2-core machine one thread filled the 1.29 GB of a 100,000-state
-    batch's 201 outputs in 1.9-2.8 s, two threads in 1.4-1.6 s (benchmarks/run.py prints the
-    one-thread fill beside the batch)."""
+    output: on this project's 2-core machine np.full of the 1.29 GB of a 100,000-state batch's
+    201 outputs took 0.08-2.8 s in a fresh process (median 0.61 s), two threads 0.07-0.09 s
+    (benchmarks/fill.py)."""
     a = np.empty(shape, dtype=dtype)
     nt = num_threads()
     n = a.shape[0] if a.ndim else 0
