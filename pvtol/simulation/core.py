@@ -194,11 +194,11 @@ def _filled(shape, value, dtype) -> np.ndarray:
     201 outputs took 0.08-2.8 s in a fresh process (median 0.61 s), two threads 0.07-0.09 s
     (benchmarks/fill.py)."""
     a = np.empty(shape, dtype=dtype)
-    nt = num_threads()
-    n = a.shape[0] if a.ndim else 0
-    if a.nbytes < PARALLEL_FILL_BYTES or nt < 2 or n < nt:
+    nt = num_threads() if a.nbytes >= PARALLEL_FILL_BYTES else 1  # asked only where it matters
+    if nt < 2 or a.shape[0] < nt:
         a.fill(value)
         return a
+    n = a.shape[0]
     parts = [a[k * n // nt:(k + 1) * n // nt] for k in range(nt)]
     threads = [threading.Thread(target=part.fill, args=(value,), daemon=True) for part in parts[1:]]
     for t in threads:
