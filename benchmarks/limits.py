@@ -3,9 +3,10 @@
     python benchmarks/limits.py [--batch 100000] [--rk4-batch 20000] [--repeats 5] [--json FILE]
 
 A trajectory on the lane kernel costs its closed loop's evaluations (the law and the plant's
-field, in packed lane loops) plus the kernel's bookkeeping around them (stage sums, error norm,
-step-size control, metrics, termination, the settling time's refinement, refills). This
-measures the first on its own and turns it into a bound on each batch workload of issue 9:
+field, in packed lane loops), the method's other arithmetic (stage points, error norm) and the
+kernel's bookkeeping around them (step-size control, accept or reject, metrics, termination,
+the settling time's refinement, refills). This measures the first on its own, and the first two
+together, and turns each into a bound on the batch workloads of issue 9:
 
 1. **The evaluation.** The paper's law and the field at eps = 0, through the lane kernel's own
    ``_eval_lanes_given`` with the paper's lane driver's inlined law and field and its one sine
@@ -27,7 +28,13 @@ measures the first on its own and turns it into a bound on each batch workload o
    one trajectory, its evaluations times the chain's ns: what the workload would reach if
    everything but the law and the field were free. Printed with the workload's measured rate,
    its share of the bound, and how far issue 9's target is past the bound.
-4. **The arithmetic limit** of benchmarks/run.py's rk4 row: a measured peak loop of packed
+4. **The method's arithmetic**: whole attempted steps of every lane with the bookkeeping left
+   out (:func:`_method_loop`: the lane kernel's own _combine, _eval_lanes_given and
+   _error_lanes, in the order the kernel calls them), for dop853 and rk4, on every thread, in
+   turns with (1) and (2). The batch's bound: lane-steps/s / its attempted steps (accepted and
+   rejected) per trajectory; rk4's: lane-steps/s. What the workload would reach if only the
+   step-size control, accept or reject, metrics, outputs and refills were free.
+5. **The arithmetic limit** of benchmarks/run.py's rk4 row: a measured peak loop of packed
    fused multiply-adds (:func:`peak_fma`, on one thread and on every thread) and the flops of one
    RK4 step (:func:`rk4_step_flops`): every add, multiply, divide, rounding and min/max the
    package's own law, field and trig do (counted by running their Python source on a counting
@@ -48,6 +55,7 @@ import json
 import math
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -208,7 +216,19 @@ def _evaluation_loop():
     return rounds_of
 
 
-class Evaluations:
+class _Rounds:
+    """A compiled loop of `rounds` rounds over LANES lanes (self.loop), with one argument set per
+    thread (self.sets, each in memory of its own), timed on some of the threads at once."""
+
+    def per_s(self, threads: int) -> float:
+        """One timed run on the first `threads` sets: lane-rounds per second of wall time."""
+        sets = self.sets[:threads]
+        t0 = time.perf_counter()
+        list(self.pool.map(lambda a: self.loop(self.rounds, *a), sets))
+        return threads * self.rounds * self.lanes / (time.perf_counter() - t0)
+
+
+class Evaluations(_Rounds):
     """Lane evaluations of the paper's closed loop, per second of wall time, on k threads."""
 
     def __init__(self, threads: int):
@@ -236,12 +256,102 @@ class Evaluations:
         self.loop(2, *self.sets[0])  # compile
         self.rounds = 100_000
 
-    def per_s(self, threads: int) -> float:
-        """One timed run on the first `threads` sets: lane evaluations per second."""
-        sets = self.sets[:threads]
-        t0 = time.perf_counter()
-        list(self.pool.map(lambda a: self.loop(self.rounds, *a), sets))
-        return threads * self.rounds * self.lanes / (time.perf_counter() - t0)
+
+def _method_loop():
+    """The compiled loop: `rounds` attempted steps of every lane, the method's arithmetic only,
+    through the lane kernel's own functions (the paper's driver's law and field, as in
+    _evaluation_loop): each stage point by _combine, its evaluation by _eval_lanes_given, the
+    new point by _combine with b and its evaluation (the next step's first stage), and for an
+    adaptive method the error norm (_error_lanes); rk4 evaluates each step's first stage too (it
+    has no f at the new point; an adaptive method evaluates it in the first round only). No
+    step-size control, accept or reject, metrics, outputs or refills: what a step would cost if
+    the kernel's bookkeeping were free. θ̇ nudged by 1e-12 of its derivative each round, as in
+    _evaluation_loop."""
+    import numba
+
+    from pvtol.controllers.paper import paper_law
+    from pvtol.integrators.lanes import _combine, _error_lanes, _eval_lanes_given, _prefer_wide_vectors
+    from pvtol.simulation.lanes import TRIG_GIVEN
+
+    field, law, row = TRIG_GIVEN[id(paper_law)]
+
+    @numba.njit(error_model="numpy", nogil=True, _nrt=False)
+    def rounds_of(rounds, A, b, c, e, e3, adaptive, dual, TS, Y, YT, YN, K, HS, HSX, ACC, ERR, A5, A3, E5, E3,
+                  PPL, CPL, U, SN, CS, ST, lo, hi):
+        _prefer_wide_vectors()
+        n_rows, n, lanes = K.shape
+        nl = TS.size
+        s = b.size
+        Kf = K.reshape((n_rows, n * lanes))
+        Yf = Y.reshape(n * lanes)
+        YTf = YT.reshape(n * lanes)
+        YNf = YN.reshape(n * lanes)
+        for i in range(rounds):
+            t = 1e-3 * i
+            # row 0, f(t, y): rk4's every step; an adaptive method's first only (then the last
+            # step's f at its new point, as in the kernel); one call site: one inlined law
+            for r in range(0 if i == 0 or not adaptive else 1, s + 1):
+                if r == 0:
+                    X = Y
+                    for lane in range(nl):
+                        TS[lane] = t
+                elif r < s:
+                    _combine(A[r], r, Kf, Yf, HSX, YTf, ACC)
+                    X = YT
+                    for lane in range(nl):
+                        TS[lane] = t + c[r] * HS[lane]
+                else:
+                    _combine(b, s, Kf, Yf, HSX, YNf, ACC)
+                    if not adaptive:
+                        break
+                    X = YN
+                    for lane in range(nl):
+                        TS[lane] = t + HS[lane]
+                _eval_lanes_given(field, law, row, nl, TS, X, PPL, CPL, U, K[r], ST, lo, hi, -1.0, True, SN, CS)
+            if adaptive:
+                _error_lanes(Kf, e, e3, dual, HS, Y, YN, 1e-8, 1e-10, ERR, A5, A3, E5, E3, ACC)
+            for lane in range(nl):
+                Y[5, lane] += 1e-12 * K[s - 1, 5, lane]
+        return Y[5, 0]
+
+    return rounds_of
+
+
+class MethodSteps(_Rounds):
+    """Attempted steps of every lane per second of wall time, the method's arithmetic only
+    (_method_loop), for one method, on k threads (each its own lanes and arrays)."""
+
+    def __init__(self, method: str, threads: int):
+        from numba.core.errors import NumbaIRAssumptionWarning
+
+        from pvtol.controllers import PaperController
+        from pvtol.integrators.lanes import LANES
+        from pvtol.integrators.tableau import METHODS
+        from pvtol.simulation.core import _tableau_arrays
+
+        tab = METHODS[method]
+        A, b, c, e, e3, _ = _tableau_arrays(tab)
+        self.lanes = LANES
+        self.loop = _method_loop()
+        cp = PaperController().params_array()
+        X = _box(threads * LANES)
+        n = 6
+        self.sets = []
+        for k in range(threads):
+            z = np.zeros
+            Y = np.ascontiguousarray(X[k * LANES:(k + 1) * LANES].T)
+            HS = np.full(LANES, 1e-2 if tab.adaptive else 1e-3)
+            self.sets.append((A, b, c, e, e3, tab.adaptive, tab.e3 is not None, z(LANES), Y, z((n, LANES)),
+                              z((n, LANES)), z((A.shape[0], n, LANES)), HS, np.repeat(HS[None], n, 0).reshape(-1),
+                              z(n * LANES), z(LANES), z(LANES), z(LANES), z(n * LANES), z(n * LANES),
+                              np.repeat(np.array([[0.0], [1.0], [0.0]]), LANES, 1), np.repeat(cp[:, None], LANES, 1),
+                              z((2, LANES)), z(LANES), z(LANES), np.zeros(LANES, dtype=np.int64),
+                              np.full(2, -np.inf), np.full(2, np.inf)))
+        self.pool = concurrent.futures.ThreadPoolExecutor(threads)
+        with warnings.catch_warnings():  # numba's pedantic SSA notes on the inlined law's names
+            warnings.simplefilter("ignore", NumbaIRAssumptionWarning)
+            self.loop(2, *self.sets[0])  # compile
+        self.rounds = 20_000 if tab.adaptive else 100_000
 
 
 def _chain_loop():
@@ -319,27 +429,33 @@ def measure(batch: int = 100_000, rk4_batch: int = 20_000, repeats: int = 5) -> 
 
     threads = numba.get_num_threads()
     ev = Evaluations(threads)
+    steps = {m: MethodSteps(m, threads) for m in ("dop853", "rk4")}
     X = _box(batch)
     Xr = _box(rk4_batch)
     sim = pvtol.Simulator(t_final=T_FINAL, rtol=RTOL, atol=ATOL, t_eval=[0.0, T_FINAL])
     rk4 = pvtol.Simulator(t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0])
     one = pvtol.Simulator(t_final=T_FINAL, rtol=RTOL, atol=ATOL, t_eval=[T_FINAL])
-    evals = float(np.mean(sim.run(X).nfev))  # also the warm-up
+    res = sim.run(X)  # also the warm-up
+    evals = float(np.mean(res.nfev))
+    attempts = float(np.mean(res.n_steps + res.n_rejected))
     rk4_res = rk4.run(Xr)
     rk4_evals = float(np.mean(rk4_res.nfev) / np.mean(rk4_res.n_steps))
-    steps = float(np.sum(rk4_res.n_steps))
+    rk4_steps = float(np.sum(rk4_res.n_steps))
     x0 = np.array(pvtol.PAPER_X0)
     one_evals = float(one.run(x0).nfev)
-    t: dict[str, list] = {"all": [], "one": [], "batch": [], "rk4": [], "single_us": []}
+    t: dict[str, list] = {"all": [], "one": [], "dop853_steps": [], "rk4_steps": [], "batch": [], "rk4": [],
+                          "single_us": []}
     for _ in range(repeats):
         t["all"].append(ev.per_s(threads))
         t["one"].append(ev.per_s(1))
+        for m, loop in steps.items():
+            t[f"{m}_steps"].append(loop.per_s(threads))
         t0 = time.perf_counter()
         sim.run(X)
         t["batch"].append(batch / (time.perf_counter() - t0))
         t0 = time.perf_counter()
         rk4.run(Xr)
-        t["rk4"].append(steps / (time.perf_counter() - t0))
+        t["rk4"].append(rk4_steps / (time.perf_counter() - t0))
         t0 = time.perf_counter()
         for _ in range(100):
             one.run(x0)
@@ -353,10 +469,12 @@ def measure(batch: int = 100_000, rk4_batch: int = 20_000, repeats: int = 5) -> 
     rate = med["all"]
     out = {"threads": threads, "lanes": ev.lanes, "evaluations_per_s": rate,
            "evaluations_per_s_one_thread": med["one"], "chain_ns_per_evaluation": chain,
+           "method_steps_per_s": {m: med[f"{m}_steps"] for m in steps},
            "batch": {"n": batch, "rate": med["batch"], "evaluations_per_trajectory": evals,
-                     "bound": rate / evals, "target": 200_000},
+                     "bound": rate / evals, "attempts_per_trajectory": attempts,
+                     "method_bound": med["dop853_steps"] / attempts, "target": 200_000},
            "rk4": {"n": rk4_batch, "rate": med["rk4"], "evaluations_per_step": rk4_evals,
-                   "bound": rate / rk4_evals, "target": 6e7},
+                   "bound": rate / rk4_evals, "method_bound": med["rk4_steps"], "target": 6e7},
            "single": {"time_us": med["single_us"], "evaluations": one_evals, "bound_us": one_evals * chain * 1e-3,
                       "target_us": 30.0},
            "theorem": {"n": 1_000_000, "evaluations_per_trajectory": th_evals,
@@ -382,6 +500,9 @@ def report(r: dict) -> None:
           f"{r['evaluation_flops_per_s']:.3g} flop/s, {r['evaluation_flops_per_s'] / peak[max(peak)]:.0%} of the "
           f"peak FMA loop's; one after the other on one state (scalar, through the kernel's function pointers): "
           f"{r['chain_ns_per_evaluation']:.1f} ns each")
+    ms = r["method_steps_per_s"]
+    print(f"the method's arithmetic alone (stage points, evaluations, error norm; no bookkeeping): "
+          f"{ms['dop853']:.3g} dop853 lane-steps/s, {ms['rk4']:.3g} rk4 lane-steps/s on {th} threads")
     b, k, s, t, a = r["batch"], r["rk4"], r["single"], r["theorem"], r["roa"]
     print("\n| workload | evaluations | law and field alone (bound) | measured | share of the bound | target | "
           "past the bound |\n|---|--:|--:|--:|--:|--:|--:|")
@@ -398,6 +519,14 @@ def report(r: dict) -> None:
                          (f"pvtol roa 400 × 400, {a['cells']:,} cells simulated", a, "cell")):
         print(f"| {what} (wall) | {r[f'evaluations_per_{per}']:.0f} per {per} | {r['bound_s']:.1f} s | "
               f"(benchmarks/run.py) | | ≤ {r['target_s']:.0f} s | {r['bound_s'] / r['target_s']:.2f} |")
+    print("\n| workload | attempted steps | the method's arithmetic alone (bound) | measured | share of the bound | "
+          "target | past the bound |\n|---|--:|--:|--:|--:|--:|--:|")
+    print(f"| batch {b['n']:,}, final state (trajectories/s) | {b['attempts_per_trajectory']:.0f} per trajectory | "
+          f"{b['method_bound']:,.0f}/s | {b['rate']:,.0f}/s | {b['rate'] / b['method_bound']:.0%} | "
+          f"≥ {b['target']:,}/s | {b['target'] / b['method_bound']:.2f} |")
+    print(f"| rk4 dt 1e-3, {k['n']:,} states (trajectory-steps/s) | 1 per step | {k['method_bound']:.3g}/s | "
+          f"{k['rate']:.3g}/s | {k['rate'] / k['method_bound']:.0%} | ≥ {k['target']:.3g}/s | "
+          f"{k['target'] / k['method_bound']:.2f} |")
     print("\npast the bound: target / bound for rates, bound / target for times; above 1, the target is out of "
           "reach of the law and the field alone on this machine at this moment's speed, whatever the rest costs "
           "(the bound falls with the machine's load: a verdict holds for the moment it was measured at)")

@@ -8,7 +8,8 @@ pvtol.Simulator.run, python-control nlsys and scipy solve_ivp, NumPy and compile
 sides), python_law, batch (final state and 201 outputs), rk4 (trajectory-steps/s and the
 fraction of the arithmetic limit: benchmarks/limits.py's measured peak FMA loop and flop count
 per step), limits (benchmarks/limits.py: the law and the field's own evaluation rate, measured,
-and the bound it puts on the batch, rk4, one-trajectory, theorem and roa rows), theorem (`pvtol
+and the bound it puts on the batch, rk4, one-trajectory, theorem and roa rows; and the method's
+arithmetic alone, whole steps without the bookkeeping, and its bound on the batch and rk4), theorem (`pvtol
 theorem` at 1,000,000 states: wall and peak memory), roa (`pvtol roa` 400 x 400: wall and peak
 memory), reproduce (`pvtol reproduce` in a fresh process with an empty
 PVTOL_CACHE_DIR, the compile included, then warm), diffrax (benchmarks/jax_peer.py; one line
@@ -249,10 +250,12 @@ def _cli(args_list: list[str], env: dict | None = None) -> dict:
 
 
 def law_and_field(args) -> dict:
-    """The bound the law and the field's own evaluation puts on the batch and rk4 (benchmarks/limits.py)."""
+    """The bounds the law and the field's own evaluation, and the method's arithmetic, put on the
+    workloads (benchmarks/limits.py)."""
     from limits import measure, report
 
-    print("\nWhat bounds the batch kernel: the law and the field alone (benchmarks/limits.py)")
+    print("\nWhat bounds the batch kernel: the law and the field alone, the method's arithmetic alone "
+          "(benchmarks/limits.py)")
     r = measure(args.batch, args.rk4_batch, max(1, args.repeats // 2))
     report(r)
     return r
@@ -351,11 +354,14 @@ def target_table(out: dict, args) -> list[tuple]:
                 ("theorem", "pvtol theorem, 1,000,000 states", sec, "bound_s", "target_s", False),
                 ("roa", "pvtol roa 400 × 400", sec, "bound_s", "target_s", False)):
             r = L[key]
-            ratio = r[tgt] / r[b] if higher else r[b] / r[tgt]
-            rows.append((f"{what}: the law and the field alone (measured bound; benchmarks/limits.py)", unit(r[b]),
-                         ("≥ " if higher else "≤ ") + unit(r[tgt]),
-                         f"out of reach at this run's speed: {ratio:.2f}× past the bound" if ratio > 1 else
-                         f"within the bound ({1 / ratio:.2f}× room)"))
+            for bound, which in ((b, "the law and the field alone"), ("method_bound", "the method's arithmetic alone")):
+                if bound not in r:
+                    continue
+                ratio = r[tgt] / r[bound] if higher else r[bound] / r[tgt]
+                rows.append((f"{what}: {which} (measured bound; benchmarks/limits.py)", unit(r[bound]),
+                             ("≥ " if higher else "≤ ") + unit(r[tgt]),
+                             f"out of reach at this run's speed: {ratio:.2f}× past the bound" if ratio > 1 else
+                             f"within the bound ({1 / ratio:.2f}× room)"))
     if "single" in out:
         c = out["single"]
         run, sim = c["pvtol.Simulator.run (dop853, rtol 1e-8)"], c["pvtol.simulate (dop853, rtol 1e-8)"]
