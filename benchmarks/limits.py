@@ -528,7 +528,8 @@ def report(r: dict) -> None:
           f"{k['rate']:.3g}/s | {k['rate'] / k['method_bound']:.0%} | ≥ {k['target']:.3g}/s | "
           f"{k['target'] / k['method_bound']:.2f} |")
     print("\npast the bound: target / bound for rates, bound / target for times; above 1, the target is out of "
-          "reach of the law and the field alone on this machine at this moment's speed, whatever the rest costs "
+          "reach of the bound's own arithmetic (the law and the field; or the method's) on this machine at "
+          "this moment's speed, whatever the rest costs "
           "(the bound falls with the machine's load: a verdict holds for the moment it was measured at)")
 
 
