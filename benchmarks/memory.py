@@ -30,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from timing import child_env
+
 ROOT = Path(__file__).resolve().parent.parent
 ROA_SLICE = ["--axes", "theta,theta_dot", "--ranges=-pi/2:pi/2,-5:5", "--eps", "0.3"]
 
@@ -60,7 +62,7 @@ LAUNCHER = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[2:]);
 
 def measure(cmd: list[str], env: dict | None = None) -> dict:
     """Wall time and peak resident memory (bytes) of one child process running cmd."""
-    env = {**os.environ, **(env or {})}
+    env = child_env(env)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p)
     with tempfile.TemporaryDirectory() as tmp:
         peak = Path(tmp) / "maxrss"

@@ -23,6 +23,8 @@ import sys
 import tempfile
 import time
 
+from timing import child_env
+
 SIMULATE = ("import time; t = time.perf_counter(); import pvtol; "
             "pvtol.simulate(pvtol.PAPER_X0, 1.0); pvtol.simulate([pvtol.PAPER_X0] * 16, 1.0); "
             "print(time.perf_counter() - t)")
@@ -35,7 +37,7 @@ def _pvtol_command() -> list[str]:
 
 def _wall(cmd: list[str], cache: str) -> float:
     t0 = time.perf_counter()
-    subprocess.run(cmd, env={**os.environ, "PVTOL_CACHE_DIR": cache}, check=True, capture_output=True)
+    subprocess.run(cmd, env=child_env({"PVTOL_CACHE_DIR": cache}), check=True, capture_output=True)
     return time.perf_counter() - t0
 
 
@@ -53,7 +55,7 @@ def startup_times(repeats: int = 5) -> dict:
                     raise RuntimeError(f"{label} wrote to the compiled-code cache: it compiled something")
         out[label] = statistics.median(times)
     with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "PVTOL_CACHE_DIR": cache}
+        env = child_env({"PVTOL_CACHE_DIR": cache})
         first = lambda: float(subprocess.run([sys.executable, "-c", SIMULATE], env=env, check=True,  # noqa: E731
                                              capture_output=True, text=True).stdout.strip())
         out["first simulation, empty cache"] = first()
