@@ -1,6 +1,6 @@
 """Where the paper's lane driver spends its time, by source line: a perf profile of the batch.
 
-    python benchmarks/profile_lanes.py [--seconds 20] [--batch 100000] [--top 40] [--cache DIR] [--rk4]
+    python benchmarks/profile_lanes.py [--seconds 20] [--batch 100000] [--top 40] [--cache DIR] [--rk4 | --outputs]
 
 Needs Linux `perf` and binutils' `objdump` and `nm` on PATH; without them it says so in one line
 and exits 0. A child process builds the paper's lane driver with
@@ -9,8 +9,8 @@ full debug info marks every function noinline, which turned each min and max int
 moved 14 % of the samples there), in a compiled-code cache of its own (--cache; default a folder
 in the temporary directory, kept, so that only the first run compiles, about 1.5 minutes), takes
 the driver's object code as numba loads it, then runs the batch (--batch states of the README's
-box, 20 s, dop853 rtol 1e-8, final state only; with --rk4, method "rk4", dt = 1e-3, over 1 s, as
-benchmarks/kernel.py's rk4 workload) for --seconds, with `perf record -e cpu-clock -p`
+box, 20 s, dop853 rtol 1e-8, final state only; with --outputs, on the default 201 output times;
+with --rk4, method "rk4", dt = 1e-3, over 1 s, as benchmarks/kernel.py's rk4 workload) for --seconds, with `perf record -e cpu-clock -p`
 attached (the compile and the imports are not sampled). The samples inside the driver are mapped
 to source lines by the object's line table.
 
@@ -47,7 +47,7 @@ INLINED = ("integrators/kernel.py", "_trig.py", "controllers/paper.py", "model/d
 
 # ----------------------------------------------------------------------------- child (under perf)
 
-def _child(out: Path, seconds: float, batch: int, rk4: bool) -> int:
+def _child(out: Path, seconds: float, batch: int, rk4: bool, outputs: bool) -> int:
     from numba.core import codegen
     from numba.core.compiler import Flags
 
@@ -78,7 +78,8 @@ def _child(out: Path, seconds: float, batch: int, rk4: bool) -> int:
     if rk4:
         sim = pvtol.Simulator(controller="paper", t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0])
     else:
-        sim = pvtol.Simulator(controller="paper", t_final=20.0, rtol=1e-8, atol=1e-10, t_eval=[0.0, 20.0])
+        sim = pvtol.Simulator(controller="paper", t_final=20.0, rtol=1e-8, atol=1e-10,
+                              t_eval=None if outputs else [0.0, 20.0])
     t0 = time.perf_counter()
     sim.run(X[:2048])  # compiles the driver, or loads it
     driver = lanes.paper_driver
@@ -247,11 +248,13 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", type=int, default=100_000)
     ap.add_argument("--top", type=int, default=40)
     ap.add_argument("--cache", help="compiled-code cache of the profiled build (default: a kept temporary folder)")
-    ap.add_argument("--rk4", action="store_true", help='profile method "rk4", dt = 1e-3, 1 s, instead of dop853')
+    kind = ap.add_mutually_exclusive_group()
+    kind.add_argument("--rk4", action="store_true", help='profile method "rk4", dt = 1e-3, 1 s, instead of dop853')
+    kind.add_argument("--outputs", action="store_true", help="the batch on the default 201 output times")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        return _child(Path(args.child), args.seconds, args.batch, args.rk4)
+        return _child(Path(args.child), args.seconds, args.batch, args.rk4, args.outputs)
     if args.seconds <= 0 or args.batch < 1024 or args.top < 1:
         ap.error("--seconds must be positive, --batch at least 1024 (the lane kernel's smallest), --top at least 1")
     missing = [t for t in ("perf", "objdump", "nm") if shutil.which(t) is None]
@@ -263,7 +266,8 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         child = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child", str(out), "--seconds",
-                                  str(args.seconds), "--batch", str(args.batch), *(["--rk4"] if args.rk4 else [])],
+                                  str(args.seconds), "--batch", str(args.batch),
+                                  *(["--rk4"] if args.rk4 else []), *(["--outputs"] if args.outputs else [])],
                                  env=env, stdin=subprocess.PIPE,
                                  stdout=subprocess.PIPE, text=True)
         try:
