@@ -10,8 +10,9 @@ moved 14 % of the samples there), in a compiled-code cache of its own (--cache; 
 in the temporary directory, kept, so that only the first run compiles, about 1.5 minutes), takes
 the driver's object code as numba loads it, then runs the batch (--batch states of the README's
 box, 20 s, dop853 rtol 1e-8, final state only; with --outputs, on the default 201 output times;
-with --rk4, method "rk4", dt = 1e-3, over 1 s, as benchmarks/kernel.py's rk4 workload) for --seconds, with `perf record -e cpu-clock -p`
-attached (the compile and the imports are not sampled). The samples inside the driver are mapped
+with --rk4, method "rk4", dt = 1e-3, over 1 s, as benchmarks/kernel.py's rk4 workload) for
+--seconds, with `perf record -e cpu-clock -p` attached (the compile and the imports are not
+sampled). The samples inside the driver are mapped
 to source lines by the object's line table.
 
 numba gives the lines of functions it inlines from other modules (the law, the field, the sine
@@ -265,10 +266,9 @@ def main(argv=None) -> int:
     env = {**os.environ, "NUMBA_DEBUGINFO": "1", "PVTOL_CACHE_DIR": str(cache)}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
+        kind = ["--rk4"] if args.rk4 else ["--outputs"] if args.outputs else []
         child = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child", str(out), "--seconds",
-                                  str(args.seconds), "--batch", str(args.batch),
-                                  *(["--rk4"] if args.rk4 else []), *(["--outputs"] if args.outputs else [])],
-                                 env=env, stdin=subprocess.PIPE,
+                                  str(args.seconds), "--batch", str(args.batch), *kind], env=env, stdin=subprocess.PIPE,
                                  stdout=subprocess.PIPE, text=True)
         try:
             if child.stdout.readline().strip() != "ready":

@@ -9,10 +9,11 @@ sides), python_law, batch (final state and 201 outputs), rk4 (trajectory-steps/s
 fraction of the arithmetic limit: benchmarks/limits.py's measured peak FMA loop and flop count
 per step), limits (benchmarks/limits.py: the law and the field's own evaluation rate, measured,
 and the bound it puts on the batch, rk4, one-trajectory, theorem and roa rows; and the method's
-arithmetic alone, whole steps without the bookkeeping, and its bound on the batch and rk4), theorem (`pvtol
-theorem` at 1,000,000 states: wall and peak memory), roa (`pvtol roa` 400 x 400: wall and peak
-memory), reproduce (`pvtol reproduce` in a fresh process with an empty
-PVTOL_CACHE_DIR, the compile included, then warm), diffrax (benchmarks/jax_peer.py; one line
+arithmetic alone, whole steps without the bookkeeping, and its bound on the batch and rk4),
+theorem (`pvtol theorem` at 1,000,000 states: wall and peak memory), roa (`pvtol roa` 400 x
+400: wall and peak memory), reproduce (`pvtol reproduce` in a fresh process with an empty
+PVTOL_CACHE_DIR, the compile included, then warm; every `pvtol` command in a fresh process with
+Python's bytecode cache on, timing.child_env), diffrax (benchmarks/jax_peer.py; one line
 saying it is skipped when jax or diffrax is missing: pip install "pvtol[bench-jax]") and startup
 (benchmarks/startup.py). --quick shrinks every size (batch 20,000, rk4 5,000 states over 0.2 s,
 theorem 100,000 states, roa 100 x 100, diffrax 2,000, 3 repeats) so the whole run takes minutes;
