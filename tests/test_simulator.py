@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 import pvtol
 from pvtol import PvtolInputError, Simulator, simulate
 from pvtol.controllers.paper import paper_terms
-from pvtol.integrators import DOP853, DOPRI5, RK4
+from pvtol.integrators import DOP853, DOPRI5, RK4, kernel
 from pvtol.model.dynamics import accelerations
 
 X0 = np.array(pvtol.PAPER_X0)
@@ -299,8 +299,9 @@ def test_outputs_never_change_the_trajectory(method):
 def test_against_the_landed_kernel_at_rtol_1e_10():
     """tests/data/landed_reference.npz (python tests/data/landed_reference.py): the landed
     kernel's states and inputs. Exact steps: the same steps (accepted and rejected counts bit for
-    bit; one side step fewer of the settling time's refinement) and the same
-    numbers to rounding: the landed kernel took sin and cos from libm and the step-size power
+    bit; fewer side steps of the settling time's refinement, which now reuses the crossing
+    step's end and takes Anderson–Björck's probes, and the same settling time to 1e-9 s) and the
+    same numbers to rounding: the landed kernel took sin and cos from libm and the step-size power
     from pow, the current one from pvtol._trig (at most 1 ulp from libm) and kernel.error_power
     (under 3 ulp from the exact power) (measured 2.7e-14 of a component's
     largest value after 84 steps); the continuous extension: within its own error (measured
@@ -317,10 +318,13 @@ def test_against_the_landed_kernel_at_rtol_1e_10():
             if not interpolate:
                 old = ref[f"{name}/states"]
                 assert np.max(np.abs(r.states - old) / np.max(np.abs(old), axis=0)) <= 1e-12, name
-                # evaluations: the landed kernel's, less one side step of the settling time's
-                # refinement (its first probe repeated the crossing step, whose end is now reused)
-                assert np.isfinite(r.settling_time), name
-                assert r.counts[0, 2] == ref[f"{name}/counts"][0, 2] - (DOP853.b.size - 1), name
+                # evaluations: the landed kernel's, less whole side steps of the settling time's
+                # refinement (its first probe repeated the crossing step, whose end is now reused;
+                # Anderson-Bjorck's regula falsi takes fewer probes than the landed Illinois)
+                fewer = ref[f"{name}/counts"][0, 2] - r.counts[0, 2]
+                assert fewer >= DOP853.b.size - 1 and fewer % (DOP853.b.size - 1) == 0, (name, fewer)
+                t_settle = kernel.metric_layout(2, 6)["t_settle"]
+                assert abs(r.settling_time - ref[f"{name}/metrics"][0, t_settle]) <= 1e-9, name
 
 
 def test_dense_output_with_hold_delay_early_stop_and_domain():
