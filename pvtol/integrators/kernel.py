@@ -394,9 +394,9 @@ def crossing_bracket(tau, f, lo_t, hi_t, f_lo, f_hi, side):
 def _crossing(field, law, A, b, c, t, y, k0, h, f_end, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr,
               n_plant, ref, tol, angle):
     """(τ, side steps taken): τ in (0, h] where ‖state(t + τ) − ref‖ = tol, by regula falsi
-    (Anderson–Björck, crossing_bracket) on exact steps. ‖·‖ − tol is > 0 at τ = 0 and is f_end < 0 at τ = h (known from
-    the step itself, which a side step of length h would repeat bit for bit). Falls back to the
-    bracket's end if a side step fails. The lane kernel runs the same iteration on its lanes
+    (Anderson–Björck: crossing_bracket) on exact steps. ‖·‖ − tol is > 0 at τ = 0 and is
+    f_end < 0 at τ = h (known from the step itself, which a side step of length h would repeat
+    bit for bit). Falls back to the bracket's end if a side step fails. The lane kernel runs the same iteration on its lanes
     (pvtol.integrators.lanes: crossing_tau, the same arithmetic)."""
     n = y.size
     lo_t = 0.0
