@@ -143,6 +143,18 @@ def test_aircraft_reads_the_new_times_and_limits_in_si(capsys):
         assert code == 2 and f"{flag}: the plant's {flag[2:]} comes from --aircraft" in err
 
 
+def test_lateral_per_thrust_without_a_lateral_force_names_the_options(capsys):
+    """An aircraft with r = inf has no lateral force to limit: the message names the option once
+    and points to the command's own --u-max, not the library's u_max (a fuzz case)."""
+    code, _, err = run(capsys, "simulate", "--x0", "0,0,0,0,0,0", "--aircraft", "quadrotor-plane",
+                       "--lateral-per-thrust", "0")
+    assert code == 2
+    assert err.count("--lateral-per-thrust") == 1 and "no lateral force" in err
+    assert "--u-max instead" in err and "u_max" not in err
+    with pytest.raises(pvtol.PvtolInputError, match=r"bound its rolling moment with u_max instead"):
+        pvtol.Aircraft.preset("quadrotor-plane").u2_per_u1(0.1)  # in Python, the argument's own name
+
+
 # -- one number parser
 
 @pytest.mark.parametrize("text, value", [("pi", math.pi), ("-pi/2", -math.pi / 2), ("3pi/4", 3 * math.pi / 4),

@@ -232,7 +232,4 @@ def _u2_per_u1(args, aircraft):
         return args.u2_per_u1
     if args.u2_per_u1 is not None:
         raise PvtolInputError("--lateral-per-thrust: sets the same limit as --u2-per-u1; give one of them")
-    try:
-        return aircraft.u2_per_u1(args.lateral_per_thrust)
-    except PvtolInputError as exc:
-        raise PvtolInputError(f"--lateral-per-thrust: {exc}") from None
+    return aircraft.u2_per_u1(args.lateral_per_thrust)  # its messages name the options (main's labels)

@@ -145,8 +145,8 @@ class Aircraft:
         """The same aircraft with the length unit L = J / (m r ε) that makes its ε equal to eps."""
         eps = finite_float("eps", eps, positive=True)
         if self.r == math.inf:
-            raise PvtolInputError("eps: this aircraft has no lateral force (r = inf), so its eps is 0 at every "
-                                  "length unit")
+            raise PvtolInputError(f"{label('eps')}: this aircraft has no lateral force (r = inf), so its eps is 0 at "
+                                  "every length unit")
         return replace(self, length_unit=self.J / (self.m * self.r * eps))
 
     def u2_per_u1(self, lateral_per_thrust: float) -> float:
@@ -157,7 +157,7 @@ class Aircraft:
         rho = finite_float("lateral_per_thrust", lateral_per_thrust, nonnegative=True)
         if self.r == math.inf:
             raise PvtolInputError(f"{label('lateral_per_thrust')}: this aircraft has no lateral force (r = inf); "
-                                  "bound its rolling moment with u_max instead")
+                                  f"bound its rolling moment with {label('u_max')} instead")
         return rho * self.m * self.g * self.r * self.time_unit ** 2 / self.J
 
     # -- conversions, both ways (arrays of any leading shape; the last axis as named)
