@@ -42,7 +42,7 @@ def test_the_bound_loop_takes_the_kernels_own_step(method):
     y_new, checked against a dop853 run whose first step is that size and is accepted)."""
     steps = limits.MethodSteps(method, 1)
     loop, args = steps.loop, list(steps.sets[0])
-    Y, YN, HS = args[8], args[10], args[12]
+    Y, YN, HS = args[8], args[10], args[12]  # rounds_of's arguments after `rounds` (limits._method_loop)
     x0 = Y[:, 3].copy()
     h = float(HS[3])
     loop(1, *args)
