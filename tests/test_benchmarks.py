@@ -1,6 +1,6 @@
-"""The benchmarks' helpers whose figures the README and the closing notes quote: lanes_ab's
-interval of the median, and limits.py's bound loop (it must do the kernel's own arithmetic, not
-something cheaper). Timings themselves are never tested."""
+"""The benchmarks' helpers whose figures the docs quote: the interval of the median that
+investigations/lanes_ab.py prints, and limits.py's bound loop (it must do the kernel's own
+arithmetic, not something cheaper). Timings themselves are never tested."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ import pytest
 
 import pvtol
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+sys.path.insert(0, str(BENCHMARKS))
+sys.path.insert(0, str(BENCHMARKS / "investigations"))  # lanes_ab.py
 
 import lanes_ab  # noqa: E402
 import limits  # noqa: E402

@@ -1,6 +1,6 @@
 """Where the paper's lane driver spends its time, by source line: a perf profile of the batch.
 
-    python benchmarks/profile_lanes.py [--seconds 20] [--batch 100000] [--top 40] [--cache DIR] [--rk4 | --outputs]
+    python benchmarks/investigations/profile_lanes.py [--seconds 20] [--batch 100000] [--top 40] [--cache DIR] [--rk4 | --outputs]
 
 Needs Linux `perf` and binutils' `objdump` and `nm` on PATH; without them it says so in one line
 and exits 0. A child process builds the paper's lane driver with
@@ -40,7 +40,7 @@ from bisect import bisect_right
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+ROOT = HERE.parents[1]  # the checkout: benchmarks/investigations/ is two levels down
 PKG = ROOT / "pvtol"
 #: the modules whose functions numba inlines into the paper's driver, besides lanes.py
 INLINED = ("integrators/kernel.py", "_trig.py", "controllers/paper.py", "model/dynamics.py")

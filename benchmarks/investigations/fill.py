@@ -1,7 +1,7 @@
 """The first fill of a large batch's output arrays: numpy's np.full against pvtol's fill by
 parts in several threads (pvtol.simulation.core._filled), each in a fresh process.
 
-    python benchmarks/fill.py [--rounds 8] [--batch 100000] [--outputs 201]
+    python benchmarks/investigations/fill.py [--rounds 8] [--batch 100000] [--outputs 201]
 
 The arrays are those of --batch trajectories at --outputs output times (states and inputs: 8
 floats a time). Filling is the first touch of fresh memory, so each fill runs in a process of

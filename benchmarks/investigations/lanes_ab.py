@@ -1,7 +1,7 @@
 """The paper's lane driver of this checkout against the one built from another revision's
 lanes.py, paired in one process.
 
-    python benchmarks/lanes_ab.py [--baseline HEAD] [--pairs 7] [--only batch batch_201 rk4]
+    python benchmarks/investigations/lanes_ab.py [--baseline HEAD] [--pairs 7] [--only batch batch_201 rk4]
 
 Separate processes (benchmarks/kernel.py --baseline) see this shared machine's load swing by more
 than a change to the lane kernel is worth (1.45x and 1.07x for the same change, two runs in a
@@ -35,7 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-from kernel import ATOL, ROOT, RTOL, T_FINAL, _box
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: kernel.py
+
+from kernel import ATOL, ROOT, RTOL, T_FINAL, _box  # noqa: E402
 
 ARRAYS = ("states", "inputs", "status", "n_steps", "nfev", "peak_u1", "peak_u2", "settling_time")
 

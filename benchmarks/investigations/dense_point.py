@@ -1,6 +1,6 @@
 """kernel.dense_point (the continuous extension at one output time) against the form it replaced.
 
-    python benchmarks/dense_point.py [--repeats 7] [--json FILE]
+    python benchmarks/investigations/dense_point.py [--repeats 7] [--json FILE]
 
 Both kernels call ``pvtol.integrators.kernel.dense_point`` for every output time the continuous
 extension serves (the default 201 outputs). It now takes the states four at a time, each in its

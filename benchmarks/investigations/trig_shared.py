@@ -1,7 +1,7 @@
 """The paper's lane driver with sin θ and cos θ computed once per evaluation, against the same
 kernel with the law and the field each computing their own, in one process.
 
-    python benchmarks/trig_shared.py [--pairs 9] [--batch 40000]
+    python benchmarks/investigations/trig_shared.py [--pairs 9] [--batch 40000]
 
 The paper's lane driver (pvtol.simulation.lanes.TRIG_GIVEN) computes the sine and cosine of θ
 once per lane and evaluation, for the law and the field. The other kernel here is the same lane
@@ -21,11 +21,15 @@ quartiles, and whether the two gave the same bits (they should):
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from kernel import ATOL, RTOL, T_FINAL, _box
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: kernel.py
+
+from kernel import ATOL, RTOL, T_FINAL, _box  # noqa: E402
 
 
 def main() -> int:

@@ -1,6 +1,6 @@
 """pvtol._trig (branch-free sin, cos, tan) against NumPy's libm calls: speed, and with --accuracy the error.
 
-    python benchmarks/trig.py [--n 1000000] [--repeats 7] [--accuracy] [--json FILE]
+    python benchmarks/investigations/trig.py [--n 1000000] [--repeats 7] [--accuracy] [--json FILE]
 
 Speed, each figure the median of --repeats timed runs after a warm-up (ns per element):
 
@@ -31,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout's pvtol
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: timing.py
 
 from timing import median_time  # noqa: E402
 
