@@ -1,4 +1,4 @@
-"""diffrax (JAX) on the benchmark's problem: the peer a user would reach for next (issue 9).
+"""diffrax (JAX) on the benchmark's problem: the peer a user would reach for next.
 
     python benchmarks/jax_peer.py [--batch 20000] [--repeats 3]
 

@@ -8,7 +8,7 @@ revision --baseline (extracted with `git archive` into a temporary folder; --bas
 it), run the same workloads in turns (landed, new, landed, new, ...), so that both see the same
 load on a shared machine; each figure is the median of --repeats timed runs after a warm-up.
 
-Workloads (those of issue 9's targets table that this code touches):
+Workloads (those of benchmarks/run.py's target table that the kernels touch):
 
 - batch: --batch initial states drawn uniformly (seed 0) from the README's box (x, y in [-5, 5],
   theta in [-pi/3, pi/3], x_dot, y_dot in [-3, 3], theta_dot in [-1, 1]), the paper's law at

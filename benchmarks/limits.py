@@ -6,7 +6,7 @@ A trajectory on the lane kernel costs its closed loop's evaluations (the law and
 field, in packed lane loops), the method's other arithmetic (stage points, error norm) and the
 kernel's bookkeeping around them (step-size control, accept or reject, metrics, termination,
 the settling time's refinement, refills). This measures the first on its own, and the first two
-together, and turns each into a bound on the batch workloads of issue 9:
+together, and turns each into a bound on the workloads of benchmarks/run.py:
 
 1. **The evaluation.** The paper's law and the field at eps = 0, through the lane kernel's own
    ``_eval_lanes_given`` with the paper's lane driver's inlined law and field and its one sine
@@ -27,7 +27,7 @@ together, and turns each into a bound on the batch workloads of issue 9:
 3. **The bound**: evaluations/s on every thread / evaluations per trajectory (per step), or, for
    one trajectory, its evaluations times the chain's ns: what the workload would reach if
    everything but the law and the field were free. Printed with the workload's measured rate,
-   its share of the bound, and how far issue 9's target is past the bound.
+   its share of the bound, and how far run.py's target is past the bound.
 4. **The method's arithmetic**: whole attempted steps of every lane with the bookkeeping left
    out (:func:`_method_loop`: the lane kernel's own _combine, _eval_lanes_given and
    _error_lanes, in the order the kernel calls them), for dop853 and rk4, on every thread, in
@@ -42,9 +42,9 @@ together, and turns each into a bound on the batch workloads of issue 9:
    the Runge-Kutta combinations. No FMA in them (fastmath is off, so that the
    compiled code gives NumPy's bits); the peak counts an FMA as two flops.
 
-The project machine's two cores are virtual: on both, the peak FMA loop gave 1.15x to 2x what it
-gives on one, and the lane evaluations 1.14x to 1.95x, depending on the moment (this file prints
-both).
+On a machine whose cores are virtual or shared, two threads give anywhere from about 1x to 2x
+what one gives, depending on the moment, for the peak loop and the lane evaluations alike; this
+file prints both.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Peak memory of `pvtol theorem` and `pvtol roa` against the number of states (issue 9, item 5).
+"""Peak memory of `pvtol theorem` and `pvtol roa` against the number of states.
 
     python benchmarks/memory.py [--n 1e5 1e6 1e7] [--only theorem roa] [--chunk-size 20000]
                                 [--cheap] [--json FILE]

@@ -2,7 +2,7 @@
 
     python benchmarks/run.py [--quick] [--only WORKLOAD ...] [--batch 100000] [--repeats 7] [--json FILE]
 
-It ends with one table: every workload of issue 9's target table, now / target / ratio (ratio
+It ends with one table: every workload against its target, now / target / ratio (ratio
 >= 1 meets the target). Workloads (--only; default all): single (one trajectory: pvtol.simulate,
 pvtol.Simulator.run, python-control nlsys and scipy solve_ivp, NumPy and compiled right-hand
 sides), python_law, batch (final state and 201 outputs), rk4 (trajectory-steps/s and the
@@ -329,7 +329,7 @@ def _row(rows, what, now, target, unit, *, higher=True, comparable=True):
 
 
 def target_table(out: dict, args) -> list[tuple]:
-    """Issue 9's targets against this run's figures."""
+    """The targets against this run's figures."""
     rows: list[tuple] = []
     rate = lambda v: f"{v:,.0f}/s"  # noqa: E731
     us = lambda v: f"{v * 1e6:.0f} µs"  # noqa: E731
@@ -441,7 +441,7 @@ def main(argv=None) -> int:
         out["load_average"] = load
     except OSError:  # pragma: no cover - not on every platform
         load = None
-    print(f"\nIssue 9's targets, this run ({os.cpu_count()} cores"
+    print(f"\nThe targets, this run ({os.cpu_count()} cores"
           + (f"; load average {load[0]:.1f}, {load[1]:.1f}, {load[2]:.1f} at the end" if load else "")
           + ("; --quick sizes" if args.quick else "") + "): ratio >= 1 meets the target\n")
     print("| workload | now | target | ratio |\n|---|--:|--:|--:|")
