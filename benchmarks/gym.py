@@ -6,7 +6,8 @@ Needs the `gym` extra (gymnasium). Measured, each as the median over --repeats t
 enough steps to last about --seconds:
 
 - HoverVectorEnv(N).step (one compiled call for N aircraft: dynamics, reward, termination,
-  autoreset), on one thread (its default) and, from N = 256 on, on all cores, in env-steps/s (N × vector steps per second), actions fixed at the hover input
+  autoreset), on one thread (its default) and, from N = 256 on, on all cores, in env-steps/s
+  (N × vector steps per second), actions fixed at the hover input
   plus a small perturbation, so that episodes end and autoreset is exercised (horizon 200);
 - gymnasium's SyncVectorEnv of N HoverEnv: the usual way to vectorize a Python env (capped at
   --sync-max envs, it is slow);
@@ -24,6 +25,7 @@ import argparse
 import json
 import sys
 import time
+from functools import partial
 
 import numpy as np
 
@@ -91,26 +93,26 @@ def main(argv=None) -> int:
         act += rng.normal(0, 0.3, act.shape).astype(np.float32)
         # one thread first: after a parallel call OpenMP's workers spin for a while, taking the
         # core from whatever runs next on a 2-core machine
-        vec1 = median_rate(lambda: venv.step(act), n, args.repeats, args.seconds)
+        vec1 = median_rate(partial(venv.step, act), n, args.repeats, args.seconds)
         vec = vec1
         if n >= 256:
             venvp = HoverVectorEnv(n, parallel=True, **opts)
             venvp.reset(seed=0)
-            vec = median_rate(lambda: venvp.step(act), n, args.repeats, args.seconds)
+            vec = median_rate(partial(venvp.step, act), n, args.repeats, args.seconds)
         sync = None
         if n <= args.sync_max:
             senv = gymnasium.vector.SyncVectorEnv([lambda: HoverEnv(**opts) for _ in range(n)])
             senv.reset(seed=0)
-            sync = median_rate(lambda: senv.step(act), n, max(3, args.repeats // 2), args.seconds)
+            sync = median_rate(partial(senv.step, act), n, max(3, args.repeats // 2), args.seconds)
         S = rng.uniform(-1, 1, (n, 6))
         U = np.ascontiguousarray(np.tile([1.0, 0.0], (n, 1)))
         out = np.empty_like(S)
         P = plant_rows(None, n)
-        npy = median_rate(lambda: numpy_rk4(S, U, 0.02), n, args.repeats, args.seconds)
-        st1 = median_rate(lambda: pvtol.step(S, U, 0.02, out=out, parallel=False), n, args.repeats, args.seconds)
-        unc = median_rate(lambda: step_unchecked(S, U, P, 0.02, 1, out, parallel=False), n, args.repeats,
+        npy = median_rate(partial(numpy_rk4, S, U, 0.02), n, args.repeats, args.seconds)
+        st1 = median_rate(partial(pvtol.step, S, U, 0.02, out=out, parallel=False), n, args.repeats, args.seconds)
+        unc = median_rate(partial(step_unchecked, S, U, P, 0.02, 1, out, parallel=False), n, args.repeats,
                           args.seconds)
-        st = median_rate(lambda: pvtol.step(S, U, 0.02, out=out), n, args.repeats, args.seconds)
+        st = median_rate(partial(pvtol.step, S, U, 0.02, out=out), n, args.repeats, args.seconds)
         assert np.allclose(numpy_rk4(S, U, 0.02), pvtol.step(S, U, 0.02), rtol=0, atol=1e-13)
         row = dict(n=n, vector_env=vec, vector_env_1thread=vec1, sync_vector_env=sync, step=st, step_1thread=st1,
                    step_unchecked=unc, numpy_rk4=npy)

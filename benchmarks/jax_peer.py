@@ -22,7 +22,6 @@ import sys
 import time
 
 import numpy as np
-
 from timing import median_time
 
 T_FINAL = 20.0

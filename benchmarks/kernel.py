@@ -42,7 +42,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-
 from timing import median_time
 
 HERE = Path(__file__).resolve().parent
@@ -95,10 +94,11 @@ def accuracy() -> dict:
     """The paper's example on 201 outputs: largest error of the continuous extension and of exact
     steps against scipy DOP853 at rtol = atol = 1e-13 (NumPy rhs), and between the two, relative
     to each state's largest value, per method and rtol (atol = rtol / 100)."""
+    from scipy.integrate import solve_ivp
+
     import pvtol
     from pvtol.controllers.paper import paper_terms
     from pvtol.model.dynamics import accelerations
-    from scipy.integrate import solve_ivp
 
     def f(t, s):
         r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
@@ -150,7 +150,7 @@ def worker(args) -> int:
         fn, units = w[name]
         # a single trajectory is timed in loops of many calls (timer resolution), the rest one call each
         inner = 200 if name.startswith("single") else 1
-        t = median_time(lambda: [fn() for _ in range(inner)], req["repeats"]) / inner
+        t = median_time(lambda fn=fn, inner=inner: [fn() for _ in range(inner)], req["repeats"]) / inner
         print(json.dumps({"name": name, "time_s": t, "units": units}), flush=True)
     return 0
 
@@ -259,7 +259,7 @@ def main(argv=None) -> int:
         old = next((v for k, v in by.items() if k != "new"), None)
         single = name.startswith("single")
 
-        def show(r):
+        def show(r, single=single):
             if r is None:
                 return "–"
             return f"{r['time_s'] * 1e6:.1f} µs" if single else f"{r['units'] / r['time_s']:,.0f}/s"

@@ -59,9 +59,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-
 from kernel import ATOL, ROOT, RTOL, T_FINAL, _box  # the README's box, as benchmarks/kernel.py draws it
-
 
 # ----------------------------------------------------------------------------- the flop count
 

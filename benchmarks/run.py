@@ -24,9 +24,9 @@ The problem is the paper's section-5 example: x0 = (2, 4, π/3, 3, 1, 1), ε = 0
 (atol 1e-10), output on 201 evenly spaced times. The contenders get the same closed-loop
 equations (the package's own `paper_terms` and `accelerations`), twice: as NumPy code, the way a
 user writes a right-hand side for scipy or python-control, and compiled with numba, their best
-case, where what is compared is the integration loop alone. Accuracy is the largest error in y(t) against the closed form
-y = (y0 + (ẏ0 + y0) t) e^−t (exact at ε = 0) and the largest error in any state against scipy's
-DOP853 at rtol = atol = 1e-13. pvtol serves output times by DOP853's continuous extension, as
+case, where what is compared is the integration loop alone. Accuracy is the largest error in y(t)
+against the closed form y = (y0 + (ẏ0 + y0) t) e^−t (exact at ε = 0) and the largest error in any
+state against scipy's DOP853 at rtol = atol = 1e-13. pvtol serves output times by DOP853's continuous extension, as
 scipy does (3 extra evaluations per step that holds outputs), or, with interpolate=False, by an
 exact step to each (about one step per output, no interpolation error); both are timed, and
 `pvtol.Simulator.run` (validated and prepared once) beside `pvtol.simulate`.
@@ -53,15 +53,14 @@ import time
 import numpy as np
 from numba import njit
 from scipy.integrate import solve_ivp
+from startup import startup_times
+from timing import median_time
 
 import pvtol
 from pvtol.analysis.closed_form import paper_closed_form
 from pvtol.controllers.paper import paper_terms
 from pvtol.model.dynamics import accelerations
 from pvtol.simulation.core import LANE_MIN_BATCH, _filled
-
-from startup import startup_times
-from timing import median_time
 
 T_FINAL = 20.0
 RTOL, ATOL = 1e-8, 1e-10
@@ -130,19 +129,22 @@ def single(args) -> dict:
     contenders = {}
     for label, run in runners.items():
         inner = 100 if label.startswith("pvtol") else 1  # tens of µs: timed over loops of calls
-        contenders[label] = {**{f"time_{g}_s": median_time(lambda: [run(T) for _ in range(inner)], args.repeats) / inner
-                                for g, T in grids.items()}, **accuracy(run(GRID))}
+        times = {f"time_{g}_s": median_time(lambda run=run, T=T, inner=inner: [run(T) for _ in range(inner)],
+                                            args.repeats) / inner for g, T in grids.items()}
+        contenders[label] = {**times, **accuracy(run(GRID))}
 
     ours = contenders["pvtol.simulate (dop853, rtol 1e-8)"]
     print(f"One trajectory: the paper's example, 20 s; time with output at t = 0 and 20 only, and on {GRID.size} "
-          f"times (median of {args.repeats}; ratio = contender time / pvtol time; errors on the {GRID.size}-point grid)\n")
+          f"times (median of {args.repeats}; ratio = contender time / pvtol time; "
+          f"errors on the {GRID.size}-point grid)\n")
     print("| contender | time, final state | ratio | time, 201 outputs | ratio | max y error vs closed form "
           "| max state error vs reference |")
     print("|---|--:|--:|--:|--:|--:|--:|")
     for label, c in contenders.items():
         for g in grids:
             c[f"ratio_{g}"] = c[f"time_{g}_s"] / ours[f"time_{g}_s"]
-        print(f"| {label} | {c['time_final_s'] * 1e3:.3f} ms | {c['ratio_final']:.0f} | {c['time_grid_s'] * 1e3:.3f} ms "
+        print(f"| {label} | {c['time_final_s'] * 1e3:.3f} ms | {c['ratio_final']:.0f} "
+              f"| {c['time_grid_s'] * 1e3:.3f} ms "
               f"| {c['ratio_grid']:.0f} | {c['y_err_vs_closed_form']:.2e} | {c['max_state_err_vs_reference']:.2e} |")
 
     return contenders

@@ -58,9 +58,9 @@ def _workloads() -> dict:
         def capture(driver, box=box):
             fn = real(driver)
 
-            def record(*args):
-                box["fn"], box["args"] = fn, args
-                return fn(*args)
+            def record(*call):
+                box["fn"], box["args"] = fn, call
+                return fn(*call)
             return record
 
         K.entry_point = capture
@@ -159,7 +159,8 @@ def main(argv=None) -> int:
         rows.insert(4, ("simulate - run", [m[f"{g}/simulate"] - m[f"{g}/run"] for m in med.values()]))
         for name, vals in rows:
             cells = " | ".join(f"{v * 1e6:.1f}" for v in vals)
-            ratio = f" {vals[1] / vals[0]:.2f} |" if len(vals) == 2 and vals[0] > 0 else (" |" if len(vals) == 2 else "")
+            ratio = (f" {vals[1] / vals[0]:.2f} |" if len(vals) == 2 and vals[0] > 0
+                     else (" |" if len(vals) == 2 else ""))
             what = "final state" if g == "final" else "201 outputs"
             print(f"| {what}: {name} | {cells} |{ratio}")
     if args.json:

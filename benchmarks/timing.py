@@ -24,9 +24,9 @@ def median_time(fn, repeats: int) -> float:
 
 def child_env(extra: dict | None = None) -> dict:
     """The environment of a timed child process: this one's, with Python's bytecode cache on, as
-    Python has it by default on a user's machine. A PYTHONDONTWRITEBYTECODE=1 (this project's
-    machine sets it) made every fresh `pvtol` process compile the package's source again: 0.1-0.2
-    s of each command's wall time, 0.3 s of `pvtol roa`'s, that no user pays after the first run.
+    Python has it by default on a user's machine: with PYTHONDONTWRITEBYTECODE=1 in the
+    environment, every fresh `pvtol` process would compile the package's source again, a cost no
+    user pays after the first run.
     The bytecode goes to a folder of the temporary directory (PYTHONPYCACHEPREFIX), kept between
     runs, so that the checkout stays as it is."""
     env = {**os.environ, **(extra or {})}

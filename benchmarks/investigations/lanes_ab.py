@@ -37,7 +37,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: kernel.py
 
-from kernel import ATOL, ROOT, RTOL, T_FINAL, _box  # noqa: E402
+from kernel import ATOL, ROOT, RTOL, T_FINAL, _box
 
 ARRAYS = ("states", "inputs", "status", "n_steps", "nfev", "peak_u1", "peak_u2", "settling_time")
 
@@ -69,7 +69,7 @@ def _baseline_module(rev: str):
         text = git("show", f"{sha}:pvtol/integrators/lanes.py")
     except (OSError, subprocess.CalledProcessError) as exc:
         raise SystemExit(f"lanes_ab.py: error: cannot read pvtol/integrators/lanes.py at --baseline {rev}: "
-                         f"{getattr(exc, 'stderr', '') or exc}".strip())
+                         f"{getattr(exc, 'stderr', '') or exc}".strip()) from None
     folder = Path(tempfile.gettempdir()) / "pvtol-lanes-ab" / sha
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "lanes_baseline.py"

@@ -1,6 +1,7 @@
 """Where the paper's lane driver spends its time, by source line: a perf profile of the batch.
 
-    python benchmarks/investigations/profile_lanes.py [--seconds 20] [--batch 100000] [--top 40] [--cache DIR] [--rk4 | --outputs]
+    python benchmarks/investigations/profile_lanes.py [--seconds 20] [--batch 100000] [--top 40] [--cache DIR]
+                                                      [--rk4 | --outputs]
 
 Needs Linux `perf` and binutils' `objdump` and `nm` on PATH; without them it says so in one line
 and exits 0. A child process builds the paper's lane driver with

@@ -27,6 +27,7 @@ import json
 import os
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +35,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the checkout's pvtol
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: timing.py
 
-from timing import median_time  # noqa: E402
+from timing import median_time
 
 
 def _loops():
@@ -87,12 +88,12 @@ def speed(n: int, repeats: int) -> dict:
     out = np.empty_like(a)
     rows = {}
     for name, (libm, ours) in _loops().items():
-        t_libm = median_time(lambda: libm(a, out), repeats) / n * 1e9
-        t_ours = median_time(lambda: ours(a, out), repeats) / n * 1e9
+        t_libm = median_time(partial(libm, a, out), repeats) / n * 1e9
+        t_ours = median_time(partial(ours, a, out), repeats) / n * 1e9
         rows[f"compiled loop: {name}" if "chain" not in name else "dependent chain: sin"] = (t_libm, t_ours)
     for name, f, g in (("sin", np.sin, trig.sin), ("cos", np.cos, trig.cos), ("tan", np.tan, trig.tan)):
-        rows[f"NumPy array: {name}"] = (median_time(lambda: f(a), repeats) / n * 1e9,
-                                        median_time(lambda: g(a), repeats) / n * 1e9)
+        rows[f"NumPy array: {name}"] = (median_time(partial(f, a), repeats) / n * 1e9,
+                                        median_time(partial(g, a), repeats) / n * 1e9)
     return rows
 
 
@@ -156,7 +157,7 @@ def main(argv=None) -> int:
     result = {"load_before": load0}
     print(f"load average before: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} ({os.cpu_count()} cores)")
     rows = speed(args.n, args.repeats)
-    print(f"\n{'ns per element (median of %d)' % args.repeats:44s} {'libm':>9s} {'pvtol._trig':>12s} {'speed-up':>9s}")
+    print(f"\n{f'ns per element (median of {args.repeats})':44s} {'libm':>9s} {'pvtol._trig':>12s} {'speed-up':>9s}")
     for name, (libm, ours) in rows.items():
         print(f"{name:44s} {libm:9.2f} {ours:12.2f} {libm / ours:8.2f}x")
     result["speed_ns_per_element"] = {k: {"libm": v[0], "trig": v[1], "ratio": v[0] / v[1]} for k, v in rows.items()}
@@ -165,8 +166,8 @@ def main(argv=None) -> int:
         print(f"\n{'max error (ulp) against long double':44s} {'sin':>7s} {'cos':>7s} {'tan':>7s}   libm sin/cos   "
               f"abs err")
         for name, r in acc.items():
-            print(f"{name:44s} {r['sin']:7.3g} {r['cos']:7.3g} {r['tan']:7.3g}   {r['libm sin']:.3f}/{r['libm cos']:.3f}"
-                  f"    {r['abs sin/cos']:.2e}")
+            print(f"{name:44s} {r['sin']:7.3g} {r['cos']:7.3g} {r['tan']:7.3g}   "
+                  f"{r['libm sin']:.3f}/{r['libm cos']:.3f}    {r['abs sin/cos']:.2e}")
         result["accuracy"] = acc
     load1 = os.getloadavg()
     result["load_after"] = load1

@@ -29,7 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: kernel.py
 
-from kernel import ATOL, RTOL, T_FINAL, _box  # noqa: E402
+from kernel import ATOL, RTOL, T_FINAL, _box
 
 
 def main() -> int:
@@ -72,7 +72,8 @@ def main() -> int:
         ratio = np.array(times["own"]) / np.array(times["shared"])
         same = np.array_equal(outs["own"], outs["shared"], equal_nan=True)
         print(f"  {name}: own {np.median(times['own']):.3f} s, shared {np.median(times['shared']):.3f} s; "
-              f"ratio {np.median(ratio):.3f} (quartiles {np.percentile(ratio, 25):.3f}-{np.percentile(ratio, 75):.3f}); "
+              f"ratio {np.median(ratio):.3f} "
+              f"(quartiles {np.percentile(ratio, 25):.3f}-{np.percentile(ratio, 75):.3f}); "
               f"same bits: {same}")
     return 0
 
