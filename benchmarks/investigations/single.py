@@ -1,6 +1,6 @@
 """The Python side of one trajectory: Simulator.run and simulate against the compiled call alone.
 
-    python benchmarks/single.py [--baseline main] [--repeats 21] [--inner 200] [--json FILE]
+    python benchmarks/investigations/single.py [--baseline main] [--repeats 21] [--inner 200] [--json FILE]
 
 The paper's example (x0 = pvtol.PAPER_X0, 20 s, dop853 rtol 1e-8, atol 1e-10), final state only
 (t_eval = [0, 20]) and 201 outputs (t_eval = 201 evenly spaced times, as benchmarks/run.py
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+ROOT = HERE.parents[1]  # the checkout: benchmarks/investigations/ is two levels down
 T_FINAL = 20.0
 RTOL, ATOL = 1e-8, 1e-10
 NAMES = ["run", "kernel", "simulate", "run, no kernel", "simulate, no kernel"]
@@ -131,7 +131,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.worker:
         return worker(args)
-    sys.path.insert(0, str(HERE))
+    sys.path.insert(0, str(HERE.parent))  # benchmarks/: kernel.py
     from kernel import landed_tree
 
     with tempfile.TemporaryDirectory() as tmp:
