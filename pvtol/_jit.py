@@ -155,7 +155,7 @@ class _LazyCache(_caching._Cache):
     def load_overload(self, sig, target_context):
         try:
             return self._open().load_overload(sig, target_context)
-        except Exception:  # noqa: BLE001 - a truncated or foreign cache file: compile instead
+        except Exception:  # a truncated or foreign cache file: compile instead
             return None
 
     def save_overload(self, sig, data):
@@ -246,7 +246,7 @@ def with_callees(disp, replace, **bind):
     return copy
 
 
-def numpy_version(disp, _memo={}):
+def numpy_version(disp, _memo={}):  # noqa: B006 - the memo is shared by the calls on purpose
     """The compiled function ``disp`` as plain Python: its source function with every compiled
     function it calls replaced by that function's own numpy_version, so that it runs on NumPy
     arrays (or complex numbers for a complex-step derivative) and compiles nothing.

@@ -13,7 +13,7 @@ import math
 import os
 import re
 import reprlib
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -205,7 +205,7 @@ def finite_array(name: str, value, *, last: int | None = None, ndim: Iterable[in
         if last and ndim is None:
             want = f"have a last axis of length {last}"
         elif last:
-            want = "have shape " + " or ".join(("(%d,)" % last) if d == 1 else ("(N, %d)" % last) for d in ndim)
+            want = "have shape " + " or ".join(f"({int(last)},)" if d == 1 else f"(N, {int(last)})" for d in ndim)
         else:  # e.g. "be a number or a 1-dimensional array"
             want = "be " + " or ".join("a number" if d == 0 else f"a {d}-dimensional array" for d in ndim)
         raise PvtolInputError(f"{name} must {want}, got shape {arr.shape}")

@@ -161,4 +161,4 @@ def test_the_readme_links_into_the_docs_sources_and_every_link_resolves():
     nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
     for page in sorted((ROOT / "docs").rglob("*.md")):   # every hand-written page is in the site's navigation
         rel = page.relative_to(ROOT / "docs").as_posix()
-        assert rel in nav or rel == "controllers/index.md" and "controllers/" in nav, page  # its folder's SUMMARY
+        assert rel in nav or (rel == "controllers/index.md" and "controllers/" in nav), page  # its folder's SUMMARY

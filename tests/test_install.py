@@ -56,6 +56,7 @@ def test_readme_install_sequence_regular_then_editable(tmp_path):
     site = Path(_run([python, "-c", "import pvtol, os; print(os.path.dirname(pvtol.__file__))"], work,
                      env=env).stdout.strip())
     assert site.name == "pvtol" and site.parent != clone
+    assert (site / "py.typed").is_file(), "the PEP 561 marker is not installed"
     installed = {p.relative_to(site.parent).as_posix() for p in site.rglob("*") if p.is_file()}
     record = next(site.parent.glob("pvtol-*.dist-info")) / "RECORD"
     known = {line.split(",")[0] for line in record.read_text().splitlines()}

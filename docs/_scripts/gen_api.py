@@ -17,9 +17,9 @@ from pathlib import Path
 import mkdocs_gen_files
 
 sys.path.insert(0, str(Path(__file__).parent))
-from public_api import PUBLIC_MODULES, public_names, top_level_home  # noqa: E402
+from public_api import PUBLIC_MODULES, public_names, top_level_home
 
-import pvtol  # noqa: E402
+import pvtol
 
 nav = []
 index = ["# API reference", "",

@@ -14,10 +14,10 @@ from pathlib import Path
 import mkdocs_gen_files
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import fence  # noqa: E402
+from _common import fence
 
 os.environ["COLUMNS"] = "100"  # argparse wraps help to the terminal: one width for every build
-from pvtol.cli.main import COMMANDS, build_parser  # noqa: E402
+from pvtol.cli.main import COMMANDS, build_parser
 
 
 def _escape(text: str) -> str:

@@ -19,11 +19,11 @@ from pathlib import Path
 import mkdocs_gen_files
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import COMPARE_SIZE, fence  # noqa: E402
+from _common import COMPARE_SIZE, fence
 
-import pvtol  # noqa: E402
-from pvtol.analysis import compare as C  # noqa: E402
-from pvtol.analysis import margin  # noqa: E402
+import pvtol
+from pvtol.analysis import compare as C
+from pvtol.analysis import margin
 
 
 def reconstruction(doc: str) -> str | None:
@@ -110,7 +110,8 @@ for name in names:
                  for v in (r[k] for k in cols)]
         page.append(f"| {case} | " + " | ".join(cells) + " |")
     page += ["", "## Defaults", "", fence(repr(ctrl), "text"), ""]
-    page += ["## Equations and citation (the module's docstring)", "", fence(inspect.cleandoc(module.__doc__ or ""), "text"), ""]
+    page += ["## Equations and citation (the module's docstring)", "",
+             fence(inspect.cleandoc(module.__doc__ or ""), "text"), ""]
     page += ["## The class", "", fence(inspect.cleandoc(cls.__doc__ or ""), "text"), ""]
     with mkdocs_gen_files.open(f"controllers/{name}.md", "w") as f:
         f.write("\n".join(page))

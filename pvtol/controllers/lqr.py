@@ -118,7 +118,7 @@ class LQRController(Controller):
     law = staticmethod(lqr_law)
 
     @classmethod
-    def from_gain(cls, K, *, model: Params = Params(), target=(0.0, 0.0)) -> "LQRController":
+    def from_gain(cls, K, *, model: Params = Params(), target=(0.0, 0.0)) -> LQRController:
         """The law u = u_hover − K (s − s*) with a given 2 × 6 gain K (Q and R unused); K must
         make the nominal linearization of ``model`` at hover stable."""
         return cls(fixed_gain=K, model=model, target=target)

@@ -66,8 +66,8 @@ import numpy as np
 
 from .. import _trig as trig
 from .._jit import jit, numpy_version
-from .._validate import PvtolInputError, finite_float, items
 from .._nbtypes import LAW_SIG
+from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
 from ..model.coordinates import os_coordinates
 from .base import Controller
@@ -216,4 +216,5 @@ class OlfatiSaberController(Controller):
 
     def to_dict(self) -> dict:
         return {"name": self.name, "reconstruction": True, "gains": self.gains.to_dict(),
-                "limits": list(self.limits), "speeds": list(self.speeds), "model": self.model.to_dict(), "target": list(self.target)}
+                "limits": list(self.limits), "speeds": list(self.speeds), "model": self.model.to_dict(),
+                "target": list(self.target)}

@@ -11,8 +11,8 @@ raised again by ``simulate``.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 from numba import objmode
@@ -24,7 +24,7 @@ from .._validate import PvtolInputError, _show, whole_number
 from .base import Controller
 
 #: live Python laws by slot; the compiled bridge finds its function through p[0]
-_REGISTRY: dict[int, "PythonController"] = {}
+_REGISTRY: dict[int, PythonController] = {}
 _ERRORS: dict[int, BaseException] = {}
 _SLOTS = itertools.count()
 PYTHON_ERROR = 2
@@ -65,9 +65,22 @@ def python_bridge_law(t, s, p, u, ds):
 class PythonController(Controller):
     """A Python function as a controller (the slow path: the kernel calls back into Python).
 
-    fn: the function fn(t, state) -> (u1, u2); label: its name in results; target: the hover point;
-    n_own_states: the number of its own states (0). Raises PvtolInputError for an fn that is not callable, a label that is not a string
-    or an invalid target; a value fn returns of the wrong size is an error when it is called."""
+    Parameters
+    ----------
+    fn : callable
+        The law ``fn(t, state) -> (u1, u2)``; a value of the wrong size is an error when it is called.
+    label : str
+        Its name in results.
+    n_own_states : int
+        The number of its own states (0).
+    target : tuple of float
+        The hover point (x, y).
+
+    Raises
+    ------
+    PvtolInputError
+        For an `fn` that is not callable, a `label` that is not a string or an invalid `target`.
+    """
     fn: Callable = None
     label: str = "python"
     n_own_states: int = 0

@@ -17,8 +17,8 @@ from .._optional import require
 
 gymnasium = require("gymnasium", "gym", "pvtol.envs (the gymnasium environments)")
 
-from ._core import HoverConfig
-from .hover import HoverEnv, HoverVectorEnv, paper_baseline, paper_policy
+from ._core import HoverConfig  # noqa: E402 - after require(): a clear message when gymnasium is missing
+from .hover import HoverEnv, HoverVectorEnv, paper_baseline, paper_policy  # noqa: E402
 
 ENV_ID = "pvtol/Hover-v0"
 

@@ -22,8 +22,17 @@ import numpy as np
 from numba import prange, types
 
 from .._jit import compiled, jit
-from .._validate import (PvtolInputError, _show, choice, finite_array, finite_float, items, label, no_extra_kwargs,
-                         whole_number)
+from .._validate import (
+    PvtolInputError,
+    _show,
+    choice,
+    finite_array,
+    finite_float,
+    items,
+    label,
+    no_extra_kwargs,
+    whole_number,
+)
 from ..integrators import METHODS
 from ..model import N_INPUTS, N_STATES, Params
 from ..simulation import openloop as _step
@@ -97,7 +106,7 @@ class HoverConfig:
     delay: int = 0
 
     @classmethod
-    def from_options(cls, options: dict, func: str = "HoverEnv") -> "HoverConfig":
+    def from_options(cls, options: dict, func: str = "HoverEnv") -> HoverConfig:
         no_extra_kwargs(func, {k: v for k, v in options.items() if k not in cls.__dataclass_fields__},
                         cls.__dataclass_fields__)
         return cls(**options)
@@ -128,7 +137,7 @@ class HoverConfig:
         set_("u2_max", finite_float("u2_max", self.u2_max, positive=True))
         set_("state_cost", _per_state("state_cost", self.state_cost))
         cost = finite_array("input_cost", self.input_cost, ndim=(0, 1))
-        if cost.ndim == 1 and cost.size != N_INPUTS or np.any(cost < 0):
+        if (cost.ndim == 1 and cost.size != N_INPUTS) or np.any(cost < 0):
             raise PvtolInputError(f"input_cost must be a number or 2 numbers >= 0, got {_show(cost)}")
         set_("input_cost", tuple(float(v) for v in np.broadcast_to(cost, (N_INPUTS,))))
         set_("crash_penalty", finite_float("crash_penalty", self.crash_penalty, nonnegative=True))

@@ -137,11 +137,11 @@ class Aircraft:
         """eps, gravity and drag for ``pvtol.simulate(x0, t_final, **aircraft.plant_kwargs())``."""
         return {"eps": self.eps, "gravity": 1.0, "drag": self.drag}
 
-    def with_length_unit(self, length_unit: float) -> "Aircraft":
+    def with_length_unit(self, length_unit: float) -> Aircraft:
         """The same aircraft with another length unit L [m]."""
         return replace(self, length_unit=length_unit)
 
-    def with_eps(self, eps: float) -> "Aircraft":
+    def with_eps(self, eps: float) -> Aircraft:
         """The same aircraft with the length unit L = J / (m r ε) that makes its ε equal to eps."""
         eps = finite_float("eps", eps, positive=True)
         if self.r == math.inf:
@@ -218,7 +218,7 @@ class Aircraft:
                 "g": self.g, "c": self.c, "length_unit": self.length_unit}
 
     @classmethod
-    def from_dict(cls, d) -> "Aircraft":
+    def from_dict(cls, d) -> Aircraft:
         """The inverse of :meth:`to_dict` (validated)."""
         if not isinstance(d, dict):
             raise PvtolInputError(f"aircraft must be a dict of m, J, r, g, c, length_unit; got {_show(d)}")
@@ -231,7 +231,7 @@ class Aircraft:
         return cls(**d)
 
     @classmethod
-    def from_spec(cls, spec: str) -> "Aircraft":
+    def from_spec(cls, spec: str) -> Aircraft:
         """The Aircraft of ``spec``: a preset name, or ``"m=4,J=0.0475,r=0.25[,g=9.81][,c=0.05][,L=1]"``
         (SI units; L: the length unit). Returns an Aircraft; raises PvtolInputError for an unknown
         preset, a malformed spec or an invalid value."""
@@ -265,7 +265,7 @@ class Aircraft:
         return cls(**{SPEC_KEYS[k]: v for k, v in values.items()})
 
     @classmethod
-    def preset(cls, name: str) -> "Aircraft":
+    def preset(cls, name: str) -> Aircraft:
         """A named aircraft (see :func:`aircraft_presets`)."""
         if not isinstance(name, str) or name not in PRESETS:
             raise PvtolInputError(f"unknown aircraft preset {_show(name)}; valid: {', '.join(PRESETS)}")

@@ -17,7 +17,7 @@ from .. import _trig as trig
 from .._jit import inline_source, jit, numpy_version
 from .._nbtypes import FIELD_SIG
 from .._validate import PvtolInputError, finite_array
-from .params import Params, N_STATES, N_INPUTS
+from .params import N_INPUTS, N_STATES, Params
 
 
 @jit(error_model="numpy")

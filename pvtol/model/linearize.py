@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validate import finite_array
-from .params import Params, N_STATES, N_INPUTS
+from .params import N_INPUTS, N_STATES, Params
 
 
 def linearize(params: Params = Params(), state=None, u=None) -> tuple[np.ndarray, np.ndarray]:

@@ -40,7 +40,7 @@ class Params:
         object.__setattr__(self, "drag", finite_float("drag", self.drag, nonnegative=True))
 
     @staticmethod
-    def check(params, name: str = "params") -> "Params":
+    def check(params, name: str = "params") -> Params:
         """params itself, if it is a Params (a PvtolInputError, which is also a TypeError, if not)."""
         if not isinstance(params, Params):
             raise PvtolInputError(f"{name} must be pvtol.Params, got {type(params).__name__}")

@@ -6,10 +6,10 @@ Save with :func:`save_figure` (``close=True`` frees the figure) or ``fig.savefig
 """
 
 from ._labels import UNIT_SYSTEMS, equals, label, symbol, unit
-from .plots import FIGURE_FORMATS, plot_states, plot_states_and_inputs, save_figure
 from .aircraft import AircraftDrawing
 from .animate import ANIMATION_FORMATS, Animation, animate
 from .path import plot_path
+from .plots import FIGURE_FORMATS, plot_states, plot_states_and_inputs, save_figure
 
 __all__ = ["plot_states", "plot_states_and_inputs", "save_figure", "FIGURE_FORMATS", "label", "symbol", "unit",
            "equals", "UNIT_SYSTEMS", "AircraftDrawing", "Animation", "animate", "plot_path", "ANIMATION_FORMATS"]

@@ -16,7 +16,7 @@ import numpy as np
 
 from .._validate import PvtolInputError
 from ..model import N_STATES
-from ..simulation import SIResult, SimulationResult
+from ..simulation import SimulationResult, SIResult
 
 
 def _view(si: SIResult) -> SimulationResult:

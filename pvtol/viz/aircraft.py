@@ -84,8 +84,8 @@ class AircraftDrawing:
     Raises PvtolInputError for a size or scale that is not a finite positive number.
     """
 
-    def __init__(self, ax, *, size: float = 1.0, color=None, label: str | None = None, thrust_scale: float | None = None,
-                 moment_scale: float | None = None, zorder: float = 3.0):
+    def __init__(self, ax, *, size: float = 1.0, color=None, label: str | None = None,
+                 thrust_scale: float | None = None, moment_scale: float | None = None, zorder: float = 3.0):
         from matplotlib.axes import Axes
         from matplotlib.patches import Polygon
 

@@ -94,7 +94,7 @@ def plot_path(results, *, ax=None, labels=None, every: float | None = None, size
             else:
                 instants = np.array([t0])
         else:
-            instants = t0 + every * np.arange(int(math.floor((run.t_last - t0) / every * (1 + 1e-12))) + 1)
+            instants = t0 + every * np.arange(math.floor((run.t_last - t0) / every * (1 + 1e-12)) + 1)
         states, u, _ = interpolate(run, instants)
         for s, uk in zip(states, u):
             drawing = AircraftDrawing(ax, size=size, color=color, thrust_scale=thrust_scale,
