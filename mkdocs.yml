@@ -7,6 +7,9 @@ exclude_docs: |
   _scripts/
   *.png
 strict: true
+# pages are files (getting-started.html, not getting-started/): with the offline plugin below, the built
+# site works opened from disk (file://), every internal link naming a file
+use_directory_urls: false
 validation:
   nav:
     omitted_files: warn
@@ -38,9 +41,21 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.tabbed:
       alternate_style: true
+  # $...$ and $$...$$ as math, rendered in the browser by KaTeX, served from the site itself (docs/javascripts/)
+  - pymdownx.arithmatex:
+      generic: true
+
+extra_javascript:
+  - javascripts/katex/katex.min.js
+  - javascripts/katex/contrib/auto-render.min.js
+  - javascripts/katex-render.js
+extra_css:
+  - javascripts/katex/katex.min.css
 
 plugins:
   - search
+  # mkdocs-material's built-in plugin: search and navigation without a web server
+  - offline
   - gen-files:
       scripts:
         - docs/_scripts/gen_controllers.py
@@ -55,7 +70,13 @@ plugins:
         python:
           paths: [.]
           options:
-            docstring_style: null
+            # numpydoc sections (Parameters, Returns, Raises) rendered as tables; tests/test_docstrings.py
+            # parses every public docstring with the same parser
+            docstring_style: numpy
+            docstring_section_style: table
+            docstring_options:
+              warn_missing_types: false
+            merge_init_into_class: true
             show_source: false
             show_root_heading: true
             show_root_full_path: true

@@ -13,13 +13,13 @@ extensions can land where it does harm (found by interrupting ``pvtol roa`` at r
   callbacks), Python prints it as "Exception ignored in ..." and drops it: the run goes on;
   C code that calls ``PyErr_Print`` during an import does the same through ``sys.excepthook``.
 
-:func:`held` runs compiled code with Ctrl-C held until it returns (it cannot interrupt compiled
-code anyway: Python handles signals only between bytecodes), then raises it. :func:`watched`
+`held` runs compiled code with Ctrl-C held until it returns (it cannot interrupt compiled
+code anyway: Python handles signals only between bytecodes), then raises it. `watched`
 compiles with Ctrl-C raising at once, as usual, but one dropped inside a callback is raised
-when the compile returns. :func:`catching` replaces Python's printout of a dropped interrupt by
-a note (:data:`dropped`) that :func:`checkpoint` turns back into KeyboardInterrupt; the runner
-calls it after every chunk, the command line before it reports success. :func:`on_sigint` is
-Python's behaviour plus a record (:data:`requested`), so that the command line can tell an
+when the compile returns. `catching` replaces Python's printout of a dropped interrupt by
+a note (`dropped`) that `checkpoint` turns back into KeyboardInterrupt; the runner
+calls it after every chunk, the command line before it reports success. `on_sigint` is
+Python's behaviour plus a record (`requested`), so that the command line can tell an
 interrupt that surfaced as another exception. held and watched step aside outside the main
 thread or when a program has its own Ctrl-C handler.
 """
@@ -33,9 +33,9 @@ import threading
 
 #: a Ctrl-C arrived while one of this module's handlers was installed
 requested = False
-#: a Ctrl-C is held by :func:`held` and waits to be raised (a Python controller's bridge reads it)
+#: a Ctrl-C is held by `held` and waits to be raised (a Python controller's bridge reads it)
 pending = False
-#: a KeyboardInterrupt was dropped by a callback that could not raise it (see :func:`catching`)
+#: a KeyboardInterrupt was dropped by a callback that could not raise it (see `catching`)
 dropped = False
 
 
@@ -43,7 +43,7 @@ dropped = False
 def catching():
     """While the body runs, an interrupt that C code prints and drops (through
     ``sys.unraisablehook``, or ``sys.excepthook`` from ``PyErr_Print``, as an extension's import
-    can) is noted in :data:`dropped` instead of printed; other exceptions go to the hooks that
+    can) is noted in `dropped` instead of printed; other exceptions go to the hooks that
     were there before."""
     previous_unraisable, previous_except = sys.unraisablehook, sys.excepthook
 
@@ -77,7 +77,7 @@ def checkpoint() -> None:
 
 
 def on_sigint(signum, frame):
-    """Ctrl-C as Python's KeyboardInterrupt, remembered in :data:`requested`."""
+    """Ctrl-C as Python's KeyboardInterrupt, remembered in `requested`."""
     global requested
     requested = True
     raise KeyboardInterrupt

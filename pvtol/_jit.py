@@ -2,11 +2,11 @@
 
 Two rules, and why:
 
-- **Nothing compiles at import.** :func:`jit` never compiles eagerly, even when given a
-  signature: the signature is applied on first use (:func:`compiled`, or numba's own call-time
+- **Nothing compiles at import.** `jit` never compiles eagerly, even when given a
+  signature: the signature is applied on first use (`compiled`, or numba's own call-time
   compilation). ``pvtol --version``, ``pvtol --help`` and ``import pvtol`` compile nothing.
 - **The cache lives outside the installed package**, in a per-user folder
-  (:func:`cache_root`; the environment variable ``PVTOL_CACHE_DIR`` overrides it). numba's
+  (`cache_root`; the environment variable ``PVTOL_CACHE_DIR`` overrides it). numba's
   default writes ``__pycache__/*.nbi|*.nbc`` next to the sources; pip does not know those files,
   so an uninstall left ``site-packages/pvtol/`` behind as a namespace package that shadowed a
   later editable install. Inside the root, one folder per (Python, numba, pvtol source) —
@@ -39,7 +39,7 @@ from ._interrupt import watched
 ENV = "PVTOL_CACHE_DIR"
 PACKAGE_DIR = Path(__file__).resolve().parent
 
-#: every dispatcher made by :func:`jit`, in creation order (see :func:`n_compiled`)
+#: every dispatcher made by `jit`, in creation order (see `n_compiled`)
 DISPATCHERS: list = []
 _said: set[str] = set()
 
@@ -56,7 +56,7 @@ def default_cache_root() -> Path:
 
 
 def cache_root() -> Path:
-    """``$PVTOL_CACHE_DIR`` if set (and not empty), else :func:`default_cache_root`."""
+    """``$PVTOL_CACHE_DIR`` if set (and not empty), else `default_cache_root`."""
     value = os.environ.get(ENV, "")
     return Path(value).expanduser() if value else default_cache_root()
 
@@ -178,7 +178,7 @@ def jit(signature=None, **options):
     """``numba.njit(**options)`` with pvtol's cache; ``signature`` is recorded, not compiled.
 
     Use ``@jit(SIG, error_model="numpy")`` or ``@jit(inline="always", ...)``; compile a recorded
-    signature with :func:`compiled`. ``cache`` is always on and not an option here.
+    signature with `compiled`. ``cache`` is always on and not an option here.
     """
     if "cache" in options:
         raise TypeError("pvtol._jit.jit caches always; drop the cache option")
@@ -204,7 +204,7 @@ def inline_source(func, impl=None):
     (``numba.extending.overload(..., inline="always")``), so a caller's lane loop sees straight-line
     arithmetic. func's parameters must have no defaults. Returns func (usable as a decorator).
 
-    Why not a :func:`jit` dispatcher: a compiled function's ``.py_func`` run on arrays would call
+    Why not a `jit` dispatcher: a compiled function's ``.py_func`` run on arrays would call
     it compiled (and compile an array version on first use), not as NumPy; the analyses,
     tests and benchmarks run the laws' and the field's ``.py_func`` as their NumPy source."""
     from numba.extending import overload
@@ -219,7 +219,7 @@ def inline_source(func, impl=None):
 
 
 def compiled(disp, signature=None):
-    """The compile result of ``disp`` for ``signature`` (default: the one given to :func:`jit`),
+    """The compile result of ``disp`` for ``signature`` (default: the one given to `jit`),
     compiling it (or loading it from the cache) on first use."""
     sig = signature if signature is not None else disp.pvtol_signature
     if sig is None:
@@ -266,7 +266,7 @@ def num_threads() -> int:
     thread, what ``numba.get_num_threads()`` gives there and the scalar kernel's ``prange`` uses
     (``numba.set_num_threads`` lowers it; ``NUMBA_NUM_THREADS``, default the cores, is the most).
     Until numba's threading layer has started (set_num_threads starts it), that is
-    NUMBA_NUM_THREADS, read without starting the layer: starting it costs about 40 ms, and the
+    NUMBA_NUM_THREADS, read without starting the layer: starting it takes a noticeable time, and the
     lane batch and the memory check do not need it. (Whether it has started is numba's private
     flag ``parallel._is_initialized``; without it, get_num_threads is called.)"""
     from numba.np.ufunc import parallel
@@ -282,7 +282,7 @@ def n_compiled() -> int:
 
 
 def _is_cache_folder(path: Path) -> bool:
-    """A folder :func:`cache_dir` made: py<XY>-numba<version>-<16 hex digits>."""
+    """A folder `cache_dir` made: py<XY>-numba<version>-<16 hex digits>."""
     name = path.name
     head, _, digest = name.rpartition("-")
     return (path.is_dir() and not path.is_symlink() and name.startswith("py") and "-numba" in head
@@ -299,7 +299,7 @@ def cache_info() -> dict:
 
 
 def clear_cache() -> int:
-    """Delete every folder of compiled code under :func:`cache_root` (nothing else there is
+    """Delete every folder of compiled code under `cache_root` (nothing else there is
     touched, so a PVTOL_CACHE_DIR shared with other files is safe); returns how many."""
     import shutil
 

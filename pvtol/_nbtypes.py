@@ -27,7 +27,7 @@ class CompiledFunction(types.WrapperAddressProtocol):
     """A compiled function handed to a kernel by address.
 
     Passing the numba dispatcher itself works too, but numba then re-derives its address at
-    every kernel call (about 80 µs, measured); this object derives it once.
+    every kernel call; this object derives it once.
     """
 
     def __init__(self, dispatcher, signature):

@@ -1,7 +1,7 @@
 """Optional dependencies: imported where they are used, never by ``import pvtol``.
 
 Each optional ecosystem is an extra of the package (``pip install "pvtol[EXTRA]"``); a function
-that needs one calls :func:`require`, which imports it or says which extra to install.
+that needs one calls `require`, which imports it or says which extra to install.
 """
 
 from __future__ import annotations

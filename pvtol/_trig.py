@@ -8,7 +8,7 @@ Python they are NumPy code (arrays, Python floats, complex numbers: the complex-
 derivatives of the controllers' ``*_terms`` go through them) and give bit for bit what the
 compiled code gives.
 
-Method (all four share one argument reduction; :func:`sincos` returns both from one):
+Method (all four share one argument reduction; `sincos` returns both from one):
 
 1. quadrant ``k = rint(x · 2/π)`` (+0.0, so that ``k`` is never −0 and ``sin(−0) = −0``);
 2. Cody–Waite reduction ``r + y = x − k·π/2`` with π/2 split into three parts of 28–32
@@ -21,7 +21,7 @@ Method (all four share one argument reduction; :func:`sincos` returns both from 
    ``a = (1 − o)(1 − 2h)`` and ``b = 2oh − o`` are in {−1, ±0, 1}, and
    ``sin x = a·S − b·C``, ``cos x = a·C + b·S`` (S, C the polynomials): exact selects, written
    so that the unselected zero term never flips the sign of sin(±0);
-5. tan: S/C (or −C/S) with one correction by the exact residual (see :func:`tan`).
+5. tan: S/C (or −C/S) with one correction by the exact residual (see `tan`).
 
 No FMA anywhere: numba does not contract ``a*b + c`` (no fastmath), NumPy cannot, so the two
 paths agree bit for bit; LLVM still vectorizes (``vmulpd``/``vaddpd`` on ymm/zmm registers).
@@ -31,8 +31,8 @@ the TwoSum and Dekker error terms and the sign of sin(−0).
 In compiled code every function is inlined into its caller's IR (``inline="always"``, through
 ``numba.extending.overload`` on the same source), so a caller's loop sees straight-line
 arithmetic: a call to a compiled function that is not inlined leaves the loop around it scalar
-(measured: ``out[i] = cos(a[i])`` compiles to 87 packed ymm instructions inlined, to none through
-a non-inlined wrapper). The cost is compile time in each caller, paid once per cache. They are
+(``out[i] = cos(a[i])`` compiles to packed vector instructions inlined, to scalar ones through a
+non-inlined wrapper). The cost is compile time in each caller, paid once per cache. They are
 not ``pvtol._jit.jit`` dispatchers because a law's ``.py_func`` on arrays would then compile an
 array version of each on first use (see the end of this module).
 
@@ -197,7 +197,7 @@ def _tan(x):
 
 def _blockwise(func, x):
     """func(x), on a large array in blocks that stay in cache (the ~90 temporaries of the
-    arithmetic on a whole 10^6-element array made it memory-bound: 4x slower); same bits."""
+    arithmetic on a whole 10^6-element array would make it memory-bound); same bits."""
     if not isinstance(x, np.ndarray) or x.size <= BLOCK:
         return func(x)
     flat = x.reshape(-1)
@@ -227,7 +227,7 @@ def cos(x):
 
 
 def tan(x):
-    """tan x, branch-free; scalars (compiled) or arrays (NumPy). See :func:`_tan`."""
+    """tan x, branch-free; scalars (compiled) or arrays (NumPy). See `_tan`."""
     return _blockwise(_tan, x)
 
 
@@ -238,9 +238,8 @@ def tan(x):
 # compiles nothing. Inside compiled code numba takes the arithmetic (the same source) as the
 # implementation and inlines it into the caller's IR (``inline="always"``), so a caller's loop
 # over lanes sees straight-line arithmetic it can vectorize. (As ``pvtol._jit.jit`` dispatchers,
-# a ``.py_func`` called on arrays compiled an array version of each: 12 s for
-# ``PaperController().terms`` on a 2-D array, 63 s on a 3-D one, measured on the loaded machine;
-# and a non-inlined call to a compiled function leaves a loop around it scalar.) There is nothing
+# a ``.py_func`` called on arrays would compile an array version of each, once per array shape,
+# seconds each; and a non-inlined call to a compiled function leaves a loop around it scalar.) There is nothing
 # to cache here: the code is compiled as part of each caller, and cached with it.
 
 

@@ -1,7 +1,7 @@
 """Input validation shared by every public entry point.
 
-Every check raises :class:`PvtolInputError` whose message names the argument, shows what was
-received (shortened by :func:`_show`), and says what is needed. The command line turns these
+Every check raises `PvtolInputError` whose message names the argument, shows what was
+received (shortened by `_show`), and says what is needed. The command line turns these
 into one line on stderr and exit status 2.
 """
 
@@ -35,7 +35,7 @@ _LABELS: contextvars.ContextVar[dict | None] = contextvars.ContextVar("pvtol_arg
 
 def label(name: str) -> str:
     """How the caller spells the argument ``name``: the name itself in Python, the option on the
-    command line ("t_final" is "--t-final" there; the CLI sets the spelling with :func:`labels`).
+    command line ("t_final" is "--t-final" there; the CLI sets the spelling with `labels`).
     Messages say ``label(name)`` wherever they name an argument."""
     mapping = _LABELS.get()
     return mapping.get(name, name) if mapping else name

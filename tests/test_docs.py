@@ -66,13 +66,13 @@ def site(tmp_path_factory):
 
 
 def test_strict_build_succeeds_and_has_every_section(site):
-    for page in ["index.html", "getting-started/index.html", "paper/simulation/index.html",
-                 "paper/claims-at-scale/index.html", "gallery/index.html", "reference/cli/index.html",
-                 "reference/api/index.html", "guides/own-controller/index.html"]:
+    for page in ["index.html", "getting-started.html", "paper/simulation.html",
+                 "paper/claims-at-scale.html", "gallery/index.html", "reference/cli.html",
+                 "reference/api/index.html", "guides/own-controller.html"]:
         assert (site / page).is_file(), page
     # the paper and gallery figures are drawn by the build (inline SVG), not pasted PNGs
-    for page in ["paper/simulation", "paper/claims-at-scale", "gallery", "controllers"]:
-        text = (site / page / "index.html").read_text(encoding="utf-8")
+    for page in ["paper/simulation.html", "paper/claims-at-scale.html", "gallery/index.html", "controllers/index.html"]:
+        text = (site / page).read_text(encoding="utf-8")
         article = text[text.find("<article"):text.find("</article>")]
         assert "<svg" in article and not re.search(r"<img[^>]*\.png", article), page
     assert "data:image/gif;base64," in (site / "gallery" / "index.html").read_text(encoding="utf-8")
@@ -83,7 +83,7 @@ def test_every_controller_has_a_page_that_agrees_with_the_code(site):
     from pvtol.analysis import margin
 
     for name in pvtol.controllers.available():
-        text = _text(site / "controllers" / name / "index.html")
+        text = _text(site / "controllers" / f"{name}.html")
         cls = pvtol.controllers.REGISTRY[name]
         assert cls.__name__ in text and repr(pvtol.controllers.make(name))[:60] in text
         try:
@@ -101,7 +101,7 @@ def test_every_controller_has_a_page_that_agrees_with_the_code(site):
 def test_the_cli_reference_lists_every_command_and_option_of_the_parsers(site):
     from pvtol.cli.main import COMMANDS, build_parser
 
-    text = _text(site / "reference" / "cli" / "index.html")
+    text = _text(site / "reference" / "cli.html")
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     assert set(sub.choices) == set(COMMANDS)
     for name, parser in sub.choices.items():
@@ -117,7 +117,7 @@ def test_the_api_reference_documents_every_public_name(site):
     import pvtol
 
     ids = set()
-    for page in (site / "reference" / "api").rglob("index.html"):
+    for page in (site / "reference" / "api").rglob("*.html"):
         ids |= set(re.findall(r'id="([^"]+)"', page.read_text(encoding="utf-8")))
     for module in PUBLIC_MODULES:
         mod = importlib.import_module(module)
@@ -129,6 +129,74 @@ def test_the_api_reference_documents_every_public_name(site):
     index = _text(site / "reference" / "api" / "index.html")
     for name in pvtol.__all__:
         assert f"pvtol.{name}" in index
+
+
+def _internal_links(page: Path) -> list[str]:
+    """The href and src targets of a built page that point into the site (not to another host, not a
+    mail address, not only an anchor on the page itself)."""
+    text = page.read_text(encoding="utf-8")
+    targets = re.findall(r'(?:href|src)="([^"]*)"', text)
+    return [html.unescape(t) for t in targets if t and not re.match(r"[a-z][a-z0-9+.-]*:", t) and not t.startswith("#")]
+
+
+def test_the_site_works_opened_from_disk_every_internal_link_names_a_file_that_exists(site):
+    """use_directory_urls: false with mkdocs-material's offline plugin: a link opened from file:// names
+    a file (a link to a folder would show a folder listing), and that file is in the site."""
+    pages = sorted(site.rglob("*.html"))
+    assert len(pages) > 30
+    checked = 0
+    for page in pages:
+        for link in _internal_links(page):
+            target = link.split("#")[0].split("?")[0]
+            if not target:
+                continue
+            assert not target.endswith("/"), f"{page.relative_to(site)}: a link to a folder: {link}"
+            resolved = (page.parent / target).resolve()
+            assert resolved.is_relative_to(site.resolve()) and resolved.is_file(), \
+                f"{page.relative_to(site)}: {link} is not a file of the site"
+            checked += 1
+    assert checked > 1000
+    # the offline plugin's search: the index is a script the page loads, not a file fetched by a request
+    assert (site / "search" / "search_index.js").is_file()
+
+
+def test_the_model_and_law_page_renders_its_equations_with_katex_from_the_site(site):
+    page = site / "paper" / "model-and-law.html"
+    text = page.read_text(encoding="utf-8")
+    article = text[text.find("<article"):text.find("</article>")]
+    # pymdownx.arithmatex's markup: display equations (the model, the law) and inline math
+    displays = re.findall(r'<div class="arithmatex">(.*?)</div>', article, re.S)
+    assert len(displays) >= 4 and len(re.findall(r'<span class="arithmatex">', article)) >= 20
+    model = html.unescape(next(d for d in displays if r"\tag{1}" in d))
+    for term in (r"\ddot x", r"\varepsilon \cos\theta\, u_2", r"\ddot\theta &= u_2"):
+        assert term in model, term
+    law = html.unescape(next(d for d in displays if "(17)" in d))
+    assert r"\frac{g + r_2}{\cos\theta}" in law and r"\cos^2\theta - 2 \tan\theta\, \dot\theta^2" in law
+    # the page loads KaTeX, its auto-render and the site's call of it from the site's own files, and the
+    # stylesheet's fonts are there too
+    scripts = re.findall(r'<script src="([^"]+)"', text)
+    for name in ("katex.min.js", "auto-render.min.js", "katex-render.js"):
+        src = next(s for s in scripts if s.split("?")[0].endswith(name))
+        assert "://" not in src and (page.parent / src.split("?")[0]).is_file(), src
+    css = site / "javascripts" / "katex" / "katex.min.css"
+    fonts = re.findall(r"url\((fonts/[^)]+\.woff2)\)", css.read_text(encoding="utf-8"))
+    assert fonts and all((css.parent / f).is_file() for f in fonts)
+    assert "renderMathInElement" in (site / "javascripts" / "katex-render.js").read_text(encoding="utf-8")
+
+
+def test_no_page_or_notebook_names_a_private_module_of_pvtol():
+    """Users learn the public API: a docs page or a notebook that names `pvtol._something` teaches a name
+    that may change without notice. The About pages (docs/about/) describe the design to the people who
+    work on pvtol, internals included, and are not checked."""
+    sources = [p for p in sorted((ROOT / "docs").rglob("*.md")) if "about" not in p.relative_to(ROOT / "docs").parts]
+    sources += sorted((ROOT / "examples").glob("*.ipynb"))
+    assert any(p.suffix == ".ipynb" for p in sources)
+    private = re.compile(r"\bpvtol(?:\.[a-z][a-z0-9_]*)*\._[a-z][a-z0-9_]*")
+    found = [f"{p.relative_to(ROOT)}: {m.group(0)}" for p in sources
+             for m in private.finditer(p.read_text(encoding="utf-8"))]
+    assert found == []
+    assert private.search("from pvtol._nbtypes import LAW_SIG") and private.search("pvtol.controllers._extension")
+    assert not private.search("pvtol.controllers.LAW_SIG")
 
 
 @pytest.mark.parametrize("text, needle", [

@@ -1,12 +1,11 @@
-"""Controllers: one interface (:class:`Controller`), one module per paper."""
+"""Controllers: one interface (`Controller`), one module per paper."""
 
 from __future__ import annotations
 
 import functools
 
-from .._nbtypes import LAW_SIG, OUT_OF_DOMAIN
 from .._validate import PvtolInputError, _show
-from .base import Controller
+from .base import LAW_SIG, OUT_OF_DOMAIN, Controller
 from .bounded import BoundedController
 from .flatness import FlatnessController, FlatnessGains
 from .hauser import HauserController, HauserGains
@@ -35,18 +34,40 @@ def _default(name: str) -> Controller:
 
 
 def available() -> list[str]:
-    """Returns the names of the registered controllers, sorted (what ``make``, ``simulate(controller=...)``
-    and ``--controller`` accept). Takes nothing and raises nothing."""
+    """The names of the registered controllers, sorted.
+
+    They are what `make`, ``simulate(controller=...)`` and ``--controller`` accept. Takes nothing and
+    raises nothing.
+
+    Returns
+    -------
+    list of str
+        The names.
+    """
     return sorted(REGISTRY)
 
 
 def make(name_or_controller, **options) -> Controller:
     """A controller object from a name (with its options) or an existing controller.
 
-    name_or_controller: a registered name (see available()) with its options, a Controller (returned
-    as it is; no options), or a Python function fn(t, state) -> (u1, u2) (wrapped in a
-    PythonController). Returns the Controller. Raises PvtolInputError for an unknown name (listing
-    the valid ones), an unknown or invalid option, or options given with a Controller object.
+    Parameters
+    ----------
+    name_or_controller : str, Controller or callable
+        A registered name (see `available`), a Controller (returned as it is; no options), or a
+        Python function ``fn(t, state) -> (u1, u2)`` (wrapped in a `PythonController`).
+    **options
+        The options of the named controller's constructor.
+
+    Returns
+    -------
+    Controller
+        The controller.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown name (listing the valid ones), an unknown or invalid option, or options
+        given with a Controller object.
     """
     if isinstance(name_or_controller, Controller):
         if options:

@@ -3,7 +3,7 @@
 A controller is a frozen object holding its gains and its *nominal* model (never the true
 plant). The simulator reads four things from it:
 
-- ``law``: a compiled function with signature :data:`pvtol._nbtypes.LAW_SIG`,
+- ``law``: a compiled function with signature `LAW_SIG` (``pvtol.controllers.LAW_SIG``),
   ``law(t, s, p, u, ds) -> status``, writing the input u = (u1, u2) and, for controllers with
   their own states, their derivatives into ds[6:]; it returns ``OUT_OF_DOMAIN`` where it is
   undefined. It must not read anything but its arguments.
@@ -19,11 +19,25 @@ from typing import ClassVar
 import numpy as np
 from numba import types
 
+from .. import _nbtypes
 from .._interrupt import held
 from .._jit import compiled, jit
-from .._nbtypes import LAW_SIG, LawType, by_address
+from .._nbtypes import LawType, by_address
 from .._validate import PvtolInputError, _show, finite_array, finite_float, items
 from ..model import N_INPUTS, N_STATES, Params
+
+LAW_SIG = _nbtypes.LAW_SIG
+"""The compiled signature of a controller's law: ``law(t, s, p, u, ds) -> status``.
+
+``@numba.njit(LAW_SIG)`` compiles a law that the simulator's kernels call: t the time, s the state
+(the plant's six entries, then the controller's own), p the float vector of the controller's
+``params_array()``; the law writes the input (u1, u2) into u and the derivatives of its own states
+into ds[6:], and returns 0, or `OUT_OF_DOMAIN` where it is undefined.
+"""
+
+OUT_OF_DOMAIN = _nbtypes.OUT_OF_DOMAIN
+"""The status a law returns at a state outside its domain (the trajectory stops there, with the
+status `Status.LEFT_DOMAIN`)."""
 
 
 @jit(types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]),

@@ -98,14 +98,32 @@ def _positive_pair(name, pair) -> tuple[float, float]:
 class BoundedController(Controller):
     """Bounded-input cascade of Zavala-Río, Fantoni & Lozano (reconstruction, see the module docstring).
 
-    ky, kx, ktheta: PD gains (k_p, k_d) of the altitude, lateral and attitude loops;
-    y_level (L_y < g), x_level (L_x): bounds of the desired accelerations r2, r1;
-    theta_levels (M1 < M2/2): inner and outer saturation of the rolling moment, |u2| < M2;
-    cos_min (c_min ≤ cos θ_max): thrust cap, u1 ∈ (g − L_y, (g + L_y)/c_min).
-    ``model`` is the nominal model (its ε is ignored); ``target`` the hover point (x*, y*).
+    Parameters
+    ----------
+    ky : tuple of float
+        The PD gains (k_p, k_d) of the altitude loop.
+    y_level : float
+        L_y < g, the bound of the desired vertical acceleration r2.
+    kx : tuple of float
+        The PD gains (k_p, k_d) of the lateral loop.
+    x_level : float
+        L_x, the bound of the desired lateral acceleration r1.
+    ktheta : tuple of float
+        The PD gains (k_p, k_d) of the attitude loop.
+    theta_levels : tuple of float
+        (M1, M2) with M1 < M2/2: the inner and outer saturation of the rolling moment, |u2| < M2.
+    cos_min : float
+        c_min <= cos θ_max, the thrust cap: u1 ∈ (g − L_y, (g + L_y)/c_min).
+    model : Params
+        The nominal model (its ε is ignored).
+    target : tuple of float
+        The hover point (x*, y*).
 
-    Raises PvtolInputError for gains or levels that are not finite and positive, inconsistent
-    levels, an invalid model or target.
+    Raises
+    ------
+    PvtolInputError
+        For gains or levels that are not finite and positive, inconsistent levels, an invalid model
+        or target.
     """
 
     ky: tuple[float, float] = (1.0, 2.0)

@@ -7,7 +7,7 @@ The PVTOL with coupling ε is differentially flat with flat output the point
 
     z = x − ε sin θ,    w = y + ε cos θ
 
-(w differs from Olfati-Saber's w = y + ε (cos θ − 1) of :mod:`pvtol.model.coordinates` by the
+(w differs from Olfati-Saber's w = y + ε (cos θ − 1) of `pvtol.model.coordinates` by the
 constant ε). With ū1 = u1 − ε θ̇², the model (1) reads exactly, for every ε,
 
     z̈ = −sin θ · ū1,    ẅ = cos θ · ū1 − g,    θ̈ = u2,
@@ -30,7 +30,7 @@ gives z⁽⁴⁾ = v1, w⁽⁴⁾ = v2 exactly on the plant with the nominal ε 
 
 The target (z*, w*) = (x*, y* + ε) is the flat output of hover at (x*, y*) (θ = 0). Default
 gains (4, 6, 4, 1) for both flat outputs: (s + 1)⁴, all eight closed-loop poles at −1 (see
-:mod:`pvtol.controllers._extension`). The state (x, y, θ, ẋ, ẏ, θ̇, ξ, ξ̇) ↔ (z, w and their first
+`pvtol.controllers._extension`). The state (x, y, θ, ẋ, ẏ, θ̇, ξ, ξ̇) ↔ (z, w and their first
 three derivatives) is a diffeomorphism where ξ ≠ 0, so the closed loop is linear there.
 
 Controller states start at ξ(0) = ū1(0) = g (hover thrust, or ``initial_thrust``), ξ̇(0) = 0,
@@ -96,7 +96,15 @@ def flatness_law(t, s, p, u, ds):
 class FlatnessGains(QuarticGains):
     """Coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 for the flat outputs z, w.
 
-    Raises PvtolInputError if a quartic is not Hurwitz or a coefficient is not finite.
+    Parameters
+    ----------
+    z, w : tuple of float
+        The four coefficients of each output's quartic (default (4, 6, 4, 1): (s + 1)⁴).
+
+    Raises
+    ------
+    PvtolInputError
+        If a quartic is not Hurwitz or a coefficient is not finite.
     """
 
     z: tuple[float, float, float, float] = DEFAULT_QUARTIC
@@ -109,12 +117,21 @@ class FlatnessGains(QuarticGains):
 class FlatnessController(ExtensionMixin, Controller):
     """Martin–Devasia–Paden flat-output linearization, ū1 doubly extended.
 
-    ``model`` is the nominal model (its ε defines the flat output; exact for a plant with that
-    ε); ``target`` the hover point (x*, y*); ``initial_thrust`` ξ(0) = ū1(0) (default: g).
+    Parameters
+    ----------
+    gains : FlatnessGains or dict
+        The gains, or a dict of its loops z, w.
+    model : Params
+        The nominal model (its ε defines the flat output and is compensated exactly: exact for a plant with that ε).
+    target : tuple of float
+        The hover point (x*, y*).
+    initial_thrust : float, optional
+        ξ(0) = ū1(0), the extended thrust's initial value (default: g).
 
-    gains: a FlatnessGains (or a dict of its loops); model: the nominal Params (its ε is compensated
-    exactly); target: the hover point. Raises PvtolInputError for gains that are not Hurwitz, an
-    invalid model or target.
+    Raises
+    ------
+    PvtolInputError
+        For gains that are not Hurwitz, an invalid model or target.
     """
 
     gains: FlatnessGains = field(default_factory=FlatnessGains)

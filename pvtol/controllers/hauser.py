@@ -25,7 +25,7 @@ gives x⁽⁴⁾ = v1, y⁽⁴⁾ = v2 exactly on the ε = 0 model, with
 
 (x⁽ᵏ⁾, y⁽ᵏ⁾ evaluated on the ε = 0 model: a static feedback of (plant state, ξ, ξ̇)). Default
 gains (4, 6, 4, 1) for both outputs: characteristic polynomial (s + 1)⁴, all poles at −1 (see
-:mod:`pvtol.controllers._extension` for why). On the true plant with ε the neglected terms
+`pvtol.controllers._extension` for why). On the true plant with ε the neglected terms
 enter x⁽⁴⁾, y⁽⁴⁾ at O(ε): "slightly non-minimum phase". At hover the closed loop's Jacobian has
 characteristic polynomial (s + 1)⁴ (s⁴ + 4(1 − ε) s³ + (6 − ε) s² + 4 s + 1), the paper law's
 (x, θ) factor (pole placement on that single-input subsystem is unique): locally exponentially
@@ -83,7 +83,15 @@ def hauser_law(t, s, p, u, ds):
 class HauserGains(QuarticGains):
     """Coefficients (k3, k2, k1, k0) of s⁴ + k3 s³ + k2 s² + k1 s + k0 for the x and y errors.
 
-    Raises PvtolInputError if a quartic is not Hurwitz or a coefficient is not finite.
+    Parameters
+    ----------
+    x, y : tuple of float
+        The four coefficients of each error's quartic (default (4, 6, 4, 1): (s + 1)⁴).
+
+    Raises
+    ------
+    PvtolInputError
+        If a quartic is not Hurwitz or a coefficient is not finite.
     """
 
     x: tuple[float, float, float, float] = DEFAULT_QUARTIC
@@ -96,12 +104,21 @@ class HauserGains(QuarticGains):
 class HauserController(ExtensionMixin, Controller):
     """Hauser–Sastry–Meyer approximate linearization, outputs (x, y), thrust doubly extended.
 
-    ``model`` is the nominal model (its ε is ignored: the design neglects ε; its g is used);
-    ``target`` the hover point (x*, y*); ``initial_thrust`` ξ(0) (default: g).
+    Parameters
+    ----------
+    gains : HauserGains or dict
+        The gains, or a dict of its loops x, y.
+    model : Params
+        The nominal model (its ε is neglected by design; its g is used).
+    target : tuple of float
+        The hover point (x*, y*).
+    initial_thrust : float, optional
+        ξ(0), the extended thrust's initial value (default: g).
 
-    gains: a HauserGains (or a dict of its loops); model: the nominal Params (its ε is neglected by
-    design); target: the hover point. Raises PvtolInputError for gains that are not Hurwitz, an
-    invalid model or target.
+    Raises
+    ------
+    PvtolInputError
+        For gains that are not Hurwitz, an invalid model or target.
     """
 
     gains: HauserGains = field(default_factory=HauserGains)

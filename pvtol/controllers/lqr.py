@@ -8,7 +8,7 @@ their exact weights and bounds are not reproduced here. This is the plain LQR on
 linearization, the design their method reduces to (as we read it) when the uncertainty bound
 is zero: a **reconstruction** of the class of law, not of their numbers.
 
-The plant linearized at hover (θ = 0, u = (g, 0)) with the nominal ε (:func:`pvtol.model.linearize`):
+The plant linearized at hover (θ = 0, u = (g, 0)) with the nominal ε (`pvtol.model.linearize`):
 
     δẍ = −g δθ + ε δu2,   δÿ = δu1,   δθ̈ = δu2,     i.e.  δṡ = A δs + B δu
 
@@ -96,15 +96,28 @@ def _weight(name: str, value, n: int, *, definite: bool) -> tuple[tuple[float, .
 class LQRController(Controller):
     """LQR at hover on the nominal linearization (see the module docstring).
 
-    Q: state weight, 6 diagonal entries or a 6x6 symmetric positive semidefinite matrix
-       (default None: identity). R: input weight, 2 entries or a 2x2 positive definite matrix
-       (default None: identity). model: the nominal model (ε and g of the linearization).
-    target: the hover point (x*, y*). ``K`` (2 × 6) is computed at construction, or given as
-    ``fixed_gain`` (see :meth:`from_gain`; then Q and R stay None).
+    The gain ``K`` (2 × 6) is computed at construction, or given as ``fixed_gain`` (see `from_gain`;
+    then Q and R stay None).
 
-    Raises PvtolInputError for Q or R that are not finite symmetric (semi)definite matrices of the
-    right shape, a gain that does not stabilize the nominal linearization, an invalid model or
-    target.
+    Parameters
+    ----------
+    Q : array_like, optional
+        The state weight: 6 diagonal entries or a 6 × 6 symmetric positive semidefinite matrix
+        (default None: identity).
+    R : array_like, optional
+        The input weight: 2 entries or a 2 × 2 positive definite matrix (default None: identity).
+    model : Params
+        The nominal model (the ε and g of the linearization).
+    target : tuple of float
+        The hover point (x*, y*).
+    fixed_gain : array_like, optional
+        A given gain K (2 × 6) instead of the one Q and R make; use `from_gain`.
+
+    Raises
+    ------
+    PvtolInputError
+        For Q or R that are not finite symmetric (semi)definite matrices of the right shape, a gain
+        that does not stabilize the nominal linearization, an invalid model or target.
     """
 
     Q: tuple | None = None

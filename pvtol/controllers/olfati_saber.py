@@ -136,11 +136,18 @@ def olfati_saber_law(t, s, p, u, ds):
 
 @dataclass(frozen=True)
 class OlfatiSaberGains:
-    """Coefficients (a, b) of s² + a s + b of the z and w position loops (velocity and position
-    gains at hover) and of the attitude-tracking loop.
+    """Coefficients (a, b) of s² + a s + b of the z and w position loops (velocity and position gains at
+    hover) and of the attitude-tracking loop.
 
-    z, w, theta: the (a, b) of s² + a s + b for the z, w and θ loops. Raises PvtolInputError if a
-    polynomial is not Hurwitz or a value is not finite.
+    Parameters
+    ----------
+    z, w, theta : tuple of float
+        The (a, b) of s² + a s + b for the z, w and θ loops.
+
+    Raises
+    ------
+    PvtolInputError
+        If a polynomial is not Hurwitz or a value is not finite.
     """
 
     z: tuple[float, float] = (2.0, 1.0)
@@ -162,17 +169,26 @@ class OlfatiSaberGains:
 class OlfatiSaberController(Controller):
     """The reconstruction of Olfati-Saber's global law (see the module docstring).
 
-    gains:  :class:`OlfatiSaberGains` or a dict with keys z, w, theta.
-    limits: (l_z, l_w), bounds of the commanded horizontal and vertical accelerations as
-            fractions of the nominal g: |v_z| < l_z g, |v_w| < l_w g; l_z > 0, 0 < l_w < 1
-            (so the desired thrust always points up). Default (0.5, 0.5).
-    speeds: (V_z, V_w), the cruise speeds the inner saturations ask for far from the target
-            (> 0; default (2, 2)).
-    model:  nominal model; its ε is removed by the coordinates (any size), its g is used.
-    target: the hover point (x*, y*).
+    Parameters
+    ----------
+    gains : OlfatiSaberGains or dict
+        The gains, or a dict with keys z, w, theta.
+    limits : tuple of float
+        (l_z, l_w), the bounds of the commanded horizontal and vertical accelerations as fractions
+        of the nominal g: |v_z| < l_z g, |v_w| < l_w g; l_z > 0, 0 < l_w < 1 (so the desired thrust
+        always points up). Default (0.5, 0.5).
+    speeds : tuple of float
+        (V_z, V_w), the cruise speeds the inner saturations ask for far from the target (> 0;
+        default (2, 2)).
+    model : Params
+        The nominal model; its ε is removed by the coordinates (any size), its g is used.
+    target : tuple of float
+        The hover point (x*, y*).
 
-    Raises PvtolInputError for gains or bounds that are not finite and positive, an invalid model or
-    target.
+    Raises
+    ------
+    PvtolInputError
+        For gains or bounds that are not finite and positive, an invalid model or target.
     """
 
     gains: OlfatiSaberGains = field(default_factory=OlfatiSaberGains)

@@ -44,7 +44,7 @@ def paper_terms(x, y, th, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
 
 @inline_source
 def paper_terms_given(x, y, sn, c, xd, yd, thd, ay, by, ax, bx, an, bn, g, xs, ys):
-    """:func:`paper_terms` with sn = sin θ and c = cos θ given (``pvtol._trig.sincos(th)``): the one
+    """`paper_terms` with sn = sin θ and c = cos θ given (``pvtol._trig.sincos(th)``): the one
     place the law is written. Plain Python (NumPy arrays, complex steps and sympy symbols go
     through it), inlined into compiled callers (``pvtol._jit.inline_source``)."""
     tn = sn / c
@@ -73,7 +73,7 @@ def paper_law(t, s, p, u, ds):
 
 @inline_source
 def paper_law_given(t, s, p, u, ds, sn, cs):
-    """:func:`paper_law` with sn = sin θ and cs = cos θ of the state's θ = s[2] given (the same
+    """`paper_law` with sn = sin θ and cs = cos θ of the state's θ = s[2] given (the same
     bits): the lane kernel's driver of this law computes them once per evaluation, for the law
     and the plant's field (pvtol.simulation.lanes.TRIG_GIVEN)."""
     if not abs(s[2]) < HALF_PI:
@@ -98,8 +98,15 @@ def _hurwitz_pair(name, pair) -> tuple[float, float]:
 class PaperGains:
     """Coefficients (a, b) of s² + a s + b for the y loop (r2), the x loop (r1) and ν1.
 
-    y, x, nu: the (a, b) of s² + a s + b for the y, x and ν1 loops. Raises PvtolInputError if a
-    polynomial is not Hurwitz (a, b > 0) or a value is not finite.
+    Parameters
+    ----------
+    y, x, nu : tuple of float
+        The (a, b) of s² + a s + b for the y, x and ν1 loops (default (2, 1): s² + 2s + 1).
+
+    Raises
+    ------
+    PvtolInputError
+        If a polynomial is not Hurwitz (a, b > 0) or a value is not finite.
     """
 
     y: tuple[float, float] = (2.0, 1.0)
@@ -119,12 +126,21 @@ class PaperGains:
 
 @dataclass(frozen=True)
 class PaperController(Controller):
-    """The paper's law (8), (17). ``model`` is the nominal model (its ε is ignored: the law is
-    designed on ε = 0); ``target`` the hover point (x*, y*).
+    """The paper's law (8), (17), designed on the ε = 0 model.
 
-    gains: a PaperGains (or a dict of its loops y, x, nu; default s² + 2s + 1 each); model: the
-    nominal Params; target: the hover point (x*, y*). Raises PvtolInputError for gains that are not
-    Hurwitz, an invalid model or a target that is not two finite numbers.
+    Parameters
+    ----------
+    gains : PaperGains or dict
+        The gains, or a dict of its loops y, x, nu (default s² + 2s + 1 each).
+    model : Params
+        The nominal model (its ε is ignored: the law is designed on ε = 0).
+    target : tuple of float
+        The hover point (x*, y*).
+
+    Raises
+    ------
+    PvtolInputError
+        For gains that are not Hurwitz, an invalid model or a target that is not two finite numbers.
     """
 
     gains: PaperGains = field(default_factory=PaperGains)

@@ -2,7 +2,7 @@
 
 Fantoni, Lozano & Castillo, "A simple stabilization algorithm for the PVTOL aircraft",
 15th IFAC World Congress, 2002, eqs. (3)–(5), applied to the law (6)–(17) of
-:mod:`pvtol.controllers.paper`; the change of coordinates is R. Olfati-Saber's (Nonlinear control
+`pvtol.controllers.paper`; the change of coordinates is R. Olfati-Saber's (Nonlinear control
 of underactuated mechanical systems, PhD thesis, MIT, 2001; IEEE TAC 47(11), 2002).
 
 The paper designs its law on ε = 0 and only *mentions* the coordinates (3)–(5) that remove ε.
@@ -62,13 +62,23 @@ def paper_eps_law(t, s, p, u, ds):
 class PaperEpsController(PaperController):
     """The paper's law (8), (17) in the coordinates (3)–(5) for the known ε = ``model.eps``.
 
-    gains: :class:`PaperGains` (or a dict with keys y, x, nu), as for the paper's law.
-    model: the nominal model; its ε is the coupling the coordinates remove (default 0: then this
-           is exactly the paper's law). target: the hover point (x*, y*). Validation, domain and
-    ``terms`` (the paper's signals evaluated in (z, w, θ, ż, ẇ, θ̇)) are the paper law's.
+    Validation, domain and ``terms`` (the paper's signals evaluated in (z, w, θ, ż, ẇ, θ̇)) are the
+    paper law's.
 
-    Takes the options of PaperController (gains, model, target) and raises PvtolInputError for the
-    same invalid values.
+    Parameters
+    ----------
+    gains : PaperGains or dict
+        The gains (or a dict with keys y, x, nu), as for the paper's law.
+    model : Params
+        The nominal model; its ε is the coupling the coordinates remove (default 0: then this is
+        exactly the paper's law).
+    target : tuple of float
+        The hover point (x*, y*).
+
+    Raises
+    ------
+    PvtolInputError
+        For the values `PaperController` rejects.
     """
 
     name = "paper-eps"

@@ -3,7 +3,7 @@
 ``PythonController(fn)`` wraps ``fn(t, state) -> (u1, u2)``, where state is the plant state
 (6,) (followed by the controller's own states if ``n_states`` > 0; then fn returns
 (u1, u2, *their derivatives)). The compiled kernel calls back into Python once per stage, so
-this runs about a thousand times slower than a compiled law and on one core. Return a
+this runs orders of magnitude slower than a compiled law, and on one core. Return a
 non-finite value where the law is undefined; an exception in fn stops the simulation and is
 raised again by ``simulate``.
 """

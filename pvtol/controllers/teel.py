@@ -115,13 +115,31 @@ def _levels(name: str, value, n: int) -> tuple[float, ...]:
 class TeelController(Controller):
     """Teel's nested saturations (reconstruction, see the module docstring).
 
-    rate (λ) and levels (L̄1..L̄4, innermost first, each < half the next) for the x–θ chain;
-    altitude_rate (μ) and altitude_levels (ℓ1 < ℓ2/2, with μ ℓ2 < g) for the altitude;
-    cos_min (c_min in (0, 1]) caps the thrust. |u2| ≤ λ L̄4, u1 ∈ [g − μℓ2, (g + μℓ2)/c_min].
-    ``model`` is the nominal model (its ε is ignored); ``target`` the hover point (x*, y*).
+    |u2| <= λ L̄4 and u1 ∈ [g − μ ℓ2, (g + μ ℓ2)/c_min].
 
-    Raises PvtolInputError for a rate, levels or floor that are not finite and positive, levels that
-    break Teel's condition (each less than half the next), an invalid model or target.
+    Parameters
+    ----------
+    rate : float
+        λ, the rate of the x–θ chain.
+    levels : tuple of float
+        (L̄1, L̄2, L̄3, L̄4), the saturation levels of the x–θ chain, innermost first, each less than
+        half the next.
+    altitude_rate : float
+        μ, the rate of the altitude loop.
+    altitude_levels : tuple of float
+        (ℓ1, ℓ2) with ℓ1 < ℓ2/2 and μ ℓ2 < g, the levels of the altitude loop.
+    cos_min : float
+        c_min in (0, 1], the thrust cap.
+    model : Params
+        The nominal model (its ε is ignored).
+    target : tuple of float
+        The hover point (x*, y*).
+
+    Raises
+    ------
+    PvtolInputError
+        For a rate, levels or floor that are not finite and positive, levels that break Teel's
+        condition (each less than half the next), an invalid model or target.
     """
 
     rate: float = 1.0

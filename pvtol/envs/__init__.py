@@ -8,7 +8,7 @@
 
 Without the import, ``gymnasium.make("pvtol.envs:pvtol/Hover-v0")`` imports this module itself
 (gymnasium 1.x has no plugin entry points: it discovers third-party environments only by an
-import). The task is described in :mod:`pvtol.envs.hover`.
+import). The task is described in `pvtol.envs.hover`.
 """
 
 from __future__ import annotations

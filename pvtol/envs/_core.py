@@ -1,10 +1,10 @@
 """The hover task without gymnasium: its options, its random draws and one compiled env step.
 
-Both :class:`pvtol.envs.HoverEnv` (one aircraft) and :class:`pvtol.envs.HoverVectorEnv` (N of
+Both `pvtol.envs.HoverEnv` (one aircraft) and `pvtol.envs.HoverVectorEnv` (N of
 them) make one call of the compiled env step here per step, the single env with N = 1, so a vector env and N single envs
 stepped alike give the same numbers bit for bit. One call of env_step does, for every lane:
 start an episode (if flagged, or, in the vector env, if its last one ended) or [delay queue,
-reward, the open-loop step of :mod:`pvtol.simulation.openloop`, termination, truncation], then
+reward, the open-loop step of `pvtol.simulation.openloop`, termination, truncation], then
 the observation with its noise.
 
 Randomness is counter-based (splitmix64 of a lane's seed key, its episode number and a draw
@@ -65,24 +65,52 @@ def _per_state(name, value, *, nonnegative=True) -> tuple[float, ...]:
 class HoverConfig:
     """The options of the hover task, validated (every name is an option of ``gymnasium.make``).
 
-    dt:            sampling period (normalized time); the action is held over it (zero-order hold).
-    substeps:      Runge–Kutta steps per period (h = dt / substeps); method: "rk4", "dopri5", "dop853".
-    horizon:       steps per episode; the episode is truncated after it.
-    eps:           the plant's ε; eps_range = (low, high) instead draws ε uniformly per episode.
-    gravity, drag: the plant's g and normalized linear drag (drag needs a Params with a drag field).
-    target:        the hover point (x*, y*); observations are state − (x*, y*, 0, 0, 0, 0).
-    init_box:      half-widths of the box around the target state that initial states are drawn
-                   from uniformly (a number or one per state).
-    box:           the episode terminates when |x − x*| > box or |y − y*| > box (or |θ| ≥ π/2).
-    u1_min, u1_max, u2_max: the action box u1 ∈ [u1_min, u1_max], u2 ∈ [−u2_max, u2_max];
-                   actions outside it are clipped (an actuator limit).
-    state_cost, input_cost: the diagonals of Q (6) and R (2) of the reward.
-    crash_penalty: subtracted from the reward of the step that terminates.
-    noise:         σ of the Gaussian noise added to each observation (a number or one per state).
-    delay:         whole steps between an action and its application (the hover input before).
+    Parameters
+    ----------
+    dt : float
+        The sampling period (normalized time); the action is held over it (zero-order hold).
+    substeps : int
+        Runge–Kutta steps per period (h = dt / substeps).
+    method : str
+        The Runge–Kutta method: "rk4", "dopri5" or "dop853".
+    horizon : int
+        Steps per episode; the episode is truncated after it.
+    eps : float
+        The plant's ε.
+    eps_range : tuple of float, optional
+        (low, high): draw ε uniformly per episode instead of `eps`.
+    gravity : float
+        The plant's g.
+    drag : float
+        The plant's normalized linear drag.
+    target : tuple of float
+        The hover point (x*, y*); observations are state − (x*, y*, 0, 0, 0, 0).
+    init_box : float or tuple of float
+        The half-widths of the box around the target state that initial states are drawn from
+        uniformly (a number or one per state).
+    box : float
+        The episode terminates when |x − x*| > box or |y − y*| > box (or |θ| >= π/2).
+    u1_min, u1_max : float
+        The thrust's range of the action box, u1 ∈ [u1_min, u1_max].
+    u2_max : float
+        The rolling moment's range of the action box, u2 ∈ [−u2_max, u2_max]; actions outside the
+        box are clipped (an actuator limit).
+    state_cost : float or tuple of float
+        The diagonal of Q (6 entries) of the reward.
+    input_cost : float or tuple of float
+        The diagonal of R (2 entries) of the reward.
+    crash_penalty : float
+        Subtracted from the reward of the step that terminates.
+    noise : float or tuple of float
+        σ of the Gaussian noise added to each observation (a number or one per state).
+    delay : int
+        Whole steps between an action and its application (the hover input before).
 
-    Raises PvtolInputError for an option that is not finite, out of its range (dt, horizon, box,
-    costs), or an unknown method.
+    Raises
+    ------
+    PvtolInputError
+        For an option that is not finite, out of its range (dt, horizon, box, costs), or an
+        unknown method.
     """
 
     dt: float = 0.02
@@ -378,11 +406,11 @@ class Lanes:
     """The state of N aircraft of the hover task and the ONE compiled call that advances them.
 
     Every array is allocated once in the exact form the compiled code takes. Per lane: a seed
-    key (set by :meth:`seed`), an episode number, and counters; an episode's initial state, its
+    key (set by `seed`), an episode number, and counters; an episode's initial state, its
     ε and its observation noise are drawn inside the compiled call from (key, episode), so a lane
     gives the same numbers whichever thread runs it and whatever the other lanes do.
     ``autoreset``: a lane whose episode ended starts the next one at the next call (next-step
-    autoreset, for the vector env); otherwise only lanes flagged by :meth:`start` do.
+    autoreset, for the vector env); otherwise only lanes flagged by `start` do.
     """
 
     def __init__(self, cfg: HoverConfig, n: int, *, autoreset: bool, parallel: bool | None = None):

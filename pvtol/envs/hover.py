@@ -1,11 +1,11 @@
-"""The hover task as gymnasium environments: one aircraft (:class:`HoverEnv`) and N of them
-stepped by one compiled call (:class:`HoverVectorEnv`).
+"""The hover task as gymnasium environments: one aircraft (`HoverEnv`) and N of them
+stepped by one compiled call (`HoverVectorEnv`).
 
-The task (every number an option; see :class:`pvtol.envs.HoverConfig`):
+The task (every number an option; see `pvtol.envs.HoverConfig`):
 
 - **plant**: eq. (1) with ε (fixed, or drawn uniformly from ``eps_range`` per episode), g and
   drag, advanced over one sampling period ``dt`` = 0.02 under the action held constant (zero-order
-  hold) by :func:`pvtol.step` (rk4, ``substeps`` = 1; local error below 1e-8 per period);
+  hold) by `pvtol.step` (rk4, ``substeps`` = 1; local error below 1e-8 per period);
 - **observation**: the state relative to the target, s − (x*, y*, 0, 0, 0, 0), as float32 (6,),
   plus Gaussian noise of σ ``noise`` (0 by default) drawn afresh at every observation; the
   true state is ``env.unwrapped.state`` (float64). The space is unbounded;
@@ -20,7 +20,7 @@ The task (every number an option; see :class:`pvtol.envs.HoverConfig`):
 - **reset**: initial state uniform in target ± init_box = ±(1, 1, 0.3, 0.5, 0.5, 0.5);
   ``reset(options={"state": s0, "eps": e})`` sets either for that episode.
 
-Both environments run the same compiled code (:mod:`pvtol.envs._core`), so a
+Both environments run the same compiled code (`pvtol.envs._core`), so a
 ``HoverVectorEnv(N)`` and ``gymnasium.vector.SyncVectorEnv`` of N ``HoverEnv`` give the same
 observations, rewards and flags for the same seeds and actions (next-step autoreset).
 """
@@ -124,10 +124,20 @@ def _render_mode(mode, valid):
 class HoverEnv(gym.Env):
     """One PVTOL aircraft to hold at a hover point; ``gymnasium.make("pvtol/Hover-v0", **options)``.
 
-    The task is described in :mod:`pvtol.envs.hover`; ``options`` are the fields of
-    :class:`pvtol.envs.HoverConfig` (an unknown one raises :class:`pvtol.PvtolInputError`).
-    ``render_mode``: None, "rgb_array" (a 400 × 400 × 3 uint8 frame from matplotlib's Agg
-    canvas) or "human" (a matplotlib window, redrawn at every step).
+    The task is described in `pvtol.envs.hover`.
+
+    Parameters
+    ----------
+    render_mode : str, optional
+        None, "rgb_array" (a 400 × 400 × 3 uint8 frame from matplotlib's Agg canvas) or "human" (a
+        matplotlib window, redrawn at every step).
+    **options
+        The options of the task: the fields of `pvtol.envs.HoverConfig`.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown render_mode, or an unknown or invalid option.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -195,22 +205,34 @@ class HoverEnv(gym.Env):
 
 
 class HoverVectorEnv(VectorEnv):
-    """N aircraft of the hover task stepped by ONE compiled call per step (next-step autoreset).
+    """N aircraft of the hover task stepped by one compiled call per step (next-step autoreset).
 
     ``gymnasium.make_vec("pvtol/Hover-v0", num_envs=N)`` (its vector entry point) or
-    ``HoverVectorEnv(N, **options)``; the options are those of :class:`HoverEnv`. Sub-env i is
-    seeded with seed + i by ``reset(seed=seed)`` (a list gives one seed per env), as gymnasium's
-    SyncVectorEnv does, and then equals ``HoverEnv(**options)`` reset with that seed. An env that
-    terminated or was truncated is reset by the next ``step``, which ignores its action and
-    returns its first observation with reward 0 (``AutoresetMode.NEXT_STEP``).
-    ``reset(options=...)``: "state" ((6,) or (N, 6)) and "eps" (a number or (N,)).
-    ``parallel``: spread the aircraft over the cores. Off by default: one thread already gives
-    over 1e6 env-steps/s at N = 4096, a training loop's network wants the other cores, and on a
-    machine shared with other work a descheduled thread holds up every call (benchmarks/gym.py
-    measures both).
+    ``HoverVectorEnv(N, **options)``. Sub-env i is seeded with seed + i by ``reset(seed=seed)`` (a
+    list gives one seed per env), as gymnasium's SyncVectorEnv does, and then equals
+    ``HoverEnv(**options)`` reset with that seed. An env that terminated or was truncated is reset by
+    the next ``step``, which ignores its action and returns its first observation with reward 0
+    (``AutoresetMode.NEXT_STEP``). ``reset(options=...)`` takes "state" ((6,) or (N, 6)) and "eps" (a
+    number or (N,)).
 
-    render_mode: None (vector envs do not render). Raises PvtolInputError for a num_envs that is not
-    a positive whole number or an invalid task option (as HoverEnv).
+    Parameters
+    ----------
+    num_envs : int
+        N, the number of aircraft.
+    render_mode : str, optional
+        None (vector envs do not render).
+    parallel : bool
+        Spread the aircraft over the cores. Off by default: one thread already steps thousands of
+        aircraft per compiled call, a training loop's network wants the other cores, and on a
+        machine shared with other work a descheduled thread holds up every call
+        (``python benchmarks/gym.py`` measures both).
+    **options
+        The options of the task, as for `HoverEnv`.
+
+    Raises
+    ------
+    PvtolInputError
+        For a num_envs that is not a positive whole number or an invalid task option.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -285,14 +307,22 @@ class HoverVectorEnv(VectorEnv):
 def paper_policy(obs, *, gravity: float = 1.0) -> np.ndarray:
     """The paper's law (``pvtol.controllers.make("paper")``, designed on ε = 0) as a policy.
 
-    obs: observations (6,) or (N, 6) of a hover env (the state relative to the target, which is
-    the law's own error coordinates). θ is clipped to |θ| ≤ π/2 − 1e-9 first, so that a noisy
-    observation past the law's domain still gives an input. Returns u = (u1, u2) (float64),
-    not clipped: the env clips it to its action box (u1 ≥ 0 by default, where the law would at
-    times ask for negative thrust, and |u| ≤ 4).
+    θ is clipped to |θ| <= π/2 − 1e-9 first, so that a noisy observation past the law's domain still
+    gives an input. Raises nothing for a finite observation; the θ clip keeps the law defined.
 
-    gravity: the nominal gravity of the law (1). Returns the action(s) as float32, (2,) or (N, 2).
-    Raises nothing for a finite observation; the θ clip keeps the law defined.
+    Parameters
+    ----------
+    obs : array_like
+        Observations (6,) or (N, 6) of a hover env (the state relative to the target, which is the
+        law's own error coordinates).
+    gravity : float
+        The nominal gravity of the law (1).
+
+    Returns
+    -------
+    ndarray
+        u = (u1, u2), float64, (2,) or (N, 2); not clipped: the env clips it to its action box
+        (u1 >= 0 by default, where the law would at times ask for negative thrust, and |u| <= 4).
     """
     s = np.array(obs, dtype=np.float64)
     lim = math.pi / 2 - 1e-9
@@ -313,12 +343,29 @@ def _paper(gravity: float):
 
 
 def paper_baseline(n_episodes: int = 100, seed: int = 0, **options) -> np.ndarray:
-    """The return of each of ``n_episodes`` episodes of the paper's law (:func:`paper_policy`)
-    on the hover task, episode k seeded with seed + k (run side by side in one
-    :class:`HoverVectorEnv`; each env's first episode counts). ``options``: those of the env.
+    """The return of each of `n_episodes` episodes of the paper's law (`paper_policy`) on the hover task.
 
-    Returns the episode returns, an array of shape (n_episodes,). Raises PvtolInputError for an
-    n_episodes or seed that is not a whole number, or an invalid task option.
+    Episode k is seeded with seed + k; the episodes run side by side in one `HoverVectorEnv`, each
+    env's first episode counting.
+
+    Parameters
+    ----------
+    n_episodes : int
+        The number of episodes.
+    seed : int
+        The seed of the first episode.
+    **options
+        The options of the task, as for `HoverEnv`.
+
+    Returns
+    -------
+    ndarray
+        The episode returns, of shape (n_episodes,).
+
+    Raises
+    ------
+    PvtolInputError
+        For an n_episodes or seed that is not a whole number, or an invalid task option.
     """
     n = whole_number("n_episodes", n_episodes, least=1, most=MAX_ENVS)
     env = HoverVectorEnv(n, **options)

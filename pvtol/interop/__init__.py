@@ -2,5 +2,5 @@
 below the command line). Each module imports its ecosystem only when a function needs it, and
 says which extra to install when it is missing:
 
-- :mod:`pvtol.interop.control`: python-control (``pip install "pvtol[control]"``).
+- `pvtol.interop.control`: python-control (``pip install "pvtol[control]"``).
 """

@@ -3,25 +3,25 @@
 Needs the optional package python-control (``pip install "pvtol[control]"``); it is imported
 here only, when a function needs it, so ``import pvtol`` never loads it.
 
-- :func:`plant_system`: eq. (1) as an ``nlsys`` with states x, y, theta, x_dot, y_dot,
+- `plant_system`: eq. (1) as an ``nlsys`` with states x, y, theta, x_dot, y_dot,
   theta_dot, inputs u1, u2, the states as outputs, and the parameters of
-  :class:`pvtol.model.Params` (eps, gravity, …) as its ``params``, so that
+  `pvtol.model.Params` (eps, gravity, …) as its ``params``, so that
   ``input_output_response(..., params={"eps": 0.3})`` flies another plant. The right-hand
-  side is :func:`pvtol.model.vector_field`, the package's own expression.
-- :func:`controller_system`: any registered controller (a name with its options, or a
-  :class:`~pvtol.controllers.Controller`) as an ``nlsys`` from the six plant states to
+  side is `pvtol.model.vector_field`, the package's own expression.
+- `controller_system`: any registered controller (a name with its options, or a
+  `pvtol.controllers.Controller`) as an ``nlsys`` from the six plant states to
   (u1, u2): a static law is a stateless system whose output map is the law; a controller with
   its own states (``hauser``, ``flatness``: ξ, ξ̇) has them as states, their derivatives as its
   update. Both evaluate the controller's compiled law, the one ``pvtol.simulate`` runs.
   The controller keeps its own nominal model: plant parameters passed at simulation time do
   not reach it.
-- :func:`closed_loop_system`: the two closed by ``control.interconnect`` (with a saturation
+- `closed_loop_system`: the two closed by ``control.interconnect`` (with a saturation
   block between them when actuator limits are given, as ``simulate``'s ``u_min``/``u_max``);
-  outputs the plant states and the applied inputs. :func:`initial_state` stacks a plant state
+  outputs the plant states and the applied inputs. `initial_state` stacks a plant state
   and the controller's initial states into its initial state.
-- :func:`lqr_controller`: the LQR law around hover with a given 2 × 6 gain (e.g. from
-  ``control.lqr`` on :func:`pvtol.model.linearize`).
-- :func:`to_timeresponse`: a :class:`pvtol.SimulationResult` as ``control.TimeResponseData``
+- `lqr_controller`: the LQR law around hover with a given 2 × 6 gain (e.g. from
+  ``control.lqr`` on `pvtol.model.linearize`).
+- `to_timeresponse`: a `pvtol.SimulationResult` as ``control.TimeResponseData``
   in python-control's (signal, time) layout, with named signals.
 
 Not exported: sample-and-hold, measurement noise and input delay (``simulate``'s ``hold``,
@@ -91,10 +91,29 @@ class _PlantField:
 def plant_system(params: Params = Params(), *, name: str = PLANT_NAME):
     """The PVTOL plant, eq. (1), as a ``control.NonlinearIOSystem``.
 
-    States x, y, theta, x_dot, y_dot, theta_dot; inputs u1, u2; outputs the states (same
-    names). ``params`` (a :class:`pvtol.Params`) gives the default parameter values
-    (``sys.params``, e.g. {"eps": 0.0, "gravity": 1.0, "drag": 0.0}); python-control lets any of them be
-    overridden at simulation or linearization time (``params={"eps": 0.3}``)."""
+    States x, y, theta, x_dot, y_dot, theta_dot; inputs u1, u2; outputs the states (same names).
+
+    Parameters
+    ----------
+    params : Params
+        The default parameter values (``sys.params``, e.g. {"eps": 0.0, "gravity": 1.0, "drag": 0.0});
+        python-control lets any of them be overridden at simulation or linearization time
+        (``params={"eps": 0.3}``).
+    name : str
+        The system's name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The plant.
+
+    Raises
+    ------
+    PvtolInputError
+        For params that are not a `pvtol.Params`, or a name that is empty or contains '.'.
+    ImportError
+        When python-control is not installed (``pip install "pvtol[control]"``).
+    """
     ct = _control()
     params = Params.check(params)
     return ct.nlsys(_PlantField(), lambda t, x, u, p: np.asarray(x, dtype=float), inputs=list(INPUT_NAMES),
@@ -145,14 +164,33 @@ class _LawBlock:
 def controller_system(controller="paper", *, name: str | None = None, **options):
     """A pvtol controller as a ``control.NonlinearIOSystem`` from the plant states to (u1, u2).
 
-    ``controller``: a name of ``pvtol.controllers.available()`` (``options`` go to its
-    constructor, e.g. ``model=pvtol.Params(eps=0.3)``) or a Controller object. Inputs x, y,
-    theta, x_dot, y_dot, theta_dot; outputs u1, u2. A static law has no states; a controller
-    with its own states has them (``Controller.own_state_names``, e.g. xi, xi_dot) and their
-    derivatives as its update; their initial values are ``controller.initial_states``
-    (see :func:`initial_state`). Default name: the controller's name. Evaluated outside the
-    law's domain (e.g. |theta| >= pi/2 for ``paper``) it raises PvtolInputError, naming t and
-    the reason."""
+    Inputs x, y, theta, x_dot, y_dot, theta_dot; outputs u1, u2. A static law has no states; a
+    controller with its own states has them (``Controller.own_state_names``, e.g. xi, xi_dot) and
+    their derivatives as its update; their initial values are ``controller.initial_states`` (see
+    `initial_state`). Evaluated outside the law's domain (e.g. |theta| >= pi/2 for ``paper``) the
+    system raises PvtolInputError, naming t and the reason.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        A name of ``pvtol.controllers.available()`` or a Controller object.
+    name : str, optional
+        The system's name (default: the controller's name).
+    **options
+        The options of the named controller's constructor, e.g. ``model=pvtol.Params(eps=0.3)``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The controller.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown controller or option, or an invalid name.
+    ImportError
+        When python-control is not installed (``pip install "pvtol[control]"``).
+    """
     ct = _control()
     ctrl = make(controller, **options)
     name = _name(name, ctrl.name)
@@ -165,8 +203,29 @@ def controller_system(controller="paper", *, name: str | None = None, **options)
 
 
 def saturation_system(u_min=None, u_max=None, *, name: str = SATURATION_NAME):
-    """The actuator limits of ``simulate`` as a stateless ``nlsys``: inputs u1_cmd, u2_cmd (the
-    controller's output), outputs u1, u2 = clip(u_cmd, u_min, u_max); None or ±inf: no limit."""
+    """The actuator limits of ``simulate`` as a stateless ``nlsys``.
+
+    Inputs u1_cmd, u2_cmd (the controller's output), outputs u1, u2 = clip(u_cmd, u_min, u_max).
+
+    Parameters
+    ----------
+    u_min, u_max : array_like, optional
+        The lower and upper limits on (u1, u2); None or ±inf: no limit.
+    name : str
+        The system's name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The saturation block.
+
+    Raises
+    ------
+    PvtolInputError
+        For limits that are not numbers or not ordered, or an invalid name.
+    ImportError
+        When python-control is not installed (``pip install "pvtol[control]"``).
+    """
     ct = _control()
     lo, hi = _bounds(u_min, u_max)
     lo, hi = lo.copy(), hi.copy()
@@ -177,14 +236,38 @@ def saturation_system(u_min=None, u_max=None, *, name: str = SATURATION_NAME):
 
 def closed_loop_system(controller="paper", params: Params = Params(), *, u_min=None, u_max=None,
                        name: str = CLOSED_LOOP_NAME, **options):
-    """The closed loop of :func:`controller_system` and :func:`plant_system`, by ``control.interconnect``.
+    """The closed loop of `controller_system` and `plant_system`, by ``control.interconnect``.
 
-    No inputs; states: the plant's six, then the controller's own (named as in
-    :func:`controller_system`); outputs: the plant states and the applied inputs u1, u2.
-    ``params``: the true plant (overridable at simulation time, e.g. ``params={"eps": 0.3}``);
-    the controller keeps its own nominal model. ``u_min``, ``u_max``: actuator limits on
-    (u1, u2), as in ``simulate``, inserted as a :func:`saturation_system` block.
-    Simulate it from ``initial_state(controller, x0)``."""
+    No inputs; states: the plant's six, then the controller's own (named as in `controller_system`);
+    outputs: the plant states and the applied inputs u1, u2. Simulate it from
+    ``initial_state(controller, x0)``.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        A name of ``pvtol.controllers.available()`` or a Controller object.
+    params : Params
+        The true plant (overridable at simulation time, e.g. ``params={"eps": 0.3}``); the
+        controller keeps its own nominal model.
+    u_min, u_max : array_like, optional
+        Actuator limits on (u1, u2), as in ``simulate``, inserted as a `saturation_system` block.
+    name : str
+        The system's name.
+    **options
+        The options of the named controller's constructor.
+
+    Returns
+    -------
+    control.InterconnectedSystem
+        The closed loop.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown controller or option, invalid limits or an invalid name.
+    ImportError
+        When python-control is not installed (``pip install "pvtol[control]"``).
+    """
     ct = _control()
     ctrl = make(controller, **options)
     plant = plant_system(params)
@@ -206,9 +289,25 @@ def closed_loop_system(controller="paper", params: Params = Params(), *, u_min=N
 
 
 def initial_state(controller, x0) -> np.ndarray:
-    """The initial state of :func:`closed_loop_system` for a plant state x0 (6,): x0 followed by
-    the controller's initial own states (as ``simulate`` starts them). ``controller``: a name
-    (default options) or the Controller object the loop was built with."""
+    """The initial state of `closed_loop_system` for a plant state x0.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        A name (default options) or the Controller object the loop was built with.
+    x0 : array_like
+        The plant state, of shape (6,).
+
+    Returns
+    -------
+    ndarray
+        x0 followed by the controller's initial own states (as ``simulate`` starts them).
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown controller, an x0 that is not 6 finite numbers or outside the law's domain.
+    """
     ctrl = make(controller)
     x0 = finite_array("x0", x0, last=N_STATES, ndim=(1,))
     why = ctrl.domain_error(x0[None])
@@ -218,10 +317,31 @@ def initial_state(controller, x0) -> np.ndarray:
 
 
 def lqr_controller(K, *, model: Params = Params(), target=(0.0, 0.0)) -> LQRController:
-    """The LQR law around hover with a given gain K (2 × 6): u = (g, 0) − K (s − s*), s* the
-    hover state at ``target``; K must stabilize the hover linearization of the nominal ``model``
-    (:meth:`pvtol.controllers.LQRController.from_gain`). A pvtol controller: simulate it with
-    ``pvtol.simulate(..., controller=...)`` or export it with :func:`controller_system`."""
+    """The LQR law around hover with a given gain K: u = (g, 0) − K (s − s*), s* the hover state at `target`.
+
+    A pvtol controller (``pvtol.controllers.LQRController.from_gain``): simulate it with
+    ``pvtol.simulate(..., controller=...)`` or export it with `controller_system`.
+
+    Parameters
+    ----------
+    K : array_like
+        The gain, 2 × 6 (e.g. from ``control.lqr`` on `pvtol.model.linearize`).
+    model : Params
+        The nominal model; K must stabilize its hover linearization.
+    target : tuple of float
+        The hover point (x*, y*).
+
+    Returns
+    -------
+    LQRController
+        The controller.
+
+    Raises
+    ------
+    PvtolInputError
+        For a K that is not a finite 2 × 6 matrix or does not stabilize the nominal linearization,
+        an invalid model or target.
+    """
     return LQRController.from_gain(K, model=model, target=target)
 
 
@@ -229,12 +349,32 @@ def to_timeresponse(result: SimulationResult, *, controller_state_names=None):
     """A simulation result as ``control.TimeResponseData`` in (signal, time) layout.
 
     outputs: the plant states (x, y, theta, x_dot, y_dot, theta_dot), (6, M); states: the plant
-    states and then the controller's own, (6 + n_c, M); inputs: the applied (u1, u2), (2, M)
-    (so it reads as the response of :func:`plant_system` to the inputs the loop applied).
-    A batch of N trajectories is a multi-trace response: (signal, N, M), traces named
-    trajectory 0, 1, …. ``params``: the plant (eps, gravity). ``success``: every trajectory
-    finished or converged; ``message``: the status counts. Samples after a trajectory ended
-    are NaN, as in the result."""
+    states and then the controller's own, (6 + n_c, M); inputs: the applied (u1, u2), (2, M) (so it
+    reads as the response of `plant_system` to the inputs the loop applied). A batch of N
+    trajectories is a multi-trace response: (signal, N, M), traces named trajectory 0, 1, ….
+    ``params``: the plant (eps, gravity). ``success``: every trajectory finished or converged;
+    ``message``: the status counts. Samples after a trajectory ended are NaN, as in the result.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The result to convert.
+    controller_state_names : list of str, optional
+        The names of the controller's own states (n_c of them); default the controller's own.
+
+    Returns
+    -------
+    control.TimeResponseData
+        The response.
+
+    Raises
+    ------
+    PvtolInputError
+        For a result that is not a `pvtol.SimulationResult`, or controller_state_names that are not
+        n_c non-empty strings.
+    ImportError
+        When python-control is not installed (``pip install "pvtol[control]"``).
+    """
     ct = _control()
     if not isinstance(result, SimulationResult):
         raise PvtolInputError(f"result must be a pvtol.SimulationResult, got {type(result).__name__}")

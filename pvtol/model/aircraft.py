@@ -28,9 +28,9 @@ and the same for y with −1 for gravity (g T²/L = 1). So the normalized model 
 and the states scale as (x, y) = (X, Y)/L, θ unchanged, (ẋ, ẏ) = (Ẋ, Ẏ)·T/L, θ̇ = θ̇_SI·T.
 
 In SI the inputs are given here as (thrust F2 [N], rolling moment τ = r F1 [N m]), in the order of
-(u1, u2); :meth:`Aircraft.forces` gives python-control's (F1, F2) [N] instead. A limit on the
+(u1, u2); `Aircraft.forces` gives python-control's (F1, F2) [N] instead. A limit on the
 lateral force |F1| <= ρ F2 (python-control clips with ρ = 0.1) is |u2| <= (ρ/ε) u1:
-:meth:`Aircraft.u2_per_u1`.
+`Aircraft.u2_per_u1`.
 
 r = inf is allowed: the rolling moment is a pure couple (a quadrotor's differential thrust), there
 is no lateral force, and ε = 0.
@@ -57,16 +57,30 @@ INPUT_UNITS = ("N", "N m")
 class Aircraft:
     """A PVTOL aircraft in SI units (see the module's docstring for the map and its derivation).
 
-    m: mass [kg] (> 0).               J: moment of inertia about the roll axis [kg m²] (> 0).
-    r: distance from the centre of mass at which the lateral force F1 acts [m] (> 0; inf: the
-       moment is a pure couple, no lateral force, ε = 0).
-    g: gravity [m/s²] (> 0; default 9.81).   c: linear drag [N s/m] (>= 0; default 0).
-    length_unit: L, the metres per normalized length unit (> 0; default 1 m, so positions read
-       in metres; :meth:`with_eps` chooses L for a given ε instead).
-    name: a label (presets set it); not part of equality.
+    Parameters
+    ----------
+    m : float
+        The mass [kg] (> 0).
+    J : float
+        The moment of inertia about the roll axis [kg m²] (> 0).
+    r : float
+        The distance from the centre of mass at which the lateral force F1 acts [m] (> 0; inf: the
+        moment is a pure couple, no lateral force, ε = 0).
+    g : float
+        The gravity [m/s²] (> 0; default 9.81).
+    c : float
+        The linear drag [N s/m] (>= 0; default 0).
+    length_unit : float
+        L, the metres per normalized length unit (> 0; default 1 m, so positions read in metres;
+        `with_eps` chooses L for a given ε instead).
+    name : str
+        A label (presets set it); not part of equality.
 
-    Raises PvtolInputError for a mass, inertia, arm, gravity, drag or length unit that is not a
-    finite positive number (r may be inf; c ≥ 0).
+    Raises
+    ------
+    PvtolInputError
+        For a mass, inertia, arm, gravity, drag or length unit that is not a finite positive number
+        (r may be inf; c >= 0).
     """
 
     m: float
@@ -219,7 +233,7 @@ class Aircraft:
 
     @classmethod
     def from_dict(cls, d) -> Aircraft:
-        """The inverse of :meth:`to_dict` (validated)."""
+        """The inverse of `to_dict` (validated)."""
         if not isinstance(d, dict):
             raise PvtolInputError(f"aircraft must be a dict of m, J, r, g, c, length_unit; got {_show(d)}")
         unknown = sorted(set(map(str, d)) - {"name", "m", "J", "r", "g", "c", "length_unit"})
@@ -266,7 +280,7 @@ class Aircraft:
 
     @classmethod
     def preset(cls, name: str) -> Aircraft:
-        """A named aircraft (see :func:`aircraft_presets`)."""
+        """A named aircraft (see `aircraft_presets`)."""
         if not isinstance(name, str) or name not in PRESETS:
             raise PvtolInputError(f"unknown aircraft preset {_show(name)}; valid: {', '.join(PRESETS)}")
         return cls(**PRESETS[name]["figures"], name=name)
@@ -298,7 +312,12 @@ PRESETS = {
 def aircraft_presets() -> dict[str, Aircraft]:
     """Every named aircraft, by name (their sources: ``pvtol.model.aircraft.PRESETS[name]["source"]``).
 
-    Returns a dict: preset name → Aircraft (at L = 1 m); takes nothing and raises nothing.
+    Takes nothing and raises nothing.
+
+    Returns
+    -------
+    dict
+        Preset name → `Aircraft` (at L = 1 m).
     """
     return {name: Aircraft.preset(name) for name in PRESETS}
 

@@ -36,19 +36,47 @@ def _apply(fn, name, state, eps):
 
 
 def to_olfati_saber(state, eps: float) -> np.ndarray:
-    """State (…, 6) in (x, y, θ, ẋ, ẏ, θ̇) → (z, w, θ, ż, ẇ, θ̇).
+    """States in (x, y, θ, ẋ, ẏ, θ̇) to Olfati-Saber's coordinates (z, w, θ, ż, ẇ, θ̇), eqs. (3)–(4).
 
-    state: states (…, 6); eps: the coupling. Returns an array of the same shape. Raises
-    PvtolInputError for a non-finite array of the wrong shape or a non-finite eps.
+    Parameters
+    ----------
+    state : array_like
+        States of shape (…, 6).
+    eps : float
+        The coupling ε.
+
+    Returns
+    -------
+    ndarray
+        The states in (z, w, θ, ż, ẇ, θ̇), of the same shape.
+
+    Raises
+    ------
+    PvtolInputError
+        For an array of the wrong shape or not finite, or an eps that is not finite.
     """
     return _apply(os_coordinates, "state", state, eps)
 
 
 def from_olfati_saber(zw, eps: float) -> np.ndarray:
-    """Inverse of :func:`to_olfati_saber`.
+    """The inverse of `to_olfati_saber`: (z, w, θ, ż, ẇ, θ̇) to (x, y, θ, ẋ, ẏ, θ̇).
 
-    zw: states (…, 6) in (z, w, θ, ż, ẇ, θ̇); eps: the coupling. Returns the states in (x, y, θ, ẋ,
-    ẏ, θ̇). Raises PvtolInputError for a non-finite array of the wrong shape or a non-finite eps.
+    Parameters
+    ----------
+    zw : array_like
+        States of shape (…, 6) in (z, w, θ, ż, ẇ, θ̇).
+    eps : float
+        The coupling ε.
+
+    Returns
+    -------
+    ndarray
+        The states in (x, y, θ, ẋ, ẏ, θ̇), of the same shape.
+
+    Raises
+    ------
+    PvtolInputError
+        For an array of the wrong shape or not finite, or an eps that is not finite.
     """
     return _apply(os_coordinates_inverse, "zw", zw, eps)
 
@@ -56,8 +84,24 @@ def from_olfati_saber(zw, eps: float) -> np.ndarray:
 def ubar1(u1, theta_dot, eps: float):
     """The input of the transformed model (5): ū1 = u1 − ε θ̇².
 
-    u1: the thrust; theta_dot: θ̇; eps: the coupling (numbers or arrays). Returns ū1. Raises
-    PvtolInputError for values that are not finite.
+    Parameters
+    ----------
+    u1 : float or array_like
+        The thrust.
+    theta_dot : float or array_like
+        The angular velocity θ̇.
+    eps : float or array_like
+        The coupling ε.
+
+    Returns
+    -------
+    float or ndarray
+        ū1.
+
+    Raises
+    ------
+    PvtolInputError
+        For values that are not finite.
     """
     u1 = finite_array("u1", u1, ndim=None)
     theta_dot = finite_array("theta_dot", theta_dot, ndim=None)

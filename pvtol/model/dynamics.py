@@ -22,14 +22,28 @@ from .params import N_INPUTS, N_STATES, Params
 
 @jit(error_model="numpy")
 def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
-    """(ẍ, ÿ, θ̈) of eq. (1); works on scalars (compiled) and arrays (``pvtol._jit.numpy_version``).
+    """(ẍ, ÿ, θ̈) of eq. (1), on scalars (compiled) or arrays (its NumPy version).
 
-    The drag term is added only when drag != 0, so that the paper's model (drag 0) is computed
-    by exactly the same operations as before drag existed: bit for bit the same results.
+    The drag terms are added only when drag != 0, so the paper's model (drag 0) is computed by the
+    operations of eq. (1) alone.
 
-    theta, u1, u2, x_dot, y_dot: the attitude, inputs and velocities (scalars or arrays); eps,
-    gravity, drag: the plant. Returns (ẍ, ÿ, θ̈). A compiled expression: it does not validate and
-    never raises (NaN in, NaN out).
+    Parameters
+    ----------
+    theta : float or ndarray
+        The attitude θ.
+    u1, u2 : float or ndarray
+        The thrust and the rolling moment.
+    eps, gravity : float
+        The plant's coupling ε and gravity g.
+    drag : float
+        The normalized linear drag d (0: the paper's model).
+    x_dot, y_dot : float or ndarray
+        The velocities the drag acts on.
+
+    Returns
+    -------
+    tuple
+        (ẍ, ÿ, θ̈). A compiled expression: it does not validate and never raises (NaN in, NaN out).
     """
     s, c = trig.sincos(theta)
     return accelerations_given(theta, s, c, u1, u2, eps, gravity, drag, x_dot, y_dot)
@@ -37,10 +51,10 @@ def accelerations(theta, u1, u2, eps, gravity, drag=0.0, x_dot=0.0, y_dot=0.0):
 
 @inline_source
 def accelerations_given(theta, s, c, u1, u2, eps, gravity, drag, x_dot, y_dot):
-    """:func:`accelerations` with s = sin θ and c = cos θ given (``pvtol._trig.sincos(theta)``):
+    """`accelerations` with s = sin θ and c = cos θ given (``pvtol._trig.sincos(theta)``):
     the one place eq. (1) is written. Plain Python, inlined into compiled callers
     (``pvtol._jit.inline_source``); the paper's lane driver hands it the sine and cosine its law
-    has computed (:func:`field_given`)."""
+    has computed (`field_given`)."""
     xdd = -s * u1 + eps * c * u2
     ydd = c * u1 + eps * s * u2 - gravity
     if drag != 0.0:
@@ -51,11 +65,25 @@ def accelerations_given(theta, s, c, u1, u2, eps, gravity, drag, x_dot, y_dot):
 
 @jit(FIELD_SIG, error_model="numpy", _nrt=False)
 def field(t, s, u, p, ds):
-    """Compiled plant field for the kernels; p = Params.as_array() = [eps, gravity, drag].
+    """The plant's field as the compiled kernels call it (signature ``FIELD_SIG``).
 
-    t: time; s: the state (its first six entries); u: the input (u1, u2); p: the plant's parameters;
-    ds: written with d(state)/dt. Returns 0 (the status). For the compiled kernels: it does not validate
-    and never raises.
+    Parameters
+    ----------
+    t : float
+        The time (unused: the plant is time invariant).
+    s : ndarray
+        The state; its first six entries are read.
+    u : ndarray
+        The input (u1, u2).
+    p : ndarray
+        The plant's parameters, ``Params.as_array()`` = [eps, gravity, drag].
+    ds : ndarray
+        Written with d(state)/dt in its first six entries.
+
+    Returns
+    -------
+    int
+        0, the status. For the compiled kernels: it does not validate and never raises.
     """
     sn, cs = trig.sincos(s[2])
     return field_given(t, s, u, p, ds, sn, cs)
@@ -63,8 +91,8 @@ def field(t, s, u, p, ds):
 
 @inline_source
 def field_given(t, s, u, p, ds, sn, cs):
-    """:func:`field` with sn = sin θ and cs = cos θ of the state's θ = s[2] given: the same bits
-    (plain Python, inlined into compiled callers, as :func:`accelerations_given`)."""
+    """`field` with sn = sin θ and cs = cos θ of the state's θ = s[2] given: the same bits
+    (plain Python, inlined into compiled callers, as `accelerations_given`)."""
     xdd, ydd, thdd = accelerations_given(s[2], sn, cs, u[0], u[1], p[0], p[1], p[2], s[3], s[4])
     ds[0] = s[3]
     ds[1] = s[4]
@@ -76,10 +104,26 @@ def field_given(t, s, u, p, ds, sn, cs):
 
 
 def vector_field(state, u, params: Params = Params()) -> np.ndarray:
-    """d(state)/dt for a state of shape (6,) or (N, 6) and an input of shape (2,) or (N, 2).
+    """d(state)/dt of eq. (1) for states of shape (6,) or (N, 6) and inputs of shape (2,) or (N, 2).
 
-    u: the input(s) (u1, u2); params: the plant (Params). Returns an array of the state's shape.
-    Raises PvtolInputError for shapes that do not match or values that are not finite.
+    Parameters
+    ----------
+    state : array_like
+        The state(s) (x, y, θ, ẋ, ẏ, θ̇).
+    u : array_like
+        The input(s) (u1, u2).
+    params : Params
+        The plant (default: the paper's, ε = 0, g = 1).
+
+    Returns
+    -------
+    ndarray
+        The derivatives, of the state's shape.
+
+    Raises
+    ------
+    PvtolInputError
+        For shapes that do not match or values that are not finite.
     """
     s = finite_array("state", state, last=N_STATES)
     u = finite_array("u", u, last=N_INPUTS)

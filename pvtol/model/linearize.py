@@ -9,13 +9,30 @@ from .params import N_INPUTS, N_STATES, Params
 
 
 def linearize(params: Params = Params(), state=None, u=None) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians (A, B) = (∂f/∂state, ∂f/∂u) at (state, u); default: hover at the origin, u = (g, 0).
+    """The Jacobians (A, B) = (∂f/∂state, ∂f/∂u) of eq. (1) at (state, u).
 
     Hover at any (x*, y*) has the same Jacobians: the field does not depend on x or y.
 
-    params: the plant (Params; default the paper's); state, u: the point (default hover). Returns
-    (A, B) of shapes (6, 6) and (6, 2). Raises PvtolInputError for a state or input of the wrong
-    shape or not finite.
+    Parameters
+    ----------
+    params : Params
+        The plant (default: the paper's).
+    state : array_like, optional
+        The state of shape (6,); default hover at the origin.
+    u : array_like, optional
+        The input (u1, u2); default the hover input (g, 0).
+
+    Returns
+    -------
+    A : ndarray
+        ∂f/∂state, of shape (6, 6).
+    B : ndarray
+        ∂f/∂u, of shape (6, 2).
+
+    Raises
+    ------
+    PvtolInputError
+        For a state or input of the wrong shape or not finite.
     """
     params = Params.check(params)
     s = np.zeros(N_STATES) if state is None else finite_array("state", state, last=N_STATES, ndim=(1,))

@@ -18,16 +18,23 @@ ANGLE_STATE = STATE_NAMES.index("theta")
 
 @dataclass(frozen=True)
 class Params:
-    """Parameters of eq. (1).
+    """The parameters of eq. (1): a frozen, validated value.
 
-    eps:     coupling of the rolling moment into the lateral acceleration (the paper's ε).
-    gravity: gravitational acceleration; the paper normalizes it to 1.
-    drag:    linear drag coefficient per unit mass (>= 0): ẍ gets −drag·ẋ and ÿ gets −drag·ẏ,
-             as in python-control's ducted-fan model (c/m there, here in normalized time);
-             0, the default, is the paper's model. `pvtol.Aircraft` computes it from c [N s/m].
+    Parameters
+    ----------
+    eps : float
+        The coupling of the rolling moment into the lateral acceleration (the paper's ε).
+    gravity : float
+        The gravitational acceleration (> 0); the paper normalizes it to 1.
+    drag : float
+        The linear drag coefficient per unit mass (>= 0): ẍ gets −drag·ẋ and ÿ gets −drag·ẏ, as in
+        python-control's ducted-fan model (c/m there, here in normalized time); 0, the default, is
+        the paper's model. `pvtol.Aircraft` computes it from c [N s/m].
 
-    Raises PvtolInputError for a value that is not finite, a gravity that is not positive or a
-    negative drag.
+    Raises
+    ------
+    PvtolInputError
+        For a value that is not finite, a gravity that is not positive or a negative drag.
     """
 
     eps: float = 0.0
@@ -57,7 +64,7 @@ class Params:
 
     def to_dict(self) -> dict:
         """eps and gravity, and drag when it is not 0 (so that the records of drag-free runs, and
-        the fingerprints of results folders made before drag existed, stay as they were)."""
+        the fingerprints of their results folders, have no drag entry)."""
         out = {"eps": self.eps, "gravity": self.gravity}
         if self.drag:
             out["drag"] = self.drag

@@ -1,8 +1,8 @@
 """Figures (matplotlib, imported lazily inside each function). Every plot function draws on
 ``ax=``/``axes=`` when given, else on a new figure created through ``matplotlib.pyplot`` (so
 ``plt.show()`` shows it in a script or notebook and ``plt.close(fig)`` frees it), and returns the
-Figure; nothing is shown. Labels and units come from one notation table, :mod:`pvtol.viz._labels`.
-Save with :func:`save_figure` (``close=True`` frees the figure) or ``fig.savefig``.
+Figure; nothing is shown. Labels and units come from one notation table, `pvtol.viz._labels`.
+Save with `save_figure` (``close=True`` frees the figure) or ``fig.savefig``.
 """
 
 from ._labels import UNIT_SYSTEMS, equals, label, symbol, unit

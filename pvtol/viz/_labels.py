@@ -93,31 +93,74 @@ def _quantity(name: str) -> Quantity:
 
 
 def symbol(name: str) -> str:
-    """The quantity's symbol or short text (mathtext), without unit: ``symbol("theta") == r"$\\theta$"``.
+    r"""The quantity's symbol or short text (mathtext), without unit: ``symbol("theta") == r"$\theta$"``.
 
-    name: a quantity of the notation table. Returns the text. Raises PvtolInputError for an unknown
-    name.
+    Parameters
+    ----------
+    name : str
+        A quantity of the notation table.
+
+    Returns
+    -------
+    str
+        The text.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown name.
     """
     return _quantity(name).text
 
 
 def unit(name: str, units: str = "normalized") -> str | None:
-    """The quantity's unit in ``units`` ("normalized" or "si"); "" for a categorical axis, None
-    when the quantity has no single unit in that system.
+    """The quantity's unit in a unit system.
 
-    name: a quantity of the notation table. Returns the unit text. Raises PvtolInputError for an
-    unknown name or unit system.
+    Parameters
+    ----------
+    name : str
+        A quantity of the notation table.
+    units : str
+        "normalized" or "si".
+
+    Returns
+    -------
+    str or None
+        The unit text; "" for a categorical axis, None when the quantity has no single unit in that
+        system.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown name or unit system.
     """
     return getattr(_quantity(name), choice("units", units, UNIT_SYSTEMS))
 
 
 def label(name: str, units: str = "normalized", *, prefix: str = "", suffix: str = "") -> str:
-    """An axis label, ``symbol [unit]``: ``label("x_dot") == r"$\\dot{x}$ [L/T]"``,
-    ``label("u1", "si") == r"$u_1$ [N]"``. ``prefix`` and ``suffix`` go around the symbol
-    (``label("settling_time", prefix="median ")``).
+    r"""An axis label, ``symbol [unit]``: ``label("x_dot") == r"$\dot{x}$ [L/T]"``.
 
-    name: a quantity of the notation table; units: "normalized" or "si"; prefix, suffix: text around
-    the symbol. Returns the label. Raises PvtolInputError for an unknown name or unit system.
+    ``label("u1", "si") == r"$u_1$ [N]"``; ``label("settling_time", prefix="median ")`` puts text
+    before the symbol.
+
+    Parameters
+    ----------
+    name : str
+        A quantity of the notation table.
+    units : str
+        "normalized" or "si".
+    prefix, suffix : str
+        Text before and after the symbol.
+
+    Returns
+    -------
+    str
+        The label.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown name or unit system.
     """
     from .._validate import PvtolInputError
 
@@ -129,10 +172,26 @@ def label(name: str, units: str = "normalized", *, prefix: str = "", suffix: str
 
 
 def equals(name: str, value, fmt: str = "g") -> str:
-    """``symbol = value`` for titles and legends: ``equals("eps", 0.3) == r"$\\varepsilon$ = 0.3"``.
+    r"""``symbol = value`` for titles and legends: ``equals("eps", 0.3) == r"$\varepsilon$ = 0.3"``.
 
-    name: a quantity of the notation table; value: a number; fmt: its format spec. Returns the text.
-    Raises PvtolInputError for an unknown name.
+    Parameters
+    ----------
+    name : str
+        A quantity of the notation table.
+    value : float
+        The number.
+    fmt : str
+        Its format spec.
+
+    Returns
+    -------
+    str
+        The text.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown name.
     """
     return f"{symbol(name)} = {value:{fmt}}"
 

@@ -1,7 +1,7 @@
-"""Results in SI units, for the figures: a :class:`pvtol.simulation.SIResult` (``res.to_si(aircraft)``)
-is drawn in metres, seconds, newtons by every plot and animation of :mod:`pvtol.viz`.
+"""Results in SI units, for the figures: a `pvtol.simulation.SIResult` (``res.to_si(aircraft)``)
+is drawn in metres, seconds, newtons by every plot and animation of `pvtol.viz`.
 
-:func:`drawable` turns the SIResults among a plot's ``results`` into private SimulationResult views
+`drawable` turns the SIResults among a plot's ``results`` into private SimulationResult views
 whose time, states, inputs and target are in SI (their metrics are not: the views are only
 drawn, never returned), and says which unit system the labels must use. Normalized and SI
 results cannot be mixed in one figure.

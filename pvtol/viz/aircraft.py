@@ -1,8 +1,8 @@
 """The aircraft drawn on a matplotlib Axes: body, thrust vector and rolling moment.
 
-One drawing serves the animations (:mod:`pvtol.viz.animate`), the path plot
-(:mod:`pvtol.viz.path`) and a gymnasium renderer: it is created once and moved with
-:meth:`AircraftDrawing.update`, which changes the data of its artists in place (no artist is
+One drawing serves the animations (`pvtol.viz.animate`), the path plot
+(`pvtol.viz.path`) and a gymnasium renderer: it is created once and moved with
+`AircraftDrawing.update`, which changes the data of its artists in place (no artist is
 created per frame), so it is cheap enough to call at every frame of an animation.
 
 Convention (the paper's eq. (1), ẍ = −sin θ·u1 + ε cos θ·u2, ÿ = cos θ·u1 + ε sin θ·u2 − g,
@@ -18,7 +18,7 @@ Convention (the paper's eq. (1), ẍ = −sin θ·u1 + ε cos θ·u2, ÿ = cos �
 - the rolling moment u2 is an arc of radius ``0.6·size`` about (x, y), centred on the direction −n
   (under the body), with an arrowhead at its end: it sweeps the signed angle moment_scale·u2, so it
   turns counter-clockwise for u2 > 0 (θ̈ = u2 > 0) and clockwise for u2 < 0; the sweep is capped
-  just short of a full turn (:data:`MAX_SWEEP`).
+  just short of a full turn (`MAX_SWEEP`).
 
 A state with a NaN (a trajectory that has ended) hides the whole drawing; ``u1=None`` /
 ``u2=None`` hide the thrust arrow / the moment arc alone.
@@ -60,28 +60,31 @@ def _head(tip: np.ndarray, direction: np.ndarray, length: float) -> np.ndarray:
 class AircraftDrawing:
     """The aircraft on ``ax``: wing with two ducted fans and a fuselage, thrust arrow, moment arc.
 
+    See the module's docstring for the convention. `update` moves the drawing and returns
+    its artists (for blitting); `artists` lists them; `remove` takes them off the Axes.
+
     Parameters
     ----------
-    ax:
+    ax
         a matplotlib Axes (x to the right, y up; give it an equal aspect for a true picture).
-    size:
+    size
         the wing's half-span, in the Axes' data units (> 0).
-    color:
+    color
         any matplotlib colour; default: the Axes' next colour of its property cycle.
-    label:
+    label
         legend label (carried by the wing line).
-    thrust_scale:
+    thrust_scale
         arrow length per unit of u1 (data units; default ``size``, so that the hover thrust g = 1
         draws an arrow as long as the half-span).
-    moment_scale:
+    moment_scale
         arc angle per unit of u2 (radians; default π/4: |u2| = 1 sweeps 45°), capped at MAX_SWEEP.
-    zorder:
+    zorder
         drawing order of the body (the arrows are drawn just above it).
 
-    See the module's docstring for the convention. :meth:`update` moves the drawing and returns
-    its artists (for blitting); :attr:`artists` lists them; :meth:`remove` takes them off the Axes.
-
-    Raises PvtolInputError for a size or scale that is not a finite positive number.
+    Raises
+    ------
+    PvtolInputError
+        For a size or scale that is not a finite positive number.
     """
 
     def __init__(self, ax, *, size: float = 1.0, color=None, label: str | None = None,
@@ -123,7 +126,7 @@ class AircraftDrawing:
 
     def update(self, x: float, y: float, theta: float, u1: float | None = None, u2: float | None = None) -> list:
         """Draw the aircraft at (x, y) rolled by theta, with thrust u1 and moment u2 (None: not
-        drawn); a NaN anywhere in (x, y, theta) hides it. Returns :attr:`artists`."""
+        drawn); a NaN anywhere in (x, y, theta) hides it. Returns `artists`."""
         x, y, theta = (float(v) for v in (x, y, theta))
         if not all(math.isfinite(v) for v in (x, y, theta)):
             self.hide()

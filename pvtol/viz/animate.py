@@ -1,8 +1,8 @@
 """Animations of the aircraft: one or more runs, overlaid or side by side, as GIF, MP4 or HTML.
 
-:func:`animate` returns an :class:`Animation`: a matplotlib ``FuncAnimation`` with the frame
+`animate` returns an `Animation`: a matplotlib ``FuncAnimation`` with the frame
 times it shows, ``save(path)`` choosing the writer by the file's suffix, and ``_repr_html_`` so
-that a notebook shows it inline. ``SimulationResult.animate(**kw)`` calls :func:`animate`.
+that a notebook shows it inline. ``SimulationResult.animate(**kw)`` calls `animate`.
 
 Time: frame k shows the simulation at ``t_start + k * speed / fps``; played at ``fps`` frames per
 second, one second of the video is ``speed`` time units of the simulation. The states between
@@ -94,16 +94,39 @@ def frame_times(t_start: float, t_stop: float, fps: float, speed: float, max_fra
 
 
 class Animation:
-    """An animation of runs of the aircraft (made by :func:`animate`).
+    """An animation of runs of the aircraft, made by `animate` (not by hand).
 
     Attributes: ``figure``, ``animation`` (the matplotlib ``FuncAnimation``), ``times`` (the
     simulation time of each frame), ``fps``, ``speed`` (simulation time per second of video),
     ``runs`` (what is drawn: label, samples, controller, ε, status), ``drawings`` (one
-    :class:`~pvtol.viz.aircraft.AircraftDrawing` per run) and ``trails`` (one LineCollection per run).
+    `pvtol.viz.aircraft.AircraftDrawing` per run) and ``trails`` (one LineCollection per run).
+    ``save`` raises PvtolInputError for an unknown format, a dpi that is not positive or an
+    unwritable path.
 
-    Made by animate() (run_axes, rs, trail, inputs, title, title_artist and size are its drawing
-    state), not by hand; save() raises PvtolInputError for an unknown format, a dpi that is not
-    positive or an unwritable path.
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+        The figure the frames are drawn on.
+    run_axes : list of matplotlib.axes.Axes
+        The Axes of each run.
+    rs : list
+        The runs (label, samples, controller, ε, status), as `animate` prepares them.
+    times : ndarray
+        The simulation time of each frame.
+    fps : float
+        Frames per second of the video.
+    speed : float
+        Simulation time per second of video.
+    trail : float
+        How much of the path trails the aircraft, in simulation time.
+    inputs : bool
+        Whether the thrust vector and the rolling moment are drawn.
+    title : str
+        The fixed part of the title.
+    title_artist : matplotlib.text.Text
+        The title's artist (the time is added to it at each frame).
+    size : float
+        The aircraft's half-span in data units.
     """
 
     def __init__(self, figure, run_axes, rs, times, *, fps, speed, trail, inputs, title, title_artist, size):
@@ -218,7 +241,7 @@ class Animation:
                 bar.close()
 
     def writer_for(self, suffix: str):
-        """The matplotlib writer for a file suffix (see :func:`writer`)."""
+        """The matplotlib writer for a file suffix (see `writer`)."""
         return writer(suffix, self.fps)
 
     def to_html(self) -> str:
@@ -258,41 +281,44 @@ def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0,
 
     Parameters
     ----------
-    results:
-        a :class:`~pvtol.SimulationResult` (single, or a batch: every trajectory is a run), a
+    results
+        a `pvtol.SimulationResult` (single, or a batch: every trajectory is a run), a
         sequence of them, or a mapping {label: result}; e.g. ``simulate(x0, 20, eps=[0, 0.3])``, or
         {name: simulate(x0, 20, controller=name) for name in controllers.available()}.
-    labels:
+    labels
         one label per trajectory; default what tells the runs apart (ε, controller).
-    layout:
+    layout
         ``"overlay"`` (every run on one Axes) or ``"side-by-side"`` (one Axes per run, shared limits).
-    fps:
+    fps
         frames per second of the video (> 0).
-    speed:
+    speed
         simulation time per second of video (> 0); raised when the frames would exceed max_frames.
-    trail:
+    trail
         how much of the path trails the aircraft, in simulation time (>= 0; ``math.inf``: all of it),
         fading with age.
-    max_frames:
+    max_frames
         the most frames (>= 1).
-    t_start, t_stop:
+    t_start, t_stop
         the stretch of simulation time shown; default from the earliest sample to the latest.
-    size:
+    size
         the aircraft's half-span in data units; default 5 % of the paths' extent.
-    inputs:
+    inputs
         draw the thrust vector and the rolling moment (the largest |u1| of the runs draws 2.5
         half-spans, the largest |u2| sweeps 270°).
-    title:
+    title
         the fixed part of the title; default the controller and ε the runs share (the time is added).
-    xlim, ylim:
+    xlim, ylim
         (low, high) of the axes; default the paths' extent with room for the aircraft.
-    ax:
+    ax
         draw on existing Axes: one Axes (overlay) or one per run (side-by-side); default a new
         figure (created with pyplot and closed again, so that a notebook shows only the animation).
-    figsize:
+    figsize
         (width, height) in inches of a new figure; default from the paths' extent.
 
-    Returns an Animation.
+    Returns
+    -------
+    Animation
+        The animation; in a notebook it shows itself, ``save`` writes it.
     """
     from .path import _limits
 

@@ -33,36 +33,42 @@ def plot_path(results, *, ax=None, labels=None, every: float | None = None, size
 
     Parameters
     ----------
-    results:
-        a :class:`~pvtol.SimulationResult` (single or batch: every trajectory is a run), a sequence of
+    results
+        a `pvtol.SimulationResult` (single or batch: every trajectory is a run), a sequence of
         them, or a mapping {label: result}.
-    ax:
+    ax
         the Axes to draw on; default a new pyplot figure.
-    labels:
+    labels
         one legend label per trajectory; default what tells the runs apart (ε, controller).
-    every:
+    every
         time between two drawings of the aircraft along a path (> 0); default: five drawings
         evenly spaced along each path (by distance travelled), its start and its last known
         state included.
-    size:
+    size
         the aircraft's half-span in data units; default 5 % of the paths' extent.
-    inputs:
+    inputs
         draw the thrust vector and the rolling moment at each instant (see
-        :class:`~pvtol.viz.aircraft.AircraftDrawing`; the largest |u1| of the runs draws 2.5
+        `pvtol.viz.aircraft.AircraftDrawing`; the largest |u1| of the runs draws 2.5
         half-spans).
-    title:
+    title
         the Axes' title; default the controller and ε that the runs share.
-    xlim, ylim:
+    xlim, ylim
         (low, high) of the axes; default the paths' extent with room for the aircraft.
-    legend:
+    legend
         a legend when there is more than one run.
 
-    Returns the Figure. The path is the first line drawn for each run (``ax.lines``) and holds the
-    result's x and y samples as they are (NaN after a trajectory ended). Start: a circle; last known
-    state: a square; the controller's hover target: a grey plus. Equal aspect: a metre is a metre.
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure. The path is the first line drawn for each run (``ax.lines``) and holds the
+        result's x and y samples as they are (NaN after a trajectory ended). Start: a circle; last
+        known state: a square; the controller's hover target: a grey plus. Equal aspect: a metre is
+        a metre.
 
-    Raises PvtolInputError for results that are not simulation results, or a non-positive every or
-    size.
+    Raises
+    ------
+    PvtolInputError
+        For results that are not simulation results, or a non-positive every or size.
     """
     from matplotlib.axes import Axes
 

@@ -1,9 +1,9 @@
 """Time-response figures of the paper's section 5 (Figs. 2 and 3).
 
-One skeleton (:func:`_time_panels`) draws every plot: a grid of panels sharing the time axis,
+One skeleton (`_time_panels`) draws every plot: a grid of panels sharing the time axis,
 one line per result, a legend when several results are overlaid, reference lines where the law
 changes character (θ = ±π/2, the edge of the paper law's domain; u1 = 0, no thrust). Labels come
-from the notation table :mod:`pvtol.viz._labels`. Without ``axes=`` the figure is created through
+from the notation table `pvtol.viz._labels`. Without ``axes=`` the figure is created through
 ``matplotlib.pyplot`` (so ``plt.show()`` shows it and ``plt.close(fig)`` frees it); matplotlib is
 imported only when a function is called.
 """
@@ -129,7 +129,7 @@ def _time_panels(series, panels, *, nrows: int, title: str | None, figsize, axes
     """The one skeleton: panels[k] = (quantity name, function(result) -> values over result.t),
     laid out column by column on an (nrows, 2) grid with a shared time axis, or drawn into the
     caller's ``axes`` (one per panel, in panel order). When some of several results run away
-    (:func:`diverging`) and others do not, each panel is scaled to the others and the runaways
+    (`diverging`) and others do not, each panel is scaled to the others and the runaways
     leave it, marked, so that they cannot flatten the rest."""
     what = ", ".join(name for name, _ in panels)
     fig, cells, owned = _figure.panel_axes(axes, len(panels), nrows=nrows, ncols=2, figsize=figsize,
@@ -176,16 +176,30 @@ def _state_panels():
 def plot_states(results, *, title: str | None = None, labels=None, figsize=(9.0, 7.0), axes=None):
     """Fig. 2 of the paper: x, y, θ (left) and ẋ, ẏ, θ̇ (right) against time, θ = ±π/2 dashed.
 
-    results: a single-trajectory SimulationResult, a batch (one line per trajectory), a sequence
-             of results, or a mapping label -> result (overlaid, with a legend); results
-             converted with ``res.to_si(aircraft)`` are drawn in SI (s, m, rad, N, N m).
-    labels:  legend labels, one per trajectory (default "ε = …").
-    axes:    six matplotlib Axes to draw into, in state order (x, y, θ, ẋ, ẏ, θ̇); default a
-             new pyplot figure.
-    Returns the matplotlib Figure.
+    Parameters
+    ----------
+    results : SimulationResult, sequence or mapping
+        A single-trajectory result, a batch (one line per trajectory), a sequence of results, or a
+        mapping label → result (overlaid, with a legend); results converted with
+        ``res.to_si(aircraft)`` are drawn in SI (s, m, rad, N, N m).
+    title : str, optional
+        The figure's title (default: from the runs).
+    labels : list of str, optional
+        Legend labels, one per trajectory (default "ε = …").
+    figsize : tuple of float
+        The new figure's size in inches.
+    axes : sequence of matplotlib.axes.Axes, optional
+        Six Axes to draw into, in state order (x, y, θ, ẋ, ẏ, θ̇); default a new pyplot figure.
 
-    title: the figure's title (default: from the runs); figsize: the new figure's size in inches.
-    Raises PvtolInputError for results that are not simulation results or axes of the wrong count.
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+
+    Raises
+    ------
+    PvtolInputError
+        For results that are not simulation results or axes of the wrong count.
     """
     series, units = _series(results, labels)
     return _time_panels(series, _state_panels(), nrows=3, axes=axes, units=units,
@@ -193,15 +207,33 @@ def plot_states(results, *, title: str | None = None, labels=None, figsize=(9.0,
 
 
 def plot_states_and_inputs(results, *, title: str | None = None, labels=None, figsize=(9.0, 9.0), axes=None):
-    """Fig. 3 of the paper: the six states and the two inputs u1 (thrust), u2 (rolling moment);
-    θ = ±π/2 and u1 = 0 dashed.
+    """Fig. 3 of the paper: the six states and the two inputs u1 (thrust), u2 (rolling moment).
 
-    Same arguments as :func:`plot_states`; ``axes``: eight Axes, in the order x, y, θ, u1 (left
-    column), ẋ, ẏ, θ̇, u2 (right column). Returns the matplotlib Figure.
+    θ = ±π/2 and u1 = 0 are dashed.
 
-    results: one result, a list, or a dict label → result; title, labels, figsize, axes as in
-    plot_states. Returns the Figure. Raises PvtolInputError for results that are not simulation
-    results or axes of the wrong count.
+    Parameters
+    ----------
+    results : SimulationResult, sequence or mapping
+        As for `plot_states`: one result, a batch, a list, or a dict label → result.
+    title : str, optional
+        The figure's title (default: from the runs).
+    labels : list of str, optional
+        Legend labels, one per trajectory (default "ε = …").
+    figsize : tuple of float
+        The new figure's size in inches.
+    axes : sequence of matplotlib.axes.Axes, optional
+        Eight Axes, in the order x, y, θ, u1 (left column), ẋ, ẏ, θ̇, u2 (right column); default a
+        new pyplot figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+
+    Raises
+    ------
+    PvtolInputError
+        For results that are not simulation results or axes of the wrong count.
     """
     series, units = _series(results, labels)
     panels = _state_panels()
@@ -212,11 +244,28 @@ def plot_states_and_inputs(results, *, title: str | None = None, labels=None, fi
 
 
 def save_figure(fig, path, *, dpi: int = 120, close: bool = False) -> Path:
-    """Write fig to path (format from the suffix: .png, .pdf or .svg), atomically. With
-    ``close``, the figure is closed afterwards (pyplot frees it), also when writing failed.
+    """Write a figure to a file, atomically (the format from the suffix: .png, .pdf or .svg).
 
-    dpi: the resolution. Returns the Path written. Raises PvtolInputError for an unknown format or
-    an unwritable path.
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : str or Path
+        The file to write.
+    dpi : int
+        The resolution.
+    close : bool
+        Close the figure afterwards (pyplot frees it), also when writing failed.
+
+    Returns
+    -------
+    Path
+        The path written.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown format or an unwritable path.
     """
     try:
         path = Path(path)

@@ -1,6 +1,6 @@
 """Region-of-attraction maps: the outcome class of every cell, and the settling time.
 
-Both take a :class:`pvtol.analysis.roa.RoaMap`, draw on ``ax`` (default: a new pyplot figure)
+Both take a `pvtol.analysis.roa.RoaMap`, draw on ``ax`` (default: a new pyplot figure)
 and return the Figure. The first axis of the slice is horizontal, the second vertical; each cell
 is drawn over its own extent, so the picture covers the ranges exactly.
 

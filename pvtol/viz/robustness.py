@@ -1,11 +1,11 @@
 """Figures of the robustness analyses: the ε margin (eigenvalues against ε, root locus),
 one-parameter sweeps (each metric against the parameter) and the actuator-limits map. Each draws
 on ``ax``/``axes`` (default: a new pyplot figure) and returns the Figure; labels come from
-:mod:`pvtol.viz._labels`.
+`pvtol.viz._labels`.
 
 The input panels of a sweep (peak |u1|, min u1, peak |u2|) use a linear or a log axis, never
 symlog (which hides where its linear part ends): log when every plotted value is > 0 and they
-span more than two decades (max/min > 100, :data:`LOG_SPAN`), linear otherwise.
+span more than two decades (max/min > 100, `LOG_SPAN`), linear otherwise.
 """
 
 from __future__ import annotations
@@ -112,7 +112,7 @@ def plot_sweep(result, *, title: str | None = None, figsize=(10.0, 8.0), axes=No
     """Each metric of a SweepResult against the swept parameter (six panels: converged fraction,
     settling time, peak |u1|, min u1, peak |u2|, the example's outcome; ``axes``: six Axes in
     that order), with the example's edges marked (their dense check's resolution in the title and
-    the outcome panel's legend). Input panels: linear or log, see :func:`input_scale`. Returns
+    the outcome panel's legend). Input panels: linear or log, see `input_scale`. Returns
     the Figure."""
     from ..analysis.runner import OUTCOMES
 
@@ -148,7 +148,7 @@ def plot_sweep(result, *, title: str | None = None, figsize=(10.0, 8.0), axes=No
 
 
 def plot_limits_map(limits, *, title: str | None = None, figsize=(7.0, 5.0), ax=None):
-    """Outcome of the example over (u1_max, u2_max) from :func:`pvtol.analysis.sweep.limits_map`,
+    """Outcome of the example over (u1_max, u2_max) from `pvtol.analysis.sweep.limits_map`,
     in the ROA maps' colour-blind-safe outcome colours. Returns the Figure."""
     from matplotlib.colors import ListedColormap
 

@@ -2,7 +2,7 @@
 Lyapunov function of section 4 along a trajectory.
 
 Each draws on ``axes`` (default: a new pyplot figure) and returns the Figure; matplotlib is
-imported inside each function, labels come from :mod:`pvtol.viz._labels`.
+imported inside each function, labels come from `pvtol.viz._labels`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ def plot_peak_growth(theta0, peak_u1, peak_u2, growth: dict, *, max_points: int 
     """Log-log: peak |u1| and peak |u2| against δ = π/2 − |θ0|, one panel each.
 
     Points: at most ``max_points`` trajectories (a seeded random subset); lines: the bin medians
-    and maxima of ``growth`` (:func:`pvtol.analysis.theorem.peak_growth`) and the fitted line
+    and maxima of ``growth`` (`pvtol.analysis.theorem.peak_growth`) and the fitted line
     through the near-edge bin medians, with its slope in the legend. ``axes``: two Axes (peak
     |u1|, peak |u2|). Returns the Figure.
     """
