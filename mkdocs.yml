@@ -2,10 +2,11 @@ site_name: pvtol
 site_description: The PVTOL aircraft, the Fantoni-Lozano-Castillo stabilizing law, and a compiled batch simulator
 docs_dir: docs
 # the figures of the paper, gallery and controller pages are made by the build (markdown-exec and
-# docs/_scripts/); the PNGs in docs/ are the README's and are not part of the site
+# docs/_scripts/); the PNGs in docs/ are the README's and are not part of the site (/*.png: those at
+# the top of docs/ only, so that the theme's own images, its favicon among them, stay in the site)
 exclude_docs: |
   _scripts/
-  *.png
+  /*.png
 strict: true
 # pages are files (getting-started.html, not getting-started/): with the offline plugin below, the built
 # site works opened from disk (file://), every internal link naming a file

@@ -42,7 +42,7 @@ def _tree() -> dict[str, tuple[int, int]]:
     for path in ROOT.rglob("*"):
         rel = path.relative_to(ROOT)
         if path.is_file() and rel.parts[0] != ".git" and "__pycache__" not in rel.parts \
-                and rel.parts[0] not in (".pytest_cache", ".hypothesis"):
+                and rel.parts[0] not in (".pytest_cache", ".hypothesis", ".ruff_cache"):
             st = path.stat()
             out[rel.as_posix()] = (st.st_size, st.st_mtime_ns)
     return out
@@ -141,8 +141,10 @@ def _internal_links(page: Path) -> list[str]:
 
 def test_the_site_works_opened_from_disk_every_internal_link_names_a_file_that_exists(site):
     """use_directory_urls: false with mkdocs-material's offline plugin: a link opened from file:// names
-    a file (a link to a folder would show a folder listing), and that file is in the site."""
-    pages = sorted(site.rglob("*.html"))
+    a file (a link to a folder would show a folder listing), and that file is in the site. 404.html is
+    the page a web server shows for a missing address (its links are absolute, from the server's root);
+    opened from disk no page leads to it."""
+    pages = sorted(p for p in site.rglob("*.html") if p.relative_to(site).as_posix() != "404.html")
     assert len(pages) > 30
     checked = 0
     for page in pages:

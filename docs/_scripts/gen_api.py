@@ -2,7 +2,8 @@
 
 The public names are ``pvtol.__all__`` and the ``__all__`` of each public subpackage (a module
 without ``__all__``: its names that do not start with an underscore). ``tests/test_docstrings.py``
-checks that each of them has a docstring saying what it takes, returns and raises.
+checks that each of them has a numpydoc docstring (the Parameters, Returns and Raises sections that
+mkdocstrings renders as tables).
 """
 
 from __future__ import annotations

@@ -3,6 +3,7 @@
 The public names are ``pvtol.__all__`` and the ``__all__`` of each public subpackage and module
 listed here; a module without ``__all__`` exports its names that do not start with an underscore
 (functions and classes defined in it). ``pvtol.cli`` is documented by the CLI reference instead.
+``tests/test_docstrings.py`` parses the docstring of each public function and class as numpydoc.
 """
 
 from __future__ import annotations
@@ -18,11 +19,6 @@ PUBLIC_MODULES = (
     "pvtol.analysis.margin", "pvtol.analysis.sweep", "pvtol.analysis.roa", "pvtol.analysis.compare",
     "pvtol.analysis.runner", "pvtol.analysis.store", "pvtol.analysis.schemas",
 )
-
-#: the subpackages whose ``__all__`` is the public API in the issue's sense (with pvtol.__all__):
-#: every function and class named there must say what it takes, returns and raises
-STRICT_MODULES = ("pvtol", "pvtol.model", "pvtol.controllers", "pvtol.simulation", "pvtol.integrators", "pvtol.viz",
-                  "pvtol.envs", "pvtol.analysis.schemas")
 
 
 def public_names(module: str) -> list[str]:
