@@ -1,9 +1,9 @@
-"""Every public function and class (``pvtol.__all__`` and the public modules' ``__all__``) has a numpydoc
-docstring, parsed here by griffe's numpy parser, the parser the API reference (mkdocstrings,
-``docstring_style: numpy``) renders its parameter tables with: a summary line, a ``Parameters`` section
-that names exactly the parameters of the signature (a class: its constructor's), in order, a
-``Returns`` (or ``Yields``) section where the function returns something, and no Sphinx role (":meth:`x`"
-renders literally)."""
+"""Every public function and class (``pvtol.__all__`` and the public modules' ``__all__``), and every
+public method with parameters of those classes, has a numpydoc docstring, parsed here by griffe's numpy
+parser, the parser the API reference (mkdocstrings, ``docstring_style: numpy``) renders its parameter
+tables with: a summary line, a ``Parameters`` section that names exactly the parameters of the
+signature (a class: its constructor's), in order, a ``Returns`` (or ``Yields``) section where the
+function returns something, and no Sphinx role (":meth:`x`" renders literally)."""
 
 from __future__ import annotations
 
@@ -163,9 +163,33 @@ PUBLIC = _public_objects()
 CHECKED = [(q, o) for q, o in PUBLIC if not _not_yet(_home(o))]
 
 
+def _public_methods():
+    """The methods with parameters that the checked classes define (``__call__`` included; properties,
+    compiled laws held as static methods and inherited methods are not theirs to document)."""
+    out = {}
+    for qualname, cls in CHECKED:
+        if not inspect.isclass(cls) or issubclass(cls, (enum.Enum, BaseException)):
+            continue
+        for name, member in vars(cls).items():
+            func = getattr(member, "__func__", member)          # a classmethod's or staticmethod's function
+            if (name.startswith("_") and name != "__call__") or not inspect.isfunction(func):
+                continue
+            if _signature_params(func):
+                out.setdefault(id(func), (f"{qualname}.{name}", func))
+    return sorted(out.values(), key=lambda item: item[0])
+
+
+METHODS = _public_methods()
+
+
 @pytest.mark.parametrize("qualname, obj", CHECKED, ids=[q for q, _ in CHECKED])
 def test_public_name_has_a_numpydoc_docstring(qualname, obj):
     assert problems(obj) == [], f"{qualname} ({_source_file(obj)}): " + "; ".join(problems(obj))
+
+
+@pytest.mark.parametrize("qualname, method", METHODS, ids=[q for q, _ in METHODS])
+def test_public_method_has_a_numpydoc_docstring(qualname, method):
+    assert problems(method) == [], f"{qualname} ({_source_file(method)}): " + "; ".join(problems(method))
 
 
 def _checked_modules():
@@ -261,4 +285,4 @@ def test_the_check_finds_each_kind_of_fault():
                               "not in Parameters: b; in Parameters but not in the signature: c",
                               "returns a value but has no Returns section"]
     assert problems(swapped) == ["Parameters in the order ['b', 'a'], the signature's is ['a', 'b']"]
-    assert len(CHECKED) > 40  # the walk found the public API
+    assert len(CHECKED) > 40 and len(METHODS) > 20  # the walk found the public API

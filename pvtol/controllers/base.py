@@ -97,11 +97,33 @@ class Controller:
         return tuple(f"c{i}" for i in range(self.n_states))
 
     def initial_states(self, x0: np.ndarray) -> np.ndarray:
-        """Initial controller states for plant states x0 (N, 6): (N, n_states)."""
+        """The controller's initial own states for plant states x0.
+
+        Parameters
+        ----------
+        x0 : ndarray
+            Plant states of shape (N, 6).
+
+        Returns
+        -------
+        ndarray
+            The initial own states, of shape (N, n_states) (N × 0 for a static law).
+        """
         return np.zeros((x0.shape[0], self.n_states))
 
     def domain_error(self, x0: np.ndarray) -> str | None:
-        """Why the law cannot be evaluated at some row of x0 (N, 6), or None."""
+        """Why the law cannot be evaluated at some row of x0, or None.
+
+        Parameters
+        ----------
+        x0 : ndarray
+            Plant states of shape (N, 6).
+
+        Returns
+        -------
+        str or None
+            The reason, naming the first row outside the law's domain; None when every row is inside.
+        """
         return None
 
     @property
@@ -112,7 +134,25 @@ class Controller:
         return ref
 
     def __call__(self, state, t: float = 0.0) -> np.ndarray:
-        """The input (u1, u2) for a plant state of shape (6,) or (N, 6), by the compiled law."""
+        """The input (u1, u2) for plant states, by the compiled law.
+
+        Parameters
+        ----------
+        state : array_like
+            A plant state of shape (6,) or states of shape (N, 6).
+        t : float
+            The time the law is evaluated at.
+
+        Returns
+        -------
+        ndarray
+            (u1, u2), of shape (2,) or (N, 2).
+
+        Raises
+        ------
+        PvtolInputError
+            For states that are not finite, of the wrong shape, or outside the law's domain.
+        """
         s = finite_array("state", state, last=N_STATES)
         batch = np.atleast_2d(s)
         why = self.domain_error(batch)

@@ -187,7 +187,18 @@ class BoundedController(Controller):
                          self.cos_min, self.model.gravity, *self.target])
 
     def terms(self, state) -> dict[str, np.ndarray]:
-        """The law's signals (u1, u2, r1, r2, theta_ref, theta_ref_dot) at states (…, 6)."""
+        """The law's signals at plant states, evaluated by NumPy.
+
+        Parameters
+        ----------
+        state : array_like
+            Plant states of shape (…, 6).
+
+        Returns
+        -------
+        dict of str to ndarray
+            u1, u2, r1, r2, theta_ref, theta_ref_dot, each of the states' leading shape.
+        """
         s = np.asarray(state, dtype=float)
         vals = numpy_version(bounded_terms)(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "r1", "r2", "theta_ref", "theta_ref_dot"), vals))

@@ -156,7 +156,20 @@ class FlatnessController(ExtensionMixin, Controller):
         return np.array([*self.gains.as_array(), self.model.gravity, self.model.eps, *self.flat_target])
 
     def terms(self, state, controller_states) -> dict[str, np.ndarray]:
-        """(u1, u2, xi_ddot, v1, v2) at plant states (…, 6) and controller states (…, 2)."""
+        """The law's signals at plant and controller states, evaluated by NumPy.
+
+        Parameters
+        ----------
+        state : array_like
+            Plant states of shape (…, 6).
+        controller_states : array_like
+            The controller's own states (ξ, ξ̇), of shape (…, 2).
+
+        Returns
+        -------
+        dict of str to ndarray
+            u1, u2, xi_ddot, v1, v2, each of the states' leading shape.
+        """
         s = np.asarray(state, dtype=float)
         c = np.asarray(controller_states, dtype=float)
         vals = numpy_version(flatness_terms)(*np.moveaxis(s, -1, 0), *np.moveaxis(c, -1, 0), *self.params_array())

@@ -132,8 +132,28 @@ class LQRController(Controller):
 
     @classmethod
     def from_gain(cls, K, *, model: Params = Params(), target=(0.0, 0.0)) -> LQRController:
-        """The law u = u_hover − K (s − s*) with a given 2 × 6 gain K (Q and R unused); K must
-        make the nominal linearization of ``model`` at hover stable."""
+        """The law u = u_hover − K (s − s*) with a given gain K (Q and R unused).
+
+        Parameters
+        ----------
+        K : array_like
+            The gain, 2 × 6; it must make the nominal linearization of `model` at hover stable.
+        model : Params
+            The nominal model.
+        target : tuple of float
+            The hover point (x*, y*).
+
+        Returns
+        -------
+        LQRController
+            The controller.
+
+        Raises
+        ------
+        PvtolInputError
+            For a K that is not a finite 2 × 6 matrix or does not stabilize the nominal linearization,
+            an invalid model or target.
+        """
         return cls(fixed_gain=K, model=model, target=target)
 
     def __post_init__(self):

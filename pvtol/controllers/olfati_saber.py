@@ -225,7 +225,18 @@ class OlfatiSaberController(Controller):
                          self.model.eps])
 
     def terms(self, state) -> dict[str, np.ndarray]:
-        """The law's signals at states (…, 6): u1, u2, theta_d, theta_d_dot, F_z, F_w."""
+        """The law's signals at plant states, evaluated by NumPy.
+
+        Parameters
+        ----------
+        state : array_like
+            Plant states of shape (…, 6).
+
+        Returns
+        -------
+        dict of str to ndarray
+            u1, u2, theta_d, theta_d_dot, F_z, F_w, each of the states' leading shape.
+        """
         s = np.asarray(state, dtype=float)
         vals = numpy_version(olfati_saber_terms)(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "theta_d", "theta_d_dot", "F_z", "F_w"), vals))

@@ -159,6 +159,19 @@ class PaperController(Controller):
         return np.array([*self.gains.as_array(), self.model.gravity, *self.target])
 
     def domain_error(self, x0):
+        """Why the law cannot be evaluated at some row of x0 (|θ| >= π/2 there), or None.
+
+        Parameters
+        ----------
+        x0 : ndarray
+            Plant states of shape (N, 6).
+
+        Returns
+        -------
+        str or None
+            The reason, naming the first row with |θ| >= π/2 and how to fix it; None when every row is
+            inside the domain.
+        """
         if x0.shape[0] == 1 and abs(x0[0, 2]) < HALF_PI:  # one state inside: the same test, no temporaries
             return None
         bad = ~(np.abs(x0[:, 2]) < HALF_PI)
@@ -169,7 +182,18 @@ class PaperController(Controller):
         return None
 
     def terms(self, state) -> dict[str, np.ndarray]:
-        """The law's intermediate signals (u1, u2, r1, r2, nu1, nu1_dot) at states (…, 6)."""
+        """The law's signals at plant states, evaluated by NumPy.
+
+        Parameters
+        ----------
+        state : array_like
+            Plant states of shape (…, 6).
+
+        Returns
+        -------
+        dict of str to ndarray
+            u1, u2, r1, r2, nu1, nu1_dot, each of the states' leading shape.
+        """
         s = np.asarray(state, dtype=float)
         why = self.domain_error(s.reshape(-1, s.shape[-1]))  # rows of any (…, 6) array
         if why:

@@ -185,7 +185,18 @@ class TeelController(Controller):
                          self.model.gravity, *self.target])
 
     def terms(self, state) -> dict[str, np.ndarray]:
-        """The law's signals (u1, u2, r2, z1..z4 in θ-units) at states (…, 6)."""
+        """The law's signals at plant states, evaluated by NumPy.
+
+        Parameters
+        ----------
+        state : array_like
+            Plant states of shape (…, 6).
+
+        Returns
+        -------
+        dict of str to ndarray
+            u1, u2, r2 and z1..z4 (in θ units), each of the states' leading shape.
+        """
         s = np.asarray(state, dtype=float)
         vals = numpy_version(teel_terms)(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "r2", "z1", "z2", "z3", "z4"), vals))

@@ -135,6 +135,25 @@ class HoverConfig:
 
     @classmethod
     def from_options(cls, options: dict, func: str = "HoverEnv") -> HoverConfig:
+        """The config of the keyword options given to an env.
+
+        Parameters
+        ----------
+        options : dict
+            The options, by field name.
+        func : str
+            The name of the function they were given to, for the message.
+
+        Returns
+        -------
+        HoverConfig
+            The config.
+
+        Raises
+        ------
+        PvtolInputError
+            For an unknown option (listing the valid ones) or an invalid value.
+        """
         no_extra_kwargs(func, {k: v for k, v in options.items() if k not in cls.__dataclass_fields__},
                         cls.__dataclass_fields__)
         return cls(**options)
@@ -177,6 +196,18 @@ class HoverConfig:
 
     # ---- derived arrays
     def params(self, eps: float) -> Params:
+        """The plant of an episode with coupling eps.
+
+        Parameters
+        ----------
+        eps : float
+            The episode's ε.
+
+        Returns
+        -------
+        Params
+            The plant, with this config's gravity and drag.
+        """
         extra = {"drag": self.drag} if "drag" in Params.__dataclass_fields__ else {}
         return Params(eps=eps, gravity=self.gravity, **extra)
 

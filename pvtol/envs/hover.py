@@ -168,6 +168,27 @@ class HoverEnv(gym.Env):
         return int(self._lanes.LANE[0, L_STEPS])
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode (gymnasium's ``Env.reset``).
+
+        Parameters
+        ----------
+        seed : int, optional
+            Seeds a new stream of episodes; None continues the current one.
+        options : dict, optional
+            "state": the initial state (6,) instead of a random one; "eps": the episode's ε.
+
+        Returns
+        -------
+        observation : ndarray
+            The state relative to the target, (6,).
+        info : dict
+            Empty.
+
+        Raises
+        ------
+        PvtolInputError
+            For unknown or invalid options.
+        """
         super().reset(seed=seed)
         opts = _reset_options(options)
         state, eps = _given(opts)
@@ -182,6 +203,32 @@ class HoverEnv(gym.Env):
         return obs[0], {}
 
     def step(self, action):
+        """Apply an action over one sampling period (gymnasium's ``Env.step``).
+
+        Parameters
+        ----------
+        action : array_like
+            (u1, u2); clipped to the action box.
+
+        Returns
+        -------
+        observation : ndarray
+            The state relative to the target, (6,).
+        reward : float
+            −dt (eᵀQe + (u − u_hover)ᵀR(u − u_hover)) at the step's start, e the error to the target
+            state, less `crash_penalty` when the step terminates.
+        terminated : bool
+            The aircraft left the box, reached |θ| >= π/2 or a non-finite state.
+        truncated : bool
+            The horizon is reached.
+        info : dict
+            Empty.
+
+        Raises
+        ------
+        PvtolInputError
+            For an action that is not two numbers.
+        """
         a = check_actions("action", action, (N_INPUTS,))
         obs, rew, term, trunc = self._lanes.call(a.reshape(1, N_INPUTS))
         self._u = self._lanes.ACT[0].copy()
@@ -285,6 +332,27 @@ class HoverVectorEnv(VectorEnv):
         raise PvtolInputError(f"options[{name!r}] must have shape {want}, got {arr.shape}")
 
     def reset(self, *, seed=None, options: dict | None = None):
+        """Start an episode in every env (gymnasium's ``VectorEnv.reset``).
+
+        Parameters
+        ----------
+        seed : int or list of int, optional
+            Env i is seeded with seed + i (a list: one seed per env); None continues the streams.
+        options : dict, optional
+            "state": initial states (6,) or (N, 6); "eps": ε, a number or (N,).
+
+        Returns
+        -------
+        observations : ndarray
+            The states relative to the target, (N, 6).
+        infos : dict
+            Empty.
+
+        Raises
+        ------
+        PvtolInputError
+            For unknown or invalid options or seeds.
+        """
         seeds = self._seeds(seed)
         opts = _reset_options(options)
         states = [None if s is None else check_state("options['state']", s)
@@ -300,6 +368,29 @@ class HoverVectorEnv(VectorEnv):
         return obs, {}
 
     def step(self, actions):
+        """Apply one action per env over one sampling period (next-step autoreset).
+
+        Parameters
+        ----------
+        actions : array_like
+            (N, 2): (u1, u2) per env; clipped to the action box.
+
+        Returns
+        -------
+        observations : ndarray
+            (N, 6).
+        rewards : ndarray
+            (N,).
+        terminations, truncations : ndarray
+            (N,) of bool.
+        infos : dict
+            Empty.
+
+        Raises
+        ------
+        PvtolInputError
+            For actions of the wrong shape or not finite.
+        """
         obs, rew, term, trunc = self._lanes.call(check_actions("actions", actions, (self.num_envs, N_INPUTS)))
         return obs, rew, term, trunc, {}
 

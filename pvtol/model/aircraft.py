@@ -152,11 +152,44 @@ class Aircraft:
         return {"eps": self.eps, "gravity": 1.0, "drag": self.drag}
 
     def with_length_unit(self, length_unit: float) -> Aircraft:
-        """The same aircraft with another length unit L [m]."""
+        """The same aircraft with another length unit L [m].
+
+        Parameters
+        ----------
+        length_unit : float
+            L, the metres per normalized length unit (> 0).
+
+        Returns
+        -------
+        Aircraft
+            The aircraft with that length unit.
+
+        Raises
+        ------
+        PvtolInputError
+            For a length unit that is not a finite positive number.
+        """
         return replace(self, length_unit=length_unit)
 
     def with_eps(self, eps: float) -> Aircraft:
-        """The same aircraft with the length unit L = J / (m r ε) that makes its ε equal to eps."""
+        """The same aircraft with the length unit L = J / (m r ε) that makes its ε equal to eps.
+
+        Parameters
+        ----------
+        eps : float
+            The coupling ε wanted (> 0).
+
+        Returns
+        -------
+        Aircraft
+            The aircraft with that length unit.
+
+        Raises
+        ------
+        PvtolInputError
+            For an eps that is not a finite positive number, or an aircraft without lateral force
+            (r = inf: its ε is 0 at every length unit).
+        """
         eps = finite_float("eps", eps, positive=True)
         if self.r == math.inf:
             raise PvtolInputError(f"{label('eps')}: this aircraft has no lateral force (r = inf), so its eps is 0 at "
@@ -164,10 +197,28 @@ class Aircraft:
         return replace(self, length_unit=self.J / (self.m * self.r * eps))
 
     def u2_per_u1(self, lateral_per_thrust: float) -> float:
-        """k of the simulator's limit |u2| <= k·u1 (``simulate(..., u2_per_u1=k)``) for the limit
-        |F1| <= ρ·F2 of the lateral force by the thrust, ρ = lateral_per_thrust (python-control: 0.1):
+        """k of the simulator's limit |u2| <= k·u1 (``simulate(..., u2_per_u1=k)``) for a limit on the lateral force.
 
-            |J u2 / (r T²)| <= ρ m g u1  ⇔  |u2| <= ρ (m g r T² / J) u1 = (ρ / ε) u1."""
+        The limit |F1| <= ρ·F2 of the lateral force by the thrust reads
+
+            |J u2 / (r T²)| <= ρ m g u1  ⇔  |u2| <= ρ (m g r T² / J) u1 = (ρ / ε) u1.
+
+        Parameters
+        ----------
+        lateral_per_thrust : float
+            ρ (>= 0; python-control's ducted fan: 0.1).
+
+        Returns
+        -------
+        float
+            k = ρ / ε.
+
+        Raises
+        ------
+        PvtolInputError
+            For a ρ that is not a finite number >= 0, or an aircraft without lateral force (r = inf:
+            bound its rolling moment with u_max instead).
+        """
         rho = finite_float("lateral_per_thrust", lateral_per_thrust, nonnegative=True)
         if self.r == math.inf:
             raise PvtolInputError(f"{label('lateral_per_thrust')}: this aircraft has no lateral force (r = inf); "
@@ -176,11 +227,43 @@ class Aircraft:
 
     # -- conversions, both ways (arrays of any leading shape; the last axis as named)
     def time_to_si(self, t):
-        """Normalized times -> seconds."""
+        """Normalized times to seconds.
+
+        Parameters
+        ----------
+        t : array_like
+            Normalized times.
+
+        Returns
+        -------
+        ndarray
+            The times in seconds.
+
+        Raises
+        ------
+        PvtolInputError
+            For values that are not finite or a last axis of the wrong length.
+        """
         return _array("t", t, None) * self.time_unit
 
     def time_from_si(self, t_si):
-        """Seconds -> normalized times."""
+        """Seconds to normalized times.
+
+        Parameters
+        ----------
+        t_si : array_like
+            Times in seconds.
+
+        Returns
+        -------
+        ndarray
+            The normalized times.
+
+        Raises
+        ------
+        PvtolInputError
+            For values that are not finite or a last axis of the wrong length.
+        """
         return _array("t_si", t_si, None) / self.time_unit
 
     @property
@@ -195,29 +278,125 @@ class Aircraft:
         return np.array([self.weight, self.moment_unit])
 
     def state_to_si(self, state) -> np.ndarray:
-        """(x, y, θ, ẋ, ẏ, θ̇) normalized -> [m, m, rad, m/s, m/s, rad/s]; shape (..., 6)."""
+        """Normalized states (x, y, θ, ẋ, ẏ, θ̇) to SI [m, m, rad, m/s, m/s, rad/s].
+
+        Parameters
+        ----------
+        state : array_like
+            States of shape (..., 6).
+
+        Returns
+        -------
+        ndarray
+            The states in SI, of the same shape.
+
+        Raises
+        ------
+        PvtolInputError
+            For values that are not finite or a last axis of the wrong length.
+        """
         return _array("state", state, N_STATES) * self.state_scale
 
     def state_from_si(self, state_si) -> np.ndarray:
-        """(X [m], Y [m], θ [rad], Ẋ [m/s], Ẏ [m/s], θ̇ [rad/s]) -> the normalized state, e.g. the x0
-        of ``pvtol.simulate``; shape (..., 6)."""
+        """SI states (X [m], Y [m], θ [rad], Ẋ [m/s], Ẏ [m/s], θ̇ [rad/s]) to normalized ones.
+
+        Parameters
+        ----------
+        state_si : array_like
+            States of shape (..., 6).
+
+        Returns
+        -------
+        ndarray
+            The normalized states (e.g. the x0 of ``pvtol.simulate``), of the same shape.
+
+        Raises
+        ------
+        PvtolInputError
+            For values that are not finite or a last axis of the wrong length.
+        """
         return _array("state_si", state_si, N_STATES) / self.state_scale
 
     def inputs_to_si(self, u) -> np.ndarray:
-        """(u1, u2) -> (thrust F2 [N], rolling moment τ = r F1 = J θ̈ [N m]); shape (..., 2)."""
+        """Normalized inputs (u1, u2) to (thrust F2 [N], rolling moment τ = r F1 = J θ̈ [N m]).
+
+        Parameters
+        ----------
+        u : array_like
+            Inputs of shape (..., 2).
+
+        Returns
+        -------
+        ndarray
+            The inputs in SI, of the same shape.
+
+        Raises
+        ------
+        PvtolInputError
+            For values that are not finite or a last axis of the wrong length.
+        """
         return _array("u", u, N_INPUTS) * self.input_scale
 
     def inputs_from_si(self, u_si) -> np.ndarray:
-        """(thrust F2 [N], rolling moment [N m]) -> (u1, u2); shape (..., 2)."""
+        """SI inputs (thrust F2 [N], rolling moment [N m]) to normalized (u1, u2).
+
+        Parameters
+        ----------
+        u_si : array_like
+            Inputs of shape (..., 2).
+
+        Returns
+        -------
+        ndarray
+            The normalized inputs, of the same shape.
+
+        Raises
+        ------
+        PvtolInputError
+            For values that are not finite or a last axis of the wrong length.
+        """
         return _array("u_si", u_si, N_INPUTS) / self.input_scale
 
     def forces(self, u) -> np.ndarray:
-        """(u1, u2) -> python-control's inputs (F1 lateral [N], F2 thrust [N]); shape (..., 2)."""
+        """Normalized inputs (u1, u2) to python-control's inputs (F1 lateral [N], F2 thrust [N]).
+
+        Parameters
+        ----------
+        u : array_like
+            Inputs of shape (..., 2).
+
+        Returns
+        -------
+        ndarray
+            (F1, F2), of the same shape.
+
+        Raises
+        ------
+        PvtolInputError
+            For values that are not finite or a last axis of the wrong length.
+        """
         u = _array("u", u, N_INPUTS)
         return np.stack([u[..., 1] * (self.moment_unit / self.r), u[..., 0] * self.weight], axis=-1)
 
     def inputs_from_forces(self, forces) -> np.ndarray:
-        """python-control's (F1 [N], F2 [N]) -> (u1, u2); shape (..., 2)."""
+        """python-control's inputs (F1 lateral [N], F2 thrust [N]) to normalized (u1, u2).
+
+        Parameters
+        ----------
+        forces : array_like
+            (F1, F2) of shape (..., 2).
+
+        Returns
+        -------
+        ndarray
+            (u1, u2), of the same shape.
+
+        Raises
+        ------
+        PvtolInputError
+            For values that are not finite, a last axis of the wrong length, or an F1 other than 0 for an
+            aircraft without lateral force (r = inf).
+        """
         f = _array("forces", forces, N_INPUTS)
         if self.r == math.inf and np.any(f[..., 0] != 0):
             raise PvtolInputError("forces: this aircraft has no lateral force (r = inf), so F1 must be 0; give the "
@@ -233,7 +412,23 @@ class Aircraft:
 
     @classmethod
     def from_dict(cls, d) -> Aircraft:
-        """The inverse of `to_dict` (validated)."""
+        """The inverse of `to_dict` (validated).
+
+        Parameters
+        ----------
+        d : dict
+            The keys m, J, r (r may be "inf") and optionally g, c, length_unit, name.
+
+        Returns
+        -------
+        Aircraft
+            The aircraft.
+
+        Raises
+        ------
+        PvtolInputError
+            For a d that is not such a dict, or an invalid value.
+        """
         if not isinstance(d, dict):
             raise PvtolInputError(f"aircraft must be a dict of m, J, r, g, c, length_unit; got {_show(d)}")
         unknown = sorted(set(map(str, d)) - {"name", "m", "J", "r", "g", "c", "length_unit"})
@@ -246,9 +441,23 @@ class Aircraft:
 
     @classmethod
     def from_spec(cls, spec: str) -> Aircraft:
-        """The Aircraft of ``spec``: a preset name, or ``"m=4,J=0.0475,r=0.25[,g=9.81][,c=0.05][,L=1]"``
-        (SI units; L: the length unit). Returns an Aircraft; raises PvtolInputError for an unknown
-        preset, a malformed spec or an invalid value."""
+        """The aircraft of a spec: a preset name, or ``"m=4,J=0.0475,r=0.25[,g=9.81][,c=0.05][,L=1]"``.
+
+        Parameters
+        ----------
+        spec : str
+            A preset name or KEY=VALUE pairs in SI units (L: the length unit).
+
+        Returns
+        -------
+        Aircraft
+            The aircraft.
+
+        Raises
+        ------
+        PvtolInputError
+            For an unknown preset, a malformed spec or an invalid value.
+        """
         if not isinstance(spec, str):
             raise PvtolInputError(f"aircraft spec must be a string, got {_show(spec)}")
         text = spec.strip()
@@ -280,7 +489,23 @@ class Aircraft:
 
     @classmethod
     def preset(cls, name: str) -> Aircraft:
-        """A named aircraft (see `aircraft_presets`)."""
+        """A named aircraft (see `aircraft_presets`).
+
+        Parameters
+        ----------
+        name : str
+            The preset's name.
+
+        Returns
+        -------
+        Aircraft
+            The aircraft (at L = 1 m).
+
+        Raises
+        ------
+        PvtolInputError
+            For an unknown name (listing the valid ones).
+        """
         if not isinstance(name, str) or name not in PRESETS:
             raise PvtolInputError(f"unknown aircraft preset {_show(name)}; valid: {', '.join(PRESETS)}")
         return cls(**PRESETS[name]["figures"], name=name)

@@ -48,7 +48,25 @@ class Params:
 
     @staticmethod
     def check(params, name: str = "params") -> Params:
-        """params itself, if it is a Params (a PvtolInputError, which is also a TypeError, if not)."""
+        """params itself, if it is a Params.
+
+        Parameters
+        ----------
+        params : object
+            The value to check.
+        name : str
+            Its name in the message.
+
+        Returns
+        -------
+        Params
+            params.
+
+        Raises
+        ------
+        PvtolInputError
+            If params is not a Params (a PvtolInputError is also a TypeError).
+        """
         if not isinstance(params, Params):
             raise PvtolInputError(f"{name} must be pvtol.Params, got {type(params).__name__}")
         return params

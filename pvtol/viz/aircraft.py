@@ -125,8 +125,24 @@ class AircraftDrawing:
         return [self.wing, self.fuselage, *self.fans, self.thrust, self.thrust_head, self.moment, self.moment_head]
 
     def update(self, x: float, y: float, theta: float, u1: float | None = None, u2: float | None = None) -> list:
-        """Draw the aircraft at (x, y) rolled by theta, with thrust u1 and moment u2 (None: not
-        drawn); a NaN anywhere in (x, y, theta) hides it. Returns `artists`."""
+        """Draw the aircraft at (x, y) rolled by theta, with thrust u1 and moment u2.
+
+        A NaN anywhere in (x, y, theta) hides the drawing.
+
+        Parameters
+        ----------
+        x, y : float
+            The position.
+        theta : float
+            The attitude θ.
+        u1, u2 : float, optional
+            The thrust and the rolling moment; None: not drawn.
+
+        Returns
+        -------
+        list
+            `artists` (for blitting).
+        """
         x, y, theta = (float(v) for v in (x, y, theta))
         if not all(math.isfinite(v) for v in (x, y, theta)):
             self.hide()

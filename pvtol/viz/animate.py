@@ -176,7 +176,18 @@ class Animation:
         return self._title_artist.get_text()
 
     def draw_frame(self, k: int) -> list:
-        """Draw frame k (0 <= k < n_frames) on the figure; returns the artists that changed."""
+        """Draw a frame on the figure.
+
+        Parameters
+        ----------
+        k : int
+            The frame, 0 <= k < n_frames.
+
+        Returns
+        -------
+        list
+            The artists that changed.
+        """
         from matplotlib.colors import to_rgba
 
         k = whole_number("frame", k, most=self.n_frames - 1)
@@ -214,9 +225,30 @@ class Animation:
 
     # -- output
     def save(self, path, *, dpi: float = 80, progress: bool = False) -> Path:
-        """Write the animation: .gif (pillow), .mp4 (ffmpeg, when installed) or .html (a page that
-        plays it, frames embedded). Written under a temporary name and moved into place, so an
-        interrupted save leaves no partial file under path. Returns the path."""
+        """Write the animation: .gif (pillow), .mp4 (ffmpeg, when installed) or .html (a page that plays it).
+
+        Written under a temporary name and moved into place, so an interrupted save leaves no partial
+        file under path.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file; its suffix chooses the format.
+        dpi : float
+            The resolution (> 0).
+        progress : bool
+            Show a progress bar of the frames written.
+
+        Returns
+        -------
+        Path
+            The path written.
+
+        Raises
+        ------
+        PvtolInputError
+            For an unknown format, a dpi that is not positive or an unwritable path.
+        """
         from .._validate import file_path
         from ..simulation import atomic_write
 
@@ -241,7 +273,23 @@ class Animation:
                 bar.close()
 
     def writer_for(self, suffix: str):
-        """The matplotlib writer for a file suffix (see `writer`)."""
+        """The matplotlib writer for a file suffix (see `writer`).
+
+        Parameters
+        ----------
+        suffix : str
+            ".gif", ".mp4" or ".html".
+
+        Returns
+        -------
+        matplotlib.animation.AbstractMovieWriter
+            The writer, at this animation's fps.
+
+        Raises
+        ------
+        PvtolInputError
+            For an unknown suffix.
+        """
         return writer(suffix, self.fps)
 
     def to_html(self) -> str:
