@@ -1,7 +1,7 @@
 """Input validation shared by every public entry point.
 
-Every check raises :class:`PvtolInputError` whose message names the argument, shows what was
-received (shortened by :func:`_show`), and says what is needed. The command line turns these
+Every check raises `PvtolInputError` whose message names the argument, shows what was
+received (shortened by `_show`), and says what is needed. The command line turns these
 into one line on stderr and exit status 2.
 """
 
@@ -13,7 +13,7 @@ import math
 import os
 import re
 import reprlib
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -35,7 +35,7 @@ _LABELS: contextvars.ContextVar[dict | None] = contextvars.ContextVar("pvtol_arg
 
 def label(name: str) -> str:
     """How the caller spells the argument ``name``: the name itself in Python, the option on the
-    command line ("t_final" is "--t-final" there; the CLI sets the spelling with :func:`labels`).
+    command line ("t_final" is "--t-final" there; the CLI sets the spelling with `labels`).
     Messages say ``label(name)`` wherever they name an argument."""
     mapping = _LABELS.get()
     return mapping.get(name, name) if mapping else name
@@ -205,7 +205,7 @@ def finite_array(name: str, value, *, last: int | None = None, ndim: Iterable[in
         if last and ndim is None:
             want = f"have a last axis of length {last}"
         elif last:
-            want = "have shape " + " or ".join(("(%d,)" % last) if d == 1 else ("(N, %d)" % last) for d in ndim)
+            want = "have shape " + " or ".join(f"({int(last)},)" if d == 1 else f"(N, {int(last)})" for d in ndim)
         else:  # e.g. "be a number or a 1-dimensional array"
             want = "be " + " or ".join("a number" if d == 0 else f"a {d}-dimensional array" for d in ndim)
         raise PvtolInputError(f"{name} must {want}, got shape {arr.shape}")

@@ -66,8 +66,8 @@ import numpy as np
 
 from .. import _trig as trig
 from .._jit import jit, numpy_version
-from .._validate import PvtolInputError, finite_float, items
 from .._nbtypes import LAW_SIG
+from .._validate import PvtolInputError, finite_float, items
 from ..model import Params
 from ..model.coordinates import os_coordinates
 from .base import Controller
@@ -136,11 +136,18 @@ def olfati_saber_law(t, s, p, u, ds):
 
 @dataclass(frozen=True)
 class OlfatiSaberGains:
-    """Coefficients (a, b) of s² + a s + b of the z and w position loops (velocity and position
-    gains at hover) and of the attitude-tracking loop.
+    """Coefficients (a, b) of s² + a s + b of the z and w position loops (velocity and position gains at
+    hover) and of the attitude-tracking loop.
 
-    z, w, theta: the (a, b) of s² + a s + b for the z, w and θ loops. Raises PvtolInputError if a
-    polynomial is not Hurwitz or a value is not finite.
+    Parameters
+    ----------
+    z, w, theta : tuple of float
+        The (a, b) of s² + a s + b for the z, w and θ loops.
+
+    Raises
+    ------
+    PvtolInputError
+        If a polynomial is not Hurwitz or a value is not finite.
     """
 
     z: tuple[float, float] = (2.0, 1.0)
@@ -162,17 +169,26 @@ class OlfatiSaberGains:
 class OlfatiSaberController(Controller):
     """The reconstruction of Olfati-Saber's global law (see the module docstring).
 
-    gains:  :class:`OlfatiSaberGains` or a dict with keys z, w, theta.
-    limits: (l_z, l_w), bounds of the commanded horizontal and vertical accelerations as
-            fractions of the nominal g: |v_z| < l_z g, |v_w| < l_w g; l_z > 0, 0 < l_w < 1
-            (so the desired thrust always points up). Default (0.5, 0.5).
-    speeds: (V_z, V_w), the cruise speeds the inner saturations ask for far from the target
-            (> 0; default (2, 2)).
-    model:  nominal model; its ε is removed by the coordinates (any size), its g is used.
-    target: the hover point (x*, y*).
+    Parameters
+    ----------
+    gains : OlfatiSaberGains or dict
+        The gains, or a dict with keys z, w, theta.
+    limits : tuple of float
+        (l_z, l_w), the bounds of the commanded horizontal and vertical accelerations as fractions
+        of the nominal g: |v_z| < l_z g, |v_w| < l_w g; l_z > 0, 0 < l_w < 1 (so the desired thrust
+        always points up). Default (0.5, 0.5).
+    speeds : tuple of float
+        (V_z, V_w), the cruise speeds the inner saturations ask for far from the target (> 0;
+        default (2, 2)).
+    model : Params
+        The nominal model; its ε is removed by the coordinates (any size), its g is used.
+    target : tuple of float
+        The hover point (x*, y*).
 
-    Raises PvtolInputError for gains or bounds that are not finite and positive, an invalid model or
-    target.
+    Raises
+    ------
+    PvtolInputError
+        For gains or bounds that are not finite and positive, an invalid model or target.
     """
 
     gains: OlfatiSaberGains = field(default_factory=OlfatiSaberGains)
@@ -209,11 +225,23 @@ class OlfatiSaberController(Controller):
                          self.model.eps])
 
     def terms(self, state) -> dict[str, np.ndarray]:
-        """The law's signals at states (…, 6): u1, u2, theta_d, theta_d_dot, F_z, F_w."""
+        """The law's signals at plant states, evaluated by NumPy.
+
+        Parameters
+        ----------
+        state : array_like
+            Plant states of shape (…, 6).
+
+        Returns
+        -------
+        dict of str to ndarray
+            u1, u2, theta_d, theta_d_dot, F_z, F_w, each of the states' leading shape.
+        """
         s = np.asarray(state, dtype=float)
         vals = numpy_version(olfati_saber_terms)(*np.moveaxis(s, -1, 0), *self.params_array())
         return dict(zip(("u1", "u2", "theta_d", "theta_d_dot", "F_z", "F_w"), vals))
 
     def to_dict(self) -> dict:
         return {"name": self.name, "reconstruction": True, "gains": self.gains.to_dict(),
-                "limits": list(self.limits), "speeds": list(self.speeds), "model": self.model.to_dict(), "target": list(self.target)}
+                "limits": list(self.limits), "speeds": list(self.speeds), "model": self.model.to_dict(),
+                "target": list(self.target)}

@@ -8,7 +8,7 @@
 
 Without the import, ``gymnasium.make("pvtol.envs:pvtol/Hover-v0")`` imports this module itself
 (gymnasium 1.x has no plugin entry points: it discovers third-party environments only by an
-import). The task is described in :mod:`pvtol.envs.hover`.
+import). The task is described in `pvtol.envs.hover`.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from .._optional import require
 
 gymnasium = require("gymnasium", "gym", "pvtol.envs (the gymnasium environments)")
 
-from ._core import HoverConfig
-from .hover import HoverEnv, HoverVectorEnv, paper_baseline, paper_policy
+from ._core import HoverConfig  # noqa: E402 - after require(): a clear message when gymnasium is missing
+from .hover import HoverEnv, HoverVectorEnv, paper_baseline, paper_policy  # noqa: E402
 
 ENV_ID = "pvtol/Hover-v0"
 
