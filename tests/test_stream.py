@@ -83,7 +83,7 @@ def test_streamed_check_subsample_is_the_stable_sort_one():
     X = T.sobol_states(3000)
     X[::7, 2] = X[0, 2]  # ties in theta0
     for n_check, n_edge in ((50, 5), (0, 40), (10, 0), (4000, 3)):
-        np.testing.assert_array_equal(T._check_subsample_streamed(X, n_check, n_edge, block=97),
+        np.testing.assert_array_equal(T.check_subsample_streamed(X, n_check, n_edge, block=97),
                                       T.check_subsample(X, n_check, n_edge))
 
 

@@ -134,7 +134,7 @@ def test_ltv_check_passes_on_the_simulator_and_flags_a_wrong_one(monkeypatch):
     good = T.ltv_check(X, rtol=1e-10, atol=1e-12)
     assert good["n_disagree"] == 0 and max(good["max_rel"].values()) < 1e-6
     # the same check against a simulator that flies another x loop must see it
-    import pvtol.analysis.theorem as mod
+    import pvtol.analysis.ltv as mod
 
     real = mod.simulate
     wrong = pvtol.PaperController(gains=pvtol.PaperGains(x=(2.0, 1.1)))

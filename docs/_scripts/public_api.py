@@ -14,8 +14,9 @@ import inspect
 PUBLIC_MODULES = (
     "pvtol.model", "pvtol.controllers", "pvtol.simulation", "pvtol.integrators", "pvtol.viz", "pvtol.envs",
     "pvtol.interop.control",
-    "pvtol.analysis.reproduce", "pvtol.analysis.closed_form", "pvtol.analysis.theorem", "pvtol.analysis.lyapunov",
-    "pvtol.analysis.margin", "pvtol.analysis.sweep", "pvtol.analysis.roa", "pvtol.analysis.compare",
+    "pvtol.analysis.reproduce", "pvtol.analysis.closed_form", "pvtol.analysis.sampling", "pvtol.analysis.theorem",
+    "pvtol.analysis.ltv", "pvtol.analysis.statistics", "pvtol.analysis.lyapunov", "pvtol.analysis.margin",
+    "pvtol.analysis.sweep", "pvtol.analysis.edges", "pvtol.analysis.roa", "pvtol.analysis.compare",
     "pvtol.analysis.runner", "pvtol.analysis.store", "pvtol.analysis.schemas",
 )
 

@@ -35,12 +35,14 @@ import numpy as np
 from .. import controllers as _controllers
 from .._validate import PvtolInputError, _show, check_memory, choice, label, whole_number
 from ..model import N_STATES, Params
-from ._sobol import MAX_POINTS, scrambled_sobol
+from ._sobol import MAX_POINTS
+from .sampling import BENCHMARK_BOX, Box, sobol_states
 from .reproduce import PAPER_X0
 from .runner import METRIC_KEYS, OUTCOMES, classify, run_chunks, simulate_metrics
 
-BOX_LO = np.array([-5.0, -5.0, -np.pi / 3, -3.0, -3.0, -1.0])
-BOX_HI = -BOX_LO
+#: the box of the Sobol sample (the benchmark's, as the sweep's)
+BOX = Box.from_pairs(BENCHMARK_BOX)
+BOX_LO, BOX_HI = BOX.bounds()
 T_FINAL = 120.0
 CONVERGE_TOL = 1e-3
 NOISE_SIGMA = 0.01
@@ -64,10 +66,27 @@ METRICS = ("converged_fraction", "settling_median", "settling_p95", "peak_u1", "
 
 
 def sample_states(n: int, seed: int = 0) -> np.ndarray:
-    """The suite's fixed Sobol sample: n states in the box (n rounded up to a power of two; the
-    points of scipy.stats.qmc.Sobol with this seed, :mod:`pvtol.analysis._sobol`)."""
+    """The suite's fixed Sobol sample: ``pvtol.analysis.sampling.sobol_states`` in the box, θ not
+    clipped, n rounded up to a power of two.
+
+    Parameters
+    ----------
+    n : int
+        The number of states asked for (the sample has the next power of two, at least 1).
+    seed : int
+        The seed of the scrambling.
+
+    Returns
+    -------
+    ndarray, shape (2**ceil(log2 n), 6)
+
+    Raises
+    ------
+    PvtolInputError
+        Past the 2**30 points of the sequence.
+    """
     m = max(0, int(np.ceil(np.log2(max(n, 1)))))
-    return BOX_LO + scrambled_sobol(6, seed, 0, 2 ** m) * (BOX_HI - BOX_LO)
+    return sobol_states(2 ** m, BOX, seed)
 
 
 def roa_slice(resolution: int) -> np.ndarray:

@@ -8,18 +8,18 @@ r1 = −a_x ẋ − b_x (x − x*) and r3 ≜ ν1 (g + r2) (the paper: g = 1, r3
     V = zᵀ P z + 2 ∫ₜ^∞ r3² ds,   AᵀP + PA = −2I   (paper's gains: P = [[3, 1], [1, 1]])
     V̇ = 2 zᵀ P ż − 2 r3²
 
-The paper bounds V̇ by (23)–(26) and concludes V̇ < 0 once |r2| < 1/10. :func:`lyapunov_along`
+The paper bounds V̇ by (23)–(26) and concludes V̇ < 0 once |r2| < 1/10. `lyapunov_along`
 evaluates V and V̇ along simulated trajectories from the law's own terms (V̇ from the state and
 the plant's ẍ, not by differencing V) and checks V̇ ≤ 0 on every output time t ≥ T, where T is
 the time after which |r2| < 1/10 for good.
 
 The tail integral: ∫ₜ^{t_f} r3² by the trapezoid rule on the output grid, plus the part beyond
 the horizon t_f, estimated from the closed forms of ν1 and r2 (exact for ε = 0,
-:mod:`pvtol.analysis.closed_form`) by the trapezoid rule on [t_f, t_f + TAIL_SPAN] (what lies
+`pvtol.analysis.closed_form`) by the trapezoid rule on [t_f, t_f + TAIL_SPAN] (what lies
 beyond that is below e^{-TAIL_SPAN}-small relative to it for the Hurwitz gains used); both
 parts are reported. V̇ does not depend on the tail.
 
-:func:`guaranteed_r2_bound` gives the sharp version of the paper's argument: maximising V̇ over
+`guaranteed_r2_bound` gives the sharp version of the paper's argument: maximising V̇ over
 r3 gives V̇ ≤ zᵀ[−2I + ½ p pᵀ + (r2/g)(p dᵀ + d pᵀ)] z with p = PB and r1 = dᵀz, negative definite
 for |r2| < k*; for the paper's gains k* > 1/10, so V̇ < 0 after T is a theorem, not only an
 observation.
@@ -199,7 +199,7 @@ def lyapunov_along(X0, *, t_final: float = DEFAULTS["t_final"], dt_out: float = 
 
 
 def lyapunov_chunk(payload: dict) -> dict[str, np.ndarray]:
-    """A job of run_chunks: :func:`lyapunov_along` on one chunk (controller: the paper's)."""
+    """A job of run_chunks: `lyapunov_along` on one chunk (controller: the paper's)."""
     kw = dict(payload)
     return lyapunov_along(kw.pop("x0"), **kw)
 

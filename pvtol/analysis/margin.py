@@ -5,15 +5,15 @@ Linearized at hover (θ = 0, u = (g, 0)), the closed loop is
 
     J(ε) = A(ε) + B(ε) K,     K = ∂u/∂state at the controller's hover state,
 
-with (A, B) the plant's analytic Jacobians (:func:`pvtol.model.linearize`) and K the
+with (A, B) the plant's analytic Jacobians (`pvtol.model.linearize`) and K the
 controller's gain, which does not depend on the plant's ε. Hover is locally exponentially
-stable iff J(ε) is Hurwitz. :func:`stability_interval` finds the interval of ε containing 0 over
+stable iff J(ε) is Hurwitz. `stability_interval` finds the interval of ε containing 0 over
 which it is, three ways that must agree:
 
 1. **Eigenvalues + bisection** (the primary answer): J(ε) is Hurwitz iff max Re λ < 0. From 0
    outward on a doubling grid up to ``eps_far`` until the first non-Hurwitz point, then bisection
    of the bracket to ``tol`` (1e-4).
-2. **Routh array** of the characteristic polynomial ``np.poly(J(ε))`` (:func:`routh_array`,
+2. **Routh array** of the characteristic polynomial ``np.poly(J(ε))`` (`routh_array`,
    written out here): all entries of its first column > 0 iff Hurwitz. Checked on the whole
    ε grid and just inside / outside each end.
 3. **Hurwitz determinants as polynomials in ε** (decides "unbounded"): at hover θ = 0 the plant's
@@ -101,7 +101,7 @@ def gain_matrix(controller="paper") -> np.ndarray:
 
     The paper's law by complex step on its NumPy source (``paper_terms.py_func``), exact to
     rounding; any other controller by Richardson-extrapolated central differences of its
-    compiled law (:func:`finite_difference_gain`)."""
+    compiled law (`finite_difference_gain`)."""
     ctrl = _make_controller(controller)
     if ctrl.n_states:
         raise PvtolInputError(f"controller {ctrl.name!r} has {ctrl.n_states} internal state(s); the margin "
@@ -392,7 +392,7 @@ def stability_interval(controller="paper", *, tol: float = DEFAULT_TOL, eps_far:
 def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR, grid=None,
                     what: str = "J(0)") -> MarginResult:
     """The Hurwitz interval containing 0 of any affine family J(ε) = J0 + ε J1 (the engine of
-    :func:`stability_interval`; see the module docstring for the three methods)."""
+    `stability_interval`; see the module docstring for the three methods)."""
     tol = finite_float("tol", tol, positive=True)
     if not TOL_RANGE[0] <= tol <= TOL_RANGE[1]:
         raise PvtolInputError(f"{label('tol')} must be in {TOL_RANGE[0]:g} ... {TOL_RANGE[1]:g}, got {tol:g}")

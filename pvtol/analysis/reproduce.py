@@ -5,7 +5,7 @@ Fantoni, Lozano & Castillo (2002), section 5: the aircraft starts at
 plants with ε = 0 and ε ≠ 0, and "for ε ≤ 0.3 the results were very similar as for ε = 0".
 Figures 2 and 3 (missing from the text) show the states and the two inputs for ε = 0.3.
 
-:func:`reproduce` runs all ε in one batched simulation on a common output grid and puts
+`reproduce` runs all ε in one batched simulation on a common output grid and puts
 numbers on that claim: per ε, the settling time, the peaks of the inputs, the largest attitude
 and the largest deviation from the ε = 0 run.
 
@@ -186,7 +186,7 @@ def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: fl
     t_final:    horizon in seconds (default 20 s, the span of the paper's figures).
     dt_out:     spacing of the common output grid on which the runs are compared.
     x0:         initial state (default the paper's (2, 4, π/3, 3, 1, 1)).
-    controller, method, rtol, atol, settle_tol: as in :func:`pvtol.simulate`.
+    controller, method, rtol, atol, settle_tol: as in `pvtol.simulate`.
 
     Summary per ε: status, settling time (‖state‖ < settle_tol for good), peak |u1|, min u1
     (the law allows negative thrust), peak |u2|, max |θ|, final ‖state‖, and the largest

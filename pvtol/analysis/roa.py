@@ -35,12 +35,12 @@ x0 with y = 25, ‖state‖ passes 1e6 within 0.6 s (|u1| reaches 2e7) and the t
 converges, as Theorem 1 says. Raise diverge_bound (up to ~1e300) to separate the two, at a cost:
 truly failing cells then run until max_steps or the end of the domain.
 
-Cells are simulated in :func:`cell_order`, not row by row, so that the costly cells near the
+Cells are simulated in `cell_order`, not row by row, so that the costly cells near the
 edge of the domain are spread over every chunk and thread. Each chunk's initial states are made
-when its job is (:class:`RoaJobs`) and its results are written into the map's grids as it
+when its job is (`RoaJobs`) and its results are written into the map's grids as it
 arrives: a map holds its four R × R result grids and the domain mask (33 bytes per cell, 41 when
 some cells are outside the domain: 330–410 MB at 10⁷ cells) and one chunk, whatever R (up to
-:data:`MAX_RESOLUTION`).
+`MAX_RESOLUTION`).
 """
 
 from __future__ import annotations
@@ -169,7 +169,7 @@ def outside_domain(controller, X: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class RoaMap:
-    """The result of :func:`roa_map`: (R, R) grids indexed [i, j] = (values0[i], values1[j])."""
+    """The result of `roa_map`: (R, R) grids indexed [i, j] = (values0[i], values1[j])."""
 
     grid: RoaGrid
     eps: float
@@ -249,7 +249,7 @@ def cell_order_part(n: int, start: int, stop: int) -> np.ndarray:
 
 class RoaJobs(Sequence):
     """The jobs of a map, made when asked for: job i simulates positions i·chunk_size … of the
-    inside cells in :func:`cell_order`, its initial states made then (the grid is never held
+    inside cells in `cell_order`, its initial states made then (the grid is never held
     whole). ``cells(i)``: the grid cell of each of job i's rows."""
 
     def __init__(self, grid: RoaGrid, inside, n_inside: int, chunk_size: int, sim: dict):
@@ -272,7 +272,7 @@ class RoaJobs(Sequence):
 
 @dataclass(frozen=True, eq=False)
 class RoaPlan:
-    """A validated map, ready to run (:func:`plan_map`): its grid, the cells outside the
+    """A validated map, ready to run (`plan_map`): its grid, the cells outside the
     controller's domain, the jobs for the runner and the settings that fingerprint the run."""
 
     grid: RoaGrid
@@ -288,7 +288,7 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
              settle_tol: float = DEFAULTS["settle_tol"], rtol: float = DEFAULTS["rtol"],
              atol: float = DEFAULTS["atol"], diverge_bound: float = DEFAULTS["diverge_bound"],
              max_steps: int = DEFAULTS["max_steps"], chunk_size: int = DEFAULTS["chunk_size"]) -> RoaPlan:
-    """Validate every argument of :func:`roa_map` (nothing is simulated or written) and plan it."""
+    """Validate every argument of `roa_map` (nothing is simulated or written) and plan it."""
     grid = make_grid(axes, ranges, resolution, fixed)
     eps = finite_float("eps", eps)
     ctrl = _controllers.make(controller)
@@ -350,7 +350,7 @@ def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume
             progress: bool = False, scheduler: str | None = None, **options) -> RoaMap:
     """The region-of-attraction map of a 2-D slice (see the module doc).
 
-    axes, ranges, resolution, fixed: the slice (:func:`make_grid`).
+    axes, ranges, resolution, fixed: the slice (`make_grid`).
     eps: the true plant's ε; controller: a name or a Controller object (its nominal model).
     t_final, converge_tol, settle_tol, rtol, atol, diverge_bound, max_steps: as in ``simulate``
     (defaults in ``DEFAULTS``); chunk_size: trajectories per saved chunk.

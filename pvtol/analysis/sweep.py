@@ -4,11 +4,11 @@ For each value of the swept parameter, the closed loop (the controller by name, 
 nominal model) is simulated from the paper's initial state (section 5) and from a Sobol sample of
 initial states in a box, with an early stop once ‖state‖ < converge_tol. Per value: the outcome
 of the example, its settling time and input peaks; over the sample the fraction that converged
-(:func:`pvtol.analysis.runner.classify`), the median and 95th percentile of the settling time (of
+(`pvtol.analysis.runner.classify`), the median and 95th percentile of the settling time (of
 the converged ones), and the peaks of |u1|, u1's minimum and |u2|'s peak. Then the **edges** of
-the paper's example, one on each side of the nominal (see :func:`edge_side`).
+the paper's example, one on each side of the nominal (``pvtol.analysis.edges``).
 
-Parameters (:data:`PARAMS`), each acting on one block, the rest at :class:`Setup`'s values:
+Parameters (`PARAMS`), each acting on one block, the rest at `Setup`'s values:
 
     eps        the plant's ε (the controller keeps its ε = 0 design)        nominal 0
     gravity    the plant's g; the controller's model keeps g = 1             nominal 1
@@ -23,23 +23,17 @@ Parameters (:data:`PARAMS`), each acting on one block, the rest at :class:`Setup
 Outcomes: converged = reached ‖state‖ < converge_tol within t_final (with measurement noise the
 state never settles to 0: the ball is max(converge_tol, NOISE_BALL σ), the settling tolerance
 max(settle_tol, NOISE_BALL σ)); diverged; left the law's domain (|θ| reached π/2); undecided.
-Edges. The example's outcome need not be monotone in the parameter: between two grid values
-it can flip several times (hold, ε = 0, checked every 1e-4 s: it fails at 0.1406 s, converges
-again from 0.1425 to 0.1432 s), so bisecting a grid bracket can land on any crossing. An edge is
-therefore found in three steps, on each side: (1) from the anchor (the converging grid value
-nearest the nominal) outward along the grid to the first grid value that fails; (2) a dense
-check of every value anchor ± k δ between the two (δ = ``dense_step``, by default the grid's
-spacing / DENSE_PER_STEP), in which the first failure from the anchor is taken; (3) bisection
-to ``edge_tol`` between it and the last dense value that converges. The claim is then: the
-example converges at every value checked in [anchor, edge] (every multiple of δ from the anchor,
-and the bisection's points); it fails at the first failure. Values beyond it that converge
-again are listed as windows, from the dense check (up to the first grid failure) and from the
-grid (beyond it). A failure narrower than δ can hide between dense values: the resolution is
-part of every claim, and every output states it. With no grid failure the dense check runs to
-the grid's end, so "converges to the grid's end" is a claim at resolution δ too.
+Edges (``pvtol.analysis.edges``): on each side of the nominal, from the converging grid value
+nearest it outward to the first grid failure, a dense check of every value between at resolution
+``dense_step`` (default: the grid's spacing / DENSE_PER_STEP), and bisection to ``edge_tol``
+between the first dense failure and the value before it. The claim is then: the example
+converges at every value checked in [anchor, edge]; values beyond it that converge again are
+listed as windows. A failure narrower than the resolution can hide between dense values: the
+resolution is part of every claim, and every output states it.
 
-Sobol sample: scrambled (seed ``seed``) in :data:`DEFAULT_BOX`, x, y ∈ [−5, 5], θ ∈ [−π/3, π/3],
-ẋ, ẏ ∈ [−3, 3], θ̇ ∈ [−1, 1] (the benchmark's box), the same states for every value.
+Sobol sample: scrambled (seed ``seed``) in `DEFAULT_BOX`, x, y ∈ [−5, 5], θ ∈ [−π/3, π/3],
+ẋ, ẏ ∈ [−3, 3], θ̇ ∈ [−1, 1] (the benchmark's box, ``pvtol.analysis.sampling.BENCHMARK_BOX``),
+the same states for every value.
 """
 
 from __future__ import annotations
@@ -55,7 +49,9 @@ from ..controllers import make as _make_controller
 from ..model import N_STATES, Params
 from ..integrators import Status
 from ..simulation import DEFAULTS as SIM_DEFAULTS, simulate
-from ._sobol import MAX_POINTS, scrambled_sobol
+from . import sampling as _sampling
+from ._sobol import MAX_POINTS
+from .sampling import BENCHMARK_BOX
 from .reproduce import PAPER_X0
 from .runner import OUTCOMES, chunked, classify, run_chunks, trajectory_metrics, x0_rows
 
@@ -68,19 +64,12 @@ DEFAULT_SEED = 0
 DEFAULT_EDGE_TOL = 1e-4
 #: the dense check's default resolution: the grid's mean spacing / DENSE_PER_STEP (step 0.005: 1e-4)
 DENSE_PER_STEP = 50
-#: parameters pvtol.simulate takes per trajectory: their dense checks run batched
-BATCHED = ("eps", "gravity")
-#: values per batched simulate call of a dense check (bounds the memory of the REST_DT grid)
-DENSE_BATCH = 512
-#: how the edges are found, for reports (format with dense_step and tol)
-EDGE_METHOD = ("from the converging grid value nearest the nominal outward to the first grid failure; every value "
-               "between checked at resolution {dense_step:g}; the first failure from the nominal bisected to {tol:g}")
 #: the sampling period used for noise and delay sweeps unless one is given
 DEFAULT_SAMPLED_HOLD = 0.01
 #: with noise σ, "converged" means ‖state‖ < max(converge_tol, NOISE_BALL σ)
 NOISE_BALL = 3.0
 #: the Sobol box of initial states, per state (x, y, θ, ẋ, ẏ, θ̇)
-DEFAULT_BOX = ((-5.0, 5.0), (-5.0, 5.0), (-math.pi / 3, math.pi / 3), (-3.0, 3.0), (-3.0, 3.0), (-1.0, 1.0))
+DEFAULT_BOX = BENCHMARK_BOX
 #: most values a sweep grid may have
 MAX_VALUES = 10_001
 #: most values the dense checks of one sweep may simulate (the default resolution never exceeds it)
@@ -187,9 +176,9 @@ class Setup:
         return eq
 
     def simulate_kwargs(self, controller: str, *, converge_tol: float, settle_tol: float) -> dict:
-        """Keyword arguments of :func:`pvtol.simulate` for this setup (x0 and t_final apart).
+        """Keyword arguments of `pvtol.simulate` for this setup (x0 and t_final apart).
         Under gravity mismatch there is no early stop (the simulator measures the distance to the
-        controller's target, not to the offset rest state): see :func:`sweep_job`."""
+        controller's target, not to the offset rest state): see `sweep_job`."""
         ctrl = controller_for(controller, self.g_nominal)
         conv, settle = self.ball(converge_tol, settle_tol)
         kw = {"eps": self.eps, "gravity": self.gravity, "controller": ctrl, "hold": self.effective_hold(),
@@ -260,15 +249,30 @@ def check_values(param: str, values, setup: Setup) -> np.ndarray:
 
 
 def sobol_states(n: int, box=DEFAULT_BOX, seed: int = DEFAULT_SEED) -> np.ndarray:
-    """n scrambled-Sobol initial states in box ((lo, hi) per state), (n, 6): the first n points of
-    scipy.stats.qmc.Sobol with this seed (:mod:`pvtol.analysis._sobol`)."""
+    """n scrambled-Sobol initial states of a sweep: ``pvtol.analysis.sampling.sobol_states`` with
+    θ not clipped (the first n points of scipy.stats.qmc.Sobol with this seed, scaled to the box).
+
+    Parameters
+    ----------
+    n : int
+        Number of states, 0 … 2**30 (a prefix: n need not be a power of 2).
+    box : array_like (6, 2), dict or Box
+        The box, one (lo, hi) pair per state, lo <= hi (default DEFAULT_BOX).
+    seed : int
+        The seed of the scrambling, >= 0.
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+
+    Raises
+    ------
+    PvtolInputError
+        If n, seed or the box is invalid.
+    """
     n = whole_number("n_sample", n, most=MAX_POINTS)
     seed = whole_number("seed", seed)
-    box = finite_array("box", box, ndim=(2,))
-    if box.shape != (N_STATES, 2) or np.any(box[:, 0] > box[:, 1]):
-        raise PvtolInputError(f"box must be 6 (lo, hi) pairs with lo <= hi, got {box.tolist()}")
-    u = scrambled_sobol(N_STATES, seed, 0, n)  # a prefix: n need not be a power of 2
-    return box[:, 0] + u * (box[:, 1] - box[:, 0])
+    return _sampling.sobol_states(n, _sampling.as_box(box, option="box"), seed)
 
 
 # ---------------------------------------------------------------- one job
@@ -330,175 +334,6 @@ def _job_identity(payload: dict, arrays: dict) -> str | None:
     return None
 
 
-def example_outcome(setup: Setup, *, controller="paper", x0=PAPER_X0, t_final=DEFAULT_T_FINAL,
-                    converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL) -> int:
-    """The outcome code (index into OUTCOMES) of one trajectory under setup."""
-    kw = setup.simulate_kwargs(controller, converge_tol=converge_tol, settle_tol=settle_tol)
-    conv, settle = setup.ball(converge_tol, settle_tol)
-    out = _run(np.asarray(x0, dtype=float)[None], t_final, kw, setup.equilibrium(controller), conv, settle)
-    return int(out["outcome"][0])
-
-
-def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0=PAPER_X0,
-                     t_final=DEFAULT_T_FINAL, converge_tol=DEFAULT_CONVERGE_TOL,
-                     settle_tol=DEFAULT_SETTLE_TOL, progress: bool = False) -> np.ndarray:
-    """The example's outcome code at each of ``values`` of ``param`` (the rest at setup), the same
-    as :func:`example_outcome` value by value. eps and gravity (which pvtol.simulate takes per
-    trajectory) run batched, DENSE_BATCH values a call; the other parameters one call a value.
-    progress: a progress bar over the values."""
-    from tqdm.auto import tqdm
-
-    values = np.asarray(values, dtype=float).ravel()
-    example = dict(controller=controller, x0=x0, t_final=t_final, converge_tol=converge_tol, settle_tol=settle_tol)
-    batched = np.full(values.size, param in BATCHED)
-    if param == "gravity":   # at g = g_nominal a run stops early at converge_tol; a mismatched one does not
-        batched &= values != setup.g_nominal
-    codes = np.empty(values.size, dtype=np.int64)
-    bar = tqdm(total=values.size, desc=f"dense check of {param}", unit="value", disable=not progress, leave=False)
-    for i in np.flatnonzero(~batched):
-        codes[i] = example_outcome(setup.with_value(param, values[i]), **example)
-        bar.update(1)
-    X0 = np.asarray(x0, dtype=float)[None]
-    for part in chunked(np.flatnonzero(batched), DENSE_BATCH):
-        first = setup.with_value(param, values[part[0]])
-        kw = first.simulate_kwargs(controller, converge_tol=converge_tol, settle_tol=settle_tol)
-        kw[param] = values[part]
-        if param == "gravity":
-            eq = np.array([setup.with_value(param, v).equilibrium(controller) for v in values[part]])
-        else:
-            eq = first.equilibrium(controller)
-        codes[part] = _run(X0, t_final, kw, eq, *first.ball(converge_tol, settle_tol))["outcome"]
-        bar.update(len(part))
-    bar.close()
-    return codes
-
-
-def refine_edge(param: str, good: float, bad: float, setup: Setup, *, tol: float = DEFAULT_EDGE_TOL,
-                **example) -> tuple[float, float, int]:
-    """Bisect between a value where the example converges (good) and one where it does not (bad)
-    to |bad − good| <= tol. Returns (good, bad, outcome code at bad): every value it checked up to
-    good converged, bad is the first it checked that did not. Between good and bad the outcome
-    may flip any number of times: bisection finds *a* crossing, so :func:`edge_side` first
-    narrows the bracket to one dense step next to the first failure from the nominal."""
-    bad_code = example_outcome(setup.with_value(param, bad), **example)
-    if bad_code == 0 or example_outcome(setup.with_value(param, good), **example) != 0:
-        raise PvtolInputError(f"refine_edge: need convergence at {param} = {good:g} and none at {bad:g}")
-    while abs(bad - good) > tol:
-        mid = 0.5 * (good + bad)
-        if mid in (good, bad):
-            break
-        code = example_outcome(setup.with_value(param, mid), **example)
-        if code == 0:
-            good = mid
-        else:
-            bad, bad_code = mid, code
-    return good, bad, bad_code
-
-
-def dense_step_for(values, dense_step: float | None = None) -> float:
-    """The dense check's resolution: dense_step, or the grid's mean spacing / DENSE_PER_STEP
-    (DEFAULT_EDGE_TOL for a one-value grid, which has nothing to check between). At most
-    MAX_DENSE values may lie in the grid's span."""
-    v = np.asarray(values, dtype=float)
-    span = float(v.max() - v.min()) if v.size else 0.0
-    if dense_step is None:
-        return span / (v.size - 1) / DENSE_PER_STEP if span > 0 else DEFAULT_EDGE_TOL
-    step = finite_float("dense_step", dense_step, positive=True)
-    if span / step > MAX_DENSE:
-        raise PvtolInputError(f"{label('dense_step')} = {step:g} puts {span / step:.0f} values in the grid's span "
-                              f"{span:g}; at most {MAX_DENSE}: use a larger --dense-step")
-    return step
-
-
-def _windows(values: np.ndarray, ok: np.ndarray) -> list[list[float]]:
-    """The runs of consecutive ok values, as [low, high], in the order of values."""
-    flips = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(ok, dtype=int), [0]])))
-    return [sorted([float(values[a]), float(values[b - 1])]) for a, b in zip(flips[::2], flips[1::2])]
-
-
-def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, tol: float = DEFAULT_EDGE_TOL,
-              progress: bool = False, **example) -> dict:
-    """The edge on one side. outward: grid values from the anchor (where the example converges)
-    outward, codes: the example's outcome at each. Walks to the first grid failure, checks every
-    value anchor ± k dense_step before it (to the grid's end if none fails), takes the first
-    dense failure and bisects between it and the dense value before it to tol.
-
-    Returns {"anchor", "dense_step", "dense_checked": how many dense values were simulated,
-    "value": the edge (None: every value checked to the grid's end converges),
-    "converges_to_grid_end" (that end, when value is None), "first_failure", "beyond": the
-    outcome there, "grid": [last converging, first failing grid value] (None: none fails),
-    "reconverging": {"dense": [[low, high], ...], "grid": [...]}: the windows beyond the first
-    failure where the example converges again, outward, on the dense check and on the grid}."""
-    outward = np.asarray(outward, dtype=float)
-    codes = np.asarray(codes)
-    anchor = float(outward[0])
-    fails = np.flatnonzero(codes != 0)
-    j = int(fails[0]) if fails.size else len(outward) - 1
-    end = float(outward[j])
-    n = max(0, math.ceil(abs(end - anchor) / dense_step - 1e-9) - 1)
-    lattice = anchor + math.copysign(dense_step, end - anchor) * np.arange(1, n + 1)
-    lattice = np.array([float(f"{x:.15g}") for x in lattice])   # 0.1425, not 0.14250000000000002
-    dense = np.concatenate([[anchor], lattice, [end]])
-    dense_codes = np.concatenate([[0], example_outcomes(param, lattice, setup, progress=progress, **example),
-                                  [codes[j]]])
-    out = {"anchor": anchor, "dense_step": dense_step, "dense_checked": int(n), "value": None,
-           "converges_to_grid_end": None, "first_failure": None, "beyond": None,
-           "grid": [float(outward[j - 1]), end] if fails.size else None}
-    f = np.flatnonzero(dense_codes != 0)
-    if f.size == 0:
-        return {**out, "converges_to_grid_end": end, "reconverging": {"dense": [], "grid": []}}
-    f = int(f[0])
-    good, bad, code = refine_edge(param, float(dense[f - 1]), float(dense[f]), setup, tol=tol, **example)
-    return {**out, "value": good, "first_failure": bad, "beyond": OUTCOMES[code],
-            "reconverging": {"dense": _windows(dense[f + 1:], dense_codes[f + 1:] == 0),
-                             "grid": _windows(outward[j + 1:], codes[j + 1:] == 0)}}
-
-
-def _edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, tol: float, dense_step: float,
-           example: dict, progress: bool = False) -> dict:
-    """Anchor: the converging grid value nearest the nominal (the largest or smallest converging
-    one for a nominal ±inf); from it :func:`edge_side` downward and upward."""
-    spec = PARAMS[param]
-    out = {"anchor": None, "lower": None, "upper": None, "tol": tol, "dense_step": dense_step,
-           "method": EDGE_METHOD.format(dense_step=dense_step, tol=tol)}
-    order = np.argsort(values, kind="stable")
-    values, codes = values[order], codes[order]
-    conv = np.flatnonzero(codes == 0)
-    if conv.size == 0:
-        return out
-    if math.isinf(spec.nominal):
-        anchor = int(conv[-1] if spec.nominal > 0 else conv[0])
-    else:
-        anchor = int(conv[np.argmin(np.abs(values[conv] - spec.nominal))])
-    out["anchor"] = float(values[anchor])
-    for side, part in (("lower", slice(anchor, None, -1)), ("upper", slice(anchor, None))):
-        out[side] = edge_side(param, values[part], codes[part], setup, dense_step=dense_step, tol=tol,
-                              progress=progress, **example)
-    return out
-
-
-def _interval(w) -> str:
-    return f"{w[0]:.6g}" if w[0] == w[1] else f"[{w[0]:.6g}, {w[1]:.6g}]"
-
-
-def side_text(side: str, e: dict, max_windows: int | None = 3) -> str:
-    """One side of an edge in words (at most max_windows re-converging windows of each kind)."""
-    span = sorted([e["anchor"], e["value"] if e["value"] is not None else e["converges_to_grid_end"]])
-    claim = f"every value in [{span[0]:.6g}, {span[1]:.6g}] converges at resolution {e['dense_step']:g}"
-    if e["value"] is None:
-        return f"{side}: converges to the grid's end {span[side == 'upper']:.6g}" + (
-            f" ({claim})" if span[0] < span[1] else "")
-    again = []
-    for kind in ("dense", "grid"):
-        w = e["reconverging"][kind]
-        if w:
-            shown = ", ".join(_interval(x) for x in w[:max_windows])
-            more = f" and {len(w) - max_windows} more" if max_windows is not None and len(w) > max_windows else ""
-            again.append(f"{shown}{more} on the {'dense check' if kind == 'dense' else 'grid'}")
-    again = ("converges again in " + "; ".join(again)) if again else "no value checked beyond it converges again"
-    return f"{side}: {e['value']:.6g} (first failure {e['first_failure']:.6g}: {e['beyond']}; {again}; {claim})"
-
-
 # ---------------------------------------------------------------- the sweep
 
 
@@ -530,12 +365,31 @@ class SweepResult:
                 "settings": self.settings, "edges": self.edges, "values": rows}
 
     def edge_text(self, max_windows: int | None = 3) -> str:
-        """Both edges in one line (see :func:`side_text`); max_windows None lists every window."""
+        """Both edges in one line (see `pvtol.analysis.edges.side_text`).
+
+        Parameters
+        ----------
+        max_windows : int or None
+            Most re-converging windows listed of each kind (None: every one).
+
+        Returns
+        -------
+        str
+        """
+        from .edges import side_text
+
         parts = [side_text(side, self.edges[side], max_windows) for side in ("lower", "upper") if self.edges.get(side)]
         return "; ".join(parts) if parts else "the example converges at no grid value"
 
     def edges_markdown(self) -> str:
-        """The edges as a markdown list, every re-converging window listed."""
+        """The edges as a markdown list, every re-converging window listed.
+
+        Returns
+        -------
+        str
+        """
+        from .edges import side_text
+
         lines = [f"- {side_text(side, self.edges[side], None)}" for side in ("lower", "upper") if self.edges.get(side)]
         return "\n".join(lines) if lines else "- the example converges at no grid value"
 
@@ -593,6 +447,8 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
     converge_tol = finite_float("converge_tol", converge_tol, positive=True)
     settle_tol = finite_float("settle_tol", settle_tol, positive=True)
     edge_tol = finite_float("edge_tol", edge_tol, positive=True)
+    from .edges import _edges, dense_step_for
+
     dense_step = dense_step_for(values, dense_step)
     ctrl = _make_controller(controller)
     why = ctrl.domain_error(x0[None])
@@ -653,34 +509,6 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
 # ---------------------------------------------------------------- what a real aircraft adds
 
 
-def example_edge(param: str, *, start: float, stop: float, step: float, setup: Setup = Setup(),
-                 tol: float = DEFAULT_EDGE_TOL, dense_step: float | None = None, **example) -> dict:
-    """The paper's example only: the edge from ``start`` (which must converge) toward ``stop``
-    on the grid start, start ± step, …, stop, found as a sweep's (:func:`edge_side`: first grid
-    failure, dense check at resolution dense_step, default step / DENSE_PER_STEP, bisection to
-    tol). Returns edge_side's dict with "param", "setup", "grid": [start, stop, step] and
-    "last_converging": the farthest grid value that converges."""
-    values = grid_values(min(start, stop), max(start, stop), step)
-    if start > stop:
-        values = values[::-1]
-    dense_step = dense_step_for(values, dense_step)
-    codes = example_outcomes(param, values, setup, **example)
-    if codes[0] != 0:
-        raise PvtolInputError(f"the example does not converge at the start {param} = {values[0]:g}")
-    side = edge_side(param, values, codes, setup, dense_step=dense_step, tol=tol, **example)
-    return {"param": param, "setup": setup.to_dict(), "grid": [float(values[0]), float(values[-1]), float(step)],
-            "last_converging": float(values[np.flatnonzero(codes == 0)[-1]]), **side}
-
-
-def largest_hold(eps: float = 0.0, *, step: float = 0.001, stop: float = 0.5, tol: float = DEFAULT_EDGE_TOL,
-                 dense_step: float | None = None, **example) -> dict:
-    """Largest sample-and-hold period h (zero-order hold, first sample at t = 0) up to which the
-    paper's example converges at every h checked, for a plant with ε: :func:`example_edge` from
-    h = step toward stop (the outcome flips back and forth beyond it: see "reconverging")."""
-    return example_edge("hold", start=step, stop=stop, step=step, setup=Setup(eps=eps), tol=tol,
-                        dense_step=dense_step, **example)
-
-
 def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAULT_T_FINAL,
                  controller="paper") -> dict:
     """The paper's example with thrust u1 >= 0 (u_min = (0, −inf)) against the unbounded one."""
@@ -714,7 +542,19 @@ def limits_map(u1_max_values, u2_max_values, *, u1_min: float = 0.0, setup: Setu
     return {"u1_min": u1_min, "u1_max": a, "u2_max": b, "outcome": codes, "outcomes": OUTCOMES}
 
 
+#: the edge finding lives in pvtol.analysis.edges (which imports this module); its names are
+#: importable from here as well
+_EDGE_NAMES = frozenset({"BATCHED", "DENSE_BATCH", "EDGE_METHOD", "dense_step_for", "edge_side", "example_edge",
+                         "example_outcome", "example_outcomes", "largest_hold", "refine_edge", "side_text"})
+
+
+def __getattr__(name: str):
+    if name in _EDGE_NAMES:
+        from . import edges
+
+        return getattr(edges, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 __all__ = ["PARAMS", "Setup", "SweepResult", "sweep", "sweep_job", "grid_values", "check_values", "sobol_states",
-           "example_outcome", "example_outcomes", "refine_edge", "edge_side", "side_text", "dense_step_for",
-           "example_edge", "largest_hold", "thrust_floor", "limits_map",
-           "controller_for", "DEFAULT_BOX", "DEFAULT_SAMPLED_HOLD", "NOISE_BALL"]
+           "thrust_floor", "limits_map", "controller_for", "DEFAULT_BOX", "DEFAULT_SAMPLED_HOLD", "NOISE_BALL"]
