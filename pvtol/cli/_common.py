@@ -184,6 +184,25 @@ def scheduler(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def plugin(text: str) -> str:
+    """``--plugin MODULE``: import the module now (before the command's options are read), so that
+    the controllers it registers (pvtol.controllers.register) are known to every option."""
+    import importlib
+
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", text):
+        raise argparse.ArgumentTypeError(f"{_show(text)} is not a module name; give a dotted name such as "
+                                         "mypackage.controllers (the module must be importable: on sys.path)")
+    try:
+        importlib.import_module(text)
+    except PvtolInputError as exc:
+        raise argparse.ArgumentTypeError(f"module {text}: {exc}") from None
+    except ImportError as exc:
+        raise argparse.ArgumentTypeError(f"cannot import {text}: {exc} (is it on PYTHONPATH?)") from None
+    except Exception as exc:  # noqa: BLE001 - the module's own error, as one line
+        raise argparse.ArgumentTypeError(f"importing {text} failed: {type(exc).__name__}: {exc}") from None
+    return text
+
+
 def controller_names():
     from ..controllers import available
 

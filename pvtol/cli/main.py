@@ -12,6 +12,7 @@
     pvtol cache [--clear]                where the compiled code is kept; empty it
     pvtol --version
     pvtol                                this list (as pvtol --help)
+    pvtol --plugin MODULE COMMAND ...    import MODULE first (e.g. one that registers a controller)
 
 Each command parses its options, calls one library function, writes files and prints a summary.
 Bad input gives one line on stderr and exit status 2, never a traceback; Ctrl-C gives 130.
@@ -41,11 +42,14 @@ def _command_modules():
 
 def build_parser():
     from .. import __version__
-    from ._common import Parser
+    from ._common import Parser, plugin
 
     parser = Parser(prog="pvtol", allow_abbrev=False,
                     description="The PVTOL aircraft and the Fantoni-Lozano-Castillo (2002) stabilizing law.")
     parser.add_argument("--version", action="version", version=f"pvtol {__version__}")
+    parser.add_argument("--plugin", action="append", type=plugin, metavar="MODULE",
+                        help="import MODULE before the command runs, e.g. one that calls "
+                             "pvtol.controllers.register('mine', Mine); may be given more than once (before COMMAND)")
     # not required: `pvtol` alone prints this help (exit 0) rather than a usage error
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=False,
                                 help="one of the commands below; `pvtol COMMAND --help` for its options")
