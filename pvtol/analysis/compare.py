@@ -66,8 +66,8 @@ METRICS = ("converged_fraction", "settling_median", "settling_p95", "peak_u1", "
 
 
 def sample_states(n: int, seed: int = 0) -> np.ndarray:
-    """The suite's fixed Sobol sample: ``pvtol.analysis.sampling.sobol_states`` in the box, θ not
-    clipped, n rounded up to a power of two.
+    """The suite's fixed Sobol sample: ``pvtol.analysis.sampling.sobol_states`` in the box, n
+    rounded up to a power of two.
 
     Parameters
     ----------
@@ -152,14 +152,99 @@ class Comparison:
                 out.append(row)
         return out
 
+    def to_dict(self) -> dict:
+        """What summary.json holds: the controllers, cases, sizes, the suite's settings and the rows.
+
+        Returns
+        -------
+        dict
+        """
+        return {"controllers": self.controllers, "cases": self.cases, "n_sample": self.n_sample,
+                "roa_resolution": self.roa_resolution,
+                "settings": {"t_final": T_FINAL, "converge_tol": CONVERGE_TOL, "noise_converge_tol": NOISE_CONVERGE_TOL,
+                             "noise_sigma": NOISE_SIGMA, "method": "dop853", "cases": CASES,
+                             "box": {"low": BOX_LO.tolist(), "high": BOX_HI.tolist()}},
+                "rows": self.rows()}
+
+    def tables_markdown(self) -> str:
+        """Every metric's table, each under a "### metric" heading.
+
+        Returns
+        -------
+        str
+        """
+        return "\n\n".join(f"### {m}\n\n{self.to_markdown(m)}" for m in METRICS)
+
+    def report(self, figures=("compare.png", "example.png")):
+        """The comparison's report (``pvtol.analysis.report.Report``; ``.to_markdown()`` renders report.md).
+
+        Parameters
+        ----------
+        figures : sequence of str
+            File names of figures the results show (compare.png: "comparison", example.png: "example").
+
+        Returns
+        -------
+        Report
+        """
+        from .report import METRICS as METRIC_WORDS, OUTCOMES as OUTCOME_WORDS, UNITS, Report
+
+        settings = [f"controllers: {', '.join(self.controllers)}", f"cases: {', '.join(self.cases)}",
+                    f"horizon t_final = {T_FINAL:g}; early stop at ||state|| < {CONVERGE_TOL:g} (under noise "
+                    f"< {NOISE_CONVERGE_TOL:g}); the simulator's defaults otherwise (dop853, rtol 1e-8, atol 1e-10, "
+                    "settle_tol 1e-2, diverge_bound 1e6)",
+                    f"sample: {self.n_sample} scrambled-Sobol states (seed 0) in x, y in [-5, 5], theta in "
+                    "[-pi/3, pi/3], x_dot, y_dot in [-3, 3], theta_dot in [-1, 1]",
+                    f"ROA slice: {self.roa_resolution} x {self.roa_resolution} cell centres of theta x theta_dot over "
+                    "(-pi/2, pi/2) x [-5, 5], the other states at the paper's x0"]
+        alt = {"compare.png": "comparison", "example.png": "example"}
+        results = self.tables_markdown() + "".join(f"\n\n![{alt.get(f, f.rsplit('.', 1)[0])}]({f})" for f in figures)
+        return Report("Every controller on one suite", settings, results,
+                      {**REPORT_DEFINITIONS, **OUTCOME_WORDS, **METRIC_WORDS}, dict(UNITS),
+                      source="pvtol.analysis.compare.compare")
+
+    def summary_text(self) -> str:
+        """What the command line prints: the converged fractions, controllers × cases.
+
+        Returns
+        -------
+        str
+        """
+        return self.to_markdown("converged_fraction")
+
     def to_markdown(self, metric: str = "converged_fraction") -> str:
-        """One metric as a controllers × cases table."""
+        """One metric as a controllers × cases table.
+
+        Parameters
+        ----------
+        metric : str
+            A name of METRICS.
+
+        Returns
+        -------
+        str
+        """
         fmt = (lambda v: OUTCOMES[int(v)]) if metric == "example_outcome" else (lambda v: f"{v:.3g}")
         lines = ["| controller | " + " | ".join(self.cases) + " |", "|---|" + "--:|" * len(self.cases)]
         for i, c in enumerate(self.controllers):
             lines.append(f"| {c} | " + " | ".join(fmt(v) if np.isfinite(v) else "—" for v in self.table[metric][i])
                          + " |")
         return "\n".join(lines)
+
+
+#: the words of a comparison report: the columns of compare.csv
+REPORT_DEFINITIONS = {
+    "controller, case": "the pair of the row; the case changes one thing from the nominal (eps = 0, continuous "
+                        "feedback, no limits, no noise): eps=E the plant's eps (every law told it; paper ignores it), "
+                        "hold=H sample-and-hold, thrust[0,4] u1 in [0, 4], noise sigma 0.01 on every state with hold "
+                        "10 ms",
+    "converged_fraction": "the share of the Sobol sample that converged",
+    "settling_median, settling_p95": "median / 95th percentile settling time of the converged sample states",
+    "peak_u1": "the largest peak |u1| over the sample", "min_u1": "the lowest u1 over the sample",
+    "peak_u2": "the largest peak |u2| over the sample", "effort_median": "the median control effort over the sample",
+    "example_outcome, example_settling": "the paper's example (2, 4, pi/3, 3, 1, 1): outcome and settling time",
+    "roa_converged_fraction": "the share of the theta x theta_dot slice (-pi/2, pi/2) x [-5, 5] that converged",
+}
 
 
 def _names(what: str, value, valid: list[str]) -> tuple[str, ...]:

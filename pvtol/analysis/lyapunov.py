@@ -198,6 +198,105 @@ def lyapunov_along(X0, *, t_final: float = DEFAULTS["t_final"], dt_out: float = 
     return out
 
 
+#: the words of a Lyapunov report
+REPORT_DEFINITIONS = {
+    "z, r2, r3": "the section-4 coordinates of the paper's law; r2 = -a_y y_dot - b_y y",
+    "P": "the solution of A'P + PA = -2I",
+    "V": "z'Pz + 2 int_t^inf r3^2 dt (the tail beyond the horizon from the closed form)",
+    "V-dot": "2 z'P z-dot - 2 r3^2",
+    "T": "the time after which |r2| < 1/10 for good (undetermined: not by the horizon)",
+    "violation": "V-dot > 0 at some t >= T on the output grid",
+    "guaranteed_r2_bound": "the sharp |r2| below which V-dot < 0 for every r3 (the paper needs 1/10)",
+}
+
+
+class LyapunovResult(dict):
+    """What `run_lyapunov` found: a dict {"x0", "data" (per trajectory), "summary", "example" (series
+    for the plot)} that renders its own report (`to_markdown`, `report`, `summary_text`).
+
+    ``self["summary"]["wall_time_s"]``, when the caller sets it (the command line does), is in `summary_text`.
+
+    Parameters
+    ----------
+    x0, data, summary, example
+        The items above.
+
+    Raises
+    ------
+    PvtolInputError
+        Never: it holds what the run made.
+    """
+
+    def __init__(self, *, x0, data, summary, example):
+        super().__init__(x0=x0, data=data, summary=summary, example=example)
+
+    def to_markdown(self) -> str:
+        """The results in markdown under a title line.
+
+        Returns
+        -------
+        str
+        """
+        from .report import g4 as _g
+
+        s = self["summary"]
+        T = s["T"]
+        va = s["vdot_max_after_T"]
+        ex = s["example"]
+        P = s["P"]
+        lines = [f"# Section 4 numerically: {s['n']:,} trajectories, eps = 0", "",
+                 f"P from A'P + PA = -2I: [[{P[0][0]:.6g}, {P[0][1]:.6g}], [{P[1][0]:.6g}, {P[1][1]:.6g}]]. "
+                 f"Sharp bound: V-dot < 0 for every r3 whenever |r2| < {s['guaranteed_r2_bound']:.6g} "
+                 f"(the paper needs 1/10).", "",
+                 f"T (|r2| < 1/10 after): p50 {_g(T['p50'])}, p90 {_g(T['p90'])}, p99 {_g(T['p99'])}, "
+                 f"p99.9 {_g(T['p99.9'])}, max {_g(T['max'])}, min {_g(T['min'])}; undetermined {T['undetermined']}.",
+                 "",
+                 f"max over t >= T of V-dot: largest over all trajectories {_g(va['max'])}; of V-dot / (|z|^2 + r3^2): "
+                 f"{_g(va['max_relative'])}. **Violations (V-dot > 0 at some t >= T): {s['violations']}.**", "",
+                 f"Before T, V-dot > 0 somewhere on {s['positive_vdot_before_T']['trajectories']:,} trajectories "
+                 f"(max {_g(s['positive_vdot_before_T']['max'])}): V is not decreasing before T on those, so the "
+                 f"paper's waiting time T is not vacuous.", "",
+                 f"Paper's example: T = {ex['T']:.4f}, V(0) = {ex['V0']:.6g}, max V-dot after T "
+                 f"{_g(ex['vdot_max_after'])}, max V-dot before T {_g(ex['vdot_max_before'])}; V-dot formula vs "
+                 f"gradient of V: relative {_g(ex['vdot_formula_vs_gradient_of_V_rel'])}.", "",
+                 f"Tail of the integral beyond the horizon (closed form): at most "
+                 f"{_g(s['tail']['beyond_horizon_max'])}. {s['grid_note']}."]
+        for v in s["violation_list"][:20]:
+            lines.append(f"- violation: x0 = {v['state']}, t = {v['t']:.4g}, V-dot = {v['vdot']:.4g}, T = {v['T']:.4g}")
+        return "\n".join(lines) + "\n"
+
+    def report(self):
+        """The run's report (``pvtol.analysis.report.Report``; ``.to_markdown()`` renders report.md).
+
+        Returns
+        -------
+        Report
+        """
+        from .report import STATUSES, UNITS, Report, simulation_settings
+
+        s = self["summary"]
+        settings = [f"{s['n']:,} scrambled-Sobol initial states, seed {s['seed']}, eps = 0, the paper's law",
+                    "box: " + ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in s["box"].items()),
+                    *simulation_settings(s["simulation"])]
+        return Report(f"Section 4 numerically: {s['n']:,} trajectories, eps = 0", settings,
+                      self.to_markdown().split("\n", 1)[1],
+                      {**REPORT_DEFINITIONS, **{f"status {k}": v for k, v in STATUSES.items()}}, dict(UNITS),
+                      source="pvtol.analysis.lyapunov.run_lyapunov")
+
+    def summary_text(self) -> str:
+        """The run in one line: T's median and maximum, the violations (and the wall time when set).
+
+        Returns
+        -------
+        str
+        """
+        s = self["summary"]
+        T = s["T"]
+        wall = s.get("wall_time_s")
+        return (f"lyapunov: {s['n']:,} trajectories; T median {T['p50']:.3g}, max {T['max']:.3g}; violations of "
+                f"V-dot <= 0 after T: {s['violations']}" + (f"; {wall:.1f} s" if wall is not None else ""))
+
+
 def lyapunov_chunk(payload: dict) -> dict[str, np.ndarray]:
     """A job of run_chunks: `lyapunov_along` on one chunk (controller: the paper's)."""
     kw = dict(payload)
@@ -208,7 +307,7 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
                  t_final: float = DEFAULTS["t_final"], dt_out: float = DEFAULTS["dt_out"],
                  rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
                  chunk_size: int = DEFAULTS["chunk_size"], folder=None, resume: bool = False,
-                 progress: bool = True, scheduler: str | None = None) -> dict:
+                 progress: bool = True, scheduler: str | None = None) -> LyapunovResult:
     """Section 4 on n Sobol states (the theorem's box by default) and on the paper's example.
 
     Returns {"x0", "data" (per trajectory), "summary", "example" (series for the plot)}."""
@@ -268,4 +367,4 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
                     "vdot_formula_vs_gradient_of_V_rel": float(fd_err)},
         "grid_note": f"V-dot is checked at the output times (every {dt_out:g} s), not between them",
     }
-    return {"x0": X, "data": data, "summary": summary, "example": ex}
+    return LyapunovResult(x0=X, data=data, summary=summary, example=ex)

@@ -303,7 +303,70 @@ class MarginResult:
                      "routh_hurwitz": self.routh.tolist()},
         }
 
+    def report(self, *, controller: str | None = None, figures=("margin.png",)):
+        """The margin's report (``pvtol.analysis.report.Report``; ``.to_markdown()`` renders report.md).
+
+        Parameters
+        ----------
+        controller : str, optional
+            The controller's name as given (default: the name in ``controller``).
+        figures : sequence of str
+            File names of figures the results show (margin.png: the eigenvalues).
+
+        Returns
+        -------
+        Report
+        """
+        from .. import __version__
+        from .report import Report
+
+        name = self.controller.get("name") if controller is None else controller
+        settings = [f"controller {name} (designed on its nominal model, eps = 0)",
+                    f"bisection tolerance tol = {self.tol:g} on each end",
+                    f"eigenvalue scan out to |eps| = {self.eps_far:g}",
+                    "no simulation: linear algebra only (no horizon, no integration tolerances)"]
+        alt = {"margin.png": "eigenvalues"}
+        results = self.to_markdown() + "".join(f"\n\n![{alt.get(f, f.rsplit('.', 1)[0])}]({f})" for f in figures)
+        return Report(f"Margin in eps, controller {name} (pvtol {__version__})", settings, results,
+                      dict(REPORT_DEFINITIONS), {"eps": "L (the coupling of eq. (1))", "eigenvalues, decay rate": "1/T"},
+                      source="pvtol.analysis.margin.stability_interval")
+
+    def summary_text(self, controller: str | None = None) -> str:
+        """What the command line prints: the interval, its ends and the Routh check, in one line.
+
+        Parameters
+        ----------
+        controller : str, optional
+            The controller's name as given (default: the name in ``controller``).
+
+        Returns
+        -------
+        str
+        """
+        name = self.controller.get("name") if controller is None else controller
+        return (f"{name}: J(eps) Hurwitz for eps in {self.interval_text()} "
+                f"(eps_min = {-math.inf if self.eps_min is None else self.eps_min}, "
+                f"eps_max = {math.inf if self.eps_max is None else self.eps_max}; Routh check "
+                f"{'agrees' if self.routh_agrees else 'DISAGREES'})")
+
+    def arrays(self) -> dict:
+        """What margin.npz holds: the scan grid, its eigenvalues and Hurwitz flags, K, the characteristic
+        polynomial in eps.
+
+        Returns
+        -------
+        dict
+        """
+        return {"eps": self.grid, "eigenvalues": self.eigenvalues, "hurwitz": self.hurwitz,
+                "routh_hurwitz": self.routh, "K": self.K, "char_poly_in_eps": self.char_poly}
+
     def to_markdown(self) -> str:
+        """The interval, each end and the checks, as markdown.
+
+        Returns
+        -------
+        str
+        """
         c = self.checks
         lines = [f"Hover is locally exponentially stable (J(ε) Hurwitz) for ε in **{self.interval_text()}** "
                  f"(bisection of max Re λ to {self.tol:g}).", ""]
@@ -324,6 +387,18 @@ class MarginResult:
             rates = ", ".join(f"ε = {f['eps']:g}: max Re λ = {f['max_real']:.3g}" for f in self.far_field)
             lines.append(f"- Decay rate: {rates}.")
         return "\n".join(lines)
+
+
+#: the words of a margin report
+REPORT_DEFINITIONS = {
+    "J(eps)": "the closed-loop Jacobian at hover, A(eps) + B(eps) K, K the controller's gain on its nominal model",
+    "Hurwitz": "every eigenvalue of J(eps) has a negative real part: hover is locally exponentially stable",
+    "eps_min, eps_max": "the ends of the interval of eps containing 0 where J(eps) is Hurwitz, by bisection of max "
+                        "Re(lambda) to tol; -inf / inf: unbounded (no Hurwitz determinant has a real root beyond)",
+    "exact ends": "the real roots of the Hurwitz determinants (polynomials in eps) that bound the interval",
+    "Routh check": "the Routh array of np.poly(J) agrees with the eigenvalues on every grid point",
+    "decay rate": "-max Re(lambda): how fast the slowest mode decays",
+}
 
 
 def _bisect(pred, good: float, bad: float, tol: float) -> tuple[float, float]:

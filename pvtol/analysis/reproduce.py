@@ -70,6 +70,24 @@ def _num(v):
     return float(v)
 
 
+#: the words of a section-5 report: the columns of the table
+REPORT_DEFINITIONS = {
+    "eps": "the plant's coupling (the law is designed on eps = 0)",
+    "status": "the simulation's status (see below)",
+    "t_settle / settling_time": "when ||state|| fell below settle_tol for good, found exactly (not read off a grid)",
+    "peak |u1| / peak_abs_u1, min u1 / min_u1, peak |u2| / peak_abs_u2": "over the integrator's steps and the "
+                                                                          "output grid",
+    "max |theta| / max_abs_theta": "the largest |theta| reached",
+    "final ||state|| / final_norm": "||state|| at t_final",
+    "max dev. from eps=0 / max_deviation": "the largest |state_eps(t) - state_0(t)| over the output grid and the "
+                                            "six states",
+    "worst state / worst_state": "the state where that deviation is largest",
+    "max rel. dev. / max_relative_deviation": "per state, the deviation divided by that state's peak in the "
+                                              "eps = 0 run; the largest of the six",
+    "deviation": "(summary.json) the per-state maximum deviation, by state name",
+}
+
+
 @dataclass(frozen=True, eq=False)
 class Reproduction:
     """The section-5 runs: one batched result (trajectory i has ε = ``eps[i]``) and a summary."""
@@ -100,8 +118,41 @@ class Reproduction:
                 return r
         raise PvtolInputError(f"no run with eps = {eps}; runs: {', '.join(f'{e:g}' for e in self.eps)}")
 
+    def report(self):
+        """The runs' report (``pvtol.analysis.report.Report``; ``.to_markdown()`` renders report.md).
+
+        Returns
+        -------
+        Report
+        """
+        from .report import METRICS, STATUSES, UNITS, Report
+
+        d = self.to_dict()
+        settings = [f"x0 = {tuple(d['x0'])} (x, y, theta, x_dot, y_dot, theta_dot)", f"plant eps = {d['eps']}",
+                    f"controller: {d['controller']}", f"method {d['method']}, rtol {d['rtol']}, atol {d['atol']}",
+                    f"horizon t_final = {d['t_final']:g}, output grid every {d['dt_out']:g}",
+                    f"settle_tol {d['settle_tol']}"]
+        return Report(f"The paper's section 5 (pvtol {__version__})", settings, self.to_markdown(),
+                      {**REPORT_DEFINITIONS, **{f"status {k}": v for k, v in STATUSES.items()}, **METRICS},
+                      dict(UNITS), source="pvtol.analysis.reproduce.reproduce")
+
+    def summary_text(self) -> str:
+        """What the command line prints: the setup in one line, then the table.
+
+        Returns
+        -------
+        str
+        """
+        return (f"Section 5 of the paper: x0 = {tuple(round(v, 6) for v in self.x0)}, "
+                f"t in [0, {self.t_final:g}] s, output every {self.dt_out:g} s\n{self.to_markdown()}")
+
     def to_markdown(self) -> str:
-        """The summary as a Markdown table (one row per ε)."""
+        """The summary as a Markdown table (one row per ε).
+
+        Returns
+        -------
+        str
+        """
         head = "| " + " | ".join(h for _, h, _ in COLUMNS) + " |"
         rule = "|" + "|".join("---" if k in ("status", "worst_state") else "---:" for k, _, _ in COLUMNS) + "|"
         lines = [head, rule]

@@ -216,6 +216,77 @@ class RoaMap:
                 "peak_abs_u2": stats(self.peak_u2[sim]), "settings": self.settings,
                 "run_time_s": self.run_time, "pvtol_version": __version__}
 
+    def to_markdown(self, figures=()) -> str:
+        """The map's results in markdown under a title line: the slice, the settings, the counts per
+        class, `describe`'s sentences, the simulation time, and the figures.
+
+        Parameters
+        ----------
+        figures : sequence of str
+            File names of figures to show (``roa_outcomes.png``, ...), in order.
+
+        Returns
+        -------
+        str
+        """
+        g = self.grid
+        c = self.counts()
+        s = self.settings
+        lines = [f"# Region of attraction: {g.axes[0]} × {g.axes[1]}, ε = {self.eps:g}", "",
+                 f"Slice: {g.axes[0]} ∈ [{g.ranges[0][0]:.6g}, {g.ranges[0][1]:.6g}], "
+                 f"{g.axes[1]} ∈ [{g.ranges[1][0]:.6g}, {g.ranges[1][1]:.6g}], {g.resolution} × {g.resolution} cell "
+                 f"centres; fixed: " + ", ".join(f"{k} = {v:.6g}" for k, v in g.fixed.items()) + ".", "",
+                 f"Controller {s['controller']['name']}; dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon "
+                 f"{s['t_final']:g} s with early stop at ‖state‖ < {s['converge_tol']:g}; diverged above "
+                 f"{s['diverge_bound']:g} (beyond the bound, not necessarily unbounded: the law's transients can pass "
+                 f"it and converge; raise --diverge-bound to check); settling tolerance {s['settle_tol']:g}.", "",
+                 "| class | cells |", "|---|---:|"]
+        lines += [f"| {name} | {c[name]} |" for name in ROA_OUTCOMES]
+        lines += ["", describe(self), "", f"Simulation time in this run: {self.run_time:.1f} s.", ""]
+        lines += [f"![{f}]({f})" for f in figures] + [""]
+        return "\n".join(lines)
+
+    def report(self, figures=()):
+        """The map's report (``pvtol.analysis.report.Report``; ``.to_markdown()`` renders report.md).
+
+        Parameters
+        ----------
+        figures : sequence of str
+            File names of figures the results show.
+
+        Returns
+        -------
+        Report
+        """
+        from .report import METRICS, OUTCOMES, UNITS, Report
+
+        s = self.settings
+        settings = [f"controller {s['controller']['name']}; plant eps = {self.eps:g}",
+                    f"dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon t_final = {s['t_final']:g}",
+                    f"early stop converge_tol {s['converge_tol']:g}; diverge_bound {s['diverge_bound']:g}; settle_tol "
+                    f"{s['settle_tol']:g}", f"resolution {self.grid.resolution} x {self.grid.resolution}"]
+        return Report(f"Region of attraction: {self.grid.axes[0]} x {self.grid.axes[1]}, eps = {self.eps:g}", settings,
+                      self.to_markdown(figures).split("\n", 1)[1], {**REPORT_DEFINITIONS, **OUTCOMES, **METRICS},
+                      dict(UNITS), source="pvtol.analysis.roa.roa_map")
+
+    def summary_text(self) -> str:
+        """What the command line prints: `describe`'s sentences, then the simulation time.
+
+        Returns
+        -------
+        str
+        """
+        return f"{describe(self)}\nsimulated in {self.run_time:.1f} s"
+
+
+#: the words of a region-of-attraction report
+REPORT_DEFINITIONS = {
+    "cell": "one initial state: the two swept states at a cell centre of the R x R grid, the others fixed",
+    "outcome_codes": "the codes of roa.npz's outcome array: 0 converged, 1 diverged, 2 left_domain, 3 undecided, "
+                     "4 outside_domain",
+    "converged_fraction": "converged cells / simulated cells",
+}
+
 
 def _job(payload: dict) -> dict[str, np.ndarray]:
     """One chunk of cells (a run_chunks job): the simulator's per-trajectory metrics we keep."""

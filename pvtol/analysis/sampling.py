@@ -15,15 +15,12 @@ not called: it imports scipy.stats and refuses a range with low = high, which a 
 state held fixed). `sobol_block` gives rows start … start + count − 1 of the same sample, so that
 a run drawing its sample chunk by chunk sees the same states.
 
-Two scalings are kept, because results folders and tests depend on the states drawn bit for bit:
-
-- ``clip_theta=True``: after scaling, θ is clipped into the box's θ range (a rounding never puts θ
-  beyond the box, near the law's singularity). The samples of ``pvtol theorem`` and
-  ``pvtol lyapunov`` (`THEOREM_BOX` by default).
-- ``clip_theta=False``: the scaled points as they are. The samples of ``pvtol sweep`` and
-  ``pvtol compare`` (`BENCHMARK_BOX`; compare rounds n up to a power of two).
-
-For every range wider than about 2⁻²² of its bounds' size the two give the same numbers.
+θ is clipped into the box after scaling (the theorem's sample must stay inside the law's domain
+|θ| < π/2). The clip changes no point, so the sweep's and the comparison's samples, which are
+the plain ``low + u (high − low)``, are the same numbers: a coordinate u is at most 1 − 2⁻³⁰, so
+the scaled value stays below high by about 2⁻³⁰ (high − low), far more than the rounding of the
+product and the sum, and never below low (u ≥ 0). tests/test_sampling.py checks each analysis's
+sample against its own formula bit for bit.
 """
 
 from __future__ import annotations
@@ -177,15 +174,14 @@ class Box:
         """
         return box_text(self.as_dict())
 
-    def scale(self, u: np.ndarray, *, clip_theta: bool = False) -> np.ndarray:
-        """Points u of the unit cube (n, 6) mapped to the box: low + u (high − low).
+    def scale(self, u: np.ndarray) -> np.ndarray:
+        """Points u of the unit cube (n, 6) mapped to the box: low + u (high − low), θ clipped into
+        the box's θ range (which changes no point of a Sobol sample: see the module docstring).
 
         Parameters
         ----------
         u : ndarray, shape (n, 6)
             Points in [0, 1).
-        clip_theta : bool
-            Clip θ into the box's θ range after scaling (the theorem's sample; see the module docstring).
 
         Returns
         -------
@@ -194,8 +190,7 @@ class Box:
         """
         lo, hi = self.bounds()
         X = lo + u * (hi - lo)
-        if clip_theta:
-            X[:, 2] = np.clip(X[:, 2], lo[2], hi[2])
+        X[:, 2] = np.clip(X[:, 2], lo[2], hi[2])
         return X
 
 
@@ -320,7 +315,7 @@ def box_text(box) -> str:
     return ",".join(f"{k}={lo:.10g}:{hi:.10g}" for k, (lo, hi) in ranges.items())
 
 
-def sobol_block(start: int, count: int, box, seed: int, *, clip_theta: bool = False) -> np.ndarray:
+def sobol_block(start: int, count: int, box, seed: int) -> np.ndarray:
     """Rows start … start + count − 1 of `sobol_states` (n, box, seed): the same numbers.
 
     Parameters
@@ -331,8 +326,6 @@ def sobol_block(start: int, count: int, box, seed: int, *, clip_theta: bool = Fa
         The box (see `as_box`).
     seed : int
         The seed of the scrambling.
-    clip_theta : bool
-        Clip θ into the box after scaling (see the module docstring).
 
     Returns
     -------
@@ -343,10 +336,10 @@ def sobol_block(start: int, count: int, box, seed: int, *, clip_theta: bool = Fa
     PvtolInputError
         Past the 2**30 points of the sequence, or for an invalid box.
     """
-    return as_box(box).scale(scrambled_sobol(N_STATES, seed, start, count), clip_theta=clip_theta)
+    return as_box(box).scale(scrambled_sobol(N_STATES, seed, start, count))
 
 
-def sobol_states(n: int, box, seed: int = 0, *, clip_theta: bool = False) -> np.ndarray:
+def sobol_states(n: int, box, seed: int = 0) -> np.ndarray:
     """n initial states in a box: the first n points of a scrambled Sobol sequence, scaled.
 
     A prefix of a Sobol sequence is itself well spread; powers of 2 keep its balance properties
@@ -360,9 +353,6 @@ def sobol_states(n: int, box, seed: int = 0, *, clip_theta: bool = False) -> np.
         The box (see `as_box`).
     seed : int
         The seed of the scrambling (the seed of ``scipy.stats.qmc.Sobol``), >= 0.
-    clip_theta : bool
-        Clip θ into the box after scaling: True for the theorem's and the Lyapunov check's samples,
-        False for the sweep's and the comparison's (see the module docstring).
 
     Returns
     -------
@@ -375,7 +365,7 @@ def sobol_states(n: int, box, seed: int = 0, *, clip_theta: bool = False) -> np.
     """
     n = whole_number("n", n, most=MAX_POINTS)
     seed = whole_number("seed", seed)
-    return sobol_block(0, n, as_box(box), seed, clip_theta=clip_theta)
+    return sobol_block(0, n, as_box(box), seed)
 
 
 __all__ = ["BENCHMARK_BOX", "Box", "HALF_PI", "MAX_POINTS", "THEOREM_BOX", "THETA_MARGIN", "as_box", "box_text",

@@ -249,8 +249,8 @@ def check_values(param: str, values, setup: Setup) -> np.ndarray:
 
 
 def sobol_states(n: int, box=DEFAULT_BOX, seed: int = DEFAULT_SEED) -> np.ndarray:
-    """n scrambled-Sobol initial states of a sweep: ``pvtol.analysis.sampling.sobol_states`` with
-    θ not clipped (the first n points of scipy.stats.qmc.Sobol with this seed, scaled to the box).
+    """n scrambled-Sobol initial states of a sweep: ``pvtol.analysis.sampling.sobol_states`` (the
+    first n points of scipy.stats.qmc.Sobol with this seed, scaled to the box).
 
     Parameters
     ----------
@@ -393,7 +393,62 @@ class SweepResult:
         lines = [f"- {side_text(side, self.edges[side], None)}" for side in ("lower", "upper") if self.edges.get(side)]
         return "\n".join(lines) if lines else "- the example converges at no grid value"
 
+    def report(self, *, step: float | None = None, controller: str | None = None, figures=("sweep.png",)):
+        """The sweep's report (``pvtol.analysis.report.Report``; ``.to_markdown()`` renders report.md):
+        the edges, the table, the figures.
+
+        Parameters
+        ----------
+        step : float, optional
+            The grid's step as given (default: the spacing of the first two values).
+        controller : str, optional
+            The controller's name as given (default: the name in the settings).
+        figures : sequence of str
+            File names of figures the results show.
+
+        Returns
+        -------
+        Report
+        """
+        from .. import __version__
+        from .edges import EDGE_METHOD
+        from .report import METRICS, OUTCOMES as OUTCOME_WORDS, UNITS, Report
+
+        st, values = self.settings, self.values
+        if step is None:
+            step = float(values[1] - values[0]) if len(values) > 1 else 0.0
+        controller = st["controller"].get("name") if controller is None else controller
+        meaning = PARAMS[self.param].meaning
+        dense_step, tol = self.edges["dense_step"], self.edges["tol"]
+        settings = [f"swept: {self.param} ({meaning}), {len(values)} values from {values[0]:g} to "
+                    f"{values[-1]:g}, step {step:g}", f"fixed: {st['setup']}",
+                    f"controller {controller}; example x0 = {tuple(st['x0'])}; {st['n_sample']} Sobol initial states "
+                    f"per value (seed {st['seed']})", f"horizon t_final = {st['t_final']:g}; converged = ||state|| < "
+                    f"{st['converge_tol']:g}; dense step {dense_step:g}, edge tolerance {tol:g}"]
+        results = (f"Paper's example, edges ({EDGE_METHOD.format(dense_step=dense_step, tol=tol)}):\n\n"
+                   f"{self.edges_markdown()}\n\n{self.to_markdown()}"
+                   + "".join(f"\n\n![{f.rsplit('.', 1)[0]}]({f})" for f in figures))
+        return Report(f"Sweep of {self.param} (pvtol {__version__})", settings, results,
+                      {**REPORT_DEFINITIONS, **OUTCOME_WORDS, **METRICS}, {**UNITS, "value": meaning},
+                      source="pvtol.analysis.sweep.sweep")
+
+    def summary_text(self) -> str:
+        """What the command line prints: the grid and sample sizes, then both edges in one line.
+
+        Returns
+        -------
+        str
+        """
+        return (f"sweep {self.param} over {len(self.values)} values, example + {self.settings['n_sample']} Sobol "
+                f"states each\nexample's edges: {self.edge_text()}")
+
     def to_markdown(self) -> str:
+        """The per-value table: the example's outcome and metrics, the sample's statistics.
+
+        Returns
+        -------
+        str
+        """
         head = ("| " + self.param + " | example | t_settle | peak \\|u1\\| | min u1 | peak \\|u2\\| | converged | "
                 "median t_settle | p95 t_settle | max peak \\|u1\\| | min u1 | max peak \\|u2\\| |")
         lines = [head, "|" + "---:|" * 12]
@@ -406,6 +461,17 @@ class SweepResult:
                          f"{s['peak_u2_max'][i]:.4g} |")
         return "\n".join(lines)
 
+
+#: the words of a sweep report
+REPORT_DEFINITIONS = {
+    "value": "the swept parameter's value of the row",
+    "example_outcome, example_*": "the paper's example (or --x0) at that value: its outcome and metrics",
+    "converged_fraction": "the share of the Sobol sample that converged",
+    "settling_median, settling_p95": "median / 95th percentile settling time of the converged sample states",
+    "edge": "the first value, going outward from the nominal, where the example fails: grid failure, dense check "
+            "of every value between at --dense-step, bisection to --edge-tol",
+    "windows": "values beyond the edge where the example converges again",
+}
 
 #: per-trajectory arrays a SweepResult keeps (and sweep.npz holds, prefixed "trajectory_")
 TRAJECTORY_KEYS = ("value_index", "row", "status", "outcome", "settling_time", "peak_u1", "min_u1", "peak_u2",

@@ -140,8 +140,8 @@ def check_box(box, *, option: str = "box") -> dict[str, tuple[float, float]]:
 
 def sobol_states(n: int, box=None, seed: int = 0) -> np.ndarray:
     """n initial states (n, 6) of a theorem run: the first n points of a scrambled Sobol sequence
-    (the numbers of scipy.stats.qmc.Sobol with this seed), scaled to the box, θ clipped into it
-    (``pvtol.analysis.sampling.sobol_states`` with ``clip_theta=True``). Rows a…b of it are
+    (the numbers of scipy.stats.qmc.Sobol with this seed), scaled to the box
+    (``pvtol.analysis.sampling.sobol_states``). Rows a…b of it are
     `sobol_block` (a, b − a): the same numbers, so a run that draws its sample chunk by chunk
     sees the same states.
 
@@ -165,7 +165,7 @@ def sobol_states(n: int, box=None, seed: int = 0) -> np.ndarray:
     """
     n = _sample_count(n)
     box = _sampling.check_box(DEFAULT_BOX if box is None else box)
-    return _sampling.sobol_block(0, n, box, _seed(seed), clip_theta=True)
+    return _sampling.sobol_block(0, n, box, _seed(seed))
 
 
 def sobol_block(start: int, count: int, box, seed: int) -> np.ndarray:
@@ -189,7 +189,7 @@ def sobol_block(start: int, count: int, box, seed: int) -> np.ndarray:
     PvtolInputError
         Past the 2**30 points of the sequence.
     """
-    return _sampling.sobol_block(start, count, box, seed, clip_theta=True)
+    return _sampling.sobol_block(start, count, box, seed)
 
 
 class SobolJobs(Sequence):

@@ -17,39 +17,21 @@ folder, and nothing else.
 
 from __future__ import annotations
 
-import datetime
 import fnmatch
 import shlex
-import sys
 from pathlib import Path
 
 from .. import PvtolInputError
+from ..analysis.report import (METRICS, OUTCOMES, SECTIONS as REPORT_SECTIONS, STATUSES, UNITS,  # noqa: F401
+                               Report, simulation_settings, versions)
 
 FORMAT = "pvtol-results"
 FORMAT_VERSION = 1
 SUMMARY = "summary.json"
 REPORT = "report.md"
-#: the sections of every report.md, in this order
-REPORT_SECTIONS = ("What was run", "Settings", "Results", "Definitions", "Units", "Files")
 #: the files of chunks/ that --overwrite removes (and the temporary files of their atomic writes)
 _CHUNK_FILES = ("manifest.json", "journal.jsonl", "chunk_??????.npz", ".manifest.json.*", ".chunk_??????.npz.*",
                 ".journal.jsonl.*")
-
-
-def versions() -> dict[str, str]:
-    """pvtol's, Python's and the numerical libraries' versions (from the installed metadata: no
-    import)."""
-    from importlib import metadata
-
-    from .. import __version__
-
-    out = {"pvtol": __version__, "python": sys.version.split()[0]}
-    for name in ("numpy", "scipy", "numba", "matplotlib"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:  # pragma: no cover - a core dependency
-            out[name] = "not installed"
-    return out
 
 
 def command_line(args) -> str:
@@ -78,31 +60,19 @@ def write_summary(folder: Path, args, data: dict, *, units: dict, files: dict) -
 
 def report(args, *, title: str, settings: list[str], results: str, definitions: dict, units: dict,
            files: dict) -> str:
-    """report.md: the REPORT_SECTIONS, each a reader can follow without the others."""
-    v = versions()
-    lines = [f"# {title}", "", "## What was run", "", "```", command_line(args), "```", "",
-             f"pvtol {v['pvtol']}, Python {v['python']}, numpy {v['numpy']}, scipy {v['scipy']}, numba {v['numba']}, "
-             f"matplotlib {v['matplotlib']}; started {getattr(args, 'started', None) or 'unknown'}.", "",
-             "## Settings", ""]
-    lines += [f"- {s}" for s in settings]
-    lines += ["", "## Results", "", results.strip(), "", "## Definitions", ""]
-    lines += [f"- **{k}**: {d}" for k, d in definitions.items()]
-    lines += ["", "## Units", "", "Normalized units of eq. (1) unless said: lengths in L, time in T = sqrt(L/g), "
-              "angles in rad, u1 in L/T^2 (hover: g = 1), u2 in rad/T^2; with g = 1, L = 1 these are the paper's "
-              "plain numbers.", ""]
-    lines += [f"- {k}: {u}" for k, u in units.items()]
-    from ..analysis.store import NON_FINITE_TEXT
-
-    lines += ["", "## Files", "", f"In {SUMMARY} (and here), {NON_FINITE_TEXT}. Load it with "
-              "`pvtol.analysis.store.read_json(path)`; the .npz files with `numpy.load(path)`.", ""]
-    lines += [f"- `{k}`: {d}" for k, d in files.items()]
-    return "\n".join(lines) + "\n"
+    """report.md of a command: pvtol.analysis.report.Report laid out with the command line and the files."""
+    return Report(title, settings, results, definitions, units).to_markdown(
+        command_line=command_line(args), started=getattr(args, "started", None), files=files)
 
 
-def write_report(folder: Path, args, **parts) -> Path:
+def write_report(folder: Path, args, report_=None, *, files: dict, **parts) -> Path:
+    """report.md into the folder: an analysis's Report (``result.report()``), or its parts."""
     from ._common import write_text
 
-    return write_text(Path(folder) / REPORT, report(args, **parts))
+    rep = report_ if report_ is not None else Report(parts["title"], parts["settings"], parts["results"],
+                                                     parts["definitions"], parts["units"])
+    return write_text(Path(folder) / REPORT, rep.to_markdown(command_line=command_line(args),
+                                                             started=getattr(args, "started", None), files=files))
 
 
 # ---------------------------------------------------------------- --overwrite
@@ -171,44 +141,4 @@ def prepare(folder: Path, args, files: dict) -> None:
 
 # ---------------------------------------------------------------- shared definitions
 
-#: what each trajectory outcome means (theorem, lyapunov, sweep, roa, compare)
-OUTCOMES = {
-    "converged": "stopped early once ||state - target|| < converge_tol (the early-stop tolerance of the run)",
-    "diverged": "||state - target|| passed diverge_bound, or the state stopped being finite (beyond the bound, "
-                "not necessarily unbounded)",
-    "left_domain": "the controller could not be evaluated any more (for the paper law: |theta| reached pi/2)",
-    "undecided": "neither by the horizon t_final (or the step limit was reached)",
-    "outside_domain": "(roa) the initial state is outside the law's domain: not simulated",
-}
-#: what each simulation status means (reproduce, simulate)
-STATUSES = {
-    "finished": "ran to t_final", "converged": OUTCOMES["converged"], "diverged": OUTCOMES["diverged"],
-    "left_domain": OUTCOMES["left_domain"], "step_limit": "max_steps attempted steps, or the step size underflowed",
-}
-#: the per-trajectory metrics every analysis reports
-METRICS = {
-    "settling_time": "when ||state - target|| fell below settle_tol for good, found exactly (NaN: never)",
-    "peak_u1 / peak_abs_u1": "max |u1| of the applied thrust over the integrator's steps and the output times",
-    "min_u1": "lowest applied thrust (negative: the law pushes down)",
-    "peak_u2 / peak_abs_u2": "max |u2| of the applied rolling moment",
-    "max_abs_theta": "max |theta| along the trajectory",
-    "final_norm": "||state - target|| at the end of the trajectory",
-    "effort": "integral of ||u - u_hover||^2 dt, u_hover = (g, 0)",
-    "||state||": "the Euclidean norm of (x, y, theta, x_dot, y_dot, theta_dot) - target, theta modulo 2 pi",
-}
-#: units of the quantities that appear in every folder
-UNITS = {
-    "t, t_final, t_end, settling_time, hold, delay, dt_out, wall_time_s, run_time_s": "T (s for wall-clock times)",
-    "x, y, target": "L", "theta": "rad", "x_dot, y_dot": "L/T", "theta_dot": "rad/T",
-    "u1 (peak_u1, min_u1)": "L/T^2 (the thrust per unit mass; hover: g = 1)", "u2 (peak_u2)": "rad/T^2",
-    "effort": "(L/T^2)^2 T", "eps": "L (the coupling of eq. (1); 1 for normalized units)",
-    "rtol, atol, converge_tol, settle_tol, diverge_bound, fractions, counts": "1 (dimensionless)",
-}
-
-
-def simulation_settings(d: dict) -> list[str]:
-    """The settings lines of a simulation's parameters (the keys that are present)."""
-    names = {"t_final": "horizon t_final", "method": "method", "rtol": "rtol", "atol": "atol",
-             "converge_tol": "early stop converge_tol", "diverge_bound": "diverge_bound",
-             "settle_tol": "settle_tol", "max_steps": "max_steps", "hold": "hold", "dt_out": "output grid dt_out"}
-    return [f"{label}: {d[k]}" for k, label in names.items() if k in d and d[k] is not None]
+# the vocabulary every analysis's report shares is the analyses' own (pvtol.analysis.report)

@@ -20,19 +20,6 @@ FILES = {
     "compare.png": "bars per column",
     "example.png": "the paper's example (eps = 0, 20 s) for every controller",
 }
-#: the columns of compare.csv and the rows of summary.json
-COLUMNS = {
-    "controller, case": "the pair of the row; the case changes one thing from the nominal (eps = 0, continuous "
-                        "feedback, no limits, no noise): eps=E the plant's eps (every law told it; paper ignores it), "
-                        "hold=H sample-and-hold, thrust[0,4] u1 in [0, 4], noise sigma 0.01 on every state with hold "
-                        "10 ms",
-    "converged_fraction": "the share of the Sobol sample that converged",
-    "settling_median, settling_p95": "median / 95th percentile settling time of the converged sample states",
-    "peak_u1": "the largest peak |u1| over the sample", "min_u1": "the lowest u1 over the sample",
-    "peak_u2": "the largest peak |u2| over the sample", "effort_median": "the median control effort over the sample",
-    "example_outcome, example_settling": "the paper's example (2, 4, pi/3, 3, 1, 1): outcome and settling time",
-    "roa_converged_fraction": "the share of the theta x theta_dot slice (-pi/2, pi/2) x [-5, 5] that converged",
-}
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -73,7 +60,7 @@ def run(args) -> int:
     import numpy as np
 
     import pvtol
-    from ..analysis.compare import METRICS, compare
+    from ..analysis.compare import compare
     from ..viz import plot_states_and_inputs, save_figure
     from ..viz._labels import equals
     from ..viz.compare import plot_comparison
@@ -87,32 +74,13 @@ def run(args) -> int:
     out = opts["folder"]
     comp = compare(args.controllers, cases=args.cases, n_sample=args.n_sample, roa_resolution=args.roa_resolution,
                    **opts)
-    tables = "\n\n".join(f"### {m}\n\n{comp.to_markdown(m)}" for m in METRICS)
-    print(comp.to_markdown("converged_fraction"), flush=True)
+    print(comp.summary_text(), flush=True)
     wrote(write_text(out / "compare.csv", _csv(comp.rows())))
-    wrote(write_text(out / "compare.md", f"# pvtol compare\n\n{tables}\n"))
-    from ..analysis import compare as C
-    from ._folder import METRICS as M, OUTCOMES, UNITS, write_report, write_summary
+    wrote(write_text(out / "compare.md", f"# pvtol compare\n\n{comp.tables_markdown()}\n"))
+    from ._folder import UNITS, write_report, write_summary
 
-    wrote(write_summary(out, args, {"controllers": comp.controllers, "cases": comp.cases, "n_sample": comp.n_sample,
-                                    "roa_resolution": comp.roa_resolution,
-                                    "settings": {"t_final": C.T_FINAL, "converge_tol": C.CONVERGE_TOL,
-                                                 "noise_converge_tol": C.NOISE_CONVERGE_TOL,
-                                                 "noise_sigma": C.NOISE_SIGMA, "method": "dop853",
-                                                 "cases": C.CASES,
-                                                 "box": {"low": C.BOX_LO.tolist(), "high": C.BOX_HI.tolist()}},
-                                    "rows": comp.rows()}, units=UNITS, files=FILES))
-    settings = [f"controllers: {', '.join(comp.controllers)}", f"cases: {', '.join(comp.cases)}",
-                f"horizon t_final = {C.T_FINAL:g}; early stop at ||state|| < {C.CONVERGE_TOL:g} (under noise "
-                f"< {C.NOISE_CONVERGE_TOL:g}); the simulator's defaults otherwise (dop853, rtol 1e-8, atol 1e-10, "
-                "settle_tol 1e-2, diverge_bound 1e6)",
-                f"sample: {comp.n_sample} scrambled-Sobol states (seed 0) in x, y in [-5, 5], theta in [-pi/3, pi/3], "
-                "x_dot, y_dot in [-3, 3], theta_dot in [-1, 1]",
-                f"ROA slice: {comp.roa_resolution} x {comp.roa_resolution} cell centres of theta x theta_dot over "
-                "(-pi/2, pi/2) x [-5, 5], the other states at the paper's x0"]
-    wrote(write_report(out, args, title="Every controller on one suite", settings=settings,
-                       results=f"{tables}\n\n![comparison](compare.png)\n\n![example](example.png)",
-                       definitions={**COLUMNS, **OUTCOMES, **M}, units=UNITS, files=FILES))
+    wrote(write_summary(out, args, comp.to_dict(), units=UNITS, files=FILES))
+    wrote(write_report(out, args, comp.report(), files=FILES))
     wrote(save_figure(plot_comparison(comp), out / "compare.png", close=True))
     example = {name: pvtol.simulate(pvtol.PAPER_X0, 20.0, controller=name, t_eval=np.linspace(0, 20, 401))
                for name in comp.controllers}

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 from ._common import add_overwrite, controller_names, named, path, positive, prepare_folder, wrote
 
 VALUE_OPTIONS = ("--controller", "--out", "--tol", "--eps-far")
@@ -15,17 +13,6 @@ FILES = {
                   "K (the gain at hover), char_poly_in_eps (row k: coefficient of s^(6-k), ascending powers of eps)",
     "margin.png": "max Re(lambda) of J(eps) over the scan",
 }
-DEFINITIONS = {
-    "J(eps)": "the closed-loop Jacobian at hover, A(eps) + B(eps) K, K the controller's gain on its nominal model",
-    "Hurwitz": "every eigenvalue of J(eps) has a negative real part: hover is locally exponentially stable",
-    "eps_min, eps_max": "the ends of the interval of eps containing 0 where J(eps) is Hurwitz, by bisection of max "
-                        "Re(lambda) to tol; -inf / inf: unbounded (no Hurwitz determinant has a real root beyond)",
-    "exact ends": "the real roots of the Hurwitz determinants (polynomials in eps) that bound the interval",
-    "Routh check": "the Routh array of np.poly(J) agrees with the eigenvalues on every grid point",
-    "decay rate": "-max Re(lambda): how fast the slowest mode decays",
-}
-
-
 def add_parser(sub) -> None:
     from ..analysis.margin import DEFAULT_EPS_FAR, DEFAULT_TOL
 
@@ -49,7 +36,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from .. import __version__
     from ..analysis.margin import stability_interval
     from ..analysis.runner import write_npz
     from ..viz import save_figure
@@ -57,21 +43,11 @@ def run(args) -> int:
 
     out = prepare_folder("--out", args.out)
     res = stability_interval(args.controller, tol=args.tol, eps_far=args.eps_far)
-    print(f"{args.controller}: J(eps) Hurwitz for eps in {res.interval_text()} "
-          f"(eps_min = {-math.inf if res.eps_min is None else res.eps_min}, "
-          f"eps_max = {math.inf if res.eps_max is None else res.eps_max}; Routh check "
-          f"{'agrees' if res.routh_agrees else 'DISAGREES'})", flush=True)
+    print(res.summary_text(args.controller), flush=True)
     from ._folder import UNITS, write_report, write_summary
 
     wrote(write_summary(out, args, res.to_dict(), units={**UNITS, "K": "u per state (normalized)"}, files=FILES))
-    wrote(write_npz(out / "margin.npz", {"eps": res.grid, "eigenvalues": res.eigenvalues, "hurwitz": res.hurwitz,
-                                         "routh_hurwitz": res.routh, "K": res.K, "char_poly_in_eps": res.char_poly}))
+    wrote(write_npz(out / "margin.npz", res.arrays()))
     wrote(save_figure(plot_margin(res), out / "margin.png", close=True))
-    settings = [f"controller {args.controller} (designed on its nominal model, eps = 0)",
-                f"bisection tolerance tol = {args.tol:g} on each end", f"eigenvalue scan out to |eps| = {args.eps_far:g}",
-                "no simulation: linear algebra only (no horizon, no integration tolerances)"]
-    wrote(write_report(out, args, title=f"Margin in eps, controller {args.controller} (pvtol {__version__})",
-                       settings=settings, results=f"{res.to_markdown()}\n\n![eigenvalues](margin.png)",
-                       definitions=DEFINITIONS, units={"eps": "L (the coupling of eq. (1))",
-                                                       "eigenvalues, decay rate": "1/T"}, files=FILES))
+    wrote(write_report(out, args, res.report(controller=args.controller), files=FILES))
     return 0

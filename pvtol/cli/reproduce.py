@@ -17,23 +17,6 @@ FILES = {
     "fig3_states_inputs_eps*.png": "Fig. 3: states and inputs, for the largest eps and eps = 0",
     "fig3_states_inputs_all_eps.png": "Fig. 3 for every eps, overlaid",
 }
-COLUMNS = {
-    "eps": "the plant's coupling (the law is designed on eps = 0)",
-    "status": "the simulation's status (see below)",
-    "t_settle / settling_time": "when ||state|| fell below settle_tol for good, found exactly (not read off a grid)",
-    "peak |u1| / peak_abs_u1, min u1 / min_u1, peak |u2| / peak_abs_u2": "over the integrator's steps and the "
-                                                                          "output grid",
-    "max |theta| / max_abs_theta": "the largest |theta| reached",
-    "final ||state|| / final_norm": "||state|| at t_final",
-    "max dev. from eps=0 / max_deviation": "the largest |state_eps(t) - state_0(t)| over the output grid and the "
-                                            "six states",
-    "worst state / worst_state": "the state where that deviation is largest",
-    "max rel. dev. / max_relative_deviation": "per state, the deviation divided by that state's peak in the "
-                                              "eps = 0 run; the largest of the six",
-    "deviation": "(summary.json) the per-state maximum deviation, by state name",
-}
-
-
 def add_parser(sub) -> None:
     rep = sub.add_parser("reproduce", allow_abbrev=False, help="reproduce the paper's section 5 (Figs. 2, 3)",
                          description="Run the paper's section-5 example (x0 = (2, 4, pi/3, 3, 1, 1)) for "
@@ -55,25 +38,16 @@ def run(args) -> int:
 
     out = prepare_folder("--out", args.out)
     rep = reproduce(t_final=args.t_final, dt_out=args.dt_out)
-    print(f"Section 5 of the paper: x0 = {tuple(round(v, 6) for v in rep.x0)}, "
-          f"t in [0, {rep.t_final:g}] s, output every {rep.dt_out:g} s")
-    print(rep.to_markdown(), flush=True)
+    print(rep.summary_text(), flush=True)
     # each file as soon as it is ready: the cheap ones first, so a failure later loses nothing
     for e, res in rep.results.items():
         wrote(res.to_csv(out / f"trajectory_eps{e:g}.csv"))
     wrote(write_text(out / "summary.md", f"# pvtol {__version__}: the paper's section 5\n\n"
                                            f"{rep.to_markdown()}\n"))
-    from ._folder import METRICS, STATUSES, UNITS, write_report, write_summary
+    from ._folder import UNITS, write_report, write_summary
 
     wrote(write_summary(out, args, rep.to_dict(), units=UNITS, files=FILES))
-    d = rep.to_dict()
-    settings = [f"x0 = {tuple(d['x0'])} (x, y, theta, x_dot, y_dot, theta_dot)", f"plant eps = {d['eps']}",
-                f"controller: {d['controller']}", f"method {d['method']}, rtol {d['rtol']}, atol {d['atol']}",
-                f"horizon t_final = {d['t_final']:g}, output grid every {d['dt_out']:g}", f"settle_tol {d['settle_tol']}"]
-    wrote(write_report(out, args, title=f"The paper's section 5 (pvtol {__version__})", settings=settings,
-                       results=rep.to_markdown(), definitions={**COLUMNS, **{f"status {k}": v for k, v in
-                                                                            STATUSES.items()}, **METRICS},
-                       units=UNITS, files=FILES))
+    wrote(write_report(out, args, rep.report(), files=FILES))
     for e in (max(rep.eps), 0.0):
         res = rep.result(e)
         wrote(save_figure(plot_states(res), out / f"fig2_states_eps{e:g}.png", close=True))

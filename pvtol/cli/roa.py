@@ -24,14 +24,6 @@ FILES = {
     "roa_outcomes.png": "the outcome of every cell",
     "roa_settling.png": "the settling time of every converged cell",
 }
-DEFINITIONS = {
-    "cell": "one initial state: the two swept states at a cell centre of the R x R grid, the others fixed",
-    "outcome_codes": "the codes of roa.npz's outcome array: 0 converged, 1 diverged, 2 left_domain, 3 undecided, "
-                     "4 outside_domain",
-    "converged_fraction": "converged cells / simulated cells",
-}
-
-
 def value(text: str) -> float:
     """A finite number, or a multiple of pi: pi, -pi/2, 3pi/4, 0.5*pi (the parser of every command)."""
     try:
@@ -113,29 +105,8 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _report(m, files) -> str:
-    from ..analysis.roa import ROA_OUTCOMES, describe
-
-    g = m.grid
-    c = m.counts()
-    s = m.settings
-    lines = [f"# Region of attraction: {g.axes[0]} × {g.axes[1]}, ε = {m.eps:g}", "",
-             f"Slice: {g.axes[0]} ∈ [{g.ranges[0][0]:.6g}, {g.ranges[0][1]:.6g}], "
-             f"{g.axes[1]} ∈ [{g.ranges[1][0]:.6g}, {g.ranges[1][1]:.6g}], {g.resolution} × {g.resolution} cell "
-             f"centres; fixed: " + ", ".join(f"{k} = {v:.6g}" for k, v in g.fixed.items()) + ".", "",
-             f"Controller {s['controller']['name']}; dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon "
-             f"{s['t_final']:g} s with early stop at ‖state‖ < {s['converge_tol']:g}; diverged above "
-             f"{s['diverge_bound']:g} (beyond the bound, not necessarily unbounded: the law's transients can pass "
-             f"it and converge; raise --diverge-bound to check); settling tolerance {s['settle_tol']:g}.", "",
-             "| class | cells |", "|---|---:|"]
-    lines += [f"| {name} | {c[name]} |" for name in ROA_OUTCOMES]
-    lines += ["", describe(m), "", f"Simulation time in this run: {m.run_time:.1f} s.", ""]
-    lines += [f"![{f}]({f})" for f in files] + [""]
-    return "\n".join(lines)
-
-
 def run(args) -> int:
-    from ..analysis.roa import describe, plan_map, run_map
+    from ..analysis.roa import plan_map, run_map
     from ..analysis.runner import write_npz
 
     # every argument checked before the folder is made or anything runs
@@ -147,10 +118,9 @@ def run(args) -> int:
     folder = opts["folder"]
     m = run_map(plan, **opts)
 
-    print(describe(m), flush=True)
-    print(f"simulated in {m.run_time:.1f} s", flush=True)
+    print(m.summary_text(), flush=True)
     wrote(write_npz(folder / "roa.npz", m.arrays()))
-    from ._folder import METRICS, OUTCOMES, UNITS, write_report, write_summary
+    from ._folder import UNITS, write_report, write_summary
 
     wrote(write_summary(folder, args, m.to_dict(), units=UNITS, files=FILES))
     from ..viz import save_figure
@@ -159,13 +129,5 @@ def run(args) -> int:
     figs = {"roa_outcomes.png": plot_roa_outcomes, "roa_settling.png": plot_roa_settling}
     for name, plot in figs.items():
         wrote(save_figure(plot(m), folder / name, close=True))
-    body = _report(m, list(figs)).split("\n", 1)[1]
-    s = m.settings
-    settings = [f"controller {s['controller']['name']}; plant eps = {m.eps:g}",
-                f"dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon t_final = {s['t_final']:g}",
-                f"early stop converge_tol {s['converge_tol']:g}; diverge_bound {s['diverge_bound']:g}; settle_tol "
-                f"{s['settle_tol']:g}", f"resolution {m.grid.resolution} x {m.grid.resolution}"]
-    wrote(write_report(folder, args, title=f"Region of attraction: {m.grid.axes[0]} x {m.grid.axes[1]}, eps = {m.eps:g}",
-                       settings=settings, results=body, definitions={**DEFINITIONS, **OUTCOMES, **METRICS},
-                       units=UNITS, files=FILES))
+    wrote(write_report(folder, args, m.report(list(figs)), files=FILES))
     return 0

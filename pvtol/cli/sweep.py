@@ -19,17 +19,6 @@ FILES = {
     "sweep.npz": "the per-value arrays of the example and the sample",
     "sweep.png": "the outcomes, settling times and input peaks against the parameter",
 }
-DEFINITIONS = {
-    "value": "the swept parameter's value of the row",
-    "example_outcome, example_*": "the paper's example (or --x0) at that value: its outcome and metrics",
-    "converged_fraction": "the share of the Sobol sample that converged",
-    "settling_median, settling_p95": "median / 95th percentile settling time of the converged sample states",
-    "edge": "the first value, going outward from the nominal, where the example fails: grid failure, dense check "
-            "of every value between at --dense-step, bisection to --edge-tol",
-    "windows": "values beyond the edge where the example converges again",
-}
-
-
 def _param_names():
     from ..analysis.sweep import PARAMS
 
@@ -83,7 +72,6 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from .. import __version__
     from ..analysis import sweep as S
     from ..analysis.reproduce import PAPER_X0
     from ..analysis.runner import write_npz
@@ -110,22 +98,12 @@ def run(args) -> int:
                   seed=args.seed, t_final=args.t_final, converge_tol=args.converge_tol, edge_tol=args.edge_tol,
                   dense_step=dense_step, chunk_size=args.chunk_size, **opts)
     out = opts["folder"]
-    print(f"sweep {args.param} over {len(values)} values, example + {args.n_sample} Sobol states each", flush=True)
-    print(f"example's edges: {res.edge_text()}", flush=True)
-    from ._folder import METRICS, OUTCOMES, UNITS, write_report, write_summary
+    print(res.summary_text(), flush=True)
+    from ._folder import UNITS, write_report, write_summary
 
     wrote(write_summary(out, args, res.to_dict(), units={**UNITS, "value": S.PARAMS[args.param].meaning},
                         files=FILES))
     wrote(write_npz(out / "sweep.npz", res.arrays()))
     wrote(save_figure(plot_sweep(res), out / "sweep.png", close=True))
-    settings = [f"swept: {args.param} ({S.PARAMS[args.param].meaning}), {len(values)} values from {values[0]:g} to "
-                f"{values[-1]:g}, step {args.step:g}", f"fixed: {res.settings['setup']}",
-                f"controller {args.controller}; example x0 = {tuple(x0)}; {args.n_sample} Sobol initial states per "
-                f"value (seed {args.seed})", f"horizon t_final = {args.t_final:g}; converged = ||state|| < "
-                f"{args.converge_tol:g}; dense step {dense_step:g}, edge tolerance {args.edge_tol:g}"]
-    results = (f"Paper's example, edges ({S.EDGE_METHOD.format(dense_step=dense_step, tol=args.edge_tol)}):\n\n"
-               f"{res.edges_markdown()}\n\n{res.to_markdown()}\n\n![sweep](sweep.png)")
-    wrote(write_report(out, args, title=f"Sweep of {args.param} (pvtol {__version__})", settings=settings,
-                       results=results, definitions={**DEFINITIONS, **OUTCOMES, **METRICS},
-                       units={**UNITS, "value": S.PARAMS[args.param].meaning}, files=FILES))
+    wrote(write_report(out, args, res.report(step=args.step, controller=args.controller), files=FILES))
     return 0
