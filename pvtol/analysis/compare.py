@@ -1,4 +1,4 @@
-"""Every controller on one suite, on equal terms: the benchmark of issue 4.
+"""Every controller on one suite, on equal terms: the benchmark.
 
 The suite varies one thing at a time from the nominal case (ε = 0, continuous feedback, no
 limits, no noise):

@@ -194,7 +194,22 @@ def check_subsample(X: np.ndarray, n_check: int, n_edge: int) -> np.ndarray:
 
 
 def check_subsample_streamed(X, n_check: int, n_edge: int, block: int = _stream.BLOCK) -> np.ndarray:
-    """`check_subsample` in blocks of rows (the same indices: ties broken by index, as a stable sort)."""
+    """`check_subsample` in blocks of rows (the same indices: ties broken by index, as a stable sort).
+
+    Parameters
+    ----------
+    X : ndarray or memmap, shape (N, 6)
+        The run's initial states (a memory map of a streamed run).
+    n_check, n_edge : int
+        As `check_subsample`.
+    block : int
+        Rows read at a time.
+
+    Returns
+    -------
+    ndarray of int
+        The indices `check_subsample` gives. Raises nothing for valid arrays.
+    """
     n = len(X)
     first = np.arange(min(n_check, n))
     best_d, best_i = np.zeros(0), np.zeros(0, dtype=np.int64)

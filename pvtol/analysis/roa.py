@@ -385,7 +385,7 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
     inside = np.flatnonzero(~out) if out.any() else None  # None: every cell
     jobs = RoaJobs(grid, inside, int(np.sum(~out)), int(chunk_size), sim)
     # the simulator validates the rest (rtol, atol, diverge_bound, max_steps) when it is made, with
-    # nothing run and no compiled code loaded (a run of one cell loaded the scalar kernel: 0.6-1 s)
+    # nothing run and no compiled code loaded
     Simulator(**sim)
     settings = {**grid.to_dict(), "cell_order": "golden stride", "eps": eps, "controller": ctrl.to_dict(), "method": "dop853",
                 **{k: v for k, v in sim.items() if k not in ("eps", "controller")}, "chunk_size": int(chunk_size)}
