@@ -277,10 +277,41 @@ def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, to
                              "grid": _windows(outward[j + 1:], codes[j + 1:] == 0)}}
 
 
-def _edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, tol: float, dense_step: float,
-           example: dict, progress: bool = False) -> dict:
-    """Anchor: the converging grid value nearest the nominal (the largest or smallest converging
-    one for a nominal ±inf); from it `edge_side` downward and upward."""
+def find_edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, tol: float, dense_step: float,
+               example: dict, progress: bool = False) -> dict:
+    """Both edges of a sweep: from the anchor, the converging grid value nearest the nominal (the
+    largest or smallest converging one for a nominal ±inf), `edge_side` downward and upward.
+
+    Parameters
+    ----------
+    param : str
+        The swept parameter.
+    values : ndarray
+        The grid.
+    codes : ndarray
+        The example's outcome code at each grid value.
+    setup : Setup
+        The rest of the closed loop.
+    tol : float
+        The bisection's tolerance.
+    dense_step : float
+        The dense check's resolution.
+    example : dict
+        Keyword arguments of `example_outcome`.
+    progress : bool
+        Show progress bars over the dense checks.
+
+    Returns
+    -------
+    dict
+        {"anchor" (None: the example converges at no grid value), "lower", "upper" (`edge_side`'s
+        dicts), "tol", "dense_step", "method" (EDGE_METHOD in words)}.
+
+    Raises
+    ------
+    PvtolInputError
+        If a value gives an invalid setup.
+    """
     spec = PARAMS[param]
     out = {"anchor": None, "lower": None, "upper": None, "tol": tol, "dense_step": dense_step,
            "method": EDGE_METHOD.format(dense_step=dense_step, tol=tol)}
@@ -416,4 +447,4 @@ def largest_hold(eps: float = 0.0, *, step: float = 0.001, stop: float = 0.5, to
 
 
 __all__ = ["BATCHED", "DENSE_BATCH", "EDGE_METHOD", "dense_step_for", "edge_side", "example_edge", "example_outcome",
-           "example_outcomes", "largest_hold", "refine_edge", "side_text"]
+           "example_outcomes", "find_edges", "largest_hold", "refine_edge", "side_text"]

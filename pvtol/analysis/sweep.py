@@ -513,7 +513,7 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
     converge_tol = finite_float("converge_tol", converge_tol, positive=True)
     settle_tol = finite_float("settle_tol", settle_tol, positive=True)
     edge_tol = finite_float("edge_tol", edge_tol, positive=True)
-    from .edges import _edges, dense_step_for
+    from .edges import dense_step_for, find_edges
 
     dense_step = dense_step_for(values, dense_step)
     ctrl = _make_controller(controller)
@@ -567,7 +567,7 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
         smp["peak_u2_max"][i] = _nan_stat(np.max, raw["peak_u2"][m])
     example_kw = dict(controller=controller, x0=tuple(x0), t_final=t_final,
                       converge_tol=converge_tol, settle_tol=settle_tol)
-    edges = _edges(param, values, ex["outcome"], setup, edge_tol, dense_step, example_kw, progress)
+    edges = find_edges(param, values, ex["outcome"], setup, edge_tol, dense_step, example_kw, progress)
     return SweepResult(param=param, values=values, settings=settings, example=ex, sample=smp, edges=edges,
                        trajectories={k: raw[k] for k in TRAJECTORY_KEYS})
 
@@ -611,7 +611,8 @@ def limits_map(u1_max_values, u2_max_values, *, u1_min: float = 0.0, setup: Setu
 #: the edge finding lives in pvtol.analysis.edges (which imports this module); its names are
 #: importable from here as well
 _EDGE_NAMES = frozenset({"BATCHED", "DENSE_BATCH", "EDGE_METHOD", "dense_step_for", "edge_side", "example_edge",
-                         "example_outcome", "example_outcomes", "largest_hold", "refine_edge", "side_text"})
+                         "example_outcome", "example_outcomes", "find_edges", "largest_hold", "refine_edge",
+                         "side_text"})
 
 
 def __getattr__(name: str):
