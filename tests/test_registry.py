@@ -162,6 +162,16 @@ def test_the_command_line_finds_a_controller_a_plugin_registers(clean_registry, 
     assert "mine" in (out / "report.md").read_text(encoding="utf-8")
 
 
+def test_a_plugin_is_imported_before_the_commands_options_are_read(clean_registry, tmp_path, monkeypatch, capsys):
+    """margin's --controller checks the name while the options are parsed: the plugin came first."""
+    monkeypatch.syspath_prepend(str(HERE))
+    out = tmp_path / "margin"
+    assert main(["--plugin", "_mine_plugin", "margin", "--controller", "mine", "--out", str(out)]) == 0, \
+        capsys.readouterr().err
+    assert capsys.readouterr().out.startswith("mine: J(eps) Hurwitz for eps in")
+    assert "controller mine (designed on its nominal model" in (out / "report.md").read_text(encoding="utf-8")
+
+
 @pytest.mark.parametrize("argv, match", [
     (["--plugin", "no_such_plugin_module", "compare"], "cannot import no_such_plugin_module"),
     (["--plugin", "not a module", "compare"], "is not a module name"),

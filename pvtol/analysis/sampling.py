@@ -9,7 +9,7 @@ box) or a sequence of six pairs; `parse_box` from the command line's ``NAME=LOW:
 
 `sobol_states` (n, box, seed) gives the first n points of the scrambled Sobol sequence of
 ``scipy.stats.qmc.Sobol(d=6, scramble=True, seed=seed)`` (the very numbers, computed by
-``pvtol.analysis._sobol`` without importing scipy.stats, which costs about a second), scaled to
+``pvtol.analysis._sobol`` without importing scipy.stats, a slow import), scaled to
 the box as ``low + u (high − low)``, the arithmetic of ``scipy.stats.qmc.scale``. That function is
 not called: it imports scipy.stats and refuses a range with low = high, which a box may have (a
 state held fixed). `sobol_block` gives rows start … start + count − 1 of the same sample, so that

@@ -1,4 +1,4 @@
-"""The ``pvtol`` command line (argparse, standard library only): see :mod:`pvtol.cli.main`.
+"""The ``pvtol`` command line (argparse, standard library only): see ``pvtol.cli.main``.
 
 The entry point is ``pvtol.cli.main:main``; this package does not import it, so that
 ``python -m pvtol.cli.main`` runs without a double import. Nothing here imports more than the
