@@ -5,15 +5,15 @@ Linearized at hover (θ = 0, u = (g, 0)), the closed loop is
 
     J(ε) = A(ε) + B(ε) K,     K = ∂u/∂state at the controller's hover state,
 
-with (A, B) the plant's analytic Jacobians (:func:`pvtol.model.linearize`) and K the
+with (A, B) the plant's analytic Jacobians (`pvtol.model.linearize`) and K the
 controller's gain, which does not depend on the plant's ε. Hover is locally exponentially
-stable iff J(ε) is Hurwitz. :func:`stability_interval` finds the interval of ε containing 0 over
+stable iff J(ε) is Hurwitz. `stability_interval` finds the interval of ε containing 0 over
 which it is, three ways that must agree:
 
 1. **Eigenvalues + bisection** (the primary answer): J(ε) is Hurwitz iff max Re λ < 0. From 0
    outward on a doubling grid up to ``eps_far`` until the first non-Hurwitz point, then bisection
    of the bracket to ``tol`` (1e-4).
-2. **Routh array** of the characteristic polynomial ``np.poly(J(ε))`` (:func:`routh_array`,
+2. **Routh array** of the characteristic polynomial ``np.poly(J(ε))`` (`routh_array`,
    written out here): all entries of its first column > 0 iff Hurwitz. Checked on the whole
    ε grid and just inside / outside each end.
 3. **Hurwitz determinants as polynomials in ε** (decides "unbounded"): at hover θ = 0 the plant's
@@ -101,7 +101,7 @@ def gain_matrix(controller="paper") -> np.ndarray:
 
     The paper's law by complex step on its NumPy source (``paper_terms.py_func``), exact to
     rounding; any other controller by Richardson-extrapolated central differences of its
-    compiled law (:func:`finite_difference_gain`)."""
+    compiled law (`finite_difference_gain`)."""
     ctrl = _make_controller(controller)
     if ctrl.n_states:
         raise PvtolInputError(f"controller {ctrl.name!r} has {ctrl.n_states} internal state(s); the margin "
@@ -303,7 +303,70 @@ class MarginResult:
                      "routh_hurwitz": self.routh.tolist()},
         }
 
+    def report(self, *, controller: str | None = None, figures=("margin.png",)):
+        """The margin's report (``pvtol.analysis.report.Report``; ``.to_markdown()`` renders report.md).
+
+        Parameters
+        ----------
+        controller : str, optional
+            The controller's name as given (default: the name in ``controller``).
+        figures : sequence of str
+            File names of figures the results show (margin.png: the eigenvalues).
+
+        Returns
+        -------
+        Report
+        """
+        from .. import __version__
+        from .report import Report
+
+        name = self.controller.get("name") if controller is None else controller
+        settings = [f"controller {name} (designed on its nominal model, eps = 0)",
+                    f"bisection tolerance tol = {self.tol:g} on each end",
+                    f"eigenvalue scan out to |eps| = {self.eps_far:g}",
+                    "no simulation: linear algebra only (no horizon, no integration tolerances)"]
+        alt = {"margin.png": "eigenvalues"}
+        results = self.to_markdown() + "".join(f"\n\n![{alt.get(f, f.rsplit('.', 1)[0])}]({f})" for f in figures)
+        return Report(f"Margin in eps, controller {name} (pvtol {__version__})", settings, results,
+                      dict(REPORT_DEFINITIONS), {"eps": "L (the coupling of eq. (1))", "eigenvalues, decay rate": "1/T"},
+                      source="pvtol.analysis.margin.stability_interval")
+
+    def summary_text(self, controller: str | None = None) -> str:
+        """What the command line prints: the interval, its ends and the Routh check, in one line.
+
+        Parameters
+        ----------
+        controller : str, optional
+            The controller's name as given (default: the name in ``controller``).
+
+        Returns
+        -------
+        str
+        """
+        name = self.controller.get("name") if controller is None else controller
+        return (f"{name}: J(eps) Hurwitz for eps in {self.interval_text()} "
+                f"(eps_min = {-math.inf if self.eps_min is None else self.eps_min}, "
+                f"eps_max = {math.inf if self.eps_max is None else self.eps_max}; Routh check "
+                f"{'agrees' if self.routh_agrees else 'DISAGREES'})")
+
+    def arrays(self) -> dict:
+        """What margin.npz holds: the scan grid, its eigenvalues and Hurwitz flags, K, the characteristic
+        polynomial in eps.
+
+        Returns
+        -------
+        dict
+        """
+        return {"eps": self.grid, "eigenvalues": self.eigenvalues, "hurwitz": self.hurwitz,
+                "routh_hurwitz": self.routh, "K": self.K, "char_poly_in_eps": self.char_poly}
+
     def to_markdown(self) -> str:
+        """The interval, each end and the checks, as markdown.
+
+        Returns
+        -------
+        str
+        """
         c = self.checks
         lines = [f"Hover is locally exponentially stable (J(ε) Hurwitz) for ε in **{self.interval_text()}** "
                  f"(bisection of max Re λ to {self.tol:g}).", ""]
@@ -324,6 +387,18 @@ class MarginResult:
             rates = ", ".join(f"ε = {f['eps']:g}: max Re λ = {f['max_real']:.3g}" for f in self.far_field)
             lines.append(f"- Decay rate: {rates}.")
         return "\n".join(lines)
+
+
+#: the words of a margin report
+REPORT_DEFINITIONS = {
+    "J(eps)": "the closed-loop Jacobian at hover, A(eps) + B(eps) K, K the controller's gain on its nominal model",
+    "Hurwitz": "every eigenvalue of J(eps) has a negative real part: hover is locally exponentially stable",
+    "eps_min, eps_max": "the ends of the interval of eps containing 0 where J(eps) is Hurwitz, by bisection of max "
+                        "Re(lambda) to tol; -inf / inf: unbounded (no Hurwitz determinant has a real root beyond)",
+    "exact ends": "the real roots of the Hurwitz determinants (polynomials in eps) that bound the interval",
+    "Routh check": "the Routh array of np.poly(J) agrees with the eigenvalues on every grid point",
+    "decay rate": "-max Re(lambda): how fast the slowest mode decays",
+}
 
 
 def _bisect(pred, good: float, bad: float, tol: float) -> tuple[float, float]:
@@ -392,7 +467,7 @@ def stability_interval(controller="paper", *, tol: float = DEFAULT_TOL, eps_far:
 def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR, grid=None,
                     what: str = "J(0)") -> MarginResult:
     """The Hurwitz interval containing 0 of any affine family J(ε) = J0 + ε J1 (the engine of
-    :func:`stability_interval`; see the module docstring for the three methods)."""
+    `stability_interval`; see the module docstring for the three methods)."""
     tol = finite_float("tol", tol, positive=True)
     if not TOL_RANGE[0] <= tol <= TOL_RANGE[1]:
         raise PvtolInputError(f"{label('tol')} must be in {TOL_RANGE[0]:g} ... {TOL_RANGE[1]:g}, got {tol:g}")

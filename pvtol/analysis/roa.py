@@ -35,12 +35,12 @@ x0 with y = 25, ‖state‖ passes 1e6 within 0.6 s (|u1| reaches 2e7) and the t
 converges, as Theorem 1 says. Raise diverge_bound (up to ~1e300) to separate the two, at a cost:
 truly failing cells then run until max_steps or the end of the domain.
 
-Cells are simulated in :func:`cell_order`, not row by row, so that the costly cells near the
+Cells are simulated in `cell_order`, not row by row, so that the costly cells near the
 edge of the domain are spread over every chunk and thread. Each chunk's initial states are made
-when its job is (:class:`RoaJobs`) and its results are written into the map's grids as it
+when its job is (`RoaJobs`) and its results are written into the map's grids as it
 arrives: a map holds its four R × R result grids and the domain mask (33 bytes per cell, 41 when
 some cells are outside the domain: 330–410 MB at 10⁷ cells) and one chunk, whatever R (up to
-:data:`MAX_RESOLUTION`).
+`MAX_RESOLUTION`).
 """
 
 from __future__ import annotations
@@ -169,7 +169,7 @@ def outside_domain(controller, X: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class RoaMap:
-    """The result of :func:`roa_map`: (R, R) grids indexed [i, j] = (values0[i], values1[j])."""
+    """The result of `roa_map`: (R, R) grids indexed [i, j] = (values0[i], values1[j])."""
 
     grid: RoaGrid
     eps: float
@@ -216,6 +216,77 @@ class RoaMap:
                 "peak_abs_u2": stats(self.peak_u2[sim]), "settings": self.settings,
                 "run_time_s": self.run_time, "pvtol_version": __version__}
 
+    def to_markdown(self, figures=()) -> str:
+        """The map's results in markdown under a title line: the slice, the settings, the counts per
+        class, `describe`'s sentences, the simulation time, and the figures.
+
+        Parameters
+        ----------
+        figures : sequence of str
+            File names of figures to show (``roa_outcomes.png``, ...), in order.
+
+        Returns
+        -------
+        str
+        """
+        g = self.grid
+        c = self.counts()
+        s = self.settings
+        lines = [f"# Region of attraction: {g.axes[0]} × {g.axes[1]}, ε = {self.eps:g}", "",
+                 f"Slice: {g.axes[0]} ∈ [{g.ranges[0][0]:.6g}, {g.ranges[0][1]:.6g}], "
+                 f"{g.axes[1]} ∈ [{g.ranges[1][0]:.6g}, {g.ranges[1][1]:.6g}], {g.resolution} × {g.resolution} cell "
+                 f"centres; fixed: " + ", ".join(f"{k} = {v:.6g}" for k, v in g.fixed.items()) + ".", "",
+                 f"Controller {s['controller']['name']}; dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon "
+                 f"{s['t_final']:g} s with early stop at ‖state‖ < {s['converge_tol']:g}; diverged above "
+                 f"{s['diverge_bound']:g} (beyond the bound, not necessarily unbounded: the law's transients can pass "
+                 f"it and converge; raise --diverge-bound to check); settling tolerance {s['settle_tol']:g}.", "",
+                 "| class | cells |", "|---|---:|"]
+        lines += [f"| {name} | {c[name]} |" for name in ROA_OUTCOMES]
+        lines += ["", describe(self), "", f"Simulation time in this run: {self.run_time:.1f} s.", ""]
+        lines += [f"![{f}]({f})" for f in figures] + [""]
+        return "\n".join(lines)
+
+    def report(self, figures=()):
+        """The map's report (``pvtol.analysis.report.Report``; ``.to_markdown()`` renders report.md).
+
+        Parameters
+        ----------
+        figures : sequence of str
+            File names of figures the results show.
+
+        Returns
+        -------
+        Report
+        """
+        from .report import METRICS, OUTCOMES, UNITS, Report
+
+        s = self.settings
+        settings = [f"controller {s['controller']['name']}; plant eps = {self.eps:g}",
+                    f"dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon t_final = {s['t_final']:g}",
+                    f"early stop converge_tol {s['converge_tol']:g}; diverge_bound {s['diverge_bound']:g}; settle_tol "
+                    f"{s['settle_tol']:g}", f"resolution {self.grid.resolution} x {self.grid.resolution}"]
+        return Report(f"Region of attraction: {self.grid.axes[0]} x {self.grid.axes[1]}, eps = {self.eps:g}", settings,
+                      self.to_markdown(figures).split("\n", 1)[1], {**REPORT_DEFINITIONS, **OUTCOMES, **METRICS},
+                      dict(UNITS), source="pvtol.analysis.roa.roa_map")
+
+    def summary_text(self) -> str:
+        """What the command line prints: `describe`'s sentences, then the simulation time.
+
+        Returns
+        -------
+        str
+        """
+        return f"{describe(self)}\nsimulated in {self.run_time:.1f} s"
+
+
+#: the words of a region-of-attraction report
+REPORT_DEFINITIONS = {
+    "cell": "one initial state: the two swept states at a cell centre of the R x R grid, the others fixed",
+    "outcome_codes": "the codes of roa.npz's outcome array: 0 converged, 1 diverged, 2 left_domain, 3 undecided, "
+                     "4 outside_domain",
+    "converged_fraction": "converged cells / simulated cells",
+}
+
 
 def _job(payload: dict) -> dict[str, np.ndarray]:
     """One chunk of cells (a run_chunks job): the simulator's per-trajectory metrics we keep."""
@@ -249,7 +320,7 @@ def cell_order_part(n: int, start: int, stop: int) -> np.ndarray:
 
 class RoaJobs(Sequence):
     """The jobs of a map, made when asked for: job i simulates positions i·chunk_size … of the
-    inside cells in :func:`cell_order`, its initial states made then (the grid is never held
+    inside cells in `cell_order`, its initial states made then (the grid is never held
     whole). ``cells(i)``: the grid cell of each of job i's rows."""
 
     def __init__(self, grid: RoaGrid, inside, n_inside: int, chunk_size: int, sim: dict):
@@ -272,7 +343,7 @@ class RoaJobs(Sequence):
 
 @dataclass(frozen=True, eq=False)
 class RoaPlan:
-    """A validated map, ready to run (:func:`plan_map`): its grid, the cells outside the
+    """A validated map, ready to run (`plan_map`): its grid, the cells outside the
     controller's domain, the jobs for the runner and the settings that fingerprint the run."""
 
     grid: RoaGrid
@@ -288,7 +359,7 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
              settle_tol: float = DEFAULTS["settle_tol"], rtol: float = DEFAULTS["rtol"],
              atol: float = DEFAULTS["atol"], diverge_bound: float = DEFAULTS["diverge_bound"],
              max_steps: int = DEFAULTS["max_steps"], chunk_size: int = DEFAULTS["chunk_size"]) -> RoaPlan:
-    """Validate every argument of :func:`roa_map` (nothing is simulated or written) and plan it."""
+    """Validate every argument of `roa_map` (nothing is simulated or written) and plan it."""
     grid = make_grid(axes, ranges, resolution, fixed)
     eps = finite_float("eps", eps)
     ctrl = _controllers.make(controller)
@@ -314,7 +385,7 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
     inside = np.flatnonzero(~out) if out.any() else None  # None: every cell
     jobs = RoaJobs(grid, inside, int(np.sum(~out)), int(chunk_size), sim)
     # the simulator validates the rest (rtol, atol, diverge_bound, max_steps) when it is made, with
-    # nothing run and no compiled code loaded (a run of one cell loaded the scalar kernel: 0.6-1 s)
+    # nothing run and no compiled code loaded
     Simulator(**sim)
     settings = {**grid.to_dict(), "cell_order": "golden stride", "eps": eps, "controller": ctrl.to_dict(), "method": "dop853",
                 **{k: v for k, v in sim.items() if k not in ("eps", "controller")}, "chunk_size": int(chunk_size)}
@@ -350,7 +421,7 @@ def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume
             progress: bool = False, scheduler: str | None = None, **options) -> RoaMap:
     """The region-of-attraction map of a 2-D slice (see the module doc).
 
-    axes, ranges, resolution, fixed: the slice (:func:`make_grid`).
+    axes, ranges, resolution, fixed: the slice (`make_grid`).
     eps: the true plant's ε; controller: a name or a Controller object (its nominal model).
     t_final, converge_tol, settle_tol, rtol, atol, diverge_bound, max_steps: as in ``simulate``
     (defaults in ``DEFAULTS``); chunk_size: trajectories per saved chunk.
