@@ -14,14 +14,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import PAPER_X0
 
 import pvtol
 from pvtol import Aircraft, PvtolInputError, SimulationResult, _trig
 from pvtol.cli.main import main
 from pvtol.controllers.paper import paper_terms
 from pvtol.model import Params, linearize, vector_field
-
-from conftest import PAPER_X0
 
 DUCTED_FAN = dict(m=4.0, J=0.0475, r=0.25, g=9.8, c=0.05)  # python-control examples/pvtol.py
 
@@ -196,7 +195,7 @@ def test_with_eps_and_the_thrust_ratio():
     k = ac.u2_per_u1(0.1)
     assert k == pytest.approx(0.1 / ac.eps)
     F1, F2 = ac.forces([3.0, k * 3.0])
-    assert F1 == pytest.approx(0.1 * F2, rel=1e-14)
+    assert pytest.approx(0.1 * F2, rel=1e-14) == F1
 
 
 def test_presets():
@@ -405,11 +404,11 @@ def test_a_ratio_limit_that_never_binds_changes_nothing():
 def test_to_si_refuses_a_result_of_another_plant():
     ac = Aircraft(**DUCTED_FAN)
     res = pvtol.simulate(PAPER_X0, 1.0, eps=0.3)
-    with pytest.raises(PvtolInputError, match="aircraft: trajectory 0 was simulated with eps 0.3"):
+    with pytest.raises(PvtolInputError, match=r"aircraft: trajectory 0 was simulated with eps 0.3"):
         res.to_si(ac)
     with pytest.raises(PvtolInputError, match="records no aircraft"):
         res.to_si()
-    with pytest.raises(PvtolInputError, match="aircraft must be pvtol.Aircraft"):
+    with pytest.raises(PvtolInputError, match=r"aircraft must be pvtol.Aircraft"):
         res.to_si({"m": 4})
 
 
@@ -421,7 +420,8 @@ def test_to_si_of_a_batch_and_its_files(tmp_path):
     assert si.states.shape == (2, 31, 6) and si.inputs.shape == (2, 31, 2) and si.lateral_force.shape == (2, 31)
     assert np.allclose(si.states[:, 0], [[1.0, 2.0, 0.3, 0, 0, 0], [-1.0, 0.5, -0.2, 0.1, 0, 0]])
     assert si.t[-1] == pytest.approx(3.0) and np.allclose(si.t_end, 3.0)
-    rows = list(csv.reader(open(si.to_csv(tmp_path / "b.csv"))))
+    with open(si.to_csv(tmp_path / "b.csv")) as fh:
+        rows = list(csv.reader(fh))
     assert rows[0] == ["trajectory", "t [s]", "x [m]", "y [m]", "theta [rad]", "x_dot [m/s]", "y_dot [m/s]",
                        "theta_dot [rad/s]", "thrust [N]", "moment [N m]", "F1 [N]"]
     table = np.array(rows[1:], dtype=float)
@@ -448,7 +448,8 @@ def test_cli_simulate_with_an_aircraft_writes_si(capsys, tmp_path):
     code, stdout, err = _run(capsys, "simulate", "--aircraft", spec, "--x0", "1,2,0.3,0,0,0", "--t-final", "3",
                              "--dt-out", "0.1", "--out", str(out))
     assert code == 0 and err == "" and "ended at 3 s" in stdout and "peak thrust" in stdout
-    rows = list(csv.reader(open(out)))
+    with open(out) as fh:
+        rows = list(csv.reader(fh))
     assert rows[0][:3] == ["t [s]", "x [m]", "y [m]"] and len(rows) == 32
     table = np.array(rows[1:], dtype=float)
     ac = Aircraft(**DUCTED_FAN)

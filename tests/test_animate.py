@@ -11,17 +11,17 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
 
-import pvtol  # noqa: E402
-from pvtol import PvtolInputError  # noqa: E402
-from pvtol.cli.main import main  # noqa: E402
-from pvtol.model import Params, vector_field  # noqa: E402
-from pvtol.viz.aircraft import MAX_SWEEP, AircraftDrawing  # noqa: E402
-from pvtol.viz.animate import Animation, animate, frame_times  # noqa: E402
-from pvtol.viz.path import plot_path  # noqa: E402
+import pvtol
+from pvtol import PvtolInputError
+from pvtol.cli.main import main
+from pvtol.model import Params, vector_field
+from pvtol.viz.aircraft import MAX_SWEEP, AircraftDrawing
+from pvtol.viz.animate import Animation, animate, frame_times
+from pvtol.viz.path import plot_path
 
 
 @pytest.fixture(autouse=True)
@@ -164,7 +164,7 @@ def test_plot_path_on_a_given_axes_with_aircraft_every(example):
     assert len(wings) == 5  # t = 0, 2, 4, 6, 8
     centres = [np.mean(np.column_stack(w.get_data()), axis=0) for w in wings]
     for t, c in zip((0, 2, 4, 6, 8), centres):
-        np.testing.assert_allclose(c, fine.states[1, int(round(t / 0.01)), :2], atol=1e-9)
+        np.testing.assert_allclose(c, fine.states[1, round(t / 0.01), :2], atol=1e-9)
     with pytest.raises(PvtolInputError, match="every"):
         plot_path(fine, every=-1)
     with pytest.raises(PvtolInputError, match="labels"):

@@ -16,8 +16,7 @@ import numpy as np
 import pytest
 
 import pvtol
-from pvtol.cli.main import COMMANDS
-from pvtol.cli.main import main
+from pvtol.cli.main import COMMANDS, main
 
 HEADER = "t,x,y,theta,x_dot,y_dot,theta_dot,u1,u2"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

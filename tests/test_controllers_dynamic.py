@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import symbolic
 
 import pvtol
 from pvtol import PvtolInputError
@@ -13,8 +14,6 @@ from pvtol.controllers import FlatnessController, FlatnessGains, HauserControlle
 from pvtol.controllers.flatness import flatness_terms
 from pvtol.controllers.hauser import hauser_terms
 from pvtol.model.dynamics import accelerations
-
-from conftest import symbolic
 
 DEFAULT_POLY8 = np.poly([-1.0] * 8)  # (s + 1)⁸: both outputs' (s + 1)⁴
 

@@ -8,15 +8,15 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from conftest import PAPER_X0
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import pvtol
 from pvtol import PvtolInputError
 from pvtol.analysis.margin import finite_difference_gain
 from pvtol.controllers import BoundedController, TeelController, make
 from pvtol.model import Params, linearize
-
-from conftest import PAPER_X0
 
 CONTROLLERS = [TeelController, BoundedController]
 IDS = ["teel", "bounded"]
@@ -130,7 +130,7 @@ def test_paper_example_with_thrust_in_0_4(cls):
     free = pvtol.simulate(PAPER_X0, 200.0, **kw)
     lim = pvtol.simulate(PAPER_X0, 200.0, u_min=(0, -np.inf), u_max=(4, np.inf), **kw)
     assert lim.status == pvtol.Status.CONVERGED
-    assert 0 < free.min_u1 and free.peak_u1 < 4
+    assert free.min_u1 > 0 and free.peak_u1 < 4
     assert lim.t_end == free.t_end and lim.final_norm == free.final_norm
 
 

@@ -13,6 +13,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import PAPER_X0
 from scipy.linalg import solve_continuous_are
 
 import pvtol
@@ -20,14 +21,19 @@ from pvtol import Params, PvtolInputError
 from pvtol.analysis.closed_form import second_order_free_response
 from pvtol.analysis.margin import closed_loop_jacobian, gain_matrix, stability_interval
 from pvtol.cli.main import main
-from pvtol.controllers import (LQRController, OlfatiSaberController, OlfatiSaberGains, PaperController,
-                               PaperEpsController, available, make)
+from pvtol.controllers import (
+    LQRController,
+    OlfatiSaberController,
+    OlfatiSaberGains,
+    PaperController,
+    PaperEpsController,
+    available,
+    make,
+)
 from pvtol.controllers.lqr import lqr_input
 from pvtol.controllers.olfati_saber import olfati_saber_terms
 from pvtol.controllers.paper_eps import paper_eps_terms
 from pvtol.model import linearize, to_olfati_saber
-
-from conftest import PAPER_X0
 
 NAMES = ("paper-eps", "lqr", "olfati-saber")
 

@@ -140,6 +140,7 @@ def test_actions_outside_the_box_are_clipped():
 
 def test_the_env_step_is_pvtol_step_and_matches_a_tight_reference():
     from scipy.integrate import solve_ivp
+
     from pvtol.model import vector_field
 
     env = E.HoverEnv(eps=0.3, dt=0.05, substeps=3)
@@ -215,7 +216,7 @@ def test_delay_applies_each_action_k_steps_later():
         direct.step(applied)
         assert np.array_equal(delayed.state, direct.state)
     # a new episode starts with a queue of hover inputs again
-    s = delayed.reset()[0]
+    delayed.reset()
     before = delayed.state
     delayed.step(np.array([3.0, 3.0]))
     assert np.array_equal(delayed.state, pvtol.step(before, hover, 0.02))
@@ -354,8 +355,8 @@ def test_paper_policy_is_the_paper_law_and_its_baseline_is_the_readme_figure():
 
 
 def test_the_core_never_imports_gymnasium_and_a_missing_one_names_the_extra():
-    code = ("import sys, pvtol, pvtol.analysis, pvtol.cli.main, pvtol.viz; pvtol.step([0, 0, 0, 0, 0, 0], [1, 0], 0.02); "
-            "print('gymnasium' in sys.modules)")
+    code = ("import sys, pvtol, pvtol.analysis, pvtol.cli.main, pvtol.viz; "
+            "pvtol.step([0, 0, 0, 0, 0, 0], [1, 0], 0.02); print('gymnasium' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False"]
     code = "import sys; sys.modules['gymnasium'] = None; import pvtol.envs"

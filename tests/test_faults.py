@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import CHUNK_DAMAGE, damage_chunk, report
+
 from pvtol.analysis import store
 from pvtol.cli.main import main
 

@@ -32,16 +32,21 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, assume, given, settings, strategies as st
+from fuzzing import FUZZ_CASES, CaseTimeout, Tally, hostile, time_limit  # noqa: F401 (hostile: a fixture)
+from hypothesis import HealthCheck, Phase, assume, given, settings
+from hypothesis import strategies as st
 
 import pvtol
 from pvtol import Params, PvtolInputError, SimulationResult
 from pvtol import controllers as C
-from pvtol.analysis import compare as CMP, lyapunov as LY, margin as MG, roa as ROA, sweep as SW, theorem as TH
+from pvtol.analysis import compare as CMP
+from pvtol.analysis import lyapunov as LY
+from pvtol.analysis import margin as MG
+from pvtol.analysis import roa as ROA
+from pvtol.analysis import sweep as SW
+from pvtol.analysis import theorem as TH
 from pvtol.model import from_olfati_saber, linearize, to_olfati_saber, ubar1, vector_field
 from pvtol.simulation import output_grid
-
-from fuzzing import FUZZ_CASES, CaseTimeout, Tally, hostile, time_limit  # noqa: F401 (hostile: a fixture)
 
 #: cases per entry point in the default run
 FUZZ_DEFAULT = 20
@@ -119,7 +124,7 @@ def _simulate_invalid(a: dict) -> bool:
     hi = np.full(2, INF) if u_max is None else np.asarray(u_max, float)
     return (len(sizes) > 1
             or (a.get("dt") is not None and (method != "rk4" or a["dt"] > t_final))
-            or (method == "rk4" and a.get("dt") is None and 1e-3 > t_final)
+            or (method == "rk4" and a.get("dt") is None and t_final < 1e-3)
             or (t_eval is not None and np.max(t_eval) > t_final)
             or (hold == 0 and (a.get("delay", 0.0) > 0 or np.any(np.asarray(a.get("noise", 0.0)) > 0)))
             or bool(np.any(lo >= hi))
@@ -523,7 +528,7 @@ def _show(value) -> str:
     r.maxstring = r.maxother = 60
     try:
         text = r.repr(value)
-    except Exception:  # noqa: BLE001
+    except Exception:
         text = f"<{type(value).__name__}>"
     return " ".join(text.split())[:120]
 
@@ -567,7 +572,7 @@ def _call(entry: Entry, positional, kwargs, invalid: bool):
         return None
     except CaseTimeout as exc:
         return "hang", str(exc)
-    except Exception as exc:  # noqa: BLE001 - the point: nothing but PvtolInputError
+    except Exception as exc:
         return "foreign_exception", f"{type(exc).__module__}.{type(exc).__name__}: {exc}"[:1500], type(exc).__name__
     if invalid:
         return "accepted_invalid", f"returned {type(result).__name__}"
@@ -717,7 +722,7 @@ def _check_load(path, possible, case, tally: Tally):
         return
     except CaseTimeout as exc:
         return tally.fail("hang", case, str(exc))
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         return tally.fail("foreign_exception", case, f"{type(exc).__name__}: {exc}"[:1500], type(exc).__name__)
     if possible is False:
         tally.fail("accepted_invalid", case, "loaded")
@@ -741,7 +746,7 @@ def _huge_header(path, arrays):
 
 @pytest.mark.parametrize("damage", ["empty", "half", "one byte short", "text", "zip magic only", "random", "npy",
                                     "folder", "fifo", "device", "missing", "not a path", "huge header"])
-def test_load_hostile_files(saved, hostile, damage, tmp_path):
+def test_load_hostile_files(saved, hostile, damage, tmp_path):  # noqa: F811 (hostile: the fixture)
     path, _ = saved["batch"]
     ok = path.read_bytes()
     cases = _bytes_cases(ok)
@@ -884,7 +889,7 @@ def test_error_type_is_both_value_and_type_error():
 @pytest.mark.parametrize("method", ["save", "to_csv"])
 @pytest.mark.parametrize("where", ["a folder", "a folder named .npz", "a FIFO", "a device", "a missing folder",
                                    "a NUL byte", "a number"])
-def test_write_to_hostile_paths(saved, hostile, method, where):
+def test_write_to_hostile_paths(saved, hostile, method, where):  # noqa: F811 (hostile: the fixture)
     """Writing a result never replaces a folder, FIFO or device, and a bad path is the package's error."""
     res = SimulationResult.load(saved["single"][0])
     path = {"a folder": hostile.dir, "a folder named .npz": hostile.root / "folder.npz",

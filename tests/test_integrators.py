@@ -3,16 +3,16 @@ convergence order, agreement with scipy's DOP853, step counts)."""
 
 from __future__ import annotations
 
+import itertools
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
+from conftest import PAPER_X0, scipy_dop853_steps, scipy_reference
 
 import pvtol
 from pvtol.integrators import DOP853, DOPRI5, METHODS, RK4, ButcherTableau
-
-from conftest import PAPER_X0, scipy_dop853_steps, scipy_reference
 
 # ------------------------------------------------------------------ rooted trees
 # A rooted tree is the sorted tuple of its subtrees; the single node is ().
@@ -22,7 +22,7 @@ from conftest import PAPER_X0, scipy_dop853_steps, scipy_reference
 # (Butcher; Hairer, Nørsett & Wanner, Solving ODEs I, Thm. II.2.13).
 
 
-@lru_cache(maxsize=None)
+@cache
 def trees(n: int) -> tuple:
     """All rooted trees with n nodes."""
     if n == 1:
@@ -33,7 +33,7 @@ def trees(n: int) -> tuple:
     return tuple(sorted(out))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _forests(n: int, max_part: int) -> tuple:
     """Multisets of trees with n nodes in all, each tree with <= max_part nodes (as tuples)."""
     if n == 0:
@@ -250,8 +250,8 @@ def test_adaptive_error_follows_tolerance(method):
         res = pvtol.simulate(PAPER_X0, T, eps=0.3, method=method, rtol=tol, atol=tol, t_eval=[T])
         errs.append(np.max(np.abs(res.states[-1] - ref)))
         steps.append(res.n_steps)
-    assert all(e1 > e2 for e1, e2 in zip(errs, errs[1:])), errs
-    assert all(s1 < s2 for s1, s2 in zip(steps, steps[1:])), steps
+    assert all(e1 > e2 for e1, e2 in itertools.pairwise(errs)), errs
+    assert all(s1 < s2 for s1, s2 in itertools.pairwise(steps)), steps
     assert all(e < 1e3 * tol for e, tol in zip(errs, tols)), errs
     # slope of log(error) against log(steps): about −order (a loose bound: step-size control
     # aims at the local error, with the error estimator's order)
@@ -337,7 +337,7 @@ def test_the_step_size_power_is_within_its_bound():
     x = np.concatenate([10.0 ** np.random.default_rng(3).uniform(-300, 300, 4000), [1.0, 2.0, 0.5, 5e-324, 1e-310]])
     out = np.empty_like(x)
     powers(x, -0.125, out)
-    bound = Decimal(2.75) * Decimal(2) ** -53
+    bound = Decimal("2.75") * Decimal(2) ** -53
     worst = max(abs(Decimal(float(o)) / (-Decimal(float(v)).ln() / 8).exp() - 1) for o, v in zip(out, x))
     assert worst <= bound, worst
     libm = np.array([math.pow(v, -0.125) for v in x])  # libm's pow, as compiled code calls it

@@ -13,13 +13,12 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import PAPER_X0
 
 import pvtol
 from pvtol import Params, PvtolInputError
 from pvtol.controllers import HauserController, LQRController
 from pvtol.model import INPUT_NAMES, STATE_NAMES, linearize, vector_field
-
-from conftest import PAPER_X0
 
 ct = pytest.importorskip("control")  # a guard only: the test extra installs python-control
 from pvtol.interop import control as IC  # noqa: E402
@@ -296,13 +295,13 @@ def test_bad_arguments_are_clear_errors():
         IC.controller_system("pid")
     with pytest.raises(PvtolInputError, match="unknown controller"):
         IC.closed_loop_system("pid")
-    with pytest.raises(PvtolInputError, match="params must be pvtol.Params"):
+    with pytest.raises(PvtolInputError, match=r"params must be pvtol.Params"):
         IC.plant_system({"eps": 0.3})
-    with pytest.raises(PvtolInputError, match="name must be a non-empty string without '.'"):
+    with pytest.raises(PvtolInputError, match=r"name must be a non-empty string without '.'"):
         IC.plant_system(name="a.b")
     with pytest.raises(PvtolInputError, match="u_min"):
         IC.closed_loop_system("paper", u_min=(1.0,))
-    with pytest.raises(PvtolInputError, match="theta = 1.6 .* outside the paper law's domain"):
+    with pytest.raises(PvtolInputError, match=r"theta = 1.6 .* outside the paper law's domain"):
         IC.initial_state("paper", [0, 0, 1.6, 0, 0, 0])
     with pytest.raises(PvtolInputError, match="eps must be finite"):
         IC.plant_system().dynamics(0.0, np.zeros(6), [1.0, 0.0], params={"eps": float("nan")})

@@ -5,16 +5,17 @@ lane kernel serves; and the vectorization of its lane loops, read from the gener
 from __future__ import annotations
 
 import concurrent.futures
+import itertools
 
 import numba
 import numpy as np
 import pytest
+from conftest import numba_cpu_features
 
 import pvtol
 from pvtol import Simulator
-from pvtol.simulation import core, lanes as drivers
-
-from conftest import numba_cpu_features
+from pvtol.simulation import core
+from pvtol.simulation import lanes as drivers
 
 X0 = np.array(pvtol.PAPER_X0)
 FIELDS = ("states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times")
@@ -276,9 +277,10 @@ def test_lane_loops_are_vectorized():
         lanes._combine(coef, coef.size, K.reshape((K.shape[0], m)), X.reshape(m), HS, DS.reshape(m), ACC)
 
     nl, cols = lanes.LANES - 5, lanes.LANES  # the lane arrays have LANES columns; the first nl in use
-    args = (np.zeros(cols), np.random.rand(6, cols), np.ones((3, cols)), np.ones((4, cols)), np.zeros((2, cols)),
+    rng = np.random.default_rng(0)
+    args = (np.zeros(cols), rng.random((6, cols)), np.ones((3, cols)), np.ones((4, cols)), np.zeros((2, cols)),
             np.zeros((6, cols)), np.zeros(cols, dtype=np.int64), np.full(2, -5.0), np.full(2, 5.0), np.ones(4),
-            np.random.rand(4, 6, cols), np.ones(6 * cols), np.zeros(6 * cols))
+            rng.random((4, 6, cols)), np.ones(6 * cols), np.zeros(6 * cols))
     probe(nl, *args)
     if "+avx" in numba_cpu_features():  # the AVX encodings the count looks for (x86 with AVX)
         counts = lanes.packed_instructions(probe, probe.signatures[0])
@@ -325,7 +327,7 @@ def test_a_fields_status_reaches_its_lane():
     U, DS, ST = np.zeros((2, cols)), np.zeros((6, cols)), np.full(cols, -7, dtype=np.int64)
     probe(nl, np.zeros(cols), X, np.ones((3, cols)), np.ones((4, cols)), U, DS, ST, np.full(2, -9.0), np.full(2, 9.0))
     expected = np.where(X[0, :nl] > 0.5, 1, 0) | np.where(X[1, :nl] > 0.5, 2, 0)
-    assert 0 < np.count_nonzero(expected == 3) and 0 < np.count_nonzero(expected == 0)
+    assert np.count_nonzero(expected == 3) > 0 and np.count_nonzero(expected == 0) > 0
     np.testing.assert_array_equal(ST[:nl], expected)
     np.testing.assert_array_equal(DS[:, :nl], X[0, :nl] + X[:, :nl])
     assert np.all(ST[nl:] == -7) and np.all(DS[:, nl:] == 0.0)
@@ -416,6 +418,6 @@ def test_the_scratch_is_carved_whole_without_overlap(method, n_extra):
     spans = sorted((v.__array_interface__["data"][0] - start, v.nbytes) for v in views)
     assert all(np.shares_memory(v, WF) for v in views)
     assert spans[0][0] == 0 and sum(nb for _, nb in spans) == WF.nbytes
-    assert all(a + na == b for (a, na), (b, _) in zip(spans, spans[1:]))  # contiguous, no overlap
+    assert all(a + na == b for (a, na), (b, _) in itertools.pairwise(spans))  # contiguous, no overlap
     ints = [v for v in views if v.dtype == np.int64]
     assert len(ints) == 7 and max(v.__array_interface__["data"][0] - start + v.nbytes for v in ints) == WF.nbytes

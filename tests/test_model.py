@@ -5,15 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, strategies as st
+from conftest import symbolic
+from hypothesis import given
+from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import pvtol
-from pvtol.model import (Params, accelerations, from_olfati_saber, linearize, to_olfati_saber, ubar1,
-                         vector_field)
+from pvtol.model import Params, accelerations, from_olfati_saber, linearize, to_olfati_saber, ubar1, vector_field
 from pvtol.model.coordinates import os_coordinates
-
-from conftest import symbolic
 
 finite = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
 angle = st.floats(-1.5, 1.5)

@@ -6,15 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, strategies as st
+from conftest import PAPER_X0, symbolic
+from hypothesis import given
+from hypothesis import strategies as st
 
 import pvtol
 from pvtol import PaperController, PaperGains, PvtolInputError
 from pvtol.analysis.closed_form import paper_closed_form, second_order_free_response
 from pvtol.controllers.paper import paper_law, paper_terms
 from pvtol.model.dynamics import accelerations
-
-from conftest import PAPER_X0, symbolic
 
 STATE = sp.symbols("x y theta xd yd thd", real=True)
 T_HALF = sp.Symbol("T", real=True)  # tan(θ/2)

@@ -63,7 +63,7 @@ def test_register_as_a_decorator_and_a_factory(clean_registry):
 
 
 def test_a_built_in_name_is_refused_unless_replace(clean_registry):
-    with pytest.raises(pvtol.PvtolInputError, match="'paper' is taken by a built-in controller.*replace=True"):
+    with pytest.raises(pvtol.PvtolInputError, match=r"'paper' is taken by a built-in controller.*replace=True"):
         C.register("paper", Faster)
     assert C.REGISTRY["paper"] is C.PaperController
     C.register("faster", Faster)
@@ -139,7 +139,7 @@ def test_a_broken_entry_point_is_one_clear_error(clean_registry, tmp_path, monke
     _install_entry_point(tmp_path, "broken", "no_such_module_anywhere:Law")
     monkeypatch.syspath_prepend(str(tmp_path))
     C._entry_points.cache_clear()
-    with pytest.raises(pvtol.PvtolInputError, match="'broken': its entry point 'no_such_module_anywhere:Law'.*failed"):
+    with pytest.raises(pvtol.PvtolInputError, match=r"'broken': its entry point 'no_such_module_anywhere:Law'.*failed"):
         C.make("broken")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -74,9 +75,9 @@ def test_reference_deviation_is_exactly_zero(rep):
 
 def test_deviation_grows_with_eps(rep):
     devs = [rep.row(e)["max_deviation"] for e in rep.eps]
-    assert all(a < b for a, b in zip(devs, devs[1:]))
+    assert all(a < b for a, b in itertools.pairwise(devs))
     rel = [rep.row(e)["max_relative_deviation"] for e in rep.eps]
-    assert all(a < b for a, b in zip(rel, rel[1:]))
+    assert all(a < b for a, b in itertools.pairwise(rel))
 
 
 def test_deviation_matches_the_stored_trajectories(rep):

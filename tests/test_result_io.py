@@ -6,12 +6,11 @@ import json
 
 import numpy as np
 import pytest
+from conftest import PAPER_X0
 
 import pvtol
 from pvtol import PaperController, PvtolInputError, SimulationResult
 from pvtol.simulation import CSV_HEADER
-
-from conftest import PAPER_X0
 
 FIELDS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times", "plant")
 
@@ -149,7 +148,7 @@ def _tampered(tmp_path, single, **changes):
     {"status_codes": np.zeros(2, dtype=np.int64)},
 ], ids=["meta-not-json", "meta-not-object", "states-2d", "inputs-width", "t-2d", "status-length"])
 def test_tampered_npz_raises_input_error(changes, single, tmp_path):
-    with pytest.raises(PvtolInputError, match="tampered.npz"):
+    with pytest.raises(PvtolInputError, match=r"tampered.npz"):
         SimulationResult.load(_tampered(tmp_path, single, **changes))
 
 

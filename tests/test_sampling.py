@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import pvtol
-from pvtol.analysis import _sobol, compare, edges, lyapunov, ltv, sampling, statistics, sweep, theorem
+from pvtol.analysis import _sobol, compare, edges, ltv, lyapunov, sampling, statistics, sweep, theorem
 
 
 def _scaled(n, pairs, seed, clip_theta):
@@ -60,7 +60,7 @@ def test_one_box_type_validated_in_every_form():
     assert lo.shape == hi.shape == (6,) and np.all(lo < hi)
     assert sampling.Box.from_pairs(sweep.DEFAULT_BOX).pairs()[2] == (-math.pi / 3, math.pi / 3)
     fixed = sampling.as_box([(1, 1)] * 6)  # a state held fixed: allowed by the box, refused by the theorem
-    with pytest.raises(pvtol.PvtolInputError, match="x range 1.0:1.0 is empty"):
+    with pytest.raises(pvtol.PvtolInputError, match=r"x range 1.0:1.0 is empty"):
         sampling.check_box(fixed)
     with pytest.raises(pvtol.PvtolInputError, match="strictly inside"):
         sampling.check_box({"theta": (-1.0, 2.0)})

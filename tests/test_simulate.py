@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from conftest import MIRROR, PAPER_X0, scipy_reference
+from hypothesis import given
+from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import pvtol
 from pvtol import PaperController, PythonController, Status
 from pvtol.controllers.paper import paper_terms
-
-from conftest import MIRROR, PAPER_X0, scipy_reference
 
 ARRAYS = ("states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times")
 

@@ -19,12 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import report
 
 import pvtol
 from pvtol import _jit
 from pvtol.cli.main import main
-
-from conftest import report
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -243,7 +242,8 @@ def _check_interrupts(runs) -> dict[str, int]:
             assert lines == [], (delay, err)
         else:
             # before the arguments are parsed the line names the program, after them the command
-            assert code == 130 and len(lines) == 1 and re.match(r"pvtol( roa)?: interrupted", lines[0]), (delay, code, err)
+            assert code == 130 and len(lines) == 1 and re.match(r"pvtol( roa)?: interrupted", lines[0]), \
+                (delay, code, err)
             kinds["interrupted"] += 1
     return kinds
 

@@ -10,7 +10,6 @@ from pvtol.model import vector_field
 from pvtol.simulation.openloop import plant_rows, step_unchecked
 
 
-
 def _sample(n, seed=0):
     rng = np.random.default_rng(seed)
     S = rng.uniform(-1, 1, (n, 6)) * np.array([3, 3, 1.2, 2, 2, 2])
@@ -19,7 +18,7 @@ def _sample(n, seed=0):
 
 
 def _reference(S, U, dt, params):
-    return np.array([solve_ivp(lambda t, s: vector_field(s, u, params), (0, dt), s, method="DOP853",
+    return np.array([solve_ivp(lambda t, s, u=u: vector_field(s, u, params), (0, dt), s, method="DOP853",
                                rtol=1e-13, atol=1e-14).y[:, -1] for s, u in zip(S, U)])
 
 

@@ -13,9 +13,9 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import CHUNK_DAMAGE, damage_chunk, npz_arrays, npz_bytes
 
 import pvtol
-from conftest import CHUNK_DAMAGE, damage_chunk, npz_arrays, npz_bytes
 from pvtol.analysis import runner, store
 from pvtol.cli.main import main
 
@@ -89,7 +89,7 @@ def test_a_damaged_chunk_is_named_discarded_and_recomputed(tmp_path, reference, 
         warnings.simplefilter("always")
         out = _run(folder, resume=True)
     assert _equal(out, reference)  # never a silently wrong result
-    assert CALLS == [victim]  # only the damaged chunk was computed again
+    assert [victim] == CALLS  # only the damaged chunk was computed again
     named = [str(w.message) for w in caught if issubclass(w.category, store.ResultsFolderWarning)]
     assert len(named) == 1 and named[0].startswith(f"chunk {victim} (") and "computing it again" in named[0]
     CALLS.clear()
@@ -138,12 +138,12 @@ def test_manifest_damage_and_other_formats_are_refused_with_the_fix(tmp_path):
     manifest = folder / "chunks" / store.MANIFEST
     text = manifest.read_text()
     manifest.write_text(text[:30])
-    with pytest.raises(pvtol.PvtolInputError, match="unreadable.*delete"):
+    with pytest.raises(pvtol.PvtolInputError, match=r"unreadable.*delete"):
         _run(folder, resume=True)
     old = json.loads(text)
     del old["format"]
     manifest.write_text(json.dumps(old))
-    with pytest.raises(pvtol.PvtolInputError, match="another version of pvtol.*format 1"):
+    with pytest.raises(pvtol.PvtolInputError, match=r"another version of pvtol.*format 1"):
         _run(folder, resume=True)
 
 
@@ -201,13 +201,11 @@ def test_a_run_that_fails_before_writing_leaves_no_folder_but_keeps_one_it_found
     new, existing = tmp_path / "new", tmp_path / "existing"
     existing.mkdir()
     for folder in (new, existing):
-        with pytest.raises(pvtol.PvtolInputError, match="bad"):
-            with store.owned_folder(folder):
-                raise pvtol.PvtolInputError("bad input")
+        with pytest.raises(pvtol.PvtolInputError, match="bad"), store.owned_folder(folder):
+            raise pvtol.PvtolInputError("bad input")
     assert not new.exists() and existing.is_dir() and list(existing.iterdir()) == []
-    with pytest.raises(pvtol.PvtolInputError, match="empty folder name"):
-        with store.owned_folder(""):
-            pass
+    with pytest.raises(pvtol.PvtolInputError, match="empty folder name"), store.owned_folder(""):
+        pass
 
 
 @pytest.mark.parametrize("argv", [

@@ -23,7 +23,7 @@ def test_percentiles_of_are_numpys_exactly():
         v[rng.random(n) < 0.05] = -0.0
         v[rng.random(n) < 0.2] = 3.25  # ties
         g = rng.integers(-1, 4, n)     # -1: not counted
-        got = S.percentiles_of(lambda b: (v[b], g[b]), n, 5, qs, size=int(rng.integers(1, 300)))
+        got = S.percentiles_of(lambda b, v=v, g=g: (v[b], g[b]), n, 5, qs, size=int(rng.integers(1, 300)))
         for k in range(5):
             sel = v[g == k]
             want = [np.percentile(sel, q) for q in qs] if sel.size else [np.nan] * len(qs)

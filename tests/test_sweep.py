@@ -55,7 +55,7 @@ def test_each_parameter_acts_on_its_own_block():
 def test_sobol_states_fill_the_box():
     X = S.sobol_states(64)
     lo, hi = np.array(S.DEFAULT_BOX).T
-    assert X.shape == (64, 6) and np.all(X >= lo) and np.all(X <= hi)
+    assert X.shape == (64, 6) and np.all(lo <= X) and np.all(hi >= X)
     np.testing.assert_array_equal(X, S.sobol_states(64))           # seeded
     assert np.all(np.abs(X.mean(axis=0) - (lo + hi) / 2) < 0.1 * (hi - lo))
 
@@ -99,7 +99,7 @@ def converges(t_final=S.DEFAULT_T_FINAL, **kw):
 
 def lattice(start, stop, step):
     """start, start + step, … up to stop (both ways), rounded like a decimal grid."""
-    n = int(math.floor(abs(stop - start) / step + 1e-9))
+    n = math.floor(abs(stop - start) / step + 1e-9)
     return np.round(start + math.copysign(step, stop - start) * np.arange(n + 1), 12)
 
 

@@ -11,12 +11,11 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import scipy_reference
 
 import pvtol
 from pvtol.analysis import theorem as T
 from pvtol.cli.main import main
-
-from conftest import scipy_reference
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -232,7 +231,7 @@ def test_cli_writes_counterexamples_with_full_states(tmp_path, capsys):
     states = np.array([[float(v) for v in r[:6]] for r in rows[1:]])
     X = T.sobol_states(96)
     # each row is one of the sampled states, written in full precision
-    assert all(np.any(np.all(X == s, axis=1)) for s in states)
+    assert all(np.any(np.all(s == X, axis=1)) for s in states)
     assert {r[6] for r in rows[1:]} <= {"diverged", "left_domain"}
 
 

@@ -5,8 +5,9 @@ mpmath where long double is only a double) on seeded samples across |x| ≤ 2^21
 near the multiples of π/4 (where the reduction cancels and where the quadrant changes); exact
 values and signed zeros; odd/even symmetry bit for bit; NaN and ±inf give NaN; huge arguments
 give finite values in [−1, 1]; the NumPy path (a call from Python, real and complex) is bit for
-bit the compiled one and compiles nothing; and the compiled loop ``out[i] = cos(a[i])`` is vectorized (packed instructions, no
-call) where the same loop with ``np.cos`` is not — so a branch or a libm call put back fails here.
+bit the compiled one and compiles nothing; and the compiled loop ``out[i] = cos(a[i])`` is
+vectorized (packed instructions, no call) where the same loop with ``np.cos`` is not — so a branch
+or a libm call put back fails here.
 """
 
 from __future__ import annotations
@@ -16,12 +17,11 @@ import re
 import numba
 import numpy as np
 import pytest
+from conftest import numba_cpu_features
 
 import pvtol
 from pvtol import _trig as trig
 from pvtol import controllers
-
-from conftest import numba_cpu_features
 
 #: the documented bounds (ulp, against the correctly rounded value) on |x| ≤ RANGE
 ULP_SIN_COS = 1.0

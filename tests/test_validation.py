@@ -6,14 +6,13 @@ import re
 
 import numpy as np
 import pytest
+from conftest import PAPER_X0
 
 import pvtol
 from pvtol import PaperController, Params, PvtolInputError, PythonController
 from pvtol.analysis.closed_form import paper_closed_form, second_order_free_response
 from pvtol.controllers import make
 from pvtol.model import from_olfati_saber, linearize, to_olfati_saber, vector_field
-
-from conftest import PAPER_X0
 
 #: the message for an unknown controller lists every registered name
 VALID_CONTROLLERS = f"valid: {', '.join(pvtol.controllers.available())}"

@@ -20,10 +20,10 @@ from pvtol.analysis.compare import Comparison
 from pvtol.analysis.roa import ROA_OUTCOMES, RoaGrid, RoaMap
 from pvtol.model import STATE_NAMES
 from pvtol.simulation import SimulationResult
-from pvtol.viz import _labels, plots, plot_states, plot_states_and_inputs, save_figure
+from pvtol.viz import _labels, plot_states, plot_states_and_inputs, plots, save_figure
 from pvtol.viz.compare import BAR_METRICS, BEYOND, NO_VALUE, axis_limits, plot_comparison
-from pvtol.viz.robustness import LOG_SPAN, input_scale, plot_limits_map, plot_margin, plot_sweep
 from pvtol.viz.roa import OUTCOME_COLORS, plot_roa_outcomes, plot_roa_settling
+from pvtol.viz.robustness import LOG_SPAN, input_scale, plot_limits_map, plot_margin, plot_sweep
 from pvtol.viz.theorem import plot_lyapunov, plot_peak_growth
 
 plt = pytest.importorskip("matplotlib.pyplot")
@@ -405,7 +405,8 @@ def test_the_cli_closes_its_figures_when_saving_fails(tmp_path, capsys, monkeypa
 def fan_run():
     fan = pvtol.Aircraft.preset("ducted-fan").with_length_unit(0.5)  # L != 1 m: a missing scale shows
     x0 = fan.state_from_si([1.0, 2.0, 0.3, 0.0, 0.0, 0.0])
-    res = pvtol.simulate(x0, fan.time_from_si(6.0), **fan.plant_kwargs(), t_eval=np.linspace(0, fan.time_from_si(6), 61))
+    res = pvtol.simulate(x0, fan.time_from_si(6.0), **fan.plant_kwargs(),
+                         t_eval=np.linspace(0, fan.time_from_si(6), 61))
     return fan, res, res.to_si(fan)
 
 
@@ -444,5 +445,5 @@ def test_path_and_animation_of_an_si_result_are_in_metres_and_seconds(fan_run):
 def test_si_and_normalized_results_cannot_share_a_figure(fan_run):
     _, res, si = fan_run
     for draw in (plot_states, lambda r: pvtol.viz.plot_path(r)):
-        with pytest.raises(PvtolInputError, match="SI results .* cannot share a figure"):
+        with pytest.raises(PvtolInputError, match=r"SI results .* cannot share a figure"):
             draw([si, res])

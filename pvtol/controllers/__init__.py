@@ -152,7 +152,7 @@ def _entry_points() -> dict:
 
     try:
         return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
-    except Exception:  # noqa: BLE001 - a broken installed distribution must not break the registry
+    except Exception:
         return {}
 
 
@@ -163,7 +163,7 @@ def _load(name: str) -> bool:
         return False
     try:
         obj = ep.load()
-    except Exception as exc:  # noqa: BLE001 - the installed package's error, reported as one line
+    except Exception as exc:
         raise PvtolInputError(f"controller {name!r}: its entry point {ep.value!r} (group {ENTRY_POINT_GROUP}) failed "
                               f"to load: {type(exc).__name__}: {exc}") from None
     if name not in REGISTRY:  # a module that registers itself on import leaves nothing more to do
