@@ -18,6 +18,8 @@ from ._version import __version__
 #: public name -> the module that defines it
 _NAMES = {
     "simulate": ".simulation", "Simulator": ".simulation", "step": ".simulation", "SimulationResult": ".simulation", "Status": ".simulation",
+    "Plant": ".simulation", "Integration": ".simulation", "Sampling": ".simulation", "Limits": ".simulation",
+    "Outcomes": ".simulation",
     "Params": ".model", "STATE_NAMES": ".model", "INPUT_NAMES": ".model",
     "Aircraft": ".model.aircraft", "aircraft_presets": ".model.aircraft",
     "PaperController": ".controllers", "PaperGains": ".controllers", "PythonController": ".controllers",

@@ -123,16 +123,16 @@ def test_results_own_their_arrays_and_meta():
 def test_memory_is_checked_at_every_run_of_a_large_request(monkeypatch):
     """The per-batch-size cache skips the memory check only where it is skipped anyway (a small
     request, a matter of sizes alone); a large one is checked at every run, as memory changes."""
-    from pvtol.simulation import core
+    from pvtol.simulation import batch
 
     calls = []
-    monkeypatch.setattr(core, "SMALL_REQUEST", 1)  # every request counts as large
-    monkeypatch.setattr(core, "check_memory", lambda what, nbytes, fix: calls.append(nbytes))
+    monkeypatch.setattr(batch, "SMALL_REQUEST", 1)  # every request counts as large
+    monkeypatch.setattr(batch, "check_memory", lambda what, nbytes, fix: calls.append(nbytes))
     sim = Simulator(t_final=1.0)
     sim.run(X0)
     sim.run(X0)
     assert len(calls) == 2
-    monkeypatch.setattr(core, "check_memory", lambda *a: (_ for _ in ()).throw(PvtolInputError("memory")))
+    monkeypatch.setattr(batch, "check_memory", lambda *a: (_ for _ in ()).throw(PvtolInputError("memory")))
     with pytest.raises(PvtolInputError, match="memory"):
         sim.run(X0)
 
@@ -140,7 +140,7 @@ def test_memory_is_checked_at_every_run_of_a_large_request(monkeypatch):
 def test_large_outputs_are_filled_whole_by_several_threads(monkeypatch):
     """_filled gives np.full's array, by parts along the first axis in several threads above
     PARALLEL_FILL_BYTES (an odd first axis: no row left out at a part's edge), in one below it."""
-    from pvtol.simulation import core
+    from pvtol.simulation import batch as core  # batch preparation lives in simulation/batch.py
 
     import threading
     import types
@@ -194,7 +194,7 @@ def test_simulate_signature_lists_the_simulator_options():
     params = inspect.signature(simulate).parameters
     assert list(params)[:2] == ["x0", "t_final"]
     assert {"noise", "delay", "interpolate", "controller", "rtol"} <= set(params)
-    assert params["rtol"].default == Simulator.__init__.__kwdefaults__["rtol"]
+    assert params["rtol"].default == inspect.signature(Simulator).parameters["rtol"].default == pvtol.Integration().rtol
 
 
 def test_ctrl_c_during_runs_is_a_keyboard_interrupt(tmp_path):
