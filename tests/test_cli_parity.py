@@ -24,6 +24,7 @@ PAPER_X0 = "2,4,pi/3,3,1,1"
 #: arguments of pvtol.simulate that have no flag on purpose, and why
 ABSENT = {
     "unknown": "the **kwargs that catches misspelt arguments, not an argument",
+    **{group: "an option group: each of its fields is a flag" for group in pvtol.simulation.options.GROUPS},
 }
 
 

@@ -88,6 +88,32 @@ BOX = Opt(valid=["x=-1:1", "theta=-1:1,y=0:1", "theta_dot=-0.5:0.5", " x = -1 : 
                    "=1:2", "x=1:1", "theta=-1.5708:1.5708", "x=-1:1," * 500])
 
 
+#: the flags of the option groups' fields (pvtol.cli._common.add_simulation_options) on the commands
+#: other than simulate, by group: values valid with any other option of those commands (adaptive
+#: methods only, so that no --dt is ever valid)
+GROUP_FLAGS = {
+    "plant": {"--eps": number(["0", "0.3"]), "--gravity": number(["1", "0.5"], POS_BAD),
+              "--drag": number(["0", "0.1"], NONNEG_BAD)},
+    "integration": {"--method": Opt(valid=["dop853", "dopri5", "DOP853", "RK45"],
+                                    invalid=["euler", "", "Radau", "LSODA", "RK23", "--"]),
+                    "--rtol": number(["1e-6", "1e-8"], POS_BAD + ["1e-14"]),
+                    "--atol": number(["1e-10", "1e-8", "0"], NONNEG_BAD),
+                    "--dt": Opt(valid=[], invalid=POS_BAD + ["0.01"]),  # the step of rk4: refused for the others
+                    "--first-step": number(["1e-3", "1e-4"], POS_BAD),
+                    "--max-steps": number(["100000"], POSINT_BAD + ["1" + "0" * 16]),
+                    "--exact-outputs": FLAG},
+    "outcomes": {"--converge-tol": number(["1e-3", "0.1"], POS_BAD), "--settle-tol": number(["1e-2", "0.5"], POS_BAD),
+                 "--diverge-bound": number(["1e6", "1e12"], POS_BAD)},
+}
+
+
+def group_flags(*groups, **given) -> dict:
+    """The GROUP_FLAGS of groups, with a command's own entries (given by flag, "-" for "_") in place."""
+    out = {flag: opt for group in groups for flag, opt in GROUP_FLAGS[group].items()}
+    out.update({"--" + k.replace("_", "-"): v for k, v in given.items()})
+    return out
+
+
 def _f(v, default):
     return default if v is None else float(v)
 
@@ -240,16 +266,14 @@ SPECS: dict[str, Command] = {
         "--t-final": number(["0.5", "1"], POS_BAD + ["1e300"], always=True),
         "--dt-out": number(["0.1", "0.5", "0.05"], POS_BAD + ["1e-300"], always=True),
         "--overwrite": FLAG,
+        **group_flags("integration"),
     }, reproduce_invalid, valid_percent=4),
     "theorem": Command({
         "--n": number(["1", "2", "3"], POSINT_BAD + ["1000000000000000"], always=True),
         "--box": BOX,
         "--seed": number(["0", "7", "9" * 30], NONNEGINT_BAD),
         "--t-final": number(["0.5", "1"], POS_BAD + ["1e308"], always=True),
-        "--rtol": number(["1e-6", "1e-8"], POS_BAD + ["1e-14"]),
-        "--atol": number(["1e-10", "1e-8"], POS_BAD),
-        "--converge-tol": number(["1e-3", "0.1"], POS_BAD),
-        "--diverge-bound": number(["1e6", "1e12"], POS_BAD + ["1e306"]),
+        **group_flags("integration", "outcomes", diverge_bound=number(["1e6", "1e12"], POS_BAD + ["1e306"])),
         "--n-check": number(["0", "1"], NONNEGINT_BAD, always=True),
         **RUN,
     }, valid_percent=8),
@@ -259,8 +283,7 @@ SPECS: dict[str, Command] = {
         "--seed": number(["0", "7"], NONNEGINT_BAD),
         "--t-final": number(["0.5", "1", "2"], POS_BAD + ["1e300"], always=True),
         "--dt-out": number(["0.02", "0.1", "0.5", "1e-300"], POS_BAD),
-        "--rtol": number(["1e-8", "1e-10"], POS_BAD + ["1e-14"]),
-        "--atol": number(["1e-12", "1e-10"], POS_BAD),
+        **group_flags("integration", rtol=number(["1e-8", "1e-10"], POS_BAD + ["1e-14"])),
         **RUN,
     }, lyapunov_invalid, valid_percent=8),
     "margin": Command({
@@ -288,6 +311,7 @@ SPECS: dict[str, Command] = {
         "--dense-step": number(["0.02", "0.05"], POS_BAD + ["1e-300"], always=True),
         "--seed": number(["0", "3"], NONNEGINT_BAD),
         "--controller": Opt(valid=CONTROLLERS, invalid=NAME_BAD),
+        **group_flags("integration"),
         **RUN,
     }, sweep_invalid, joint=("PARAM", "--from", "--to", "--step"), joint_values=(
         ("eps", "0", "0.2", "0.1"), ("eps", "-0.1", "0.1", "0.1"), ("gravity", "0.8", "1.2", "0.2"),
@@ -302,15 +326,12 @@ SPECS: dict[str, Command] = {
                         invalid=["0:1", "1:0,0:1", "a:1,0:1", "-1-1,0:1", "", "nan:1,0:1", "1:2:3,0:1",
                                  "pi/0:1,0:1", "1e999:2,0:1", "--", "0:1,0:1,0:1"], required=True),
         "--resolution": number(["2", "3"], POSINT_BAD + ["1", "4001"], always=True),
-        "--eps": number(["0", "0.3"]),
         "--fixed": Opt(valid=["x=0", "y_dot=0.5", "theta=1.6", " x = pi/8 "],
                        invalid=["q=1", "x", "x=1,x=2", "x=nan", "=1", "", "x=1e999", "x=abc"]),
         "--t-final": number(["0.5", "1"], POS_BAD, always=True),
         "--controller": Opt(valid=CONTROLLERS, invalid=NAME_BAD),
-        "--converge-tol": number(["1e-3", "1e-4", "0.05"], POS_BAD),
-        "--settle-tol": number(["1e-2", "0.1"], POS_BAD),
-        "--diverge-bound": number(["1e6", "1e3"], POS_BAD),
-        "--rtol": number(["1e-6", "1e-8"], POS_BAD + ["1e-14"]),
+        **group_flags("plant", "integration", "outcomes", converge_tol=number(["1e-3", "1e-4", "0.05"], POS_BAD),
+                      settle_tol=number(["1e-2", "0.1"], POS_BAD), diverge_bound=number(["1e6", "1e3"], POS_BAD)),
         **RUN,
     }, roa_invalid, valid_percent=8),
     "compare": Command({
@@ -319,6 +340,7 @@ SPECS: dict[str, Command] = {
         "--cases": Opt(valid=["nominal", "hold=50ms"], invalid=["", "sideways", "nominal,nominal"], always=True),
         "--n-sample": number(["1", "2"], POSINT_BAD + ["1000000000000"], always=True),
         "--roa-resolution": number(["1", "2"], POSINT_BAD + ["100000"], always=True),
+        **group_flags("integration"),
         **RUN,
         "--chunk-size": number(["1"], POSINT_BAD + ["2"]),  # a chunk is one (controller, case) pair
     }, valid_percent=4),

@@ -35,6 +35,7 @@ import numpy as np
 from .. import controllers as _controllers
 from .._validate import PvtolInputError, _show, check_memory, choice, label, whole_number
 from ..model import N_STATES, Params
+from ..simulation.options import analysis_options
 from ._sobol import MAX_POINTS, scrambled_sobol
 from .reproduce import PAPER_X0
 from .runner import METRIC_KEYS, OUTCOMES, classify, run_chunks, simulate_metrics
@@ -92,7 +93,8 @@ def run_pair(payload: dict) -> dict[str, np.ndarray]:
     eps = float(case.get("eps", 0.0))
     ctrl = _controllers.make(payload["controller"], model=Params(eps=eps))
     states = np.vstack([np.array(PAPER_X0)[None], payload["sample"], payload["roa"]])
-    m = simulate_metrics({"x0": states, "t_final": T_FINAL, "eps": eps, "controller": ctrl, **_case_kwargs(case)})
+    m = simulate_metrics({"x0": states, "t_final": T_FINAL, "eps": eps, "controller": ctrl, **_case_kwargs(case),
+                          **payload.get("options", {})})
     outcome = classify(m["status"])
     n_sample = len(payload["sample"])
     ex, smp, roa = slice(0, 1), slice(1, 1 + n_sample), slice(1 + n_sample, None)
@@ -159,9 +161,24 @@ def _names(what: str, value, valid: list[str]) -> tuple[str, ...]:
     return names
 
 
+#: what the cases set themselves (CASES), refused as options of compare, and the output time
+FIXED = {"eps": "the case", "hold": "the case", "u_min": "the case", "u_max": "the case", "noise": "the case",
+         "converge_tol": "the case", "t_eval": "[T_FINAL]"}
+
+
 def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, cases=None, folder=None,
-            resume: bool = False, scheduler: str | None = None, progress: bool = True) -> Comparison:
-    """Run the suite for each controller (default: all registered) and each case (default: all)."""
+            resume: bool = False, scheduler: str | None = None, progress: bool = True, plant=None, integration=None,
+            sampling=None, limits=None, outcomes=None, **options) -> Comparison:
+    """Run the suite for each controller (default: all registered) and each case (default: all).
+
+    plant, integration, sampling, limits, outcomes: the simulation's option groups, as in
+    ``pvtol.simulate``, or their fields as flat keywords (``rtol=1e-10``): every run of every
+    case uses them, except the fields the cases set (eps, hold, u_min, u_max, noise,
+    converge_tol), which are refused. Returns the Comparison; raises PvtolInputError for an
+    invalid argument or option."""
+    _, extra = analysis_options("compare", {"plant": plant, "integration": integration, "sampling": sampling,
+                                            "limits": limits, "outcomes": outcomes}, options, defaults={},
+                                fixed=FIXED)
     names = _names("controller", controllers, _controllers.available())
     case_names = _names("case", cases, list(CASES))
     n_sample = whole_number("n_sample", n_sample, least=1, most=MAX_POINTS)  # sample_states rounds it up to a power of 2
@@ -172,9 +189,10 @@ def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, c
                  8.0 * 4 * rows * (N_STATES + len(METRIC_KEYS) + 6), f"use a smaller {ns} or {rr}")
     sample = sample_states(n_sample)
     roa = roa_slice(roa_resolution)
-    jobs = [{"controller": c, "case": k, "sample": sample, "roa": roa} for c in names for k in case_names]
+    jobs = [{"controller": c, "case": k, "sample": sample, "roa": roa, **({"options": extra} if extra else {})}
+            for c in names for k in case_names]
     settings = {"controllers": names, "cases": case_names, "n_sample": len(sample), "roa": roa_resolution,
-                "t_final": T_FINAL}
+                "t_final": T_FINAL, **({"options": extra} if extra else {})}
     out = run_chunks(run_pair, jobs, folder=folder, settings=settings, resume=resume, scheduler=scheduler,
                      progress=progress, desc="compare", rows=lambda job: 1)
     table = {m: out[m].reshape(len(names), len(case_names)) for m in METRICS}

@@ -36,6 +36,7 @@ from .._validate import PvtolInputError, check_memory, finite_float, label
 from ..controllers import PaperController
 from ..model import N_STATES
 from ..simulation import output_grid, simulate
+from ..simulation.options import analysis_options
 from . import closed_form as _cf
 from .runner import chunked, run_chunks, x0_rows
 from .theorem import DEFAULT_BOX, _count, _sample_count, _seed, check_box, check_sample_size, sobol_states
@@ -147,17 +148,18 @@ def closed_form_tail(x0: np.ndarray, t_from: float, controller: PaperController 
 def lyapunov_along(X0, *, t_final: float = DEFAULTS["t_final"], dt_out: float = DEFAULTS["dt_out"],
                    rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
                    diverge_bound: float = DEFAULTS["diverge_bound"], max_steps: int = DEFAULTS["max_steps"],
-                   controller: PaperController | None = None, keep_series: bool = False) -> dict:
+                   controller: PaperController | None = None, keep_series: bool = False, **options) -> dict:
     """V, V̇ and T along the ε = 0 trajectories from X0 (N, 6); per-trajectory results (CHUNK_KEYS).
 
-    With keep_series, also t (M,), V, vdot, r2 (N, M)."""
+    With keep_series, also t (M,), V, vdot, r2 (N, M). options: other simulation options
+    (flat keywords of ``pvtol.simulate``), passed on."""
     from scipy.integrate import cumulative_trapezoid
 
     ctrl = controller or PaperController()
     X = np.atleast_2d(np.asarray(X0, dtype=float))
     t = output_grid(t_final, dt_out)
     res = simulate(X, t_final, t_eval=t, rtol=rtol, atol=atol, diverge_bound=diverge_bound, max_steps=max_steps,
-                   controller=ctrl)
+                   controller=ctrl, **options)
     S = res.states_all[:, :, :N_STATES]
     valid = np.all(np.isfinite(S), axis=-1)
     S_safe = np.where(valid[..., None], S, 0.0)
@@ -204,14 +206,45 @@ def lyapunov_chunk(payload: dict) -> dict[str, np.ndarray]:
     return lyapunov_along(kw.pop("x0"), **kw)
 
 
+#: the simulation settings a Lyapunov run always records (defaults in DEFAULTS)
+SIM_KEYS = ("rtol", "atol")
+#: what the check sets itself: the paper's plant (eps = 0) and the output grid (dt_out)
+FIXED = {"eps": 0.0, "t_eval": "the grid of dt_out"}
+
+
 def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"],
                  t_final: float = DEFAULTS["t_final"], dt_out: float = DEFAULTS["dt_out"],
-                 rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
                  chunk_size: int = DEFAULTS["chunk_size"], folder=None, resume: bool = False,
-                 progress: bool = True, scheduler: str | None = None) -> dict:
+                 progress: bool = True, scheduler: str | None = None, plant=None, integration=None, sampling=None,
+                 limits=None, outcomes=None, **options) -> dict:
     """Section 4 on n Sobol states (the theorem's box by default) and on the paper's example.
 
-    Returns {"x0", "data" (per trajectory), "summary", "example" (series for the plot)}."""
+    Parameters
+    ----------
+    n, box, seed : int, dict, int
+        The sample, as in ``theorem.run_theorem``.
+    t_final, dt_out : float
+        The horizon and the spacing of the output times where V and V̇ are evaluated.
+    chunk_size : int
+        States per saved chunk.
+    folder, resume, progress, scheduler
+        As in ``runner.run_chunks``.
+    plant, integration, sampling, limits, outcomes
+        The simulation's option groups, as in ``pvtol.simulate``; fields not given take the
+        check's defaults (rtol, atol in `DEFAULTS`). The check sets eps = 0 and the output times.
+    **options
+        The groups' fields as flat keywords (``rtol=1e-9``).
+
+    Returns
+    -------
+    dict
+        {"x0", "data" (per trajectory), "summary", "example" (series for the plot)}.
+
+    Raises
+    ------
+    PvtolInputError
+        For an invalid argument or option, or eps/t_eval given.
+    """
     from .reproduce import PAPER_X0
 
     n = _sample_count(n)
@@ -220,7 +253,11 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
     t_final = finite_float("t_final", t_final, positive=True)
     dt_out = finite_float("dt_out", dt_out, positive=True)
     chunk_size = _count("chunk_size", chunk_size)
-    sim = {"t_final": t_final, "dt_out": dt_out, "rtol": finite_float("rtol", rtol), "atol": finite_float("atol", atol)}
+    _, given = analysis_options("run_lyapunov", {"plant": plant, "integration": integration, "sampling": sampling,
+                                                 "limits": limits, "outcomes": outcomes}, options,
+                                defaults={k: DEFAULTS[k] for k in (*SIM_KEYS, "diverge_bound", "max_steps")},
+                                keys=SIM_KEYS, fixed=FIXED)
+    sim = {"t_final": t_final, "dt_out": dt_out, **given}
     rows, m = min(n, chunk_size), output_grid(t_final, dt_out).size
     # each chunk keeps some 30 series (states, inputs, V, V-dot and the law's signals) per trajectory
     check_memory(f"chunks of {rows} trajectories x {m} output times", 8.0 * 30 * rows * m,
@@ -246,7 +283,7 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
     summary = {
         "claim": "section 4: V = z'Pz + 2 int_t^inf r3^2, A'P + PA = -2I, and dV/dt < 0 once |r2| < 1/10",
         "P": P.tolist(), "guaranteed_r2_bound": guaranteed_r2_bound(), "r2_threshold": R2_THRESHOLD,
-        "n": n, "box": box, "seed": seed, "simulation": {**sim, "eps": 0.0, "method": "dop853"},
+        "n": n, "box": box, "seed": seed, "simulation": {**sim, "eps": 0.0, "method": sim.get("method", "dop853")},
         "statuses": {str(k): int(np.sum(data["status"] == k)) for k in np.unique(data["status"])},
         "T": {**percentiles(T), "min": float(np.nanmin(T)) if decided.any() else math.nan,
               "undetermined": int((~decided).sum()), "zero": int(np.sum(T == 0))},

@@ -30,7 +30,8 @@ from .._validate import PvtolInputError, finite_array
 from .._version import __version__
 from ..model import STATE_NAMES
 from ..controllers import make as _make_controller
-from ..simulation import DEFAULTS, SimulationResult, output_grid, simulate
+from ..simulation import SimulationResult, output_grid, simulate
+from ..simulation.options import analysis_options
 
 #: the paper's section-5 initial state (x, y, θ, ẋ, ẏ, θ̇) = (2, 4, π/3, 3, 1, 1)
 PAPER_X0 = (2.0, 4.0, math.pi / 3, 3.0, 1.0, 1.0)
@@ -176,17 +177,14 @@ def _summary_rows(res: SimulationResult, eps: tuple[float, ...], ref: int) -> tu
     return tuple(rows)
 
 
-def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: float = DEFAULT_DT_OUT, *,
-              x0=PAPER_X0, controller="paper", method: str = DEFAULTS["method"], rtol: float = DEFAULTS["rtol"],
-              atol: float = DEFAULTS["atol"], settle_tol: float = DEFAULTS["settle_tol"]) -> Reproduction:
-    """Run the paper's section-5 experiment and summarize it.
+#: what reproduce sets itself: the plant's eps (eps_values) and the output times (dt_out)
+FIXED = {"eps": "eps_values", "t_eval": "the grid of dt_out"}
 
-    eps_values: the plant's ε for each run (the law is always the ε = 0 design). ε = 0 is the
-                reference of the deviation columns; if it is missing it is added in front.
-    t_final:    horizon in seconds (default 20 s, the span of the paper's figures).
-    dt_out:     spacing of the common output grid on which the runs are compared.
-    x0:         initial state (default the paper's (2, 4, π/3, 3, 1, 1)).
-    controller, method, rtol, atol, settle_tol: as in :func:`pvtol.simulate`.
+
+def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: float = DEFAULT_DT_OUT, *,
+              x0=PAPER_X0, controller="paper", plant=None, integration=None, sampling=None, limits=None,
+              outcomes=None, **options) -> Reproduction:
+    """Run the paper's section-5 experiment and summarize it.
 
     Summary per ε: status, settling time (‖state‖ < settle_tol for good), peak |u1|, min u1
     (the law allows negative thrust), peak |u2|, max |θ|, final ‖state‖, and the largest
@@ -194,9 +192,38 @@ def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: fl
     |state_ε(t) − state_0(t)|, with the state where it occurs, the per-state values, and the
     largest per-state deviation relative to that state's peak |value| in the ε = 0 run.
 
-    Returns a Reproduction (the batch, the table's rows, the settings). Raises PvtolInputError for
-    an invalid ε, horizon, grid, x0 or simulator option.
+    Parameters
+    ----------
+    eps_values : sequence of float
+        The plant's ε for each run (the law is always the ε = 0 design). ε = 0 is the reference
+        of the deviation columns; if it is missing it is added in front.
+    t_final : float
+        Horizon in seconds (default 20 s, the span of the paper's figures).
+    dt_out : float
+        Spacing of the common output grid on which the runs are compared.
+    x0 : array_like
+        Initial state (default the paper's (2, 4, π/3, 3, 1, 1)).
+    controller : str or Controller
+        As in `pvtol.simulate`.
+    plant, integration, sampling, limits, outcomes
+        The simulation's option groups (``pvtol.Integration`` and the others), as in
+        `pvtol.simulate`; the runs set the plant's eps (eps_values) and the output times (dt_out).
+    **options
+        The groups' fields as flat keywords (``method="dopri5"``, ``rtol=1e-10``, ``settle_tol=0.05``).
+
+    Returns
+    -------
+    Reproduction
+        The batch, the table's rows, the settings.
+
+    Raises
+    ------
+    PvtolInputError
+        For an invalid ε, horizon, grid, x0 or simulator option, or eps/t_eval given as options.
     """
+    _, given = analysis_options("reproduce", {"plant": plant, "integration": integration, "sampling": sampling,
+                                              "limits": limits, "outcomes": outcomes}, options, defaults={},
+                                keys=("method", "rtol", "atol", "settle_tol"), fixed=FIXED)
     eps_arr = finite_array("eps_values", eps_values, ndim=(0, 1)).reshape(-1)
     if eps_arr.size == 0:
         raise PvtolInputError("eps_values is empty; give at least one ε, e.g. (0.0, 0.1, 0.2, 0.3)")
@@ -208,8 +235,8 @@ def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: fl
     grid = output_grid(t_final, dt_out)
     x0_arr = finite_array("x0", x0, ndim=(1,))
     ctrl = _make_controller(controller)
-    res = simulate(x0_arr, float(grid[-1]), eps=eps_arr, controller=ctrl, method=method, rtol=rtol,
-                   atol=atol, t_eval=grid, settle_tol=settle_tol)
+    res = simulate(x0_arr, float(grid[-1]), eps=eps_arr, controller=ctrl, t_eval=grid, **given)
+    settle_tol = given["settle_tol"]
     eps = tuple(float(e) for e in eps_arr)
     return Reproduction(eps=eps, batch=res, rows=_summary_rows(res, eps, ref),
                         x0=tuple(x0_arr.tolist()),

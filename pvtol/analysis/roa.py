@@ -57,6 +57,7 @@ from .._validate import PvtolInputError, _show, finite_float, items, label, whol
 from .._version import __version__
 from ..model import STATE_NAMES
 from ..simulation import Simulator
+from ..simulation.options import FLAT, analysis_options
 from . import _stream, runner
 from .reproduce import PAPER_X0
 
@@ -282,14 +283,50 @@ class RoaPlan:
     settings: dict
 
 
-def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
-             fixed: Mapping[str, float] | None = None, controller="paper",
-             t_final: float = DEFAULTS["t_final"], converge_tol: float = DEFAULTS["converge_tol"],
-             settle_tol: float = DEFAULTS["settle_tol"], rtol: float = DEFAULTS["rtol"],
-             atol: float = DEFAULTS["atol"], diverge_bound: float = DEFAULTS["diverge_bound"],
-             max_steps: int = DEFAULTS["max_steps"], chunk_size: int = DEFAULTS["chunk_size"]) -> RoaPlan:
-    """Validate every argument of :func:`roa_map` (nothing is simulated or written) and plan it."""
+#: the simulation settings a map always records (defaults: eps 0 and DEFAULTS)
+SIM_KEYS = ("eps", "converge_tol", "settle_tol", "rtol", "atol", "diverge_bound", "max_steps")
+#: what a map sets itself: one output time, the horizon
+FIXED = {"t_eval": "[t_final]"}
+
+
+def plan_map(axes: Sequence[str], ranges, resolution: int, *, fixed: Mapping[str, float] | None = None,
+             controller="paper", t_final: float = DEFAULTS["t_final"], chunk_size: int = DEFAULTS["chunk_size"],
+             plant=None, integration=None, sampling=None, limits=None, outcomes=None, **options) -> RoaPlan:
+    """Validate every argument of `roa_map` (nothing is simulated or written) and plan it.
+
+    Parameters
+    ----------
+    axes, ranges, resolution, fixed
+        The slice (`make_grid`).
+    controller : str or Controller
+        A name or a Controller object (its nominal model).
+    t_final : float
+        The horizon.
+    chunk_size : int
+        Trajectories per saved chunk.
+    plant, integration, sampling, limits, outcomes
+        The simulation's option groups, as in ``pvtol.simulate`` (eps: the true plant's ε, a
+        number); fields not given take the map's defaults (eps 0 and `DEFAULTS`).
+    **options
+        The groups' fields as flat keywords (``eps=0.3``, ``rtol=1e-9``).
+
+    Returns
+    -------
+    RoaPlan
+        The validated plan.
+
+    Raises
+    ------
+    PvtolInputError
+        For an invalid argument or option, converge_tol not below settle_tol, or a slice with no
+        cell in the controller's domain.
+    """
     grid = make_grid(axes, ranges, resolution, fixed)
+    _, given = analysis_options("plan_map", {"plant": plant, "integration": integration, "sampling": sampling,
+                                             "limits": limits, "outcomes": outcomes}, options,
+                                defaults={"eps": 0.0, **{k: DEFAULTS[k] for k in SIM_KEYS if k != "eps"}},
+                                keys=SIM_KEYS, fixed=FIXED)
+    eps, converge_tol, settle_tol = given["eps"], given["converge_tol"], given["settle_tol"]
     eps = finite_float("eps", eps)
     ctrl = _controllers.make(controller)
     t_final = finite_float("t_final", t_final, positive=True)
@@ -309,8 +346,9 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, eps: float = 0.0,
                               f"({ctrl.domain_error(grid.initial_states(slice(0, 1)))}); change the ranges or the "
                               "fixed values")
     sim = dict(t_final=t_final, eps=eps, controller=controller if isinstance(controller, str) else ctrl,
-               converge_tol=converge_tol, settle_tol=settle_tol, rtol=rtol, atol=atol, diverge_bound=diverge_bound,
-               max_steps=max_steps)
+               converge_tol=converge_tol, settle_tol=settle_tol, rtol=given["rtol"], atol=given["atol"],
+               diverge_bound=given["diverge_bound"], max_steps=given["max_steps"],
+               **{k: v for k, v in given.items() if k not in SIM_KEYS})
     inside = np.flatnonzero(~out) if out.any() else None  # None: every cell
     jobs = RoaJobs(grid, inside, int(np.sum(~out)), int(chunk_size), sim)
     # the simulator validates the rest (rtol, atol, diverge_bound, max_steps) when it is made, with
@@ -352,14 +390,14 @@ def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume
 
     axes, ranges, resolution, fixed: the slice (:func:`make_grid`).
     eps: the true plant's ε; controller: a name or a Controller object (its nominal model).
-    t_final, converge_tol, settle_tol, rtol, atol, diverge_bound, max_steps: as in ``simulate``
-    (defaults in ``DEFAULTS``); chunk_size: trajectories per saved chunk.
+    t_final, chunk_size, and the option groups (plant, integration, sampling, limits, outcomes)
+    or their fields as flat keywords (eps, rtol, converge_tol, ...): as in `plan_map`.
     folder, resume, progress, scheduler: as in ``runner.run_chunks`` (a folder keeps each
     finished chunk, so an interrupted map resumes where it stopped).
     """
     import inspect
 
-    valid = set(inspect.signature(plan_map).parameters) - {"axes", "ranges", "resolution"}
+    valid = (set(inspect.signature(plan_map).parameters) - {"axes", "ranges", "resolution", "options"}) | set(FLAT)
     unknown = set(options) - valid
     if unknown:
         raise PvtolInputError(f"roa_map() got unknown argument(s) {', '.join(sorted(unknown))}; valid: "

@@ -55,6 +55,7 @@ from ..controllers import make as _make_controller
 from ..model import N_STATES, Params
 from ..integrators import Status
 from ..simulation import DEFAULTS as SIM_DEFAULTS, simulate
+from ..simulation.options import analysis_options
 from ._sobol import MAX_POINTS, scrambled_sobol
 from .reproduce import PAPER_X0
 from .runner import OUTCOMES, chunked, classify, run_chunks, trajectory_metrics, x0_rows
@@ -131,6 +132,9 @@ class Setup:
     noise: float = 0.0
     delay: float = 0.0
     noise_seed: int = 0
+    #: the other simulation options, (flat keyword, value) pairs passed to every simulate of the
+    #: sweep (``sweep(..., integration=pvtol.Integration(rtol=1e-10))`` puts rtol here)
+    options: tuple = ()
 
     def with_value(self, param: str, value: float) -> "Setup":
         return replace(self, **{param: float(value)})
@@ -201,12 +205,34 @@ class Setup:
             kw.update(noise=self.noise, noise_seed=int(self.noise_seed))
         if self.delay > 0:
             kw["delay"] = self.delay
+        kw.update(self.options)
         return kw
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["hold"] = self.effective_hold()
+        options = d.pop("options")
+        if options:  # recorded only when given: the settings of a sweep without them stay as they are
+            d["options"] = {k: list(v) if isinstance(v, tuple) else v for k, v in options}
         return d
+
+
+#: the simulation options a sweep sets itself (from its Setup and its own arguments), refused as options
+SETUP_FIXED = {"eps": "setup.eps", "gravity": "setup.gravity", "hold": "setup.hold", "noise": "setup.noise",
+               "delay": "setup.delay", "noise_seed": "setup.noise_seed", "u_min": "setup.u1_min, setup.u2_max",
+               "u_max": "setup.u1_max, setup.u2_max", "converge_tol": "converge_tol=", "settle_tol": "settle_tol=",
+               "t_eval": "the final time"}
+
+
+def with_options(setup: Setup, func: str, groups: dict, flat: dict) -> Setup:
+    """setup with the simulation options of groups and flat (``pvtol.simulation.options``) in
+    its ``options``, each checked by its group. Raises PvtolInputError for an invalid option or
+    one the sweep sets itself."""
+    _, extra = analysis_options(func, groups, flat, defaults={}, fixed=SETUP_FIXED)
+    if not extra:
+        return setup
+    merged = {**dict(setup.options), **{k: tuple(v) if isinstance(v, list) else v for k, v in extra.items()}}
+    return replace(setup, options=tuple(sorted(merged.items())))
 
 
 def controller_for(name, g_nominal: float = 1.0):
@@ -568,17 +594,26 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
           t_final: float = DEFAULT_T_FINAL, converge_tol: float = DEFAULT_CONVERGE_TOL,
           settle_tol: float = DEFAULT_SETTLE_TOL, edge_tol: float = DEFAULT_EDGE_TOL, dense_step: float | None = None,
           chunk_size: int = 512, folder=None, resume: bool = False, progress: bool = True,
-          scheduler: str | None = None) -> SweepResult:
+          scheduler: str | None = None, plant=None, integration=None, sampling=None, limits=None, outcomes=None,
+          **options) -> SweepResult:
     """Sweep ``param`` over ``values``, the rest of the closed loop at ``setup``.
 
     x0: the example's initial state (default: the paper's). n_sample: Sobol initial states in
     ``box`` (0: the example only). The run is a list of chunks (at most chunk_size trajectories,
     one parameter value each), saved in ``folder`` as they finish and resumable. Then the edges
     (module docstring): a dense check at resolution dense_step (default: the grid's mean spacing
-    / DENSE_PER_STEP) and bisection to edge_tol; neither is part of the chunks."""
+    / DENSE_PER_STEP) and bisection to edge_tol; neither is part of the chunks.
+
+    plant, integration, sampling, limits, outcomes: the simulation's option groups, as in
+    ``pvtol.simulate``, or their fields as flat keywords (``rtol=1e-10``, ``drag=0.1``): every
+    simulation of the sweep uses them (``Setup.options``). The fields the sweep sets itself
+    (those of ``Setup``, converge_tol and settle_tol, the output times) are refused there.
+    Raises PvtolInputError for an invalid argument or option."""
     spec = _param(param)
     if not isinstance(setup, Setup):
         raise PvtolInputError(f"setup must be a pvtol.analysis.sweep.Setup, got {type(setup).__name__}")
+    setup = with_options(setup, "sweep", {"plant": plant, "integration": integration, "sampling": sampling,
+                                          "limits": limits, "outcomes": outcomes}, options)
     if spec.needs_hold and setup.hold is None:  # one sampling period for every value, 0 included
         setup = replace(setup, hold=DEFAULT_SAMPLED_HOLD)
     setup = setup.check()

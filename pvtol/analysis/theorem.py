@@ -61,6 +61,7 @@ from ..controllers import PaperController
 from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, STATE_NAMES
 from ..simulation import Simulator, simulate
+from ..simulation.options import analysis_options
 from . import _stream
 from . import closed_form as _cf
 from ._sobol import MAX_POINTS, scrambled_sobol
@@ -452,7 +453,8 @@ def _recheck(X, t_final, settings) -> np.ndarray:
                    rtol=RECHECK["rtol"], atol=RECHECK["atol"], max_steps=RECHECK["max_steps"],
                    converge_tol=settings["converge_tol"],
                    diverge_bound=settings["diverge_bound"] * RECHECK["bound_factor"],
-                   settle_tol=settings["settle_tol"])
+                   settle_tol=settings["settle_tol"],
+                   **{k: v for k, v in settings.items() if k not in ("t_final", *SIM_KEYS)})  # the other options
     return classify(np.atleast_1d(res.status))
 
 
@@ -628,28 +630,66 @@ def _check_subsample_streamed(X, n_check: int, n_edge: int, block: int = _stream
     return np.unique(np.concatenate([first, best_i]))
 
 
+#: the simulation settings a theorem run always records (its defaults in DEFAULTS)
+SIM_KEYS = ("rtol", "atol", "converge_tol", "diverge_bound", "settle_tol", "max_steps")
+#: what the theorem sets itself: the paper's plant (eps = 0) and one output time, the horizon
+FIXED = {"eps": 0.0, "t_eval": "[t_final]"}
+
+
 def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"],
-                t_final: float = DEFAULTS["t_final"], rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
-                converge_tol: float = DEFAULTS["converge_tol"], diverge_bound: float = DEFAULTS["diverge_bound"],
-                settle_tol: float = DEFAULTS["settle_tol"], max_steps: int = DEFAULTS["max_steps"],
-                chunk_size: int = DEFAULTS["chunk_size"], n_check: int = DEFAULTS["n_check"],
-                n_check_edge: int = DEFAULTS["n_check_edge"], folder=None, resume: bool = False,
-                progress: bool = True, scheduler: str | None = None) -> TheoremResult:
-    """Test Theorem 1 on n Sobol states in ``box`` (see the module docstring for every step)."""
+                t_final: float = DEFAULTS["t_final"], chunk_size: int = DEFAULTS["chunk_size"],
+                n_check: int = DEFAULTS["n_check"], n_check_edge: int = DEFAULTS["n_check_edge"], folder=None,
+                resume: bool = False, progress: bool = True, scheduler: str | None = None, plant=None,
+                integration=None, sampling=None, limits=None, outcomes=None, **options) -> TheoremResult:
+    """Test Theorem 1 on n Sobol states in ``box`` (see the module docstring for every step).
+
+    Parameters
+    ----------
+    n, box, seed : int, dict, int
+        The sample: n scrambled Sobol states in box (default `DEFAULT_BOX`) with this seed.
+    t_final : float
+        The horizon of the first pass.
+    chunk_size, n_check, n_check_edge : int
+        States per saved chunk; states of the independent LTV check (the first ones and those
+        nearest θ = ±π/2).
+    folder, resume, progress, scheduler
+        As in ``runner.run_chunks``.
+    plant, integration, sampling, limits, outcomes
+        The simulation's option groups (``pvtol.Integration`` and the others), as in
+        ``pvtol.simulate``; without them, the theorem's defaults in `DEFAULTS` (rtol, atol,
+        converge_tol, diverge_bound, settle_tol, max_steps). The theorem sets eps = 0 and the
+        output time itself.
+    **options
+        The groups' fields as flat keywords (``rtol=1e-9``).
+
+    Returns
+    -------
+    TheoremResult
+        The outcome of every state, the re-check, the statistics and the independent check.
+
+    Raises
+    ------
+    PvtolInputError
+        For an invalid argument or option, or eps/t_eval given (the theorem sets them).
+    """
     n = _sample_count(n)
     box = check_box(DEFAULT_BOX if box is None else box)
     seed = _seed(seed)
     t_final = _scaled("t_final", finite_float("t_final", t_final, positive=True), RECHECK["horizon_factor"],
                       "the re-check")
-    converge_tol = finite_float("converge_tol", converge_tol, positive=True)
+    _, given = analysis_options("run_theorem", {"plant": plant, "integration": integration, "sampling": sampling,
+                                                "limits": limits, "outcomes": outcomes}, options,
+                                defaults={k: DEFAULTS[k] for k in SIM_KEYS}, keys=SIM_KEYS, fixed=FIXED)
+    converge_tol = finite_float("converge_tol", given["converge_tol"], positive=True)
     chunk_size = _count("chunk_size", chunk_size)
     n_check = whole_number("n_check", n_check)
     n_check_edge = whole_number("n_check_edge", n_check_edge)
-    diverge_bound = _scaled("diverge_bound", finite_float("diverge_bound", diverge_bound, positive=True),
+    diverge_bound = _scaled("diverge_bound", finite_float("diverge_bound", given["diverge_bound"], positive=True),
                             RECHECK["bound_factor"], "the re-check")
-    sim = {"t_final": t_final, "rtol": finite_float("rtol", rtol), "atol": finite_float("atol", atol),
-           "converge_tol": converge_tol, "diverge_bound": diverge_bound,
-           "settle_tol": finite_float("settle_tol", settle_tol), "max_steps": whole_number("max_steps", max_steps)}
+    rtol, atol, max_steps = given["rtol"], given["atol"], given["max_steps"]
+    sim = {"t_final": t_final, "rtol": rtol, "atol": atol, "converge_tol": converge_tol,
+           "diverge_bound": diverge_bound, "settle_tol": given["settle_tol"], "max_steps": max_steps,
+           **{k: v for k, v in given.items() if k not in SIM_KEYS}}
     if folder is None:  # the result's arrays live in memory: x0, outcome and CHUNK_KEYS per state
         check_sample_size(n, N_STATES + len(CHUNK_KEYS) + 1)
     jobs = SobolJobs(n, chunk_size, box, seed, sim)
@@ -689,7 +729,7 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
         "theorem": "Theorem 1 (Fantoni, Lozano & Castillo 2002): with eps = 0 every state with |theta(0)| < pi/2 "
                    "converges to the origin",
         "n": n, "box": box, "seed": seed, "sampler": "scipy.stats.qmc.Sobol(d=6, scramble=True, seed=seed), first n",
-        "simulation": {**sim, "eps": 0.0, "method": "dop853"},
+        "simulation": {**sim, "eps": 0.0, "method": sim.get("method", "dop853")},
         "counts": counts,
         "fractions": {k: v / n for k, v in counts.items()},
         "reasons": {

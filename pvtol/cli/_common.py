@@ -1,4 +1,5 @@
-"""What every command shares: the one-line-error parser, value parsers, output-path checks."""
+"""What every command shares: the one-line-error parser, value parsers, output-path checks, and
+the simulation flags, made from the option groups' fields (`add_simulation_options`)."""
 
 from __future__ import annotations
 
@@ -314,3 +315,73 @@ def run_options(args) -> dict:
     """The runner's keyword arguments from add_run_options' options (the folder is made here)."""
     return {"folder": prepare_folder("--out", args.out), "resume": args.resume, "scheduler": args.scheduler,
             "progress": not args.no_progress}
+
+
+# -- the simulation flags: one per field of the option groups (pvtol.simulation.options)
+
+#: the value parser of each field type the groups' metadata names (pvtol.simulation.options.option)
+FIELD_TYPES = {"positive": positive, "nonnegative": nonnegative, "finite": finite, "bounds": bounds,
+               "noise": numbers(6, least=1), "seed": seed, "positive_int": positive_int,
+               "method": named("method", method_names)}
+#: every group, for a command that simulates with all of them
+ALL_GROUPS = ("plant", "integration", "sampling", "limits", "outcomes")
+
+
+def _option_fields(groups):
+    """(field, flag) of every field of the groups that has a flag (a type in its metadata)."""
+    from dataclasses import fields
+
+    from ..simulation.options import GROUPS
+
+    for group in groups:
+        for f in fields(GROUPS[group]):
+            if f.metadata.get("type") is not None:
+                yield f, f.metadata.get("flag") or "--" + f.name.replace("_", "-")
+
+
+def simulation_flags(groups) -> tuple[str, ...]:
+    """The flags add_simulation_options adds for groups (for a command's VALUE_OPTIONS: those that
+    take a value)."""
+    return tuple(flag for f, flag in _option_fields(groups) if f.metadata["type"] != "exact")
+
+
+def add_simulation_options(parser, groups=ALL_GROUPS, *, defaults=None, skip=(), help=None) -> None:
+    """Add a flag for every field of the option groups a command takes: its name, help text and
+    value type come from the field (``pvtol.simulation.options.option``), so a field added to a
+    group is a flag of every command that takes the group.
+
+    parser: the command's parser; groups: the group keywords it takes ("integration", ...);
+    defaults: the command's own defaults by field name (its analysis's; default: the group's);
+    skip: fields the command offers its own way; help: help texts by field name that replace the
+    group's (e.g. to say what --aircraft changes). Does not raise.
+    """
+    defaults, help = defaults or {}, help or {}
+    for f, flag in _option_fields(groups):
+        if f.name in skip:
+            continue
+        kind, text = f.metadata["type"], help.get(f.name, f.metadata["help"])
+        if kind == "method":
+            text = text.format(methods=", ".join(method_names()))
+        if kind == "exact":  # the inverted switch of interpolate
+            parser.add_argument(flag, action="store_true", help=text)
+            continue
+        parser.add_argument(flag, dest=f.name, type=FIELD_TYPES[kind], default=defaults.get(f.name, f.default),
+                            metavar=f.metadata.get("metavar"), help=text)
+
+
+def simulation_options(args, groups=ALL_GROUPS, *, skip=()) -> dict:
+    """The flat simulation options of the flags add_simulation_options added (those given or with
+    a default; None is left out, so that the library's default applies), for ``pvtol.simulate``
+    or an analysis. Does not raise."""
+    out = {}
+    for f, flag in _option_fields(groups):
+        if f.name in skip:
+            continue
+        if f.metadata["type"] == "exact":
+            if getattr(args, flag[2:].replace("-", "_")):
+                out[f.name] = False
+            continue
+        value = getattr(args, f.name)
+        if value is not None:
+            out[f.name] = value
+    return out

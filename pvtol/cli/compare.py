@@ -6,9 +6,13 @@ import csv
 import io
 import re
 
-from ._common import RUN_VALUE_OPTIONS, add_run_options, positive_int, run_options, write_text, wrote
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, positive_int, run_options,
+                      simulation_flags, simulation_options, write_text, wrote)
 
-VALUE_OPTIONS = ("--controllers", "--cases", "--n-sample", "--roa-resolution", *RUN_VALUE_OPTIONS)
+#: the option groups whose fields are flags of this command (the cases set the plant, sampling and limits)
+GROUPS = ("integration",)
+VALUE_OPTIONS = ("--controllers", "--cases", "--n-sample", "--roa-resolution", *simulation_flags(GROUPS),
+                 *RUN_VALUE_OPTIONS)
 
 
 FILES = {
@@ -55,6 +59,7 @@ def add_parser(sub) -> None:
                    help="sampled initial states, rounded up to a power of two (default: %(default)s)")
     p.add_argument("--roa-resolution", type=positive_int, default=16, metavar="R",
                    help="cells per side of the ROA slice (default: %(default)s)")
+    add_simulation_options(p, GROUPS)  # every field of the groups (pvtol.simulation.options)
     add_run_options(p, "compare", 1, chunk_help="pairs per saved chunk: a chunk is one (controller, case) pair, one "
                                                "controller run on one case's whole suite (the example, the sample "
                                                "and the ROA slice); only 1 is supported (default: %(default)s)")
@@ -86,7 +91,7 @@ def run(args) -> int:
     opts = run_options(args)
     out = opts["folder"]
     comp = compare(args.controllers, cases=args.cases, n_sample=args.n_sample, roa_resolution=args.roa_resolution,
-                   **opts)
+                   **simulation_options(args, GROUPS), **opts)
     tables = "\n\n".join(f"### {m}\n\n{comp.to_markdown(m)}" for m in METRICS)
     print(comp.to_markdown("converged_fraction"), flush=True)
     wrote(write_text(out / "compare.csv", _csv(comp.rows())))

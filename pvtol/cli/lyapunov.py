@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import math
 
-from ._common import RUN_VALUE_OPTIONS, add_run_options, positive, positive_int, run_options, seed, wrote
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, positive, positive_int, run_options, seed,
+                      simulation_flags, simulation_options, wrote)
 
-VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--dt-out", "--rtol", "--atol", *RUN_VALUE_OPTIONS)
+#: the option groups whose fields are flags of this command (the check sets eps = 0 and the output times)
+GROUPS = ("integration",)
+VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--dt-out", *simulation_flags(GROUPS), *RUN_VALUE_OPTIONS)
 
 
 FILES = {
@@ -44,10 +47,8 @@ def add_parser(sub) -> None:
                    help="horizon in s (default: %(default)s)")
     p.add_argument("--dt-out", type=positive, default=DEFAULTS["dt_out"], metavar="DT",
                    help="output grid on which V-dot is checked (default: %(default)s)")
-    p.add_argument("--rtol", type=positive, default=DEFAULTS["rtol"], metavar="R",
-                   help="relative tolerance of the simulation, dop853 (default: %(default)s)")
-    p.add_argument("--atol", type=positive, default=DEFAULTS["atol"], metavar="A",
-                   help="absolute tolerance of the simulation, dop853 (default: %(default)s)")
+    # the simulation's flags: every field of these groups (pvtol.simulation.options), the check's defaults
+    add_simulation_options(p, GROUPS, defaults=DEFAULTS)
     add_run_options(p, "lyapunov", DEFAULTS["chunk_size"])
     p.set_defaults(run=run)
 
@@ -95,8 +96,8 @@ def run(args) -> int:
     opts = run_options(args)
     out = opts["folder"]
     t0 = time.perf_counter()
-    res = run_lyapunov(args.n, box=box, seed=args.seed, t_final=args.t_final, dt_out=args.dt_out, rtol=args.rtol,
-                       atol=args.atol, chunk_size=args.chunk_size, **opts)
+    res = run_lyapunov(args.n, box=box, seed=args.seed, t_final=args.t_final, dt_out=args.dt_out,
+                       chunk_size=args.chunk_size, **simulation_options(args, GROUPS), **opts)
     wall = time.perf_counter() - t0
     s = res["summary"]
     s["wall_time_s"] = wall

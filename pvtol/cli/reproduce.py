@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from .. import __version__
-from ._common import add_overwrite, path, positive, prepare_folder, write_text, wrote
+from ._common import (add_overwrite, add_simulation_options, path, positive, prepare_folder, simulation_flags,
+                      simulation_options, write_text, wrote)
 
-VALUE_OPTIONS = ("--out", "--t-final", "--dt-out")
+#: the option groups whose fields are flags of this command (the runs set eps and the output times)
+GROUPS = ("integration",)
+VALUE_OPTIONS = ("--out", "--t-final", "--dt-out", *simulation_flags(GROUPS))
 
 #: the files of the folder (names or patterns): what report.md lists, what --overwrite removes
 FILES = {
@@ -45,6 +48,7 @@ def add_parser(sub) -> None:
                      help="horizon in seconds (default: %(default)s, the span of the paper's figures)")
     rep.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
                      help="spacing of the output grid (default: %(default)s)")
+    add_simulation_options(rep, GROUPS)  # every field of the groups (pvtol.simulation.options)
     add_overwrite(rep)
     rep.set_defaults(run=run, writes_folder=True)
 
@@ -54,7 +58,7 @@ def run(args) -> int:
     from ..viz import plot_states, plot_states_and_inputs, save_figure
 
     out = prepare_folder("--out", args.out)
-    rep = reproduce(t_final=args.t_final, dt_out=args.dt_out)
+    rep = reproduce(t_final=args.t_final, dt_out=args.dt_out, **simulation_options(args, GROUPS))
     print(f"Section 5 of the paper: x0 = {tuple(round(v, 6) for v in rep.x0)}, "
           f"t in [0, {rep.t_final:g}] s, output every {rep.dt_out:g} s")
     print(rep.to_markdown(), flush=True)

@@ -11,10 +11,13 @@ from __future__ import annotations
 import argparse
 
 from .._validate import _show, number_text
-from ._common import add_run_options, controller_names, finite, named, positive, positive_int, run_options, wrote
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, controller_names, named, positive,
+                      positive_int, run_options, simulation_flags, simulation_options, wrote)
 
-VALUE_OPTIONS = ("--axes", "--ranges", "--resolution", "--eps", "--fixed", "--t-final", "--controller",
-                 "--converge-tol", "--settle-tol", "--diverge-bound", "--rtol", "--out", "--scheduler", "--chunk-size")
+#: the option groups whose fields are flags of this command
+GROUPS = ("plant", "integration", "outcomes")
+VALUE_OPTIONS = ("--axes", "--ranges", "--resolution", "--fixed", "--t-final", "--controller",
+                 *simulation_flags(GROUPS), *RUN_VALUE_OPTIONS)
 
 FILES = {
     "summary.json": "the slice, counts per outcome, converged fraction, settling and peak statistics, settings; "
@@ -93,22 +96,14 @@ def add_parser(sub) -> None:
                         "when the first starts with -pi")
     p.add_argument("--resolution", type=positive_int, default=100, metavar="R",
                    help=f"cells per axis, 2 ... {MAX_RESOLUTION} (default: %(default)s)")
-    p.add_argument("--eps", type=finite, default=0.0, metavar="E", help="the plant's eps (default: 0)")
+    # the simulation's flags: every field of these groups (pvtol.simulation.options), the map's defaults
+    add_simulation_options(p, GROUPS, defaults={**DEFAULTS, "eps": 0.0})
     p.add_argument("--fixed", type=fixed_list, default={}, metavar="NAME=VALUE,...",
                    help="values of states that are not swept (default: the paper's x0)")
     p.add_argument("--t-final", type=positive, default=DEFAULTS["t_final"], metavar="T",
                    help="horizon; cells neither converged nor diverged by then are undecided (default: %(default)s)")
     p.add_argument("--controller", type=named("controller", controller_names), default="paper", metavar="NAME",
                    help=f"controller: {', '.join(controller_names())} (default: paper)")
-    p.add_argument("--converge-tol", type=positive, default=DEFAULTS["converge_tol"], metavar="TOL",
-                   help="converged (early stop) once |state - target| < TOL (default: %(default)s)")
-    p.add_argument("--settle-tol", type=positive, default=DEFAULTS["settle_tol"], metavar="TOL",
-                   help="settling time: |state - target| below TOL for good (default: %(default)s)")
-    p.add_argument("--diverge-bound", type=positive, default=DEFAULTS["diverge_bound"], metavar="B",
-                   help="diverged once |state - target| > B (default: %(default)g); the law's transients can "
-                        "pass 1e6 and still converge: raise B (up to 1e300) to tell them apart, at a cost")
-    p.add_argument("--rtol", type=positive, default=DEFAULTS["rtol"], metavar="R",
-                   help="relative tolerance of dop853 (default: %(default)s)")
     add_run_options(p, "roa", DEFAULTS["chunk_size"])
     p.set_defaults(run=run)
 
@@ -139,10 +134,8 @@ def run(args) -> int:
     from ..analysis.runner import write_npz
 
     # every argument checked before the folder is made or anything runs
-    plan = plan_map(args.axes, args.ranges, args.resolution, eps=args.eps, fixed=args.fixed,
-                    controller=args.controller, t_final=args.t_final, converge_tol=args.converge_tol,
-                    settle_tol=args.settle_tol, diverge_bound=args.diverge_bound, rtol=args.rtol,
-                    chunk_size=args.chunk_size)
+    plan = plan_map(args.axes, args.ranges, args.resolution, fixed=args.fixed, controller=args.controller,
+                    t_final=args.t_final, chunk_size=args.chunk_size, **simulation_options(args, GROUPS))
     opts = run_options(args)
     folder = opts["folder"]
     m = run_map(plan, **opts)

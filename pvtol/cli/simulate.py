@@ -5,21 +5,37 @@ from __future__ import annotations
 import math
 
 from .. import PvtolInputError
-from ._common import (bounds, check_file, controller_names, finite, method_names, named, nonnegative, numbers, path,
-                      positive, positive_int, seed, wrote)
+from ._common import (ALL_GROUPS, add_simulation_options, check_file, controller_names, finite, named, nonnegative,
+                      numbers, path, positive, simulation_flags, simulation_options, wrote)
 
-VALUE_OPTIONS = ("--x0", "--gains", "--eps", "--model-eps", "--t-final", "--rtol", "--atol", "--dt-out", "--dt", "--out", "--plot",
-                 "--controller", "--method", "--aircraft", "--u2-per-u1", "--lateral-per-thrust", "--gravity", "--drag",
-                 "--hold", "--u-min", "--u-max", "--noise", "--noise-seed", "--delay", "--target", "--converge-tol",
-                 "--diverge-bound", "--settle-tol", "--max-steps", "--first-step")
+#: the help of the group fields whose flag reads another unit or is refused with --aircraft
+SI_HELP = {
+    "eps": "the plant's eps (default: 0; with --aircraft: the aircraft's, and --eps is refused)",
+    "gravity": "the plant's gravity g; the controller keeps its nominal g = 1 (default: 1; with --aircraft: refused, "
+               "the aircraft's g is used)",
+    "drag": "the plant's linear drag d: x'' gets -d x', y'' gets -d y' (default: 0, the paper's model; with "
+            "--aircraft: refused, the aircraft's c is used)",
+    "dt": "fixed step of rk4 (default: 0.001; with --aircraft in seconds)",
+    "first_step": "initial step of the adaptive methods (default: chosen automatically; with --aircraft in seconds)",
+    "hold": "sample-and-hold period (zero-order hold, first sample at t = 0); 0: continuous feedback (default: 0; "
+            "with --aircraft in seconds)",
+    "u_min": "lower bounds on (u1, u2), applied to the controller's output, e.g. 0,-inf for thrust >= 0 (default: "
+             "none; with --aircraft in N and N m)",
+    "u_max": "upper bounds on (u1, u2), e.g. 4,inf (default: none; with --aircraft in N and N m)",
+    "noise": "standard deviation of Gaussian noise on the state the controller reads at each sample: one number for "
+             "all six states or six; needs --hold (default: 0; with --aircraft in SI state units)",
+    "delay": "input delay: the input computed at sample t_k is applied from t_k + TAU, the hover input before the "
+             "first arrives; needs --hold (default: 0; with --aircraft in seconds)",
+}
+
+VALUE_OPTIONS = ("--x0", "--gains", "--model-eps", "--t-final", "--dt-out", "--out", "--plot", "--controller",
+                 "--aircraft", "--lateral-per-thrust", "--target", *simulation_flags(ALL_GROUPS))
 
 #: the arguments of pvtol.simulate whose flag is not "--" + the name with "-" for "_"
 FLAG_OF = {"t_eval": "--dt-out", "interpolate": "--exact-outputs"}
 
 
 def add_parser(sub) -> None:
-    from ..simulation import DEFAULTS
-
     sim = sub.add_parser("simulate", allow_abbrev=False, help="simulate one closed-loop trajectory",
                          description="Simulate the closed loop from one initial state; print a one-line "
                                      "summary, optionally write the trajectory and a plot.")
@@ -32,14 +48,9 @@ def add_parser(sub) -> None:
                           "m=KG,J=KG_M2,r=M[,g=M_S2][,c=N_S_M][,L=M] (L: the length unit, default 1 m). The "
                           "plant's eps and drag come from it, --x0, --t-final, --dt-out and --dt are read in SI, "
                           "and the printed line and --out are in SI")
-    sim.add_argument("--eps", type=finite, default=None, metavar="E",
-                     help="the plant's eps (default: 0; with --aircraft: the aircraft's, and --eps is refused)")
     sim.add_argument("--model-eps", type=finite, default=None, metavar="E",
                      help="the controller's nominal eps, for the laws that use it (paper-eps, lqr, flatness, "
                           "olfati-saber; the paper law ignores it) (default: 0; with --aircraft: the aircraft's)")
-    sim.add_argument("--u2-per-u1", type=nonnegative, default=None, metavar="K",
-                     help="limit the rolling moment by the thrust: |u2| <= K u1, applied after the controller "
-                          "(u2 = 0 where u1 <= 0) (default: no limit)")
     sim.add_argument("--lateral-per-thrust", type=nonnegative, default=None, metavar="R",
                      help="with --aircraft: limit the lateral force by the thrust, |F1| <= R F2 (python-control's "
                           "ducted fan: 0.1); the same limit as --u2-per-u1 R/eps")
@@ -49,63 +60,17 @@ def add_parser(sub) -> None:
                      metavar="NAME", help=f"controller: {', '.join(controller_names())} (default: paper)")
     sim.add_argument("--gains", type=numbers(6), metavar="AY,BY,AX,BX,ANU,BNU",
                      help="paper law: s^2 + a s + b for the y loop, the x loop and nu1 (default: 2,1,2,1,2,1)")
-    sim.add_argument("--method", type=named("method", method_names), default=DEFAULTS["method"],
-                     metavar="NAME", help=f"integrator: {', '.join(method_names())}, in any case; scipy's RK45 (= dopri5) "
-                          "and DOP853 are accepted (default: %(default)s)")
-    sim.add_argument("--rtol", type=positive, default=DEFAULTS["rtol"], metavar="R",
-                     help="relative tolerance, adaptive methods (default: %(default)s)")
-    sim.add_argument("--atol", type=nonnegative, default=DEFAULTS["atol"], metavar="A",
-                     help="absolute tolerance, adaptive methods (default: %(default)s)")
-    sim.add_argument("--dt", type=positive, default=None, metavar="H",
-                     help=f"fixed step of rk4 (default: {DEFAULTS['rk4_dt']}; with --aircraft in seconds)")
     sim.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
                      help="spacing of the output grid (default: %(default)s; with --aircraft in seconds)")
-    sim.add_argument("--first-step", type=positive, default=None, metavar="H",
-                     help="initial step of the adaptive methods (default: chosen automatically; with --aircraft in "
-                          "seconds)")
-    sim.add_argument("--exact-outputs", action="store_true",
-                     help="reach each output time by an exact step instead of the method's continuous extension "
-                          "(slower; the outputs then carry only the step's error)")
-    sim.add_argument("--max-steps", type=positive_int, default=DEFAULTS["max_steps"], metavar="N",
-                     help="attempted steps before the run stops with status step_limit (default: %(default)s)")
-    sim.add_argument("--gravity", type=positive, default=None, metavar="G",
-                     help="the plant's gravity g; the controller keeps its nominal g = 1 (default: 1; with "
-                          "--aircraft: refused, the aircraft's g is used)")
-    sim.add_argument("--drag", type=nonnegative, default=None, metavar="D",
-                     help="the plant's linear drag d: x'' gets -d x', y'' gets -d y' (default: 0, the paper's "
-                          "model; with --aircraft: refused, the aircraft's c is used)")
     sim.add_argument("--target", type=numbers(2), default=None, metavar="X,Y",
                      help="the controller's hover point (x*, y*) (default: 0,0; with --aircraft in m)")
-    sim.add_argument("--hold", type=nonnegative, default=0.0, metavar="H",
-                     help="sample-and-hold period (zero-order hold, first sample at t = 0); 0: continuous feedback "
-                          "(default: 0; with --aircraft in seconds)")
-    sim.add_argument("--u-min", type=bounds, default=None, metavar="U1,U2",
-                     help="lower bounds on (u1, u2), applied to the controller's output, e.g. 0,-inf for thrust "
-                          ">= 0 (default: none; with --aircraft in N and N m)")
-    sim.add_argument("--u-max", type=bounds, default=None, metavar="U1,U2",
-                     help="upper bounds on (u1, u2), e.g. 4,inf (default: none; with --aircraft in N and N m)")
-    sim.add_argument("--noise", type=numbers(6, least=1), default=None, metavar="SIGMA[,...]",
-                     help="standard deviation of Gaussian noise on the state the controller reads at each sample: "
-                          "one number for all six states or six; needs --hold (default: 0; with --aircraft in SI "
-                          "state units)")
-    sim.add_argument("--noise-seed", type=seed, default=0, metavar="N",
-                     help="seed of the noise (default: %(default)s)")
-    sim.add_argument("--delay", type=nonnegative, default=0.0, metavar="TAU",
-                     help="input delay: the input computed at sample t_k is applied from t_k + TAU, the hover input "
-                          "before the first arrives; needs --hold (default: 0; with --aircraft in seconds)")
-    sim.add_argument("--converge-tol", type=positive, default=None, metavar="TOL",
-                     help="stop early with status converged once |state - target| < TOL, normalized units "
-                          "(default: no early stop)")
-    sim.add_argument("--diverge-bound", type=positive, default=DEFAULTS["diverge_bound"], metavar="B",
-                     help="status diverged once |state - target| > B, normalized units (default: %(default)g)")
-    sim.add_argument("--settle-tol", type=positive, default=DEFAULTS["settle_tol"], metavar="TOL",
-                     help="settling time: when |state - target| fell below TOL for good, normalized units "
-                          "(default: %(default)s)")
     sim.add_argument("--out", type=path, metavar="FILE",
                      help="write the trajectory: FILE.csv (table) or FILE.npz (full result); with --aircraft "
                           "the CSV is in SI (units in its header) and the NPZ adds the SI arrays")
     sim.add_argument("--plot", type=path, metavar="FILE",
                      help="write Fig. 3-style plot of states and inputs (.png, .pdf, .svg)")
+    # every field of the option groups (pvtol.simulation.options), read in SI units with --aircraft
+    add_simulation_options(sim, defaults={"eps": None, "gravity": None, "drag": None, "noise": None}, help=SI_HELP)
     sim.set_defaults(run=run)
 
 
@@ -179,11 +144,10 @@ def run(args) -> int:
         scale = {"u_min": aircraft.input_scale, "u_max": aircraft.input_scale, "noise": aircraft.state_scale}
         limits = {k: None if v is None else np.asarray(v, dtype=float) / scale[k] for k, v in limits.items()}
         plant = aircraft.plant_kwargs()
-    res = pvtol.simulate(x0, t_final, **plant, controller=ctrl, method=args.method, rtol=args.rtol,
-                         atol=args.atol, dt=dt, t_eval=grid, u2_per_u1=_u2_per_u1(args, aircraft), **times, **limits,
-                         noise_seed=args.noise_seed, converge_tol=args.converge_tol,
-                         diverge_bound=args.diverge_bound, settle_tol=args.settle_tol, max_steps=args.max_steps,
-                         interpolate=not args.exact_outputs)
+    # every group field's flag, then those read in SI units with --aircraft or resolved above
+    options = {**simulation_options(args), **plant, "dt": dt, "t_eval": grid, "u2_per_u1": _u2_per_u1(args, aircraft),
+               **times, **limits}
+    res = pvtol.simulate(x0, t_final, controller=ctrl, **options)
     if aircraft is not None:
         from dataclasses import replace
 

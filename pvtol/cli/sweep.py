@@ -5,12 +5,16 @@ from __future__ import annotations
 import math
 
 from .. import PvtolInputError
-from ._common import (RUN_VALUE_OPTIONS, add_run_options, controller_names, finite, named, nonnegative,
-                      nonnegative_int, numbers, positive, run_options, seed, wrote)
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, controller_names, finite, named,
+                      nonnegative, nonnegative_int, numbers, positive, run_options, seed, simulation_flags,
+                      simulation_options, wrote)
 
+#: the option groups whose fields are flags of this command (the plant, the sampling and the limits are
+#: the sweep's own flags, --eps, --hold, --u1-min, ...: its Setup)
+GROUPS = ("integration",)
 VALUE_OPTIONS = ("--from", "--to", "--step", "--x0", "--n-sample", "--eps", "--t-final", "--controller", "--hold",
                  "--u1-min", "--u1-max", "--u2-max", "--converge-tol", "--seed", "--edge-tol",
-                 "--dense-step") + RUN_VALUE_OPTIONS
+                 "--dense-step", *simulation_flags(GROUPS)) + RUN_VALUE_OPTIONS
 
 
 FILES = {
@@ -78,6 +82,7 @@ def add_parser(sub) -> None:
                    help="seed of the Sobol scrambling and of the noise (default: %(default)s)")
     p.add_argument("--controller", type=named("controller", controller_names), default="paper", metavar="NAME",
                    help=f"controller: {', '.join(controller_names())} (default: paper)")
+    add_simulation_options(p, GROUPS)  # every field of the groups (pvtol.simulation.options)
     add_run_options(p, default_out="sweep", chunk_size=512)
     p.set_defaults(run=run)
 
@@ -108,7 +113,7 @@ def run(args) -> int:
     opts = run_options(args)
     res = S.sweep(args.param, values, setup=setup, controller=args.controller, x0=x0, n_sample=args.n_sample,
                   seed=args.seed, t_final=args.t_final, converge_tol=args.converge_tol, edge_tol=args.edge_tol,
-                  dense_step=dense_step, chunk_size=args.chunk_size, **opts)
+                  dense_step=dense_step, chunk_size=args.chunk_size, **simulation_options(args, GROUPS), **opts)
     out = opts["folder"]
     print(f"sweep {args.param} over {len(values)} values, example + {args.n_sample} Sobol states each", flush=True)
     print(f"example's edges: {res.edge_text()}", flush=True)

@@ -6,11 +6,16 @@ import csv
 import io
 import math
 
-from ._common import (RUN_VALUE_OPTIONS, add_run_options, nonnegative_int, positive, positive_int, run_options, seed,
-                      write_text, wrote)
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, nonnegative_int, positive, positive_int,
+                      run_options, seed, simulation_flags, simulation_options, write_text, wrote)
 
-VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--rtol", "--atol", "--converge-tol", "--diverge-bound", "--n-check",
-                 *RUN_VALUE_OPTIONS)
+#: the option groups whose fields are flags of this command (the theorem sets eps = 0 itself)
+GROUPS = ("integration", "outcomes")
+#: help texts of group fields that say more here
+HELP = {"converge_tol": "converged once |state| < TOL (default: %(default)s)",
+        "diverge_bound": "diverged once |state| > B (default: %(default)s; transients from near the edge legitimately "
+                         "reach ~1e11)"}
+VALUE_OPTIONS = ("--n", "--box", "--seed", "--t-final", "--n-check", *simulation_flags(GROUPS), *RUN_VALUE_OPTIONS)
 
 
 FILES = {
@@ -54,15 +59,8 @@ def add_parser(sub) -> None:
                    help="seed of the scrambled Sobol sequence (default: %(default)s)")
     p.add_argument("--t-final", type=positive, default=DEFAULTS["t_final"], metavar="T",
                    help="horizon in s; not converged by then = undecided (default: %(default)s)")
-    p.add_argument("--rtol", type=positive, default=DEFAULTS["rtol"], metavar="R",
-                   help="relative tolerance of the simulation (default: %(default)s)")
-    p.add_argument("--atol", type=positive, default=DEFAULTS["atol"], metavar="A",
-                   help="absolute tolerance (default: %(default)s)")
-    p.add_argument("--converge-tol", type=positive, default=DEFAULTS["converge_tol"], metavar="C",
-                   help="converged once |state| < C (default: %(default)s)")
-    p.add_argument("--diverge-bound", type=positive, default=DEFAULTS["diverge_bound"], metavar="B",
-                   help="diverged once |state| > B (default: %(default)s; transients from near the edge "
-                        "legitimately reach ~1e11)")
+    # the simulation's flags: every field of these groups (pvtol.simulation.options), theorem's defaults
+    add_simulation_options(p, GROUPS, defaults=DEFAULTS, help=HELP)
     p.add_argument("--n-check", type=nonnegative_int, default=DEFAULTS["n_check"], metavar="M",
                    help="states of the independent LTV check (the first M, plus the "
                         f"{DEFAULTS['n_check_edge']} closest to the edge; 0: none; default: %(default)s)")
@@ -144,8 +142,8 @@ def run(args) -> int:
     opts = run_options(args)
     out = opts["folder"]
     t0 = time.perf_counter()
-    res = run_theorem(args.n, box=box, seed=args.seed, t_final=args.t_final, rtol=args.rtol, atol=args.atol,
-                      converge_tol=args.converge_tol, diverge_bound=args.diverge_bound, chunk_size=args.chunk_size, n_check=args.n_check, **opts)
+    res = run_theorem(args.n, box=box, seed=args.seed, t_final=args.t_final, chunk_size=args.chunk_size,
+                      n_check=args.n_check, **simulation_options(args, GROUPS), **opts)
     wall = time.perf_counter() - t0
     s = res.summary
     s["wall_time_s"] = wall

@@ -127,6 +127,13 @@ class Simulator:
         hold, delay, noise, noise_seed (`Sampling`); u_min, u_max, u2_per_u1 (`Limits`);
         t_eval, converge_tol, settle_tol, diverge_bound (`Outcomes`).
 
+    Attributes
+    ----------
+    options : dict
+        The five group objects of the runs, by group keyword (``sim.options["integration"].rtol``).
+    t : numpy.ndarray
+        The output times.
+
     Raises
     ------
     PvtolInputError
@@ -139,7 +146,7 @@ class Simulator:
                  limits: O.Limits | None = None, outcomes: O.Outcomes | None = None, **flat):
         t_final = finite_float("t_final", t_final, positive=True)
         groups = O.gather("Simulator", {"plant": plant, "integration": integration, "sampling": sampling,
-                                        "limits": limits, "outcomes": outcomes}, flat, valid=SIMULATOR_OPTIONS)
+                                        "limits": limits, "outcomes": outcomes}, flat, valid=_option_names())
         P, I, S, L, T = (groups[k] for k in ("plant", "integration", "sampling", "limits", "outcomes"))
         self._n_plant = P.n_trajectories  # trajectories the plant arrays fix (1: any)
         ctrl = _controllers.make(controller)
@@ -270,8 +277,13 @@ class Simulator:
                                         self._result_meta)
 
 
-#: the group keywords, then every flat keyword (each a field of its group, pvtol.simulation.options.FLAT)
-SIMULATOR_OPTIONS = ["controller", "t_final", *O.GROUPS, *O.FLAT]
+def _option_names() -> list[str]:
+    """Simulator's keywords: controller, t_final, the group keywords, then every flat keyword
+    (each a field of its group, pvtol.simulation.options.FLAT, read at each call)."""
+    return ["controller", "t_final", *O.GROUPS, *O.FLAT]
+
+
+SIMULATOR_OPTIONS = _option_names()
 #: the keys of a Simulator's meta after plant and controller, in their order (a field added to a
 #: group follows them)
 _META_ORDER = ("method", "rtol", "atol", "dt", "first_step", "interpolate", "hold", "u_min", "u_max", "u2_per_u1",
@@ -324,8 +336,9 @@ def simulate(x0, t_final: float, **options) -> SimulationResult:
     key = _options_key(t_final, options)
     sim = _RECENT.get(key) if key is not None else None
     if sim is None:
-        valid = ["x0", "t_final", *(o for o in SIMULATOR_OPTIONS if o != "t_final")]
-        _unknown("simulate", {k: v for k, v in options.items() if k not in SIMULATOR_OPTIONS}, valid)
+        names = _option_names()
+        valid = ["x0", "t_final", *(o for o in names if o != "t_final")]
+        _unknown("simulate", {k: v for k, v in options.items() if k not in names}, valid)
         sim = Simulator(t_final=t_final, **options)
         if key is not None:
             if len(_RECENT) >= 16:

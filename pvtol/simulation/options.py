@@ -544,7 +544,8 @@ def gather(func: str, groups: dict, flat: dict, *, defaults: dict | None = None,
                                       f"e.g. {name}=pvtol.{cls.__name__}(...)")
             if mine:
                 both = ", ".join(sorted(mine))
-                raise PvtolInputError(f"{func}() got {name}= and also {both}, a field of {cls.__name__}: give {both} "
+                what = "a field" if len(mine) == 1 else "fields"
+                raise PvtolInputError(f"{func}() got {name}= and also {both}, {what} of {cls.__name__}: give {both} "
                                       f"inside {name}=pvtol.{cls.__name__}(...), or as a keyword without {name}=")
         else:
             kw = {f.name: defaults[f.name] for f in fields(cls) if f.name in defaults}
