@@ -361,17 +361,18 @@ def _options_key(t_final, options: dict):
     items = [("t_final", k)]
     method = options.get("method", DEFAULTS["method"])
     for name, value in options.items():
-        k = value.key() if isinstance(value, O._Group) else _plain(value)
+        k = _plain(value)
         if k is None:
-            return None
+            if not isinstance(value, O._Group) or (k := value.key()) is None:
+                return None
+            if name == "integration" and isinstance(value, O.Integration):
+                method = value.method
         items.append((name, k))
-        if name == "integration" and isinstance(value, O.Integration):
-            method = value.method
     ctrl = options.get("controller", "paper")
     # a controller class or tableau registered under a used name must not find the old Simulator
     registered = (id(_controllers.REGISTRY.get(ctrl)) if isinstance(ctrl, str) else 0,
                   id(METHODS.get(method)) if isinstance(method, str) else 0)
-    return tuple(sorted(items, key=lambda item: item[0])), registered
+    return tuple(sorted(items)), registered  # the names differ: sorted never compares the keys
 
 
 def _signature(first) -> inspect.Signature:

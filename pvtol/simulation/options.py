@@ -15,6 +15,7 @@ gives its flag, help text and value type, see `pvtol.cli._common`).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
@@ -142,6 +143,7 @@ class _Group:
         return out
 
     def _set(self, **values) -> None:
+        """Keep the validated values (private attributes, not fields)."""
         for k, v in values.items():
             object.__setattr__(self, k, v)
 
@@ -537,7 +539,8 @@ def gather(func: str, groups: dict, flat: dict, *, defaults: dict | None = None,
     out = {}
     for name, cls in GROUPS.items():
         obj = groups.get(name)
-        mine = {f.name: flat[f.name] for f in fields(cls) if f.name in flat}
+        names = _field_names(cls)
+        mine = {k: flat[k] for k in names if k in flat} if flat else {}
         if obj is not None:
             if not isinstance(obj, cls):
                 raise PvtolInputError(f"{label(name)} must be a pvtol.{cls.__name__}, got {type(obj).__name__}; "
@@ -548,11 +551,27 @@ def gather(func: str, groups: dict, flat: dict, *, defaults: dict | None = None,
                 raise PvtolInputError(f"{func}() got {name}= and also {both}, {what} of {cls.__name__}: give {both} "
                                       f"inside {name}=pvtol.{cls.__name__}(...), or as a keyword without {name}=")
         else:
-            kw = {f.name: defaults[f.name] for f in fields(cls) if f.name in defaults}
+            kw = {k: defaults[k] for k in names if k in defaults} if defaults else {}
             kw.update(mine)
-            obj = cls(**kw)
+            obj = cls(**kw) if kw else _default(cls)
         out[name] = obj
     return out
+
+
+@functools.cache
+def _default(cls) -> _Group:
+    """The group with every field at its default, made once and shared (groups are frozen; the
+    arrays of this one are made read-only, so that no Simulator can change them for the others)."""
+    obj = cls()
+    for value in vars(obj).values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return obj
+
+
+@functools.cache
+def _field_names(cls) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls))
 
 
 def given_fields(groups: dict) -> dict:
