@@ -88,9 +88,10 @@ class Simulator:
         res = sim.run(x0_batch)                   # (N, 6): a batch
 
     The options come in five groups, each a frozen object that validates itself (see each
-    class for its fields): [`Plant`][pvtol.Plant] (the true aircraft), [`Integration`][pvtol.Integration]
-    (method, tolerances, steps, dense output), [`Sampling`][pvtol.Sampling] (hold, delay, noise),
-    [`Limits`][pvtol.Limits] (actuator bounds) and [`Outcomes`][pvtol.Outcomes] (output times,
+    class for its fields): [`Plant`][pvtol.simulation.Plant] (the true aircraft),
+    [`Integration`][pvtol.simulation.Integration] (method, tolerances, steps, dense output),
+    [`Sampling`][pvtol.simulation.Sampling] (hold, delay, noise), [`Limits`][pvtol.simulation.Limits]
+    (actuator bounds) and [`Outcomes`][pvtol.simulation.Outcomes] (output times,
     convergence, settling, divergence). Every field is also a flat keyword (``eps=0.3`` for
     ``plant=Plant(eps=0.3)``), routed to its group; a group object and one of its own flat
     keywords in the same call are refused. Every option is checked here, once; `run` checks only
@@ -297,7 +298,7 @@ def simulate(x0, t_final: float, **options) -> SimulationResult:
         pvtol.simulate(x0, 20.0, plant=pvtol.Plant(eps=0.3), integration=pvtol.Integration(rtol=1e-9))
         pvtol.simulate(x0, 20.0, eps=0.3, rtol=1e-9)      # the same run, flat keywords
 
-    To run many times with the same options, build a [`Simulator`][pvtol.Simulator] once: it
+    To run many times with the same options, build a [`Simulator`][pvtol.simulation.Simulator] once: it
     validates and prepares once, and each run then costs little more than the integration.
     (simulate keeps the last few Simulators built from plain options, numbers, strings, short
     lists, small arrays and option groups holding those, and reuses one when the same options
