@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, positive, positive_int, run_options, seed,
-                      simulation_flags, simulation_options, wrote)
+from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, positive, positive_int,
+                      run_options, seed, simulation_flags, simulation_options, wrote)
 
 #: the option groups whose fields are flags of this command (the check sets eps = 0 and the output times)
 GROUPS = ("integration",)

@@ -7,5 +7,6 @@ from .result import CSV_HEADER, SimulationResult, atomic_write
 from .openloop import step
 from .si import SIResult
 
-__all__ = ["simulate", "Simulator", "Plant", "Integration", "Sampling", "Limits", "Outcomes", "step", "output_grid", "SimulationResult", "SIResult", "Status", "CSV_HEADER", "DEFAULTS",
+__all__ = ["simulate", "Simulator", "Plant", "Integration", "Sampling", "Limits", "Outcomes",
+           "step", "output_grid", "SimulationResult", "SIResult", "Status", "CSV_HEADER", "DEFAULTS",
            "atomic_write"]

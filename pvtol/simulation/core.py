@@ -148,14 +148,14 @@ class Simulator:
         t_final = finite_float("t_final", t_final, positive=True)
         groups = O.gather("Simulator", {"plant": plant, "integration": integration, "sampling": sampling,
                                         "limits": limits, "outcomes": outcomes}, flat, valid=_option_names())
-        P, I, S, L, T = (groups[k] for k in ("plant", "integration", "sampling", "limits", "outcomes"))
+        P, G, S, L, T = (groups[k] for k in ("plant", "integration", "sampling", "limits", "outcomes"))
         self._n_plant = P.n_trajectories  # trajectories the plant arrays fix (1: any)
         ctrl = _controllers.make(controller)
-        method = I._method
+        method = G._method
         tab = METHODS.get(method)
         if tab is None:  # METHODS is a public dict: a name may have gone since the Integration was made
             tab = METHODS[choice("method", method, METHODS)]
-        dt_val = I._dt
+        dt_val = G._dt
         if not tab.adaptive and dt_val > t_final:
             raise PvtolInputError(f"{label('dt')} = {dt_val} is longer than {label('t_final')} = {t_final}")
         grid = T.times(t_final)
@@ -168,18 +168,18 @@ class Simulator:
         self._work_rows = A.shape[0] + b.size + 1 + W.shape[0]  # K, the side steps' Ks, F
         self._eps, self._g, self._d, self._sigma = P._eps, P._g, P._d, S._sigma
         self._noise_seed = S._seed
-        self._n_queue = _queue_length(t_final, S._hold, S._delay, I._max_steps)
+        self._n_queue = _queue_length(t_final, S._hold, S._delay, G._max_steps)
         self._params = ctrl.params_array()
         self._lo, self._hi = _c(L._lo), _c(L._hi)
         self._grid = _c(grid)
         fopts = np.zeros(K.N_FOPTS)
         fopts[[K.O_T_FINAL, K.O_RTOL, K.O_ATOL, K.O_DT, K.O_HOLD, K.O_CONV_TOL, K.O_DIV_BOUND, K.O_SETTLE_TOL,
-               K.O_FIRST_STEP, K.O_DELAY, K.O_U2_PER_U1]] = [t_final, I._rtol, I._atol, dt_val, S._hold, T._conv,
-                                                             T._div, T._settle, I._h0, S._delay, L._ratio]
+               K.O_FIRST_STEP, K.O_DELAY, K.O_U2_PER_U1]] = [t_final, G._rtol, G._atol, dt_val, S._hold, T._conv,
+                                                             T._div, T._settle, G._h0, S._delay, L._ratio]
         iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
         iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE,
-               K.I_ANGLE, K.I_DENSE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, I._max_steps, N_STATES,
-                                        tab.e3 is not None, self._n_queue, ANGLE_STATE, bool(I.interpolate)]
+               K.I_ANGLE, K.I_DENSE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, G._max_steps, N_STATES,
+                                        tab.e3 is not None, self._n_queue, ANGLE_STATE, bool(G.interpolate)]
         self._fopts, self._iopts = fopts, iopts
         self._plans: dict[int, _Plan] = {}  # per batch size (small ones): what run prepares once
         self._head = None  # the kernel's first arguments: field and law (compiled on the first run), tableau, options
@@ -188,12 +188,12 @@ class Simulator:
         # exact steps to the outputs of an adaptive method (interpolate=False: one scalar side step
         # per output and lane) keep the scalar kernel
         self._lane_driver = None
-        if S._hold == 0 and ctrl.parallel_safe and (I.interpolate or not tab.adaptive):
+        if S._hold == 0 and ctrl.parallel_safe and (G.interpolate or not tab.adaptive):
             from . import lanes
 
             self._lane_driver = lanes.driver_for(ctrl.law)
         self.options = groups
-        described = {**I.to_dict(), **S.to_dict(), **L.to_dict(), "t_final": t_final, **T.to_dict()}
+        described = {**G.to_dict(), **S.to_dict(), **L.to_dict(), "t_final": t_final, **T.to_dict()}
         self._meta = {"plant": P.to_dict(), "controller": ctrl.to_dict(),
                       **{k: described.pop(k) for k in _META_ORDER}, **described}
 

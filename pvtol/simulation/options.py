@@ -171,7 +171,8 @@ class Plant(_Group):
 
     eps: object = option(0.0, type="finite", metavar="E", help="the plant's eps (default: %(default)s)")
     gravity: object = option(1.0, type="positive", metavar="G",
-                             help="the plant's gravity g; the controller keeps its nominal g = 1 (default: %(default)s)")
+                             help="the plant's gravity g; the controller keeps its nominal g = 1 "
+                                  "(default: %(default)s)")
     drag: object = option(0.0, type="nonnegative", metavar="D",
                           help="the plant's linear drag d: x'' gets -d x', y'' gets -d y' (default: %(default)s, the "
                                "paper's model)")
@@ -223,7 +224,8 @@ class Plant(_Group):
 
     def to_dict(self) -> dict:
         """eps, gravity and drag as plain data (a list where given per trajectory), as ``meta["plant"]``."""
-        return {"eps": _scalar_or_list(self._eps), "gravity": _scalar_or_list(self._g), "drag": _scalar_or_list(self._d)}
+        return {"eps": _scalar_or_list(self._eps), "gravity": _scalar_or_list(self._g),
+                "drag": _scalar_or_list(self._d)}
 
 
 @dataclass(frozen=True, eq=False)
