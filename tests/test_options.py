@@ -173,6 +173,30 @@ def test_a_new_field_reaches_the_analyses(probed):
         assert given == {"probe_i": 1.0, "probe_o": 2.0}
 
 
+def test_every_analysis_hands_a_new_field_to_each_of_its_simulations(probed, monkeypatch):
+    """End to end: each simulation a theorem, Lyapunov or compare run makes (chunks, re-check,
+    example) has the field given to the analysis as a flat keyword."""
+    from pvtol.analysis import compare, lyapunov, runner, theorem
+
+    seen = []
+    real = pvtol.simulate
+
+    def recording(*args, **kwargs):
+        res = real(*args, **kwargs)
+        seen.append(res.meta.get("probe_i"))
+        return res
+
+    for module in (theorem, lyapunov, runner):
+        monkeypatch.setattr(module, "simulate", recording)
+    theorem.run_theorem(2, t_final=0.5, n_check=0, progress=False, probe_i=1.0)  # chunks and the re-check
+    lyapunov.run_lyapunov(1, t_final=0.5, dt_out=0.1, progress=False, probe_i=2.0)
+    compare.compare(["paper"], cases=["nominal"], n_sample=1, roa_resolution=1, progress=False,
+                    integration=_ProbedIntegration(probe_i=3.0))
+    assert len(seen) >= 6 and set(seen) == {1.0, 2.0, 3.0}, seen
+    with pytest.raises(PvtolInputError, match=r"run_theorem\(\) sets eps itself"):
+        theorem.run_theorem(2, t_final=0.5, plant=Plant(eps=0.1))
+
+
 def test_a_new_field_is_a_flag_of_every_command_that_takes_its_group(probed, tmp_path, capsys):
     import importlib
 
