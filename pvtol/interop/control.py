@@ -44,7 +44,7 @@ from ..controllers.python import PYTHON_ERROR
 from ..integrators import Status
 from ..model import INPUT_NAMES, N_INPUTS, N_STATES, STATE_NAMES, Params, vector_field
 from ..simulation import SimulationResult
-from ..simulation.core import _bounds
+from ..simulation.options import _bounds  # the actuator bounds as Limits checks them
 
 #: default names of the blocks (python-control addresses signals as "system.signal")
 PLANT_NAME = "pvtol"
