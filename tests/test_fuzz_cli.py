@@ -363,6 +363,7 @@ SPECS: dict[str, Command] = {
         "--max-frames": number(["1", "2", "3"], POSINT_BAD, always=True),
         "--dpi": number(["10", "20"], POS_BAD + ["1e300", "1"], always=True),
         "--no-inputs": FLAG, "--no-progress": FLAG,
+        **group_flags("integration"),
     }, valid_percent=10),
     # run with PVTOL_CACHE_DIR in the fuzz's own folder (see cache_dir_of): --clear removes nothing real
     "cache": Command({"--clear": FLAG}, valid_percent=30),

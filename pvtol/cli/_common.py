@@ -369,6 +369,21 @@ def add_simulation_options(parser, groups=ALL_GROUPS, *, defaults=None, skip=(),
                             metavar=f.metadata.get("metavar"), help=text)
 
 
+def changed_flags(args, groups=ALL_GROUPS) -> list[str]:
+    """The flags of add_simulation_options whose value is not their field's default (those given
+    with another value): for a command that refuses them in some case. Does not raise."""
+    from dataclasses import MISSING
+
+    out = []
+    for f, flag in _option_fields(groups):
+        if f.metadata["type"] == "exact":
+            if getattr(args, flag[2:].replace("-", "_")):
+                out.append(flag)
+        elif f.default is not MISSING and getattr(args, f.name) != f.default:
+            out.append(flag)
+    return out
+
+
 def simulation_options(args, groups=ALL_GROUPS, *, skip=()) -> dict:
     """The flat simulation options of the flags add_simulation_options added (those given or with
     a default; None is left out, so that the library's default applies), for ``pvtol.simulate``

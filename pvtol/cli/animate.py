@@ -6,10 +6,13 @@ import argparse
 
 from .. import PvtolInputError
 from .._validate import _show, choice
-from ._common import check_file, finite, named, nonnegative, numbers, path, positive, positive_int, wrote
+from ._common import (add_simulation_options, changed_flags, check_file, finite, named, nonnegative, numbers, path,
+                      positive, positive_int, simulation_flags, simulation_options, wrote)
 
+#: the option groups whose fields are flags of this command (the plant's eps is --eps, one run each)
+GROUPS = ("integration",)
 VALUE_OPTIONS = ("--out", "--input", "--x0", "--eps", "--controllers", "--t-final", "--dt-out", "--layout", "--fps",
-                 "--speed", "--trail", "--max-frames", "--dpi")
+                 "--speed", "--trail", "--max-frames", "--dpi", *simulation_flags(GROUPS))
 #: the options that say what to simulate: not with --input, which animates a saved result as it is
 SIMULATION_OPTIONS = ("x0", "eps", "controllers", "t_final", "dt_out")
 #: the paper's section-5 initial state (2, 4, pi/3, 3, 1, 1), the default --x0
@@ -66,6 +69,7 @@ def add_parser(sub) -> None:
     p.add_argument("--dt-out", type=positive, metavar="DT",
                    help="spacing of the simulated samples; the frames are interpolated between them "
                         "(default: 0.04)")
+    add_simulation_options(p, GROUPS)  # every field of the groups (pvtol.simulation.options)
     p.add_argument("--layout", type=named("layout", lambda: LAYOUTS), default="overlay", metavar="NAME",
                    help=f"{' or '.join(LAYOUTS)} (default: %(default)s)")
     p.add_argument("--fps", type=positive, default=25.0, metavar="F", help="frames per second (default: 25)")
@@ -103,7 +107,8 @@ def _simulate(args):
         why = ctrl.domain_error(np.array([x0]))
         if why:
             raise PvtolInputError(f"--x0: {why} (controller {ctrl.name!r})")
-    return [pvtol.simulate(x0, t_final, eps=list(eps), controller=ctrl, t_eval=grid) for ctrl in controllers]
+    options = simulation_options(args, GROUPS)
+    return [pvtol.simulate(x0, t_final, eps=list(eps), controller=ctrl, t_eval=grid, **options) for ctrl in controllers]
 
 
 def _load(text: str):
@@ -130,6 +135,7 @@ def run(args) -> int:
     check_dpi(args.dpi)  # before any work, as the output path
     if args.input is not None:
         given = [f"--{k.replace('_', '-')}" for k in SIMULATION_OPTIONS if getattr(args, k) is not None]
+        given += changed_flags(args, GROUPS)
         if given:
             raise PvtolInputError(f"{given[0]}: not with --input, which animates the saved result as it is; "
                                   "give one or the other")
