@@ -235,3 +235,14 @@ def test_every_command_that_simulates_declares_its_groups_and_passes_them_on():
     args = parser.parse_args(["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--drag", "0.1"])
     got = _common.simulation_options(args, ("plant", "integration", "outcomes"))
     assert got["drag"] == 0.1 and got["max_steps"] == 50_000 and "interpolate" not in got
+
+
+def test_groups_pickle_and_copy_with_their_checked_values():
+    """A group travels to a Dask worker or a copy whole: the same fields, the same checked values."""
+    import copy
+    import pickle
+
+    for group in (Plant(eps=[0.1, 0.2]), Integration(method="rk4"), Sampling(hold=0.01, noise=0.1),
+                  Limits(u_min=(0, -1)), Outcomes(t_eval=[0, 1])):
+        for other in (pickle.loads(pickle.dumps(group)), copy.deepcopy(group)):
+            assert other == group and other.to_dict() == group.to_dict()
