@@ -27,8 +27,18 @@ import numpy as np
 from .._validate import PvtolInputError, finite_float, label
 from .reproduce import PAPER_X0
 from .runner import OUTCOMES, chunked
-from .sweep import (DEFAULT_CONVERGE_TOL, DEFAULT_EDGE_TOL, DEFAULT_SETTLE_TOL, DEFAULT_T_FINAL, DENSE_PER_STEP,
-                    MAX_DENSE, PARAMS, Setup, _run, grid_values)
+from .sweep import (
+    DEFAULT_CONVERGE_TOL,
+    DEFAULT_EDGE_TOL,
+    DEFAULT_SETTLE_TOL,
+    DEFAULT_T_FINAL,
+    DENSE_PER_STEP,
+    MAX_DENSE,
+    PARAMS,
+    Setup,
+    _run,
+    grid_values,
+)
 
 #: parameters pvtol.simulate takes per trajectory: their dense checks run batched
 BATCHED = ("eps", "gravity")

@@ -22,8 +22,8 @@ import shlex
 from pathlib import Path
 
 from .. import PvtolInputError
-from ..analysis.report import (METRICS, OUTCOMES, SECTIONS as REPORT_SECTIONS, STATUSES, UNITS,  # noqa: F401
-                               Report, simulation_settings, versions)
+from ..analysis.report import METRICS, OUTCOMES, STATUSES, UNITS, Report, simulation_settings, versions  # noqa: F401
+from ..analysis.report import SECTIONS as REPORT_SECTIONS
 
 FORMAT = "pvtol-results"
 FORMAT_VERSION = 1

@@ -3,9 +3,21 @@
 from __future__ import annotations
 
 from .. import __version__
-from ._common import add_overwrite, path, positive, prepare_folder, write_text, wrote
+from ._common import (
+    add_overwrite,
+    add_simulation_options,
+    path,
+    positive,
+    prepare_folder,
+    simulation_flags,
+    simulation_options,
+    write_text,
+    wrote,
+)
 
-VALUE_OPTIONS = ("--out", "--t-final", "--dt-out")
+#: the option groups whose fields are flags of this command (the runs set eps and the output times)
+GROUPS = ("integration",)
+VALUE_OPTIONS = ("--out", "--t-final", "--dt-out", *simulation_flags(GROUPS))
 
 #: the files of the folder (names or patterns): what report.md lists, what --overwrite removes
 FILES = {
@@ -28,6 +40,7 @@ def add_parser(sub) -> None:
                      help="horizon in seconds (default: %(default)s, the span of the paper's figures)")
     rep.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
                      help="spacing of the output grid (default: %(default)s)")
+    add_simulation_options(rep, GROUPS)  # every field of the groups (pvtol.simulation.options)
     add_overwrite(rep)
     rep.set_defaults(run=run, writes_folder=True)
 
@@ -37,7 +50,7 @@ def run(args) -> int:
     from ..viz import plot_states, plot_states_and_inputs, save_figure
 
     out = prepare_folder("--out", args.out)
-    rep = reproduce(t_final=args.t_final, dt_out=args.dt_out)
+    rep = reproduce(t_final=args.t_final, dt_out=args.dt_out, **simulation_options(args, GROUPS))
     print(rep.summary_text(), flush=True)
     # each file as soon as it is ready: the cheap ones first, so a failure later loses nothing
     for e, res in rep.results.items():
