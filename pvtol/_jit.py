@@ -251,10 +251,9 @@ def numpy_version(disp, _memo={}):  # noqa: B006 - the memo is shared by the cal
     function it calls replaced by that function's own numpy_version, so that it runs on NumPy
     arrays (or complex numbers for a complex-step derivative) and compiles nothing.
 
-    ``disp.py_func`` alone still calls the compiled helpers, and numba then compiles an array
-    version of each on first use: ``PaperEpsController().terms`` on 201 states took 63.6 s with an
-    empty cache (its ``paper_terms`` and ``os_coordinates`` for arrays), ``OlfatiSaberController``'s
-    22.6 s, ``FlatnessController``'s 11.3 s, ``HauserController``'s 5.8 s; each 0.0 s now."""
+    ``disp.py_func`` alone would still call the compiled helpers, and numba would then compile an
+    array version of each on first use (tens of seconds with an empty cache for the controllers'
+    ``terms`` on a grid of states); this version compiles nothing."""
     key = id(disp)
     if key not in _memo:
         _memo[key] = with_callees(disp, numpy_version)

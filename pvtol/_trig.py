@@ -40,11 +40,11 @@ Not SVML: numba vectorizes libm calls into SVML ones only when the Intel runtime
 x86 only) is installed *and* llvmlite was built with Intel's SVML patch; the llvmlite wheel here
 is not (``llvmlite.binding.targets.has_svml()`` is False), so installing the runtime changes
 nothing. It would also make the kernels' results depend on an optional binary and the platform.
-These polynomials are portable and deterministic, and ``benchmarks/trig.py`` measures them
-against libm.
+These polynomials are portable and deterministic, and ``benchmarks/investigations/trig.py``
+measures them against libm.
 
-Measured error against a correctly rounded reference (``python benchmarks/trig.py --accuracy``,
-and tests/test_trig.py on seeded samples; the README's Design section has the figures): below
+Measured error against a correctly rounded reference (``python benchmarks/investigations/trig.py
+--accuracy``, and tests/test_trig.py on seeded samples): below
 1 ulp for sin, cos and tan (0.78, 0.78 and 0.93 at most on 7·10^6 points) for
 |x| ≤ 2^21·π/2 ≈ 3.29e6, which holds every θ a simulation integrates with the default
 ``diverge_bound`` of 1e6 on the state norm. Beyond that range ``k·PIO2_1`` is no longer exact and
