@@ -8,7 +8,7 @@ applied from t_k + delay until the next one arrives (zero-order hold; before the
 the hover input uref is applied). The derivatives of the law's own states are held from t_k:
 the delay is on the actuator, not inside the controller. Steps end at every sampling and
 arrival instant.
-`field` and `law` are first-class compiled functions (signatures in :mod:`pvtol._nbtypes`);
+`field` and `law` are first-class compiled functions (signatures in `pvtol._nbtypes`);
 nothing here knows what they model. The state is the plant's ``n_plant`` components followed by
 the law's own states, whose derivatives the law writes.
 
@@ -27,10 +27,9 @@ unpickles its signature and calls the object), where a Ctrl-C becomes another er
 integers and arrays runs none, so a Ctrl-C during a call waits until it returns (see
 pvtol._interrupt and pvtol.simulation.core).
 
-Step-size control follows Hairer, Nørsett & Wanner (Solving ODEs I, II.4): RMS norm of the
-error scaled by atol + rtol·max(|y|, |y_new|), safety 0.9, factors in [0.2, 10], no increase
-right after a rejection; the initial step from their algorithm. DOP853's error combines its 5th-
-and 3rd-order estimators as in their code.
+The step policy (accept or reject, the next step size, the first step, termination, metrics,
+the settling record) and all its constants are in pvtol.integrators.policy, shared with the lane
+kernel; this module calls it at each point and attempt.
 """
 
 from __future__ import annotations
@@ -45,9 +44,13 @@ from numba.extending import intrinsic
 
 from .._jit import compiled, jit
 from .._nbtypes import FieldType, LawType
-
-# --- status codes of a trajectory (see pvtol.integrators.Status)
-FINISHED, CONVERGED, DIVERGED, LEFT_DOMAIN, STEP_LIMIT = 0, 1, 2, 3, 4
+from .policy import (FINISHED, LEFT_DOMAIN, RUNNING, STEP_LIMIT, BOUNDARY_FIRST_PROBE, BOUNDARY_REACH, accepted,
+                     add_effort, attempt_error, clip_step, crossing_bracket, crossing_found, crossing_hit, crossing_tau,
+                     error_exponent, error_from_sums, error_scale, given_first_step, gives_up, initial_guess,
+                     initial_refined, input_bounds, input_metrics, next_step, refine_crossing, settle_update, settled,
+                     settles_in_step, settling_time, state_metrics, step_underflow, termination, time_tolerance)
+# the statuses and the step-size factors stay importable from here (pvtol.integrators.Status reads them)
+from .policy import CONVERGED, DIVERGED, error_power, reject_factor, step_factor  # noqa: F401
 
 # --- layout of the float options vector
 (O_T_FINAL, O_RTOL, O_ATOL, O_DT, O_HOLD, O_CONV_TOL, O_DIV_BOUND, O_SETTLE_TOL, O_FIRST_STEP, O_DELAY,
@@ -111,8 +114,8 @@ def _carve(work, start, length):
     """work[start:start + length] as an array without a reference count.
 
     The compiled field and law are called several times per step with these arrays; views
-    that carry numba's reference count pay two atomic operations per array and call, which
-    measured as a fifth of the run time. The caller keeps ``work`` alive for the whole call.
+    that carry numba's reference count pay two atomic operations per array and call, these
+    none. The caller keeps ``work`` alive for the whole call.
     """
     return carray(_address_as_pointer(work.ctypes.data + 8 * start), length)
 
@@ -232,42 +235,10 @@ def _error_norm(K, e, e3, dual, h, y, ynew, rtol, atol):
             e5k += e[j] * K[j, k]
             if dual:
                 e3k += e3[j] * K[j, k]
-        sc = atol + rtol * max(abs(y[k]), abs(ynew[k]))
+        sc = error_scale(atol, rtol, y[k], ynew[k])
         a5 += (e5k / sc) ** 2
         a3 += (e3k / sc) ** 2
-    if not dual:
-        return abs(h) * np.sqrt(a5 / n)
-    deno = a5 + 0.01 * a3
-    if deno <= 0.0:  # both estimates underflowed (Hairer's guard)
-        deno = 1.0
-    return abs(h) * a5 / np.sqrt(deno * n)
-
-
-@jit(error_model="numpy", inline="always")
-def error_power(err, expo):
-    """err^expo for the step-size controller (err > 0, or inf: 0), both kernels. For dop853's
-    expo = −1/8 as 1/√√√err: three correctly rounded square roots and a division, within
-    2.75·2^−53 of the exact power, relative (each root halves the relative error before it and
-    each operation adds at most 2^−53: under 3 ulp; tests/test_integrators.py), where libm's pow
-    took 8 % of a lane batch's samples (benchmarks/profile_lanes.py); other exponents by pow."""
-    if expo == -0.125:
-        return 1.0 / np.sqrt(np.sqrt(np.sqrt(err)))
-    return err ** expo
-
-
-@jit(error_model="numpy", inline="always")
-def step_factor(err, expo, rejected):
-    """The next step's size over this one's after an accepted step of scaled error err <= 1:
-    10 if err == 0, else min(10, 0.9·err^expo); at most 1 right after a rejection (both kernels)."""
-    factor = 10.0 if err == 0.0 else min(10.0, 0.9 * error_power(err, expo))
-    return min(1.0, factor) if rejected else factor
-
-
-@jit(error_model="numpy", inline="always")
-def reject_factor(err, expo):
-    """The retried step's size over the rejected one's, scaled error err > 1 (inf included):
-    max(0.2, 0.9·err^expo) (both kernels)."""
-    return max(0.2, 0.9 * error_power(err, expo))
+    return error_from_sums(a5, a3, dual, h, n)
 
 
 @jit(error_model="numpy", inline="always")
@@ -277,12 +248,10 @@ def dense_point(F, n_dense, th, y, out):
 
     Each state's nesting is a chain of 2·n_dense dependent operations; the states are taken four
     at a time, each in its own local, so that their chains run side by side (the rest one by
-    one). Called as the lane kernel calls it (benchmarks/dense_point.py), a DOP853 output is
-    about 1.4 times as fast as one state at a time with six states, 2.2–2.4 times with eight.
-    The same operations in the same order for every state: the same bits. (A block of two for
-    the rest gave the lane kernel's outputs other lanes' values in those two states, with numba
-    0.68, though it was right in the benchmark's caller. The rest one by one, the form both
-    kernels had before, is right in both.)"""
+    one; `python benchmarks/dense_point.py` times this against one state at a time, called as the
+    lane kernel calls it). The same operations in the same order for every state: the same bits.
+    Keep the rest one by one: with numba 0.68, a block of two for them gives the lane kernel's
+    outputs other lanes' values in those two states."""
     n = y.size
     tm = 1.0 - th
     n4 = n - n % 4
@@ -314,8 +283,7 @@ def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, kr
         scale[k] = atol + rtol * abs(y[k])
     d0 = _rms(y, scale)
     d1 = _rms(f0, scale)
-    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-    h0 = min(h0, h_max)
+    h0 = initial_guess(d0, d1, h_max)
     for k in range(n):
         y1[k] = y[k] + h0 * f0[k]
     if _eval(field, law, t + h0, y1, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant) != 0:
@@ -323,11 +291,7 @@ def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, kr
     for k in range(n):
         y1[k] = ds[k] - f0[k]
     d2 = _rms(y1, scale) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / (order + 1))
-    return min(100 * h0, h1, h_max)
+    return initial_refined(h0, d1, d2, order, h_max)
 
 
 @jit(error_model="numpy", inline="always")
@@ -349,45 +313,14 @@ def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
     Asked when the step size has underflowed: a law that blows up at its domain boundary
     (the paper's u1 = (g + r2)/cos θ at |θ| = π/2) makes the error test fail ever closer to the
     boundary, without any stage crossing it."""
-    tau = 1e-14 * max(1.0, abs(t))
-    while tau <= 1e-6 * (1.0 + abs(t)):
+    tau = BOUNDARY_FIRST_PROBE * max(1.0, abs(t))
+    while tau <= BOUNDARY_REACH * (1.0 + abs(t)):
         for k in range(y.size):
             ytmp[k] = y[k] + tau * f[k]
         if law(t + tau, ytmp, cp, u, ds) != 0:
             return True
         tau *= 2.0
     return False
-
-
-@jit(error_model="numpy", inline="always")
-def crossing_tau(lo_t, hi_t, f_lo, f_hi):
-    """The next probe of the settling crossing's regula falsi inside the bracket (lo_t, hi_t) of
-    values f_lo > 0 > f_hi: the secant's root, or the middle if that is not strictly inside
-    (both kernels)."""
-    tau = hi_t - f_hi * (hi_t - lo_t) / (f_hi - f_lo)
-    if not (lo_t < tau < hi_t):
-        tau = 0.5 * (lo_t + hi_t)
-    return tau
-
-
-@jit(error_model="numpy", inline="always")
-def crossing_bracket(tau, f, lo_t, hi_t, f_lo, f_hi, side):
-    """(lo_t, hi_t, f_lo, f_hi, side) after a probe at tau of value f: Anderson and Björck's
-    regula falsi (BIT 13, 1973). When the same end moves a second time in a row, the value kept
-    at the other end is scaled by 1 − f / (the moving end's last value), or halved where that
-    is not positive (Illinois' factor). side: which end moved last, -1 low, 1 high. Illinois'
-    halving in its place took 1.8 more probe steps per crossing: the batch of
-    benchmarks/limits.py (100,000 states of the README's box) took 804.5 evaluations per
-    trajectory with it, 784.7 with this; the settling times moved by at most 4e-9 s."""
-    if f > 0.0:
-        if side == -1:
-            m = 1.0 - f / f_lo
-            f_hi *= m if m > 0.0 else 0.5
-        return tau, hi_t, f, f_hi, -1
-    if side == 1:
-        m = 1.0 - f / f_hi
-        f_lo *= m if m > 0.0 else 0.5
-    return lo_t, tau, f_lo, f, 1
 
 
 @jit(error_model="numpy")
@@ -405,9 +338,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, f_end, Ks, ytmp, dy, yside, pp, 
     f_hi = f_end
     side = 0
     steps = 0
-    for _ in range(60):
-        if hi_t - lo_t <= 1e-13 * max(1.0, abs(t)):
-            break
+    while not crossing_found(lo_t, hi_t, t, steps):
         tau = crossing_tau(lo_t, hi_t, f_lo, f_hi)
         for k in range(n):
             Ks[0, k] = k0[k]
@@ -416,7 +347,7 @@ def _crossing(field, law, A, b, c, t, y, k0, h, f_end, Ks, ytmp, dy, yside, pp, 
                    n_plant) != 0:
             return hi_t, steps
         f = _plant_norm(yside, ref, n_plant, angle) - tol
-        if abs(f) <= 1e-9 * tol:
+        if crossing_hit(f, tol):
             return tau, steps
         lo_t, hi_t, f_lo, f_hi, side = crossing_bracket(tau, f, lo_t, hi_t, f_lo, f_hi, side)
     return hi_t, steps
@@ -461,8 +392,8 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
     s = b.size
     M = t_out.size
     held = hold > 0.0
-    tiny = 1e-12 * max(1.0, t_final)
-    expo = -1.0 / (err_order + 1) if adaptive else 0.0
+    tiny = time_tolerance(t_final)
+    expo = error_exponent(err_order, adaptive)
 
     # every scratch array is a view of `work` (no reference count: solve_one is compiled with
     # _nrt=False, see _view); sizes as in workspace_size
@@ -536,7 +467,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
     t_sample = 0.0
     k1_valid = False
     first = True
-    h = fopts[O_FIRST_STEP] if fopts[O_FIRST_STEP] > 0 else 0.0
+    h = given_first_step(fopts[O_FIRST_STEP])
     n_acc = 0
     n_rej = 0
     n_eval = 0
@@ -593,36 +524,16 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
             j += 1
         # --- metrics at this accepted point
         norm = _plant_norm(y, xref, n_plant, angle)
-        q = 0.0
-        for i in range(nu):
-            d = u_cur[i] - uref[i]
-            q += d * d
-            metrics[lay_umax + i] = max(metrics[lay_umax + i], u_cur[i])
-            metrics[lay_umin + i] = min(metrics[lay_umin + i], u_cur[i])
-        for k in range(n_plant):
-            metrics[lay_sabs + k] = max(metrics[lay_sabs + k], abs(y[k]))
-        if t > 0.0:
-            # held input: constant on [t_prev, t); continuous: trapezoid
-            effort += (q_prev if held else 0.5 * (q_prev + q)) * (t - t_prev)
-        if norm >= settle_tol:
-            below = False
-        elif not below:
-            below = True
-            t_enter = t  # refined below when the crossing happened inside a step
+        q = input_metrics(u_cur, uref, metrics, nu)
+        state_metrics(y, metrics, lay_sabs, n_plant)
+        effort = add_effort(effort, q_prev, q, t_prev, t, held)
+        below, t_enter = settle_update(norm, settle_tol, below, t_enter, t)  # t_enter refined at the end
         q_prev = q
         t_prev = t
         # --- termination
-        if not np.isfinite(norm) or norm > div_bound:
-            status = DIVERGED
-            break
-        if conv_tol > 0.0 and norm < conv_tol:
-            status = CONVERGED
-            break
-        if t >= t_final - tiny:
-            status = FINISHED
-            break
-        if n_acc + n_rej >= max_steps:
-            status = STEP_LIMIT
+        stop = termination(norm, t, n_acc + n_rej, conv_tol, div_bound, t_final, tiny, max_steps)
+        if stop != RUNNING:
+            status = stop
             break
         # --- one step
         t_stop = t_final
@@ -643,10 +554,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
         err = 0.0
         st = 0
         while True:
-            hstep = h
-            if t + hstep * (1.0 + 1e-10) >= t_stop:
-                hstep = t_stop - t
-            t_new = t_stop if hstep == t_stop - t else t + hstep
+            hstep, t_new = clip_step(t, h, t_stop)
             st = _stages(field, law, A, b, c, t, y, hstep, K, ytmp, dtmp, ynew, pp, cp, u, held, uh, dch, lo, hi, kr,
                          n_plant)
             n_eval += s - 1
@@ -657,30 +565,24 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                 n_eval += 1
             if not adaptive:
                 break
-            if st != 0:
-                err = np.inf
-            else:
+            err = np.inf
+            if st == 0:
                 err = _error_norm(K, e, e3, dual, hstep, y, ynew, rtol, atol)
-                if not np.isfinite(err):
-                    err = np.inf
-            if err <= 1.0:
-                h = hstep * step_factor(err, expo, rejected)
+            err = attempt_error(st != 0, err)
+            h = next_step(hstep, err, expo, rejected, st != 0)
+            if accepted(err):
                 break
             n_rej += 1
             rejected = True
-            if st != 0:
-                h = 0.5 * hstep
-            else:
-                h = hstep * reject_factor(err, expo)
-            if h < 1e-12 * max(1.0, abs(t)) or n_acc + n_rej >= max_steps:
+            if gives_up(h, t, n_acc + n_rej, max_steps):
                 break
         if st != 0 and not adaptive:
             status = LEFT_DOMAIN
             break
-        if adaptive and err > 1.0:
+        if adaptive and not accepted(err):
             # no acceptable step: the step size underflowed or max_steps ran out
             status = STEP_LIMIT
-            if h < 1e-12 * max(1.0, abs(t)) and _boundary_within_reach(law, t, y, K[0], cp, u_side, dtmp, ytmp):
+            if step_underflow(h, t) and _boundary_within_reach(law, t, y, K[0], cp, u_side, dtmp, ytmp):
                 status = LEFT_DOMAIN
             break
         # --- accepted: the new point's input, before side steps reuse the work arrays
@@ -731,8 +633,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
             if ok:
                 for k in range(n):
                     y_out[j, k] = yside[k]
-                for k in range(n_plant):
-                    metrics[lay_sabs + k] = max(metrics[lay_sabs + k], abs(yside[k]))
+                state_metrics(yside, metrics, lay_sabs, n_plant)
                 ok = True
                 if held:
                     for i in range(nu):
@@ -744,12 +645,11 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                 if ok:
                     for i in range(nu):
                         u_out[j, i] = u_side[i]
-                        metrics[lay_umax + i] = max(metrics[lay_umax + i], u_side[i])
-                        metrics[lay_umin + i] = min(metrics[lay_umin + i], u_side[i])
+                    input_bounds(u_side, metrics, nu)
             j += 1
         # --- remember the step if ‖state − ref‖ falls below settle_tol inside it
         norm_new = _plant_norm(ynew, xref, n_plant, angle) if norm >= settle_tol else np.inf
-        if norm_new < settle_tol:
+        if settles_in_step(norm, norm_new, settle_tol):
             f_x = norm_new - settle_tol
             t_x = t
             h_x = hstep
@@ -772,14 +672,15 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
         else:
             k1_valid = False
 
-    if below and status != DIVERGED and t_x_end == t_enter:
+    is_settled = settled(below, status)
+    if refine_crossing(is_settled, t_x_end, t_enter):
         # the crossing happened inside the step [t_x, t_x + h_x]: find it by exact side steps
         tau, sides = _crossing(field, law, A, b, c, t_x, y_x, k0_x, h_x, f_x, Ks, ytmp, dtmp, yside, pp, cp, u_side,
                                held, uh_x, dch_x, lo, hi, kr, n_plant, xref, settle_tol, angle)
         t_enter = t_x + tau
         n_eval += sides * (s - 1)
     metrics[lay_eff] = effort
-    metrics[lay_eff + 1] = t_enter if (below and status != DIVERGED) else np.nan
+    metrics[lay_eff + 1] = settling_time(is_settled, t_enter)
     metrics[lay_eff + 2] = norm
     counts[C_ACCEPTED] = n_acc
     counts[C_REJECTED] = n_rej

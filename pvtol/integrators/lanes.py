@@ -1,9 +1,11 @@
 """The lane-batched stepper: trajectories advanced in lockstep lanes (SIMD across trajectories).
 
-The same method, step-size control, statuses, metrics and outputs as :func:`kernel.solve_one`,
-for continuous feedback (no hold, noise or delay) and with outputs inside a step served by the
+The same method, step-size control, statuses, metrics and outputs as `kernel.solve_one`, for
+continuous feedback (no hold, noise or delay) and with outputs inside a step served by the
 continuous extension (``I_DENSE = 1``; rk4 and any step whose extra stages leave the law's
-domain serve them by exact side steps, as solve_one does). ``LANES`` trajectories are in flight
+domain serve them by exact side steps, as solve_one does). Each lane's decisions (accept or
+reject, the next step size, termination, metrics, the settling record) are the functions of
+`pvtol.integrators.policy` that solve_one calls, called once per lane. ``LANES`` trajectories are in flight
 at once in a thread; each lane has its own time, step size, accept/reject, status, counters,
 metrics and output cursor, and a lane whose trajectory ends takes the thread's next initial
 state, so lanes stay busy; a thread takes the batch's next chunk of initial states when it
@@ -11,8 +13,8 @@ has started every trajectory of its last one (kernel._fetch_add, an atomic count
 threads stay busy too.
 
 No reference counting. The drivers are compiled with numba's ``_nrt=False``: no view, reshape
-or call takes an atomic reference count (with them, numba's NRT_incref/NRT_decref were a quarter
-of a batch's run time under perf). So nothing here allocates: the scratch is one float64
+or call takes an atomic reference count (with them, numba's NRT_incref/NRT_decref are a large
+share of a batch's run time in `perf record`). So nothing here allocates: the scratch is one float64
 buffer per thread, handed in by pvtol.simulation.lanes.run (sized by lane_workspace)
 and carved into views by _carve_lanes.
 
@@ -20,18 +22,18 @@ Layout. Every per-lane quantity the Runge–Kutta arithmetic touches is stored s
 lane-minor: ``K[row, k, lane]``, ``Y[k, lane]``, ``U[i, lane]``, the plant's and the law's
 parameters ``PPL[k, lane]``, ``CPL[k, lane]``. The stage combinations run with the lane index
 innermost (unit stride: packed loads, multiplies and adds), and the field and the law are
-called for each lane on *lane views* (:func:`_lane_view`: a 1-D array whose element k is
+called for each lane on *lane views* (`_lane_view`: a 1-D array whose element k is
 ``X[k, lane]``, stride ``LANES``, no reference count), so that ``s[2]`` in a law is a load of
 ``Y[2, lane]``: unit stride across the lane loop. Every lane array has LANES columns, whatever
 the number of lanes in use (nl, the first nl columns), so that a view's stride is a
 compile-time constant: LLVM then sees the rows of one array as one pointer plus constant
 offsets, and its run-time alias checks before a vectorized lane loop are a few per array
 rather than one per row and array. With the stride a run-time value (nl), the field's loop
-(six rows written, nine read) needed so many checks that LLVM took its vector body only for
-56 lanes or more: at 32 it ran scalar, about a tenth of a batch's time (benchmarks/limits.py).
+(six rows written, nine read) would need so many checks that LLVM takes its vector body only
+for many more lanes than LANES (`packed_instructions` counts what a change leaves packed).
 
-Specialization. :func:`solve_lanes` calls the field and the law as the globals FIELD and LAW,
-placeholders here; :func:`specialized` makes a copy of it whose globals are one plant's field
+Specialization. `solve_lanes` calls the field and the law as the globals FIELD and LAW,
+placeholders here; `specialized` makes a copy of it whose globals are one plant's field
 and one controller's law (numba-inlined copies: pvtol.simulation.lanes.inlined, one driver per
 built-in controller), so that the calls in the lane loop are direct and inlined, and no
 indirect call sits in it. Each copy is a module-level function of its own name, which numba
@@ -41,7 +43,7 @@ user's own compiled law or a Python law keeps the scalar kernel (kernel.solve_ba
 compiling a specialized lane kernel for it would cost more than it saves. A copy may also be
 given variants of the field and the law that take the sine and cosine of the angle (the
 paper's law: pvtol.simulation.lanes.TRIG_GIVEN); it then computes them once per lane and
-evaluation, for both (:func:`_eval_lanes_given`), where each would compute its own.
+evaluation, for both (`_eval_lanes_given`), where each would compute its own.
 
 Same answers. The lane loops do, for each lane, exactly the operations solve_one does, in the
 same order (fastmath is off, so LLVM neither contracts a·b + c into an FMA nor reassociates
@@ -49,9 +51,9 @@ sums: a packed lane and a scalar one give the same bits). So a trajectory gives 
 in any lane, alone or in any batch, and the same bits as the scalar kernel whenever the law
 and field themselves compute the same in both (tests/test_lanes.py checks both).
 
-Vectorization is checked on the generated assembly by :func:`packed_instructions` (used by
+Vectorization is checked on the generated assembly by `packed_instructions` (used by
 benchmarks/kernel.py, which prints it, and by tests/test_lanes.py on the lane arithmetic).
-:func:`solve_lanes` asks LLVM for 512-bit vectors (:func:`_prefer_wide_vectors`): on many CPUs
+`solve_lanes` asks LLVM for 512-bit vectors (`_prefer_wide_vectors`): on many CPUs
 with AVX-512 LLVM would otherwise vectorize for 256 bits.
 Whether the field and law vectorize depends on them: a scalar library call (libm's sin and
 cos) inside them keeps their part of the lane loop scalar; branch-free trigonometry lets it
@@ -80,15 +82,17 @@ from numba.extending import intrinsic
 from .. import _trig as trig
 from .._jit import jit
 from . import kernel as _k
-from .kernel import (CONVERGED, DIVERGED, FINISHED, LEFT_DOMAIN, STEP_LIMIT, _boundary_within_reach, _initial_step,
-                     _limit, _stages, _view, crossing_bracket, crossing_tau, dense_point, reject_factor,
-                     step_factor)
+from .kernel import _boundary_within_reach, _initial_step, _limit, _stages, _view, dense_point
+from .policy import (LEFT_DOMAIN, STEP_LIMIT, accepted, add_effort, attempt_error, clip_step, crossing_bracket,
+                     crossing_found, crossing_hit, crossing_tau, error_exponent, error_from_sums, error_scale,
+                     given_first_step, gives_up, input_bounds, input_metrics, next_step, refine_crossing,
+                     settle_update, settled, settles_in_step, settling_time, state_metrics, step_underflow,
+                     termination, time_tolerance)
 
 #: lanes in flight per thread, at most (fewer when the batch has fewer trajectories)
 LANES = 32
 #: trajectories per chunk of a parallel batch, at most: each thread takes the next chunk when it
-#: needs one, so the threads end at most about one trajectory apart (with chunks of 16 lanes'
-#: worth dealt out in turn, one thread waited for the other 8-16 % of a theorem chunk's wall time)
+#: needs one, so the threads end at most about one trajectory apart
 CHUNK = 4 * LANES
 
 # per-lane integer state, rows of LI
@@ -102,7 +106,7 @@ N_LF = 17
 # LF's rows after those N_LF, 2 n of them (n: the states): n rows of the plant's reference state
 # XREF[i] (the first n_plant used), then n of the largest |state| at the lane's points so far
 # (merged into METRICS when the trajectory closes): lane-minor, so that lane loops compute the
-# norms and those metrics (:func:`_lf_rows`)
+# norms and those metrics (`_lf_rows`)
 # lane phases (REFINE: the trajectory has ended; its lane takes the exact steps of the settling
 # crossing's regula falsi, one probe per attempt of the other lanes)
 IDLE, POINT, ATTEMPT, ACCEPTED, REFINE = 0, 1, 2, 3, 4
@@ -173,7 +177,7 @@ def _eval_lanes(field, law, nl, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_to
     The field's status is or-ed into ST only where it is not 0: a field that always returns 0
     (eq. (1)'s) then leaves ST out of its loop. An ``ST[l] |= field(...)`` loads and stores ST
     between the stores of DS, which LLVM cannot prove apart (both lie in the one scratch
-    buffer): it kept the field's loop from vectorizing (:func:`_lane_view`)."""
+    buffer): it kept the field's loop from vectorizing (`_lane_view`)."""
     # separate loops over the lanes, each without an inner loop: LLVM vectorizes innermost loops only
     for l in range(nl):
         ST[l] = law(TS[l], _lane_view(X, l), _lane_view(CPL, l), _lane_view(U, l), _lane_view(DS, l))
@@ -187,12 +191,12 @@ def _eval_lanes(field, law, nl, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_to
 
 @jit(error_model="numpy", inline="always")
 def _eval_lanes_given(field, law, row, nl, TS, X, PPL, CPL, U, DS, ST, lo, hi, kr, field_too, SN, CS):
-    """:func:`_eval_lanes` for a field and a law that take the sine and cosine of the state's
+    """`_eval_lanes` for a field and a law that take the sine and cosine of the state's
     X[row] as two more arguments (e.g. pvtol.model.dynamics.field_given and
     pvtol.controllers.paper.paper_law_given): computed once per lane, in a lane loop of their
     own, into SN and CS, where the law and the field would each compute them (the same function
-    of the same value: the same bits). The paper's law and field spend 88 of their 232 flops
-    on each sine and cosine pair (benchmarks/limits.py)."""
+    of the same value: the same bits). The sine and cosine are a large part of the paper's law's
+    and field's flops (`python benchmarks/limits.py` counts them)."""
     for l in range(nl):
         sn, cs = trig.sincos(X[row, l])
         SN[l] = sn
@@ -215,8 +219,8 @@ def _sum_rows(coef, i, Kf, ACC):
     time: the same roundings as one term per loop, with a quarter of the loads and stores of ACC).
 
     The first loop starts from the literal 0.0 where the others start from ACC[q] (0.0 + x, not
-    x: the same bits as a zeroed ACC, -0.0 included), so that ACC is not zeroed first: that was
-    a call to memset per sum, 3-4 % of a batch's time."""
+    x: the same bits as a zeroed ACC, -0.0 included), so that ACC is not zeroed first (a call to
+    memset per sum)."""
     m = ACC.size
     cnt = 0
     j0 = j1 = j2 = 0
@@ -336,7 +340,7 @@ def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, SC
         for q in range(m):
             E3[q] = 0.0
     for q in range(m):
-        SC[q] = atol + rtol * max(abs(Yf[q]), abs(YNf[q]))
+        SC[q] = error_scale(atol, rtol, Yf[q], YNf[q])
     for q in range(m):
         E5[q] = (E5[q] / SC[q]) ** 2
     for q in range(m):
@@ -350,13 +354,7 @@ def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, SC
         for l in range(nl):
             A3[l] += E3[k * nl + l]
     for l in range(nl):
-        if not dual:
-            ERR[l] = abs(HS[l]) * np.sqrt(A5[l] / n)
-        else:
-            deno = A5[l] + 0.01 * A3[l]
-            if deno <= 0.0:
-                deno = 1.0
-            ERR[l] = abs(HS[l]) * A5[l] / np.sqrt(deno * n)
+        ERR[l] = error_from_sums(A5[l], A3[l], dual, HS[l], n)
 
 
 @jit(error_model="numpy", inline="always")
@@ -420,7 +418,7 @@ def _start(l, i, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n
     LI[L_PHASE, l] = POINT
     LI[L_FIRST, l] = 1
     LF[F_T, l] = 0.0
-    LF[F_H, l] = fopts[_k.O_FIRST_STEP] if fopts[_k.O_FIRST_STEP] > 0 else 0.0
+    LF[F_H, l] = given_first_step(fopts[_k.O_FIRST_STEP])
     LF[F_EFF, l] = 0.0
     LF[F_QPREV, l] = 0.0
     LF[F_TPREV, l] = 0.0
@@ -466,7 +464,7 @@ def _refine_next(l, LI, LF):
     (τ = the bracket's upper end, in LF[F_TAU]); else the next probe's τ in LF[F_TAU]."""
     lo_t = LF[F_RLO, l]
     hi_t = LF[F_RHI, l]
-    if LI[L_RIT, l] >= 60 or hi_t - lo_t <= 1e-13 * max(1.0, abs(LF[F_T, l])):
+    if crossing_found(lo_t, hi_t, LF[F_T, l], LI[L_RIT, l]):
         LF[F_TAU, l] = hi_t
         return True
     LI[L_RIT, l] += 1
@@ -484,9 +482,9 @@ def _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX
     i = LI[L_IDX, l]
     T_END[i] = LF[F_T, l]
     LI[L_STAT, l] = status
-    below = LI[L_BELOW, l] != 0 and status != DIVERGED
-    if not (below and LF[F_TXE, l] == LF[F_TENTER, l]):
-        _close(l, LF[F_TENTER, l] if below else np.nan, s, nu, n_plant, LI, LF, METRICS, COUNTS, STATUS)
+    is_settled = settled(LI[L_BELOW, l] != 0, status)
+    if not refine_crossing(is_settled, LF[F_TXE, l], LF[F_TENTER, l]):
+        _close(l, settling_time(is_settled, LF[F_TENTER, l]), s, nu, n_plant, LI, LF, METRICS, COUNTS, STATUS)
         return True
     n = Y.shape[0]
     for k in range(n):
@@ -516,7 +514,7 @@ def _refine_probe(l, failed, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF
     t_cross = LF[F_RHI, l]
     if not failed:
         f = _lane_norm(YN, l, XREF, LI[L_IDX, l], n_plant, angle) - settle_tol
-        if abs(f) <= 1e-9 * settle_tol:
+        if crossing_hit(f, settle_tol):
             done = True
             t_cross = tau
         else:
@@ -645,7 +643,7 @@ TRIG_ROW = -1
 
 def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, Y_OUT,
                 U_OUT, METRICS, COUNTS, STATUS, T_END, WF, size, NEXT):
-    """The lane kernel (its compiled copies: :func:`specialized`). Trajectories in chunks of
+    """The lane kernel (its compiled copies: `specialized`). Trajectories in chunks of
     `size`, taken in turn by LANES lanes (a lane whose trajectory ends takes the next one, across
     chunks); each thread running a batch takes the next chunk nobody has taken (NEXT[0]: a
     counter shared by the threads, zero at the start) when its lanes have used up the last, so
@@ -682,8 +680,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     nu = lo.size
     s = b.size
     M = t_out.size
-    tiny = 1e-12 * max(1.0, t_final)
-    expo = -1.0 / (err_order + 1) if adaptive else 0.0
+    tiny = time_tolerance(t_final)
+    expo = error_exponent(err_order, adaptive)
     last = s - 1 if fsal else s  # the row of K holding f(t_new, y_new)
 
     # this thread's trajectories: chunks taken from NEXT as its lanes need them
@@ -720,8 +718,8 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
         # (the state from the extension, the input from the law alone, evaluated for the whole
         # block at once), until none is left. Last, the accepted steps finished. Every
         # evaluation goes through the one _eval_lanes call below: each call site is a copy of
-        # the inlined law and field, compiled anew (one site fewer took the paper's driver's
-        # first compile from 66 to 56 s, and ran 1.04× faster). A lane started while the points
+        # the inlined law and field, compiled anew (each site lengthens the driver's first
+        # compile). A lane started while the points
         # are processed waits for the next round.
         need_k0 = False
         for l in range(nl):
@@ -793,14 +791,11 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     j = OJ[q]
                     for k in range(n):
                         Y_OUT[i, j, k] = YT[k, q]
-                    for k in range(n_plant):
-                        METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(YT[k, q]))
+                    state_metrics(_lane_view(YT, q), METRICS[i], lay_sabs, n_plant)
                     if ST[q] == 0:
                         for ii in range(nu):
-                            ucur = U[ii, q]
-                            U_OUT[i, j, ii] = ucur
-                            METRICS[i, ii] = max(METRICS[i, ii], ucur)
-                            METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
+                            U_OUT[i, j, ii] = U[ii, q]
+                        input_bounds(_lane_view(U, q), METRICS[i], nu)
             elif r == 0:
                 # ---------------- points: every lane that has arrived at a point (accepted a step, or
                 # started). First the first stage of the lanes that started (PS: each lane's status)
@@ -847,31 +842,16 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         # metrics at this accepted point
                         norm = NRM[l]
                         LF[F_NORM, l] = norm
-                        q = 0.0
-                        for ii in range(nu):
-                            ucur = UC[ii, l]
-                            d = ucur - UREF[i, ii]
-                            q += d * d
-                            METRICS[i, ii] = max(METRICS[i, ii], ucur)
-                            METRICS[i, nu + ii] = min(METRICS[i, nu + ii], ucur)
-                        if t > 0.0:
-                            LF[F_EFF, l] += 0.5 * (LF[F_QPREV, l] + q) * (t - LF[F_TPREV, l])
-                        if norm >= settle_tol:
-                            LI[L_BELOW, l] = 0
-                        elif LI[L_BELOW, l] == 0:
-                            LI[L_BELOW, l] = 1
-                            LF[F_TENTER, l] = t
+                        q = input_metrics(_lane_view(UC, l), UREF[i], METRICS[i], nu)
+                        LF[F_EFF, l] = add_effort(LF[F_EFF, l], LF[F_QPREV, l], q, LF[F_TPREV, l], t, False)
+                        below, t_enter = settle_update(norm, settle_tol, LI[L_BELOW, l] != 0, LF[F_TENTER, l], t)
+                        LI[L_BELOW, l] = 1 if below else 0
+                        LF[F_TENTER, l] = t_enter
                         LF[F_QPREV, l] = q
                         LF[F_TPREV, l] = t
-                        # termination
-                        if not np.isfinite(norm) or norm > div_bound:
-                            status = DIVERGED
-                        elif conv_tol > 0.0 and norm < conv_tol:
-                            status = CONVERGED
-                        elif t >= t_final - tiny:
-                            status = FINISHED
-                        elif LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
-                            status = STEP_LIMIT
+                        # termination (RUNNING: none)
+                        status = termination(norm, t, LI[L_NACC, l] + LI[L_NREJ, l], conv_tol, div_bound, t_final,
+                                             tiny, max_steps)
                     if status >= 0:
                         nxt, cend = _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XREF, Y0,
                                          PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
@@ -907,11 +887,9 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         HS[l] = LF[F_TAU, l]
                         LF[F_TNEW, l] = t + HS[l]
                         continue
-                    hstep = LF[F_H, l]
                     # no hold or delay here: a step stops only at t_final (solve_one's t_stop)
-                    if t + hstep * (1.0 + 1e-10) >= t_final:
-                        hstep = t_final - t
-                    LF[F_TNEW, l] = t_final if hstep == t_final - t else t + hstep
+                    hstep, t_new = clip_step(t, LF[F_H, l], t_final)
+                    LF[F_TNEW, l] = t_new
                     HS[l] = hstep
                 for k in range(n):
                     for l in range(nl):
@@ -943,31 +921,22 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     t = LF[F_T, l]
                     hstep = HS[l]
                     status = -1
-                    accepted = True
+                    taken = True
                     if not adaptive:
                         if SA[l] != 0:
                             status = LEFT_DOMAIN
-                            accepted = False
+                            taken = False
                     else:
-                        err = np.inf
-                        if SA[l] == 0:
-                            err = ERR[l]
-                            if not np.isfinite(err):
-                                err = np.inf
-                        if err <= 1.0:
-                            LF[F_H, l] = hstep * step_factor(err, expo, LI[L_REJ, l] != 0)
-                        else:
-                            accepted = False
+                        err = attempt_error(SA[l] != 0, ERR[l])
+                        h = next_step(hstep, err, expo, LI[L_REJ, l] != 0, SA[l] != 0)
+                        LF[F_H, l] = h
+                        if not accepted(err):
+                            taken = False
                             LI[L_NREJ, l] += 1
                             LI[L_REJ, l] = 1
-                            if SA[l] != 0:
-                                h = 0.5 * hstep
-                            else:
-                                h = hstep * reject_factor(err, expo)
-                            LF[F_H, l] = h
-                            if h < 1e-12 * max(1.0, abs(t)) or LI[L_NACC, l] + LI[L_NREJ, l] >= max_steps:
+                            if gives_up(h, t, LI[L_NACC, l] + LI[L_NREJ, l], max_steps):
                                 status = STEP_LIMIT
-                                if h < 1e-12 * max(1.0, abs(t)):
+                                if step_underflow(h, t):
                                     i = LI[L_IDX, l]
                                     for k in range(n):
                                         y1[k] = Y[k, l]
@@ -978,7 +947,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         nxt, cend = _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XREF, Y0,
                                          PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
                         continue
-                    if not accepted:
+                    if not taken:
                         continue  # another attempt, with the new step size
                     if adaptive:
                         for ii in range(nu):
@@ -1039,20 +1008,18 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                                z2, lo, hi, kr, n_plant) == 0:
                         for k in range(n):
                             Y_OUT[i, j, k] = w3[k]
-                        for k in range(n_plant):
-                            METRICS[i, lay_sabs + k] = max(METRICS[i, lay_sabs + k], abs(w3[k]))
+                        state_metrics(w3, METRICS[i], lay_sabs, n_plant)
                         if law_f(t_out[j], w3, cp1, u1, w2) == 0:
                             _limit(u1, lo, hi, kr)
                             for ii in range(nu):
                                 U_OUT[i, j, ii] = u1[ii]
-                                METRICS[i, ii] = max(METRICS[i, ii], u1[ii])
-                                METRICS[i, nu + ii] = min(METRICS[i, nu + ii], u1[ii])
+                            input_bounds(u1, METRICS[i], nu)
                     j += 1
                 LI[L_J, l] = j
             # remember the step if ‖state − ref‖ falls below settle_tol inside it
             if LF[F_NORM, l] >= settle_tol:
                 norm_new = NRM[l] if WR[l] == 0 else _lane_norm(YN, l, XREF, i, n_plant, angle)
-                if norm_new < settle_tol:
+                if settles_in_step(LF[F_NORM, l], norm_new, settle_tol):
                     LF[F_FX, l] = norm_new - settle_tol
                     LF[F_TX, l] = t
                     LF[F_HX, l] = hstep
@@ -1083,15 +1050,15 @@ LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, t
 
 def specialized(field, law, name: str, given=None):
     """The lane kernel for one plant field and law (compiled functions numba inlines: see
-    pvtol.simulation.lanes.inlined): a copy of :func:`solve_lanes` whose globals FIELD and LAW
+    pvtol.simulation.lanes.inlined): a copy of `solve_lanes` whose globals FIELD and LAW
     are them, compiled with LANES_SIG on first use and cached under `name` (each copy its own
     cache entry). A copy rather than a generic function inlined into one driver per law: numba
-    deep-copies an inlined function's IR once per block with its whole scope, which took 23 of
-    the 55 s of the paper's driver's first compile.
+    deep-copies an inlined function's IR once per block with its whole scope, which adds a large
+    part of the driver's first compile.
 
     given: (field_given, law_given, row), or None: the same field and law taking the sine and
     cosine of state `row` as two more arguments (inlined compiled functions), which the copy
-    then evaluates in their place (:func:`_eval_lanes_given`); field and law still serve the
+    then evaluates in their place (`_eval_lanes_given`); field and law still serve the
     scalar paths."""
     f = solve_lanes
     glob = dict(f.__globals__)  # a copy: this module's own FIELD and LAW stay placeholders
