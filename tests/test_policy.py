@@ -28,7 +28,8 @@ ALLOWED = {0.0, 1.0, 2.0}
 SHARED = {"termination", "next_step", "accepted", "attempt_error", "gives_up", "step_underflow", "clip_step",
           "time_tolerance", "error_exponent", "given_first_step", "input_metrics", "input_bounds", "state_metrics",
           "add_effort", "settle_update", "settles_in_step", "settled", "refine_crossing", "settling_time",
-          "crossing_found", "crossing_hit", "crossing_tau", "crossing_bracket", "error_scale", "error_from_sums"}
+          "crossing_found", "crossing_hit", "crossing_tau", "crossing_bracket", "error_scale", "error_from_sums", "due",
+          "inside"}
 
 
 def _numbers(path):
@@ -94,8 +95,8 @@ def test_the_step_size_rule_is_the_documented_one():
     assert step(2.0, 1e-30, p, False, False) == 2.0 * policy.MAX_FACTOR  # the growth is capped
     assert step(2.0, 1e-30, p, True, False) == 2.0 * policy.MAX_FACTOR_AFTER_REJECT
     err = 0.3
-    assert step(2.0, err, p, False, False) == 2.0 * min(policy.MAX_FACTOR, policy.SAFETY / math.sqrt(
-        math.sqrt(math.sqrt(err))))
+    assert step(2.0, err, p, False, False) == 2.0 * min(policy.MAX_FACTOR, policy.SAFETY * (1.0 / math.sqrt(
+        math.sqrt(math.sqrt(err)))))
     assert step(2.0, 1e30, p, False, False) == 2.0 * policy.MIN_FACTOR  # the shrink is capped
     assert step(2.0, 3.0, p, False, False) == 2.0 * max(policy.MIN_FACTOR, policy.SAFETY * 3.0 ** p)
     assert step(2.0, np.inf, p, False, True) == policy.FAILED_FACTOR * 2.0
@@ -149,8 +150,8 @@ def test_the_metrics_and_the_settling_record():
 
 # a batch that takes every branch of the policy at once: rejects (loose tolerance), divergence,
 # the domain's edge, the step limit, settling inside a step, early stop
-EVERY_BRANCH = dict(t_final=12.0, rtol=1e-4, atol=1e-6, diverge_bound=6.5, settle_tol=0.3, converge_tol=0.02,
-                    max_steps=150)
+EVERY_BRANCH = {"t_final": 12.0, "rtol": 1e-4, "atol": 1e-6, "diverge_bound": 8.0, "settle_tol": 0.3,
+                "converge_tol": 0.02, "max_steps": 60, "eps": 0.3, "u_max": [3.0, 2.0], "u_min": [0.1, -2.0]}
 
 
 def test_the_lane_kernel_is_the_scalar_kernel_on_every_branch_of_the_policy(monkeypatch):
@@ -158,6 +159,7 @@ def test_the_lane_kernel_is_the_scalar_kernel_on_every_branch_of_the_policy(monk
     lo = np.array([-5, -5, -np.pi / 3, -3, -3, -1.0])
     X = lo + (-2 * lo) * np.random.default_rng(11).random((48, 6))
     X[3, 2] = 1.5707  # at the edge of the law's domain
+    X[4, 2], X[4, 5] = 1.56, 2.0  # near it, turning towards it
     X[5] = 0.01 * X[5]  # near the target: converges early
     lane = Simulator(**EVERY_BRANCH)
     assert lane._lane_driver is not None

@@ -1,4 +1,10 @@
-"""Runge–Kutta integration of controlled ODEs, compiled and batched. Knows nothing of aircraft."""
+"""Runge–Kutta integration of controlled ODEs, compiled and batched. Knows nothing of aircraft.
+
+`kernel` is the scalar stepper (one trajectory at a time), `lanes` the SIMD one (trajectories in
+lockstep lanes), `tableau` the methods as data; `policy` is what both steppers decide per
+trajectory (accept or reject, the next step size, termination, metrics, the settling time) and
+every constant of it.
+"""
 
 from enum import IntEnum
 

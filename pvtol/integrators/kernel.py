@@ -44,10 +44,10 @@ from numba.extending import intrinsic
 
 from .._jit import compiled, jit
 from .._nbtypes import FieldType, LawType
-from .policy import (FINISHED, LEFT_DOMAIN, RUNNING, STEP_LIMIT, BOUNDARY_FIRST_PROBE, BOUNDARY_REACH, accepted,
+from .policy import (FINISHED, LEFT_DOMAIN, RUNNING, STEP_LIMIT, accepted, boundary_probes, due,
                      add_effort, attempt_error, clip_step, crossing_bracket, crossing_found, crossing_hit, crossing_tau,
                      error_exponent, error_from_sums, error_scale, given_first_step, gives_up, initial_guess,
-                     initial_refined, input_bounds, input_metrics, next_step, refine_crossing, settle_update, settled,
+                     initial_refined, input_bounds, inside, input_metrics, next_step, refine_crossing, settle_update, settled,
                      settles_in_step, settling_time, state_metrics, step_underflow, termination, time_tolerance)
 # the statuses and the step-size factors stay importable from here (pvtol.integrators.Status reads them)
 from .policy import CONVERGED, DIVERGED, error_power, reject_factor, step_factor  # noqa: F401
@@ -313,8 +313,8 @@ def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
     Asked when the step size has underflowed: a law that blows up at its domain boundary
     (the paper's u1 = (g + r2)/cos θ at |θ| = π/2) makes the error test fail ever closer to the
     boundary, without any stage crossing it."""
-    tau = BOUNDARY_FIRST_PROBE * max(1.0, abs(t))
-    while tau <= BOUNDARY_REACH * (1.0 + abs(t)):
+    tau, reach = boundary_probes(t)
+    while tau <= reach:
         for k in range(y.size):
             ytmp[k] = y[k] + tau * f[k]
         if law(t + tau, ytmp, cp, u, ds) != 0:
@@ -499,7 +499,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
             k_sample += 1
             t_sample = k_sample * hold
         # --- arrivals: an input applied from now on (held until the next arrival)
-        while q_count > 0 and q_time[q_head] <= t + tiny:
+        while q_count > 0 and due(q_time[q_head], t, tiny):
             for i in range(nu):
                 uh[i] = q_u[q_head * nu + i]
             q_head = (q_head + 1) % n_queue
@@ -516,7 +516,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
             for i in range(nu):
                 u_cur[i] = u[i]
         # --- outputs at exactly this time
-        while j < M and t_out[j] <= t + tiny:
+        while j < M and due(t_out[j], t, tiny):
             for k in range(n):
                 y_out[j, k] = y[k]
             for i in range(nu):
@@ -591,7 +591,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                 u_cur[i] = u[i]
         # --- outputs strictly inside (t, t_new): continuous extension, or side steps
         interp = False
-        if dense and j < M and t_out[j] < t_new - tiny:
+        if dense and j < M and inside(t_out[j], t_new, tiny):
             interp = True
             for i in range(s + 1, n_rows):  # the extension's extra stages, once for the step
                 stage_point(A, K, i, y, hstep, ytmp)
@@ -619,7 +619,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                             if w != 0.0:
                                 acc += w * K[jj, k]
                         F[r, k] = hstep * acc
-        while j < M and t_out[j] < t_new - tiny:
+        while j < M and inside(t_out[j], t_new, tiny):
             ok = True
             if interp:
                 dense_point(F, n_dense, (t_out[j] - t) / hstep, y, yside)

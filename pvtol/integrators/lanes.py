@@ -84,8 +84,8 @@ from .._jit import jit
 from . import kernel as _k
 from .kernel import _boundary_within_reach, _initial_step, _limit, _stages, _view, dense_point
 from .policy import (LEFT_DOMAIN, STEP_LIMIT, accepted, add_effort, attempt_error, clip_step, crossing_bracket,
-                     crossing_found, crossing_hit, crossing_tau, error_exponent, error_from_sums, error_scale,
-                     given_first_step, gives_up, input_bounds, input_metrics, next_step, refine_crossing,
+                     crossing_found, crossing_hit, crossing_tau, due, error_exponent, error_from_sums, error_scale,
+                     given_first_step, gives_up, input_bounds, input_metrics, inside, next_step, refine_crossing,
                      settle_update, settled, settles_in_step, settling_time, state_metrics, step_underflow,
                      termination, time_tolerance)
 
@@ -320,7 +320,7 @@ def _output_pending(l, M, t_out, tiny, n_rows, LI, LF):
     if LI[L_PHASE, l] != ACCEPTED or LI[L_EXTRA, l] != 1 + n_rows:
         return False
     j = LI[L_J, l]
-    return j < M and t_out[j] < LF[F_TNEW, l] - tiny
+    return j < M and inside(t_out[j], LF[F_TNEW, l], tiny)
 
 
 @jit(error_model="numpy", inline="always")
@@ -359,7 +359,8 @@ def _error_lanes(Kf, e, e3, dual, HS, Y, YN, rtol, atol, ERR, A5, A3, E5, E3, SC
 
 @jit(error_model="numpy", inline="always")
 def _lane_norm(X, l, XREF, i, n_plant, angle):
-    """kernel._plant_norm of lane l of X against XREF[i] (the same arithmetic, no array view)."""
+    """kernel._plant_norm of lane l of X against XREF[i] (the same arithmetic, no array view:
+    X may have any number of columns)."""
     acc = 0.0
     for k in range(n_plant):
         d = X[k, l] - XREF[i, k]
@@ -832,7 +833,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     if status < 0:
                         # outputs at exactly this time
                         j = LI[L_J, l]
-                        while j < M and t_out[j] <= t + tiny:
+                        while j < M and due(t_out[j], t, tiny):
                             for k in range(n):
                                 Y_OUT[i, j, k] = Y[k, l]
                             for ii in range(nu):
@@ -953,7 +954,7 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         for ii in range(nu):
                             UC[ii, l] = U[ii, l]
                     j = LI[L_J, l]
-                    if dense and j < M and t_out[j] < LF[F_TNEW, l] - tiny:
+                    if dense and j < M and inside(t_out[j], LF[F_TNEW, l], tiny):
                         LI[L_EXTRA, l] = 1
                         any_extra = True
                     LI[L_PHASE, l] = ACCEPTED  # finished below, after the extra stages
@@ -994,13 +995,13 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
             if extra != 0:
                 first_bad = extra - 1  # n_rows: none
                 LI[L_NEVAL, l] += min(first_bad + 1, n_rows) - (s + 1)
-            if j < M and t_out[j] < t_new - tiny:
+            if j < M and inside(t_out[j], t_new, tiny):
                 for k in range(n):
                     y1[k] = Y[k, l]
                     Ks[0, k] = K[0, k, l]
                 for k in range(cp1.size):  # the law's parameters, contiguous (no view of CP per output)
                     cp1[k] = CP[i, k]
-                while j < M and t_out[j] < t_new - tiny:
+                while j < M and inside(t_out[j], t_new, tiny):
                     for k in range(n):
                         Ks[0, k] = K[0, k, l]
                     LI[L_NEVAL, l] += s - 1

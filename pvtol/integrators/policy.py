@@ -26,8 +26,9 @@ A step that would end within a relative LAST_STEP_STRETCH of the next stop time 
 underflows, h < MIN_STEP·max(1, |t|) (`step_underflow`), or the attempts reach max_steps; it then
 ends with the step limit, or having left the domain when the law's domain ends within an Euler
 step of length BOUNDARY_REACH·(1 + |t|) (probed from BOUNDARY_FIRST_PROBE·max(1, |t|), doubling;
-`kernel._boundary_within_reach`). The automatic first step is Hairer's (`initial_guess`,
-`initial_refined`).
+`boundary_probes`). The automatic first step is Hairer's (`initial_guess`, `initial_refined`).
+An output time is served at a point when it is due (`due`), else inside the step that follows
+it when it lies before the step's end (`inside`), both to the time tolerance below.
 
 **Termination**, checked at every accepted point in this order (`termination`):
 
@@ -491,6 +492,70 @@ def termination(norm, t, n_steps, conv_tol, div_bound, t_final, tiny, max_steps)
     if n_steps >= max_steps:
         return STEP_LIMIT
     return RUNNING
+
+
+@jit(error_model="numpy", inline="always")
+def boundary_probes(t):
+    """The lengths of the Euler probes for the law's domain boundary at time t, asked when the
+    step size underflows: from the first, doubling, up to the longest.
+
+    Parameters
+    ----------
+    t : float
+        The time.
+
+    Returns
+    -------
+    first : float
+        BOUNDARY_FIRST_PROBE·max(1, |t|).
+    reach : float
+        BOUNDARY_REACH·(1 + |t|).
+    """
+    return BOUNDARY_FIRST_PROBE * max(1.0, abs(t)), BOUNDARY_REACH * (1.0 + abs(t))
+
+
+@jit(error_model="numpy", inline="always")
+def due(t_event, t, tiny):
+    """Whether an output time or an input's arrival at t_event is served at the point t:
+    t_event ≤ t + tiny.
+
+    Parameters
+    ----------
+    t_event : float
+        The output or arrival time.
+    t : float
+        The point's time.
+    tiny : float
+        `time_tolerance` of t_final.
+
+    Returns
+    -------
+    bool
+        Whether it is.
+    """
+    return t_event <= t + tiny
+
+
+@jit(error_model="numpy", inline="always")
+def inside(t_event, t_new, tiny):
+    """Whether an output time t_event (not served at the step's start) lies inside the step that
+    ends at t_new: t_event < t_new − tiny (else the step's end serves it).
+
+    Parameters
+    ----------
+    t_event : float
+        The output time.
+    t_new : float
+        The step's end.
+    tiny : float
+        `time_tolerance` of t_final.
+
+    Returns
+    -------
+    bool
+        Whether it does.
+    """
+    return t_event < t_new - tiny
 
 
 # ------------------------------------------------------------------ metrics
