@@ -7,9 +7,9 @@ kernels own the arithmetic of the method (stages, error estimates, the continuou
 this module owns the decisions and every constant they use.
 
 **Step size** (Hairer, Nørsett & Wanner, *Solving ODEs I*, II.4). An attempt of length h from
-(t, y) to y_new has the scaled error
+(t, y) to y_new, with the method's error estimate h·est, has the scaled error
 
-    err = ‖ est / (atol + rtol·max(|y|, |y_new|)) ‖_RMS                     (`error_scale`)
+    err = |h| · ‖ est / (atol + rtol·max(|y|, |y_new|)) ‖_RMS               (`error_scale`)
 
 (DOP853: err = |h|·a5 / √(n·(a5 + DUAL_WEIGHT·a3)) from the sums of squares a5, a3 of its 5th-
 and 3rd-order estimates; `error_from_sums`), and err = ∞ when a stage left the law's domain or
@@ -44,8 +44,8 @@ and smallest input and the largest |state| (also at the output times inside step
 effort ∫‖u − u_ref‖² dt, by the trapezoid rule (continuous feedback) or exactly for an input held
 between the points (sampled feedback).
 
-**Settling time**: the time d last fell below settle_tol and stayed below (`settle_update`,
-`settled`). When d crosses inside a step (`settles_in_step`), the crossing is refined on exact
+**Settling time**: the time d last fell below settle_tol and stayed below, for a trajectory that
+ends below it and has not diverged (`settle_update`, `settled`). When d crosses inside a step (`settles_in_step`), the crossing is refined on exact
 steps from the step's start by Anderson and Björck's regula falsi (`crossing_tau`,
 `crossing_bracket`) until |d − settle_tol| ≤ CROSSING_FTOL·settle_tol, the bracket is shorter
 than CROSSING_WIDTH·max(1, |t|) (`crossing_found`), or CROSSING_PROBES probes.
@@ -62,10 +62,10 @@ FINISHED, CONVERGED, DIVERGED, LEFT_DOMAIN, STEP_LIMIT = 0, 1, 2, 3, 4
 RUNNING = -1
 
 # --- step-size control
-SAFETY = 0.9  # the optimal step size err^p·h, times this
-MIN_FACTOR = 0.2  # the least a rejection shrinks the step by
-MAX_FACTOR = 10.0  # the most an accepted step grows the next one by
-MAX_FACTOR_AFTER_REJECT = 1.0  # ... right after a rejection: no growth
+SAFETY = 0.9  # the step size the error predicts, h·err^p, times this
+MIN_FACTOR = 0.2  # a rejected step is retried with at least this fraction of its length
+MAX_FACTOR = 10.0  # an accepted step's successor is at most this many times as long
+MAX_FACTOR_AFTER_REJECT = 1.0  # ... and at most this many right after a rejection: no growth
 FAILED_FACTOR = 0.5  # the retried step after an attempt whose stage left the law's domain
 DUAL_WEIGHT = 0.01  # the weight of DOP853's 3rd-order estimate in its error norm
 LAST_STEP_STRETCH = 1e-10  # a step ending within this fraction of it from a stop time ends there
