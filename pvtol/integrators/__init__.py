@@ -8,7 +8,7 @@ every constant of it.
 
 from enum import IntEnum
 
-from . import kernel
+from . import kernel, policy
 from .tableau import ButcherTableau, METHODS, RK4, DOPRI5, DOP853
 
 
@@ -22,4 +22,4 @@ class Status(IntEnum):
     STEP_LIMIT = kernel.STEP_LIMIT    #: max_steps reached, or the step size underflowed
 
 
-__all__ = ["ButcherTableau", "METHODS", "RK4", "DOPRI5", "DOP853", "Status", "kernel"]
+__all__ = ["ButcherTableau", "METHODS", "RK4", "DOPRI5", "DOP853", "Status", "kernel", "policy"]

@@ -246,6 +246,21 @@ def dense_point(F, n_dense, th, y, out):
     """The continuous extension at θ = (t − t_step)/h, into out: Hairer's nested form
     y + θ(F0 + (1−θ)(F1 + θ(F2 + (1−θ)(F3 + …)))) over rows F[0:n_dense] (both kernels).
 
+    Parameters
+    ----------
+    F : array (rows, n)
+        The step's coefficients (rows 0–2 from its ends and slopes, the others from the stages).
+    n_dense : int
+        The rows of F in use.
+    th : float
+        θ in [0, 1].
+    y : array (n,)
+        The state at the step's start (a lane view in the lane kernel).
+    out : array (n,)
+        Written: the state at θ.
+
+    Notes
+    -----
     Each state's nesting is a chain of 2·n_dense dependent operations; the states are taken four
     at a time, each in its own local, so that their chains run side by side (the rest one by
     one; `python benchmarks/dense_point.py` times this against one state at a time, called as the
@@ -356,14 +371,48 @@ def _crossing(field, law, A, b, c, t, y, k0, h, f_end, Ks, ytmp, dy, yside, pp, 
 @jit(error_model="numpy", _nrt=False)
 def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref, noise,
               y_out, u_out, metrics, counts, work):
-    """Integrate one trajectory. Writes y_out (M, n), u_out (M, nu), metrics, counts; ``work``
-    is scratch of length workspace_size(...), kept alive by the caller. noise = [seed, σ_0, …]
-    with one σ per plant state. A, c: the method's extended tableau (ButcherTableau.extended:
-    its stages, f_new, the extra stages of its continuous extension); W (rows, s + 1 + extra):
-    the continuous extension's weights (ButcherTableau.dense; no rows: none).
+    """Integrate one trajectory: the scalar kernel. Its decisions are pvtol.integrators.policy's.
 
-    Returns (status, t_end). Output rows after t_end are left as they were (NaN-filled by the
-    caller).
+    Parameters
+    ----------
+    field, law : first-class compiled functions
+        The plant's vector field and the control law (signatures in pvtol._nbtypes).
+    A, b, c : arrays
+        The method's extended tableau (ButcherTableau.extended: its stages, f_new, the extra
+        stages of its continuous extension), its weights and nodes.
+    e, e3 : arrays
+        The weights of the error estimate and, for DOP853, of its second estimate.
+    W : array (rows, s + 1 + extra)
+        The continuous extension's weights (ButcherTableau.dense; no rows: none).
+    fopts, iopts : arrays
+        The float and integer options (this module's O_* and I_* layouts).
+    y0 : array (n,)
+        The initial state: the plant's states, then the law's.
+    t_out : array (M,)
+        The output times, increasing.
+    pp_in, cp_in : arrays
+        The plant's and the law's parameters.
+    lo, hi : arrays (nu,)
+        The input box.
+    xref, uref : arrays
+        The reference state (for the norms) and input (for the effort; the held input before
+        the first sample arrives).
+    noise : array
+        [seed, σ_0, …], one σ per plant state (all 0: no noise).
+    y_out, u_out : arrays (M, n), (M, nu)
+        Written: the state and the input at the output times; rows after t_end are left as they
+        were (NaN-filled by the caller).
+    metrics, counts : arrays
+        Written: the trajectory's metrics (metric_layout) and counters (C_*).
+    work : array
+        Scratch of length workspace_size(...), kept alive by the caller.
+
+    Returns
+    -------
+    status : int
+        How the trajectory ended (pvtol.integrators.Status).
+    t_end : float
+        Its last time.
     """
     t_final = fopts[O_T_FINAL]
     rtol = fopts[O_RTOL]

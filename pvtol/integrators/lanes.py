@@ -644,18 +644,40 @@ TRIG_ROW = -1
 
 def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, Y_OUT,
                 U_OUT, METRICS, COUNTS, STATUS, T_END, WF, size, NEXT):
-    """The lane kernel (its compiled copies: `specialized`). Trajectories in chunks of
-    `size`, taken in turn by LANES lanes (a lane whose trajectory ends takes the next one, across
-    chunks); each thread running a batch takes the next chunk nobody has taken (NEXT[0]: a
-    counter shared by the threads, zero at the start) when its lanes have used up the last, so
-    that the threads finish together however unequal the trajectories. Arguments as
-    kernel.solve_batch_* take them (continuous feedback: no noise rows); results written in
-    place; WF: scratch of lane_workspace's size. The options must not ask for hold, noise or delay (see
-    pvtol.simulation.core).
+    """The lane kernel (its compiled copies: `specialized`); its decisions are
+    pvtol.integrators.policy's, per lane.
 
-    The globals FIELD and LAW (compiled functions, inline copies) are called directly in the lane
-    loops; the rare scalar paths call the field and the law through their compiled C wrappers at
-    field_addr, law_addr (as the scalar kernel does)."""
+    Trajectories in chunks of `size`, taken in turn by LANES lanes (a lane whose trajectory ends
+    takes the next one, across chunks); each thread running a batch takes the next chunk nobody
+    has taken when its lanes have used up the last, so that the threads finish together however
+    unequal the trajectories. The globals FIELD and LAW (compiled functions, inline copies) are
+    called directly in the lane loops; the rare scalar paths call the field and the law through
+    their compiled C wrappers at field_addr, law_addr (as the scalar kernel does).
+
+    Parameters
+    ----------
+    field_addr, law_addr : int
+        The addresses of the field's and the law's compiled C wrappers.
+    A, b, c, e, e3, W, fopts, iopts : arrays
+        The method and the options, as kernel.solve_one takes them; the options must not ask
+        for hold, noise or delay (pvtol.simulation.core sends those to the scalar kernel).
+    Y0 : array (N, n)
+        The initial states.
+    t_out : array (M,)
+        The output times.
+    PP, CP, XREF, UREF : arrays (N, ·)
+        Per trajectory: the plant's and the law's parameters, the reference state and input.
+    lo, hi : arrays (nu,)
+        The input box.
+    Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END : arrays
+        Written, per trajectory, as kernel.solve_batch_* writes them.
+    WF : array
+        Scratch of lane_workspace's size, one per thread.
+    size : int
+        Trajectories per chunk.
+    NEXT : array (1,) of int64
+        The batch's chunk counter, shared by the threads, zero at the start.
+    """
     _prefer_wide_vectors()  # 512-bit lane loops where the CPU has them
     field_f = _k._as_field(field_addr)
     law_f = _k._as_law(law_addr)
@@ -1050,17 +1072,31 @@ LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, t
 
 
 def specialized(field, law, name: str, given=None):
-    """The lane kernel for one plant field and law (compiled functions numba inlines: see
-    pvtol.simulation.lanes.inlined): a copy of `solve_lanes` whose globals FIELD and LAW
-    are them, compiled with LANES_SIG on first use and cached under `name` (each copy its own
-    cache entry). A copy rather than a generic function inlined into one driver per law: numba
-    deep-copies an inlined function's IR once per block with its whole scope, which adds a large
-    part of the driver's first compile.
+    """The lane kernel for one plant field and law: a copy of `solve_lanes` whose globals FIELD
+    and LAW are them, compiled with LANES_SIG on first use and cached under `name` (each copy its
+    own cache entry).
 
-    given: (field_given, law_given, row), or None: the same field and law taking the sine and
-    cosine of state `row` as two more arguments (inlined compiled functions), which the copy
-    then evaluates in their place (`_eval_lanes_given`); field and law still serve the
-    scalar paths."""
+    A copy rather than a generic function inlined into one driver per law: numba deep-copies an
+    inlined function's IR once per block with its whole scope, which adds a large part of the
+    driver's first compile.
+
+    Parameters
+    ----------
+    field, law : compiled functions
+        The plant's field and the law, as numba inlines them (pvtol.simulation.lanes.inlined).
+    name : str
+        The copy's name, unique per field and law.
+    given : tuple or None
+        (field_given, law_given, row): the same field and law taking the sine and cosine of
+        state `row` as two more arguments (inlined compiled functions), which the copy then
+        evaluates in their place (`_eval_lanes_given`); field and law still serve the scalar
+        paths. None: no such variants.
+
+    Returns
+    -------
+    numba dispatcher
+        The copy, not compiled yet.
+    """
     f = solve_lanes
     glob = dict(f.__globals__)  # a copy: this module's own FIELD and LAW stay placeholders
     glob["FIELD"] = field
