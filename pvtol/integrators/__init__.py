@@ -1,8 +1,14 @@
-"""Runge–Kutta integration of controlled ODEs, compiled and batched. Knows nothing of aircraft."""
+"""Runge–Kutta integration of controlled ODEs, compiled and batched. Knows nothing of aircraft.
+
+`kernel` is the scalar stepper (one trajectory at a time), `lanes` the SIMD one (trajectories in
+lockstep lanes), `tableau` the methods as data; `policy` is what both steppers decide per
+trajectory (accept or reject, the next step size, termination, metrics, the settling time) and
+every constant of it.
+"""
 
 from enum import IntEnum
 
-from . import kernel
+from . import kernel, policy
 from .tableau import ButcherTableau, METHODS, RK4, DOPRI5, DOP853
 
 
@@ -16,4 +22,4 @@ class Status(IntEnum):
     STEP_LIMIT = kernel.STEP_LIMIT    #: max_steps reached, or the step size underflowed
 
 
-__all__ = ["ButcherTableau", "METHODS", "RK4", "DOPRI5", "DOP853", "Status", "kernel"]
+__all__ = ["ButcherTableau", "METHODS", "RK4", "DOPRI5", "DOP853", "Status", "kernel", "policy"]
