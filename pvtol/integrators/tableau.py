@@ -1,7 +1,7 @@
 """Runge–Kutta methods as data.
 
-A :class:`ButcherTableau` holds an explicit method's coefficients and is checked when built;
-the one generic stepper in :mod:`pvtol.integrators.kernel` runs any of them.
+A `ButcherTableau` holds an explicit method's coefficients and is checked when built;
+the one generic stepper in `pvtol.integrators.kernel` runs any of them.
 """
 
 from __future__ import annotations
@@ -23,24 +23,52 @@ def _frozen(a) -> np.ndarray:
 class ButcherTableau:
     """An explicit Runge–Kutta method.
 
-    A (s, s) strictly lower triangular, b (s,), c (s,); ``order`` of the propagating solution.
-    Embedded pairs add ``error_order`` and error weights ``e`` of length s + 1 applied to the
-    s stages and to f(t + h, y_new); DOP853 adds a second (3rd-order) estimator ``e3`` that is
-    combined with ``e`` as in Hairer's code. ``fsal``: the last stage is f(t + h, y_new).
+    Embedded pairs add an error estimate of order ``error_order`` with weights ``e``, applied to
+    the s stages and to f(t + h, y_new); DOP853 adds a second (3rd-order) estimator ``e3`` that is
+    combined with ``e`` as in Hairer's code.
 
     Continuous extension (dense output), for adaptive methods: the stages are K[0..s-1], then
     K[s] = f(t + h, y_new) (the last stage itself when ``fsal``), then ``extra_c.size`` extra
     stages K[s+1+i] = f(t + extra_c[i] h, y + h Σ_j extra_A[i, j] K[j]) (j < s+1+i). Within a
     step, y(t + θh) = y + θ(F0 + (1−θ)(F1 + θ(F2 + (1−θ)(F3 + …)))) with F_r = h Σ_j W[r, j] K[j]
-    and W = :attr:`dense`: Hairer's form (contd5, contd8), whose first three rows follow from b
+    and W = `dense`: Hairer's form (contd5, contd8), whose first three rows follow from b
     (y(1) = y_new, y'(0) = f(t, y), y'(1) = f(t + h, y_new); the kernel computes those three
     from y, y_new and the two f directly) and whose others are ``dense_d``.
 
-    ``name``: the method's name (as ``method=`` takes it); ``extra_A``, ``extra_c``: the extension's
-    extra stages; ``dense_order``: the order of the continuous extension (None: no extension);
-    ``description``: one line for humans. Raises ValueError when the arrays do not make an explicit
-    consistent method (shapes, A strictly lower triangular, rows of A summing to c, b summing to 1;
-    checked on construction).
+    Parameters
+    ----------
+    name : str
+        The method's name, as ``method=`` takes it.
+    A : ndarray
+        (s, s), strictly lower triangular.
+    b : ndarray
+        (s,), the weights of the propagating solution.
+    c : ndarray
+        (s,), the nodes.
+    order : int
+        The order of the propagating solution.
+    error_order : int, optional
+        The order of the embedded error estimate (None: a fixed-step method).
+    e : ndarray, optional
+        The error weights, length s + 1.
+    e3 : ndarray, optional
+        DOP853's second (3rd-order) error weights, length s + 1.
+    fsal : bool
+        Whether the last stage is f(t + h, y_new).
+    dense_d : ndarray, optional
+        The rows of W after the first three (the continuous extension's own coefficients).
+    extra_A, extra_c : ndarray, optional
+        The continuous extension's extra stages.
+    dense_order : int, optional
+        The order of the continuous extension (None: no extension).
+    description : str
+        One line for humans.
+
+    Raises
+    ------
+    ValueError
+        When the arrays do not make an explicit consistent method (shapes, A strictly lower
+        triangular, rows of A summing to c, b summing to 1; checked on construction).
     """
 
     name: str
@@ -211,7 +239,7 @@ DOP853 = _dop853()
 class MethodTable(dict):
     """name -> tableau, whose names are matched without regard to case and which takes scipy's
     names where the method is the same: ``RK45`` (scipy's Dormand–Prince 5(4)) is dopri5,
-    ``DOP853`` is dop853. Lookups by the validators go through :meth:`resolve`; the dict itself
+    ``DOP853`` is dop853. Lookups by the validators go through `resolve`; the dict itself
     (iteration, ``[]``) holds the canonical names only."""
 
     #: other names of the same methods (lower case): scipy.integrate.solve_ivp's
