@@ -29,7 +29,7 @@ from public_api import PUBLIC_MODULES, public_names  # noqa: E402
 #: branches convert to numpydoc at the same time (integrators, simulation, analysis; pvtol.cli has no
 #: public names here, the CLI reference documents it). A public name defined in one of them is not
 #: checked yet; every other public name is.
-NOT_YET_NUMPYDOC = {"pvtol.integrators", "pvtol.simulation", "pvtol.analysis"}
+NOT_YET_NUMPYDOC = {"pvtol.integrators", "pvtol.simulation"}
 
 SPHINX_ROLE = re.compile(r":(?:[a-z]+:)?[a-z]+:`")
 

@@ -287,7 +287,8 @@ def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, c
                                 fixed=FIXED)
     names = _names("controller", controllers, _controllers.available())
     case_names = _names("case", cases, list(CASES))
-    n_sample = whole_number("n_sample", n_sample, least=1, most=MAX_POINTS)  # sample_states rounds it up to a power of 2
+    # sample_states rounds n_sample up to a power of 2
+    n_sample = whole_number("n_sample", n_sample, least=1, most=MAX_POINTS)
     roa_resolution = whole_number("roa_resolution", roa_resolution, least=1)
     rows = 2 ** math.ceil(math.log2(n_sample)) + roa_resolution ** 2 + 1  # states of each job
     ns, rr = label("n_sample"), label("roa_resolution")

@@ -378,7 +378,7 @@ def side_text(side: str, e: dict, max_windows: int | None = 3) -> str:
     return f"{side}: {e['value']:.6g} (first failure {e['first_failure']:.6g}: {e['beyond']}; {again}; {claim})"
 
 
-def example_edge(param: str, *, start: float, stop: float, step: float, setup: Setup = Setup(),
+def example_edge(param: str, *, start: float, stop: float, step: float, setup: Setup = Setup(),  # noqa: B008 - a frozen Setup
                  tol: float = DEFAULT_EDGE_TOL, dense_step: float | None = None, **example) -> dict:
     """The paper's example only: the edge from ``start`` (which must converge) toward ``stop``
     on the grid start, start ± step, …, stop, found as a sweep's (`edge_side`: first grid

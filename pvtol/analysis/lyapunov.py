@@ -388,7 +388,8 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
               "undetermined": int((~decided).sum()), "zero": int(np.sum(T == 0))},
         "vdot_max_after_T": {"max": float(np.nanmax(data["vdot_max_after"])) if decided.any() else math.nan,
                              "percentiles": percentiles(data["vdot_max_after"]),
-                             "max_relative": float(np.nanmax(data["vdot_rel_max_after"])) if decided.any() else math.nan},
+                             "max_relative": float(np.nanmax(data["vdot_rel_max_after"])) if decided.any()
+                             else math.nan},
         "violations": int(viol.size),
         "violation_list": [{"state": X[i].tolist(), "t": float(data["t_vdot_max_after"][i]),
                             "vdot": float(data["vdot_max_after"][i]), "T": float(T[i])} for i in viol[:100]],

@@ -89,7 +89,7 @@ def finite_difference_gain(ctrl, state=None, h: float = 1e-3) -> np.ndarray:
         e = np.zeros(N_STATES)
         e[j] = 1.0
 
-        def d(step):
+        def d(step, e=e):
             return (ctrl(ref + step * e) - ctrl(ref - step * e)) / (2 * step)
 
         K[:, j] = (4 * d(h / 2) - d(h)) / 3
@@ -291,8 +291,9 @@ class MarginResult:
             "eps_min": -math.inf if self.eps_min is None else self.eps_min,
             "eps_max": math.inf if self.eps_max is None else self.eps_max, "interval": self.interval_text(),
             "tol": self.tol, "eps_far": self.eps_far, "controller": self.controller, "K": self.K.tolist(),
-            "exact_ends_from_hurwitz_determinants": {"eps_min": -math.inf if self.exact_min is None else self.exact_min,
-                                                      "eps_max": math.inf if self.exact_max is None else self.exact_max},
+            "exact_ends_from_hurwitz_determinants": {
+                "eps_min": -math.inf if self.exact_min is None else self.exact_min,
+                "eps_max": math.inf if self.exact_max is None else self.exact_max},
             "routh_agrees_with_eigenvalues": self.routh_agrees, "checks": self.checks,
             "char_poly_in_eps": {"order": "row k: coefficient of s^(6-k), as ascending powers of eps",
                                  "coefficients": self.char_poly.tolist(), "fit_residual": self.char_poly_residual},
@@ -328,7 +329,8 @@ class MarginResult:
         alt = {"margin.png": "eigenvalues"}
         results = self.to_markdown() + "".join(f"\n\n![{alt.get(f, f.rsplit('.', 1)[0])}]({f})" for f in figures)
         return Report(f"Margin in eps, controller {name} (pvtol {__version__})", settings, results,
-                      dict(REPORT_DEFINITIONS), {"eps": "L (the coupling of eq. (1))", "eigenvalues, decay rate": "1/T"},
+                      dict(REPORT_DEFINITIONS),
+                      {"eps": "L (the coupling of eq. (1))", "eigenvalues, decay rate": "1/T"},
                       source="pvtol.analysis.margin.stability_interval")
 
     def summary_text(self, controller: str | None = None) -> str:

@@ -28,8 +28,8 @@ import numpy as np
 
 from .._validate import PvtolInputError, finite_array
 from .._version import __version__
-from ..model import STATE_NAMES
 from ..controllers import make as _make_controller
+from ..model import STATE_NAMES
 from ..simulation import SimulationResult, output_grid, simulate
 from ..simulation.options import analysis_options
 

@@ -425,8 +425,9 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, fixed: Mapping[str
     # the simulator validates the rest (rtol, atol, diverge_bound, max_steps) when it is made, with
     # nothing run and no compiled code loaded
     Simulator(**sim)
-    settings = {**grid.to_dict(), "cell_order": "golden stride", "eps": eps, "controller": ctrl.to_dict(), "method": "dop853",
-                **{k: v for k, v in sim.items() if k not in ("eps", "controller")}, "chunk_size": int(chunk_size)}
+    settings = {**grid.to_dict(), "cell_order": "golden stride", "eps": eps, "controller": ctrl.to_dict(),
+                "method": "dop853", **{k: v for k, v in sim.items() if k not in ("eps", "controller")},
+                "chunk_size": int(chunk_size)}
     return RoaPlan(grid, eps, out, jobs, settings)
 
 
@@ -500,5 +501,5 @@ def describe(m: RoaMap) -> str:
     return " ".join(parts)
 
 
-__all__ = ["ROA_OUTCOMES", "RoaGrid", "RoaMap", "RoaPlan", "cell_order", "make_grid", "outside_domain", "plan_map", "run_map", "roa_map", "describe", "DEFAULTS",
-           "MAX_RESOLUTION"]
+__all__ = ["ROA_OUTCOMES", "RoaGrid", "RoaMap", "RoaPlan", "cell_order", "make_grid", "outside_domain", "plan_map",
+           "run_map", "roa_map", "describe", "DEFAULTS", "MAX_RESOLUTION"]

@@ -73,7 +73,7 @@ class Box:
         object.__setattr__(self, "high", tuple(float(v) for v in pairs[:, 1]))
 
     @classmethod
-    def from_pairs(cls, pairs, *, name: str = "box") -> "Box":
+    def from_pairs(cls, pairs, *, name: str = "box") -> Box:
         """A box from six (low, high) pairs in state order.
 
         Parameters
@@ -98,7 +98,7 @@ class Box:
         return cls(tuple(box[:, 0]), tuple(box[:, 1]))
 
     @classmethod
-    def from_dict(cls, ranges: Mapping, *, base=THEOREM_BOX, option: str = "box") -> "Box":
+    def from_dict(cls, ranges: Mapping, *, base=THEOREM_BOX, option: str = "box") -> Box:
         """A box from a dict state name → (low, high); the states it does not name from ``base``.
 
         Parameters
@@ -251,7 +251,7 @@ def check_box(box, *, option: str = "box", base=THEOREM_BOX) -> Box:
         if not lo < hi:
             raise PvtolInputError(f"{option}: {name} range {lo}:{hi} is empty; give LOW < HIGH")
     lo, hi = out.as_dict()["theta"]
-    if not (-HALF_PI < lo and hi < HALF_PI):
+    if not (lo > -HALF_PI and hi < HALF_PI):
         raise PvtolInputError(f"{option}: theta range {lo}:{hi} must lie strictly inside (-pi/2, pi/2) = "
                               f"(-{HALF_PI:.6f}, {HALF_PI:.6f}), the domain of Theorem 1 and of the law")
     return out

@@ -351,5 +351,5 @@ def peak_growth_streamed(theta0, peak_u1, peak_u2, n: int, block: int = _stream.
             "fit_bins": int(use.sum())}
 
 
-__all__ = ["FIT_DELTA_MAX", "FIT_MIN_COUNT", "PERCENTILES", "PERCENTILE_KEYS", "WORST_KEYS", "delta_bins", "peak_growth",
-           "peak_growth_streamed", "percentiles", "summary_statistics"]
+__all__ = ["FIT_DELTA_MAX", "FIT_MIN_COUNT", "PERCENTILES", "PERCENTILE_KEYS", "WORST_KEYS", "delta_bins",
+           "peak_growth", "peak_growth_streamed", "percentiles", "summary_statistics"]

@@ -2,11 +2,11 @@
 
 Three promises, each kept here and tested in ``tests/test_store.py`` and ``tests/test_faults.py``:
 
-- **One owner.** :func:`owned_folder` holds an exclusive lock on ``<folder>/.pvtol-lock`` (an
+- **One owner.** `owned_folder` holds an exclusive lock on ``<folder>/.pvtol-lock`` (an
   OS file lock: it ends with the process, so a killed run leaves no stale lock; the file is
-  removed when the run ends) for the whole run. A second run on the folder, in this process or another, is refused with a message
-  naming the owner (process, host, start time, command). A run that fails before writing
-  anything removes the folder it created, so bad input leaves no folder behind.
+  removed when the run ends) for the whole run. A second run on the folder, in this process or
+  another, is refused with a message naming the owner (process, host, start time, command). A
+  run that fails before writing anything removes the folder it created, so bad input leaves no folder behind.
 - **One run per folder.** ``chunks/manifest.json`` fingerprints the settings; resuming with
   other settings, or starting afresh over an earlier run, is refused.
 - **No chunk used unverified.** Each chunk is written atomically, carries its own index and the
@@ -342,7 +342,7 @@ class ChunkStore:
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as npz:
                 arrays = {k: npz[k] for k in npz.files}
-        except Exception as exc:  # noqa: BLE001 - any failure to parse is a damaged chunk
+        except Exception as exc:  # any failure to parse is a damaged chunk
             return None, f"is not a readable .npz archive ({type(exc).__name__})"
         index, run = arrays.pop(_INDEX, None), arrays.pop(_RUN, None)
         if index is None or index.shape != () or int(index) != i:
@@ -363,8 +363,8 @@ class ChunkStore:
         self.schema = self.schema or _layout_tail(arrays)
         data = npz_bytes({**arrays, _INDEX: np.array(i), _RUN: np.array(self.run)})
         atomic_write(chunk_path(self.folder, i), lambda tmp: Path(tmp).write_bytes(data))
-        record = {"index": i, "sha256": hashlib.sha256(data).hexdigest(), "rows": int(next(iter(arrays.values())).shape[0]),
-                  "arrays": _layout(arrays)}
+        record = {"index": i, "sha256": hashlib.sha256(data).hexdigest(),
+                  "rows": int(next(iter(arrays.values())).shape[0]), "arrays": _layout(arrays)}
         with open(self.dir / JOURNAL, "a+b") as fh:
             torn = fh.tell() > 0 and (fh.seek(fh.tell() - 1), fh.read(1))[1] != b"\n"  # a run killed mid-line
             fh.write((b"\n" if torn else b"") + json.dumps(record).encode("utf-8") + b"\n")

@@ -43,18 +43,18 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from .._validate import (PvtolInputError, check_memory, finite_array, finite_float, label, real_float,
-                         whole_number)
+from .._validate import PvtolInputError, check_memory, finite_array, finite_float, label, real_float, whole_number
 from ..controllers import make as _make_controller
-from ..model import N_STATES, Params
 from ..integrators import Status
-from ..simulation import DEFAULTS as SIM_DEFAULTS, simulate
+from ..model import N_STATES, Params
+from ..simulation import DEFAULTS as SIM_DEFAULTS
+from ..simulation import simulate
 from ..simulation.options import analysis_options
 from . import sampling as _sampling
 from ._sobol import MAX_POINTS
-from .sampling import BENCHMARK_BOX
 from .reproduce import PAPER_X0
 from .runner import OUTCOMES, chunked, classify, run_chunks, trajectory_metrics, x0_rows
+from .sampling import BENCHMARK_BOX
 
 #: defaults of a sweep
 DEFAULT_T_FINAL = 40.0
@@ -125,7 +125,7 @@ class Setup:
     #: sweep (``sweep(..., integration=pvtol.Integration(rtol=1e-10))`` puts rtol here)
     options: tuple = ()
 
-    def with_value(self, param: str, value: float) -> "Setup":
+    def with_value(self, param: str, value: float) -> Setup:
         return replace(self, **{param: float(value)})
 
     def effective_hold(self) -> float:
@@ -133,7 +133,7 @@ class Setup:
             return float(self.hold)
         return DEFAULT_SAMPLED_HOLD if (self.noise > 0 or self.delay > 0) else 0.0
 
-    def check(self, where: str = "setup") -> "Setup":
+    def check(self, where: str = "setup") -> Setup:
         for name in ("eps", "gravity", "g_nominal", "noise", "delay"):
             finite_float(f"{where} {name}", getattr(self, name))
         for name in ("u1_min", "u1_max", "u2_max"):
@@ -245,7 +245,7 @@ def grid_values(start: float, stop: float, step: float) -> np.ndarray:
     if not count < MAX_VALUES:
         raise PvtolInputError(f"--from {start} --to {stop} --step {step} gives {count + 1:.4g} values; at most "
                               f"{MAX_VALUES}: use a larger --step")
-    n = int(math.floor(count)) + 1
+    n = math.floor(count) + 1
     v = start + step * np.arange(n)
     if abs(v[-1] - stop) <= 1e-9 * max(1.0, abs(stop)):
         v[-1] = stop
@@ -321,7 +321,7 @@ def _run(x0, t_final, kw, equilibrium=None, converge_tol=DEFAULT_CONVERGE_TOL, s
         out = trajectory_metrics(res)
         out["outcome"] = classify(out["status"])
         return out
-    grid = np.linspace(0.0, t_final, max(2, int(round(t_final / REST_DT)) + 1))
+    grid = np.linspace(0.0, t_final, max(2, round(t_final / REST_DT) + 1))
     res = simulate(x0, t_final, t_eval=grid, **kw)
     out = trajectory_metrics(res)
     eq = np.asarray(equilibrium, dtype=float)
@@ -438,7 +438,8 @@ class SweepResult:
         """
         from .. import __version__
         from .edges import EDGE_METHOD
-        from .report import METRICS, OUTCOMES as OUTCOME_WORDS, UNITS, Report
+        from .report import METRICS, UNITS, Report
+        from .report import OUTCOMES as OUTCOME_WORDS
 
         st, values = self.settings, self.values
         if step is None:
@@ -614,11 +615,11 @@ def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAUL
                  controller="paper") -> dict:
     """The paper's example with thrust u1 >= 0 (u_min = (0, −inf)) against the unbounded one."""
     out = {}
-    for label, s in (("unbounded", setup), ("u1>=0", replace(setup, u1_min=0.0))):
+    for case, s in (("unbounded", setup), ("u1>=0", replace(setup, u1_min=0.0))):
         kw = s.simulate_kwargs(controller, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL)
         res = simulate(x0, t_final, t_eval=np.linspace(0, t_final, 401), **kw)
         y = res.states[:, 1]
-        out[label] = {"outcome": OUTCOMES[int(classify(np.atleast_1d(res.status))[0])], "t_end": float(res.t_end),
+        out[case] = {"outcome": OUTCOMES[int(classify(np.atleast_1d(res.status))[0])], "t_end": float(res.t_end),
                       "settling_time": float(res.settling_time), "min_u1": float(res.min_u1),
                       "peak_u1": float(res.peak_u1), "peak_u2": float(res.peak_u2),
                       "max_abs_theta": float(res.max_abs_theta),

@@ -348,7 +348,8 @@ def report_markdown(s: dict, wall: float | None = None) -> str:
                      f"{_g(r['max_u2'])} |")
     sl = pg["slopes"]
     lines += ["", f"Log-log slopes over delta <= {pg['fit_delta_max']:g} ({pg['fit_bins']} bins): peak |u1| "
-                  f"median {sl['u1']['median']:.3f}, max {sl['u1']['max']:.3f}, all points {sl['u1']['all_points']:.3f}; "
+                  f"median {sl['u1']['median']:.3f}, max {sl['u1']['max']:.3f}, all points "
+                  f"{sl['u1']['all_points']:.3f}; "
                   f"peak |u2| median {sl['u2']['median']:.3f}, max {sl['u2']['max']:.3f}, all points "
                   f"{sl['u2']['all_points']:.3f}."]
     ic = s.get("independent_check")
