@@ -1,8 +1,8 @@
-"""Scrambled Sobol points without importing scipy.stats (about a second on its own).
+"""Scrambled Sobol points without importing scipy.stats (a slow import).
 
-:func:`scrambled_sobol` gives the very numbers of ``scipy.stats.qmc.Sobol(d, scramble=True,
+`scrambled_sobol` gives the very numbers of ``scipy.stats.qmc.Sobol(d, scramble=True,
 seed=seed)`` (30 bits) fast-forwarded by ``start`` then ``.random(count)``: the same direction
-numbers (Joe & Kuo's, "new-joe-kuo-6.21201", for the first :data:`MAX_DIM` dimensions), the same
+numbers (Joe & Kuo's, "new-joe-kuo-6.21201", for the first `MAX_DIM` dimensions), the same
 scrambling drawn from ``numpy.random.default_rng(seed)`` in the same order (a random digital
 shift, then Matoušek's linear matrix scrambling: a random lower-triangular binary matrix with a
 unit diagonal applied to each direction number), and the same Gray-code order of the points.

@@ -1,22 +1,22 @@
 """Runs larger than memory: per-trajectory columns on disk and exact order statistics in blocks.
 
-A theorem or ROA run of 10⁷ states must fit in a bounded amount of memory (issue 9, item 5).
-Three pieces make that so; each holds at most one chunk or one :data:`BLOCK` of rows at a time:
+A theorem or ROA run of 10⁷ states fits in a bounded amount of memory. Three pieces make that
+so; each holds at most one chunk or one `BLOCK` of rows at a time:
 
-- :class:`Columns`: the per-trajectory results, one array per name, filled chunk by chunk at the
+- `Columns`: the per-trajectory results, one array per name, filled chunk by chunk at the
   chunk's row offset (in any order: resumed chunks first, Dask results as they arrive). In a
   results folder they are ``.npy`` memory maps in a scratch folder that is removed when the run
   ends (the maps stay readable until they are dropped); without a folder, ordinary arrays.
-- :func:`order_statistics`: exact k-th smallest values of many (column, group) sets at once by
+- `order_statistics`: exact k-th smallest values of many (column, group) sets at once by
   a radix selection over the bits of the floats (8 bits per pass, 9 passes over the data in
   blocks), so that percentiles are the very numbers ``np.percentile`` gives
-  (:func:`percentiles_of`), without sorting or copying a column.
-- :func:`blocks`: the row ranges a reduction walks through.
+  (`percentiles_of`), without sorting or copying a column.
+- `blocks`: the row ranges a reduction walks through.
 
-Reductions that fit under :data:`IN_MEMORY_ROWS` rows are done in memory by the code that
-always did them (the results are then identical to earlier versions); larger ones stream. The
-selection is exact but not fast: nine passes of NumPy over the columns (about 5 s per 10⁶ states
-on a quiet machine for the theorem's summary), against one pass of the simulator that made them.
+Reductions of at most `IN_MEMORY_ROWS` rows are done in memory, on whole arrays; larger ones
+stream. The selection is exact but not fast: nine passes of NumPy over the columns, against one
+pass of the simulator that made them (`python benchmarks/memory.py` prints a run's wall time
+and peak memory against its number of states).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ import numpy as np
 #: rows per block of a streamed reduction (1 MiB per float64 column; a selection pass over the
 #: theorem's eight percentile columns holds about ten such arrays of eight columns: ~80 MB)
 BLOCK = 1 << 17
-#: runs of at most this many states reduce their summaries in memory, as before streaming existed
+#: runs of at most this many states reduce their summaries in memory, on whole arrays
 IN_MEMORY_ROWS = 1 << 21
 
 _SIGN = np.uint64(1 << 63)
@@ -94,7 +94,7 @@ def release(*arrays) -> None:
     """Drop the resident pages of memory-mapped arrays from this process: a map's pages count in
     its resident memory until released, so a streamed pass releases each map after each block it
     touched. The maps are shared file maps, so written pages stay in the file (the kernel keeps
-    them dirty and writes them back; :meth:`Columns.close` flushes). Where madvise is missing
+    them dirty and writes them back; `Columns.close` flushes). Where madvise is missing
     (not Linux or macOS) this does nothing and the maps' pages stay resident until reclaimed.
     Arrays that are not maps are left alone."""
     for a in arrays:
@@ -104,22 +104,21 @@ def release(*arrays) -> None:
 
 
 def read(a, index) -> np.ndarray:
-    """``a[index]`` as an array of its own, the map's pages released (see :func:`release`)."""
+    """``a[index]`` as an array of its own, the map's pages released (see `release`)."""
     out = np.array(a[index])
     release(a)
     return out
 
 
-#: the deflate level of pvtol's .npz files: 1, the fastest. numpy's savez_compressed uses 6: on a
-#: theorem run's arrays level 1 compresses 2.1× faster into a file 2.5 % larger (at 10⁶ states
-#: level 6 took 9 of the run's 31 s)
+#: the deflate level of pvtol's .npz files: 1, the fastest (numpy's savez_compressed uses 6). A
+#: run's arrays deflate little at any level (see DEFLATE_RATIO), so a higher level costs time for a
+#: file only slightly smaller.
 NPZ_LEVEL = 1
 #: an array is deflated when a trial deflate of its first TRIAL_BYTES shrinks them to at most
 #: DEFLATE_RATIO of their size, else stored: the results of a run's continuous quantities (times,
-#: peaks, norms) are floats whose low bits are noise to deflate, which shrank them by 4–7 % at
-#: 40 MB/s (at 10⁶ states, 2.6 s of a theorem run's final file and 1.6 s of its chunks), while
-#: codes and counts shrink to a few percent. (Trials of 64 KiB took 0.7 s of that run: 13 arrays
-#: in each of 50 chunks.)
+#: peaks, norms) are floats whose low bits are noise to deflate, which shrinks them by a few
+#: percent only, and slowly, while codes and counts shrink to a few percent of their size. A small
+#: trial keeps its own cost small: it runs once per array of each chunk.
 TRIAL_BYTES = 1 << 13
 DEFLATE_RATIO = 0.5
 
@@ -137,7 +136,7 @@ def _compression(a: np.ndarray) -> int:
 
 def _write_zip(target, arrays: dict, size: int) -> None:
     """An .npz of `arrays` into `target` (a path or a binary file), a block of rows at a time; each
-    array deflated or stored (:func:`_compression`), as ``np.load`` reads either."""
+    array deflated or stored (`_compression`), as ``np.load`` reads either."""
     with zipfile.ZipFile(target, mode="w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_LEVEL,
                          allowZip64=True) as zf:
         for name, a in arrays.items():
@@ -154,8 +153,8 @@ def _write_zip(target, arrays: dict, size: int) -> None:
 
 
 def write_npz(path, arrays: dict, size: int = BLOCK) -> Path:
-    """An .npz file that ``np.load`` reads (each array deflated at level :data:`NPZ_LEVEL` where
-    that pays, else stored: :func:`_compression`), written atomically a block of rows at a time
+    """An .npz file that ``np.load`` reads (each array deflated at level `NPZ_LEVEL` where
+    that pays, else stored: `_compression`), written atomically a block of rows at a time
     (memory maps released after each block), so that arrays larger than memory can be saved."""
     from ..simulation import atomic_write
 
@@ -163,7 +162,7 @@ def write_npz(path, arrays: dict, size: int = BLOCK) -> Path:
 
 
 def npz_bytes(arrays: dict) -> bytes:
-    """The bytes :func:`write_npz` would write."""
+    """The bytes `write_npz` would write."""
     buf = io.BytesIO()
     _write_zip(buf, arrays, BLOCK)
     return buf.getvalue()
@@ -187,7 +186,7 @@ def float_keys(v: np.ndarray) -> np.ndarray:
 
 
 def key_values(k: np.ndarray) -> np.ndarray:
-    """The inverse of :func:`float_keys`."""
+    """The inverse of `float_keys`."""
     k = np.asarray(k, dtype=np.uint64)
     return np.where(k >= _SIGN, k & ~_SIGN, ~k).view(np.float64)
 

@@ -7,8 +7,8 @@ With ε = 0 the law (8), (17) makes two signals of the closed loop exactly linea
     ν̈1 = −a_ν ν̇1 − b_ν ν1                 ν1 = tan θ + r1/g,  ν̇1 = sec²θ θ̇ + ṙ1/g
 
 where r1 = −a_x ẋ − b_x (x − x*) and ṙ1 = −a_x ẍ − b_x ẋ with ẍ = −tan θ (g + r2) (the law's
-own evaluation on the nominal model, see :mod:`pvtol.controllers.paper`). Both are free
-responses of q̈ + a q̇ + b q = 0, solved by :func:`second_order_free_response`.
+own evaluation on the nominal model, see `pvtol.controllers.paper`). Both are free
+responses of q̈ + a q̇ + b q = 0, solved by `second_order_free_response`.
 
 These hold for the plant with ε = 0 and the same gravity as the controller's nominal model;
 for ε ≠ 0 they are only the design target.
@@ -31,7 +31,7 @@ def _times(t) -> np.ndarray:
 
 
 def _kernels(a: float, b: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """E_C(t) = e^{−m t} C(t) and E_S(t) = e^{−m t} S(t) of :func:`second_order_free_response`.
+    """E_C(t) = e^{−m t} C(t) and E_S(t) = e^{−m t} S(t) of `second_order_free_response`.
 
     With m = a/2 and κ = b − m² (C, S are entire functions of κ t²):
         κ > 0:  C = cos(ωt),  S = sin(ωt)/ω,   ω = √κ
@@ -100,7 +100,7 @@ def paper_closed_form(x0, t, controller: PaperController | None = None) -> dict[
         ν1(t)     : free response of  s² + a_ν s + b_ν  from (ν1(0), ν̇1(0))
 
     where ν1(0) = tan θ0 + r1(0)/g and ν̇1(0) = sec²θ0 θ̇0 + ṙ1(0)/g are the controller's own
-    signals at x0 (:meth:`PaperController.terms`); gains, gravity g and target (x*, y*) come
+    signals at x0 (`PaperController.terms`); gains, gravity g and target (x*, y*) come
     from ``controller`` (default: the paper's). Valid for the plant with ε = 0 and gravity equal
     to the controller's nominal gravity.
 

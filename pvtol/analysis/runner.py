@@ -2,13 +2,13 @@
 
 Every sweep, map and theorem run is a list of *jobs* (each a picklable payload) and one
 module-level function ``fn(payload) -> dict[str, np.ndarray]`` whose arrays share a first axis
-(one row per trajectory). :func:`run_chunks` runs them in order and saves each result as
+(one row per trajectory). `run_chunks` runs them in order and saves each result as
 ``<folder>/chunks/chunk_<i>.npz`` the moment it is done, with a manifest describing the run.
 An interrupted run (Ctrl-C, a crash, a killed job) keeps every finished chunk; calling again
 with ``resume=True`` and the same settings loads those that pass verification and runs only the
 rest. The folder is owned by one run at a time. What the folder promises and how it is checked:
-:mod:`pvtol.analysis.store`. Final files are written with :func:`write_json` /
-:func:`write_npz`, atomically.
+`pvtol.analysis.store`. Final files are written with `write_json` /
+`write_npz`, atomically.
 
 ``scheduler=ADDRESS`` sends the jobs to a Dask distributed scheduler (``dask[distributed]``
 must be installed; nothing else needs Dask); results are saved as they arrive.
@@ -47,7 +47,7 @@ def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, set
     settings is refused. Without a folder nothing is saved (and nothing can be resumed).
     rows(job): how many rows the job's arrays have; check(job, arrays): why arrays cannot be that
     job's result (None if they can). Both verify saved chunks before a resume uses them, and fresh
-    results before they are saved (see :mod:`pvtol.analysis.store`).
+    results before they are saved (see `pvtol.analysis.store`).
     """
     from tqdm.auto import tqdm
 

@@ -16,7 +16,7 @@ Three promises, each kept here and tested in ``tests/test_store.py`` and ``tests
   chunk and this run, its arrays have the recorded keys, dtypes and shapes (the same for every
   chunk, the expected number of rows) and their values lie in their domains (status and outcome
   codes, counts, the job's own row numbers). Anything else is named in a
-  :class:`ResultsFolderWarning`, deleted and computed again. Fresh results (from this process
+  `ResultsFolderWarning`, deleted and computed again. Fresh results (from this process
   or from Dask workers) pass the same structural checks before they are saved.
 """
 
@@ -404,7 +404,7 @@ def encode_json(v):
 
 
 def decode_json(v):
-    """The inverse of :func:`encode_json` on parsed JSON: "NaN", "inf", "-inf" back to floats."""
+    """The inverse of `encode_json` on parsed JSON: "NaN", "inf", "-inf" back to floats."""
     if isinstance(v, dict):
         return {k: decode_json(x) for k, x in v.items()}
     if isinstance(v, list):
@@ -415,7 +415,7 @@ def decode_json(v):
 
 
 def write_json(path, obj) -> Path:
-    """JSON (non-finite numbers as "NaN", "inf", "-inf": :func:`encode_json`), written atomically."""
+    """JSON (non-finite numbers as "NaN", "inf", "-inf": `encode_json`), written atomically."""
     text = json.dumps(encode_json(obj), indent=2, allow_nan=False) + "\n"
     return atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 

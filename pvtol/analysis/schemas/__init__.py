@@ -1,7 +1,7 @@
 """The JSON Schema of the results folders' summary.json, and a small validator for it.
 
 ``results.schema.json`` (JSON Schema 2020-12): a ``run`` record shared by every command and one
-part per command under ``$defs``. :func:`validate` checks a document against it with the subset
+part per command under ``$defs``. `validate` checks a document against it with the subset
 of JSON Schema the file uses (type, const, enum, required, properties, additionalProperties,
 items, allOf, anyOf, oneOf, local $ref), so no dependency is needed; any full validator (e.g. the
 ``jsonschema`` package) accepts the same file.
