@@ -78,8 +78,26 @@ def second_order_free_response(a, b, q0, qd0, t) -> tuple[np.ndarray, np.ndarray
         repeated root  (κ = 0):           C = 1,       S = t
 
     C and S depend continuously (analytically) on κ, and are evaluated without cancellation,
-    so the result is accurate near the repeated case. Any real a, b (also unstable ones);
-    t: a time or a 1-D array of times >= 0. Returns arrays shaped like t.
+    so the result is accurate near the repeated case.
+
+    Parameters
+    ----------
+    a, b : float
+        The coefficients, any finite reals (also unstable ones).
+    q0, qd0 : float
+        The initial value and rate.
+    t : float or array_like
+        A time or a 1-D array of times >= 0.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (q(t), q̇(t)), each shaped like t.
+
+    Raises
+    ------
+    PvtolInputError
+        If a coefficient or initial value is not finite, or a time is negative or not finite.
     """
     a = finite_float("a", a)
     b = finite_float("b", b)
@@ -104,8 +122,25 @@ def paper_closed_form(x0, t, controller: PaperController | None = None) -> dict[
     from ``controller`` (default: the paper's). Valid for the plant with ε = 0 and gravity equal
     to the controller's nominal gravity.
 
-    x0: (6,) or (N, 6) with |θ| < π/2; t: times >= 0, shape (M,) (or a scalar).
-    Returns a dict with keys "y", "y_dot", "nu1", "nu1_dot", each (M,) for x0 (6,) or (N, M).
+    Parameters
+    ----------
+    x0 : array_like
+        The initial state(s), (6,) or (N, 6), with |θ| < π/2.
+    t : float or array_like
+        Times >= 0, shape (M,) (or a scalar).
+    controller : PaperController, optional
+        The law (default: the paper's).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Keys "y", "y_dot", "nu1", "nu1_dot", each (M,) for x0 (6,) or (N, M).
+
+    Raises
+    ------
+    PvtolInputError
+        If controller is not a `PaperController`, x0 is not finite or leaves |θ| < π/2, or a
+        time is negative.
     """
     if controller is None:
         controller = PaperController()

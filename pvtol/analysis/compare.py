@@ -91,7 +91,18 @@ def sample_states(n: int, seed: int = 0) -> np.ndarray:
 
 
 def roa_slice(resolution: int) -> np.ndarray:
-    """The standard slice: θ × θ̇ cell centres over (−π/2, π/2) × [−5, 5], the rest at the paper's x0."""
+    """The standard slice: θ × θ̇ cell centres over (−π/2, π/2) × [−5, 5], the rest at the paper's x0.
+
+    Parameters
+    ----------
+    resolution : int
+        Cells per axis.
+
+    Returns
+    -------
+    numpy.ndarray
+        The cells' initial states, (resolution², 6), θ-major.
+    """
     th = -np.pi / 2 + (np.arange(resolution) + 0.5) * np.pi / resolution
     thd = -5 + (np.arange(resolution) + 0.5) * 10 / resolution
     grid = np.tile(np.array(PAPER_X0), (resolution * resolution, 1))
@@ -107,7 +118,19 @@ def _case_kwargs(case: dict) -> dict:
 
 
 def run_pair(payload: dict) -> dict[str, np.ndarray]:
-    """One (controller, case): a job for run_chunks; one row of metrics."""
+    """One (controller, case): a job for run_chunks; one row of metrics.
+
+    Parameters
+    ----------
+    payload : dict
+        "controller" (a registered name), "case" (a key of `CASES`), "sample" and "roa" (initial
+        states), and optionally "options" (simulation options for every run).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Each of `METRICS` as a one-element float array.
+    """
     case = CASES[payload["case"]]
     eps = float(case.get("eps", 0.0))
     ctrl = _controllers.make(payload["controller"], model=Params(eps=eps))
@@ -136,6 +159,21 @@ def run_pair(payload: dict) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True, eq=False)
 class Comparison:
+    """The suite's results: every metric as a controllers × cases table.
+
+    Parameters
+    ----------
+    controllers : tuple of str
+        The controllers, the tables' rows.
+    cases : tuple of str
+        The cases, the tables' columns.
+    table : dict of str to numpy.ndarray
+        Metric → (n_controllers, n_cases) array.
+    n_sample : int
+        The size of the Sobol sample each run used.
+    roa_resolution : int
+        Cells per axis of the ROA slice.
+    """
     controllers: tuple[str, ...]
     cases: tuple[str, ...]
     table: dict[str, np.ndarray]   # metric → (n_controllers, n_cases)
@@ -277,11 +315,41 @@ def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, c
             sampling=None, limits=None, outcomes=None, **options) -> Comparison:
     """Run the suite for each controller (default: all registered) and each case (default: all).
 
-    plant, integration, sampling, limits, outcomes: the simulation's option groups, as in
-    ``pvtol.simulate``, or their fields as flat keywords (``rtol=1e-10``): every run of every
-    case uses them, except the fields the cases set (eps, hold, u_min, u_max, noise,
-    converge_tol), which are refused. Returns the Comparison; raises PvtolInputError for an
-    invalid argument or option."""
+    Parameters
+    ----------
+    controllers : sequence of str, optional
+        Registered controller names (default: all).
+    n_sample : int
+        The size of the Sobol sample (rounded up to a power of two).
+    roa_resolution : int
+        Cells per axis of the ROA slice.
+    cases : sequence of str, optional
+        Keys of `CASES` (default: all).
+    folder : path-like, optional
+        The results folder the chunks are saved in (see `run_chunks`).
+    resume : bool
+        Resume the run saved in ``folder``.
+    scheduler : str, optional
+        A Dask scheduler's address to run the jobs on.
+    progress : bool
+        Show a progress bar.
+    plant, integration, sampling, limits, outcomes : optional
+        The simulation's option groups, as in ``pvtol.simulate``: every run of every case uses them,
+        except the fields the cases set (eps, hold, u_min, u_max, noise, converge_tol), which are
+        refused.
+    **options
+        The groups' fields as flat keywords (``rtol=1e-10``), with the same exceptions.
+
+    Returns
+    -------
+    Comparison
+        The suite's tables.
+
+    Raises
+    ------
+    PvtolInputError
+        For an invalid argument or option.
+    """
     _, extra = analysis_options("compare", {"plant": plant, "integration": integration, "sampling": sampling,
                                             "limits": limits, "outcomes": outcomes}, options, defaults={},
                                 fixed=FIXED)

@@ -37,17 +37,49 @@ def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, set
                sink: Callable[[int, dict], None] | None = None) -> dict[str, np.ndarray]:
     """Run fn on every job, saving each result in ``folder`` as it finishes; concatenate them.
 
-    sink(i, arrays): given, every chunk's result (resumed ones as they are verified, fresh ones
-    as they finish: not in index order with a scheduler) goes to it and is then dropped, and
-    nothing is concatenated (the return value is ``{}``): memory then holds one chunk at a time,
-    whatever the number of jobs. ``jobs`` may be any sequence (e.g. one that makes job i when
-    asked for it).
+    Parameters
+    ----------
+    fn : callable
+        A module-level function ``fn(payload) -> dict[str, np.ndarray]`` whose arrays share a first
+        axis (one row per trajectory).
+    jobs : Sequence
+        The payloads, any sequence (e.g. one that makes job i when asked for it).
+    folder : path-like, optional
+        The results folder, owned by this run while it lasts. Without a folder nothing is saved (and
+        nothing can be resumed).
+    settings : dict, optional
+        A JSON-able description of the run, stored in the manifest: resuming with other settings is
+        refused.
+    resume : bool
+        Load the chunks of ``folder`` that pass verification and run only the rest.
+    progress : bool
+        Show a progress bar.
+    scheduler : str, optional
+        The address of a Dask distributed scheduler to send the jobs to (``dask[distributed]`` must be
+        installed); results are saved as they arrive.
+    desc : str
+        The progress bar's label; its first word names the analysis in the manifest.
+    rows : callable, optional
+        ``rows(job)``: how many rows the job's arrays have.
+    check : callable, optional
+        ``check(job, arrays)``: why arrays cannot be that job's result (None if they can). ``rows``
+        and ``check`` verify saved chunks before a resume uses them, and fresh results before they are
+        saved (see `pvtol.analysis.store`).
+    sink : callable, optional
+        ``sink(i, arrays)``: given, every chunk's result (resumed ones as they are verified, fresh
+        ones as they finish: not in index order with a scheduler) goes to it and is then dropped, and
+        nothing is concatenated: memory then holds one chunk at a time, whatever the number of jobs.
 
-    settings: a JSON-able description of the run, stored in the manifest: resuming with other
-    settings is refused. Without a folder nothing is saved (and nothing can be resumed).
-    rows(job): how many rows the job's arrays have; check(job, arrays): why arrays cannot be that
-    job's result (None if they can). Both verify saved chunks before a resume uses them, and fresh
-    results before they are saved (see `pvtol.analysis.store`).
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Each key's arrays of all jobs concatenated in job order; ``{}`` with a ``sink`` or no jobs.
+
+    Raises
+    ------
+    PvtolInputError
+        For an invalid scheduler address, a scheduler without Dask installed, or a folder that
+        cannot be used (owned by another run, holding another run's chunks).
     """
     from tqdm.auto import tqdm
 
@@ -102,7 +134,18 @@ METRIC_KEYS = ("status", "t_end", "final_norm", "settling_time", "peak_u1", "min
 
 
 def trajectory_metrics(res: SimulationResult) -> dict[str, np.ndarray]:
-    """The per-trajectory outcome of a batch result, as arrays with one row per trajectory."""
+    """The per-trajectory outcome of a batch result, as arrays with one row per trajectory.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A batch result.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The `METRIC_KEYS` arrays ("final_state": the last output's state, (N, 6)).
+    """
     one = np.atleast_1d
     last = res.states_all[:, -1, :6]
     return {"status": one(res.status).astype(np.int64), "t_end": one(res.t_end), "final_norm": one(res.final_norm),
@@ -112,25 +155,78 @@ def trajectory_metrics(res: SimulationResult) -> dict[str, np.ndarray]:
 
 
 def simulate_metrics(payload: dict) -> dict[str, np.ndarray]:
-    """A job for run_chunks: ``simulate(**payload)`` with output at t_final only, summarized."""
+    """A job for run_chunks: ``simulate(**payload)`` with output at t_final only, summarized.
+
+    Parameters
+    ----------
+    payload : dict
+        Keyword arguments of `pvtol.simulate` (``x0`` and ``t_final`` among them; ``t_eval``
+        defaults to ``[t_final]``).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The run's `trajectory_metrics`.
+    """
     kwargs = dict(payload)
     kwargs.setdefault("t_eval", [kwargs["t_final"]])
     return trajectory_metrics(simulate(**kwargs))
 
 
 def x0_rows(job: dict) -> int:
-    """Rows of a job that simulates ``job["x0"]``: one per initial state (``rows`` of run_chunks)."""
+    """Rows of a job that simulates ``job["x0"]``: one per initial state (``rows`` of run_chunks).
+
+    Parameters
+    ----------
+    job : dict
+        A payload with the initial states under "x0".
+
+    Returns
+    -------
+    int
+        The number of initial states.
+    """
     return len(job["x0"])
 
 
 def chunked(x: np.ndarray, size: int) -> list[np.ndarray]:
-    """x split along its first axis into pieces of at most size rows."""
+    """x split along its first axis into pieces of at most size rows.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The array to split.
+    size : int
+        The largest number of rows of a piece, >= 1.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        The pieces (views of x), in order.
+
+    Raises
+    ------
+    PvtolInputError
+        If size < 1.
+    """
     if size < 1:
         raise PvtolInputError(f"chunk size must be >= 1, got {size}")
     return [x[i:i + size] for i in range(0, len(x), size)]
 
 
 def outcome_counts(status: np.ndarray) -> dict[str, int]:
+    """How many trajectories end in each simulator status.
+
+    Parameters
+    ----------
+    status : numpy.ndarray
+        Simulator status codes (`pvtol.integrators.Status`).
+
+    Returns
+    -------
+    dict of str to int
+        Status name in lower case → count, for every status.
+    """
     return {s.name.lower(): int(np.sum(status == s)) for s in Status}
 
 
@@ -139,9 +235,22 @@ OUTCOMES = ("converged", "diverged", "left_domain", "undecided")
 
 
 def classify(status: np.ndarray) -> np.ndarray:
-    """Outcome code per trajectory from simulate statuses: converged = reached converge_tol
-    (status CONVERGED); diverged; left the controller's domain; undecided = reached t_final or
-    the step limit without either (the horizon was too short to tell)."""
+    """Outcome code per trajectory from simulate statuses.
+
+    converged (0) = reached converge_tol (status CONVERGED); diverged (1); left the controller's
+    domain (2); undecided (3) = reached t_final or the step limit without either (the horizon was too
+    short to tell).
+
+    Parameters
+    ----------
+    status : array_like
+        Simulator status codes.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 codes shaped like status, indices into `OUTCOMES`.
+    """
     status = np.asarray(status)
     out = np.full(status.shape, 3, dtype=np.int64)
     out[status == Status.CONVERGED] = 0
