@@ -54,7 +54,25 @@ CHUNK_KEYS = ("status", "T", "vdot_max_after", "t_vdot_max_after", "vdot_rel_max
 
 
 def lyapunov_matrix(a_x: float = 2.0, b_x: float = 1.0, q: float = 2.0) -> np.ndarray:
-    """P with AᵀP + PA = −q I for A = [[0, 1], [−b_x, −a_x]] (scipy.linalg.solve_continuous_lyapunov)."""
+    """P with AᵀP + PA = −q I for A = [[0, 1], [−b_x, −a_x]] (scipy.linalg.solve_continuous_lyapunov).
+
+    Parameters
+    ----------
+    a_x, b_x : float
+        The x gains of the law, both > 0 (A Hurwitz).
+    q : float
+        The scale of the right-hand side, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The symmetric 2 × 2 matrix P.
+
+    Raises
+    ------
+    PvtolInputError
+        If a gain is not finite or not > 0, or q is not finite and > 0.
+    """
     from scipy.linalg import solve_continuous_lyapunov
 
     a_x = finite_float("a_x", a_x)
@@ -69,8 +87,20 @@ def lyapunov_matrix(a_x: float = 2.0, b_x: float = 1.0, q: float = 2.0) -> np.nd
 
 
 def guaranteed_r2_bound(controller: PaperController | None = None) -> float:
-    """The largest k such that V̇ < 0 for every z ≠ 0, every r3 and every |r2| < k (see module
-    docstring); found by bisection on the largest eigenvalue of the bounding quadratic form."""
+    """The largest k such that V̇ < 0 for every z ≠ 0, every r3 and every |r2| < k (see module docstring).
+
+    Found by bisection on the largest eigenvalue of the bounding quadratic form.
+
+    Parameters
+    ----------
+    controller : PaperController, optional
+        The law whose x gains and nominal gravity are used (default: the paper's).
+
+    Returns
+    -------
+    float
+        The bound (0.0 if no k > 0 works, inf if every k up to 1e6 does).
+    """
     ctrl = controller or PaperController()
     ax, bx = ctrl.gains.x
     g = ctrl.model.gravity
@@ -113,7 +143,19 @@ def _r2_entry_time(t: np.ndarray, r2: np.ndarray, thr: float) -> float:
 def signals(states: np.ndarray, controller: PaperController | None = None) -> dict[str, np.ndarray]:
     """z, ż, r2, r3, V̇ − 2∫-part at states (…, 6) (ε = 0 plant, the law's own terms).
 
-    Returns a dict with x_err, x_dot, x_ddot, r1, r2, r3, zPz (zᵀPz) and vdot (2 zᵀPż − 2 r3²)."""
+    Parameters
+    ----------
+    states : numpy.ndarray
+        States, shape (…, 6).
+    controller : PaperController, optional
+        The law (default: the paper's).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        x_err, x_dot, x_ddot, r1, r2, r3, zPz (zᵀPz) and vdot (2 zᵀPż − 2 r3²), each shaped like the
+        states without their last axis.
+    """
     from ..model.dynamics import accelerations
 
     ctrl = controller or PaperController()
@@ -134,7 +176,26 @@ def signals(states: np.ndarray, controller: PaperController | None = None) -> di
 
 def closed_form_tail(x0: np.ndarray, t_from: float, controller: PaperController | None = None,
                      span: float = TAIL_SPAN, n: int = 6001) -> np.ndarray:
-    """∫_{t_from}^{t_from + span} r3² dt from the closed forms of ν1 and r2 (ε = 0), per state."""
+    """∫_{t_from}^{t_from + span} r3² dt from the closed forms of ν1 and r2 (ε = 0), per state.
+
+    Parameters
+    ----------
+    x0 : numpy.ndarray
+        The initial state(s), (6,) or (N, 6).
+    t_from : float
+        The start of the integral.
+    controller : PaperController, optional
+        The law (default: the paper's).
+    span : float
+        The length of the integral.
+    n : int
+        The number of points of the trapezoid rule.
+
+    Returns
+    -------
+    numpy.ndarray
+        The integral per state, (N,).
+    """
     ctrl = controller or PaperController()
     X = np.atleast_2d(x0)
     tt = np.linspace(t_from, t_from + span, n)
@@ -151,8 +212,32 @@ def lyapunov_along(X0, *, t_final: float = DEFAULTS["t_final"], dt_out: float = 
                    controller: PaperController | None = None, keep_series: bool = False, **options) -> dict:
     """V, V̇ and T along the ε = 0 trajectories from X0 (N, 6); per-trajectory results (CHUNK_KEYS).
 
-    With keep_series, also t (M,), V, vdot, r2 (N, M). options: other simulation options
-    (flat keywords of ``pvtol.simulate``), passed on."""
+    Parameters
+    ----------
+    X0 : array_like
+        The initial states, (N, 6) (or one, (6,)).
+    t_final : float
+        The horizon.
+    dt_out : float
+        The spacing of the output grid V and V̇ are evaluated on.
+    rtol, atol : float
+        The integration tolerances.
+    diverge_bound : float
+        The norm beyond which a trajectory counts as diverged.
+    max_steps : int
+        The step limit per trajectory.
+    controller : PaperController, optional
+        The law (default: the paper's).
+    keep_series : bool
+        Also return the series t (M,), V, vdot, r2 (N, M).
+    **options
+        Other simulation options (flat keywords of ``pvtol.simulate``), passed on.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The `CHUNK_KEYS` arrays, one row per trajectory (and the series with keep_series).
+    """
     from scipy.integrate import cumulative_trapezoid
 
     ctrl = controller or PaperController()
@@ -300,7 +385,18 @@ class LyapunovResult(dict):
 
 
 def lyapunov_chunk(payload: dict) -> dict[str, np.ndarray]:
-    """A job of run_chunks: `lyapunov_along` on one chunk (controller: the paper's)."""
+    """A job of run_chunks: `lyapunov_along` on one chunk (controller: the paper's).
+
+    Parameters
+    ----------
+    payload : dict
+        The chunk's initial states under "x0" and keyword arguments of `lyapunov_along`.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The chunk's per-trajectory results.
+    """
     kw = dict(payload)
     return lyapunov_along(kw.pop("x0"), **kw)
 

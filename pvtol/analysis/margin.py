@@ -81,7 +81,22 @@ def _complex_step_paper(ctrl: PaperController, ref: np.ndarray, h: float = 1e-30
 
 
 def finite_difference_gain(ctrl, state=None, h: float = 1e-3) -> np.ndarray:
-    """∂u/∂state of ``ctrl(state)`` by central differences with one Richardson step (error O(h⁴))."""
+    """∂u/∂state of ``ctrl(state)`` by central differences with one Richardson step (error O(h⁴)).
+
+    Parameters
+    ----------
+    ctrl : str or Controller
+        The controller (a registered name or an instance).
+    state : array_like, optional
+        The state to linearize at (default: the controller's reference state).
+    h : float
+        The step.
+
+    Returns
+    -------
+    numpy.ndarray
+        The gain, (2, 6).
+    """
     ctrl = _make_controller(ctrl)
     ref = ctrl.reference_state if state is None else np.asarray(state, dtype=float)
     K = np.zeros((N_INPUTS, N_STATES))
@@ -101,7 +116,23 @@ def gain_matrix(controller="paper") -> np.ndarray:
 
     The paper's law by complex step on its NumPy source (``paper_terms.py_func``), exact to
     rounding; any other controller by Richardson-extrapolated central differences of its
-    compiled law (`finite_difference_gain`)."""
+    compiled law (`finite_difference_gain`).
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The controller (a registered name or an instance).
+
+    Returns
+    -------
+    numpy.ndarray
+        K, (2, 6).
+
+    Raises
+    ------
+    PvtolInputError
+        If the controller has internal states (not a static state feedback).
+    """
     ctrl = _make_controller(controller)
     if ctrl.n_states:
         raise PvtolInputError(f"controller {ctrl.name!r} has {ctrl.n_states} internal state(s); the margin "
@@ -117,7 +148,22 @@ def _nominal_gravity(ctrl) -> float:
 
 
 def closed_loop_jacobian(eps: float, controller="paper", *, K=None) -> np.ndarray:
-    """J(ε) = A(ε) + B(ε) K at hover, for a plant with coupling ε and the controller's gravity."""
+    """J(ε) = A(ε) + B(ε) K at hover, for a plant with coupling ε and the controller's gravity.
+
+    Parameters
+    ----------
+    eps : float
+        The plant's coupling ε.
+    controller : str or Controller
+        The controller (a registered name or an instance).
+    K : array_like, optional
+        The gain (default: `gain_matrix` of the controller).
+
+    Returns
+    -------
+    numpy.ndarray
+        J(ε), (6, 6).
+    """
     ctrl = _make_controller(controller)
     K = gain_matrix(ctrl) if K is None else np.asarray(K, dtype=float)
     A, B = linearize(Params(eps=finite_float("eps", eps), gravity=_nominal_gravity(ctrl)))
@@ -132,7 +178,23 @@ def routh_array(coeffs) -> np.ndarray:
 
     Row k has ⌈(n + 1 − k)/2⌉ meaningful entries (the rest 0). A zero pivot in the first column
     stops the construction (the polynomial is then not strictly Hurwitz) and the remaining rows
-    are NaN."""
+    are NaN.
+
+    Parameters
+    ----------
+    coeffs : array_like
+        The coefficients, highest power first, degree >= 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        The array, (n + 1, n // 2 + 1) for degree n.
+
+    Raises
+    ------
+    PvtolInputError
+        If the polynomial has degree < 1.
+    """
     a = np.asarray(coeffs, dtype=float)
     n = a.size - 1
     if n < 1:
@@ -152,8 +214,20 @@ def routh_array(coeffs) -> np.ndarray:
 
 
 def routh_hurwitz(coeffs) -> bool:
-    """True iff every root of the polynomial has a negative real part (Routh: the first column of
-    the Routh array is nonzero and of one sign)."""
+    """True iff every root of the polynomial has a negative real part.
+
+    Routh: the first column of the Routh array is nonzero and of one sign.
+
+    Parameters
+    ----------
+    coeffs : array_like
+        The coefficients, highest power first, degree >= 1.
+
+    Returns
+    -------
+    bool
+        Whether the polynomial is strictly Hurwitz.
+    """
     col = routh_array(coeffs)[:, 0]
     if np.any(~np.isfinite(col)) or np.any(col == 0):
         return False
@@ -161,11 +235,34 @@ def routh_hurwitz(coeffs) -> bool:
 
 
 def spectral_abscissa(J) -> float:
-    """max Re λ(J)."""
+    """max Re λ(J).
+
+    Parameters
+    ----------
+    J : array_like
+        A square matrix.
+
+    Returns
+    -------
+    float
+        The largest real part of its eigenvalues.
+    """
     return float(np.max(np.linalg.eigvals(J).real))
 
 
 def is_hurwitz(J) -> bool:
+    """Whether every eigenvalue of J has a negative real part.
+
+    Parameters
+    ----------
+    J : array_like
+        A square matrix.
+
+    Returns
+    -------
+    bool
+        ``spectral_abscissa(J) < 0``.
+    """
     return spectral_abscissa(J) < 0
 
 
@@ -175,10 +272,23 @@ def is_hurwitz(J) -> bool:
 def char_poly_in_eps(J0, J1, *, scale: float = 2.0) -> tuple[np.ndarray, float]:
     """Coefficients of det(sI − J0 − ε J1) as polynomials in ε.
 
-    Returns (C, residual): C[k] are the coefficients (ascending in ε) of the coefficient of
-    s^(n−k) (np.poly's order), fitted of degree n from np.poly at 2n + 1 Chebyshev nodes in
-    [−scale, scale]; residual is the largest misfit at other points (relative), a check that the
-    coefficients are polynomials of degree ≤ n (they are: J is affine in ε)."""
+    C[k] are the coefficients (ascending in ε) of the coefficient of s^(n−k) (np.poly's order),
+    fitted of degree n from np.poly at 2n + 1 Chebyshev nodes in [−scale, scale]; the residual is
+    the largest misfit at other points (relative), a check that the coefficients are polynomials
+    of degree ≤ n (they are: J is affine in ε).
+
+    Parameters
+    ----------
+    J0, J1 : numpy.ndarray
+        The family J(ε) = J0 + ε J1, square matrices of one shape (n, n).
+    scale : float
+        The half-width of the fitting interval in ε.
+
+    Returns
+    -------
+    tuple of (numpy.ndarray, float)
+        (C, residual): C is (n + 1, n + 1), coefficients below 1e-9 of the largest set to 0.
+    """
     n = J0.shape[0]
     nodes = scale * np.cos(np.pi * (np.arange(2 * n + 1) + 0.5) / (2 * n + 1))
     vals = np.array([np.poly(J0 + e * J1) for e in nodes])
@@ -218,8 +328,21 @@ def _det(M) -> np.polynomial.Polynomial:
 
 
 def hurwitz_determinants(C) -> list[np.polynomial.Polynomial]:
-    """Δ1 … Δn of the polynomial a0 s^n + … + an whose coefficients a_k are the Polynomials
-    (in ε) C[k]; for a0 = 1, Hurwitz ⇔ Δk > 0 for every k. Hurwitz matrix H[i, j] = a_{2j−i+1}."""
+    """Δ1 … Δn of the polynomial a0 s^n + … + an whose coefficients a_k are the Polynomials (in ε) C[k].
+
+    For a0 = 1, Hurwitz ⇔ Δk > 0 for every k. Hurwitz matrix H[i, j] = a_{2j−i+1}.
+
+    Parameters
+    ----------
+    C : sequence of array_like
+        The coefficient polynomials in ε (ascending), highest power of s first
+        (`char_poly_in_eps`'s C).
+
+    Returns
+    -------
+    list of numpy.polynomial.Polynomial
+        Δ1 … Δn, coefficients below `TRIM_RELATIVE` of the largest dropped.
+    """
     a = [_poly(c) for c in C]
     n = len(a) - 1
     zero = np.polynomial.Polynomial([0.0])
@@ -252,8 +375,44 @@ def _real_roots(p: np.polynomial.Polynomial) -> np.ndarray:
 class MarginResult:
     """The ε interval of local stability of hover and the evidence for it.
 
-    eps_min, eps_max: ends of the Hurwitz interval containing 0 (None: unbounded on that side,
-    decided by the Hurwitz-determinant polynomials, see the module docstring)."""
+    Parameters
+    ----------
+    controller : dict
+        The controller's description (``to_dict``).
+    K : numpy.ndarray
+        Its gain at hover, (2, 6).
+    eps_min, eps_max : float or None
+        Ends of the Hurwitz interval containing 0 (None: unbounded on that side, decided by the
+        Hurwitz-determinant polynomials, see the module docstring).
+    tol : float
+        The bisection tolerance on each end.
+    eps_far : float
+        How far the eigenvalue scan reached on each side.
+    grid : numpy.ndarray
+        The ε values of the reported eigenvalues.
+    eigenvalues : numpy.ndarray
+        (len(grid), 6) complex, sorted by real part (descending).
+    hurwitz : numpy.ndarray
+        (len(grid),) bool, by the eigenvalues.
+    routh : numpy.ndarray
+        (len(grid),) bool, by the Routh array of np.poly(J).
+    char_poly : numpy.ndarray
+        (7, deg + 1): the coefficient of s^(6−k) as a polynomial in ε (ascending).
+    char_poly_residual : float
+        The relative misfit of that fit (`char_poly_in_eps`).
+    determinants : list
+        Δk as coefficient lists in ε (ascending).
+    determinant_roots : list
+        The real roots of each Δk.
+    exact_min, exact_max : float or None
+        The nearest real root of a Δk on each side of 0 (None: none).
+    checks : dict
+        The cross-checks of the three methods.
+    far_field : list
+        max Re λ at `SAMPLE_EPS` inside the interval.
+    crossing : dict
+        The eigenvalues at each finite end.
+    """
 
     controller: dict
     K: np.ndarray
@@ -449,11 +608,28 @@ def stability_interval(controller="paper", *, tol: float = DEFAULT_TOL, eps_far:
                        grid=None) -> MarginResult:
     """The interval of plant ε, containing 0, over which hover is locally exponentially stable.
 
-    controller: a name or a Controller (static state feedback), flying the plant at its nominal
-                gravity. tol: bisection tolerance on each end. eps_far: how far the eigenvalue
-                scan reaches on each side. grid: ε values for the reported eigenvalues (default
-                401 points over a span covering the finite ends with room, at least [−2, 2]).
-    Raises PvtolInputError if J(0) itself is not Hurwitz (the controller does not stabilize hover).
+    Parameters
+    ----------
+    controller : str or Controller
+        A name or a Controller (static state feedback), flying the plant at its nominal gravity.
+    tol : float
+        The bisection tolerance on each end.
+    eps_far : float
+        How far the eigenvalue scan reaches on each side.
+    grid : array_like, optional
+        ε values for the reported eigenvalues (default 401 points over a span covering the finite
+        ends with room, at least [−2, 2]).
+
+    Returns
+    -------
+    MarginResult
+        The interval and its evidence.
+
+    Raises
+    ------
+    PvtolInputError
+        If J(0) itself is not Hurwitz (the controller does not stabilize hover), the controller has
+        internal states, or an argument is out of range.
     """
     ctrl = _make_controller(controller)
     K = gain_matrix(ctrl)
@@ -468,8 +644,35 @@ def stability_interval(controller="paper", *, tol: float = DEFAULT_TOL, eps_far:
 
 def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR, grid=None,
                     what: str = "J(0)") -> MarginResult:
-    """The Hurwitz interval containing 0 of any affine family J(ε) = J0 + ε J1 (the engine of
-    `stability_interval`; see the module docstring for the three methods)."""
+    """The Hurwitz interval containing 0 of any affine family J(ε) = J0 + ε J1.
+
+    The engine of `stability_interval`; see the module docstring for the three methods.
+
+    Parameters
+    ----------
+    J0, J1 : array_like
+        The family, finite square matrices of one shape.
+    tol : float
+        The bisection tolerance on each end, in `TOL_RANGE`.
+    eps_far : float
+        How far the eigenvalue scan reaches on each side, at most `MAX_EPS_FAR`.
+    grid : array_like, optional
+        ε values for the reported eigenvalues, |ε| <= `MAX_EPS_FAR` (default: 401 points over a
+        span covering the finite ends with room, at least [−2, 2]).
+    what : str
+        What J0 stands for, in the message when J(0) is not Hurwitz.
+
+    Returns
+    -------
+    MarginResult
+        The interval and its evidence (controller ``{}`` and K empty: `stability_interval` fills
+        them in).
+
+    Raises
+    ------
+    PvtolInputError
+        If J(0) is not Hurwitz or an argument is invalid or out of range.
+    """
     tol = finite_float("tol", tol, positive=True)
     if not TOL_RANGE[0] <= tol <= TOL_RANGE[1]:
         raise PvtolInputError(f"{label('tol')} must be in {TOL_RANGE[0]:g} ... {TOL_RANGE[1]:g}, got {tol:g}")
