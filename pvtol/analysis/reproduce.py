@@ -91,7 +91,25 @@ REPORT_DEFINITIONS = {
 
 @dataclass(frozen=True, eq=False)
 class Reproduction:
-    """The section-5 runs: one batched result (trajectory i has ε = ``eps[i]``) and a summary."""
+    """The section-5 runs: one batched result (trajectory i has ε = ``eps[i]``) and a summary.
+
+    Parameters
+    ----------
+    eps : tuple of float
+        The plant couplings, one per trajectory.
+    batch : SimulationResult
+        The batched result.
+    rows : tuple of dict
+        The summary, one row per ε (the keys of `COLUMNS`).
+    x0 : tuple of float
+        The initial state.
+    t_final : float
+        The horizon.
+    dt_out : float
+        The output spacing.
+    settle_tol : float
+        The norm the settling time is measured against.
+    """
 
     eps: tuple[float, ...]
     batch: SimulationResult
@@ -107,13 +125,46 @@ class Reproduction:
         return {e: self.batch.trajectory(i) for i, e in enumerate(self.eps)}
 
     def result(self, eps: float) -> SimulationResult:
-        """The single-trajectory result for one ε."""
+        """The single-trajectory result for one ε.
+
+        Parameters
+        ----------
+        eps : float
+            One of the run's ε values (matched to 1e-12).
+
+        Returns
+        -------
+        SimulationResult
+            That ε's run.
+
+        Raises
+        ------
+        PvtolInputError
+            If no run has that ε.
+        """
         for i, e in enumerate(self.eps):
             if math.isclose(e, float(eps), rel_tol=0, abs_tol=1e-12):
                 return self.batch.trajectory(i)
         raise PvtolInputError(f"no run with eps = {eps}; runs: {', '.join(f'{e:g}' for e in self.eps)}")
 
     def row(self, eps: float) -> dict:
+        """The summary row for one ε.
+
+        Parameters
+        ----------
+        eps : float
+            One of the run's ε values (matched to 1e-12).
+
+        Returns
+        -------
+        dict
+            That ε's row of the summary.
+
+        Raises
+        ------
+        PvtolInputError
+            If no run has that ε.
+        """
         for r in self.rows:
             if math.isclose(r["eps"], float(eps), rel_tol=0, abs_tol=1e-12):
                 return r

@@ -81,7 +81,19 @@ def _axis_name(what: str, name) -> str:
 
 @dataclass(frozen=True)
 class RoaGrid:
-    """Two swept states, their ranges, the resolution and the fixed state (see the module doc)."""
+    """Two swept states, their ranges, the resolution and the fixed state (see the module doc).
+
+    Parameters
+    ----------
+    axes : tuple of str
+        The two swept state names.
+    ranges : tuple of tuple of float
+        (low, high) of each axis.
+    resolution : int
+        Cells per axis, R.
+    base : tuple of float
+        The full state; the swept entries are ignored.
+    """
 
     axes: tuple[str, str]
     ranges: tuple[tuple[float, float], tuple[float, float]]
@@ -104,8 +116,19 @@ class RoaGrid:
         return {n: float(v) for n, v in zip(STATE_NAMES, self.base) if n not in self.axes}
 
     def initial_states(self, cells=None) -> np.ndarray:
-        """(R², 6): row i·R + j is cell (values0[i], values1[j]). cells: only those rows (a
-        slice or an index array of cells), without making the others."""
+        """(R², 6): row i·R + j is cell (values0[i], values1[j]).
+
+        Parameters
+        ----------
+        cells : slice or array_like of int, optional
+            Only those rows (a slice or an index array of cells), without making the others (default:
+            every cell).
+
+        Returns
+        -------
+        numpy.ndarray
+            The cells' initial states, one row per cell.
+        """
         v0, v1 = self.values
         r = self.resolution
         if cells is None or isinstance(cells, slice):
@@ -124,8 +147,30 @@ class RoaGrid:
 
 
 def make_grid(axes: Sequence[str], ranges, resolution: int, fixed: Mapping[str, float] | None = None) -> RoaGrid:
-    """Validate a slice: two distinct state names, two ranges (a, b) with a < b, R >= 2, and
-    fixed values (by state name) for states that are not swept; the others from PAPER_X0."""
+    """Validate a slice into a `RoaGrid`.
+
+    Parameters
+    ----------
+    axes : sequence of str
+        Two distinct state names.
+    ranges : sequence
+        Two ranges (a, b) with a < b, one per axis.
+    resolution : int
+        Cells per axis, R, in 2 … `MAX_RESOLUTION`.
+    fixed : mapping of str to float, optional
+        Values (by state name) for states that are not swept; the others from PAPER_X0.
+
+    Returns
+    -------
+    RoaGrid
+        The slice.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown or repeated state name, an empty or non-finite range, a resolution out of
+        range, or a fixed value for a swept state.
+    """
     if isinstance(axes, str) or not isinstance(axes, Sequence) or len(axes) != 2:
         raise PvtolInputError(f"{label('axes')}: give exactly two state names, e.g. ('theta', 'theta_dot'); got "
                               f"{_show(axes)}; valid names: {', '.join(STATE_NAMES)}")
@@ -159,7 +204,20 @@ def make_grid(axes: Sequence[str], ranges, resolution: int, fixed: Mapping[str, 
 
 
 def outside_domain(controller, X: np.ndarray) -> np.ndarray:
-    """Rows of X (N, 6) at which the controller's law is not defined (its ``domain_error``)."""
+    """Rows of X (N, 6) at which the controller's law is not defined (its ``domain_error``).
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The controller (a registered name or an instance).
+    X : numpy.ndarray
+        States, (N, 6).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) bool, True outside the law's domain.
+    """
     ctrl = _controllers.make(controller)
     if ctrl.domain_error(X) is None:
         return np.zeros(len(X), dtype=bool)
@@ -170,7 +228,27 @@ def outside_domain(controller, X: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class RoaMap:
-    """The result of `roa_map`: (R, R) grids indexed [i, j] = (values0[i], values1[j])."""
+    """The result of `roa_map`: (R, R) grids indexed [i, j] = (values0[i], values1[j]).
+
+    Parameters
+    ----------
+    grid : RoaGrid
+        The slice.
+    eps : float
+        The true plant's ε.
+    outcome : numpy.ndarray
+        Codes into `ROA_OUTCOMES`.
+    settling_time : numpy.ndarray
+        The settling time of converged cells; NaN elsewhere.
+    peak_u1 : numpy.ndarray
+        max |u1|, NaN outside the domain.
+    peak_u2 : numpy.ndarray
+        max |u2|, NaN outside the domain.
+    settings : dict
+        The settings that fingerprint the run.
+    run_time : float
+        Seconds spent simulating in this call (resumed chunks excluded).
+    """
 
     grid: RoaGrid
     eps: float
@@ -296,11 +374,23 @@ def _job(payload: dict) -> dict[str, np.ndarray]:
 
 
 def cell_order(n: int) -> np.ndarray:
-    """A fixed permutation of range(n) that spreads neighbouring cells apart: k ↦ k·s mod n, with a
-    stride s ≈ 0.618 n coprime to n. Cells are simulated in this order so that the expensive ones
-    (which cluster, e.g. near |θ| = π/2) are shared evenly between chunks and between the threads
-    of each chunk (numba splits a batch into contiguous blocks). Pure arithmetic, so that a
-    resumed run puts its saved chunks back in the same cells."""
+    """A fixed permutation of range(n) that spreads neighbouring cells apart.
+
+    k ↦ k·s mod n, with a stride s ≈ 0.618 n coprime to n. Cells are simulated in this order so
+    that the expensive ones (which cluster, e.g. near |θ| = π/2) are shared evenly between chunks
+    and between the threads of each chunk (numba splits a batch into contiguous blocks). Pure
+    arithmetic, so that a resumed run puts its saved chunks back in the same cells.
+
+    Parameters
+    ----------
+    n : int
+        The number of cells.
+
+    Returns
+    -------
+    numpy.ndarray
+        The permutation, int64 (n,).
+    """
     return cell_order_part(n, 0, n)
 
 
@@ -344,8 +434,24 @@ class RoaJobs(Sequence):
 
 @dataclass(frozen=True, eq=False)
 class RoaPlan:
-    """A validated map, ready to run (`plan_map`): its grid, the cells outside the
-    controller's domain, the jobs for the runner and the settings that fingerprint the run."""
+    """A validated map, ready to run (`plan_map`).
+
+    Its grid, the cells outside the controller's domain, the jobs for the runner and the settings
+    that fingerprint the run.
+
+    Parameters
+    ----------
+    grid : RoaGrid
+        The slice.
+    eps : float
+        The true plant's ε.
+    outside : numpy.ndarray
+        (R²,) bool: the cells outside the controller's domain.
+    jobs : Sequence
+        The inside cells in `cell_order`, chunked (`RoaJobs`).
+    settings : dict
+        The settings that fingerprint the run.
+    """
 
     grid: RoaGrid
     eps: float
@@ -433,7 +539,27 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, fixed: Mapping[str
 
 def run_map(plan: RoaPlan, *, folder=None, resume: bool = False, progress: bool = False,
             scheduler: str | None = None) -> RoaMap:
-    """Simulate a planned map (``runner.run_chunks``: chunks saved in folder, resumable)."""
+    """Simulate a planned map (``runner.run_chunks``: chunks saved in folder, resumable).
+
+    Parameters
+    ----------
+    plan : RoaPlan
+        The map, from `plan_map`.
+    folder : path-like, optional
+        The results folder: it keeps each finished chunk, so an interrupted map resumes where it
+        stopped.
+    resume : bool
+        Resume the run saved in ``folder``.
+    progress : bool
+        Show a progress bar.
+    scheduler : str, optional
+        A Dask scheduler's address to run the jobs on.
+
+    Returns
+    -------
+    RoaMap
+        The map.
+    """
     r = plan.grid.resolution
     # each chunk's cells are written into the grids as it arrives: no array of all results besides them
     outcome = np.full(r * r, OUTSIDE_DOMAIN, dtype=np.int64)
@@ -460,12 +586,34 @@ def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume
             progress: bool = False, scheduler: str | None = None, **options) -> RoaMap:
     """The region-of-attraction map of a 2-D slice (see the module doc).
 
-    axes, ranges, resolution, fixed: the slice (`make_grid`).
-    eps: the true plant's ε; controller: a name or a Controller object (its nominal model).
-    t_final, chunk_size, and the option groups (plant, integration, sampling, limits, outcomes)
-    or their fields as flat keywords (eps, rtol, converge_tol, ...): as in `plan_map`.
-    folder, resume, progress, scheduler: as in ``runner.run_chunks`` (a folder keeps each
-    finished chunk, so an interrupted map resumes where it stopped).
+    Parameters
+    ----------
+    axes, ranges, resolution
+        The slice (`make_grid`).
+    folder : path-like, optional
+        The results folder: it keeps each finished chunk, so an interrupted map resumes where it
+        stopped (as in ``runner.run_chunks``).
+    resume : bool
+        Resume the run saved in ``folder``.
+    progress : bool
+        Show a progress bar.
+    scheduler : str, optional
+        A Dask scheduler's address to run the jobs on.
+    **options
+        The other arguments of `plan_map`: fixed (the slice's fixed states), controller (a name or a
+        Controller object, its nominal model), t_final, chunk_size, and the option groups (plant,
+        integration, sampling, limits, outcomes) or their fields as flat keywords (eps: the true
+        plant's ε, rtol, converge_tol, ...).
+
+    Returns
+    -------
+    RoaMap
+        The map.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown or invalid argument or option (see `plan_map`).
     """
     import inspect
 
@@ -479,7 +627,18 @@ def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume
 
 
 def describe(m: RoaMap) -> str:
-    """A few sentences: counts, converged fraction, and the box the non-converged cells fill."""
+    """A few sentences: counts, converged fraction, and the box the non-converged cells fill.
+
+    Parameters
+    ----------
+    m : RoaMap
+        The map.
+
+    Returns
+    -------
+    str
+        The description.
+    """
     c = m.counts()
     a0, a1 = m.grid.axes
     parts = [f"{m.outcome.size} cells ({m.grid.resolution} × {m.grid.resolution}), {m.n_simulated} simulated; "
