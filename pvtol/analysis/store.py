@@ -146,8 +146,27 @@ def _acquire(path: Path, what: str) -> int:
 def owned_folder(folder, *, what: str = "folder"):
     """Own ``folder`` (created if missing) for the body: see the module's docstring.
 
-    ``what`` names the folder in messages (``--out`` on the command line). Nesting in the same
-    thread is allowed (the command line owns the folder its analysis writes chunks into)."""
+    Nesting in the same thread is allowed (the command line owns the folder its analysis writes
+    chunks into).
+
+    Parameters
+    ----------
+    folder : path-like
+        The folder; its parent must exist.
+    what : str
+        What names the folder in messages (``--out`` on the command line).
+
+    Yields
+    ------
+    pathlib.Path
+        The folder.
+
+    Raises
+    ------
+    PvtolInputError
+        If the name is empty, the folder cannot be made, or another run (in this process or another)
+        owns it.
+    """
     if str(folder) == "":
         raise PvtolInputError(f"{what}: empty folder name; give a folder")
     path = Path(folder)
@@ -187,10 +206,36 @@ def owned_folder(folder, *, what: str = "folder"):
 # ---------------------------------------------------------------- the run's chunks
 
 def fingerprint(settings: dict) -> str:
+    """A short hash of a run's settings: runs with equal settings have equal fingerprints.
+
+    Parameters
+    ----------
+    settings : dict
+        The run's JSON-able settings (keys sorted; other values by their ``str``).
+
+    Returns
+    -------
+    str
+        16 hexadecimal digits of the settings' SHA-256.
+    """
     return hashlib.sha256(json.dumps(settings, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def chunk_path(folder: Path, i: int) -> Path:
+    """The file of chunk i in a results folder.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The results folder.
+    i : int
+        The chunk's index.
+
+    Returns
+    -------
+    pathlib.Path
+        ``<folder>/chunks/chunk_<i, six digits>.npz``.
+    """
     return folder / CHUNKS / f"chunk_{i:06d}.npz"
 
 
@@ -202,9 +247,22 @@ def check_arrays(arrays: dict, *, rows: int | None, schema: dict | None,
                  check: Callable[[dict], str | None] | None = None) -> str | None:
     """Why ``arrays`` cannot be a chunk of this run (None if it can).
 
-    rows: expected length of every array's first axis (None: only equal among them); schema:
-    {key: [dtype, shape tail]} every chunk of the run shares (None: not known yet); check: the
-    analysis' own test of the job's identity columns."""
+    Parameters
+    ----------
+    arrays : dict
+        The chunk's arrays by name.
+    rows : int or None
+        The expected length of every array's first axis (None: only equal among them).
+    schema : dict or None
+        {key: [dtype, shape tail]} every chunk of the run shares (None: not known yet).
+    check : callable, optional
+        The analysis' own test of the job's identity columns: ``check(arrays)``, the reason or None.
+
+    Returns
+    -------
+    str or None
+        The first reason found, or None.
+    """
     if not arrays:
         return "it holds no arrays"
     lengths = set()
@@ -245,7 +303,29 @@ def check_arrays(arrays: dict, *, rows: int | None, schema: dict | None,
 
 
 class ChunkStore:
-    """The chunks of one run in ``<folder>/chunks`` (see the module's docstring)."""
+    """The chunks of one run in ``<folder>/chunks`` (see the module's docstring).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The results folder.
+    settings : dict
+        The run's JSON-able settings, fingerprinted in the manifest.
+    n_jobs : int
+        The number of chunks of the run.
+    resume : bool
+        Continue the run the folder holds (with the same settings).
+    what : str
+        What names the folder in messages.
+    analysis : str, optional
+        Which analysis writes the chunks (recorded in the manifest, not part of the fingerprint).
+
+    Raises
+    ------
+    PvtolInputError
+        If the folder's manifest is unreadable, or the folder holds a run and ``resume`` is false,
+        or that run was written in another format or with other settings.
+    """
 
     def __init__(self, folder: Path, settings: dict, n_jobs: int, *, resume: bool, what: str = "folder",
                  analysis: str | None = None):
@@ -256,7 +336,7 @@ class ChunkStore:
         self.schema: dict | None = None
         manifest = self.dir / MANIFEST
         # "analysis": which analysis wrote the chunks (read by --overwrite; not part of the fingerprint,
-        # so folders written before it was recorded still resume)
+        # so a manifest without it still resumes)
         want = {"format": FORMAT, "fingerprint": self.run, "n_jobs": n_jobs, "analysis": analysis, "settings": settings}
         if manifest.exists() or manifest.is_symlink():
             try:
@@ -302,9 +382,25 @@ class ChunkStore:
 
     def load_verified(self, rows: Callable[[int], int | None], check: Callable[[int, dict], str | None],
                       keep: Callable[[int, dict], None] | None = None):
-        """{index: arrays} of every saved chunk that passes verification; bad ones are named in a
-        ResultsFolderWarning and deleted. keep(i, arrays): given, each good chunk goes to it
-        instead and the dict maps its index to None (one chunk in memory at a time)."""
+        """{index: arrays} of every saved chunk that passes verification.
+
+        Bad ones are named in a `ResultsFolderWarning` and deleted.
+
+        Parameters
+        ----------
+        rows : callable
+            ``rows(i)``: the expected number of rows of chunk i (None: not known).
+        check : callable
+            ``check(i, arrays)``: why arrays cannot be chunk i (None if they can).
+        keep : callable, optional
+            ``keep(i, arrays)``: given, each good chunk goes to it instead and the dict maps its index to
+            None (one chunk in memory at a time).
+
+        Returns
+        -------
+        dict
+            Chunk index → arrays (or None with ``keep``), for the good chunks.
+        """
         journal = self._journal()
         on_disk = {int(p.name[6:12]) for p in self.dir.glob("chunk_??????.npz") if p.name[6:12].isdigit()}
         good: dict[int, dict] = {}
@@ -355,7 +451,24 @@ class ChunkStore:
         return (arrays, None) if why is None else (None, why)
 
     def save(self, i: int, arrays: dict, *, rows: int | None, check: Callable[[dict], str | None] | None) -> None:
-        """Verify fresh results for chunk i and save them (the file, then its journal record)."""
+        """Verify fresh results for chunk i and save them (the file, then its journal record).
+
+        Parameters
+        ----------
+        i : int
+            The chunk's index.
+        arrays : dict
+            The chunk's arrays by name.
+        rows : int or None
+            The expected number of rows (None: not known).
+        check : callable or None
+            ``check(arrays)``: why arrays cannot be this chunk (None if they can).
+
+        Raises
+        ------
+        RuntimeError
+            If the results fail verification (a worker that runs another pvtol version, say).
+        """
         why = check_arrays(arrays, rows=rows, schema=self.schema, check=check)
         if why is not None:
             raise RuntimeError(f"chunk {i}: the job returned results that cannot be saved: {why} (do the workers "
@@ -386,8 +499,21 @@ def _name_of(v: float) -> str:
 
 
 def encode_json(v):
-    """``v`` as JSON-able values: arrays as lists, NumPy scalars as Python ones, NaN and ±inf as
-    the strings "NaN", "inf", "-inf" (see NON_FINITE_TEXT)."""
+    """``v`` as JSON-able values.
+
+    Arrays as lists, NumPy scalars as Python ones, NaN and ±inf as the strings "NaN", "inf", "-inf"
+    (see `NON_FINITE_TEXT`); dicts and lists recursively.
+
+    Parameters
+    ----------
+    v : object
+        The value.
+
+    Returns
+    -------
+    object
+        The JSON-able value.
+    """
     if isinstance(v, dict):
         return {str(k): encode_json(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
@@ -404,7 +530,18 @@ def encode_json(v):
 
 
 def decode_json(v):
-    """The inverse of `encode_json` on parsed JSON: "NaN", "inf", "-inf" back to floats."""
+    """The inverse of `encode_json` on parsed JSON: "NaN", "inf", "-inf" back to floats.
+
+    Parameters
+    ----------
+    v : object
+        A parsed JSON value.
+
+    Returns
+    -------
+    object
+        The value, those strings as floats (recursively in dicts and lists).
+    """
     if isinstance(v, dict):
         return {k: decode_json(x) for k, x in v.items()}
     if isinstance(v, list):
@@ -415,14 +552,39 @@ def decode_json(v):
 
 
 def write_json(path, obj) -> Path:
-    """JSON (non-finite numbers as "NaN", "inf", "-inf": `encode_json`), written atomically."""
+    """JSON (non-finite numbers as "NaN", "inf", "-inf": `encode_json`), written atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    obj : object
+        The value to write.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+    """
     text = json.dumps(encode_json(obj), indent=2, allow_nan=False) + "\n"
     return atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
 
 def read_json(path):
-    """A results JSON of any command, with "NaN", "inf", "-inf" read back as floats. Files written
-    before these strings (non-finite numbers as null) read as they are."""
+    """A results JSON of any command, with "NaN", "inf", "-inf" read back as floats.
+
+    A file with non-finite numbers written as null reads as it is (null as None).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+
+    Returns
+    -------
+    object
+        The parsed value.
+    """
     return decode_json(json.loads(Path(path).read_text(encoding="utf-8")))
 
 

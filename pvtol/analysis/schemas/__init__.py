@@ -84,8 +84,19 @@ def _errors(s: dict, v, root: dict, where: str) -> list[str]:
 def validate(document, *, schema_: dict | None = None) -> list[str]:
     """The ways ``document`` (a parsed summary.json) breaks the schema; [] if it conforms.
 
-    schema_: another schema to check against (default: the package's results schema). Returns a list
-    of messages, one per departure. Raises nothing for a bad document: every problem is a message.
+    Raises nothing for a bad document: every problem is a message.
+
+    Parameters
+    ----------
+    document : object
+        The parsed document.
+    schema_ : dict, optional
+        Another schema to check against (default: the package's results schema).
+
+    Returns
+    -------
+    list of str
+        One message per departure.
     """
     root = schema() if schema_ is None else schema_
     return _errors(root, document, root, "summary.json")
