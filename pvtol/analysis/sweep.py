@@ -108,8 +108,32 @@ def _param(name: str) -> ParamSpec:
 
 @dataclass(frozen=True)
 class Setup:
-    """Everything but the swept parameter: the plant, the controller's model, the sampler, the
-    actuators. ``hold=None`` means 0, or DEFAULT_SAMPLED_HOLD when noise or delay is on."""
+    """Everything but the swept parameter: the plant, the controller's model, the sampler, the actuators.
+
+    Parameters
+    ----------
+    eps : float
+        The plant's ε (the controller is designed on ε = 0).
+    gravity : float
+        The plant's gravity g, > 0.
+    g_nominal : float
+        The controller's model gravity, > 0.
+    hold : float, optional
+        The sample-and-hold period; None means 0, or `DEFAULT_SAMPLED_HOLD` when noise or delay is on.
+    u1_min, u1_max : float
+        The bounds on the thrust u1, u1_min < u1_max.
+    u2_max : float
+        The bound on |u2|, > 0.
+    noise : float
+        The measurement noise σ on every state, >= 0.
+    delay : float
+        The input delay τ, >= 0.
+    noise_seed : int
+        The seed of the noise.
+    options : tuple
+        The other simulation options, (flat keyword, value) pairs passed to every simulate of the
+        sweep (``sweep(..., integration=pvtol.Integration(rtol=1e-10))`` puts rtol here).
+    """
 
     eps: float = 0.0
     gravity: float = 1.0
@@ -126,6 +150,20 @@ class Setup:
     options: tuple = ()
 
     def with_value(self, param: str, value: float) -> Setup:
+        """This setup with one field set to a value.
+
+        Parameters
+        ----------
+        param : str
+            The field (a name of `PARAMS`).
+        value : float
+            Its value.
+
+        Returns
+        -------
+        Setup
+            The new setup (not checked).
+        """
         return replace(self, **{param: float(value)})
 
     def effective_hold(self) -> float:
@@ -134,6 +172,24 @@ class Setup:
         return DEFAULT_SAMPLED_HOLD if (self.noise > 0 or self.delay > 0) else 0.0
 
     def check(self, where: str = "setup") -> Setup:
+        """This setup, each field checked.
+
+        Parameters
+        ----------
+        where : str
+            What names the setup in messages.
+
+        Returns
+        -------
+        Setup
+            This setup.
+
+        Raises
+        ------
+        PvtolInputError
+            For a field that is not finite (the bounds may be infinite) or out of range, noise or delay
+            without a sampled controller, or u1_min not below u1_max.
+        """
         for name in ("eps", "gravity", "g_nominal", "noise", "delay"):
             finite_float(f"{where} {name}", getattr(self, name))
         for name in ("u1_min", "u1_max", "u2_max"):
@@ -158,7 +214,18 @@ class Setup:
         return self
 
     def ball(self, converge_tol: float, settle_tol: float) -> tuple[float, float]:
-        """(converge_tol, settle_tol) widened to NOISE_BALL σ under measurement noise."""
+        """(converge_tol, settle_tol) widened to NOISE_BALL σ under measurement noise.
+
+        Parameters
+        ----------
+        converge_tol, settle_tol : float
+            The tolerances without noise.
+
+        Returns
+        -------
+        tuple of float
+            The widened (converge_tol, settle_tol).
+        """
         return max(converge_tol, NOISE_BALL * self.noise), max(settle_tol, NOISE_BALL * self.noise)
 
     def equilibrium(self, controller) -> np.ndarray | None:
@@ -166,7 +233,23 @@ class Setup:
 
         The paper's law has no integral action: with plant g and model g_n, ÿ = r2 − (g − g_n), so
         the aircraft comes to rest at y = y* − (g − g_n)/b_y (x = x*, θ = 0): a steady altitude
-        error. Convergence is then judged against that state."""
+        error. Convergence is then judged against that state.
+
+        Parameters
+        ----------
+        controller : str or Controller
+            The controller (a registered name or an instance).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            The rest state, (6,), or None.
+
+        Raises
+        ------
+        PvtolInputError
+            Under a gravity mismatch, for a controller other than the paper's law.
+        """
         if self.gravity == self.g_nominal:
             return None
         from ..controllers import PaperController
@@ -181,8 +264,22 @@ class Setup:
 
     def simulate_kwargs(self, controller: str, *, converge_tol: float, settle_tol: float) -> dict:
         """Keyword arguments of `pvtol.simulate` for this setup (x0 and t_final apart).
+
         Under gravity mismatch there is no early stop (the simulator measures the distance to the
-        controller's target, not to the offset rest state): see `sweep_job`."""
+        controller's target, not to the offset rest state): see `sweep_job`.
+
+        Parameters
+        ----------
+        controller : str
+            The controller's name.
+        converge_tol, settle_tol : float
+            The tolerances without noise (widened by `Setup.ball`).
+
+        Returns
+        -------
+        dict
+            The keyword arguments.
+        """
         ctrl = controller_for(controller, self.g_nominal)
         conv, settle = self.ball(converge_tol, settle_tol)
         kw = {"eps": self.eps, "gravity": self.gravity, "controller": ctrl, "hold": self.effective_hold(),
@@ -225,7 +322,25 @@ def with_options(setup: Setup, func: str, groups: dict, flat: dict) -> Setup:
 
 
 def controller_for(name, g_nominal: float = 1.0):
-    """The controller by name, with its nominal model's gravity set to g_nominal (if not 1)."""
+    """The controller by name, with its nominal model's gravity set to g_nominal (if not 1).
+
+    Parameters
+    ----------
+    name : str or Controller
+        The controller (a registered name or an instance).
+    g_nominal : float
+        The gravity of its nominal model.
+
+    Returns
+    -------
+    Controller
+        The controller.
+
+    Raises
+    ------
+    PvtolInputError
+        If g_nominal is not 1 and the controller takes no nominal model.
+    """
     if g_nominal == 1.0:
         return _make_controller(name)
     try:
@@ -235,7 +350,25 @@ def controller_for(name, g_nominal: float = 1.0):
 
 
 def grid_values(start: float, stop: float, step: float) -> np.ndarray:
-    """start, start + step, …, up to stop (included when it falls on the grid, to rounding)."""
+    """start, start + step, …, up to stop (included when it falls on the grid, to rounding).
+
+    Parameters
+    ----------
+    start, stop : float
+        The grid's ends, start <= stop.
+    step : float
+        The spacing, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        The values, at most `MAX_VALUES`.
+
+    Raises
+    ------
+    PvtolInputError
+        For a value that is not finite, stop below start, a step that is not > 0, or too many values.
+    """
     start = finite_float("--from", start)
     stop = finite_float("--to", stop)
     step = finite_float("--step", step, positive=True)
@@ -253,7 +386,28 @@ def grid_values(start: float, stop: float, step: float) -> np.ndarray:
 
 
 def check_values(param: str, values, setup: Setup) -> np.ndarray:
-    """Validate the sweep grid against the parameter's range and the fixed setup."""
+    """Validate the sweep grid against the parameter's range and the fixed setup.
+
+    Parameters
+    ----------
+    param : str
+        The swept parameter (a name of `PARAMS`).
+    values : array_like
+        The grid, 1-D, strictly increasing, at most `MAX_VALUES`.
+    setup : Setup
+        The rest of the closed loop.
+
+    Returns
+    -------
+    numpy.ndarray
+        The values.
+
+    Raises
+    ------
+    PvtolInputError
+        For an unknown parameter, an empty, unordered or too long grid, or a value out of the
+        parameter's range or invalid with the setup.
+    """
     spec = _param(param)
     v = finite_array("values", values, ndim=(1,))
     if v.size == 0:
@@ -341,7 +495,19 @@ def _run(x0, t_final, kw, equilibrium=None, converge_tol=DEFAULT_CONVERGE_TOL, s
 
 
 def sweep_job(payload: dict) -> dict[str, np.ndarray]:
-    """One chunk: simulate rows of one parameter value; metrics, outcome, the value's index, rows."""
+    """One chunk: simulate rows of one parameter value; metrics, outcome, the value's index, rows.
+
+    Parameters
+    ----------
+    payload : dict
+        "x0", "t_final", "kwargs" (of simulate), "value_index", "first_row", and optionally
+        "equilibrium", "converge_tol" and "settle_tol".
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The trajectory metrics, "outcome", "value_index" and "row", one row per trajectory.
+    """
     out = _run(payload["x0"], payload["t_final"], payload["kwargs"], payload.get("equilibrium"),
                payload.get("converge_tol", DEFAULT_CONVERGE_TOL), payload.get("settle_tol", DEFAULT_SETTLE_TOL))
     n = len(out["status"])
@@ -365,6 +531,25 @@ def _job_identity(payload: dict, arrays: dict) -> str | None:
 
 @dataclass(frozen=True)
 class SweepResult:
+    """What `sweep` found: per value the example's and the sample's results, and the edges.
+
+    Parameters
+    ----------
+    param : str
+        The swept parameter.
+    values : numpy.ndarray
+        The grid.
+    settings : dict
+        The settings that fingerprint the run.
+    example : dict
+        Per value: the example's outcome code, settling time, peaks (arrays).
+    sample : dict
+        Per value: the sample's outcome fractions, percentiles, peaks (arrays).
+    edges : dict
+        The example's edges (`pvtol.analysis.edges.find_edges`).
+    trajectories : dict
+        Per trajectory: the raw chunks, concatenated.
+    """
     param: str
     values: np.ndarray
     settings: dict
@@ -519,17 +704,64 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
           **options) -> SweepResult:
     """Sweep ``param`` over ``values``, the rest of the closed loop at ``setup``.
 
-    x0: the example's initial state (default: the paper's). n_sample: Sobol initial states in
-    ``box`` (0: the example only). The run is a list of chunks (at most chunk_size trajectories,
-    one parameter value each), saved in ``folder`` as they finish and resumable. Then the edges
-    (module docstring): a dense check at resolution dense_step (default: the grid's mean spacing
-    / DENSE_PER_STEP) and bisection to edge_tol; neither is part of the chunks.
+    The run is a list of chunks (at most chunk_size trajectories, one parameter value each), saved
+    in ``folder`` as they finish and resumable. Then the edges (module docstring): a dense check at
+    resolution dense_step and bisection to edge_tol; neither is part of the chunks.
 
-    plant, integration, sampling, limits, outcomes: the simulation's option groups, as in
-    ``pvtol.simulate``, or their fields as flat keywords (``rtol=1e-10``, ``drag=0.1``): every
-    simulation of the sweep uses them (``Setup.options``). The fields the sweep sets itself
-    (those of ``Setup``, converge_tol and settle_tol, the output times) are refused there.
-    Raises PvtolInputError for an invalid argument or option."""
+    Parameters
+    ----------
+    param : str
+        The swept parameter (a name of `PARAMS`).
+    values : array_like
+        The grid, strictly increasing.
+    setup : Setup
+        The rest of the closed loop.
+    controller : str or Controller
+        The controller (a registered name or an instance).
+    x0 : array_like
+        The example's initial state (default: the paper's).
+    n_sample : int
+        Sobol initial states in ``box`` per value (0: the example only).
+    box : array_like (6, 2), dict or Box
+        The box of the Sobol states.
+    seed : int
+        The seed of the Sobol scrambling.
+    t_final : float
+        The horizon.
+    converge_tol, settle_tol : float
+        The convergence and settling tolerances (widened under noise, see `Setup.ball`).
+    edge_tol : float
+        The bisection tolerance of the edges.
+    dense_step : float, optional
+        The resolution of the edges' dense check (default: the grid's mean spacing /
+        `DENSE_PER_STEP`).
+    chunk_size : int
+        Most trajectories per chunk.
+    folder : path-like, optional
+        The results folder the chunks are saved in.
+    resume : bool
+        Resume the run saved in ``folder``.
+    progress : bool
+        Show a progress bar.
+    scheduler : str, optional
+        A Dask scheduler's address to run the jobs on.
+    plant, integration, sampling, limits, outcomes : optional
+        The simulation's option groups, as in ``pvtol.simulate``: every simulation of the sweep uses
+        them (``Setup.options``). The fields the sweep sets itself (those of `Setup`, converge_tol
+        and settle_tol, the output times) are refused there.
+    **options
+        The groups' fields as flat keywords (``rtol=1e-10``, ``drag=0.1``), with the same exceptions.
+
+    Returns
+    -------
+    SweepResult
+        The sweep.
+
+    Raises
+    ------
+    PvtolInputError
+        For an invalid argument or option.
+    """
     spec = _param(param)
     if not isinstance(setup, Setup):
         raise PvtolInputError(f"setup must be a pvtol.analysis.sweep.Setup, got {type(setup).__name__}")
@@ -613,7 +845,25 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
 
 def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAULT_T_FINAL,
                  controller="paper") -> dict:
-    """The paper's example with thrust u1 >= 0 (u_min = (0, −inf)) against the unbounded one."""
+    """The paper's example with thrust u1 >= 0 (u_min = (0, −inf)) against the unbounded one.
+
+    Parameters
+    ----------
+    setup : Setup
+        The rest of the closed loop.
+    x0 : array_like
+        The initial state.
+    t_final : float
+        The horizon.
+    controller : str or Controller
+        The controller.
+
+    Returns
+    -------
+    dict
+        "unbounded" and "u1>=0": each the outcome, t_end, settling time, thrust and torque peaks,
+        max |θ| and its margin to π/2, min y and peak |x|.
+    """
     out = {}
     for case, s in (("unbounded", setup), ("u1>=0", replace(setup, u1_min=0.0))):
         kw = s.simulate_kwargs(controller, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL)
@@ -630,8 +880,36 @@ def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAUL
 
 def limits_map(u1_max_values, u2_max_values, *, u1_min: float = 0.0, setup: Setup = Setup(), x0=PAPER_X0,
                t_final: float = DEFAULT_T_FINAL, controller="paper") -> dict:
-    """Outcome of the paper's example for thrust in [u1_min, u1_max] and |u2| <= u2_max, on a
-    grid (one batched simulate per u2_max row). Returns the outcome codes (len(u2), len(u1))."""
+    """Outcome of the paper's example for thrust in [u1_min, u1_max] and |u2| <= u2_max, on a grid.
+
+    Parameters
+    ----------
+    u1_max_values : array_like
+        The thrust's upper bounds, 1-D.
+    u2_max_values : array_like
+        The bounds on |u2|, 1-D.
+    u1_min : float
+        The thrust's lower bound.
+    setup : Setup
+        The rest of the closed loop.
+    x0 : array_like
+        The initial state.
+    t_final : float
+        The horizon.
+    controller : str or Controller
+        The controller.
+
+    Returns
+    -------
+    dict
+        "u1_min", "u1_max", "u2_max" (the grid), "outcome" (codes, (len(u2), len(u1))) and
+        "outcomes" (the codes' names).
+
+    Raises
+    ------
+    PvtolInputError
+        For values that are not finite or a setup they make invalid.
+    """
     a = finite_array("u1_max_values", u1_max_values, ndim=(1,))
     b = finite_array("u2_max_values", u2_max_values, ndim=(1,))
     codes = np.zeros((b.size, a.size), dtype=np.int64)
