@@ -122,10 +122,12 @@ def ltv_check(X0, times=CHECK_TIMES, *, rtol: float = SIMULATION["rtol"], atol: 
         Initial states.
     times : sequence of float
         Increasing check times (default CHECK_TIMES).
-    rtol, atol, max_steps, diverge_bound
-        Settings of the simulation checked (``pvtol.simulate``'s).
+    rtol, atol : float
+        Tolerances of the simulation checked (``pvtol.simulate``'s).
     tol : float
         Relative disagreement above which a state is listed.
+    max_steps, diverge_bound
+        Settings of the simulation checked (``pvtol.simulate``'s).
 
     Returns
     -------

@@ -204,9 +204,24 @@ def sobol_block(start: int, count: int, box, seed: int) -> np.ndarray:
 
 
 class SobolJobs(Sequence):
-    """The jobs of a theorem run, made when asked for: job i simulates rows i·chunk_size … of the
-    Sobol sample, drawn then, so the sample is never held whole. The last job made is kept
-    (run_chunks asks for a job more than once)."""
+    """The jobs of a theorem run, made when asked for.
+
+    Job i simulates rows i·chunk_size … of the Sobol sample, drawn then, so the sample is never held
+    whole. The last job made is kept (run_chunks asks for a job more than once).
+
+    Parameters
+    ----------
+    n : int
+        The size of the sample.
+    chunk_size : int
+        Rows per job.
+    box : array_like (6, 2), dict or Box
+        The box of the sample.
+    seed : int
+        The seed of the scrambling.
+    sim : dict
+        The simulation keyword arguments every job carries.
+    """
 
     def __init__(self, n: int, chunk_size: int, box, seed: int, sim: dict):
         self.n, self.chunk_size, self.box, self.seed, self.sim = n, chunk_size, box, seed, sim
@@ -217,9 +232,38 @@ class SobolJobs(Sequence):
         return -(-self.n // self.chunk_size)
 
     def offset(self, i: int) -> int:
+        """The first row of job i in the sample.
+
+        Parameters
+        ----------
+        i : int
+            The job's index.
+
+        Returns
+        -------
+        int
+            ``i * chunk_size``.
+        """
         return i * self.chunk_size
 
     def x0(self, i: int) -> np.ndarray:
+        """The initial states of job i, drawn from the Sobol sequence (the last job's kept).
+
+        Parameters
+        ----------
+        i : int
+            The job's index, 0 <= i < len(self).
+
+        Returns
+        -------
+        numpy.ndarray
+            The states, (at most chunk_size, 6).
+
+        Raises
+        ------
+        IndexError
+            If i is out of range.
+        """
         if not 0 <= i < len(self):
             raise IndexError(i)
         if self._last[0] == i:
@@ -249,7 +293,20 @@ def _seed(seed) -> int:
 
 
 def check_sample_size(n: int, floats_per_state: int) -> None:
-    """Refuse, before sampling, n states whose arrays (floats_per_state each) would not fit in memory."""
+    """Refuse, before sampling, n states whose arrays (floats_per_state each) would not fit in memory.
+
+    Parameters
+    ----------
+    n : int
+        The number of states.
+    floats_per_state : int
+        The float64 values held per state.
+
+    Raises
+    ------
+    PvtolInputError
+        If the arrays would not fit in the memory available.
+    """
     check_memory(f"{label('n')} = {n} initial states", 8.0 * n * floats_per_state, f"use a smaller {label('n')}")
 
 
@@ -270,7 +327,18 @@ CHUNK_KEYS = ("status", "t_end", "settling_time", "peak_u1", "min_u1", "peak_u2"
 
 
 def theorem_chunk(payload: dict) -> dict[str, np.ndarray]:
-    """A job of run_chunks: simulate one chunk of initial states with ε = 0, keep the outcome."""
+    """A job of run_chunks: simulate one chunk of initial states with ε = 0, keep the outcome.
+
+    Parameters
+    ----------
+    payload : dict
+        "x0" (the chunk's states), "t_final", and other keyword arguments of `pvtol.simulate`.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The `CHUNK_KEYS` arrays, one row per trajectory.
+    """
     kwargs = dict(payload)
     x0, t_final = kwargs.pop("x0"), kwargs.pop("t_final")
     res = simulate(x0, t_final, t_eval=[t_final], eps=0.0, **kwargs)
@@ -369,6 +437,29 @@ class TheoremResult:
 
     ``summary["wall_time_s"]``, when the caller sets it (the command line does), is reported.
     Renders its own report: `to_markdown`, `report`, `summary_text`.
+
+    Parameters
+    ----------
+    x0 : numpy.ndarray
+        The initial states, (n, 6).
+    data : dict
+        The per-trajectory arrays (`CHUNK_KEYS`).
+    outcome : numpy.ndarray
+        The outcome code of each trajectory.
+    summary : dict
+        The summary (what summary.json holds).
+    counterexamples : numpy.ndarray
+        (k, 6): the states confirmed after the re-check.
+    counterexample_outcomes : numpy.ndarray
+        (k,) their outcome codes.
+    candidates : numpy.ndarray
+        (m, 6): the states not converged in the first pass.
+    candidate_outcomes : numpy.ndarray
+        (m,) their codes in the first pass.
+    recheck_outcomes : numpy.ndarray
+        (m,) their codes after the re-check (-1: not re-checked, over max_count).
+    check : dict
+        The independent check's result (`pvtol.analysis.ltv.ltv_check`; empty when none was made).
     """
 
     x0: np.ndarray
