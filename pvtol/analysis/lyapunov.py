@@ -71,7 +71,7 @@ def lyapunov_matrix(a_x: float = 2.0, b_x: float = 1.0, q: float = 2.0) -> np.nd
     Raises
     ------
     PvtolInputError
-        If a gain is not finite or not > 0, or q is not finite and > 0.
+        If a gain or q is not finite or not > 0.
     """
     from scipy.linalg import solve_continuous_lyapunov
 

@@ -211,7 +211,7 @@ def fingerprint(settings: dict) -> str:
     Parameters
     ----------
     settings : dict
-        The run's JSON-able settings (keys sorted; other values by their ``str``).
+        The run's settings, as JSON with sorted keys (a value JSON cannot hold: its ``str``).
 
     Returns
     -------
