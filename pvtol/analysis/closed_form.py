@@ -7,8 +7,8 @@ With ε = 0 the law (8), (17) makes two signals of the closed loop exactly linea
     ν̈1 = −a_ν ν̇1 − b_ν ν1                 ν1 = tan θ + r1/g,  ν̇1 = sec²θ θ̇ + ṙ1/g
 
 where r1 = −a_x ẋ − b_x (x − x*) and ṙ1 = −a_x ẍ − b_x ẋ with ẍ = −tan θ (g + r2) (the law's
-own evaluation on the nominal model, see :mod:`pvtol.controllers.paper`). Both are free
-responses of q̈ + a q̇ + b q = 0, solved by :func:`second_order_free_response`.
+own evaluation on the nominal model, see `pvtol.controllers.paper`). Both are free
+responses of q̈ + a q̇ + b q = 0, solved by `second_order_free_response`.
 
 These hold for the plant with ε = 0 and the same gravity as the controller's nominal model;
 for ε ≠ 0 they are only the design target.
@@ -31,7 +31,7 @@ def _times(t) -> np.ndarray:
 
 
 def _kernels(a: float, b: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """E_C(t) = e^{−m t} C(t) and E_S(t) = e^{−m t} S(t) of :func:`second_order_free_response`.
+    """E_C(t) = e^{−m t} C(t) and E_S(t) = e^{−m t} S(t) of `second_order_free_response`.
 
     With m = a/2 and κ = b − m² (C, S are entire functions of κ t²):
         κ > 0:  C = cos(ωt),  S = sin(ωt)/ω,   ω = √κ
@@ -78,8 +78,26 @@ def second_order_free_response(a, b, q0, qd0, t) -> tuple[np.ndarray, np.ndarray
         repeated root  (κ = 0):           C = 1,       S = t
 
     C and S depend continuously (analytically) on κ, and are evaluated without cancellation,
-    so the result is accurate near the repeated case. Any real a, b (also unstable ones);
-    t: a time or a 1-D array of times >= 0. Returns arrays shaped like t.
+    so the result is accurate near the repeated case.
+
+    Parameters
+    ----------
+    a, b : float
+        The coefficients, any finite reals (also unstable ones).
+    q0, qd0 : float
+        The initial value and rate.
+    t : float or array_like
+        A time or a 1-D array of times >= 0.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        (q(t), q̇(t)), each shaped like t.
+
+    Raises
+    ------
+    PvtolInputError
+        If a coefficient or initial value is not finite, or a time is negative or not finite.
     """
     a = finite_float("a", a)
     b = finite_float("b", b)
@@ -100,12 +118,29 @@ def paper_closed_form(x0, t, controller: PaperController | None = None) -> dict[
         ν1(t)     : free response of  s² + a_ν s + b_ν  from (ν1(0), ν̇1(0))
 
     where ν1(0) = tan θ0 + r1(0)/g and ν̇1(0) = sec²θ0 θ̇0 + ṙ1(0)/g are the controller's own
-    signals at x0 (:meth:`PaperController.terms`); gains, gravity g and target (x*, y*) come
+    signals at x0 (`PaperController.terms`); gains, gravity g and target (x*, y*) come
     from ``controller`` (default: the paper's). Valid for the plant with ε = 0 and gravity equal
     to the controller's nominal gravity.
 
-    x0: (6,) or (N, 6) with |θ| < π/2; t: times >= 0, shape (M,) (or a scalar).
-    Returns a dict with keys "y", "y_dot", "nu1", "nu1_dot", each (M,) for x0 (6,) or (N, M).
+    Parameters
+    ----------
+    x0 : array_like
+        The initial state(s), (6,) or (N, 6), with |θ| < π/2.
+    t : float or array_like
+        Times >= 0, shape (M,) (or a scalar).
+    controller : PaperController, optional
+        The law (default: the paper's).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Keys "y", "y_dot", "nu1", "nu1_dot", each (M,) for x0 (6,) or (N, M).
+
+    Raises
+    ------
+    PvtolInputError
+        If controller is not a `PaperController`, x0 is not finite or leaves |θ| < π/2, or a
+        time is negative.
     """
     if controller is None:
         controller = PaperController()

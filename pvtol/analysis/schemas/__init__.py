@@ -1,7 +1,7 @@
 """The JSON Schema of the results folders' summary.json, and a small validator for it.
 
 ``results.schema.json`` (JSON Schema 2020-12): a ``run`` record shared by every command and one
-part per command under ``$defs``. :func:`validate` checks a document against it with the subset
+part per command under ``$defs``. `validate` checks a document against it with the subset
 of JSON Schema the file uses (type, const, enum, required, properties, additionalProperties,
 items, allOf, anyOf, oneOf, local $ref), so no dependency is needed; any full validator (e.g. the
 ``jsonschema`` package) accepts the same file.
@@ -84,8 +84,19 @@ def _errors(s: dict, v, root: dict, where: str) -> list[str]:
 def validate(document, *, schema_: dict | None = None) -> list[str]:
     """The ways ``document`` (a parsed summary.json) breaks the schema; [] if it conforms.
 
-    schema_: another schema to check against (default: the package's results schema). Returns a list
-    of messages, one per departure. Raises nothing for a bad document: every problem is a message.
+    Raises nothing for a bad document: every problem is a message.
+
+    Parameters
+    ----------
+    document : object
+        The parsed document.
+    schema_ : dict, optional
+        Another schema to check against (default: the package's results schema).
+
+    Returns
+    -------
+    list of str
+        One message per departure.
     """
     root = schema() if schema_ is None else schema_
     return _errors(root, document, root, "summary.json")
