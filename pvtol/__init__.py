@@ -17,7 +17,8 @@ from ._version import __version__
 
 #: public name -> the module that defines it
 _NAMES = {
-    "simulate": ".simulation", "Simulator": ".simulation", "step": ".simulation", "SimulationResult": ".simulation", "Status": ".simulation",
+    "simulate": ".simulation", "Simulator": ".simulation", "step": ".simulation", "SimulationResult": ".simulation",
+    "Status": ".simulation",
     "Plant": ".simulation", "Integration": ".simulation", "Sampling": ".simulation", "Limits": ".simulation",
     "Outcomes": ".simulation",
     "Params": ".model", "STATE_NAMES": ".model", "INPUT_NAMES": ".model",

@@ -4,7 +4,6 @@ the simulation flags, made from the option groups' fields (`add_simulation_optio
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import re
 from pathlib import Path
@@ -72,7 +71,7 @@ class Parser(argparse.ArgumentParser):
                 self.error(f"argument {'/'.join(action.option_strings)}: expected one argument")
         return namespace, extras
 
-    def error(self, message):  # noqa: D401 - argparse API
+    def error(self, message):  # argparse API
         message = one_line(message)
         if message.startswith("argument "):
             message = message[len("argument "):]
@@ -199,7 +198,7 @@ def plugin(text: str) -> str:
         raise argparse.ArgumentTypeError(f"module {text}: {exc}") from None
     except ImportError as exc:
         raise argparse.ArgumentTypeError(f"cannot import {text}: {exc} (is it on PYTHONPATH?)") from None
-    except Exception as exc:  # noqa: BLE001 - the module's own error, as one line
+    except Exception as exc:  # the module's own error, as one line
         raise argparse.ArgumentTypeError(f"importing {text} failed: {type(exc).__name__}: {exc}") from None
     return text
 

@@ -23,7 +23,6 @@ from pathlib import Path
 
 from .. import PvtolInputError
 from ..analysis.report import METRICS, OUTCOMES, STATUSES, UNITS, Report, simulation_settings, versions  # noqa: F401
-from ..analysis.report import SECTIONS as REPORT_SECTIONS
 
 FORMAT = "pvtol-results"
 FORMAT_VERSION = 1
@@ -118,8 +117,8 @@ def prepare(folder: Path, args, files: dict) -> None:
     command = args.command
     earlier = _earlier_command(folder)
     if earlier is not None and earlier != command:
-        raise PvtolInputError(f"--out: {folder} holds the results of pvtol {earlier}; choose another --out (--overwrite "
-                              f"replaces only pvtol {command}'s own results)")
+        raise PvtolInputError(f"--out: {folder} holds the results of pvtol {earlier}; choose another --out "
+                              f"(--overwrite replaces only pvtol {command}'s own results)")
     own = _own(folder, own_patterns(files))
     chunks = folder / "chunks"
     chunk_files = _own(chunks, _CHUNK_FILES)

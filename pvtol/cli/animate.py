@@ -6,8 +6,21 @@ import argparse
 
 from .. import PvtolInputError
 from .._validate import _show, choice
-from ._common import (add_simulation_options, changed_flags, check_file, finite, named, nonnegative, numbers, path,
-                      positive, positive_int, simulation_flags, simulation_options, wrote)
+from ._common import (
+    add_simulation_options,
+    changed_flags,
+    check_file,
+    finite,
+    named,
+    nonnegative,
+    numbers,
+    path,
+    positive,
+    positive_int,
+    simulation_flags,
+    simulation_options,
+    wrote,
+)
 
 #: the option groups whose fields are flags of this command (the plant's eps is --eps, one run each)
 GROUPS = ("integration",)
@@ -90,6 +103,7 @@ def _simulate(args):
     import numpy as np
 
     import pvtol
+
     from ..controllers import make
     from ..simulation import output_grid
     from ..viz._runs import MAX_RUNS

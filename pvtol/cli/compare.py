@@ -6,8 +6,17 @@ import csv
 import io
 import re
 
-from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, positive_int, run_options,
-                      simulation_flags, simulation_options, write_text, wrote)
+from ._common import (
+    RUN_VALUE_OPTIONS,
+    add_run_options,
+    add_simulation_options,
+    positive_int,
+    run_options,
+    simulation_flags,
+    simulation_options,
+    write_text,
+    wrote,
+)
 
 #: the option groups whose fields are flags of this command (the cases set the plant, sampling and limits)
 GROUPS = ("integration",)
@@ -65,6 +74,7 @@ def run(args) -> int:
     import numpy as np
 
     import pvtol
+
     from ..analysis.compare import compare
     from ..viz import plot_states_and_inputs, save_figure
     from ..viz._labels import equals

@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
         return code
     except KeyboardInterrupt:
         return _interrupted(state)
-    except Exception as exc:  # noqa: BLE001 - sorted below; anything else is a bug and keeps its traceback
+    except Exception as exc:  # sorted below; anything else is a bug and keeps its traceback
         if _interrupt.requested:  # a Ctrl-C that surfaced as another error (see pvtol._interrupt)
             return _interrupted(state)
         try:
@@ -134,10 +134,9 @@ def _run(argv: list[str], state: dict) -> int:
         warnings.showwarning = lambda message, *rest, **kw: print(f"{state['prog']}: warning: {message}",
                                                                    file=sys.stderr, flush=True)
         if getattr(args, "writes_folder", False):  # the run owns its --out folder (pvtol.analysis.store)
-            from ..analysis.store import owned_folder
-
             from pathlib import Path
 
+            from ..analysis.store import owned_folder
             from ._folder import prepare
 
             with owned_folder(args.out, what="--out"):

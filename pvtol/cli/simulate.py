@@ -5,8 +5,21 @@ from __future__ import annotations
 import math
 
 from .. import PvtolInputError
-from ._common import (ALL_GROUPS, add_simulation_options, check_file, controller_names, finite, named, nonnegative,
-                      numbers, path, positive, simulation_flags, simulation_options, wrote)
+from ._common import (
+    ALL_GROUPS,
+    add_simulation_options,
+    check_file,
+    controller_names,
+    finite,
+    named,
+    nonnegative,
+    numbers,
+    path,
+    positive,
+    simulation_flags,
+    simulation_options,
+    wrote,
+)
 
 #: the help of the group fields whose flag reads another unit or is refused with --aircraft
 SI_HELP = {
@@ -40,9 +53,9 @@ def add_parser(sub) -> None:
                          description="Simulate the closed loop from one initial state; print a one-line "
                                      "summary, optionally write the trajectory and a plot.")
     sim.add_argument("--x0", type=numbers(6), required=True, metavar="X,Y,THETA,XDOT,YDOT,THETADOT",
-                     help="initial state, numbers or multiples of pi (2,4,pi/3,3,1,1); |THETA| < pi/2 for the paper law (write --x0=-1,... for a "
-                          "negative first value if your shell needs it); with --aircraft in SI: m, m, rad, m/s, "
-                          "m/s, rad/s")
+                     help="initial state, numbers or multiples of pi (2,4,pi/3,3,1,1); |THETA| < pi/2 for the "
+                          "paper law (write --x0=-1,... for a negative first value if your shell needs it); with "
+                          "--aircraft in SI: m, m, rad, m/s, m/s, rad/s")
     sim.add_argument("--aircraft", metavar="SPEC",
                      help="a physical aircraft, SI units: a preset (" + ", ".join(_presets()) + ") or "
                           "m=KG,J=KG_M2,r=M[,g=M_S2][,c=N_S_M][,L=M] (L: the length unit, default 1 m). The "
@@ -76,8 +89,9 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     import pvtol
-    from ..simulation import output_grid
+
     from ..controllers import make
+    from ..simulation import output_grid
 
     out = check_file("--out", args.out, (".csv", ".npz")) if args.out is not None else None
     plot = None

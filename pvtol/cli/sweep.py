@@ -5,9 +5,23 @@ from __future__ import annotations
 import math
 
 from .. import PvtolInputError
-from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, controller_names, finite, named,
-                      nonnegative, nonnegative_int, numbers, positive, run_options, seed, simulation_flags,
-                      simulation_options, wrote)
+from ._common import (
+    RUN_VALUE_OPTIONS,
+    add_run_options,
+    add_simulation_options,
+    controller_names,
+    finite,
+    named,
+    nonnegative,
+    nonnegative_int,
+    numbers,
+    positive,
+    run_options,
+    seed,
+    simulation_flags,
+    simulation_options,
+    wrote,
+)
 
 #: the option groups whose fields are flags of this command (the plant, the sampling and the limits are
 #: the sweep's own flags, --eps, --hold, --u1-min, ...: its Setup)

@@ -5,8 +5,20 @@ from __future__ import annotations
 import csv
 import io
 
-from ._common import (RUN_VALUE_OPTIONS, add_run_options, add_simulation_options, nonnegative_int, positive,
-                      positive_int, run_options, seed, simulation_flags, simulation_options, write_text, wrote)
+from ._common import (
+    RUN_VALUE_OPTIONS,
+    add_run_options,
+    add_simulation_options,
+    nonnegative_int,
+    positive,
+    positive_int,
+    run_options,
+    seed,
+    simulation_flags,
+    simulation_options,
+    write_text,
+    wrote,
+)
 
 #: the option groups whose fields are flags of this command (the theorem sets eps = 0 itself)
 GROUPS = ("integration", "outcomes")

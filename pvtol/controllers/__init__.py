@@ -52,7 +52,8 @@ def _build(name: str, factory, options: dict) -> Controller:
         raise PvtolInputError(f"controller {name!r}: {exc}") from None
     if not isinstance(out, Controller):
         raise PvtolInputError(f"controller {name!r}: its factory returned {_show(out)}, not a "
-                              "pvtol.controllers.Controller; register a Controller subclass or a function returning one")
+                              "pvtol.controllers.Controller; register a Controller subclass or a function "
+                              "returning one")
     return out
 
 

@@ -2,9 +2,9 @@
 
 from ..integrators import Status
 from .core import DEFAULTS, Simulator, output_grid, simulate
+from .openloop import step
 from .options import Integration, Limits, Outcomes, Plant, Sampling
 from .result import CSV_HEADER, SimulationResult, atomic_write
-from .openloop import step
 from .si import SIResult
 
 __all__ = ["simulate", "Simulator", "Plant", "Integration", "Sampling", "Limits", "Outcomes",

@@ -46,7 +46,7 @@ def _queue_length(t_final: float, hold: float, delay: float, max_steps: int) -> 
     if hold == 0:
         return 1
     horizon = (t_final * (1 + 1e-12) + 1e-12) / hold + 1  # may be inf: hold = 1e-300
-    return int(math.ceil(min(delay / hold, horizon, max_steps + 1.0))) + 2
+    return math.ceil(min(delay / hold, horizon, max_steps + 1.0)) + 2
 
 
 #: requests below this many bytes are not checked against the machine's memory (reading it costs
@@ -92,7 +92,7 @@ class _Plan:
     memory check can be skipped (it depends on the sizes alone), and, for small outputs, filled
     templates of the output arrays, copied at each run."""
 
-    __slots__ = ("rows", "small", "outputs", "templates")
+    __slots__ = ("outputs", "rows", "small", "templates")
 
     def __init__(self, rows: tuple, small: bool, outputs: tuple, templates):
         self.rows, self.small, self.outputs, self.templates = rows, small, outputs, templates

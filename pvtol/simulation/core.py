@@ -12,12 +12,26 @@ from .._interrupt import held
 from .._jit import num_threads
 from .._nbtypes import FIELD_SIG, LAW_SIG, address_of
 from .._validate import PvtolInputError, choice, finite_array, finite_float, label
-from ..integrators import METHODS, kernel as K
+from ..integrators import METHODS
+from ..integrators import kernel as K
 from ..model import ANGLE_STATE, N_STATES, field
 from . import options as O
-from .batch import (PARALLEL_FILL_BYTES, SMALL_REQUEST, TEMPLATE_BYTES, _c, _check_memory, _filled,  # noqa: F401
-                    _Plan, _queue_length, _request, _small_request, _tableau_arrays, make_plan)
-from .options import DEFAULTS, MAX_STEPS, _bounds, _per_trajectory, plain_key as _plain  # noqa: F401
+from .batch import (  # noqa: F401
+    PARALLEL_FILL_BYTES,
+    SMALL_REQUEST,
+    TEMPLATE_BYTES,
+    _c,
+    _check_memory,
+    _filled,
+    _Plan,
+    _queue_length,
+    _request,
+    _small_request,
+    _tableau_arrays,
+    make_plan,
+)
+from .options import DEFAULTS, MAX_STEPS, _bounds, _per_trajectory  # noqa: F401
+from .options import plain_key as _plain
 from .result import SimulationResult, plain_copy, result_meta
 
 PARALLEL_MIN_BATCH = 8

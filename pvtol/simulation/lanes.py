@@ -20,8 +20,11 @@ from ..integrators.lanes import CHUNK, LANES, lane_workspace, specialized
 from ..model import dynamics
 from ..model.params import ANGLE_STATE
 
+#: the inlined copies made so far, by id of the compiled function
+_INLINED: dict = {}
 
-def inlined(disp, _memo={}):
+
+def inlined(disp):
     """A copy of the compiled function `disp` that numba inlines into its caller (inline="always"),
     with every compiled function it calls (a global of its module) inlined in turn: the same
     Python function (same code, same source file), so the equations stay written once.
@@ -29,9 +32,9 @@ def inlined(disp, _memo={}):
     Why: LLVM does not inline a law into the lane loop by itself (with its array arguments it is
     above LLVM's inlining threshold), and a call in the loop keeps it from being vectorized."""
     key = id(disp)
-    if key not in _memo:
-        _memo[key] = jit(inline="always", error_model="numpy")(with_callees(disp, inlined))
-    return _memo[key]
+    if key not in _INLINED:
+        _INLINED[key] = jit(inline="always", error_model="numpy")(with_callees(disp, inlined))
+    return _INLINED[key]
 
 
 field = inlined(dynamics.field)

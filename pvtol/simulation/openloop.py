@@ -32,7 +32,8 @@ from numba import prange, types
 
 from .._jit import compiled, jit
 from .._validate import PvtolInputError, choice, finite_float, label, whole_number
-from ..integrators import METHODS, kernel as K
+from ..integrators import METHODS
+from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, Params, field
 
 #: rows per block of the compiled loop (one scratch buffer per block)

@@ -193,7 +193,7 @@ class Plant(_Group):
         self._set(_eps=eps_arr, _g=g_arr, _d=d_arr, _n=sizes.pop() if sizes else 1)
 
     @classmethod
-    def from_aircraft(cls, aircraft) -> "Plant":
+    def from_aircraft(cls, aircraft) -> Plant:
         """The plant of a physical aircraft (its ε, gravity and drag in normalized units).
 
         Parameters
@@ -644,7 +644,7 @@ def analysis_options(func: str, groups: dict, flat: dict, *, defaults: dict, key
     keywords = {k: plain[k] for k in keys}
     for obj in made.values():
         for f in fields(obj):
-            baseline = defaults[f.name] if f.name in defaults else f.default
+            baseline = defaults.get(f.name, f.default)
             if (f.name not in keywords and f.name not in fixed
                     and plain_key(getattr(obj, f.name)) != plain_key(baseline)):
                 keywords[f.name] = plain[f.name]

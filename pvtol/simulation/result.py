@@ -95,7 +95,7 @@ class SimulationResult:
     def __len__(self) -> int:
         return self.states_all.shape[0]
 
-    def trajectory(self, i: int) -> "SimulationResult":
+    def trajectory(self, i: int) -> SimulationResult:
         """Trajectory i of a batch as a single-trajectory result."""
         n = len(self)
         if isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)):
@@ -266,7 +266,7 @@ class SimulationResult:
         return result_io.save(self, path)
 
     @classmethod
-    def load(cls, path) -> "SimulationResult":
+    def load(cls, path) -> SimulationResult:
         """Read a result written by `save`, checking that its contents are possible.
 
         path: the .npz file. Returns the result. Raises PvtolInputError for a missing file, one

@@ -97,9 +97,8 @@ def _impossible(arrays: dict, meta) -> str | None:
         if a.dtype.kind not in "iuf":
             return f"{key} holds {a.dtype} values, not numbers"
         whole = key in ("status_codes", "counts")
-        if whole and a.dtype.kind == "f":
-            if not np.all(np.isfinite(a) & (a == np.round(a))):
-                return f"{key} holds values that are not whole numbers"
+        if whole and a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a))):
+            return f"{key} holds values that are not whole numbers"
         arrays[key] = a.astype(np.int64 if whole else np.float64)
     t, status, states = arrays["t"], arrays["status_codes"], arrays["states_all"]
     if status.ndim != 1 or status.size == 0 or t.ndim != 1 or t.size == 0:

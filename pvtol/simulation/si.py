@@ -41,7 +41,7 @@ class SIResult:
     result: object
 
     @classmethod
-    def of(cls, result, aircraft: Aircraft | None = None) -> "SIResult":
+    def of(cls, result, aircraft: Aircraft | None = None) -> SIResult:
         if aircraft is None:
             recorded = result.meta.get("aircraft")
             if recorded is None:
