@@ -23,6 +23,7 @@ from pathlib import Path
 
 from .. import PvtolInputError
 from ..analysis.report import METRICS, OUTCOMES, STATUSES, UNITS, Report, simulation_settings, versions  # noqa: F401
+from ..analysis.report import SECTIONS as REPORT_SECTIONS  # noqa: F401 - named by the docstring above
 
 FORMAT = "pvtol-results"
 FORMAT_VERSION = 1
