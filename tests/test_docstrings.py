@@ -29,7 +29,7 @@ from public_api import PUBLIC_MODULES, public_names  # noqa: E402
 #: branches convert to numpydoc at the same time (integrators, simulation, analysis; pvtol.cli has no
 #: public names here, the CLI reference documents it). A public name defined in one of them is not
 #: checked yet; every other public name is.
-NOT_YET_NUMPYDOC = {"pvtol.integrators", "pvtol.simulation", "pvtol.analysis"}
+NOT_YET_NUMPYDOC = {"pvtol.integrators", "pvtol.analysis"}
 
 SPHINX_ROLE = re.compile(r":(?:[a-z]+:)?[a-z]+:`")
 
@@ -66,6 +66,8 @@ def _signature_params(obj) -> list[str]:
     if inspect.isclass(obj) and issubclass(obj, enum.Enum):   # made from a value, not constructed
         return []
     target = getattr(obj, "py_func", obj)
+    if "__signature__" in vars(target):   # griffe (the API reference) reads the signature written in the source
+        target = target.__init__ if inspect.isclass(target) else type(target)(target.__code__, target.__globals__)
     try:
         sig = inspect.signature(target)
     except (TypeError, ValueError):

@@ -52,9 +52,25 @@ MAX_OUTPUT_POINTS = 10_000_000
 def output_grid(t_final: float, dt_out: float, *, name: str = "dt_out") -> np.ndarray:
     """Output times 0, dt_out, 2 dt_out, …, ending exactly at t_final.
 
-    t_final, dt_out: positive numbers, dt_out <= t_final; name: how dt_out is called in error
-    messages (e.g. a CLI flag). Returns the times as a float array. Raises PvtolInputError for a
-    non-positive or non-finite value, dt_out > t_final, or more than MAX_OUTPUT_POINTS times.
+    Parameters
+    ----------
+    t_final : float
+        The last time, > 0.
+    dt_out : float
+        The spacing, > 0 and <= t_final.
+    name : str
+        How dt_out is called in error messages (e.g. a CLI flag).
+
+    Returns
+    -------
+    numpy.ndarray
+        The times, a float array.
+
+    Raises
+    ------
+    PvtolInputError
+        For a non-positive or non-finite value, dt_out > t_final, or more than MAX_OUTPUT_POINTS
+        times.
     """
     t_final = finite_float("t_final", t_final, positive=True)
     dt_out = finite_float(name, dt_out, positive=True)
@@ -137,10 +153,21 @@ class Simulator:
     outcomes : Outcomes, optional
         t_eval, converge_tol, settle_tol, diverge_bound (default ``Outcomes()``).
     **flat
-        The groups' fields as flat keywords, each described in its group: eps, gravity, drag
-        (`Plant`); method, rtol, atol, dt, first_step, max_steps, interpolate (`Integration`);
-        hold, delay, noise, noise_seed (`Sampling`); u_min, u_max, u2_per_u1 (`Limits`);
-        t_eval, converge_tol, settle_tol, diverge_bound (`Outcomes`).
+        The groups' fields as flat keywords (``eps=0.3`` for ``plant=Plant(eps=0.3)``), each
+        described in its group; listed under Other Parameters.
+
+    Other Parameters
+    ----------------
+    eps, gravity, drag
+        A field of [`Plant`][pvtol.simulation.Plant], as a flat keyword (described there).
+    method, rtol, atol, dt, first_step, max_steps, interpolate
+        A field of [`Integration`][pvtol.simulation.Integration], as a flat keyword (described there).
+    hold, delay, noise, noise_seed
+        A field of [`Sampling`][pvtol.simulation.Sampling], as a flat keyword (described there).
+    u_min, u_max, u2_per_u1
+        A field of [`Limits`][pvtol.simulation.Limits], as a flat keyword (described there).
+    t_eval, converge_tol, settle_tol, diverge_bound
+        A field of [`Outcomes`][pvtol.simulation.Outcomes], as a flat keyword (described there).
 
     Attributes
     ----------
@@ -229,10 +256,22 @@ class Simulator:
     def run(self, x0) -> SimulationResult:
         """Simulate from x0: one initial state (6,) or a batch (N, 6).
 
-        Returns a :class:`SimulationResult` (a batch's arrays have a leading trajectory axis).
-        Raises PvtolInputError for an x0 that is not finite, of the wrong shape, or outside the
-        controller's domain (e.g. |θ| ≥ π/2 for the paper's law); an exception raised by a Python
-        controller is raised again. A trajectory that fails numerically is a status, not an error.
+        Parameters
+        ----------
+        x0 : array_like
+            Initial state(s) (x, y, θ, ẋ, ẏ, θ̇), shape (6,) or (N, 6).
+
+        Returns
+        -------
+        SimulationResult
+            A batch's arrays have a leading trajectory axis.
+
+        Raises
+        ------
+        PvtolInputError
+            For an x0 that is not finite, of the wrong shape, or outside the controller's domain
+            (e.g. |θ| ≥ π/2 for the paper's law); an exception raised by a Python controller is
+            raised again. A trajectory that fails numerically is a status, not an error.
         """
         X0 = _states(x0)
         single = X0.ndim == 1
@@ -324,16 +363,28 @@ def simulate(x0, t_final: float, **options) -> SimulationResult:
         Initial state(s) (x, y, θ, ẋ, ẏ, θ̇), shape (6,) or (N, 6).
     t_final : float
         The horizon (> 0).
+    **options
+        The keywords of [`Simulator`][pvtol.simulation.Simulator] other than t_final: the
+        controller, the option groups and the groups' fields as flat keywords (``eps=0.3`` for
+        ``plant=Plant(eps=0.3)``); listed under Other Parameters.
+
+    Other Parameters
+    ----------------
     controller : str, Controller or callable
         As in `Simulator` (default "paper").
     plant, integration, sampling, limits, outcomes
-        The option groups (`Plant`, `Integration`, `Sampling`, `Limits`, `Outcomes`), as in `Simulator`.
-    **options
-        The groups' fields as flat keywords (``eps=0.3`` for ``plant=Plant(eps=0.3)``), each
-        described in its group: eps, gravity, drag (`Plant`); method, rtol, atol, dt, first_step,
-        max_steps, interpolate (`Integration`); hold, delay, noise, noise_seed (`Sampling`);
-        u_min, u_max, u2_per_u1 (`Limits`); t_eval, converge_tol, settle_tol, diverge_bound
-        (`Outcomes`).
+        The option group of that name (`Plant`, `Integration`, `Sampling`, `Limits`, `Outcomes`), as in
+        `Simulator`.
+    eps, gravity, drag
+        A field of [`Plant`][pvtol.simulation.Plant], as a flat keyword (described there).
+    method, rtol, atol, dt, first_step, max_steps, interpolate
+        A field of [`Integration`][pvtol.simulation.Integration], as a flat keyword (described there).
+    hold, delay, noise, noise_seed
+        A field of [`Sampling`][pvtol.simulation.Sampling], as a flat keyword (described there).
+    u_min, u_max, u2_per_u1
+        A field of [`Limits`][pvtol.simulation.Limits], as a flat keyword (described there).
+    t_eval, converge_tol, settle_tol, diverge_bound
+        A field of [`Outcomes`][pvtol.simulation.Outcomes], as a flat keyword (described there).
 
     Returns
     -------

@@ -228,23 +228,47 @@ def step(states, inputs, dt, *, params=None, eps=None, gravity=None, drag=None, 
          substeps: int = 1, out=None, parallel: bool | None = None) -> np.ndarray:
     """Advance ``states`` by ``dt`` under ``inputs`` held constant over the step (zero-order hold).
 
-    states:   (6,) or (N, 6), the order of ``pvtol.STATE_NAMES`` (x, y, θ, ẋ, ẏ, θ̇).
-    inputs:   (2,) for every state, or (N, 2): (u1, u2), applied as given (no actuator limits).
-    dt:       the step, > 0 (normalized time).
-    params:   a :class:`pvtol.Params` for every state, a list of N Params, or an array of
-              ``Params.as_array()`` rows ((n_p,) or (N, n_p)), the fast form for per-state
-              parameters. Or give the shorthand ``eps=``, ``gravity=`` (and ``drag=`` where Params
-              has it) instead; default ``Params()``, the paper's ε = 0, g = 1.
-    method:   a fixed-step use of ``pvtol.integrators.METHODS``: "rk4" (default), "dopri5", "dop853".
-    substeps: equal steps per call (h = dt / substeps).
-    out:      an optional (N, 6) C-ordered float64 array for the result (``states`` itself is
-              allowed: in place). Without it a new array is returned.
-    parallel: spread the rows over the cores; default (None): from 256 rows on. Threads pay
-              off on a quiet machine (about 2× on 2 cores); on one shared with other work a
-              thread that is descheduled holds up the call, and one thread can be faster.
+    Parameters
+    ----------
+    states : array_like
+        (6,) or (N, 6), the order of ``pvtol.STATE_NAMES`` (x, y, θ, ẋ, ẏ, θ̇).
+    inputs : array_like
+        (2,) for every state, or (N, 2): (u1, u2), applied as given (no actuator limits).
+    dt : float
+        The step, > 0 (normalized time).
+    params : pvtol.Params, list of Params or array_like, optional
+        A `pvtol.Params` for every state, a list of N Params, or an array of
+        ``Params.as_array()`` rows ((n_p,) or (N, n_p)), the fast form for per-state parameters.
+        Default ``Params()``, the paper's ε = 0, g = 1; or give the shorthand below instead.
+    eps : float, optional
+        Shorthand for ``params=Params(eps=...)``, not together with ``params``.
+    gravity : float, optional
+        Shorthand for ``params=Params(gravity=...)``, not together with ``params``.
+    drag : float, optional
+        Shorthand for ``params=Params(drag=...)`` (where Params has it), not together with ``params``.
+    method : str
+        A fixed-step use of ``pvtol.integrators.METHODS``: "rk4" (default), "dopri5", "dop853".
+    substeps : int
+        Equal steps per call (h = dt / substeps).
+    out : numpy.ndarray, optional
+        An array for the result, C-ordered float64 of the shape of ``states`` (``states`` itself
+        is allowed: in place). Without it a new array is returned.
+    parallel : bool, optional
+        Spread the rows over the cores; default (None): from 256 rows on. On a machine shared
+        with other work a thread that is descheduled holds up the call, and one thread can be
+        faster (``python benchmarks/gym.py`` measures both).
 
-    Returns the new states, of the shape of ``states``. A state that blows up comes back
-    non-finite: a result, not an error. Bad input raises :class:`pvtol.PvtolInputError`.
+    Returns
+    -------
+    numpy.ndarray
+        The new states, of the shape of ``states``. A state that blows up comes back non-finite:
+        a result, not an error.
+
+    Raises
+    ------
+    PvtolInputError
+        For bad input: a wrong shape, a non-finite value, dt <= 0, an unknown method, params
+        given with a shorthand.
     """
     S = _fast_array("states", states, N_STATES)
     single = S.ndim == 1

@@ -52,11 +52,34 @@ class SimulationResult:
     Samples after a trajectory ended (``t_end``) are NaN. Peaks, minima and the control effort
     are taken over the accepted integration steps and output times.
 
-    Made by simulate (and load), not by hand: t, states_all, inputs_all, metrics, counts,
-    status_codes, end_times, plant and meta are the kernel's output arrays and the run's
-    description; each result owns its arrays and its meta (changing them changes no other
+    Made by simulate (and load), not by hand: the fields are the kernel's output arrays and the
+    run's description; each result owns its arrays and its meta (changing them changes no other
     result). Methods raise PvtolInputError for bad arguments (an index out of range, an
     unwritable path, a file that is not a result).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The output times (M,).
+    states_all : numpy.ndarray
+        (N, M, 6 + controller states): the plant's states, then the controller's own.
+    inputs_all : numpy.ndarray
+        (N, M, 2): the applied inputs (after actuator limits and hold).
+    metrics : numpy.ndarray
+        (N, k): peaks, minima, effort, settling time and final norm (the layout of
+        ``pvtol.integrators.kernel.metric_layout``).
+    counts : numpy.ndarray
+        (N, 3): accepted steps, rejected steps, field evaluations.
+    status_codes : numpy.ndarray
+        (N,): each trajectory's status code (``pvtol.Status``).
+    end_times : numpy.ndarray
+        (N,): when each trajectory ended (see ``t_end``).
+    plant : numpy.ndarray
+        (N, 3): the true eps, gravity and drag of each trajectory.
+    single : bool
+        Whether the run had a single x0 of shape (6,) (per-trajectory values are then scalars).
+    meta : dict
+        The run's description (plant, controller, method, tolerances, version, names).
     """
 
     t: np.ndarray
@@ -96,7 +119,23 @@ class SimulationResult:
         return self.states_all.shape[0]
 
     def trajectory(self, i: int) -> SimulationResult:
-        """Trajectory i of a batch as a single-trajectory result."""
+        """Trajectory i of a batch as a single-trajectory result.
+
+        Parameters
+        ----------
+        i : int
+            The trajectory's index (negative counts from the end).
+
+        Returns
+        -------
+        SimulationResult
+            A single-trajectory result whose meta records that trajectory's plant.
+
+        Raises
+        ------
+        PvtolInputError
+            For an index that is not a whole number or is out of range.
+        """
         n = len(self)
         if isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)):
             raise PvtolInputError(f"trajectory index must be a whole number, got {_show(i)}")
@@ -199,7 +238,7 @@ class SimulationResult:
 
     @property
     def n_evals(self):
-        """Deprecated alias of :attr:`nfev` (scipy's name), kept so that older code still runs."""
+        """Deprecated alias of `nfev` (scipy's name), kept so that older code still runs."""
         warnings.warn("SimulationResult.n_evals is deprecated: use nfev (the same counts, scipy's name)",
                       DeprecationWarning, stacklevel=2)
         return self.nfev
@@ -215,7 +254,7 @@ class SimulationResult:
 
     def status_text(self) -> str:
         """A single run's status ("finished", "converged at t = 12.3"), a batch's counts
-        ("finished 3, diverged 1"): the head of :meth:`summary`."""
+        ("finished 3, diverged 1"): the head of `summary`."""
         if self.single:
             name = self.status_names
             return name if name == "finished" else f"{name} at t = {float(self.t_end):.4g}"
@@ -237,20 +276,44 @@ class SimulationResult:
                 f"peak |u2| {worst(np.max, self.peak_u2):.4g}")
 
     def to_si(self, aircraft=None):
-        """This result in SI units for ``aircraft`` (a :class:`pvtol.Aircraft`; default: the one the
-        result records, as a file saved by ``pvtol simulate --aircraft`` does): a
-        :class:`pvtol.simulation.SIResult` with t [s], states [m, m, rad, m/s, m/s, rad/s], inputs
-        (thrust [N], rolling moment [N m]) and the lateral force F1 [N]. The result must have been
-        simulated for that aircraft (``**aircraft.plant_kwargs()``); otherwise PvtolInputError."""
+        """This result in SI units for an aircraft.
+
+        Parameters
+        ----------
+        aircraft : pvtol.Aircraft, optional
+            The aircraft the result was simulated for (``**aircraft.plant_kwargs()``); default: the
+            one the result records, as a file saved by ``pvtol simulate --aircraft`` does.
+
+        Returns
+        -------
+        pvtol.simulation.SIResult
+            t [s], states [m, m, rad, m/s, m/s, rad/s], inputs (thrust [N], rolling moment [N m])
+            and the lateral force F1 [N].
+
+        Raises
+        ------
+        PvtolInputError
+            If no aircraft is given and the result records none, or the result was not simulated
+            for that aircraft.
+        """
         from .si import SIResult
 
         return SIResult.of(self, aircraft)
 
     # -- pictures
     def animate(self, **kwargs):
-        """An animation of this result's trajectories (a :class:`pvtol.viz.animate.Animation`: save it
-        as .gif/.mp4/.html, or show it in a notebook); the keywords are those of
-        :func:`pvtol.viz.animate.animate`."""
+        """An animation of this result's trajectories.
+
+        Parameters
+        ----------
+        **kwargs
+            The keywords of ``pvtol.viz.animate``.
+
+        Returns
+        -------
+        pvtol.viz.animate.Animation
+            The animation: save it as .gif/.mp4/.html, or show it in a notebook.
+        """
         from ..viz.animate import animate  # viz sits above simulation: imported only when called
 
         return animate(self, **kwargs)
@@ -259,9 +322,20 @@ class SimulationResult:
     def save(self, path) -> Path:
         """Write a .npz with the arrays and JSON metadata (parameters, controller, method, version).
 
-        path: a file name ending in .npz, in an existing folder. Returns the Path written (whole
-        or not at all, see `atomic_write`). Raises PvtolInputError for another suffix or a path
-        that cannot be written.
+        Parameters
+        ----------
+        path : str or os.PathLike
+            A file name ending in .npz, in an existing folder.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written (whole or not at all, see `atomic_write`).
+
+        Raises
+        ------
+        PvtolInputError
+            For another suffix or a path that cannot be written.
         """
         return result_io.save(self, path)
 
@@ -269,9 +343,21 @@ class SimulationResult:
     def load(cls, path) -> SimulationResult:
         """Read a result written by `save`, checking that its contents are possible.
 
-        path: the .npz file. Returns the result. Raises PvtolInputError for a missing file, one
-        that is not a readable archive, or contents that no simulation writes (the message says
-        which).
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The .npz file.
+
+        Returns
+        -------
+        SimulationResult
+            The result.
+
+        Raises
+        ------
+        PvtolInputError
+            For a missing file, one that is not a readable archive, or contents that no simulation
+            writes (the message says which).
         """
         return result_io.load(cls, path)
 
@@ -279,12 +365,12 @@ class SimulationResult:
         """A pandas DataFrame of the time series (needs pandas: ``pip install "pvtol[pandas]"``).
 
         Columns: the states x, y, theta, x_dot, y_dot, theta_dot and the applied inputs u1, u2
-        (the columns of :meth:`to_csv`; a controller's own states stay in ``controller_states``).
+        (the columns of `to_csv`; a controller's own states stay in ``controller_states``).
         A single trajectory is indexed by ``t``; a batch by a MultiIndex (``trajectory``, ``t``),
         so ``df.loc[i]`` is trajectory i (as ``trajectory(i).to_pandas()``) and
         ``df.reset_index()`` the tidy frame of the CSV. Rows after a trajectory ended are kept,
         NaN (``df.dropna()`` drops them). For python-control's (signal, time) layout see
-        :func:`pvtol.interop.control.to_timeresponse`."""
+        ``pvtol.interop.control.to_timeresponse``."""
         from .._optional import require
 
         pd = require("pandas", "pandas", "SimulationResult.to_pandas()")
@@ -299,8 +385,24 @@ class SimulationResult:
         return pd.DataFrame(table.copy(), index=index, columns=columns)
 
     def to_csv(self, path) -> Path:
-        """CSV with header t,x,y,theta,x_dot,y_dot,theta_dot,u1,u2 (batches: a leading
-        `trajectory` column)."""
+        """Write a CSV with header t,x,y,theta,x_dot,y_dot,theta_dot,u1,u2 (batches: a leading
+        ``trajectory`` column).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write, in an existing folder.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written (whole or not at all, see `atomic_write`).
+
+        Raises
+        ------
+        PvtolInputError
+            For a path that cannot be written.
+        """
         n, m = len(self), self.t.size
         table = np.concatenate([np.broadcast_to(self.t[None, :, None], (n, m, 1)),
                                 self.states_all[..., :N_STATES], self.inputs_all], axis=-1)

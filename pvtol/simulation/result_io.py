@@ -33,9 +33,23 @@ _ARRAYS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes",
 def atomic_write(path: str | os.PathLike, write) -> Path:
     """Call write(tmp_path) and move the file into place, so a reader never sees half a file.
 
-    path: the file to write (its folder must exist); write: a function that writes the file it is
-    given. Returns the Path written. Raises PvtolInputError for a path that is not a writable file
-    path or whose folder is missing; an error in write leaves no file behind.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write (its folder must exist).
+    write : callable
+        A function that writes the file whose path it is given (a temporary file next to ``path``).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    PvtolInputError
+        For a path that is not a writable file path or whose folder is missing; an error in write
+        leaves no file behind.
     """
     path = file_path("path", path)
     if not path.parent.exists():

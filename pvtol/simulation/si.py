@@ -1,4 +1,4 @@
-"""A simulation's result in SI units, for a physical aircraft (:class:`pvtol.Aircraft`)."""
+"""A simulation's result in SI units, for a physical aircraft (`pvtol.Aircraft`)."""
 
 from __future__ import annotations
 
@@ -21,15 +21,27 @@ PLANT_RTOL = 1e-12
 
 @dataclass(frozen=True, eq=False)
 class SIResult:
-    """A :class:`pvtol.SimulationResult` converted to SI by an :class:`pvtol.Aircraft`.
-
-    t [s] (M,); states (x [m], y [m], θ [rad], ẋ [m/s], ẏ [m/s], θ̇ [rad/s]), (M, 6) or (N, M, 6);
-    inputs (thrust F2 [N], rolling moment τ = r F1 [N m]), (M, 2) or (N, M, 2);
-    lateral_force F1 [N], (M,) or (N, M) (python-control's first input; 0 when r = inf);
-    t_end [s]; result: the normalized result it was made from; aircraft.
+    """A `pvtol.SimulationResult` converted to SI by a `pvtol.Aircraft`.
 
     Made by SimulationResult.to_si(aircraft); its methods raise PvtolInputError for bad arguments
     (an unwritable path).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The output times [s], (M,).
+    states : numpy.ndarray
+        x [m], y [m], θ [rad], ẋ [m/s], ẏ [m/s], θ̇ [rad/s]; (M, 6) or (N, M, 6).
+    inputs : numpy.ndarray
+        Thrust F2 [N] and rolling moment τ = r F1 [N m]; (M, 2) or (N, M, 2).
+    lateral_force : numpy.ndarray
+        F1 [N], (M,) or (N, M) (python-control's first input; 0 when r = inf).
+    t_end : numpy.ndarray or float
+        When each trajectory ended [s].
+    aircraft : pvtol.Aircraft
+        The aircraft of the conversion.
+    result : SimulationResult
+        The normalized result it was made from.
     """
 
     t: np.ndarray
@@ -42,6 +54,26 @@ class SIResult:
 
     @classmethod
     def of(cls, result, aircraft: Aircraft | None = None) -> SIResult:
+        """The SI form of a normalized result (what ``result.to_si(aircraft)`` returns).
+
+        Parameters
+        ----------
+        result : SimulationResult
+            A result simulated for the aircraft (``**aircraft.plant_kwargs()``).
+        aircraft : pvtol.Aircraft, optional
+            The aircraft; default: the one the result records in its meta.
+
+        Returns
+        -------
+        SIResult
+            The result's times, states, inputs, lateral force and end times in SI units.
+
+        Raises
+        ------
+        PvtolInputError
+            If no aircraft is given and the result records none, for an aircraft that is not a
+            `pvtol.Aircraft`, or if a trajectory's plant (eps, gravity, drag) is not the aircraft's.
+        """
         if aircraft is None:
             recorded = result.meta.get("aircraft")
             if recorded is None:
@@ -107,8 +139,24 @@ class SIResult:
 
     # -- files
     def to_csv(self, path) -> Path:
-        """CSV with header ``t [s],x [m],...,thrust [N],moment [N m],F1 [N]`` (a batch: a leading
-        ``trajectory`` column)."""
+        """Write a CSV with header ``t [s],x [m],...,thrust [N],moment [N m],F1 [N]`` (a batch: a
+        leading ``trajectory`` column).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write, in an existing folder.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written (whole or not at all, see `pvtol.simulation.atomic_write`).
+
+        Raises
+        ------
+        PvtolInputError
+            For a path that cannot be written.
+        """
         from .result import atomic_write
 
         n, m = len(self.result), self.t.size
@@ -126,9 +174,25 @@ class SIResult:
                                                          comments="", fmt=fmt))
 
     def save(self, path) -> Path:
-        """An .npz that is the normalized result (``SimulationResult.load`` reads it, and its
+        """Write an .npz that is the normalized result (``SimulationResult.load`` reads it, and its
         ``to_si()`` finds the aircraft in it) plus the SI arrays ``si_t``, ``si_states``,
-        ``si_inputs``, ``si_lateral_force``, their units in the metadata's ``si_units``."""
+        ``si_inputs``, ``si_lateral_force``, their units in the metadata's ``si_units``.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            A file name ending in .npz, in an existing folder.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written (whole or not at all, see `pvtol.simulation.atomic_write`).
+
+        Raises
+        ------
+        PvtolInputError
+            For another suffix or a path that cannot be written.
+        """
         from .result import _ARRAYS, atomic_write
 
         path = file_path("path", path)
