@@ -7,7 +7,7 @@ VALUE_OPTIONS = ()
 
 def add_parser(sub) -> None:
     p = sub.add_parser("cache", allow_abbrev=False, help="where the compiled-code cache is; --clear empties it",
-                       description="pvtol compiles its simulator on first use (about 30 s) and keeps the machine "
+                       description="pvtol compiles its simulator on first use (once) and keeps the machine "
                                    "code in a per-user cache folder (set PVTOL_CACHE_DIR to choose another), one "
                                    "subfolder per Python, numba and pvtol source. Prints the folder, its size and "
                                    "the subfolders; --clear deletes them (they are rebuilt on next use).")

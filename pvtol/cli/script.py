@@ -21,8 +21,8 @@ signal.signal(signal.SIGINT, _interrupted_at_start)
 
 #: the cyclic garbage collector's first threshold in a command's process (Python's default: 700).
 #: Loading the compiled code creates hundreds of thousands of objects, and with the default the
-#: collector ran some 500 times in a short command (0.33-0.57 s of `pvtol reproduce`, `pvtol
-#: theorem --n 2000` and a 100 x 100 `pvtol roa`); with 10,000, some 40 times (0.15-0.28 s).
+#: collector runs hundreds of times in a short command (`pvtol reproduce`, `pvtol theorem --n 2000`,
+#: a 100 x 100 `pvtol roa`), a good part of its time; with 10,000, a few dozen times.
 #: Only the command's own process: the library leaves a user's collector alone.
 GC_THRESHOLD = 10_000
 

@@ -113,9 +113,8 @@ def _filled(shape, value, dtype) -> np.ndarray:
     """np.full(shape, value, dtype), filled in parts along the first axis by num_threads()
     threads when it takes PARALLEL_FILL_BYTES or more (numpy's fill releases the GIL). Filling
     is the first touch of fresh memory, whose page faults are most of the cost of a large
-    output: on this project's 2-core machine np.full of the 1.29 GB of a 100,000-state batch's
-    201 outputs took 0.08-2.8 s in a fresh process (median 0.61 s), two threads 0.07-0.09 s
-    (benchmarks/fill.py)."""
+    output, and threads take them in parallel (``python benchmarks/investigations/fill.py``
+    measures np.full against this fill, each in a fresh process)."""
     a = np.empty(shape, dtype=dtype)
     nt = num_threads() if a.nbytes >= PARALLEL_FILL_BYTES else 1  # asked only where it matters
     if nt < 2 or a.shape[0] < nt:

@@ -37,11 +37,11 @@ from .result import SimulationResult, plain_copy, result_meta
 PARALLEL_MIN_BATCH = 8
 #: batches of at least this many trajectories run on the lane kernel (pvtol.integrators.lanes);
 #: smaller ones on the scalar kernel. Both give the same bits (tests/test_lanes.py). Why not fewer:
-#: the lane kernel is two to three times as fast on a batch, but its driver for a controller
-#: compiles on first use in 20–30 s (once per user and version, then cached), against 15–35 s for
-#: the scalar kernel; below ~1000 trajectories a batch takes well under 0.1 s on the scalar
-#: kernel, so the lanes would save less than their compile costs. theorem and roa run chunks of
-#: 20,000.
+#: the lane kernel is faster on a batch, but its driver for a controller compiles on first use
+#: (once per user and version, then cached), a compile of the same order as the scalar kernel's;
+#: a batch of fewer trajectories is short on the scalar kernel, so the lanes would save less than
+#: their compile costs (``python benchmarks/kernel.py`` measures the batch rates,
+#: ``python benchmarks/startup.py`` the first-use compile). theorem and roa run chunks of 20,000.
 LANE_MIN_BATCH = 1024
 
 

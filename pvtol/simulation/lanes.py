@@ -1,5 +1,5 @@
 """One lane-kernel driver per built-in controller: the lane stepper
-(:func:`pvtol.integrators.lanes.solve_lanes`) specialized for the plant's field and the
+(`pvtol.integrators.lanes.solve_lanes`) specialized for the plant's field and the
 controller's law, so that numba calls them directly, inlined into the lane loops, and caches the
 result under the driver's name (pvtol.integrators.lanes.specialized). Each driver is compiled,
 or loaded from the cache, on its first use only: a command compiles the controllers it runs.

@@ -5,8 +5,8 @@ This is the zero-order hold of one sampling period without a controller: for eac
     s_i(t + dt) = Φ_dt(s_i(t); u_i),    ṡ = field(s, u, p_i)  with u_i constant on [t, t + dt],
 
 computed by ``substeps`` equal steps h = dt / substeps of a Runge–Kutta method of
-:mod:`pvtol.integrators` (its tableau's propagating solution; a fixed step, no error control).
-The plant is the compiled field :func:`pvtol.model.dynamics.field` reading p = ``Params.as_array()``
+`pvtol.integrators` (its tableau's propagating solution; a fixed step, no error control).
+The plant is the compiled field `pvtol.model.dynamics.field` reading p = ``Params.as_array()``
 (so drag, or any later parameter of the field, is picked up): no second copy of the equations.
 
 Accuracy of the default (rk4, one step per call), measured against scipy's DOP853 at rtol 1e-13
@@ -16,9 +16,9 @@ h divides it by 32); ``method="dop853"`` reaches rounding (below 1e-13) at the s
 
 Two ways in:
 
-- :func:`step`: the public call, validated (shapes, finite values, dt > 0, names); cheap enough
+- `step`: the public call, validated (shapes, finite values, dt > 0, names); cheap enough
   to use at N = 4096 every sampling period (the finite check runs inside the compiled loop).
-- :func:`step_unchecked`: the same compiled code with no checks, for callers that hold arrays
+- `step_unchecked`: the same compiled code with no checks, for callers that hold arrays
   of the exact kind (C-ordered float64, shapes (N, 6), (N, 2), (1 or N, n_p)); the vector
   environment uses it.
 """
@@ -157,13 +157,13 @@ def step_unchecked(S, U, P, h: float, substeps: int, out, method: str = "rk4", p
 
     S, U, P, out: C-ordered float64 arrays of shapes (N, 6), (N, 2), (1 or N, n_p), (N, 6); out
     may be S itself. Returns how many rows had a non-finite state, input or parameter. Wrong
-    kinds of arrays are not caught here and can crash the process: use :func:`step` unless the
+    kinds of arrays are not caught here and can crash the process: use `step` unless the
     arrays are your own. ``parallel``: None chooses threads from PARALLEL_MIN_ROWS rows on.
     """
     A, b, c = tableau_arrays(method)
-    # No pvtol._interrupt.held() here: it costs ~10 µs (two signal.signal calls), more than the
-    # call itself for small N, and this code calls no Python, so a Ctrl-C is raised by Python as
-    # soon as the compiled call returns anyway.
+    # No pvtol._interrupt.held() here: its two signal.signal calls cost more than the call itself
+    # for small N, and this code calls no Python, so a Ctrl-C is raised by Python as soon as the
+    # compiled call returns anyway.
     if parallel is None:
         parallel = S.shape[0] >= PARALLEL_MIN_ROWS
     return _entry(bool(parallel))(A, b, c, S, U, P, float(h), int(substeps), out)

@@ -118,7 +118,7 @@ def _impossible(arrays: dict, meta) -> str | None:
     if status.ndim != 1 or status.size == 0 or t.ndim != 1 or t.size == 0:
         return "t and status_codes must be non-empty 1-D arrays"
     n, m = status.size, t.size
-    if arrays["plant"].shape == (n, 2):  # written before the plant had a drag: the paper's model, drag 0
+    if arrays["plant"].shape == (n, 2):  # a plant of eps and gravity only: the paper's model, drag 0
         arrays["plant"] = np.column_stack([arrays["plant"], np.zeros(n)])
     shapes = {"states_all": (n, m, max(N_STATES, states.shape[-1]) if states.ndim == 3 else -1),
               "inputs_all": (n, m, N_INPUTS), "metrics": (n, K.n_metrics(N_INPUTS, N_STATES)), "counts": (n, 3),
@@ -166,7 +166,7 @@ def _inconsistent_meta(meta: dict, n: int, t, t_end, plant, n_controller_states:
     recorded = meta.get("plant")
     if isinstance(recorded, dict):
         for j, key in enumerate(("eps", "gravity", "drag")):
-            value = recorded.get(key, 0.0) if key == "drag" else recorded.get(key)  # drag: absent before it existed
+            value = recorded.get(key, 0.0) if key == "drag" else recorded.get(key)  # drag: absent means 0
             try:
                 same = np.array_equal(np.broadcast_to(np.asarray(value, dtype=float), n), plant[:, j])
             except (TypeError, ValueError):
