@@ -83,7 +83,7 @@ def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n
 
 
 #: a batch size's output arrays are copied from filled templates (kept by the Simulator) when
-#: they take at most this many bytes together: a copy costs a third of np.full's time
+#: they take at most this many bytes together: a copy of small arrays costs less than np.full
 TEMPLATE_BYTES = 2 ** 18
 
 

@@ -95,8 +95,8 @@ class SimulationResult:
 
     @classmethod
     def _of_run(cls, t, Y, U, metrics, counts, status, end_times, plant, single, meta_source):
-        """A Simulator's result, made without the dataclass's __init__ (one object.__setattr__
-        per field, a third of a short run's Python time): the arrays are the run's own; ``meta``
+        """A Simulator's result, made without the dataclass's __init__ (its object.__setattr__ per
+        field is a large part of a short run's Python time): the arrays are the run's own; ``meta``
         is made on first read, a copy of meta_source (the Simulator's description, never changed)."""
         self = object.__new__(cls)
         self.__dict__.update(t=t, states_all=Y, inputs_all=U, metrics=metrics, counts=counts, status_codes=status,
