@@ -48,11 +48,13 @@ def median_rate(fn, items_per_call: int, repeats: int, seconds: float) -> float:
 
 def numpy_rk4(S, U, dt, eps=0.0, g=1.0):
     """One RK4 step of eq. (1) in NumPy, vectorized over the rows."""
+
     def f(s):
         th = s[:, 2]
         sn, cs = np.sin(th), np.cos(th)
         u1, u2 = U[:, 0], U[:, 1]
         return np.column_stack([s[:, 3], s[:, 4], s[:, 5], -sn * u1 + eps * cs * u2, cs * u1 + eps * sn * u2 - g, u2])
+
     k1 = f(S)
     k2 = f(S + 0.5 * dt * k1)
     k3 = f(S + 0.5 * dt * k2)
@@ -81,11 +83,15 @@ def main(argv=None) -> int:
     rng = np.random.default_rng(0)
     rows = []
     print(f"numba threads: {numba.get_num_threads()}, repeats {args.repeats}; rates are medians")
-    print("HoverVectorEnv.step in env-steps/s (1 thread, its default; all cores); SyncVectorEnv of HoverEnv; "
-          "pvtol.step in steps/s (1 thread; default threads; step_unchecked, 1 thread); NumPy RK4 in steps/s; "
-          "ratios: the better pvtol figure over its contender")
-    print(f"{'N':>6} | {'vector env':>12} | {'all cores':>12} | {'SyncVectorEnv':>13} | {'ratio':>6} | "
-          f"{'pvtol.step':>12} | {'default':>12} | {'unchecked':>12} | {'NumPy RK4':>12} | {'ratio':>6}")
+    print(
+        "HoverVectorEnv.step in env-steps/s (1 thread, its default; all cores); SyncVectorEnv of HoverEnv; "
+        "pvtol.step in steps/s (1 thread; default threads; step_unchecked, 1 thread); NumPy RK4 in steps/s; "
+        "ratios: the better pvtol figure over its contender"
+    )
+    print(
+        f"{'N':>6} | {'vector env':>12} | {'all cores':>12} | {'SyncVectorEnv':>13} | {'ratio':>6} | "
+        f"{'pvtol.step':>12} | {'default':>12} | {'unchecked':>12} | {'NumPy RK4':>12} | {'ratio':>6}"
+    )
     for n in sizes:
         venv = HoverVectorEnv(n, **opts)
         venv.reset(seed=0)
@@ -110,21 +116,32 @@ def main(argv=None) -> int:
         P = plant_rows(None, n)
         npy = median_rate(partial(numpy_rk4, S, U, 0.02), n, args.repeats, args.seconds)
         st1 = median_rate(partial(pvtol.step, S, U, 0.02, out=out, parallel=False), n, args.repeats, args.seconds)
-        unc = median_rate(partial(step_unchecked, S, U, P, 0.02, 1, out, parallel=False), n, args.repeats,
-                          args.seconds)
+        unc = median_rate(partial(step_unchecked, S, U, P, 0.02, 1, out, parallel=False), n, args.repeats, args.seconds)
         st = median_rate(partial(pvtol.step, S, U, 0.02, out=out), n, args.repeats, args.seconds)
         assert np.allclose(numpy_rk4(S, U, 0.02), pvtol.step(S, U, 0.02), rtol=0, atol=1e-13)
-        row = dict(n=n, vector_env=vec, vector_env_1thread=vec1, sync_vector_env=sync, step=st, step_1thread=st1,
-                   step_unchecked=unc, numpy_rk4=npy)
+        row = dict(
+            n=n,
+            vector_env=vec,
+            vector_env_1thread=vec1,
+            sync_vector_env=sync,
+            step=st,
+            step_1thread=st1,
+            step_unchecked=unc,
+            numpy_rk4=npy,
+        )
         rows.append(row)
         best, best_step = max(vec, vec1), max(st, st1)
         ratio = f"{best / sync:6.0f}" if sync else f"{'':>6}"
-        print(f"{n:>6} | {vec1:12.4g} | {vec:12.4g} | {sync if sync else float('nan'):13.4g} | {ratio} | "
-              f"{st1:12.4g} | {st:12.4g} | {unc:12.4g} | {npy:12.4g} | {best_step / npy:6.1f}")
+        print(
+            f"{n:>6} | {vec1:12.4g} | {vec:12.4g} | {sync if sync else float('nan'):13.4g} | {ratio} | "
+            f"{st1:12.4g} | {st:12.4g} | {unc:12.4g} | {npy:12.4g} | {best_step / npy:6.1f}"
+        )
     big = max(rows, key=lambda r: r["n"])
     for key in ("vector_env_1thread", "vector_env"):
-        print(f"target >= 1e6 env-steps/s at N = {big['n']} ({key}): {big[key]:.3g} "
-              f"({'met' if big[key] >= 1e6 else 'NOT met'})")
+        print(
+            f"target >= 1e6 env-steps/s at N = {big['n']} ({key}): {big[key]:.3g} "
+            f"({'met' if big[key] >= 1e6 else 'NOT met'})"
+        )
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump({"rows": rows, "threads": numba.get_num_threads()}, fh, indent=2)

@@ -34,7 +34,7 @@ def missing() -> str | None:
         import diffrax  # noqa: F401
         import jax  # noqa: F401
     except ImportError as exc:
-        return f"diffrax: skipped ({exc.name or exc} is not installed; pip install \"pvtol[bench-jax]\")"
+        return f'diffrax: skipped ({exc.name or exc} is not installed; pip install "pvtol[bench-jax]")'
     return None
 
 
@@ -73,9 +73,17 @@ def _solvers():
     controller = diffrax.PIDController(rtol=RTOL, atol=ATOL)
 
     def solve(y0):
-        sol = diffrax.diffeqsolve(term, solver, t0=0.0, t1=T_FINAL, dt0=None, y0=y0,
-                                  saveat=diffrax.SaveAt(t1=True), stepsize_controller=controller,
-                                  max_steps=200_000)
+        sol = diffrax.diffeqsolve(
+            term,
+            solver,
+            t0=0.0,
+            t1=T_FINAL,
+            dt0=None,
+            y0=y0,
+            saveat=diffrax.SaveAt(t1=True),
+            stepsize_controller=controller,
+            max_steps=200_000,
+        )
         return sol.ys[-1], sol.stats["num_accepted_steps"]
 
     return jax, solve
@@ -107,8 +115,9 @@ def diffrax_figures(X: np.ndarray, x0: np.ndarray, repeats: int = 3) -> dict | N
         ok = np.isfinite(ys).all(axis=1) & np.isfinite(mine).all(axis=1)
         diff = np.abs(ys[ok] - mine[ok])
         out[f"{name}_max_abs_diff_vs_pvtol"] = float(diff.max()) if diff.size else float("nan")
-        out[f"{name}_max_rel_diff_vs_pvtol"] = (float(np.max(diff / (1.0 + np.abs(mine[ok])))) if diff.size
-                                                else float("nan"))
+        out[f"{name}_max_rel_diff_vs_pvtol"] = (
+            float(np.max(diff / (1.0 + np.abs(mine[ok])))) if diff.size else float("nan")
+        )
         out[f"{name}_compared"] = int(ok.sum())
         out[f"{name}_median_steps"] = float(np.median(np.asarray(steps)))
     out["batch_trajectories_per_s"] = len(X) / out["batch_time_s"]

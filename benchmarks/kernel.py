@@ -54,6 +54,7 @@ BOX_HI = -BOX_LO
 
 # ----------------------------------------------------------------------------- worker side
 
+
 def _box(n: int) -> np.ndarray:
     rng = np.random.default_rng(0)
     return BOX_LO + (BOX_HI - BOX_LO) * rng.random((n, 6))
@@ -71,10 +72,14 @@ def _workloads(args) -> dict:
     kw = dict(rtol=RTOL, atol=ATOL)
     w = {
         "batch_final": (lambda: pvtol.simulate(X, T_FINAL, t_eval=final, **kw), args.batch),
-        "batch_201_exact": (lambda: pvtol.simulate(X, T_FINAL, **kw, **({"interpolate": False} if new else {})),
-                            args.batch),
-        "rk4": (lambda: pvtol.simulate(Xr, args.rk4_t, method="rk4", dt=1e-3, t_eval=[0.0, args.rk4_t]),
-                args.rk4_batch * round(args.rk4_t / 1e-3)),
+        "batch_201_exact": (
+            lambda: pvtol.simulate(X, T_FINAL, **kw, **({"interpolate": False} if new else {})),
+            args.batch,
+        ),
+        "rk4": (
+            lambda: pvtol.simulate(Xr, args.rk4_t, method="rk4", dt=1e-3, t_eval=[0.0, args.rk4_t]),
+            args.rk4_batch * round(args.rk4_t / 1e-3),
+        ),
         "single_simulate_final": (lambda: pvtol.simulate(x0, T_FINAL, t_eval=final, **kw), 1),
         "single_simulate_201": (lambda: pvtol.simulate(x0, T_FINAL, **kw), 1),
     }
@@ -115,7 +120,8 @@ def accuracy() -> dict:
             out[f"{method} rtol {rtol:g}"] = {
                 "dense_vs_reference": float(np.max(np.abs(d - ref))),
                 "exact_vs_reference": float(np.max(np.abs(e - ref))),
-                "dense_vs_exact_relative": float(np.max(np.abs(d - e) / scale))}
+                "dense_vs_exact_relative": float(np.max(np.abs(d - e) / scale)),
+            }
     return out
 
 
@@ -141,8 +147,7 @@ def worker(args) -> int:
             print(json.dumps({"name": name, "counts": packed_instructions(paper_driver)}), flush=True)
             continue
         if name == "accuracy":
-            print(json.dumps({"name": name, "errors": accuracy() if hasattr(pvtol, "Simulator") else None}),
-                  flush=True)
+            print(json.dumps({"name": name, "errors": accuracy() if hasattr(pvtol, "Simulator") else None}), flush=True)
             continue
         if name not in w:
             print(json.dumps({"name": name, "missing": True}), flush=True)
@@ -157,14 +162,25 @@ def worker(args) -> int:
 
 # ----------------------------------------------------------------------------- orchestration
 
+
 class Worker:
     def __init__(self, label: str, path: Path, args):
-        cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--batch", str(args.batch),
-               "--rk4-batch", str(args.rk4_batch), "--rk4-t", str(args.rk4_t)]
+        cmd = [
+            sys.executable,
+            str(Path(__file__).resolve()),
+            "--worker",
+            "--batch",
+            str(args.batch),
+            "--rk4-batch",
+            str(args.rk4_batch),
+            "--rk4-t",
+            str(args.rk4_t),
+        ]
         env = {**os.environ, "PYTHONPATH": str(path)}
         self.label = label
-        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
-                                     cwd=tempfile.gettempdir())
+        self.proc = subprocess.Popen(
+            cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env, cwd=tempfile.gettempdir()
+        )
         hello = json.loads(self.proc.stdout.readline())
         self.names, self.where = set(hello["ready"]), hello["pvtol"]
 
@@ -180,8 +196,9 @@ class Worker:
 
 def landed_tree(rev: str, dest: Path) -> Path:
     """The package of git revision rev, extracted under dest (dest/pvtol)."""
-    data = subprocess.run(["git", "-C", str(ROOT), "archive", "--format=tar", rev, "pvtol"], check=True,
-                          capture_output=True).stdout
+    data = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", "--format=tar", rev, "pvtol"], check=True, capture_output=True
+    ).stdout
     tar = dest / "landed.tar"
     tar.write_bytes(data)
     with tarfile.open(tar) as tf:
@@ -189,8 +206,17 @@ def landed_tree(rev: str, dest: Path) -> Path:
     return dest
 
 
-ORDER = ["single_simulate_final", "single_simulate_201", "single_simulate_201_exact", "single_run_final",
-         "single_run_201", "batch_final", "batch_201", "batch_201_exact", "rk4"]
+ORDER = [
+    "single_simulate_final",
+    "single_simulate_201",
+    "single_simulate_201_exact",
+    "single_run_final",
+    "single_run_201",
+    "batch_final",
+    "batch_201",
+    "batch_201_exact",
+    "rk4",
+]
 
 
 def main(argv=None) -> int:
@@ -212,10 +238,12 @@ def main(argv=None) -> int:
 
     flops = rk4_step_flops()
     peak = peak_fma()
-    print(f"peak packed FMA loop: {peak['flops_per_s']:.3g} flop/s on {peak['threads']} threads "
-          f"(packed FMA in its assembly: {peak['packed_fma_in_asm']}); one RK4 step of the paper's closed loop: "
-          f"{flops['per_step']} flops (4 x {flops['per_evaluation']} per evaluation of the law and the field, "
-          f"{flops['combinations']} in the RK combinations)")
+    print(
+        f"peak packed FMA loop: {peak['flops_per_s']:.3g} flop/s on {peak['threads']} threads "
+        f"(packed FMA in its assembly: {peak['packed_fma_in_asm']}); one RK4 step of the paper's closed loop: "
+        f"{flops['per_step']} flops (4 x {flops['per_evaluation']} per evaluation of the law and the field, "
+        f"{flops['combinations']} in the RK combinations)"
+    )
     limit = peak["flops_per_s"] / flops["per_step"]
     print(f"arithmetic limit: {limit:.3g} RK4 trajectory-steps/s\n")
 
@@ -239,19 +267,29 @@ def main(argv=None) -> int:
             w.close()
 
     print("\n| workload | landed | new | new / landed (rate) |\n|---|--:|--:|--:|")
-    out = {"flops": flops, "peak": peak, "arithmetic_limit_steps_per_s": limit, "workloads": results,
-           "accuracy": errors, "lane_driver_asm": asm}
+    out = {
+        "flops": flops,
+        "peak": peak,
+        "arithmetic_limit_steps_per_s": limit,
+        "workloads": results,
+        "accuracy": errors,
+        "lane_driver_asm": asm,
+    }
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
     if load:
         out["load_average"] = load
         print(f"\nload average at the end (1, 5, 15 min): {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}")
     if asm is not None and not any(asm.values()):
-        print("the paper's lane driver was loaded from the compiled-code cache, whose assembly numba does not "
-              "keep: set PVTOL_CACHE_DIR to an empty folder to count its packed instructions")
+        print(
+            "the paper's lane driver was loaded from the compiled-code cache, whose assembly numba does not "
+            "keep: set PVTOL_CACHE_DIR to an empty folder to count its packed instructions"
+        )
     elif asm:
-        print(f"packed double-precision instructions in the paper's lane driver: {asm['vmulpd']} vmulpd, "
-              f"{asm['vaddpd']} vaddpd, {asm['vdivpd']} vdivpd, {asm['vfmadd']} vfmadd…pd; lines naming ymm "
-              f"{asm['ymm']}, zmm {asm['zmm']}")
+        print(
+            f"packed double-precision instructions in the paper's lane driver: {asm['vmulpd']} vmulpd, "
+            f"{asm['vaddpd']} vaddpd, {asm['vdivpd']} vdivpd, {asm['vfmadd']} vfmadd…pd; lines naming ymm "
+            f"{asm['ymm']}, zmm {asm['zmm']}"
+        )
         if not (asm["vmulpd"] and asm["vdivpd"] and asm["ymm"] + asm["zmm"]):
             print("WARNING: the lane loops did not vectorize (no packed multiply/divide on ymm/zmm)")
     for name, by in results.items():
@@ -274,8 +312,10 @@ def main(argv=None) -> int:
         print("\nOutputs of the paper's example (201 times) against scipy DOP853 at 1e-13; atol = rtol / 100:\n")
         print("| method, rtol | continuous extension | exact steps | extension vs exact, relative |\n|---|--:|--:|--:|")
         for k, v in errors.items():
-            print(f"| {k} | {v['dense_vs_reference']:.2e} | {v['exact_vs_reference']:.2e} | "
-                  f"{v['dense_vs_exact_relative']:.2e} |")
+            print(
+                f"| {k} | {v['dense_vs_reference']:.2e} | {v['exact_vs_reference']:.2e} | "
+                f"{v['dense_vs_exact_relative']:.2e} |"
+            )
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))
     return 0

@@ -63,6 +63,7 @@ from kernel import ATOL, ROOT, RTOL, T_FINAL, _box  # the README's box, as bench
 
 # ----------------------------------------------------------------------------- the flop count
 
+
 class _Count:
     """A number that counts the floating-point operations done on it (shared tally in _Count.n):
     adds and subtracts, multiplies, divides, roundings (rint, floor) and min/max (comparisons)."""
@@ -136,8 +137,7 @@ def rk4_step_flops() -> dict:
     field = dict(_Count.n)
     combos = 3 * 6 * 2 + 6 * 4 * 2  # y + a h K for stages 2..4; y + h (b1 K1 + ... + b4 K4)
     stage = sum(law.values()) + sum(field.values())
-    return {"law": law, "field": field, "per_evaluation": stage, "combinations": combos,
-            "per_step": 4 * stage + combos}
+    return {"law": law, "field": field, "per_evaluation": stage, "combinations": combos, "per_step": 4 * stage + combos}
 
 
 def peak_fma(threads: int | None = None) -> dict:
@@ -180,11 +180,15 @@ def peak_fma(threads: int | None = None) -> dict:
         numba.set_num_threads(before)
     asm = "".join(loop.inspect_asm().values())
     packed = "vfmadd" in asm and any(r in asm for r in ("ymm", "zmm"))
-    return {"flops_per_s": 2 * threads * lanes * iters / float(np.median(times)), "threads": threads,
-            "packed_fma_in_asm": packed}
+    return {
+        "flops_per_s": 2 * threads * lanes * iters / float(np.median(times)),
+        "threads": threads,
+        "packed_fma_in_asm": packed,
+    }
 
 
 # ----------------------------------------------------------------------------- the evaluation alone
+
 
 def _evaluation_loop():
     """The compiled loop: `rounds` evaluations of every lane by the lane kernel's
@@ -242,11 +246,11 @@ class Evaluations(_Rounds):
             buf = np.zeros(4096)
             views, at = [], 0
             for rows in (1, 6, 3, cp.size, 2, 6, 1, 1):
-                views.append(buf[at:at + rows * LANES].reshape(rows, LANES) if rows > 1 else buf[at:at + LANES])
+                views.append(buf[at : at + rows * LANES].reshape(rows, LANES) if rows > 1 else buf[at : at + LANES])
                 at += rows * LANES + 8
             ts, x, ppl, cpl, u, d, sn, cs = views
-            status = buf[at:at + LANES].view(np.int64)  # written every round: in the same buffer
-            x[:] = X[k * LANES:(k + 1) * LANES].T
+            status = buf[at : at + LANES].view(np.int64)  # written every round: in the same buffer
+            x[:] = X[k * LANES : (k + 1) * LANES].T
             ppl[:] = np.array([0.0, 1.0, 0.0])[:, None]  # eps, g, drag
             cpl[:] = cp[:, None]
             self.sets.append((ts, x, ppl, cpl, u, d, sn, cs, status, np.full(2, -np.inf), np.full(2, np.inf)))
@@ -274,8 +278,37 @@ def _method_loop():
     field, law, row = TRIG_GIVEN[id(paper_law)]
 
     @numba.njit(error_model="numpy", nogil=True, _nrt=False)
-    def rounds_of(rounds, A, b, c, e, e3, adaptive, dual, TS, Y, YT, YN, K, HS, HSX, ACC, ERR, A5, A3, E5, E3,
-                  PPL, CPL, U, SN, CS, ST, lo, hi):
+    def rounds_of(
+        rounds,
+        A,
+        b,
+        c,
+        e,
+        e3,
+        adaptive,
+        dual,
+        TS,
+        Y,
+        YT,
+        YN,
+        K,
+        HS,
+        HSX,
+        ACC,
+        ERR,
+        A5,
+        A3,
+        E5,
+        E3,
+        PPL,
+        CPL,
+        U,
+        SN,
+        CS,
+        ST,
+        lo,
+        hi,
+    ):
         _prefer_wide_vectors()
         n_rows, n, lanes = K.shape
         nl = TS.size
@@ -337,14 +370,40 @@ class MethodSteps(_Rounds):
         self.sets = []
         for k in range(threads):
             z = np.zeros
-            Y = np.ascontiguousarray(X[k * LANES:(k + 1) * LANES].T)
+            Y = np.ascontiguousarray(X[k * LANES : (k + 1) * LANES].T)
             HS = np.full(LANES, 1e-2 if tab.adaptive else 1e-3)
-            self.sets.append((A, b, c, e, e3, tab.adaptive, tab.e3 is not None, z(LANES), Y, z((n, LANES)),
-                              z((n, LANES)), z((A.shape[0], n, LANES)), HS, np.repeat(HS[None], n, 0).reshape(-1),
-                              z(n * LANES), z(LANES), z(LANES), z(LANES), z(n * LANES), z(n * LANES),
-                              np.repeat(np.array([[0.0], [1.0], [0.0]]), LANES, 1), np.repeat(cp[:, None], LANES, 1),
-                              z((2, LANES)), z(LANES), z(LANES), np.zeros(LANES, dtype=np.int64),
-                              np.full(2, -np.inf), np.full(2, np.inf)))
+            self.sets.append(
+                (
+                    A,
+                    b,
+                    c,
+                    e,
+                    e3,
+                    tab.adaptive,
+                    tab.e3 is not None,
+                    z(LANES),
+                    Y,
+                    z((n, LANES)),
+                    z((n, LANES)),
+                    z((A.shape[0], n, LANES)),
+                    HS,
+                    np.repeat(HS[None], n, 0).reshape(-1),
+                    z(n * LANES),
+                    z(LANES),
+                    z(LANES),
+                    z(LANES),
+                    z(n * LANES),
+                    z(n * LANES),
+                    np.repeat(np.array([[0.0], [1.0], [0.0]]), LANES, 1),
+                    np.repeat(cp[:, None], LANES, 1),
+                    z((2, LANES)),
+                    z(LANES),
+                    z(LANES),
+                    np.zeros(LANES, dtype=np.int64),
+                    np.full(2, -np.inf),
+                    np.full(2, np.inf),
+                )
+            )
         self.pool = concurrent.futures.ThreadPoolExecutor(threads)
         with warnings.catch_warnings():  # numba's pedantic SSA notes on the inlined law's names
             warnings.simplefilter("ignore", NumbaIRAssumptionWarning)
@@ -383,8 +442,15 @@ def chain_ns(repeats: int) -> float:
     from pvtol.model import dynamics
 
     loop = _chain_loop()
-    args = (address_of(dynamics.field, FIELD_SIG), address_of(paper_law, LAW_SIG), np.array(pvtol.PAPER_X0),
-            PaperController().params_array(), np.array([0.0, 1.0, 0.0]), np.zeros(2), np.zeros(6))
+    args = (
+        address_of(dynamics.field, FIELD_SIG),
+        address_of(paper_law, LAW_SIG),
+        np.array(pvtol.PAPER_X0),
+        PaperController().params_array(),
+        np.array([0.0, 1.0, 0.0]),
+        np.zeros(2),
+        np.zeros(6),
+    )
     rounds = 200_000
     loop(2, *args)
     times = []
@@ -441,8 +507,15 @@ def measure(batch: int = 100_000, rk4_batch: int = 20_000, repeats: int = 5) -> 
     rk4_steps = float(np.sum(rk4_res.n_steps))
     x0 = np.array(pvtol.PAPER_X0)
     one_evals = float(one.run(x0).nfev)
-    t: dict[str, list] = {"all": [], "one": [], "dop853_steps": [], "rk4_steps": [], "batch": [], "rk4": [],
-                          "single_us": []}
+    t: dict[str, list] = {
+        "all": [],
+        "one": [],
+        "dop853_steps": [],
+        "rk4_steps": [],
+        "batch": [],
+        "rk4": [],
+        "single_us": [],
+    }
     for _ in range(repeats):
         t["all"].append(ev.per_s(threads))
         t["one"].append(ev.per_s(1))
@@ -465,21 +538,52 @@ def measure(batch: int = 100_000, rk4_batch: int = 20_000, repeats: int = 5) -> 
     flops = rk4_step_flops()
     peak = {k: peak_fma(k)["flops_per_s"] for k in sorted({1, threads})}
     rate = med["all"]
-    out = {"threads": threads, "lanes": ev.lanes, "evaluations_per_s": rate,
-           "evaluations_per_s_one_thread": med["one"], "chain_ns_per_evaluation": chain,
-           "method_steps_per_s": {m: med[f"{m}_steps"] for m in steps},
-           "batch": {"n": batch, "rate": med["batch"], "evaluations_per_trajectory": evals,
-                     "bound": rate / evals, "attempts_per_trajectory": attempts,
-                     "method_bound": med["dop853_steps"] / attempts, "target": 200_000},
-           "rk4": {"n": rk4_batch, "rate": med["rk4"], "evaluations_per_step": rk4_evals,
-                   "bound": rate / rk4_evals, "method_bound": med["rk4_steps"], "target": 6e7},
-           "single": {"time_us": med["single_us"], "evaluations": one_evals, "bound_us": one_evals * chain * 1e-3,
-                      "target_us": 30.0},
-           "theorem": {"n": 1_000_000, "evaluations_per_trajectory": th_evals,
-                       "bound_s": 1_000_000 * th_evals / rate, "target_s": 20.0},
-           "roa": {"cells": roa_cells, "evaluations_per_cell": roa_evals, "bound_s": roa_cells * roa_evals / rate,
-                   "target_s": 4.0},
-           "flops": flops, "peak_flops_per_s": peak, "runs": t}
+    out = {
+        "threads": threads,
+        "lanes": ev.lanes,
+        "evaluations_per_s": rate,
+        "evaluations_per_s_one_thread": med["one"],
+        "chain_ns_per_evaluation": chain,
+        "method_steps_per_s": {m: med[f"{m}_steps"] for m in steps},
+        "batch": {
+            "n": batch,
+            "rate": med["batch"],
+            "evaluations_per_trajectory": evals,
+            "bound": rate / evals,
+            "attempts_per_trajectory": attempts,
+            "method_bound": med["dop853_steps"] / attempts,
+            "target": 200_000,
+        },
+        "rk4": {
+            "n": rk4_batch,
+            "rate": med["rk4"],
+            "evaluations_per_step": rk4_evals,
+            "bound": rate / rk4_evals,
+            "method_bound": med["rk4_steps"],
+            "target": 6e7,
+        },
+        "single": {
+            "time_us": med["single_us"],
+            "evaluations": one_evals,
+            "bound_us": one_evals * chain * 1e-3,
+            "target_us": 30.0,
+        },
+        "theorem": {
+            "n": 1_000_000,
+            "evaluations_per_trajectory": th_evals,
+            "bound_s": 1_000_000 * th_evals / rate,
+            "target_s": 20.0,
+        },
+        "roa": {
+            "cells": roa_cells,
+            "evaluations_per_cell": roa_evals,
+            "bound_s": roa_cells * roa_evals / rate,
+            "target_s": 4.0,
+        },
+        "flops": flops,
+        "peak_flops_per_s": peak,
+        "runs": t,
+    }
     out["evaluation_flops_per_s"] = rate * flops["per_evaluation"]
     return out
 
@@ -489,46 +593,74 @@ def report(r: dict) -> None:
     peak = r["peak_flops_per_s"]
     f = r["flops"]
     print(f"{th} threads, {r['lanes']} lanes each; medians, in turns")
-    print(f"peak FMA loop: {peak[1]:.3g} flop/s on 1 thread" + (f", {peak[th]:.3g} on {th} ({peak[th] / peak[1]:.2f}x)"
-                                                               if th in peak and th != 1 else ""))
-    print(f"one evaluation of the paper's law and the field: {f['per_evaluation']} flops "
-          f"(law {sum(f['law'].values())}: {f['law']}; field {sum(f['field'].values())}: {f['field']})")
-    print(f"lane evaluations: {r['evaluations_per_s_one_thread']:.3g}/s on 1 thread, {r['evaluations_per_s']:.3g}/s "
-          f"on {th} ({r['evaluations_per_s'] / r['evaluations_per_s_one_thread']:.2f}x); "
-          f"{r['evaluation_flops_per_s']:.3g} flop/s, {r['evaluation_flops_per_s'] / peak[max(peak)]:.0%} of the "
-          f"peak FMA loop's; one after the other on one state (scalar, through the kernel's function pointers): "
-          f"{r['chain_ns_per_evaluation']:.1f} ns each")
+    print(
+        f"peak FMA loop: {peak[1]:.3g} flop/s on 1 thread"
+        + (f", {peak[th]:.3g} on {th} ({peak[th] / peak[1]:.2f}x)" if th in peak and th != 1 else "")
+    )
+    print(
+        f"one evaluation of the paper's law and the field: {f['per_evaluation']} flops "
+        f"(law {sum(f['law'].values())}: {f['law']}; field {sum(f['field'].values())}: {f['field']})"
+    )
+    print(
+        f"lane evaluations: {r['evaluations_per_s_one_thread']:.3g}/s on 1 thread, {r['evaluations_per_s']:.3g}/s "
+        f"on {th} ({r['evaluations_per_s'] / r['evaluations_per_s_one_thread']:.2f}x); "
+        f"{r['evaluation_flops_per_s']:.3g} flop/s, {r['evaluation_flops_per_s'] / peak[max(peak)]:.0%} of the "
+        f"peak FMA loop's; one after the other on one state (scalar, through the kernel's function pointers): "
+        f"{r['chain_ns_per_evaluation']:.1f} ns each"
+    )
     ms = r["method_steps_per_s"]
-    print(f"the method's arithmetic alone (stage points, evaluations, error norm; no bookkeeping): "
-          f"{ms['dop853']:.3g} dop853 lane-steps/s, {ms['rk4']:.3g} rk4 lane-steps/s on {th} threads")
+    print(
+        f"the method's arithmetic alone (stage points, evaluations, error norm; no bookkeeping): "
+        f"{ms['dop853']:.3g} dop853 lane-steps/s, {ms['rk4']:.3g} rk4 lane-steps/s on {th} threads"
+    )
     b, k, s, t, a = r["batch"], r["rk4"], r["single"], r["theorem"], r["roa"]
-    print("\n| workload | evaluations | law and field alone (bound) | measured | share of the bound | target | "
-          "past the bound |\n|---|--:|--:|--:|--:|--:|--:|")
-    print(f"| batch {b['n']:,}, final state (trajectories/s) | {b['evaluations_per_trajectory']:.0f} per trajectory | "
-          f"{b['bound']:,.0f}/s | {b['rate']:,.0f}/s | {b['rate'] / b['bound']:.0%} | ≥ {b['target']:,}/s | "
-          f"{b['target'] / b['bound']:.2f} |")
-    print(f"| rk4 dt 1e-3, {k['n']:,} states (trajectory-steps/s) | {k['evaluations_per_step']:.0f} per step | "
-          f"{k['bound']:.3g}/s | {k['rate']:.3g}/s | {k['rate'] / k['bound']:.0%} | ≥ {k['target']:.3g}/s | "
-          f"{k['target'] / k['bound']:.2f} |")
-    print(f"| one trajectory, Simulator.run, final state | {s['evaluations']:.0f}, one after the other | "
-          f"{s['bound_us']:.0f} µs | {s['time_us']:.0f} µs | {s['bound_us'] / s['time_us']:.0%} | "
-          f"≤ {s['target_us']:.0f} µs | {s['bound_us'] / s['target_us']:.2f} |")
-    for what, r, per in ((f"pvtol theorem, {t['n']:,} states", t, "trajectory"),
-                         (f"pvtol roa 400 × 400, {a['cells']:,} cells simulated", a, "cell")):
-        print(f"| {what} (wall) | {r[f'evaluations_per_{per}']:.0f} per {per} | {r['bound_s']:.1f} s | "
-              f"(benchmarks/run.py) | | ≤ {r['target_s']:.0f} s | {r['bound_s'] / r['target_s']:.2f} |")
-    print("\n| workload | attempted steps | the method's arithmetic alone (bound) | measured | share of the bound | "
-          "target | past the bound |\n|---|--:|--:|--:|--:|--:|--:|")
-    print(f"| batch {b['n']:,}, final state (trajectories/s) | {b['attempts_per_trajectory']:.0f} per trajectory | "
-          f"{b['method_bound']:,.0f}/s | {b['rate']:,.0f}/s | {b['rate'] / b['method_bound']:.0%} | "
-          f"≥ {b['target']:,}/s | {b['target'] / b['method_bound']:.2f} |")
-    print(f"| rk4 dt 1e-3, {k['n']:,} states (trajectory-steps/s) | 1 per step | {k['method_bound']:.3g}/s | "
-          f"{k['rate']:.3g}/s | {k['rate'] / k['method_bound']:.0%} | ≥ {k['target']:.3g}/s | "
-          f"{k['target'] / k['method_bound']:.2f} |")
-    print("\npast the bound: target / bound for rates, bound / target for times; above 1, the target is out of "
-          "reach of the bound's own arithmetic (the law and the field; or the method's) on this machine at "
-          "this moment's speed, whatever the rest costs "
-          "(the bound falls with the machine's load: a verdict holds for the moment it was measured at)")
+    print(
+        "\n| workload | evaluations | law and field alone (bound) | measured | share of the bound | target | "
+        "past the bound |\n|---|--:|--:|--:|--:|--:|--:|"
+    )
+    print(
+        f"| batch {b['n']:,}, final state (trajectories/s) | {b['evaluations_per_trajectory']:.0f} per trajectory | "
+        f"{b['bound']:,.0f}/s | {b['rate']:,.0f}/s | {b['rate'] / b['bound']:.0%} | ≥ {b['target']:,}/s | "
+        f"{b['target'] / b['bound']:.2f} |"
+    )
+    print(
+        f"| rk4 dt 1e-3, {k['n']:,} states (trajectory-steps/s) | {k['evaluations_per_step']:.0f} per step | "
+        f"{k['bound']:.3g}/s | {k['rate']:.3g}/s | {k['rate'] / k['bound']:.0%} | ≥ {k['target']:.3g}/s | "
+        f"{k['target'] / k['bound']:.2f} |"
+    )
+    print(
+        f"| one trajectory, Simulator.run, final state | {s['evaluations']:.0f}, one after the other | "
+        f"{s['bound_us']:.0f} µs | {s['time_us']:.0f} µs | {s['bound_us'] / s['time_us']:.0%} | "
+        f"≤ {s['target_us']:.0f} µs | {s['bound_us'] / s['target_us']:.2f} |"
+    )
+    for what, r, per in (
+        (f"pvtol theorem, {t['n']:,} states", t, "trajectory"),
+        (f"pvtol roa 400 × 400, {a['cells']:,} cells simulated", a, "cell"),
+    ):
+        print(
+            f"| {what} (wall) | {r[f'evaluations_per_{per}']:.0f} per {per} | {r['bound_s']:.1f} s | "
+            f"(benchmarks/run.py) | | ≤ {r['target_s']:.0f} s | {r['bound_s'] / r['target_s']:.2f} |"
+        )
+    print(
+        "\n| workload | attempted steps | the method's arithmetic alone (bound) | measured | share of the bound | "
+        "target | past the bound |\n|---|--:|--:|--:|--:|--:|--:|"
+    )
+    print(
+        f"| batch {b['n']:,}, final state (trajectories/s) | {b['attempts_per_trajectory']:.0f} per trajectory | "
+        f"{b['method_bound']:,.0f}/s | {b['rate']:,.0f}/s | {b['rate'] / b['method_bound']:.0%} | "
+        f"≥ {b['target']:,}/s | {b['target'] / b['method_bound']:.2f} |"
+    )
+    print(
+        f"| rk4 dt 1e-3, {k['n']:,} states (trajectory-steps/s) | 1 per step | {k['method_bound']:.3g}/s | "
+        f"{k['rate']:.3g}/s | {k['rate'] / k['method_bound']:.0%} | ≥ {k['target']:.3g}/s | "
+        f"{k['target'] / k['method_bound']:.2f} |"
+    )
+    print(
+        "\npast the bound: target / bound for rates, bound / target for times; above 1, the target is out of "
+        "reach of the bound's own arithmetic (the law and the field; or the method's) on this machine at "
+        "this moment's speed, whatever the rest costs "
+        "(the bound falls with the machine's load: a verdict holds for the moment it was measured at)"
+    )
 
 
 def main(argv=None) -> int:

@@ -38,9 +38,23 @@ ROA_SLICE = ["--axes", "theta,theta_dot", "--ranges=-pi/2:pi/2,-5:5", "--eps", "
 
 #: --cheap: settings that make each trajectory cheaper (a smaller box, looser tolerances, an
 #: earlier stop) without changing what is held in memory: for a 10^7 run on a loaded machine
-CHEAP = {"theorem": ["--box", "theta=-1:1,x=-2:2,y=-2:2,x_dot=-1:1,y_dot=-1:1,theta_dot=-1:1", "--rtol", "1e-6",
-                     "--atol", "1e-8", "--t-final", "30", "--converge-tol", "1e-2", "--n-check", "10"],
-         "roa": ["--rtol", "1e-6", "--t-final", "30", "--converge-tol", "1e-3"]}
+CHEAP = {
+    "theorem": [
+        "--box",
+        "theta=-1:1,x=-2:2,y=-2:2,x_dot=-1:1,y_dot=-1:1,theta_dot=-1:1",
+        "--rtol",
+        "1e-6",
+        "--atol",
+        "1e-8",
+        "--t-final",
+        "30",
+        "--converge-tol",
+        "1e-2",
+        "--n-check",
+        "10",
+    ],
+    "roa": ["--rtol", "1e-6", "--t-final", "30", "--converge-tol", "1e-3"],
+}
 
 
 def command(kind: str, n: int, out: Path, chunk_size: int | None = None, cheap: bool = False) -> list[str]:
@@ -55,9 +69,11 @@ def command(kind: str, n: int, out: Path, chunk_size: int | None = None, cheap: 
 
 
 #: a launcher process whose only child is the command: its RUSAGE_CHILDREN peak is the command's
-LAUNCHER = ("import resource, subprocess, sys; r = subprocess.run(sys.argv[2:]); "
-            "open(sys.argv[1], 'w').write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)); "
-            "sys.exit(r.returncode)")
+LAUNCHER = (
+    "import resource, subprocess, sys; r = subprocess.run(sys.argv[2:]); "
+    "open(sys.argv[1], 'w').write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)); "
+    "sys.exit(r.returncode)"
+)
 
 
 def measure(cmd: list[str], env: dict | None = None) -> dict:
@@ -67,8 +83,9 @@ def measure(cmd: list[str], env: dict | None = None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         peak = Path(tmp) / "maxrss"
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-c", LAUNCHER, str(peak), *cmd], env=env, capture_output=True,
-                              text=True)
+        proc = subprocess.run(
+            [sys.executable, "-c", LAUNCHER, str(peak), *cmd], env=env, capture_output=True, text=True
+        )
         wall = time.perf_counter() - t0
         if proc.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr[-2000:]}")
@@ -98,8 +115,10 @@ def main(argv=None) -> int:
         for n in ([1000] if not args.no_floor else []) + [int(v) for v in args.n]:
             r = run(kind, n, args.chunk_size, args.cheap)
             rows.append(r)
-            print(f"| pvtol {kind} | {r['n']:,} | {r['wall_s']:.1f} s | {r['peak_rss_bytes'] / 2**20:,.0f} MiB |",
-                  flush=True)
+            print(
+                f"| pvtol {kind} | {r['n']:,} | {r['wall_s']:.1f} s | {r['peak_rss_bytes'] / 2**20:,.0f} MiB |",
+                flush=True,
+            )
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
     return 0

@@ -25,9 +25,11 @@ import time
 
 from timing import child_env
 
-SIMULATE = ("import time; t = time.perf_counter(); import pvtol; "
-            "pvtol.simulate(pvtol.PAPER_X0, 1.0); pvtol.simulate([pvtol.PAPER_X0] * 16, 1.0); "
-            "print(time.perf_counter() - t)")
+SIMULATE = (
+    "import time; t = time.perf_counter(); import pvtol; "
+    "pvtol.simulate(pvtol.PAPER_X0, 1.0); pvtol.simulate([pvtol.PAPER_X0] * 16, 1.0); "
+    "print(time.perf_counter() - t)"
+)
 
 
 def _pvtol_command() -> list[str]:
@@ -43,8 +45,11 @@ def _wall(cmd: list[str], cache: str) -> float:
 
 def startup_times(repeats: int = 5) -> dict:
     """Median wall times (s) of the cheap commands with an empty cache, and of the first simulation."""
-    commands = {"pvtol --version": _pvtol_command() + ["--version"], "pvtol --help": _pvtol_command() + ["--help"],
-                "import pvtol": [sys.executable, "-c", "import pvtol"]}
+    commands = {
+        "pvtol --version": _pvtol_command() + ["--version"],
+        "pvtol --help": _pvtol_command() + ["--help"],
+        "import pvtol": [sys.executable, "-c", "import pvtol"],
+    }
     out = {}
     for label, cmd in commands.items():
         times = []
@@ -56,8 +61,11 @@ def startup_times(repeats: int = 5) -> dict:
         out[label] = statistics.median(times)
     with tempfile.TemporaryDirectory() as cache:
         env = child_env({"PVTOL_CACHE_DIR": cache})
-        first = lambda: float(subprocess.run([sys.executable, "-c", SIMULATE], env=env, check=True,  # noqa: E731
-                                             capture_output=True, text=True).stdout.strip())
+
+        def first() -> float:
+            run = subprocess.run([sys.executable, "-c", SIMULATE], env=env, check=True, capture_output=True, text=True)
+            return float(run.stdout.strip())
+
         out["first simulation, empty cache"] = first()
         out["first simulation, warm cache"] = statistics.median(first() for _ in range(repeats))
     return out

@@ -17,13 +17,27 @@ from ._version import __version__
 
 #: public name -> the module that defines it
 _NAMES = {
-    "simulate": ".simulation", "Simulator": ".simulation", "step": ".simulation", "SimulationResult": ".simulation", "Status": ".simulation",
-    "Plant": ".simulation", "Integration": ".simulation", "Sampling": ".simulation", "Limits": ".simulation",
+    "simulate": ".simulation",
+    "Simulator": ".simulation",
+    "step": ".simulation",
+    "SimulationResult": ".simulation",
+    "Status": ".simulation",
+    "Plant": ".simulation",
+    "Integration": ".simulation",
+    "Sampling": ".simulation",
+    "Limits": ".simulation",
     "Outcomes": ".simulation",
-    "Params": ".model", "STATE_NAMES": ".model", "INPUT_NAMES": ".model",
-    "Aircraft": ".model.aircraft", "aircraft_presets": ".model.aircraft",
-    "PaperController": ".controllers", "PaperGains": ".controllers", "PythonController": ".controllers",
-    "PvtolInputError": "._validate", "PAPER_X0": ".analysis.reproduce", "reproduce": ".analysis.reproduce",
+    "Params": ".model",
+    "STATE_NAMES": ".model",
+    "INPUT_NAMES": ".model",
+    "Aircraft": ".model.aircraft",
+    "aircraft_presets": ".model.aircraft",
+    "PaperController": ".controllers",
+    "PaperGains": ".controllers",
+    "PythonController": ".controllers",
+    "PvtolInputError": "._validate",
+    "PAPER_X0": ".analysis.reproduce",
+    "reproduce": ".analysis.reproduce",
 }
 #: subpackages reachable as attributes (``pvtol.controllers.make``) after ``import pvtol``
 _SUBPACKAGES = ("analysis", "cli", "controllers", "integrators", "interop", "model", "simulation", "viz", "_nbtypes")

@@ -84,8 +84,10 @@ def on_sigint(signum, frame):
 
 
 def _ours() -> bool:
-    return (threading.current_thread() is threading.main_thread()
-            and signal.getsignal(signal.SIGINT) in (signal.default_int_handler, on_sigint))
+    return threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) in (
+        signal.default_int_handler,
+        on_sigint,
+    )
 
 
 @contextlib.contextmanager

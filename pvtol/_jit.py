@@ -85,8 +85,11 @@ def say_once(key: str, message: str) -> None:
 
 
 def _no_cache(reason) -> None:
-    say_once("cache", f"cannot use the compiled-code cache in {cache_dir()} ({reason}); compiling in memory, so "
-                      f"every new process compiles again (about 30 s). Set {ENV} to a writable folder to keep it.")
+    say_once(
+        "cache",
+        f"cannot use the compiled-code cache in {cache_dir()} ({reason}); compiling in memory, so "
+        f"every new process compiles again (about 30 s). Set {ENV} to a writable folder to keep it.",
+    )
 
 
 class _Locator(_caching._CacheLocator):
@@ -211,7 +214,7 @@ def inline_source(func, impl=None):
 
     if func.__defaults__:
         raise TypeError(f"inline_source: {func.__name__} has default values; give every parameter without one")
-    names = func.__code__.co_varnames[:func.__code__.co_argcount]
+    names = func.__code__.co_varnames[: func.__code__.co_argcount]
     scope: dict = {"impl": func if impl is None else impl}
     exec(f"def typer({', '.join(names)}):\n    return impl", scope)  # the typer takes func's parameters
     overload(func, inline="always")(scope["typer"])
@@ -284,8 +287,14 @@ def _is_cache_folder(path: Path) -> bool:
     """A folder `cache_dir` made: py<XY>-numba<version>-<16 hex digits>."""
     name = path.name
     head, _, digest = name.rpartition("-")
-    return (path.is_dir() and not path.is_symlink() and name.startswith("py") and "-numba" in head
-            and len(digest) == 16 and all(c in "0123456789abcdef" for c in digest))
+    return (
+        path.is_dir()
+        and not path.is_symlink()
+        and name.startswith("py")
+        and "-numba" in head
+        and len(digest) == 16
+        and all(c in "0123456789abcdef" for c in digest)
+    )
 
 
 def cache_info() -> dict:
@@ -293,8 +302,13 @@ def cache_info() -> dict:
     root = cache_root()
     folders = sorted(p for p in root.iterdir() if _is_cache_folder(p)) if root.is_dir() else []
     files = [f for p in folders for f in p.rglob("*") if f.is_file()]
-    return {"root": str(root), "current": str(cache_dir()), "folders": [p.name for p in folders],
-            "files": len(files), "bytes": sum(f.stat().st_size for f in files)}
+    return {
+        "root": str(root),
+        "current": str(cache_dir()),
+        "folders": [p.name for p in folders],
+        "files": len(files),
+        "bytes": sum(f.stat().st_size for f in files),
+    }
 
 
 def clear_cache() -> int:

@@ -14,5 +14,7 @@ def require(module: str, extra: str, purpose: str):
     try:
         return importlib.import_module(module)
     except ImportError as exc:
-        raise ImportError(f"{purpose} needs the optional package {module!r}, which cannot be imported "
-                          f"({exc}); install it with: pip install \"pvtol[{extra}]\"") from None
+        raise ImportError(
+            f"{purpose} needs the optional package {module!r}, which cannot be imported "
+            f'({exc}); install it with: pip install "pvtol[{extra}]"'
+        ) from None

@@ -63,19 +63,19 @@ from ._jit import inline_source
 # PIO2_3 28, so k·PIO2_i is exact for |k| ≤ 2^21; PIO2_1 + PIO2_2 + PIO2_3 + PIO2_3T = π/2 to
 # about 2^−157.
 TWO_OVER_PI = 6.36619772367581382433e-01
-PIO2_1 = 1.57079632673412561417e+00   # 0x3FF921FB54400000
-PIO2_2 = 6.07710050630396597660e-11   # 0x3DD0B4611A600000
-PIO2_3 = 2.02226624871116645580e-21   # 0x3BA3198A2E000000
+PIO2_1 = 1.57079632673412561417e00  # 0x3FF921FB54400000
+PIO2_2 = 6.07710050630396597660e-11  # 0x3DD0B4611A600000
+PIO2_3 = 2.02226624871116645580e-21  # 0x3BA3198A2E000000
 PIO2_3T = 8.47842766036889956997e-32  # 0x397B839A252049C1
 #: |k| up to this keeps every k·PIO2_i exact: the range of the documented error bound is
 #: |x| ≤ K_EXACT·π/2
-K_EXACT = 2.0 ** 21
+K_EXACT = 2.0**21
 
 # Clamps that are no-ops in range (|r| ≤ π/4 + 1e-9, |y| ≤ 2^−53) and keep r, y bounded when the
 # reduction has failed (|x| above ~2^52, where x − k·π/2 is no longer small): the result is then
 # a finite number in [−1, 1] instead of a huge value, inf or NaN.
 R_MAX = 0.7854 + 0.0625
-Y_MAX = 2.0 ** -40
+Y_MAX = 2.0**-40
 #: Veltkamp's splitting constant 2^27 + 1 (a double into two 26-bit halves)
 SPLIT = 134217729.0
 
@@ -100,7 +100,7 @@ def _reduce(x):
     a, b of sin x = a·sin(r + y) − b·cos(r + y), cos x = a·cos(r + y) + b·sin(r + y)."""
     k = np.rint(x.real * TWO_OVER_PI) + 0.0  # + 0.0: −0 → +0, so x − k·PIO2_1 keeps the sign of x = ±0
     a = x - k * PIO2_1  # exact: k·PIO2_1 is exact, and Sterbenz (|x − k·PIO2_1| ≤ |x|/2 for k ≠ 0)
-    p = k * PIO2_2      # exact
+    p = k * PIO2_2  # exact
     # (r, y) = a − p − k·(PIO2_3 + PIO2_3T) as a double-double: TwoSum for a − p (its rounding
     # error is 2^−53 of r, not negligible), minus the small parts, then renormalized (TwoSum
     # again). The tail is carried negated (ny = −y) so that r = hi − ny keeps hi = −0: hi + (+0)
@@ -114,10 +114,10 @@ def _reduce(x):
     r = np.minimum(np.maximum(r, -R_MAX), R_MAX)
     y = np.minimum(np.maximum(y, -Y_MAX), Y_MAX)
     n = k - 4.0 * np.floor(k * 0.25)  # k mod 4 in {0, 1, 2, 3}; exact (k is an integer below 2^1024)
-    h = np.floor(n * 0.5)              # 1 for quadrants 2, 3
-    o = n - 2.0 * h                    # 1 for odd quadrants
-    a = (1.0 - o) * (1.0 - 2.0 * h)    # quadrant 0: 1, 2: −1, odd: ±0
-    b = 2.0 * o * h - o                # quadrant 1: −1, 3: 1, even: +0 (never −0: see sin)
+    h = np.floor(n * 0.5)  # 1 for quadrants 2, 3
+    o = n - 2.0 * h  # 1 for odd quadrants
+    a = (1.0 - o) * (1.0 - 2.0 * h)  # quadrant 0: 1, 2: −1, odd: ±0
+    b = 2.0 * o * h - o  # quadrant 1: −1, 3: 1, even: +0 (never −0: see sin)
     return r, y, a, b
 
 
@@ -201,7 +201,7 @@ def _blockwise(func, x):
     if not isinstance(x, np.ndarray) or x.size <= BLOCK:
         return func(x)
     flat = x.reshape(-1)
-    parts = [func(flat[i:i + BLOCK]) for i in range(0, flat.size, BLOCK)]
+    parts = [func(flat[i : i + BLOCK]) for i in range(0, flat.size, BLOCK)]
     if isinstance(parts[0], tuple):
         return tuple(np.concatenate([p[j] for p in parts]).reshape(x.shape) for j in range(len(parts[0])))
     return np.concatenate(parts).reshape(x.shape)

@@ -60,7 +60,7 @@ _REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 8
 
 def shorten(text: str, limit: int = MAX_SHOW) -> str:
     """text, cut to at most limit characters ("..." at the end when cut)."""
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _show(value) -> str:
@@ -147,8 +147,9 @@ def number_text(text: str) -> float:
         try:
             v = float(t)
         except ValueError:
-            raise ValueError(f"{_show(text)} is not a number (a decimal number or a multiple of pi such as "
-                             "-pi/2)") from None
+            raise ValueError(
+                f"{_show(text)} is not a number (a decimal number or a multiple of pi such as -pi/2)"
+            ) from None
     if not math.isfinite(v):
         raise ValueError(f"{_show(text)} is not finite; give a finite number")
     return v
@@ -182,15 +183,19 @@ def float_array(name: str, value) -> np.ndarray:
             kind = "not a rectangular array of numbers"
         elif arr.dtype.kind in "iuf":
             return np.array(arr, dtype=np.float64)
-        elif arr.dtype.kind == "O" and arr.size and all(_kind(v) is None and isinstance(v, (int, float, np.number))
-                                                          for v in arr.flat):
+        elif (
+            arr.dtype.kind == "O"
+            and arr.size
+            and all(_kind(v) is None and isinstance(v, (int, float, np.number)) for v in arr.flat)
+        ):
             try:  # e.g. Python ints too large for int64
                 return np.array(arr, dtype=np.float64)
             except OverflowError:
                 raise PvtolInputError(f"{name} must be finite, got an integer beyond the float range") from None
         else:
             kind = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "strings"}.get(
-                arr.dtype.kind, f"values of type {arr.dtype}")
+                arr.dtype.kind, f"values of type {arr.dtype}"
+            )
     raise PvtolInputError(f"{name} must be an array of numbers, got {_show(value)} ({kind})")
 
 
@@ -245,7 +250,8 @@ def choice(name: str, value, valid: Iterable[str]) -> str:
 def no_extra_kwargs(func: str, kwargs: dict, valid: Iterable[str]) -> None:
     if kwargs:
         raise PvtolInputError(
-            f"{func}() got unknown argument(s) {', '.join(sorted(kwargs))}; valid: {', '.join(sorted(valid))}")
+            f"{func}() got unknown argument(s) {', '.join(sorted(kwargs))}; valid: {', '.join(sorted(valid))}"
+        )
 
 
 # ---------------------------------------------------------------- memory
@@ -279,8 +285,9 @@ def check_memory(what: str, nbytes: float, fix: str) -> None:
     """Refuse, before allocating, a request whose arrays would need more than memory_limit()."""
     limit = memory_limit()
     if not nbytes <= limit:
-        raise PvtolInputError(f"{what} would need {_bytes(nbytes)} of memory, more than {_bytes(limit)} "
-                              f"(half of this machine's): {fix}")
+        raise PvtolInputError(
+            f"{what} would need {_bytes(nbytes)} of memory, more than {_bytes(limit)} (half of this machine's): {fix}"
+        )
 
 
 # ---------------------------------------------------------------- files and addresses
@@ -335,8 +342,10 @@ def scheduler_address(name: str, value) -> str | None:
     if not sep:
         proto, rest = "tcp", value
     if proto not in SCHEDULER_PROTOCOLS:
-        raise PvtolInputError(f"{name}: unknown protocol {_show(proto)} in {_show(value)}; valid: "
-                              f"{', '.join(SCHEDULER_PROTOCOLS)} ({example})")
+        raise PvtolInputError(
+            f"{name}: unknown protocol {_show(proto)} in {_show(value)}; valid: "
+            f"{', '.join(SCHEDULER_PROTOCOLS)} ({example})"
+        )
     if proto == "inproc":
         ok = bool(rest) and rest.isprintable() and " " not in rest
     else:
@@ -346,9 +355,18 @@ def scheduler_address(name: str, value) -> str | None:
         else:
             host, _, port = rest.rpartition(":")
             ok = ":" not in host
-        ok = (ok and 0 < len(host) <= 253 and host.isascii() and all(c.isalnum() or c in "-._:%" for c in host)
-              and port.isdigit() and port.isascii() and 1 <= int(port) <= 65535)
+        ok = (
+            ok
+            and 0 < len(host) <= 253
+            and host.isascii()
+            and all(c.isalnum() or c in "-._:%" for c in host)
+            and port.isdigit()
+            and port.isascii()
+            and 1 <= int(port) <= 65535
+        )
     if not ok:
-        raise PvtolInputError(f"{name}: {_show(value)} is not a scheduler address; write "
-                              f"[PROTOCOL://]HOST:PORT with a port in 1 ... 65535 ({example})")
+        raise PvtolInputError(
+            f"{name}: {_show(value)} is not a scheduler address; write "
+            f"[PROTOCOL://]HOST:PORT with a port in 1 ... 65535 ({example})"
+        )
     return value

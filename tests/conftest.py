@@ -9,6 +9,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")  # the figures are drawn headless (be
 
 import numpy as np
 import pytest
+from fuzzing import hostile  # noqa: F401 - the fuzz suites' fixture of hostile file-system objects
 from hypothesis import HealthCheck, settings
 
 import pvtol
@@ -47,8 +48,15 @@ def scipy_reference(x0, t_eval, *, eps=0.0, gravity=1.0, controller=None, rtol=1
     from scipy.integrate import solve_ivp
 
     t_eval = np.asarray(t_eval, dtype=float)
-    sol = solve_ivp(closed_loop_rhs(eps, gravity, controller), (0.0, float(t_eval[-1])), np.asarray(x0, float),
-                    method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol)
+    sol = solve_ivp(
+        closed_loop_rhs(eps, gravity, controller),
+        (0.0, float(t_eval[-1])),
+        np.asarray(x0, float),
+        method="DOP853",
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=atol,
+    )
     assert sol.success, sol.message
     return sol.y.T
 
@@ -155,8 +163,15 @@ def rng():
 # ---------------------------------------------------------------- damaged results-folder chunks
 
 #: the ways a chunk file gets damaged on disk, by a copy or by a hand edit
-CHUNK_DAMAGE = ("truncated", "empty", "flipped bytes", "wrong keys", "wrong shape", "another chunk's file",
-                "code out of range")
+CHUNK_DAMAGE = (
+    "truncated",
+    "empty",
+    "flipped bytes",
+    "wrong keys",
+    "wrong shape",
+    "another chunk's file",
+    "code out of range",
+)
 
 
 def npz_arrays(source) -> dict:

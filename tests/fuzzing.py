@@ -20,9 +20,10 @@ import pytest
 #: cases of the large run, per suite (CLI, API); PVTOL_FUZZ_CASES changes it (e.g. a quick look)
 FUZZ_CASES = int(os.environ.get("PVTOL_FUZZ_CASES", 10_000))
 #: the failure categories each suite reports (zeros included)
-CATEGORIES = {"cli": ("traceback", "exit0_on_invalid", "wrong_exit", "error_on_valid", "bad_message", "warning",
-                      "hang"),
-              "api": ("foreign_exception", "accepted_invalid", "error_on_valid", "bad_message", "warning", "hang")}
+CATEGORIES = {
+    "cli": ("traceback", "exit0_on_invalid", "wrong_exit", "error_on_valid", "bad_message", "warning", "hang"),
+    "api": ("foreign_exception", "accepted_invalid", "error_on_valid", "bad_message", "warning", "hang"),
+}
 #: what the large run found, per suite: category -> count (printed by conftest.py)
 REPORT: dict[str, Counter] = {}
 #: a few failing cases per suite and category, for the report
@@ -78,6 +79,7 @@ class CaseTimeout(Exception):
 @contextlib.contextmanager
 def time_limit(seconds: float = CASE_SECONDS):
     """Raise CaseTimeout in the block after `seconds` (SIGALRM: the main thread, POSIX)."""
+
     def expire(signum, frame):
         raise CaseTimeout(f"no answer within {seconds} s")
 
@@ -140,8 +142,12 @@ class Hostile:
         """Fill the placeholders of a value template."""
         if "{fresh}" in text:
             text = text.replace("{fresh}", str(self.fresh()))
-        return text.replace("{root}", str(self.root)).replace("{dir}", str(self.dir)).replace(
-            "{file}", str(self.file)).replace("{missing}", str(self.root / "missing" / "deeper"))
+        return (
+            text.replace("{root}", str(self.root))
+            .replace("{dir}", str(self.dir))
+            .replace("{file}", str(self.file))
+            .replace("{missing}", str(self.root / "missing" / "deeper"))
+        )
 
 
 @pytest.fixture(scope="module")

@@ -27,16 +27,23 @@ DUCTED_FAN = dict(m=4.0, J=0.0475, r=0.25, g=9.8, c=0.05)  # python-control exam
 
 # ---------------------------------------------------------------- an independent SI model
 
+
 def si_field(m, J, r, g, c):
     """python-control's PVTOL (examples/pvtol.py, _pvtol_update), without its clipping: state
     (X, Y, θ, Ẋ, Ẏ, θ̇) in SI, inputs (F1 lateral, F2 thrust) in N."""
 
     def f(S, F1, F2):
         th = S[2]
-        return np.array([S[3], S[4], S[5],
-                         (F1 * np.cos(th) - F2 * np.sin(th) - c * S[3]) / m,
-                         (F1 * np.sin(th) + F2 * np.cos(th) - m * g - c * S[4]) / m,
-                         r * F1 / J])
+        return np.array(
+            [
+                S[3],
+                S[4],
+                S[5],
+                (F1 * np.cos(th) - F2 * np.sin(th) - c * S[3]) / m,
+                (F1 * np.sin(th) + F2 * np.cos(th) - m * g - c * S[4]) / m,
+                r * F1 / J,
+            ]
+        )
 
     return f
 
@@ -65,8 +72,9 @@ def si_closed_loop(m, J, r, g, c, L, *, clip_ratio=None, thrust_max=None):
 def _reference(rhs, S0, t_si):
     from scipy.integrate import solve_ivp
 
-    sol = solve_ivp(rhs, (0.0, float(t_si[-1])), np.asarray(S0, float), method="DOP853", t_eval=t_si,
-                    rtol=1e-12, atol=1e-12)
+    sol = solve_ivp(
+        rhs, (0.0, float(t_si[-1])), np.asarray(S0, float), method="DOP853", t_eval=t_si, rtol=1e-12, atol=1e-12
+    )
     assert sol.success, sol.message
     return sol.y.T
 
@@ -83,8 +91,14 @@ def test_simulate_and_to_si_match_an_independent_si_model_with_drag_and_eps(L):
     S0 = np.array([0.6, 1.2, 0.4, 0.5, -0.3, 0.2]) * [L, L, 1, 1, 1, 1]  # SI
     t_si = np.linspace(0.0, 8.0, 81)
     ref = _reference(si_closed_loop(**DUCTED_FAN, L=L), S0, t_si)
-    res = pvtol.simulate(ac.state_from_si(S0), ac.time_from_si(t_si[-1]), **ac.plant_kwargs(),
-                         t_eval=ac.time_from_si(t_si), rtol=1e-12, atol=1e-13)
+    res = pvtol.simulate(
+        ac.state_from_si(S0),
+        ac.time_from_si(t_si[-1]),
+        **ac.plant_kwargs(),
+        t_eval=ac.time_from_si(t_si),
+        rtol=1e-12,
+        atol=1e-13,
+    )
     si = res.to_si(ac)
     assert si.t == pytest.approx(t_si, rel=1e-14)
     assert _rel_error(si.states, ref) <= 1e-6
@@ -103,9 +117,17 @@ def test_the_thrust_limits_match_python_controls_clipping():
     S0 = np.array([1.0, 2.0, 0.3, 0.0, 0.0, 0.0])
     t_si = np.linspace(0.0, 6.0, 61)
     ref = _reference(si_closed_loop(**DUCTED_FAN, L=1.0, clip_ratio=0.1, thrust_max=1.5 * 4 * 9.8), S0, t_si)
-    res = pvtol.simulate(ac.state_from_si(S0), ac.time_from_si(t_si[-1]), **ac.plant_kwargs(),
-                         t_eval=ac.time_from_si(t_si), rtol=1e-12, atol=1e-13, u_min=(0.0, -np.inf),
-                         u_max=(1.5, np.inf), u2_per_u1=ac.u2_per_u1(0.1))
+    res = pvtol.simulate(
+        ac.state_from_si(S0),
+        ac.time_from_si(t_si[-1]),
+        **ac.plant_kwargs(),
+        t_eval=ac.time_from_si(t_si),
+        rtol=1e-12,
+        atol=1e-13,
+        u_min=(0.0, -np.inf),
+        u_max=(1.5, np.inf),
+        u2_per_u1=ac.u2_per_u1(0.1),
+    )
     si = res.to_si(ac)
     assert _rel_error(si.states, ref) <= 1e-6
     assert np.all(np.abs(si.lateral_force) <= 0.1 * si.inputs[:, 0] * (1 + 1e-12))
@@ -113,6 +135,7 @@ def test_the_thrust_limits_match_python_controls_clipping():
 
 
 # ---------------------------------------------------------------- the map itself
+
 
 def test_the_scaling_symbolically():
     """Rescale python-control's SI equations with X = L x(t/T), T = √(L/g), F2 = m g u1,
@@ -122,12 +145,12 @@ def test_the_scaling_symbolically():
     m, J, r, g, c, L = sp.symbols("m J r g c L", positive=True)
     th, u1, u2, xp, yp = sp.symbols("theta u1 u2 xp yp", real=True)  # xp = dx/dτ
     T = sp.sqrt(L / g)
-    F2, F1 = m * g * u1, J * u2 / (r * T ** 2)
+    F2, F1 = m * g * u1, J * u2 / (r * T**2)
     Xd, Yd = L / T * xp, L / T * yp  # dX/dt = (L/T) dx/dτ
     Xdd = (F1 * sp.cos(th) - F2 * sp.sin(th) - c * Xd) / m
     Ydd = (F1 * sp.sin(th) + F2 * sp.cos(th) - m * g - c * Yd) / m
     thdd = r * F1 / J
-    xpp, ypp, thpp = (sp.simplify(e * T ** 2 / L) for e in (Xdd, Ydd)), None, sp.simplify(thdd * T ** 2)
+    xpp, ypp, thpp = (sp.simplify(e * T**2 / L) for e in (Xdd, Ydd)), None, sp.simplify(thdd * T**2)
     xpp, ypp = list(xpp)
     eps, drag = sp.symbols("epsilon d")
     eps_of, drag_of = J / (m * r * L), c * T / m
@@ -178,8 +201,8 @@ def test_round_trips_and_scales():
     assert ac.time_unit == pytest.approx(T) and ac.velocity_unit == pytest.approx(0.7 / T)
     # what each input is: u1 = 1 is the weight, u2 = 1 is θ̈ = 1/T² [rad/s²]
     assert np.allclose(ac.inputs_to_si([1.0, 0.0]), [4 * 9.8, 0.0])
-    assert np.allclose(ac.inputs_to_si([0.0, 1.0]), [0.0, 0.0475 / T ** 2])      # rolling moment J θ̈
-    assert np.allclose(ac.forces([0.0, 1.0]), [0.0475 / (0.25 * T ** 2), 0.0])  # (F1, F2) order
+    assert np.allclose(ac.inputs_to_si([0.0, 1.0]), [0.0, 0.0475 / T**2])  # rolling moment J θ̈
+    assert np.allclose(ac.forces([0.0, 1.0]), [0.0475 / (0.25 * T**2), 0.0])  # (F1, F2) order
     assert np.allclose(ac.forces([2.0, 0.0]), [0.0, 2 * 4 * 9.8])
     # hover is hover in both: u1 = 1 holds the weight, and the normalized model's hover input is (1, 0)
     assert np.allclose(ac.inputs_from_si([4 * 9.8, 0.0]), ac.params().hover_input)
@@ -214,31 +237,51 @@ def test_presets():
 
 def test_from_spec():
     assert Aircraft.from_spec("m=4,J=0.0475,r=0.25") == Aircraft(m=4, J=0.0475, r=0.25)
-    assert Aircraft.from_spec(" m = 4 , J=0.0475,r=0.25,g=9.8,c=0.05,L=0.5") == Aircraft(**DUCTED_FAN,
-                                                                                        length_unit=0.5)
+    assert Aircraft.from_spec(" m = 4 , J=0.0475,r=0.25,g=9.8,c=0.05,L=0.5") == Aircraft(**DUCTED_FAN, length_unit=0.5)
     assert Aircraft.from_spec("m=1,J=1,r=inf").eps == 0.0
 
 
-@pytest.mark.parametrize("spec, needle", [
-    ("m=4,J=0.0475", "lacks r"), ("J=1,r=1", "lacks m"), ("m=4,J=1,r=1,q=2", "unknown key 'q'"),
-    ("m=4,J=x,r=1", "J = 'x' is not a number"), ("m=-4,J=1,r=1", "m (mass [kg]) must be > 0"),
-    ("m=4,J=1,r=1,m=5", "m given twice"), ("m=4,J=1,r=0", "r (the lever arm"), ("m=4,J=1,r=nan", "got nan"),
-    ("m=4,J=1,r=1,c=-1", "c must be >= 0"), ("m=4,J=1,r=1,g=0", "g (gravity"), ("m=4,J=1,r=1,L=0", "length_unit"),
-    ("m=4,J=inf,r=1", "J must be finite"), ("bogus", "unknown aircraft 'bogus'"), ("m=4,,J=1", "is not KEY=VALUE"),
-    ("", "unknown aircraft"), ("m=1e-300,J=1e300,r=1e-300", "beyond the float range"),
-])
+@pytest.mark.parametrize(
+    "spec, needle",
+    [
+        ("m=4,J=0.0475", "lacks r"),
+        ("J=1,r=1", "lacks m"),
+        ("m=4,J=1,r=1,q=2", "unknown key 'q'"),
+        ("m=4,J=x,r=1", "J = 'x' is not a number"),
+        ("m=-4,J=1,r=1", "m (mass [kg]) must be > 0"),
+        ("m=4,J=1,r=1,m=5", "m given twice"),
+        ("m=4,J=1,r=0", "r (the lever arm"),
+        ("m=4,J=1,r=nan", "got nan"),
+        ("m=4,J=1,r=1,c=-1", "c must be >= 0"),
+        ("m=4,J=1,r=1,g=0", "g (gravity"),
+        ("m=4,J=1,r=1,L=0", "length_unit"),
+        ("m=4,J=inf,r=1", "J must be finite"),
+        ("bogus", "unknown aircraft 'bogus'"),
+        ("m=4,,J=1", "is not KEY=VALUE"),
+        ("", "unknown aircraft"),
+        ("m=1e-300,J=1e300,r=1e-300", "beyond the float range"),
+    ],
+)
 def test_bad_specs_name_what_is_wrong(spec, needle):
     with pytest.raises(PvtolInputError, match=None) as exc:
         Aircraft.from_spec(spec)
     assert needle in str(exc.value)
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    (dict(m=0, J=1, r=1), "m (mass"), (dict(m=1, J=-1, r=1), "J (moment"), (dict(m=1, J=1, r=-1), "r (the lever"),
-    (dict(m=float("nan"), J=1, r=1), "m must be finite"), (dict(m="4", J=1, r=1), "m must be a number"),
-    (dict(m=1, J=1, r=1, c=-0.1), "c must be >= 0"), (dict(m=1, J=1, r=1, g=-9.8), "g (gravity"),
-    (dict(m=1, J=1, r=1, length_unit=0), "length_unit (length unit"), (dict(m=1, J=1, r=1, name=3), "name"),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        (dict(m=0, J=1, r=1), "m (mass"),
+        (dict(m=1, J=-1, r=1), "J (moment"),
+        (dict(m=1, J=1, r=-1), "r (the lever"),
+        (dict(m=float("nan"), J=1, r=1), "m must be finite"),
+        (dict(m="4", J=1, r=1), "m must be a number"),
+        (dict(m=1, J=1, r=1, c=-0.1), "c must be >= 0"),
+        (dict(m=1, J=1, r=1, g=-9.8), "g (gravity"),
+        (dict(m=1, J=1, r=1, length_unit=0), "length_unit (length unit"),
+        (dict(m=1, J=1, r=1, name=3), "name"),
+    ],
+)
 def test_bad_aircraft_name_the_argument(kwargs, needle):
     with pytest.raises(PvtolInputError) as exc:
         Aircraft(**kwargs)
@@ -264,6 +307,7 @@ def test_other_refusals():
 
 
 # ---------------------------------------------------------------- drag in the model and the simulator
+
 
 def test_drag_zero_leaves_results_bit_for_bit_unchanged():
     """Every option the simulator has, run without the new arguments and with drag = 0 and no
@@ -291,13 +335,23 @@ def test_the_field_with_drag_zero_is_eq_1_exactly_and_drag_damps_velocities():
     s, u = rng.normal(size=(50, 6)), rng.normal(size=(50, 2))
     th = s[:, 2]
     sin, cos = _trig.sin(th), _trig.cos(th)  # the field's sin and cos (within 1 ulp of libm's)
-    eq1 = np.stack([s[:, 3], s[:, 4], s[:, 5], -sin * u[:, 0] + 0.2 * cos * u[:, 1],
-                    cos * u[:, 0] + 0.2 * sin * u[:, 1] - 1.0, u[:, 1]], axis=-1)
+    eq1 = np.stack(
+        [
+            s[:, 3],
+            s[:, 4],
+            s[:, 5],
+            -sin * u[:, 0] + 0.2 * cos * u[:, 1],
+            cos * u[:, 0] + 0.2 * sin * u[:, 1] - 1.0,
+            u[:, 1],
+        ],
+        axis=-1,
+    )
     assert np.array_equal(vector_field(s, u, Params(eps=0.2)), eq1)
     assert np.array_equal(vector_field(s, u, Params(eps=0.2, drag=0.0)), eq1)
     with_drag = vector_field(s, u, Params(eps=0.2, drag=0.3))
-    assert np.allclose(with_drag - eq1, np.column_stack([np.zeros((50, 3)), -0.3 * s[:, 3], -0.3 * s[:, 4],
-                                                         np.zeros(50)]), atol=1e-15)
+    assert np.allclose(
+        with_drag - eq1, np.column_stack([np.zeros((50, 3)), -0.3 * s[:, 3], -0.3 * s[:, 4], np.zeros(50)]), atol=1e-15
+    )
     assert Params(drag=0.3).as_array().tolist() == [0.0, 1.0, 0.3]
     assert Params().to_dict() == {"eps": 0.0, "gravity": 1.0} and Params(drag=0.3).to_dict()["drag"] == 0.3
     with pytest.raises(PvtolInputError, match="drag must be >= 0"):
@@ -337,8 +391,9 @@ def test_save_and_load_carry_drag(tmp_path):
 
 def test_a_file_written_before_drag_loads_with_drag_zero(tmp_path):
     res = pvtol.simulate(PAPER_X0, 1.0, eps=0.2)
-    arrays = {k: getattr(res, k) for k in ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes",
-                                           "end_times")}
+    arrays = {
+        k: getattr(res, k) for k in ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times")
+    }
     meta = {**res.meta, "single": True, "plant": {"eps": 0.2, "gravity": 1.0}}  # the old layout
     path = tmp_path / "old.npz"
     np.savez_compressed(path, meta=np.array(json.dumps(meta)), plant=res.plant[:, :2], **arrays)
@@ -347,12 +402,18 @@ def test_a_file_written_before_drag_loads_with_drag_zero(tmp_path):
     assert np.array_equal(back.states, res.states)
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    (dict(drag=-0.1), "drag must be >= 0"), (dict(drag=np.nan), "drag must be finite"),
-    (dict(drag="0.1"), "drag must be"), (dict(drag=[0.1, 0.2, 0.3], x0=[PAPER_X0] * 2), "and drag 3: give each"),
-    (dict(u2_per_u1=-1.0), "u2_per_u1 must be >= 0"), (dict(u2_per_u1=np.inf), "u2_per_u1 must be finite"),
-    (dict(u2_per_u1="1"), "u2_per_u1 must be a number"),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        (dict(drag=-0.1), "drag must be >= 0"),
+        (dict(drag=np.nan), "drag must be finite"),
+        (dict(drag="0.1"), "drag must be"),
+        (dict(drag=[0.1, 0.2, 0.3], x0=[PAPER_X0] * 2), "and drag 3: give each"),
+        (dict(u2_per_u1=-1.0), "u2_per_u1 must be >= 0"),
+        (dict(u2_per_u1=np.inf), "u2_per_u1 must be finite"),
+        (dict(u2_per_u1="1"), "u2_per_u1 must be a number"),
+    ],
+)
 def test_simulate_refuses_bad_drag_and_ratio(kwargs, needle):
     args = {"x0": PAPER_X0, "t_final": 1.0, **kwargs}
     with pytest.raises(PvtolInputError) as exc:
@@ -361,6 +422,7 @@ def test_simulate_refuses_bad_drag_and_ratio(kwargs, needle):
 
 
 # ---------------------------------------------------------------- the thrust-dependent limit
+
 
 def test_the_ratio_limit_binds_and_is_respected():
     k = 0.5
@@ -401,6 +463,7 @@ def test_a_ratio_limit_that_never_binds_changes_nothing():
 
 # ---------------------------------------------------------------- to_si
 
+
 def test_to_si_refuses_a_result_of_another_plant():
     ac = Aircraft(**DUCTED_FAN)
     res = pvtol.simulate(PAPER_X0, 1.0, eps=0.3)
@@ -422,8 +485,19 @@ def test_to_si_of_a_batch_and_its_files(tmp_path):
     assert si.t[-1] == pytest.approx(3.0) and np.allclose(si.t_end, 3.0)
     with open(si.to_csv(tmp_path / "b.csv")) as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == ["trajectory", "t [s]", "x [m]", "y [m]", "theta [rad]", "x_dot [m/s]", "y_dot [m/s]",
-                       "theta_dot [rad/s]", "thrust [N]", "moment [N m]", "F1 [N]"]
+    assert rows[0] == [
+        "trajectory",
+        "t [s]",
+        "x [m]",
+        "y [m]",
+        "theta [rad]",
+        "x_dot [m/s]",
+        "y_dot [m/s]",
+        "theta_dot [rad/s]",
+        "thrust [N]",
+        "moment [N m]",
+        "F1 [N]",
+    ]
     table = np.array(rows[1:], dtype=float)
     assert np.allclose(table[31:, 2:8], si.states[1], rtol=1e-9) and np.allclose(table[:31, 8], si.inputs[0, :, 0])
     back = SimulationResult.load(si.save(tmp_path / "b.npz"))
@@ -436,6 +510,7 @@ def test_to_si_of_a_batch_and_its_files(tmp_path):
 
 # ---------------------------------------------------------------- the command line
 
+
 def _run(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
@@ -445,22 +520,50 @@ def _run(capsys, *argv):
 def test_cli_simulate_with_an_aircraft_writes_si(capsys, tmp_path):
     spec = "m=4,J=0.0475,r=0.25,g=9.8,c=0.05"
     out = tmp_path / "a.csv"
-    code, stdout, err = _run(capsys, "simulate", "--aircraft", spec, "--x0", "1,2,0.3,0,0,0", "--t-final", "3",
-                             "--dt-out", "0.1", "--out", str(out))
+    code, stdout, err = _run(
+        capsys,
+        "simulate",
+        "--aircraft",
+        spec,
+        "--x0",
+        "1,2,0.3,0,0,0",
+        "--t-final",
+        "3",
+        "--dt-out",
+        "0.1",
+        "--out",
+        str(out),
+    )
     assert code == 0 and err == "" and "ended at 3 s" in stdout and "peak thrust" in stdout
     with open(out) as fh:
         rows = list(csv.reader(fh))
     assert rows[0][:3] == ["t [s]", "x [m]", "y [m]"] and len(rows) == 32
     table = np.array(rows[1:], dtype=float)
     ac = Aircraft(**DUCTED_FAN)
-    ref = pvtol.simulate(ac.state_from_si([1, 2, 0.3, 0, 0, 0]), ac.time_from_si(3.0), **ac.plant_kwargs(),
-                         controller=pvtol.controllers.make("paper"),
-                         t_eval=ac.time_from_si(np.linspace(0, 3, 31))).to_si(ac)
+    ref = pvtol.simulate(
+        ac.state_from_si([1, 2, 0.3, 0, 0, 0]),
+        ac.time_from_si(3.0),
+        **ac.plant_kwargs(),
+        controller=pvtol.controllers.make("paper"),
+        t_eval=ac.time_from_si(np.linspace(0, 3, 31)),
+    ).to_si(ac)
     assert np.allclose(table[:, 0], ref.t) and np.allclose(table[:, 1:7], ref.states, rtol=1e-8, atol=1e-12)
     # a preset, the NPZ, and the lateral-force limit in SI
     npz = tmp_path / "a.npz"
-    code, stdout, err = _run(capsys, "simulate", "--aircraft", "ducted-fan", "--x0", "1,2,0.3,0,0,0", "--t-final",
-                             "3", "--lateral-per-thrust", "0.1", "--out", str(npz))
+    code, stdout, err = _run(
+        capsys,
+        "simulate",
+        "--aircraft",
+        "ducted-fan",
+        "--x0",
+        "1,2,0.3,0,0,0",
+        "--t-final",
+        "3",
+        "--lateral-per-thrust",
+        "0.1",
+        "--out",
+        str(npz),
+    )
     assert code == 0 and err == ""
     si = SimulationResult.load(npz).to_si()
     assert si.aircraft == ac and si.aircraft.name == "ducted-fan"
@@ -468,19 +571,25 @@ def test_cli_simulate_with_an_aircraft_writes_si(capsys, tmp_path):
     assert np.any(si.inputs[..., 0] < 0) and np.all(si.lateral_force[si.inputs[..., 0] <= 0] == 0)
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["--aircraft", "m=4,J=0.0475"], "--aircraft: aircraft spec 'm=4,J=0.0475' lacks r"),
-    (["--aircraft", "m=4,J=0.0475,r=0.25,k=1"], "--aircraft: aircraft spec: unknown key 'k'"),
-    (["--aircraft", "m=4,J=abc,r=0.25"], "--aircraft: aircraft spec: J = 'abc' is not a number"),
-    (["--aircraft", "m=-4,J=0.0475,r=0.25"], "--aircraft: m (mass [kg]) must be > 0"),
-    (["--aircraft", "harrier"], "--aircraft: unknown aircraft 'harrier'"),
-    (["--aircraft", "ducted-fan", "--eps", "0.1"], "--eps: the plant's eps comes from --aircraft"),
-    (["--lateral-per-thrust", "0.1"], "--lateral-per-thrust: is a limit in SI forces and needs --aircraft"),
-    (["--aircraft", "quadrotor-plane", "--lateral-per-thrust", "0.1"], "--lateral-per-thrust: this aircraft has no"),
-    (["--aircraft", "ducted-fan", "--lateral-per-thrust", "0.1", "--u2-per-u1", "2"], "give one of them"),
-    (["--u2-per-u1", "-1"], "--u2-per-u1: must be >= 0"),
-    (["--aircraft", "ducted-fan", "--x0", "0,0,1.6,0,0,0"], "--x0: "),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--aircraft", "m=4,J=0.0475"], "--aircraft: aircraft spec 'm=4,J=0.0475' lacks r"),
+        (["--aircraft", "m=4,J=0.0475,r=0.25,k=1"], "--aircraft: aircraft spec: unknown key 'k'"),
+        (["--aircraft", "m=4,J=abc,r=0.25"], "--aircraft: aircraft spec: J = 'abc' is not a number"),
+        (["--aircraft", "m=-4,J=0.0475,r=0.25"], "--aircraft: m (mass [kg]) must be > 0"),
+        (["--aircraft", "harrier"], "--aircraft: unknown aircraft 'harrier'"),
+        (["--aircraft", "ducted-fan", "--eps", "0.1"], "--eps: the plant's eps comes from --aircraft"),
+        (["--lateral-per-thrust", "0.1"], "--lateral-per-thrust: is a limit in SI forces and needs --aircraft"),
+        (
+            ["--aircraft", "quadrotor-plane", "--lateral-per-thrust", "0.1"],
+            "--lateral-per-thrust: this aircraft has no",
+        ),
+        (["--aircraft", "ducted-fan", "--lateral-per-thrust", "0.1", "--u2-per-u1", "2"], "give one of them"),
+        (["--u2-per-u1", "-1"], "--u2-per-u1: must be >= 0"),
+        (["--aircraft", "ducted-fan", "--x0", "0,0,1.6,0,0,0"], "--x0: "),
+    ],
+)
 def test_cli_bad_aircraft_options_exit_2_with_one_line(capsys, argv, needle):
     base = ["simulate", "--x0", "0,0,0,0,0,0", "--t-final", "1"]
     if "--x0" in argv:

@@ -41,10 +41,15 @@ def example():
 def _ended_early(res, k_end: int):
     """res (single) as if it had converged at sample k_end: NaN after it, as the simulator writes."""
     states, inputs = res.states_all.copy(), res.inputs_all.copy()
-    states[:, k_end + 1:] = np.nan
-    inputs[:, k_end + 1:] = np.nan
-    return replace(res, states_all=states, inputs_all=inputs, status_codes=np.array([int(pvtol.Status.CONVERGED)]),
-                   end_times=np.array([res.t[k_end]]))
+    states[:, k_end + 1 :] = np.nan
+    inputs[:, k_end + 1 :] = np.nan
+    return replace(
+        res,
+        states_all=states,
+        inputs_all=inputs,
+        status_codes=np.array([int(pvtol.Status.CONVERGED)]),
+        end_times=np.array([res.t[k_end]]),
+    )
 
 
 def _axes():
@@ -55,6 +60,7 @@ def _axes():
 
 
 # ---------------------------------------------------------------- the drawing
+
 
 @pytest.mark.parametrize("theta", [0.0, 0.4, -1.2, math.pi / 2 - 1e-3, 2.5])
 def test_the_wing_rotates_with_theta_counter_clockwise(theta):
@@ -134,6 +140,7 @@ def test_update_moves_the_same_artists_and_nan_hides_them():
 
 # ---------------------------------------------------------------- the path plot
 
+
 def test_plot_path_draws_the_result_x_y(example):
     fine, _ = example
     fig = plot_path(fine)
@@ -173,6 +180,7 @@ def test_plot_path_on_a_given_axes_with_aircraft_every(example):
 
 # ---------------------------------------------------------------- animations
 
+
 def test_frames_are_at_a_fixed_rate_and_bounded():
     times, speed = frame_times(0.0, 20.0, 25.0, 1.0, 600)
     assert len(times) == 501 and speed == 1.0
@@ -199,8 +207,7 @@ def test_the_drawn_state_is_the_interpolated_state(example):
     np.testing.assert_allclose(anim.frame_states[:, ::4], coarse.states, rtol=1e-12, atol=1e-12)
     truth = fine.states[:, ::10, :3]  # the fine grid at the frame times 0, 0.1, ...
     half = pvtol.simulate(pvtol.PAPER_X0, 8.0, eps=[0.0, 0.3], t_eval=np.arange(0, 8.0001, 0.2))
-    cubic = [np.max(np.abs(animate(r, fps=10, max_frames=1000).frame_states[..., :3] - truth))
-             for r in (coarse, half)]
+    cubic = [np.max(np.abs(animate(r, fps=10, max_frames=1000).frame_states[..., :3] - truth)) for r in (coarse, half)]
     assert cubic[0] / cubic[1] > 10  # fourth order in the sample spacing (16 for h^4)
     k = np.arange(81)
     lo, hi = coarse.states[:, k // 4, :3], coarse.states[:, np.minimum(k // 4 + 1, 20), :3]
@@ -218,8 +225,9 @@ def test_overlay_and_side_by_side(example):
     assert len(side.axes) == 2 and side.drawings[0].ax is not side.drawings[1].ax
     assert side.axes[0].get_xlim() == side.axes[1].get_xlim() and side.axes[0].get_ylim() == side.axes[1].get_ylim()
     assert [a.get_title() for a in side.axes] == ["ε = 0", "ε = 0.3"]
-    controllers = {name: pvtol.simulate(pvtol.PAPER_X0, 2.0, controller=name, t_eval=[0, 1, 2])
-                   for name in ("paper", "paper-eps")}
+    controllers = {
+        name: pvtol.simulate(pvtol.PAPER_X0, 2.0, controller=name, t_eval=[0, 1, 2]) for name in ("paper", "paper-eps")
+    }
     both = controllers["paper"].animate(max_frames=3)  # SimulationResult.animate is animate(result)
     assert isinstance(both, Animation) and both.n_frames == 3 and both.runs[0].label == "paper law, ε = 0"
     named = animate(controllers, layout="side-by-side", max_frames=3)
@@ -261,12 +269,22 @@ def test_a_run_that_ended_is_held_faded_with_its_status(example):
 
 def test_bad_arguments_are_refused(example):
     _, coarse = example
-    for kwargs, needle in [({"layout": "grid"}, "layout"), ({"fps": 0}, "fps"), ({"speed": -1}, "speed"),
-                           ({"trail": -1}, "trail"), ({"max_frames": 0}, "max_frames"),
-                           ({"labels": ["a"]}, "labels"), ({"xlim": (1, 0)}, "xlim"), ({"ax": "x"}, "ax"),
-                           ({"t_start": 5, "t_stop": 1}, "t_start"), ({"fps": math.nan}, "fps"),
-                           ({"trail": np.array([1.0, 2.0])}, "trail"), ({"trail": -math.inf}, "trail"),
-                           ({"figsize": (4, 0)}, "figsize"), ({"figsize": 4}, "figsize")]:
+    for kwargs, needle in [
+        ({"layout": "grid"}, "layout"),
+        ({"fps": 0}, "fps"),
+        ({"speed": -1}, "speed"),
+        ({"trail": -1}, "trail"),
+        ({"max_frames": 0}, "max_frames"),
+        ({"labels": ["a"]}, "labels"),
+        ({"xlim": (1, 0)}, "xlim"),
+        ({"ax": "x"}, "ax"),
+        ({"t_start": 5, "t_stop": 1}, "t_start"),
+        ({"fps": math.nan}, "fps"),
+        ({"trail": np.array([1.0, 2.0])}, "trail"),
+        ({"trail": -math.inf}, "trail"),
+        ({"figsize": (4, 0)}, "figsize"),
+        ({"figsize": 4}, "figsize"),
+    ]:
         with pytest.raises(PvtolInputError, match=needle):
             animate(coarse, **kwargs)
     with pytest.raises(PvtolInputError, match="SimulationResult"):
@@ -319,6 +337,7 @@ def test_an_interrupted_save_leaves_no_file(example, tmp_path, monkeypatch):
 
 # ---------------------------------------------------------------- pvtol animate
 
+
 def _cli(argv):
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -330,8 +349,23 @@ def test_cli_simulates_and_writes_a_gif(tmp_path):
     from PIL import Image
 
     out = tmp_path / "anim.gif"
-    code, stdout, err = _cli(["--x0", "2,4,1.0471975511965976,3,1,1", "--eps", "0,0.3", "--t-final", "2",
-                              "--max-frames", "3", "--dpi", "20", "--no-progress", "--out", str(out)])
+    code, stdout, err = _cli(
+        [
+            "--x0",
+            "2,4,1.0471975511965976,3,1,1",
+            "--eps",
+            "0,0.3",
+            "--t-final",
+            "2",
+            "--max-frames",
+            "3",
+            "--dpi",
+            "20",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0, err
     assert "ε = 0: finished" in stdout and "ε = 0.3: finished" in stdout and f"wrote {out}" in stdout
     with Image.open(out) as im:
@@ -342,29 +376,47 @@ def test_cli_simulates_and_writes_a_gif(tmp_path):
 def test_cli_animates_a_saved_result(tmp_path, example):
     _, coarse = example
     saved = coarse.save(tmp_path / "run.npz")
-    code, stdout, err = _cli(["--input", str(saved), "--layout", "side-by-side", "--fps", "5", "--speed", "4",
-                              "--dpi", "20", "--no-progress", "--out", str(tmp_path / "run.html")])
+    code, stdout, err = _cli(
+        [
+            "--input",
+            str(saved),
+            "--layout",
+            "side-by-side",
+            "--fps",
+            "5",
+            "--speed",
+            "4",
+            "--dpi",
+            "20",
+            "--no-progress",
+            "--out",
+            str(tmp_path / "run.html"),
+        ]
+    )
     assert code == 0, err
     assert "11 frames at 5 fps, t = 0 ... 8" in stdout  # 8 s at 4x speed and 5 fps
     assert "frames[10]" in (tmp_path / "run.html").read_text(encoding="utf-8")
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["--out", "{dir}/a.avi"], "--out: cannot tell the file type"),
-    (["--out", "{dir}/a.mp4"], "--out: cannot write .mp4: matplotlib finds no ffmpeg"),
-    (["--out", "{dir}/missing/a.gif"], "--out: folder"),
-    (["--eps", "0,,0.3", "--out", "{dir}/a.gif"], "--eps: expected comma-separated numbers"),
-    (["--eps", "0,nan", "--out", "{dir}/a.gif"], "--eps: 'nan' is not finite"),
-    (["--controllers", "paper,nope", "--out", "{dir}/a.gif"], "--controllers: unknown controller 'nope'"),
-    (["--controllers", "paper,paper", "--out", "{dir}/a.gif"], "--controllers: paper given twice"),
-    (["--x0", "0,0,1.6,0,0,0", "--out", "{dir}/a.gif"], "--x0: "),
-    (["--input", "{dir}/none.npz", "--out", "{dir}/a.gif"], "--input: no such file"),
-    (["--input", "{dir}/none.npz", "--eps", "0", "--out", "{dir}/a.gif"], "--eps: not with --input"),
-    (["--layout", "grid", "--out", "{dir}/a.gif"], "--layout: unknown layout 'grid'"),
-    (["--max-frames", "0", "--out", "{dir}/a.gif"], "--max-frames: must be >= 1"),
-    (["--fps", "-1", "--out", "{dir}/a.gif"], "--fps"),
-    (["--eps", ",".join(["0"] * 5), "--controllers", "all", "--out", "{dir}/a.gif"], "--eps: 8 controller(s) x 5"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--out", "{dir}/a.avi"], "--out: cannot tell the file type"),
+        (["--out", "{dir}/a.mp4"], "--out: cannot write .mp4: matplotlib finds no ffmpeg"),
+        (["--out", "{dir}/missing/a.gif"], "--out: folder"),
+        (["--eps", "0,,0.3", "--out", "{dir}/a.gif"], "--eps: expected comma-separated numbers"),
+        (["--eps", "0,nan", "--out", "{dir}/a.gif"], "--eps: 'nan' is not finite"),
+        (["--controllers", "paper,nope", "--out", "{dir}/a.gif"], "--controllers: unknown controller 'nope'"),
+        (["--controllers", "paper,paper", "--out", "{dir}/a.gif"], "--controllers: paper given twice"),
+        (["--x0", "0,0,1.6,0,0,0", "--out", "{dir}/a.gif"], "--x0: "),
+        (["--input", "{dir}/none.npz", "--out", "{dir}/a.gif"], "--input: no such file"),
+        (["--input", "{dir}/none.npz", "--eps", "0", "--out", "{dir}/a.gif"], "--eps: not with --input"),
+        (["--layout", "grid", "--out", "{dir}/a.gif"], "--layout: unknown layout 'grid'"),
+        (["--max-frames", "0", "--out", "{dir}/a.gif"], "--max-frames: must be >= 1"),
+        (["--fps", "-1", "--out", "{dir}/a.gif"], "--fps"),
+        (["--eps", ",".join(["0"] * 5), "--controllers", "all", "--out", "{dir}/a.gif"], "--eps: 8 controller(s) x 5"),
+    ],
+)
 def test_cli_bad_input_is_one_line_exit_2_and_no_file(argv, needle, tmp_path, monkeypatch):
     import matplotlib.animation as manim
 
@@ -385,7 +437,8 @@ def test_cli_ctrl_c_while_writing_leaves_no_file(tmp_path, monkeypatch):
         return real(self, k)
 
     monkeypatch.setattr(Animation, "draw_frame", interrupt_at_2)
-    code, _, err = _cli(["--t-final", "1", "--max-frames", "4", "--dpi", "20", "--no-progress",
-                         "--out", str(tmp_path / "a.gif")])
+    code, _, err = _cli(
+        ["--t-final", "1", "--max-frames", "4", "--dpi", "20", "--no-progress", "--out", str(tmp_path / "a.gif")]
+    )
     assert code == 130 and err.strip() == "pvtol animate: interrupted"
     assert not list(tmp_path.iterdir())

@@ -28,8 +28,8 @@ def test_median_interval_takes_the_order_statistics_the_binomial_allows(n):
     lo, hi = lanes_ab.median_interval(values)
     k = int(lo) + 1  # the values are 0 ... n-1: the k-th smallest is k - 1
     assert hi == n - k
-    below = sum(math.comb(n, i) for i in range(k)) / 2 ** n
-    assert below <= 0.025 < below + math.comb(n, k) / 2 ** n
+    below = sum(math.comb(n, i) for i in range(k)) / 2**n
+    assert below <= 0.025 < below + math.comb(n, k) / 2**n
 
 
 def test_median_interval_needs_six_values_for_95_percent():

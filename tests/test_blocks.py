@@ -75,16 +75,19 @@ def test_zero_noise_is_noiseless_bit_for_bit():
     np.testing.assert_array_equal(a.states, b.states)
 
 
-@pytest.mark.parametrize("kwargs, word", [
-    (dict(noise=0.1), "hold"),
-    (dict(delay=0.1), "hold"),
-    (dict(hold=0.01, noise=-0.1), "noise"),
-    (dict(hold=0.01, noise=[0.1, 0.1]), "noise"),
-    (dict(hold=0.01, noise=float("nan")), "noise"),
-    (dict(hold=0.01, delay=-1.0), "delay"),
-    (dict(hold=0.01, noise=0.1, noise_seed=-1), "noise_seed"),
-    (dict(hold=0.01, noise=0.1, noise_seed=1.5), "noise_seed"),
-])
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        (dict(noise=0.1), "hold"),
+        (dict(delay=0.1), "hold"),
+        (dict(hold=0.01, noise=-0.1), "noise"),
+        (dict(hold=0.01, noise=[0.1, 0.1]), "noise"),
+        (dict(hold=0.01, noise=float("nan")), "noise"),
+        (dict(hold=0.01, delay=-1.0), "delay"),
+        (dict(hold=0.01, noise=0.1, noise_seed=-1), "noise_seed"),
+        (dict(hold=0.01, noise=0.1, noise_seed=1.5), "noise_seed"),
+    ],
+)
 def test_bad_block_options_are_named(kwargs, word):
     with pytest.raises(PvtolInputError, match=word):
         pvtol.simulate(PAPER_X0, 1.0, **kwargs)

@@ -44,6 +44,7 @@ def read_csv(path: Path):
 
 # -- version and help
 
+
 def test_version(capsys):
     code, out, err = run(capsys, "--version")
     assert code == 0 and out.strip() == f"pvtol {pvtol.__version__}" and err == ""
@@ -62,6 +63,7 @@ def test_top_level_help_lists_every_command(capsys):
 
 # -- reproduce
 
+
 @pytest.fixture(scope="module")
 def reproduced(tmp_path_factory):
     """`pvtol reproduce` at its defaults (the paper's 20 s): folder, exit code and stdout."""
@@ -76,8 +78,12 @@ def test_reproduce_writes_every_file(reproduced):
     out, code, stdout, stderr = reproduced
     assert code == 0 and stderr == ""
     names = {p.name for p in out.iterdir()}
-    figs = {"fig2_states_eps0.3.png", "fig3_states_inputs_eps0.3.png", "fig2_states_eps0.png",
-            "fig3_states_inputs_eps0.png"}
+    figs = {
+        "fig2_states_eps0.3.png",
+        "fig3_states_inputs_eps0.3.png",
+        "fig2_states_eps0.png",
+        "fig3_states_inputs_eps0.png",
+    }
     csvs = {f"trajectory_eps{e}.csv" for e in ("0", "0.1", "0.2", "0.3")}
     assert figs | csvs | {"summary.md", "summary.json"} <= names
     assert not any(n.startswith(".") for n in names)  # no temporary files left behind
@@ -104,8 +110,17 @@ def test_reproduce_summary(reproduced):
     assert {"x0", "eps", "t_final", "dt_out", "controller", "method", "rows", "pvtol_version"} <= set(d)
     assert d["eps"] == [0.0, 0.1, 0.2, 0.3]
     assert [r["status"] for r in d["rows"]] == ["finished"] * 4
-    for key in ("settling_time", "peak_abs_u1", "min_u1", "peak_abs_u2", "max_abs_theta", "final_norm",
-                "max_deviation", "worst_state", "deviation"):
+    for key in (
+        "settling_time",
+        "peak_abs_u1",
+        "min_u1",
+        "peak_abs_u2",
+        "max_abs_theta",
+        "final_norm",
+        "max_deviation",
+        "worst_state",
+        "deviation",
+    ):
         assert all(key in r for r in d["rows"])
     assert d["rows"][0]["max_deviation"] == 0.0
     md = (out / "summary.md").read_text()
@@ -140,10 +155,12 @@ def test_keyboard_interrupt_exits_130(tmp_path, capsys, monkeypatch):
 
 # -- simulate
 
+
 def test_simulate_csv_and_plot(tmp_path, capsys):
     csv_path, png = tmp_path / "traj.csv", tmp_path / "traj.png"
-    code, out, err = run(capsys, "simulate", "--x0", PAPER_X0, "--eps", "0.3", *SHORT,
-                         "--out", str(csv_path), "--plot", str(png))
+    code, out, err = run(
+        capsys, "simulate", "--x0", PAPER_X0, "--eps", "0.3", *SHORT, "--out", str(csv_path), "--plot", str(png)
+    )
     assert code == 0 and err == ""
     lines = out.splitlines()
     assert lines[0].startswith("finished; final |state|") and "peak |u1|" in lines[0]
@@ -170,21 +187,44 @@ def test_simulate_options(tmp_path, capsys):
     # negative first value of --x0, rk4 with its step, custom gains, loose tolerances
     code, out, err = run(capsys, "simulate", "--x0", "-1,0,0,0,0,0", "--method", "rk4", "--dt", "0.01", *SHORT)
     assert code == 0 and out.startswith("finished; "), err
-    code, out, err = run(capsys, "simulate", "--x0", "1,1,0,0,0,0", "--gains", "3,2,3,2,3,2",
-                         "--method", "dopri5", "--rtol", "1e-6", "--atol", "1e-9", "--eps", "-0.1", *SHORT)
+    code, out, err = run(
+        capsys,
+        "simulate",
+        "--x0",
+        "1,1,0,0,0,0",
+        "--gains",
+        "3,2,3,2,3,2",
+        "--method",
+        "dopri5",
+        "--rtol",
+        "1e-6",
+        "--atol",
+        "1e-9",
+        "--eps",
+        "-0.1",
+        *SHORT,
+    )
     assert code == 0 and out.startswith("finished; "), err
 
 
 def test_entry_point_in_a_subprocess(tmp_path):
     path = tmp_path / "sub.csv"
-    proc = subprocess.run([sys.executable, "-m", "pvtol.cli.main", "simulate", "--x0", PAPER_X0, *SHORT,
-                           "--out", str(path)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pvtol.cli.main", "simulate", "--x0", PAPER_X0, *SHORT, "--out", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
     assert proc.stdout.startswith("finished; ")
     assert path.read_text().splitlines()[0] == HEADER
-    bad = subprocess.run([sys.executable, "-m", "pvtol.cli.main", "simulate", "--x0", "1,2,3"],
-                         capture_output=True, text=True, timeout=300)
+    bad = subprocess.run(
+        [sys.executable, "-m", "pvtol.cli.main", "simulate", "--x0", "1,2,3"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert bad.returncode == 2 and bad.stdout == ""
     assert bad.stderr == "pvtol simulate: error: --x0: expected 6 comma-separated numbers, got 3\n"
 

@@ -64,24 +64,77 @@ def _csv(path):
 def test_the_new_flags_mean_what_the_library_means(tmp_path, capsys):
     """One run with every new flag: its CSV is the library's trajectory for the same arguments."""
     out = tmp_path / "run.npz"
-    code, stdout, err = run(capsys, "simulate", "--x0", PAPER_X0, "--t-final", "3", "--dt-out", "0.1",
-                            "--hold", "0.02", "--u-min", "-5,-inf", "--u-max", "12,inf", "--noise", "1e-3",
-                            "--noise-seed", "4", "--delay", "0.01", "--target", "0.5,-0.5", "--drag", "0.2",
-                            "--gravity", "1.1", "--u2-per-u1", "50", "--converge-tol", "1e-6",
-                            "--diverge-bound", "1e5", "--settle-tol", "0.05", "--max-steps", "50000",
-                            "--first-step", "1e-4", "--out", str(out))
+    code, stdout, err = run(
+        capsys,
+        "simulate",
+        "--x0",
+        PAPER_X0,
+        "--t-final",
+        "3",
+        "--dt-out",
+        "0.1",
+        "--hold",
+        "0.02",
+        "--u-min",
+        "-5,-inf",
+        "--u-max",
+        "12,inf",
+        "--noise",
+        "1e-3",
+        "--noise-seed",
+        "4",
+        "--delay",
+        "0.01",
+        "--target",
+        "0.5,-0.5",
+        "--drag",
+        "0.2",
+        "--gravity",
+        "1.1",
+        "--u2-per-u1",
+        "50",
+        "--converge-tol",
+        "1e-6",
+        "--diverge-bound",
+        "1e5",
+        "--settle-tol",
+        "0.05",
+        "--max-steps",
+        "50000",
+        "--first-step",
+        "1e-4",
+        "--out",
+        str(out),
+    )
     assert code == 0, err
     law = pvtol.PaperController(target=(0.5, -0.5))
-    ref = pvtol.simulate([2, 4, math.pi / 3, 3, 1, 1], 3.0, controller=law, t_eval=np.linspace(0, 3, 31),
-                         hold=0.02, u_min=(-5, -math.inf), u_max=(12, math.inf), noise=1e-3, noise_seed=4,
-                         delay=0.01, drag=0.2, gravity=1.1, u2_per_u1=50, converge_tol=1e-6, diverge_bound=1e5,
-                         settle_tol=0.05, max_steps=50000, first_step=1e-4)
+    ref = pvtol.simulate(
+        [2, 4, math.pi / 3, 3, 1, 1],
+        3.0,
+        controller=law,
+        t_eval=np.linspace(0, 3, 31),
+        hold=0.02,
+        u_min=(-5, -math.inf),
+        u_max=(12, math.inf),
+        noise=1e-3,
+        noise_seed=4,
+        delay=0.01,
+        drag=0.2,
+        gravity=1.1,
+        u2_per_u1=50,
+        converge_tol=1e-6,
+        diverge_bound=1e5,
+        settle_tol=0.05,
+        max_steps=50000,
+        first_step=1e-4,
+    )
     got = pvtol.SimulationResult.load(out)
     np.testing.assert_array_equal(got.t, ref.t)
     np.testing.assert_array_equal(got.states, ref.states)
     np.testing.assert_array_equal(got.inputs, ref.inputs)
-    assert {k: v for k, v in got.meta.items() if k != "pvtol_version"} == \
-        {k: v for k, v in ref.meta.items() if k != "pvtol_version"}
+    assert {k: v for k, v in got.meta.items() if k != "pvtol_version"} == {
+        k: v for k, v in ref.meta.items() if k != "pvtol_version"
+    }
     assert ref.min_u1 >= -5 and ref.peak_u1 <= 12  # the bounds were applied, so the comparison bites
     assert stdout.startswith(f"{ref.status_names}") and ref.summary() in stdout
 
@@ -90,10 +143,19 @@ def test_each_flag_changes_the_run(capsys):
     """A flag that is parsed but not passed on would leave the summary unchanged."""
     base = ["simulate", "--x0", "0.5,0.5,0.3,0,0,0", "--t-final", "4", "--dt-out", "0.5"]
     _, ref, _ = run(capsys, *base)
-    for extra in (["--hold", "0.1"], ["--u-max", "1.0,inf"], ["--u-min", "0.9,-inf"], ["--drag", "0.5"],
-                  ["--gravity", "1.3"], ["--target", "1,0"], ["--hold", "0.05", "--noise", "0.01"],
-                  ["--hold", "0.05", "--delay", "0.1"], ["--converge-tol", "0.5"], ["--diverge-bound", "0.5"],
-                  ["--max-steps", "3"]):
+    for extra in (
+        ["--hold", "0.1"],
+        ["--u-max", "1.0,inf"],
+        ["--u-min", "0.9,-inf"],
+        ["--drag", "0.5"],
+        ["--gravity", "1.3"],
+        ["--target", "1,0"],
+        ["--hold", "0.05", "--noise", "0.01"],
+        ["--hold", "0.05", "--delay", "0.1"],
+        ["--converge-tol", "0.5"],
+        ["--diverge-bound", "0.5"],
+        ["--max-steps", "3"],
+    ):
         code, out, err = run(capsys, *base, *extra)
         assert code == 0 and out != ref, (extra, err)
 
@@ -103,8 +165,9 @@ def test_exact_outputs_is_interpolate_false(tmp_path, capsys):
     outs = {}
     for name, extra in (("dense", []), ("exact", ["--exact-outputs"])):
         outs[name] = tmp_path / f"{name}.npz"
-        code, _, err = run(capsys, "simulate", "--x0", PAPER_X0, "--t-final", "3", "--dt-out", "0.1",
-                           *extra, "--out", str(outs[name]))
+        code, _, err = run(
+            capsys, "simulate", "--x0", PAPER_X0, "--t-final", "3", "--dt-out", "0.1", *extra, "--out", str(outs[name])
+        )
         assert code == 0, err
     grid = np.linspace(0, 3, 31)
     for name, interpolate in (("dense", True), ("exact", False)):
@@ -127,17 +190,40 @@ def test_aircraft_reads_the_new_times_and_limits_in_si(capsys):
     """--hold, --delay in seconds, --u-min/--u-max in N and N m, --target in m with --aircraft."""
     ac = pvtol.Aircraft.preset("ducted-fan")
     x0_si = [1, 2, 0.3, 0, 0, 0]
-    code, out, err = run(capsys, "simulate", "--aircraft", "ducted-fan", "--x0", "1,2,0.3,0,0,0", "--t-final", "3",
-                         "--hold", "0.03", "--u-min", "0,-inf", "--u-max", "60,inf", "--target", "0.5,1")
+    code, out, err = run(
+        capsys,
+        "simulate",
+        "--aircraft",
+        "ducted-fan",
+        "--x0",
+        "1,2,0.3,0,0,0",
+        "--t-final",
+        "3",
+        "--hold",
+        "0.03",
+        "--u-min",
+        "0,-inf",
+        "--u-max",
+        "60,inf",
+        "--target",
+        "0.5,1",
+    )
     assert code == 0, err
     law = pvtol.controllers.make("paper")
     from dataclasses import replace
 
     law = replace(law, model=pvtol.Params(eps=ac.eps), target=tuple(ac.state_from_si([0.5, 1, 0, 0, 0, 0])[:2]))
     t = ac.time_from_si(np.arange(0, 3.0001, 0.01))
-    ref = pvtol.simulate(ac.state_from_si(x0_si), float(ac.time_from_si(3.0)), **ac.plant_kwargs(), controller=law,
-                         t_eval=t, hold=float(ac.time_from_si(0.03)), u_min=np.array([0, -math.inf]) / ac.input_scale,
-                         u_max=np.array([60, math.inf]) / ac.input_scale)
+    ref = pvtol.simulate(
+        ac.state_from_si(x0_si),
+        float(ac.time_from_si(3.0)),
+        **ac.plant_kwargs(),
+        controller=law,
+        t_eval=t,
+        hold=float(ac.time_from_si(0.03)),
+        u_min=np.array([0, -math.inf]) / ac.input_scale,
+        u_max=np.array([60, math.inf]) / ac.input_scale,
+    )
     assert out.strip() == ref.to_si(ac).summary()
     for flag in ("--gravity", "--drag"):
         code, _, err = run(capsys, "simulate", "--aircraft", "ducted-fan", "--x0", "0,0,0,0,0,0", flag, "1")
@@ -147,8 +233,9 @@ def test_aircraft_reads_the_new_times_and_limits_in_si(capsys):
 def test_lateral_per_thrust_without_a_lateral_force_names_the_options(capsys):
     """An aircraft with r = inf has no lateral force to limit: the message names the option once
     and points to the command's own --u-max, not the library's u_max (a fuzz case)."""
-    code, _, err = run(capsys, "simulate", "--x0", "0,0,0,0,0,0", "--aircraft", "quadrotor-plane",
-                       "--lateral-per-thrust", "0")
+    code, _, err = run(
+        capsys, "simulate", "--x0", "0,0,0,0,0,0", "--aircraft", "quadrotor-plane", "--lateral-per-thrust", "0"
+    )
     assert code == 2
     assert err.count("--lateral-per-thrust") == 1 and "no lateral force" in err
     assert "--u-max instead" in err and "u_max" not in err
@@ -158,9 +245,20 @@ def test_lateral_per_thrust_without_a_lateral_force_names_the_options(capsys):
 
 # -- one number parser
 
-@pytest.mark.parametrize("text, value", [("pi", math.pi), ("-pi/2", -math.pi / 2), ("3pi/4", 3 * math.pi / 4),
-                                         ("0.5*pi", math.pi / 2), ("2*pi/3", 2 * math.pi / 3), ("PI/3", math.pi / 3),
-                                         ("-1.5", -1.5), (" 1e-3 ", 1e-3)])
+
+@pytest.mark.parametrize(
+    "text, value",
+    [
+        ("pi", math.pi),
+        ("-pi/2", -math.pi / 2),
+        ("3pi/4", 3 * math.pi / 4),
+        ("0.5*pi", math.pi / 2),
+        ("2*pi/3", 2 * math.pi / 3),
+        ("PI/3", math.pi / 3),
+        ("-1.5", -1.5),
+        (" 1e-3 ", 1e-3),
+    ],
+)
 def test_one_number_parser(text, value):
     from pvtol._validate import number_text
     from pvtol.cli import _common, roa
@@ -193,6 +291,7 @@ def test_x0_with_pi_on_every_command_that_takes_it(tmp_path, capsys):
 
 # -- summaries
 
+
 def test_a_single_run_names_its_status_a_batch_counts():
     one = pvtol.simulate(pvtol.PAPER_X0, 1.0)
     assert one.summary().startswith("finished; final |state| ")
@@ -206,6 +305,7 @@ def test_a_single_run_names_its_status_a_batch_counts():
 
 
 # -- bare pvtol, help everywhere
+
 
 def test_bare_pvtol_prints_the_help(capsys):
     code, out, err = run(capsys)
@@ -236,9 +336,20 @@ def test_compare_chunk_size_says_what_a_chunk_is():
 
 # -- method names
 
-@pytest.mark.parametrize("given, canonical", [("dop853", "dop853"), ("DOP853", "dop853"), ("Dop853", "dop853"),
-                                              ("RK45", "dopri5"), ("rk45", "dopri5"), ("DOPRI5", "dopri5"),
-                                              ("RK4", "rk4"), ("Rk4", "rk4")])
+
+@pytest.mark.parametrize(
+    "given, canonical",
+    [
+        ("dop853", "dop853"),
+        ("DOP853", "dop853"),
+        ("Dop853", "dop853"),
+        ("RK45", "dopri5"),
+        ("rk45", "dopri5"),
+        ("DOPRI5", "dopri5"),
+        ("RK4", "rk4"),
+        ("Rk4", "rk4"),
+    ],
+)
 def test_method_aliases(given, canonical):
     from pvtol.integrators import METHODS
 

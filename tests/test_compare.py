@@ -12,8 +12,9 @@ from pvtol.cli.main import main
 
 
 def test_the_suite_measures_what_it_says():
-    comp = C.compare(["paper"], cases=["nominal", "thrust[0,4]", "hold=50ms"], n_sample=8, roa_resolution=4,
-                     progress=False)
+    comp = C.compare(
+        ["paper"], cases=["nominal", "thrust[0,4]", "hold=50ms"], n_sample=8, roa_resolution=4, progress=False
+    )
     rows = {r["case"]: r for r in comp.rows()}
     assert set(rows) == {"nominal", "thrust[0,4]", "hold=50ms"} and comp.n_sample == 8
     assert rows["nominal"]["converged_fraction"] == 1.0 and rows["nominal"]["example_outcome"] == "converged"
@@ -35,12 +36,16 @@ def test_the_roa_slice_covers_the_strip_at_the_paper_state():
     np.testing.assert_array_equal(g[:, [0, 1, 3, 4]], np.tile(np.array(pvtol.PAPER_X0)[[0, 1, 3, 4]], (16, 1)))
 
 
-@pytest.mark.parametrize("kwargs, word", [(dict(controllers=["nope"]), "unknown controller"),
-                                          (dict(controllers=["paper"], cases=["sideways"]), "unknown case"),
-                                          (dict(controllers=["paper"], n_sample=0), "n_sample"),
-                                          # past the Sobol sequence's 2**30 points, named before any work
-                                          (dict(controllers=["paper"], n_sample=2**30 + 1),
-                                           "n_sample must be at most 1073741824")])
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        (dict(controllers=["nope"]), "unknown controller"),
+        (dict(controllers=["paper"], cases=["sideways"]), "unknown case"),
+        (dict(controllers=["paper"], n_sample=0), "n_sample"),
+        # past the Sobol sequence's 2**30 points, named before any work
+        (dict(controllers=["paper"], n_sample=2**30 + 1), "n_sample must be at most 1073741824"),
+    ],
+)
 def test_bad_names_are_refused(kwargs, word):
     with pytest.raises(pvtol.PvtolInputError, match=word):
         C.compare(progress=False, **kwargs)
@@ -48,8 +53,20 @@ def test_bad_names_are_refused(kwargs, word):
 
 def test_cli_writes_the_table_and_resumes(tmp_path, monkeypatch, capsys):
     out = tmp_path / "cmp"
-    args = ["compare", "--controllers", "paper", "--cases", "nominal,eps=0.3,noise", "--n-sample", "4",
-            "--roa-resolution", "3", "--out", str(out), "--no-progress"]
+    args = [
+        "compare",
+        "--controllers",
+        "paper",
+        "--cases",
+        "nominal,eps=0.3,noise",
+        "--n-sample",
+        "4",
+        "--roa-resolution",
+        "3",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     real, calls = C.run_pair, []
 
     def flaky(payload):
@@ -82,18 +99,55 @@ def test_cli_bad_input_is_one_line(capsys, tmp_path):
 @pytest.mark.parametrize("name", pvtol.controllers.available())
 def test_every_controller_flies_the_paper_example_from_the_command_line(name, tmp_path, capsys):
     out = tmp_path / f"{name}.npz"
-    assert main(["simulate", "--x0", "2,4,1.0471975511965976,3,1,1", "--controller", name, "--t-final", "5",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--x0",
+                "2,4,1.0471975511965976,3,1,1",
+                "--controller",
+                name,
+                "--t-final",
+                "5",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     res = pvtol.SimulationResult.load(out)
     assert res.meta["controller"]["name"] == name and np.all(np.isfinite(res.states))
 
 
 def test_model_eps_reaches_the_controller(tmp_path):
     out = tmp_path / "r.npz"
-    assert main(["simulate", "--x0", "2,4,1,3,1,1", "--controller", "paper-eps", "--eps", "0.3", "--model-eps", "0.3",
-                 "--t-final", "30", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--x0",
+                "2,4,1,3,1,1",
+                "--controller",
+                "paper-eps",
+                "--eps",
+                "0.3",
+                "--model-eps",
+                "0.3",
+                "--t-final",
+                "30",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     res = pvtol.SimulationResult.load(out)
     assert res.meta["controller"]["model"]["eps"] == 0.3
-    direct = pvtol.simulate([2, 4, 1, 3, 1, 1], 30.0, eps=0.3, controller=pvtol.controllers.make(
-        "paper-eps", model=pvtol.Params(eps=0.3)), t_eval=res.t)
+    direct = pvtol.simulate(
+        [2, 4, 1, 3, 1, 1],
+        30.0,
+        eps=0.3,
+        controller=pvtol.controllers.make("paper-eps", model=pvtol.Params(eps=0.3)),
+        t_eval=res.t,
+    )
     np.testing.assert_array_equal(res.states, direct.states)

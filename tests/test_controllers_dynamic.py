@@ -76,8 +76,9 @@ def test_flatness_linearizes_the_flat_output_for_any_eps():
     import sympy as sp
 
     g, eps, zs, ws = sp.symbols("g epsilon z_s w_s", real=True)
-    chains, v, k = _lie_chain(flatness_terms, (g, eps, zs, ws), eps,
-                              lambda x, y, th, *rest: (x - eps * sp.sin(th), y + eps * sp.cos(th)))
+    chains, v, k = _lie_chain(
+        flatness_terms, (g, eps, zs, ws), eps, lambda x, y, th, *rest: (x - eps * sp.sin(th), y + eps * sp.cos(th))
+    )
     _assert_linear(chains, v, k, (zs, ws))
 
 
@@ -134,8 +135,9 @@ def test_hauser_hover_linearization_is_the_paper_laws_on_the_x_theta_loop():
     ctrl = HauserController()
     for eps in (0.1, 0.3, 0.79, 0.81):
         J = _jacobian(_closed_loop(ctrl, eps), _hover(ctrl))
-        np.testing.assert_allclose(np.poly(J), np.polymul(np.poly([-1.0] * 4), [1, 4 * (1 - eps), 6 - eps, 4, 1]),
-                                   atol=1e-7)
+        np.testing.assert_allclose(
+            np.poly(J), np.polymul(np.poly([-1.0] * 4), [1, 4 * (1 - eps), 6 - eps, 4, 1]), atol=1e-7
+        )
         assert (np.max(np.linalg.eigvals(J).real) < 0) == (eps < 0.8)
 
 
@@ -152,16 +154,19 @@ def _box(n, seed=1):
 @pytest.mark.parametrize("ctrl, eps", CASES, ids=lambda c: getattr(c, "name", str(c)))
 def test_converges_from_the_documented_set(ctrl, eps):
     X0 = _box(40) + np.r_[ctrl.target, 0, 0, 0, 0]
-    res = pvtol.simulate(X0, 40.0, eps=eps, gravity=ctrl.model.gravity, controller=ctrl, converge_tol=1e-6,
-                         t_eval=[0.0, 40.0])
+    res = pvtol.simulate(
+        X0, 40.0, eps=eps, gravity=ctrl.model.gravity, controller=ctrl, converge_tol=1e-6, t_eval=[0.0, 40.0]
+    )
     assert res.status_counts()["converged"] == len(X0), res.status_counts()
     assert np.all(res.final_norm < 1e-6)
     np.testing.assert_array_equal(res.controller_states[:, 0], [[ctrl.model.gravity, 0.0]] * len(X0))
 
 
 def test_converges_to_a_hover_point_other_than_the_origin():
-    for ctrl, eps in [(HauserController(target=(1.0, 2.0)), 0.1),
-                      (FlatnessController(model=pvtol.Params(eps=0.3), target=(1.0, 2.0)), 0.3)]:
+    for ctrl, eps in [
+        (HauserController(target=(1.0, 2.0)), 0.1),
+        (FlatnessController(model=pvtol.Params(eps=0.3), target=(1.0, 2.0)), 0.3),
+    ]:
         res = pvtol.simulate([0.0, 0.0, 0.2, 0.0, 0.0, 0.0], 40.0, eps=eps, controller=ctrl, t_eval=[40.0])
         np.testing.assert_allclose(res.states[-1], [1.0, 2.0, 0, 0, 0, 0], atol=1e-5)
         np.testing.assert_allclose(res.controller_states[-1], [1.0, 0.0], atol=1e-5)  # ξ → g, ξ̇ → 0
@@ -176,8 +181,14 @@ def test_flatness_is_exact_only_for_its_nominal_eps():
     ctrl = FlatnessController(model=pvtol.Params(eps=0.3))
     res = pvtol.simulate(x0, 5.0, eps=0.3, controller=ctrl, t_eval=[0.0, 5.0], rtol=1e-11, atol=1e-12)
     th, thd, xi, xid = x0[2], x0[5], 1.0, 0.0
-    e0 = np.array([x0[0] - 0.3 * np.sin(th), x0[3] - 0.3 * np.cos(th) * thd, -np.sin(th) * xi,
-                   -np.cos(th) * thd * xi - np.sin(th) * xid])
+    e0 = np.array(
+        [
+            x0[0] - 0.3 * np.sin(th),
+            x0[3] - 0.3 * np.cos(th) * thd,
+            -np.sin(th) * xi,
+            -np.cos(th) * thd * xi - np.sin(th) * xid,
+        ]
+    )
     A = np.array([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-1, -4, -6, -4.0]])
     z5 = (expm(5.0 * A) @ e0)[0]
     x5, th5 = res.states[-1, 0], res.states[-1, 2]
@@ -249,8 +260,13 @@ def test_initial_states_to_dict_and_saved_metadata(tmp_path):
     np.testing.assert_array_equal(ctrl.initial_states(np.zeros((2, 6))), [[1.5, 0.0], [1.5, 0.0]])
     assert ctrl.domain_error(np.array([[0, 0, 3.0, 0, 0, 0]])) is None  # no restriction on θ
     d = ctrl.to_dict()
-    assert d == {"name": "hauser", "gains": {"x": [4, 6, 4, 1], "y": [4, 6, 4, 1]},
-                 "model": {"eps": 0.0, "gravity": 1.0}, "target": [0.5, 0.0], "initial_thrust": 1.5}
+    assert d == {
+        "name": "hauser",
+        "gains": {"x": [4, 6, 4, 1], "y": [4, 6, 4, 1]},
+        "model": {"eps": 0.0, "gravity": 1.0},
+        "target": [0.5, 0.0],
+        "initial_thrust": 1.5,
+    }
     res = pvtol.simulate([0, 0, 0, 0, 0, 0], 1.0, controller=ctrl, t_eval=[0.0, 1.0])
     assert res.controller_states[0].tolist() == [1.5, 0.0]
     back = pvtol.SimulationResult.load(res.save(tmp_path / "run.npz"))
@@ -261,7 +277,23 @@ def test_initial_states_to_dict_and_saved_metadata(tmp_path):
 def test_cli_simulate(name, capsys, tmp_path):
     from pvtol.cli.main import main
 
-    assert main(["simulate", "--controller", name, "--x0", "2,4,1.0471975511965976,3,1,1", "--eps", "0.1",
-                 "--t-final", "30", "--out", str(tmp_path / "run.csv")]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                name,
+                "--x0",
+                "2,4,1.0471975511965976,3,1,1",
+                "--eps",
+                "0.1",
+                "--t-final",
+                "30",
+                "--out",
+                str(tmp_path / "run.csv"),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "finished" in out and (tmp_path / "run.csv").exists()

@@ -40,23 +40,32 @@ NAMES = ("paper-eps", "lqr", "olfati-saber")
 #: documented initial states. LQR is local: a neighbourhood of hover. The paper-eps law: the
 #: paper's example and states up to |θ| = 1.4 (its domain is |θ| < π/2). Olfati-Saber: global,
 #: so states upside down and far away too.
-NEAR_HOVER = np.array([
-    [1.0, -1.0, 0.3, 0.5, 0.2, -0.1],
-    [-2.0, 1.5, -0.4, 0.0, -0.5, 0.3],
-    [0.5, 0.5, 0.0, -1.0, 1.0, 0.0],
-    [0.0, 0.0, 0.5, 0.0, 0.0, -0.5],
-])
-WIDE = np.array([
-    PAPER_X0,
-    [-5.0, 3.0, -1.4, 2.0, -2.0, 3.0],
-    [8.0, -6.0, 1.4, -3.0, 4.0, -2.0],
-    [0.0, 0.0, 1.0, 0.0, 0.0, 5.0],
-])
-GLOBAL = np.vstack([WIDE, [
-    [3.0, -4.0, 3.1, 2.0, 1.0, -1.0],      # upside down
-    [-15.0, 10.0, -2.5, 5.0, -5.0, 4.0],
-    [10.0, 20.0, 6.0, -8.0, 3.0, 0.0],     # θ0 = 6 rad: turns back to 0, not to 2π
-]])
+NEAR_HOVER = np.array(
+    [
+        [1.0, -1.0, 0.3, 0.5, 0.2, -0.1],
+        [-2.0, 1.5, -0.4, 0.0, -0.5, 0.3],
+        [0.5, 0.5, 0.0, -1.0, 1.0, 0.0],
+        [0.0, 0.0, 0.5, 0.0, 0.0, -0.5],
+    ]
+)
+WIDE = np.array(
+    [
+        PAPER_X0,
+        [-5.0, 3.0, -1.4, 2.0, -2.0, 3.0],
+        [8.0, -6.0, 1.4, -3.0, 4.0, -2.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0, 5.0],
+    ]
+)
+GLOBAL = np.vstack(
+    [
+        WIDE,
+        [
+            [3.0, -4.0, 3.1, 2.0, 1.0, -1.0],  # upside down
+            [-15.0, 10.0, -2.5, 5.0, -5.0, 4.0],
+            [10.0, 20.0, 6.0, -8.0, 3.0, 0.0],  # θ0 = 6 rad: turns back to 0, not to 2π
+        ],
+    ]
+)
 
 
 def complex_step_gain(terms_fn, ref, params, h=1e-30):
@@ -73,8 +82,7 @@ def complex_step_gain(terms_fn, ref, params, h=1e-30):
 def source_gain(ctrl):
     ref = ctrl.reference_state
     if isinstance(ctrl, LQRController):
-        return complex_step_gain(lambda *a: lqr_input.py_func(*a[:9], np.asarray(a[9:])), ref,
-                                 ctrl.params_array())
+        return complex_step_gain(lambda *a: lqr_input.py_func(*a[:9], np.asarray(a[9:])), ref, ctrl.params_array())
     fn = {PaperEpsController: paper_eps_terms, OlfatiSaberController: olfati_saber_terms}[type(ctrl)]
     return complex_step_gain(fn.py_func, ref, ctrl.params_array())
 
@@ -98,13 +106,26 @@ def designed_char_poly(ctrl):
 
 
 CONTROLLERS = {
-    "paper-eps": [PaperEpsController(), PaperEpsController(model=Params(eps=0.3)),
-                  PaperEpsController(gains={"y": (3, 2), "x": (2, 1.5), "nu": (5, 6)}, model=Params(eps=-0.2))],
-    "lqr": [LQRController(), LQRController(model=Params(eps=0.1)),
-            LQRController(Q=(10, 10, 1, 1, 1, 1), R=(1, 4), model=Params(eps=0.2, gravity=9.81))],
-    "olfati-saber": [OlfatiSaberController(), OlfatiSaberController(model=Params(eps=1.0)),
-                     OlfatiSaberController(gains={"z": (3, 2), "w": (1.5, 1), "theta": (6, 9)}, limits=(1, 0.8),
-                                           speeds=(1, 3), model=Params(eps=0.3, gravity=2.0))],
+    "paper-eps": [
+        PaperEpsController(),
+        PaperEpsController(model=Params(eps=0.3)),
+        PaperEpsController(gains={"y": (3, 2), "x": (2, 1.5), "nu": (5, 6)}, model=Params(eps=-0.2)),
+    ],
+    "lqr": [
+        LQRController(),
+        LQRController(model=Params(eps=0.1)),
+        LQRController(Q=(10, 10, 1, 1, 1, 1), R=(1, 4), model=Params(eps=0.2, gravity=9.81)),
+    ],
+    "olfati-saber": [
+        OlfatiSaberController(),
+        OlfatiSaberController(model=Params(eps=1.0)),
+        OlfatiSaberController(
+            gains={"z": (3, 2), "w": (1.5, 1), "theta": (6, 9)},
+            limits=(1, 0.8),
+            speeds=(1, 3),
+            model=Params(eps=0.3, gravity=2.0),
+        ),
+    ],
 }
 
 
@@ -154,8 +175,9 @@ def test_default_poles():
 
 
 def test_lqr_gain_is_the_riccati_solution():
-    ctrl = LQRController(Q=np.diag([2.0, 3.0, 1.0, 1.0, 0.5, 0.5]), R=(1.0, 2.0), model=Params(eps=0.1),
-                         target=(1.0, -2.0))
+    ctrl = LQRController(
+        Q=np.diag([2.0, 3.0, 1.0, 1.0, 0.5, 0.5]), R=(1.0, 2.0), model=Params(eps=0.1), target=(1.0, -2.0)
+    )
     A, B = linearize(Params(eps=0.1))
     P = solve_continuous_are(A, B, np.diag([2.0, 3.0, 1.0, 1.0, 0.5, 0.5]), np.diag([1.0, 2.0]))
     K = np.linalg.solve(np.diag([1.0, 2.0]), B.T @ P)
@@ -180,9 +202,15 @@ def test_paper_eps_with_eps_zero_is_the_paper_law_to_the_bit(rng):
 def test_paper_eps_has_the_paper_closed_forms_in_z_w_for_its_eps():
     """Plant ε = model ε = 0.3 (and a hover target off the origin): w(t) follows the paper's y loop
     and ν1(t) (of z, ż, θ, θ̇) its ν1 loop, in closed form — what the paper law has only for ε = 0."""
-    for ctrl, x0 in ((PaperEpsController(model=Params(eps=0.3)), PAPER_X0),
-                     (PaperEpsController(model=Params(eps=0.3), gains={"y": (3, 2), "x": (2, 1), "nu": (2, 2)},
-                                         target=(1.0, -2.0)), np.array([-3.0, 2.0, -1.2, 1.0, -2.0, 2.0]))):
+    for ctrl, x0 in (
+        (PaperEpsController(model=Params(eps=0.3)), PAPER_X0),
+        (
+            PaperEpsController(
+                model=Params(eps=0.3), gains={"y": (3, 2), "x": (2, 1), "nu": (2, 2)}, target=(1.0, -2.0)
+            ),
+            np.array([-3.0, 2.0, -1.2, 1.0, -2.0, 2.0]),
+        ),
+    ):
         t = np.linspace(0.0, 20.0, 201)
         res = pvtol.simulate(x0, 20.0, eps=0.3, controller=ctrl, t_eval=t, rtol=1e-11, atol=1e-12)
         zw, zw0 = to_olfati_saber(res.states, 0.3), to_olfati_saber(x0, 0.3)
@@ -225,11 +253,14 @@ def test_olfati_saber_attitude_error_is_linear_and_commands_are_bounded():
 # ---------------------------------------------------------------- convergence
 
 
-@pytest.mark.parametrize("name, states, cases, t_final", [
-    ("paper-eps", WIDE, [(0.0, 0.0), (0.3, 0.3)], 60.0),
-    ("lqr", NEAR_HOVER, [(0.0, 0.0), (0.1, 0.0), (0.1, 0.1), (-0.1, 0.0)], 60.0),
-    ("olfati-saber", GLOBAL, [(0.0, 0.0), (0.3, 0.3), (1.0, 1.0)], 300.0),
-])
+@pytest.mark.parametrize(
+    "name, states, cases, t_final",
+    [
+        ("paper-eps", WIDE, [(0.0, 0.0), (0.3, 0.3)], 60.0),
+        ("lqr", NEAR_HOVER, [(0.0, 0.0), (0.1, 0.0), (0.1, 0.1), (-0.1, 0.0)], 60.0),
+        ("olfati-saber", GLOBAL, [(0.0, 0.0), (0.3, 0.3), (1.0, 1.0)], 300.0),
+    ],
+)
 def test_converges_from_the_documented_states(name, states, cases, t_final):
     """(plant ε, model ε) pairs: each controller for ε = 0 and for the ε it claims to handle
     (paper-eps: the known ε = 0.3; LQR: small ε, known or not; olfati-saber: known ε up to 1)."""
@@ -270,8 +301,24 @@ def test_olfati_saber_handles_what_the_paper_law_cannot():
 @pytest.mark.parametrize("name", NAMES)
 def test_cli_simulate_and_margin(name, tmp_path, capsys):
     out = tmp_path / "run.csv"
-    assert main(["simulate", "--controller", name, "--x0", "1,1,0.3,0,0,0", "--t-final", "2", "--dt-out", "0.5",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                name,
+                "--x0",
+                "1,1,0.3,0,0,0",
+                "--t-final",
+                "2",
+                "--dt-out",
+                "0.5",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert "finished" in capsys.readouterr().out
     assert out.read_text().splitlines()[0] == "t,x,y,theta,x_dot,y_dot,theta_dot,u1,u2"
     folder = tmp_path / "margin"
@@ -291,23 +338,26 @@ def test_margin_of_paper_eps_default_is_the_papers():
 # ---------------------------------------------------------------- validation
 
 
-@pytest.mark.parametrize("factory, needle", [
-    (lambda: PaperEpsController(gains={"y": (2, -1)}), "not Hurwitz"),
-    (lambda: PaperEpsController(gains={"q": (2, 1)}), "unknown loop"),
-    (lambda: PaperEpsController(model=0.3), "model must be pvtol.Params"),
-    (lambda: PaperEpsController(target=(0, np.nan)), "target y"),
-    (lambda: LQRController(Q=(1, 1, 1)), "Q must be 6 diagonal weights"),
-    (lambda: LQRController(Q=(1, 1, -1, 1, 1, 1)), "positive semidefinite"),
-    (lambda: LQRController(R=(1, 0)), "R must be positive definite"),
-    (lambda: LQRController(R=[[1, 2], [0, 1]]), "symmetric"),
-    (lambda: LQRController(Q=(0, 1, 1, 1, 1, 1)), "Q"),   # x unseen: no stabilizing solution
-    (lambda: LQRController(target=(1,)), "target must be a pair"),
-    (lambda: OlfatiSaberController(gains={"theta": (0, 1)}), "not Hurwitz"),
-    (lambda: OlfatiSaberController(gains=OlfatiSaberGains(z=(1, 2)), limits=(0.5, 1.0)), "l_w = 1.0 must be < 1"),
-    (lambda: OlfatiSaberController(limits=(0.0, 0.5)), "l_z must be > 0"),
-    (lambda: OlfatiSaberController(speeds=(1.0, -1.0)), "V_w must be > 0"),
-    (lambda: OlfatiSaberController(gains=[1, 2]), "gains must be OlfatiSaberGains"),
-])
+@pytest.mark.parametrize(
+    "factory, needle",
+    [
+        (lambda: PaperEpsController(gains={"y": (2, -1)}), "not Hurwitz"),
+        (lambda: PaperEpsController(gains={"q": (2, 1)}), "unknown loop"),
+        (lambda: PaperEpsController(model=0.3), "model must be pvtol.Params"),
+        (lambda: PaperEpsController(target=(0, np.nan)), "target y"),
+        (lambda: LQRController(Q=(1, 1, 1)), "Q must be 6 diagonal weights"),
+        (lambda: LQRController(Q=(1, 1, -1, 1, 1, 1)), "positive semidefinite"),
+        (lambda: LQRController(R=(1, 0)), "R must be positive definite"),
+        (lambda: LQRController(R=[[1, 2], [0, 1]]), "symmetric"),
+        (lambda: LQRController(Q=(0, 1, 1, 1, 1, 1)), "Q"),  # x unseen: no stabilizing solution
+        (lambda: LQRController(target=(1,)), "target must be a pair"),
+        (lambda: OlfatiSaberController(gains={"theta": (0, 1)}), "not Hurwitz"),
+        (lambda: OlfatiSaberController(gains=OlfatiSaberGains(z=(1, 2)), limits=(0.5, 1.0)), "l_w = 1.0 must be < 1"),
+        (lambda: OlfatiSaberController(limits=(0.0, 0.5)), "l_z must be > 0"),
+        (lambda: OlfatiSaberController(speeds=(1.0, -1.0)), "V_w must be > 0"),
+        (lambda: OlfatiSaberController(gains=[1, 2]), "gains must be OlfatiSaberGains"),
+    ],
+)
 def test_bad_options_are_refused(factory, needle):
     with pytest.raises(PvtolInputError, match=needle):
         factory()

@@ -26,14 +26,26 @@ pytest.importorskip("markdown_exec")
 
 
 def _env() -> dict:
-    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONDONTWRITEBYTECODE="1", MPLBACKEND="Agg",
-               DISABLE_MKDOCS_2_WARNING="true", NO_MKDOCS_2_WARNING="1")
+    env = dict(
+        os.environ,
+        PYTHONPATH=str(ROOT),
+        PYTHONDONTWRITEBYTECODE="1",
+        MPLBACKEND="Agg",
+        DISABLE_MKDOCS_2_WARNING="true",
+        NO_MKDOCS_2_WARNING="1",
+    )
     return env
 
 
 def _build(config: Path, site: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(config), "-d", str(site)],
-                          cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=900)
+    return subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(config), "-d", str(site)],
+        cwd=ROOT,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
 
 
 def _tree() -> dict[str, tuple[int, int]]:
@@ -41,8 +53,12 @@ def _tree() -> dict[str, tuple[int, int]]:
     out = {}
     for path in ROOT.rglob("*"):
         rel = path.relative_to(ROOT)
-        if path.is_file() and rel.parts[0] != ".git" and "__pycache__" not in rel.parts \
-                and rel.parts[0] not in (".pytest_cache", ".hypothesis", ".ruff_cache"):
+        if (
+            path.is_file()
+            and rel.parts[0] != ".git"
+            and "__pycache__" not in rel.parts
+            and rel.parts[0] not in (".pytest_cache", ".hypothesis", ".ruff_cache")
+        ):
             st = path.stat()
             out[rel.as_posix()] = (st.st_size, st.st_mtime_ns)
     return out
@@ -51,7 +67,7 @@ def _tree() -> dict[str, tuple[int, int]]:
 def _text(page: Path) -> str:
     """The visible text of a built page's article."""
     s = page.read_text(encoding="utf-8")
-    s = s[s.find("<article"):s.find("</article>")]
+    s = s[s.find("<article") : s.find("</article>")]
     return html.unescape(re.sub(r"<[^>]+>", "", s))
 
 
@@ -66,14 +82,21 @@ def site(tmp_path_factory):
 
 
 def test_strict_build_succeeds_and_has_every_section(site):
-    for page in ["index.html", "getting-started.html", "paper/simulation.html",
-                 "paper/claims-at-scale.html", "gallery/index.html", "reference/cli.html",
-                 "reference/api/index.html", "guides/own-controller.html"]:
+    for page in [
+        "index.html",
+        "getting-started.html",
+        "paper/simulation.html",
+        "paper/claims-at-scale.html",
+        "gallery/index.html",
+        "reference/cli.html",
+        "reference/api/index.html",
+        "guides/own-controller.html",
+    ]:
         assert (site / page).is_file(), page
     # the paper and gallery figures are drawn by the build (inline SVG), not pasted PNGs
     for page in ["paper/simulation.html", "paper/claims-at-scale.html", "gallery/index.html", "controllers/index.html"]:
         text = (site / page).read_text(encoding="utf-8")
-        article = text[text.find("<article"):text.find("</article>")]
+        article = text[text.find("<article") : text.find("</article>")]
         assert "<svg" in article and not re.search(r"<img[^>]*\.png", article), page
     assert "data:image/gif;base64," in (site / "gallery" / "index.html").read_text(encoding="utf-8")
 
@@ -122,7 +145,7 @@ def test_the_api_reference_documents_every_public_name(site):
     for module in PUBLIC_MODULES:
         mod = importlib.import_module(module)
         for name in public_names(module):
-            if inspect.ismodule(getattr(mod, name)):   # pvtol.integrators.kernel: a module, not a name to render
+            if inspect.ismodule(getattr(mod, name)):  # pvtol.integrators.kernel: a module, not a name to render
                 continue
             home = getattr(getattr(mod, name), "__module__", module)  # a name shadowing its submodule: its own path
             assert f"{module}.{name}" in ids or f"{home}.{name}" in ids, f"{module}.{name}"
@@ -154,8 +177,9 @@ def test_the_site_works_opened_from_disk_every_internal_link_names_a_file_that_e
                 continue
             assert not target.endswith("/"), f"{page.relative_to(site)}: a link to a folder: {link}"
             resolved = (page.parent / target).resolve()
-            assert resolved.is_relative_to(site.resolve()) and resolved.is_file(), \
+            assert resolved.is_relative_to(site.resolve()) and resolved.is_file(), (
                 f"{page.relative_to(site)}: {link} is not a file of the site"
+            )
             checked += 1
     assert checked > 1000
     # the offline plugin's search: the index is a script the page loads, not a file fetched by a request
@@ -165,7 +189,7 @@ def test_the_site_works_opened_from_disk_every_internal_link_names_a_file_that_e
 def test_the_model_and_law_page_renders_its_equations_with_katex_from_the_site(site):
     page = site / "paper" / "model-and-law.html"
     text = page.read_text(encoding="utf-8")
-    article = text[text.find("<article"):text.find("</article>")]
+    article = text[text.find("<article") : text.find("</article>")]
     # pymdownx.arithmatex's markup: display equations (the model, the law) and inline math
     displays = re.findall(r'<div class="arithmatex">(.*?)</div>', article, re.S)
     assert len(displays) >= 4 and len(re.findall(r'<span class="arithmatex">', article)) >= 20
@@ -194,26 +218,33 @@ def test_no_page_or_notebook_names_a_private_module_of_pvtol():
     sources += sorted((ROOT / "examples").glob("*.ipynb"))
     assert any(p.suffix == ".ipynb" for p in sources)
     private = re.compile(r"\bpvtol(?:\.[a-z][a-z0-9_]*)*\._[a-z][a-z0-9_]*")
-    found = [f"{p.relative_to(ROOT)}: {m.group(0)}" for p in sources
-             for m in private.finditer(p.read_text(encoding="utf-8"))]
+    found = [
+        f"{p.relative_to(ROOT)}: {m.group(0)}" for p in sources for m in private.finditer(p.read_text(encoding="utf-8"))
+    ]
     assert found == []
     assert private.search("from pvtol._nbtypes import LAW_SIG") and private.search("pvtol.controllers._extension")
     assert not private.search("pvtol.controllers.LAW_SIG")
 
 
-@pytest.mark.parametrize("text, needle", [
-    ("[a page that is not there](missing.md)", "missing.md"),
-    ("[a name that is not there][pvtol.no_such_name]", "pvtol.no_such_name"),
-    ('```python exec="on"\nraise ValueError("from the example")\n```', "from the example"),
-], ids=["broken link", "missing reference", "example that raises"])
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("[a page that is not there](missing.md)", "missing.md"),
+        ("[a name that is not there][pvtol.no_such_name]", "pvtol.no_such_name"),
+        ('```python exec="on"\nraise ValueError("from the example")\n```', "from the example"),
+    ],
+    ids=["broken link", "missing reference", "example that raises"],
+)
 def test_a_broken_link_a_missing_reference_or_an_example_that_raises_fails_the_strict_build(tmp_path, text, needle):
     """The site's own settings (validation, strict, autorefs, markdown-exec) on a one-page site; the
     same page without the fault builds."""
     docs = tmp_path / "docs"
     docs.mkdir()
     config = tmp_path / "mkdocs.yml"
-    config.write_text(f"INHERIT: {ROOT / 'mkdocs.yml'}\ndocs_dir: {docs}\nnav: [index.md]\n"
-                      "plugins: [search, autorefs, markdown-exec]\n")
+    config.write_text(
+        f"INHERIT: {ROOT / 'mkdocs.yml'}\ndocs_dir: {docs}\nnav: [index.md]\n"
+        "plugins: [search, autorefs, markdown-exec]\n"
+    )
     (docs / "index.md").write_text("# fine\n\nNothing wrong here.\n")
     assert _build(config, tmp_path / "ok").returncode == 0
     (docs / "index.md").write_text(f"# faulty\n\n{text}\n")
@@ -229,6 +260,6 @@ def test_the_readme_links_into_the_docs_sources_and_every_link_resolves():
     for link in links:
         assert "://" not in link and (ROOT / link).is_file(), link
     nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
-    for page in sorted((ROOT / "docs").rglob("*.md")):   # every hand-written page is in the site's navigation
+    for page in sorted((ROOT / "docs").rglob("*.md")):  # every hand-written page is in the site's navigation
         rel = page.relative_to(ROOT / "docs").as_posix()
         assert rel in nav or (rel == "controllers/index.md" and "controllers/" in nav), page  # its folder's SUMMARY

@@ -25,21 +25,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "docs" / "_scripts"))
 from public_api import PUBLIC_MODULES, public_names  # noqa: E402
 
-#: TEMPORARY, to be emptied when issue 28's branches merge: the packages whose docstrings their own
-#: branches convert to numpydoc at the same time (integrators, simulation, analysis; pvtol.cli has no
-#: public names here, the CLI reference documents it). A public name defined in one of them is not
-#: checked yet; every other public name is.
-NOT_YET_NUMPYDOC = {"pvtol.simulation"}
-
 SPHINX_ROLE = re.compile(r":(?:[a-z]+:)?[a-z]+:`")
 
 
 def _home(obj) -> str:
     return getattr(getattr(obj, "py_func", obj), "__module__", "") or ""
-
-
-def _not_yet(module: str) -> bool:
-    return any(module == m or module.startswith(m + ".") for m in NOT_YET_NUMPYDOC)
 
 
 def _public_objects():
@@ -63,9 +53,11 @@ def _source_file(obj) -> str:
 def _signature_params(obj) -> list[str]:
     """The parameters a user passes, as numpydoc names them (``*args``, ``**options``); a class: its
     constructor's."""
-    if inspect.isclass(obj) and issubclass(obj, enum.Enum):   # made from a value, not constructed
+    if inspect.isclass(obj) and issubclass(obj, enum.Enum):  # made from a value, not constructed
         return []
     target = getattr(obj, "py_func", obj)
+    if "__signature__" in vars(target):  # griffe (the API reference) reads the signature written in the source
+        target = target.__init__ if inspect.isclass(target) else type(target)(target.__code__, target.__globals__)
     try:
         sig = inspect.signature(target)
     except (TypeError, ValueError):
@@ -96,8 +88,11 @@ def _returns_something(func) -> bool:
                 continue
             if isinstance(child, (ast.Yield, ast.YieldFrom)):
                 return True
-            if isinstance(child, ast.Return) and child.value is not None and \
-                    not (isinstance(child.value, ast.Constant) and child.value.value is None):
+            if (
+                isinstance(child, ast.Return)
+                and child.value is not None
+                and not (isinstance(child.value, ast.Constant) and child.value.value is None)
+            ):
                 return True
             if walk(child):
                 return True
@@ -132,7 +127,7 @@ def problems(obj) -> list[str]:
     """What is wrong with obj's docstring as numpydoc (empty: nothing)."""
     doc = _doc(obj)
     auto = inspect.isclass(obj) and hasattr(obj, "__dataclass_fields__") and doc.startswith(f"{obj.__name__}(")
-    if not doc.strip() or auto:   # a dataclass without one gets its signature as __doc__
+    if not doc.strip() or auto:  # a dataclass without one gets its signature as __doc__
         return ["no docstring"]
     out = [f"Sphinx role {m.group(0)!r} (use plain backticks)" for m in SPHINX_ROLE.finditer(doc)]
     sections, warnings = parse(doc)
@@ -142,7 +137,7 @@ def problems(obj) -> list[str]:
         out.append("no summary line")
     documented = [p.name for s in sections if s.kind.value == "parameters" for p in s.value]
     wanted = _signature_params(obj)
-    if inspect.isclass(obj) and issubclass(obj, BaseException):   # made by the package, not by a user
+    if inspect.isclass(obj) and issubclass(obj, BaseException):  # made by the package, not by a user
         wanted = documented
     if documented != wanted:
         missing = [p for p in wanted if p not in documented]
@@ -153,25 +148,27 @@ def problems(obj) -> list[str]:
         if extra:
             what.append("in Parameters but not in the signature: " + ", ".join(extra))
         out.append("; ".join(what) or f"Parameters in the order {documented}, the signature's is {wanted}")
-    if not inspect.isclass(obj) and _returns_something(getattr(obj, "py_func", obj)) \
-            and not {"returns", "yields"} & set(kinds):
+    if (
+        not inspect.isclass(obj)
+        and _returns_something(getattr(obj, "py_func", obj))
+        and not {"returns", "yields"} & set(kinds)
+    ):
         out.append("returns a value but has no Returns section")
     return out
 
 
 PUBLIC = _public_objects()
-CHECKED = [(q, o) for q, o in PUBLIC if not _not_yet(_home(o))]
 
 
 def _public_methods():
     """The methods with parameters that the checked classes define (``__call__`` included; properties,
     compiled laws held as static methods and inherited methods are not theirs to document)."""
     out = {}
-    for qualname, cls in CHECKED:
+    for qualname, cls in PUBLIC:
         if not inspect.isclass(cls) or issubclass(cls, (enum.Enum, BaseException)):
             continue
         for name, member in vars(cls).items():
-            func = getattr(member, "__func__", member)          # a classmethod's or staticmethod's function
+            func = getattr(member, "__func__", member)  # a classmethod's or staticmethod's function
             if (name.startswith("_") and name != "__call__") or not inspect.isfunction(func):
                 continue
             if _signature_params(func):
@@ -182,7 +179,7 @@ def _public_methods():
 METHODS = _public_methods()
 
 
-@pytest.mark.parametrize("qualname, obj", CHECKED, ids=[q for q, _ in CHECKED])
+@pytest.mark.parametrize("qualname, obj", PUBLIC, ids=[q for q, _ in PUBLIC])
 def test_public_name_has_a_numpydoc_docstring(qualname, obj):
     assert problems(obj) == [], f"{qualname} ({_source_file(obj)}): " + "; ".join(problems(obj))
 
@@ -196,10 +193,13 @@ def _checked_modules():
     """The public modules (and their submodules) whose docstrings are checked."""
     import pvtol
 
-    names = {m.__name__ for q, o in CHECKED if (m := sys.modules.get(_home(o)))} | {"pvtol"}
-    names |= {m for m in PUBLIC_MODULES if not _not_yet(m)}
-    return sorted(n for n in names if n.startswith("pvtol") and not _not_yet(n) and n in sys.modules
-                  and getattr(sys.modules[n], "__file__", None) and pvtol)
+    names = {m.__name__ for q, o in PUBLIC if (m := sys.modules.get(_home(o)))} | {"pvtol"}
+    names |= set(PUBLIC_MODULES)
+    return sorted(
+        n
+        for n in names
+        if n.startswith("pvtol") and n in sys.modules and getattr(sys.modules[n], "__file__", None) and pvtol
+    )
 
 
 @pytest.mark.parametrize("module", _checked_modules())
@@ -212,19 +212,13 @@ def test_no_sphinx_role_in_a_module_its_classes_and_their_methods(module):
             docs[f"{module}.{name}"] = obj.__doc__ or ""
             for attr, member in vars(obj).items():
                 target = member.fget if isinstance(member, property) else getattr(member, "__func__", member)
-                docs[f"{module}.{name}.{attr}"] = getattr(target, "__doc__", None) or "" if callable(target) \
-                    or isinstance(member, property) else ""
+                docs[f"{module}.{name}.{attr}"] = (
+                    getattr(target, "__doc__", None) or "" if callable(target) or isinstance(member, property) else ""
+                )
         elif (inspect.isfunction(obj) or hasattr(obj, "py_func")) and _home(obj) == module:
             docs[f"{module}.{name}"] = getattr(obj, "__doc__", None) or ""
     found = {k: SPHINX_ROLE.findall(v) for k, v in docs.items() if SPHINX_ROLE.search(v)}
     assert found == {}
-
-
-def test_the_not_yet_list_names_packages_with_public_names():
-    """Each entry still hides something (an entry whose names all pass should be removed)."""
-    homes = {_home(o) for _, o in PUBLIC}
-    for package in NOT_YET_NUMPYDOC:
-        assert any(h == package or h.startswith(package + ".") for h in homes), package
 
 
 def test_the_check_finds_each_kind_of_fault():
@@ -278,11 +272,14 @@ def test_the_check_finds_each_kind_of_fault():
         """
 
     assert problems(bare) == ["no docstring"]
-    assert "not in Parameters: a, b" in problems(prose) and "returns a value but has no Returns section" in \
-        problems(prose)
+    assert "not in Parameters: a, b" in problems(prose) and "returns a value but has no Returns section" in problems(
+        prose
+    )
     assert problems(good) == []
-    assert problems(half) == ["Sphinx role ':func:`' (use plain backticks)",
-                              "not in Parameters: b; in Parameters but not in the signature: c",
-                              "returns a value but has no Returns section"]
+    assert problems(half) == [
+        "Sphinx role ':func:`' (use plain backticks)",
+        "not in Parameters: b; in Parameters but not in the signature: c",
+        "returns a value but has no Returns section",
+    ]
     assert problems(swapped) == ["Parameters in the order ['b', 'a'], the signature's is ['a', 'b']"]
-    assert len(CHECKED) > 40 and len(METHODS) > 20  # the walk found the public API
+    assert len(PUBLIC) > 40 and len(METHODS) > 20  # the walk found the public API

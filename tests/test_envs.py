@@ -46,9 +46,11 @@ def test_make_and_make_vec_find_the_registered_env():
 
 
 def test_make_without_importing_pvtol_envs_through_the_module_prefix():
-    code = ("import gymnasium, sys; env = gymnasium.make('pvtol.envs:pvtol/Hover-v0'); "
-            "print(type(env.unwrapped).__name__); "
-            "print(gymnasium.spec('pvtol/Hover-v0').entry_point)")
+    code = (
+        "import gymnasium, sys; env = gymnasium.make('pvtol.envs:pvtol/Hover-v0'); "
+        "print(type(env.unwrapped).__name__); "
+        "print(gymnasium.spec('pvtol/Hover-v0').entry_point)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["HoverEnv", "pvtol.envs.hover:HoverEnv"]
 
@@ -122,7 +124,7 @@ def test_reward_is_the_documented_quadratic_cost():
     _, reward, _, _, _ = env.step(np.array([2.0, -1.0]))
     e = s0 - [1.0, 2.0, 0, 0, 0, 0]
     du = np.array([2.0 - 1.5, -1.0])
-    assert reward == pytest.approx(-(q @ e ** 2 + r_ @ du ** 2) * 0.05, rel=1e-14)
+    assert reward == pytest.approx(-(q @ e**2 + r_ @ du**2) * 0.05, rel=1e-14)
     # hand computed: e² = (0.25, 1, 0.04, 0.09, 0.16, 0.01) -> q·e² = 0.25 + 2 + 0.12 + 0.045 + 0.04 + 0.04 = 2.495,
     # r·du² = 0.3·0.25 + 0.7·1 = 0.775
     assert reward == pytest.approx(-(2.495 + 0.775) * 0.05, rel=1e-13)
@@ -150,8 +152,9 @@ def test_the_env_step_is_pvtol_step_and_matches_a_tight_reference():
     env.step(u)
     expect = pvtol.step(s0, u, 0.05, eps=0.3, substeps=3)
     assert np.array_equal(env.state, expect)
-    ref = solve_ivp(lambda t, s: vector_field(s, u, Params(eps=0.3)), (0, 0.05), s0, method="DOP853",
-                    rtol=1e-13, atol=1e-14).y[:, -1]
+    ref = solve_ivp(
+        lambda t, s: vector_field(s, u, Params(eps=0.3)), (0, 0.05), s0, method="DOP853", rtol=1e-13, atol=1e-14
+    ).y[:, -1]
     assert np.abs(env.state - ref).max() < 1e-9
 
 
@@ -293,22 +296,25 @@ def test_method_names_take_any_case_and_scipy_aliases():
     assert E.HoverEnv(method="RK45").config.method == "dopri5"
 
 
-@pytest.mark.parametrize("make, words", [
-    (lambda: E.HoverEnv(colour="red"), ["colour", "valid"]),
-    (lambda: gym.make("pvtol/Hover-v0", dt=-0.02), ["dt", "> 0"]),
-    (lambda: E.HoverEnv(horizon=0), ["horizon"]),
-    (lambda: E.HoverEnv(eps_range=(0.3, 0.1)), ["eps_range", "low <= high"]),
-    (lambda: E.HoverEnv(noise=-1), ["noise", ">= 0"]),
-    (lambda: E.HoverEnv(noise=[0.1, 0.2]), ["noise", "6"]),
-    (lambda: E.HoverEnv(delay=1.5), ["delay"]),
-    (lambda: E.HoverEnv(method="euler"), ["method", "rk4"]),
-    (lambda: E.HoverEnv(drag=-0.1), ["drag", ">= 0"]),
-    (lambda: E.HoverEnv(u1_min=2, u1_max=1), ["u1_min"]),
-    (lambda: E.HoverEnv(init_box=(1, 1, 1.6, 0, 0, 0)), ["init_box", "π/2"]),
-    (lambda: E.HoverEnv(render_mode="ascii"), ["render_mode"]),
-    (lambda: E.HoverVectorEnv(0), ["num_envs"]),
-    (lambda: E.HoverVectorEnv(2, render_mode="rgb_array"), ["render_mode"]),
-])
+@pytest.mark.parametrize(
+    "make, words",
+    [
+        (lambda: E.HoverEnv(colour="red"), ["colour", "valid"]),
+        (lambda: gym.make("pvtol/Hover-v0", dt=-0.02), ["dt", "> 0"]),
+        (lambda: E.HoverEnv(horizon=0), ["horizon"]),
+        (lambda: E.HoverEnv(eps_range=(0.3, 0.1)), ["eps_range", "low <= high"]),
+        (lambda: E.HoverEnv(noise=-1), ["noise", ">= 0"]),
+        (lambda: E.HoverEnv(noise=[0.1, 0.2]), ["noise", "6"]),
+        (lambda: E.HoverEnv(delay=1.5), ["delay"]),
+        (lambda: E.HoverEnv(method="euler"), ["method", "rk4"]),
+        (lambda: E.HoverEnv(drag=-0.1), ["drag", ">= 0"]),
+        (lambda: E.HoverEnv(u1_min=2, u1_max=1), ["u1_min"]),
+        (lambda: E.HoverEnv(init_box=(1, 1, 1.6, 0, 0, 0)), ["init_box", "π/2"]),
+        (lambda: E.HoverEnv(render_mode="ascii"), ["render_mode"]),
+        (lambda: E.HoverVectorEnv(0), ["num_envs"]),
+        (lambda: E.HoverVectorEnv(2, render_mode="rgb_array"), ["render_mode"]),
+    ],
+)
 def test_bad_options_name_the_option(make, words):
     with pytest.raises(PvtolInputError) as info:
         make()
@@ -319,24 +325,34 @@ def test_bad_options_name_the_option(make, words):
 def test_bad_actions_and_reset_options_name_the_argument():
     env = E.HoverEnv()
     env.reset(seed=0)
-    for action, words in (([1.0], ["action", "shape"]), ([np.nan, 0.0], ["action", "finite"]),
-                          ("up", ["action"]), (np.zeros((1, 2)), ["action", "shape"])):
+    for action, words in (
+        ([1.0], ["action", "shape"]),
+        ([np.nan, 0.0], ["action", "finite"]),
+        ("up", ["action"]),
+        (np.zeros((1, 2)), ["action", "shape"]),
+    ):
         with pytest.raises(PvtolInputError) as info:
             env.step(action)
         assert all(w in str(info.value) for w in words)
     s = env.state
     assert np.array_equal(env.state, s)  # a refused action changed nothing
-    for options, words in (({"start": 1}, ["start", "valid"]), ({"state": [0, 0, 2.0, 0, 0, 0]}, ["state", "π/2"]),
-                           ({"state": [0, 0, 0]}, ["state", "shape"]), ({"eps": np.nan}, ["eps", "finite"])):
+    for options, words in (
+        ({"start": 1}, ["start", "valid"]),
+        ({"state": [0, 0, 2.0, 0, 0, 0]}, ["state", "π/2"]),
+        ({"state": [0, 0, 0]}, ["state", "shape"]),
+        ({"eps": np.nan}, ["eps", "finite"]),
+    ):
         with pytest.raises(PvtolInputError) as info:
             env.reset(options=options)
         assert all(w in str(info.value) for w in words)
     venv = E.HoverVectorEnv(3)
     venv.reset(seed=0)
-    for call, words in ((lambda: venv.step(np.zeros((2, 2))), ["actions", "(3, 2)"]),
-                        (lambda: venv.step(np.full((3, 2), np.inf)), ["actions", "finite"]),
-                        (lambda: venv.reset(seed=[1, 2]), ["seed", "3"]),
-                        (lambda: venv.reset(options={"eps": [0.1, 0.2]}), ["eps", "shape"])):
+    for call, words in (
+        (lambda: venv.step(np.zeros((2, 2))), ["actions", "(3, 2)"]),
+        (lambda: venv.step(np.full((3, 2), np.inf)), ["actions", "finite"]),
+        (lambda: venv.reset(seed=[1, 2]), ["seed", "3"]),
+        (lambda: venv.reset(options={"eps": [0.1, 0.2]}), ["eps", "shape"]),
+    ):
         with pytest.raises(PvtolInputError) as info:
             call()
         assert all(w in str(info.value) for w in words)
@@ -355,8 +371,10 @@ def test_paper_policy_is_the_paper_law_and_its_baseline_is_the_readme_figure():
 
 
 def test_the_core_never_imports_gymnasium_and_a_missing_one_names_the_extra():
-    code = ("import sys, pvtol, pvtol.analysis, pvtol.cli.main, pvtol.viz; "
-            "pvtol.step([0, 0, 0, 0, 0, 0], [1, 0], 0.02); print('gymnasium' in sys.modules)")
+    code = (
+        "import sys, pvtol, pvtol.analysis, pvtol.cli.main, pvtol.viz; "
+        "pvtol.step([0, 0, 0, 0, 0, 0], [1, 0], 0.02); print('gymnasium' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False"]
     code = "import sys; sys.modules['gymnasium'] = None; import pvtol.envs"

@@ -27,14 +27,56 @@ from pvtol.cli.main import main
 
 #: each chunked command, small: (arguments, the result file compared with the reference run)
 COMMANDS = {
-    "roa": (["roa", "--axes", "theta,theta_dot", "--ranges=-1.4:1.4,-3:3", "--resolution", "6", "--chunk-size", "6",
-             "--t-final", "20"], "roa.npz"),
+    "roa": (
+        [
+            "roa",
+            "--axes",
+            "theta,theta_dot",
+            "--ranges=-1.4:1.4,-3:3",
+            "--resolution",
+            "6",
+            "--chunk-size",
+            "6",
+            "--t-final",
+            "20",
+        ],
+        "roa.npz",
+    ),
     "theorem": (["theorem", "--n", "48", "--chunk-size", "8", "--t-final", "30", "--n-check", "0"], "theorem.npz"),
     "lyapunov": (["lyapunov", "--n", "24", "--chunk-size", "4", "--t-final", "12"], "lyapunov.npz"),
-    "sweep": (["sweep", "eps", "--from", "0", "--to", "0.5", "--step", "0.1", "--n-sample", "4", "--chunk-size", "5",
-               "--t-final", "40"], "sweep.npz"),
-    "compare": (["compare", "--controllers", "paper,lqr", "--cases", "nominal,eps=0.3,thrust[0,4]", "--n-sample", "4",
-                 "--roa-resolution", "2"], "compare.csv"),
+    "sweep": (
+        [
+            "sweep",
+            "eps",
+            "--from",
+            "0",
+            "--to",
+            "0.5",
+            "--step",
+            "0.1",
+            "--n-sample",
+            "4",
+            "--chunk-size",
+            "5",
+            "--t-final",
+            "40",
+        ],
+        "sweep.npz",
+    ),
+    "compare": (
+        [
+            "compare",
+            "--controllers",
+            "paper,lqr",
+            "--cases",
+            "nominal,eps=0.3,thrust[0,4]",
+            "--n-sample",
+            "4",
+            "--roa-resolution",
+            "2",
+        ],
+        "compare.csv",
+    ),
 }
 DAMAGE = CHUNK_DAMAGE
 
@@ -99,6 +141,7 @@ def test_every_damage_on_every_command(name, kind, tmp_path, references, capsys)
 
 # ---------------------------------------------------------------- processes killed or interrupted
 
+
 def _pvtol() -> list[str]:
     exe = shutil.which("pvtol", path=os.path.dirname(sys.executable)) or shutil.which("pvtol")
     return [exe] if exe else [sys.executable, "-m", "pvtol"]
@@ -137,17 +180,21 @@ def test_many_kills_and_interrupts(tmp_path, references, capsys):
 
 # ---------------------------------------------------------------- two writers at the same instant
 
+
 def _two_writers(name, out, references) -> tuple[int, int]:
-    procs = [subprocess.Popen(_pvtol() + _argv(name, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              text=True) for _ in range(2)]
+    procs = [
+        subprocess.Popen(_pvtol() + _argv(name, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
     results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
     for p in procs:
         p.stderr.close()
     codes = sorted(code for code, _ in results)
     assert codes == [0, 2], results
     refused = next(err for code, err in results if code == 2).strip().splitlines()
-    assert len(refused) == 1 and ("is in use by process" in refused[0] or "holds chunks of an earlier run" in
-                                  refused[0]), refused
+    assert len(refused) == 1 and (
+        "is in use by process" in refused[0] or "holds chunks of an earlier run" in refused[0]
+    ), refused
     assert _same(_result(name, out), references[name])  # never a mix of the two
     return codes[0], "in use" in refused[0]
 
@@ -160,18 +207,27 @@ def test_two_writers_at_the_same_instant(tmp_path, references):
 @pytest.mark.faults
 def test_a_hundred_pairs_of_writers(tmp_path, references):
     in_use = sum(_two_writers("roa", tmp_path / f"run{k}", references)[1] for k in range(100))
-    report(f"100 pairs of same-instant writers: 100 with one refused and one result equal to the reference "
-          f"({in_use} refused while the other ran, {100 - in_use} after it had finished)")
+    report(
+        f"100 pairs of same-instant writers: 100 with one refused and one result equal to the reference "
+        f"({in_use} refused while the other ran, {100 - in_use} after it had finished)"
+    )
 
 
 # ---------------------------------------------------------------- a full or read-only output location
 
-@pytest.mark.parametrize("fault, at", [
-    (errno.ENOSPC, "a chunk"), (errno.EROFS, "a final file"),
-    pytest.param(errno.EROFS, "a chunk", marks=pytest.mark.faults),
-    pytest.param(errno.ENOSPC, "a final file", marks=pytest.mark.faults)])
-def test_a_full_or_read_only_location_is_a_clean_error_and_loses_nothing(fault, at, tmp_path, references, capsys,
-                                                                         monkeypatch):
+
+@pytest.mark.parametrize(
+    "fault, at",
+    [
+        (errno.ENOSPC, "a chunk"),
+        (errno.EROFS, "a final file"),
+        pytest.param(errno.EROFS, "a chunk", marks=pytest.mark.faults),
+        pytest.param(errno.ENOSPC, "a final file", marks=pytest.mark.faults),
+    ],
+)
+def test_a_full_or_read_only_location_is_a_clean_error_and_loses_nothing(
+    fault, at, tmp_path, references, capsys, monkeypatch
+):
     name = "roa"
     out = tmp_path / "run"
     real = store.atomic_write
@@ -181,11 +237,13 @@ def test_a_full_or_read_only_location_is_a_clean_error_and_loses_nothing(fault, 
         is_chunk = Path(path).name.startswith("chunk_")
         chunk_writes["n"] += is_chunk
         if (at == "a chunk" and chunk_writes["n"] == 3) or (at == "a final file" and Path(path).parent == out):
+
             def half(tmp):  # part of the file reaches the disk, then the device refuses
                 write(tmp)
                 with open(tmp, "r+b") as fh:
                     fh.truncate(max(0, os.path.getsize(tmp) // 2))
                 raise OSError(fault, os.strerror(fault), str(path))
+
             return real(path, half)
         return real(path, write)
 

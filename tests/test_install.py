@@ -52,8 +52,9 @@ def test_readme_install_sequence_regular_then_editable(tmp_path):
     repro = _run([bindir / "pvtol", "reproduce", "--out", "repro"], work, env=env)
     assert "| 0.3 | finished |" in repro.stdout and (work / "repro" / "summary.json").exists()
 
-    site = Path(_run([python, "-c", "import pvtol, os; print(os.path.dirname(pvtol.__file__))"], work,
-                     env=env).stdout.strip())
+    site = Path(
+        _run([python, "-c", "import pvtol, os; print(os.path.dirname(pvtol.__file__))"], work, env=env).stdout.strip()
+    )
     assert site.name == "pvtol" and site.parent != clone
     assert (site / "py.typed").is_file(), "the PEP 561 marker is not installed"
     installed = {p.relative_to(site.parent).as_posix() for p in site.rglob("*") if p.is_file()}
@@ -69,6 +70,5 @@ def test_readme_install_sequence_regular_then_editable(tmp_path):
     assert version.stdout.strip() == f"pvtol {pvtol.__version__}"
     where = _run([python, "-c", "import pvtol, pvtol.simulation; print(pvtol.simulation.__file__)"], work, env=env)
     assert Path(where.stdout.strip()).resolve().is_relative_to(clone.resolve())
-    tests_run = _run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_model.py"], clone,
-                     env=env)
+    tests_run = _run([python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_model.py"], clone, env=env)
     assert " passed" in tests_run.stdout

@@ -147,17 +147,20 @@ def _good(**changes):
     return base
 
 
-@pytest.mark.parametrize("changes, match", [
-    (dict(A=np.ones((7, 7))), "lower triangular"),
-    (dict(A=DOPRI5.A[:6, :6]), "must be"),
-    (dict(c=DOPRI5.c + 0.01), "sum to c"),
-    (dict(b=DOPRI5.b * 1.01, fsal=False), "b must sum to 1"),
-    (dict(order=0), "order"),
-    (dict(e=None), "error_order and e"),
-    (dict(e=DOPRI5.e[:-1]), "length"),
-    (dict(e=DOPRI5.e + 1e-3), "sum to 0"),
-    (dict(e=None, error_order=None, e3=DOPRI5.e), "e3 needs e"),
-])
+@pytest.mark.parametrize(
+    "changes, match",
+    [
+        (dict(A=np.ones((7, 7))), "lower triangular"),
+        (dict(A=DOPRI5.A[:6, :6]), "must be"),
+        (dict(c=DOPRI5.c + 0.01), "sum to c"),
+        (dict(b=DOPRI5.b * 1.01, fsal=False), "b must sum to 1"),
+        (dict(order=0), "order"),
+        (dict(e=None), "error_order and e"),
+        (dict(e=DOPRI5.e[:-1]), "length"),
+        (dict(e=DOPRI5.e + 1e-3), "sum to 0"),
+        (dict(e=None, error_order=None, e3=DOPRI5.e), "e3 needs e"),
+    ],
+)
 def test_bad_tableau_raises(changes, match):
     with pytest.raises(ValueError, match=match):
         ButcherTableau(**_good(**changes))
@@ -180,8 +183,9 @@ def test_good_tableau_builds_and_is_frozen():
 
 def _fixed_step(tab: ButcherTableau, b=None, order=None, name=None) -> ButcherTableau:
     """The method's propagating (or embedded) solution as a fixed-step method."""
-    return ButcherTableau(name=name or f"{tab.name}-fixed", A=tab.A, b=tab.b if b is None else b, c=tab.c,
-                          order=order or tab.order)
+    return ButcherTableau(
+        name=name or f"{tab.name}-fixed", A=tab.A, b=tab.b if b is None else b, c=tab.c, order=order or tab.order
+    )
 
 
 X0_A = np.array([-1.0, 1.0, -0.3, 2.0, -1.0, 1.5])

@@ -31,6 +31,7 @@ OFF_HOVER = (np.array([0.3, -0.2, 0.7, 0.5, -0.4, 0.9]), np.array([1.3, -0.4]))
 
 # ---------------------------------------------------------------- the plant
 
+
 def test_plant_has_named_signals_and_the_params_of_Params():
     plant = IC.plant_system(Params(eps=0.3, gravity=2.0))
     assert plant.state_labels == plant.output_labels == list(STATE_NAMES)
@@ -43,15 +44,18 @@ def test_plant_dynamics_is_vector_field_and_params_can_be_passed_at_call_time():
     plant = IC.plant_system(Params(eps=0.3, gravity=2.0))
     x, u = OFF_HOVER
     np.testing.assert_array_equal(plant.dynamics(0.0, x, u), vector_field(x, u, Params(eps=0.3, gravity=2.0)))
-    np.testing.assert_array_equal(plant.dynamics(0.0, x, u, params={"eps": -0.1}),
-                                  vector_field(x, u, Params(eps=-0.1, gravity=2.0)))
+    np.testing.assert_array_equal(
+        plant.dynamics(0.0, x, u, params={"eps": -0.1}), vector_field(x, u, Params(eps=-0.1, gravity=2.0))
+    )
     np.testing.assert_array_equal(plant.output(0.0, x, u), x)
     # a key that belongs to another block of an interconnection is not the plant's business
     np.testing.assert_array_equal(plant.dynamics(0.0, x, u, params={"k_other": 5.0}), plant.dynamics(0.0, x, u))
 
 
-@pytest.mark.parametrize("eps, drag, point", [(0.3, 0.0, "hover"), (0.3, 0.0, "off-hover"), (-0.7, 0.0, "off-hover"),
-                                             (0.3, 0.25, "off-hover")])
+@pytest.mark.parametrize(
+    "eps, drag, point",
+    [(0.3, 0.0, "hover"), (0.3, 0.0, "off-hover"), (-0.7, 0.0, "off-hover"), (0.3, 0.25, "off-hover")],
+)
 def test_control_linearize_of_the_plant_equals_pvtol_linearize(eps, drag, point):
     """python-control differentiates numerically (forward differences, step 1e-6): equal to
     the analytic Jacobians up to that error, ~ step x second derivative (here below 1e-6)."""
@@ -72,6 +76,7 @@ def test_control_linearize_of_the_plant_equals_pvtol_linearize(eps, drag, point)
 
 
 # ---------------------------------------------------------------- controllers
+
 
 def test_a_static_law_is_a_stateless_system_whose_output_is_the_law():
     law = IC.controller_system("paper")
@@ -141,6 +146,7 @@ def test_closed_loop_with_actuator_limits_matches_simulate():
 
 # ---------------------------------------------------------------- LQR
 
+
 def test_control_lqr_on_pvtol_linearization_gives_pvtol_lqr_gain():
     """pvtol's LQR solves the Riccati equation of pvtol.model.linearize at hover with its Q, R."""
     Q, R = np.diag([10.0, 10.0, 1.0, 1.0, 1.0, 2.0]), np.diag([1.0, 4.0])
@@ -166,8 +172,10 @@ def test_lqr_controller_from_a_given_gain_is_the_lqr_law():
     np.testing.assert_allclose(IC.controller_system(given).output(0.0, [], s), want, rtol=1e-13)
 
 
-@pytest.mark.parametrize("K, match", [(np.zeros((2, 6)), "does not stabilize"), (np.ones((6, 2)), "2x6"),
-                                      ([[np.nan] * 6] * 2, "finite"), ("K", "K")])
+@pytest.mark.parametrize(
+    "K, match",
+    [(np.zeros((2, 6)), "does not stabilize"), (np.ones((6, 2)), "2x6"), ([[np.nan] * 6] * 2, "finite"), ("K", "K")],
+)
 def test_lqr_controller_refuses_a_bad_gain(K, match):
     with pytest.raises(PvtolInputError, match=match):
         IC.lqr_controller(K)
@@ -179,6 +187,7 @@ def test_lqr_weights_and_a_gain_together_are_refused():
 
 
 # ---------------------------------------------------------------- results
+
 
 @pytest.fixture(scope="module")
 def single():
@@ -201,7 +210,7 @@ def test_to_timeresponse_single(single):
     assert tr.state_labels == list(STATE_NAMES) + ["xi", "xi_dot"]
     assert tr.outputs.shape == (6, 11) and tr.states.shape == (8, 11) and tr.inputs.shape == (2, 11)
     np.testing.assert_array_equal(tr.time, single.t)
-    np.testing.assert_array_equal(tr.outputs, single.states.T)   # (state, time): the transpose
+    np.testing.assert_array_equal(tr.outputs, single.states.T)  # (state, time): the transpose
     np.testing.assert_array_equal(tr.states, single.states_all[0].T)
     np.testing.assert_array_equal(tr.inputs, single.inputs.T)
     np.testing.assert_array_equal(tr.outputs["theta"], single.states[:, 2])  # signals by name
@@ -269,10 +278,15 @@ def test_to_pandas_batch(batch, tmp_path):
 
 # ---------------------------------------------------------------- errors
 
+
 def test_missing_python_control_names_the_extra(monkeypatch, single):
     monkeypatch.setitem(sys.modules, "control", None)  # as if python-control were not installed
-    for call in (IC.plant_system, lambda: IC.controller_system("paper"), lambda: IC.closed_loop_system("paper"),
-                 lambda: IC.to_timeresponse(single)):
+    for call in (
+        IC.plant_system,
+        lambda: IC.controller_system("paper"),
+        lambda: IC.closed_loop_system("paper"),
+        lambda: IC.to_timeresponse(single),
+    ):
         with pytest.raises(ImportError, match=r'pip install "pvtol\[control\]"'):
             call()
 
@@ -284,8 +298,9 @@ def test_missing_pandas_names_the_extra(monkeypatch, single):
 
 
 def test_import_loads_neither_python_control_nor_pandas():
-    code = ("import sys, pvtol, pvtol.interop.control; "
-            "print(sorted(m for m in ('control', 'pandas') if m in sys.modules))")
+    code = (
+        "import sys, pvtol, pvtol.interop.control; print(sorted(m for m in ('control', 'pandas') if m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
@@ -313,5 +328,6 @@ def test_a_law_evaluated_outside_its_domain_raises_naming_the_time():
         law.output(2.5, [], [0, 0, 1.6, 0, 0, 0])
     loop = IC.closed_loop_system("paper")  # from y0 = 40 the attitude reaches pi/2 (the README's edge)
     with pytest.raises(PvtolInputError, match="outside the paper law's domain"):
-        ct.input_output_response(loop, T, 0, IC.initial_state("paper", [0, 40, 1.0, 0, 0, 0]),
-                                 solve_ivp_method="DOP853")
+        ct.input_output_response(
+            loop, T, 0, IC.initial_state("paper", [0, 40, 1.0, 0, 0, 0]), solve_ivp_method="DOP853"
+        )

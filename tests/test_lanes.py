@@ -98,7 +98,7 @@ def test_per_trajectory_plant_and_every_lane_alone():
     batch = sim.run(X)
     for i in (0, 1, 15, 16, 17, 36):
         alone = Simulator(t_final=8.0, eps=eps[i], gravity=g[i]).run(X[i])
-        in_lanes = Simulator(t_final=8.0, eps=eps[i], gravity=g[i]).run(np.repeat(X[i:i + 1], 8, axis=0))
+        in_lanes = Simulator(t_final=8.0, eps=eps[i], gravity=g[i]).run(np.repeat(X[i : i + 1], 8, axis=0))
         for f in FIELDS:
             assert np.array_equal(getattr(batch.trajectory(i), f), getattr(alone, f), equal_nan=True), (i, f)
             assert np.array_equal(getattr(in_lanes.trajectory(7), f), getattr(alone, f), equal_nan=True), (i, f)
@@ -151,8 +151,13 @@ def test_a_lane_batch_runs_on_numbas_number_of_threads(monkeypatch):
         _assert_same(one, every)
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=() if n == "paper" else pytest.mark.slow)
-                                  for n in sorted(set(pvtol.controllers.available()))])
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=() if n == "paper" else pytest.mark.slow)
+        for n in sorted(set(pvtol.controllers.available()))
+    ],
+)
 def test_every_registered_controller_runs_on_lanes(name):
     """(The paper's in the default run; the others, each a lane driver to compile on a fresh cache,
     about a minute apiece, under `pytest -m slow`.)"""
@@ -210,7 +215,7 @@ def test_lane_norms_flag_the_lanes_whose_angle_wraps():
     X[2] = np.linspace(-8.0, 8.0, nl)
     XREF = rng.normal(0.0, 0.5, (nl, n))
     LF = np.zeros((lanes.N_LF + 2 * n, nl))
-    LF[lanes.N_LF:lanes.N_LF + n] = XREF.T
+    LF[lanes.N_LF : lanes.N_LF + n] = XREF.T
     NRM, ONE, WR = np.zeros(nl), np.zeros(nl), np.zeros(nl, dtype=np.int64)
     probe(X, LF, XREF, NRM, WR, ONE)
     wraps = np.abs(X[2] - XREF[:, 2]) > np.pi
@@ -278,9 +283,21 @@ def test_lane_loops_are_vectorized():
 
     nl, cols = lanes.LANES - 5, lanes.LANES  # the lane arrays have LANES columns; the first nl in use
     rng = np.random.default_rng(0)
-    args = (np.zeros(cols), rng.random((6, cols)), np.ones((3, cols)), np.ones((4, cols)), np.zeros((2, cols)),
-            np.zeros((6, cols)), np.zeros(cols, dtype=np.int64), np.full(2, -5.0), np.full(2, 5.0), np.ones(4),
-            rng.random((4, 6, cols)), np.ones(6 * cols), np.zeros(6 * cols))
+    args = (
+        np.zeros(cols),
+        rng.random((6, cols)),
+        np.ones((3, cols)),
+        np.ones((4, cols)),
+        np.zeros((2, cols)),
+        np.zeros((6, cols)),
+        np.zeros(cols, dtype=np.int64),
+        np.full(2, -5.0),
+        np.full(2, 5.0),
+        np.ones(4),
+        rng.random((4, 6, cols)),
+        np.ones(6 * cols),
+        np.zeros(6 * cols),
+    )
     probe(nl, *args)
     if "+avx" in numba_cpu_features():  # the AVX encodings the count looks for (x86 with AVX)
         counts = lanes.packed_instructions(probe, probe.signatures[0])
@@ -384,6 +401,7 @@ def test_lane_loops_use_512_bit_registers_where_the_cpu_has_them():
             if wide:
                 lanes._prefer_wide_vectors()
             lanes._combine(coef, coef.size, K, Y, HS, O, ACC)
+
         return probe
 
     rng = np.random.default_rng(3)

@@ -41,7 +41,7 @@ def _vdot(z, r2, r3, ax=2.0, bx=1.0, g=1.0):
     r1 = -ax * z[..., 1] - bx * z[..., 0]
     u = r1 * r2 / g - r3
     zdot = z @ A.T + np.stack([np.zeros_like(u), u], axis=-1)
-    return 2 * np.einsum("...i,ij,...j->...", z, P, zdot) - 2 * r3 ** 2
+    return 2 * np.einsum("...i,ij,...j->...", z, P, zdot) - 2 * r3**2
 
 
 def test_the_sharp_r2_bound_is_above_the_papers_tenth_and_is_sharp():
@@ -94,6 +94,7 @@ def test_T_and_the_tail_on_the_papers_example_match_the_closed_forms():
     k = np.flatnonzero(vals >= 0)[-1]
     T_exact = brentq(lambda t: abs(r2(t)) - 0.1, grid[k], grid[k + 1], xtol=1e-12)
     assert o["T"][0] == pytest.approx(T_exact, abs=1e-4)
+
     # 2 ∫_0^∞ r3² from the closed forms, against V(0) − z0ᵀPz0 of the grid + tail estimate
     def r3sq(t):
         c = cf.paper_closed_form(pvtol.PAPER_X0, np.array([t]))
@@ -167,8 +168,9 @@ def test_cli_resume(tmp_path, capsys, monkeypatch):
     assert s["n"] == 24 and s["violations"] == 0
 
 
-@pytest.mark.parametrize("argv, option", [(["--box", "theta=0:1.58"], "--box"), (["--dt-out", "0"], "--dt-out"),
-                                          (["--n", "-3"], "--n")])
+@pytest.mark.parametrize(
+    "argv, option", [(["--box", "theta=0:1.58"], "--box"), (["--dt-out", "0"], "--dt-out"), (["--n", "-3"], "--n")]
+)
 def test_cli_bad_input(tmp_path, capsys, argv, option):
     code, out, err = run(capsys, "lyapunov", *argv, "--out", tmp_path / "bad", "--no-progress")
     assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and option in err

@@ -28,8 +28,9 @@ def test_gain_by_complex_step_is_the_hand_linearization_and_matches_finite_diffe
     # away from hover too: complex step on the NumPy source against differences of the compiled law
     for _ in range(3):
         s = rng.uniform(-1, 1, 6) * [2, 2, 1, 2, 2, 1]
-        np.testing.assert_allclose(M._complex_step_paper(ctrl, s), M.finite_difference_gain(ctrl, s),
-                                   rtol=1e-7, atol=1e-7)
+        np.testing.assert_allclose(
+            M._complex_step_paper(ctrl, s), M.finite_difference_gain(ctrl, s), rtol=1e-7, atol=1e-7
+        )
 
 
 def test_a_python_controller_is_linearized_by_differences():
@@ -41,8 +42,8 @@ def test_a_python_controller_is_linearized_by_differences():
 def test_routh_array_of_known_polynomials():
     np.testing.assert_allclose(M.routh_array([1, 3, 3, 1])[:, 0], [1, 3, 8 / 3, 1])
     assert M.routh_hurwitz(np.poly([-1, -1, -1]))
-    assert not M.routh_hurwitz([1, 1, 1, 2])          # a1 a2 = 1 < a0 a3 = 2
-    assert not M.routh_hurwitz([1, 0, 1])             # roots ±i: a zero pivot
+    assert not M.routh_hurwitz([1, 1, 1, 2])  # a1 a2 = 1 < a0 a3 = 2
+    assert not M.routh_hurwitz([1, 0, 1])  # roots ±i: a zero pivot
     assert not M.routh_hurwitz(np.poly([-1, 2]))
 
 
@@ -70,7 +71,7 @@ def test_the_paper_law_is_hurwitz_for_eps_below_0_8_and_unbounded_below():
     # the pair crossing at ε = 0.8 sits at ±i√5, and for ε → −∞ the decay rate vanishes like 10/ε²
     assert r.crossing["upper"]["eigenvalue"][1] == pytest.approx(math.sqrt(5), abs=1e-3)
     far = {f["eps"]: f["max_real"] for f in r.far_field}
-    assert far[-1000.0] == pytest.approx(-10 / 1000 ** 2, rel=0.05)
+    assert far[-1000.0] == pytest.approx(-10 / 1000**2, rel=0.05)
     assert all(a < b for a, b in zip([far[-10.0], far[-100.0]], [far[-100.0], far[-1000.0]]))
     # the grid the plot shows: Hurwitz exactly inside the interval
     assert np.array_equal(r.hurwitz[np.abs(r.grid - 0.8) > 1e-3], r.grid[np.abs(r.grid - 0.8) > 1e-3] < 0.8)
@@ -113,8 +114,10 @@ def test_cli_margin_end_to_end(tmp_path, capsys):
         np.testing.assert_allclose(z["K"], K_BY_HAND, atol=1e-12)
 
 
-@pytest.mark.parametrize("argv, needle", [(["--controller", "nope"], VALID_CONTROLLERS), (["--tol", "-1"], "--tol"),
-                                          (["--eps-far", "x"], "--eps-far")])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [(["--controller", "nope"], VALID_CONTROLLERS), (["--tol", "-1"], "--tol"), (["--eps-far", "x"], "--eps-far")],
+)
 def test_cli_margin_bad_input(tmp_path, capsys, argv, needle):
     assert main(["margin", "--out", str(tmp_path / "m"), *argv]) == 2
     err = capsys.readouterr().err

@@ -29,10 +29,14 @@ input_s = st.tuples(finite, finite).map(np.array)
 def test_vector_field_is_eq_1(s, u, eps, g):
     """The field is eq. (1) of the paper (gravity g instead of the normalized 1)."""
     th = s[2]
-    want = [s[3], s[4], s[5],
-            -np.sin(th) * u[0] + eps * np.cos(th) * u[1],
-            np.cos(th) * u[0] + eps * np.sin(th) * u[1] - g,
-            u[1]]
+    want = [
+        s[3],
+        s[4],
+        s[5],
+        -np.sin(th) * u[0] + eps * np.cos(th) * u[1],
+        np.cos(th) * u[0] + eps * np.sin(th) * u[1] - g,
+        u[1],
+    ]
     np.testing.assert_allclose(vector_field(s, u, Params(eps, g)), want, rtol=1e-14, atol=1e-14)
 
 
@@ -63,11 +67,27 @@ def test_free_fall_is_a_parabola(method, eps):
     x0 = np.array([0.5, 10.0, 1.2, -2.0, 3.0, 0.7])  # θ passes π/2: no law, so no domain to leave
     t = np.linspace(0.0, 4.0, 17)
     kw = {"dt": 0.01} if method == "rk4" else {}
-    res = pvtol.simulate(x0, 4.0, controller=pvtol.PythonController(fn=lambda t, s: (0.0, 0.0)), eps=eps,
-                         gravity=g, method=method, t_eval=t, **kw)
+    res = pvtol.simulate(
+        x0,
+        4.0,
+        controller=pvtol.PythonController(fn=lambda t, s: (0.0, 0.0)),
+        eps=eps,
+        gravity=g,
+        method=method,
+        t_eval=t,
+        **kw,
+    )
     assert res.status == pvtol.Status.FINISHED
-    want = np.column_stack([x0[0] + x0[3] * t, x0[1] + x0[4] * t - 0.5 * g * t**2, x0[2] + x0[5] * t,
-                            np.full_like(t, x0[3]), x0[4] - g * t, np.full_like(t, x0[5])])
+    want = np.column_stack(
+        [
+            x0[0] + x0[3] * t,
+            x0[1] + x0[4] * t - 0.5 * g * t**2,
+            x0[2] + x0[5] * t,
+            np.full_like(t, x0[3]),
+            x0[4] - g * t,
+            np.full_like(t, x0[5]),
+        ]
+    )
     np.testing.assert_allclose(res.states, want, rtol=1e-12, atol=1e-12)
     assert np.all(res.inputs == 0.0)
 
@@ -75,9 +95,15 @@ def test_free_fall_is_a_parabola(method, eps):
 # ------------------------------------------------------------------ batching
 
 
-@given(st.integers(1, 6).flatmap(lambda n: st.tuples(
-    arrays(np.float64, (n, 6), elements=st.floats(-1.5, 1.5)),
-    arrays(np.float64, (n, 2), elements=finite))), eps_s, grav)
+@given(
+    st.integers(1, 6).flatmap(
+        lambda n: st.tuples(
+            arrays(np.float64, (n, 6), elements=st.floats(-1.5, 1.5)), arrays(np.float64, (n, 2), elements=finite)
+        )
+    ),
+    eps_s,
+    grav,
+)
 def test_vector_field_batch_equals_rows(su, eps, g):
     S, U = su
     params = Params(eps, g)

@@ -14,17 +14,21 @@ import pytest
 
 import pvtol
 from pvtol import Integration, Limits, Outcomes, Plant, PvtolInputError, Sampling
-from pvtol.simulation import core, options as O
+from pvtol.simulation import core
+from pvtol.simulation import options as O
 
 X0 = np.array([2, 4, math.pi / 3, 3, 1, 1], dtype=float)
 
 
 def _same(a, b) -> bool:
-    return all(np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True)
-               for k in ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times", "plant"))
+    return all(
+        np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True)
+        for k in ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes", "end_times", "plant")
+    )
 
 
 # ---------------------------------------------------------------- the groups themselves
+
 
 def test_every_flat_keyword_is_a_field_of_exactly_one_group():
     fields = [f.name for cls in O.GROUPS.values() for f in dataclasses.fields(cls)]
@@ -34,25 +38,28 @@ def test_every_flat_keyword_is_a_field_of_exactly_one_group():
     assert {pvtol.Plant, pvtol.Integration, pvtol.Sampling, pvtol.Limits, pvtol.Outcomes} == set(O.GROUPS.values())
 
 
-@pytest.mark.parametrize("make, needle", [
-    (lambda: Plant(gravity=0), "gravity must be > 0"),
-    (lambda: Plant(drag=-1), "drag must be >= 0"),
-    (lambda: Plant(eps=[0.1, 0.2], gravity=[1, 1, 1]), "give each either once or once per trajectory"),
-    (lambda: Plant(eps=[]), "eps is empty"),
-    (lambda: Integration(method="euler"), "valid: rk4, dopri5, dop853"),
-    (lambda: Integration(rtol=1e-14), "below what double precision can deliver"),
-    (lambda: Integration(dt=0.1), "dt is the fixed step of method 'rk4'"),
-    (lambda: Integration(max_steps=1.5), "max_steps"),
-    (lambda: Integration(interpolate=1), "interpolate must be True"),
-    (lambda: Sampling(delay=0.1), "give hold > 0"),
-    (lambda: Sampling(hold=0.01, noise=[1, 2]), "one standard deviation per state"),
-    (lambda: Sampling(hold=-1), "hold"),
-    (lambda: Limits(u_min=(1, 0), u_max=(0, 1)), "must be below u_max"),
-    (lambda: Limits(u2_per_u1=-1), "u2_per_u1"),
-    (lambda: Outcomes(t_eval=[1.0, 0.5]), "strictly increasing"),
-    (lambda: Outcomes(t_eval=[-1.0, 0.5]), "t_eval must lie in [0, t_final]"),
-    (lambda: Outcomes(settle_tol=0), "settle_tol"),
-])
+@pytest.mark.parametrize(
+    "make, needle",
+    [
+        (lambda: Plant(gravity=0), "gravity must be > 0"),
+        (lambda: Plant(drag=-1), "drag must be >= 0"),
+        (lambda: Plant(eps=[0.1, 0.2], gravity=[1, 1, 1]), "give each either once or once per trajectory"),
+        (lambda: Plant(eps=[]), "eps is empty"),
+        (lambda: Integration(method="euler"), "valid: rk4, dopri5, dop853"),
+        (lambda: Integration(rtol=1e-14), "below what double precision can deliver"),
+        (lambda: Integration(dt=0.1), "dt is the fixed step of method 'rk4'"),
+        (lambda: Integration(max_steps=1.5), "max_steps"),
+        (lambda: Integration(interpolate=1), "interpolate must be True"),
+        (lambda: Sampling(delay=0.1), "give hold > 0"),
+        (lambda: Sampling(hold=0.01, noise=[1, 2]), "one standard deviation per state"),
+        (lambda: Sampling(hold=-1), "hold"),
+        (lambda: Limits(u_min=(1, 0), u_max=(0, 1)), "must be below u_max"),
+        (lambda: Limits(u2_per_u1=-1), "u2_per_u1"),
+        (lambda: Outcomes(t_eval=[1.0, 0.5]), "strictly increasing"),
+        (lambda: Outcomes(t_eval=[-1.0, 0.5]), "t_eval must lie in [0, t_final]"),
+        (lambda: Outcomes(settle_tol=0), "settle_tol"),
+    ],
+)
 def test_each_group_refuses_bad_values_with_the_simulators_messages(make, needle):
     with pytest.raises(PvtolInputError, match=None) as info:
         make()
@@ -78,20 +85,28 @@ def test_to_dict_is_what_the_meta_records_and_plant_from_aircraft():
     assert Sampling(hold=0.01, noise=0.1).to_dict()["noise"] == [0.1] * 6
     fan = pvtol.aircraft_presets()["ducted-fan"]
     assert Plant.from_aircraft(fan) == Plant(**fan.plant_kwargs())
-    with pytest.raises(PvtolInputError, match="pvtol.Aircraft"):
+    with pytest.raises(PvtolInputError, match=r"pvtol\.Aircraft"):
         Plant.from_aircraft({"eps": 0.1})
 
 
 # ---------------------------------------------------------------- simulate and Simulator take them
 
+
 def test_group_objects_and_flat_keywords_give_the_same_bits_and_meta():
     flat = pvtol.simulate(X0, 3.0, eps=0.3, rtol=1e-9, hold=0.02, u_max=(20, 20), settle_tol=0.05)
-    grouped = pvtol.simulate(X0, 3.0, plant=Plant(eps=0.3), integration=Integration(rtol=1e-9),
-                             sampling=Sampling(hold=0.02), limits=Limits(u_max=(20, 20)),
-                             outcomes=Outcomes(settle_tol=0.05))
+    grouped = pvtol.simulate(
+        X0,
+        3.0,
+        plant=Plant(eps=0.3),
+        integration=Integration(rtol=1e-9),
+        sampling=Sampling(hold=0.02),
+        limits=Limits(u_max=(20, 20)),
+        outcomes=Outcomes(settle_tol=0.05),
+    )
     assert _same(flat, grouped) and flat.meta == grouped.meta
-    mixed = pvtol.Simulator(t_final=3.0, plant=Plant(eps=0.3), rtol=1e-9, hold=0.02, u_max=(20, 20),
-                            settle_tol=0.05).run(X0)
+    mixed = pvtol.Simulator(
+        t_final=3.0, plant=Plant(eps=0.3), rtol=1e-9, hold=0.02, u_max=(20, 20), settle_tol=0.05
+    ).run(X0)
     assert _same(flat, mixed) and flat.meta == mixed.meta
     assert list(flat.meta)[:6] == ["pvtol_version", "state_names", "input_names", "plant", "controller", "method"]
 
@@ -121,6 +136,7 @@ def test_simulate_reuses_a_simulator_keyed_on_the_groups(monkeypatch):
 
 
 # ---------------------------------------------------------------- a new field reaches every entry point
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class _ProbedIntegration(Integration):
@@ -190,8 +206,14 @@ def test_every_analysis_hands_a_new_field_to_each_of_its_simulations(probed, mon
         monkeypatch.setattr(module, "simulate", recording)
     theorem.run_theorem(2, t_final=0.5, n_check=0, progress=False, probe_i=1.0)  # chunks and the re-check
     lyapunov.run_lyapunov(1, t_final=0.5, dt_out=0.1, progress=False, probe_i=2.0)
-    compare.compare(["paper"], cases=["nominal"], n_sample=1, roa_resolution=1, progress=False,
-                    integration=_ProbedIntegration(probe_i=3.0))
+    compare.compare(
+        ["paper"],
+        cases=["nominal"],
+        n_sample=1,
+        roa_resolution=1,
+        progress=False,
+        integration=_ProbedIntegration(probe_i=3.0),
+    )
     assert len(seen) >= 6 and set(seen) == {1.0, 2.0, 3.0}, seen
     with pytest.raises(PvtolInputError, match=r"run_theorem\(\) sets eps itself"):
         theorem.run_theorem(2, t_final=0.5, plant=Plant(eps=0.1))
@@ -206,16 +228,35 @@ def test_a_new_field_is_a_flag_of_every_command_that_takes_its_group(probed, tmp
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     seen = 0
     for command in COMMANDS:
-        groups = getattr(importlib.import_module(f"pvtol.cli.{command}"), "GROUPS",
-                         _common.ALL_GROUPS if command == "simulate" else ())
+        groups = getattr(
+            importlib.import_module(f"pvtol.cli.{command}"),
+            "GROUPS",
+            _common.ALL_GROUPS if command == "simulate" else (),
+        )
         flags = {o for a in sub.choices[command]._actions for o in a.option_strings}
         for group, flag in (("integration", "--probe-i"), ("outcomes", "--probe-o")):
             assert (flag in flags) == (group in groups), (command, flag)
             seen += group in groups
     assert seen >= 8  # simulate (both), theorem (both), roa (both), lyapunov, sweep, compare, reproduce
     out = tmp_path / "run.npz"
-    assert main(["simulate", "--x0", "2,4,pi/3,3,1,1", "--t-final", "1", "--probe-i", "0.5", "--probe-o", "2",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--x0",
+                "2,4,pi/3,3,1,1",
+                "--t-final",
+                "1",
+                "--probe-i",
+                "0.5",
+                "--probe-o",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     meta = pvtol.SimulationResult.load(out).meta
     assert meta["probe_i"] == 0.5 and meta["probe_o"] == 2.0
@@ -242,7 +283,12 @@ def test_groups_pickle_and_copy_with_their_checked_values():
     import copy
     import pickle
 
-    for group in (Plant(eps=[0.1, 0.2]), Integration(method="rk4"), Sampling(hold=0.01, noise=0.1),
-                  Limits(u_min=(0, -1)), Outcomes(t_eval=[0, 1])):
+    for group in (
+        Plant(eps=[0.1, 0.2]),
+        Integration(method="rk4"),
+        Sampling(hold=0.01, noise=0.1),
+        Limits(u_min=(0, -1)),
+        Outcomes(t_eval=[0, 1]),
+    ):
         for other in (pickle.loads(pickle.dumps(group)), copy.deepcopy(group)):
             assert other == group and other.to_dict() == group.to_dict()

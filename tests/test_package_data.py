@@ -14,13 +14,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _build_lib(tmp_path: Path, pyproject: str) -> Path:
     src = tmp_path / "src"
-    shutil.copytree(ROOT / "pvtol", src / "pvtol", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi",
-                                                                                 "*.nbc"))
+    shutil.copytree(
+        ROOT / "pvtol", src / "pvtol", ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.nbi", "*.nbc")
+    )
     shutil.copy(ROOT / "README.md", src / "README.md")
     (src / "pyproject.toml").write_text(pyproject, encoding="utf-8")
     out = tmp_path / "lib"
-    proc = subprocess.run([sys.executable, "-c", "from setuptools import setup; setup()", "-q", "build_py",
-                           "--build-lib", str(out)], cwd=src, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-c", "from setuptools import setup; setup()", "-q", "build_py", "--build-lib", str(out)],
+        cwd=src,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out / "pvtol"
 

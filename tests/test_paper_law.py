@@ -46,8 +46,11 @@ def closed_loop(gains, g, target):
     return dict(u1=u1, u2=u2, r1=r1, r2=r2, nu=nu, nud=nud, xdd=xdd, ydd=ydd, thdd=thdd, D=D)
 
 
-GENERAL = (sp.symbols("a_y b_y a_x b_x a_nu b_nu", positive=True), sp.Symbol("g", positive=True),
-           sp.symbols("x_s y_s", real=True))
+GENERAL = (
+    sp.symbols("a_y b_y a_x b_x a_nu b_nu", positive=True),
+    sp.Symbol("g", positive=True),
+    sp.symbols("x_s y_s", real=True),
+)
 DEFAULT = ((2, 1, 2, 1, 2, 1), 1, (0, 0))
 
 
@@ -103,15 +106,25 @@ def test_target_is_an_equilibrium_of_the_closed_loop():
 
 # ------------------------------------------------------------------ closed forms vs simulation
 
-CLOSED_FORM_X0 = [PAPER_X0, np.array([0.0, 0.0, 1.4, 0.0, 0.0, 0.0]), np.array([-3.0, 2.0, -0.8, 1.0, -2.0, 2.5]),
-                  np.array([5.0, -1.0, 0.2, -4.0, 3.0, -1.0])]
+CLOSED_FORM_X0 = [
+    PAPER_X0,
+    np.array([0.0, 0.0, 1.4, 0.0, 0.0, 0.0]),
+    np.array([-3.0, 2.0, -0.8, 1.0, -2.0, 2.5]),
+    np.array([5.0, -1.0, 0.2, -4.0, 3.0, -1.0]),
+]
 
 
 @pytest.mark.parametrize("x0", CLOSED_FORM_X0, ids=["paper", "steep", "left", "fast"])
-@pytest.mark.parametrize("ctrl", [PaperController(),
-                                  PaperController(gains=PaperGains(y=(3, 2), x=(1.5, 0.5), nu=(4, 5)),
-                                                  model=pvtol.Params(gravity=2.0), target=(1.0, -1.0))],
-                         ids=["paper-law", "other-gains"])
+@pytest.mark.parametrize(
+    "ctrl",
+    [
+        PaperController(),
+        PaperController(
+            gains=PaperGains(y=(3, 2), x=(1.5, 0.5), nu=(4, 5)), model=pvtol.Params(gravity=2.0), target=(1.0, -1.0)
+        ),
+    ],
+    ids=["paper-law", "other-gains"],
+)
 def test_simulation_matches_closed_form(x0, ctrl):
     """y(t) and ν1(t) of a simulated ε = 0 trajectory follow the closed form to 1e-8.
 
@@ -165,6 +178,7 @@ def test_paper_closed_form_validates():
 
 # --- second_order_free_response: against the matrix exponential, in every case
 
+
 def _expm_response(a, b, q0, qd0, t):
     """exp(M t) (q0, q̇0) with M = [[0, 1], [−b, −a]], in 30-digit arithmetic (mpmath; scipy's
     expm loses ~1e-12 relative on the growing cases)."""
@@ -176,22 +190,25 @@ def _expm_response(a, b, q0, qd0, t):
         return np.array([[float(v[0]) for v in out], [float(v[1]) for v in out]])
 
 
-@pytest.mark.parametrize("a, b", [
-    (2.0, 1.0),            # repeated root (the paper's gains)
-    (3.0, 1.0),            # distinct real roots
-    (1.0, 4.0),            # complex roots
-    (0.0, 1.0),            # undamped
-    (2.0, 1.0 + 1e-9),     # near-repeated, complex side
-    (2.0, 1.0 - 1e-9),     # near-repeated, real side
-    (-0.5, 2.0),           # unstable, complex
-    (1.0, -2.0),           # saddle
-    (-3.0, 1.0),           # unstable, distinct real roots
-    (-1.0, -2.0),          # saddle, negative damping
-    (0.0, -1.0),           # saddle, no damping
-    (1.0, 0.0),            # one zero root
-    (0.0, 0.0),            # double zero root: q = q0 + qd0 t
-    (50.0, 1e-6),          # stiff, one very slow root
-])
+@pytest.mark.parametrize(
+    "a, b",
+    [
+        (2.0, 1.0),  # repeated root (the paper's gains)
+        (3.0, 1.0),  # distinct real roots
+        (1.0, 4.0),  # complex roots
+        (0.0, 1.0),  # undamped
+        (2.0, 1.0 + 1e-9),  # near-repeated, complex side
+        (2.0, 1.0 - 1e-9),  # near-repeated, real side
+        (-0.5, 2.0),  # unstable, complex
+        (1.0, -2.0),  # saddle
+        (-3.0, 1.0),  # unstable, distinct real roots
+        (-1.0, -2.0),  # saddle, negative damping
+        (0.0, -1.0),  # saddle, no damping
+        (1.0, 0.0),  # one zero root
+        (0.0, 0.0),  # double zero root: q = q0 + qd0 t
+        (50.0, 1e-6),  # stiff, one very slow root
+    ],
+)
 def test_second_order_free_response_matches_expm(a, b):
     t = np.linspace(0.0, 6.0, 13)
     q, qd = second_order_free_response(a, b, 1.3, -0.7, t)

@@ -20,22 +20,52 @@ from pvtol.simulation import core
 SRC = Path(policy.__file__).parent
 STATUSES = {"FINISHED", "CONVERGED", "DIVERGED", "LEFT_DOMAIN", "STEP_LIMIT", "RUNNING"}
 #: the policy's constants (upper-case numbers of the module, the status codes aside)
-CONSTANTS = {k: v for k, v in vars(policy).items()
-             if k.isupper() and k not in STATUSES and isinstance(v, (int, float)) and not isinstance(v, bool)}
+CONSTANTS = {
+    k: v
+    for k, v in vars(policy).items()
+    if k.isupper() and k not in STATUSES and isinstance(v, (int, float)) and not isinstance(v, bool)
+}
 #: the float literals the kernels may hold: zeros, ones, and the 2 of 2π in the angle's wrap
 ALLOWED = {0.0, 1.0, 2.0}
 #: what both kernels decide through the policy
-SHARED = {"termination", "next_step", "accepted", "attempt_error", "gives_up", "step_underflow", "clip_step",
-          "time_tolerance", "error_exponent", "given_first_step", "input_metrics", "input_bounds", "state_metrics",
-          "add_effort", "settle_update", "settles_in_step", "settled", "refine_crossing", "settling_time",
-          "crossing_found", "crossing_hit", "crossing_tau", "crossing_bracket", "error_scale", "error_from_sums", "due",
-          "inside"}
+SHARED = {
+    "termination",
+    "next_step",
+    "accepted",
+    "attempt_error",
+    "gives_up",
+    "step_underflow",
+    "clip_step",
+    "time_tolerance",
+    "error_exponent",
+    "given_first_step",
+    "input_metrics",
+    "input_bounds",
+    "state_metrics",
+    "add_effort",
+    "settle_update",
+    "settles_in_step",
+    "settled",
+    "refine_crossing",
+    "settling_time",
+    "crossing_found",
+    "crossing_hit",
+    "crossing_tau",
+    "crossing_bracket",
+    "error_scale",
+    "error_from_sums",
+    "due",
+    "inside",
+}
 
 
 def _numbers(path):
     tree = ast.parse(path.read_text())
-    return [(n.value, n.lineno) for n in ast.walk(tree)
-            if isinstance(n, ast.Constant) and isinstance(n.value, (int, float)) and not isinstance(n.value, bool)]
+    return [
+        (n.value, n.lineno)
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Constant) and isinstance(n.value, (int, float)) and not isinstance(n.value, bool)
+    ]
 
 
 @pytest.mark.parametrize("name", ["kernel.py", "lanes.py"])
@@ -55,33 +85,63 @@ def test_every_constant_of_the_policy_is_used_by_name_once_defined():
     """Each constant is assigned once in policy.py and read by name in its functions (and the
     functions hold no float literal of another constant's value: 0, 0.5 and 1 aside)."""
     tree = ast.parse((SRC / "policy.py").read_text())
-    assigned = [t.id for node in tree.body if isinstance(node, ast.Assign) for t in ast.walk(node)
-                if isinstance(t, ast.Name) and isinstance(t.ctx, ast.Store)]
+    assigned = [
+        t.id
+        for node in tree.body
+        if isinstance(node, ast.Assign)
+        for t in ast.walk(node)
+        if isinstance(t, ast.Name) and isinstance(t.ctx, ast.Store)
+    ]
     for name in CONSTANTS:
         assert assigned.count(name) == 1, name
-    loads = {n.id for f in tree.body if isinstance(f, ast.FunctionDef) for n in ast.walk(f)
-             if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
+    loads = {
+        n.id
+        for f in tree.body
+        if isinstance(f, ast.FunctionDef)
+        for n in ast.walk(f)
+        if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)
+    }
     assert set(CONSTANTS) <= loads, set(CONSTANTS) - loads
     values = {v for k, v in CONSTANTS.items() if isinstance(v, float)} - {0.5, 1.0}
-    in_functions = {n.value for f in tree.body if isinstance(f, ast.FunctionDef) for n in ast.walk(f)
-                    if isinstance(n, ast.Constant) and isinstance(n.value, float)}
+    in_functions = {
+        n.value
+        for f in tree.body
+        if isinstance(f, ast.FunctionDef)
+        for n in ast.walk(f)
+        if isinstance(n, ast.Constant) and isinstance(n.value, float)
+    }
     assert not (in_functions & values), in_functions & values
 
 
 def test_both_kernels_call_the_policy():
     """solve_one and the lane kernel reach the policy's functions by name (the lane kernel through
     its per-lane helpers), and neither module defines its own."""
+
     def names(func):
         return set(func.__code__.co_names)
 
     scalar = names(kernel.solve_one.py_func) | names(kernel._crossing.py_func) | names(kernel._error_norm.py_func)
-    lane = set().union(*(names(f.py_func if hasattr(f, "py_func") else f) for f in (
-        lanes.solve_lanes, lanes._finish, lanes._refine_next, lanes._refine_probe, lanes._error_lanes, lanes._start)))
-    assert SHARED <= scalar, SHARED - scalar
-    assert SHARED <= lane, SHARED - lane
+    lane = set().union(
+        *(
+            names(f.py_func if hasattr(f, "py_func") else f)
+            for f in (
+                lanes.solve_lanes,
+                lanes._finish,
+                lanes._refine_next,
+                lanes._refine_probe,
+                lanes._error_lanes,
+                lanes._start,
+            )
+        )
+    )
+    assert scalar >= SHARED, SHARED - scalar
+    assert lane >= SHARED, SHARED - lane
     for module in (kernel, lanes):
-        own = {n for n, f in vars(module).items() if inspect.isfunction(getattr(f, "py_func", None))
-               and f.py_func.__module__ == module.__name__}
+        own = {
+            n
+            for n, f in vars(module).items()
+            if inspect.isfunction(getattr(f, "py_func", None)) and f.py_func.__module__ == module.__name__
+        }
         assert not (own & SHARED), (module.__name__, own & SHARED)
         for n in SHARED & set(vars(module)):
             assert getattr(module, n) is getattr(policy, n), (module.__name__, n)
@@ -95,10 +155,11 @@ def test_the_step_size_rule_is_the_documented_one():
     assert step(2.0, 1e-30, p, False, False) == 2.0 * policy.MAX_FACTOR  # the growth is capped
     assert step(2.0, 1e-30, p, True, False) == 2.0 * policy.MAX_FACTOR_AFTER_REJECT
     err = 0.3
-    assert step(2.0, err, p, False, False) == 2.0 * min(policy.MAX_FACTOR, policy.SAFETY * (1.0 / math.sqrt(
-        math.sqrt(math.sqrt(err)))))
+    assert step(2.0, err, p, False, False) == 2.0 * min(
+        policy.MAX_FACTOR, policy.SAFETY * (1.0 / math.sqrt(math.sqrt(math.sqrt(err))))
+    )
     assert step(2.0, 1e30, p, False, False) == 2.0 * policy.MIN_FACTOR  # the shrink is capped
-    assert step(2.0, 3.0, p, False, False) == 2.0 * max(policy.MIN_FACTOR, policy.SAFETY * 3.0 ** p)
+    assert step(2.0, 3.0, p, False, False) == 2.0 * max(policy.MIN_FACTOR, policy.SAFETY * 3.0**p)
     assert step(2.0, np.inf, p, False, True) == policy.FAILED_FACTOR * 2.0
     assert policy.attempt_error.py_func(True, 0.5) == np.inf
     assert policy.attempt_error.py_func(False, np.nan) == np.inf
@@ -118,9 +179,14 @@ def test_the_termination_order():
     tiny = policy.time_tolerance.py_func(10.0)
     assert tiny == policy.TIME_TOL * 10.0
     # (norm, t, attempts) with converge_tol 0.1, diverge_bound 5, t_final 10, max_steps 100
-    cases = [((np.nan, 10.0, 100), policy.DIVERGED), ((6.0, 10.0, 100), policy.DIVERGED),
-             ((0.05, 10.0, 100), policy.CONVERGED), ((1.0, 10.0 - tiny, 100), policy.FINISHED),
-             ((1.0, 5.0, 100), policy.STEP_LIMIT), ((1.0, 5.0, 99), policy.RUNNING)]
+    cases = [
+        ((np.nan, 10.0, 100), policy.DIVERGED),
+        ((6.0, 10.0, 100), policy.DIVERGED),
+        ((0.05, 10.0, 100), policy.CONVERGED),
+        ((1.0, 10.0 - tiny, 100), policy.FINISHED),
+        ((1.0, 5.0, 100), policy.STEP_LIMIT),
+        ((1.0, 5.0, 99), policy.RUNNING),
+    ]
     for (norm, t, n), status in cases:
         assert term(norm, t, n, 0.1, 5.0, 10.0, tiny, 100) == status, (norm, t, n)
     assert term(0.0, 5.0, 1, 0.0, 5.0, 10.0, tiny, 100) == policy.RUNNING  # converge_tol 0: never
@@ -150,8 +216,18 @@ def test_the_metrics_and_the_settling_record():
 
 # a batch that takes every branch of the policy at once: rejects (loose tolerance), divergence,
 # the domain's edge, the step limit, settling inside a step, early stop
-EVERY_BRANCH = {"t_final": 12.0, "rtol": 1e-4, "atol": 1e-6, "diverge_bound": 8.0, "settle_tol": 0.3,
-                "converge_tol": 0.02, "max_steps": 60, "eps": 0.3, "u_max": [3.0, 2.0], "u_min": [0.1, -2.0]}
+EVERY_BRANCH = {
+    "t_final": 12.0,
+    "rtol": 1e-4,
+    "atol": 1e-6,
+    "diverge_bound": 8.0,
+    "settle_tol": 0.3,
+    "converge_tol": 0.02,
+    "max_steps": 60,
+    "eps": 0.3,
+    "u_max": [3.0, 2.0],
+    "u_min": [0.1, -2.0],
+}
 
 
 def test_the_lane_kernel_is_the_scalar_kernel_on_every_branch_of_the_policy(monkeypatch):

@@ -12,8 +12,11 @@ ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 #: the README and every docs page (the README's sections moved to docs/ as one page each)
 SOURCES = [README, *sorted((ROOT / "docs").rglob("*.md"))]
-BLOCKS = [(f"{path.relative_to(ROOT)}, python block {k}", block) for path in SOURCES
-          for k, block in enumerate(re.findall(r"```python\n(.*?)```", path.read_text(encoding="utf-8"), flags=re.S))]
+BLOCKS = [
+    (f"{path.relative_to(ROOT)}, python block {k}", block)
+    for path in SOURCES
+    for k, block in enumerate(re.findall(r"```python\n(.*?)```", path.read_text(encoding="utf-8"), flags=re.S))
+]
 
 
 @pytest.fixture(scope="module")
@@ -133,8 +136,12 @@ def test_the_getting_started_command_lines_run(tmp_path, monkeypatch, capsys):
     from pvtol.cli.main import main
 
     page = (ROOT / "docs" / "getting-started.md").read_text(encoding="utf-8")
-    lines = [line.split("#")[0].strip() for block in re.findall(r"```bash\n(.*?)```", page, flags=re.S)
-             for line in block.splitlines() if line.startswith("pvtol ")]
+    lines = [
+        line.split("#")[0].strip()
+        for block in re.findall(r"```bash\n(.*?)```", page, flags=re.S)
+        for line in block.splitlines()
+        if line.startswith("pvtol ")
+    ]
     assert len(lines) == 2
     monkeypatch.chdir(tmp_path)
     for line in lines:

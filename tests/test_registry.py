@@ -93,16 +93,24 @@ class NoParams(C.Controller):
     law = C.PaperController.law
 
 
-@pytest.mark.parametrize("name, obj, match", [
-    ("x", NotAController, "NotAController cannot be controller 'x': it does not subclass pvtol.controllers.Controller"),
-    ("x", NoLaw, "NoLaw cannot be controller 'x': it has no compiled law"),
-    ("x", NoParams, "NoParams cannot be controller 'x': it does not define params_array()"),
-    ("x", 3.0, "give a Controller subclass or a function returning a Controller"),
-    ("x", C.PaperController(), "give a Controller subclass or a function"),
-    ("two words", Faster, "name must be letters, digits"),
-    ("a,b", Faster, "name must be letters, digits"),
-    (7, Faster, "name must be letters, digits"),
-], ids=["not a subclass", "no law", "no params_array", "not callable", "an instance", "space", "comma", "not str"])
+@pytest.mark.parametrize(
+    "name, obj, match",
+    [
+        (
+            "x",
+            NotAController,
+            "NotAController cannot be controller 'x': it does not subclass pvtol.controllers.Controller",
+        ),
+        ("x", NoLaw, "NoLaw cannot be controller 'x': it has no compiled law"),
+        ("x", NoParams, "NoParams cannot be controller 'x': it does not define params_array()"),
+        ("x", 3.0, "give a Controller subclass or a function returning a Controller"),
+        ("x", C.PaperController(), "give a Controller subclass or a function"),
+        ("two words", Faster, "name must be letters, digits"),
+        ("a,b", Faster, "name must be letters, digits"),
+        (7, Faster, "name must be letters, digits"),
+    ],
+    ids=["not a subclass", "no law", "no params_array", "not callable", "an instance", "space", "comma", "not str"],
+)
 def test_what_does_not_meet_the_interface_is_refused_clearly(clean_registry, name, obj, match):
     with pytest.raises(pvtol.PvtolInputError, match=match):
         C.register(name, obj)
@@ -118,18 +126,21 @@ def _install_entry_point(root: Path, name: str, value: str) -> None:
 
 
 def test_an_entry_point_is_listed_and_loaded_when_first_made(clean_registry, tmp_path, monkeypatch):
-    (tmp_path / "pvtol_test_ep_controller.py").write_text(textwrap.dedent("""
+    (tmp_path / "pvtol_test_ep_controller.py").write_text(
+        textwrap.dedent("""
         from dataclasses import dataclass
         from pvtol.controllers import PaperController
 
         @dataclass(frozen=True)
         class FromEntryPoint(PaperController):
             name = "from-ep"
-    """), encoding="utf-8")
+    """),
+        encoding="utf-8",
+    )
     _install_entry_point(tmp_path, "from-ep", "pvtol_test_ep_controller:FromEntryPoint")
     monkeypatch.syspath_prepend(str(tmp_path))
     C._entry_points.cache_clear()
-    assert "from-ep" in C.available() and "from-ep" not in C.REGISTRY   # listed, not yet imported
+    assert "from-ep" in C.available() and "from-ep" not in C.REGISTRY  # listed, not yet imported
     assert "pvtol_test_ep_controller" not in sys.modules
     ctrl = C.make("from-ep")
     assert type(ctrl).__name__ == "FromEntryPoint" and "from-ep" in C.REGISTRY
@@ -146,8 +157,24 @@ def test_a_broken_entry_point_is_one_clear_error(clean_registry, tmp_path, monke
 def test_the_command_line_finds_a_controller_a_plugin_registers(clean_registry, tmp_path, monkeypatch, capsys):
     monkeypatch.syspath_prepend(str(HERE))
     out = tmp_path / "cmp"
-    code = main(["--plugin", "_mine_plugin", "compare", "--controllers", "paper,mine", "--cases", "nominal",
-                 "--n-sample", "2", "--roa-resolution", "2", "--out", str(out), "--no-progress"])
+    code = main(
+        [
+            "--plugin",
+            "_mine_plugin",
+            "compare",
+            "--controllers",
+            "paper,mine",
+            "--cases",
+            "nominal",
+            "--n-sample",
+            "2",
+            "--roa-resolution",
+            "2",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
     captured = capsys.readouterr()
     assert code == 0, captured.err
     with open(out / "compare.csv", newline="", encoding="utf-8") as fh:
@@ -166,17 +193,21 @@ def test_a_plugin_is_imported_before_the_commands_options_are_read(clean_registr
     """margin's --controller checks the name while the options are parsed: the plugin came first."""
     monkeypatch.syspath_prepend(str(HERE))
     out = tmp_path / "margin"
-    assert main(["--plugin", "_mine_plugin", "margin", "--controller", "mine", "--out", str(out)]) == 0, \
+    assert main(["--plugin", "_mine_plugin", "margin", "--controller", "mine", "--out", str(out)]) == 0, (
         capsys.readouterr().err
+    )
     assert capsys.readouterr().out.startswith("mine: J(eps) Hurwitz for eps in")
     assert "controller mine (designed on its nominal model" in (out / "report.md").read_text(encoding="utf-8")
 
 
-@pytest.mark.parametrize("argv, match", [
-    (["--plugin", "no_such_plugin_module", "compare"], "cannot import no_such_plugin_module"),
-    (["--plugin", "not a module", "compare"], "is not a module name"),
-    (["compare", "--controllers", "mine", "--out", "{out}"], "unknown controller 'mine'"),
-])
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["--plugin", "no_such_plugin_module", "compare"], "cannot import no_such_plugin_module"),
+        (["--plugin", "not a module", "compare"], "is not a module name"),
+        (["compare", "--controllers", "mine", "--out", "{out}"], "unknown controller 'mine'"),
+    ],
+)
 def test_a_missing_plugin_or_controller_is_one_line_and_exit_2(clean_registry, tmp_path, capsys, argv, match):
     code = main([a.replace("{out}", str(tmp_path / "o")) for a in argv])
     err = capsys.readouterr().err

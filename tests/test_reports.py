@@ -35,10 +35,11 @@ def test_every_result_renders_a_report_with_every_section(results, name):
     assert isinstance(rep, Report) and rep.title and rep.settings and rep.results.strip() and rep.definitions
     md = rep.to_markdown()
     assert md.startswith(f"# {rep.title}\n") and _sections(md) == list(SECTIONS)
-    assert f"From Python: `{rep.source}`" in md and rep.source.startswith("pvtol.analysis.")   # no command line
+    assert f"From Python: `{rep.source}`" in md and rep.source.startswith("pvtol.analysis.")  # no command line
     assert rep.results.strip() in md
-    framed = rep.to_markdown(command_line="pvtol x --y 1", started="2026-01-01T00:00:00+00:00",
-                             files={"report.md": "this report"})
+    framed = rep.to_markdown(
+        command_line="pvtol x --y 1", started="2026-01-01T00:00:00+00:00", files={"report.md": "this report"}
+    )
     assert "```\npvtol x --y 1\n```" in framed and "started 2026-01-01T00:00:00+00:00" in framed
     assert "- `report.md`: this report" in framed
     assert res.summary_text().strip()
@@ -48,13 +49,15 @@ def test_the_results_are_the_analysis_numbers(results):
     t = results["theorem"]
     assert t.to_markdown().startswith("# Theorem 1 at scale: 64 initial states, eps = 0")
     assert f"counterexamples to Theorem 1 after the re-check: {t.summary['counterexamples']}" in t.report().results
-    assert "Wall time" not in t.to_markdown()   # not measured by the library call
+    assert "Wall time" not in t.to_markdown()  # not measured by the library call
     t.summary["wall_time_s"] = 1.25
     assert "Wall time 1.2 s." in t.to_markdown() and t.summary_text().endswith("; 1.2 s")
     del t.summary["wall_time_s"]
     ly = results["lyapunov"]
-    assert ly["summary"]["n"] == 8 and f"Violations (V-dot > 0 at some t >= T): {ly['summary']['violations']}" in \
-        ly.to_markdown()
+    assert (
+        ly["summary"]["n"] == 8
+        and f"Violations (V-dot > 0 at some t >= T): {ly['summary']['violations']}" in ly.to_markdown()
+    )
     r = results["roa"]
     assert roa.describe(r) in r.to_markdown() and r.summary_text().splitlines()[0] == roa.describe(r)
     assert "![a.png](a.png)" in r.to_markdown(["a.png"])
@@ -81,8 +84,8 @@ def test_the_command_writes_the_report_its_result_renders(tmp_path, capsys):
     written = (out / "report.md").read_text(encoding="utf-8")
     from pvtol.cli import margin as M
 
-    expected = res.report(controller="paper").to_markdown(command_line=f"pvtol margin --out {out}",
-                                                          started=written.split("started ")[1].split(".\n")[0],
-                                                          files=M.FILES)
+    expected = res.report(controller="paper").to_markdown(
+        command_line=f"pvtol margin --out {out}", started=written.split("started ")[1].split(".\n")[0], files=M.FILES
+    )
     assert written == expected
     assert pvtol.__version__ in written

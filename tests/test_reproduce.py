@@ -39,8 +39,18 @@ def test_every_eps_up_to_0_3_finishes_and_settles(rep):
 
 def test_table_has_the_listed_columns(rep):
     keys = [k for k, _, _ in COLUMNS]
-    for needed in ("eps", "status", "settling_time", "peak_abs_u1", "min_u1", "peak_abs_u2", "max_abs_theta",
-                   "final_norm", "max_deviation", "worst_state"):
+    for needed in (
+        "eps",
+        "status",
+        "settling_time",
+        "peak_abs_u1",
+        "min_u1",
+        "peak_abs_u2",
+        "max_abs_theta",
+        "final_norm",
+        "max_deviation",
+        "worst_state",
+    ):
         assert needed in keys
     for row in rep.rows:
         assert set(keys) <= set(row)
@@ -100,7 +110,7 @@ def test_peaks_bound_the_stored_trajectories(rep):
         assert row["peak_abs_u2"] >= np.abs(u[:, 1]).max()
         assert row["min_u1"] <= u[:, 0].min()
         assert row["max_abs_theta"] >= np.abs(s[:, 2]).max()
-        assert row["max_abs_theta"] < math.pi / 2           # stays in the law's domain
+        assert row["max_abs_theta"] < math.pi / 2  # stays in the law's domain
         assert row["peak_abs_u1"] >= res.peak_u1 and row["min_u1"] <= res.min_u1
         assert row["peak_abs_u2"] == pytest.approx(np.abs(u[0, 1]))  # u2 peaks at t = 0 here
         # and they are not wildly above the fine grid (dt_out = 0.01 resolves the inputs)
@@ -147,17 +157,20 @@ def test_eps_zero_is_added_as_reference():
     assert r.row(0.0)["max_deviation"] == 0.0 and r.row(0.3)["max_deviation"] > 0
 
 
-@pytest.mark.parametrize("kwargs, word", [
-    (dict(eps_values=[]), "eps_values"),
-    (dict(eps_values=[0.0, 0.1, 0.1]), "repeated"),
-    (dict(eps_values=[0.0, float("nan")]), "eps_values"),
-    (dict(dt_out=0.0), "dt_out"),
-    (dict(dt_out=30.0), "dt_out"),
-    (dict(t_final=-1.0), "t_final"),
-    (dict(x0=(0, 0, 2.0, 0, 0, 0)), "theta"),
-    (dict(x0=(0, 0, 0)), "x0"),
-    (dict(method="euler"), "method"),
-])
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        (dict(eps_values=[]), "eps_values"),
+        (dict(eps_values=[0.0, 0.1, 0.1]), "repeated"),
+        (dict(eps_values=[0.0, float("nan")]), "eps_values"),
+        (dict(dt_out=0.0), "dt_out"),
+        (dict(dt_out=30.0), "dt_out"),
+        (dict(t_final=-1.0), "t_final"),
+        (dict(x0=(0, 0, 2.0, 0, 0, 0)), "theta"),
+        (dict(x0=(0, 0, 0)), "x0"),
+        (dict(method="euler"), "method"),
+    ],
+)
 def test_bad_input_is_a_clear_error(kwargs, word):
     with pytest.raises(pvtol.PvtolInputError, match=word):
         reproduce(**kwargs)

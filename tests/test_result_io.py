@@ -19,8 +19,16 @@ FIELDS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes", 
 def batch():
     X = np.array([PAPER_X0, PAPER_X0, [1.0, -1.0, 0.3, 0.0, 0.5, -0.2]])
     ctrl = PaperController(gains={"y": (3, 2), "x": (2, 1), "nu": (2.5, 1.5)}, target=(0.5, -0.5))
-    return pvtol.simulate(X, 12.0, eps=[0.3, 4.0, 0.1], controller=ctrl, method="dopri5", rtol=1e-7, atol=1e-9,
-                          t_eval=np.linspace(0, 12, 25))
+    return pvtol.simulate(
+        X,
+        12.0,
+        eps=[0.3, 4.0, 0.1],
+        controller=ctrl,
+        method="dopri5",
+        rtol=1e-7,
+        atol=1e-9,
+        t_eval=np.linspace(0, 12, 25),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -111,17 +119,21 @@ def _write_bytes(path, data: bytes):
     return path
 
 
-@pytest.mark.parametrize("make", [
-    lambda p, ok: _write_bytes(p / "garbage.npz", b"this is not a zip archive at all"),
-    lambda p, ok: _write_bytes(p / "empty.npz", b""),
-    lambda p, ok: _write_bytes(p / "zipmagic.npz", b"PK\x03\x04" + b"\x00" * 64),
-    lambda p, ok: _write_bytes(p / "truncated.npz", ok.read_bytes()[: len(ok.read_bytes()) // 2]),
-    lambda p, ok: (np.save(p / "array.npy", np.zeros(3)), p / "array.npy")[1],
-    lambda p, ok: (np.savez(p / "other.npz", a=np.zeros(3)), p / "other.npz")[1],
-    lambda p, ok: (p / "text.npz").write_text("t,x\n0,1\n") and p / "text.npz",
-    lambda p, ok: p,  # a folder
-    lambda p, ok: p / "missing.npz",
-], ids=["garbage", "empty", "zip-magic", "truncated", "npy", "foreign-npz", "text", "folder", "missing"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda p, ok: _write_bytes(p / "garbage.npz", b"this is not a zip archive at all"),
+        lambda p, ok: _write_bytes(p / "empty.npz", b""),
+        lambda p, ok: _write_bytes(p / "zipmagic.npz", b"PK\x03\x04" + b"\x00" * 64),
+        lambda p, ok: _write_bytes(p / "truncated.npz", ok.read_bytes()[: len(ok.read_bytes()) // 2]),
+        lambda p, ok: (np.save(p / "array.npy", np.zeros(3)), p / "array.npy")[1],
+        lambda p, ok: (np.savez(p / "other.npz", a=np.zeros(3)), p / "other.npz")[1],
+        lambda p, ok: (p / "text.npz").write_text("t,x\n0,1\n") and p / "text.npz",
+        lambda p, ok: p,  # a folder
+        lambda p, ok: p / "missing.npz",
+    ],
+    ids=["garbage", "empty", "zip-magic", "truncated", "npy", "foreign-npz", "text", "folder", "missing"],
+)
 def test_malformed_files_raise_input_error(make, single, tmp_path):
     ok = single.save(tmp_path / "ok.npz")
     bad = make(tmp_path, ok)
@@ -139,14 +151,18 @@ def _tampered(tmp_path, single, **changes):
     return path
 
 
-@pytest.mark.parametrize("changes", [
-    {"meta": np.array("{not json")},
-    {"meta": np.array("[1, 2, 3]")},
-    {"states_all": np.zeros((1, 11))},
-    {"inputs_all": np.zeros((1, 11, 3))},
-    {"t": np.zeros((2, 11))},
-    {"status_codes": np.zeros(2, dtype=np.int64)},
-], ids=["meta-not-json", "meta-not-object", "states-2d", "inputs-width", "t-2d", "status-length"])
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"meta": np.array("{not json")},
+        {"meta": np.array("[1, 2, 3]")},
+        {"states_all": np.zeros((1, 11))},
+        {"inputs_all": np.zeros((1, 11, 3))},
+        {"t": np.zeros((2, 11))},
+        {"status_codes": np.zeros(2, dtype=np.int64)},
+    ],
+    ids=["meta-not-json", "meta-not-object", "states-2d", "inputs-width", "t-2d", "status-length"],
+)
 def test_tampered_npz_raises_input_error(changes, single, tmp_path):
     with pytest.raises(PvtolInputError, match=r"tampered.npz"):
         SimulationResult.load(_tampered(tmp_path, single, **changes))
@@ -178,8 +194,16 @@ def test_trajectory_of_a_batch(batch):
 def test_trajectory_equals_single_run(batch):
     """trajectory(2) is what simulating row 2 alone gives."""
     ctrl = PaperController(gains={"y": (3, 2), "x": (2, 1), "nu": (2.5, 1.5)}, target=(0.5, -0.5))
-    alone = pvtol.simulate([1.0, -1.0, 0.3, 0.0, 0.5, -0.2], 12.0, eps=0.1, controller=ctrl, method="dopri5",
-                           rtol=1e-7, atol=1e-9, t_eval=np.linspace(0, 12, 25))
+    alone = pvtol.simulate(
+        [1.0, -1.0, 0.3, 0.0, 0.5, -0.2],
+        12.0,
+        eps=0.1,
+        controller=ctrl,
+        method="dopri5",
+        rtol=1e-7,
+        atol=1e-9,
+        t_eval=np.linspace(0, 12, 25),
+    )
     one = batch.trajectory(2)
     for name in FIELDS:
         assert np.array_equal(getattr(one, name), getattr(alone, name), equal_nan=True), name

@@ -23,12 +23,43 @@ TINY = {
     "theorem": ["--n", "2", "--t-final", "0.5", "--n-check", "1", "--no-progress"],
     "lyapunov": ["--n", "1", "--t-final", "0.5", "--dt-out", "0.1", "--no-progress"],
     "margin": ["--controller", "paper", "--tol", "1e-3", "--eps-far", "10"],
-    "sweep": ["eps", "--from", "0", "--to", "0.2", "--step", "0.1", "--n-sample", "1", "--t-final", "1",
-              "--edge-tol", "0.05", "--no-progress"],
-    "roa": ["--axes", "theta,theta_dot", "--ranges=-pi/3:pi/3,-1:1", "--resolution", "2", "--t-final", "0.5",
-            "--no-progress"],
-    "compare": ["--controllers", "paper", "--cases", "nominal,thrust[0,4]", "--n-sample", "1", "--roa-resolution",
-                "1", "--no-progress"],
+    "sweep": [
+        "eps",
+        "--from",
+        "0",
+        "--to",
+        "0.2",
+        "--step",
+        "0.1",
+        "--n-sample",
+        "1",
+        "--t-final",
+        "1",
+        "--edge-tol",
+        "0.05",
+        "--no-progress",
+    ],
+    "roa": [
+        "--axes",
+        "theta,theta_dot",
+        "--ranges=-pi/3:pi/3,-1:1",
+        "--resolution",
+        "2",
+        "--t-final",
+        "0.5",
+        "--no-progress",
+    ],
+    "compare": [
+        "--controllers",
+        "paper",
+        "--cases",
+        "nominal,thrust[0,4]",
+        "--n-sample",
+        "1",
+        "--roa-resolution",
+        "1",
+        "--no-progress",
+    ],
 }
 
 
@@ -56,6 +87,7 @@ def folders(tmp_path_factory):
 def test_summary_conforms_to_the_schema(folders, command):
     folder, argv = folders[command]
     text = (folder / "summary.json").read_text()
+
     def bare(constant):
         raise AssertionError(f"summary.json of {command} holds the bare literal {constant}, which is not JSON")
 
@@ -96,8 +128,12 @@ def test_the_schema_catches_what_the_issue_complains_of(folders):
     """null for an unbounded end, a missing run record, another command's part: each refused."""
     data = json.loads((folders["margin"][0] / "summary.json").read_text())
     assert data["eps_min"] == "-inf" and read_json(folders["margin"][0] / "summary.json")["eps_min"] == -math.inf
-    for broken in ({**data, "eps_min": None}, {k: v for k, v in data.items() if k != "run"},
-                   {**data, "run": {**data["run"], "command": "roa"}}, {**data, "eps_max": "Infinity"}):
+    for broken in (
+        {**data, "eps_min": None},
+        {k: v for k, v in data.items() if k != "run"},
+        {**data, "run": {**data["run"], "command": "roa"}},
+        {**data, "eps_max": "Infinity"},
+    ):
         assert validate(broken), broken.get("eps_min")
     assert schema()["$defs"]["number"]["anyOf"][1]["enum"] == ["NaN", "inf", "-inf"]
 
@@ -105,8 +141,14 @@ def test_the_schema_catches_what_the_issue_complains_of(folders):
 def test_compare_report_states_horizon_tolerances_and_columns(folders):
     report = (folders["compare"][0] / "report.md").read_text()
     assert "t_final = 120" in report and "||state|| < 0.001" in report and "rtol 1e-8" in report
-    for column in ("converged_fraction", "settling_median", "peak_u1", "min_u1", "effort_median",
-                   "roa_converged_fraction"):
+    for column in (
+        "converged_fraction",
+        "settling_median",
+        "peak_u1",
+        "min_u1",
+        "effort_median",
+        "roa_converged_fraction",
+    ):
         assert f"**{column}" in report or f", {column}" in report, column
 
 
@@ -128,6 +170,7 @@ def test_non_finite_round_trip(tmp_path):
 
 # -- --overwrite
 
+
 def _run(capsys, *argv):
     code = main(list(argv))
     return code, capsys.readouterr()
@@ -141,19 +184,30 @@ def test_overwrite_replaces_only_the_commands_own_files(tmp_path, capsys):
     (out / "notes.txt").write_text("mine")
     (out / "sub").mkdir()
     code, io = _run(capsys, *argv)
-    assert code == 2 and "--overwrite" in io.err and io.out == ""   # refused by default
+    assert code == 2 and "--overwrite" in io.err and io.out == ""  # refused by default
     first = read_json(out / "summary.json")["run"]
     code, io = _run(capsys, *argv, "--controller", "teel", "--overwrite")
     assert code == 0, io.err
     data = read_json(out / "summary.json")
     assert data["controller"]["name"] == "teel" and data["run"]["argv"][-1] == "--overwrite" and data["run"] != first
-    assert (out / "notes.txt").read_text() == "mine" and (out / "sub").is_dir()   # not its own: kept
+    assert (out / "notes.txt").read_text() == "mine" and (out / "sub").is_dir()  # not its own: kept
 
 
 def test_overwrite_of_a_chunked_run_and_its_chunks(tmp_path, capsys):
     out = tmp_path / "r"
-    argv = ["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--resolution", "2", "--t-final", "0.5",
-            "--no-progress", "--out", str(out)]
+    argv = [
+        "roa",
+        "--axes",
+        "theta,theta_dot",
+        "--ranges=-1:1,-1:1",
+        "--resolution",
+        "2",
+        "--t-final",
+        "0.5",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     code, io = _run(capsys, *argv, "--eps", "0.1")
     assert code == 2 and "holds chunks of an earlier run" in io.err and "--overwrite" in io.err
@@ -204,8 +258,19 @@ def test_a_folder_written_before_the_change_still_resumes(tmp_path, capsys):
     """A chunked folder of the earlier format: a manifest without "analysis", a summary.json
     without a run record and with nulls. --resume continues it; the results are rewritten."""
     out = tmp_path / "r"
-    argv = ["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--resolution", "2", "--t-final", "0.5",
-            "--no-progress", "--out", str(out)]
+    argv = [
+        "roa",
+        "--axes",
+        "theta,theta_dot",
+        "--ranges=-1:1,-1:1",
+        "--resolution",
+        "2",
+        "--t-final",
+        "0.5",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
     assert main(argv) == 0
     fresh = read_json(out / "summary.json")
     manifest = out / "chunks" / "manifest.json"
@@ -219,5 +284,6 @@ def test_a_folder_written_before_the_change_still_resumes(tmp_path, capsys):
     again = read_json(out / "summary.json")
     assert again.pop("run")["argv"][-1] == "--resume"
     fresh.pop("run")
-    assert {k: v for k, v in again.items() if k != "run_time_s"} == {k: v for k, v in fresh.items()
-                                                                     if k != "run_time_s"}
+    assert {k: v for k, v in again.items() if k != "run_time_s"} == {
+        k: v for k, v in fresh.items() if k != "run_time_s"
+    }

@@ -35,6 +35,7 @@ def edge_map():
 
 # -- the grid
 
+
 def test_grid_is_cell_centres_in_ij_order_with_the_paper_state_elsewhere():
     g = roa.make_grid(("x_dot", "y"), ((-1.0, 1.0), (0.0, 4.0)), 4, fixed={"theta": 0.25})
     v0, v1 = g.values
@@ -54,13 +55,20 @@ def test_the_open_theta_strip_has_every_cell_centre_inside_the_domain():
 
 # -- the map agrees with simulating each cell directly
 
+
 def test_map_classifies_each_cell_as_a_direct_simulation_does(edge_map):
     m = edge_map
     g = roa.make_grid(**EDGE)
     X = g.initial_states()
     inside = np.abs(X[:, 2]) < HALF_PI
-    res = pvtol.simulate(X[inside], roa.DEFAULTS["t_final"], eps=0.3, converge_tol=roa.DEFAULTS["converge_tol"],
-                         max_steps=roa.DEFAULTS["max_steps"], t_eval=[roa.DEFAULTS["t_final"]])
+    res = pvtol.simulate(
+        X[inside],
+        roa.DEFAULTS["t_final"],
+        eps=0.3,
+        converge_tol=roa.DEFAULTS["converge_tol"],
+        max_steps=roa.DEFAULTS["max_steps"],
+        t_eval=[roa.DEFAULTS["t_final"]],
+    )
     codes = np.full(len(X), roa.OUTSIDE_DOMAIN)
     codes[inside] = runner.classify(res.status)
     np.testing.assert_array_equal(m.outcome.ravel(), codes)
@@ -111,21 +119,25 @@ def test_figures(edge_map):
 
 # -- library input errors
 
-@pytest.mark.parametrize("kw, match", [
-    (dict(axes=("theta", "phi")), r"unknown state 'phi'; valid: x, y, theta, x_dot, y_dot, theta_dot"),
-    (dict(axes=("theta", "theta")), "given twice"),
-    (dict(axes=("theta",)), "exactly two"),
-    (dict(ranges=((1, 0), (0, 1))), "low < high"),
-    (dict(ranges=((0, 1),)), "one \\(low, high\\) pair per axis"),
-    (dict(resolution=1), "resolution must be in 2"),
-    (dict(resolution=2.5), "whole number"),
-    (dict(fixed={"theta": 0.1}), "theta is also a swept axis"),
-    (dict(fixed={"z": 0.1}), "unknown state 'z'"),
-    (dict(axes=("x", "y"), fixed={"theta": 2.0}), "no cell of the slice lies in the paper law's domain"),
-    (dict(converge_tol=0.1), "converge_tol = 0.1 must be below settle_tol"),
-    (dict(controller="nope"), f"unknown controller 'nope'; {VALID_CONTROLLERS}"),
-    (dict(rtol=0.0), "rtol"),
-])
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(axes=("theta", "phi")), r"unknown state 'phi'; valid: x, y, theta, x_dot, y_dot, theta_dot"),
+        (dict(axes=("theta", "theta")), "given twice"),
+        (dict(axes=("theta",)), "exactly two"),
+        (dict(ranges=((1, 0), (0, 1))), "low < high"),
+        (dict(ranges=((0, 1),)), "one \\(low, high\\) pair per axis"),
+        (dict(resolution=1), "resolution must be in 2"),
+        (dict(resolution=2.5), "whole number"),
+        (dict(fixed={"theta": 0.1}), "theta is also a swept axis"),
+        (dict(fixed={"z": 0.1}), "unknown state 'z'"),
+        (dict(axes=("x", "y"), fixed={"theta": 2.0}), "no cell of the slice lies in the paper law's domain"),
+        (dict(converge_tol=0.1), "converge_tol = 0.1 must be below settle_tol"),
+        (dict(controller="nope"), f"unknown controller 'nope'; {VALID_CONTROLLERS}"),
+        (dict(rtol=0.0), "rtol"),
+    ],
+)
 def test_bad_input_is_refused_with_the_fix(kw, match, tmp_path):
     args = dict(axes=("theta", "theta_dot"), ranges=((-1, 1), (-1, 1)), resolution=3, folder=tmp_path / "out")
     args.update(kw)
@@ -136,11 +148,28 @@ def test_bad_input_is_refused_with_the_fix(kw, match, tmp_path):
 
 # -- the command line
 
+
 def test_cli_end_to_end(tmp_path, capsys):
     out = tmp_path / "map"
-    code, stdout, err = run(capsys, "roa", "--axes", "theta,theta_dot", "--ranges", "-2:2,-3:3", "--resolution", "5",
-                            "--eps", "0.3", "--fixed", "x=-1,y_dot=0", "--chunk-size", "7", "--no-progress",
-                            "--out", str(out))
+    code, stdout, err = run(
+        capsys,
+        "roa",
+        "--axes",
+        "theta,theta_dot",
+        "--ranges",
+        "-2:2,-3:3",
+        "--resolution",
+        "5",
+        "--eps",
+        "0.3",
+        "--fixed",
+        "x=-1,y_dot=0",
+        "--chunk-size",
+        "7",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     assert code == 0 and err == ""
     names = {p.name for p in out.iterdir()}
     assert {"summary.json", "roa.npz", "roa_outcomes.png", "roa_settling.png", "report.md", "chunks"} <= names
@@ -170,8 +199,20 @@ def test_cli_end_to_end(tmp_path, capsys):
 
 
 def test_cli_resume_runs_only_the_missing_chunks(tmp_path, capsys, monkeypatch):
-    argv = ["roa", "--axes", "x,y", "--ranges", "-3:3,-3:3", "--resolution", "4", "--chunk-size", "4",
-            "--no-progress", "--t-final", "30"]
+    argv = [
+        "roa",
+        "--axes",
+        "x,y",
+        "--ranges",
+        "-3:3,-3:3",
+        "--resolution",
+        "4",
+        "--chunk-size",
+        "4",
+        "--no-progress",
+        "--t-final",
+        "30",
+    ]
     real, calls = roa._job, []
 
     def interrupted(payload):
@@ -215,23 +256,28 @@ def _with(option, value):
     return argv
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (_with("--axes", "theta,phi"), "--axes: unknown state 'phi'; valid: x, y, theta, x_dot, y_dot, theta_dot"),
-    (_with("--axes", "theta,theta"), "--axes: 'theta' is given twice"),
-    (_with("--axes", "theta"), "--axes: expected two comma-separated state names"),
-    (_with("--ranges", "-1-1,0:1"), "--ranges: range '-1-1' is malformed: write LOW:HIGH"),
-    (_with("--ranges", "0:1"), "--ranges: expected two ranges A:B,C:D"),
-    (_with("--ranges", "1:0,0:1"), "--ranges: the range of theta must have low < high"),
-    (_with("--ranges", "a:1,0:1"), "--ranges: 'a' is not a number"),
-    (_with("--resolution", "1"), "--resolution must be in 2"),
-    (_with("--fixed", "theta=0.1"), "--fixed: theta is also a swept axis; drop theta=0.1"),
-    (_with("--fixed", "q=1"), "--fixed: unknown state 'q'; valid: x, y"),
-    (_with("--fixed", "x"), "--fixed: 'x' is malformed: write NAME=VALUE"),
-    (["roa", "--axes", "x,y", "--ranges", "-1:1,-1:1", "--fixed", "theta=pi/2"],
-     "--ranges/--fixed: no cell of the slice lies in the paper law's domain"),
-    (_with("--converge-tol", "0.5"), "--converge-tol = 0.5 must be below --settle-tol"),
-    (_with("--controller", "nope"), f"--controller: unknown controller 'nope'; {VALID_CONTROLLERS}"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (_with("--axes", "theta,phi"), "--axes: unknown state 'phi'; valid: x, y, theta, x_dot, y_dot, theta_dot"),
+        (_with("--axes", "theta,theta"), "--axes: 'theta' is given twice"),
+        (_with("--axes", "theta"), "--axes: expected two comma-separated state names"),
+        (_with("--ranges", "-1-1,0:1"), "--ranges: range '-1-1' is malformed: write LOW:HIGH"),
+        (_with("--ranges", "0:1"), "--ranges: expected two ranges A:B,C:D"),
+        (_with("--ranges", "1:0,0:1"), "--ranges: the range of theta must have low < high"),
+        (_with("--ranges", "a:1,0:1"), "--ranges: 'a' is not a number"),
+        (_with("--resolution", "1"), "--resolution must be in 2"),
+        (_with("--fixed", "theta=0.1"), "--fixed: theta is also a swept axis; drop theta=0.1"),
+        (_with("--fixed", "q=1"), "--fixed: unknown state 'q'; valid: x, y"),
+        (_with("--fixed", "x"), "--fixed: 'x' is malformed: write NAME=VALUE"),
+        (
+            ["roa", "--axes", "x,y", "--ranges", "-1:1,-1:1", "--fixed", "theta=pi/2"],
+            "--ranges/--fixed: no cell of the slice lies in the paper law's domain",
+        ),
+        (_with("--converge-tol", "0.5"), "--converge-tol = 0.5 must be below --settle-tol"),
+        (_with("--controller", "nope"), f"--controller: unknown controller 'nope'; {VALID_CONTROLLERS}"),
+    ],
+)
 def test_cli_bad_input_exit_2_one_line(tmp_path, capsys, argv, needle):
     out = tmp_path / "never"
     code, stdout, err = run(capsys, *argv, "--out", str(out))

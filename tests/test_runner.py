@@ -13,7 +13,7 @@ def _square(payload):
     CALLS.append(int(payload[0]))
     if payload[0] == 99:
         raise RuntimeError("job 99 fails")
-    return {"x": payload ** 2, "first": np.full(len(payload), payload[0])}  # arrays share the row axis
+    return {"x": payload**2, "first": np.full(len(payload), payload[0])}  # arrays share the row axis
 
 
 def test_runs_in_order_and_concatenates(tmp_path):
@@ -31,8 +31,7 @@ def test_interrupted_run_resumes_without_redoing(tmp_path):
     with pytest.raises(RuntimeError, match="job 99"):
         runner.run_chunks(_square, jobs, folder=tmp_path, settings={"s": 1}, progress=False)
     assert CALLS == [0, 2, 99]  # the two finished chunks are on disk
-    assert sorted(p.name for p in (tmp_path / "chunks").glob("chunk_*.npz")) == ["chunk_000000.npz",
-                                                                                  "chunk_000001.npz"]
+    assert sorted(p.name for p in (tmp_path / "chunks").glob("chunk_*.npz")) == ["chunk_000000.npz", "chunk_000001.npz"]
     jobs[2] = np.array([3.0])  # "fix the failure" without changing the settings
     CALLS.clear()
     out = runner.run_chunks(_square, jobs, folder=tmp_path, settings={"s": 1}, resume=True, progress=False)
@@ -63,10 +62,12 @@ def test_dask_scheduler_gives_the_local_result(tmp_path):
     X = np.random.default_rng(1).uniform(-1, 1, (12, 6))
     jobs = [{"x0": c, "t_final": 5.0} for c in runner.chunked(X, 4)]
     local = runner.run_chunks(runner.simulate_metrics, jobs, progress=False)
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
-        remote = runner.run_chunks(runner.simulate_metrics, jobs, folder=tmp_path, progress=False,
-                                   scheduler=cluster.scheduler_address)
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        remote = runner.run_chunks(
+            runner.simulate_metrics, jobs, folder=tmp_path, progress=False, scheduler=cluster.scheduler_address
+        )
     for k in local:
         np.testing.assert_array_equal(local[k], remote[k], err_msg=k)
     assert len(list((tmp_path / "chunks").glob("chunk_*.npz"))) == 3
@@ -77,11 +78,23 @@ def test_a_command_runs_its_chunks_on_a_dask_cluster(tmp_path, capsys):
     distributed = pytest.importorskip("distributed")
     from pvtol.cli.main import main
 
-    args = ["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--resolution", "4", "--chunk-size", "5",
-            "--t-final", "20", "--no-progress"]
+    args = [
+        "roa",
+        "--axes",
+        "theta,theta_dot",
+        "--ranges=-1:1,-1:1",
+        "--resolution",
+        "4",
+        "--chunk-size",
+        "5",
+        "--t-final",
+        "20",
+        "--no-progress",
+    ]
     assert main([*args, "--out", str(tmp_path / "local")]) == 0
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         assert main([*args, "--out", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address]) == 0
     local, remote = (np.load(tmp_path / d / "roa.npz") for d in ("local", "dask"))
     assert set(local.files) == set(remote.files)

@@ -37,8 +37,17 @@ def test_each_analysis_draws_the_states_of_its_formula(seed):
     np.testing.assert_array_equal(sampling.sobol_block(100, 50, box, seed), theorem.sobol_states(150, seed=seed)[100:])
 
 
-@pytest.mark.parametrize("theta", [(-math.pi / 3, math.pi / 3), (1.5 - 4 * math.ulp(1.5), 1.5), (-1.5707963, 1.5707963),
-                                   (-1e-300, 1e-300), (0.25, 0.25), (-1.0, 1.0 + math.ulp(1.0))])
+@pytest.mark.parametrize(
+    "theta",
+    [
+        (-math.pi / 3, math.pi / 3),
+        (1.5 - 4 * math.ulp(1.5), 1.5),
+        (-1.5707963, 1.5707963),
+        (-1e-300, 1e-300),
+        (0.25, 0.25),
+        (-1.0, 1.0 + math.ulp(1.0)),
+    ],
+)
 def test_clipping_theta_changes_no_point(theta):
     """The theorem's sample clips theta into the box, the sweep's and the comparison's do not: the
     same numbers, for wide, narrow, fixed and tiny ranges, at the start and the end of the sequence."""
@@ -64,8 +73,13 @@ def test_one_box_type_validated_in_every_form():
         sampling.check_box(fixed)
     with pytest.raises(pvtol.PvtolInputError, match="strictly inside"):
         sampling.check_box({"theta": (-1.0, 2.0)})
-    for bad, match in [([(1, 0)] * 6, "lo <= hi"), ([(0, 1)] * 5, "6 \\(lo, hi\\) pairs"), ("x=0:1", "a dict"),
-                       ({"q": (0, 1)}, "unknown state"), ({"x": (0, math.inf)}, "finite")]:
+    for bad, match in [
+        ([(1, 0)] * 6, "lo <= hi"),
+        ([(0, 1)] * 5, "6 \\(lo, hi\\) pairs"),
+        ("x=0:1", "a dict"),
+        ({"q": (0, 1)}, "unknown state"),
+        ({"x": (0, math.inf)}, "finite"),
+    ]:
         with pytest.raises(pvtol.PvtolInputError, match=match):
             sampling.as_box(bad)
     with pytest.raises(pvtol.PvtolInputError, match="lo <= hi"):
@@ -77,11 +91,30 @@ def test_one_box_type_validated_in_every_form():
 def test_the_moved_names_are_importable_where_they_were():
     for name in ("ltv_check", "ltv_reference", "check_subsample", "CHECK_TIMES", "CHECK_TOL"):
         assert getattr(theorem, name) is getattr(ltv, name)
-    for name in ("percentiles", "peak_growth", "peak_growth_streamed", "delta_bins", "summary_statistics",
-                 "PERCENTILES", "FIT_DELTA_MAX", "FIT_MIN_COUNT"):
+    for name in (
+        "percentiles",
+        "peak_growth",
+        "peak_growth_streamed",
+        "delta_bins",
+        "summary_statistics",
+        "PERCENTILES",
+        "FIT_DELTA_MAX",
+        "FIT_MIN_COUNT",
+    ):
         assert getattr(theorem, name) is getattr(statistics, name)
-    for name in ("edge_side", "refine_edge", "side_text", "dense_step_for", "example_outcome", "example_outcomes",
-                 "example_edge", "largest_hold", "EDGE_METHOD", "BATCHED", "DENSE_BATCH"):
+    for name in (
+        "edge_side",
+        "refine_edge",
+        "side_text",
+        "dense_step_for",
+        "example_outcome",
+        "example_outcomes",
+        "example_edge",
+        "largest_hold",
+        "EDGE_METHOD",
+        "BATCHED",
+        "DENSE_BATCH",
+    ):
         assert getattr(sweep, name) is getattr(edges, name)
     with pytest.raises(AttributeError):
         sweep.no_such_name  # noqa: B018

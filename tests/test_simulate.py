@@ -30,10 +30,13 @@ def _coord(lo, hi):
 
 
 # up to 12 rows: simulate() runs batches of 8 or more on the parallel kernel, smaller ones serially
-states_s = st.integers(1, 12).flatmap(lambda n: st.tuples(
-    arrays(np.float64, (n, 6), elements=_coord(-3, 3)),
-    arrays(np.float64, n, elements=_coord(-1.4, 1.4)),
-    arrays(np.float64, n, elements=st.floats(0.0, 0.3))))
+states_s = st.integers(1, 12).flatmap(
+    lambda n: st.tuples(
+        arrays(np.float64, (n, 6), elements=_coord(-3, 3)),
+        arrays(np.float64, n, elements=_coord(-1.4, 1.4)),
+        arrays(np.float64, n, elements=st.floats(0.0, 0.3)),
+    )
+)
 
 
 @given(states_s)
@@ -43,7 +46,7 @@ def test_batch_equals_loop(data):
     batch = pvtol.simulate(X, 5.0, eps=eps, t_eval=np.linspace(0, 5, 11))
     assert batch.states.shape == (len(X), 11, 6)
     for i in range(len(X)):
-        _row_equal(batch, i, pvtol.simulate(X[i:i + 1], 5.0, eps=eps[i], t_eval=np.linspace(0, 5, 11)))
+        _row_equal(batch, i, pvtol.simulate(X[i : i + 1], 5.0, eps=eps[i], t_eval=np.linspace(0, 5, 11)))
 
 
 def test_large_batch_equals_loop(rng):
@@ -57,7 +60,7 @@ def test_large_batch_equals_loop(rng):
     batch = pvtol.simulate(X, 8.0, eps=eps, t_eval=t)
     assert np.sum(batch.status_codes == Status.DIVERGED) >= 2
     for i in range(n):
-        _row_equal(batch, i, pvtol.simulate(X[i:i + 1], 8.0, eps=eps[i], t_eval=t))
+        _row_equal(batch, i, pvtol.simulate(X[i : i + 1], 8.0, eps=eps[i], t_eval=t))
 
 
 @pytest.mark.parametrize("threads", [1, 2])
@@ -70,7 +73,7 @@ def test_sampled_batch_threads_take_trajectories_in_turn(threads):
     n = 48
     X = np.random.default_rng(3).uniform(-2, 2, (n, 6))
     X[:, 2] = np.linspace(-1.0, 1.0, n)
-    X[n // 2:] *= 1e-4  # these start converged
+    X[n // 2 :] *= 1e-4  # these start converged
     kw = dict(t_eval=np.linspace(0, 6, 7), hold=0.02, converge_tol=1e-3)
     before = numba.get_num_threads()
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
@@ -81,7 +84,7 @@ def test_sampled_batch_threads_take_trajectories_in_turn(threads):
     assert np.sum(batch.status_codes == Status.CONVERGED) >= n // 2
     np.testing.assert_array_equal(batch.states_all[:, 0, :6], X)
     for i in range(n):
-        _row_equal(batch, i, pvtol.simulate(X[i:i + 1], 6.0, **kw))
+        _row_equal(batch, i, pvtol.simulate(X[i : i + 1], 6.0, **kw))
 
 
 def test_batch_equals_loop_python_controller():
@@ -91,14 +94,15 @@ def test_batch_equals_loop_python_controller():
     X = np.array([PAPER_X0, [1.0, -1.0, 0.3, 0.0, 0.5, -0.2]])
     batch = pvtol.simulate(X, 3.0, controller=ctrl, eps=[0.0, 0.2])
     for i in range(2):
-        _row_equal(batch, i, pvtol.simulate(X[i:i + 1], 3.0, controller=ctrl, eps=[0.0, 0.2][i]))
+        _row_equal(batch, i, pvtol.simulate(X[i : i + 1], 3.0, controller=ctrl, eps=[0.0, 0.2][i]))
 
 
 def test_per_trajectory_eps_and_gravity_equal_separate_calls():
     eps = [0.0, 0.1, 0.3]
     grav = [1.0, 2.0, 9.81]
-    batch = pvtol.simulate(PAPER_X0, 10.0, eps=eps, gravity=grav,
-                           controller=PaperController())  # the law's nominal g stays 1: a mismatch test
+    batch = pvtol.simulate(
+        PAPER_X0, 10.0, eps=eps, gravity=grav, controller=PaperController()
+    )  # the law's nominal g stays 1: a mismatch test
     assert len(batch) == 3 and not batch.single
     np.testing.assert_array_equal(batch.eps, eps)
     for i in range(3):
@@ -121,8 +125,10 @@ def test_single_and_batch_shapes():
 # ------------------------------------------------------------------ symmetry
 
 
-@given(st.tuples(_coord(-3, 3), _coord(-3, 3), _coord(-1.4, 1.4), _coord(-3, 3), _coord(-3, 3), _coord(-3, 3)),
-       st.floats(0.0, 0.3))
+@given(
+    st.tuples(_coord(-3, 3), _coord(-3, 3), _coord(-1.4, 1.4), _coord(-3, 3), _coord(-3, 3), _coord(-3, 3)),
+    st.floats(0.0, 0.3),
+)
 def test_mirror_symmetry(x0, eps):
     """(x, y, θ, ẋ, ẏ, θ̇) → (−x, y, −θ, −ẋ, ẏ, −θ̇) maps closed-loop trajectories to
     trajectories, with (u1, u2) → (u1, −u2), also for ε ≠ 0: the plant and the law are both
@@ -151,8 +157,13 @@ def test_mirror_is_not_trivial():
 @pytest.mark.parametrize("method", ["dop853", "dopri5", "rk4"])
 def test_t_eval_does_not_change_the_trajectory(method, rng):
     T = 12.0
-    grids = [np.array([T]), None, np.linspace(0, T, 2001), np.sort(np.r_[rng.uniform(0, T, 37), 6.0, T]),
-             np.array([6.0, T])]
+    grids = [
+        np.array([T]),
+        None,
+        np.linspace(0, T, 2001),
+        np.sort(np.r_[rng.uniform(0, T, 37), 6.0, T]),
+        np.array([6.0, T]),
+    ]
     runs = [pvtol.simulate(PAPER_X0, T, eps=0.3, method=method, t_eval=g) for g in grids]
     for r in runs[1:]:
         assert np.array_equal(r.states[-1], runs[0].states[-1])
@@ -226,11 +237,14 @@ def test_status_left_domain_sample_and_hold():
     assert pvtol.simulate(PAPER_X0, 5.0, hold=0.05).status == Status.FINISHED
 
 
-@pytest.mark.parametrize("method", [
-    "rk4",
-    "dop853",
-    "dopri5",
-])
+@pytest.mark.parametrize(
+    "method",
+    [
+        "rk4",
+        "dop853",
+        "dopri5",
+    ],
+)
 def test_status_left_domain_when_saturation_rolls_past_half_pi(method):
     """|u2| <= 0.1 cannot stop the initial roll rate θ̇0 = 1: θ ≈ π/3 + t − 0.05 t² reaches
     π/2 at t ≈ 0.52, where the law is undefined."""
@@ -254,7 +268,7 @@ def test_failing_trajectory_does_not_change_the_others():
     batch = pvtol.simulate(X, 30.0, eps=eps)
     assert list(batch.status_codes) == [Status.FINISHED, Status.DIVERGED, Status.FINISHED]
     for i in (0, 2):
-        _row_equal(batch, i, pvtol.simulate(X[i:i + 1], 30.0, eps=eps[i]))
+        _row_equal(batch, i, pvtol.simulate(X[i : i + 1], 30.0, eps=eps[i]))
     # the same with a domain failure under sample-and-hold
     X2 = np.array([PAPER_X0, [1.0, -1.0, 0.3, 0.0, 0.5, -0.2]])
     held = pvtol.simulate(X2, 10.0, hold=0.5)
@@ -285,16 +299,16 @@ def test_sample_and_hold_inputs_are_piecewise_constant():
     assert np.max(np.abs(cont.states - res.states)) > 1e-2
 
 
-@pytest.mark.parametrize("x0, close", [([1.0, -1.0, 0.3, 0.0, 0.5, -0.2], 1e-4), (PAPER_X0, 0.1)],
-                         ids=["gentle", "paper"])
+@pytest.mark.parametrize(
+    "x0, close", [([1.0, -1.0, 0.3, 0.0, 0.5, -0.2], 1e-4), (PAPER_X0, 0.1)], ids=["gentle", "paper"]
+)
 def test_tiny_hold_approaches_continuous_feedback(x0, close):
     """The zero-order hold's error is first order in the period (the paper's start is
     aggressive, |u2| ≈ 9, so its error constant is large)."""
     T = 5.0
     t = np.linspace(0, T, 51)
     cont = pvtol.simulate(x0, T, eps=0.3, t_eval=t).states
-    errs = [np.max(np.abs(pvtol.simulate(x0, T, eps=0.3, hold=h, t_eval=t).states - cont))
-            for h in (2e-3, 1e-3)]
+    errs = [np.max(np.abs(pvtol.simulate(x0, T, eps=0.3, hold=h, t_eval=t).states - cont)) for h in (2e-3, 1e-3)]
     assert errs[1] < close
     assert 1.8 < errs[0] / errs[1] < 2.2, errs
 
@@ -377,9 +391,11 @@ def test_metrics_against_a_dense_output(eps):
     assert res.peak_u1 >= np.max(np.abs(u[:, 0])) and res.min_u1 <= np.min(u[:, 0])
     assert res.peak_u2 >= np.max(np.abs(u[:, 1])) and res.max_abs_theta >= np.max(np.abs(x[:, 2]))
     # the dense grid samples the peaks closely: the metrics are not far above what it records
-    np.testing.assert_allclose([res.peak_u1, res.peak_u2, res.max_abs_theta],
-                               [np.max(np.abs(u[:, 0])), np.max(np.abs(u[:, 1])), np.max(np.abs(x[:, 2]))],
-                               rtol=1e-3)
+    np.testing.assert_allclose(
+        [res.peak_u1, res.peak_u2, res.max_abs_theta],
+        [np.max(np.abs(u[:, 0])), np.max(np.abs(u[:, 1])), np.max(np.abs(x[:, 2]))],
+        rtol=1e-3,
+    )
     effort = np.trapezoid(np.sum((u - [1.0, 0.0]) ** 2, axis=1), t)
     np.testing.assert_allclose(res.effort, effort, rtol=1e-2)
     norm = np.linalg.norm(x, axis=1)
@@ -416,8 +432,18 @@ def test_default_tolerances_are_accurate(eps, method, kw):
 
 def test_meta_records_the_run():
     ctrl = PaperController(gains={"y": (3, 2), "x": (2, 1), "nu": (2, 1)}, target=(1.0, 2.0))
-    res = pvtol.simulate(PAPER_X0, 1.0, eps=0.2, controller=ctrl, method="dopri5", rtol=1e-7, atol=1e-9,
-                         hold=0.1, u_min=(-9, -9), u_max=(9, 9))
+    res = pvtol.simulate(
+        PAPER_X0,
+        1.0,
+        eps=0.2,
+        controller=ctrl,
+        method="dopri5",
+        rtol=1e-7,
+        atol=1e-9,
+        hold=0.1,
+        u_min=(-9, -9),
+        u_max=(9, 9),
+    )
     m = res.meta
     assert m["pvtol_version"] == pvtol.__version__
     assert m["controller"]["gains"] == {"y": [3.0, 2.0], "x": [2.0, 1.0], "nu": [2.0, 1.0]}

@@ -26,13 +26,16 @@ FIELDS = ("states_all", "inputs_all", "metrics", "counts", "status_codes", "end_
 
 def _same(a, b) -> bool:
     """Bit for bit: every array of the two results equal (NaN where NaN)."""
-    return all(np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True) for f in FIELDS) and np.array_equal(a.t, b.t)
+    return all(np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True) for f in FIELDS) and np.array_equal(
+        a.t, b.t
+    )
 
 
 def _closed_loop(eps):
     def f(t, s):
         r = paper_terms.py_func(*s, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 1.0, 0.0, 0.0)
         return [s[3], s[4], s[5], *accelerations.py_func(s[2], r[0], r[1], eps, 1.0)]
+
     return f
 
 
@@ -42,8 +45,7 @@ CASES = [
     dict(controller="paper", t_final=20.0, eps=0.3),
     dict(controller="paper", t_final=8.0, eps=[0.0, 0.2, 0.4], gravity=[1.0, 1.1, 0.9]),
     dict(controller="hauser", t_final=6.0, eps=0.1),  # own states
-    dict(controller="paper", t_final=5.0, hold=0.05, noise=0.01, noise_seed=3, delay=0.02, u_min=[0, -3],
-         u_max=[4, 3]),
+    dict(controller="paper", t_final=5.0, hold=0.05, noise=0.01, noise_seed=3, delay=0.02, u_min=[0, -3], u_max=[4, 3]),
     dict(controller="paper", t_final=3.0, method="rk4", dt=2e-3, converge_tol=1e-3),
     dict(controller="lqr", t_final=10.0, method="dopri5", interpolate=False, t_eval=np.linspace(0, 10, 37)),
 ]
@@ -85,8 +87,14 @@ def test_simulator_checks_options_at_construction_and_states_at_run():
     with pytest.raises(PvtolInputError, match="eps has 2 values, gravity 3"):
         Simulator(t_final=1.0, eps=[0, 1], gravity=[1, 1, 1])
     sim = Simulator(t_final=1.0, eps=[0.0, 0.1])
-    for bad, pattern in [([np.nan, 0, 0, 0, 0, 0], "x0"), ([0, 0, 0], "x0"), (np.zeros((3, 6)), "3 rows, eps 2 values"),
-                         ([0, 0, 2.0, 0, 0, 0], "domain"), (np.zeros((0, 6)), "no rows"), ("abc", "x0")]:
+    for bad, pattern in [
+        ([np.nan, 0, 0, 0, 0, 0], "x0"),
+        ([0, 0, 0], "x0"),
+        (np.zeros((3, 6)), "3 rows, eps 2 values"),
+        ([0, 0, 2.0, 0, 0, 0], "domain"),
+        (np.zeros((0, 6)), "no rows"),
+        ("abc", "x0"),
+    ]:
         with pytest.raises(PvtolInputError, match=pattern):
             sim.run(bad)
     assert len(sim.run(X0)) == 2  # one x0, two plants: repeated
@@ -110,8 +118,12 @@ def test_results_own_their_arrays_and_meta():
         getattr(a, f)[...] = 7
     sim.meta["method"] = "rk4"  # a copy: changes nothing
     b = sim.run(X0)
-    assert _same(b, ref) and b.meta == ref.meta == {**a.meta, "plant": ref.meta["plant"],
-                                                    "controller": ref.meta["controller"], "u_min": [0.0, -2.0]}
+    assert _same(b, ref) and b.meta == ref.meta == {
+        **a.meta,
+        "plant": ref.meta["plant"],
+        "controller": ref.meta["controller"],
+        "u_min": [0.0, -2.0],
+    }
     assert sim.meta == meta and b.meta["method"] == "dop853" and b.meta["plant"]["eps"] == 0.1
     c = sim.run(X0)  # meta not read before: pickled, replaced and copied like any result
     assert pickle.loads(pickle.dumps(c)).meta == ref.meta and replace(c, single=True).meta == ref.meta
@@ -140,10 +152,10 @@ def test_memory_is_checked_at_every_run_of_a_large_request(monkeypatch):
 def test_large_outputs_are_filled_whole_by_several_threads(monkeypatch):
     """_filled gives np.full's array, by parts along the first axis in several threads above
     PARALLEL_FILL_BYTES (an odd first axis: no row left out at a part's edge), in one below it."""
-    from pvtol.simulation import batch as core  # batch preparation lives in simulation/batch.py
-
     import threading
     import types
+
+    from pvtol.simulation import batch as core  # batch preparation lives in simulation/batch.py
 
     seen = []
 
@@ -226,17 +238,24 @@ def test_ctrl_c_during_runs_is_a_keyboard_interrupt(tmp_path):
         assert np.array_equal(sim.run(x0).states, ref)
         print(kinds)
     """)
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600,
-                         env={**os.environ, "PYTHONPATH": str(Path(__file__).parent.parent)})
+    out = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).parent.parent)},
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "{'KeyboardInterrupt': 40}", out.stdout + out.stderr
 
 
 # ----------------------------------------------------------------------------- continuous extension
 
+
 def test_tableau_continuous_extensions_have_their_order():
     """One step of each method's interpolant on a smooth ODE: the error at θ = 0.37 shrinks as
     h^(dense_order + 1); W's first rows give y(1) = y_new and y'(0) = f(t, y)."""
+
     def f(t, y):
         return np.array([y[1], -y[0] + np.cos(2 * t)])
 
@@ -246,7 +265,7 @@ def test_tableau_continuous_extensions_have_their_order():
     for tab in (DOPRI5, DOP853):
         A, c = tab.extended
         W = tab.dense
-        assert np.allclose(W[0, :tab.stages], tab.b) and W[1, 0] + W[0, 0] == 1.0
+        assert np.allclose(W[0, : tab.stages], tab.b) and W[1, 0] + W[0, 0] == 1.0
         errs = []
         for h in (0.4, 0.2, 0.1):
             K = np.zeros((A.shape[0], 2))
@@ -356,8 +375,10 @@ def test_simulate_reuses_a_simulator_only_for_the_same_options(monkeypatch):
     a = simulate(X0, 2.0, rtol=1e-9)
     b = simulate(X0, 2.0, rtol=1e-9)
     assert _same(a, b) and a.states_all is not b.states_all and a.meta is not b.meta
-    assert _same(simulate(X0, 2.0, rtol=1e-9, t_eval=[0.0, 1.0, 2.0]), Simulator(t_final=2.0, rtol=1e-9,
-                                                                                 t_eval=[0.0, 1.0, 2.0]).run(X0))
+    assert _same(
+        simulate(X0, 2.0, rtol=1e-9, t_eval=[0.0, 1.0, 2.0]),
+        Simulator(t_final=2.0, rtol=1e-9, t_eval=[0.0, 1.0, 2.0]).run(X0),
+    )
     simulate(X0, 2.0, max_steps=100)
     with pytest.raises(PvtolInputError, match="max_steps"):
         simulate(X0, 2.0, max_steps=100.5)  # not the Simulator of max_steps=100
@@ -368,8 +389,10 @@ def test_simulate_reuses_a_simulator_only_for_the_same_options(monkeypatch):
     tab = METHODS["rk4"]
     half = ButcherTableau(name="rk4", A=tab.A, b=tab.b, c=tab.c, order=4)
     monkeypatch.setitem(METHODS, "rk4", half)
-    assert core._options_key(2.0, {"method": "rk4"}) != (core._options_key(2.0, {"method": "rk4"})[0],
-                                                         (id(core._controllers.REGISTRY["paper"]), id(tab)))
+    assert core._options_key(2.0, {"method": "rk4"}) != (
+        core._options_key(2.0, {"method": "rk4"})[0],
+        (id(core._controllers.REGISTRY["paper"]), id(tab)),
+    )
     assert core._options_key(2.0, {"eps": np.zeros(3)}) != core._options_key(2.0, {"eps": [0.0, 0.0, 0.0]})
     assert core._options_key(2.0, {"eps": np.zeros(3)}) != core._options_key(2.0, {"eps": np.zeros(3, dtype=int)})
     assert core._options_key(2.0, {"eps": np.zeros(5000)}) is None  # a large array: not kept

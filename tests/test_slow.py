@@ -10,7 +10,7 @@ pytestmark = pytest.mark.slow
 
 
 def test_theorem_1_holds_on_a_quarter_million_states():
-    res = run_theorem(2 ** 18, seed=1, n_check=200, progress=False)
+    res = run_theorem(2**18, seed=1, n_check=200, progress=False)
     assert res.counterexamples.shape[0] == 0
     assert np.all(res.outcome == 0)  # every trajectory converged within the horizon
 

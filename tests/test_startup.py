@@ -30,13 +30,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _python(code: str, cache: Path, **kw) -> subprocess.CompletedProcess:
     env = {**os.environ, _jit.ENV: str(cache)}
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True,
-                          timeout=300, **kw)
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True, timeout=300, **kw
+    )
 
 
 def test_import_help_and_version_compile_nothing_and_touch_no_cache(tmp_path):
     cache = tmp_path / "cache"
-    proc = _python("""
+    proc = _python(
+        """
         import contextlib, io, json, sys
         import pvtol
         heavy = sorted(m for m in ("numba", "scipy", "matplotlib") if m in sys.modules)
@@ -46,7 +48,9 @@ def test_import_help_and_version_compile_nothing_and_touch_no_cache(tmp_path):
         from pvtol import _jit
         print(json.dumps({"heavy": heavy, "codes": codes, "functions": len(_jit.DISPATCHERS),
                           "compiled": _jit.n_compiled()}))
-        """, cache)
+        """,
+        cache,
+    )
     assert proc.returncode == 0, proc.stderr
     got = json.loads(proc.stdout)
     assert got["heavy"] == []  # import pvtol alone loads neither numba nor scipy nor matplotlib
@@ -61,7 +65,8 @@ def test_a_command_raises_the_collectors_threshold_and_the_library_does_not(tmp_
     user's collector settings as they were."""
     from pvtol.cli import script
 
-    proc = _python("""
+    proc = _python(
+        """
         import gc, sys
         before = gc.get_threshold()
         import pvtol, pvtol.analysis, pvtol.viz
@@ -71,7 +76,9 @@ def test_a_command_raises_the_collectors_threshold_and_the_library_does_not(tmp_
         from pvtol.cli.script import main
         main()
         print(gc.get_threshold())
-        """, tmp_path / "cache")
+        """,
+        tmp_path / "cache",
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == str((script.GC_THRESHOLD, 10, 10))
     assert script.GC_THRESHOLD > 700
@@ -82,7 +89,8 @@ def test_cache_is_written_outside_the_package_under_the_chosen_folder(tmp_path):
     and nothing into the package. It compiles a small function of each of the three folders
     (not the kernel: the next test checks the kernel's own entry, in the test process)."""
     cache = tmp_path / "cache"
-    proc = _python("""
+    proc = _python(
+        """
         from pvtol import _jit
         from pvtol._nbtypes import FIELD_SIG, LAW_SIG, address_of
         from pvtol.controllers.lqr import lqr_law
@@ -92,15 +100,20 @@ def test_cache_is_written_outside_the_package_under_the_chosen_folder(tmp_path):
         address_of(field, FIELD_SIG)
         address_of(lqr_law, LAW_SIG)
         print(_jit.n_compiled(), _jit.cache_dir())
-        """, cache)
+        """,
+        cache,
+    )
     assert proc.returncode == 0, proc.stderr
     n_compiled, folder = proc.stdout.split()
     assert int(n_compiled) >= 3
     assert Path(folder).parent == cache and Path(folder).name.startswith(f"py{sys.version_info[0]}")
     written = {p.suffix for p in cache.rglob("*") if p.is_file()}
     assert written == {".nbi", ".nbc"}
-    assert {p.relative_to(Path(folder)).parts[0] for p in Path(folder).rglob("*.nbi")} >= {"integrators", "model",
-                                                                                          "controllers"}
+    assert {p.relative_to(Path(folder)).parts[0] for p in Path(folder).rglob("*.nbi")} >= {
+        "integrators",
+        "model",
+        "controllers",
+    }
     package = Path(pvtol.__file__).parent
     assert not [p for p in package.rglob("*") if p.suffix in (".nbi", ".nbc")]
 
@@ -130,8 +143,12 @@ def test_the_drivers_a_run_uses_are_cached():
         assert list(folder.glob(f"{name}-*.nbi")), f"{name} is not in the cache {folder}"
     # and none of pvtol's compiled functions that these runs used is one the cache refuses (it
     # would be compiled again in every process)
-    refused = [d.py_func.__qualname__ for d in _jit.DISPATCHERS for cres in d.overloads.values()
-               if not _jit._Impl.check_cachable(None, cres)]
+    refused = [
+        d.py_func.__qualname__
+        for d in _jit.DISPATCHERS
+        for cres in d.overloads.values()
+        if not _jit._Impl.check_cachable(None, cres)
+    ]
     assert refused == [], f"the compiled-code cache refuses {refused}"
 
 
@@ -207,9 +224,25 @@ def _interrupt_runs(tmp_path, delays) -> list[tuple[float, int, str, bool]]:
     exe = shutil.which("pvtol", path=os.path.dirname(sys.executable)) or shutil.which("pvtol")
     runs = []
     for k, delay in enumerate(delays):
-        proc = subprocess.Popen([exe, "roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--resolution", "12",
-                                 "--chunk-size", "16", "--no-progress", "--out", str(tmp_path / f"run{k}")],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [
+                exe,
+                "roa",
+                "--axes",
+                "theta,theta_dot",
+                "--ranges=-1:1,-1:1",
+                "--resolution",
+                "12",
+                "--chunk-size",
+                "16",
+                "--no-progress",
+                "--out",
+                str(tmp_path / f"run{k}"),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=300)
@@ -227,8 +260,9 @@ def _check_interrupts(runs) -> dict[str, int]:
     kinds = {"interrupted": 0, "finished": 0, "interpreter_start": 0, "interpreter_exit": 0}
     package_frame = re.compile(r'File "[^"]*[/\\]pvtol[/\\][^"]*\.py"')
     for delay, code, err, complete in runs:
-        before_pvtol = ("Traceback" in err and err.rstrip().endswith("KeyboardInterrupt")
-                        and not package_frame.search(err))
+        before_pvtol = (
+            "Traceback" in err and err.rstrip().endswith("KeyboardInterrupt") and not package_frame.search(err)
+        )
         if before_pvtol or (code == -signal.SIGINT and err == "" and not complete):
             kinds["interpreter_start"] += 1
             continue
@@ -242,8 +276,11 @@ def _check_interrupts(runs) -> dict[str, int]:
             assert lines == [], (delay, err)
         else:
             # before the arguments are parsed the line names the program, after them the command
-            assert code == 130 and len(lines) == 1 and re.match(r"pvtol( roa)?: interrupted", lines[0]), \
-                (delay, code, err)
+            assert code == 130 and len(lines) == 1 and re.match(r"pvtol( roa)?: interrupted", lines[0]), (
+                delay,
+                code,
+                err,
+            )
             kinds["interrupted"] += 1
     return kinds
 
@@ -267,8 +304,12 @@ def test_ctrl_c_at_many_random_moments(tmp_path):
 def test_a_closed_output_pipe_ends_quietly(tmp_path):
     """`pvtol ... | head -1`: the reader leaves early; no traceback, the status of SIGPIPE."""
     exe = shutil.which("pvtol", path=os.path.dirname(sys.executable)) or shutil.which("pvtol")
-    proc = subprocess.Popen([exe, "reproduce", "--t-final", "2", "--out", str(tmp_path / "r")], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [exe, "reproduce", "--t-final", "2", "--out", str(tmp_path / "r")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     proc.stdout.close()  # before pvtol writes its first line
     err = proc.stderr.read()
     proc.stderr.close()

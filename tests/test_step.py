@@ -18,8 +18,14 @@ def _sample(n, seed=0):
 
 
 def _reference(S, U, dt, params):
-    return np.array([solve_ivp(lambda t, s, u=u: vector_field(s, u, params), (0, dt), s, method="DOP853",
-                               rtol=1e-13, atol=1e-14).y[:, -1] for s, u in zip(S, U)])
+    return np.array(
+        [
+            solve_ivp(
+                lambda t, s, u=u: vector_field(s, u, params), (0, dt), s, method="DOP853", rtol=1e-13, atol=1e-14
+            ).y[:, -1]
+            for s, u in zip(S, U)
+        ]
+    )
 
 
 def test_the_default_rk4_step_is_within_its_documented_error_and_dop853_reaches_rounding():
@@ -40,11 +46,11 @@ def test_closed_forms_hover_is_an_equilibrium_and_free_fall_is_a_parabola():
     s0 = np.array([0.5, 1.0, 0.3, 0.2, -0.4, 0.7])
     dt = 0.3
     s = pvtol.step(s0, [0.0, 0.0], dt)
-    expect = [0.5 + 0.2 * dt, 1.0 - 0.4 * dt - dt ** 2 / 2, 0.3 + 0.7 * dt, 0.2, -0.4 - dt, 0.7]
+    expect = [0.5 + 0.2 * dt, 1.0 - 0.4 * dt - dt**2 / 2, 0.3 + 0.7 * dt, 0.2, -0.4 - dt, 0.7]
     assert np.allclose(s, expect, rtol=0, atol=1e-15)
     # θ̈ = u2 constant: θ(t) = θ0 + θ̇0 t + u2 t²/2 whatever u1 and ε do to x, y
     s = pvtol.step(s0, [1.3, -2.0], dt, eps=0.4)
-    assert np.isclose(s[2], 0.3 + 0.7 * dt - dt ** 2, rtol=0, atol=1e-15) and np.isclose(s[5], 0.7 - 2 * dt)
+    assert np.isclose(s[2], 0.3 + 0.7 * dt - dt**2, rtol=0, atol=1e-15) and np.isclose(s[5], 0.7 - 2 * dt)
 
 
 def test_a_batch_equals_its_rows_one_by_one_on_one_thread_or_many():
@@ -95,27 +101,30 @@ def test_a_state_that_blows_up_is_a_result_not_an_error():
     assert not np.all(np.isfinite(s))
 
 
-@pytest.mark.parametrize("kwargs, words", [
-    (dict(states=[0, 0, np.nan, 0, 0, 0]), ["states", "finite", "row 0"]),
-    (dict(states=np.zeros((3, 5))), ["states", "shape"]),
-    (dict(states="x"), ["states"]),
-    (dict(inputs=[1.0, np.inf]), ["inputs", "finite"]),
-    (dict(inputs=np.zeros((2, 2))), ["inputs", "rows"]),
-    (dict(dt=-0.1), ["dt", "> 0"]),
-    (dict(dt=0.0), ["dt", "> 0"]),
-    (dict(dt=np.nan), ["dt", "finite"]),
-    (dict(method="euler"), ["method", "rk4"]),
-    (dict(substeps=0), ["substeps"]),
-    (dict(substeps=2.0), ["substeps"]),
-    (dict(params=Params(), eps=0.1), ["params", "eps"]),
-    (dict(params=np.array([[0.0, -1.0, 0.0][:Params().as_array().size]])), ["gravity"]),
-    (dict(params=np.zeros((5, Params().as_array().size)) + 1), ["rows"]),
-    (dict(params="paper"), ["params"]),
-    (dict(eps=np.nan), ["eps"]),
-    (dict(out=np.zeros((3, 6), dtype=np.float32)), ["out", "float64"]),
-    (dict(out=np.zeros((6, 3)).T), ["out", "C-ordered"]),
-    (dict(parallel="yes"), ["parallel"]),
-])
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        (dict(states=[0, 0, np.nan, 0, 0, 0]), ["states", "finite", "row 0"]),
+        (dict(states=np.zeros((3, 5))), ["states", "shape"]),
+        (dict(states="x"), ["states"]),
+        (dict(inputs=[1.0, np.inf]), ["inputs", "finite"]),
+        (dict(inputs=np.zeros((2, 2))), ["inputs", "rows"]),
+        (dict(dt=-0.1), ["dt", "> 0"]),
+        (dict(dt=0.0), ["dt", "> 0"]),
+        (dict(dt=np.nan), ["dt", "finite"]),
+        (dict(method="euler"), ["method", "rk4"]),
+        (dict(substeps=0), ["substeps"]),
+        (dict(substeps=2.0), ["substeps"]),
+        (dict(params=Params(), eps=0.1), ["params", "eps"]),
+        (dict(params=np.array([[0.0, -1.0, 0.0][: Params().as_array().size]])), ["gravity"]),
+        (dict(params=np.zeros((5, Params().as_array().size)) + 1), ["rows"]),
+        (dict(params="paper"), ["params"]),
+        (dict(eps=np.nan), ["eps"]),
+        (dict(out=np.zeros((3, 6), dtype=np.float32)), ["out", "float64"]),
+        (dict(out=np.zeros((6, 3)).T), ["out", "C-ordered"]),
+        (dict(parallel="yes"), ["parallel"]),
+    ],
+)
 def test_bad_input_names_the_argument(kwargs, words):
     args = dict(states=np.zeros((3, 6)), inputs=[1.0, 0.0], dt=0.02)
     args.update(kwargs)

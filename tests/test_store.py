@@ -27,16 +27,21 @@ def _job(payload):
     CALLS.append(int(payload["i"]))
     n = payload["n"]
     rng = np.random.default_rng(payload["i"])
-    return {"status": rng.integers(0, 5, n).astype(np.int64), "value": rng.normal(size=n),
-            "n_steps": rng.integers(0, 100, n).astype(np.int64), "state": rng.normal(size=(n, 6))}
+    return {
+        "status": rng.integers(0, 5, n).astype(np.int64),
+        "value": rng.normal(size=n),
+        "n_steps": rng.integers(0, 100, n).astype(np.int64),
+        "state": rng.normal(size=(n, 6)),
+    }
 
 
 JOBS = [{"i": i, "n": 3 + i % 2} for i in range(6)]
 
 
 def _run(folder, **kw):
-    return runner.run_chunks(_job, JOBS, folder=folder, settings={"kind": "test"}, progress=False,
-                             rows=lambda job: job["n"], **kw)
+    return runner.run_chunks(
+        _job, JOBS, folder=folder, settings={"kind": "test"}, progress=False, rows=lambda job: job["n"], **kw
+    )
 
 
 def _equal(a: dict, b: dict) -> bool:
@@ -50,11 +55,11 @@ def reference(tmp_path):
 
 # ---------------------------------------------------------------- damage, then resume
 
+
 def _record(index: int, data: bytes, arrays: dict) -> dict:
     """A journal record that agrees with these bytes (a consistent forgery)."""
     layout = {k: [str(a.dtype), list(a.shape)] for k, a in arrays.items() if not k.startswith("__")}
-    return {"index": index, "sha256": hashlib.sha256(data).hexdigest(), "rows": len(arrays["value"]),
-            "arrays": layout}
+    return {"index": index, "sha256": hashlib.sha256(data).hexdigest(), "rows": len(arrays["value"]), "arrays": layout}
 
 
 def _damage(kind: str, folder, i: int) -> None:
@@ -128,8 +133,10 @@ def test_fresh_results_that_do_not_fit_the_run_are_not_saved(tmp_path):
 
     with pytest.raises(RuntimeError, match="chunk 2: the job returned results that cannot be saved"):
         runner.run_chunks(odd, JOBS, folder=tmp_path / "run", settings={}, progress=False, rows=lambda j: j["n"])
-    assert sorted(p.name for p in (tmp_path / "run" / "chunks").glob("chunk_*")) == ["chunk_000000.npz",
-                                                                                    "chunk_000001.npz"]
+    assert sorted(p.name for p in (tmp_path / "run" / "chunks").glob("chunk_*")) == [
+        "chunk_000000.npz",
+        "chunk_000001.npz",
+    ]
 
 
 def test_manifest_damage_and_other_formats_are_refused_with_the_fix(tmp_path):
@@ -165,8 +172,22 @@ def test_a_second_run_is_refused_naming_the_owner_and_a_killed_owner_leaves_no_l
         assert holder.stdout.readline().strip() == "held"
         with pytest.raises(pvtol.PvtolInputError, match=rf"in use by process {holder.pid} on .*, started "):
             _run(folder)
-        assert main(["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--resolution", "2", "--no-progress",
-                     "--out", str(folder)]) == 2
+        assert (
+            main(
+                [
+                    "roa",
+                    "--axes",
+                    "theta,theta_dot",
+                    "--ranges=-1:1,-1:1",
+                    "--resolution",
+                    "2",
+                    "--no-progress",
+                    "--out",
+                    str(folder),
+                ]
+            )
+            == 2
+        )
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait()
@@ -208,14 +229,17 @@ def test_a_run_that_fails_before_writing_leaves_no_folder_but_keeps_one_it_found
         pass
 
 
-@pytest.mark.parametrize("argv", [
-    ["theorem", "--n", "8", "--box", "theta=-2:2", "--no-progress"],
-    ["lyapunov", "--n", "8", "--box", "y=3:1", "--no-progress"],
-    ["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--fixed", "nope=1", "--no-progress"],
-    ["sweep", "hold", "--from", "-1", "--to", "1", "--step", "0.5", "--no-progress"],
-    ["compare", "--controllers", "nope", "--no-progress"],
-    ["reproduce", "--t-final", "1", "--dt-out", "5"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["theorem", "--n", "8", "--box", "theta=-2:2", "--no-progress"],
+        ["lyapunov", "--n", "8", "--box", "y=3:1", "--no-progress"],
+        ["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--fixed", "nope=1", "--no-progress"],
+        ["sweep", "hold", "--from", "-1", "--to", "1", "--step", "0.5", "--no-progress"],
+        ["compare", "--controllers", "nope", "--no-progress"],
+        ["reproduce", "--t-final", "1", "--dt-out", "5"],
+    ],
+)
 def test_a_command_rejected_for_bad_input_leaves_no_folder(tmp_path, capsys, argv):
     out = tmp_path / "results"
     assert main([*argv, "--out", str(out)]) == 2
@@ -228,8 +252,22 @@ def test_an_unwritable_parent_and_a_file_in_the_way_are_clean_errors(tmp_path, c
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
     for out in (blocker, blocker / "sub", tmp_path / "missing" / "sub"):
-        assert main(["roa", "--axes", "theta,theta_dot", "--ranges=-1:1,-1:1", "--resolution", "2", "--no-progress",
-                     "--out", str(out)]) == 2
+        assert (
+            main(
+                [
+                    "roa",
+                    "--axes",
+                    "theta,theta_dot",
+                    "--ranges=-1:1,-1:1",
+                    "--resolution",
+                    "2",
+                    "--no-progress",
+                    "--out",
+                    str(out),
+                ]
+            )
+            == 2
+        )
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("pvtol roa: error: --out:")
     assert blocker.read_text() == "x"

@@ -22,7 +22,7 @@ def test_percentiles_of_are_numpys_exactly():
         v[rng.random(n) < 0.1] = 0.0
         v[rng.random(n) < 0.05] = -0.0
         v[rng.random(n) < 0.2] = 3.25  # ties
-        g = rng.integers(-1, 4, n)     # -1: not counted
+        g = rng.integers(-1, 4, n)  # -1: not counted
         got = S.percentiles_of(lambda b, v=v, g=g: (v[b], g[b]), n, 5, qs, size=int(rng.integers(1, 300)))
         for k in range(5):
             sel = v[g == k]
@@ -45,7 +45,7 @@ def test_sobol_jobs_draw_the_same_sample_whatever_the_chunk_size(chunk):
     assert len(jobs) == -(-1000 // chunk)
     np.testing.assert_array_equal(np.concatenate([jobs[i]["x0"] for i in range(len(jobs))]), whole)
     last = len(jobs) - 1  # asked for out of order: fast-forwarded
-    np.testing.assert_array_equal(jobs.x0(last), whole[jobs.offset(last):])
+    np.testing.assert_array_equal(jobs.x0(last), whole[jobs.offset(last) :])
     np.testing.assert_array_equal(jobs.x0(0), whole[:chunk])
 
 
@@ -54,12 +54,19 @@ def _fake_data(X):
     n = len(X)
     delta = np.pi / 2 - np.abs(X[:, 2])
     rng = np.random.default_rng(0)
-    d = {"status": np.where(rng.random(n) < 0.97, int(Status.CONVERGED), int(Status.DIVERGED)).astype(np.int64),
-         "t_end": 1 + rng.random(n) * 30, "settling_time": np.where(rng.random(n) < 0.01, np.nan, rng.random(n) * 20),
-         "peak_u1": 3.0 * delta ** -2.0 * (1 + 0.1 * rng.random(n)), "min_u1": -rng.random(n),
-         "peak_u2": np.where(rng.random(n) < 0.01, np.inf, delta ** -4.0), "max_abs_theta": np.abs(X[:, 2]),
-         "max_abs_x": np.round(np.abs(X[:, 0]), 1), "max_abs_x_dot": np.abs(X[:, 3]),
-         "final_norm": rng.random(n) * 1e-3, "n_steps": rng.integers(10, 500, n).astype(np.int64)}
+    d = {
+        "status": np.where(rng.random(n) < 0.97, int(Status.CONVERGED), int(Status.DIVERGED)).astype(np.int64),
+        "t_end": 1 + rng.random(n) * 30,
+        "settling_time": np.where(rng.random(n) < 0.01, np.nan, rng.random(n) * 20),
+        "peak_u1": 3.0 * delta**-2.0 * (1 + 0.1 * rng.random(n)),
+        "min_u1": -rng.random(n),
+        "peak_u2": np.where(rng.random(n) < 0.01, np.inf, delta**-4.0),
+        "max_abs_theta": np.abs(X[:, 2]),
+        "max_abs_x": np.round(np.abs(X[:, 0]), 1),
+        "max_abs_x_dot": np.abs(X[:, 3]),
+        "final_norm": rng.random(n) * 1e-3,
+        "n_steps": rng.integers(10, 500, n).astype(np.int64),
+    }
     return d, T.classify(d["status"])
 
 
@@ -83,13 +90,18 @@ def test_streamed_check_subsample_is_the_stable_sort_one():
     X = T.sobol_states(3000)
     X[::7, 2] = X[0, 2]  # ties in theta0
     for n_check, n_edge in ((50, 5), (0, 40), (10, 0), (4000, 3)):
-        np.testing.assert_array_equal(T.check_subsample_streamed(X, n_check, n_edge, block=97),
-                                      T.check_subsample(X, n_check, n_edge))
+        np.testing.assert_array_equal(
+            T.check_subsample_streamed(X, n_check, n_edge, block=97), T.check_subsample(X, n_check, n_edge)
+        )
 
 
 def test_write_npz_in_blocks_reads_back(tmp_path):
-    arrays = {"a": np.arange(1001.0).reshape(-1, 1) * np.ones(3), "b": np.arange(1001), "s": np.array(["x", "yz"]),
-              "e": np.array(2.5)}
+    arrays = {
+        "a": np.arange(1001.0).reshape(-1, 1) * np.ones(3),
+        "b": np.arange(1001),
+        "s": np.array(["x", "yz"]),
+        "e": np.array(2.5),
+    }
     S.write_npz(tmp_path / "f.npz", arrays, size=64)
     with np.load(tmp_path / "f.npz") as z:
         assert sorted(z.files) == sorted(arrays)
@@ -104,13 +116,21 @@ def test_write_npz_deflates_what_shrinks_and_stores_the_rest(tmp_path):
     import zipfile
 
     rng = np.random.default_rng(5)
-    arrays = {"codes": rng.integers(0, 4, 50_000), "floats": rng.random((20_000, 3)),
-              "nan_floats": np.full(30_000, np.nan), "tiny": rng.random(8)}
+    arrays = {
+        "codes": rng.integers(0, 4, 50_000),
+        "floats": rng.random((20_000, 3)),
+        "nan_floats": np.full(30_000, np.nan),
+        "tiny": rng.random(8),
+    }
     S.write_npz(tmp_path / "f.npz", arrays, size=4096)
     with zipfile.ZipFile(tmp_path / "f.npz") as zf:
         kinds = {i.filename[:-4]: i.compress_type for i in zf.infolist()}
-    assert kinds == {"codes": zipfile.ZIP_DEFLATED, "floats": zipfile.ZIP_STORED,
-                     "nan_floats": zipfile.ZIP_DEFLATED, "tiny": zipfile.ZIP_DEFLATED}
+    assert kinds == {
+        "codes": zipfile.ZIP_DEFLATED,
+        "floats": zipfile.ZIP_STORED,
+        "nan_floats": zipfile.ZIP_DEFLATED,
+        "tiny": zipfile.ZIP_DEFLATED,
+    }
     with np.load(tmp_path / "f.npz") as z:
         for k, a in arrays.items():
             np.testing.assert_array_equal(z[k], a)
@@ -126,6 +146,7 @@ def test_write_npz_deflates_what_shrinks_and_stores_the_rest(tmp_path):
 def _peak_bytes(n, folder, monkeypatch):
     """tracemalloc peak of a theorem run of n states in chunks of 500, the simulator replaced by a
     cheap stand-in (the kernel's own work is per chunk and not what is measured here)."""
+
     def fake_chunk(payload):
         X = payload["x0"]
         d, _ = _fake_data(X)

@@ -56,7 +56,7 @@ def test_sobol_states_fill_the_box():
     X = S.sobol_states(64)
     lo, hi = np.array(S.DEFAULT_BOX).T
     assert X.shape == (64, 6) and np.all(lo <= X) and np.all(hi >= X)
-    np.testing.assert_array_equal(X, S.sobol_states(64))           # seeded
+    np.testing.assert_array_equal(X, S.sobol_states(64))  # seeded
     assert np.all(np.abs(X.mean(axis=0) - (lo + hi) / 2) < 0.1 * (hi - lo))
 
 
@@ -68,8 +68,9 @@ def eps_sweep():
 def test_sweep_metrics_match_direct_simulations(eps_sweep):
     r = eps_sweep
     for i, e in enumerate(r.values):
-        res = pvtol.simulate(pvtol.PAPER_X0, S.DEFAULT_T_FINAL, eps=e, converge_tol=S.DEFAULT_CONVERGE_TOL,
-                             t_eval=[S.DEFAULT_T_FINAL])
+        res = pvtol.simulate(
+            pvtol.PAPER_X0, S.DEFAULT_T_FINAL, eps=e, converge_tol=S.DEFAULT_CONVERGE_TOL, t_eval=[S.DEFAULT_T_FINAL]
+        )
         assert r.example["outcome"][i] == classify(np.atleast_1d(res.status))[0]
         assert r.example["peak_u1"][i] == res.peak_u1 and r.example["min_u1"][i] == res.min_u1
         np.testing.assert_equal(r.example["settling_time"][i], res.settling_time)
@@ -129,7 +130,7 @@ def test_largest_hold_and_the_thrust_floor():
     assert_every_value_converges(list(lattice(0.05, 0.14, 0.001)) + [h["value"]])
     assert not converges(hold=h["first_failure"])
     again = [v for v in lattice(0.141, 0.149, 0.001) if converges(hold=v)]
-    assert again and h["reconverging"]["dense"] == [[v, v] for v in again]   # isolated values on this lattice
+    assert again and h["reconverging"]["dense"] == [[v, v] for v in again]  # isolated values on this lattice
     tf = S.thrust_floor()
     assert tf["unbounded"]["min_u1"] < -10 and tf["u1>=0"]["min_u1"] >= 0.0
 
@@ -139,17 +140,35 @@ def test_the_issue_hold_edge_is_the_first_failure_from_the_nominal(tmp_path, cap
     # though 0.141 does not converge
     assert converges(hold=0.14) and not converges(hold=0.145) and not converges(hold=0.141)
     out = tmp_path / "h"
-    assert main(["sweep", "hold", "--from", "0", "--to", "0.2", "--step", "0.005", "--n-sample", "0",
-                 "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "hold",
+                "--from",
+                "0",
+                "--to",
+                "0.2",
+                "--step",
+                "0.005",
+                "--n-sample",
+                "0",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     data = json.loads((out / "summary.json").read_text())
     up = data["edges"]["upper"]
-    assert data["edges"]["dense_step"] == up["dense_step"] == pytest.approx(1e-4)   # 0.005 / 50
+    assert data["edges"]["dense_step"] == up["dense_step"] == pytest.approx(1e-4)  # 0.005 / 50
     assert up["grid"] == pytest.approx([0.14, 0.145]) and up["value"] < 0.141
     # the claim: every value 0, 1e-4, …, up to the edge converges, checked here one simulate at a time
     dense = lattice(0.0, 0.145, 1e-4)
     ok = np.array([converges(hold=v) for v in dense])
-    k = int(np.argmin(ok))                                   # the first dense failure from h = 0
+    k = int(np.argmin(ok))  # the first dense failure from h = 0
     assert not ok[k] and np.all(ok[:k])
     assert dense[k - 1] <= up["value"] < up["first_failure"] <= dense[k] + 1e-12
     assert converges(hold=up["value"]) and not converges(hold=up["first_failure"])
@@ -157,7 +176,7 @@ def test_the_issue_hold_edge_is_the_first_failure_from_the_nominal(tmp_path, cap
     # that converges beyond the first failure lies in a listed window, and every listed window converges
     windows = up["reconverging"]["dense"]
     assert windows and any(lo <= 0.1432 <= hi for lo, hi in windows)
-    np.testing.assert_allclose(windows, runs_of(dense[k + 1:], ok[k + 1:]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(windows, runs_of(dense[k + 1 :], ok[k + 1 :]), rtol=0, atol=1e-12)
     # the resolution and the windows are stated in every output
     report = (out / "report.md").read_text()
     for where in (text, report):
@@ -177,7 +196,7 @@ def test_reconverging_windows_on_the_dense_check_and_on_the_grid():
     ok = np.array([converges(hold=v) for v in dense])
     k = int(np.argmin(ok))
     assert np.all(ok[:k]) and dense[k - 1] <= up["value"] < up["first_failure"] <= dense[k] + 1e-12
-    np.testing.assert_allclose(up["reconverging"]["dense"], runs_of(dense[k + 1:], ok[k + 1:]), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(up["reconverging"]["dense"], runs_of(dense[k + 1 :], ok[k + 1 :]), rtol=0, atol=1e-12)
     assert "on the dense check" in r.edge_text() and "0.1472 on the grid" in r.edge_text()
 
 
@@ -187,7 +206,7 @@ def test_converging_at_every_grid_value_is_not_a_claim_between_them():
     up = r.edges["upper"]
     assert up["grid"] is None and up["value"] is not None and not converges(hold=up["first_failure"])
     assert_every_value_converges(lattice(0.13, up["value"], 1e-4))
-    assert up["reconverging"]["dense"][-1][1] == 0.1425        # the grid's end converges again
+    assert up["reconverging"]["dense"][-1][1] == 0.1425  # the grid's end converges again
     tidy = S.sweep("hold", [0.13, 0.14], n_sample=0, dense_step=1e-3, progress=False).edges["upper"]
     assert tidy["value"] is None and tidy["converges_to_grid_end"] == 0.14 and tidy["dense_checked"] == 9
     assert_every_value_converges(lattice(0.13, 0.14, 1e-3))
@@ -198,7 +217,7 @@ def test_the_lower_edge_walks_down_from_the_nominal():
     low, up = r.edges["lower"], r.edges["upper"]
     assert up["value"] is None and low["dense_step"] == pytest.approx(0.02) and low["grid"] == [-1.0, -2.0]
     dense = lattice(0.0, -2.0, 0.02)
-    ok = converges(t_final=200.0, eps=dense)                # one batched simulate, eps per trajectory
+    ok = converges(t_final=200.0, eps=dense)  # one batched simulate, eps per trajectory
     k = int(np.argmin(ok))
     assert np.all(ok[:k]) and dense[k] - 1e-12 <= low["first_failure"] < low["value"] <= dense[k - 1]
     assert converges(t_final=200.0, eps=low["value"]) and not converges(t_final=200.0, eps=low["first_failure"])
@@ -255,8 +274,23 @@ def test_an_interrupted_sweep_resumes_without_redoing(tmp_path, monkeypatch):
 
 def test_cli_sweep_end_to_end_and_resume(tmp_path, capsys):
     out = tmp_path / "s"
-    argv = ["sweep", "hold", "--from", "0.05", "--to", "0.25", "--step", "0.1", "--n-sample", "4", "--out", str(out),
-            "--no-progress", "--edge-tol", "1e-3"]
+    argv = [
+        "sweep",
+        "hold",
+        "--from",
+        "0.05",
+        "--to",
+        "0.25",
+        "--step",
+        "0.1",
+        "--n-sample",
+        "4",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--edge-tol",
+        "1e-3",
+    ]
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "example's edges" in text
@@ -264,27 +298,30 @@ def test_cli_sweep_end_to_end_and_resume(tmp_path, capsys):
     assert [row["value"] for row in data["values"]] == pytest.approx([0.05, 0.15, 0.25])
     assert 0.05 <= data["edges"]["upper"]["value"] < 0.15
     assert data["edges"]["upper"]["grid"] == pytest.approx([0.05, 0.15])
-    assert data["edges"]["dense_step"] == pytest.approx(0.002) and data["edges"]["tol"] == 1e-3   # 0.1 / 50
+    assert data["edges"]["dense_step"] == pytest.approx(0.002) and data["edges"]["tol"] == 1e-3  # 0.1 / 50
     assert "resolution 0.002" in text and "resolution 0.002" in (out / "report.md").read_text()
     assert (out / "sweep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with np.load(out / "sweep.npz") as z:
         assert z["trajectory_status"].shape == (15,)
-    assert main(argv) == 2 and "--resume" in capsys.readouterr().err   # a used folder needs --resume
+    assert main(argv) == 2 and "--resume" in capsys.readouterr().err  # a used folder needs --resume
     assert main(argv + ["--resume"]) == 0
     capsys.readouterr()
     again = json.loads((out / "summary.json").read_text())
     assert again.pop("run")["argv"][-1] == "--resume" and again == {k: v for k, v in data.items() if k != "run"}
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["sweep", "mass", "--from", "0", "--to", "1", "--step", "1"], "valid: eps, gravity"),
-    (["sweep", "eps", "--from", "1", "--to", "0", "--step", "0.1"], "--to"),
-    (["sweep", "gravity", "--from", "0", "--to", "1", "--step", "0.5"], "gravity must be > 0"),
-    (["sweep", "eps", "--from", "0", "--to", "1", "--step", "-1"], "--step"),
-    (["sweep", "eps", "--from", "0", "--to", "1", "--step", "1", "--x0", "0,0,2,0,0,0"], "--x0"),
-    (["sweep", "eps", "--from", "0", "--to", "1", "--step", "0.5", "--dense-step", "1e-9"], "--dense-step"),
-    (["sweep", "eps", "--from", "0", "--to", "1", "--step", "0.5", "--dense-step", "0"], "--dense-step"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["sweep", "mass", "--from", "0", "--to", "1", "--step", "1"], "valid: eps, gravity"),
+        (["sweep", "eps", "--from", "1", "--to", "0", "--step", "0.1"], "--to"),
+        (["sweep", "gravity", "--from", "0", "--to", "1", "--step", "0.5"], "gravity must be > 0"),
+        (["sweep", "eps", "--from", "0", "--to", "1", "--step", "-1"], "--step"),
+        (["sweep", "eps", "--from", "0", "--to", "1", "--step", "1", "--x0", "0,0,2,0,0,0"], "--x0"),
+        (["sweep", "eps", "--from", "0", "--to", "1", "--step", "0.5", "--dense-step", "1e-9"], "--dense-step"),
+        (["sweep", "eps", "--from", "0", "--to", "1", "--step", "0.5", "--dense-step", "0"], "--dense-step"),
+    ],
+)
 def test_cli_sweep_bad_input(tmp_path, capsys, argv, needle):
     assert main(argv + ["--out", str(tmp_path / "s"), "--no-progress"]) == 2
     err = capsys.readouterr().err
@@ -307,8 +344,10 @@ def test_gravity_mismatch_converges_to_the_offset_rest_state():
 def test_limits_map_and_its_plot():
     lm = S.limits_map([1.5, 50.0], [2.0, 10.0], t_final=60.0)
     # |u2| <= 2 never recovers the example; with |u2| <= 10 a thrust cap of 1.5 does, one of 50 does not
-    assert [[OUTCOMES[c] for c in row] for row in lm["outcome"]] == [["left_domain", "left_domain"],
-                                                                     ["converged", "left_domain"]]
+    assert [[OUTCOMES[c] for c in row] for row in lm["outcome"]] == [
+        ["left_domain", "left_domain"],
+        ["converged", "left_domain"],
+    ]
     from pvtol.viz.robustness import plot_limits_map
 
     fig = plot_limits_map(lm)
@@ -320,21 +359,27 @@ README = Path(__file__).resolve().parents[1] / "docs" / "paper" / "claims-at-sca
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("question", ["largest ε > 0 that converges", "largest sampling period, ε = 0.3",
-                                      "largest sampling period (zero-order hold, first sample at 0), ε = 0"])
+@pytest.mark.parametrize(
+    "question",
+    [
+        "largest ε > 0 that converges",
+        "largest sampling period, ε = 0.3",
+        "largest sampling period (zero-order hold, first sample at 0), ε = 0",
+    ],
+)
 def test_the_readme_sweep_edges_are_true_of_every_value_they_cover(tmp_path, capsys, question):
     row = next(line for line in README.read_text(encoding="utf-8").splitlines() if line.startswith(f"| {question} |"))
     figure = float(re.search(r"\*\*(−?[0-9.]+)", row).group(1).replace("−", "-"))
     argv = shlex.split(re.search(r"`(pvtol sweep [^`]*)`", row).group(1))[1:]
     assert main(argv + ["--out", str(tmp_path / "s"), "--no-progress"]) == 0
     up = json.loads((tmp_path / "s" / "summary.json").read_text())["edges"]["upper"]
-    stated = float(re.search(r"\] at ([0-9.e-]+)", row).group(1))         # "every … in [0, b] at δ"
+    stated = float(re.search(r"\] at ([0-9.e-]+)", row).group(1))  # "every … in [0, b] at δ"
     assert up["value"] - 1e-4 < figure <= up["value"] and stated == pytest.approx(up["dense_step"])
     opt = lambda name, default: float(argv[argv.index(name) + 1]) if name in argv else default  # noqa: E731
     t_final, eps = opt("--t-final", S.DEFAULT_T_FINAL), opt("--eps", 0.0)
     dense = list(lattice(0.0, figure, up["dense_step"])) + [figure]
     if argv[1] == "eps":
         assert np.all(converges(t_final=t_final, eps=np.array(dense)))
-    else:   # a step per sample: room for all of them
+    else:  # a step per sample: room for all of them
         assert_every_value_converges(dense, t_final=t_final, eps=eps, max_steps=10**6)
     assert not converges(t_final=t_final, max_steps=10**6, **{"eps": eps, argv[1]: up["first_failure"]})

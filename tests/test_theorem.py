@@ -28,6 +28,7 @@ def run(capsys, *argv):
 
 # -- the box and the sample
 
+
 def test_parse_box_replaces_only_the_named_ranges():
     box = T.parse_box("x=-1:2, theta=-1.5:1.5")
     assert box["x"] == (-1.0, 2.0) and box["theta"] == (-1.5, 1.5)
@@ -35,9 +36,17 @@ def test_parse_box_replaces_only_the_named_ranges():
     assert list(box) == list(pvtol.STATE_NAMES)
 
 
-@pytest.mark.parametrize("text, match", [("theta=-1.6:1", "strictly inside"), ("z=0:1", "NAME=LOW:HIGH"),
-                                         ("x=1:1", "empty"), ("x=0", "LOW:HIGH"), ("x=a:1", "numbers"),
-                                         ("", "empty")])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("theta=-1.6:1", "strictly inside"),
+        ("z=0:1", "NAME=LOW:HIGH"),
+        ("x=1:1", "empty"),
+        ("x=0", "LOW:HIGH"),
+        ("x=a:1", "numbers"),
+        ("", "empty"),
+    ],
+)
 def test_bad_boxes_are_refused_with_the_fix(text, match):
     with pytest.raises(pvtol.PvtolInputError, match=match) as info:
         T.parse_box(text)
@@ -78,15 +87,18 @@ def test_sobol_points_are_scipys_engine_bit_for_bit(seed):
             engine.fast_forward(start)
         np.testing.assert_array_equal(_sobol.scrambled_sobol(6, seed, start, count), engine.random(count))
     for d in range(1, _sobol.MAX_DIM + 1):
-        np.testing.assert_array_equal(_sobol.scrambled_sobol(d, seed, 0, 64),
-                                      qmc.Sobol(d, scramble=True, seed=seed).random_base2(6))
+        np.testing.assert_array_equal(
+            _sobol.scrambled_sobol(d, seed, 0, 64), qmc.Sobol(d, scramble=True, seed=seed).random_base2(6)
+        )
     np.testing.assert_array_equal(_sobol.direction_numbers(6), qmc.Sobol(6, scramble=False)._sv)
 
 
 def test_sampling_imports_no_scipy_stats_and_stops_at_2_to_the_30():
-    code = ("import sys, pvtol.analysis.theorem as T, pvtol.analysis.sweep as S, pvtol.analysis.compare as C\n"
-            "T.sobol_states(100); S.sobol_states(10); C.sample_states(10)\n"
-            "print('scipy.stats' in sys.modules)")
+    code = (
+        "import sys, pvtol.analysis.theorem as T, pvtol.analysis.sweep as S, pvtol.analysis.compare as C\n"
+        "T.sobol_states(100); S.sobol_states(10); C.sample_states(10)\n"
+        "print('scipy.stats' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
     with pytest.raises(pvtol.PvtolInputError, match="n must be at most 1073741824"):
@@ -97,12 +109,13 @@ def test_sampling_imports_no_scipy_stats_and_stops_at_2_to_the_30():
 
 # -- statistics
 
+
 def test_peak_growth_recovers_a_known_power_law():
     rng = np.random.default_rng(0)
     delta = 10 ** rng.uniform(-3, math.log10(math.pi / 2), 20_000)
     delta[:3] = math.pi / 2  # θ0 = 0 belongs to the last bin
     theta0 = (math.pi / 2 - delta) * rng.choice([-1, 1], delta.size)
-    g = T.peak_growth(theta0, 5.0 * delta ** -2.0, 3.0 * delta ** -1.0)
+    g = T.peak_growth(theta0, 5.0 * delta**-2.0, 3.0 * delta**-1.0)
     assert g["slopes"]["u1"]["all_points"] == pytest.approx(-2.0, abs=1e-9)
     assert g["slopes"]["u2"]["all_points"] == pytest.approx(-1.0, abs=1e-9)
     assert g["slopes"]["u1"]["median"] == pytest.approx(-2.0, abs=0.05)
@@ -117,6 +130,7 @@ def test_percentiles_ignore_nan_and_end_at_the_max():
 
 
 # -- the independent check
+
 
 def test_ltv_reference_agrees_with_an_independent_scipy_run_of_the_full_loop():
     times = np.array([0.5, 2.0, 5.0, 10.0])
@@ -151,6 +165,7 @@ def test_check_subsample_takes_the_prefix_and_the_edge():
 
 # -- the run
 
+
 @pytest.fixture(scope="module")
 def small_run():
     return T.run_theorem(256, chunk_size=128, n_check=16, n_check_edge=4, progress=False)
@@ -175,11 +190,20 @@ def test_non_converged_trajectories_are_rechecked_and_listed():
     s = res.summary
     assert s["counts"]["diverged"] == 64
     assert 0 < s["counterexamples"] < 64 and s["recheck"]["after"]["converged"] == 64 - s["counterexamples"]
-    assert s["recheck"]["n_candidates"] == s["counts"]["diverged"] + s["counts"]["left_domain"] + \
-        s["counts"]["undecided"]
+    assert (
+        s["recheck"]["n_candidates"] == s["counts"]["diverged"] + s["counts"]["left_domain"] + s["counts"]["undecided"]
+    )
     assert s["counterexamples"] == len(res.counterexamples) > 0
-    direct = pvtol.simulate(res.candidates, 240.0, t_eval=[240.0], rtol=1e-12, atol=1e-14,
-                            converge_tol=1e-3, diverge_bound=1e3, max_steps=2_000_000)
+    direct = pvtol.simulate(
+        res.candidates,
+        240.0,
+        t_eval=[240.0],
+        rtol=1e-12,
+        atol=1e-14,
+        converge_tol=1e-3,
+        diverge_bound=1e3,
+        max_steps=2_000_000,
+    )
     confirmed = np.atleast_1d(direct.status) == pvtol.Status.DIVERGED
     np.testing.assert_array_equal(res.candidates[confirmed], res.counterexamples)
 
@@ -209,8 +233,15 @@ def test_cli_end_to_end(tmp_path, capsys):
     assert code == 0 and err == ""
     assert "converged 96" in stdout and "counterexamples 0" in stdout
     names = {p.name for p in out.iterdir()}
-    assert {"summary.json", "theorem.npz", "counterexamples.csv", "candidates.csv", "peak_growth.png",
-            "report.md", "chunks"} <= names
+    assert {
+        "summary.json",
+        "theorem.npz",
+        "counterexamples.csv",
+        "candidates.csv",
+        "peak_growth.png",
+        "report.md",
+        "chunks",
+    } <= names
     assert not any(n.startswith(".") for n in names)
     s = json.loads((out / "summary.json").read_text())
     assert s["n"] == 96 and sum(s["counts"].values()) == 96
@@ -270,9 +301,16 @@ def test_cli_resume_after_an_interruption_redoes_only_the_missing_chunks(tmp_pat
             np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
-@pytest.mark.parametrize("argv, option", [(["--box", "theta=-2:2"], "--box"), (["--n", "0"], "--n"),
-                                          (["--box", "w=1:2"], "--box"), (["--t-final", "-1"], "--t-final"),
-                                          (["--seed", "x"], "--seed")])
+@pytest.mark.parametrize(
+    "argv, option",
+    [
+        (["--box", "theta=-2:2"], "--box"),
+        (["--n", "0"], "--n"),
+        (["--box", "w=1:2"], "--box"),
+        (["--t-final", "-1"], "--t-final"),
+        (["--seed", "x"], "--seed"),
+    ],
+)
 def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, option):
     code, out, err = run(capsys, "theorem", *argv, "--out", tmp_path / "bad", "--no-progress")
     assert code == 2 and out == ""

@@ -108,14 +108,14 @@ def test_the_long_double_reference_is_itself_right():
     import mpmath
 
     mpmath.mp.prec = 200
-    x = np.array([0.3, 1e-5, 2.0, np.pi / 2, np.pi, 1e4 * np.pi / 2, 3.1e6, 2.0 ** 21 * np.pi / 2, -7.5])
+    x = np.array([0.3, 1e-5, 2.0, np.pi / 2, np.pi, 1e4 * np.pi / 2, 3.1e6, 2.0**21 * np.pi / 2, -7.5])
     s, c, _ = reference(x)
     for v, sv, cv in zip(x, s, c):
         for got, f in ((sv, mpmath.sin), (cv, mpmath.cos)):
             hi = float(got)
             lo = float(got - np.longdouble(hi))  # exact: a long double is hi + lo
             exact = f(mpmath.mpf(float(v)))
-            assert abs(mpmath.mpf(hi) + mpmath.mpf(lo) - exact) <= abs(exact) * 2.0 ** -60
+            assert abs(mpmath.mpf(hi) + mpmath.mpf(lo) - exact) <= abs(exact) * 2.0**-60
 
 
 def test_exact_values_and_signed_zeros():
@@ -145,7 +145,7 @@ def test_nan_and_inf_give_nan_and_huge_arguments_stay_in_range():
         numpy_path = np.array([f(bad) for f in (trig.sin, trig.cos, trig.tan)])
     for out in (compiled(bad), numpy_path):
         assert np.isnan(out).all()
-    huge = np.array([2.0 ** 60, -1e100, 1e300, np.finfo(float).max, -np.finfo(float).max])
+    huge = np.array([2.0**60, -1e100, 1e300, np.finfo(float).max, -np.finfo(float).max])
     out = compiled(huge)
     assert np.isfinite(out[:2]).all() and (np.abs(out[:2]) <= 1.0).all()
     np.testing.assert_allclose(out[0] ** 2 + out[1] ** 2, 1.0, atol=1e-15)  # a point on the circle, still
@@ -227,8 +227,9 @@ def test_the_python_api_on_arrays_compiles_nothing():
     states = np.random.default_rng(0).uniform(-1.0, 1.0, (3, 4, 6))
     terms = PaperController().terms(states)
     assert terms["u1"].shape == (3, 4)
-    np.testing.assert_allclose(terms["u1"], (1.0 - 2 * states[..., 4] - states[..., 1]) / np.cos(states[..., 2]),
-                               rtol=1e-15)
+    np.testing.assert_allclose(
+        terms["u1"], (1.0 - 2 * states[..., 4] - states[..., 1]) / np.cos(states[..., 2]), rtol=1e-15
+    )
     assert vector_field(states[0], np.ones(2)).shape == (4, 6) and to_olfati_saber(states[1], 0.1).shape == (4, 6)
     assert _jit.n_compiled() == before
 
@@ -273,5 +274,6 @@ def test_every_controllers_terms_on_arrays_compile_nothing_and_are_the_compiled_
     assert _jit.n_compiled() == before, "terms() compiled an array version of a helper"
     assert terms["u1"].shape == (2, 5)
     res = pvtol.simulate(flat, 1e-3, controller=ctrl, t_eval=[0.0])
-    np.testing.assert_allclose(np.stack([terms["u1"], terms["u2"]], axis=-1).reshape(-1, 2), res.inputs[:, 0],
-                               rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(
+        np.stack([terms["u1"], terms["u2"]], axis=-1).reshape(-1, 2), res.inputs[:, 0], rtol=1e-13, atol=1e-13
+    )

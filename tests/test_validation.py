@@ -82,8 +82,9 @@ SIMULATE_CASES = [
 ]
 
 
-@pytest.mark.parametrize("overrides, patterns", SIMULATE_CASES,
-                         ids=[",".join(sorted(c[0])) + f"-{i}" for i, c in enumerate(SIMULATE_CASES)])
+@pytest.mark.parametrize(
+    "overrides, patterns", SIMULATE_CASES, ids=[",".join(sorted(c[0])) + f"-{i}" for i, c in enumerate(SIMULATE_CASES)]
+)
 def test_simulate_rejects_bad_input(overrides, patterns):
     kw = {"x0": PAPER_X0, "t_final": 10.0, **overrides}
     with pytest.raises(PvtolInputError) as info:
@@ -127,8 +128,10 @@ OTHER_CASES = [
     (lambda: second_order_free_response(1.0, 1.0, np.inf, 0.0, [1.0]), ["q0", "finite"]),
     (lambda: paper_closed_form(PAPER_X0, [0.0, np.nan]), ["t", "finite"]),
     (lambda: paper_closed_form([0, 0, 1.6, 0, 0, 0], [0.0]), ["theta"]),
-    (lambda: paper_closed_form(PAPER_X0, [0.0], controller=PythonController(fn=lambda t, s: (0, 0))),
-     ["controller", "PaperController"]),
+    (
+        lambda: paper_closed_form(PAPER_X0, [0.0], controller=PythonController(fn=lambda t, s: (0, 0))),
+        ["controller", "PaperController"],
+    ),
 ]
 
 

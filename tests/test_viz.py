@@ -36,38 +36,65 @@ def result(eps=0.3, n=50):
     states = np.stack([np.cos(t + k) * (k + 1) for k in range(6)], axis=-1)
     states[:, 2] = 1.2 * np.exp(-t) * np.cos(3 * t)  # θ within ±1.2
     inputs = np.stack([1 + 3 * np.sin(t), np.cos(2 * t)], axis=-1)
-    return SimulationResult(t=t, states_all=states[None], inputs_all=inputs[None], metrics=np.zeros((1, 20)),
-                            counts=np.zeros((1, 3)), status_codes=np.zeros(1, dtype=np.int64),
-                            end_times=np.array([5.0]), plant=np.array([[eps, 1.0]]), single=True,
-                            meta={"controller": {"name": "paper"}})
+    return SimulationResult(
+        t=t,
+        states_all=states[None],
+        inputs_all=inputs[None],
+        metrics=np.zeros((1, 20)),
+        counts=np.zeros((1, 3)),
+        status_codes=np.zeros(1, dtype=np.int64),
+        end_times=np.array([5.0]),
+        plant=np.array([[eps, 1.0]]),
+        single=True,
+        meta={"controller": {"name": "paper"}},
+    )
 
 
 def roa_map(r=6):
     grid = RoaGrid(("theta", "theta_dot"), ((-1.5, 1.5), (-5.0, 5.0)), r, tuple(pvtol.PAPER_X0))
     outcome = np.arange(r * r).reshape(r, r) % len(ROA_OUTCOMES)  # every class present
     settle = np.where(outcome == 0, 10.0 + np.arange(r * r).reshape(r, r), np.nan)
-    return RoaMap(grid, 0.3, outcome, settle, settle, settle, settings={"controller": {"name": "paper"},
-                                                                         "settle_tol": 1e-2})
+    return RoaMap(
+        grid, 0.3, outcome, settle, settle, settle, settings={"controller": {"name": "paper"}, "settle_tol": 1e-2}
+    )
 
 
 def sweep_result(peaks, param="eps"):
     v = np.linspace(0.0, 1.0, len(peaks))
     peaks = np.asarray(peaks, dtype=float)
-    example = {"outcome": np.zeros(len(v), dtype=int), "settling_time": 10 + v, "peak_u1": peaks,
-               "min_u1": -peaks, "peak_u2": peaks * 2}
-    sample = {"converged_fraction": 1 - v / 2, "settling_median": 9 + v, "settling_p95": 12 + v,
-              "peak_u1_median": peaks / 2, "peak_u2_median": peaks}
-    edges = {"lower": None, "upper": {"value": 0.8, "reconverging": {"dense": [(0.85, 0.9)], "grid": []}},
-             "dense_step": 0.01}
-    return SimpleNamespace(param=param, values=v, settings={"n_sample": 4}, example=example, sample=sample,
-                           edges=edges)
+    example = {
+        "outcome": np.zeros(len(v), dtype=int),
+        "settling_time": 10 + v,
+        "peak_u1": peaks,
+        "min_u1": -peaks,
+        "peak_u2": peaks * 2,
+    }
+    sample = {
+        "converged_fraction": 1 - v / 2,
+        "settling_median": 9 + v,
+        "settling_p95": 12 + v,
+        "peak_u1_median": peaks / 2,
+        "peak_u2_median": peaks,
+    }
+    edges = {
+        "lower": None,
+        "upper": {"value": 0.8, "reconverging": {"dense": [(0.85, 0.9)], "grid": []}},
+        "dense_step": 0.01,
+    }
+    return SimpleNamespace(param=param, values=v, settings={"n_sample": 4}, example=example, sample=sample, edges=edges)
 
 
 def margin_result():
     eps = np.linspace(-1.0, 1.0, 21)
     ev = np.array([[complex(-1 + 0.9 * e - 0.1 * k, k) for k in range(6)] for e in eps])
-    return SimpleNamespace(grid=eps, eigenvalues=ev, eps_min=None, eps_max=0.8, controller={"name": "paper"},
-                           interval_text=lambda: "(-inf, 0.8000)")
+    return SimpleNamespace(
+        grid=eps,
+        eigenvalues=ev,
+        eps_min=None,
+        eps_max=0.8,
+        controller={"name": "paper"},
+        interval_text=lambda: "(-inf, 0.8000)",
+    )
 
 
 def comparison(table_peak_u1, conv):
@@ -82,37 +109,81 @@ def comparison(table_peak_u1, conv):
 
 
 def limits_map():
-    return {"u1_max": np.array([1.5, 50.0]), "u2_max": np.array([2.0, 10.0]), "outcome": np.array([[2, 2], [0, 2]]),
-            "u1_min": 0.0, "outcomes": ("converged", "diverged", "left_domain", "undecided")}
+    return {
+        "u1_max": np.array([1.5, 50.0]),
+        "u2_max": np.array([2.0, 10.0]),
+        "outcome": np.array([[2, 2], [0, 2]]),
+        "u1_min": 0.0,
+        "outcomes": ("converged", "diverged", "left_domain", "undecided"),
+    }
 
 
 #: every plot function of pvtol.viz, called on small data: name -> (function(ax or axes) -> Figure,
 #: number of panels or None for ax=)
 FIGURES = {
     "plot_states": (lambda axes=None: plot_states(result(), axes=axes), 6),
-    "plot_states_and_inputs": (lambda axes=None: plot_states_and_inputs({"a": result(0), "b": result(0.3)},
-                                                                        axes=axes), 8),
+    "plot_states_and_inputs": (
+        lambda axes=None: plot_states_and_inputs({"a": result(0), "b": result(0.3)}, axes=axes),
+        8,
+    ),
     "plot_roa_outcomes": (lambda ax=None: plot_roa_outcomes(roa_map(), ax=ax), None),
     "plot_roa_settling": (lambda ax=None: plot_roa_settling(roa_map(), ax=ax), None),
     "plot_margin": (lambda axes=None: plot_margin(margin_result(), axes=axes), 2),
     "plot_sweep": (lambda axes=None: plot_sweep(sweep_result([1.0, 2.0, 5.0]), axes=axes), 6),
     "plot_limits_map": (lambda ax=None: plot_limits_map(limits_map(), ax=ax), None),
-    "plot_comparison": (lambda axes=None: plot_comparison(comparison([[1, 2], [1e16, np.inf], [np.nan, 3]],
-                                                                     [[1, 1], [0.5, 0.5], [1, 1]]), axes=axes), 6),
-    "plot_peak_growth": (lambda axes=None: plot_peak_growth(
-        np.array([1.0, 1.4, 1.5, 1.55]), np.array([2.0, 10.0, 40.0, 300.0]), np.array([3.0, 50.0, 900.0, 1e5]),
-        {"bins": [{"delta_lo": 0.01, "delta_hi": 0.1, "median_u1": 100.0, "max_u1": 300.0, "median_u2": 1e4,
-                   "max_u2": 1e5, "count": 2},
-                  {"delta_lo": 0.1, "delta_hi": 1.0, "median_u1": 5.0, "max_u1": 10.0, "median_u2": 20.0,
-                   "max_u2": 50.0, "count": 2}],
-         "slopes": {"u1": {"median": -1.3}, "u2": {"median": -2.7}}, "fit_delta_max": 1.0, "fit_min_count": 1},
-        axes=axes), 2),
-    "plot_lyapunov": (lambda axes=None: plot_lyapunov(np.linspace(0, 5, 30), np.exp(-np.linspace(0, 5, 30)),
-                                                      -np.exp(-np.linspace(0, 5, 30)), 2.0, axes=axes), 2),
+    "plot_comparison": (
+        lambda axes=None: plot_comparison(
+            comparison([[1, 2], [1e16, np.inf], [np.nan, 3]], [[1, 1], [0.5, 0.5], [1, 1]]), axes=axes
+        ),
+        6,
+    ),
+    "plot_peak_growth": (
+        lambda axes=None: plot_peak_growth(
+            np.array([1.0, 1.4, 1.5, 1.55]),
+            np.array([2.0, 10.0, 40.0, 300.0]),
+            np.array([3.0, 50.0, 900.0, 1e5]),
+            {
+                "bins": [
+                    {
+                        "delta_lo": 0.01,
+                        "delta_hi": 0.1,
+                        "median_u1": 100.0,
+                        "max_u1": 300.0,
+                        "median_u2": 1e4,
+                        "max_u2": 1e5,
+                        "count": 2,
+                    },
+                    {
+                        "delta_lo": 0.1,
+                        "delta_hi": 1.0,
+                        "median_u1": 5.0,
+                        "max_u1": 10.0,
+                        "median_u2": 20.0,
+                        "max_u2": 50.0,
+                        "count": 2,
+                    },
+                ],
+                "slopes": {"u1": {"median": -1.3}, "u2": {"median": -2.7}},
+                "fit_delta_max": 1.0,
+                "fit_min_count": 1,
+            },
+            axes=axes,
+        ),
+        2,
+    ),
+    "plot_lyapunov": (
+        lambda axes=None: plot_lyapunov(
+            np.linspace(0, 5, 30), np.exp(-np.linspace(0, 5, 30)), -np.exp(-np.linspace(0, 5, 30)), 2.0, axes=axes
+        ),
+        2,
+    ),
 }
 #: categorical axes (they name what they list and have no unit): (function, "x" or "y", label start)
-CATEGORICAL = {("plot_sweep", "y", "example outcome"), ("plot_comparison", "x", "case"),
-               ("plot_limits_map", "y", "example outcome")}
+CATEGORICAL = {
+    ("plot_sweep", "y", "example outcome"),
+    ("plot_comparison", "x", "case"),
+    ("plot_limits_map", "y", "example outcome"),
+}
 
 
 def _axis_label(ax, which: str) -> str:
@@ -121,15 +192,28 @@ def _axis_label(ax, which: str) -> str:
     if text:
         return text
     shared = ax.get_shared_x_axes() if which == "x" else ax.get_shared_y_axes()
-    return next((s.get_xlabel() if which == "x" else s.get_ylabel() for s in shared.get_siblings(ax)
-                 if (s.get_xlabel() if which == "x" else s.get_ylabel())), "")
+    return next(
+        (
+            s.get_xlabel() if which == "x" else s.get_ylabel()
+            for s in shared.get_siblings(ax)
+            if (s.get_xlabel() if which == "x" else s.get_ylabel())
+        ),
+        "",
+    )
 
 
 # -- the notation table
 
+
 def test_the_table_writes_states_inputs_eps_and_time_one_way_in_both_unit_systems():
-    assert [_labels.symbol(n) for n in STATE_NAMES] == [r"$x$", r"$y$", r"$\theta$", r"$\dot{x}$", r"$\dot{y}$",
-                                                        r"$\dot{\theta}$"]
+    assert [_labels.symbol(n) for n in STATE_NAMES] == [
+        r"$x$",
+        r"$y$",
+        r"$\theta$",
+        r"$\dot{x}$",
+        r"$\dot{y}$",
+        r"$\dot{\theta}$",
+    ]
     assert _labels.label("theta_dot") == r"$\dot{\theta}$ [rad/T]" and _labels.label("t") == r"$t$ [T]"
     assert _labels.label("eps") == r"$\varepsilon$ [1]" and _labels.equals("eps", 0.3) == r"$\varepsilon$ = 0.3"
     si = {n: _labels.unit(n, "si") for n in ("x", "theta", "x_dot", "theta_dot", "t", "u1", "u2")}
@@ -164,8 +248,9 @@ def test_every_axis_has_a_label_from_the_table_with_a_unit(name):
                 continue
             assert UNIT.search(text), (name, which, text)
             # the symbol and unit are the table's: some table label is a part of this one
-            assert any(u.split(" [")[0] in text and text.endswith("[" + u.split(" [")[1]) for u in units
-                       if " [" in u), (name, which, text)
+            assert any(
+                u.split(" [")[0] in text and text.endswith("[" + u.split(" [")[1]) for u in units if " [" in u
+            ), (name, which, text)
             seen += 1
     assert seen >= 2
 
@@ -176,12 +261,15 @@ def test_no_hand_written_state_or_eps_labels_are_left_in_the_figures():
         fig = draw()
         texts = [t.get_text() for t in fig.findobj(matplotlib.text.Text)]
         for text in texts:
-            assert not re.search(r"\b(eps|epsilon|theta|x_dot|y_dot|theta_dot)\b", text.replace("\\theta", "")
-                                 .replace("\\varepsilon", "")), (name, text)
+            assert not re.search(
+                r"\b(eps|epsilon|theta|x_dot|y_dot|theta_dot)\b",
+                text.replace("\\theta", "").replace("\\varepsilon", ""),
+            ), (name, text)
             assert "ε" not in text and "θ" not in text, (name, text)  # the Unicode spellings are not used
 
 
 # -- Figs. 2-3
+
 
 def test_figs_2_and_3_have_the_reference_lines_at_u1_0_and_theta_pm_pi_2_labelled_once():
     fig = plot_states_and_inputs(result())
@@ -242,6 +330,7 @@ def test_a_runaway_result_does_not_flatten_the_others_in_figs_2_and_3():
 
 # -- ROA maps
 
+
 def test_roa_outcomes_use_the_okabe_ito_colours_distinct_in_greyscale():
     okabe_ito = {"#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7", "#000000"}
     assert set(OUTCOME_COLORS) <= okabe_ito and len(set(OUTCOME_COLORS)) == len(ROA_OUTCOMES)
@@ -274,12 +363,16 @@ def test_roa_settling_uses_a_uniform_colormap_a_labelled_colourbar_and_hatches_t
 
 # -- sweep
 
-@pytest.mark.parametrize("peaks, scale", [
-    ([1.0, 5.0, 50.0], "linear"),          # spans 1.7 decades
-    ([1.0, 5.0, 500.0], "log"),            # 2.7 decades, all > 0
-    ([0.0, 5.0, 5e6], "linear"),           # a zero: no log
-    ([1.0, np.nan, np.inf, 150.0], "log"),  # non-finite values do not count
-])
+
+@pytest.mark.parametrize(
+    "peaks, scale",
+    [
+        ([1.0, 5.0, 50.0], "linear"),  # spans 1.7 decades
+        ([1.0, 5.0, 500.0], "log"),  # 2.7 decades, all > 0
+        ([0.0, 5.0, 5e6], "linear"),  # a zero: no log
+        ([1.0, np.nan, np.inf, 150.0], "log"),  # non-finite values do not count
+    ],
+)
 def test_sweep_input_panels_are_linear_or_log_by_the_rule_never_symlog(peaks, scale):
     fig = plot_sweep(sweep_result(peaks))
     by_label = {ax.get_ylabel(): ax for ax in fig.axes}
@@ -294,6 +387,7 @@ def test_sweep_input_panels_are_linear_or_log_by_the_rule_never_symlog(peaks, sc
 
 # -- compare
 
+
 def test_compare_limits_come_from_the_converging_pairs_beyond_values_are_marked_and_nan_shown():
     comp = comparison([[2.0, 150.0], [1e16, np.inf], [np.nan, 3.0]], [[1, 1], [0.5, 0.5], [1, 1]])
     fig = plot_comparison(comp)
@@ -301,8 +395,7 @@ def test_compare_limits_come_from_the_converging_pairs_beyond_values_are_marked_
     assert ax.get_yscale() == "log"
     # converging pairs (paper, hauser): 2 ... 150 -> the decade below 2/1.5 and two above 150
     assert ax.get_ylim() == pytest.approx((1.0, 1e4))
-    assert axis_limits(comp.table["peak_u1"], "unbounded", comp.table["converged_fraction"] == 1) == \
-        ("log", 1.0, 1e4)
+    assert axis_limits(comp.table["peak_u1"], "unbounded", comp.table["converged_fraction"] == 1) == ("log", 1.0, 1e4)
     beyond = [ln for ln in ax.lines if ln.get_gid() == BEYOND]
     assert len(beyond) == 2 and all(ln.get_ydata()[0] == 1e4 for ln in beyond)  # 1e16 and inf at the edge
     texts = {t.get_text() for t in ax.texts}
@@ -324,6 +417,7 @@ def test_compare_without_a_converging_pair_scales_to_every_finite_value():
 
 
 # -- ax= / axes= and pyplot
+
 
 @pytest.mark.parametrize("name", sorted(FIGURES))
 def test_without_ax_the_figure_is_pyplot_managed(name):
@@ -356,7 +450,7 @@ def test_wrong_axes_are_refused_naming_the_argument(name):
         draw(["a"] * n)
     _, other = plt.subplots(1, 1)
     with pytest.raises(PvtolInputError, match=r"^axes: the Axes must all belong to one figure"):
-        draw(list(grid[:n - 1]) + [other])
+        draw(list(grid[: n - 1]) + [other])
 
 
 @pytest.mark.parametrize("name", [n for n, (_, k) in FIGURES.items() if not k])
@@ -401,12 +495,14 @@ def test_the_cli_closes_its_figures_when_saving_fails(tmp_path, capsys, monkeypa
 
 # ---------------------------------------------------------------- SI units (res.to_si(aircraft))
 
+
 @pytest.fixture(scope="module")
 def fan_run():
     fan = pvtol.Aircraft.preset("ducted-fan").with_length_unit(0.5)  # L != 1 m: a missing scale shows
     x0 = fan.state_from_si([1.0, 2.0, 0.3, 0.0, 0.0, 0.0])
-    res = pvtol.simulate(x0, fan.time_from_si(6.0), **fan.plant_kwargs(),
-                         t_eval=np.linspace(0, fan.time_from_si(6), 61))
+    res = pvtol.simulate(
+        x0, fan.time_from_si(6.0), **fan.plant_kwargs(), t_eval=np.linspace(0, fan.time_from_si(6), 61)
+    )
     return fan, res, res.to_si(fan)
 
 
@@ -414,8 +510,16 @@ def test_figs_of_an_si_result_are_in_si_units_and_si_values(fan_run):
     fan, res, si = fan_run
     fig = plot_states_and_inputs(si)
     by_label = {ax.get_ylabel(): ax for ax in fig.axes}
-    assert set(by_label) == {"$x$ [m]", "$y$ [m]", r"$\theta$ [rad]", "$u_1$ [N]", r"$\dot{x}$ [m/s]",
-                             r"$\dot{y}$ [m/s]", r"$\dot{\theta}$ [rad/s]", "$u_2$ [N m]"}
+    assert set(by_label) == {
+        "$x$ [m]",
+        "$y$ [m]",
+        r"$\theta$ [rad]",
+        "$u_1$ [N]",
+        r"$\dot{x}$ [m/s]",
+        r"$\dot{y}$ [m/s]",
+        r"$\dot{\theta}$ [rad/s]",
+        "$u_2$ [N m]",
+    }
     assert {ax.get_xlabel() for ax in fig.axes} - {""} == {"$t$ [s]"}
     line = by_label["$x$ [m]"].lines[0]
     np.testing.assert_allclose(line.get_xdata(), si.t)

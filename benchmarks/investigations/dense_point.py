@@ -78,8 +78,10 @@ def main(argv=None) -> int:
         row = {k: float(np.median(v)) / (REPS * LANES) * 1e9 for k, v in times.items()}
         row["same_bits"] = bool(np.array_equal(results["one_by_one"], results["kernel"]))
         out[name] = row
-        print(f"{name}: one state at a time {row['one_by_one']:.1f} ns per output, kernel.dense_point "
-              f"{row['kernel']:.1f} ns ({row['one_by_one'] / row['kernel']:.2f}x); same bits: {row['same_bits']}")
+        print(
+            f"{name}: one state at a time {row['one_by_one']:.1f} ns per output, kernel.dense_point "
+            f"{row['kernel']:.1f} ns ({row['one_by_one'] / row['kernel']:.2f}x); same bits: {row['same_bits']}"
+        )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=2)

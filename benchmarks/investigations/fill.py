@@ -37,13 +37,19 @@ def main(argv=None) -> int:
         ap.error("--rounds, --batch and --outputs must be at least 1")
     times = {"numpy": [], "pvtol": []}
     for r in range(args.rounds):
-        for kind in (("numpy", "pvtol") if r % 2 == 0 else ("pvtol", "numpy")):
-            out = subprocess.run([sys.executable, "-c", CHILD, kind, str(args.batch), str(args.outputs)],
-                                 check=True, capture_output=True, text=True).stdout
+        for kind in ("numpy", "pvtol") if r % 2 == 0 else ("pvtol", "numpy"):
+            out = subprocess.run(
+                [sys.executable, "-c", CHILD, kind, str(args.batch), str(args.outputs)],
+                check=True,
+                capture_output=True,
+                text=True,
+            ).stdout
             times[kind].append(float(out))
     gb = args.batch * args.outputs * 8 * 8 / 1e9
-    print(f"first fill of {gb:.2f} GB ({args.batch} trajectories x {args.outputs} outputs x 8 floats), "
-          f"one fresh process each, {args.rounds} rounds:")
+    print(
+        f"first fill of {gb:.2f} GB ({args.batch} trajectories x {args.outputs} outputs x 8 floats), "
+        f"one fresh process each, {args.rounds} rounds:"
+    )
     for kind, label in (("numpy", "np.full, one thread"), ("pvtol", "pvtol's fill, by parts in threads")):
         t = times[kind]
         print(f"  {label:34s} median {np.median(t):.2f} s (from {min(t):.2f} to {max(t):.2f})")

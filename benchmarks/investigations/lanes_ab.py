@@ -50,8 +50,8 @@ def median_interval(values, level: float = 0.95):
     v = sorted(values)
     n = len(v)
     tail, k = 0.0, 0
-    while k < n and tail + math.comb(n, k) / 2 ** n <= (1 - level) / 2:
-        tail += math.comb(n, k) / 2 ** n
+    while k < n and tail + math.comb(n, k) / 2**n <= (1 - level) / 2:
+        tail += math.comb(n, k) / 2**n
         k += 1
     return None if k == 0 else (v[k - 1], v[n - k])
 
@@ -61,6 +61,7 @@ def _baseline_module(rev: str):
     are this checkout's package), from a folder of the temporary directory named by the
     revision's commit: the same file for the same commit, so that its compiled driver is found in
     the cache the next time (until this checkout's package changes)."""
+
     def git(*args):
         return subprocess.run(["git", *args], cwd=ROOT, check=True, capture_output=True, text=True).stdout
 
@@ -68,8 +69,10 @@ def _baseline_module(rev: str):
         sha = git("rev-parse", "--verify", f"{rev}^{{commit}}").strip()
         text = git("show", f"{sha}:pvtol/integrators/lanes.py")
     except (OSError, subprocess.CalledProcessError) as exc:
-        raise SystemExit(f"lanes_ab.py: error: cannot read pvtol/integrators/lanes.py at --baseline {rev}: "
-                         f"{getattr(exc, 'stderr', '') or exc}".strip()) from None
+        raise SystemExit(
+            f"lanes_ab.py: error: cannot read pvtol/integrators/lanes.py at --baseline {rev}: "
+            f"{getattr(exc, 'stderr', '') or exc}".strip()
+        ) from None
     folder = Path(tempfile.gettempdir()) / "pvtol-lanes-ab" / sha
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "lanes_baseline.py"
@@ -97,16 +100,24 @@ def main(argv=None) -> int:
     from pvtol.simulation import lanes as sl
 
     base = _baseline_module(args.baseline)
-    d_base = base.specialized(sl.field, sl.inlined(paper.paper_law), "paper_driver_baseline",
-                              sl.TRIG_GIVEN[id(paper.paper_law)])
+    d_base = base.specialized(
+        sl.field, sl.inlined(paper.paper_law), "paper_driver_baseline", sl.TRIG_GIVEN[id(paper.paper_law)]
+    )
     d_new = sl.paper_driver
     kw = dict(controller="paper", t_final=T_FINAL, rtol=RTOL, atol=ATOL)
-    work = {"batch": (pvtol.Simulator(**kw, t_eval=[0.0, T_FINAL]), _box(args.batch)),
-            "batch_201": (pvtol.Simulator(**kw), _box(args.batch)),
-            "rk4": (pvtol.Simulator(controller="paper", t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0]),
-                    _box(max(1000, args.batch // 5)))}
-    print(f"lanes.py of this checkout against lanes.py of {args.baseline}, paired in one process "
-          f"(rate ratio, this checkout / baseline; above 1: this checkout is faster)", flush=True)
+    work = {
+        "batch": (pvtol.Simulator(**kw, t_eval=[0.0, T_FINAL]), _box(args.batch)),
+        "batch_201": (pvtol.Simulator(**kw), _box(args.batch)),
+        "rk4": (
+            pvtol.Simulator(controller="paper", t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0]),
+            _box(max(1000, args.batch // 5)),
+        ),
+    }
+    print(
+        f"lanes.py of this checkout against lanes.py of {args.baseline}, paired in one process "
+        f"(rate ratio, this checkout / baseline; above 1: this checkout is faster)",
+        flush=True,
+    )
     for name in args.only or list(work):
         sim, x = work[name]
         if sim._lane_driver is not d_new:
@@ -115,8 +126,10 @@ def main(argv=None) -> int:
         for tag, d in (("base", d_base), ("new", d_new)):  # also the compile or the cache load
             sim._lane_driver = d
             res[tag] = sim.run(x)
-        same = all(np.array_equal(np.asarray(getattr(res["base"], a)), np.asarray(getattr(res["new"], a)),
-                                  equal_nan=True) for a in ARRAYS)
+        same = all(
+            np.array_equal(np.asarray(getattr(res["base"], a)), np.asarray(getattr(res["new"], a)), equal_nan=True)
+            for a in ARRAYS
+        )
         ratios = []
         for p in range(args.pairs):
             t = {}
@@ -130,8 +143,11 @@ def main(argv=None) -> int:
         sim._lane_driver = d_new
         ci = median_interval(ratios)
         ci = "" if ci is None else f", 95 % interval of the median {ci[0]:.3f}-{ci[1]:.3f}"
-        print(f"  {name:10s} {np.median(ratios):.3f} (from {min(ratios):.3f} to {max(ratios):.3f}, "
-              f"{args.pairs} pairs{ci}); same bits: {same}", flush=True)
+        print(
+            f"  {name:10s} {np.median(ratios):.3f} (from {min(ratios):.3f} to {max(ratios):.3f}, "
+            f"{args.pairs} pairs{ci}); same bits: {same}",
+            flush=True,
+        )
     return 0
 
 

@@ -49,6 +49,7 @@ INLINED = ("integrators/kernel.py", "_trig.py", "controllers/paper.py", "model/d
 
 # ----------------------------------------------------------------------------- child (under perf)
 
+
 def _child(out: Path, seconds: float, batch: int, rk4: bool, outputs: bool) -> int:
     from numba.core import codegen
     from numba.core.compiler import Flags
@@ -80,8 +81,9 @@ def _child(out: Path, seconds: float, batch: int, rk4: bool, outputs: bool) -> i
     if rk4:
         sim = pvtol.Simulator(controller="paper", t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0])
     else:
-        sim = pvtol.Simulator(controller="paper", t_final=20.0, rtol=1e-8, atol=1e-10,
-                              t_eval=None if outputs else [0.0, 20.0])
+        sim = pvtol.Simulator(
+            controller="paper", t_final=20.0, rtol=1e-8, atol=1e-10, t_eval=None if outputs else [0.0, 20.0]
+        )
     t0 = time.perf_counter()
     sim.run(X[:2048])  # compiles the driver, or loads it
     driver = lanes.paper_driver
@@ -94,8 +96,11 @@ def _child(out: Path, seconds: float, batch: int, rk4: bool, outputs: bool) -> i
     (out / "driver.o").write_bytes(elf[-1])
     addr = overload.library.get_pointer_to_function(name)
     (out / "driver.json").write_text(json.dumps({"name": name, "addr": addr}))
-    print(f"driver ready in {time.perf_counter() - t0:.0f} s; running batches of {batch:,} for {seconds:g} s",
-          file=sys.stderr, flush=True)
+    print(
+        f"driver ready in {time.perf_counter() - t0:.0f} s; running batches of {batch:,} for {seconds:g} s",
+        file=sys.stderr,
+        flush=True,
+    )
     print("ready", flush=True)
     sys.stdin.readline()  # the parent's go, once perf is attached
     t0 = time.perf_counter()
@@ -110,14 +115,17 @@ def _child(out: Path, seconds: float, batch: int, rk4: bool, outputs: bool) -> i
 
 # ----------------------------------------------------------------------------- parent: the report
 
+
 def _code_lines(path: Path) -> dict[int, str]:
     """line -> innermost function name, for every line of a function's body that is a statement
     (docstrings, comments and blank lines left out)."""
     tree = ast.parse(path.read_text())
     skip = set()  # methods, and @intrinsic functions (their bodies run in Python, at compile time)
     for node in ast.walk(tree):
-        if isinstance(node, ast.ClassDef) or (isinstance(node, ast.FunctionDef) and any(
-                getattr(d, "id", getattr(d, "attr", None)) == "intrinsic" for d in node.decorator_list)):
+        if isinstance(node, ast.ClassDef) or (
+            isinstance(node, ast.FunctionDef)
+            and any(getattr(d, "id", getattr(d, "attr", None)) == "intrinsic" for d in node.decorator_list)
+        ):
             skip.update(id(n) for n in ast.walk(node) if isinstance(n, ast.FunctionDef))
     out = {}
     for node in ast.walk(tree):
@@ -151,8 +159,9 @@ def _sections(src: list[str], start: int, end: int) -> dict[int, str]:
 
 def _line_table(obj: Path) -> tuple[list[int], list[int]]:
     """(addresses, lines) of the driver's line table (the object's first compile unit)."""
-    text = subprocess.run(["objdump", "--dwarf=decodedline", str(obj)], check=True, capture_output=True,
-                          text=True).stdout
+    text = subprocess.run(
+        ["objdump", "--dwarf=decodedline", str(obj)], check=True, capture_output=True, text=True
+    ).stdout
     addrs, lines = [], []
     for row in text.splitlines():
         if row.startswith("CU:"):
@@ -166,8 +175,7 @@ def _line_table(obj: Path) -> tuple[list[int], list[int]]:
 
 
 def _size(obj: Path, name: str) -> int:
-    text = subprocess.run(["nm", "-S", "--defined-only", str(obj)], check=True, capture_output=True,
-                          text=True).stdout
+    text = subprocess.run(["nm", "-S", "--defined-only", str(obj)], check=True, capture_output=True, text=True).stdout
     for row in text.splitlines():
         parts = row.split()
         if len(parts) == 4 and parts[3] == name:
@@ -180,8 +188,9 @@ def _report(out: Path, top: int) -> None:
     base = info["addr"]
     size = _size(out / "driver.o", info["name"])
     addrs, lines = _line_table(out / "driver.o")
-    samples = subprocess.run(["perf", "script", "-i", str(out / "perf.data"), "-F", "ip,sym,dso"], check=True,
-                             capture_output=True, text=True).stdout.splitlines()
+    samples = subprocess.run(
+        ["perf", "script", "-i", str(out / "perf.data"), "-F", "ip,sym,dso"], check=True, capture_output=True, text=True
+    ).stdout.splitlines()
     lanes_py = PKG / "integrators" / "lanes.py"
     lanes_src = lanes_py.read_text().splitlines()
     lanes_code = _code_lines(lanes_py)
@@ -207,7 +216,7 @@ def _report(out: Path, top: int) -> None:
             lib = Path(dso.group(1)).name if dso else "?"
             if lib.startswith("perf-") and lib.endswith(".map"):
                 lib = "other compiled code (numba's, pvtol's)"
-            sym = rest[:dso.start()].strip() if dso else rest.strip()
+            sym = rest[: dso.start()].strip() if dso else rest.strip()
             sym = re.sub(r"\+0x[0-9a-f]+$", "", sym)
             outside[f"{lib}: {sym}"] += 1
             continue
@@ -268,16 +277,43 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         kind = ["--rk4"] if args.rk4 else ["--outputs"] if args.outputs else []
-        child = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child", str(out), "--seconds",
-                                  str(args.seconds), "--batch", str(args.batch), *kind], env=env, stdin=subprocess.PIPE,
-                                 stdout=subprocess.PIPE, text=True)
+        child = subprocess.Popen(
+            [
+                sys.executable,
+                str(Path(__file__).resolve()),
+                "--child",
+                str(out),
+                "--seconds",
+                str(args.seconds),
+                "--batch",
+                str(args.batch),
+                *kind,
+            ],
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         try:
             if child.stdout.readline().strip() != "ready":
                 print("profile_lanes.py: error: the profiled process failed before its batches", file=sys.stderr)
                 return 1
             # perf attached to the batches only, not to the compile or the imports before them
-            perf = subprocess.Popen(["perf", "record", "-q", "-e", "cpu-clock", "-F", "1999", "-o",
-                                     str(out / "perf.data"), "-p", str(child.pid)])
+            perf = subprocess.Popen(
+                [
+                    "perf",
+                    "record",
+                    "-q",
+                    "-e",
+                    "cpu-clock",
+                    "-F",
+                    "1999",
+                    "-o",
+                    str(out / "perf.data"),
+                    "-p",
+                    str(child.pid),
+                ]
+            )
             time.sleep(1.0)
             child.stdin.write("go\n")
             child.stdin.flush()
@@ -287,8 +323,11 @@ def main(argv=None) -> int:
             if child.poll() is None:
                 child.kill()
         if code != 0 or perf.returncode != 0:
-            print(f"profile_lanes.py: error: the profiled run failed (exit {code}, perf {perf.returncode}); perf "
-                  "may need /proc/sys/kernel/perf_event_paranoid at 2 or below", file=sys.stderr)
+            print(
+                f"profile_lanes.py: error: the profiled run failed (exit {code}, perf {perf.returncode}); perf "
+                "may need /proc/sys/kernel/perf_event_paranoid at 2 or below",
+                file=sys.stderr,
+            )
             return 1
         _report(out, args.top)
     return 0

@@ -61,6 +61,7 @@ def _workloads() -> dict:
             def record(*call):
                 box["fn"], box["args"] = fn, call
                 return fn(*call)
+
             return record
 
         K.entry_point = capture
@@ -83,7 +84,7 @@ def worker(args) -> int:
 
     w = _workloads()
     real = K.entry_point
-    null = lambda driver: (lambda *a: None)  # noqa: E731
+    null = lambda driver: lambda *a: None  # noqa: E731
     print(json.dumps({"ready": True}), flush=True)
     slices = 10  # a round interleaves the workloads in slices of inner/10 calls: they see the same load
     for _ in sys.stdin:
@@ -107,8 +108,14 @@ class Worker:
     def __init__(self, label: str, path: Path, args):
         cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--inner", str(args.inner)]
         self.label = label
-        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                                     env={**os.environ, "PYTHONPATH": str(path)}, cwd=tempfile.gettempdir())
+        self.proc = subprocess.Popen(
+            cmd,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env={**os.environ, "PYTHONPATH": str(path)},
+            cwd=tempfile.gettempdir(),
+        )
         json.loads(self.proc.stdout.readline())
 
     def round(self) -> dict:
@@ -148,8 +155,10 @@ def main(argv=None) -> int:
             w.close()
     med = {label: {k: float(np.median([t[k] for t in rs])) for k in rs[0]} for label, rs in rounds.items()}
     labels = list(med)
-    print(f"One trajectory of the paper's example, µs per call (median of {args.repeats} rounds of {args.inner} "
-          f"calls; load average {os.getloadavg()[0]:.1f} at the end)\n")
+    print(
+        f"One trajectory of the paper's example, µs per call (median of {args.repeats} rounds of {args.inner} "
+        f"calls; load average {os.getloadavg()[0]:.1f} at the end)\n"
+    )
     head = " | ".join(labels)
     print(f"| workload | {head} |" + (" now / before |" if len(labels) == 2 else ""))
     print("|---|" + "--:|" * len(labels) + ("--:|" if len(labels) == 2 else ""))
@@ -159,13 +168,15 @@ def main(argv=None) -> int:
         rows.insert(4, ("simulate - run", [m[f"{g}/simulate"] - m[f"{g}/run"] for m in med.values()]))
         for name, vals in rows:
             cells = " | ".join(f"{v * 1e6:.1f}" for v in vals)
-            ratio = (f" {vals[1] / vals[0]:.2f} |" if len(vals) == 2 and vals[0] > 0
-                     else (" |" if len(vals) == 2 else ""))
+            ratio = (
+                f" {vals[1] / vals[0]:.2f} |" if len(vals) == 2 and vals[0] > 0 else (" |" if len(vals) == 2 else "")
+            )
             what = "final state" if g == "final" else "201 outputs"
             print(f"| {what}: {name} | {cells} |{ratio}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"medians_s": med, "repeats": args.repeats, "inner": args.inner},
-                                              indent=1))
+        Path(args.json).write_text(
+            json.dumps({"medians_s": med, "repeats": args.repeats, "inner": args.inner}, indent=1)
+        )
     return 0
 
 

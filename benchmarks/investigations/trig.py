@@ -48,6 +48,7 @@ def _loops():
         def run(a, out):
             for i in range(a.size):
                 out[i] = f(a[i])
+
         return run
 
     def loop2(f, g):
@@ -55,6 +56,7 @@ def _loops():
         def run(a, out):
             for i in range(a.size):
                 out[i] = f(a[i]) + g(a[i])
+
         return run
 
     @numba.njit(error_model="numpy")
@@ -70,6 +72,7 @@ def _loops():
             for _ in range(a.size):
                 x = f(x) + 0.5
             out[0] = x
+
         return run
 
     return {
@@ -92,8 +95,10 @@ def speed(n: int, repeats: int) -> dict:
         t_ours = median_time(partial(ours, a, out), repeats) / n * 1e9
         rows[f"compiled loop: {name}" if "chain" not in name else "dependent chain: sin"] = (t_libm, t_ours)
     for name, f, g in (("sin", np.sin, trig.sin), ("cos", np.cos, trig.cos), ("tan", np.tan, trig.tan)):
-        rows[f"NumPy array: {name}"] = (median_time(partial(f, a), repeats) / n * 1e9,
-                                        median_time(partial(g, a), repeats) / n * 1e9)
+        rows[f"NumPy array: {name}"] = (
+            median_time(partial(f, a), repeats) / n * 1e9,
+            median_time(partial(g, a), repeats) / n * 1e9,
+        )
     return rows
 
 
@@ -121,13 +126,13 @@ def accuracy(seed: int = 1) -> dict:
         x = rng.integers(-kmax, kmax + 1, m) * (np.pi / 2)
         return x + rng.integers(-40, 41, m) * np.spacing(np.abs(x) + 1e-300)
 
-    m = 10 ** 6
+    m = 10**6
     sets = {
         "[-pi/4, pi/4]": rng.uniform(-np.pi / 4, np.pi / 4, m),
         "[-2pi, 2pi]": rng.uniform(-2 * np.pi, 2 * np.pi, m),
         "[-1e3, 1e3]": rng.uniform(-1e3, 1e3, m),
         "[-R, R], R = 2^21 pi/2": rng.uniform(-R, R, m),
-        "within 40 ulp of k pi/2, |k| <= 2^21": near(2 ** 21, m),
+        "within 40 ulp of k pi/2, |k| <= 2^21": near(2**21, m),
         "within 40 ulp of k pi/2, |k| <= 100": near(100, m),
         "log-uniform |x| in [1e-300, R]": np.exp(rng.uniform(np.log(1e-300), np.log(R), m)) * rng.choice([-1, 1], m),
         "beyond: [R, 1e9]": rng.uniform(R, 1e9, m // 10),
@@ -139,9 +144,15 @@ def accuracy(seed: int = 1) -> dict:
         evaluate(x, s, c, t)
         xl = x.astype(np.longdouble)
         rs, rc, rt = np.sin(xl), np.cos(xl), np.tan(xl)
-        rows[name] = {"points": x.size, "sin": ulps(s, rs), "cos": ulps(c, rc), "tan": ulps(t, rt),
-                      "libm sin": ulps(np.sin(x), rs), "libm cos": ulps(np.cos(x), rc),
-                      "abs sin/cos": float(max(np.max(np.abs(s - rs)), np.max(np.abs(c - rc))))}
+        rows[name] = {
+            "points": x.size,
+            "sin": ulps(s, rs),
+            "cos": ulps(c, rc),
+            "tan": ulps(t, rt),
+            "libm sin": ulps(np.sin(x), rs),
+            "libm cos": ulps(np.cos(x), rc),
+            "abs sin/cos": float(max(np.max(np.abs(s - rs)), np.max(np.abs(c - rc)))),
+        }
     return rows
 
 
@@ -163,11 +174,15 @@ def main(argv=None) -> int:
     result["speed_ns_per_element"] = {k: {"libm": v[0], "trig": v[1], "ratio": v[0] / v[1]} for k, v in rows.items()}
     if args.accuracy:
         acc = accuracy()
-        print(f"\n{'max error (ulp) against long double':44s} {'sin':>7s} {'cos':>7s} {'tan':>7s}   libm sin/cos   "
-              f"abs err")
+        print(
+            f"\n{'max error (ulp) against long double':44s} {'sin':>7s} {'cos':>7s} {'tan':>7s}   libm sin/cos   "
+            f"abs err"
+        )
         for name, r in acc.items():
-            print(f"{name:44s} {r['sin']:7.3g} {r['cos']:7.3g} {r['tan']:7.3g}   "
-                  f"{r['libm sin']:.3f}/{r['libm cos']:.3f}    {r['abs sin/cos']:.2e}")
+            print(
+                f"{name:44s} {r['sin']:7.3g} {r['cos']:7.3g} {r['tan']:7.3g}   "
+                f"{r['libm sin']:.3f}/{r['libm cos']:.3f}    {r['abs sin/cos']:.2e}"
+            )
         result["accuracy"] = acc
     load1 = os.getloadavg()
     result["load_after"] = load1

@@ -45,15 +45,23 @@ def main() -> int:
     from pvtol.simulation import lanes
     from pvtol.simulation.core import LANE_MIN_BATCH
 
-    drivers = {"own": specialized(lanes.field, lanes.inlined(paper.paper_law), "paper_own_trig_driver"),
-               "shared": lanes.paper_driver}
+    drivers = {
+        "own": specialized(lanes.field, lanes.inlined(paper.paper_law), "paper_own_trig_driver"),
+        "shared": lanes.paper_driver,
+    }
     X = _box(args.batch)
     workloads = {
         "batch, final state": (dict(t_final=T_FINAL, rtol=RTOL, atol=ATOL, t_eval=[0.0, T_FINAL]), X),
-        "rk4, dt 1e-3, 1 s": (dict(t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0]), X[:args.batch // 2]),
-        "theorem chunk": (dict(t_final=DEFAULTS["t_final"], t_eval=[DEFAULTS["t_final"]],
-                               converge_tol=DEFAULTS["converge_tol"], diverge_bound=DEFAULTS["diverge_bound"]),
-                          sobol_states(20_000)),
+        "rk4, dt 1e-3, 1 s": (dict(t_final=1.0, method="rk4", dt=1e-3, t_eval=[0.0, 1.0]), X[: args.batch // 2]),
+        "theorem chunk": (
+            dict(
+                t_final=DEFAULTS["t_final"],
+                t_eval=[DEFAULTS["t_final"]],
+                converge_tol=DEFAULTS["converge_tol"],
+                diverge_bound=DEFAULTS["diverge_bound"],
+            ),
+            sobol_states(20_000),
+        ),
     }
     print(f"{args.pairs} pairs each; ratio = time with its own sin and cos / time shared (median of the pairs)")
     for name, (options, states) in workloads.items():
@@ -61,20 +69,22 @@ def main() -> int:
         for label, driver in drivers.items():
             sims[label] = pvtol.Simulator(**options)
             sims[label]._lane_driver = driver
-            sims[label].run(states[:max(LANE_MIN_BATCH, 256)])  # compiled or loaded before timing
+            sims[label].run(states[: max(LANE_MIN_BATCH, 256)])  # compiled or loaded before timing
         times = {label: [] for label in drivers}
         outs = {}
         for p in range(args.pairs):
-            for label in (("own", "shared") if p % 2 == 0 else ("shared", "own")):
+            for label in ("own", "shared") if p % 2 == 0 else ("shared", "own"):
                 t0 = time.perf_counter()
                 outs[label] = sims[label].run(states).states_all
                 times[label].append(time.perf_counter() - t0)
         ratio = np.array(times["own"]) / np.array(times["shared"])
         same = np.array_equal(outs["own"], outs["shared"], equal_nan=True)
-        print(f"  {name}: own {np.median(times['own']):.3f} s, shared {np.median(times['shared']):.3f} s; "
-              f"ratio {np.median(ratio):.3f} "
-              f"(quartiles {np.percentile(ratio, 25):.3f}-{np.percentile(ratio, 75):.3f}); "
-              f"same bits: {same}")
+        print(
+            f"  {name}: own {np.median(times['own']):.3f} s, shared {np.median(times['shared']):.3f} s; "
+            f"ratio {np.median(ratio):.3f} "
+            f"(quartiles {np.percentile(ratio, 25):.3f}-{np.percentile(ratio, 75):.3f}); "
+            f"same bits: {same}"
+        )
     return 0
 
 

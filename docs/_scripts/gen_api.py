@@ -23,10 +23,15 @@ from public_api import PUBLIC_MODULES, public_names, top_level_home
 import pvtol
 
 nav = []
-index = ["# API reference", "",
-         "Every public name of pvtol, from its docstring. `import pvtol` gives the names below (each imported on "
-         "first use); the subpackages and modules have a page each.", "",
-         "| name | what it is | documented in |", "|---|---|---|"]
+index = [
+    "# API reference",
+    "",
+    "Every public name of pvtol, from its docstring. `import pvtol` gives the names below (each imported on "
+    "first use); the subpackages and modules have a page each.",
+    "",
+    "| name | what it is | documented in |",
+    "|---|---|---|",
+]
 for name in pvtol.__all__:
     if name == "__version__":
         index.append(f"| `pvtol.__version__` | the version, `{pvtol.__version__}` | |")
@@ -34,13 +39,20 @@ for name in pvtol.__all__:
     home = top_level_home(name)
     obj = getattr(pvtol, name)
     doc = inspect.cleandoc(getattr(obj, "__doc__", None) or "") if callable(obj) else ""
-    para = " ".join(doc.split("\n\n")[0].split())             # the docstring's first paragraph, on one line
+    para = " ".join(doc.split("\n\n")[0].split())  # the docstring's first paragraph, on one line
     first = re.split(r"(?<=[.:;])\s", para, maxsplit=1)[0] if callable(obj) else "a constant"
     first = first.replace("|", "\\|")
     page = "index.md" if home == "pvtol._validate" else f"{home}.md"
     index.append(f"| [`pvtol.{name}`][{home}.{name}] | {first} | [`{home}`]({page}) |")
-index += ["", "## `pvtol`: the names of the top level that no subpackage page shows", "",
-          "::: pvtol._validate.PvtolInputError", "    options:", "      show_root_full_path: false", ""]
+index += [
+    "",
+    "## `pvtol`: the names of the top level that no subpackage page shows",
+    "",
+    "::: pvtol._validate.PvtolInputError",
+    "    options:",
+    "      show_root_full_path: false",
+    "",
+]
 with mkdocs_gen_files.open("reference/api/index.md", "w") as f:
     f.write("\n".join(index))
 nav.append("* [pvtol](index.md)")
@@ -48,12 +60,25 @@ nav.append("* [pvtol](index.md)")
 for module in PUBLIC_MODULES:
     mod = importlib.import_module(module)
     names = public_names(module)
-    lines = [f"# `{module}`", "", f"::: {module}", "    options:", "      show_root_heading: false",
-             "      show_root_toc_entry: false"]
+    lines = [
+        f"# `{module}`",
+        "",
+        f"::: {module}",
+        "    options:",
+        "      show_root_heading: false",
+        "      show_root_toc_entry: false",
+    ]
     # a name that is also a submodule (pvtol.model.linearize, the function, shadows pvtol.model.linearize,
     # the module): griffe finds the module, so the object is rendered at the path that defines it
-    shadowed = [n for n in names if importlib.util.find_spec(f"{module}.{n}") is not None
-                and not inspect.ismodule(getattr(mod, n))] if hasattr(mod, "__path__") else []
+    shadowed = (
+        [
+            n
+            for n in names
+            if importlib.util.find_spec(f"{module}.{n}") is not None and not inspect.ismodule(getattr(mod, n))
+        ]
+        if hasattr(mod, "__path__")
+        else []
+    )
     if names:
         lines += ["      members:"] + [f"        - {n}" for n in names if n not in shadowed]
     for n in shadowed:

@@ -34,12 +34,16 @@ def option_rows(parser: argparse.ArgumentParser) -> list[str]:
         if action.nargs == 0:
             value = "(flag)"
         else:
-            value = f"`{action.metavar or action.dest.upper()}`" if not isinstance(action.metavar, tuple) else \
-                " ".join(f"`{m}`" for m in action.metavar)
+            value = (
+                f"`{action.metavar or action.dest.upper()}`"
+                if not isinstance(action.metavar, tuple)
+                else " ".join(f"`{m}`" for m in action.metavar)
+            )
         if action.choices and not action.metavar:
             value = ", ".join(f"`{c}`" for c in action.choices)
-        default = "" if action.default in (None, argparse.SUPPRESS, False) or action.nargs == 0 \
-            else f"`{action.default}`"
+        default = (
+            "" if action.default in (None, argparse.SUPPRESS, False) or action.nargs == 0 else f"`{action.default}`"
+        )
         help_text = (action.help or "") % {"default": action.default, "prog": parser.prog} if action.help else ""
         rows.append(f"| {flags} | {value} | {_escape(default)} | {_escape(help_text)} |")
     return rows
@@ -55,11 +59,18 @@ def subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentPa
 def page() -> str:
     top = build_parser()
     subs = subparsers(top)
-    out = ["# CLI reference", "",
-           "Generated at each build from the parsers of `pvtol` (`pvtol.cli.main.build_parser()`), so it lists "
-           "exactly the commands and options the program accepts, with their help lines. For what the commands "
-           "do and how their output reads, see [the command line](command-line.md).", "",
-           "## pvtol", "", fence(top.format_help(), "text"), ""]
+    out = [
+        "# CLI reference",
+        "",
+        "Generated at each build from the parsers of `pvtol` (`pvtol.cli.main.build_parser()`), so it lists "
+        "exactly the commands and options the program accepts, with their help lines. For what the commands "
+        "do and how their output reads, see [the command line](command-line.md).",
+        "",
+        "## pvtol",
+        "",
+        fence(top.format_help(), "text"),
+        "",
+    ]
     for name in COMMANDS:
         p = subs[name]
         out += [f"## pvtol {name}", "", fence(p.format_usage().strip(), "text"), ""]

@@ -66,9 +66,16 @@ def extended_interval(ctrl, h: float = 1e-5):
 
 names = pvtol.controllers.available()
 comparison = C.compare(names, progress=False, **COMPARE_SIZE)
-cols = {"converged_fraction": "converged (sample)", "roa_converged_fraction": "ROA slice",
-        "settling_median": "median settling", "peak_u1": "worst peak \\|u1\\|", "min_u1": "lowest u1",
-        "peak_u2": "worst peak \\|u2\\|", "effort_median": "median effort", "example_outcome": "paper's example"}
+cols = {
+    "converged_fraction": "converged (sample)",
+    "roa_converged_fraction": "ROA slice",
+    "settling_median": "median settling",
+    "peak_u1": "worst peak \\|u1\\|",
+    "min_u1": "lowest u1",
+    "peak_u2": "worst peak \\|u2\\|",
+    "effort_median": "median effort",
+    "example_outcome": "paper's example",
+}
 rows = {(r["controller"], r["case"]): r for r in comparison.rows()}
 
 nav = ["* [The controllers, side by side](index.md)"]
@@ -77,41 +84,62 @@ for name in names:
     module = sys.modules[cls.__module__]
     ctrl = pvtol.controllers.make(name)
     try:
-        margin_text = (f"Designed on ε = 0 (its default nominal model), hover is locally exponentially stable for the "
-                       f"plant's **{interval(margin.stability_interval(name))}** (`pvtol margin --controller {name}`; "
-                       f"bisection to {margin.DEFAULT_TOL:g}).")
+        margin_text = (
+            f"Designed on ε = 0 (its default nominal model), hover is locally exponentially stable for the "
+            f"plant's **{interval(margin.stability_interval(name))}** (`pvtol margin --controller {name}`; "
+            f"bisection to {margin.DEFAULT_TOL:g})."
+        )
     except pvtol.PvtolInputError as exc:  # dynamic controllers: the same engine on the extended closed loop
         m = extended_interval(ctrl)
-        margin_text = (f"`pvtol margin --controller {name}` takes static state feedback only ({exc}). "
-                       f"This build linearizes the extended closed loop instead (the plant and the controller's "
-                       f"{ctrl.n_states} own states, by central differences of the law's and the field's own "
-                       f"source at hover) and hands J(ε) = J0 + ε J1 to the engine of `pvtol margin`, "
-                       f"`pvtol.analysis.margin.affine_interval`: hover is locally exponentially stable for the "
-                       f"plant's **{interval(m)}** (designed on ε = 0; bisection to {margin.DEFAULT_TOL:g}).")
+        margin_text = (
+            f"`pvtol margin --controller {name}` takes static state feedback only ({exc}). "
+            f"This build linearizes the extended closed loop instead (the plant and the controller's "
+            f"{ctrl.n_states} own states, by central differences of the law's and the field's own "
+            f"source at hover) and hands J(ε) = J0 + ε J1 to the engine of `pvtol margin`, "
+            f"`pvtol.analysis.margin.affine_interval`: hover is locally exponentially stable for the "
+            f"plant's **{interval(m)}** (designed on ε = 0; bisection to {margin.DEFAULT_TOL:g})."
+        )
     recon = reconstruction(module.__doc__ or "")
-    page = [f"# `{name}`: {cls.__name__}", "",
-            f"`pvtol.controllers.make({name!r})`, `pvtol simulate --controller {name}`; "
-            f"class [`pvtol.controllers.{cls.__name__}`][pvtol.controllers.{cls.__name__}], "
-            f"{ctrl.n_states} state(s) of its own. This page is generated at each build from the module's "
-            "docstring and from runs of the code.", ""]
-    page += ["!!! note \"What is a reconstruction\"" if recon else "!!! note \"Reconstruction\"", "",
-             "    " + (recon or "None: this module implements the published law as stated in its source."), ""]
-    page += ["## Linear margin in the plant's ε", "",
-             margin_text, ""]
-    page += ["## In `compare`, at build size", "",
-             f"A small run of the suite of `pvtol compare` ({COMPARE_SIZE['n_sample']} Sobol initial states, a "
-             f"{COMPARE_SIZE['roa_resolution']} × {COMPARE_SIZE['roa_resolution']} ROA slice, "
-             f"{C.T_FINAL:g} time units), computed by this build; the full run (64 states, 16 × 16) is on "
-             "[the controllers, side by side](index.md), with its command.", "",
-             "| case | " + " | ".join(cols.values()) + " |", "|---|" + "--:|" * len(cols)]
+    page = [
+        f"# `{name}`: {cls.__name__}",
+        "",
+        f"`pvtol.controllers.make({name!r})`, `pvtol simulate --controller {name}`; "
+        f"class [`pvtol.controllers.{cls.__name__}`][pvtol.controllers.{cls.__name__}], "
+        f"{ctrl.n_states} state(s) of its own. This page is generated at each build from the module's "
+        "docstring and from runs of the code.",
+        "",
+    ]
+    page += [
+        '!!! note "What is a reconstruction"' if recon else '!!! note "Reconstruction"',
+        "",
+        "    " + (recon or "None: this module implements the published law as stated in its source."),
+        "",
+    ]
+    page += ["## Linear margin in the plant's ε", "", margin_text, ""]
+    page += [
+        "## In `compare`, at build size",
+        "",
+        f"A small run of the suite of `pvtol compare` ({COMPARE_SIZE['n_sample']} Sobol initial states, a "
+        f"{COMPARE_SIZE['roa_resolution']} × {COMPARE_SIZE['roa_resolution']} ROA slice, "
+        f"{C.T_FINAL:g} time units), computed by this build; the full run (64 states, 16 × 16) is on "
+        "[the controllers, side by side](index.md), with its command.",
+        "",
+        "| case | " + " | ".join(cols.values()) + " |",
+        "|---|" + "--:|" * len(cols),
+    ]
     for case in COMPARE_SIZE["cases"]:
         r = rows[(name, case)]
-        cells = [v if isinstance(v, str) else ("—" if not math.isfinite(v) else f"{v:.3g}")
-                 for v in (r[k] for k in cols)]
+        cells = [
+            v if isinstance(v, str) else ("—" if not math.isfinite(v) else f"{v:.3g}") for v in (r[k] for k in cols)
+        ]
         page.append(f"| {case} | " + " | ".join(cells) + " |")
     page += ["", "## Defaults", "", fence(repr(ctrl), "text"), ""]
-    page += ["## Equations and citation (the module's docstring)", "",
-             fence(inspect.cleandoc(module.__doc__ or ""), "text"), ""]
+    page += [
+        "## Equations and citation (the module's docstring)",
+        "",
+        fence(inspect.cleandoc(module.__doc__ or ""), "text"),
+        "",
+    ]
     page += ["## The class", "", fence(inspect.cleandoc(cls.__doc__ or ""), "text"), ""]
     with mkdocs_gen_files.open(f"controllers/{name}.md", "w") as f:
         f.write("\n".join(page))

@@ -13,12 +13,28 @@ import inspect
 
 #: the modules with a page in the API reference, in the order of the site's navigation
 PUBLIC_MODULES = (
-    "pvtol.model", "pvtol.controllers", "pvtol.simulation", "pvtol.integrators", "pvtol.viz", "pvtol.envs",
+    "pvtol.model",
+    "pvtol.controllers",
+    "pvtol.simulation",
+    "pvtol.integrators",
+    "pvtol.viz",
+    "pvtol.envs",
     "pvtol.interop.control",
-    "pvtol.analysis.reproduce", "pvtol.analysis.closed_form", "pvtol.analysis.sampling", "pvtol.analysis.theorem",
-    "pvtol.analysis.ltv", "pvtol.analysis.statistics", "pvtol.analysis.lyapunov", "pvtol.analysis.margin",
-    "pvtol.analysis.sweep", "pvtol.analysis.edges", "pvtol.analysis.roa", "pvtol.analysis.compare",
-    "pvtol.analysis.runner", "pvtol.analysis.store", "pvtol.analysis.schemas",
+    "pvtol.analysis.reproduce",
+    "pvtol.analysis.closed_form",
+    "pvtol.analysis.sampling",
+    "pvtol.analysis.theorem",
+    "pvtol.analysis.ltv",
+    "pvtol.analysis.statistics",
+    "pvtol.analysis.lyapunov",
+    "pvtol.analysis.margin",
+    "pvtol.analysis.sweep",
+    "pvtol.analysis.edges",
+    "pvtol.analysis.roa",
+    "pvtol.analysis.compare",
+    "pvtol.analysis.runner",
+    "pvtol.analysis.store",
+    "pvtol.analysis.schemas",
 )
 
 
@@ -28,8 +44,13 @@ def public_names(module: str) -> list[str]:
     names = getattr(mod, "__all__", None)
     if names is not None:
         return list(names)
-    return [n for n, o in vars(mod).items() if not n.startswith("_") and (inspect.isfunction(o) or inspect.isclass(o))
-            and getattr(o, "__module__", None) == module]
+    return [
+        n
+        for n, o in vars(mod).items()
+        if not n.startswith("_")
+        and (inspect.isfunction(o) or inspect.isclass(o))
+        and getattr(o, "__module__", None) == module
+    ]
 
 
 def top_level_home(name: str) -> str:

@@ -21,7 +21,7 @@ from .._validate import PvtolInputError
 
 #: bits of each coordinate (scipy's default): at most 2**BITS points
 BITS = 30
-MAX_POINTS = 2 ** BITS
+MAX_POINTS = 2**BITS
 #: Joe & Kuo's primitive polynomials and initial direction numbers of dimensions 2, 3, …: (degree
 #: s, the polynomial's inner coefficients a, m_1 … m_s); dimension 1 is the van der Corput sequence
 _JOE_KUO = ((1, 0, (1,)), (2, 1, (1, 3)), (3, 1, (1, 3, 1)), (3, 2, (1, 1, 1)), (4, 1, (1, 1, 3, 3)))
@@ -34,7 +34,7 @@ def direction_numbers(d: int) -> np.ndarray:
         raise ValueError(f"d must be in 1 … {MAX_DIM}, got {d}")
     v = np.zeros((d, BITS), dtype=np.uint64)
     v[0] = [1 << (BITS - 1 - j) for j in range(BITS)]
-    for k, (s, a, m0) in enumerate(_JOE_KUO[:d - 1], start=1):
+    for k, (s, a, m0) in enumerate(_JOE_KUO[: d - 1], start=1):
         m = list(m0)
         for j in range(s, BITS):  # m_j = 2^s m_{j-s} ^ m_{j-s} ^ (XOR of 2^i a_i m_{j-i}, 0 < i < s)
             new = m[j - s] ^ (m[j - s] << s)
@@ -72,8 +72,10 @@ def scrambled_sobol(d: int, seed: int, start: int, count: int) -> np.ndarray:
     """Points start … start + count − 1 (count, d), float64 in [0, 1), of scipy's scrambled Sobol
     engine with this seed (see the module's docstring). Raises PvtolInputError past 2**30 points."""
     if start + count > MAX_POINTS:
-        raise PvtolInputError(f"a Sobol sample has at most 2**{BITS} = {MAX_POINTS:,} points; asked for points "
-                              f"{start:,} … {start + count - 1:,}: use a smaller n")
+        raise PvtolInputError(
+            f"a Sobol sample has at most 2**{BITS} = {MAX_POINTS:,} points; asked for points "
+            f"{start:,} … {start + count - 1:,}: use a smaller n"
+        )
     shift, v = _engine(d, seed)
     if count <= 0:
         return np.zeros((0, d))

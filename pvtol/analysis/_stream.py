@@ -77,7 +77,7 @@ class Columns:
             col = self.arrays.get(name)
             if col is None:
                 col = self.arrays[name] = self._new(name, a.dtype, a.shape[1:])
-            col[offset:offset + len(a)] = a
+            col[offset : offset + len(a)] = a
             release(col)
 
     def close(self) -> None:
@@ -137,8 +137,9 @@ def _compression(a: np.ndarray) -> int:
 def _write_zip(target, arrays: dict, size: int) -> None:
     """An .npz of `arrays` into `target` (a path or a binary file), a block of rows at a time; each
     array deflated or stored (`_compression`), as ``np.load`` reads either."""
-    with zipfile.ZipFile(target, mode="w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_LEVEL,
-                         allowZip64=True) as zf:
+    with zipfile.ZipFile(
+        target, mode="w", compression=zipfile.ZIP_DEFLATED, compresslevel=NPZ_LEVEL, allowZip64=True
+    ) as zf:
         for name, a in arrays.items():
             a = a if isinstance(a, np.ndarray) else np.asarray(a)
             zf.compression = _compression(a)  # the method of the members opened from now on
@@ -179,6 +180,7 @@ def columns(n: int, folder=None):
 
 # ---------------------------------------------------------------- exact order statistics
 
+
 def float_keys(v: np.ndarray) -> np.ndarray:
     """uint64 keys with the order of the float64 values (finite or infinite, not NaN)."""
     b = np.ascontiguousarray(v, dtype=np.float64).view(np.uint64)
@@ -218,8 +220,8 @@ def order_statistics(source: Source, n: int, wanted: Sequence[tuple[int, int]], 
     prefix = np.zeros(len(wanted), dtype=np.uint64)
     width = 1 << _BITS
     for level in range(_PASSES):
-        known = _BITS * level                      # bits of the key already fixed
-        shift = np.uint64(64 - known - _BITS)      # position of this pass's digit
+        known = _BITS * level  # bits of the key already fixed
+        shift = np.uint64(64 - known - _BITS)  # position of this pass's digit
         combo = (grp << np.uint64(known)) | prefix if known else grp
         uniq, slot = np.unique(combo, return_inverse=True)
         hist = np.zeros(len(uniq) * width, dtype=np.int64)
@@ -234,7 +236,7 @@ def order_statistics(source: Source, n: int, wanted: Sequence[tuple[int, int]], 
             digit = ((key >> shift) & np.uint64(width - 1)).astype(np.int64)
             hist += np.bincount(pos[hit] * width + digit[hit], minlength=hist.size)
         for t in range(len(wanted)):
-            cum = np.cumsum(hist[slot[t] * width:(slot[t] + 1) * width])
+            cum = np.cumsum(hist[slot[t] * width : (slot[t] + 1) * width])
             d = int(np.searchsorted(cum, rank[t], side="right"))
             if d >= width:
                 raise ValueError(f"order_statistics: rank {wanted[t][1]} is beyond group {wanted[t][0]}'s count")
@@ -283,5 +285,19 @@ def percentiles_of(source: Source, n: int, n_groups: int, qs: Sequence[float], s
     return out
 
 
-__all__ = ["BLOCK", "IN_MEMORY_ROWS", "Columns", "blocks", "columns", "float_keys", "group_counts", "key_values",
-           "npz_bytes", "order_statistics", "percentiles_of", "read", "release", "write_npz"]
+__all__ = [
+    "BLOCK",
+    "IN_MEMORY_ROWS",
+    "Columns",
+    "blocks",
+    "columns",
+    "float_keys",
+    "group_counts",
+    "key_values",
+    "npz_bytes",
+    "order_statistics",
+    "percentiles_of",
+    "read",
+    "release",
+    "write_npz",
+]

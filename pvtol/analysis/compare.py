@@ -62,8 +62,18 @@ CASES: dict[str, dict] = {
 }
 
 #: the columns of the comparison, in order
-METRICS = ("converged_fraction", "settling_median", "settling_p95", "peak_u1", "min_u1", "peak_u2",
-           "effort_median", "example_outcome", "example_settling", "roa_converged_fraction")
+METRICS = (
+    "converged_fraction",
+    "settling_median",
+    "settling_p95",
+    "peak_u1",
+    "min_u1",
+    "peak_u2",
+    "effort_median",
+    "example_outcome",
+    "example_settling",
+    "roa_converged_fraction",
+)
 
 
 def sample_states(n: int, seed: int = 0) -> np.ndarray:
@@ -87,7 +97,7 @@ def sample_states(n: int, seed: int = 0) -> np.ndarray:
         Past the 2**30 points of the sequence.
     """
     m = max(0, int(np.ceil(np.log2(max(n, 1)))))
-    return sobol_states(2 ** m, BOX, seed)
+    return sobol_states(2**m, BOX, seed)
 
 
 def roa_slice(resolution: int) -> np.ndarray:
@@ -135,8 +145,16 @@ def run_pair(payload: dict) -> dict[str, np.ndarray]:
     eps = float(case.get("eps", 0.0))
     ctrl = _controllers.make(payload["controller"], model=Params(eps=eps))
     states = np.vstack([np.array(PAPER_X0)[None], payload["sample"], payload["roa"]])
-    m = simulate_metrics({"x0": states, "t_final": T_FINAL, "eps": eps, "controller": ctrl, **_case_kwargs(case),
-                          **payload.get("options", {})})
+    m = simulate_metrics(
+        {
+            "x0": states,
+            "t_final": T_FINAL,
+            "eps": eps,
+            "controller": ctrl,
+            **_case_kwargs(case),
+            **payload.get("options", {}),
+        }
+    )
     outcome = classify(m["status"])
     n_sample = len(payload["sample"])
     ex, smp, roa = slice(0, 1), slice(1, 1 + n_sample), slice(1 + n_sample, None)
@@ -174,9 +192,10 @@ class Comparison:
     roa_resolution : int
         Cells per axis of the ROA slice.
     """
+
     controllers: tuple[str, ...]
     cases: tuple[str, ...]
-    table: dict[str, np.ndarray]   # metric → (n_controllers, n_cases)
+    table: dict[str, np.ndarray]  # metric → (n_controllers, n_cases)
     n_sample: int
     roa_resolution: int
 
@@ -199,12 +218,22 @@ class Comparison:
         -------
         dict
         """
-        return {"controllers": self.controllers, "cases": self.cases, "n_sample": self.n_sample,
-                "roa_resolution": self.roa_resolution,
-                "settings": {"t_final": T_FINAL, "converge_tol": CONVERGE_TOL, "noise_converge_tol": NOISE_CONVERGE_TOL,
-                             "noise_sigma": NOISE_SIGMA, "method": "dop853", "cases": CASES,
-                             "box": {"low": BOX_LO.tolist(), "high": BOX_HI.tolist()}},
-                "rows": self.rows()}
+        return {
+            "controllers": self.controllers,
+            "cases": self.cases,
+            "n_sample": self.n_sample,
+            "roa_resolution": self.roa_resolution,
+            "settings": {
+                "t_final": T_FINAL,
+                "converge_tol": CONVERGE_TOL,
+                "noise_converge_tol": NOISE_CONVERGE_TOL,
+                "noise_sigma": NOISE_SIGMA,
+                "method": "dop853",
+                "cases": CASES,
+                "box": {"low": BOX_LO.tolist(), "high": BOX_HI.tolist()},
+            },
+            "rows": self.rows(),
+        }
 
     def tables_markdown(self) -> str:
         """Every metric's table, each under a "### metric" heading.
@@ -231,19 +260,27 @@ class Comparison:
         from .report import OUTCOMES as OUTCOME_WORDS
         from .report import UNITS, Report
 
-        settings = [f"controllers: {', '.join(self.controllers)}", f"cases: {', '.join(self.cases)}",
-                    f"horizon t_final = {T_FINAL:g}; early stop at ||state|| < {CONVERGE_TOL:g} (under noise "
-                    f"< {NOISE_CONVERGE_TOL:g}); the simulator's defaults otherwise (dop853, rtol 1e-8, atol 1e-10, "
-                    "settle_tol 1e-2, diverge_bound 1e6)",
-                    f"sample: {self.n_sample} scrambled-Sobol states (seed 0) in x, y in [-5, 5], theta in "
-                    "[-pi/3, pi/3], x_dot, y_dot in [-3, 3], theta_dot in [-1, 1]",
-                    f"ROA slice: {self.roa_resolution} x {self.roa_resolution} cell centres of theta x theta_dot over "
-                    "(-pi/2, pi/2) x [-5, 5], the other states at the paper's x0"]
+        settings = [
+            f"controllers: {', '.join(self.controllers)}",
+            f"cases: {', '.join(self.cases)}",
+            f"horizon t_final = {T_FINAL:g}; early stop at ||state|| < {CONVERGE_TOL:g} (under noise "
+            f"< {NOISE_CONVERGE_TOL:g}); the simulator's defaults otherwise (dop853, rtol 1e-8, atol 1e-10, "
+            "settle_tol 1e-2, diverge_bound 1e6)",
+            f"sample: {self.n_sample} scrambled-Sobol states (seed 0) in x, y in [-5, 5], theta in "
+            "[-pi/3, pi/3], x_dot, y_dot in [-3, 3], theta_dot in [-1, 1]",
+            f"ROA slice: {self.roa_resolution} x {self.roa_resolution} cell centres of theta x theta_dot over "
+            "(-pi/2, pi/2) x [-5, 5], the other states at the paper's x0",
+        ]
         alt = {"compare.png": "comparison", "example.png": "example"}
         results = self.tables_markdown() + "".join(f"\n\n![{alt.get(f, f.rsplit('.', 1)[0])}]({f})" for f in figures)
-        return Report("Every controller on one suite", settings, results,
-                      {**REPORT_DEFINITIONS, **OUTCOME_WORDS, **METRIC_WORDS}, dict(UNITS),
-                      source="pvtol.analysis.compare.compare")
+        return Report(
+            "Every controller on one suite",
+            settings,
+            results,
+            {**REPORT_DEFINITIONS, **OUTCOME_WORDS, **METRIC_WORDS},
+            dict(UNITS),
+            source="pvtol.analysis.compare.compare",
+        )
 
     def summary_text(self) -> str:
         """What the command line prints: the converged fractions, controllers × cases.
@@ -269,21 +306,24 @@ class Comparison:
         fmt = (lambda v: OUTCOMES[int(v)]) if metric == "example_outcome" else (lambda v: f"{v:.3g}")
         lines = ["| controller | " + " | ".join(self.cases) + " |", "|---|" + "--:|" * len(self.cases)]
         for i, c in enumerate(self.controllers):
-            lines.append(f"| {c} | " + " | ".join(fmt(v) if np.isfinite(v) else "—" for v in self.table[metric][i])
-                         + " |")
+            lines.append(
+                f"| {c} | " + " | ".join(fmt(v) if np.isfinite(v) else "—" for v in self.table[metric][i]) + " |"
+            )
         return "\n".join(lines)
 
 
 #: the words of a comparison report: the columns of compare.csv
 REPORT_DEFINITIONS = {
     "controller, case": "the pair of the row; the case changes one thing from the nominal (eps = 0, continuous "
-                        "feedback, no limits, no noise): eps=E the plant's eps (every law told it; paper ignores it), "
-                        "hold=H sample-and-hold, thrust[0,4] u1 in [0, 4], noise sigma 0.01 on every state with hold "
-                        "10 ms",
+    "feedback, no limits, no noise): eps=E the plant's eps (every law told it; paper ignores it), "
+    "hold=H sample-and-hold, thrust[0,4] u1 in [0, 4], noise sigma 0.01 on every state with hold "
+    "10 ms",
     "converged_fraction": "the share of the Sobol sample that converged",
     "settling_median, settling_p95": "median / 95th percentile settling time of the converged sample states",
-    "peak_u1": "the largest peak |u1| over the sample", "min_u1": "the lowest u1 over the sample",
-    "peak_u2": "the largest peak |u2| over the sample", "effort_median": "the median control effort over the sample",
+    "peak_u1": "the largest peak |u1| over the sample",
+    "min_u1": "the lowest u1 over the sample",
+    "peak_u2": "the largest peak |u2| over the sample",
+    "effort_median": "the median control effort over the sample",
     "example_outcome, example_settling": "the paper's example (2, 4, pi/3, 3, 1, 1): outcome and settling time",
     "roa_converged_fraction": "the share of the theta x theta_dot slice (-pi/2, pi/2) x [-5, 5] that converged",
 }
@@ -306,13 +346,34 @@ def _names(what: str, value, valid: list[str]) -> tuple[str, ...]:
 
 
 #: what the cases set themselves (CASES), refused as options of compare, and the output time
-FIXED = {"eps": "the case", "hold": "the case", "u_min": "the case", "u_max": "the case", "noise": "the case",
-         "converge_tol": "the case", "t_eval": "[T_FINAL]"}
+FIXED = {
+    "eps": "the case",
+    "hold": "the case",
+    "u_min": "the case",
+    "u_max": "the case",
+    "noise": "the case",
+    "converge_tol": "the case",
+    "t_eval": "[T_FINAL]",
+}
 
 
-def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, cases=None, folder=None,
-            resume: bool = False, scheduler: str | None = None, progress: bool = True, plant=None, integration=None,
-            sampling=None, limits=None, outcomes=None, **options) -> Comparison:
+def compare(
+    controllers=None,
+    *,
+    n_sample: int = 64,
+    roa_resolution: int = 16,
+    cases=None,
+    folder=None,
+    resume: bool = False,
+    scheduler: str | None = None,
+    progress: bool = True,
+    plant=None,
+    integration=None,
+    sampling=None,
+    limits=None,
+    outcomes=None,
+    **options,
+) -> Comparison:
     """Run the suite for each controller (default: all registered) and each case (default: all).
 
     Parameters
@@ -350,25 +411,50 @@ def compare(controllers=None, *, n_sample: int = 64, roa_resolution: int = 16, c
     PvtolInputError
         For an invalid argument or option.
     """
-    _, extra = analysis_options("compare", {"plant": plant, "integration": integration, "sampling": sampling,
-                                            "limits": limits, "outcomes": outcomes}, options, defaults={},
-                                fixed=FIXED)
+    _, extra = analysis_options(
+        "compare",
+        {"plant": plant, "integration": integration, "sampling": sampling, "limits": limits, "outcomes": outcomes},
+        options,
+        defaults={},
+        fixed=FIXED,
+    )
     names = _names("controller", controllers, _controllers.available())
     case_names = _names("case", cases, list(CASES))
     # sample_states rounds n_sample up to a power of 2
     n_sample = whole_number("n_sample", n_sample, least=1, most=MAX_POINTS)
     roa_resolution = whole_number("roa_resolution", roa_resolution, least=1)
-    rows = 2 ** math.ceil(math.log2(n_sample)) + roa_resolution ** 2 + 1  # states of each job
+    rows = 2 ** math.ceil(math.log2(n_sample)) + roa_resolution**2 + 1  # states of each job
     ns, rr = label("n_sample"), label("roa_resolution")
-    check_memory(f"{ns} = {n_sample} and {rr} = {roa_resolution} ({rows} initial states per run)",
-                 8.0 * 4 * rows * (N_STATES + len(METRIC_KEYS) + 6), f"use a smaller {ns} or {rr}")
+    check_memory(
+        f"{ns} = {n_sample} and {rr} = {roa_resolution} ({rows} initial states per run)",
+        8.0 * 4 * rows * (N_STATES + len(METRIC_KEYS) + 6),
+        f"use a smaller {ns} or {rr}",
+    )
     sample = sample_states(n_sample)
     roa = roa_slice(roa_resolution)
-    jobs = [{"controller": c, "case": k, "sample": sample, "roa": roa, **({"options": extra} if extra else {})}
-            for c in names for k in case_names]
-    settings = {"controllers": names, "cases": case_names, "n_sample": len(sample), "roa": roa_resolution,
-                "t_final": T_FINAL, **({"options": extra} if extra else {})}
-    out = run_chunks(run_pair, jobs, folder=folder, settings=settings, resume=resume, scheduler=scheduler,
-                     progress=progress, desc="compare", rows=lambda job: 1)
+    jobs = [
+        {"controller": c, "case": k, "sample": sample, "roa": roa, **({"options": extra} if extra else {})}
+        for c in names
+        for k in case_names
+    ]
+    settings = {
+        "controllers": names,
+        "cases": case_names,
+        "n_sample": len(sample),
+        "roa": roa_resolution,
+        "t_final": T_FINAL,
+        **({"options": extra} if extra else {}),
+    }
+    out = run_chunks(
+        run_pair,
+        jobs,
+        folder=folder,
+        settings=settings,
+        resume=resume,
+        scheduler=scheduler,
+        progress=progress,
+        desc="compare",
+        rows=lambda job: 1,
+    )
     table = {m: out[m].reshape(len(names), len(case_names)) for m in METRICS}
     return Comparison(names, case_names, table, len(sample), roa_resolution)

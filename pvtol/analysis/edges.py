@@ -45,12 +45,21 @@ BATCHED = ("eps", "gravity")
 #: values per batched simulate call of a dense check (bounds the memory of the sweep's REST_DT grid)
 DENSE_BATCH = 512
 #: how the edges are found, for reports (format with dense_step and tol)
-EDGE_METHOD = ("from the converging grid value nearest the nominal outward to the first grid failure; every value "
-               "between checked at resolution {dense_step:g}; the first failure from the nominal bisected to {tol:g}")
+EDGE_METHOD = (
+    "from the converging grid value nearest the nominal outward to the first grid failure; every value "
+    "between checked at resolution {dense_step:g}; the first failure from the nominal bisected to {tol:g}"
+)
 
 
-def example_outcome(setup: Setup, *, controller="paper", x0=PAPER_X0, t_final=DEFAULT_T_FINAL,
-                    converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL) -> int:
+def example_outcome(
+    setup: Setup,
+    *,
+    controller="paper",
+    x0=PAPER_X0,
+    t_final=DEFAULT_T_FINAL,
+    converge_tol=DEFAULT_CONVERGE_TOL,
+    settle_tol=DEFAULT_SETTLE_TOL,
+) -> int:
     """The outcome code (index into OUTCOMES) of one trajectory under setup.
 
     Parameters
@@ -80,9 +89,18 @@ def example_outcome(setup: Setup, *, controller="paper", x0=PAPER_X0, t_final=DE
     return int(out["outcome"][0])
 
 
-def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0=PAPER_X0,
-                     t_final=DEFAULT_T_FINAL, converge_tol=DEFAULT_CONVERGE_TOL,
-                     settle_tol=DEFAULT_SETTLE_TOL, progress: bool = False) -> np.ndarray:
+def example_outcomes(
+    param: str,
+    values,
+    setup: Setup,
+    *,
+    controller="paper",
+    x0=PAPER_X0,
+    t_final=DEFAULT_T_FINAL,
+    converge_tol=DEFAULT_CONVERGE_TOL,
+    settle_tol=DEFAULT_SETTLE_TOL,
+    progress: bool = False,
+) -> np.ndarray:
     """The example's outcome code at each of ``values`` of ``param`` (the rest at setup), the same
     as `example_outcome` value by value. eps and gravity (which pvtol.simulate takes per
     trajectory) run batched, DENSE_BATCH values a call; the other parameters one call a value.
@@ -115,7 +133,7 @@ def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0
     values = np.asarray(values, dtype=float).ravel()
     example = dict(controller=controller, x0=x0, t_final=t_final, converge_tol=converge_tol, settle_tol=settle_tol)
     batched = np.full(values.size, param in BATCHED)
-    if param == "gravity":   # at g = g_nominal a run stops early at converge_tol; a mismatched one does not
+    if param == "gravity":  # at g = g_nominal a run stops early at converge_tol; a mismatched one does not
         batched &= values != setup.g_nominal
     codes = np.empty(values.size, dtype=np.int64)
     bar = tqdm(total=values.size, desc=f"dense check of {param}", unit="value", disable=not progress, leave=False)
@@ -137,8 +155,9 @@ def example_outcomes(param: str, values, setup: Setup, *, controller="paper", x0
     return codes
 
 
-def refine_edge(param: str, good: float, bad: float, setup: Setup, *, tol: float = DEFAULT_EDGE_TOL,
-                **example) -> tuple[float, float, int]:
+def refine_edge(
+    param: str, good: float, bad: float, setup: Setup, *, tol: float = DEFAULT_EDGE_TOL, **example
+) -> tuple[float, float, int]:
     """Bisect between a value where the example converges (good) and one where it does not (bad)
     to |bad − good| <= tol. Returns (good, bad, outcome code at bad): every value it checked up to
     good converged, bad is the first it checked that did not. Between good and bad the outcome
@@ -210,8 +229,10 @@ def dense_step_for(values, dense_step: float | None = None) -> float:
         return span / (v.size - 1) / DENSE_PER_STEP if span > 0 else DEFAULT_EDGE_TOL
     step = finite_float("dense_step", dense_step, positive=True)
     if span / step > MAX_DENSE:
-        raise PvtolInputError(f"{label('dense_step')} = {step:g} puts {span / step:.0f} values in the grid's span "
-                              f"{span:g}; at most {MAX_DENSE}: use a larger --dense-step")
+        raise PvtolInputError(
+            f"{label('dense_step')} = {step:g} puts {span / step:.0f} values in the grid's span "
+            f"{span:g}; at most {MAX_DENSE}: use a larger --dense-step"
+        )
     return step
 
 
@@ -221,8 +242,17 @@ def _windows(values: np.ndarray, ok: np.ndarray) -> list[list[float]]:
     return [sorted([float(values[a]), float(values[b - 1])]) for a, b in zip(flips[::2], flips[1::2])]
 
 
-def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, tol: float = DEFAULT_EDGE_TOL,
-              progress: bool = False, **example) -> dict:
+def edge_side(
+    param: str,
+    outward,
+    codes,
+    setup: Setup,
+    *,
+    dense_step: float,
+    tol: float = DEFAULT_EDGE_TOL,
+    progress: bool = False,
+    **example,
+) -> dict:
     """The edge on one side. outward: grid values from the anchor (where the example converges)
     outward, codes: the example's outcome at each. Walks to the first grid failure, checks every
     value anchor ± k dense_step before it (to the grid's end if none fails), takes the first
@@ -270,25 +300,48 @@ def edge_side(param: str, outward, codes, setup: Setup, *, dense_step: float, to
     end = float(outward[j])
     n = max(0, math.ceil(abs(end - anchor) / dense_step - 1e-9) - 1)
     lattice = anchor + math.copysign(dense_step, end - anchor) * np.arange(1, n + 1)
-    lattice = np.array([float(f"{x:.15g}") for x in lattice])   # 0.1425, not 0.14250000000000002
+    lattice = np.array([float(f"{x:.15g}") for x in lattice])  # 0.1425, not 0.14250000000000002
     dense = np.concatenate([[anchor], lattice, [end]])
-    dense_codes = np.concatenate([[0], example_outcomes(param, lattice, setup, progress=progress, **example),
-                                  [codes[j]]])
-    out = {"anchor": anchor, "dense_step": dense_step, "dense_checked": int(n), "value": None,
-           "converges_to_grid_end": None, "first_failure": None, "beyond": None,
-           "grid": [float(outward[j - 1]), end] if fails.size else None}
+    dense_codes = np.concatenate(
+        [[0], example_outcomes(param, lattice, setup, progress=progress, **example), [codes[j]]]
+    )
+    out = {
+        "anchor": anchor,
+        "dense_step": dense_step,
+        "dense_checked": int(n),
+        "value": None,
+        "converges_to_grid_end": None,
+        "first_failure": None,
+        "beyond": None,
+        "grid": [float(outward[j - 1]), end] if fails.size else None,
+    }
     f = np.flatnonzero(dense_codes != 0)
     if f.size == 0:
         return {**out, "converges_to_grid_end": end, "reconverging": {"dense": [], "grid": []}}
     f = int(f[0])
     good, bad, code = refine_edge(param, float(dense[f - 1]), float(dense[f]), setup, tol=tol, **example)
-    return {**out, "value": good, "first_failure": bad, "beyond": OUTCOMES[code],
-            "reconverging": {"dense": _windows(dense[f + 1:], dense_codes[f + 1:] == 0),
-                             "grid": _windows(outward[j + 1:], codes[j + 1:] == 0)}}
+    return {
+        **out,
+        "value": good,
+        "first_failure": bad,
+        "beyond": OUTCOMES[code],
+        "reconverging": {
+            "dense": _windows(dense[f + 1 :], dense_codes[f + 1 :] == 0),
+            "grid": _windows(outward[j + 1 :], codes[j + 1 :] == 0),
+        },
+    }
 
 
-def find_edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, tol: float, dense_step: float,
-               example: dict, progress: bool = False) -> dict:
+def find_edges(
+    param: str,
+    values: np.ndarray,
+    codes: np.ndarray,
+    setup: Setup,
+    tol: float,
+    dense_step: float,
+    example: dict,
+    progress: bool = False,
+) -> dict:
     """Both edges of a sweep: from the anchor, the converging grid value nearest the nominal (the
     largest or smallest converging one for a nominal ±inf), `edge_side` downward and upward.
 
@@ -323,8 +376,14 @@ def find_edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, 
         If a value gives an invalid setup.
     """
     spec = PARAMS[param]
-    out = {"anchor": None, "lower": None, "upper": None, "tol": tol, "dense_step": dense_step,
-           "method": EDGE_METHOD.format(dense_step=dense_step, tol=tol)}
+    out = {
+        "anchor": None,
+        "lower": None,
+        "upper": None,
+        "tol": tol,
+        "dense_step": dense_step,
+        "method": EDGE_METHOD.format(dense_step=dense_step, tol=tol),
+    }
     order = np.argsort(values, kind="stable")
     values, codes = values[order], codes[order]
     conv = np.flatnonzero(codes == 0)
@@ -336,8 +395,9 @@ def find_edges(param: str, values: np.ndarray, codes: np.ndarray, setup: Setup, 
         anchor = int(conv[np.argmin(np.abs(values[conv] - spec.nominal))])
     out["anchor"] = float(values[anchor])
     for side, part in (("lower", slice(anchor, None, -1)), ("upper", slice(anchor, None))):
-        out[side] = edge_side(param, values[part], codes[part], setup, dense_step=dense_step, tol=tol,
-                              progress=progress, **example)
+        out[side] = edge_side(
+            param, values[part], codes[part], setup, dense_step=dense_step, tol=tol, progress=progress, **example
+        )
     return out
 
 
@@ -366,7 +426,8 @@ def side_text(side: str, e: dict, max_windows: int | None = 3) -> str:
     claim = f"every value in [{span[0]:.6g}, {span[1]:.6g}] converges at resolution {e['dense_step']:g}"
     if e["value"] is None:
         return f"{side}: converges to the grid's end {span[side == 'upper']:.6g}" + (
-            f" ({claim})" if span[0] < span[1] else "")
+            f" ({claim})" if span[0] < span[1] else ""
+        )
     again = []
     for kind in ("dense", "grid"):
         w = e["reconverging"][kind]
@@ -378,8 +439,17 @@ def side_text(side: str, e: dict, max_windows: int | None = 3) -> str:
     return f"{side}: {e['value']:.6g} (first failure {e['first_failure']:.6g}: {e['beyond']}; {again}; {claim})"
 
 
-def example_edge(param: str, *, start: float, stop: float, step: float, setup: Setup = Setup(),  # noqa: B008 - a frozen Setup
-                 tol: float = DEFAULT_EDGE_TOL, dense_step: float | None = None, **example) -> dict:
+def example_edge(
+    param: str,
+    *,
+    start: float,
+    stop: float,
+    step: float,
+    setup: Setup = Setup(),
+    tol: float = DEFAULT_EDGE_TOL,
+    dense_step: float | None = None,
+    **example,
+) -> dict:
     """The paper's example only: the edge from ``start`` (which must converge) toward ``stop``
     on the grid start, start ± step, …, stop, found as a sweep's (`edge_side`: first grid
     failure, dense check at resolution dense_step, default step / DENSE_PER_STEP, bisection to
@@ -419,12 +489,24 @@ def example_edge(param: str, *, start: float, stop: float, step: float, setup: S
     if codes[0] != 0:
         raise PvtolInputError(f"the example does not converge at the start {param} = {values[0]:g}")
     side = edge_side(param, values, codes, setup, dense_step=dense_step, tol=tol, **example)
-    return {"param": param, "setup": setup.to_dict(), "grid": [float(values[0]), float(values[-1]), float(step)],
-            "last_converging": float(values[np.flatnonzero(codes == 0)[-1]]), **side}
+    return {
+        "param": param,
+        "setup": setup.to_dict(),
+        "grid": [float(values[0]), float(values[-1]), float(step)],
+        "last_converging": float(values[np.flatnonzero(codes == 0)[-1]]),
+        **side,
+    }
 
 
-def largest_hold(eps: float = 0.0, *, step: float = 0.001, stop: float = 0.5, tol: float = DEFAULT_EDGE_TOL,
-                 dense_step: float | None = None, **example) -> dict:
+def largest_hold(
+    eps: float = 0.0,
+    *,
+    step: float = 0.001,
+    stop: float = 0.5,
+    tol: float = DEFAULT_EDGE_TOL,
+    dense_step: float | None = None,
+    **example,
+) -> dict:
     """Largest sample-and-hold period h (zero-order hold, first sample at t = 0) up to which the
     paper's example converges at every h checked, for a plant with ε: `example_edge` from
     h = step toward stop (the outcome flips back and forth beyond it: see "reconverging").
@@ -452,9 +534,22 @@ def largest_hold(eps: float = 0.0, *, step: float = 0.001, stop: float = 0.5, to
     PvtolInputError
         If the grid is invalid or the example does not converge at h = step.
     """
-    return example_edge("hold", start=step, stop=stop, step=step, setup=Setup(eps=eps), tol=tol,
-                        dense_step=dense_step, **example)
+    return example_edge(
+        "hold", start=step, stop=stop, step=step, setup=Setup(eps=eps), tol=tol, dense_step=dense_step, **example
+    )
 
 
-__all__ = ["BATCHED", "DENSE_BATCH", "EDGE_METHOD", "dense_step_for", "edge_side", "example_edge", "example_outcome",
-           "example_outcomes", "find_edges", "largest_hold", "refine_edge", "side_text"]
+__all__ = [
+    "BATCHED",
+    "DENSE_BATCH",
+    "EDGE_METHOD",
+    "dense_step_for",
+    "edge_side",
+    "example_edge",
+    "example_outcome",
+    "example_outcomes",
+    "find_edges",
+    "largest_hold",
+    "refine_edge",
+    "side_text",
+]

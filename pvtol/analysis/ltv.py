@@ -39,8 +39,9 @@ def _free(a, b, q0, qd0, t):
     return q0 * ec + (qd0 + m * q0) * es, qd0 * ec - (m * qd0 + b * q0) * es
 
 
-def ltv_reference(X0, times, controller: PaperController | None = None, *, rtol: float = 1e-12,
-                  atol: float = 1e-12) -> dict[str, np.ndarray]:
+def ltv_reference(
+    X0, times, controller: PaperController | None = None, *, rtol: float = 1e-12, atol: float = 1e-12
+) -> dict[str, np.ndarray]:
     """x, ẋ, y, θ at ``times`` for ε = 0 without the 6-state simulator (section 4 of the paper).
 
     y and ν1 are the closed-form free responses (``pvtol.analysis.closed_form``); x obeys the
@@ -107,9 +108,16 @@ def ltv_reference(X0, times, controller: PaperController | None = None, *, rtol:
     return {"x": ex + xs, "x_dot": xd, "y": y, "theta": np.arctan(nu - r1 / g)}
 
 
-def ltv_check(X0, times=CHECK_TIMES, *, rtol: float = SIMULATION["rtol"], atol: float = SIMULATION["atol"],
-              tol: float = CHECK_TOL, max_steps: int = SIMULATION["max_steps"],
-              diverge_bound: float = SIMULATION["diverge_bound"]) -> dict:
+def ltv_check(
+    X0,
+    times=CHECK_TIMES,
+    *,
+    rtol: float = SIMULATION["rtol"],
+    atol: float = SIMULATION["atol"],
+    tol: float = CHECK_TOL,
+    max_steps: int = SIMULATION["max_steps"],
+    diverge_bound: float = SIMULATION["diverge_bound"],
+) -> dict:
     """Compare the full simulation (ε = 0, at the given tolerances) with `ltv_reference`.
 
     Disagreement of a quantity q of one state: |q_sim − q_ref| / (1 + max_t |q_ref|) over the
@@ -145,8 +153,9 @@ def ltv_check(X0, times=CHECK_TIMES, *, rtol: float = SIMULATION["rtol"], atol: 
     X = np.atleast_2d(np.asarray(X0, dtype=float))
     times = np.asarray(times, dtype=float)
     ref = ltv_reference(X, times)
-    res = simulate(X, float(times[-1]), t_eval=times, rtol=rtol, atol=atol, max_steps=max_steps,
-                   diverge_bound=diverge_bound)
+    res = simulate(
+        X, float(times[-1]), t_eval=times, rtol=rtol, atol=atol, max_steps=max_steps, diverge_bound=diverge_bound
+    )
     sim = res.states_all[:, :, :N_STATES]
     cols = {"x": 0, "y": 1, "theta": 2, "x_dot": 3}
     per = {}
@@ -160,14 +169,28 @@ def ltv_check(X0, times=CHECK_TIMES, *, rtol: float = SIMULATION["rtol"], atol: 
         diff = np.where(np.isnan(diff), np.inf, diff)  # a trajectory that ended early disagrees
         absmax[name] = float(np.max(diff))
         i, j = np.unravel_index(np.argmax(diff), diff.shape)
-        where[name] = {"state": X[i].tolist(), "t": float(times[j]), "sim": float(sim[i, j, k]),
-                       "ref": float(ref[name][i, j])}
+        where[name] = {
+            "state": X[i].tolist(),
+            "t": float(times[j]),
+            "sim": float(sim[i, j, k]),
+            "ref": float(ref[name][i, j]),
+        }
     worst = np.max(np.stack([per[k] for k in cols]), axis=0)
     bad = np.flatnonzero(worst > tol)
-    return {"n": len(X), "times": times.tolist(), "tol": tol, "rtol": rtol, "atol": atol,
-            "max_rel": {k: float(np.max(v)) for k, v in per.items()}, "max_abs": absmax, "worst_abs_at": where,
-            "n_disagree": int(bad.size), "disagree_states": X[bad].tolist(),
-            "disagree_rel": worst[bad].tolist(), "worst_rel": worst}
+    return {
+        "n": len(X),
+        "times": times.tolist(),
+        "tol": tol,
+        "rtol": rtol,
+        "atol": atol,
+        "max_rel": {k: float(np.max(v)) for k, v in per.items()},
+        "max_abs": absmax,
+        "worst_abs_at": where,
+        "n_disagree": int(bad.size),
+        "disagree_states": X[bad].tolist(),
+        "disagree_rel": worst[bad].tolist(),
+        "worst_rel": worst,
+    }
 
 
 def check_subsample(X: np.ndarray, n_check: int, n_edge: int) -> np.ndarray:
@@ -192,7 +215,6 @@ def check_subsample(X: np.ndarray, n_check: int, n_edge: int) -> np.ndarray:
     delta = HALF_PI - np.abs(X[:, 2])
     edge = np.argsort(delta, kind="stable")[:n_edge]
     return np.unique(np.concatenate([first, edge]))
-
 
 
 def check_subsample_streamed(X, n_check: int, n_edge: int, block: int = _stream.BLOCK) -> np.ndarray:
@@ -224,5 +246,12 @@ def check_subsample_streamed(X, n_check: int, n_edge: int, block: int = _stream.
     return np.unique(np.concatenate([first, best_i]))
 
 
-__all__ = ["CHECK_TIMES", "CHECK_TOL", "SIMULATION", "check_subsample", "check_subsample_streamed", "ltv_check",
-           "ltv_reference"]
+__all__ = [
+    "CHECK_TIMES",
+    "CHECK_TOL",
+    "SIMULATION",
+    "check_subsample",
+    "check_subsample_streamed",
+    "ltv_check",
+    "ltv_reference",
+]

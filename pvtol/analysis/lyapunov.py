@@ -45,12 +45,31 @@ from .theorem import DEFAULT_BOX, _count, _sample_count, _seed, check_box, check
 R2_THRESHOLD = 0.1
 #: closed-form tail beyond the horizon: integrated over [t_f, t_f + TAIL_SPAN]
 TAIL_SPAN = 60.0
-DEFAULTS = dict(n=10_000, seed=0, t_final=30.0, dt_out=0.02, rtol=1e-10, atol=1e-12, diverge_bound=1e12,
-                chunk_size=200, max_steps=500_000)
+DEFAULTS = dict(
+    n=10_000,
+    seed=0,
+    t_final=30.0,
+    dt_out=0.02,
+    rtol=1e-10,
+    atol=1e-12,
+    diverge_bound=1e12,
+    chunk_size=200,
+    max_steps=500_000,
+)
 
 #: what each chunk returns per trajectory
-CHUNK_KEYS = ("status", "T", "vdot_max_after", "t_vdot_max_after", "vdot_rel_max_after", "vdot_max_before",
-              "frac_positive_before", "V0", "tail_grid", "tail_beyond")
+CHUNK_KEYS = (
+    "status",
+    "T",
+    "vdot_max_after",
+    "t_vdot_max_after",
+    "vdot_rel_max_after",
+    "vdot_max_before",
+    "frac_positive_before",
+    "V0",
+    "tail_grid",
+    "tail_beyond",
+)
 
 
 def lyapunov_matrix(a_x: float = 2.0, b_x: float = 1.0, q: float = 2.0) -> np.ndarray:
@@ -79,8 +98,7 @@ def lyapunov_matrix(a_x: float = 2.0, b_x: float = 1.0, q: float = 2.0) -> np.nd
     b_x = finite_float("b_x", b_x)
     q = finite_float("q", q, positive=True)
     if a_x <= 0 or b_x <= 0:
-        raise PvtolInputError(f"(a_x, b_x) = ({a_x}, {b_x}): A is not Hurwitz, so no P > 0 exists; "
-                              "both must be > 0")
+        raise PvtolInputError(f"(a_x, b_x) = ({a_x}, {b_x}): A is not Hurwitz, so no P > 0 exists; both must be > 0")
     A = np.array([[0.0, 1.0], [-b_x, -a_x]])
     P = solve_continuous_lyapunov(A.T, -q * np.eye(2))
     return 0.5 * (P + P.T)
@@ -170,12 +188,21 @@ def signals(states: np.ndarray, controller: PaperController | None = None) -> di
     r3 = terms["nu1"] * (g + r2)
     zPz = P[0, 0] * ex * ex + 2 * P[0, 1] * ex * xd + P[1, 1] * xd * xd
     zPzd = (P[0, 0] * ex + P[0, 1] * xd) * xd + (P[0, 1] * ex + P[1, 1] * xd) * xdd
-    return {"x_err": ex, "x_dot": xd, "x_ddot": xdd, "r1": terms["r1"], "r2": r2, "r3": r3, "zPz": zPz,
-            "vdot": 2.0 * zPzd - 2.0 * r3 * r3}
+    return {
+        "x_err": ex,
+        "x_dot": xd,
+        "x_ddot": xdd,
+        "r1": terms["r1"],
+        "r2": r2,
+        "r3": r3,
+        "zPz": zPz,
+        "vdot": 2.0 * zPzd - 2.0 * r3 * r3,
+    }
 
 
-def closed_form_tail(x0: np.ndarray, t_from: float, controller: PaperController | None = None,
-                     span: float = TAIL_SPAN, n: int = 6001) -> np.ndarray:
+def closed_form_tail(
+    x0: np.ndarray, t_from: float, controller: PaperController | None = None, span: float = TAIL_SPAN, n: int = 6001
+) -> np.ndarray:
     """∫_{t_from}^{t_from + span} r3² dt from the closed forms of ν1 and r2 (ε = 0), per state.
 
     Parameters
@@ -206,10 +233,19 @@ def closed_form_tail(x0: np.ndarray, t_from: float, controller: PaperController 
     return np.trapezoid(r3 * r3, tt, axis=-1)
 
 
-def lyapunov_along(X0, *, t_final: float = DEFAULTS["t_final"], dt_out: float = DEFAULTS["dt_out"],
-                   rtol: float = DEFAULTS["rtol"], atol: float = DEFAULTS["atol"],
-                   diverge_bound: float = DEFAULTS["diverge_bound"], max_steps: int = DEFAULTS["max_steps"],
-                   controller: PaperController | None = None, keep_series: bool = False, **options) -> dict:
+def lyapunov_along(
+    X0,
+    *,
+    t_final: float = DEFAULTS["t_final"],
+    dt_out: float = DEFAULTS["dt_out"],
+    rtol: float = DEFAULTS["rtol"],
+    atol: float = DEFAULTS["atol"],
+    diverge_bound: float = DEFAULTS["diverge_bound"],
+    max_steps: int = DEFAULTS["max_steps"],
+    controller: PaperController | None = None,
+    keep_series: bool = False,
+    **options,
+) -> dict:
     """V, V̇ and T along the ε = 0 trajectories from X0 (N, 6); per-trajectory results (CHUNK_KEYS).
 
     Parameters
@@ -243,8 +279,17 @@ def lyapunov_along(X0, *, t_final: float = DEFAULTS["t_final"], dt_out: float = 
     ctrl = controller or PaperController()
     X = np.atleast_2d(np.asarray(X0, dtype=float))
     t = output_grid(t_final, dt_out)
-    res = simulate(X, t_final, t_eval=t, rtol=rtol, atol=atol, diverge_bound=diverge_bound, max_steps=max_steps,
-                   controller=ctrl, **options)
+    res = simulate(
+        X,
+        t_final,
+        t_eval=t,
+        rtol=rtol,
+        atol=atol,
+        diverge_bound=diverge_bound,
+        max_steps=max_steps,
+        controller=ctrl,
+        **options,
+    )
     S = res.states_all[:, :, :N_STATES]
     valid = np.all(np.isfinite(S), axis=-1)
     S_safe = np.where(valid[..., None], S, 0.0)
@@ -331,23 +376,30 @@ class LyapunovResult(dict):
         va = s["vdot_max_after_T"]
         ex = s["example"]
         P = s["P"]
-        lines = [f"# Section 4 numerically: {s['n']:,} trajectories, eps = 0", "",
-                 f"P from A'P + PA = -2I: [[{P[0][0]:.6g}, {P[0][1]:.6g}], [{P[1][0]:.6g}, {P[1][1]:.6g}]]. "
-                 f"Sharp bound: V-dot < 0 for every r3 whenever |r2| < {s['guaranteed_r2_bound']:.6g} "
-                 f"(the paper needs 1/10).", "",
-                 f"T (|r2| < 1/10 after): p50 {_g(T['p50'])}, p90 {_g(T['p90'])}, p99 {_g(T['p99'])}, "
-                 f"p99.9 {_g(T['p99.9'])}, max {_g(T['max'])}, min {_g(T['min'])}; undetermined {T['undetermined']}.",
-                 "",
-                 f"max over t >= T of V-dot: largest over all trajectories {_g(va['max'])}; of V-dot / (|z|^2 + r3^2): "
-                 f"{_g(va['max_relative'])}. **Violations (V-dot > 0 at some t >= T): {s['violations']}.**", "",
-                 f"Before T, V-dot > 0 somewhere on {s['positive_vdot_before_T']['trajectories']:,} trajectories "
-                 f"(max {_g(s['positive_vdot_before_T']['max'])}): V is not decreasing before T on those, so the "
-                 f"paper's waiting time T is not vacuous.", "",
-                 f"Paper's example: T = {ex['T']:.4f}, V(0) = {ex['V0']:.6g}, max V-dot after T "
-                 f"{_g(ex['vdot_max_after'])}, max V-dot before T {_g(ex['vdot_max_before'])}; V-dot formula vs "
-                 f"gradient of V: relative {_g(ex['vdot_formula_vs_gradient_of_V_rel'])}.", "",
-                 f"Tail of the integral beyond the horizon (closed form): at most "
-                 f"{_g(s['tail']['beyond_horizon_max'])}. {s['grid_note']}."]
+        lines = [
+            f"# Section 4 numerically: {s['n']:,} trajectories, eps = 0",
+            "",
+            f"P from A'P + PA = -2I: [[{P[0][0]:.6g}, {P[0][1]:.6g}], [{P[1][0]:.6g}, {P[1][1]:.6g}]]. "
+            f"Sharp bound: V-dot < 0 for every r3 whenever |r2| < {s['guaranteed_r2_bound']:.6g} "
+            f"(the paper needs 1/10).",
+            "",
+            f"T (|r2| < 1/10 after): p50 {_g(T['p50'])}, p90 {_g(T['p90'])}, p99 {_g(T['p99'])}, "
+            f"p99.9 {_g(T['p99.9'])}, max {_g(T['max'])}, min {_g(T['min'])}; undetermined {T['undetermined']}.",
+            "",
+            f"max over t >= T of V-dot: largest over all trajectories {_g(va['max'])}; of V-dot / (|z|^2 + r3^2): "
+            f"{_g(va['max_relative'])}. **Violations (V-dot > 0 at some t >= T): {s['violations']}.**",
+            "",
+            f"Before T, V-dot > 0 somewhere on {s['positive_vdot_before_T']['trajectories']:,} trajectories "
+            f"(max {_g(s['positive_vdot_before_T']['max'])}): V is not decreasing before T on those, so the "
+            f"paper's waiting time T is not vacuous.",
+            "",
+            f"Paper's example: T = {ex['T']:.4f}, V(0) = {ex['V0']:.6g}, max V-dot after T "
+            f"{_g(ex['vdot_max_after'])}, max V-dot before T {_g(ex['vdot_max_before'])}; V-dot formula vs "
+            f"gradient of V: relative {_g(ex['vdot_formula_vs_gradient_of_V_rel'])}.",
+            "",
+            f"Tail of the integral beyond the horizon (closed form): at most "
+            f"{_g(s['tail']['beyond_horizon_max'])}. {s['grid_note']}.",
+        ]
         for v in s["violation_list"][:20]:
             lines.append(f"- violation: x0 = {v['state']}, t = {v['t']:.4g}, V-dot = {v['vdot']:.4g}, T = {v['T']:.4g}")
         return "\n".join(lines) + "\n"
@@ -362,13 +414,19 @@ class LyapunovResult(dict):
         from .report import STATUSES, UNITS, Report, simulation_settings
 
         s = self["summary"]
-        settings = [f"{s['n']:,} scrambled-Sobol initial states, seed {s['seed']}, eps = 0, the paper's law",
-                    "box: " + ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in s["box"].items()),
-                    *simulation_settings(s["simulation"])]
-        return Report(f"Section 4 numerically: {s['n']:,} trajectories, eps = 0", settings,
-                      self.to_markdown().split("\n", 1)[1],
-                      {**REPORT_DEFINITIONS, **{f"status {k}": v for k, v in STATUSES.items()}}, dict(UNITS),
-                      source="pvtol.analysis.lyapunov.run_lyapunov")
+        settings = [
+            f"{s['n']:,} scrambled-Sobol initial states, seed {s['seed']}, eps = 0, the paper's law",
+            "box: " + ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in s["box"].items()),
+            *simulation_settings(s["simulation"]),
+        ]
+        return Report(
+            f"Section 4 numerically: {s['n']:,} trajectories, eps = 0",
+            settings,
+            self.to_markdown().split("\n", 1)[1],
+            {**REPORT_DEFINITIONS, **{f"status {k}": v for k, v in STATUSES.items()}},
+            dict(UNITS),
+            source="pvtol.analysis.lyapunov.run_lyapunov",
+        )
 
     def summary_text(self) -> str:
         """The run in one line: T's median and maximum, the violations (and the wall time when set).
@@ -380,8 +438,10 @@ class LyapunovResult(dict):
         s = self["summary"]
         T = s["T"]
         wall = s.get("wall_time_s")
-        return (f"lyapunov: {s['n']:,} trajectories; T median {T['p50']:.3g}, max {T['max']:.3g}; violations of "
-                f"V-dot <= 0 after T: {s['violations']}" + (f"; {wall:.1f} s" if wall is not None else ""))
+        return (
+            f"lyapunov: {s['n']:,} trajectories; T median {T['p50']:.3g}, max {T['max']:.3g}; violations of "
+            f"V-dot <= 0 after T: {s['violations']}" + (f"; {wall:.1f} s" if wall is not None else "")
+        )
 
 
 def lyapunov_chunk(payload: dict) -> dict[str, np.ndarray]:
@@ -407,11 +467,25 @@ SIM_KEYS = ("rtol", "atol")
 FIXED = {"eps": 0.0, "t_eval": "the grid of dt_out"}
 
 
-def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"],
-                 t_final: float = DEFAULTS["t_final"], dt_out: float = DEFAULTS["dt_out"],
-                 chunk_size: int = DEFAULTS["chunk_size"], folder=None, resume: bool = False,
-                 progress: bool = True, scheduler: str | None = None, plant=None, integration=None, sampling=None,
-                 limits=None, outcomes=None, **options) -> LyapunovResult:
+def run_lyapunov(
+    n: int = DEFAULTS["n"],
+    *,
+    box=None,
+    seed: int = DEFAULTS["seed"],
+    t_final: float = DEFAULTS["t_final"],
+    dt_out: float = DEFAULTS["dt_out"],
+    chunk_size: int = DEFAULTS["chunk_size"],
+    folder=None,
+    resume: bool = False,
+    progress: bool = True,
+    scheduler: str | None = None,
+    plant=None,
+    integration=None,
+    sampling=None,
+    limits=None,
+    outcomes=None,
+    **options,
+) -> LyapunovResult:
     """Section 4 on n Sobol states (the theorem's box by default) and on the paper's example.
 
     Parameters
@@ -448,22 +522,38 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
     t_final = finite_float("t_final", t_final, positive=True)
     dt_out = finite_float("dt_out", dt_out, positive=True)
     chunk_size = _count("chunk_size", chunk_size)
-    _, given = analysis_options("run_lyapunov", {"plant": plant, "integration": integration, "sampling": sampling,
-                                                 "limits": limits, "outcomes": outcomes}, options,
-                                defaults={k: DEFAULTS[k] for k in (*SIM_KEYS, "diverge_bound", "max_steps")},
-                                keys=SIM_KEYS, fixed=FIXED)
+    _, given = analysis_options(
+        "run_lyapunov",
+        {"plant": plant, "integration": integration, "sampling": sampling, "limits": limits, "outcomes": outcomes},
+        options,
+        defaults={k: DEFAULTS[k] for k in (*SIM_KEYS, "diverge_bound", "max_steps")},
+        keys=SIM_KEYS,
+        fixed=FIXED,
+    )
     sim = {"t_final": t_final, "dt_out": dt_out, **given}
     rows, m = min(n, chunk_size), output_grid(t_final, dt_out).size
     # each chunk keeps some 30 series (states, inputs, V, V-dot and the law's signals) per trajectory
-    check_memory(f"chunks of {rows} trajectories x {m} output times", 8.0 * 30 * rows * m,
-                 f"use a larger {label('dt_out')}, a shorter {label('t_final')} or a smaller {label('chunk_size')}")
+    check_memory(
+        f"chunks of {rows} trajectories x {m} output times",
+        8.0 * 30 * rows * m,
+        f"use a larger {label('dt_out')}, a shorter {label('t_final')} or a smaller {label('chunk_size')}",
+    )
     check_sample_size(n, 2 * N_STATES + 2 * len(CHUNK_KEYS))
     X = sobol_states(n, box, seed)
     lyapunov_along(X[:1], **{**sim, "t_final": min(t_final, 10 * dt_out)})  # validate settings before any chunk
     jobs = [{"x0": c, **sim} for c in chunked(X, chunk_size)]
     settings = {"analysis": "lyapunov", "n": n, "box": box, "seed": seed, "chunk_size": chunk_size, **sim}
-    data = run_chunks(lyapunov_chunk, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
-                      scheduler=scheduler, desc="lyapunov", rows=x0_rows)
+    data = run_chunks(
+        lyapunov_chunk,
+        jobs,
+        folder=folder,
+        settings=settings,
+        resume=resume,
+        progress=progress,
+        scheduler=scheduler,
+        desc="lyapunov",
+        rows=x0_rows,
+    )
     ex = lyapunov_along(np.array([PAPER_X0]), **sim, keep_series=True)
     P = lyapunov_matrix()
     T = data["T"]
@@ -477,28 +567,55 @@ def run_lyapunov(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed
         fd_err = np.nanmax(np.abs(example_vdot_fd[1:-1] - ex["vdot"][0, 1:-1])) / np.nanmax(np.abs(ex["vdot"][0]))
     summary = {
         "claim": "section 4: V = z'Pz + 2 int_t^inf r3^2, A'P + PA = -2I, and dV/dt < 0 once |r2| < 1/10",
-        "P": P.tolist(), "guaranteed_r2_bound": guaranteed_r2_bound(), "r2_threshold": R2_THRESHOLD,
-        "n": n, "box": box, "seed": seed, "simulation": {**sim, "eps": 0.0, "method": sim.get("method", "dop853")},
+        "P": P.tolist(),
+        "guaranteed_r2_bound": guaranteed_r2_bound(),
+        "r2_threshold": R2_THRESHOLD,
+        "n": n,
+        "box": box,
+        "seed": seed,
+        "simulation": {**sim, "eps": 0.0, "method": sim.get("method", "dop853")},
         "statuses": {str(k): int(np.sum(data["status"] == k)) for k in np.unique(data["status"])},
-        "T": {**percentiles(T), "min": float(np.nanmin(T)) if decided.any() else math.nan,
-              "undetermined": int((~decided).sum()), "zero": int(np.sum(T == 0))},
-        "vdot_max_after_T": {"max": float(np.nanmax(data["vdot_max_after"])) if decided.any() else math.nan,
-                             "percentiles": percentiles(data["vdot_max_after"]),
-                             "max_relative": float(np.nanmax(data["vdot_rel_max_after"])) if decided.any()
-                             else math.nan},
+        "T": {
+            **percentiles(T),
+            "min": float(np.nanmin(T)) if decided.any() else math.nan,
+            "undetermined": int((~decided).sum()),
+            "zero": int(np.sum(T == 0)),
+        },
+        "vdot_max_after_T": {
+            "max": float(np.nanmax(data["vdot_max_after"])) if decided.any() else math.nan,
+            "percentiles": percentiles(data["vdot_max_after"]),
+            "max_relative": float(np.nanmax(data["vdot_rel_max_after"])) if decided.any() else math.nan,
+        },
         "violations": int(viol.size),
-        "violation_list": [{"state": X[i].tolist(), "t": float(data["t_vdot_max_after"][i]),
-                            "vdot": float(data["vdot_max_after"][i]), "T": float(T[i])} for i in viol[:100]],
-        "positive_vdot_before_T": {"trajectories": int(np.sum(data["vdot_max_before"] > 0)),
-                                   "max": float(np.nanmax(data["vdot_max_before"]))
-                                   if np.isfinite(data["vdot_max_before"]).any() else math.nan},
-        "tail": {"grid_part_max": float(np.nanmax(data["tail_grid"])),
-                 "beyond_horizon_max": float(np.nanmax(data["tail_beyond"])),
-                 "beyond_horizon_note": f"closed-form estimate of int r3^2 over [t_f, t_f + {TAIL_SPAN:g}]"},
-        "example": {"x0": list(PAPER_X0), "T": float(ex["T"][0]), "vdot_max_after": float(ex["vdot_max_after"][0]),
-                    "t_vdot_max_after": float(ex["t_vdot_max_after"][0]), "V0": float(ex["V0"][0]),
-                    "vdot_max_before": float(ex["vdot_max_before"][0]),
-                    "vdot_formula_vs_gradient_of_V_rel": float(fd_err)},
+        "violation_list": [
+            {
+                "state": X[i].tolist(),
+                "t": float(data["t_vdot_max_after"][i]),
+                "vdot": float(data["vdot_max_after"][i]),
+                "T": float(T[i]),
+            }
+            for i in viol[:100]
+        ],
+        "positive_vdot_before_T": {
+            "trajectories": int(np.sum(data["vdot_max_before"] > 0)),
+            "max": float(np.nanmax(data["vdot_max_before"]))
+            if np.isfinite(data["vdot_max_before"]).any()
+            else math.nan,
+        },
+        "tail": {
+            "grid_part_max": float(np.nanmax(data["tail_grid"])),
+            "beyond_horizon_max": float(np.nanmax(data["tail_beyond"])),
+            "beyond_horizon_note": f"closed-form estimate of int r3^2 over [t_f, t_f + {TAIL_SPAN:g}]",
+        },
+        "example": {
+            "x0": list(PAPER_X0),
+            "T": float(ex["T"][0]),
+            "vdot_max_after": float(ex["vdot_max_after"][0]),
+            "t_vdot_max_after": float(ex["t_vdot_max_after"][0]),
+            "V0": float(ex["V0"][0]),
+            "vdot_max_before": float(ex["vdot_max_before"][0]),
+            "vdot_formula_vs_gradient_of_V_rel": float(fd_err),
+        },
         "grid_note": f"V-dot is checked at the output times (every {dt_out:g} s), not between them",
     }
     return LyapunovResult(x0=X, data=data, summary=summary, example=ex)

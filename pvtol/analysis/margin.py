@@ -135,8 +135,10 @@ def gain_matrix(controller="paper") -> np.ndarray:
     """
     ctrl = _make_controller(controller)
     if ctrl.n_states:
-        raise PvtolInputError(f"controller {ctrl.name!r} has {ctrl.n_states} internal state(s); the margin "
-                              "analysis linearizes static state feedback only")
+        raise PvtolInputError(
+            f"controller {ctrl.name!r} has {ctrl.n_states} internal state(s); the margin "
+            "analysis linearizes static state feedback only"
+        )
     if isinstance(ctrl, PaperController):
         return _complex_step_paper(ctrl, ctrl.reference_state)
     return finite_difference_gain(ctrl)
@@ -201,8 +203,8 @@ def routh_array(coeffs) -> np.ndarray:
         raise PvtolInputError(f"coeffs: need a polynomial of degree >= 1, got {a.size} coefficient(s)")
     width = n // 2 + 1
     R = np.zeros((n + 1, width))
-    R[0, :len(a[0::2])] = a[0::2]
-    R[1, :len(a[1::2])] = a[1::2]
+    R[0, : len(a[0::2])] = a[0::2]
+    R[1, : len(a[1::2])] = a[1::2]
     for k in range(2, n + 1):
         pivot = R[k - 1, 0]
         if pivot == 0.0:
@@ -321,7 +323,7 @@ def _det(M) -> np.polynomial.Polynomial:
             if not np.any(entry.coef):
                 continue
             sign = -1.0 if pos % 2 else 1.0
-            total = total + sign * entry * minor(row + 1, cols[:pos] + cols[pos + 1:])
+            total = total + sign * entry * minor(row + 1, cols[:pos] + cols[pos + 1 :])
         return total
 
     return minor(0, tuple(range(k)))
@@ -420,19 +422,19 @@ class MarginResult:
     eps_max: float | None
     tol: float
     eps_far: float
-    grid: np.ndarray               # ε values
-    eigenvalues: np.ndarray        # (len(grid), 6) complex, sorted by real part (descending)
-    hurwitz: np.ndarray            # (len(grid),) bool, by eigenvalues
-    routh: np.ndarray              # (len(grid),) bool, by the Routh array of np.poly(J)
-    char_poly: np.ndarray          # (7, deg + 1): coefficient of s^(6−k) as a polynomial in ε (ascending)
+    grid: np.ndarray  # ε values
+    eigenvalues: np.ndarray  # (len(grid), 6) complex, sorted by real part (descending)
+    hurwitz: np.ndarray  # (len(grid),) bool, by eigenvalues
+    routh: np.ndarray  # (len(grid),) bool, by the Routh array of np.poly(J)
+    char_poly: np.ndarray  # (7, deg + 1): coefficient of s^(6−k) as a polynomial in ε (ascending)
     char_poly_residual: float
-    determinants: list             # Δk as coefficient lists in ε (ascending)
-    determinant_roots: list        # real roots of each Δk
-    exact_min: float | None        # the nearest real root of a Δk on each side of 0 (None: none)
+    determinants: list  # Δk as coefficient lists in ε (ascending)
+    determinant_roots: list  # real roots of each Δk
+    exact_min: float | None  # the nearest real root of a Δk on each side of 0 (None: none)
     exact_max: float | None
     checks: dict = field(default_factory=dict)
-    far_field: list = field(default_factory=list)   # max Re λ at SAMPLE_EPS inside the interval
-    crossing: dict = field(default_factory=dict)    # the eigenvalues at each finite end
+    far_field: list = field(default_factory=list)  # max Re λ at SAMPLE_EPS inside the interval
+    crossing: dict = field(default_factory=dict)  # the eigenvalues at each finite end
 
     @property
     def routh_agrees(self) -> bool:
@@ -448,19 +450,33 @@ class MarginResult:
         return {
             # an unbounded end is -inf / inf (the attributes say None)
             "eps_min": -math.inf if self.eps_min is None else self.eps_min,
-            "eps_max": math.inf if self.eps_max is None else self.eps_max, "interval": self.interval_text(),
-            "tol": self.tol, "eps_far": self.eps_far, "controller": self.controller, "K": self.K.tolist(),
+            "eps_max": math.inf if self.eps_max is None else self.eps_max,
+            "interval": self.interval_text(),
+            "tol": self.tol,
+            "eps_far": self.eps_far,
+            "controller": self.controller,
+            "K": self.K.tolist(),
             "exact_ends_from_hurwitz_determinants": {
                 "eps_min": -math.inf if self.exact_min is None else self.exact_min,
-                "eps_max": math.inf if self.exact_max is None else self.exact_max},
-            "routh_agrees_with_eigenvalues": self.routh_agrees, "checks": self.checks,
-            "char_poly_in_eps": {"order": "row k: coefficient of s^(6-k), as ascending powers of eps",
-                                 "coefficients": self.char_poly.tolist(), "fit_residual": self.char_poly_residual},
+                "eps_max": math.inf if self.exact_max is None else self.exact_max,
+            },
+            "routh_agrees_with_eigenvalues": self.routh_agrees,
+            "checks": self.checks,
+            "char_poly_in_eps": {
+                "order": "row k: coefficient of s^(6-k), as ascending powers of eps",
+                "coefficients": self.char_poly.tolist(),
+                "fit_residual": self.char_poly_residual,
+            },
             "hurwitz_determinants": {"coefficients": self.determinants, "real_roots": self.determinant_roots},
-            "far_field": self.far_field, "crossing": self.crossing,
-            "grid": {"eps": self.grid.tolist(), "eigenvalues_real": ev.real.tolist(),
-                     "eigenvalues_imag": ev.imag.tolist(), "hurwitz": self.hurwitz.tolist(),
-                     "routh_hurwitz": self.routh.tolist()},
+            "far_field": self.far_field,
+            "crossing": self.crossing,
+            "grid": {
+                "eps": self.grid.tolist(),
+                "eigenvalues_real": ev.real.tolist(),
+                "eigenvalues_imag": ev.imag.tolist(),
+                "hurwitz": self.hurwitz.tolist(),
+                "routh_hurwitz": self.routh.tolist(),
+            },
         }
 
     def report(self, *, controller: str | None = None, figures=("margin.png",)):
@@ -481,16 +497,22 @@ class MarginResult:
         from .report import Report
 
         name = self.controller.get("name") if controller is None else controller
-        settings = [f"controller {name} (designed on its nominal model, eps = 0)",
-                    f"bisection tolerance tol = {self.tol:g} on each end",
-                    f"eigenvalue scan out to |eps| = {self.eps_far:g}",
-                    "no simulation: linear algebra only (no horizon, no integration tolerances)"]
+        settings = [
+            f"controller {name} (designed on its nominal model, eps = 0)",
+            f"bisection tolerance tol = {self.tol:g} on each end",
+            f"eigenvalue scan out to |eps| = {self.eps_far:g}",
+            "no simulation: linear algebra only (no horizon, no integration tolerances)",
+        ]
         alt = {"margin.png": "eigenvalues"}
         results = self.to_markdown() + "".join(f"\n\n![{alt.get(f, f.rsplit('.', 1)[0])}]({f})" for f in figures)
-        return Report(f"Margin in eps, controller {name} (pvtol {__version__})", settings, results,
-                      dict(REPORT_DEFINITIONS),
-                      {"eps": "L (the coupling of eq. (1))", "eigenvalues, decay rate": "1/T"},
-                      source="pvtol.analysis.margin.stability_interval")
+        return Report(
+            f"Margin in eps, controller {name} (pvtol {__version__})",
+            settings,
+            results,
+            dict(REPORT_DEFINITIONS),
+            {"eps": "L (the coupling of eq. (1))", "eigenvalues, decay rate": "1/T"},
+            source="pvtol.analysis.margin.stability_interval",
+        )
 
     def summary_text(self, controller: str | None = None) -> str:
         """What the command line prints: the interval, its ends and the Routh check, in one line.
@@ -505,10 +527,12 @@ class MarginResult:
         str
         """
         name = self.controller.get("name") if controller is None else controller
-        return (f"{name}: J(eps) Hurwitz for eps in {self.interval_text()} "
-                f"(eps_min = {-math.inf if self.eps_min is None else self.eps_min}, "
-                f"eps_max = {math.inf if self.eps_max is None else self.eps_max}; Routh check "
-                f"{'agrees' if self.routh_agrees else 'DISAGREES'})")
+        return (
+            f"{name}: J(eps) Hurwitz for eps in {self.interval_text()} "
+            f"(eps_min = {-math.inf if self.eps_min is None else self.eps_min}, "
+            f"eps_max = {math.inf if self.eps_max is None else self.eps_max}; Routh check "
+            f"{'agrees' if self.routh_agrees else 'DISAGREES'})"
+        )
 
     def arrays(self) -> dict:
         """What margin.npz holds: the scan grid, its eigenvalues and Hurwitz flags, K, the characteristic
@@ -518,8 +542,14 @@ class MarginResult:
         -------
         dict
         """
-        return {"eps": self.grid, "eigenvalues": self.eigenvalues, "hurwitz": self.hurwitz,
-                "routh_hurwitz": self.routh, "K": self.K, "char_poly_in_eps": self.char_poly}
+        return {
+            "eps": self.grid,
+            "eigenvalues": self.eigenvalues,
+            "hurwitz": self.hurwitz,
+            "routh_hurwitz": self.routh,
+            "K": self.K,
+            "char_poly_in_eps": self.char_poly,
+        }
 
     def to_markdown(self) -> str:
         """The interval, each end and the checks, as markdown.
@@ -529,21 +559,32 @@ class MarginResult:
         str
         """
         c = self.checks
-        lines = [f"Hover is locally exponentially stable (J(ε) Hurwitz) for ε in **{self.interval_text()}** "
-                 f"(bisection of max Re λ to {self.tol:g}).", ""]
+        lines = [
+            f"Hover is locally exponentially stable (J(ε) Hurwitz) for ε in **{self.interval_text()}** "
+            f"(bisection of max Re λ to {self.tol:g}).",
+            "",
+        ]
         for side, end, exact in (("lower", self.eps_min, self.exact_min), ("upper", self.eps_max, self.exact_max)):
             if end is None:
-                lines.append(f"- {side} end: unbounded — Hurwitz at every scanned ε out to {self.eps_far:g} on that "
-                             "side, and no Hurwitz determinant Δk(ε) has a real root there (their leading terms are "
-                             "all positive), so J stays Hurwitz for every ε beyond.")
+                lines.append(
+                    f"- {side} end: unbounded — Hurwitz at every scanned ε out to {self.eps_far:g} on that "
+                    "side, and no Hurwitz determinant Δk(ε) has a real root there (their leading terms are "
+                    "all positive), so J stays Hurwitz for every ε beyond."
+                )
             else:
                 cr = self.crossing.get(side, {})
-                lines.append(f"- {side} end: {end:.4f} (root of a Hurwitz determinant: {exact:.8g}); "
-                             f"there {cr.get('what', 'eigenvalues cross the imaginary axis')}.")
-        lines.append(f"- Routh array of np.poly(J) agrees with the eigenvalues on all {len(self.grid)} grid points "
-                     f"and just inside/outside each end: {'yes' if self.routh_agrees else 'NO'}.")
-        lines.append(f"- Characteristic polynomial's coefficients are polynomials in ε of degree "
-                     f"{c.get('char_poly_degree_in_eps')} (fit residual {self.char_poly_residual:.1e}).")
+                lines.append(
+                    f"- {side} end: {end:.4f} (root of a Hurwitz determinant: {exact:.8g}); "
+                    f"there {cr.get('what', 'eigenvalues cross the imaginary axis')}."
+                )
+        lines.append(
+            f"- Routh array of np.poly(J) agrees with the eigenvalues on all {len(self.grid)} grid points "
+            f"and just inside/outside each end: {'yes' if self.routh_agrees else 'NO'}."
+        )
+        lines.append(
+            f"- Characteristic polynomial's coefficients are polynomials in ε of degree "
+            f"{c.get('char_poly_degree_in_eps')} (fit residual {self.char_poly_residual:.1e})."
+        )
         if self.far_field:
             rates = ", ".join(f"ε = {f['eps']:g}: max Re λ = {f['max_real']:.3g}" for f in self.far_field)
             lines.append(f"- Decay rate: {rates}.")
@@ -555,7 +596,7 @@ REPORT_DEFINITIONS = {
     "J(eps)": "the closed-loop Jacobian at hover, A(eps) + B(eps) K, K the controller's gain on its nominal model",
     "Hurwitz": "every eigenvalue of J(eps) has a negative real part: hover is locally exponentially stable",
     "eps_min, eps_max": "the ends of the interval of eps containing 0 where J(eps) is Hurwitz, by bisection of max "
-                        "Re(lambda) to tol; -inf / inf: unbounded (no Hurwitz determinant has a real root beyond)",
+    "Re(lambda) to tol; -inf / inf: unbounded (no Hurwitz determinant has a real root beyond)",
     "exact ends": "the real roots of the Hurwitz determinants (polynomials in eps) that bound the interval",
     "Routh check": "the Routh array of np.poly(J) agrees with the eigenvalues on every grid point",
     "decay rate": "-max Re(lambda): how fast the slowest mode decays",
@@ -604,8 +645,9 @@ def _describe_crossing(J) -> dict:
     return {"eigenvalue": [float(lam.real), float(abs(lam.imag))], "what": what}
 
 
-def stability_interval(controller="paper", *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR,
-                       grid=None) -> MarginResult:
+def stability_interval(
+    controller="paper", *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR, grid=None
+) -> MarginResult:
     """The interval of plant ε, containing 0, over which hover is locally exponentially stable.
 
     Parameters
@@ -637,13 +679,15 @@ def stability_interval(controller="paper", *, tol: float = DEFAULT_TOL, eps_far:
     A0, B0 = linearize(Params(eps=0.0, gravity=g))
     _, B1 = linearize(Params(eps=1.0, gravity=g))
     # J(ε) = J0 + ε J1: at hover A does not depend on ε and B is affine in it
-    res = affine_interval(A0 + B0 @ K, (B1 - B0) @ K, tol=tol, eps_far=eps_far, grid=grid,
-                          what=f"controller {ctrl.name!r}")
+    res = affine_interval(
+        A0 + B0 @ K, (B1 - B0) @ K, tol=tol, eps_far=eps_far, grid=grid, what=f"controller {ctrl.name!r}"
+    )
     return replace(res, controller=ctrl.to_dict(), K=K)
 
 
-def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR, grid=None,
-                    what: str = "J(0)") -> MarginResult:
+def affine_interval(
+    J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAULT_EPS_FAR, grid=None, what: str = "J(0)"
+) -> MarginResult:
     """The Hurwitz interval containing 0 of any affine family J(ε) = J0 + ε J1.
 
     The engine of `stability_interval`; see the module docstring for the three methods.
@@ -678,8 +722,10 @@ def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAUL
         raise PvtolInputError(f"{label('tol')} must be in {TOL_RANGE[0]:g} ... {TOL_RANGE[1]:g}, got {tol:g}")
     eps_far = finite_float("eps_far", eps_far, positive=True)
     if eps_far > MAX_EPS_FAR:
-        raise PvtolInputError(f"{label('eps_far')} must be at most {MAX_EPS_FAR:g}, got {eps_far:g}: beyond it the "
-                              "eigenvalues of J(eps) are too inexact to tell stable from unstable")
+        raise PvtolInputError(
+            f"{label('eps_far')} must be at most {MAX_EPS_FAR:g}, got {eps_far:g}: beyond it the "
+            "eigenvalues of J(eps) are too inexact to tell stable from unstable"
+        )
     if grid is not None:
         grid = finite_array("grid", grid, ndim=(1,))
         if grid.size == 0 or np.abs(grid).max() > MAX_EPS_FAR:
@@ -695,8 +741,10 @@ def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAUL
         return is_hurwitz(jac(e))
 
     if not pred(0.0):
-        raise PvtolInputError(f"{what} does not stabilize hover even at eps = 0 "
-                              f"(max Re lambda = {spectral_abscissa(J0):.4g}); there is no interval to find")
+        raise PvtolInputError(
+            f"{what} does not stabilize hover even at eps = 0 "
+            f"(max Re lambda = {spectral_abscissa(J0):.4g}); there is no interval to find"
+        )
     # -- Hurwitz determinants in ε: exact ends and the "unbounded" decision
     C, residual = char_poly_in_eps(J0, J1)
     dets = hurwitz_determinants(C)
@@ -716,8 +764,8 @@ def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAUL
         if bad is None:
             brackets[side] = None
             if exact[side] is None and all(far_signs[side]):
-                ends[side] = None      # no Δk changes sign on this side, and all end up positive
-            else:                      # cannot happen for a consistent polynomial; report the reach
+                ends[side] = None  # no Δk changes sign on this side, and all end up positive
+            else:  # cannot happen for a consistent polynomial; report the reach
                 ends[side] = sign * reach
         else:
             good, bad = _bisect(pred, good, bad, tol)
@@ -730,8 +778,11 @@ def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAUL
     if grid is None:
         finite_ends = [abs(e) for e in (eps_min, eps_max) if e is not None]
         span = max([2.0] + [2.5 * e for e in finite_ends])
-        grid = np.unique(np.concatenate([np.linspace(-span, span, DEFAULT_GRID_POINTS), [0.0],
-                                         [e for e in (eps_min, eps_max) if e is not None]]))
+        grid = np.unique(
+            np.concatenate(
+                [np.linspace(-span, span, DEFAULT_GRID_POINTS), [0.0], [e for e in (eps_min, eps_max) if e is not None]]
+            )
+        )
     grid = np.asarray(grid, dtype=float)
     eig = np.array([_sorted_eigenvalues(jac(e)) for e in grid])
     hurwitz = eig.real.max(axis=1) < 0
@@ -745,15 +796,18 @@ def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAUL
     routh_at_ends = []
     for e, inward in ((eps_min, 1.0), (eps_max, -1.0)):
         if e is not None:
-            routh_at_ends += [routh_hurwitz(np.poly(jac(e + inward * 2 * tol))),
-                              not routh_hurwitz(np.poly(jac(e - inward * 2 * tol)))]
+            routh_at_ends += [
+                routh_hurwitz(np.poly(jac(e + inward * 2 * tol))),
+                not routh_hurwitz(np.poly(jac(e - inward * 2 * tol))),
+            ]
     checks = {
         "routh_at_ends": routh_at_ends,
         "bisection_brackets": brackets,
         "determinants_positive_as_eps_to_minus_inf": far_signs["lower"],
         "determinants_positive_as_eps_to_plus_inf": far_signs["upper"],
-        "bisection_vs_exact": [abs(a - b) for a, b in ((eps_min, exact_min), (eps_max, exact_max))
-                               if a is not None and b is not None],
+        "bisection_vs_exact": [
+            abs(a - b) for a, b in ((eps_min, exact_min), (eps_max, exact_max)) if a is not None and b is not None
+        ],
         "char_poly_degree_in_eps": int(max(_poly(c).degree() for c in C)),
         "hurwitz_determinant_leading_terms": leading,
         "grid_points_near_an_end_compared_by_eigenvalues_only": int(near_end.sum()),
@@ -766,14 +820,42 @@ def affine_interval(J0, J1, *, tol: float = DEFAULT_TOL, eps_far: float = DEFAUL
     for side, e in (("lower", eps_min), ("upper", eps_max)):
         if e is not None:
             crossing[side] = _describe_crossing(jac(e))
-    return MarginResult(controller={}, K=np.zeros((0, J0.shape[0])), eps_min=eps_min, eps_max=eps_max, tol=tol,
-                        eps_far=eps_far, grid=grid, eigenvalues=eig, hurwitz=hurwitz, routh=routh_masked, char_poly=C,
-                        char_poly_residual=residual, determinants=[d.coef.tolist() for d in dets],
-                        determinant_roots=[r.tolist() for r in roots], exact_min=exact_min, exact_max=exact_max,
-                        checks=checks, far_field=far, crossing=crossing)
+    return MarginResult(
+        controller={},
+        K=np.zeros((0, J0.shape[0])),
+        eps_min=eps_min,
+        eps_max=eps_max,
+        tol=tol,
+        eps_far=eps_far,
+        grid=grid,
+        eigenvalues=eig,
+        hurwitz=hurwitz,
+        routh=routh_masked,
+        char_poly=C,
+        char_poly_residual=residual,
+        determinants=[d.coef.tolist() for d in dets],
+        determinant_roots=[r.tolist() for r in roots],
+        exact_min=exact_min,
+        exact_max=exact_max,
+        checks=checks,
+        far_field=far,
+        crossing=crossing,
+    )
 
 
-__all__ = ["gain_matrix", "finite_difference_gain", "closed_loop_jacobian", "routh_array", "routh_hurwitz",
-           "spectral_abscissa", "is_hurwitz", "char_poly_in_eps", "hurwitz_determinants", "stability_interval",
-           "affine_interval",
-           "MarginResult", "DEFAULT_TOL", "DEFAULT_EPS_FAR"]
+__all__ = [
+    "gain_matrix",
+    "finite_difference_gain",
+    "closed_loop_jacobian",
+    "routh_array",
+    "routh_hurwitz",
+    "spectral_abscissa",
+    "is_hurwitz",
+    "char_poly_in_eps",
+    "hurwitz_determinants",
+    "stability_interval",
+    "affine_interval",
+    "MarginResult",
+    "DEFAULT_TOL",
+    "DEFAULT_EPS_FAR",
+]

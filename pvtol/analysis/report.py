@@ -21,15 +21,18 @@ SECTIONS = ("What was run", "Settings", "Results", "Definitions", "Units", "File
 OUTCOMES = {
     "converged": "stopped early once ||state - target|| < converge_tol (the early-stop tolerance of the run)",
     "diverged": "||state - target|| passed diverge_bound, or the state stopped being finite (beyond the bound, "
-                "not necessarily unbounded)",
+    "not necessarily unbounded)",
     "left_domain": "the controller could not be evaluated any more (for the paper law: |theta| reached pi/2)",
     "undecided": "neither by the horizon t_final (or the step limit was reached)",
     "outside_domain": "(roa) the initial state is outside the law's domain: not simulated",
 }
 #: what each simulation status means (reproduce, simulate)
 STATUSES = {
-    "finished": "ran to t_final", "converged": OUTCOMES["converged"], "diverged": OUTCOMES["diverged"],
-    "left_domain": OUTCOMES["left_domain"], "step_limit": "max_steps attempted steps, or the step size underflowed",
+    "finished": "ran to t_final",
+    "converged": OUTCOMES["converged"],
+    "diverged": OUTCOMES["diverged"],
+    "left_domain": OUTCOMES["left_domain"],
+    "step_limit": "max_steps attempted steps, or the step size underflowed",
 }
 #: the per-trajectory metrics every analysis reports
 METRICS = {
@@ -45,9 +48,14 @@ METRICS = {
 #: units of the quantities that appear in every folder
 UNITS = {
     "t, t_final, t_end, settling_time, hold, delay, dt_out, wall_time_s, run_time_s": "T (s for wall-clock times)",
-    "x, y, target": "L", "theta": "rad", "x_dot, y_dot": "L/T", "theta_dot": "rad/T",
-    "u1 (peak_u1, min_u1)": "L/T^2 (the thrust per unit mass; hover: g = 1)", "u2 (peak_u2)": "rad/T^2",
-    "effort": "(L/T^2)^2 T", "eps": "L (the coupling of eq. (1); 1 for normalized units)",
+    "x, y, target": "L",
+    "theta": "rad",
+    "x_dot, y_dot": "L/T",
+    "theta_dot": "rad/T",
+    "u1 (peak_u1, min_u1)": "L/T^2 (the thrust per unit mass; hover: g = 1)",
+    "u2 (peak_u2)": "rad/T^2",
+    "effort": "(L/T^2)^2 T",
+    "eps": "L (the coupling of eq. (1); 1 for normalized units)",
     "rtol, atol, converge_tol, settle_tol, diverge_bound, fractions, counts": "1 (dimensionless)",
 }
 
@@ -86,9 +94,18 @@ def simulation_settings(d: dict) -> list[str]:
     list of str
         One "name: value" line per known key present and not None. Raises nothing.
     """
-    names = {"t_final": "horizon t_final", "method": "method", "rtol": "rtol", "atol": "atol",
-             "converge_tol": "early stop converge_tol", "diverge_bound": "diverge_bound",
-             "settle_tol": "settle_tol", "max_steps": "max_steps", "hold": "hold", "dt_out": "output grid dt_out"}
+    names = {
+        "t_final": "horizon t_final",
+        "method": "method",
+        "rtol": "rtol",
+        "atol": "atol",
+        "converge_tol": "early stop converge_tol",
+        "diverge_bound": "diverge_bound",
+        "settle_tol": "settle_tol",
+        "max_steps": "max_steps",
+        "hold": "hold",
+        "dt_out": "output grid dt_out",
+    }
     return [f"{label}: {d[k]}" for k, label in names.items() if k in d and d[k] is not None]
 
 
@@ -138,8 +155,9 @@ class Report:
     units: dict = field(default_factory=lambda: dict(UNITS))
     source: str = "pvtol"
 
-    def to_markdown(self, *, command_line: str | None = None, started: str | None = None,
-                    files: dict | None = None) -> str:
+    def to_markdown(
+        self, *, command_line: str | None = None, started: str | None = None, files: dict | None = None
+    ) -> str:
         """report.md: the sections of SECTIONS, each a reader can follow without the others.
 
         Parameters
@@ -160,21 +178,43 @@ class Report:
 
         v = versions()
         run = ["```", command_line, "```"] if command_line is not None else [f"From Python: `{self.source}`."]
-        lines = [f"# {self.title}", "", "## What was run", "", *run, "",
-                 f"pvtol {v['pvtol']}, Python {v['python']}, numpy {v['numpy']}, scipy {v['scipy']}, numba "
-                 f"{v['numba']}, matplotlib {v['matplotlib']}; started {started or 'unknown'}.", "",
-                 "## Settings", ""]
+        lines = [
+            f"# {self.title}",
+            "",
+            "## What was run",
+            "",
+            *run,
+            "",
+            f"pvtol {v['pvtol']}, Python {v['python']}, numpy {v['numpy']}, scipy {v['scipy']}, numba "
+            f"{v['numba']}, matplotlib {v['matplotlib']}; started {started or 'unknown'}.",
+            "",
+            "## Settings",
+            "",
+        ]
         lines += [f"- {s}" for s in self.settings]
         lines += ["", "## Results", "", self.results.strip(), "", "## Definitions", ""]
         lines += [f"- **{k}**: {d}" for k, d in self.definitions.items()]
-        lines += ["", "## Units", "", "Normalized units of eq. (1) unless said: lengths in L, time in T = sqrt(L/g), "
-                  "angles in rad, u1 in L/T^2 (hover: g = 1), u2 in rad/T^2; with g = 1, L = 1 these are the paper's "
-                  "plain numbers.", ""]
+        lines += [
+            "",
+            "## Units",
+            "",
+            "Normalized units of eq. (1) unless said: lengths in L, time in T = sqrt(L/g), "
+            "angles in rad, u1 in L/T^2 (hover: g = 1), u2 in rad/T^2; with g = 1, L = 1 these are the paper's "
+            "plain numbers.",
+            "",
+        ]
         lines += [f"- {k}: {u}" for k, u in self.units.items()]
-        lines += ["", "## Files", "", f"In summary.json (and here), {NON_FINITE_TEXT}. Load it with "
-                  "`pvtol.analysis.store.read_json(path)`; the .npz files with `numpy.load(path)`.", ""]
-        lines += [f"- `{k}`: {d}" for k, d in (files or {}).items()] or ["- (none: this report was rendered from the "
-                                                                         "result, not written to a folder)"]
+        lines += [
+            "",
+            "## Files",
+            "",
+            f"In summary.json (and here), {NON_FINITE_TEXT}. Load it with "
+            "`pvtol.analysis.store.read_json(path)`; the .npz files with `numpy.load(path)`.",
+            "",
+        ]
+        lines += [f"- `{k}`: {d}" for k, d in (files or {}).items()] or [
+            "- (none: this report was rendered from the result, not written to a folder)"
+        ]
         return "\n".join(lines) + "\n"
 
 

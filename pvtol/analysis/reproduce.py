@@ -77,14 +77,14 @@ REPORT_DEFINITIONS = {
     "status": "the simulation's status (see below)",
     "t_settle / settling_time": "when ||state|| fell below settle_tol for good, found exactly (not read off a grid)",
     "peak |u1| / peak_abs_u1, min u1 / min_u1, peak |u2| / peak_abs_u2": "over the integrator's steps and the "
-                                                                          "output grid",
+    "output grid",
     "max |theta| / max_abs_theta": "the largest |theta| reached",
     "final ||state|| / final_norm": "||state|| at t_final",
     "max dev. from eps=0 / max_deviation": "the largest |state_eps(t) - state_0(t)| over the output grid and the "
-                                            "six states",
+    "six states",
     "worst state / worst_state": "the state where that deviation is largest",
     "max rel. dev. / max_relative_deviation": "per state, the deviation divided by that state's peak in the "
-                                              "eps = 0 run; the largest of the six",
+    "eps = 0 run; the largest of the six",
     "deviation": "(summary.json) the per-state maximum deviation, by state name",
 }
 
@@ -180,13 +180,22 @@ class Reproduction:
         from .report import METRICS, STATUSES, UNITS, Report
 
         d = self.to_dict()
-        settings = [f"x0 = {tuple(d['x0'])} (x, y, theta, x_dot, y_dot, theta_dot)", f"plant eps = {d['eps']}",
-                    f"controller: {d['controller']}", f"method {d['method']}, rtol {d['rtol']}, atol {d['atol']}",
-                    f"horizon t_final = {d['t_final']:g}, output grid every {d['dt_out']:g}",
-                    f"settle_tol {d['settle_tol']}"]
-        return Report(f"The paper's section 5 (pvtol {__version__})", settings, self.to_markdown(),
-                      {**REPORT_DEFINITIONS, **{f"status {k}": v for k, v in STATUSES.items()}, **METRICS},
-                      dict(UNITS), source="pvtol.analysis.reproduce.reproduce")
+        settings = [
+            f"x0 = {tuple(d['x0'])} (x, y, theta, x_dot, y_dot, theta_dot)",
+            f"plant eps = {d['eps']}",
+            f"controller: {d['controller']}",
+            f"method {d['method']}, rtol {d['rtol']}, atol {d['atol']}",
+            f"horizon t_final = {d['t_final']:g}, output grid every {d['dt_out']:g}",
+            f"settle_tol {d['settle_tol']}",
+        ]
+        return Report(
+            f"The paper's section 5 (pvtol {__version__})",
+            settings,
+            self.to_markdown(),
+            {**REPORT_DEFINITIONS, **{f"status {k}": v for k, v in STATUSES.items()}, **METRICS},
+            dict(UNITS),
+            source="pvtol.analysis.reproduce.reproduce",
+        )
 
     def summary_text(self) -> str:
         """What the command line prints: the setup in one line, then the table.
@@ -195,8 +204,10 @@ class Reproduction:
         -------
         str
         """
-        return (f"Section 5 of the paper: x0 = {tuple(round(v, 6) for v in self.x0)}, "
-                f"t in [0, {self.t_final:g}] s, output every {self.dt_out:g} s\n{self.to_markdown()}")
+        return (
+            f"Section 5 of the paper: x0 = {tuple(round(v, 6) for v in self.x0)}, "
+            f"t in [0, {self.t_final:g}] s, output every {self.dt_out:g} s\n{self.to_markdown()}"
+        )
 
     def to_markdown(self) -> str:
         """The summary as a Markdown table (one row per ε).
@@ -223,6 +234,7 @@ class Reproduction:
 
     def to_dict(self) -> dict:
         """The setup and the summary as plain values (NaN kept; see pvtol.analysis.store.write_json)."""
+
         def clean(v):
             if isinstance(v, dict):
                 return {k: clean(x) for k, x in v.items()}
@@ -234,24 +246,26 @@ class Reproduction:
         return {
             "pvtol_version": __version__,
             "paper": "Fantoni, Lozano & Castillo, A simple stabilization algorithm for the PVTOL aircraft, "
-                     "IFAC 2002, section 5",
+            "IFAC 2002, section 5",
             "x0": list(self.x0),
             "eps": list(self.eps),
             "t_final": self.t_final,
             "dt_out": self.dt_out,
             "settle_tol": self.settle_tol,
             "controller": meta.get("controller"),
-            "method": meta.get("method"), "rtol": meta.get("rtol"), "atol": meta.get("atol"),
+            "method": meta.get("method"),
+            "rtol": meta.get("rtol"),
+            "atol": meta.get("atol"),
             "columns": [k for k, _, _ in COLUMNS] + ["deviation"],
             "rows": [clean(r) for r in self.rows],
         }
 
 
 def _summary_rows(res: SimulationResult, eps: tuple[float, ...], ref: int) -> tuple[dict, ...]:
-    S = res.states_all[..., :len(STATE_NAMES)]   # (N, M, 6)
+    S = res.states_all[..., : len(STATE_NAMES)]  # (N, M, 6)
     with np.errstate(invalid="ignore"):
-        dev = _nanmax(np.abs(S - S[ref]), axis=1)          # (N, 6): max over time, per state
-        scale = _nanmax(np.abs(S[ref]), axis=0)            # (6,): peak |state| of the reference
+        dev = _nanmax(np.abs(S - S[ref]), axis=1)  # (N, 6): max over time, per state
+        scale = _nanmax(np.abs(S[ref]), axis=0)  # (6,): peak |state| of the reference
         rel = np.where(scale > 0, dev / np.where(scale > 0, scale, 1.0), np.where(dev > 0, np.inf, 0.0))
     one = np.atleast_1d
     peak_u1, min_u1, peak_u2, th = (one(v) for v in (res.peak_u1, res.min_u1, res.peak_u2, res.max_abs_theta))
@@ -262,20 +276,22 @@ def _summary_rows(res: SimulationResult, eps: tuple[float, ...], ref: int) -> tu
     for i, e in enumerate(eps):
         k = int(np.nanargmax(dev[i])) if np.any(np.isfinite(dev[i])) else 0
         worst = STATE_NAMES[k] if dev[i, k] > 0 else None  # None for the reference itself
-        rows.append({
-            "eps": float(e),
-            "status": names[i],
-            "settling_time": float(settle[i]),
-            "peak_abs_u1": float(peak_u1[i]),
-            "min_u1": float(min_u1[i]),
-            "peak_abs_u2": float(peak_u2[i]),
-            "max_abs_theta": float(th[i]),
-            "final_norm": float(final[i]),
-            "max_deviation": float(dev[i, k]),
-            "worst_state": worst,
-            "max_relative_deviation": float(np.nanmax(rel[i])) if np.any(np.isfinite(rel[i])) else float("nan"),
-            "deviation": {n: float(dev[i, j]) for j, n in enumerate(STATE_NAMES)},
-        })
+        rows.append(
+            {
+                "eps": float(e),
+                "status": names[i],
+                "settling_time": float(settle[i]),
+                "peak_abs_u1": float(peak_u1[i]),
+                "min_u1": float(min_u1[i]),
+                "peak_abs_u2": float(peak_u2[i]),
+                "max_abs_theta": float(th[i]),
+                "final_norm": float(final[i]),
+                "max_deviation": float(dev[i, k]),
+                "worst_state": worst,
+                "max_relative_deviation": float(np.nanmax(rel[i])) if np.any(np.isfinite(rel[i])) else float("nan"),
+                "deviation": {n: float(dev[i, j]) for j, n in enumerate(STATE_NAMES)},
+            }
+        )
     return tuple(rows)
 
 
@@ -283,9 +299,20 @@ def _summary_rows(res: SimulationResult, eps: tuple[float, ...], ref: int) -> tu
 FIXED = {"eps": "eps_values", "t_eval": "the grid of dt_out"}
 
 
-def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: float = DEFAULT_DT_OUT, *,
-              x0=PAPER_X0, controller="paper", plant=None, integration=None, sampling=None, limits=None,
-              outcomes=None, **options) -> Reproduction:
+def reproduce(
+    eps_values=PAPER_EPS,
+    t_final: float = DEFAULT_T_FINAL,
+    dt_out: float = DEFAULT_DT_OUT,
+    *,
+    x0=PAPER_X0,
+    controller="paper",
+    plant=None,
+    integration=None,
+    sampling=None,
+    limits=None,
+    outcomes=None,
+    **options,
+) -> Reproduction:
     """Run the paper's section-5 experiment and summarize it.
 
     Summary per ε: status, settling time (‖state‖ < settle_tol for good), peak |u1|, min u1
@@ -323,9 +350,14 @@ def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: fl
     PvtolInputError
         For an invalid ε, horizon, grid, x0 or simulator option, or eps/t_eval given as options.
     """
-    _, given = analysis_options("reproduce", {"plant": plant, "integration": integration, "sampling": sampling,
-                                              "limits": limits, "outcomes": outcomes}, options, defaults={},
-                                keys=("method", "rtol", "atol", "settle_tol"), fixed=FIXED)
+    _, given = analysis_options(
+        "reproduce",
+        {"plant": plant, "integration": integration, "sampling": sampling, "limits": limits, "outcomes": outcomes},
+        options,
+        defaults={},
+        keys=("method", "rtol", "atol", "settle_tol"),
+        fixed=FIXED,
+    )
     eps_arr = finite_array("eps_values", eps_values, ndim=(0, 1)).reshape(-1)
     if eps_arr.size == 0:
         raise PvtolInputError("eps_values is empty; give at least one ε, e.g. (0.0, 0.1, 0.2, 0.3)")
@@ -340,9 +372,15 @@ def reproduce(eps_values=PAPER_EPS, t_final: float = DEFAULT_T_FINAL, dt_out: fl
     res = simulate(x0_arr, float(grid[-1]), eps=eps_arr, controller=ctrl, t_eval=grid, **given)
     settle_tol = given["settle_tol"]
     eps = tuple(float(e) for e in eps_arr)
-    return Reproduction(eps=eps, batch=res, rows=_summary_rows(res, eps, ref),
-                        x0=tuple(x0_arr.tolist()),
-                        t_final=float(grid[-1]), dt_out=float(dt_out), settle_tol=float(settle_tol))
+    return Reproduction(
+        eps=eps,
+        batch=res,
+        rows=_summary_rows(res, eps, ref),
+        x0=tuple(x0_arr.tolist()),
+        t_final=float(grid[-1]),
+        dt_out=float(dt_out),
+        settle_tol=float(settle_tol),
+    )
 
 
 __all__ = ["reproduce", "Reproduction", "PAPER_X0", "PAPER_EPS", "COLUMNS", "DEFAULT_T_FINAL", "DEFAULT_DT_OUT"]

@@ -67,11 +67,20 @@ CONVERGED, DIVERGED, LEFT_DOMAIN, UNDECIDED, OUTSIDE_DOMAIN = range(len(ROA_OUTC
 #: largest resolution accepted (R² trajectories: 16 million; a map streams its cells in chunks,
 #: so memory holds the four R × R result grids, 33 bytes per cell, and one chunk)
 MAX_RESOLUTION = 4000
-DEFAULTS = dict(t_final=60.0, converge_tol=1e-3, settle_tol=1e-2, rtol=1e-8, atol=1e-10, diverge_bound=1e6,
-                max_steps=50_000, chunk_size=20_000)
+DEFAULTS = dict(
+    t_final=60.0,
+    converge_tol=1e-3,
+    settle_tol=1e-2,
+    rtol=1e-8,
+    atol=1e-10,
+    diverge_bound=1e6,
+    max_steps=50_000,
+    chunk_size=20_000,
+)
 
 
 # ---------------------------------------------------------------- the grid
+
 
 def _axis_name(what: str, name) -> str:
     if not isinstance(name, str) or name not in STATE_NAMES:
@@ -142,8 +151,13 @@ class RoaGrid:
         return X
 
     def to_dict(self) -> dict:
-        return {"axes": list(self.axes), "ranges": [list(r) for r in self.ranges], "resolution": self.resolution,
-                "grid": "cell centres", "fixed": self.fixed}
+        return {
+            "axes": list(self.axes),
+            "ranges": [list(r) for r in self.ranges],
+            "resolution": self.resolution,
+            "grid": "cell centres",
+            "fixed": self.fixed,
+        }
 
 
 def make_grid(axes: Sequence[str], ranges, resolution: int, fixed: Mapping[str, float] | None = None) -> RoaGrid:
@@ -172,8 +186,10 @@ def make_grid(axes: Sequence[str], ranges, resolution: int, fixed: Mapping[str, 
         range, or a fixed value for a swept state.
     """
     if isinstance(axes, str) or not isinstance(axes, Sequence) or len(axes) != 2:
-        raise PvtolInputError(f"{label('axes')}: give exactly two state names, e.g. ('theta', 'theta_dot'); got "
-                              f"{_show(axes)}; valid names: {', '.join(STATE_NAMES)}")
+        raise PvtolInputError(
+            f"{label('axes')}: give exactly two state names, e.g. ('theta', 'theta_dot'); got "
+            f"{_show(axes)}; valid names: {', '.join(STATE_NAMES)}"
+        )
     axes = tuple(_axis_name("axes", a) for a in axes)
     if axes[0] == axes[1]:
         raise PvtolInputError(f"{label('axes')}: {axes[0]!r} is given twice; sweep two different states")
@@ -189,16 +205,18 @@ def make_grid(axes: Sequence[str], ranges, resolution: int, fixed: Mapping[str, 
     if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)):
         raise PvtolInputError(f"{label('resolution')} must be a whole number >= 2, got {_show(resolution)}")
     if not 2 <= resolution <= MAX_RESOLUTION:
-        raise PvtolInputError(f"{label('resolution')} must be in 2 … {MAX_RESOLUTION} (cells per axis), got "
-                              f"{resolution}")
+        raise PvtolInputError(
+            f"{label('resolution')} must be in 2 … {MAX_RESOLUTION} (cells per axis), got {resolution}"
+        )
     if fixed is not None and not isinstance(fixed, Mapping):
         raise PvtolInputError(f"{label('fixed')} must be a dict state name -> value, got {_show(fixed)}")
     base = list(map(float, PAPER_X0))
     for name, value in dict(fixed or {}).items():
         name = _axis_name("fixed", name)
         if name in axes:
-            raise PvtolInputError(f"{label('fixed')}: {name} is also a swept axis; drop {name}={value} from fixed "
-                                  f"or sweep another state")
+            raise PvtolInputError(
+                f"{label('fixed')}: {name} is also a swept axis; drop {name}={value} from fixed or sweep another state"
+            )
         base[STATE_NAMES.index(name)] = finite_float(f"fixed {name}", value)
     return RoaGrid(axes, tuple(clean), int(resolution), tuple(base))
 
@@ -221,10 +239,11 @@ def outside_domain(controller, X: np.ndarray) -> np.ndarray:
     ctrl = _controllers.make(controller)
     if ctrl.domain_error(X) is None:
         return np.zeros(len(X), dtype=bool)
-    return np.array([ctrl.domain_error(X[i:i + 1]) is not None for i in range(len(X))], dtype=bool)
+    return np.array([ctrl.domain_error(X[i : i + 1]) is not None for i in range(len(X))], dtype=bool)
 
 
 # ---------------------------------------------------------------- the map
+
 
 @dataclass(frozen=True, eq=False)
 class RoaMap:
@@ -252,9 +271,9 @@ class RoaMap:
 
     grid: RoaGrid
     eps: float
-    outcome: np.ndarray        # codes into ROA_OUTCOMES
+    outcome: np.ndarray  # codes into ROA_OUTCOMES
     settling_time: np.ndarray  # converged cells; NaN elsewhere
-    peak_u1: np.ndarray        # max |u1|, NaN outside the domain
+    peak_u1: np.ndarray  # max |u1|, NaN outside the domain
     peak_u2: np.ndarray
     settings: dict = field(default_factory=dict)
     run_time: float = float("nan")  # seconds spent simulating in this call (resumed chunks excluded)
@@ -274,10 +293,18 @@ class RoaMap:
     def arrays(self) -> dict[str, np.ndarray]:
         """What roa.npz holds."""
         v0, v1 = self.grid.values
-        return {"outcome": self.outcome, "settling_time": self.settling_time, "peak_u1": self.peak_u1,
-                "peak_u2": self.peak_u2, "values0": v0, "values1": v1, "axes": np.array(self.grid.axes),
-                "outcome_names": np.array(ROA_OUTCOMES), "base_state": np.array(self.grid.base),
-                "eps": np.array(self.eps)}
+        return {
+            "outcome": self.outcome,
+            "settling_time": self.settling_time,
+            "peak_u1": self.peak_u1,
+            "peak_u2": self.peak_u2,
+            "values0": v0,
+            "values1": v1,
+            "axes": np.array(self.grid.axes),
+            "outcome_names": np.array(ROA_OUTCOMES),
+            "base_state": np.array(self.grid.base),
+            "eps": np.array(self.eps),
+        }
 
     def to_dict(self) -> dict:
         conv = self.outcome == CONVERGED
@@ -287,13 +314,21 @@ class RoaMap:
         def stats(a):
             return {"min": float(np.min(a)), "median": float(np.median(a)), "max": float(np.max(a))} if a.size else None
 
-        return {**self.grid.to_dict(), "eps": self.eps, "n_cells": int(self.outcome.size),
-                "n_simulated": self.n_simulated, "counts": self.counts(),
-                "converged_fraction": self.converged_fraction,
-                "outcome_codes": {name: k for k, name in enumerate(ROA_OUTCOMES)},
-                "settling_time": stats(st), "peak_abs_u1": stats(self.peak_u1[sim]),
-                "peak_abs_u2": stats(self.peak_u2[sim]), "settings": self.settings,
-                "run_time_s": self.run_time, "pvtol_version": __version__}
+        return {
+            **self.grid.to_dict(),
+            "eps": self.eps,
+            "n_cells": int(self.outcome.size),
+            "n_simulated": self.n_simulated,
+            "counts": self.counts(),
+            "converged_fraction": self.converged_fraction,
+            "outcome_codes": {name: k for k, name in enumerate(ROA_OUTCOMES)},
+            "settling_time": stats(st),
+            "peak_abs_u1": stats(self.peak_u1[sim]),
+            "peak_abs_u2": stats(self.peak_u2[sim]),
+            "settings": self.settings,
+            "run_time_s": self.run_time,
+            "pvtol_version": __version__,
+        }
 
     def to_markdown(self, figures=()) -> str:
         """The map's results in markdown under a title line: the slice, the settings, the counts per
@@ -311,15 +346,21 @@ class RoaMap:
         g = self.grid
         c = self.counts()
         s = self.settings
-        lines = [f"# Region of attraction: {g.axes[0]} × {g.axes[1]}, ε = {self.eps:g}", "",
-                 f"Slice: {g.axes[0]} ∈ [{g.ranges[0][0]:.6g}, {g.ranges[0][1]:.6g}], "
-                 f"{g.axes[1]} ∈ [{g.ranges[1][0]:.6g}, {g.ranges[1][1]:.6g}], {g.resolution} × {g.resolution} cell "
-                 f"centres; fixed: " + ", ".join(f"{k} = {v:.6g}" for k, v in g.fixed.items()) + ".", "",
-                 f"Controller {s['controller']['name']}; dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon "
-                 f"{s['t_final']:g} s with early stop at ‖state‖ < {s['converge_tol']:g}; diverged above "
-                 f"{s['diverge_bound']:g} (beyond the bound, not necessarily unbounded: the law's transients can pass "
-                 f"it and converge; raise --diverge-bound to check); settling tolerance {s['settle_tol']:g}.", "",
-                 "| class | cells |", "|---|---:|"]
+        lines = [
+            f"# Region of attraction: {g.axes[0]} × {g.axes[1]}, ε = {self.eps:g}",
+            "",
+            f"Slice: {g.axes[0]} ∈ [{g.ranges[0][0]:.6g}, {g.ranges[0][1]:.6g}], "
+            f"{g.axes[1]} ∈ [{g.ranges[1][0]:.6g}, {g.ranges[1][1]:.6g}], {g.resolution} × {g.resolution} cell "
+            f"centres; fixed: " + ", ".join(f"{k} = {v:.6g}" for k, v in g.fixed.items()) + ".",
+            "",
+            f"Controller {s['controller']['name']}; dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon "
+            f"{s['t_final']:g} s with early stop at ‖state‖ < {s['converge_tol']:g}; diverged above "
+            f"{s['diverge_bound']:g} (beyond the bound, not necessarily unbounded: the law's transients can pass "
+            f"it and converge; raise --diverge-bound to check); settling tolerance {s['settle_tol']:g}.",
+            "",
+            "| class | cells |",
+            "|---|---:|",
+        ]
         lines += [f"| {name} | {c[name]} |" for name in ROA_OUTCOMES]
         lines += ["", describe(self), "", f"Simulation time in this run: {self.run_time:.1f} s.", ""]
         lines += [f"![{f}]({f})" for f in figures] + [""]
@@ -340,13 +381,21 @@ class RoaMap:
         from .report import METRICS, OUTCOMES, UNITS, Report
 
         s = self.settings
-        settings = [f"controller {s['controller']['name']}; plant eps = {self.eps:g}",
-                    f"dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon t_final = {s['t_final']:g}",
-                    f"early stop converge_tol {s['converge_tol']:g}; diverge_bound {s['diverge_bound']:g}; settle_tol "
-                    f"{s['settle_tol']:g}", f"resolution {self.grid.resolution} x {self.grid.resolution}"]
-        return Report(f"Region of attraction: {self.grid.axes[0]} x {self.grid.axes[1]}, eps = {self.eps:g}", settings,
-                      self.to_markdown(figures).split("\n", 1)[1], {**REPORT_DEFINITIONS, **OUTCOMES, **METRICS},
-                      dict(UNITS), source="pvtol.analysis.roa.roa_map")
+        settings = [
+            f"controller {s['controller']['name']}; plant eps = {self.eps:g}",
+            f"dop853, rtol {s['rtol']:g}, atol {s['atol']:g}; horizon t_final = {s['t_final']:g}",
+            f"early stop converge_tol {s['converge_tol']:g}; diverge_bound {s['diverge_bound']:g}; settle_tol "
+            f"{s['settle_tol']:g}",
+            f"resolution {self.grid.resolution} x {self.grid.resolution}",
+        ]
+        return Report(
+            f"Region of attraction: {self.grid.axes[0]} x {self.grid.axes[1]}, eps = {self.eps:g}",
+            settings,
+            self.to_markdown(figures).split("\n", 1)[1],
+            {**REPORT_DEFINITIONS, **OUTCOMES, **METRICS},
+            dict(UNITS),
+            source="pvtol.analysis.roa.roa_map",
+        )
 
     def summary_text(self) -> str:
         """What the command line prints: `describe`'s sentences, then the simulation time.
@@ -362,7 +411,7 @@ class RoaMap:
 REPORT_DEFINITIONS = {
     "cell": "one initial state: the two swept states at a cell centre of the R x R grid, the others fixed",
     "outcome_codes": "the codes of roa.npz's outcome array: 0 converged, 1 diverged, 2 left_domain, 3 undecided, "
-                     "4 outside_domain",
+    "4 outside_domain",
     "converged_fraction": "converged cells / simulated cells",
 }
 
@@ -456,7 +505,7 @@ class RoaPlan:
     grid: RoaGrid
     eps: float
     outside: np.ndarray  # (R²,) bool
-    jobs: Sequence       # the inside cells in cell_order, chunked (RoaJobs)
+    jobs: Sequence  # the inside cells in cell_order, chunked (RoaJobs)
     settings: dict
 
 
@@ -466,9 +515,22 @@ SIM_KEYS = ("eps", "converge_tol", "settle_tol", "rtol", "atol", "diverge_bound"
 FIXED = {"t_eval": "[t_final]"}
 
 
-def plan_map(axes: Sequence[str], ranges, resolution: int, *, fixed: Mapping[str, float] | None = None,
-             controller="paper", t_final: float = DEFAULTS["t_final"], chunk_size: int = DEFAULTS["chunk_size"],
-             plant=None, integration=None, sampling=None, limits=None, outcomes=None, **options) -> RoaPlan:
+def plan_map(
+    axes: Sequence[str],
+    ranges,
+    resolution: int,
+    *,
+    fixed: Mapping[str, float] | None = None,
+    controller="paper",
+    t_final: float = DEFAULTS["t_final"],
+    chunk_size: int = DEFAULTS["chunk_size"],
+    plant=None,
+    integration=None,
+    sampling=None,
+    limits=None,
+    outcomes=None,
+    **options,
+) -> RoaPlan:
     """Validate every argument of `roa_map` (nothing is simulated or written) and plan it.
 
     Parameters
@@ -499,10 +561,14 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, fixed: Mapping[str
         cell in the controller's domain.
     """
     grid = make_grid(axes, ranges, resolution, fixed)
-    _, given = analysis_options("plan_map", {"plant": plant, "integration": integration, "sampling": sampling,
-                                             "limits": limits, "outcomes": outcomes}, options,
-                                defaults={"eps": 0.0, **{k: DEFAULTS[k] for k in SIM_KEYS if k != "eps"}},
-                                keys=SIM_KEYS, fixed=FIXED)
+    _, given = analysis_options(
+        "plan_map",
+        {"plant": plant, "integration": integration, "sampling": sampling, "limits": limits, "outcomes": outcomes},
+        options,
+        defaults={"eps": 0.0, **{k: DEFAULTS[k] for k in SIM_KEYS if k != "eps"}},
+        keys=SIM_KEYS,
+        fixed=FIXED,
+    )
     eps, converge_tol, settle_tol = given["eps"], given["converge_tol"], given["settle_tol"]
     eps = finite_float("eps", eps)
     ctrl = _controllers.make(controller)
@@ -511,34 +577,53 @@ def plan_map(axes: Sequence[str], ranges, resolution: int, *, fixed: Mapping[str
     settle_tol = finite_float("settle_tol", settle_tol, positive=True)
     if not converge_tol < settle_tol:
         ct, st = label("converge_tol"), label("settle_tol")
-        raise PvtolInputError(f"{ct} = {converge_tol:g} must be below {st} = {settle_tol:g}: a trajectory stops at "
-                              f"{ct}, before it could settle; lower {ct}")
+        raise PvtolInputError(
+            f"{ct} = {converge_tol:g} must be below {st} = {settle_tol:g}: a trajectory stops at "
+            f"{ct}, before it could settle; lower {ct}"
+        )
     chunk_size = whole_number("chunk_size", chunk_size, least=1)
 
-    n_cells = grid.resolution ** 2
+    n_cells = grid.resolution**2
     out = np.concatenate([outside_domain(ctrl, grid.initial_states(b)) for b in _stream.blocks(n_cells)])
     if out.all():
-        raise PvtolInputError(f"{label('ranges')}/{label('fixed')}: no cell of the slice lies in the {ctrl.name} "
-                              "law's domain "
-                              f"({ctrl.domain_error(grid.initial_states(slice(0, 1)))}); change the ranges or the "
-                              "fixed values")
-    sim = dict(t_final=t_final, eps=eps, controller=controller if isinstance(controller, str) else ctrl,
-               converge_tol=converge_tol, settle_tol=settle_tol, rtol=given["rtol"], atol=given["atol"],
-               diverge_bound=given["diverge_bound"], max_steps=given["max_steps"],
-               **{k: v for k, v in given.items() if k not in SIM_KEYS})
+        raise PvtolInputError(
+            f"{label('ranges')}/{label('fixed')}: no cell of the slice lies in the {ctrl.name} "
+            "law's domain "
+            f"({ctrl.domain_error(grid.initial_states(slice(0, 1)))}); change the ranges or the "
+            "fixed values"
+        )
+    sim = dict(
+        t_final=t_final,
+        eps=eps,
+        controller=controller if isinstance(controller, str) else ctrl,
+        converge_tol=converge_tol,
+        settle_tol=settle_tol,
+        rtol=given["rtol"],
+        atol=given["atol"],
+        diverge_bound=given["diverge_bound"],
+        max_steps=given["max_steps"],
+        **{k: v for k, v in given.items() if k not in SIM_KEYS},
+    )
     inside = np.flatnonzero(~out) if out.any() else None  # None: every cell
     jobs = RoaJobs(grid, inside, int(np.sum(~out)), int(chunk_size), sim)
     # the simulator validates the rest (rtol, atol, diverge_bound, max_steps) when it is made, with
     # nothing run and no compiled code loaded
     Simulator(**sim)
-    settings = {**grid.to_dict(), "cell_order": "golden stride", "eps": eps, "controller": ctrl.to_dict(),
-                "method": "dop853", **{k: v for k, v in sim.items() if k not in ("eps", "controller")},
-                "chunk_size": int(chunk_size)}
+    settings = {
+        **grid.to_dict(),
+        "cell_order": "golden stride",
+        "eps": eps,
+        "controller": ctrl.to_dict(),
+        "method": "dop853",
+        **{k: v for k, v in sim.items() if k not in ("eps", "controller")},
+        "chunk_size": int(chunk_size),
+    }
     return RoaPlan(grid, eps, out, jobs, settings)
 
 
-def run_map(plan: RoaPlan, *, folder=None, resume: bool = False, progress: bool = False,
-            scheduler: str | None = None) -> RoaMap:
+def run_map(
+    plan: RoaPlan, *, folder=None, resume: bool = False, progress: bool = False, scheduler: str | None = None
+) -> RoaMap:
     """Simulate a planned map (``runner.run_chunks``: chunks saved in folder, resumable).
 
     Parameters
@@ -575,15 +660,41 @@ def run_map(plan: RoaPlan, *, folder=None, resume: bool = False, progress: bool 
             a[cells] = res[key]
 
     start = time.perf_counter()
-    runner.run_chunks(_job, plan.jobs, folder=folder, settings={"kind": "roa", **plan.settings}, resume=resume,
-                      progress=progress, scheduler=scheduler, desc="roa", rows=runner.x0_rows, sink=sink)
+    runner.run_chunks(
+        _job,
+        plan.jobs,
+        folder=folder,
+        settings={"kind": "roa", **plan.settings},
+        resume=resume,
+        progress=progress,
+        scheduler=scheduler,
+        desc="roa",
+        rows=runner.x0_rows,
+        sink=sink,
+    )
     run_time = time.perf_counter() - start
-    return RoaMap(plan.grid, plan.eps, outcome.reshape(r, r), settling.reshape(r, r),
-                  *(a.reshape(r, r) for a in peaks), settings=dict(plan.settings), run_time=run_time)
+    return RoaMap(
+        plan.grid,
+        plan.eps,
+        outcome.reshape(r, r),
+        settling.reshape(r, r),
+        *(a.reshape(r, r) for a in peaks),
+        settings=dict(plan.settings),
+        run_time=run_time,
+    )
 
 
-def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume: bool = False,
-            progress: bool = False, scheduler: str | None = None, **options) -> RoaMap:
+def roa_map(
+    axes: Sequence[str],
+    ranges,
+    resolution: int,
+    *,
+    folder=None,
+    resume: bool = False,
+    progress: bool = False,
+    scheduler: str | None = None,
+    **options,
+) -> RoaMap:
     """The region-of-attraction map of a 2-D slice (see the module doc).
 
     Parameters
@@ -620,10 +731,17 @@ def roa_map(axes: Sequence[str], ranges, resolution: int, *, folder=None, resume
     valid = (set(inspect.signature(plan_map).parameters) - {"axes", "ranges", "resolution", "options"}) | set(FLAT)
     unknown = set(options) - valid
     if unknown:
-        raise PvtolInputError(f"roa_map() got unknown argument(s) {', '.join(sorted(unknown))}; valid: "
-                              f"{', '.join(sorted(valid | {'folder', 'resume', 'progress', 'scheduler'}))}")
-    return run_map(plan_map(axes, ranges, resolution, **options), folder=folder, resume=resume, progress=progress,
-                   scheduler=scheduler)
+        raise PvtolInputError(
+            f"roa_map() got unknown argument(s) {', '.join(sorted(unknown))}; valid: "
+            f"{', '.join(sorted(valid | {'folder', 'resume', 'progress', 'scheduler'}))}"
+        )
+    return run_map(
+        plan_map(axes, ranges, resolution, **options),
+        folder=folder,
+        resume=resume,
+        progress=progress,
+        scheduler=scheduler,
+    )
 
 
 def describe(m: RoaMap) -> str:
@@ -641,24 +759,42 @@ def describe(m: RoaMap) -> str:
     """
     c = m.counts()
     a0, a1 = m.grid.axes
-    parts = [f"{m.outcome.size} cells ({m.grid.resolution} × {m.grid.resolution}), {m.n_simulated} simulated; "
-             f"converged fraction {m.converged_fraction:.4f} ("
-             + ", ".join(f"{k} {v}" for k, v in c.items() if v) + ")."]
+    parts = [
+        f"{m.outcome.size} cells ({m.grid.resolution} × {m.grid.resolution}), {m.n_simulated} simulated; "
+        f"converged fraction {m.converged_fraction:.4f} (" + ", ".join(f"{k} {v}" for k, v in c.items() if v) + ")."
+    ]
     bad = (m.outcome != CONVERGED) & (m.outcome != OUTSIDE_DOMAIN)
     if bad.any():
         v0, v1 = m.grid.values
         i, j = np.flatnonzero(bad.any(axis=1)), np.flatnonzero(bad.any(axis=0))  # rows and columns holding one
-        parts.append(f"Cells that did not converge lie within {a0} ∈ [{v0[i.min()]:.4g}, {v0[i.max()]:.4g}], "
-                     f"{a1} ∈ [{v1[j.min()]:.4g}, {v1[j.max()]:.4g}] (cell centres).")
+        parts.append(
+            f"Cells that did not converge lie within {a0} ∈ [{v0[i.min()]:.4g}, {v0[i.max()]:.4g}], "
+            f"{a1} ∈ [{v1[j.min()]:.4g}, {v1[j.max()]:.4g}] (cell centres)."
+        )
     else:
         parts.append("Every simulated cell converged.")
     conv = m.outcome == CONVERGED
     if conv.any():
         st = m.settling_time[conv]
-        parts.append(f"Settling time (‖state‖ < {m.settings.get('settle_tol', DEFAULTS['settle_tol']):g} for good) "
-                     f"of converged cells: median {np.median(st):.3g} s, max {np.max(st):.3g} s.")
+        parts.append(
+            f"Settling time (‖state‖ < {m.settings.get('settle_tol', DEFAULTS['settle_tol']):g} for good) "
+            f"of converged cells: median {np.median(st):.3g} s, max {np.max(st):.3g} s."
+        )
     return " ".join(parts)
 
 
-__all__ = ["ROA_OUTCOMES", "RoaGrid", "RoaMap", "RoaPlan", "cell_order", "make_grid", "outside_domain", "plan_map",
-           "run_map", "roa_map", "describe", "DEFAULTS", "MAX_RESOLUTION"]
+__all__ = [
+    "ROA_OUTCOMES",
+    "RoaGrid",
+    "RoaMap",
+    "RoaPlan",
+    "cell_order",
+    "make_grid",
+    "outside_domain",
+    "plan_map",
+    "run_map",
+    "roa_map",
+    "describe",
+    "DEFAULTS",
+    "MAX_RESOLUTION",
+]

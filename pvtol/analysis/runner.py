@@ -30,11 +30,20 @@ from ._stream import write_npz  # noqa: F401 - the analyses' writers, with write
 from .store import ChunkStore, owned_folder, write_json  # noqa: F401
 
 
-def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, settings: dict | None = None,
-               resume: bool = False, progress: bool = True, scheduler: str | None = None, desc: str = "chunks",
-               rows: Callable[[object], int] | None = None,
-               check: Callable[[object, dict], str | None] | None = None,
-               sink: Callable[[int, dict], None] | None = None) -> dict[str, np.ndarray]:
+def run_chunks(
+    fn: Callable[[object], dict],
+    jobs: Sequence,
+    *,
+    folder=None,
+    settings: dict | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    scheduler: str | None = None,
+    desc: str = "chunks",
+    rows: Callable[[object], int] | None = None,
+    check: Callable[[object, dict], str | None] | None = None,
+    sink: Callable[[int, dict], None] | None = None,
+) -> dict[str, np.ndarray]:
     """Run fn on every job, saving each result in ``folder`` as it finishes; concatenate them.
 
     Parameters
@@ -129,8 +138,19 @@ def run_chunks(fn: Callable[[object], dict], jobs: Sequence, *, folder=None, set
 
 
 #: what trajectory_metrics returns per trajectory
-METRIC_KEYS = ("status", "t_end", "final_norm", "settling_time", "peak_u1", "min_u1", "peak_u2", "max_abs_theta",
-               "effort", "n_steps", "final_state")
+METRIC_KEYS = (
+    "status",
+    "t_end",
+    "final_norm",
+    "settling_time",
+    "peak_u1",
+    "min_u1",
+    "peak_u2",
+    "max_abs_theta",
+    "effort",
+    "n_steps",
+    "final_state",
+)
 
 
 def trajectory_metrics(res: SimulationResult) -> dict[str, np.ndarray]:
@@ -148,10 +168,19 @@ def trajectory_metrics(res: SimulationResult) -> dict[str, np.ndarray]:
     """
     one = np.atleast_1d
     last = res.states_all[:, -1, :6]
-    return {"status": one(res.status).astype(np.int64), "t_end": one(res.t_end), "final_norm": one(res.final_norm),
-            "settling_time": one(res.settling_time), "peak_u1": one(res.peak_u1), "min_u1": one(res.min_u1),
-            "peak_u2": one(res.peak_u2), "max_abs_theta": one(res.max_abs_theta), "effort": one(res.effort),
-            "n_steps": one(res.n_steps).astype(np.int64), "final_state": last}
+    return {
+        "status": one(res.status).astype(np.int64),
+        "t_end": one(res.t_end),
+        "final_norm": one(res.final_norm),
+        "settling_time": one(res.settling_time),
+        "peak_u1": one(res.peak_u1),
+        "min_u1": one(res.min_u1),
+        "peak_u2": one(res.peak_u2),
+        "max_abs_theta": one(res.max_abs_theta),
+        "effort": one(res.effort),
+        "n_steps": one(res.n_steps).astype(np.int64),
+        "final_state": last,
+    }
 
 
 def simulate_metrics(payload: dict) -> dict[str, np.ndarray]:
@@ -211,7 +240,7 @@ def chunked(x: np.ndarray, size: int) -> list[np.ndarray]:
     """
     if size < 1:
         raise PvtolInputError(f"chunk size must be >= 1, got {size}")
-    return [x[i:i + size] for i in range(0, len(x), size)]
+    return [x[i : i + size] for i in range(0, len(x), size)]
 
 
 def outcome_counts(status: np.ndarray) -> dict[str, int]:

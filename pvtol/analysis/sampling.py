@@ -39,8 +39,14 @@ HALF_PI = math.pi / 2
 #: distance of THEOREM_BOX's θ range from the law's singularity at ±π/2
 THETA_MARGIN = 1e-3
 #: the box of the theorem and Lyapunov runs, per state name: (low, high)
-THEOREM_BOX = {"x": (-10.0, 10.0), "y": (-10.0, 10.0), "theta": (-(HALF_PI - THETA_MARGIN), HALF_PI - THETA_MARGIN),
-               "x_dot": (-5.0, 5.0), "y_dot": (-5.0, 5.0), "theta_dot": (-5.0, 5.0)}
+THEOREM_BOX = {
+    "x": (-10.0, 10.0),
+    "y": (-10.0, 10.0),
+    "theta": (-(HALF_PI - THETA_MARGIN), HALF_PI - THETA_MARGIN),
+    "x_dot": (-5.0, 5.0),
+    "y_dot": (-5.0, 5.0),
+    "theta_dot": (-5.0, 5.0),
+}
 #: the box of the sweep and the comparison (the benchmark's), one (low, high) pair per state
 BENCHMARK_BOX = ((-5.0, 5.0), (-5.0, 5.0), (-math.pi / 3, math.pi / 3), (-3.0, 3.0), (-3.0, 3.0), (-1.0, 1.0))
 
@@ -64,11 +70,17 @@ class Box:
     high: tuple[float, ...]
 
     def __post_init__(self):
-        pairs = np.stack([finite_array("box low", self.low, ndim=(1,)), finite_array("box high", self.high, ndim=(1,))],
-                         axis=1) if np.shape(self.low) == np.shape(self.high) else None
+        pairs = (
+            np.stack(
+                [finite_array("box low", self.low, ndim=(1,)), finite_array("box high", self.high, ndim=(1,))], axis=1
+            )
+            if np.shape(self.low) == np.shape(self.high)
+            else None
+        )
         if pairs is None or pairs.shape != (N_STATES, 2) or np.any(pairs[:, 0] > pairs[:, 1]):
-            raise PvtolInputError(f"box must be 6 (lo, hi) pairs with lo <= hi, got low {list(self.low)}, "
-                                  f"high {list(self.high)}")
+            raise PvtolInputError(
+                f"box must be 6 (lo, hi) pairs with lo <= hi, got low {list(self.low)}, high {list(self.high)}"
+            )
         object.__setattr__(self, "low", tuple(float(v) for v in pairs[:, 0]))
         object.__setattr__(self, "high", tuple(float(v) for v in pairs[:, 1]))
 
@@ -123,8 +135,9 @@ class Box:
             raise PvtolInputError(f"{option} must be a dict state name -> (low, high); got {type(ranges).__name__}")
         unknown = sorted(set(ranges) - set(STATE_NAMES), key=str)
         if unknown:
-            raise PvtolInputError(f"{option}: unknown state(s) {', '.join(map(str, unknown))}; valid: "
-                                  f"{', '.join(STATE_NAMES)}")
+            raise PvtolInputError(
+                f"{option}: unknown state(s) {', '.join(map(str, unknown))}; valid: {', '.join(STATE_NAMES)}"
+            )
         fallback = base.as_dict() if isinstance(base, Box) else dict(base)  # the base's pairs are checked below
         low, high = [], []
         for name in STATE_NAMES:
@@ -220,8 +233,10 @@ def as_box(value, *, base=THEOREM_BOX, option: str = "box") -> Box:
     if isinstance(value, Mapping):
         return Box.from_dict(value, base=base, option=option)
     if isinstance(value, (str, bytes)) or np.ndim(value) == 0:
-        raise PvtolInputError(f"{option} must be a dict state name -> (low, high), a Box or six (low, high) pairs; "
-                              f"got {type(value).__name__}")
+        raise PvtolInputError(
+            f"{option} must be a dict state name -> (low, high), a Box or six (low, high) pairs; "
+            f"got {type(value).__name__}"
+        )
     return Box.from_pairs(value, name=option)
 
 
@@ -252,8 +267,10 @@ def check_box(box, *, option: str = "box", base=THEOREM_BOX) -> Box:
             raise PvtolInputError(f"{option}: {name} range {lo}:{hi} is empty; give LOW < HIGH")
     lo, hi = out.as_dict()["theta"]
     if not (lo > -HALF_PI and hi < HALF_PI):
-        raise PvtolInputError(f"{option}: theta range {lo}:{hi} must lie strictly inside (-pi/2, pi/2) = "
-                              f"(-{HALF_PI:.6f}, {HALF_PI:.6f}), the domain of Theorem 1 and of the law")
+        raise PvtolInputError(
+            f"{option}: theta range {lo}:{hi} must lie strictly inside (-pi/2, pi/2) = "
+            f"(-{HALF_PI:.6f}, {HALF_PI:.6f}), the domain of Theorem 1 and of the law"
+        )
     return out
 
 
@@ -285,16 +302,18 @@ def parse_box(text: str, *, option: str = "--box", base=THEOREM_BOX) -> Box:
         name, sep, rng = part.strip().partition("=")
         name = name.strip()
         if not sep or name not in STATE_NAMES:
-            raise PvtolInputError(f"{option}: {part.strip()!r} is not NAME=LOW:HIGH with NAME one of "
-                                  f"{', '.join(STATE_NAMES)}")
+            raise PvtolInputError(
+                f"{option}: {part.strip()!r} is not NAME=LOW:HIGH with NAME one of {', '.join(STATE_NAMES)}"
+            )
         lo, sep, hi = rng.partition(":")
         if not sep:
             raise PvtolInputError(f"{option}: {part.strip()!r}: give the range as LOW:HIGH, e.g. {name}=-1:1")
         try:
             box[name] = (number_text(lo), number_text(hi))
         except ValueError:
-            raise PvtolInputError(f"{option}: {part.strip()!r}: LOW and HIGH must be finite numbers or multiples "
-                                  "of pi (e.g. -pi/3)") from None
+            raise PvtolInputError(
+                f"{option}: {part.strip()!r}: LOW and HIGH must be finite numbers or multiples of pi (e.g. -pi/3)"
+            ) from None
     return check_box(box, option=option, base=base)
 
 
@@ -368,5 +387,17 @@ def sobol_states(n: int, box, seed: int = 0) -> np.ndarray:
     return sobol_block(0, n, as_box(box), seed)
 
 
-__all__ = ["BENCHMARK_BOX", "Box", "HALF_PI", "MAX_POINTS", "THEOREM_BOX", "THETA_MARGIN", "as_box", "box_text",
-           "check_box", "parse_box", "sobol_block", "sobol_states"]
+__all__ = [
+    "BENCHMARK_BOX",
+    "Box",
+    "HALF_PI",
+    "MAX_POINTS",
+    "THEOREM_BOX",
+    "THETA_MARGIN",
+    "as_box",
+    "box_text",
+    "check_box",
+    "parse_box",
+    "sobol_block",
+    "sobol_states",
+]

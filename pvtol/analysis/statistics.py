@@ -129,7 +129,8 @@ def peak_growth(theta0, peak_u1, peak_u2) -> dict:
         for name, v in (("u1", p1[sel]), ("u2", p2[sel])):
             v = v[np.isfinite(v)]
             row[f"median_{name}"], row[f"p99_{name}"], row[f"max_{name}"] = (
-                (float(np.median(v)), float(np.percentile(v, 99)), float(v.max())) if v.size else (math.nan,) * 3)
+                (float(np.median(v)), float(np.percentile(v, 99)), float(v.max())) if v.size else (math.nan,) * 3
+            )
         rows.append(row)
     centre = np.array([math.sqrt(r["delta_lo"] * r["delta_hi"]) for r in rows])
     use = np.array([r["delta_hi"] <= FIT_DELTA_MAX * (1 + 1e-12) and r["count"] >= FIT_MIN_COUNT for r in rows])
@@ -138,17 +139,31 @@ def peak_growth(theta0, peak_u1, peak_u2) -> dict:
     for name, v in (("u1", p1), ("u2", p2)):
         med = np.array([r[f"median_{name}"] for r in rows])
         mx = np.array([r[f"max_{name}"] for r in rows])
-        slopes[name] = {"median": _fit_slope(centre[use], med[use]), "max": _fit_slope(centre[use], mx[use]),
-                        "all_points": _fit_slope(delta[near], v[near])}
-    return {"bins": rows, "slopes": slopes, "fit_delta_max": FIT_DELTA_MAX, "fit_min_count": FIT_MIN_COUNT,
-            "fit_bins": int(use.sum())}
-
-
+        slopes[name] = {
+            "median": _fit_slope(centre[use], med[use]),
+            "max": _fit_slope(centre[use], mx[use]),
+            "all_points": _fit_slope(delta[near], v[near]),
+        }
+    return {
+        "bins": rows,
+        "slopes": slopes,
+        "fit_delta_max": FIT_DELTA_MAX,
+        "fit_min_count": FIT_MIN_COUNT,
+        "fit_bins": int(use.sum()),
+    }
 
 
 #: the per-trajectory quantities whose percentiles the summary reports
-PERCENTILE_KEYS = ("peak_u1", "peak_u2", "settling_time", "converge_time", "max_abs_theta", "max_abs_x",
-                   "max_abs_x_dot", "n_steps")
+PERCENTILE_KEYS = (
+    "peak_u1",
+    "peak_u2",
+    "settling_time",
+    "converge_time",
+    "max_abs_theta",
+    "max_abs_x",
+    "max_abs_x_dot",
+    "n_steps",
+)
 WORST_KEYS = ("peak_u1", "peak_u2", "settling_time", "max_abs_theta", "max_abs_x", "max_abs_x_dot")
 
 
@@ -189,10 +204,12 @@ def summary_statistics(X, data: dict, outcome, *, in_memory_rows: int | None = N
     in_memory_rows = _stream.IN_MEMORY_ROWS if in_memory_rows is None else in_memory_rows
     block = _stream.BLOCK if block is None else block
     if n <= in_memory_rows:  # a column or three at a time (copies; memory maps released after each)
+
         def col(k):
             if k == "converge_time":
-                return np.where(_stream.read(outcome, slice(None)) == 0, _stream.read(data["t_end"], slice(None)),
-                                np.nan)
+                return np.where(
+                    _stream.read(outcome, slice(None)) == 0, _stream.read(data["t_end"], slice(None)), np.nan
+                )
             return _stream.read(data[k], slice(None))
 
         pct = {k: percentiles(col(k)) for k in PERCENTILE_KEYS}
@@ -200,8 +217,11 @@ def summary_statistics(X, data: dict, outcome, *, in_memory_rows: int | None = N
         worst = {}
         for key in WORST_KEYS:
             v = np.where(np.isfinite(col(key)), col(key), -np.inf)
-            worst[key] = ({"value": math.nan, "state": None} if not np.isfinite(v).any() else
-                          {"value": float(v[np.argmax(v)]), "state": _stream.read(X, int(np.argmax(v))).tolist()})
+            worst[key] = (
+                {"value": math.nan, "state": None}
+                if not np.isfinite(v).any()
+                else {"value": float(v[np.argmax(v)]), "state": _stream.read(X, int(np.argmax(v))).tolist()}
+            )
         growth = peak_growth(_stream.read(X, (slice(None), 2)), col("peak_u1"), col("peak_u2"))
         return {"percentiles": pct, "not_settled": not_settled, "worst": worst, "peak_growth": growth}
 
@@ -226,14 +246,22 @@ def summary_statistics(X, data: dict, outcome, *, in_memory_rows: int | None = N
             i = int(np.argmax(v))
             if v[i] > best:  # strictly: the first maximum, as np.argmax over the whole column
                 best, at = v[i], b.start + i
-        worst[key] = {"value": math.nan, "state": None} if at is None else {"value": float(best),
-                                                                          "state": _stream.read(X, at).tolist()}
-    not_settled = sum(int(np.sum(~np.isfinite(_stream.read(data["settling_time"], b))))
-                      for b in _stream.blocks(n, block))
-    return {"percentiles": {k: dict(zip(names, row)) for k, row in zip(PERCENTILE_KEYS, table)},
-            "not_settled": not_settled, "worst": worst,
-            "peak_growth": peak_growth_streamed(lambda b: _stream.read(X, (b, 2)), data["peak_u1"], data["peak_u2"], n,
-                                                block)}
+        worst[key] = (
+            {"value": math.nan, "state": None}
+            if at is None
+            else {"value": float(best), "state": _stream.read(X, at).tolist()}
+        )
+    not_settled = sum(
+        int(np.sum(~np.isfinite(_stream.read(data["settling_time"], b)))) for b in _stream.blocks(n, block)
+    )
+    return {
+        "percentiles": {k: dict(zip(names, row)) for k, row in zip(PERCENTILE_KEYS, table)},
+        "not_settled": not_settled,
+        "worst": worst,
+        "peak_growth": peak_growth_streamed(
+            lambda b: _stream.read(X, (b, 2)), data["peak_u1"], data["peak_u2"], n, block
+        ),
+    }
 
 
 def _median(stats, g, count):
@@ -288,8 +316,10 @@ def peak_growth_streamed(theta0, peak_u1, peak_u2, n: int, block: int = _stream.
 
     def source(b):
         _, which, p1, p2 = parts(b)
-        return (np.concatenate([p1, p2]),
-                np.concatenate([np.where(np.isfinite(p1), which, -1), np.where(np.isfinite(p2), which + nb, -1)]))
+        return (
+            np.concatenate([p1, p2]),
+            np.concatenate([np.where(np.isfinite(p1), which, -1), np.where(np.isfinite(p2), which + nb, -1)]),
+        )
 
     count = np.zeros(nb, dtype=np.int64)
     for b in blk:
@@ -345,11 +375,29 @@ def peak_growth_streamed(theta0, peak_u1, peak_u2, n: int, block: int = _stream.
         mx = np.array([r[f"max_{name}"] for r in rows])
         sxy, sxx = centred[name]
         all_points = float(sxy / sxx) if sums[name][0] >= 2 and sxx > 0 else math.nan
-        slopes[name] = {"median": _fit_slope(centre[use], med[use]), "max": _fit_slope(centre[use], mx[use]),
-                        "all_points": all_points}
-    return {"bins": rows, "slopes": slopes, "fit_delta_max": FIT_DELTA_MAX, "fit_min_count": FIT_MIN_COUNT,
-            "fit_bins": int(use.sum())}
+        slopes[name] = {
+            "median": _fit_slope(centre[use], med[use]),
+            "max": _fit_slope(centre[use], mx[use]),
+            "all_points": all_points,
+        }
+    return {
+        "bins": rows,
+        "slopes": slopes,
+        "fit_delta_max": FIT_DELTA_MAX,
+        "fit_min_count": FIT_MIN_COUNT,
+        "fit_bins": int(use.sum()),
+    }
 
 
-__all__ = ["FIT_DELTA_MAX", "FIT_MIN_COUNT", "PERCENTILES", "PERCENTILE_KEYS", "WORST_KEYS", "delta_bins",
-           "peak_growth", "peak_growth_streamed", "percentiles", "summary_statistics"]
+__all__ = [
+    "FIT_DELTA_MAX",
+    "FIT_MIN_COUNT",
+    "PERCENTILES",
+    "PERCENTILE_KEYS",
+    "WORST_KEYS",
+    "delta_bins",
+    "peak_growth",
+    "peak_growth_streamed",
+    "percentiles",
+    "summary_statistics",
+]

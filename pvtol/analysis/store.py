@@ -125,13 +125,15 @@ def _acquire(path: Path, what: str) -> int:
         try:
             fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
-            raise PvtolInputError(f"{what}: cannot write in {path} ({exc.strerror}); choose a writable "
-                                  "folder") from None
+            raise PvtolInputError(
+                f"{what}: cannot write in {path} ({exc.strerror}); choose a writable folder"
+            ) from None
         if not _try_lock(fd):
             owner = _owner_text(fd)
             os.close(fd)
-            raise PvtolInputError(f"{what}: {path} is in use by {owner}; wait until it finishes, or choose "
-                                  f"another {what}")
+            raise PvtolInputError(
+                f"{what}: {path} is in use by {owner}; wait until it finishes, or choose another {what}"
+            )
         try:
             same = os.stat(lock).st_ino == os.fstat(fd).st_ino
         except FileNotFoundError:
@@ -182,8 +184,12 @@ def owned_folder(folder, *, what: str = "folder"):
     fd = _acquire(path, what)
     finished = False
     try:
-        info = {"pid": os.getpid(), "host": socket.gethostname(),
-                "started": datetime.datetime.now().isoformat(timespec="seconds"), "command": " ".join(sys.argv)}
+        info = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "started": datetime.datetime.now().isoformat(timespec="seconds"),
+            "command": " ".join(sys.argv),
+        }
         text = json.dumps(info).encode("utf-8")
         os.lseek(fd, 0, os.SEEK_SET)
         os.write(fd, text)
@@ -204,6 +210,7 @@ def owned_folder(folder, *, what: str = "folder"):
 
 
 # ---------------------------------------------------------------- the run's chunks
+
 
 def fingerprint(settings: dict) -> str:
     """A short hash of a run's settings: runs with equal settings have equal fingerprints.
@@ -243,8 +250,9 @@ def _layout(arrays: dict) -> dict[str, list]:
     return {k: [str(a.dtype), list(a.shape)] for k, a in arrays.items()}
 
 
-def check_arrays(arrays: dict, *, rows: int | None, schema: dict | None,
-                 check: Callable[[dict], str | None] | None = None) -> str | None:
+def check_arrays(
+    arrays: dict, *, rows: int | None, schema: dict | None, check: Callable[[dict], str | None] | None = None
+) -> str | None:
     """Why ``arrays`` cannot be a chunk of this run (None if it can).
 
     Parameters
@@ -327,8 +335,16 @@ class ChunkStore:
         or that run was written in another format or with other settings.
     """
 
-    def __init__(self, folder: Path, settings: dict, n_jobs: int, *, resume: bool, what: str = "folder",
-                 analysis: str | None = None):
+    def __init__(
+        self,
+        folder: Path,
+        settings: dict,
+        n_jobs: int,
+        *,
+        resume: bool,
+        what: str = "folder",
+        analysis: str | None = None,
+    ):
         self.folder = Path(folder)
         self.dir = self.folder / CHUNKS
         self.run = fingerprint(settings)
@@ -344,19 +360,27 @@ class ChunkStore:
                 if not isinstance(have, dict):
                     raise ValueError("not a JSON object")
             except (OSError, ValueError) as exc:
-                raise PvtolInputError(f"{what}: {manifest} is unreadable ({exc}): this folder's run cannot be "
-                                      f"continued; delete {self.folder} or choose another {what}") from None
+                raise PvtolInputError(
+                    f"{what}: {manifest} is unreadable ({exc}): this folder's run cannot be "
+                    f"continued; delete {self.folder} or choose another {what}"
+                ) from None
             if not resume:
-                raise PvtolInputError(f"{what}: {self.folder} holds chunks of an earlier run: pass --resume "
-                                      f"(resume=True) to continue it, --overwrite to replace it, or choose another "
-                                      f"{what}")
+                raise PvtolInputError(
+                    f"{what}: {self.folder} holds chunks of an earlier run: pass --resume "
+                    f"(resume=True) to continue it, --overwrite to replace it, or choose another "
+                    f"{what}"
+                )
             if have.get("format") != FORMAT:
-                raise PvtolInputError(f"{what}: {self.folder} was written by another version of pvtol (format "
-                                      f"{have.get('format', 1)}, this one writes {FORMAT}); its chunks cannot be "
-                                      f"verified: delete the folder or choose another {what}")
+                raise PvtolInputError(
+                    f"{what}: {self.folder} was written by another version of pvtol (format "
+                    f"{have.get('format', 1)}, this one writes {FORMAT}); its chunks cannot be "
+                    f"verified: delete the folder or choose another {what}"
+                )
             if have.get("fingerprint") != self.run or have.get("n_jobs") != n_jobs:
-                raise PvtolInputError(f"{what}: {self.folder} holds chunks of a run with other settings; resume "
-                                      f"only with the same settings, or choose another {what}")
+                raise PvtolInputError(
+                    f"{what}: {self.folder} holds chunks of a run with other settings; resume "
+                    f"only with the same settings, or choose another {what}"
+                )
         else:
             self.dir.mkdir(parents=True, exist_ok=True)
             write_json(manifest, want)
@@ -373,15 +397,23 @@ class ChunkStore:
             try:
                 rec = json.loads(line)
                 i = rec["index"]
-                if (isinstance(i, int) and 0 <= i < self.n_jobs and isinstance(rec["sha256"], str)
-                        and isinstance(rec["arrays"], dict)):
+                if (
+                    isinstance(i, int)
+                    and 0 <= i < self.n_jobs
+                    and isinstance(rec["sha256"], str)
+                    and isinstance(rec["arrays"], dict)
+                ):
                     out[i] = rec
             except (ValueError, KeyError, TypeError):
                 continue
         return out
 
-    def load_verified(self, rows: Callable[[int], int | None], check: Callable[[int, dict], str | None],
-                      keep: Callable[[int, dict], None] | None = None):
+    def load_verified(
+        self,
+        rows: Callable[[int], int | None],
+        check: Callable[[int, dict], str | None],
+        keep: Callable[[int, dict], None] | None = None,
+    ):
         """{index: arrays} of every saved chunk that passes verification.
 
         Bad ones are named in a `ResultsFolderWarning` and deleted.
@@ -415,8 +447,9 @@ class ChunkStore:
                     good[i] = None
                 continue
             path = chunk_path(self.folder, i)
-            warnings.warn(ResultsFolderWarning(f"chunk {i} ({path}) {why}: discarded, computing it again"),
-                          stacklevel=3)
+            warnings.warn(
+                ResultsFolderWarning(f"chunk {i} ({path}) {why}: discarded, computing it again"), stacklevel=3
+            )
             if path.is_dir() and not path.is_symlink():
                 shutil.rmtree(path)
             elif path.exists() or path.is_symlink():
@@ -471,13 +504,19 @@ class ChunkStore:
         """
         why = check_arrays(arrays, rows=rows, schema=self.schema, check=check)
         if why is not None:
-            raise RuntimeError(f"chunk {i}: the job returned results that cannot be saved: {why} (do the workers "
-                               f"run the same pvtol version?)")
+            raise RuntimeError(
+                f"chunk {i}: the job returned results that cannot be saved: {why} (do the workers "
+                f"run the same pvtol version?)"
+            )
         self.schema = self.schema or _layout_tail(arrays)
         data = npz_bytes({**arrays, _INDEX: np.array(i), _RUN: np.array(self.run)})
         atomic_write(chunk_path(self.folder, i), lambda tmp: Path(tmp).write_bytes(data))
-        record = {"index": i, "sha256": hashlib.sha256(data).hexdigest(),
-                  "rows": int(next(iter(arrays.values())).shape[0]), "arrays": _layout(arrays)}
+        record = {
+            "index": i,
+            "sha256": hashlib.sha256(data).hexdigest(),
+            "rows": int(next(iter(arrays.values())).shape[0]),
+            "arrays": _layout(arrays),
+        }
         with open(self.dir / JOURNAL, "a+b") as fh:
             torn = fh.tell() > 0 and (fh.seek(fh.tell() - 1), fh.read(1))[1] != b"\n"  # a run killed mid-line
             fh.write((b"\n" if torn else b"") + json.dumps(record).encode("utf-8") + b"\n")
@@ -490,8 +529,10 @@ def _layout_tail(arrays: dict) -> dict[str, list]:
 #: how every results JSON writes the numbers JSON has no literal for (``json.dumps`` would write
 #: NaN / Infinity, which is not JSON; ``null`` would make them indistinguishable)
 NON_FINITE = {"NaN": math.nan, "inf": math.inf, "-inf": -math.inf}
-NON_FINITE_TEXT = ('numbers that are not finite are the strings "NaN" (undefined, e.g. a settling time that never '
-                   'came), "inf" and "-inf" (unbounded, e.g. no lower end); null means "no value" (not applicable)')
+NON_FINITE_TEXT = (
+    'numbers that are not finite are the strings "NaN" (undefined, e.g. a settling time that never '
+    'came), "inf" and "-inf" (unbounded, e.g. no lower end); null means "no value" (not applicable)'
+)
 
 
 def _name_of(v: float) -> str:
@@ -586,5 +627,3 @@ def read_json(path):
         The parsed value.
     """
     return decode_json(json.loads(Path(path).read_text(encoding="utf-8")))
-
-

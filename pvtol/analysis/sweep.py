@@ -82,22 +82,25 @@ class ParamSpec:
     name: str
     nominal: float
     meaning: str
-    lower: float = -math.inf       # valid values: > lower (or >= when closed)
+    lower: float = -math.inf  # valid values: > lower (or >= when closed)
     closed: bool = True
     needs_hold: bool = False
 
 
-PARAMS: dict[str, ParamSpec] = {p.name: p for p in (
-    ParamSpec("eps", 0.0, "plant ε (controller designed on ε = 0)"),
-    ParamSpec("gravity", 1.0, "plant gravity g (controller's model g = 1)", lower=0.0, closed=False),
-    ParamSpec("g_nominal", 1.0, "controller's model gravity (plant g = 1)", lower=0.0, closed=False),
-    ParamSpec("hold", 0.0, "sample-and-hold period h (s)", lower=0.0),
-    ParamSpec("u1_min", -math.inf, "lower bound on the thrust u1"),
-    ParamSpec("u1_max", math.inf, "upper bound on the thrust u1"),
-    ParamSpec("u2_max", math.inf, "bound on |u2|", lower=0.0, closed=False),
-    ParamSpec("noise", 0.0, "measurement noise σ on every state", lower=0.0, needs_hold=True),
-    ParamSpec("delay", 0.0, "input delay τ (s)", lower=0.0, needs_hold=True),
-)}
+PARAMS: dict[str, ParamSpec] = {
+    p.name: p
+    for p in (
+        ParamSpec("eps", 0.0, "plant ε (controller designed on ε = 0)"),
+        ParamSpec("gravity", 1.0, "plant gravity g (controller's model g = 1)", lower=0.0, closed=False),
+        ParamSpec("g_nominal", 1.0, "controller's model gravity (plant g = 1)", lower=0.0, closed=False),
+        ParamSpec("hold", 0.0, "sample-and-hold period h (s)", lower=0.0),
+        ParamSpec("u1_min", -math.inf, "lower bound on the thrust u1"),
+        ParamSpec("u1_max", math.inf, "upper bound on the thrust u1"),
+        ParamSpec("u2_max", math.inf, "bound on |u2|", lower=0.0, closed=False),
+        ParamSpec("noise", 0.0, "measurement noise σ on every state", lower=0.0, needs_hold=True),
+        ParamSpec("delay", 0.0, "input delay τ (s)", lower=0.0, needs_hold=True),
+    )
+}
 
 
 def _param(name: str) -> ParamSpec:
@@ -205,8 +208,9 @@ class Setup:
         if self.hold is not None and self.hold < 0:
             raise PvtolInputError(f"{where}: {hold} must be >= 0, got {self.hold}")
         if (self.noise > 0 or self.delay > 0) and self.effective_hold() == 0:
-            raise PvtolInputError(f"{where}: noise and delay need a sampled controller: give {hold} > 0 "
-                                  f"(e.g. {DEFAULT_SAMPLED_HOLD})")
+            raise PvtolInputError(
+                f"{where}: noise and delay need a sampled controller: give {hold} > 0 (e.g. {DEFAULT_SAMPLED_HOLD})"
+            )
         if not self.u1_min < self.u1_max:
             raise PvtolInputError(f"{where}: need {lo} < {hi}, got {lo} = {self.u1_min}, {hi} = {self.u1_max}")
         if not self.u2_max > 0:
@@ -256,8 +260,10 @@ class Setup:
 
         ctrl = controller_for(controller, self.g_nominal)
         if not isinstance(ctrl, PaperController):
-            raise PvtolInputError(f"gravity mismatch: the rest state of controller {ctrl.name!r} is not known here; "
-                                  "only the paper law's is")
+            raise PvtolInputError(
+                f"gravity mismatch: the rest state of controller {ctrl.name!r} is not known here; "
+                "only the paper law's is"
+            )
         eq = ctrl.reference_state.copy()
         eq[1] -= (self.gravity - self.g_nominal) / ctrl.gains.y[1]
         return eq
@@ -282,8 +288,14 @@ class Setup:
         """
         ctrl = controller_for(controller, self.g_nominal)
         conv, settle = self.ball(converge_tol, settle_tol)
-        kw = {"eps": self.eps, "gravity": self.gravity, "controller": ctrl, "hold": self.effective_hold(),
-              "converge_tol": None if self.gravity != self.g_nominal else conv, "settle_tol": settle}
+        kw = {
+            "eps": self.eps,
+            "gravity": self.gravity,
+            "controller": ctrl,
+            "hold": self.effective_hold(),
+            "converge_tol": None if self.gravity != self.g_nominal else conv,
+            "settle_tol": settle,
+        }
         if self.u1_min > -math.inf or self.u1_max < math.inf or self.u2_max < math.inf:
             kw["u_min"] = (self.u1_min, -self.u2_max)
             kw["u_max"] = (self.u1_max, self.u2_max)
@@ -304,10 +316,19 @@ class Setup:
 
 
 #: the simulation options a sweep sets itself (from its Setup and its own arguments), refused as options
-SETUP_FIXED = {"eps": "setup.eps", "gravity": "setup.gravity", "hold": "setup.hold", "noise": "setup.noise",
-               "delay": "setup.delay", "noise_seed": "setup.noise_seed", "u_min": "setup.u1_min, setup.u2_max",
-               "u_max": "setup.u1_max, setup.u2_max", "converge_tol": "converge_tol=", "settle_tol": "settle_tol=",
-               "t_eval": "the final time"}
+SETUP_FIXED = {
+    "eps": "setup.eps",
+    "gravity": "setup.gravity",
+    "hold": "setup.hold",
+    "noise": "setup.noise",
+    "delay": "setup.delay",
+    "noise_seed": "setup.noise_seed",
+    "u_min": "setup.u1_min, setup.u2_max",
+    "u_max": "setup.u1_max, setup.u2_max",
+    "converge_tol": "converge_tol=",
+    "settle_tol": "settle_tol=",
+    "t_eval": "the final time",
+}
 
 
 def with_options(setup: Setup, func: str, groups: dict, flat: dict) -> Setup:
@@ -376,8 +397,10 @@ def grid_values(start: float, stop: float, step: float) -> np.ndarray:
         raise PvtolInputError(f"--to = {stop} is below --from = {start}; give --from <= --to")
     count = (stop - start) / step * (1 + 1e-12) + 1e-9  # may be inf: a span of 2e308, a step of 1e-300
     if not count < MAX_VALUES:
-        raise PvtolInputError(f"--from {start} --to {stop} --step {step} gives {count + 1:.4g} values; at most "
-                              f"{MAX_VALUES}: use a larger --step")
+        raise PvtolInputError(
+            f"--from {start} --to {stop} --step {step} gives {count + 1:.4g} values; at most "
+            f"{MAX_VALUES}: use a larger --step"
+        )
     n = math.floor(count) + 1
     v = start + step * np.arange(n)
     if abs(v[-1] - stop) <= 1e-9 * max(1.0, abs(stop)):
@@ -480,7 +503,7 @@ def _run(x0, t_final, kw, equilibrium=None, converge_tol=DEFAULT_CONVERGE_TOL, s
     out = trajectory_metrics(res)
     eq = np.asarray(equilibrium, dtype=float)
     eq = eq[:, None, :] if eq.ndim == 2 else eq
-    d = np.linalg.norm(np.atleast_3d(res.states_all)[..., :N_STATES] - eq, axis=-1)   # (N, M)
+    d = np.linalg.norm(np.atleast_3d(res.states_all)[..., :N_STATES] - eq, axis=-1)  # (N, M)
     out["final_norm"] = d[:, -1]
     codes = classify(out["status"])
     codes[(out["status"] == Status.FINISHED) & (d[:, -1] < converge_tol)] = 0
@@ -508,8 +531,14 @@ def sweep_job(payload: dict) -> dict[str, np.ndarray]:
     dict of str to numpy.ndarray
         The trajectory metrics, "outcome", "value_index" and "row", one row per trajectory.
     """
-    out = _run(payload["x0"], payload["t_final"], payload["kwargs"], payload.get("equilibrium"),
-               payload.get("converge_tol", DEFAULT_CONVERGE_TOL), payload.get("settle_tol", DEFAULT_SETTLE_TOL))
+    out = _run(
+        payload["x0"],
+        payload["t_final"],
+        payload["kwargs"],
+        payload.get("equilibrium"),
+        payload.get("converge_tol", DEFAULT_CONVERGE_TOL),
+        payload.get("settle_tol", DEFAULT_SETTLE_TOL),
+    )
     n = len(out["status"])
     out["value_index"] = np.full(n, payload["value_index"], dtype=np.int64)
     out["row"] = np.arange(payload["first_row"], payload["first_row"] + n, dtype=np.int64)
@@ -550,11 +579,12 @@ class SweepResult:
     trajectories : dict
         Per trajectory: the raw chunks, concatenated.
     """
+
     param: str
     values: np.ndarray
     settings: dict
-    example: dict                   # per value: outcome code, settling time, peaks (arrays)
-    sample: dict                    # per value: fractions, percentiles, peaks (arrays)
+    example: dict  # per value: outcome code, settling time, peaks (arrays)
+    sample: dict  # per value: fractions, percentiles, peaks (arrays)
     edges: dict
     trajectories: dict = field(default_factory=dict)  # per trajectory (the raw chunks, concatenated)
 
@@ -572,8 +602,14 @@ class SweepResult:
             row.update({f"example_{k}": float(a[i]) for k, a in self.example.items() if k != "outcome"})
             row.update({k: float(a[i]) for k, a in self.sample.items()})
             rows.append(row)
-        return {"param": self.param, "meaning": PARAMS[self.param].meaning, "nominal": PARAMS[self.param].nominal,
-                "settings": self.settings, "edges": self.edges, "values": rows}
+        return {
+            "param": self.param,
+            "meaning": PARAMS[self.param].meaning,
+            "nominal": PARAMS[self.param].nominal,
+            "settings": self.settings,
+            "edges": self.edges,
+            "values": rows,
+        }
 
     def edge_text(self, max_windows: int | None = 3) -> str:
         """Both edges in one line (see `pvtol.analysis.edges.side_text`).
@@ -632,17 +668,28 @@ class SweepResult:
         controller = st["controller"].get("name") if controller is None else controller
         meaning = PARAMS[self.param].meaning
         dense_step, tol = self.edges["dense_step"], self.edges["tol"]
-        settings = [f"swept: {self.param} ({meaning}), {len(values)} values from {values[0]:g} to "
-                    f"{values[-1]:g}, step {step:g}", f"fixed: {st['setup']}",
-                    f"controller {controller}; example x0 = {tuple(st['x0'])}; {st['n_sample']} Sobol initial states "
-                    f"per value (seed {st['seed']})", f"horizon t_final = {st['t_final']:g}; converged = ||state|| < "
-                    f"{st['converge_tol']:g}; dense step {dense_step:g}, edge tolerance {tol:g}"]
-        results = (f"Paper's example, edges ({EDGE_METHOD.format(dense_step=dense_step, tol=tol)}):\n\n"
-                   f"{self.edges_markdown()}\n\n{self.to_markdown()}"
-                   + "".join(f"\n\n![{f.rsplit('.', 1)[0]}]({f})" for f in figures))
-        return Report(f"Sweep of {self.param} (pvtol {__version__})", settings, results,
-                      {**REPORT_DEFINITIONS, **OUTCOME_WORDS, **METRICS}, {**UNITS, "value": meaning},
-                      source="pvtol.analysis.sweep.sweep")
+        settings = [
+            f"swept: {self.param} ({meaning}), {len(values)} values from {values[0]:g} to "
+            f"{values[-1]:g}, step {step:g}",
+            f"fixed: {st['setup']}",
+            f"controller {controller}; example x0 = {tuple(st['x0'])}; {st['n_sample']} Sobol initial states "
+            f"per value (seed {st['seed']})",
+            f"horizon t_final = {st['t_final']:g}; converged = ||state|| < "
+            f"{st['converge_tol']:g}; dense step {dense_step:g}, edge tolerance {tol:g}",
+        ]
+        results = (
+            f"Paper's example, edges ({EDGE_METHOD.format(dense_step=dense_step, tol=tol)}):\n\n"
+            f"{self.edges_markdown()}\n\n{self.to_markdown()}"
+            + "".join(f"\n\n![{f.rsplit('.', 1)[0]}]({f})" for f in figures)
+        )
+        return Report(
+            f"Sweep of {self.param} (pvtol {__version__})",
+            settings,
+            results,
+            {**REPORT_DEFINITIONS, **OUTCOME_WORDS, **METRICS},
+            {**UNITS, "value": meaning},
+            source="pvtol.analysis.sweep.sweep",
+        )
 
     def summary_text(self) -> str:
         """What the command line prints: the grid and sample sizes, then both edges in one line.
@@ -651,8 +698,10 @@ class SweepResult:
         -------
         str
         """
-        return (f"sweep {self.param} over {len(self.values)} values, example + {self.settings['n_sample']} Sobol "
-                f"states each\nexample's edges: {self.edge_text()}")
+        return (
+            f"sweep {self.param} over {len(self.values)} values, example + {self.settings['n_sample']} Sobol "
+            f"states each\nexample's edges: {self.edge_text()}"
+        )
 
     def to_markdown(self) -> str:
         """The per-value table: the example's outcome and metrics, the sample's statistics.
@@ -661,16 +710,20 @@ class SweepResult:
         -------
         str
         """
-        head = ("| " + self.param + " | example | t_settle | peak \\|u1\\| | min u1 | peak \\|u2\\| | converged | "
-                "median t_settle | p95 t_settle | max peak \\|u1\\| | min u1 | max peak \\|u2\\| |")
+        head = (
+            "| " + self.param + " | example | t_settle | peak \\|u1\\| | min u1 | peak \\|u2\\| | converged | "
+            "median t_settle | p95 t_settle | max peak \\|u1\\| | min u1 | max peak \\|u2\\| |"
+        )
         lines = [head, "|" + "---:|" * 12]
         e, s = self.example, self.sample
         for i, v in enumerate(self.values):
-            lines.append(f"| {v:g} | {OUTCOMES[int(e['outcome'][i])]} | {e['settling_time'][i]:.3f} | "
-                         f"{e['peak_u1'][i]:.4g} | {e['min_u1'][i]:.4g} | {e['peak_u2'][i]:.4g} | "
-                         f"{s['converged_fraction'][i]:.3f} | {s['settling_median'][i]:.3f} | "
-                         f"{s['settling_p95'][i]:.3f} | {s['peak_u1_max'][i]:.4g} | {s['min_u1_min'][i]:.4g} | "
-                         f"{s['peak_u2_max'][i]:.4g} |")
+            lines.append(
+                f"| {v:g} | {OUTCOMES[int(e['outcome'][i])]} | {e['settling_time'][i]:.3f} | "
+                f"{e['peak_u1'][i]:.4g} | {e['min_u1'][i]:.4g} | {e['peak_u2'][i]:.4g} | "
+                f"{s['converged_fraction'][i]:.3f} | {s['settling_median'][i]:.3f} | "
+                f"{s['settling_p95'][i]:.3f} | {s['peak_u1_max'][i]:.4g} | {s['min_u1_min'][i]:.4g} | "
+                f"{s['peak_u2_max'][i]:.4g} |"
+            )
         return "\n".join(lines)
 
 
@@ -681,13 +734,23 @@ REPORT_DEFINITIONS = {
     "converged_fraction": "the share of the Sobol sample that converged",
     "settling_median, settling_p95": "median / 95th percentile settling time of the converged sample states",
     "edge": "the first value, going outward from the nominal, where the example fails: grid failure, dense check "
-            "of every value between at --dense-step, bisection to --edge-tol",
+    "of every value between at --dense-step, bisection to --edge-tol",
     "windows": "values beyond the edge where the example converges again",
 }
 
 #: per-trajectory arrays a SweepResult keeps (and sweep.npz holds, prefixed "trajectory_")
-TRAJECTORY_KEYS = ("value_index", "row", "status", "outcome", "settling_time", "peak_u1", "min_u1", "peak_u2",
-                   "max_abs_theta", "final_norm")
+TRAJECTORY_KEYS = (
+    "value_index",
+    "row",
+    "status",
+    "outcome",
+    "settling_time",
+    "peak_u1",
+    "min_u1",
+    "peak_u2",
+    "max_abs_theta",
+    "final_norm",
+)
 
 
 def _nan_stat(fn, a):
@@ -695,13 +758,33 @@ def _nan_stat(fn, a):
     return float(fn(a)) if a.size else math.nan
 
 
-def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=PAPER_X0,
-          n_sample: int = DEFAULT_N_SAMPLE, box=DEFAULT_BOX, seed: int = DEFAULT_SEED,
-          t_final: float = DEFAULT_T_FINAL, converge_tol: float = DEFAULT_CONVERGE_TOL,
-          settle_tol: float = DEFAULT_SETTLE_TOL, edge_tol: float = DEFAULT_EDGE_TOL, dense_step: float | None = None,
-          chunk_size: int = 512, folder=None, resume: bool = False, progress: bool = True,
-          scheduler: str | None = None, plant=None, integration=None, sampling=None, limits=None, outcomes=None,
-          **options) -> SweepResult:
+def sweep(
+    param: str,
+    values,
+    *,
+    setup: Setup = Setup(),
+    controller="paper",
+    x0=PAPER_X0,
+    n_sample: int = DEFAULT_N_SAMPLE,
+    box=DEFAULT_BOX,
+    seed: int = DEFAULT_SEED,
+    t_final: float = DEFAULT_T_FINAL,
+    converge_tol: float = DEFAULT_CONVERGE_TOL,
+    settle_tol: float = DEFAULT_SETTLE_TOL,
+    edge_tol: float = DEFAULT_EDGE_TOL,
+    dense_step: float | None = None,
+    chunk_size: int = 512,
+    folder=None,
+    resume: bool = False,
+    progress: bool = True,
+    scheduler: str | None = None,
+    plant=None,
+    integration=None,
+    sampling=None,
+    limits=None,
+    outcomes=None,
+    **options,
+) -> SweepResult:
     """Sweep ``param`` over ``values``, the rest of the closed loop at ``setup``.
 
     The run is a list of chunks (at most chunk_size trajectories, one parameter value each), saved
@@ -765,8 +848,12 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
     spec = _param(param)
     if not isinstance(setup, Setup):
         raise PvtolInputError(f"setup must be a pvtol.analysis.sweep.Setup, got {type(setup).__name__}")
-    setup = with_options(setup, "sweep", {"plant": plant, "integration": integration, "sampling": sampling,
-                                          "limits": limits, "outcomes": outcomes}, options)
+    setup = with_options(
+        setup,
+        "sweep",
+        {"plant": plant, "integration": integration, "sampling": sampling, "limits": limits, "outcomes": outcomes},
+        options,
+    )
     if spec.needs_hold and setup.hold is None:  # one sampling period for every value, 0 included
         setup = replace(setup, hold=DEFAULT_SAMPLED_HOLD)
     setup = setup.check()
@@ -774,8 +861,11 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
     n_sample = whole_number("n_sample", n_sample)
     chunk_size = whole_number("chunk_size", chunk_size, least=1)
     # per trajectory and value: the job's states and the TRAJECTORY_KEYS, kept and concatenated
-    check_memory(f"{len(values)} values x {n_sample + 1} initial states", 8.0 * 4 * len(values) * (n_sample + 1)
-                 * (N_STATES + len(TRAJECTORY_KEYS) + 8), f"use fewer values or a smaller {label('n_sample')}")
+    check_memory(
+        f"{len(values)} values x {n_sample + 1} initial states",
+        8.0 * 4 * len(values) * (n_sample + 1) * (N_STATES + len(TRAJECTORY_KEYS) + 8),
+        f"use fewer values or a smaller {label('n_sample')}",
+    )
     x0 = finite_array("x0", x0, last=N_STATES, ndim=(1,))
     t_final = finite_float("t_final", t_final, positive=True)
     converge_tol = finite_float("converge_tol", converge_tol, positive=True)
@@ -796,18 +886,48 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
         conv, settle = sv.ball(converge_tol, settle_tol)
         eq = sv.equilibrium(controller)
         for k, part in enumerate(chunked(X, chunk_size)):
-            jobs.append({"value_index": i, "first_row": k * chunk_size, "x0": part, "t_final": t_final, "kwargs": kw,
-                         "equilibrium": eq, "converge_tol": conv, "settle_tol": settle})
-    settings = {"param": param, "values": values.tolist(), "setup": setup.to_dict(), "controller": ctrl.to_dict(),
-                "x0": x0.tolist(), "n_sample": int(n_sample), "box": np.asarray(box, float).tolist(), "seed": int(seed),
-                "t_final": t_final, "converge_tol": converge_tol, "settle_tol": settle_tol,
-                "chunk_size": int(chunk_size),
-                "noise_ball": NOISE_BALL}
-    raw = run_chunks(sweep_job, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
-                     scheduler=scheduler, desc=f"sweep {param}", rows=x0_rows, check=_job_identity)
+            jobs.append(
+                {
+                    "value_index": i,
+                    "first_row": k * chunk_size,
+                    "x0": part,
+                    "t_final": t_final,
+                    "kwargs": kw,
+                    "equilibrium": eq,
+                    "converge_tol": conv,
+                    "settle_tol": settle,
+                }
+            )
+    settings = {
+        "param": param,
+        "values": values.tolist(),
+        "setup": setup.to_dict(),
+        "controller": ctrl.to_dict(),
+        "x0": x0.tolist(),
+        "n_sample": int(n_sample),
+        "box": np.asarray(box, float).tolist(),
+        "seed": int(seed),
+        "t_final": t_final,
+        "converge_tol": converge_tol,
+        "settle_tol": settle_tol,
+        "chunk_size": int(chunk_size),
+        "noise_ball": NOISE_BALL,
+    }
+    raw = run_chunks(
+        sweep_job,
+        jobs,
+        folder=folder,
+        settings=settings,
+        resume=resume,
+        progress=progress,
+        scheduler=scheduler,
+        desc=f"sweep {param}",
+        rows=x0_rows,
+        check=_job_identity,
+    )
     codes = raw["outcome"]
     nv = len(values)
-    ex_rows = (raw["row"] == 0)
+    ex_rows = raw["row"] == 0
     ex = {k: np.full(nv, np.nan) for k in ("settling_time", "peak_u1", "min_u1", "peak_u2", "max_abs_theta", "t_end")}
     ex["outcome"] = np.full(nv, 3, dtype=np.int64)
     for j in np.flatnonzero(ex_rows):
@@ -815,9 +935,22 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
         ex["outcome"][i] = codes[j]
         for k in ("settling_time", "peak_u1", "min_u1", "peak_u2", "max_abs_theta", "t_end"):
             ex[k][i] = raw[k][j]
-    smp = {k: np.full(nv, np.nan) for k in (
-        "converged_fraction", "diverged_fraction", "left_domain_fraction", "undecided_fraction", "settling_median",
-        "settling_p95", "peak_u1_median", "peak_u1_max", "min_u1_min", "peak_u2_median", "peak_u2_max")}
+    smp = {
+        k: np.full(nv, np.nan)
+        for k in (
+            "converged_fraction",
+            "diverged_fraction",
+            "left_domain_fraction",
+            "undecided_fraction",
+            "settling_median",
+            "settling_p95",
+            "peak_u1_median",
+            "peak_u1_max",
+            "min_u1_min",
+            "peak_u2_median",
+            "peak_u2_max",
+        )
+    }
     for i in range(nv):
         m = (raw["value_index"] == i) & ~ex_rows
         if not np.any(m):
@@ -833,18 +966,25 @@ def sweep(param: str, values, *, setup: Setup = Setup(), controller="paper", x0=
         smp["min_u1_min"][i] = _nan_stat(np.min, raw["min_u1"][m])
         smp["peak_u2_median"][i] = _nan_stat(np.median, raw["peak_u2"][m])
         smp["peak_u2_max"][i] = _nan_stat(np.max, raw["peak_u2"][m])
-    example_kw = dict(controller=controller, x0=tuple(x0), t_final=t_final,
-                      converge_tol=converge_tol, settle_tol=settle_tol)
+    example_kw = dict(
+        controller=controller, x0=tuple(x0), t_final=t_final, converge_tol=converge_tol, settle_tol=settle_tol
+    )
     edges = find_edges(param, values, ex["outcome"], setup, edge_tol, dense_step, example_kw, progress)
-    return SweepResult(param=param, values=values, settings=settings, example=ex, sample=smp, edges=edges,
-                       trajectories={k: raw[k] for k in TRAJECTORY_KEYS})
+    return SweepResult(
+        param=param,
+        values=values,
+        settings=settings,
+        example=ex,
+        sample=smp,
+        edges=edges,
+        trajectories={k: raw[k] for k in TRAJECTORY_KEYS},
+    )
 
 
 # ---------------------------------------------------------------- what a real aircraft adds
 
 
-def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAULT_T_FINAL,
-                 controller="paper") -> dict:
+def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAULT_T_FINAL, controller="paper") -> dict:
     """The paper's example with thrust u1 >= 0 (u_min = (0, −inf)) against the unbounded one.
 
     Parameters
@@ -869,17 +1009,31 @@ def thrust_floor(*, setup: Setup = Setup(), x0=PAPER_X0, t_final: float = DEFAUL
         kw = s.simulate_kwargs(controller, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL)
         res = simulate(x0, t_final, t_eval=np.linspace(0, t_final, 401), **kw)
         y = res.states[:, 1]
-        out[case] = {"outcome": OUTCOMES[int(classify(np.atleast_1d(res.status))[0])], "t_end": float(res.t_end),
-                      "settling_time": float(res.settling_time), "min_u1": float(res.min_u1),
-                      "peak_u1": float(res.peak_u1), "peak_u2": float(res.peak_u2),
-                      "max_abs_theta": float(res.max_abs_theta),
-                      "theta_margin_to_pi_over_2": float(math.pi / 2 - res.max_abs_theta),
-                      "min_y": float(np.nanmin(y)), "peak_abs_x": float(np.nanmax(np.abs(res.states[:, 0])))}
+        out[case] = {
+            "outcome": OUTCOMES[int(classify(np.atleast_1d(res.status))[0])],
+            "t_end": float(res.t_end),
+            "settling_time": float(res.settling_time),
+            "min_u1": float(res.min_u1),
+            "peak_u1": float(res.peak_u1),
+            "peak_u2": float(res.peak_u2),
+            "max_abs_theta": float(res.max_abs_theta),
+            "theta_margin_to_pi_over_2": float(math.pi / 2 - res.max_abs_theta),
+            "min_y": float(np.nanmin(y)),
+            "peak_abs_x": float(np.nanmax(np.abs(res.states[:, 0]))),
+        }
     return out
 
 
-def limits_map(u1_max_values, u2_max_values, *, u1_min: float = 0.0, setup: Setup = Setup(), x0=PAPER_X0,
-               t_final: float = DEFAULT_T_FINAL, controller="paper") -> dict:
+def limits_map(
+    u1_max_values,
+    u2_max_values,
+    *,
+    u1_min: float = 0.0,
+    setup: Setup = Setup(),
+    x0=PAPER_X0,
+    t_final: float = DEFAULT_T_FINAL,
+    controller="paper",
+) -> dict:
     """Outcome of the paper's example for thrust in [u1_min, u1_max] and |u2| <= u2_max, on a grid.
 
     Parameters
@@ -914,8 +1068,12 @@ def limits_map(u1_max_values, u2_max_values, *, u1_min: float = 0.0, setup: Setu
     b = finite_array("u2_max_values", u2_max_values, ndim=(1,))
     codes = np.zeros((b.size, a.size), dtype=np.int64)
     for j, u2 in enumerate(b):
-        kws = [replace(setup, u1_min=u1_min, u1_max=float(u1), u2_max=float(u2)).check().simulate_kwargs(
-            controller, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL) for u1 in a]
+        kws = [
+            replace(setup, u1_min=u1_min, u1_max=float(u1), u2_max=float(u2))
+            .check()
+            .simulate_kwargs(controller, converge_tol=DEFAULT_CONVERGE_TOL, settle_tol=DEFAULT_SETTLE_TOL)
+            for u1 in a
+        ]
         for i, kw in enumerate(kws):
             res = simulate(x0, t_final, t_eval=[t_final], **kw)
             codes[j, i] = classify(np.atleast_1d(res.status))[0]
@@ -924,9 +1082,22 @@ def limits_map(u1_max_values, u2_max_values, *, u1_min: float = 0.0, setup: Setu
 
 #: the edge finding lives in pvtol.analysis.edges (which imports this module); its names are
 #: importable from here as well
-_EDGE_NAMES = frozenset({"BATCHED", "DENSE_BATCH", "EDGE_METHOD", "dense_step_for", "edge_side", "example_edge",
-                         "example_outcome", "example_outcomes", "find_edges", "largest_hold", "refine_edge",
-                         "side_text"})
+_EDGE_NAMES = frozenset(
+    {
+        "BATCHED",
+        "DENSE_BATCH",
+        "EDGE_METHOD",
+        "dense_step_for",
+        "edge_side",
+        "example_edge",
+        "example_outcome",
+        "example_outcomes",
+        "find_edges",
+        "largest_hold",
+        "refine_edge",
+        "side_text",
+    }
+)
 
 
 def __getattr__(name: str):
@@ -937,5 +1108,19 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["PARAMS", "Setup", "SweepResult", "sweep", "sweep_job", "grid_values", "check_values", "sobol_states",
-           "thrust_floor", "limits_map", "controller_for", "DEFAULT_BOX", "DEFAULT_SAMPLED_HOLD", "NOISE_BALL"]
+__all__ = [
+    "PARAMS",
+    "Setup",
+    "SweepResult",
+    "sweep",
+    "sweep_job",
+    "grid_values",
+    "check_values",
+    "sobol_states",
+    "thrust_floor",
+    "limits_map",
+    "controller_for",
+    "DEFAULT_BOX",
+    "DEFAULT_SAMPLED_HOLD",
+    "NOISE_BALL",
+]

@@ -91,8 +91,20 @@ from .store import owned_folder
 #: the default box of initial states, per state name: (low, high)
 DEFAULT_BOX = THEOREM_BOX
 #: settings of the default run
-DEFAULTS = dict(n=1_000_000, seed=0, t_final=60.0, rtol=1e-8, atol=1e-10, converge_tol=1e-3, diverge_bound=1e12,
-                settle_tol=1e-2, max_steps=200_000, chunk_size=20_000, n_check=1000, n_check_edge=100)
+DEFAULTS = dict(
+    n=1_000_000,
+    seed=0,
+    t_final=60.0,
+    rtol=1e-8,
+    atol=1e-10,
+    converge_tol=1e-3,
+    diverge_bound=1e12,
+    settle_tol=1e-2,
+    max_steps=200_000,
+    chunk_size=20_000,
+    n_check=1000,
+    n_check_edge=100,
+)
 #: the re-check of every trajectory that did not converge: tighter tolerance, a longer horizon
 #: and a higher diverge_bound (a large transient is not a divergence); at most max_count of them
 RECHECK = dict(rtol=1e-12, atol=1e-14, horizon_factor=4.0, bound_factor=1e3, max_steps=2_000_000, max_count=10_000)
@@ -101,6 +113,7 @@ CSV_COLUMNS = STATE_NAMES + ("outcome",)
 
 
 # ------------------------------------------------------------------ the box and the sample
+
 
 def parse_box(text: str, *, option: str = "--box") -> dict[str, tuple[float, float]]:
     """``"x=-10:10,theta=-1.5:1.5"`` -> the default box with those ranges replaced.
@@ -314,16 +327,28 @@ def _scaled(name: str, value: float, factor: float, why: str) -> float:
     """value, checked to stay finite when multiplied by factor (why: where that happens)."""
     if not abs(value) * factor < math.inf:
         name = label(name)
-        raise PvtolInputError(f"{name} = {value:g} is too large: {why} uses {factor:g} times it; "
-                              f"use {name} <= {1.7e308 / factor:.3g}")
+        raise PvtolInputError(
+            f"{name} = {value:g} is too large: {why} uses {factor:g} times it; use {name} <= {1.7e308 / factor:.3g}"
+        )
     return value
 
 
 # ------------------------------------------------------------------ simulation in chunks
 
 #: what each chunk returns per trajectory
-CHUNK_KEYS = ("status", "t_end", "settling_time", "peak_u1", "min_u1", "peak_u2", "max_abs_theta", "max_abs_x",
-              "max_abs_x_dot", "final_norm", "n_steps")
+CHUNK_KEYS = (
+    "status",
+    "t_end",
+    "settling_time",
+    "peak_u1",
+    "min_u1",
+    "peak_u2",
+    "max_abs_theta",
+    "max_abs_x",
+    "max_abs_x_dot",
+    "final_norm",
+    "n_steps",
+)
 
 
 def theorem_chunk(payload: dict) -> dict[str, np.ndarray]:
@@ -344,11 +369,19 @@ def theorem_chunk(payload: dict) -> dict[str, np.ndarray]:
     res = simulate(x0, t_final, t_eval=[t_final], eps=0.0, **kwargs)
     one = np.atleast_1d
     absmax = res.metrics[:, K.metric_layout(N_INPUTS, N_STATES)["state_absmax"]]
-    return {"status": one(res.status).astype(np.int64), "t_end": one(res.t_end),
-            "settling_time": one(res.settling_time), "peak_u1": one(res.peak_u1), "min_u1": one(res.min_u1),
-            "peak_u2": one(res.peak_u2), "max_abs_theta": one(res.max_abs_theta),
-            "max_abs_x": absmax[:, 0], "max_abs_x_dot": absmax[:, 3],
-            "final_norm": one(res.final_norm), "n_steps": one(res.n_steps).astype(np.int64)}
+    return {
+        "status": one(res.status).astype(np.int64),
+        "t_end": one(res.t_end),
+        "settling_time": one(res.settling_time),
+        "peak_u1": one(res.peak_u1),
+        "min_u1": one(res.min_u1),
+        "peak_u2": one(res.peak_u2),
+        "max_abs_theta": one(res.max_abs_theta),
+        "max_abs_x": absmax[:, 0],
+        "max_abs_x_dot": absmax[:, 3],
+        "final_norm": one(res.final_norm),
+        "n_steps": one(res.n_steps).astype(np.int64),
+    }
 
 
 # ------------------------------------------------------------------ the whole run
@@ -364,7 +397,7 @@ REPORT_DEFINITIONS = {
     "delta": "pi/2 - |theta0|, the distance of the initial angle from the law's singularity",
     "slopes": "log-log slopes of the peak inputs against delta (bin medians, maxima, all points)",
     "independent check": "x from the closed-form linear time-varying equation of section 4 (y and nu1 in closed form, "
-                         "scipy DOP853 at 1e-12) against the simulation: relative and absolute disagreement",
+    "scipy DOP853 at 1e-12) against the simulation: relative and absolute disagreement",
 }
 
 
@@ -387,47 +420,71 @@ def report_markdown(s: dict, wall: float | None = None) -> str:
 
     n = s["n"]
     timing = f" Wall time {wall:.1f} s." if wall is not None else ""
-    lines = [f"# Theorem 1 at scale: {n:,} initial states, eps = 0", "",
-             f"Box: {', '.join(f'{k} in [{lo:.6g}, {hi:.6g}]' for k, (lo, hi) in s['box'].items())}; "
-             f"scrambled Sobol, seed {s['seed']}. Horizon {s['simulation']['t_final']:g} s, dop853 rtol "
-             f"{s['simulation']['rtol']:g}, atol {s['simulation']['atol']:g}, converge_tol "
-             f"{s['simulation']['converge_tol']:g}, diverge_bound {s['simulation']['diverge_bound']:g}.{timing}", "",
-             "| outcome | count | fraction | reason |", "|---|--:|--:|---|"]
+    lines = [
+        f"# Theorem 1 at scale: {n:,} initial states, eps = 0",
+        "",
+        f"Box: {', '.join(f'{k} in [{lo:.6g}, {hi:.6g}]' for k, (lo, hi) in s['box'].items())}; "
+        f"scrambled Sobol, seed {s['seed']}. Horizon {s['simulation']['t_final']:g} s, dop853 rtol "
+        f"{s['simulation']['rtol']:g}, atol {s['simulation']['atol']:g}, converge_tol "
+        f"{s['simulation']['converge_tol']:g}, diverge_bound {s['simulation']['diverge_bound']:g}.{timing}",
+        "",
+        "| outcome | count | fraction | reason |",
+        "|---|--:|--:|---|",
+    ]
     for k in OUTCOMES:
         lines.append(f"| {k} | {s['counts'][k]:,} | {s['fractions'][k]:.6g} | {s['reasons'][k]} |")
     rc = s["recheck"]
-    lines += ["", f"Re-check of the {rc['n_candidates']} non-converged trajectories at rtol {rc['rtol']:g}, "
-                  f"{rc['horizon_factor']:g}x the horizon: {rc['after']}. "
-                  f"Candidates (diverged or left the domain in the first pass): {rc['first_pass_diverged_or_left']}; "
-                  f"**counterexamples to Theorem 1 after the re-check: {s['counterexamples']}**.", "",
-              "| quantity | p50 | p90 | p99 | p99.9 | max |", "|---|--:|--:|--:|--:|--:|"]
-    for k in ("peak_u1", "peak_u2", "settling_time", "converge_time", "max_abs_theta", "max_abs_x",
-              "max_abs_x_dot"):
+    lines += [
+        "",
+        f"Re-check of the {rc['n_candidates']} non-converged trajectories at rtol {rc['rtol']:g}, "
+        f"{rc['horizon_factor']:g}x the horizon: {rc['after']}. "
+        f"Candidates (diverged or left the domain in the first pass): {rc['first_pass_diverged_or_left']}; "
+        f"**counterexamples to Theorem 1 after the re-check: {s['counterexamples']}**.",
+        "",
+        "| quantity | p50 | p90 | p99 | p99.9 | max |",
+        "|---|--:|--:|--:|--:|--:|",
+    ]
+    for k in ("peak_u1", "peak_u2", "settling_time", "converge_time", "max_abs_theta", "max_abs_x", "max_abs_x_dot"):
         q = s["percentiles"][k]
         lines.append(f"| {k} | " + " | ".join(_g(q[c]) for c in ("p50", "p90", "p99", "p99.9", "max")) + " |")
-    lines += ["", f"settling_time: when |state| fell below {s['simulation']['settle_tol']:g} for good; not settled: "
-                  f"{s['not_settled']}.", "", "Peak growth as theta0 -> +-pi/2 (delta = pi/2 - |theta0|):", "",
-              "| delta | count | median peak u1 | p99 | max | median peak u2 | p99 | max |",
-              "|---|--:|--:|--:|--:|--:|--:|--:|"]
+    lines += [
+        "",
+        f"settling_time: when |state| fell below {s['simulation']['settle_tol']:g} for good; not settled: "
+        f"{s['not_settled']}.",
+        "",
+        "Peak growth as theta0 -> +-pi/2 (delta = pi/2 - |theta0|):",
+        "",
+        "| delta | count | median peak u1 | p99 | max | median peak u2 | p99 | max |",
+        "|---|--:|--:|--:|--:|--:|--:|--:|",
+    ]
     pg = s["peak_growth"]
     for r in pg["bins"]:
-        lines.append(f"| [{r['delta_lo']:.3g}, {r['delta_hi']:.3g}) | {r['count']:,} | {_g(r['median_u1'])} | "
-                     f"{_g(r['p99_u1'])} | {_g(r['max_u1'])} | {_g(r['median_u2'])} | {_g(r['p99_u2'])} | "
-                     f"{_g(r['max_u2'])} |")
+        lines.append(
+            f"| [{r['delta_lo']:.3g}, {r['delta_hi']:.3g}) | {r['count']:,} | {_g(r['median_u1'])} | "
+            f"{_g(r['p99_u1'])} | {_g(r['max_u1'])} | {_g(r['median_u2'])} | {_g(r['p99_u2'])} | "
+            f"{_g(r['max_u2'])} |"
+        )
     sl = pg["slopes"]
-    lines += ["", f"Log-log slopes over delta <= {pg['fit_delta_max']:g} ({pg['fit_bins']} bins): peak |u1| "
-                  f"median {sl['u1']['median']:.3f}, max {sl['u1']['max']:.3f}, all points "
-                  f"{sl['u1']['all_points']:.3f}; "
-                  f"peak |u2| median {sl['u2']['median']:.3f}, max {sl['u2']['max']:.3f}, all points "
-                  f"{sl['u2']['all_points']:.3f}."]
+    lines += [
+        "",
+        f"Log-log slopes over delta <= {pg['fit_delta_max']:g} ({pg['fit_bins']} bins): peak |u1| "
+        f"median {sl['u1']['median']:.3f}, max {sl['u1']['max']:.3f}, all points "
+        f"{sl['u1']['all_points']:.3f}; "
+        f"peak |u2| median {sl['u2']['median']:.3f}, max {sl['u2']['max']:.3f}, all points "
+        f"{sl['u2']['all_points']:.3f}.",
+    ]
     ic = s.get("independent_check")
     if ic:
-        lines += ["", f"Independent check ({ic['subsample']}, {ic['n']} states; scipy DOP853 at 1e-12 on the "
-                      f"closed-form LTV x equation vs the simulator at rtol {ic['rtol']:g}, times {ic['times']}): "
-                      f"largest relative disagreement "
-                      + ", ".join(f"{k} {v:.3g}" for k, v in ic["max_rel"].items())
-                      + "; largest absolute " + ", ".join(f"{k} {v:.3g}" for k, v in ic["max_abs"].items())
-                      + f"; states beyond {ic['tol']:g}: {ic['n_disagree']}."]
+        lines += [
+            "",
+            f"Independent check ({ic['subsample']}, {ic['n']} states; scipy DOP853 at 1e-12 on the "
+            f"closed-form LTV x equation vs the simulator at rtol {ic['rtol']:g}, times {ic['times']}): "
+            f"largest relative disagreement "
+            + ", ".join(f"{k} {v:.3g}" for k, v in ic["max_rel"].items())
+            + "; largest absolute "
+            + ", ".join(f"{k} {v:.3g}" for k, v in ic["max_abs"].items())
+            + f"; states beyond {ic['tol']:g}: {ic['n_disagree']}.",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -466,11 +523,11 @@ class TheoremResult:
     data: dict
     outcome: np.ndarray
     summary: dict
-    counterexamples: np.ndarray          # (k, 6) confirmed after the re-check
+    counterexamples: np.ndarray  # (k, 6) confirmed after the re-check
     counterexample_outcomes: np.ndarray  # (k,) outcome codes
-    candidates: np.ndarray               # (m, 6) not converged in the first pass
-    candidate_outcomes: np.ndarray       # (m,) first pass
-    recheck_outcomes: np.ndarray         # (m,) after the re-check (-1: not re-checked, over max_count)
+    candidates: np.ndarray  # (m, 6) not converged in the first pass
+    candidate_outcomes: np.ndarray  # (m,) first pass
+    recheck_outcomes: np.ndarray  # (m,) after the re-check (-1: not re-checked, over max_count)
     check: dict = field(default_factory=dict)
 
     def to_markdown(self) -> str:
@@ -493,12 +550,19 @@ class TheoremResult:
         from .report import OUTCOMES as OUTCOME_WORDS
 
         s = self.summary
-        settings = [f"{s['n']:,} scrambled-Sobol initial states, seed {s['seed']}, eps = 0, the paper's law",
-                    "box: " + ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in s["box"].items()),
-                    *simulation_settings(s["simulation"])]
-        return Report(f"Theorem 1 at scale: {s['n']:,} initial states", settings, self.to_markdown().split("\n", 1)[1],
-                      {**REPORT_DEFINITIONS, **OUTCOME_WORDS, **METRICS}, dict(UNITS),
-                      source="pvtol.analysis.theorem.run_theorem")
+        settings = [
+            f"{s['n']:,} scrambled-Sobol initial states, seed {s['seed']}, eps = 0, the paper's law",
+            "box: " + ", ".join(f"{k} in [{lo:.6g}, {hi:.6g}]" for k, (lo, hi) in s["box"].items()),
+            *simulation_settings(s["simulation"]),
+        ]
+        return Report(
+            f"Theorem 1 at scale: {s['n']:,} initial states",
+            settings,
+            self.to_markdown().split("\n", 1)[1],
+            {**REPORT_DEFINITIONS, **OUTCOME_WORDS, **METRICS},
+            dict(UNITS),
+            source="pvtol.analysis.theorem.run_theorem",
+        )
 
     def summary_text(self) -> str:
         """The run in one line: counts, counterexamples (and the wall time when the summary has it).
@@ -509,20 +573,29 @@ class TheoremResult:
         """
         s, c = self.summary, self.summary["counts"]
         wall = s.get("wall_time_s")
-        return (f"theorem: {s['n']:,} states, converged {c['converged']:,}, diverged {c['diverged']:,}, left_domain "
-                f"{c['left_domain']:,}, undecided {c['undecided']:,}; counterexamples {s['counterexamples']}"
-                + (f"; {wall:.1f} s" if wall is not None else ""))
+        return (
+            f"theorem: {s['n']:,} states, converged {c['converged']:,}, diverged {c['diverged']:,}, left_domain "
+            f"{c['left_domain']:,}, undecided {c['undecided']:,}; counterexamples {s['counterexamples']}"
+            + (f"; {wall:.1f} s" if wall is not None else "")
+        )
 
 
 def _recheck(X, t_final, settings) -> np.ndarray:
     if len(X) == 0:
         return np.zeros(0, dtype=np.int64)
-    res = simulate(X, t_final * RECHECK["horizon_factor"], eps=0.0, t_eval=[t_final * RECHECK["horizon_factor"]],
-                   rtol=RECHECK["rtol"], atol=RECHECK["atol"], max_steps=RECHECK["max_steps"],
-                   converge_tol=settings["converge_tol"],
-                   diverge_bound=settings["diverge_bound"] * RECHECK["bound_factor"],
-                   settle_tol=settings["settle_tol"],
-                   **{k: v for k, v in settings.items() if k not in ("t_final", *SIM_KEYS)})  # the other options
+    res = simulate(
+        X,
+        t_final * RECHECK["horizon_factor"],
+        eps=0.0,
+        t_eval=[t_final * RECHECK["horizon_factor"]],
+        rtol=RECHECK["rtol"],
+        atol=RECHECK["atol"],
+        max_steps=RECHECK["max_steps"],
+        converge_tol=settings["converge_tol"],
+        diverge_bound=settings["diverge_bound"] * RECHECK["bound_factor"],
+        settle_tol=settings["settle_tol"],
+        **{k: v for k, v in settings.items() if k not in ("t_final", *SIM_KEYS)},
+    )  # the other options
     return classify(np.atleast_1d(res.status))
 
 
@@ -532,11 +605,26 @@ SIM_KEYS = ("rtol", "atol", "converge_tol", "diverge_bound", "settle_tol", "max_
 FIXED = {"eps": 0.0, "t_eval": "[t_final]"}
 
 
-def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"],
-                t_final: float = DEFAULTS["t_final"], chunk_size: int = DEFAULTS["chunk_size"],
-                n_check: int = DEFAULTS["n_check"], n_check_edge: int = DEFAULTS["n_check_edge"], folder=None,
-                resume: bool = False, progress: bool = True, scheduler: str | None = None, plant=None,
-                integration=None, sampling=None, limits=None, outcomes=None, **options) -> TheoremResult:
+def run_theorem(
+    n: int = DEFAULTS["n"],
+    *,
+    box=None,
+    seed: int = DEFAULTS["seed"],
+    t_final: float = DEFAULTS["t_final"],
+    chunk_size: int = DEFAULTS["chunk_size"],
+    n_check: int = DEFAULTS["n_check"],
+    n_check_edge: int = DEFAULTS["n_check_edge"],
+    folder=None,
+    resume: bool = False,
+    progress: bool = True,
+    scheduler: str | None = None,
+    plant=None,
+    integration=None,
+    sampling=None,
+    limits=None,
+    outcomes=None,
+    **options,
+) -> TheoremResult:
     """Test Theorem 1 on n Sobol states in ``box`` (see the module docstring for every step).
 
     Parameters
@@ -571,21 +659,38 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
     n = _sample_count(n)
     box = check_box(DEFAULT_BOX if box is None else box)
     seed = _seed(seed)
-    t_final = _scaled("t_final", finite_float("t_final", t_final, positive=True), RECHECK["horizon_factor"],
-                      "the re-check")
-    _, given = analysis_options("run_theorem", {"plant": plant, "integration": integration, "sampling": sampling,
-                                                "limits": limits, "outcomes": outcomes}, options,
-                                defaults={k: DEFAULTS[k] for k in SIM_KEYS}, keys=SIM_KEYS, fixed=FIXED)
+    t_final = _scaled(
+        "t_final", finite_float("t_final", t_final, positive=True), RECHECK["horizon_factor"], "the re-check"
+    )
+    _, given = analysis_options(
+        "run_theorem",
+        {"plant": plant, "integration": integration, "sampling": sampling, "limits": limits, "outcomes": outcomes},
+        options,
+        defaults={k: DEFAULTS[k] for k in SIM_KEYS},
+        keys=SIM_KEYS,
+        fixed=FIXED,
+    )
     converge_tol = finite_float("converge_tol", given["converge_tol"], positive=True)
     chunk_size = _count("chunk_size", chunk_size)
     n_check = whole_number("n_check", n_check)
     n_check_edge = whole_number("n_check_edge", n_check_edge)
-    diverge_bound = _scaled("diverge_bound", finite_float("diverge_bound", given["diverge_bound"], positive=True),
-                            RECHECK["bound_factor"], "the re-check")
+    diverge_bound = _scaled(
+        "diverge_bound",
+        finite_float("diverge_bound", given["diverge_bound"], positive=True),
+        RECHECK["bound_factor"],
+        "the re-check",
+    )
     rtol, atol, max_steps = given["rtol"], given["atol"], given["max_steps"]
-    sim = {"t_final": t_final, "rtol": rtol, "atol": atol, "converge_tol": converge_tol,
-           "diverge_bound": diverge_bound, "settle_tol": given["settle_tol"], "max_steps": max_steps,
-           **{k: v for k, v in given.items() if k not in SIM_KEYS}}
+    sim = {
+        "t_final": t_final,
+        "rtol": rtol,
+        "atol": atol,
+        "converge_tol": converge_tol,
+        "diverge_bound": diverge_bound,
+        "settle_tol": given["settle_tol"],
+        "max_steps": max_steps,
+        **{k: v for k, v in given.items() if k not in SIM_KEYS},
+    }
     if folder is None:  # the result's arrays live in memory: x0, outcome and CHUNK_KEYS per state
         check_sample_size(n, N_STATES + len(CHUNK_KEYS) + 1)
     jobs = SobolJobs(n, chunk_size, box, seed, sim)
@@ -604,17 +709,27 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
             x0 = jobs.x0(i)
             cols.add(jobs.offset(i), {"x0": x0, "outcome": classify(arrays["status"]), **arrays})
 
-        run_chunks(theorem_chunk, jobs, folder=folder, settings=settings, resume=resume, progress=progress,
-                   scheduler=scheduler, desc="theorem", rows=x0_rows, sink=sink)
+        run_chunks(
+            theorem_chunk,
+            jobs,
+            folder=folder,
+            settings=settings,
+            resume=resume,
+            progress=progress,
+            scheduler=scheduler,
+            desc="theorem",
+            rows=x0_rows,
+            sink=sink,
+        )
         arrays = dict(cols.arrays)
     X, outcome = arrays.pop("x0"), arrays.pop("outcome")
     data = {k: arrays[k] for k in CHUNK_KEYS}
 
     # re-check everything that did not converge
     cand = np.concatenate([np.flatnonzero(_stream.read(outcome, b) != 0) + b.start for b in _stream.blocks(n)])
-    checked = cand[:RECHECK["max_count"]]
+    checked = cand[: RECHECK["max_count"]]
     re = np.full(cand.size, -1, dtype=np.int64)
-    re[:checked.size] = _recheck(_stream.read(X, checked), t_final, sim)
+    re[: checked.size] = _recheck(_stream.read(X, checked), t_final, sim)
     cand_outcome = _stream.read(outcome, cand)
     first_bad = np.isin(cand_outcome, (1, 2))
     confirmed = cand[np.isin(re, (1, 2))]
@@ -623,8 +738,11 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
 
     summary = {
         "theorem": "Theorem 1 (Fantoni, Lozano & Castillo 2002): with eps = 0 every state with |theta(0)| < pi/2 "
-                   "converges to the origin",
-        "n": n, "box": box, "seed": seed, "sampler": "scipy.stats.qmc.Sobol(d=6, scramble=True, seed=seed), first n",
+        "converges to the origin",
+        "n": n,
+        "box": box,
+        "seed": seed,
+        "sampler": "scipy.stats.qmc.Sobol(d=6, scramble=True, seed=seed), first n",
         "simulation": {**sim, "eps": 0.0, "method": sim.get("method", "dop853")},
         "counts": counts,
         "fractions": {k: v / n for k, v in counts.items()},
@@ -634,20 +752,38 @@ def run_theorem(n: int = DEFAULTS["n"], *, box=None, seed: int = DEFAULTS["seed"
             "left_domain": "|theta| reached pi/2, where the law is undefined",
             "undecided": f"neither by t = {t_final:g} s (or the step limit {max_steps})",
         },
-        "recheck": {**RECHECK, "n_candidates": int(cand.size), "n_rechecked": int(checked.size),
-                    "first_pass_diverged_or_left": int(first_bad.sum()),
-                    "after": {name: int(np.sum(re == k)) for k, name in enumerate(OUTCOMES)}},
+        "recheck": {
+            **RECHECK,
+            "n_candidates": int(cand.size),
+            "n_rechecked": int(checked.size),
+            "first_pass_diverged_or_left": int(first_bad.sum()),
+            "after": {name: int(np.sum(re == k)) for k, name in enumerate(OUTCOMES)},
+        },
         "counterexamples": int(confirmed.size),
         **summary_statistics(X, data, outcome),
     }
     check = {}
     if n_check > 0:
-        idx = (check_subsample(_stream.read(X, slice(None)), n_check, n_check_edge) if n <= _stream.IN_MEMORY_ROWS
-               else check_subsample_streamed(X, n_check, n_check_edge))
+        idx = (
+            check_subsample(_stream.read(X, slice(None)), n_check, n_check_edge)
+            if n <= _stream.IN_MEMORY_ROWS
+            else check_subsample_streamed(X, n_check, n_check_edge)
+        )
         check = ltv_check(_stream.read(X, idx), rtol=rtol, atol=atol, max_steps=max_steps, diverge_bound=diverge_bound)
         summary["independent_check"] = {k: v for k, v in check.items() if k != "worst_rel"}
-        summary["independent_check"]["subsample"] = (f"the first {min(n_check, n)} states of the Sobol sample and "
-                                                     f"the {n_check_edge} with theta0 closest to +-pi/2")
-    return TheoremResult(x0=X, data=data, outcome=outcome, summary=summary, counterexamples=_stream.read(X, confirmed),
-                         counterexample_outcomes=re[np.isin(re, (1, 2))], candidates=_stream.read(X, cand),
-                         candidate_outcomes=cand_outcome, recheck_outcomes=re, check=check)
+        summary["independent_check"]["subsample"] = (
+            f"the first {min(n_check, n)} states of the Sobol sample and "
+            f"the {n_check_edge} with theta0 closest to +-pi/2"
+        )
+    return TheoremResult(
+        x0=X,
+        data=data,
+        outcome=outcome,
+        summary=summary,
+        counterexamples=_stream.read(X, confirmed),
+        counterexample_outcomes=re[np.isin(re, (1, 2))],
+        candidates=_stream.read(X, cand),
+        candidate_outcomes=cand_outcome,
+        recheck_outcomes=re,
+        check=check,
+    )

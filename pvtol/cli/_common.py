@@ -4,7 +4,6 @@ the simulation flags, made from the option groups' fields (`add_simulation_optio
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import re
 from pathlib import Path
@@ -16,9 +15,11 @@ from . import EXIT_USAGE
 #: longest error line (the echoed values in it are shortened first, see one_line)
 MAX_MESSAGE = 400
 #: argparse's own messages that echo what was typed: (before, the echo, after)
-_ARGPARSE_ECHOES = (re.compile(r"^(.*invalid choice: )(.*)( \(choose from .*\))$"),
-                    re.compile(r"^(.*invalid .+? value: )(.*)()$"),
-                    re.compile(r"^(.*unrecognized arguments: )(.*)()$"))
+_ARGPARSE_ECHOES = (
+    re.compile(r"^(.*invalid choice: )(.*)( \(choose from .*\))$"),
+    re.compile(r"^(.*invalid .+? value: )(.*)()$"),
+    re.compile(r"^(.*unrecognized arguments: )(.*)()$"),
+)
 
 
 def one_line(message: str) -> str:
@@ -72,10 +73,10 @@ class Parser(argparse.ArgumentParser):
                 self.error(f"argument {'/'.join(action.option_strings)}: expected one argument")
         return namespace, extras
 
-    def error(self, message):  # noqa: D401 - argparse API
+    def error(self, message):  # argparse API
         message = one_line(message)
         if message.startswith("argument "):
-            message = message[len("argument "):]
+            message = message[len("argument ") :]
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
@@ -83,11 +84,15 @@ def option_labels(parser: argparse.ArgumentParser, command: str) -> dict[str, st
     """The options of a command by the library argument they set ("t_final": "--t-final"), for
     _validate.labels: the library's messages then name the options as the user typed them."""
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return {a.dest: a.option_strings[-1] for a in sub.choices[command]._actions
-            if a.option_strings and a.dest not in ("help", argparse.SUPPRESS)}
+    return {
+        a.dest: a.option_strings[-1]
+        for a in sub.choices[command]._actions
+        if a.option_strings and a.dest not in ("help", argparse.SUPPRESS)
+    }
 
 
 # -- value parsers (argparse `type=`): raise ArgumentTypeError with the fix
+
 
 def number(text: str, *, positive=False, nonnegative=False) -> float:
     """A finite number or a multiple of pi (pvtol._validate.number_text: the one parser of every
@@ -118,6 +123,7 @@ def nonnegative(text):
 def numbers(count: int, *, least: int | None = None):
     """``count`` comma-separated numbers (each as :func:`number`); with ``least``, also a
     single number, repeated ``count`` times (``--noise 0.01`` for all six states)."""
+
     def parse(text: str) -> tuple[float, ...]:
         parts = [p.strip() for p in text.split(",")]
         if len(parts) == 1 and least == 1 and parts[0] != "":
@@ -143,8 +149,9 @@ def bounds(text: str) -> tuple[float, float]:
     or inf / -inf for "no bound on this input" (``--u-min 0,-inf``)."""
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != 2 or "" in parts:
-        raise argparse.ArgumentTypeError(f"expected two comma-separated numbers U1,U2 (inf or -inf: no bound), "
-                                         f"got {_show(text)}")
+        raise argparse.ArgumentTypeError(
+            f"expected two comma-separated numbers U1,U2 (inf or -inf: no bound), got {_show(text)}"
+        )
     out = []
     for p in parts:
         if p.lower() in ("inf", "+inf", "-inf", "infinity", "+infinity", "-infinity"):
@@ -191,15 +198,17 @@ def plugin(text: str) -> str:
     import importlib
 
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", text):
-        raise argparse.ArgumentTypeError(f"{_show(text)} is not a module name; give a dotted name such as "
-                                         "mypackage.controllers (the module must be importable: on sys.path)")
+        raise argparse.ArgumentTypeError(
+            f"{_show(text)} is not a module name; give a dotted name such as "
+            "mypackage.controllers (the module must be importable: on sys.path)"
+        )
     try:
         importlib.import_module(text)
     except PvtolInputError as exc:
         raise argparse.ArgumentTypeError(f"module {text}: {exc}") from None
     except ImportError as exc:
         raise argparse.ArgumentTypeError(f"cannot import {text}: {exc} (is it on PYTHONPATH?)") from None
-    except Exception as exc:  # noqa: BLE001 - the module's own error, as one line
+    except Exception as exc:  # the module's own error, as one line
         raise argparse.ArgumentTypeError(f"importing {text} failed: {type(exc).__name__}: {exc}") from None
     return text
 
@@ -218,12 +227,14 @@ def method_names():
 
 # -- output paths: checked before any work is done
 
+
 def check_file(option: str, path: str, suffixes) -> Path:
     p = Path(path)
     regular_file(option, p, exists=False)  # a folder, a FIFO or a device: not a file to write
     if p.suffix.lower() not in suffixes:
-        raise PvtolInputError(f"{option}: cannot tell the file type of {_show(path)}; "
-                              f"give a name ending in {' or '.join(suffixes)}")
+        raise PvtolInputError(
+            f"{option}: cannot tell the file type of {_show(path)}; give a name ending in {' or '.join(suffixes)}"
+        )
     folder = p.parent
     if not folder.is_dir():
         raise PvtolInputError(f"{option}: folder {folder} does not exist; create it first")
@@ -308,40 +319,71 @@ RUN_VALUE_OPTIONS = ("--out", "--scheduler", "--chunk-size")
 def add_run_options(parser, default_out: str, chunk_size: int, chunk_help: str | None = None) -> None:
     """--out, --resume, --overwrite, --scheduler, --chunk-size, --no-progress: the options of every
     long run. ``chunk_help``: the help of --chunk-size where a chunk is not a set of trajectories."""
-    parser.add_argument("--out", type=path, default=default_out, metavar="DIR",
-                        help="results folder, created if missing (default: %(default)s)")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue an interrupted run in --out: finished chunks are kept, not redone")
+    parser.add_argument(
+        "--out",
+        type=path,
+        default=default_out,
+        metavar="DIR",
+        help="results folder, created if missing (default: %(default)s)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted run in --out: finished chunks are kept, not redone",
+    )
     add_overwrite(parser)
-    parser.add_argument("--scheduler", type=scheduler, metavar="ADDRESS",
-                        help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 "
-                             "(default: the local cores; needs pip install 'pvtol[dask]')")
-    parser.add_argument("--chunk-size", type=positive_int, default=chunk_size, metavar="N",
-                        help=chunk_help or "trajectories per saved chunk (default: %(default)s)")
+    parser.add_argument(
+        "--scheduler",
+        type=scheduler,
+        metavar="ADDRESS",
+        help="run the chunks on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 "
+        "(default: the local cores; needs pip install 'pvtol[dask]')",
+    )
+    parser.add_argument(
+        "--chunk-size",
+        type=positive_int,
+        default=chunk_size,
+        metavar="N",
+        help=chunk_help or "trajectories per saved chunk (default: %(default)s)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(resumable=True, writes_folder=True)
 
 
 def add_overwrite(parser) -> None:
     """--overwrite, on every command that writes a folder (pvtol.cli._folder.prepare)."""
-    parser.add_argument("--overwrite", action="store_true",
-                        help="replace an earlier run of this command in --out: its own files (those its report.md "
-                             "lists) and chunks/ are deleted first, nothing else; refused while another run owns "
-                             "the folder, and for a folder of another command (default: refuse an earlier run)")
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an earlier run of this command in --out: its own files (those its report.md "
+        "lists) and chunks/ are deleted first, nothing else; refused while another run owns "
+        "the folder, and for a folder of another command (default: refuse an earlier run)",
+    )
 
 
 def run_options(args) -> dict:
     """The runner's keyword arguments from add_run_options' options (the folder is made here)."""
-    return {"folder": prepare_folder("--out", args.out), "resume": args.resume, "scheduler": args.scheduler,
-            "progress": not args.no_progress}
+    return {
+        "folder": prepare_folder("--out", args.out),
+        "resume": args.resume,
+        "scheduler": args.scheduler,
+        "progress": not args.no_progress,
+    }
 
 
 # -- the simulation flags: one per field of the option groups (pvtol.simulation.options)
 
 #: the value parser of each field type the groups' metadata names (pvtol.simulation.options.option)
-FIELD_TYPES = {"positive": positive, "nonnegative": nonnegative, "finite": finite, "bounds": bounds,
-               "noise": numbers(6, least=1), "seed": seed, "positive_int": positive_int,
-               "method": named("method", method_names)}
+FIELD_TYPES = {
+    "positive": positive,
+    "nonnegative": nonnegative,
+    "finite": finite,
+    "bounds": bounds,
+    "noise": numbers(6, least=1),
+    "seed": seed,
+    "positive_int": positive_int,
+    "method": named("method", method_names),
+}
 #: every group, for a command that simulates with all of them
 ALL_GROUPS = ("plant", "integration", "sampling", "limits", "outcomes")
 
@@ -384,8 +426,14 @@ def add_simulation_options(parser, groups=ALL_GROUPS, *, defaults=None, skip=(),
         if kind == "exact":  # the inverted switch of interpolate
             parser.add_argument(flag, action="store_true", help=text)
             continue
-        parser.add_argument(flag, dest=f.name, type=FIELD_TYPES[kind], default=defaults.get(f.name, f.default),
-                            metavar=f.metadata.get("metavar"), help=text)
+        parser.add_argument(
+            flag,
+            dest=f.name,
+            type=FIELD_TYPES[kind],
+            default=defaults.get(f.name, f.default),
+            metavar=f.metadata.get("metavar"),
+            help=text,
+        )
 
 
 def changed_flags(args, groups=ALL_GROUPS) -> list[str]:

@@ -23,15 +23,21 @@ from pathlib import Path
 
 from .. import PvtolInputError
 from ..analysis.report import METRICS, OUTCOMES, STATUSES, UNITS, Report, simulation_settings, versions  # noqa: F401
-from ..analysis.report import SECTIONS as REPORT_SECTIONS
+from ..analysis.report import SECTIONS as REPORT_SECTIONS  # noqa: F401 - named by the docstring above
 
 FORMAT = "pvtol-results"
 FORMAT_VERSION = 1
 SUMMARY = "summary.json"
 REPORT = "report.md"
 #: the files of chunks/ that --overwrite removes (and the temporary files of their atomic writes)
-_CHUNK_FILES = ("manifest.json", "journal.jsonl", "chunk_??????.npz", ".manifest.json.*", ".chunk_??????.npz.*",
-                ".journal.jsonl.*")
+_CHUNK_FILES = (
+    "manifest.json",
+    "journal.jsonl",
+    "chunk_??????.npz",
+    ".manifest.json.*",
+    ".chunk_??????.npz.*",
+    ".journal.jsonl.*",
+)
 
 
 def command_line(args) -> str:
@@ -43,10 +49,18 @@ def run_record(args, *, units: dict, files: dict) -> dict:
     """The ``run`` object of summary.json."""
     from ..analysis.store import NON_FINITE_TEXT
 
-    return {"format": FORMAT, "format_version": FORMAT_VERSION, "command": args.command,
-            "command_line": command_line(args), "argv": ["pvtol", *getattr(args, "argv", [args.command])],
-            "started": getattr(args, "started", None), "versions": versions(), "non_finite": NON_FINITE_TEXT,
-            "units": dict(units), "files": dict(files)}
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "command": args.command,
+        "command_line": command_line(args),
+        "argv": ["pvtol", *getattr(args, "argv", [args.command])],
+        "started": getattr(args, "started", None),
+        "versions": versions(),
+        "non_finite": NON_FINITE_TEXT,
+        "units": dict(units),
+        "files": dict(files),
+    }
 
 
 def write_summary(folder: Path, args, data: dict, *, units: dict, files: dict) -> Path:
@@ -58,24 +72,30 @@ def write_summary(folder: Path, args, data: dict, *, units: dict, files: dict) -
     return write_json(Path(folder) / SUMMARY, {"run": run_record(args, units=units, files=files), **data})
 
 
-def report(args, *, title: str, settings: list[str], results: str, definitions: dict, units: dict,
-           files: dict) -> str:
+def report(args, *, title: str, settings: list[str], results: str, definitions: dict, units: dict, files: dict) -> str:
     """report.md of a command: pvtol.analysis.report.Report laid out with the command line and the files."""
     return Report(title, settings, results, definitions, units).to_markdown(
-        command_line=command_line(args), started=getattr(args, "started", None), files=files)
+        command_line=command_line(args), started=getattr(args, "started", None), files=files
+    )
 
 
 def write_report(folder: Path, args, report_=None, *, files: dict, **parts) -> Path:
     """report.md into the folder: an analysis's Report (``result.report()``), or its parts."""
     from ._common import write_text
 
-    rep = report_ if report_ is not None else Report(parts["title"], parts["settings"], parts["results"],
-                                                     parts["definitions"], parts["units"])
-    return write_text(Path(folder) / REPORT, rep.to_markdown(command_line=command_line(args),
-                                                             started=getattr(args, "started", None), files=files))
+    rep = (
+        report_
+        if report_ is not None
+        else Report(parts["title"], parts["settings"], parts["results"], parts["definitions"], parts["units"])
+    )
+    return write_text(
+        Path(folder) / REPORT,
+        rep.to_markdown(command_line=command_line(args), started=getattr(args, "started", None), files=files),
+    )
 
 
 # ---------------------------------------------------------------- --overwrite
+
 
 def _earlier_command(folder: Path) -> str | None:
     """Which command wrote the folder's earlier results, as far as they say (None: unknown)."""
@@ -97,8 +117,11 @@ def _own(folder: Path, patterns) -> list[Path]:
     """The regular files (or symbolic links) of ``folder`` whose names match ``patterns``."""
     if not folder.is_dir():
         return []
-    return sorted(p for p in folder.iterdir() if (p.is_symlink() or p.is_file())
-                  and any(fnmatch.fnmatchcase(p.name, pat) for pat in patterns))
+    return sorted(
+        p
+        for p in folder.iterdir()
+        if (p.is_symlink() or p.is_file()) and any(fnmatch.fnmatchcase(p.name, pat) for pat in patterns)
+    )
 
 
 def own_patterns(files: dict) -> list[str]:
@@ -118,8 +141,10 @@ def prepare(folder: Path, args, files: dict) -> None:
     command = args.command
     earlier = _earlier_command(folder)
     if earlier is not None and earlier != command:
-        raise PvtolInputError(f"--out: {folder} holds the results of pvtol {earlier}; choose another --out (--overwrite "
-                              f"replaces only pvtol {command}'s own results)")
+        raise PvtolInputError(
+            f"--out: {folder} holds the results of pvtol {earlier}; choose another --out "
+            f"(--overwrite replaces only pvtol {command}'s own results)"
+        )
     own = _own(folder, own_patterns(files))
     chunks = folder / "chunks"
     chunk_files = _own(chunks, _CHUNK_FILES)
@@ -135,8 +160,10 @@ def prepare(folder: Path, args, files: dict) -> None:
         return
     if own:
         names = ", ".join(p.name for p in own[:3]) + (", ..." if len(own) > 3 else "")
-        raise PvtolInputError(f"--out: {folder} holds the results of an earlier run ({names}): pass --overwrite to "
-                              "replace them, or choose another --out")
+        raise PvtolInputError(
+            f"--out: {folder} holds the results of an earlier run ({names}): pass --overwrite to "
+            "replace them, or choose another --out"
+        )
 
 
 # ---------------------------------------------------------------- shared definitions

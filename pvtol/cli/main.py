@@ -44,22 +44,34 @@ def build_parser():
     from .. import __version__
     from ._common import Parser, plugin
 
-    parser = Parser(prog="pvtol", allow_abbrev=False,
-                    description="The PVTOL aircraft and the Fantoni-Lozano-Castillo (2002) stabilizing law.")
+    parser = Parser(
+        prog="pvtol",
+        allow_abbrev=False,
+        description="The PVTOL aircraft and the Fantoni-Lozano-Castillo (2002) stabilizing law.",
+    )
     parser.add_argument("--version", action="version", version=f"pvtol {__version__}")
-    parser.add_argument("--plugin", action="append", type=plugin, metavar="MODULE",
-                        help="import MODULE before the command runs, e.g. one that calls "
-                             "pvtol.controllers.register('mine', Mine); may be given more than once (before COMMAND)")
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        type=plugin,
+        metavar="MODULE",
+        help="import MODULE before the command runs, e.g. one that calls "
+        "pvtol.controllers.register('mine', Mine); may be given more than once (before COMMAND)",
+    )
     # not required: `pvtol` alone prints this help (exit 0) rather than a usage error
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=False,
-                                help="one of the commands below; `pvtol COMMAND --help` for its options")
+    sub = parser.add_subparsers(
+        dest="command",
+        metavar="COMMAND",
+        required=False,
+        help="one of the commands below; `pvtol COMMAND --help` for its options",
+    )
     for module in _command_modules():
         module.add_parser(sub)
     return parser
 
 
 def _glue_negative_values(argv: list[str]) -> list[str]:
-    """"--eps -0.1" and "--x0 -1,2,0,0,0,0" read as values, not as options."""
+    """ "--eps -0.1" and "--x0 -1,2,0,0,0,0" read as values, not as options."""
     value_options = {opt for module in _command_modules() for opt in module.VALUE_OPTIONS}
     out, i = [], 0
     while i < len(argv):
@@ -101,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         return code
     except KeyboardInterrupt:
         return _interrupted(state)
-    except Exception as exc:  # noqa: BLE001 - sorted below; anything else is a bug and keeps its traceback
+    except Exception as exc:  # sorted below; anything else is a bug and keeps its traceback
         if _interrupt.requested:  # a Ctrl-C that surfaced as another error (see pvtol._interrupt)
             return _interrupted(state)
         try:
@@ -131,13 +143,13 @@ def _run(argv: list[str], state: dict) -> int:
 
     # the library's messages name the options as typed: "--t-final", not "t_final"
     with warnings.catch_warnings(), labels(option_labels(parser, args.command)), closing_figures():
-        warnings.showwarning = lambda message, *rest, **kw: print(f"{state['prog']}: warning: {message}",
-                                                                   file=sys.stderr, flush=True)
+        warnings.showwarning = lambda message, *rest, **kw: print(
+            f"{state['prog']}: warning: {message}", file=sys.stderr, flush=True
+        )
         if getattr(args, "writes_folder", False):  # the run owns its --out folder (pvtol.analysis.store)
-            from ..analysis.store import owned_folder
-
             from pathlib import Path
 
+            from ..analysis.store import owned_folder
             from ._folder import prepare
 
             with owned_folder(args.out, what="--out"):
@@ -179,8 +191,11 @@ def _interrupted(state: dict) -> int:
     previous = _set_ctrl_c(signal.SIG_IGN)
     try:
         args = state["args"]
-        hint = (f" (finished chunks are saved in {args.out}: run again with --resume)"
-                if getattr(args, "resumable", False) else "")
+        hint = (
+            f" (finished chunks are saved in {args.out}: run again with --resume)"
+            if getattr(args, "resumable", False)
+            else ""
+        )
         print(f"{state['prog']}: interrupted{hint}", file=sys.stderr, flush=True)
     finally:
         _set_ctrl_c(previous)

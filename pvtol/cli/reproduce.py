@@ -29,17 +29,34 @@ FILES = {
     "fig3_states_inputs_eps*.png": "Fig. 3: states and inputs, for the largest eps and eps = 0",
     "fig3_states_inputs_all_eps.png": "Fig. 3 for every eps, overlaid",
 }
+
+
 def add_parser(sub) -> None:
-    rep = sub.add_parser("reproduce", allow_abbrev=False, help="reproduce the paper's section 5 (Figs. 2, 3)",
-                         description="Run the paper's section-5 example (x0 = (2, 4, pi/3, 3, 1, 1)) for "
-                                     "eps = 0, 0.1, 0.2, 0.3; write Figs. 2 and 3 for eps = 0.3 and 0 (PNG), "
-                                     "each trajectory (CSV), and the summary table (summary.md, summary.json).")
-    rep.add_argument("--out", type=path, default="reproduce", metavar="DIR",
-                     help="output folder, created if missing (default: %(default)s)")
-    rep.add_argument("--t-final", type=positive, default=20.0, metavar="T",
-                     help="horizon in seconds (default: %(default)s, the span of the paper's figures)")
-    rep.add_argument("--dt-out", type=positive, default=0.01, metavar="DT",
-                     help="spacing of the output grid (default: %(default)s)")
+    rep = sub.add_parser(
+        "reproduce",
+        allow_abbrev=False,
+        help="reproduce the paper's section 5 (Figs. 2, 3)",
+        description="Run the paper's section-5 example (x0 = (2, 4, pi/3, 3, 1, 1)) for "
+        "eps = 0, 0.1, 0.2, 0.3; write Figs. 2 and 3 for eps = 0.3 and 0 (PNG), "
+        "each trajectory (CSV), and the summary table (summary.md, summary.json).",
+    )
+    rep.add_argument(
+        "--out",
+        type=path,
+        default="reproduce",
+        metavar="DIR",
+        help="output folder, created if missing (default: %(default)s)",
+    )
+    rep.add_argument(
+        "--t-final",
+        type=positive,
+        default=20.0,
+        metavar="T",
+        help="horizon in seconds (default: %(default)s, the span of the paper's figures)",
+    )
+    rep.add_argument(
+        "--dt-out", type=positive, default=0.01, metavar="DT", help="spacing of the output grid (default: %(default)s)"
+    )
     add_simulation_options(rep, GROUPS)  # every field of the groups (pvtol.simulation.options)
     add_overwrite(rep)
     rep.set_defaults(run=run, writes_folder=True)
@@ -55,8 +72,7 @@ def run(args) -> int:
     # each file as soon as it is ready: the cheap ones first, so a failure later loses nothing
     for e, res in rep.results.items():
         wrote(res.to_csv(out / f"trajectory_eps{e:g}.csv"))
-    wrote(write_text(out / "summary.md", f"# pvtol {__version__}: the paper's section 5\n\n"
-                                           f"{rep.to_markdown()}\n"))
+    wrote(write_text(out / "summary.md", f"# pvtol {__version__}: the paper's section 5\n\n{rep.to_markdown()}\n"))
     from ._folder import UNITS, write_report, write_summary
 
     wrote(write_summary(out, args, rep.to_dict(), units=UNITS, files=FILES))

@@ -51,8 +51,11 @@ def _build(name: str, factory, options: dict) -> Controller:
     except TypeError as exc:  # an unknown option
         raise PvtolInputError(f"controller {name!r}: {exc}") from None
     if not isinstance(out, Controller):
-        raise PvtolInputError(f"controller {name!r}: its factory returned {_show(out)}, not a "
-                              "pvtol.controllers.Controller; register a Controller subclass or a function returning one")
+        raise PvtolInputError(
+            f"controller {name!r}: its factory returned {_show(out)}, not a "
+            "pvtol.controllers.Controller; register a Controller subclass or a function "
+            "returning one"
+        )
     return out
 
 
@@ -101,22 +104,28 @@ def register(name: str, cls_or_factory=None, *, replace: bool = False):
         not meet the Controller interface, or cls_or_factory is not callable.
     """
     if not isinstance(name, str) or not _NAME.fullmatch(name):
-        raise PvtolInputError(f"register: name must be letters, digits and _ . + - (starting with a letter or digit), "
-                              f"got {_show(name)}; e.g. 'my-law'")
+        raise PvtolInputError(
+            f"register: name must be letters, digits and _ . + - (starting with a letter or digit), "
+            f"got {_show(name)}; e.g. 'my-law'"
+        )
     if cls_or_factory is None:
         return lambda obj: register(name, obj, replace=replace)
     if name in REGISTRY and not replace:
         whose = "a built-in controller" if name in BUILTIN else f"{_show(REGISTRY[name])}"
-        raise PvtolInputError(f"register: the name {name!r} is taken by {whose}; choose another name, or pass "
-                              "replace=True to replace it")
+        raise PvtolInputError(
+            f"register: the name {name!r} is taken by {whose}; choose another name, or pass replace=True to replace it"
+        )
     if isinstance(cls_or_factory, type):
         why = _interface_problem(cls_or_factory)
         if why:
-            raise PvtolInputError(f"register: {cls_or_factory.__name__} cannot be controller {name!r}: {why} "
-                                  "(see docs/guides/own-controller.md)")
+            raise PvtolInputError(
+                f"register: {cls_or_factory.__name__} cannot be controller {name!r}: {why} "
+                "(see docs/guides/own-controller.md)"
+            )
     elif isinstance(cls_or_factory, Controller) or not callable(cls_or_factory):
-        raise PvtolInputError(f"register: give a Controller subclass or a function returning a Controller, got "
-                              f"{_show(cls_or_factory)}")
+        raise PvtolInputError(
+            f"register: give a Controller subclass or a function returning a Controller, got {_show(cls_or_factory)}"
+        )
     REGISTRY[name] = cls_or_factory
     _default.cache_clear()
     return cls_or_factory
@@ -138,8 +147,9 @@ def unregister(name: str) -> None:
     if name in BUILTIN:
         raise PvtolInputError(f"unregister: {name!r} is a built-in controller; register(..., replace=True) replaces it")
     if not isinstance(name, str) or name not in REGISTRY:
-        raise PvtolInputError(f"unregister: no controller {_show(name)} is registered; registered: "
-                              f"{', '.join(sorted(REGISTRY))}")
+        raise PvtolInputError(
+            f"unregister: no controller {_show(name)} is registered; registered: {', '.join(sorted(REGISTRY))}"
+        )
     del REGISTRY[name]
     _default.cache_clear()
 
@@ -164,12 +174,16 @@ def _load(name: str) -> bool:
     try:
         obj = ep.load()
     except Exception as exc:
-        raise PvtolInputError(f"controller {name!r}: its entry point {ep.value!r} (group {ENTRY_POINT_GROUP}) failed "
-                              f"to load: {type(exc).__name__}: {exc}") from None
+        raise PvtolInputError(
+            f"controller {name!r}: its entry point {ep.value!r} (group {ENTRY_POINT_GROUP}) failed "
+            f"to load: {type(exc).__name__}: {exc}"
+        ) from None
     if name not in REGISTRY:  # a module that registers itself on import leaves nothing more to do
         if isinstance(obj, types.ModuleType):
-            raise PvtolInputError(f"controller {name!r}: its entry point {ep.value!r} is a module that does not "
-                                  f"register {name!r}; point it at the class (module:Class)")
+            raise PvtolInputError(
+                f"controller {name!r}: its entry point {ep.value!r} is a module that does not "
+                f"register {name!r}; point it at the class (module:Class)"
+            )
         register(name, obj)
     return True
 
@@ -218,8 +232,9 @@ def make(name_or_controller, **options) -> Controller:
     if callable(name_or_controller) and not isinstance(name_or_controller, str):
         cls, label = PythonController, str(getattr(name_or_controller, "__name__", "python"))
         options = {"fn": name_or_controller, "label": label, **options}
-    elif not isinstance(name_or_controller, str) or (name_or_controller not in REGISTRY
-                                                     and not _load(name_or_controller)):
+    elif not isinstance(name_or_controller, str) or (
+        name_or_controller not in REGISTRY and not _load(name_or_controller)
+    ):
         raise PvtolInputError(f"unknown controller {_show(name_or_controller)}; valid: {', '.join(available())}")
     elif not options:
         return _default(name_or_controller)

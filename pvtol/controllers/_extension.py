@@ -60,17 +60,22 @@ def extension_terms(p1, p2, th, p1d, p2d, thd, xi, xid, a3, a2, a1, a0, b3, b2, 
 
 def hurwitz_quartic(name: str, coeffs) -> tuple[float, float, float, float]:
     """(k3, k2, k1, k0) validated: s⁴ + k3 s³ + k2 s² + k1 s + k0 must be Hurwitz (Routh)."""
-    k3, k2, k1, k0 = items(f"gains {name}", coeffs, 4, "four numbers (k3, k2, k1, k0) of s^4 + k3 s^3 + k2 s^2 "
-                                                         "+ k1 s + k0")
-    k3, k2, k1, k0 = (finite_float(f"gains {name} {lab}", v) for lab, v in zip(("k3", "k2", "k1", "k0"),
-                                                                                   (k3, k2, k1, k0)))
+    k3, k2, k1, k0 = items(
+        f"gains {name}", coeffs, 4, "four numbers (k3, k2, k1, k0) of s^4 + k3 s^3 + k2 s^2 + k1 s + k0"
+    )
+    k3, k2, k1, k0 = (
+        finite_float(f"gains {name} {lab}", v) for lab, v in zip(("k3", "k2", "k1", "k0"), (k3, k2, k1, k0))
+    )
     poly = f"s^4 + {k3:g} s^3 + {k2:g} s^2 + {k1:g} s + {k0:g}"
     if min(k3, k2, k1, k0) <= 0:
-        raise PvtolInputError(f"gains {name} = ({k3:g}, {k2:g}, {k1:g}, {k0:g}): {poly} is not Hurwitz; all four "
-                              "coefficients must be > 0")
+        raise PvtolInputError(
+            f"gains {name} = ({k3:g}, {k2:g}, {k1:g}, {k0:g}): {poly} is not Hurwitz; all four coefficients must be > 0"
+        )
     if not (k3 * k2 - k1 > 0 and (k3 * k2 - k1) * k1 - k3 * k3 * k0 > 0):
-        raise PvtolInputError(f"gains {name} = ({k3:g}, {k2:g}, {k1:g}, {k0:g}): {poly} is not Hurwitz (Routh: need "
-                              "k3 k2 > k1 and (k3 k2 - k1) k1 > k3^2 k0); e.g. (4, 6, 4, 1) puts all poles at -1")
+        raise PvtolInputError(
+            f"gains {name} = ({k3:g}, {k2:g}, {k1:g}, {k0:g}): {poly} is not Hurwitz (Routh: need "
+            "k3 k2 > k1 and (k3 k2 - k1) k1 > k3^2 k0); e.g. (4, 6, 4, 1) puts all poles at -1"
+        )
     return k3, k2, k1, k0
 
 
@@ -140,8 +145,10 @@ class ExtensionMixin:
         if self.initial_thrust is not None:
             xi0 = finite_float("initial_thrust", self.initial_thrust)
             if xi0 == 0:
-                raise PvtolInputError("initial_thrust must be nonzero: the decoupling matrix is singular at "
-                                      "xi = 0; use e.g. the hover thrust g (the default)")
+                raise PvtolInputError(
+                    "initial_thrust must be nonzero: the decoupling matrix is singular at "
+                    "xi = 0; use e.g. the hover thrust g (the default)"
+                )
             object.__setattr__(self, "initial_thrust", xi0)
 
     @property
@@ -160,5 +167,10 @@ class ExtensionMixin:
         return None
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "gains": self.gains.to_dict(), "model": self.model.to_dict(),
-                "target": list(self.target), "initial_thrust": self.thrust0}
+        return {
+            "name": self.name,
+            "gains": self.gains.to_dict(),
+            "model": self.model.to_dict(),
+            "target": list(self.target),
+            "initial_thrust": self.thrust0,
+        }

@@ -40,8 +40,9 @@ OUT_OF_DOMAIN = _nbtypes.OUT_OF_DOMAIN
 status `Status.LEFT_DOMAIN`)."""
 
 
-@jit(types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]),
-     error_model="numpy")
+@jit(
+    types.int64[::1](LawType, types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1]), error_model="numpy"
+)
 def _evaluate_law(law, S, P, U):
     """law at each row of S; returns the status of each row."""
     n = S.shape[0]
@@ -66,8 +67,9 @@ class Controller:
         if isinstance(self.gains, gains_type):
             return
         if not isinstance(self.gains, dict):
-            raise PvtolInputError(f"gains must be {gains_type.__name__} or a dict with keys {', '.join(loops)}; "
-                                  f"got {_show(self.gains)}")
+            raise PvtolInputError(
+                f"gains must be {gains_type.__name__} or a dict with keys {', '.join(loops)}; got {_show(self.gains)}"
+            )
         unknown = sorted(set(self.gains) - set(loops))
         if unknown:
             raise PvtolInputError(f"gains: unknown {what}(s) {', '.join(map(str, unknown))}; valid: {', '.join(loops)}")

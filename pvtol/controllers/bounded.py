@@ -82,8 +82,28 @@ def bounded_terms(x, y, th, xd, yd, thd, kyp, kyd, ly, kxp, kxd, lx, ktp, ktd, m
 @jit(LAW_SIG, error_model="numpy", _nrt=False)
 def bounded_law(t, s, p, u, ds):
     """p = [k_yp, k_yd, L_y, k_xp, k_xd, L_x, k_θp, k_θd, M1, M2, c_min, g, x*, y*]."""
-    r = bounded_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],
-                      p[9], p[10], p[11], p[12], p[13])
+    r = bounded_terms(
+        s[0],
+        s[1],
+        s[2],
+        s[3],
+        s[4],
+        s[5],
+        p[0],
+        p[1],
+        p[2],
+        p[3],
+        p[4],
+        p[5],
+        p[6],
+        p[7],
+        p[8],
+        p[9],
+        p[10],
+        p[11],
+        p[12],
+        p[13],
+    )
     u[0] = r[0]
     u[1] = r[1]
     return 0
@@ -146,16 +166,20 @@ class BoundedController(Controller):
         g = self.model.gravity
         ly = finite_float("y_level", self.y_level, positive=True)
         if not ly < g:
-            raise PvtolInputError(f"y_level = {ly:g} must be < g = {g:g} so that the thrust stays positive "
-                                  "and the attitude reference bounded; lower it")
+            raise PvtolInputError(
+                f"y_level = {ly:g} must be < g = {g:g} so that the thrust stays positive "
+                "and the attitude reference bounded; lower it"
+            )
         object.__setattr__(self, "y_level", ly)
         object.__setattr__(self, "x_level", finite_float("x_level", self.x_level, positive=True))
         m1, m2 = items("theta_levels", self.theta_levels, 2, "a pair (M1, M2)")
         m1 = finite_float("theta_levels M1", m1, positive=True)
         m2 = finite_float("theta_levels M2", m2, positive=True)
         if not m1 < m2 / 2:
-            raise PvtolInputError(f"theta_levels = ({m1:g}, {m2:g}): the inner level M1 must be less than half "
-                                  f"the outer M2 (nesting condition); lower M1 below {m2 / 2:g} or raise M2")
+            raise PvtolInputError(
+                f"theta_levels = ({m1:g}, {m2:g}): the inner level M1 must be less than half "
+                f"the outer M2 (nesting condition); lower M1 below {m2 / 2:g} or raise M2"
+            )
         object.__setattr__(self, "theta_levels", (m1, m2))
         c = finite_float("cos_min", self.cos_min, positive=True)
         cmax = float(np.cos(self.theta_max))
@@ -163,7 +187,8 @@ class BoundedController(Controller):
             raise PvtolInputError(
                 f"cos_min = {c:g} must be <= cos(theta_max) = {cmax:.6g} (theta_max = arctan(x_level / "
                 f"(g - y_level)) = {self.theta_max:.6g}), so the thrust law is exact over the reference's range; "
-                "lower cos_min or x_level")
+                "lower cos_min or x_level"
+            )
         object.__setattr__(self, "cos_min", c)
 
     @property
@@ -183,8 +208,19 @@ class BoundedController(Controller):
         return g - self.y_level, (g + self.y_level) / self.cos_min
 
     def params_array(self) -> np.ndarray:
-        return np.array([*self.ky, self.y_level, *self.kx, self.x_level, *self.ktheta, *self.theta_levels,
-                         self.cos_min, self.model.gravity, *self.target])
+        return np.array(
+            [
+                *self.ky,
+                self.y_level,
+                *self.kx,
+                self.x_level,
+                *self.ktheta,
+                *self.theta_levels,
+                self.cos_min,
+                self.model.gravity,
+                *self.target,
+            ]
+        )
 
     def terms(self, state) -> dict[str, np.ndarray]:
         """The law's signals at plant states, evaluated by NumPy.
@@ -204,9 +240,18 @@ class BoundedController(Controller):
         return dict(zip(("u1", "u2", "r1", "r2", "theta_ref", "theta_ref_dot"), vals))
 
     def to_dict(self) -> dict:
-        return {"name": self.name,
-                "gains": {"ky": list(self.ky), "y_level": self.y_level, "kx": list(self.kx),
-                          "x_level": self.x_level, "ktheta": list(self.ktheta),
-                          "theta_levels": list(self.theta_levels), "cos_min": self.cos_min},
-                "bounds": {"u1": list(self.u1_range), "u2": self.u2_bound},
-                "model": self.model.to_dict(), "target": list(self.target)}
+        return {
+            "name": self.name,
+            "gains": {
+                "ky": list(self.ky),
+                "y_level": self.y_level,
+                "kx": list(self.kx),
+                "x_level": self.x_level,
+                "ktheta": list(self.ktheta),
+                "theta_levels": list(self.theta_levels),
+                "cos_min": self.cos_min,
+            },
+            "bounds": {"u1": list(self.u1_range), "u2": self.u2_bound},
+            "model": self.model.to_dict(),
+            "target": list(self.target),
+        }

@@ -83,8 +83,28 @@ def flatness_law(t, s, p, u, ds):
     """s = [plant(6), ξ = ū1, ξ̇]; p = [k_z(4), k_w(4), g, ε, z*, w*]."""
     if not abs(s[6]) > 0.0:  # ξ = 0, or NaN
         return OUT_OF_DOMAIN
-    r = flatness_terms(s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7],
-                       p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11])
+    r = flatness_terms(
+        s[0],
+        s[1],
+        s[2],
+        s[3],
+        s[4],
+        s[5],
+        s[6],
+        s[7],
+        p[0],
+        p[1],
+        p[2],
+        p[3],
+        p[4],
+        p[5],
+        p[6],
+        p[7],
+        p[8],
+        p[9],
+        p[10],
+        p[11],
+    )
     u[0] = r[0]
     u[1] = r[1]
     ds[6] = s[7]

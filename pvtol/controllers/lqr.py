@@ -82,11 +82,14 @@ def _weight(name: str, value, n: int, *, definite: bool) -> tuple[tuple[float, .
     with np.errstate(all="ignore"):
         lo = float(np.linalg.eigvalsh(arr).min()) if np.abs(arr).max() < _MAX_WEIGHT else math.nan
     if not math.isfinite(lo):
-        raise PvtolInputError(f"{name}: entries up to {np.abs(arr).max():.3g} are too large to work with; "
-                              f"keep them below {_MAX_WEIGHT:g} (rescale Q and R together)")
+        raise PvtolInputError(
+            f"{name}: entries up to {np.abs(arr).max():.3g} are too large to work with; "
+            f"keep them below {_MAX_WEIGHT:g} (rescale Q and R together)"
+        )
     if definite and not lo > 0:
-        raise PvtolInputError(f"{name} must be positive definite (smallest eigenvalue {lo:.3g}); "
-                              f"e.g. {name} = {[1.0] * n}")
+        raise PvtolInputError(
+            f"{name} must be positive definite (smallest eigenvalue {lo:.3g}); e.g. {name} = {[1.0] * n}"
+        )
     if not definite and lo < -1e-12 * max(1.0, float(np.abs(arr).max())):
         raise PvtolInputError(f"{name} must be positive semidefinite (smallest eigenvalue {lo:.3g})")
     return tuple(tuple(float(v) for v in row) for row in arr)
@@ -163,8 +166,9 @@ class LQRController(Controller):
                 raise PvtolInputError("give the LQR weights Q and R, or a gain K (fixed_gain, from_gain), not both")
             K = finite_array("K", self.fixed_gain, ndim=(2,))
             if K.shape != (N_INPUTS, N_STATES):
-                raise PvtolInputError(f"K must be a {N_INPUTS}x{N_STATES} gain (u = u_hover - K (state - target)), "
-                                      f"got shape {K.shape}")
+                raise PvtolInputError(
+                    f"K must be a {N_INPUTS}x{N_STATES} gain (u = u_hover - K (state - target)), got shape {K.shape}"
+                )
             self._check_stabilizes(K, "K")
             object.__setattr__(self, "fixed_gain", tuple(tuple(float(v) for v in row) for row in K))
             object.__setattr__(self, "K", self.fixed_gain)
@@ -180,8 +184,10 @@ class LQRController(Controller):
         try:
             P = solve_continuous_are(A, B, Qm, Rm)
         except (np.linalg.LinAlgError, ValueError) as exc:
-            raise PvtolInputError(f"Q, R: the Riccati equation has no stabilizing solution ({exc}); every mode of "
-                                  "the hover linearization must be seen by Q (e.g. Q positive definite)") from None
+            raise PvtolInputError(
+                f"Q, R: the Riccati equation has no stabilizing solution ({exc}); every mode of "
+                "the hover linearization must be seen by Q (e.g. Q positive definite)"
+            ) from None
         with np.errstate(all="ignore"):
             K = np.linalg.solve(Rm, B.T @ P)
         self._check_stabilizes(K, "Q, R")
@@ -196,10 +202,14 @@ class LQRController(Controller):
         # strictly inside: a mode Q does not see stays at 0 up to rounding (e.g. -3e-16)
         if not (np.all(np.isfinite(K)) and top < -1e-9 * max(1.0, float(np.abs(ev).max()))):
             if what == "K":
-                raise PvtolInputError(f"K does not stabilize hover of the nominal model {self.model} (max Re lambda "
-                                      f"of A - B K = {top:.3g}); pass the model K was designed on as model=")
-            raise PvtolInputError(f"Q, R: the LQR gain does not stabilize hover (max Re lambda = {top:.3g}); "
-                                  "Q must see every mode that does not decay by itself (e.g. Q positive definite)")
+                raise PvtolInputError(
+                    f"K does not stabilize hover of the nominal model {self.model} (max Re lambda "
+                    f"of A - B K = {top:.3g}); pass the model K was designed on as model="
+                )
+            raise PvtolInputError(
+                f"Q, R: the LQR gain does not stabilize hover (max Re lambda = {top:.3g}); "
+                "Q must see every mode that does not decay by itself (e.g. Q positive definite)"
+            )
 
     @property
     def gain(self) -> np.ndarray:
@@ -216,7 +226,15 @@ class LQRController(Controller):
 
     def to_dict(self) -> dict:
         # a given gain has no weights: Q and R are recorded as None
-        weights = {"Q": None, "R": None} if self.fixed_gain is not None else \
-            {"Q": [list(r) for r in self.Q], "R": [list(r) for r in self.R]}
-        return {"name": self.name, **weights, "K": [list(r) for r in self.K], "model": self.model.to_dict(),
-                "target": list(self.target)}
+        weights = (
+            {"Q": None, "R": None}
+            if self.fixed_gain is not None
+            else {"Q": [list(r) for r in self.Q], "R": [list(r) for r in self.R]}
+        )
+        return {
+            "name": self.name,
+            **weights,
+            "K": [list(r) for r in self.K],
+            "model": self.model.to_dict(),
+            "target": list(self.target),
+        }

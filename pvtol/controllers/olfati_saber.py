@@ -127,8 +127,28 @@ def olfati_saber_terms(x, y, th, xd, yd, thd, az, bz, aw, bw, at, bt, lz, lw, vz
 @jit(LAW_SIG, error_model="numpy", _nrt=False)
 def olfati_saber_law(t, s, p, u, ds):
     """p = [a_z, b_z, a_w, b_w, a_th, b_th, L_z, L_w, V_z, V_w, g, x*, y*, eps]."""
-    r = olfati_saber_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],
-                           p[8], p[9], p[10], p[11], p[12], p[13])
+    r = olfati_saber_terms(
+        s[0],
+        s[1],
+        s[2],
+        s[3],
+        s[4],
+        s[5],
+        p[0],
+        p[1],
+        p[2],
+        p[3],
+        p[4],
+        p[5],
+        p[6],
+        p[7],
+        p[8],
+        p[9],
+        p[10],
+        p[11],
+        p[12],
+        p[13],
+    )
     u[0] = r[0]
     u[1] = r[1]
     return 0
@@ -207,12 +227,17 @@ class OlfatiSaberController(Controller):
         lz = finite_float("limits l_z", lz, positive=True)
         lw = finite_float("limits l_w", lw, positive=True)
         if not lw < 1.0:
-            raise PvtolInputError(f"limits l_w = {lw} must be < 1: the vertical command g (1 + l_w sat) must stay "
-                                  "above 0 so the desired thrust points up; e.g. l_w = 0.5")
+            raise PvtolInputError(
+                f"limits l_w = {lw} must be < 1: the vertical command g (1 + l_w sat) must stay "
+                "above 0 so the desired thrust points up; e.g. l_w = 0.5"
+            )
         object.__setattr__(self, "limits", (lz, lw))
         vz, vw = items("speeds", self.speeds, 2, "a pair (V_z, V_w) of cruise speeds")
-        object.__setattr__(self, "speeds", (finite_float("speeds V_z", vz, positive=True),
-                                            finite_float("speeds V_w", vw, positive=True)))
+        object.__setattr__(
+            self,
+            "speeds",
+            (finite_float("speeds V_z", vz, positive=True), finite_float("speeds V_w", vw, positive=True)),
+        )
 
     @property
     def saturation_levels(self) -> tuple[float, float, float, float]:
@@ -221,8 +246,9 @@ class OlfatiSaberController(Controller):
         return (self.limits[0] * g, self.limits[1] * g, *self.speeds)
 
     def params_array(self) -> np.ndarray:
-        return np.array([*self.gains.as_array(), *self.saturation_levels, self.model.gravity, *self.target,
-                         self.model.eps])
+        return np.array(
+            [*self.gains.as_array(), *self.saturation_levels, self.model.gravity, *self.target, self.model.eps]
+        )
 
     def terms(self, state) -> dict[str, np.ndarray]:
         """The law's signals at plant states, evaluated by NumPy.
@@ -242,6 +268,12 @@ class OlfatiSaberController(Controller):
         return dict(zip(("u1", "u2", "theta_d", "theta_d_dot", "F_z", "F_w"), vals))
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "reconstruction": True, "gains": self.gains.to_dict(),
-                "limits": list(self.limits), "speeds": list(self.speeds), "model": self.model.to_dict(),
-                "target": list(self.target)}
+        return {
+            "name": self.name,
+            "reconstruction": True,
+            "gains": self.gains.to_dict(),
+            "limits": list(self.limits),
+            "speeds": list(self.speeds),
+            "model": self.model.to_dict(),
+            "target": list(self.target),
+        }

@@ -90,7 +90,8 @@ def _hurwitz_pair(name, pair) -> tuple[float, float]:
     b = finite_float(f"gains {name} b", b)
     if a <= 0 or b <= 0:
         raise PvtolInputError(
-            f"gains {name} = ({a}, {b}): s² + {a} s + {b} is not Hurwitz; both coefficients must be > 0")
+            f"gains {name} = ({a}, {b}): s² + {a} s + {b} is not Hurwitz; both coefficients must be > 0"
+        )
     return a, b
 
 
@@ -177,8 +178,10 @@ class PaperController(Controller):
         bad = ~(np.abs(x0[:, 2]) < HALF_PI)
         if np.any(bad):
             i = int(np.argmax(bad))
-            return (f"theta = {x0[i, 2]:.6g} (row {i}) is outside the {self.name} law's domain |theta| < pi/2 "
-                    f"= {HALF_PI:.6f}; start from an attitude with |theta| < pi/2")
+            return (
+                f"theta = {x0[i, 2]:.6g} (row {i}) is outside the {self.name} law's domain |theta| < pi/2 "
+                f"= {HALF_PI:.6f}; start from an attitude with |theta| < pi/2"
+            )
         return None
 
     def terms(self, state) -> dict[str, np.ndarray]:
@@ -202,5 +205,9 @@ class PaperController(Controller):
         return dict(zip(("u1", "u2", "r1", "r2", "nu1", "nu1_dot"), vals))
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "gains": self.gains.to_dict(), "model": self.model.to_dict(),
-                "target": list(self.target)}
+        return {
+            "name": self.name,
+            "gains": self.gains.to_dict(),
+            "model": self.model.to_dict(),
+            "target": list(self.target),
+        }

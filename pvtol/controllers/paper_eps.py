@@ -51,8 +51,7 @@ def paper_eps_law(t, s, p, u, ds):
     """p = [a_y, b_y, a_x, b_x, a_nu, b_nu, g, x*, y*, eps]."""
     if not abs(s[2]) < HALF_PI:
         return OUT_OF_DOMAIN
-    r = paper_eps_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7],
-                        p[8], p[9])
+    r = paper_eps_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9])
     u[0] = r[0]
     u[1] = r[1]
     return 0

@@ -43,13 +43,15 @@ def _call(slot: int, t: float, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> 
         return PYTHON_ERROR
     want = 2 + ctrl.n_states
     if out.size != want:
-        _ERRORS.setdefault(slot, PvtolInputError(
-            f"controller function {ctrl.label!r} returned {out.size} values; it must return {want}"))
+        _ERRORS.setdefault(
+            slot,
+            PvtolInputError(f"controller function {ctrl.label!r} returned {out.size} values; it must return {want}"),
+        )
         return PYTHON_ERROR
     if not np.all(np.isfinite(out)):
         return OUT_OF_DOMAIN
     u[0], u[1] = out[0], out[1]
-    ds[6:6 + ctrl.n_states] = out[2:]
+    ds[6 : 6 + ctrl.n_states] = out[2:]
     return 0
 
 
@@ -81,6 +83,7 @@ class PythonController(Controller):
     PvtolInputError
         For an `fn` that is not callable, a `label` that is not a string or an invalid `target`.
     """
+
     fn: Callable = None
     label: str = "python"
     n_own_states: int = 0

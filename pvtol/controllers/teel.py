@@ -92,8 +92,9 @@ def teel_terms(x, y, th, xd, yd, thd, lam, l1, l2, l3, l4, mu, m1, m2, cmin, g, 
 @jit(LAW_SIG, error_model="numpy", _nrt=False)
 def teel_law(t, s, p, u, ds):
     """p = [λ, L̄1, L̄2, L̄3, L̄4, μ, ℓ1, ℓ2, c_min, g, x*, y*]; defined for every state."""
-    r = teel_terms(s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],
-                   p[9], p[10], p[11])
+    r = teel_terms(
+        s[0], s[1], s[2], s[3], s[4], s[5], p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11]
+    )
     u[0] = r[0]
     u[1] = r[1]
     return 0
@@ -107,7 +108,8 @@ def _levels(name: str, value, n: int) -> tuple[float, ...]:
             raise PvtolInputError(
                 f"{name} = {vals}: level {i + 1} ({vals[i]:g}) must be less than half of level {i + 2} "
                 f"({vals[i + 1]:g}), Teel's condition for nested saturations; lower it below {vals[i + 1] / 2:g} "
-                f"or raise the next")
+                f"or raise the next"
+            )
     return vals
 
 
@@ -167,7 +169,8 @@ class TeelController(Controller):
         if not self.altitude_rate * self.altitude_levels[1] < g:
             raise PvtolInputError(
                 f"altitude_rate * altitude_levels[1] = {self.altitude_rate * self.altitude_levels[1]:g} must be "
-                f"< g = {g:g} so that the thrust stays positive; lower the rate or the outer altitude level")
+                f"< g = {g:g} so that the thrust stays positive; lower the rate or the outer altitude level"
+            )
 
     @property
     def u2_bound(self) -> float:
@@ -181,8 +184,17 @@ class TeelController(Controller):
         return g - r, (g + r) / self.cos_min
 
     def params_array(self) -> np.ndarray:
-        return np.array([self.rate, *self.levels, self.altitude_rate, *self.altitude_levels, self.cos_min,
-                         self.model.gravity, *self.target])
+        return np.array(
+            [
+                self.rate,
+                *self.levels,
+                self.altitude_rate,
+                *self.altitude_levels,
+                self.cos_min,
+                self.model.gravity,
+                *self.target,
+            ]
+        )
 
     def terms(self, state) -> dict[str, np.ndarray]:
         """The law's signals at plant states, evaluated by NumPy.
@@ -202,8 +214,16 @@ class TeelController(Controller):
         return dict(zip(("u1", "u2", "r2", "z1", "z2", "z3", "z4"), vals))
 
     def to_dict(self) -> dict:
-        return {"name": self.name,
-                "gains": {"rate": self.rate, "levels": list(self.levels), "altitude_rate": self.altitude_rate,
-                          "altitude_levels": list(self.altitude_levels), "cos_min": self.cos_min},
-                "bounds": {"u1": list(self.u1_range), "u2": self.u2_bound},
-                "model": self.model.to_dict(), "target": list(self.target)}
+        return {
+            "name": self.name,
+            "gains": {
+                "rate": self.rate,
+                "levels": list(self.levels),
+                "altitude_rate": self.altitude_rate,
+                "altitude_levels": list(self.altitude_levels),
+                "cos_min": self.cos_min,
+            },
+            "bounds": {"u1": list(self.u1_range), "u2": self.u2_bound},
+            "model": self.model.to_dict(),
+            "target": list(self.target),
+        }

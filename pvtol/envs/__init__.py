@@ -23,7 +23,8 @@ from .hover import HoverEnv, HoverVectorEnv, paper_baseline, paper_policy  # noq
 ENV_ID = "pvtol/Hover-v0"
 
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="pvtol.envs.hover:HoverEnv",
-                       vector_entry_point="pvtol.envs.hover:HoverVectorEnv")
+    gymnasium.register(
+        id=ENV_ID, entry_point="pvtol.envs.hover:HoverEnv", vector_entry_point="pvtol.envs.hover:HoverVectorEnv"
+    )
 
 __all__ = ["ENV_ID", "HoverConfig", "HoverEnv", "HoverVectorEnv", "paper_baseline", "paper_policy"]

@@ -154,8 +154,9 @@ class HoverConfig:
         PvtolInputError
             For an unknown option (listing the valid ones) or an invalid value.
         """
-        no_extra_kwargs(func, {k: v for k, v in options.items() if k not in cls.__dataclass_fields__},
-                        cls.__dataclass_fields__)
+        no_extra_kwargs(
+            func, {k: v for k, v in options.items() if k not in cls.__dataclass_fields__}, cls.__dataclass_fields__
+        )
         return cls(**options)
 
     def __post_init__(self):
@@ -175,8 +176,9 @@ class HoverConfig:
             raise PvtolInputError(f"init_box: the θ half-width must be < π/2, got {self.init_box[2]}")
         set_("box", finite_float("box", self.box, positive=True))
         if max(self.init_box[:2]) >= self.box:
-            raise PvtolInputError(f"init_box: the x and y half-widths must be < box = {self.box}, "
-                                  f"got {self.init_box[:2]}")
+            raise PvtolInputError(
+                f"init_box: the x and y half-widths must be < box = {self.box}, got {self.init_box[:2]}"
+            )
         set_("u1_min", finite_float("u1_min", self.u1_min))
         set_("u1_max", finite_float("u1_max", self.u1_max))
         if not self.u1_min < self.u1_max:
@@ -335,8 +337,36 @@ def _start(i, S, P, UH, TGT, INIT, QUEUE, LANE, RS, RE, EPS, fopt, iopt, mode):
 
 
 @jit(error_model="numpy", inline="always")
-def _lanes(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt, OBS, REW,
-           TERM, TRUNC, start, stop, work):
+def _lanes(
+    A,
+    b,
+    c,
+    S,
+    P,
+    ACT,
+    LO,
+    HI,
+    QC,
+    RC,
+    UH,
+    TGT,
+    INIT,
+    SIGMA,
+    QUEUE,
+    LANE,
+    RS,
+    RE,
+    EPS,
+    fopt,
+    iopt,
+    OBS,
+    REW,
+    TERM,
+    TRUNC,
+    start,
+    stop,
+    work,
+):
     """Lanes [start, stop), in three passes: start episodes or apply inputs and price them; the
     open-loop step of the stepping lanes in one go; termination and observations."""
     h = fopt[F_H]
@@ -409,28 +439,159 @@ _f3 = types.float64[:, :, ::1]
 _v = types.float64[::1]
 _i1 = types.int64[::1]
 _b1 = types.boolean[::1]
-ENV_SIG = types.void(_f2, _v, _v, _f2, _f2, _f2, _v, _v, _v, _v, _v, _v, _v, _v, _f3, types.int64[:, ::1], _f2, _v, _v,
-                     _v, _i1, types.float32[:, ::1], _v, _b1, _b1)
+ENV_SIG = types.void(
+    _f2,
+    _v,
+    _v,
+    _f2,
+    _f2,
+    _f2,
+    _v,
+    _v,
+    _v,
+    _v,
+    _v,
+    _v,
+    _v,
+    _v,
+    _f3,
+    types.int64[:, ::1],
+    _f2,
+    _v,
+    _v,
+    _v,
+    _i1,
+    types.float32[:, ::1],
+    _v,
+    _b1,
+    _b1,
+)
 
 
 @jit(ENV_SIG, error_model="numpy")
-def env_step_serial(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt,
-                    OBS, REW, TERM, TRUNC):
+def env_step_serial(
+    A,
+    b,
+    c,
+    S,
+    P,
+    ACT,
+    LO,
+    HI,
+    QC,
+    RC,
+    UH,
+    TGT,
+    INIT,
+    SIGMA,
+    QUEUE,
+    LANE,
+    RS,
+    RE,
+    EPS,
+    fopt,
+    iopt,
+    OBS,
+    REW,
+    TERM,
+    TRUNC,
+):
     work = np.empty(_step.work_size(b.size, P.shape[1]))
-    _lanes(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt, OBS, REW,
-           TERM, TRUNC, 0, S.shape[0], work)
+    _lanes(
+        A,
+        b,
+        c,
+        S,
+        P,
+        ACT,
+        LO,
+        HI,
+        QC,
+        RC,
+        UH,
+        TGT,
+        INIT,
+        SIGMA,
+        QUEUE,
+        LANE,
+        RS,
+        RE,
+        EPS,
+        fopt,
+        iopt,
+        OBS,
+        REW,
+        TERM,
+        TRUNC,
+        0,
+        S.shape[0],
+        work,
+    )
 
 
 @jit(ENV_SIG, parallel=True, error_model="numpy")
-def env_step_parallel(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt,
-                      OBS, REW, TERM, TRUNC):
+def env_step_parallel(
+    A,
+    b,
+    c,
+    S,
+    P,
+    ACT,
+    LO,
+    HI,
+    QC,
+    RC,
+    UH,
+    TGT,
+    INIT,
+    SIGMA,
+    QUEUE,
+    LANE,
+    RS,
+    RE,
+    EPS,
+    fopt,
+    iopt,
+    OBS,
+    REW,
+    TERM,
+    TRUNC,
+):
     n = S.shape[0]
     block = _step.BLOCK
     size = _step.work_size(b.size, P.shape[1])
     for j in prange((n + block - 1) // block):
         work = np.empty(size)
-        _lanes(A, b, c, S, P, ACT, LO, HI, QC, RC, UH, TGT, INIT, SIGMA, QUEUE, LANE, RS, RE, EPS, fopt, iopt, OBS,
-               REW, TERM, TRUNC, j * block, min(n, (j + 1) * block), work)
+        _lanes(
+            A,
+            b,
+            c,
+            S,
+            P,
+            ACT,
+            LO,
+            HI,
+            QC,
+            RC,
+            UH,
+            TGT,
+            INIT,
+            SIGMA,
+            QUEUE,
+            LANE,
+            RS,
+            RE,
+            EPS,
+            fopt,
+            iopt,
+            OBS,
+            REW,
+            TERM,
+            TRUNC,
+            j * block,
+            min(n, (j + 1) * block),
+            work,
+        )
 
 
 class Lanes:
@@ -467,8 +628,10 @@ class Lanes:
         self.EPS = np.full(n, cfg.eps)
         lo, hi = cfg.eps_range if cfg.eps_range is not None else (cfg.eps, cfg.eps)
         self.fopt = np.array([cfg.dt / cfg.substeps, cfg.dt, cfg.box, cfg.crash_penalty, cfg.eps, lo, hi])
-        self.iopt = np.array([cfg.substeps, cfg.horizon, cfg.delay, any(cfg.noise), autoreset,
-                              cfg.eps_range is not None, _eps_index()], dtype=np.int64)
+        self.iopt = np.array(
+            [cfg.substeps, cfg.horizon, cfg.delay, any(cfg.noise), autoreset, cfg.eps_range is not None, _eps_index()],
+            dtype=np.int64,
+        )
         if parallel is None:
             parallel = n >= PARALLEL_MIN_LANES
         self._run = compiled(env_step_parallel if parallel else env_step_serial).entry_point
@@ -500,9 +663,33 @@ class Lanes:
         rew = np.empty(n)
         term = np.empty(n, dtype=np.bool_)
         trunc = np.empty(n, dtype=np.bool_)
-        self._run(self.A, self.b, self.c, self.S, self.P, self.ACT, self.LO, self.HI, self.QC, self.RC, self.UH,
-                  self.TGT, self.INIT, self.SIGMA, self.QUEUE, self.LANE, self.RS, self.RE, self.EPS, self.fopt,
-                  self.iopt, obs, rew, term, trunc)
+        self._run(
+            self.A,
+            self.b,
+            self.c,
+            self.S,
+            self.P,
+            self.ACT,
+            self.LO,
+            self.HI,
+            self.QC,
+            self.RC,
+            self.UH,
+            self.TGT,
+            self.INIT,
+            self.SIGMA,
+            self.QUEUE,
+            self.LANE,
+            self.RS,
+            self.RE,
+            self.EPS,
+            self.fopt,
+            self.iopt,
+            obs,
+            rew,
+            term,
+            trunc,
+        )
         return obs, rew, term, trunc
 
 

@@ -58,8 +58,9 @@ def _reset_options(options) -> dict:
         raise PvtolInputError(f"options must be a dict, got {_show(options)}")
     unknown = sorted(set(options) - set(RESET_OPTIONS))
     if unknown:
-        raise PvtolInputError(f"reset(): unknown option(s) {', '.join(map(str, unknown))}; valid: "
-                              f"{', '.join(RESET_OPTIONS)}")
+        raise PvtolInputError(
+            f"reset(): unknown option(s) {', '.join(map(str, unknown))}; valid: {', '.join(RESET_OPTIONS)}"
+        )
     return options
 
 
@@ -193,7 +194,7 @@ class HoverEnv(gym.Env):
         opts = _reset_options(options)
         state, eps = _given(opts)
         if seed is not None or not self._seeded:  # a new stream of episodes (else: the next episode of it)
-            self._lanes.seed(0, int(self.np_random.integers(0, 2 ** 63)))
+            self._lanes.seed(0, int(self.np_random.integers(0, 2**63)))
             self._seeded = True
         self._lanes.start(0, state, eps)
         obs, _, _, _ = self._lanes.call(None)
@@ -242,8 +243,7 @@ class HoverEnv(gym.Env):
             return None
         if self._renderer is None:
             self._renderer = _Renderer(self.config, self.render_mode)
-        return self._renderer.draw(self._lanes.S[0], self._u, self.steps * self.config.dt,
-                                   self.metadata["render_fps"])
+        return self._renderer.draw(self._lanes.S[0], self._u, self.steps * self.config.dt, self.metadata["render_fps"])
 
     def close(self):
         if self._renderer is not None:
@@ -287,8 +287,10 @@ class HoverVectorEnv(VectorEnv):
     def __init__(self, num_envs: int, render_mode: str | None = None, *, parallel: bool = False, **options):
         self.num_envs = whole_number("num_envs", num_envs, least=1, most=MAX_ENVS)
         if render_mode is not None:
-            raise PvtolInputError(f"HoverVectorEnv draws nothing (render_mode must be None, got {_show(render_mode)}); "
-                                  "render a HoverEnv instead")
+            raise PvtolInputError(
+                f"HoverVectorEnv draws nothing (render_mode must be None, got {_show(render_mode)}); "
+                "render a HoverEnv instead"
+            )
         self.render_mode = None
         self.config = HoverConfig.from_options(options, "HoverVectorEnv")
         self.single_observation_space, self.single_action_space = _spaces(self.config)
@@ -355,13 +357,15 @@ class HoverVectorEnv(VectorEnv):
         """
         seeds = self._seeds(seed)
         opts = _reset_options(options)
-        states = [None if s is None else check_state("options['state']", s)
-                  for s in self._per_env("state", opts.get("state"), (N_STATES,))]
+        states = [
+            None if s is None else check_state("options['state']", s)
+            for s in self._per_env("state", opts.get("state"), (N_STATES,))
+        ]
         epss = self._per_env("eps", opts.get("eps"), ())
         for i, s in enumerate(seeds):
             if s is not None or not self._seeded:  # as HoverEnv.reset(seed=s) seeds its np_random
                 rng, _ = seeding.np_random(s)
-                self._lanes.seed(i, int(rng.integers(0, 2 ** 63)))
+                self._lanes.seed(i, int(rng.integers(0, 2**63)))
             self._lanes.start(i, states[i], None if epss[i] is None else float(epss[i]))
         self._seeded = True
         obs, _, _, _ = self._lanes.call(None)

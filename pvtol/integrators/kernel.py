@@ -44,17 +44,54 @@ from numba.extending import intrinsic
 
 from .._jit import compiled, jit
 from .._nbtypes import FieldType, LawType
-from .policy import (FINISHED, LEFT_DOMAIN, RUNNING, STEP_LIMIT, accepted, boundary_probes, due,
-                     add_effort, attempt_error, clip_step, crossing_bracket, crossing_found, crossing_hit, crossing_tau,
-                     error_exponent, error_from_sums, error_scale, given_first_step, gives_up, initial_guess,
-                     initial_refined, input_bounds, inside, input_metrics, next_step, refine_crossing, settle_update, settled,
-                     settles_in_step, settling_time, state_metrics, step_underflow, termination, time_tolerance)
+
 # the statuses and the step-size factors stay importable from here (pvtol.integrators.Status reads them)
-from .policy import CONVERGED, DIVERGED, error_power, reject_factor, step_factor  # noqa: F401
+from .policy import (  # noqa: F401
+    CONVERGED,
+    DIVERGED,
+    FINISHED,
+    LEFT_DOMAIN,
+    RUNNING,
+    STEP_LIMIT,
+    accepted,
+    add_effort,
+    attempt_error,
+    boundary_probes,
+    clip_step,
+    crossing_bracket,
+    crossing_found,
+    crossing_hit,
+    crossing_tau,
+    due,
+    error_exponent,
+    error_from_sums,
+    error_power,
+    error_scale,
+    given_first_step,
+    gives_up,
+    initial_guess,
+    initial_refined,
+    input_bounds,
+    input_metrics,
+    inside,
+    next_step,
+    refine_crossing,
+    reject_factor,
+    settle_update,
+    settled,
+    settles_in_step,
+    settling_time,
+    state_metrics,
+    step_factor,
+    step_underflow,
+    termination,
+    time_tolerance,
+)
 
 # --- layout of the float options vector
-(O_T_FINAL, O_RTOL, O_ATOL, O_DT, O_HOLD, O_CONV_TOL, O_DIV_BOUND, O_SETTLE_TOL, O_FIRST_STEP, O_DELAY,
- O_U2_PER_U1) = range(11)
+(O_T_FINAL, O_RTOL, O_ATOL, O_DT, O_HOLD, O_CONV_TOL, O_DIV_BOUND, O_SETTLE_TOL, O_FIRST_STEP, O_DELAY, O_U2_PER_U1) = (
+    range(11)
+)
 N_FOPTS = 11
 # --- layout of the integer options vector
 # (I_THREADS: the workers of solve_batch_parallel, numba's thread count in the calling thread, set
@@ -69,8 +106,14 @@ C_ACCEPTED, C_REJECTED, C_EVALS = range(3)
 def metric_layout(n_inputs: int, n_plant: int) -> dict[str, slice | int]:
     """Where each per-trajectory metric sits in the kernel's metrics row."""
     nu, npl = n_inputs, n_plant
-    return {"u_max": slice(0, nu), "u_min": slice(nu, 2 * nu), "state_absmax": slice(2 * nu, 2 * nu + npl),
-            "effort": 2 * nu + npl, "t_settle": 2 * nu + npl + 1, "final_norm": 2 * nu + npl + 2}
+    return {
+        "u_max": slice(0, nu),
+        "u_min": slice(nu, 2 * nu),
+        "state_absmax": slice(2 * nu, 2 * nu + npl),
+        "effort": 2 * nu + npl,
+        "t_settle": 2 * nu + npl + 1,
+        "final_norm": 2 * nu + npl + 2,
+    }
 
 
 def n_metrics(n_inputs: int, n_plant: int) -> int:
@@ -131,16 +174,16 @@ def _view(work, start, length):
     """(work[start:start + length], offset after it), for a function compiled without numba's
     reference counting (``_nrt=False``: its array views carry no count): solve_one, and the lane
     kernel's scratch (lanes._carve_lanes)."""
-    return work[start:start + length], start + length
+    return work[start : start + length], start + length
 
 
 @jit(error_model="numpy")
-def workspace_size(n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n_queue: int, n_extra: int,
-                   n_dense: int) -> int:
+def workspace_size(
+    n: int, n_inputs: int, n_stages: int, n_pp: int, n_cp: int, n_queue: int, n_extra: int, n_dense: int
+) -> int:
     """Length of the float scratch buffer solve_one needs per trajectory (n_extra: extra stages of
     the continuous extension; n_dense: its coefficient rows F)."""
-    return ((2 * (n_stages + 1) + n_extra + n_dense) * n + 10 * n + 6 * n_inputs + n_pp + n_cp
-            + n_queue * (1 + n_inputs))
+    return (2 * (n_stages + 1) + n_extra + n_dense) * n + 10 * n + 6 * n_inputs + n_pp + n_cp + n_queue * (1 + n_inputs)
 
 
 @jit(error_model="numpy", inline="always")
@@ -290,8 +333,9 @@ def dense_point(F, n_dense, th, y, out):
 
 
 @jit(error_model="numpy")
-def _initial_step(field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant, order, rtol, atol, h_max,
-                  scale, y1):
+def _initial_step(
+    field, law, t, y, f0, pp, cp, u, ds, held, uh, dch, lo, hi, kr, n_plant, order, rtol, atol, h_max, scale, y1
+):
     """Hairer, Nørsett & Wanner's starting step; scale, y1: scratch of y's size."""
     n = y.size
     for k in range(n):
@@ -339,13 +383,40 @@ def _boundary_within_reach(law, t, y, f, cp, u, ds, ytmp):
 
 
 @jit(error_model="numpy")
-def _crossing(field, law, A, b, c, t, y, k0, h, f_end, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr,
-              n_plant, ref, tol, angle):
+def _crossing(
+    field,
+    law,
+    A,
+    b,
+    c,
+    t,
+    y,
+    k0,
+    h,
+    f_end,
+    Ks,
+    ytmp,
+    dy,
+    yside,
+    pp,
+    cp,
+    u,
+    held,
+    uh,
+    dch,
+    lo,
+    hi,
+    kr,
+    n_plant,
+    ref,
+    tol,
+    angle,
+):
     """(τ, side steps taken): τ in (0, h] where ‖state(t + τ) − ref‖ = tol, by regula falsi
     (Anderson–Björck: crossing_bracket) on exact steps. ‖·‖ − tol is > 0 at τ = 0 and is
     f_end < 0 at τ = h (known from the step itself, which a side step of length h would repeat
-    bit for bit). Falls back to the bracket's end if a side step fails. The lane kernel runs the same iteration on its lanes
-    (pvtol.integrators.lanes: crossing_tau, the same arithmetic)."""
+    bit for bit). Falls back to the bracket's end if a side step fails. The lane kernel runs the
+    same iteration on its lanes (pvtol.integrators.lanes: crossing_tau, the same arithmetic)."""
     n = y.size
     lo_t = 0.0
     hi_t = h
@@ -358,8 +429,10 @@ def _crossing(field, law, A, b, c, t, y, k0, h, f_end, Ks, ytmp, dy, yside, pp, 
         for k in range(n):
             Ks[0, k] = k0[k]
         steps += 1
-        if _stages(field, law, A, b, c, t, y, tau, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr,
-                   n_plant) != 0:
+        if (
+            _stages(field, law, A, b, c, t, y, tau, Ks, ytmp, dy, yside, pp, cp, u, held, uh, dch, lo, hi, kr, n_plant)
+            != 0
+        ):
             return hi_t, steps
         f = _plant_norm(yside, ref, n_plant, angle) - tol
         if crossing_hit(f, tol):
@@ -369,8 +442,32 @@ def _crossing(field, law, A, b, c, t, y, k0, h, f_end, Ks, ytmp, dy, yside, pp, 
 
 
 @jit(error_model="numpy", _nrt=False)
-def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_in, lo, hi, xref, uref, noise,
-              y_out, u_out, metrics, counts, work):
+def solve_one(
+    field,
+    law,
+    A,
+    b,
+    c,
+    e,
+    e3,
+    W,
+    fopts,
+    iopts,
+    y0,
+    t_out,
+    pp_in,
+    cp_in,
+    lo,
+    hi,
+    xref,
+    uref,
+    noise,
+    y_out,
+    u_out,
+    metrics,
+    counts,
+    work,
+):
     """Integrate one trajectory: the scalar kernel. Its decisions are pvtol.integrators.policy's.
 
     Parameters
@@ -489,7 +586,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
         if noise[1 + k] != 0.0:
             noisy = True
     if noisy:
-        np.random.seed(np.uint32(noise[0]))
+        np.random.seed(np.uint32(noise[0]))  # noqa: NPY002 - numba has only the legacy generator
     q_head = 0
     q_count = 0
 
@@ -530,7 +627,7 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                 ymeas[k] = y[k]
             if noisy:
                 for k in range(n_plant):
-                    ymeas[k] += noise[1 + k] * np.random.standard_normal()
+                    ymeas[k] += noise[1 + k] * np.random.standard_normal()  # noqa: NPY002 - numba's generator
             st = law(t, ymeas, cp, unew, dtmp)
             n_eval += 1
             if st != 0:
@@ -593,8 +690,30 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
         if adaptive:
             if first:
                 if h <= 0.0:
-                    h = _initial_step(field, law, t, y, K[0], pp, cp, u, dtmp, held, uh, dch, lo, hi, kr,
-                                      n_plant, err_order, rtol, atol, t_stop - t, ytmp, ynew)
+                    h = _initial_step(
+                        field,
+                        law,
+                        t,
+                        y,
+                        K[0],
+                        pp,
+                        cp,
+                        u,
+                        dtmp,
+                        held,
+                        uh,
+                        dch,
+                        lo,
+                        hi,
+                        kr,
+                        n_plant,
+                        err_order,
+                        rtol,
+                        atol,
+                        t_stop - t,
+                        ytmp,
+                        ynew,
+                    )
                     n_eval += 1
                 first = False
         else:
@@ -604,8 +723,9 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
         st = 0
         while True:
             hstep, t_new = clip_step(t, h, t_stop)
-            st = _stages(field, law, A, b, c, t, y, hstep, K, ytmp, dtmp, ynew, pp, cp, u, held, uh, dch, lo, hi, kr,
-                         n_plant)
+            st = _stages(
+                field, law, A, b, c, t, y, hstep, K, ytmp, dtmp, ynew, pp, cp, u, held, uh, dch, lo, hi, kr, n_plant
+            )
             n_eval += s - 1
             if st == 0 and adaptive and not fsal:
                 st = _eval(field, law, t_new, ynew, pp, cp, u, dtmp, held, uh, dch, lo, hi, kr, n_plant)
@@ -645,8 +765,10 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
             for i in range(s + 1, n_rows):  # the extension's extra stages, once for the step
                 stage_point(A, K, i, y, hstep, ytmp)
                 n_eval += 1
-                if _eval(field, law, t + c[i] * hstep, ytmp, pp, cp, u_side, dtmp, held, uh, dch, lo, hi, kr,
-                         n_plant) != 0:
+                if (
+                    _eval(field, law, t + c[i] * hstep, ytmp, pp, cp, u_side, dtmp, held, uh, dch, lo, hi, kr, n_plant)
+                    != 0
+                ):
                     interp = False
                     break
                 for k in range(n):
@@ -677,8 +799,33 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
                     Ks[0, k] = K[0, k]
                 hs = t_out[j] - t
                 n_eval += s - 1
-                ok = _stages(field, law, A, b, c, t, y, hs, Ks, ytmp, dtmp, yside, pp, cp, u_side, held, uh, dch,
-                             lo, hi, kr, n_plant) == 0
+                ok = (
+                    _stages(
+                        field,
+                        law,
+                        A,
+                        b,
+                        c,
+                        t,
+                        y,
+                        hs,
+                        Ks,
+                        ytmp,
+                        dtmp,
+                        yside,
+                        pp,
+                        cp,
+                        u_side,
+                        held,
+                        uh,
+                        dch,
+                        lo,
+                        hi,
+                        kr,
+                        n_plant,
+                    )
+                    == 0
+                )
             if ok:
                 for k in range(n):
                     y_out[j, k] = yside[k]
@@ -724,8 +871,35 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
     is_settled = settled(below, status)
     if refine_crossing(is_settled, t_x_end, t_enter):
         # the crossing happened inside the step [t_x, t_x + h_x]: find it by exact side steps
-        tau, sides = _crossing(field, law, A, b, c, t_x, y_x, k0_x, h_x, f_x, Ks, ytmp, dtmp, yside, pp, cp, u_side,
-                               held, uh_x, dch_x, lo, hi, kr, n_plant, xref, settle_tol, angle)
+        tau, sides = _crossing(
+            field,
+            law,
+            A,
+            b,
+            c,
+            t_x,
+            y_x,
+            k0_x,
+            h_x,
+            f_x,
+            Ks,
+            ytmp,
+            dtmp,
+            yside,
+            pp,
+            cp,
+            u_side,
+            held,
+            uh_x,
+            dch_x,
+            lo,
+            hi,
+            kr,
+            n_plant,
+            xref,
+            settle_tol,
+            angle,
+        )
         t_enter = t_x + tau
         n_eval += sides * (s - 1)
     metrics[lay_eff] = effort
@@ -740,15 +914,40 @@ def solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, y0, t_out, pp_in, cp_
 _f2 = types.float64[:, ::1]
 _f3 = types.float64[:, :, ::1]
 _v = types.float64[::1]
-_BATCH_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1],
-                        _f2, _v, _f2, _f2, _v, _v, _f2, _f2, _f2,
-                        _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v)
+_BATCH_SIG = types.void(
+    types.uintp,
+    types.uintp,
+    _f2,
+    _v,
+    _v,
+    _v,
+    _v,
+    _f2,
+    _v,
+    types.int64[::1],
+    _f2,
+    _v,
+    _f2,
+    _f2,
+    _v,
+    _v,
+    _f2,
+    _f2,
+    _f2,
+    _f3,
+    _f3,
+    _f2,
+    types.int64[:, ::1],
+    types.int64[::1],
+    _v,
+)
 
 
 @jit(error_model="numpy")
 def _work_length(Y0, lo, b, A, W, PP, CP, iopts):
-    return workspace_size(Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1], iopts[I_QUEUE],
-                          A.shape[0] - b.size - 1, W.shape[0])
+    return workspace_size(
+        Y0.shape[1], lo.size, b.size, PP.shape[1], CP.shape[1], iopts[I_QUEUE], A.shape[0] - b.size - 1, W.shape[0]
+    )
 
 
 @intrinsic
@@ -756,6 +955,7 @@ def _fetch_add(typingctx, counter):
     """counter[0] += 1, atomically (an int64 array shared by the threads of a batch): the value
     before, so that each caller gets its own (solve_batch_parallel's trajectories, the lane
     batch's chunks)."""
+
     def codegen(context, builder, signature, args):
         ary = context.make_array(signature.args[0])(context, builder, args[0])
         return builder.atomic_rmw("add", ary.data, context.get_constant(types.int64, 1), "monotonic")
@@ -764,8 +964,33 @@ def _fetch_add(typingctx, counter):
 
 
 @jit(_BATCH_SIG, parallel=True, error_model="numpy")
-def solve_batch_parallel(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
-                         UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
+def solve_batch_parallel(
+    field_addr,
+    law_addr,
+    A,
+    b,
+    c,
+    e,
+    e3,
+    W,
+    fopts,
+    iopts,
+    Y0,
+    t_out,
+    PP,
+    CP,
+    lo,
+    hi,
+    XREF,
+    UREF,
+    NOISE,
+    Y_OUT,
+    U_OUT,
+    METRICS,
+    COUNTS,
+    STATUS,
+    T_END,
+):
     """Every trajectory of the batch, spread over the cores (compiled laws only). field_addr and
     law_addr: addresses of the compiled C wrappers of the field and the law (see the module's
     docstring); A, c extended and W as solve_one takes them; iopts[I_THREADS]: the threads to use.
@@ -782,23 +1007,96 @@ def solve_batch_parallel(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, 
         work = np.empty(size)
         i = _fetch_add(taken)
         while i < N:
-            st, te = solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
-                               XREF[i], UREF[i], NOISE[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
+            st, te = solve_one(
+                field,
+                law,
+                A,
+                b,
+                c,
+                e,
+                e3,
+                W,
+                fopts,
+                iopts,
+                Y0[i],
+                t_out,
+                PP[i],
+                CP[i],
+                lo,
+                hi,
+                XREF[i],
+                UREF[i],
+                NOISE[i],
+                Y_OUT[i],
+                U_OUT[i],
+                METRICS[i],
+                COUNTS[i],
+                work,
+            )
             STATUS[i] = st
             T_END[i] = te
             i = _fetch_add(taken)
 
 
 @jit(_BATCH_SIG, error_model="numpy")
-def solve_batch_serial(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF,
-                       UREF, NOISE, Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END):
+def solve_batch_serial(
+    field_addr,
+    law_addr,
+    A,
+    b,
+    c,
+    e,
+    e3,
+    W,
+    fopts,
+    iopts,
+    Y0,
+    t_out,
+    PP,
+    CP,
+    lo,
+    hi,
+    XREF,
+    UREF,
+    NOISE,
+    Y_OUT,
+    U_OUT,
+    METRICS,
+    COUNTS,
+    STATUS,
+    T_END,
+):
     """Every trajectory in turn: for laws that call back into Python, and small batches."""
     field = _as_field(field_addr)
     law = _as_law(law_addr)
     work = np.empty(_work_length(Y0, lo, b, A, W, PP, CP, iopts))
     for i in range(Y0.shape[0]):
-        st, te = solve_one(field, law, A, b, c, e, e3, W, fopts, iopts, Y0[i], t_out, PP[i], CP[i], lo, hi,
-                           XREF[i], UREF[i], NOISE[i], Y_OUT[i], U_OUT[i], METRICS[i], COUNTS[i], work)
+        st, te = solve_one(
+            field,
+            law,
+            A,
+            b,
+            c,
+            e,
+            e3,
+            W,
+            fopts,
+            iopts,
+            Y0[i],
+            t_out,
+            PP[i],
+            CP[i],
+            lo,
+            hi,
+            XREF[i],
+            UREF[i],
+            NOISE[i],
+            Y_OUT[i],
+            U_OUT[i],
+            METRICS[i],
+            COUNTS[i],
+            work,
+        )
         STATUS[i] = st
         T_END[i] = te
 

@@ -83,11 +83,37 @@ from .. import _trig as trig
 from .._jit import jit
 from . import kernel as _k
 from .kernel import _boundary_within_reach, _initial_step, _limit, _stages, _view, dense_point
-from .policy import (LEFT_DOMAIN, STEP_LIMIT, accepted, add_effort, attempt_error, clip_step, crossing_bracket,
-                     crossing_found, crossing_hit, crossing_tau, due, error_exponent, error_from_sums, error_scale,
-                     given_first_step, gives_up, input_bounds, input_metrics, inside, next_step, refine_crossing,
-                     settle_update, settled, settles_in_step, settling_time, state_metrics, step_underflow,
-                     termination, time_tolerance)
+from .policy import (
+    LEFT_DOMAIN,
+    STEP_LIMIT,
+    accepted,
+    add_effort,
+    attempt_error,
+    clip_step,
+    crossing_bracket,
+    crossing_found,
+    crossing_hit,
+    crossing_tau,
+    due,
+    error_exponent,
+    error_from_sums,
+    error_scale,
+    given_first_step,
+    gives_up,
+    input_bounds,
+    input_metrics,
+    inside,
+    next_step,
+    refine_crossing,
+    settle_update,
+    settled,
+    settles_in_step,
+    settling_time,
+    state_metrics,
+    step_underflow,
+    termination,
+    time_tolerance,
+)
 
 #: lanes in flight per thread, at most (fewer when the batch has fewer trajectories)
 LANES = 32
@@ -96,12 +122,44 @@ LANES = 32
 CHUNK = 4 * LANES
 
 # per-lane integer state, rows of LI
-(L_IDX, L_PHASE, L_K1V, L_FIRST, L_J, L_NACC, L_NREJ, L_NEVAL, L_REJ, L_BELOW, L_STAT, L_EXTRA, L_SIDE, L_SIDES,
- L_RIT) = range(15)
+(
+    L_IDX,
+    L_PHASE,
+    L_K1V,
+    L_FIRST,
+    L_J,
+    L_NACC,
+    L_NREJ,
+    L_NEVAL,
+    L_REJ,
+    L_BELOW,
+    L_STAT,
+    L_EXTRA,
+    L_SIDE,
+    L_SIDES,
+    L_RIT,
+) = range(15)
 N_LI = 15
 # per-lane float state, rows of LF
-(F_T, F_H, F_EFF, F_QPREV, F_TPREV, F_TENTER, F_TX, F_HX, F_TXE, F_NORM, F_TNEW, F_FX, F_RLO, F_RHI, F_FLO, F_FHI,
- F_TAU) = range(17)
+(
+    F_T,
+    F_H,
+    F_EFF,
+    F_QPREV,
+    F_TPREV,
+    F_TENTER,
+    F_TX,
+    F_HX,
+    F_TXE,
+    F_NORM,
+    F_TNEW,
+    F_FX,
+    F_RLO,
+    F_RHI,
+    F_FLO,
+    F_FHI,
+    F_TAU,
+) = range(17)
 N_LF = 17
 # LF's rows after those N_LF, 2 n of them (n: the states): n rows of the plant's reference state
 # XREF[i] (the first n_plant used), then n of the largest |state| at the lane's points so far
@@ -129,8 +187,14 @@ def _lane_view(typingctx, arr, lane):
         rows = builder.extract_value(src.shape, 0)
         item = context.get_constant(types.intp, 8)
         stride = context.get_constant(types.intp, 8 * LANES)
-        context.populate_array(ary, data=data, shape=cgutils.pack_array(builder, [rows]),
-                               strides=cgutils.pack_array(builder, [stride]), itemsize=item, meminfo=None)
+        context.populate_array(
+            ary,
+            data=data,
+            shape=cgutils.pack_array(builder, [rows]),
+            strides=cgutils.pack_array(builder, [stride]),
+            itemsize=item,
+            meminfo=None,
+        )
         return ary._getvalue()
 
     return view(arr, types.intp), codegen
@@ -144,6 +208,7 @@ def _prefer_wide_vectors(typingctx):
     without AVX-512 keeps its widest registers, so the attribute is harmless there. Same operations,
     lane by lane, in wider registers: the same bits. llvmlite's attribute set accepts only
     LLVM's named attributes, so this string attribute goes in through the set's own ``add``."""
+
     def codegen(context, builder, signature, args):
         set.add(builder.function.attributes, '"prefer-vector-width"="512"')
         return context.get_dummy_value()
@@ -238,8 +303,7 @@ def _sum_rows(coef, i, Kf, ACC):
             j2, a2, cnt = j, a, 3
         else:
             for q in range(m):
-                ACC[q] = ((((ACC[q] if more else 0.0) + a0 * Kf[j0, q]) + a1 * Kf[j1, q]) + a2 * Kf[j2, q]
-                          + a * Kf[j, q])
+                ACC[q] = (((ACC[q] if more else 0.0) + a0 * Kf[j0, q]) + a1 * Kf[j1, q]) + a2 * Kf[j2, q] + a * Kf[j, q]
             cnt = 0
             more = True
     if cnt == 0 and not more:
@@ -271,8 +335,11 @@ def _add_terms(coef, Kf, ACC):
     while j + 4 <= nj:
         c0, c1, c2, c3 = coef[j], coef[j + 1], coef[j + 2], coef[j + 3]
         for q in range(m):
-            ACC[q] = ((((ACC[q] if more else 0.0) + c0 * Kf[j, q]) + c1 * Kf[j + 1, q]) + c2 * Kf[j + 2, q]
-                      + c3 * Kf[j + 3, q])
+            ACC[q] = (
+                (((ACC[q] if more else 0.0) + c0 * Kf[j, q]) + c1 * Kf[j + 1, q])
+                + c2 * Kf[j + 2, q]
+                + c3 * Kf[j + 3, q]
+            )
         j += 4
         more = True
     while j < nj:
@@ -519,8 +586,9 @@ def _refine_probe(l, failed, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF
             done = True
             t_cross = tau
         else:
-            lo_t, hi_t, f_lo, f_hi, side = crossing_bracket(tau, f, LF[F_RLO, l], LF[F_RHI, l], LF[F_FLO, l],
-                                                            LF[F_FHI, l], LI[L_SIDE, l])
+            lo_t, hi_t, f_lo, f_hi, side = crossing_bracket(
+                tau, f, LF[F_RLO, l], LF[F_RHI, l], LF[F_FLO, l], LF[F_FHI, l], LI[L_SIDE, l]
+            )
             LF[F_RLO, l] = lo_t
             LF[F_RHI, l] = hi_t
             LF[F_FLO, l] = f_lo
@@ -587,8 +655,8 @@ def _carve_lanes(WF, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     u1, nf = _view(WF, nf, nu)
     cp1, nf = _view(WF, nf, n_cp)
     z1, nf = _view(WF, nf, nu)  # the held input of the scalar functions: unused (no hold here)
-    z2, nf = _view(WF, nf, n)   # the held law-state derivatives: unused
-    WI = WF[WF.size - LANES * (6 + N_LI):].view(np.int64)
+    z2, nf = _view(WF, nf, n)  # the held law-state derivatives: unused
+    WI = WF[WF.size - LANES * (6 + N_LI) :].view(np.int64)
     ni = 0
     ST, ni = _view(WI, ni, cols)
     SA, ni = _view(WI, ni, cols)  # status of the attempt (first failing evaluation)
@@ -597,13 +665,51 @@ def _carve_lanes(WF, n, n_rows, nu, n_pp, n_cp, n_dense, s):
     LI, ni = _view(WI, ni, N_LI * cols)
     PS, ni = _view(WI, ni, cols)  # a lane's status at its point this round (-1: none, -2: not at a point)
     WR, ni = _view(WI, ni, cols)  # _lane_norms' lanes to recompute
-    return (K.reshape((n_rows, n, cols)), Y.reshape((n, cols)), YT.reshape((n, cols)), YN.reshape((n, cols)),
-            DS.reshape((n, cols)), U.reshape((nu, cols)), UC.reshape((nu, cols)), PPL.reshape((n_pp, cols)),
-            CPL.reshape((n_cp, cols)), OCP.reshape((n_cp, cols)), TS, HS, HSX, ACC, ERR, A5, A3, E5, E3,
-            LF.reshape((N_LF + 2 * n, cols)), NRM, SN, CS,
-            YX.reshape((cols, n)), K0X.reshape((cols, n)), FL.reshape((max(n_dense, 1), n, cols)),
-            Ks.reshape((s + 1, n)),
-            y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI.reshape((N_LI, cols)), PS, WR)
+    return (
+        K.reshape((n_rows, n, cols)),
+        Y.reshape((n, cols)),
+        YT.reshape((n, cols)),
+        YN.reshape((n, cols)),
+        DS.reshape((n, cols)),
+        U.reshape((nu, cols)),
+        UC.reshape((nu, cols)),
+        PPL.reshape((n_pp, cols)),
+        CPL.reshape((n_cp, cols)),
+        OCP.reshape((n_cp, cols)),
+        TS,
+        HS,
+        HSX,
+        ACC,
+        ERR,
+        A5,
+        A3,
+        E5,
+        E3,
+        LF.reshape((N_LF + 2 * n, cols)),
+        NRM,
+        SN,
+        CS,
+        YX.reshape((cols, n)),
+        K0X.reshape((cols, n)),
+        FL.reshape((max(n_dense, 1), n, cols)),
+        Ks.reshape((s + 1, n)),
+        y1,
+        f1,
+        w1,
+        w2,
+        w3,
+        u1,
+        cp1,
+        z1,
+        z2,
+        ST,
+        SA,
+        OI,
+        OJ,
+        LI.reshape((N_LI, cols)),
+        PS,
+        WR,
+    )
 
 
 @jit(error_model="numpy", inline="always")
@@ -622,14 +728,42 @@ def _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, L
 
 
 @jit(error_model="numpy", inline="always")
-def _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XREF, Y0, PP, CP, fopts, Y, K, PPL, CPL,
-         LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END):
+def _end(
+    l,
+    status,
+    nxt,
+    cend,
+    size,
+    NEXT,
+    s,
+    nu,
+    n_plant,
+    settle_tol,
+    angle,
+    XREF,
+    Y0,
+    PP,
+    CP,
+    fopts,
+    Y,
+    K,
+    PPL,
+    CPL,
+    LI,
+    LF,
+    YX,
+    K0X,
+    METRICS,
+    COUNTS,
+    STATUS,
+    T_END,
+):
     """Lane l's trajectory ends with status (_finish); if that leaves the lane free, it takes the
     thread's next trajectory (_refill): (nxt, cend) after it."""
-    if _finish(l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS, COUNTS, STATUS,
-               T_END):
-        return _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu,
-                       n_plant)
+    if _finish(
+        l, status, s, nu, n_plant, settle_tol, angle, XREF, Y, K, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END
+    ):
+        return _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant)
     return nxt, cend
 
 
@@ -642,8 +776,35 @@ FIELD_GIVEN = LAW_GIVEN = None
 TRIG_ROW = -1
 
 
-def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out, PP, CP, lo, hi, XREF, UREF, Y_OUT,
-                U_OUT, METRICS, COUNTS, STATUS, T_END, WF, size, NEXT):
+def solve_lanes(
+    field_addr,
+    law_addr,
+    A,
+    b,
+    c,
+    e,
+    e3,
+    W,
+    fopts,
+    iopts,
+    Y0,
+    t_out,
+    PP,
+    CP,
+    lo,
+    hi,
+    XREF,
+    UREF,
+    Y_OUT,
+    U_OUT,
+    METRICS,
+    COUNTS,
+    STATUS,
+    T_END,
+    WF,
+    size,
+    NEXT,
+):
     """The lane kernel (its compiled copies: `specialized`); its decisions are
     pvtol.integrators.policy's, per lane.
 
@@ -714,9 +875,51 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     # the lane loops, with a scalar remainder, instead of judging a known short trip count not
     # worth it); one for one trajectory
     nl = max(1, min(LANES, N))
-    (K, Y, YT, YN, DS, U, UC, PPL, CPL, OCP, TS, HS, HSX, ACC, ERR, A5, A3, E5, E3, LF, NRM, SN, CS, YX, K0X, FL, Ks,
-     y1, f1, w1, w2, w3, u1, cp1, z1, z2, ST, SA, OI, OJ, LI, PS, WR) = _carve_lanes(WF, n, n_rows, nu, PP.shape[1],
-                                                                                 CP.shape[1], n_dense, s)
+    (
+        K,
+        Y,
+        YT,
+        YN,
+        DS,
+        U,
+        UC,
+        PPL,
+        CPL,
+        OCP,
+        TS,
+        HS,
+        HSX,
+        ACC,
+        ERR,
+        A5,
+        A3,
+        E5,
+        E3,
+        LF,
+        NRM,
+        SN,
+        CS,
+        YX,
+        K0X,
+        FL,
+        Ks,
+        y1,
+        f1,
+        w1,
+        w2,
+        w3,
+        u1,
+        cp1,
+        z1,
+        z2,
+        ST,
+        SA,
+        OI,
+        OJ,
+        LI,
+        PS,
+        WR,
+    ) = _carve_lanes(WF, n, n_rows, nu, PP.shape[1], CP.shape[1], n_dense, s)
     mx0 = _lf_rows(LF)[1]
     # the same memory flattened (states × LANES), as _combine and _error_lanes take it (their
     # loops run over every lane, in use or not: zeros where not)
@@ -728,8 +931,9 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
     lay_sabs = 2 * nu
 
     for l in range(nl):
-        nxt, cend = _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu,
-                            n_plant)
+        nxt, cend = _refill(
+            l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL, LI, LF, METRICS, nu, n_plant
+        )
 
     while True:
         # One round. Row 0: f(t, y) at the points of the lanes that need it (a trajectory just
@@ -768,8 +972,13 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     j = LI[L_J, oc]
                     TS[nslot] = t_out[j]
                     # the output's state into slot nslot of YT, from lane oc's coefficients
-                    dense_point(FL[:, :, oc], n_dense, (t_out[j] - LF[F_T, oc]) / HS[oc], _lane_view(Y, oc),
-                                _lane_view(YT, nslot))
+                    dense_point(
+                        FL[:, :, oc],
+                        n_dense,
+                        (t_out[j] - LF[F_T, oc]) / HS[oc],
+                        _lane_view(Y, oc),
+                        _lane_view(YT, nslot),
+                    )
                     for k in range(CPL.shape[0]):
                         OCP[k, nslot] = CPL[k, oc]
                     OI[nslot] = LI[L_IDX, oc]
@@ -803,8 +1012,9 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 D = K[r]
             if evaluate:
                 if TRIG_ROW >= 0:  # a constant of each compiled copy: numba compiles one of the two calls
-                    _eval_lanes_given(FIELD_GIVEN, LAW_GIVEN, TRIG_ROW, nl, TS, X, PPL, CPX, U, D, ST, lo, hi, kr,
-                                      r < n_rows, SN, CS)
+                    _eval_lanes_given(
+                        FIELD_GIVEN, LAW_GIVEN, TRIG_ROW, nl, TS, X, PPL, CPX, U, D, ST, lo, hi, kr, r < n_rows, SN, CS
+                    )
                 else:
                     _eval_lanes(FIELD, LAW, nl, TS, X, PPL, CPX, U, D, ST, lo, hi, kr, r < n_rows)
             if r >= n_rows:
@@ -873,11 +1083,40 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                         LF[F_QPREV, l] = q
                         LF[F_TPREV, l] = t
                         # termination (RUNNING: none)
-                        status = termination(norm, t, LI[L_NACC, l] + LI[L_NREJ, l], conv_tol, div_bound, t_final,
-                                             tiny, max_steps)
+                        status = termination(
+                            norm, t, LI[L_NACC, l] + LI[L_NREJ, l], conv_tol, div_bound, t_final, tiny, max_steps
+                        )
                     if status >= 0:
-                        nxt, cend = _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XREF, Y0,
-                                         PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
+                        nxt, cend = _end(
+                            l,
+                            status,
+                            nxt,
+                            cend,
+                            size,
+                            NEXT,
+                            s,
+                            nu,
+                            n_plant,
+                            settle_tol,
+                            angle,
+                            XREF,
+                            Y0,
+                            PP,
+                            CP,
+                            fopts,
+                            Y,
+                            K,
+                            PPL,
+                            CPL,
+                            LI,
+                            LF,
+                            YX,
+                            K0X,
+                            METRICS,
+                            COUNTS,
+                            STATUS,
+                            T_END,
+                        )
                         continue
                     # the step to come
                     if adaptive:
@@ -886,9 +1125,30 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                                 for k in range(n):
                                     y1[k] = Y[k, l]
                                     f1[k] = K[0, k, l]
-                                LF[F_H, l] = _initial_step(field_f, law_f, t, y1, f1, PP[i], CP[i], u1, w1, False, z1,
-                                                           z2, lo, hi, kr, n_plant, err_order, rtol, atol, t_final - t,
-                                                           w2, w3)
+                                LF[F_H, l] = _initial_step(
+                                    field_f,
+                                    law_f,
+                                    t,
+                                    y1,
+                                    f1,
+                                    PP[i],
+                                    CP[i],
+                                    u1,
+                                    w1,
+                                    False,
+                                    z1,
+                                    z2,
+                                    lo,
+                                    hi,
+                                    kr,
+                                    n_plant,
+                                    err_order,
+                                    rtol,
+                                    atol,
+                                    t_final - t,
+                                    w2,
+                                    w3,
+                                )
                                 LI[L_NEVAL, l] += 1
                             LI[L_FIRST, l] = 0
                     else:
@@ -932,10 +1192,30 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                 # ---------------- accept or reject, per lane; a REFINE lane's probe
                 for l in range(nl):
                     if LI[L_PHASE, l] == REFINE:
-                        if _refine_probe(l, SA[l] != 0, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS,
-                                         COUNTS, STATUS):
-                            nxt, cend = _refill(l, nxt, cend, size, NEXT, Y0, PP, CP, XREF, fopts, Y, K, PPL, CPL,
-                                                 LI, LF, METRICS, nu, n_plant)
+                        if _refine_probe(
+                            l, SA[l] != 0, s, nu, n_plant, settle_tol, angle, XREF, YN, LI, LF, METRICS, COUNTS, STATUS
+                        ):
+                            nxt, cend = _refill(
+                                l,
+                                nxt,
+                                cend,
+                                size,
+                                NEXT,
+                                Y0,
+                                PP,
+                                CP,
+                                XREF,
+                                fopts,
+                                Y,
+                                K,
+                                PPL,
+                                CPL,
+                                LI,
+                                LF,
+                                METRICS,
+                                nu,
+                                n_plant,
+                            )
                         continue
                     if LI[L_PHASE, l] != ATTEMPT:
                         continue
@@ -967,8 +1247,36 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                                     if _boundary_within_reach(law_f, t, y1, f1, CP[i], u1, w1, w2):
                                         status = LEFT_DOMAIN
                     if status >= 0:
-                        nxt, cend = _end(l, status, nxt, cend, size, NEXT, s, nu, n_plant, settle_tol, angle, XREF, Y0,
-                                         PP, CP, fopts, Y, K, PPL, CPL, LI, LF, YX, K0X, METRICS, COUNTS, STATUS, T_END)
+                        nxt, cend = _end(
+                            l,
+                            status,
+                            nxt,
+                            cend,
+                            size,
+                            NEXT,
+                            s,
+                            nu,
+                            n_plant,
+                            settle_tol,
+                            angle,
+                            XREF,
+                            Y0,
+                            PP,
+                            CP,
+                            fopts,
+                            Y,
+                            K,
+                            PPL,
+                            CPL,
+                            LI,
+                            LF,
+                            YX,
+                            K0X,
+                            METRICS,
+                            COUNTS,
+                            STATUS,
+                            T_END,
+                        )
                         continue
                     if not taken:
                         continue  # another attempt, with the new step size
@@ -1027,8 +1335,33 @@ def solve_lanes(field_addr, law_addr, A, b, c, e, e3, W, fopts, iopts, Y0, t_out
                     for k in range(n):
                         Ks[0, k] = K[0, k, l]
                     LI[L_NEVAL, l] += s - 1
-                    if _stages(field_f, law_f, A, b, c, t, y1, t_out[j] - t, Ks, w1, w2, w3, PP[i], cp1, u1, False, z1,
-                               z2, lo, hi, kr, n_plant) == 0:
+                    if (
+                        _stages(
+                            field_f,
+                            law_f,
+                            A,
+                            b,
+                            c,
+                            t,
+                            y1,
+                            t_out[j] - t,
+                            Ks,
+                            w1,
+                            w2,
+                            w3,
+                            PP[i],
+                            cp1,
+                            u1,
+                            False,
+                            z1,
+                            z2,
+                            lo,
+                            hi,
+                            kr,
+                            n_plant,
+                        )
+                        == 0
+                    ):
                         for k in range(n):
                             Y_OUT[i, j, k] = w3[k]
                         state_metrics(w3, METRICS[i], lay_sabs, n_plant)
@@ -1066,9 +1399,35 @@ _f2 = types.float64[:, ::1]
 _f3 = types.float64[:, :, ::1]
 _v = types.float64[::1]
 #: the signature of every per-controller driver (pvtol.simulation.lanes)
-LANES_SIG = types.void(types.uintp, types.uintp, _f2, _v, _v, _v, _v, _f2, _v, types.int64[::1], _f2, _v, _f2, _f2,
-                       _v, _v, _f2, _f2, _f3, _f3, _f2, types.int64[:, ::1], types.int64[::1], _v, _v,
-                       types.int64, types.int64[::1])
+LANES_SIG = types.void(
+    types.uintp,
+    types.uintp,
+    _f2,
+    _v,
+    _v,
+    _v,
+    _v,
+    _f2,
+    _v,
+    types.int64[::1],
+    _f2,
+    _v,
+    _f2,
+    _f2,
+    _v,
+    _v,
+    _f2,
+    _f2,
+    _f3,
+    _f3,
+    _f2,
+    types.int64[:, ::1],
+    types.int64[::1],
+    _v,
+    _v,
+    types.int64,
+    types.int64[::1],
+)
 
 
 def specialized(field, law, name: str, given=None):
@@ -1116,7 +1475,11 @@ def packed_instructions(dispatcher, signature=None) -> dict[str, int]:
     sig = signature if signature is not None else dispatcher.pvtol_signature
     args = tuple(getattr(sig, "args", sig))
     lines = dispatcher.inspect_asm(args).splitlines()
-    return {"vmulpd": sum("vmulpd" in x for x in lines), "vaddpd": sum("vaddpd" in x for x in lines),
-            "vdivpd": sum("vdivpd" in x for x in lines),
-            "vfmadd": sum("vfmadd" in x and "pd" in x for x in lines), "ymm": sum("ymm" in x for x in lines),
-            "zmm": sum("zmm" in x for x in lines)}
+    return {
+        "vmulpd": sum("vmulpd" in x for x in lines),
+        "vaddpd": sum("vaddpd" in x for x in lines),
+        "vdivpd": sum("vdivpd" in x for x in lines),
+        "vfmadd": sum("vfmadd" in x and "pd" in x for x in lines),
+        "ymm": sum("ymm" in x for x in lines),
+        "zmm": sum("zmm" in x for x in lines),
+    }

@@ -45,10 +45,11 @@ effort ∫‖u − u_ref‖² dt, by the trapezoid rule (continuous feedback) or
 between the points (sampled feedback).
 
 **Settling time**: the time d last fell below settle_tol and stayed below, for a trajectory that
-ends below it and has not diverged (`settle_update`, `settled`). When d crosses inside a step (`settles_in_step`), the crossing is refined on exact
-steps from the step's start by Anderson and Björck's regula falsi (`crossing_tau`,
-`crossing_bracket`) until |d − settle_tol| ≤ CROSSING_FTOL·settle_tol, the bracket is shorter
-than CROSSING_WIDTH·max(1, |t|) (`crossing_found`), or CROSSING_PROBES probes.
+ends below it and has not diverged (`settle_update`, `settled`). When d crosses inside a step
+(`settles_in_step`), the crossing is refined on exact steps from the step's start by Anderson
+and Björck's regula falsi (`crossing_tau`, `crossing_bracket`) until
+|d − settle_tol| ≤ CROSSING_FTOL·settle_tol, the bracket is shorter than
+CROSSING_WIDTH·max(1, |t|) (`crossing_found`), or CROSSING_PROBES probes.
 """
 
 from __future__ import annotations
@@ -337,7 +338,7 @@ def error_power(err, expo):
     """
     if expo == -0.125:
         return 1.0 / np.sqrt(np.sqrt(np.sqrt(err)))
-    return err ** expo
+    return err**expo
 
 
 @jit(error_model="numpy", inline="always")

@@ -92,7 +92,9 @@ class ButcherTableau:
                 object.__setattr__(self, name, _frozen(getattr(self, name)))
         s = len(self.b)
         if self.A.shape != (s, s) or self.c.shape != (s,):
-            raise ValueError(f"tableau {self.name}: A must be ({s}, {s}) and c ({s},), got {self.A.shape}, {self.c.shape}")
+            raise ValueError(
+                f"tableau {self.name}: A must be ({s}, {s}) and c ({s},), got {self.A.shape}, {self.c.shape}"
+            )
         if np.any(np.triu(self.A) != 0):
             raise ValueError(f"tableau {self.name}: A must be strictly lower triangular (explicit method)")
         if not np.allclose(self.A.sum(axis=1), self.c, atol=1e-14, rtol=0):
@@ -130,7 +132,7 @@ class ButcherTableau:
             if self.extra_A is None or self.extra_A.shape != (n_x, total):
                 raise ValueError(f"tableau {self.name}: extra_A must be ({n_x}, {total})")
             for i in range(n_x):
-                if np.any(self.extra_A[i, s + 1 + i:] != 0):
+                if np.any(self.extra_A[i, s + 1 + i :] != 0):
                     raise ValueError(f"tableau {self.name}: extra stage {i} may use only the stages before it")
                 if abs(self.extra_A[i].sum() - self.extra_c[i]) > 1e-13:
                     raise ValueError(f"tableau {self.name}: rows of extra_A must sum to extra_c")
@@ -174,7 +176,7 @@ class ButcherTableau:
         if not self.fsal:
             A[s, :s], c[s] = self.b, 1.0
         if self.n_extra:
-            A[s + 1:], c[s + 1:] = self.extra_A, self.extra_c
+            A[s + 1 :], c[s + 1 :] = self.extra_A, self.extra_c
         return A, c
 
     @property
@@ -197,13 +199,15 @@ RK4 = ButcherTableau(
 
 DOPRI5 = ButcherTableau(
     name="dopri5",
-    A=[[0, 0, 0, 0, 0, 0, 0],
-       [1 / 5, 0, 0, 0, 0, 0, 0],
-       [3 / 40, 9 / 40, 0, 0, 0, 0, 0],
-       [44 / 45, -56 / 15, 32 / 9, 0, 0, 0, 0],
-       [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0, 0],
-       [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0, 0],
-       [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0]],
+    A=[
+        [0, 0, 0, 0, 0, 0, 0],
+        [1 / 5, 0, 0, 0, 0, 0, 0],
+        [3 / 40, 9 / 40, 0, 0, 0, 0, 0],
+        [44 / 45, -56 / 15, 32 / 9, 0, 0, 0, 0],
+        [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0, 0],
+        [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0, 0],
+        [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0],
+    ],
     b=[35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0],
     c=[0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1, 1],
     order=5,
@@ -212,8 +216,18 @@ DOPRI5 = ButcherTableau(
     e=[71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40, 0],
     fsal=True,
     # Hairer's dopri5 contd5: the 4th-order continuous extension, no extra stage
-    dense_d=[[-12715105075 / 11282082432, 0, 87487479700 / 32700410799, -10690763975 / 1880347072,
-              701980252875 / 199316789632, -1453857185 / 822651844, 69997945 / 29380423, 0]],
+    dense_d=[
+        [
+            -12715105075 / 11282082432,
+            0,
+            87487479700 / 32700410799,
+            -10690763975 / 1880347072,
+            701980252875 / 199316789632,
+            -1453857185 / 822651844,
+            69997945 / 29380423,
+            0,
+        ]
+    ],
     dense_order=4,
     description="Dormand–Prince 5(4), adaptive, first same as last",
 )
@@ -229,12 +243,25 @@ def _dop853() -> ButcherTableau:
     D = np.zeros((4, 16))
     for i, j, v in _d.D_ENTRIES:
         D[i, j] = v
-    return ButcherTableau(name="dop853", A=A, b=_d.B, c=_d.C, order=8, error_order=7,
-                          e=_d.E5, e3=_d.E3, dense_d=D, extra_A=extra, extra_c=_d.C_EXTRA, dense_order=7,
-                          description="Dormand–Prince 8(5,3) as in Hairer's DOP853, adaptive")
+    return ButcherTableau(
+        name="dop853",
+        A=A,
+        b=_d.B,
+        c=_d.C,
+        order=8,
+        error_order=7,
+        e=_d.E5,
+        e3=_d.E3,
+        dense_d=D,
+        extra_A=extra,
+        extra_c=_d.C_EXTRA,
+        dense_order=7,
+        description="Dormand–Prince 8(5,3) as in Hairer's DOP853, adaptive",
+    )
 
 
 DOP853 = _dop853()
+
 
 class MethodTable(dict):
     """name -> tableau, whose names are matched without regard to case and which takes scipy's
@@ -261,8 +288,10 @@ class MethodTable(dict):
     def valid_text(self) -> str:
         """The valid names for a message: the names, the aliases, what is not available."""
         aliases = ", ".join(f"{a.upper()} = {c}" for a, c in self.ALIASES.items() if c in self)
-        return (f"{', '.join(self)} (any case; scipy's {aliases}, DOP853 = dop853; scipy's "
-                f"{', '.join(self.OTHERS)} are not available)")
+        return (
+            f"{', '.join(self)} (any case; scipy's {aliases}, DOP853 = dop853; scipy's "
+            f"{', '.join(self.OTHERS)} are not available)"
+        )
 
 
 METHODS: MethodTable = MethodTable({t.name: t for t in (RK4, DOPRI5, DOP853)})

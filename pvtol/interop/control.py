@@ -116,9 +116,15 @@ def plant_system(params: Params = Params(), *, name: str = PLANT_NAME):
     """
     ct = _control()
     params = Params.check(params)
-    return ct.nlsys(_PlantField(), lambda t, x, u, p: np.asarray(x, dtype=float), inputs=list(INPUT_NAMES),
-                    states=list(STATE_NAMES), outputs=list(STATE_NAMES), name=_name(name, PLANT_NAME),
-                    params={k: getattr(params, k) for k in _PARAM_NAMES})
+    return ct.nlsys(
+        _PlantField(),
+        lambda t, x, u, p: np.asarray(x, dtype=float),
+        inputs=list(INPUT_NAMES),
+        states=list(STATE_NAMES),
+        outputs=list(STATE_NAMES),
+        name=_name(name, PLANT_NAME),
+        params={k: getattr(params, k) for k in _PARAM_NAMES},
+    )
 
 
 class _LawBlock:
@@ -146,16 +152,20 @@ class _LawBlock:
         u = np.zeros(N_INPUTS)
         ds = np.zeros(N_STATES + self.nc)
         if not np.all(np.isfinite(s)):
-            raise PvtolInputError(f"controller {self.ctrl.name!r} at t = {t:.6g}: the state {_show(s.tolist())} is "
-                                  "not finite")
+            raise PvtolInputError(
+                f"controller {self.ctrl.name!r} at t = {t:.6g}: the state {_show(s.tolist())} is not finite"
+            )
         status = self.law(float(t), s, self.p, u, ds)
         if status == PYTHON_ERROR and (exc := getattr(self.ctrl, "take_error", lambda: None)()) is not None:
             raise exc
         if status != 0:
-            why = ((self.ctrl.domain_error(s[None, :N_STATES]) or "").replace(" (row 0)", "")
-                   or f"the law is undefined at state {_show(s.tolist())}")
-            raise PvtolInputError(f"controller {self.ctrl.name!r} at t = {t:.6g}: {why} (pvtol.simulate reports "
-                                  "such a trajectory as status left_domain)")
+            why = (self.ctrl.domain_error(s[None, :N_STATES]) or "").replace(
+                " (row 0)", ""
+            ) or f"the law is undefined at state {_show(s.tolist())}"
+            raise PvtolInputError(
+                f"controller {self.ctrl.name!r} at t = {t:.6g}: {why} (pvtol.simulate reports "
+                "such a trajectory as status left_domain)"
+            )
         out = (u, ds[N_STATES:])
         self._last = (key, out)
         return out
@@ -198,8 +208,12 @@ def controller_system(controller="paper", *, name: str | None = None, **options)
     common = dict(inputs=list(STATE_NAMES), outputs=list(INPUT_NAMES), name=name)
     if ctrl.n_states == 0:
         return ct.nlsys(None, lambda t, x, u, p: block(t, x, u)[0], **common)
-    return ct.nlsys(lambda t, x, u, p: block(t, x, u)[1], lambda t, x, u, p: block(t, x, u)[0],
-                    states=list(ctrl.own_state_names), **common)
+    return ct.nlsys(
+        lambda t, x, u, p: block(t, x, u)[1],
+        lambda t, x, u, p: block(t, x, u)[0],
+        states=list(ctrl.own_state_names),
+        **common,
+    )
 
 
 def saturation_system(u_min=None, u_max=None, *, name: str = SATURATION_NAME):
@@ -229,13 +243,18 @@ def saturation_system(u_min=None, u_max=None, *, name: str = SATURATION_NAME):
     ct = _control()
     lo, hi = _bounds(u_min, u_max)
     lo, hi = lo.copy(), hi.copy()
-    return ct.nlsys(None, lambda t, x, u, p: np.minimum(np.maximum(np.asarray(u, dtype=float), lo), hi),
-                    inputs=[f"{n}_cmd" for n in INPUT_NAMES], outputs=list(INPUT_NAMES),
-                    name=_name(name, SATURATION_NAME))
+    return ct.nlsys(
+        None,
+        lambda t, x, u, p: np.minimum(np.maximum(np.asarray(u, dtype=float), lo), hi),
+        inputs=[f"{n}_cmd" for n in INPUT_NAMES],
+        outputs=list(INPUT_NAMES),
+        name=_name(name, SATURATION_NAME),
+    )
 
 
-def closed_loop_system(controller="paper", params: Params = Params(), *, u_min=None, u_max=None,
-                       name: str = CLOSED_LOOP_NAME, **options):
+def closed_loop_system(
+    controller="paper", params: Params = Params(), *, u_min=None, u_max=None, name: str = CLOSED_LOOP_NAME, **options
+):
     """The closed loop of `controller_system` and `plant_system`, by ``control.interconnect``.
 
     No inputs; states: the plant's six, then the controller's own (named as in `controller_system`);
@@ -282,10 +301,16 @@ def closed_loop_system(controller="paper", params: Params = Params(), *, u_min=N
         applied = sat.name
     connections += [[f"{plant.name}.{n}", f"{applied}.{n}"] for n in INPUT_NAMES]
     outlist = [f"{plant.name}.{n}" for n in STATE_NAMES] + [f"{applied}.{n}" for n in INPUT_NAMES]
-    return ct.interconnect(blocks, connections=connections, inplist=[], outlist=outlist,
-                           outputs=list(STATE_NAMES + INPUT_NAMES),
-                           states=list(STATE_NAMES) + list(ctrl.own_state_names), name=_name(name, CLOSED_LOOP_NAME),
-                           params=plant.params)
+    return ct.interconnect(
+        blocks,
+        connections=connections,
+        inplist=[],
+        outlist=outlist,
+        outputs=list(STATE_NAMES + INPUT_NAMES),
+        states=list(STATE_NAMES) + list(ctrl.own_state_names),
+        name=_name(name, CLOSED_LOOP_NAME),
+        params=plant.params,
+    )
 
 
 def initial_state(controller, x0) -> np.ndarray:
@@ -382,26 +407,38 @@ def to_timeresponse(result: SimulationResult, *, controller_state_names=None):
     given = controller_state_names
     own = _own_names(result, nc) if given is None else list(given) if isinstance(given, (list, tuple)) else None
     if own is None or len(own) != nc or not all(isinstance(s, str) and s for s in own):
-        raise PvtolInputError(f"controller_state_names must be {nc} strings (the result has {nc} controller "
-                              f"states), got {_show(controller_state_names)}")
-    states = np.moveaxis(result.states_all, -1, 0)       # (6 + nc, N, M)
-    inputs = np.moveaxis(result.inputs_all, -1, 0)       # (2, N, M)
+        raise PvtolInputError(
+            f"controller_state_names must be {nc} strings (the result has {nc} controller "
+            f"states), got {_show(controller_state_names)}"
+        )
+    states = np.moveaxis(result.states_all, -1, 0)  # (6 + nc, N, M)
+    inputs = np.moveaxis(result.inputs_all, -1, 0)  # (2, N, M)
     if result.single:
         states, inputs = states[:, 0], inputs[:, 0]
     ok = bool(np.all(np.isin(result.status_codes, (Status.FINISHED, Status.CONVERGED))))
     counts = ", ".join(f"{k} {v}" for k, v in result.status_counts().items() if v)
-    plant = {k: result.plant[:, j].copy() for j, k in enumerate(_PARAM_NAMES[:result.plant.shape[1]])}
+    plant = {k: result.plant[:, j].copy() for j, k in enumerate(_PARAM_NAMES[: result.plant.shape[1]])}
     if result.single:
         plant = {k: float(v[0]) for k, v in plant.items()}
     ctrl = result.meta.get("controller", {})
     sysname = f"pvtol ({ctrl.get('name')})" if isinstance(ctrl, dict) and ctrl.get("name") else "pvtol"
     return ct.TimeResponseData(
-        result.t.copy(), states[:N_STATES].copy(), states.copy(), inputs.copy(),
-        output_labels=list(STATE_NAMES), state_labels=list(STATE_NAMES) + own, input_labels=list(INPUT_NAMES),
+        result.t.copy(),
+        states[:N_STATES].copy(),
+        states.copy(),
+        inputs.copy(),
+        output_labels=list(STATE_NAMES),
+        state_labels=list(STATE_NAMES) + own,
+        input_labels=list(INPUT_NAMES),
         multi_trace=not result.single,
         trace_labels=None if result.single else [f"trajectory {i}" for i in range(len(result))],
-        sysname=sysname, title=f"pvtol.simulate: {sysname}", params=plant, success=ok, message=counts,
-        plot_inputs=True)
+        sysname=sysname,
+        title=f"pvtol.simulate: {sysname}",
+        params=plant,
+        success=ok,
+        message=counts,
+        plot_inputs=True,
+    )
 
 
 def _own_names(result: SimulationResult, nc: int) -> list[str]:

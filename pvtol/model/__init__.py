@@ -10,6 +10,20 @@ from .dynamics import accelerations, field, vector_field
 from .linearize import linearize
 from .params import ANGLE_STATE, INPUT_NAMES, N_INPUTS, N_STATES, STATE_NAMES, Params
 
-__all__ = ["ANGLE_STATE", "Params", "STATE_NAMES", "INPUT_NAMES", "N_STATES", "N_INPUTS", "vector_field",
-           "accelerations", "field", "to_olfati_saber", "from_olfati_saber", "ubar1", "linearize",
-           "Aircraft", "aircraft_presets"]
+__all__ = [
+    "ANGLE_STATE",
+    "Params",
+    "STATE_NAMES",
+    "INPUT_NAMES",
+    "N_STATES",
+    "N_INPUTS",
+    "vector_field",
+    "accelerations",
+    "field",
+    "to_olfati_saber",
+    "from_olfati_saber",
+    "ubar1",
+    "linearize",
+    "Aircraft",
+    "aircraft_presets",
+]

@@ -92,13 +92,19 @@ class Aircraft:
     name: str = field(default="", compare=False)
 
     def __post_init__(self):
-        for key, what in (("m", "mass [kg]"), ("J", "moment of inertia [kg m^2]"), ("g", "gravity [m/s^2]"),
-                          ("length_unit", "length unit [m]")):
+        for key, what in (
+            ("m", "mass [kg]"),
+            ("J", "moment of inertia [kg m^2]"),
+            ("g", "gravity [m/s^2]"),
+            ("length_unit", "length unit [m]"),
+        ):
             object.__setattr__(self, key, _positive(key, getattr(self, key), what))
         r = _float("r", self.r)  # a number; +inf allowed
         if not r > 0:  # NaN too
-            raise PvtolInputError(f"{label('r')} (the lever arm of the lateral force [m]) must be > 0 (inf: a pure "
-                                  f"couple, no lateral force), got {r}")
+            raise PvtolInputError(
+                f"{label('r')} (the lever arm of the lateral force [m]) must be > 0 (inf: a pure "
+                f"couple, no lateral force), got {r}"
+            )
         object.__setattr__(self, "r", r)
         object.__setattr__(self, "c", finite_float("c", self.c, nonnegative=True))
         if not isinstance(self.name, str):
@@ -109,8 +115,10 @@ class Aircraft:
         except (ZeroDivisionError, OverflowError):  # a product that underflowed to 0, or overflowed
             usable = False
         if not usable:
-            raise PvtolInputError(f"aircraft {self._describe()} gives a normalized model beyond the float range "
-                                  "(a scale of the map is 0 or infinite); use the figures of a real vehicle")
+            raise PvtolInputError(
+                f"aircraft {self._describe()} gives a normalized model beyond the float range "
+                "(a scale of the map is 0 or infinite); use the figures of a real vehicle"
+            )
 
     # -- the scales
     @property
@@ -141,7 +149,7 @@ class Aircraft:
     @property
     def moment_unit(self) -> float:
         """J / T² [N m]: the rolling moment of u2 = 1."""
-        return self.J / self.time_unit ** 2
+        return self.J / self.time_unit**2
 
     def params(self) -> Params:
         """The normalized plant: Params(eps, gravity=1, drag)."""
@@ -192,8 +200,9 @@ class Aircraft:
         """
         eps = finite_float("eps", eps, positive=True)
         if self.r == math.inf:
-            raise PvtolInputError(f"{label('eps')}: this aircraft has no lateral force (r = inf), so its eps is 0 at "
-                                  "every length unit")
+            raise PvtolInputError(
+                f"{label('eps')}: this aircraft has no lateral force (r = inf), so its eps is 0 at every length unit"
+            )
         return replace(self, length_unit=self.J / (self.m * self.r * eps))
 
     def u2_per_u1(self, lateral_per_thrust: float) -> float:
@@ -221,9 +230,11 @@ class Aircraft:
         """
         rho = finite_float("lateral_per_thrust", lateral_per_thrust, nonnegative=True)
         if self.r == math.inf:
-            raise PvtolInputError(f"{label('lateral_per_thrust')}: this aircraft has no lateral force (r = inf); "
-                                  f"bound its rolling moment with {label('u_max')} instead")
-        return rho * self.m * self.g * self.r * self.time_unit ** 2 / self.J
+            raise PvtolInputError(
+                f"{label('lateral_per_thrust')}: this aircraft has no lateral force (r = inf); "
+                f"bound its rolling moment with {label('u_max')} instead"
+            )
+        return rho * self.m * self.g * self.r * self.time_unit**2 / self.J
 
     # -- conversions, both ways (arrays of any leading shape; the last axis as named)
     def time_to_si(self, t):
@@ -399,16 +410,25 @@ class Aircraft:
         """
         f = _array("forces", forces, N_INPUTS)
         if self.r == math.inf and np.any(f[..., 0] != 0):
-            raise PvtolInputError("forces: this aircraft has no lateral force (r = inf), so F1 must be 0; give the "
-                                  "rolling moment to inputs_from_si instead")
+            raise PvtolInputError(
+                "forces: this aircraft has no lateral force (r = inf), so F1 must be 0; give the "
+                "rolling moment to inputs_from_si instead"
+            )
         moment = np.zeros_like(f[..., 0]) if self.r == math.inf else f[..., 0] * self.r
         return np.stack([f[..., 1] / self.weight, moment / self.moment_unit], axis=-1)
 
     # -- records
     def to_dict(self) -> dict:
         """The SI figures (JSON-ready: r = inf is written as the string "inf")."""
-        return {"name": self.name, "m": self.m, "J": self.J, "r": self.r if math.isfinite(self.r) else "inf",
-                "g": self.g, "c": self.c, "length_unit": self.length_unit}
+        return {
+            "name": self.name,
+            "m": self.m,
+            "J": self.J,
+            "r": self.r if math.isfinite(self.r) else "inf",
+            "g": self.g,
+            "c": self.c,
+            "length_unit": self.length_unit,
+        }
 
     @classmethod
     def from_dict(cls, d) -> Aircraft:
@@ -464,17 +484,23 @@ class Aircraft:
         if text in PRESETS:
             return cls.preset(text)
         if "=" not in text:
-            raise PvtolInputError(f"unknown aircraft {_show(spec)}: give a preset ({', '.join(PRESETS)}) or "
-                                  "m=KG,J=KG_M2,r=M[,g=M_S2][,c=N_S_M][,L=M]")
+            raise PvtolInputError(
+                f"unknown aircraft {_show(spec)}: give a preset ({', '.join(PRESETS)}) or "
+                "m=KG,J=KG_M2,r=M[,g=M_S2][,c=N_S_M][,L=M]"
+            )
         values = {}
         for part in text.split(","):
             key, sep, value = (s.strip() for s in part.partition("="))
             if not sep or not key:
-                raise PvtolInputError(f"aircraft spec {_show(spec)}: {_show(part.strip())} is not KEY=VALUE; "
-                                      "write e.g. m=4,J=0.0475,r=0.25")
+                raise PvtolInputError(
+                    f"aircraft spec {_show(spec)}: {_show(part.strip())} is not KEY=VALUE; "
+                    "write e.g. m=4,J=0.0475,r=0.25"
+                )
             if key not in SPEC_KEYS:
-                raise PvtolInputError(f"aircraft spec: unknown key {_show(key)}; valid: {', '.join(SPEC_KEYS)} "
-                                      "(m [kg], J [kg m^2], r [m], g [m/s^2], c [N s/m], L [m])")
+                raise PvtolInputError(
+                    f"aircraft spec: unknown key {_show(key)}; valid: {', '.join(SPEC_KEYS)} "
+                    "(m [kg], J [kg m^2], r [m], g [m/s^2], c [N s/m], L [m])"
+                )
             if key in values:
                 raise PvtolInputError(f"aircraft spec: {key} given twice; give it once")
             try:
@@ -483,8 +509,10 @@ class Aircraft:
                 raise PvtolInputError(f"aircraft spec: {key} = {_show(value)} is not a number") from None
         missing = [k for k in ("m", "J", "r") if k not in values]
         if missing:
-            raise PvtolInputError(f"aircraft spec {_show(spec)} lacks {', '.join(missing)}; m, J and r are needed "
-                                  "(e.g. m=4,J=0.0475,r=0.25)")
+            raise PvtolInputError(
+                f"aircraft spec {_show(spec)} lacks {', '.join(missing)}; m, J and r are needed "
+                "(e.g. m=4,J=0.0475,r=0.25)"
+            )
         return cls(**{SPEC_KEYS[k]: v for k, v in values.items()})
 
     @classmethod
@@ -519,18 +547,22 @@ PRESETS = {
     "ducted-fan": {
         "figures": {"m": 4.0, "J": 0.0475, "r": 0.25, "g": 9.8, "c": 0.05},
         "source": "python-control examples/pvtol.py: the Caltech ducted fan of Astrom & Murray, Feedback Systems "
-                  "(c 'estimated' there)"},
+        "(c 'estimated' there)",
+    },
     "ducted-fan-still": {
         "figures": {"m": 4.0, "J": 0.0475, "r": 0.25, "g": 9.8, "c": 0.0},
-        "source": "the ducted fan without drag (python-control's flat-system mappings assume c = 0)"},
+        "source": "the ducted fan without drag (python-control's flat-system mappings assume c = 0)",
+    },
     "vectored-1kg": {
         "figures": {"m": 1.0, "J": 0.01, "r": 0.1, "g": 9.81, "c": 0.1},
         "source": "illustrative, not a real vehicle: a 1 kg vectored-thrust drone, vanes 10 cm from the centre of "
-                  "mass; eps = 0.1 at L = 1 m"},
+        "mass; eps = 0.1 at L = 1 m",
+    },
     "quadrotor-plane": {
         "figures": {"m": 0.027, "J": 1.4e-5, "r": math.inf, "g": 9.81, "c": 0.0},
         "source": "illustrative: a 27 g quadrotor of the Crazyflie 2.0's size (inertia of the order identified for "
-                  "it) seen in its plane; its moment is differential thrust, a pure couple (r = inf), so eps = 0"},
+        "it) seen in its plane; its moment is differential thrust, a pure couple (r = inf), so eps = 0",
+    },
 }
 
 

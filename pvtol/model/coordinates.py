@@ -109,6 +109,8 @@ def ubar1(u1, theta_dot, eps: float):
     try:
         np.broadcast_shapes(u1.shape, theta_dot.shape)
     except ValueError:
-        raise PvtolInputError(f"u1 (shape {u1.shape}) and theta_dot (shape {theta_dot.shape}) must have one "
-                              "shape, or shapes that broadcast") from None
-    return u1 - eps * theta_dot ** 2
+        raise PvtolInputError(
+            f"u1 (shape {u1.shape}) and theta_dot (shape {theta_dot.shape}) must have one "
+            "shape, or shapes that broadcast"
+        ) from None
+    return u1 - eps * theta_dot**2

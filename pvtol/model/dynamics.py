@@ -130,6 +130,7 @@ def vector_field(state, u, params: Params = Params()) -> np.ndarray:
     params = Params.check(params)
     if s.ndim == 2 and u.ndim == 2 and len(s) != len(u):
         raise PvtolInputError(f"state has {len(s)} rows but u has {len(u)}; pass one input per state or one (2,) input")
-    xdd, ydd, thdd = numpy_version(accelerations)(s[..., 2], u[..., 0], u[..., 1], params.eps, params.gravity,
-                                                  params.drag, s[..., 3], s[..., 4])
+    xdd, ydd, thdd = numpy_version(accelerations)(
+        s[..., 2], u[..., 0], u[..., 1], params.eps, params.gravity, params.drag, s[..., 3], s[..., 4]
+    )
     return np.stack(np.broadcast_arrays(s[..., 3], s[..., 4], s[..., 5], xdd, ydd, thdd), axis=-1)

@@ -36,8 +36,9 @@ def _tableau_arrays(tab) -> tuple[np.ndarray, ...]:
     zeros = np.zeros(tab.stages + 1)
     A, c = tab.extended
     W = np.zeros((0, A.shape[0])) if tab.dense is None else tab.dense
-    return tuple(_c(a) for a in (A, tab.b, c, zeros if tab.e is None else tab.e,
-                                 zeros if tab.e3 is None else tab.e3, W))
+    return tuple(
+        _c(a) for a in (A, tab.b, c, zeros if tab.e is None else tab.e, zeros if tab.e3 is None else tab.e3, W)
+    )
 
 
 def _queue_length(t_final: float, hold: float, delay: float, max_steps: int) -> int:
@@ -46,12 +47,12 @@ def _queue_length(t_final: float, hold: float, delay: float, max_steps: int) -> 
     if hold == 0:
         return 1
     horizon = (t_final * (1 + 1e-12) + 1e-12) / hold + 1  # may be inf: hold = 1e-300
-    return int(math.ceil(min(delay / hold, horizon, max_steps + 1.0))) + 2
+    return math.ceil(min(delay / hold, horizon, max_steps + 1.0)) + 2
 
 
 #: requests below this many bytes are not checked against the machine's memory (reading it costs
 #: more than a short simulation)
-SMALL_REQUEST = 2 ** 26
+SMALL_REQUEST = 2**26
 
 
 def _request(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n_rows: int) -> tuple[int, int, int]:
@@ -77,14 +78,17 @@ def _check_memory(n: int, n_out: int, n_all: int, n_params: int, n_queue: int, n
         return
     outputs, rows, work = _request(n, n_out, n_all, n_params, n_queue, n_rows)
     work *= max(1, num_threads())
-    check_memory(f"a batch of {n} trajectories (x0) x {n_out} output times (t_eval)", 8.0 * (2 * outputs + rows + work),
-                 "give fewer output times (t_eval=[t_final] keeps only the final state), simulate the batch in "
-                 "parts, or lower max_steps when delay/hold is large")
+    check_memory(
+        f"a batch of {n} trajectories (x0) x {n_out} output times (t_eval)",
+        8.0 * (2 * outputs + rows + work),
+        "give fewer output times (t_eval=[t_final] keeps only the final state), simulate the batch in "
+        "parts, or lower max_steps when delay/hold is large",
+    )
 
 
 #: a batch size's output arrays are copied from filled templates (kept by the Simulator) when
-#: they take at most this many bytes together: a copy costs a third of np.full's time
-TEMPLATE_BYTES = 2 ** 18
+#: they take at most this many bytes together: a copy of small arrays costs less than np.full
+TEMPLATE_BYTES = 2**18
 
 
 class _Plan:
@@ -92,7 +96,7 @@ class _Plan:
     memory check can be skipped (it depends on the sizes alone), and, for small outputs, filled
     templates of the output arrays, copied at each run."""
 
-    __slots__ = ("rows", "small", "outputs", "templates")
+    __slots__ = ("outputs", "rows", "small", "templates")
 
     def __init__(self, rows: tuple, small: bool, outputs: tuple, templates):
         self.rows, self.small, self.outputs, self.templates = rows, small, outputs, templates
@@ -106,23 +110,22 @@ class _Plan:
 
 #: an output array of at least this many bytes is filled by the kernel's threads, each a part
 #: (see _filled)
-PARALLEL_FILL_BYTES = 2 ** 26
+PARALLEL_FILL_BYTES = 2**26
 
 
 def _filled(shape, value, dtype) -> np.ndarray:
     """np.full(shape, value, dtype), filled in parts along the first axis by num_threads()
     threads when it takes PARALLEL_FILL_BYTES or more (numpy's fill releases the GIL). Filling
     is the first touch of fresh memory, whose page faults are most of the cost of a large
-    output: on this project's 2-core machine np.full of the 1.29 GB of a 100,000-state batch's
-    201 outputs took 0.08-2.8 s in a fresh process (median 0.61 s), two threads 0.07-0.09 s
-    (benchmarks/fill.py)."""
+    output, and threads take them in parallel (``python benchmarks/investigations/fill.py``
+    measures np.full against this fill, each in a fresh process)."""
     a = np.empty(shape, dtype=dtype)
     nt = num_threads() if a.nbytes >= PARALLEL_FILL_BYTES else 1  # asked only where it matters
     if nt < 2 or a.shape[0] < nt:
         a.fill(value)
         return a
     n = a.shape[0]
-    parts = [a[k * n // nt:(k + 1) * n // nt] for k in range(nt)]
+    parts = [a[k * n // nt : (k + 1) * n // nt] for k in range(nt)]
     threads = [threading.Thread(target=part.fill, args=(value,), daemon=True) for part in parts[1:]]
     for t in threads:
         t.start()
@@ -136,22 +139,25 @@ def make_plan(sim, n: int) -> _Plan:
     """A Simulator's (sim) PP, CP, XREF, UREF, NOISE for n trajectories (read-only for the kernel), the memory
     decision and the output templates: built once per n (kept for small batches only)."""
     ctrl = sim.controller
-    PP = _c(np.column_stack([np.broadcast_to(sim._eps, n), np.broadcast_to(sim._g, n),
-                             np.broadcast_to(sim._d, n)]))
+    PP = _c(np.column_stack([np.broadcast_to(sim._eps, n), np.broadcast_to(sim._g, n), np.broadcast_to(sim._d, n)]))
     CP = _c(np.broadcast_to(sim._params, (n, sim._params.size)))
     XREF = _c(np.broadcast_to(ctrl.reference_state, (n, N_STATES)))
     UREF = _c(np.stack([PP[:, 1], np.zeros(n)], axis=-1))
-    seeds = (np.random.SeedSequence(sim._noise_seed).generate_state(n) if np.any(sim._sigma > 0)
-             else np.zeros(n))
+    seeds = np.random.SeedSequence(sim._noise_seed).generate_state(n) if np.any(sim._sigma > 0) else np.zeros(n)
     NOISE = _c(np.column_stack([seeds.astype(np.float64), np.broadcast_to(sim._sigma, (n, N_STATES))]))
     for a in (PP, CP, XREF, UREF, NOISE):
         a.setflags(write=False)
     n_all, M = N_STATES + ctrl.n_states, sim._grid.size
     small = _small_request(n, M, n_all, sim._params.size, sim._n_queue, sim._work_rows)
     # (shape, fill, dtype) of Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END
-    outputs = (((n, M, n_all), np.nan, np.float64), ((n, M, N_INPUTS), np.nan, np.float64),
-               ((n, K.n_metrics(N_INPUTS, N_STATES)), 0, np.float64), ((n, 3), 0, np.int64), ((n,), 0, np.int64),
-               ((n,), 0, np.float64))
+    outputs = (
+        ((n, M, n_all), np.nan, np.float64),
+        ((n, M, N_INPUTS), np.nan, np.float64),
+        ((n, K.n_metrics(N_INPUTS, N_STATES)), 0, np.float64),
+        ((n, 3), 0, np.int64),
+        ((n,), 0, np.int64),
+        ((n,), 0, np.float64),
+    )
     plan = _Plan((PP, CP, XREF, UREF, NOISE), small, outputs, None)
     if sum(8 * math.prod(shape) for shape, _, _ in outputs) <= TEMPLATE_BYTES:
         plan.templates = plan.fresh_outputs()

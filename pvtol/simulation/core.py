@@ -12,22 +12,36 @@ from .._interrupt import held
 from .._jit import num_threads
 from .._nbtypes import FIELD_SIG, LAW_SIG, address_of
 from .._validate import PvtolInputError, choice, finite_array, finite_float, label
-from ..integrators import METHODS, kernel as K
+from ..integrators import METHODS
+from ..integrators import kernel as K
 from ..model import ANGLE_STATE, N_STATES, field
 from . import options as O
-from .batch import (PARALLEL_FILL_BYTES, SMALL_REQUEST, TEMPLATE_BYTES, _c, _check_memory, _filled,  # noqa: F401
-                    _Plan, _queue_length, _request, _small_request, _tableau_arrays, make_plan)
-from .options import DEFAULTS, MAX_STEPS, _bounds, _per_trajectory, plain_key as _plain  # noqa: F401
+from .batch import (  # noqa: F401
+    PARALLEL_FILL_BYTES,
+    SMALL_REQUEST,
+    TEMPLATE_BYTES,
+    _c,
+    _check_memory,
+    _filled,
+    _Plan,
+    _queue_length,
+    _request,
+    _small_request,
+    _tableau_arrays,
+    make_plan,
+)
+from .options import DEFAULTS, MAX_STEPS, _bounds, _per_trajectory  # noqa: F401
+from .options import plain_key as _plain
 from .result import SimulationResult, plain_copy, result_meta
 
 PARALLEL_MIN_BATCH = 8
 #: batches of at least this many trajectories run on the lane kernel (pvtol.integrators.lanes);
 #: smaller ones on the scalar kernel. Both give the same bits (tests/test_lanes.py). Why not fewer:
-#: the lane kernel is two to three times as fast on a batch, but its driver for a controller
-#: compiles on first use in 20–30 s (once per user and version, then cached), against 15–35 s for
-#: the scalar kernel; below ~1000 trajectories a batch takes well under 0.1 s on the scalar
-#: kernel, so the lanes would save less than their compile costs. theorem and roa run chunks of
-#: 20,000.
+#: the lane kernel is faster on a batch, but its driver for a controller compiles on first use
+#: (once per user and version, then cached), a compile of the same order as the scalar kernel's;
+#: a batch of fewer trajectories is short on the scalar kernel, so the lanes would save less than
+#: their compile costs (``python benchmarks/kernel.py`` measures the batch rates,
+#: ``python benchmarks/startup.py`` the first-use compile). theorem and roa run chunks of 20,000.
 LANE_MIN_BATCH = 1024
 
 
@@ -38,9 +52,25 @@ MAX_OUTPUT_POINTS = 10_000_000
 def output_grid(t_final: float, dt_out: float, *, name: str = "dt_out") -> np.ndarray:
     """Output times 0, dt_out, 2 dt_out, …, ending exactly at t_final.
 
-    t_final, dt_out: positive numbers, dt_out <= t_final; name: how dt_out is called in error
-    messages (e.g. a CLI flag). Returns the times as a float array. Raises PvtolInputError for a
-    non-positive or non-finite value, dt_out > t_final, or more than MAX_OUTPUT_POINTS times.
+    Parameters
+    ----------
+    t_final : float
+        The last time, > 0.
+    dt_out : float
+        The spacing, > 0 and <= t_final.
+    name : str
+        How dt_out is called in error messages (e.g. a CLI flag).
+
+    Returns
+    -------
+    numpy.ndarray
+        The times, a float array.
+
+    Raises
+    ------
+    PvtolInputError
+        For a non-positive or non-finite value, dt_out > t_final, or more than MAX_OUTPUT_POINTS
+        times.
     """
     t_final = finite_float("t_final", t_final, positive=True)
     dt_out = finite_float(name, dt_out, positive=True)
@@ -49,8 +79,10 @@ def output_grid(t_final: float, dt_out: float, *, name: str = "dt_out") -> np.nd
         raise PvtolInputError(f"{name} = {dt_out} is longer than {tf} = {t_final}; use {name} <= {tf}")
     ratio = t_final / dt_out * (1 - 1e-12)  # may be inf: dt_out = 1e-300
     if not ratio + 1 <= MAX_OUTPUT_POINTS:
-        raise PvtolInputError(f"{name} = {dt_out} over {tf} = {t_final} gives {ratio + 1:.4g} output times; "
-                              f"at most {MAX_OUTPUT_POINTS}: use {name} >= {t_final / (MAX_OUTPUT_POINTS - 1):.3g}")
+        raise PvtolInputError(
+            f"{name} = {dt_out} over {tf} = {t_final} gives {ratio + 1:.4g} output times; "
+            f"at most {MAX_OUTPUT_POINTS}: use {name} >= {t_final / (MAX_OUTPUT_POINTS - 1):.3g}"
+        )
     n = math.ceil(ratio)
     grid = np.arange(n + 1) * dt_out
     grid[-1] = t_final
@@ -59,8 +91,9 @@ def output_grid(t_final: float, dt_out: float, *, name: str = "dt_out") -> np.nd
 
 def _unknown(func: str, unknown: dict, valid) -> None:
     if unknown:
-        raise PvtolInputError(f"{func}() got unknown argument(s) {', '.join(sorted(unknown))}; "
-                              f"valid: {', '.join(valid)}")
+        raise PvtolInputError(
+            f"{func}() got unknown argument(s) {', '.join(sorted(unknown))}; valid: {', '.join(valid)}"
+        )
 
 
 def _states(x0) -> np.ndarray:
@@ -123,10 +156,21 @@ class Simulator:
     outcomes : Outcomes, optional
         t_eval, converge_tol, settle_tol, diverge_bound (default ``Outcomes()``).
     **flat
-        The groups' fields as flat keywords, each described in its group: eps, gravity, drag
-        (`Plant`); method, rtol, atol, dt, first_step, max_steps, interpolate (`Integration`);
-        hold, delay, noise, noise_seed (`Sampling`); u_min, u_max, u2_per_u1 (`Limits`);
-        t_eval, converge_tol, settle_tol, diverge_bound (`Outcomes`).
+        The groups' fields as flat keywords (``eps=0.3`` for ``plant=Plant(eps=0.3)``), each
+        described in its group; listed under Other Parameters.
+
+    Other Parameters
+    ----------------
+    eps, gravity, drag
+        A field of [`Plant`][pvtol.simulation.Plant], as a flat keyword (described there).
+    method, rtol, atol, dt, first_step, max_steps, interpolate
+        A field of [`Integration`][pvtol.simulation.Integration], as a flat keyword (described there).
+    hold, delay, noise, noise_seed
+        A field of [`Sampling`][pvtol.simulation.Sampling], as a flat keyword (described there).
+    u_min, u_max, u2_per_u1
+        A field of [`Limits`][pvtol.simulation.Limits], as a flat keyword (described there).
+    t_eval, converge_tol, settle_tol, diverge_bound
+        A field of [`Outcomes`][pvtol.simulation.Outcomes], as a flat keyword (described there).
 
     Attributes
     ----------
@@ -142,12 +186,25 @@ class Simulator:
         keywords (a ValueError and a TypeError): the message names the argument and the fix.
     """
 
-    def __init__(self, controller="paper", *, t_final: float, plant: O.Plant | None = None,
-                 integration: O.Integration | None = None, sampling: O.Sampling | None = None,
-                 limits: O.Limits | None = None, outcomes: O.Outcomes | None = None, **flat):
+    def __init__(
+        self,
+        controller="paper",
+        *,
+        t_final: float,
+        plant: O.Plant | None = None,
+        integration: O.Integration | None = None,
+        sampling: O.Sampling | None = None,
+        limits: O.Limits | None = None,
+        outcomes: O.Outcomes | None = None,
+        **flat,
+    ):
         t_final = finite_float("t_final", t_final, positive=True)
-        groups = O.gather("Simulator", {"plant": plant, "integration": integration, "sampling": sampling,
-                                        "limits": limits, "outcomes": outcomes}, flat, valid=_option_names())
+        groups = O.gather(
+            "Simulator",
+            {"plant": plant, "integration": integration, "sampling": sampling, "limits": limits, "outcomes": outcomes},
+            flat,
+            valid=_option_names(),
+        )
         P, G, S, L, T = (groups[k] for k in ("plant", "integration", "sampling", "limits", "outcomes"))
         self._n_plant = P.n_trajectories  # trajectories the plant arrays fix (1: any)
         ctrl = _controllers.make(controller)
@@ -173,13 +230,45 @@ class Simulator:
         self._lo, self._hi = _c(L._lo), _c(L._hi)
         self._grid = _c(grid)
         fopts = np.zeros(K.N_FOPTS)
-        fopts[[K.O_T_FINAL, K.O_RTOL, K.O_ATOL, K.O_DT, K.O_HOLD, K.O_CONV_TOL, K.O_DIV_BOUND, K.O_SETTLE_TOL,
-               K.O_FIRST_STEP, K.O_DELAY, K.O_U2_PER_U1]] = [t_final, G._rtol, G._atol, dt_val, S._hold, T._conv,
-                                                             T._div, T._settle, G._h0, S._delay, L._ratio]
+        fopts[
+            [
+                K.O_T_FINAL,
+                K.O_RTOL,
+                K.O_ATOL,
+                K.O_DT,
+                K.O_HOLD,
+                K.O_CONV_TOL,
+                K.O_DIV_BOUND,
+                K.O_SETTLE_TOL,
+                K.O_FIRST_STEP,
+                K.O_DELAY,
+                K.O_U2_PER_U1,
+            ]
+        ] = [t_final, G._rtol, G._atol, dt_val, S._hold, T._conv, T._div, T._settle, G._h0, S._delay, L._ratio]
         iopts = np.zeros(K.N_IOPTS, dtype=np.int64)
-        iopts[[K.I_ERR_ORDER, K.I_ADAPTIVE, K.I_FSAL, K.I_MAX_STEPS, K.I_N_PLANT, K.I_DUAL_ERR, K.I_QUEUE,
-               K.I_ANGLE, K.I_DENSE]] = [tab.error_order or 0, tab.adaptive, tab.fsal, G._max_steps, N_STATES,
-                                        tab.e3 is not None, self._n_queue, ANGLE_STATE, bool(G.interpolate)]
+        iopts[
+            [
+                K.I_ERR_ORDER,
+                K.I_ADAPTIVE,
+                K.I_FSAL,
+                K.I_MAX_STEPS,
+                K.I_N_PLANT,
+                K.I_DUAL_ERR,
+                K.I_QUEUE,
+                K.I_ANGLE,
+                K.I_DENSE,
+            ]
+        ] = [
+            tab.error_order or 0,
+            tab.adaptive,
+            tab.fsal,
+            G._max_steps,
+            N_STATES,
+            tab.e3 is not None,
+            self._n_queue,
+            ANGLE_STATE,
+            bool(G.interpolate),
+        ]
         self._fopts, self._iopts = fopts, iopts
         self._plans: dict[int, _Plan] = {}  # per batch size (small ones): what run prepares once
         self._head = None  # the kernel's first arguments: field and law (compiled on the first run), tableau, options
@@ -194,8 +283,12 @@ class Simulator:
             self._lane_driver = lanes.driver_for(ctrl.law)
         self.options = groups
         described = {**G.to_dict(), **S.to_dict(), **L.to_dict(), "t_final": t_final, **T.to_dict()}
-        self._meta = {"plant": P.to_dict(), "controller": ctrl.to_dict(),
-                      **{k: described.pop(k) for k in _META_ORDER}, **described}
+        self._meta = {
+            "plant": P.to_dict(),
+            "controller": ctrl.to_dict(),
+            **{k: described.pop(k) for k in _META_ORDER},
+            **described,
+        }
 
         # what every result's meta holds (each result copies it when its meta is first read)
         self._result_meta = result_meta(self._meta)
@@ -215,10 +308,22 @@ class Simulator:
     def run(self, x0) -> SimulationResult:
         """Simulate from x0: one initial state (6,) or a batch (N, 6).
 
-        Returns a :class:`SimulationResult` (a batch's arrays have a leading trajectory axis).
-        Raises PvtolInputError for an x0 that is not finite, of the wrong shape, or outside the
-        controller's domain (e.g. |θ| ≥ π/2 for the paper's law); an exception raised by a Python
-        controller is raised again. A trajectory that fails numerically is a status, not an error.
+        Parameters
+        ----------
+        x0 : array_like
+            Initial state(s) (x, y, θ, ẋ, ẏ, θ̇), shape (6,) or (N, 6).
+
+        Returns
+        -------
+        SimulationResult
+            A batch's arrays have a leading trajectory axis.
+
+        Raises
+        ------
+        PvtolInputError
+            For an x0 that is not finite, of the wrong shape, or outside the controller's domain
+            (e.g. |θ| ≥ π/2 for the paper's law); an exception raised by a Python controller is
+            raised again. A trajectory that fails numerically is a status, not an error.
         """
         X0 = _states(x0)
         single = X0.ndim == 1
@@ -229,8 +334,10 @@ class Simulator:
             raise PvtolInputError("x0 has no rows; give at least one initial state")
         n_plant = self._n_plant
         if n_x != 1 and n_plant != 1 and n_x != n_plant:
-            raise PvtolInputError(f"x0 has {n_x} rows, eps {self._eps.size} values, gravity {self._g.size} and drag "
-                                  f"{self._d.size}: give each either once or once per trajectory")
+            raise PvtolInputError(
+                f"x0 has {n_x} rows, eps {self._eps.size} values, gravity {self._g.size} and drag "
+                f"{self._d.size}: give each either once or once per trajectory"
+            )
         n = n_x if n_x >= n_plant else n_plant
         single = single and n == 1
         ctrl = self.controller
@@ -252,8 +359,13 @@ class Simulator:
         rows = (Y0, self._grid, PP, CP, self._lo, self._hi, XREF, UREF)  # the kernels' arguments after head
         head = self._head
         if head is None:
-            head = self._head = (address_of(field, FIELD_SIG), address_of(ctrl.law, LAW_SIG), *self._arrays,
-                                 self._fopts, self._iopts)
+            head = self._head = (
+                address_of(field, FIELD_SIG),
+                address_of(ctrl.law, LAW_SIG),
+                *self._arrays,
+                self._fopts,
+                self._iopts,
+            )
         if self._lane_driver is not None and n >= LANE_MIN_BATCH:
             # no Python code runs in this call: a Ctrl-C is raised when it returns (see below)
             from . import lanes
@@ -266,7 +378,8 @@ class Simulator:
             # signal.signal calls.
             self._iopts[K.I_THREADS] = num_threads()  # as the calling thread has it now
             K.entry_point(K.solve_batch_parallel if n >= PARALLEL_MIN_BATCH else K.solve_batch_serial)(
-                *head, *rows, NOISE, *outs)
+                *head, *rows, NOISE, *outs
+            )
         else:
             run = K.entry_point(K.solve_batch_serial)
             with held():  # a Python law runs Python code in the call: Ctrl-C waits for it
@@ -274,8 +387,9 @@ class Simulator:
             take_error = getattr(ctrl, "take_error", None)
             if take_error is not None and (exc := take_error()) is not None:
                 raise exc
-        return SimulationResult._of_run(self.t.copy(), Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP.copy(), single,
-                                        self._result_meta)
+        return SimulationResult._of_run(
+            self.t.copy(), Y_OUT, U_OUT, METRICS, COUNTS, STATUS, T_END, PP.copy(), single, self._result_meta
+        )
 
 
 def _option_names() -> list[str]:
@@ -287,8 +401,26 @@ def _option_names() -> list[str]:
 SIMULATOR_OPTIONS = _option_names()
 #: the keys of a Simulator's meta after plant and controller, in their order (a field added to a
 #: group follows them)
-_META_ORDER = ("method", "rtol", "atol", "dt", "first_step", "interpolate", "hold", "u_min", "u_max", "u2_per_u1",
-               "t_final", "noise", "noise_seed", "delay", "converge_tol", "diverge_bound", "settle_tol", "max_steps")
+_META_ORDER = (
+    "method",
+    "rtol",
+    "atol",
+    "dt",
+    "first_step",
+    "interpolate",
+    "hold",
+    "u_min",
+    "u_max",
+    "u2_per_u1",
+    "t_final",
+    "noise",
+    "noise_seed",
+    "delay",
+    "converge_tol",
+    "diverge_bound",
+    "settle_tol",
+    "max_steps",
+)
 
 
 def simulate(x0, t_final: float, **options) -> SimulationResult:
@@ -310,16 +442,28 @@ def simulate(x0, t_final: float, **options) -> SimulationResult:
         Initial state(s) (x, y, θ, ẋ, ẏ, θ̇), shape (6,) or (N, 6).
     t_final : float
         The horizon (> 0).
+    **options
+        The keywords of [`Simulator`][pvtol.simulation.Simulator] other than t_final: the
+        controller, the option groups and the groups' fields as flat keywords (``eps=0.3`` for
+        ``plant=Plant(eps=0.3)``); listed under Other Parameters.
+
+    Other Parameters
+    ----------------
     controller : str, Controller or callable
         As in `Simulator` (default "paper").
     plant, integration, sampling, limits, outcomes
-        The option groups (`Plant`, `Integration`, `Sampling`, `Limits`, `Outcomes`), as in `Simulator`.
-    **options
-        The groups' fields as flat keywords (``eps=0.3`` for ``plant=Plant(eps=0.3)``), each
-        described in its group: eps, gravity, drag (`Plant`); method, rtol, atol, dt, first_step,
-        max_steps, interpolate (`Integration`); hold, delay, noise, noise_seed (`Sampling`);
-        u_min, u_max, u2_per_u1 (`Limits`); t_eval, converge_tol, settle_tol, diverge_bound
-        (`Outcomes`).
+        The option group of that name (`Plant`, `Integration`, `Sampling`, `Limits`, `Outcomes`), as in
+        `Simulator`.
+    eps, gravity, drag
+        A field of [`Plant`][pvtol.simulation.Plant], as a flat keyword (described there).
+    method, rtol, atol, dt, first_step, max_steps, interpolate
+        A field of [`Integration`][pvtol.simulation.Integration], as a flat keyword (described there).
+    hold, delay, noise, noise_seed
+        A field of [`Sampling`][pvtol.simulation.Sampling], as a flat keyword (described there).
+    u_min, u_max, u2_per_u1
+        A field of [`Limits`][pvtol.simulation.Limits], as a flat keyword (described there).
+    t_eval, converge_tol, settle_tol, diverge_bound
+        A field of [`Outcomes`][pvtol.simulation.Outcomes], as a flat keyword (described there).
 
     Returns
     -------
@@ -371,8 +515,10 @@ def _options_key(t_final, options: dict):
         items.append((name, k))
     ctrl = options.get("controller", "paper")
     # a controller class or tableau registered under a used name must not find the old Simulator
-    registered = (id(_controllers.REGISTRY.get(ctrl)) if isinstance(ctrl, str) else 0,
-                  id(METHODS.get(method)) if isinstance(method, str) else 0)
+    registered = (
+        id(_controllers.REGISTRY.get(ctrl)) if isinstance(ctrl, str) else 0,
+        id(METHODS.get(method)) if isinstance(method, str) else 0,
+    )
     return tuple(sorted(items)), registered  # the names differ: sorted never compares the keys
 
 
@@ -387,9 +533,13 @@ def _signature(first) -> inspect.Signature:
 
 
 _P = inspect.Parameter
-Simulator.__signature__ = _signature([_P("controller", _P.POSITIONAL_OR_KEYWORD, default="paper"),
-                                      _P("t_final", _P.KEYWORD_ONLY, annotation=float)])
-simulate.__signature__ = _signature([_P("x0", _P.POSITIONAL_OR_KEYWORD),
-                                     _P("t_final", _P.POSITIONAL_OR_KEYWORD, annotation=float),
-                                     _P("controller", _P.KEYWORD_ONLY, default="paper")]).replace(
-    return_annotation=SimulationResult)
+Simulator.__signature__ = _signature(
+    [_P("controller", _P.POSITIONAL_OR_KEYWORD, default="paper"), _P("t_final", _P.KEYWORD_ONLY, annotation=float)]
+)
+simulate.__signature__ = _signature(
+    [
+        _P("x0", _P.POSITIONAL_OR_KEYWORD),
+        _P("t_final", _P.POSITIONAL_OR_KEYWORD, annotation=float),
+        _P("controller", _P.KEYWORD_ONLY, default="paper"),
+    ]
+).replace(return_annotation=SimulationResult)

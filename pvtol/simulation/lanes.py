@@ -1,5 +1,5 @@
 """One lane-kernel driver per built-in controller: the lane stepper
-(:func:`pvtol.integrators.lanes.solve_lanes`) specialized for the plant's field and the
+(`pvtol.integrators.lanes.solve_lanes`) specialized for the plant's field and the
 controller's law, so that numba calls them directly, inlined into the lane loops, and caches the
 result under the driver's name (pvtol.integrators.lanes.specialized). Each driver is compiled,
 or loaded from the cache, on its first use only: a command compiles the controllers it runs.
@@ -20,8 +20,11 @@ from ..integrators.lanes import CHUNK, LANES, lane_workspace, specialized
 from ..model import dynamics
 from ..model.params import ANGLE_STATE
 
+#: the inlined copies made so far, by id of the compiled function
+_INLINED: dict = {}
 
-def inlined(disp, _memo={}):
+
+def inlined(disp):
     """A copy of the compiled function `disp` that numba inlines into its caller (inline="always"),
     with every compiled function it calls (a global of its module) inlined in turn: the same
     Python function (same code, same source file), so the equations stay written once.
@@ -29,9 +32,9 @@ def inlined(disp, _memo={}):
     Why: LLVM does not inline a law into the lane loop by itself (with its array arguments it is
     above LLVM's inlining threshold), and a call in the loop keeps it from being vectorized."""
     key = id(disp)
-    if key not in _memo:
-        _memo[key] = jit(inline="always", error_model="numpy")(with_callees(disp, inlined))
-    return _memo[key]
+    if key not in _INLINED:
+        _INLINED[key] = jit(inline="always", error_model="numpy")(with_callees(disp, inlined))
+    return _INLINED[key]
 
 
 field = inlined(dynamics.field)
@@ -57,11 +60,19 @@ def _driver(name: str, law):
 
 #: the lane driver of each built-in law, by the law's identity (a subclass with its own law is
 #: not here): the lane kernel specialized for it, compiled (or loaded from the cache) on first use
-DRIVERS = {id(law): _driver(name, law)
-           for name, law in [("paper", paper.paper_law), ("paper_eps", paper_eps.paper_eps_law), ("lqr", lqr.lqr_law),
-                             ("olfati_saber", olfati_saber.olfati_saber_law), ("hauser", hauser.hauser_law),
-                             ("flatness", flatness.flatness_law), ("teel", teel.teel_law),
-                             ("bounded", bounded.bounded_law)]}
+DRIVERS = {
+    id(law): _driver(name, law)
+    for name, law in [
+        ("paper", paper.paper_law),
+        ("paper_eps", paper_eps.paper_eps_law),
+        ("lqr", lqr.lqr_law),
+        ("olfati_saber", olfati_saber.olfati_saber_law),
+        ("hauser", hauser.hauser_law),
+        ("flatness", flatness.flatness_law),
+        ("teel", teel.teel_law),
+        ("bounded", bounded.bounded_law),
+    ]
+}
 paper_driver = DRIVERS[id(paper.paper_law)]
 
 
@@ -95,8 +106,9 @@ def run(driver, args: tuple, n: int) -> None:
         return
     size = min(CHUNK, max(LANES, -(-n // (4 * threads))))
     if not _POOL:
-        _POOL.append(concurrent.futures.ThreadPoolExecutor(numba.config.NUMBA_NUM_THREADS,
-                                                           thread_name_prefix="pvtol-lanes"))
+        _POOL.append(
+            concurrent.futures.ThreadPoolExecutor(numba.config.NUMBA_NUM_THREADS, thread_name_prefix="pvtol-lanes")
+        )
     from .._interrupt import held
 
     with held():  # a Ctrl-C waits until every thread has returned

@@ -5,8 +5,8 @@ This is the zero-order hold of one sampling period without a controller: for eac
     s_i(t + dt) = Φ_dt(s_i(t); u_i),    ṡ = field(s, u, p_i)  with u_i constant on [t, t + dt],
 
 computed by ``substeps`` equal steps h = dt / substeps of a Runge–Kutta method of
-:mod:`pvtol.integrators` (its tableau's propagating solution; a fixed step, no error control).
-The plant is the compiled field :func:`pvtol.model.dynamics.field` reading p = ``Params.as_array()``
+`pvtol.integrators` (its tableau's propagating solution; a fixed step, no error control).
+The plant is the compiled field `pvtol.model.dynamics.field` reading p = ``Params.as_array()``
 (so drag, or any later parameter of the field, is picked up): no second copy of the equations.
 
 Accuracy of the default (rk4, one step per call), measured against scipy's DOP853 at rtol 1e-13
@@ -16,9 +16,9 @@ h divides it by 32); ``method="dop853"`` reaches rounding (below 1e-13) at the s
 
 Two ways in:
 
-- :func:`step`: the public call, validated (shapes, finite values, dt > 0, names); cheap enough
+- `step`: the public call, validated (shapes, finite values, dt > 0, names); cheap enough
   to use at N = 4096 every sampling period (the finite check runs inside the compiled loop).
-- :func:`step_unchecked`: the same compiled code with no checks, for callers that hold arrays
+- `step_unchecked`: the same compiled code with no checks, for callers that hold arrays
   of the exact kind (C-ordered float64, shapes (N, 6), (N, 2), (1 or N, n_p)); the vector
   environment uses it.
 """
@@ -32,7 +32,8 @@ from numba import prange, types
 
 from .._jit import compiled, jit
 from .._validate import PvtolInputError, choice, finite_float, label, whole_number
-from ..integrators import METHODS, kernel as K
+from ..integrators import METHODS
+from ..integrators import kernel as K
 from ..model import N_INPUTS, N_STATES, Params, field
 
 #: rows per block of the compiled loop (one scratch buffer per block)
@@ -132,8 +133,9 @@ def _step_parallel(A, b, c, S, U, P, h, substeps, OUT):
     bad = 0
     for j in prange(n_blocks):
         work = np.empty(size)
-        bad += _block(A, b, c, S, U, P, h, substeps, OUT, j * BLOCK, min(n, (j + 1) * BLOCK), work,
-                      np.zeros(0, dtype=np.bool_))
+        bad += _block(
+            A, b, c, S, U, P, h, substeps, OUT, j * BLOCK, min(n, (j + 1) * BLOCK), work, np.zeros(0, dtype=np.bool_)
+        )
     return bad
 
 
@@ -156,13 +158,13 @@ def step_unchecked(S, U, P, h: float, substeps: int, out, method: str = "rk4", p
 
     S, U, P, out: C-ordered float64 arrays of shapes (N, 6), (N, 2), (1 or N, n_p), (N, 6); out
     may be S itself. Returns how many rows had a non-finite state, input or parameter. Wrong
-    kinds of arrays are not caught here and can crash the process: use :func:`step` unless the
+    kinds of arrays are not caught here and can crash the process: use `step` unless the
     arrays are your own. ``parallel``: None chooses threads from PARALLEL_MIN_ROWS rows on.
     """
     A, b, c = tableau_arrays(method)
-    # No pvtol._interrupt.held() here: it costs ~10 µs (two signal.signal calls), more than the
-    # call itself for small N, and this code calls no Python, so a Ctrl-C is raised by Python as
-    # soon as the compiled call returns anyway.
+    # No pvtol._interrupt.held() here: its two signal.signal calls cost more than the call itself
+    # for small N, and this code calls no Python, so a Ctrl-C is raised by Python as soon as the
+    # compiled call returns anyway.
     if parallel is None:
         parallel = S.shape[0] >= PARALLEL_MIN_ROWS
     return _entry(bool(parallel))(A, b, c, S, U, P, float(h), int(substeps), out)
@@ -223,27 +225,63 @@ def plant_rows(params, n: int, *, eps=None, gravity=None, drag=None) -> np.ndarr
     return rows
 
 
-def step(states, inputs, dt, *, params=None, eps=None, gravity=None, drag=None, method: str = "rk4",
-         substeps: int = 1, out=None, parallel: bool | None = None) -> np.ndarray:
+def step(
+    states,
+    inputs,
+    dt,
+    *,
+    params=None,
+    eps=None,
+    gravity=None,
+    drag=None,
+    method: str = "rk4",
+    substeps: int = 1,
+    out=None,
+    parallel: bool | None = None,
+) -> np.ndarray:
     """Advance ``states`` by ``dt`` under ``inputs`` held constant over the step (zero-order hold).
 
-    states:   (6,) or (N, 6), the order of ``pvtol.STATE_NAMES`` (x, y, θ, ẋ, ẏ, θ̇).
-    inputs:   (2,) for every state, or (N, 2): (u1, u2), applied as given (no actuator limits).
-    dt:       the step, > 0 (normalized time).
-    params:   a :class:`pvtol.Params` for every state, a list of N Params, or an array of
-              ``Params.as_array()`` rows ((n_p,) or (N, n_p)), the fast form for per-state
-              parameters. Or give the shorthand ``eps=``, ``gravity=`` (and ``drag=`` where Params
-              has it) instead; default ``Params()``, the paper's ε = 0, g = 1.
-    method:   a fixed-step use of ``pvtol.integrators.METHODS``: "rk4" (default), "dopri5", "dop853".
-    substeps: equal steps per call (h = dt / substeps).
-    out:      an optional (N, 6) C-ordered float64 array for the result (``states`` itself is
-              allowed: in place). Without it a new array is returned.
-    parallel: spread the rows over the cores; default (None): from 256 rows on. Threads pay
-              off on a quiet machine (about 2× on 2 cores); on one shared with other work a
-              thread that is descheduled holds up the call, and one thread can be faster.
+    Parameters
+    ----------
+    states : array_like
+        (6,) or (N, 6), the order of ``pvtol.STATE_NAMES`` (x, y, θ, ẋ, ẏ, θ̇).
+    inputs : array_like
+        (2,) for every state, or (N, 2): (u1, u2), applied as given (no actuator limits).
+    dt : float
+        The step, > 0 (normalized time).
+    params : pvtol.Params, list of Params or array_like, optional
+        A `pvtol.Params` for every state, a list of N Params, or an array of
+        ``Params.as_array()`` rows ((n_p,) or (N, n_p)), the fast form for per-state parameters.
+        Default ``Params()``, the paper's ε = 0, g = 1; or give the shorthand below instead.
+    eps : float, optional
+        Shorthand for ``params=Params(eps=...)``, not together with ``params``.
+    gravity : float, optional
+        Shorthand for ``params=Params(gravity=...)``, not together with ``params``.
+    drag : float, optional
+        Shorthand for ``params=Params(drag=...)`` (where Params has it), not together with ``params``.
+    method : str
+        A fixed-step use of ``pvtol.integrators.METHODS``: "rk4" (default), "dopri5", "dop853".
+    substeps : int
+        Equal steps per call (h = dt / substeps).
+    out : numpy.ndarray, optional
+        An array for the result, C-ordered float64 of the shape of ``states`` (``states`` itself
+        is allowed: in place). Without it a new array is returned.
+    parallel : bool, optional
+        Spread the rows over the cores; default (None): from 256 rows on. On a machine shared
+        with other work a thread that is descheduled holds up the call, and one thread can be
+        faster (``python benchmarks/gym.py`` measures both).
 
-    Returns the new states, of the shape of ``states``. A state that blows up comes back
-    non-finite: a result, not an error. Bad input raises :class:`pvtol.PvtolInputError`.
+    Returns
+    -------
+    numpy.ndarray
+        The new states, of the shape of ``states``. A state that blows up comes back non-finite:
+        a result, not an error.
+
+    Raises
+    ------
+    PvtolInputError
+        For bad input: a wrong shape, a non-finite value, dt <= 0, an unknown method, params
+        given with a shorthand.
     """
     S = _fast_array("states", states, N_STATES)
     single = S.ndim == 1
@@ -261,11 +299,17 @@ def step(states, inputs, dt, *, params=None, eps=None, gravity=None, drag=None, 
     if out is None:
         OUT = np.empty((n, N_STATES))
     else:
-        if not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.flags.c_contiguous
-                and out.flags.writeable and out.shape == S.shape):
+        if not (
+            isinstance(out, np.ndarray)
+            and out.dtype == np.float64
+            and out.flags.c_contiguous
+            and out.flags.writeable
+            and out.shape == S.shape
+        ):
             got = f"shape {out.shape}, dtype {out.dtype}" if isinstance(out, np.ndarray) else type(out).__name__
-            raise PvtolInputError(f"{label('out')} must be a writable C-ordered float64 array of shape {S.shape} "
-                                  f"(like states), got {got}")
+            raise PvtolInputError(
+                f"{label('out')} must be a writable C-ordered float64 array of shape {S.shape} (like states), got {got}"
+            )
         OUT = out.reshape(n, N_STATES)
     if parallel is not None and not isinstance(parallel, (bool, np.bool_)):
         raise PvtolInputError(f"parallel must be True, False or None, got {parallel!r}")

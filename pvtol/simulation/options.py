@@ -23,10 +23,18 @@ import numpy as np
 from .._validate import PvtolInputError, choice, finite_array, finite_float, float_array, label, whole_number
 from ..model import N_INPUTS, N_STATES
 
-DEFAULTS = dict(method="dop853", rtol=1e-8, atol=1e-10, rk4_dt=1e-3, n_eval=201, diverge_bound=1e6,
-                settle_tol=1e-2, max_steps=200_000)
+DEFAULTS = dict(
+    method="dop853",
+    rtol=1e-8,
+    atol=1e-10,
+    rk4_dt=1e-3,
+    n_eval=201,
+    diverge_bound=1e6,
+    settle_tol=1e-2,
+    max_steps=200_000,
+)
 #: largest max_steps (more is no limit at all: a trajectory would run for days)
-MAX_STEPS = 10 ** 15
+MAX_STEPS = 10**15
 
 _NO_BOUNDS = (np.full(N_INPUTS, -np.inf), np.full(N_INPUTS, np.inf))
 
@@ -129,8 +137,10 @@ class _Group:
     def __hash__(self):
         k = self.key()
         if k is None:
-            raise TypeError(f"unhashable {type(self).__name__}: a field holds an array or object (give numbers, "
-                            "strings or short lists to make it hashable)")
+            raise TypeError(
+                f"unhashable {type(self).__name__}: a field holds an array or object (give numbers, "
+                "strings or short lists to make it hashable)"
+            )
         return hash(k)
 
     def given(self) -> dict:
@@ -170,12 +180,18 @@ class Plant(_Group):
     """
 
     eps: object = option(0.0, type="finite", metavar="E", help="the plant's eps (default: %(default)s)")
-    gravity: object = option(1.0, type="positive", metavar="G",
-                             help="the plant's gravity g; the controller keeps its nominal g = 1 "
-                                  "(default: %(default)s)")
-    drag: object = option(0.0, type="nonnegative", metavar="D",
-                          help="the plant's linear drag d: x'' gets -d x', y'' gets -d y' (default: %(default)s, the "
-                               "paper's model)")
+    gravity: object = option(
+        1.0,
+        type="positive",
+        metavar="G",
+        help="the plant's gravity g; the controller keeps its nominal g = 1 (default: %(default)s)",
+    )
+    drag: object = option(
+        0.0,
+        type="nonnegative",
+        metavar="D",
+        help="the plant's linear drag d: x'' gets -d x', y'' gets -d y' (default: %(default)s, the paper's model)",
+    )
     group = "plant"
 
     def __post_init__(self):
@@ -188,12 +204,14 @@ class Plant(_Group):
             raise PvtolInputError(f"{label('drag')} must be >= 0 (a damping), got {d_arr[d_arr < 0][0]}")
         sizes = {eps_arr.size, g_arr.size, d_arr.size} - {1}
         if len(sizes) > 1:
-            raise PvtolInputError(f"eps has {eps_arr.size} values, gravity {g_arr.size} and drag {d_arr.size}: "
-                                  "give each either once or once per trajectory")
+            raise PvtolInputError(
+                f"eps has {eps_arr.size} values, gravity {g_arr.size} and drag {d_arr.size}: "
+                "give each either once or once per trajectory"
+            )
         self._set(_eps=eps_arr, _g=g_arr, _d=d_arr, _n=sizes.pop() if sizes else 1)
 
     @classmethod
-    def from_aircraft(cls, aircraft) -> "Plant":
+    def from_aircraft(cls, aircraft) -> Plant:
         """The plant of a physical aircraft (its ε, gravity and drag in normalized units).
 
         Parameters
@@ -224,8 +242,11 @@ class Plant(_Group):
 
     def to_dict(self) -> dict:
         """eps, gravity and drag as plain data (a list where given per trajectory), as ``meta["plant"]``."""
-        return {"eps": _scalar_or_list(self._eps), "gravity": _scalar_or_list(self._g),
-                "drag": _scalar_or_list(self._d)}
+        return {
+            "eps": _scalar_or_list(self._eps),
+            "gravity": _scalar_or_list(self._g),
+            "drag": _scalar_or_list(self._d),
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -258,22 +279,44 @@ class Integration(_Group):
         adaptive method, or an interpolate that is not a bool.
     """
 
-    method: str = option(DEFAULTS["method"], type="method", metavar="NAME",
-                         help="integrator: {methods}, in any case; scipy's RK45 (= dopri5) and DOP853 are accepted "
-                              "(default: %(default)s)")
-    rtol: float = option(DEFAULTS["rtol"], type="positive", metavar="R",
-                         help="relative tolerance, adaptive methods (default: %(default)s)")
-    atol: float = option(DEFAULTS["atol"], type="nonnegative", metavar="A",
-                         help="absolute tolerance, adaptive methods (default: %(default)s)")
-    dt: float | None = option(None, type="positive", metavar="H",
-                              help=f"fixed step of rk4 (default: {DEFAULTS['rk4_dt']})")
-    first_step: float | None = option(None, type="positive", metavar="H",
-                                      help="initial step of the adaptive methods (default: chosen automatically)")
-    max_steps: int = option(DEFAULTS["max_steps"], type="positive_int", metavar="N",
-                            help="attempted steps before the run stops with status step_limit (default: %(default)s)")
-    interpolate: bool = option(True, type="exact", flag="--exact-outputs",
-                               help="reach each output time by an exact step instead of the method's continuous "
-                                    "extension (slower; the outputs then carry only the step's error)")
+    method: str = option(
+        DEFAULTS["method"],
+        type="method",
+        metavar="NAME",
+        help="integrator: {methods}, in any case; scipy's RK45 (= dopri5) and DOP853 are accepted "
+        "(default: %(default)s)",
+    )
+    rtol: float = option(
+        DEFAULTS["rtol"],
+        type="positive",
+        metavar="R",
+        help="relative tolerance, adaptive methods (default: %(default)s)",
+    )
+    atol: float = option(
+        DEFAULTS["atol"],
+        type="nonnegative",
+        metavar="A",
+        help="absolute tolerance, adaptive methods (default: %(default)s)",
+    )
+    dt: float | None = option(
+        None, type="positive", metavar="H", help=f"fixed step of rk4 (default: {DEFAULTS['rk4_dt']})"
+    )
+    first_step: float | None = option(
+        None, type="positive", metavar="H", help="initial step of the adaptive methods (default: chosen automatically)"
+    )
+    max_steps: int = option(
+        DEFAULTS["max_steps"],
+        type="positive_int",
+        metavar="N",
+        help="attempted steps before the run stops with status step_limit (default: %(default)s)",
+    )
+    interpolate: bool = option(
+        True,
+        type="exact",
+        flag="--exact-outputs",
+        help="reach each output time by an exact step instead of the method's continuous "
+        "extension (slower; the outputs then carry only the step's error)",
+    )
     group = "integration"
 
     def __post_init__(self):
@@ -284,26 +327,38 @@ class Integration(_Group):
         rtol = finite_float("rtol", self.rtol, positive=True)
         atol = finite_float("atol", self.atol, nonnegative=True)
         if rtol < 1e-13:  # checked for 'rk4' too (which ignores it): a value that can never work is refused
-            raise PvtolInputError(f"{label('rtol')} = {rtol} is below what double precision can deliver; use "
-                                  f"{label('rtol')} >= 1e-13")
+            raise PvtolInputError(
+                f"{label('rtol')} = {rtol} is below what double precision can deliver; use {label('rtol')} >= 1e-13"
+            )
         if tab.adaptive:
             if self.dt is not None:
-                raise PvtolInputError(f"dt is the fixed step of method 'rk4'; method {method!r} is adaptive: "
-                                      "set rtol/atol (or first_step) instead")
+                raise PvtolInputError(
+                    f"dt is the fixed step of method 'rk4'; method {method!r} is adaptive: "
+                    "set rtol/atol (or first_step) instead"
+                )
             dt = 0.0
         else:
             dt = finite_float("dt", DEFAULTS["rk4_dt"] if self.dt is None else self.dt, positive=True)
         h0 = 0.0 if self.first_step is None else finite_float("first_step", self.first_step, positive=True)
         if not isinstance(self.interpolate, (bool, np.bool_)):
-            raise PvtolInputError(f"{label('interpolate')} must be True (outputs from the method's continuous "
-                                  f"extension) or False (an exact step per output), got {self.interpolate!r}")
+            raise PvtolInputError(
+                f"{label('interpolate')} must be True (outputs from the method's continuous "
+                f"extension) or False (an exact step per output), got {self.interpolate!r}"
+            )
         max_steps = whole_number("max_steps", self.max_steps, least=1, most=MAX_STEPS)
         self._set(_method=method, _rtol=rtol, _atol=atol, _dt=dt, _h0=h0, _max_steps=int(max_steps))
 
     def to_dict(self) -> dict:
         """The method's resolved name, tolerances, steps and interpolate, as a result's ``meta`` has them."""
-        return {"method": self._method, "rtol": self._rtol, "atol": self._atol, "dt": self._dt or None,
-                "first_step": self._h0 or None, "interpolate": bool(self.interpolate), "max_steps": self._max_steps}
+        return {
+            "method": self._method,
+            "rtol": self._rtol,
+            "atol": self._atol,
+            "dt": self._dt or None,
+            "first_step": self._h0 or None,
+            "interpolate": bool(self.interpolate),
+            "max_steps": self._max_steps,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -330,15 +385,27 @@ class Sampling(_Group):
         without hold.
     """
 
-    hold: float = option(0.0, type="nonnegative", metavar="H",
-                         help="sample-and-hold period (zero-order hold, first sample at t = 0); 0: continuous "
-                              "feedback (default: %(default)s)")
-    delay: float = option(0.0, type="nonnegative", metavar="TAU",
-                          help="input delay: the input computed at sample t_k is applied from t_k + TAU, the hover "
-                               "input before the first arrives; needs --hold (default: %(default)s)")
-    noise: object = option(0.0, type="noise", metavar="SIGMA[,...]",
-                           help="standard deviation of Gaussian noise on the state the controller reads at each "
-                                "sample: one number for all six states or six; needs --hold (default: 0)")
+    hold: float = option(
+        0.0,
+        type="nonnegative",
+        metavar="H",
+        help="sample-and-hold period (zero-order hold, first sample at t = 0); 0: continuous "
+        "feedback (default: %(default)s)",
+    )
+    delay: float = option(
+        0.0,
+        type="nonnegative",
+        metavar="TAU",
+        help="input delay: the input computed at sample t_k is applied from t_k + TAU, the hover "
+        "input before the first arrives; needs --hold (default: %(default)s)",
+    )
+    noise: object = option(
+        0.0,
+        type="noise",
+        metavar="SIGMA[,...]",
+        help="standard deviation of Gaussian noise on the state the controller reads at each "
+        "sample: one number for all six states or six; needs --hold (default: 0)",
+    )
     noise_seed: int = option(0, type="seed", metavar="N", help="seed of the noise (default: %(default)s)")
     group = "sampling"
 
@@ -346,15 +413,17 @@ class Sampling(_Group):
         hold = finite_float("hold", self.hold, nonnegative=True)
         sigma = finite_array("noise", self.noise, ndim=(0, 1))
         if sigma.ndim == 1 and sigma.shape != (N_STATES,):
-            raise PvtolInputError(f"noise must be a number or one standard deviation per state ({N_STATES}), "
-                                  f"got {sigma.size} values")
+            raise PvtolInputError(
+                f"noise must be a number or one standard deviation per state ({N_STATES}), got {sigma.size} values"
+            )
         sigma = np.broadcast_to(sigma, (N_STATES,))
         if np.any(sigma < 0):
             raise PvtolInputError(f"noise must be >= 0 (standard deviations), got {sigma}")
         delay = finite_float("delay", self.delay, nonnegative=True)
         if hold == 0 and (delay > 0 or np.any(sigma > 0)):
-            raise PvtolInputError("noise and delay act on a sampled controller: give hold > 0 (the sampling "
-                                  "period), e.g. hold=0.01")
+            raise PvtolInputError(
+                "noise and delay act on a sampled controller: give hold > 0 (the sampling period), e.g. hold=0.01"
+            )
         seed = whole_number("noise_seed", self.noise_seed)
         self._set(_hold=hold, _sigma=sigma, _delay=delay, _seed=int(seed))
 
@@ -383,14 +452,23 @@ class Limits(_Group):
         For bounds that are not two numbers each, u_min not below u_max, or a negative u2_per_u1.
     """
 
-    u_min: object = option(None, type="bounds", metavar="U1,U2",
-                           help="lower bounds on (u1, u2), applied to the controller's output, e.g. 0,-inf for "
-                                "thrust >= 0 (default: none)")
-    u_max: object = option(None, type="bounds", metavar="U1,U2", help="upper bounds on (u1, u2), e.g. 4,inf "
-                                                                        "(default: none)")
-    u2_per_u1: float | None = option(None, type="nonnegative", metavar="K",
-                                     help="limit the rolling moment by the thrust: |u2| <= K u1, applied after the "
-                                          "controller (u2 = 0 where u1 <= 0) (default: no limit)")
+    u_min: object = option(
+        None,
+        type="bounds",
+        metavar="U1,U2",
+        help="lower bounds on (u1, u2), applied to the controller's output, e.g. 0,-inf for "
+        "thrust >= 0 (default: none)",
+    )
+    u_max: object = option(
+        None, type="bounds", metavar="U1,U2", help="upper bounds on (u1, u2), e.g. 4,inf (default: none)"
+    )
+    u2_per_u1: float | None = option(
+        None,
+        type="nonnegative",
+        metavar="K",
+        help="limit the rolling moment by the thrust: |u2| <= K u1, applied after the "
+        "controller (u2 = 0 where u1 <= 0) (default: no limit)",
+    )
     group = "limits"
 
     def __post_init__(self):
@@ -400,8 +478,11 @@ class Limits(_Group):
 
     def to_dict(self) -> dict:
         """u_min, u_max (±inf where none) and u2_per_u1 (None: none), as a result's ``meta`` has them."""
-        return {"u_min": self._lo.tolist(), "u_max": self._hi.tolist(),
-                "u2_per_u1": None if self._ratio < 0 else self._ratio}
+        return {
+            "u_min": self._lo.tolist(),
+            "u_max": self._hi.tolist(),
+            "u2_per_u1": None if self._ratio < 0 else self._ratio,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -429,15 +510,24 @@ class Outcomes(_Group):
     """
 
     t_eval: object = option(None, help="output times")  # no flag: the commands give an output spacing (--dt-out)
-    converge_tol: float | None = option(None, type="positive", metavar="TOL",
-                                        help="stop early with status converged once |state - target| < TOL, "
-                                             "normalized units (default: no early stop)")
-    settle_tol: float = option(DEFAULTS["settle_tol"], type="positive", metavar="TOL",
-                               help="settling time: when |state - target| fell below TOL for good, normalized units "
-                                    "(default: %(default)s)")
-    diverge_bound: float = option(DEFAULTS["diverge_bound"], type="positive", metavar="B",
-                                  help="status diverged once |state - target| > B, normalized units "
-                                       "(default: %(default)g)")
+    converge_tol: float | None = option(
+        None,
+        type="positive",
+        metavar="TOL",
+        help="stop early with status converged once |state - target| < TOL, normalized units (default: no early stop)",
+    )
+    settle_tol: float = option(
+        DEFAULTS["settle_tol"],
+        type="positive",
+        metavar="TOL",
+        help="settling time: when |state - target| fell below TOL for good, normalized units (default: %(default)s)",
+    )
+    diverge_bound: float = option(
+        DEFAULTS["diverge_bound"],
+        type="positive",
+        metavar="B",
+        help="status diverged once |state - target| > B, normalized units (default: %(default)g)",
+    )
     group = "outcomes"
 
     def __post_init__(self):
@@ -447,8 +537,10 @@ class Outcomes(_Group):
             if grid.size == 0:
                 raise PvtolInputError("t_eval is empty; give at least one output time in [0, t_final]")
             if grid[0] < 0:
-                raise PvtolInputError(f"t_eval must lie in [0, t_final], got [{grid[0]}, {grid[-1]}]: output times "
-                                      "start at t = 0 or later")
+                raise PvtolInputError(
+                    f"t_eval must lie in [0, t_final], got [{grid[0]}, {grid[-1]}]: output times "
+                    "start at t = 0 or later"
+                )
             if np.any(np.diff(grid) <= 0):
                 raise PvtolInputError("t_eval must be strictly increasing")
         conv = 0.0 if self.converge_tol is None else finite_float("converge_tol", self.converge_tol, positive=True)
@@ -501,8 +593,9 @@ def flat_defaults() -> dict:
 def unknown_error(func: str, unknown, valid) -> None:
     """Raise the PvtolInputError of unknown keyword arguments (listing the valid ones), if any."""
     if unknown:
-        raise PvtolInputError(f"{func}() got unknown argument(s) {', '.join(sorted(unknown))}; "
-                              f"valid: {', '.join(valid)}")
+        raise PvtolInputError(
+            f"{func}() got unknown argument(s) {', '.join(sorted(unknown))}; valid: {', '.join(valid)}"
+        )
 
 
 def gather(func: str, groups: dict, flat: dict, *, defaults: dict | None = None, valid=None) -> dict:
@@ -545,13 +638,17 @@ def gather(func: str, groups: dict, flat: dict, *, defaults: dict | None = None,
         mine = {k: flat[k] for k in names if k in flat} if flat else {}
         if obj is not None:
             if not isinstance(obj, cls):
-                raise PvtolInputError(f"{label(name)} must be a pvtol.{cls.__name__}, got {type(obj).__name__}; "
-                                      f"e.g. {name}=pvtol.{cls.__name__}(...)")
+                raise PvtolInputError(
+                    f"{label(name)} must be a pvtol.{cls.__name__}, got {type(obj).__name__}; "
+                    f"e.g. {name}=pvtol.{cls.__name__}(...)"
+                )
             if mine:
                 both = ", ".join(sorted(mine))
                 what = "a field" if len(mine) == 1 else "fields"
-                raise PvtolInputError(f"{func}() got {name}= and also {both}, {what} of {cls.__name__}: give {both} "
-                                      f"inside {name}=pvtol.{cls.__name__}(...), or as a keyword without {name}=")
+                raise PvtolInputError(
+                    f"{func}() got {name}= and also {both}, {what} of {cls.__name__}: give {both} "
+                    f"inside {name}=pvtol.{cls.__name__}(...), or as a keyword without {name}="
+                )
         else:
             kw = {k: defaults[k] for k in names if k in defaults} if defaults else {}
             kw.update(mine)
@@ -595,8 +692,9 @@ def described(groups: dict) -> dict:
     return out
 
 
-def analysis_options(func: str, groups: dict, flat: dict, *, defaults: dict, keys=(), fixed: dict | None = None,
-                     valid=None) -> tuple[dict, dict]:
+def analysis_options(
+    func: str, groups: dict, flat: dict, *, defaults: dict, keys=(), fixed: dict | None = None, valid=None
+) -> tuple[dict, dict]:
     """An analysis's simulation options: its groups, and the flat keywords it passes to `simulate`.
 
     Every analysis takes the five groups and their fields as flat keywords; `defaults` are the
@@ -644,9 +742,12 @@ def analysis_options(func: str, groups: dict, flat: dict, *, defaults: dict, key
     keywords = {k: plain[k] for k in keys}
     for obj in made.values():
         for f in fields(obj):
-            baseline = defaults[f.name] if f.name in defaults else f.default
-            if (f.name not in keywords and f.name not in fixed
-                    and plain_key(getattr(obj, f.name)) != plain_key(baseline)):
+            baseline = defaults.get(f.name, f.default)
+            if (
+                f.name not in keywords
+                and f.name not in fixed
+                and plain_key(getattr(obj, f.name)) != plain_key(baseline)
+            ):
                 keywords[f.name] = plain[f.name]
     return made, keywords
 

@@ -33,9 +33,23 @@ _ARRAYS = ("t", "states_all", "inputs_all", "metrics", "counts", "status_codes",
 def atomic_write(path: str | os.PathLike, write) -> Path:
     """Call write(tmp_path) and move the file into place, so a reader never sees half a file.
 
-    path: the file to write (its folder must exist); write: a function that writes the file it is
-    given. Returns the Path written. Raises PvtolInputError for a path that is not a writable file
-    path or whose folder is missing; an error in write leaves no file behind.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write (its folder must exist).
+    write : callable
+        A function that writes the file whose path it is given (a temporary file next to ``path``).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    PvtolInputError
+        For a path that is not a writable file path or whose folder is missing; an error in write
+        leaves no file behind.
     """
     path = file_path("path", path)
     if not path.parent.exists():
@@ -59,8 +73,17 @@ def atomic_write(path: str | os.PathLike, write) -> Path:
 #: truncated), NotImplementedError / RuntimeError (a compression or encryption zipfile cannot read),
 #: TokenError (a damaged array header), RecursionError (absurdly nested JSON), MemoryError (a shape
 #: numpy tried to allocate anyway), ValueError and OSError (the rest)
-_UNREADABLE = (ValueError, OSError, EOFError, NotImplementedError, RuntimeError, MemoryError, zipfile.BadZipFile,
-               zlib.error, tokenize.TokenError)
+_UNREADABLE = (
+    ValueError,
+    OSError,
+    EOFError,
+    NotImplementedError,
+    RuntimeError,
+    MemoryError,
+    zipfile.BadZipFile,
+    zlib.error,
+    tokenize.TokenError,
+)
 
 
 def _declared_bytes(path, data) -> int:
@@ -74,15 +97,16 @@ def _declared_bytes(path, data) -> int:
     for key in (*_ARRAYS, "meta"):
         info = data.zip.getinfo(f"{key}.npy" if f"{key}.npy" in names else key)
         with data.zip.open(info) as fh:
-            read_header = {(1, 0): npy.read_array_header_1_0, (2, 0): npy.read_array_header_2_0}.get(
-                npy.read_magic(fh))
+            read_header = {(1, 0): npy.read_array_header_1_0, (2, 0): npy.read_array_header_2_0}.get(npy.read_magic(fh))
             if read_header is None:  # another version: numpy's own checks decide
                 continue
             shape, _, dtype = read_header(fh)
         nbytes = math.prod(shape) * dtype.itemsize
         if nbytes > info.file_size:
-            raise PvtolInputError(f"{path} is not a readable pvtol .npz result: its {key} promises {nbytes} bytes, "
-                                  f"the archive holds {info.file_size}")
+            raise PvtolInputError(
+                f"{path} is not a readable pvtol .npz result: its {key} promises {nbytes} bytes, "
+                f"the archive holds {info.file_size}"
+            )
         total += nbytes
     return total
 
@@ -97,19 +121,23 @@ def _impossible(arrays: dict, meta) -> str | None:
         if a.dtype.kind not in "iuf":
             return f"{key} holds {a.dtype} values, not numbers"
         whole = key in ("status_codes", "counts")
-        if whole and a.dtype.kind == "f":
-            if not np.all(np.isfinite(a) & (a == np.round(a))):
-                return f"{key} holds values that are not whole numbers"
+        if whole and a.dtype.kind == "f" and not np.all(np.isfinite(a) & (a == np.round(a))):
+            return f"{key} holds values that are not whole numbers"
         arrays[key] = a.astype(np.int64 if whole else np.float64)
     t, status, states = arrays["t"], arrays["status_codes"], arrays["states_all"]
     if status.ndim != 1 or status.size == 0 or t.ndim != 1 or t.size == 0:
         return "t and status_codes must be non-empty 1-D arrays"
     n, m = status.size, t.size
-    if arrays["plant"].shape == (n, 2):  # written before the plant had a drag: the paper's model, drag 0
+    if arrays["plant"].shape == (n, 2):  # a plant of eps and gravity only: the paper's model, drag 0
         arrays["plant"] = np.column_stack([arrays["plant"], np.zeros(n)])
-    shapes = {"states_all": (n, m, max(N_STATES, states.shape[-1]) if states.ndim == 3 else -1),
-              "inputs_all": (n, m, N_INPUTS), "metrics": (n, K.n_metrics(N_INPUTS, N_STATES)), "counts": (n, 3),
-              "end_times": (n,), "plant": (n, 3)}
+    shapes = {
+        "states_all": (n, m, max(N_STATES, states.shape[-1]) if states.ndim == 3 else -1),
+        "inputs_all": (n, m, N_INPUTS),
+        "metrics": (n, K.n_metrics(N_INPUTS, N_STATES)),
+        "counts": (n, 3),
+        "end_times": (n,),
+        "plant": (n, 3),
+    }
     for key, shape in shapes.items():
         if arrays[key].shape != shape:
             return f"{key} has shape {arrays[key].shape}, expected {shape} for {n} trajectories and {m} times"
@@ -153,7 +181,7 @@ def _inconsistent_meta(meta: dict, n: int, t, t_end, plant, n_controller_states:
     recorded = meta.get("plant")
     if isinstance(recorded, dict):
         for j, key in enumerate(("eps", "gravity", "drag")):
-            value = recorded.get(key, 0.0) if key == "drag" else recorded.get(key)  # drag: absent before it existed
+            value = recorded.get(key, 0.0) if key == "drag" else recorded.get(key)  # drag: absent means 0
             try:
                 same = np.array_equal(np.broadcast_to(np.asarray(value, dtype=float), n), plant[:, j])
             except (TypeError, ValueError):
@@ -163,8 +191,9 @@ def _inconsistent_meta(meta: dict, n: int, t, t_end, plant, n_controller_states:
     ctrl = meta.get("controller")
     name = ctrl.get("name") if isinstance(ctrl, dict) else None
     if isinstance(name, str) and name in REGISTRY and REGISTRY[name].n_states != n_controller_states:
-        return (f"its controller {name!r} has {REGISTRY[name].n_states} own states but the file holds "
-                f"{n_controller_states}")
+        return (
+            f"its controller {name!r} has {REGISTRY[name].n_states} own states but the file holds {n_controller_states}"
+        )
     return None
 
 
@@ -200,8 +229,9 @@ def load(cls, path):
                 missing = [k for k in (*_ARRAYS, "meta") if k not in data.files]
                 if missing:
                     raise PvtolInputError(f"{path} is not a pvtol result: missing {', '.join(missing)}")
-                check_memory(f"loading {path}", 2.0 * _declared_bytes(path, data),
-                             "load it on a machine with more memory")
+                check_memory(
+                    f"loading {path}", 2.0 * _declared_bytes(path, data), "load it on a machine with more memory"
+                )
                 arrays = {k: data[k] for k in _ARRAYS}
                 meta = json.loads(str(data["meta"]))
     except FileNotFoundError:

@@ -1,4 +1,4 @@
-"""A simulation's result in SI units, for a physical aircraft (:class:`pvtol.Aircraft`)."""
+"""A simulation's result in SI units, for a physical aircraft (`pvtol.Aircraft`)."""
 
 from __future__ import annotations
 
@@ -13,23 +13,34 @@ from ..model import N_STATES, STATE_NAMES
 from ..model.aircraft import INPUT_UNITS, STATE_UNITS, Aircraft
 
 #: columns of SIResult.to_csv: name [unit]
-CSV_COLUMNS = (("t", "s"),) + tuple(zip(STATE_NAMES, STATE_UNITS)) + (("thrust", "N"), ("moment", "N m"),
-                                                                    ("F1", "N"))
+CSV_COLUMNS = (("t", "s"),) + tuple(zip(STATE_NAMES, STATE_UNITS)) + (("thrust", "N"), ("moment", "N m"), ("F1", "N"))
 #: relative difference allowed between the simulated plant and the aircraft's (rounding of the map)
 PLANT_RTOL = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
 class SIResult:
-    """A :class:`pvtol.SimulationResult` converted to SI by an :class:`pvtol.Aircraft`.
-
-    t [s] (M,); states (x [m], y [m], θ [rad], ẋ [m/s], ẏ [m/s], θ̇ [rad/s]), (M, 6) or (N, M, 6);
-    inputs (thrust F2 [N], rolling moment τ = r F1 [N m]), (M, 2) or (N, M, 2);
-    lateral_force F1 [N], (M,) or (N, M) (python-control's first input; 0 when r = inf);
-    t_end [s]; result: the normalized result it was made from; aircraft.
+    """A `pvtol.SimulationResult` converted to SI by a `pvtol.Aircraft`.
 
     Made by SimulationResult.to_si(aircraft); its methods raise PvtolInputError for bad arguments
     (an unwritable path).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The output times [s], (M,).
+    states : numpy.ndarray
+        x [m], y [m], θ [rad], ẋ [m/s], ẏ [m/s], θ̇ [rad/s]; (M, 6) or (N, M, 6).
+    inputs : numpy.ndarray
+        Thrust F2 [N] and rolling moment τ = r F1 [N m]; (M, 2) or (N, M, 2).
+    lateral_force : numpy.ndarray
+        F1 [N], (M,) or (N, M) (python-control's first input; 0 when r = inf).
+    t_end : numpy.ndarray or float
+        When each trajectory ended [s].
+    aircraft : pvtol.Aircraft
+        The aircraft of the conversion.
+    result : SimulationResult
+        The normalized result it was made from.
     """
 
     t: np.ndarray
@@ -41,12 +52,34 @@ class SIResult:
     result: object
 
     @classmethod
-    def of(cls, result, aircraft: Aircraft | None = None) -> "SIResult":
+    def of(cls, result, aircraft: Aircraft | None = None) -> SIResult:
+        """The SI form of a normalized result (what ``result.to_si(aircraft)`` returns).
+
+        Parameters
+        ----------
+        result : SimulationResult
+            A result simulated for the aircraft (``**aircraft.plant_kwargs()``).
+        aircraft : pvtol.Aircraft, optional
+            The aircraft; default: the one the result records in its meta.
+
+        Returns
+        -------
+        SIResult
+            The result's times, states, inputs, lateral force and end times in SI units.
+
+        Raises
+        ------
+        PvtolInputError
+            If no aircraft is given and the result records none, for an aircraft that is not a
+            `pvtol.Aircraft`, or if a trajectory's plant (eps, gravity, drag) is not the aircraft's.
+        """
         if aircraft is None:
             recorded = result.meta.get("aircraft")
             if recorded is None:
-                raise PvtolInputError("aircraft: this result records no aircraft; pass one, e.g. "
-                                      "result.to_si(pvtol.Aircraft(m=4, J=0.0475, r=0.25))")
+                raise PvtolInputError(
+                    "aircraft: this result records no aircraft; pass one, e.g. "
+                    "result.to_si(pvtol.Aircraft(m=4, J=0.0475, r=0.25))"
+                )
             aircraft = Aircraft.from_dict(recorded)
         if not isinstance(aircraft, Aircraft):
             raise PvtolInputError(f"aircraft must be pvtol.Aircraft, got {type(aircraft).__name__}")
@@ -57,12 +90,19 @@ class SIResult:
             raise PvtolInputError(
                 f"aircraft: trajectory {i} was simulated with eps {plant[i, 0]:.6g}, gravity {plant[i, 1]:.6g}, "
                 f"drag {plant[i, 2]:.6g}, but aircraft {aircraft._describe()} is eps {want[0]:.6g}, gravity 1, drag "
-                f"{want[2]:.6g}: simulate with **aircraft.plant_kwargs() (or pass the aircraft it was simulated for)")
+                f"{want[2]:.6g}: simulate with **aircraft.plant_kwargs() (or pass the aircraft it was simulated for)"
+            )
         # scaled directly (not through the validating conversions): samples after a trajectory's end are NaN
         u = result.inputs
-        return cls(t=result.t * aircraft.time_unit, states=result.states * aircraft.state_scale,
-                   inputs=u * aircraft.input_scale, lateral_force=u[..., 1] * (aircraft.moment_unit / aircraft.r),
-                   t_end=result.t_end * aircraft.time_unit, aircraft=aircraft, result=result)
+        return cls(
+            t=result.t * aircraft.time_unit,
+            states=result.states * aircraft.state_scale,
+            inputs=u * aircraft.input_scale,
+            lateral_force=u[..., 1] * (aircraft.moment_unit / aircraft.r),
+            t_end=result.t_end * aircraft.time_unit,
+            aircraft=aircraft,
+            result=result,
+        )
 
     @property
     def single(self) -> bool:
@@ -77,8 +117,7 @@ class SIResult:
         the target, the peaks of the applied thrust and rolling moment (over the integrator's
         steps and the output times, as SimulationResult.summary)."""
         res = self.result
-        counts = (res.status_names if res.single else
-                  ", ".join(f"{k} {v}" for k, v in res.status_counts().items() if v))
+        counts = res.status_names if res.single else ", ".join(f"{k} {v}" for k, v in res.status_counts().items() if v)
 
         def worst(reduce, values):
             v = np.asarray(values, dtype=float).ravel()
@@ -88,11 +127,13 @@ class SIResult:
         final = np.array([_last_finite(row) for row in self.states.reshape(-1, self.t.size, N_STATES)])
         dist = np.hypot(final[:, 0] - self._target[0], final[:, 1] - self._target[1])
         res, ac = self.result, self.aircraft
-        return (f"{counts}; aircraft {ac._describe()} (eps {ac.eps:.4g}, T {ac.time_unit:.4g} s); "
-                f"ended at {worst(np.max, self.t_end):.4g} s; final distance to target {worst(np.max, dist):.3g} m; "
-                f"peak thrust {worst(np.max, res.peak_u1) * ac.weight:.4g} N, "
-                f"min thrust {worst(np.min, res.min_u1) * ac.weight:.4g} N, "
-                f"peak |moment| {worst(np.max, res.peak_u2) * ac.moment_unit:.4g} N m")
+        return (
+            f"{counts}; aircraft {ac._describe()} (eps {ac.eps:.4g}, T {ac.time_unit:.4g} s); "
+            f"ended at {worst(np.max, self.t_end):.4g} s; final distance to target {worst(np.max, dist):.3g} m; "
+            f"peak thrust {worst(np.max, res.peak_u1) * ac.weight:.4g} N, "
+            f"min thrust {worst(np.min, res.min_u1) * ac.weight:.4g} N, "
+            f"peak |moment| {worst(np.max, res.peak_u2) * ac.moment_unit:.4g} N m"
+        )
 
     @property
     def _target(self) -> np.ndarray:
@@ -107,8 +148,24 @@ class SIResult:
 
     # -- files
     def to_csv(self, path) -> Path:
-        """CSV with header ``t [s],x [m],...,thrust [N],moment [N m],F1 [N]`` (a batch: a leading
-        ``trajectory`` column)."""
+        """Write a CSV with header ``t [s],x [m],...,thrust [N],moment [N m],F1 [N]`` (a batch: a
+        leading ``trajectory`` column).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write, in an existing folder.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written (whole or not at all, see `pvtol.simulation.atomic_write`).
+
+        Raises
+        ------
+        PvtolInputError
+            For a path that cannot be written.
+        """
         from .result import atomic_write
 
         n, m = len(self.result), self.t.size
@@ -122,26 +179,54 @@ class SIResult:
             table = np.concatenate([np.broadcast_to(np.arange(n)[:, None, None], (n, m, 1)), table], axis=-1)
             header, fmt = ["trajectory"] + header, ["%d"] + fmt
         table = table.reshape(n * m, -1)
-        return atomic_write(path, lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(header),
-                                                         comments="", fmt=fmt))
+        return atomic_write(
+            path, lambda tmp: np.savetxt(tmp, table, delimiter=",", header=",".join(header), comments="", fmt=fmt)
+        )
 
     def save(self, path) -> Path:
-        """An .npz that is the normalized result (``SimulationResult.load`` reads it, and its
+        """Write an .npz that is the normalized result (``SimulationResult.load`` reads it, and its
         ``to_si()`` finds the aircraft in it) plus the SI arrays ``si_t``, ``si_states``,
-        ``si_inputs``, ``si_lateral_force``, their units in the metadata's ``si_units``."""
+        ``si_inputs``, ``si_lateral_force``, their units in the metadata's ``si_units``.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            A file name ending in .npz, in an existing folder.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written (whole or not at all, see `pvtol.simulation.atomic_write`).
+
+        Raises
+        ------
+        PvtolInputError
+            For another suffix or a path that cannot be written.
+        """
         from .result import _ARRAYS, atomic_write
 
         path = file_path("path", path)
         if path.suffix.lower() != ".npz":
             raise PvtolInputError(f"save() writes .npz files; got {path.name!r}")
         res = self.result
-        meta = {**res.meta, "single": res.single, "aircraft": self.aircraft.to_dict(),
-                "si_units": {"si_t": "s", "si_states": list(STATE_UNITS),
-                             "si_inputs": [f"thrust [{INPUT_UNITS[0]}]", f"rolling moment [{INPUT_UNITS[1]}]"],
-                             "si_lateral_force": "N"}}
+        meta = {
+            **res.meta,
+            "single": res.single,
+            "aircraft": self.aircraft.to_dict(),
+            "si_units": {
+                "si_t": "s",
+                "si_states": list(STATE_UNITS),
+                "si_inputs": [f"thrust [{INPUT_UNITS[0]}]", f"rolling moment [{INPUT_UNITS[1]}]"],
+                "si_lateral_force": "N",
+            },
+        }
         arrays = {name: getattr(res, name) for name in _ARRAYS}
-        si = {"si_t": self.t, "si_states": self.states, "si_inputs": self.inputs,
-              "si_lateral_force": self.lateral_force}
+        si = {
+            "si_t": self.t,
+            "si_states": self.states,
+            "si_inputs": self.inputs,
+            "si_lateral_force": self.lateral_force,
+        }
         text = json.dumps(meta)  # as SimulationResult.save: ±inf bounds are written as JSON's Infinity
 
         def write(tmp):

@@ -44,13 +44,15 @@ def one_axes(ax, *, figsize, name: str = "ax"):
         fig, axes = new_axes(1, 1, figsize=figsize)
         return fig, axes[0, 0], True
     if not _is_axes(ax):
-        raise PvtolInputError(f"{name}: need a matplotlib Axes (e.g. from plt.subplots()) or None; "
-                              f"got {type(ax).__name__}")
+        raise PvtolInputError(
+            f"{name}: need a matplotlib Axes (e.g. from plt.subplots()) or None; got {type(ax).__name__}"
+        )
     return _root(ax), ax, False
 
 
-def panel_axes(axes, n: int, *, nrows: int, ncols: int, figsize, what: str, column_major: bool = False,
-               name: str = "axes", **kw):
+def panel_axes(
+    axes, n: int, *, nrows: int, ncols: int, figsize, what: str, column_major: bool = False, name: str = "axes", **kw
+):
     """(figure, the n Axes in panel order, owned).
 
     Without ``axes``: a new pyplot figure with an (nrows, ncols) grid; panel k sits at row-major

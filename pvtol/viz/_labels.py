@@ -166,8 +166,9 @@ def label(name: str, units: str = "normalized", *, prefix: str = "", suffix: str
 
     q, u = _quantity(name), unit(name, units)
     if u is None:
-        raise PvtolInputError(f"name: {name!r} ({q.words}) has no single unit in units={units!r}; "
-                              f"plot it in normalized units")
+        raise PvtolInputError(
+            f"name: {name!r} ({q.words}) has no single unit in units={units!r}; plot it in normalized units"
+        )
     return f"{prefix}{q.text}{suffix}" + (f" [{u}]" if u else "")
 
 

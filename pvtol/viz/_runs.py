@@ -26,9 +26,9 @@ class Run:
 
     label: str
     result: SimulationResult
-    t: np.ndarray        # (K,) times of the finite samples
-    states: np.ndarray   # (K, 6)
-    inputs: np.ndarray   # (K, 2), NaN where the applied input is not known
+    t: np.ndarray  # (K,) times of the finite samples
+    states: np.ndarray  # (K, 6)
+    inputs: np.ndarray  # (K, 2), NaN where the applied input is not known
     controller: str
     eps: float
     status: str
@@ -76,15 +76,17 @@ def runs(results, labels=None) -> list[Run]:
     elif isinstance(results, Sequence) and not isinstance(results, (str, bytes)):
         items = [(None, r) for r in results]
     else:
-        raise PvtolInputError(f"results must be a SimulationResult, a sequence or a mapping of them; got "
-                              f"{_show(results)}")
+        raise PvtolInputError(
+            f"results must be a SimulationResult, a sequence or a mapping of them; got {_show(results)}"
+        )
     flat = []
     for key, r in items:
         if not isinstance(r, SimulationResult):
             raise PvtolInputError(f"results must hold SimulationResult objects; got {_show(r)}")
         if len(flat) + len(r) > MAX_RUNS:
-            raise PvtolInputError(f"results: more than {MAX_RUNS} trajectories to draw; pick some with "
-                                  f"result.trajectory(i)")
+            raise PvtolInputError(
+                f"results: more than {MAX_RUNS} trajectories to draw; pick some with result.trajectory(i)"
+            )
         flat.extend((key, s) for s in ([r] if r.single else [r.trajectory(i) for i in range(len(r))]))
     if not flat:
         raise PvtolInputError("results is empty; give at least one SimulationResult")
@@ -113,7 +115,8 @@ def common_title(rs: list[Run]) -> str:
     """What every run shares (controller, ε), for a title: 'paper law, ε = 0.3', 'paper law', ''."""
     names, eps = {r.controller for r in rs}, {r.eps for r in rs}
     parts = ([f"{next(iter(names))} law"] if len(names) == 1 else []) + (
-        [f"ε = {next(iter(eps)):g}"] if len(eps) == 1 else [])
+        [f"ε = {next(iter(eps)):g}"] if len(eps) == 1 else []
+    )
     return ", ".join(parts)
 
 

@@ -28,9 +28,14 @@ def _view(si: SIResult) -> SimulationResult:
     meta = dict(res.meta, units="si")
     if isinstance(ctrl, dict):
         meta["controller"] = dict(ctrl, target=tuple(float(v) for v in si._target))
-    return replace(res, t=np.asarray(si.t, dtype=float), states_all=states,
-                   inputs_all=np.reshape(np.asarray(si.inputs, dtype=float), res.inputs_all.shape),
-                   end_times=np.reshape(np.asarray(si.t_end, dtype=float), res.end_times.shape), meta=meta)
+    return replace(
+        res,
+        t=np.asarray(si.t, dtype=float),
+        states_all=states,
+        inputs_all=np.reshape(np.asarray(si.inputs, dtype=float), res.inputs_all.shape),
+        end_times=np.reshape(np.asarray(si.t_end, dtype=float), res.end_times.shape),
+        meta=meta,
+    )
 
 
 def drawable(results):
@@ -46,8 +51,10 @@ def drawable(results):
     else:
         return results, "normalized"
     if kinds == {True, False}:
-        raise PvtolInputError("results: SI results (res.to_si(aircraft)) and normalized ones cannot share a figure; "
-                              "convert them all with to_si, or none")
+        raise PvtolInputError(
+            "results: SI results (res.to_si(aircraft)) and normalized ones cannot share a figure; "
+            "convert them all with to_si, or none"
+        )
     return converted, "si" if kinds == {True} else "normalized"
 
 

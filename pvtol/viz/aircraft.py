@@ -87,8 +87,17 @@ class AircraftDrawing:
         For a size or scale that is not a finite positive number.
     """
 
-    def __init__(self, ax, *, size: float = 1.0, color=None, label: str | None = None,
-                 thrust_scale: float | None = None, moment_scale: float | None = None, zorder: float = 3.0):
+    def __init__(
+        self,
+        ax,
+        *,
+        size: float = 1.0,
+        color=None,
+        label: str | None = None,
+        thrust_scale: float | None = None,
+        moment_scale: float | None = None,
+        zorder: float = 3.0,
+    ):
         from matplotlib.axes import Axes
         from matplotlib.patches import Polygon
 
@@ -96,18 +105,22 @@ class AircraftDrawing:
             raise PvtolInputError(f"ax must be a matplotlib Axes, got {_show(ax)}")
         self.ax = ax
         self.size = finite_float("size", size, positive=True)
-        self.thrust_scale = self.size if thrust_scale is None else finite_float("thrust_scale", thrust_scale,
-                                                                                  nonnegative=True)
-        self.moment_scale = math.pi / 4 if moment_scale is None else finite_float("moment_scale", moment_scale,
-                                                                                  nonnegative=True)
+        self.thrust_scale = (
+            self.size if thrust_scale is None else finite_float("thrust_scale", thrust_scale, nonnegative=True)
+        )
+        self.moment_scale = (
+            math.pi / 4 if moment_scale is None else finite_float("moment_scale", moment_scale, nonnegative=True)
+        )
         z = finite_float("zorder", zorder)
         kw = {} if color is None else {"color": color}
         (self.wing,) = ax.plot([], [], linewidth=2.5, solid_capstyle="round", label=label, zorder=z, **kw)
         self.color = self.wing.get_color()
         patch = {"closed": True, "facecolor": self.color, "edgecolor": self.color, "zorder": z}
         self.fuselage = ax.add_patch(Polygon(np.zeros((3, 2)), **patch))
-        self.fans = [ax.add_patch(Polygon(np.zeros((4, 2)), **{**patch, "facecolor": "white", "linewidth": 1.5}))
-                     for _ in range(2)]
+        self.fans = [
+            ax.add_patch(Polygon(np.zeros((4, 2)), **{**patch, "facecolor": "white", "linewidth": 1.5}))
+            for _ in range(2)
+        ]
         (self.thrust,) = ax.plot([], [], color=self.color, linewidth=1.8, zorder=z + 0.1)
         self.thrust_head = ax.add_patch(Polygon(np.zeros((3, 2)), **{**patch, "zorder": z + 0.1}))
         (self.moment,) = ax.plot([], [], color=self.color, linewidth=1.2, linestyle="-", zorder=z + 0.1, alpha=0.8)
@@ -186,8 +199,9 @@ class AircraftDrawing:
         length = float(np.hypot(*vector))
         head = min(HEAD_LENGTH * self.size, 0.5 * length)
         direction = vector / length
-        self.thrust.set_data([centre[0], tip[0] - 0.5 * head * direction[0]],
-                             [centre[1], tip[1] - 0.5 * head * direction[1]])
+        self.thrust.set_data(
+            [centre[0], tip[0] - 0.5 * head * direction[0]], [centre[1], tip[1] - 0.5 * head * direction[1]]
+        )
         self.thrust_head.set_xy(_head(tip, direction, head))
         self.thrust.set_visible(True)
         self.thrust_head.set_visible(True)
@@ -208,8 +222,9 @@ class AircraftDrawing:
         end = phi[-1]
         tangent = math.copysign(1.0, sweep) * np.array([-math.sin(end), math.cos(end)])
         tip = centre + r * np.array([math.cos(end), math.sin(end)])
-        self.moment_head.set_xy(_head(tip + 0.5 * HEAD_LENGTH * self.size * tangent, tangent,
-                                      min(HEAD_LENGTH * self.size, r * abs(sweep))))
+        self.moment_head.set_xy(
+            _head(tip + 0.5 * HEAD_LENGTH * self.size * tangent, tangent, min(HEAD_LENGTH * self.size, r * abs(sweep)))
+        )
         self.moment.set_visible(True)
         self.moment_head.set_visible(True)
         self.moment_sweep = sweep

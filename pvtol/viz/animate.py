@@ -48,11 +48,15 @@ def check_format(suffix: str) -> str:
 
     suffix = str(suffix).lower()
     if suffix not in ANIMATION_FORMATS:
-        raise PvtolInputError(f"cannot tell the animation format of a file ending in {_show(suffix)}; give a "
-                              f"name ending in {', '.join(ANIMATION_FORMATS)}")
+        raise PvtolInputError(
+            f"cannot tell the animation format of a file ending in {_show(suffix)}; give a "
+            f"name ending in {', '.join(ANIMATION_FORMATS)}"
+        )
     if suffix == ".mp4" and not manim.writers.is_available("ffmpeg"):
-        raise PvtolInputError("cannot write .mp4: matplotlib finds no ffmpeg on this machine; install ffmpeg, or "
-                              "write a .gif or an .html instead")
+        raise PvtolInputError(
+            "cannot write .mp4: matplotlib finds no ffmpeg on this machine; install ffmpeg, or "
+            "write a .gif or an .html instead"
+        )
     return suffix
 
 
@@ -60,8 +64,9 @@ def check_dpi(dpi) -> float:
     """A resolution in DPI_RANGE (dots per inch of the frames)."""
     dpi = finite_float("dpi", dpi, positive=True)
     if not DPI_RANGE[0] <= dpi <= DPI_RANGE[1]:
-        raise PvtolInputError(f"{label('dpi')} must be in [{DPI_RANGE[0]:g}, {DPI_RANGE[1]:g}] (dots per inch of the "
-                              f"frames), got {dpi:g}")
+        raise PvtolInputError(
+            f"{label('dpi')} must be in [{DPI_RANGE[0]:g}, {DPI_RANGE[1]:g}] (dots per inch of the frames), got {dpi:g}"
+        )
     return dpi
 
 
@@ -148,10 +153,24 @@ class Animation:
             trail_lines = LineCollection([], colors=color, linewidths=1.5, zorder=2, capstyle="round")
             ax.add_collection(trail_lines)
             self.trails.append(trail_lines)
-            self.drawings.append(AircraftDrawing(ax, size=size, color=color, label=run.label,
-                                                 thrust_scale=thrust, moment_scale=moment, zorder=3))
-            self.notes.append(ax.text(0, 0, run.status.replace("_", " "), color=color, fontsize="small",
-                                      ha="left", va="bottom", visible=False, zorder=4))
+            self.drawings.append(
+                AircraftDrawing(
+                    ax, size=size, color=color, label=run.label, thrust_scale=thrust, moment_scale=moment, zorder=3
+                )
+            )
+            self.notes.append(
+                ax.text(
+                    0,
+                    0,
+                    run.status.replace("_", " "),
+                    color=color,
+                    fontsize="small",
+                    ha="left",
+                    va="bottom",
+                    visible=False,
+                    zorder=4,
+                )
+            )
         self.draw_frame(0)
         self._animation = None
 
@@ -162,8 +181,15 @@ class Animation:
         from matplotlib.animation import FuncAnimation
 
         if self._animation is None:
-            self._animation = FuncAnimation(self.figure, self.draw_frame, frames=self.n_frames, init_func=lambda: [],
-                                            interval=1000.0 / self.fps, blit=False, repeat=True)
+            self._animation = FuncAnimation(
+                self.figure,
+                self.draw_frame,
+                frames=self.n_frames,
+                init_func=lambda: [],
+                interval=1000.0 / self.fps,
+                blit=False,
+                repeat=True,
+            )
         return self._animation
 
     @property
@@ -203,7 +229,7 @@ class Animation:
             note.set_visible(ended and self.runs[i].status != "finished")
             note.set_position((s[0] + drawing.size, s[1] + 0.5 * drawing.size))
             # the trail: the path over the last `trail` time units, fading with age
-            xy = self.frame_states[i, first:k + 1, :2]
+            xy = self.frame_states[i, first : k + 1, :2]
             if self.trail > 0 and len(xy) > 1:
                 age = t - self.times[first:k]  # the age of each segment's start
                 alpha = np.ones_like(age) if math.isinf(self.trail) else np.clip(1.0 - age / self.trail, 0.0, 1.0)
@@ -300,8 +326,10 @@ class Animation:
         return self.to_html()
 
     def __repr__(self) -> str:
-        return (f"<pvtol Animation: {len(self.runs)} run(s), {self.n_frames} frames at {self.fps:g} fps, "
-                f"t = {self.times[0]:g} ... {self.times[-1]:g}, speed {self.speed:.3g}>")
+        return (
+            f"<pvtol Animation: {len(self.runs)} run(s), {self.n_frames} frames at {self.fps:g} fps, "
+            f"t = {self.times[0]:g} ... {self.times[-1]:g}, speed {self.speed:.3g}>"
+        )
 
 
 def _axes_arg(ax, layout: str, n: int):
@@ -321,10 +349,25 @@ def _axes_arg(ax, layout: str, n: int):
     return many
 
 
-def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0, speed: float = 1.0,
-            trail: float = 3.0, max_frames: int = DEFAULT_MAX_FRAMES, t_start: float | None = None,
-            t_stop: float | None = None, size: float | None = None, inputs: bool = True, title: str | None = None,
-            xlim=None, ylim=None, ax=None, figsize=None) -> Animation:
+def animate(
+    results,
+    *,
+    labels=None,
+    layout: str = "overlay",
+    fps: float = 25.0,
+    speed: float = 1.0,
+    trail: float = 3.0,
+    max_frames: int = DEFAULT_MAX_FRAMES,
+    t_start: float | None = None,
+    t_stop: float | None = None,
+    size: float | None = None,
+    inputs: bool = True,
+    title: str | None = None,
+    xlim=None,
+    ylim=None,
+    ax=None,
+    figsize=None,
+) -> Animation:
     """Animate one or more runs of the aircraft.
 
     Parameters
@@ -407,10 +450,13 @@ def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0,
             width = 5.0 if n_axes == 1 else 3.2  # inches per Axes, with its labels
             ratio = min(max((ylim[1] - ylim[0]) / (xlim[1] - xlim[0]), 0.35), 1.6)
             legend = 0.35 if layout == "overlay" and len(rs) > 1 else 0.0
-            figsize = (width * ncols, ((width - 0.7) * ratio + 0.55 + 0.25 * (layout != "overlay")) * nrows
-                       + 0.45 + legend)
-        fig, grid = plt.subplots(nrows, ncols, figsize=figsize, squeeze=False, sharex=True, sharey=True,
-                                 layout="constrained")
+            figsize = (
+                width * ncols,
+                ((width - 0.7) * ratio + 0.55 + 0.25 * (layout != "overlay")) * nrows + 0.45 + legend,
+            )
+        fig, grid = plt.subplots(
+            nrows, ncols, figsize=figsize, squeeze=False, sharex=True, sharey=True, layout="constrained"
+        )
         plt.close(fig)  # pyplot-made but not kept: a notebook shows the animation only, once
         flat = list(grid.flat)
         for extra in flat[n_axes:]:
@@ -437,13 +483,25 @@ def animate(results, *, labels=None, layout: str = "overlay", fps: float = 25.0,
     fixed = common_title(rs) if title is None else str(title)
 
     title_artist = fig.suptitle("") if (layout == "side-by-side" or ax is None) else used[0].set_title("")
-    anim = Animation(fig, run_axes, rs, times, fps=fps, speed=speed, trail=trail, inputs=inputs, title=fixed,
-                     title_artist=title_artist, size=size)
+    anim = Animation(
+        fig,
+        run_axes,
+        rs,
+        times,
+        fps=fps,
+        speed=speed,
+        trail=trail,
+        inputs=inputs,
+        title=fixed,
+        title_artist=title_artist,
+        size=size,
+    )
     if layout == "overlay" and len(rs) > 1:
         handles, names = [d.wing for d in anim.drawings], [r.label for r in rs]
         if ax is None:
-            fig.legend(handles, names, loc="outside lower center", ncols=min(len(rs), 4), frameon=False,
-                       fontsize="small")
+            fig.legend(
+                handles, names, loc="outside lower center", ncols=min(len(rs), 4), frameon=False, fontsize="small"
+            )
         else:
             used[0].legend(handles, names, loc="upper right", fontsize="small")
     return anim

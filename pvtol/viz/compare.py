@@ -26,15 +26,19 @@ from ._labels import label, symbol
 from .roa import OKABE_ITO
 
 #: the metrics drawn: (table key, axis label, scale kind: "fraction", "time" or "unbounded")
-BAR_METRICS = (("converged_fraction", label("converged_fraction", suffix=" (sample)"), "fraction"),
-               ("roa_converged_fraction", label("converged_fraction", suffix=" (ROA slice)"), "fraction"),
-               ("settling_median", label("settling_time", prefix="median "), "time"),
-               ("peak_u1", label("peak_u1", prefix="worst "), "unbounded"),
-               ("peak_u2", label("peak_u2", prefix="worst "), "unbounded"),
-               ("effort_median", label("effort", prefix="median "), "unbounded"))
+BAR_METRICS = (
+    ("converged_fraction", label("converged_fraction", suffix=" (sample)"), "fraction"),
+    ("roa_converged_fraction", label("converged_fraction", suffix=" (ROA slice)"), "fraction"),
+    ("settling_median", label("settling_time", prefix="median "), "time"),
+    ("peak_u1", label("peak_u1", prefix="worst "), "unbounded"),
+    ("peak_u2", label("peak_u2", prefix="worst "), "unbounded"),
+    ("effort_median", label("effort", prefix="median "), "unbounded"),
+)
 #: bar colours, one per controller (Okabe–Ito, colour-blind safe), repeated beyond eight
-BAR_COLORS = tuple(OKABE_ITO[c] for c in ("blue", "orange", "bluish green", "vermillion", "reddish purple",
-                                          "sky blue", "yellow", "black"))
+BAR_COLORS = tuple(
+    OKABE_ITO[c]
+    for c in ("blue", "orange", "bluish green", "vermillion", "reddish purple", "sky blue", "yellow", "black")
+)
 #: the box behind a written value (readable on a hatched bar)
 _BOX = dict(boxstyle="round,pad=0.15", facecolor="white", edgecolor="none", alpha=0.85)
 #: gid of the markers of values beyond the axis, and of NaN values
@@ -84,20 +88,45 @@ def _bars(ax, xs, values, width, *, color, name, scale, lo, hi) -> None:
     values = np.asarray(values, dtype=float)
     clipped = np.clip(np.nan_to_num(values, nan=bottom, posinf=hi, neginf=lo), lo, hi)
     beyond = np.isfinite(values) & ((values > hi) | (values < lo)) | np.isinf(values)
-    bars = ax.bar(xs, clipped - bottom, width, bottom=bottom, color=color, label=name, edgecolor="0.25",
-                  linewidth=0.3)
+    bars = ax.bar(xs, clipped - bottom, width, bottom=bottom, color=color, label=name, edgecolor="0.25", linewidth=0.3)
     for bar, x, v, out in zip(bars, xs, values, beyond):
         if math.isnan(v):
             ax.plot([x], [lo], marker="x", color="k", markersize=5, linestyle="none", clip_on=False, gid=NO_VALUE)
-            ax.annotate("NaN", (x, lo), xytext=(0, 5), textcoords="offset points", rotation=90, ha="center",
-                        va="bottom", fontsize=6, bbox=_BOX)
+            ax.annotate(
+                "NaN",
+                (x, lo),
+                xytext=(0, 5),
+                textcoords="offset points",
+                rotation=90,
+                ha="center",
+                va="bottom",
+                fontsize=6,
+                bbox=_BOX,
+            )
         elif out:
             bar.set_hatch("///")
             edge = hi if v > hi else lo
-            ax.plot([x], [edge], marker="^" if v > hi else "v", color="k", markersize=5, linestyle="none",
-                    clip_on=False, gid=BEYOND)
-            ax.annotate(_text(v), (x, edge), xytext=(0, -6 if v > hi else 6), textcoords="offset points",
-                        rotation=90, ha="center", va="top" if v > hi else "bottom", fontsize=6, bbox=_BOX)
+            ax.plot(
+                [x],
+                [edge],
+                marker="^" if v > hi else "v",
+                color="k",
+                markersize=5,
+                linestyle="none",
+                clip_on=False,
+                gid=BEYOND,
+            )
+            ax.annotate(
+                _text(v),
+                (x, edge),
+                xytext=(0, -6 if v > hi else 6),
+                textcoords="offset points",
+                rotation=90,
+                ha="center",
+                va="top" if v > hi else "bottom",
+                fontsize=6,
+                bbox=_BOX,
+            )
 
 
 def plot_comparison(comparison, *, figsize=(12.0, 10.0), axes=None):
@@ -105,8 +134,9 @@ def plot_comparison(comparison, *, figsize=(12.0, 10.0), axes=None):
     six Axes in BAR_METRICS order. Scales as the module's docstring says. Returns the Figure."""
     from matplotlib.lines import Line2D
 
-    fig, cells, owned = _figure.panel_axes(axes, len(BAR_METRICS), nrows=3, ncols=2, figsize=figsize,
-                                           what=", ".join(m for m, _, _ in BAR_METRICS))
+    fig, cells, owned = _figure.panel_axes(
+        axes, len(BAR_METRICS), nrows=3, ncols=2, figsize=figsize, what=", ".join(m for m, _, _ in BAR_METRICS)
+    )
     n_c, n_k = len(comparison.controllers), len(comparison.cases)
     width = 0.8 / n_c
     x = np.arange(n_k)
@@ -118,8 +148,17 @@ def plot_comparison(comparison, *, figsize=(12.0, 10.0), axes=None):
         scale, lo, hi = axis_limits(values, kind, reference)
         ax.set_yscale(scale)
         for i, name in enumerate(comparison.controllers):
-            _bars(ax, x + (i - (n_c - 1) / 2) * width, values[i], width, color=BAR_COLORS[i % len(BAR_COLORS)],
-                  name=name, scale=scale, lo=lo, hi=hi)
+            _bars(
+                ax,
+                x + (i - (n_c - 1) / 2) * width,
+                values[i],
+                width,
+                color=BAR_COLORS[i % len(BAR_COLORS)],
+                name=name,
+                scale=scale,
+                lo=lo,
+                hi=hi,
+            )
         ax.set_ylim(lo, hi)
         marked |= {line.get_gid() for line in ax.lines}
         ax.set_xticks(x, [case_label(c) for c in comparison.cases], rotation=30, ha="right", fontsize=8)
@@ -134,8 +173,13 @@ def plot_comparison(comparison, *, figsize=(12.0, 10.0), axes=None):
         handles.append(Line2D([], [], marker="x", label="NaN (no value)", **style))
     labels = [h.get_label() for h in handles]
     _figure.legend_below(fig, cells[0], handles, labels, owned=owned, ncols=min(len(handles), 5))
-    _figure.title(fig, cells[0], f"Controllers on one suite: {comparison.n_sample} sampled states, "
-                                 f"{comparison.roa_resolution}×{comparison.roa_resolution} ROA slice", owned)
+    _figure.title(
+        fig,
+        cells[0],
+        f"Controllers on one suite: {comparison.n_sample} sampled states, "
+        f"{comparison.roa_resolution}×{comparison.roa_resolution} ROA slice",
+        owned,
+    )
     return fig
 
 

@@ -27,8 +27,19 @@ def _limits(name: str, value):
     return lo, hi
 
 
-def plot_path(results, *, ax=None, labels=None, every: float | None = None, size: float | None = None,
-              inputs: bool = True, title: str | None = None, xlim=None, ylim=None, legend: bool = True):
+def plot_path(
+    results,
+    *,
+    ax=None,
+    labels=None,
+    every: float | None = None,
+    size: float | None = None,
+    inputs: bool = True,
+    title: str | None = None,
+    xlim=None,
+    ylim=None,
+    legend: bool = True,
+):
     """The path (x(t), y(t)) of each run, the aircraft drawn along it, start and end marked.
 
     Parameters
@@ -103,8 +114,9 @@ def plot_path(results, *, ax=None, labels=None, every: float | None = None, size
             instants = t0 + every * np.arange(math.floor((run.t_last - t0) / every * (1 + 1e-12)) + 1)
         states, u, _ = interpolate(run, instants)
         for s, uk in zip(states, u):
-            drawing = AircraftDrawing(ax, size=size, color=color, thrust_scale=thrust_scale,
-                                      moment_scale=moment_scale, zorder=3)
+            drawing = AircraftDrawing(
+                ax, size=size, color=color, thrust_scale=thrust_scale, moment_scale=moment_scale, zorder=3
+            )
             drawing.update(s[0], s[1], s[2], *(uk if inputs else (None, None)))
         ax.plot(*run.states[0, :2], "o", color=color, markersize=6, zorder=4)
         ax.plot(*run.states[-1, :2], "s", color=color, markersize=6, zorder=4, markerfacecolor="white")
@@ -129,4 +141,3 @@ def plot_path(results, *, ax=None, labels=None, every: float | None = None, size
     if legend and len(rs) > 1:
         ax.legend(loc="best", fontsize="small")
     return fig
-

@@ -49,11 +49,17 @@ def _series(results, labels) -> tuple[list[tuple[str, SimulationResult]], str]:
         if labels is not None:
             raise PvtolInputError("labels: give labels either as the mapping's keys or as labels=, not both")
     else:
-        seq = [results] if isinstance(results, SimulationResult) else list(results) \
-            if isinstance(results, Sequence) else None
+        seq = (
+            [results]
+            if isinstance(results, SimulationResult)
+            else list(results)
+            if isinstance(results, Sequence)
+            else None
+        )
         if seq is None:
-            raise PvtolInputError(f"results must be a SimulationResult, a sequence or a mapping of them; "
-                                  f"got {type(results).__name__}")
+            raise PvtolInputError(
+                f"results must be a SimulationResult, a sequence or a mapping of them; got {type(results).__name__}"
+            )
         items = [(None, r) for r in seq]
     flat = []
     for key, r in items:
@@ -76,8 +82,10 @@ def _reference_lines(ax, name: str) -> None:
     """The reference lines of quantity ``name`` (REFERENCE_LINES), thin and dashed, with a small
     legend of their own in the panel (each set labelled once)."""
     refs = REFERENCE_LINES.get(name, ())
-    lines = [ax.axhline(y, label=text if text else "_nolegend_", gid=f"reference:{name}", **REFERENCE_STYLE)
-             for y, text in refs]
+    lines = [
+        ax.axhline(y, label=text if text else "_nolegend_", gid=f"reference:{name}", **REFERENCE_STYLE)
+        for y, text in refs
+    ]
     labelled = [line for line in lines if not line.get_label().startswith("_")]
     if labelled:
         ax.legend(handles=labelled, fontsize=7, loc="best", framealpha=0.8)
@@ -118,8 +126,17 @@ def _keep_in_scale(ax, name: str, tame: list, wild: list) -> None:
         leaves = np.flatnonzero(np.isfinite(v) & ((v > hi) | (v < lo)))
         if leaves.size:
             i = leaves[0]
-            ax.plot([t[i]], [hi if v[i] > hi else lo], marker="^" if v[i] > hi else "v", color=line.get_color(),
-                    markersize=6, linestyle="none", clip_on=False, gid=BEYOND, zorder=5)
+            ax.plot(
+                [t[i]],
+                [hi if v[i] > hi else lo],
+                marker="^" if v[i] > hi else "v",
+                color=line.get_color(),
+                markersize=6,
+                linestyle="none",
+                clip_on=False,
+                gid=BEYOND,
+                zorder=5,
+            )
             out = True
     if out:
         ax.set_ylim(lo, hi)
@@ -132,8 +149,16 @@ def _time_panels(series, panels, *, nrows: int, title: str | None, figsize, axes
     (`diverging`) and others do not, each panel is scaled to the others and the runaways
     leave it, marked, so that they cannot flatten the rest."""
     what = ", ".join(name for name, _ in panels)
-    fig, cells, owned = _figure.panel_axes(axes, len(panels), nrows=nrows, ncols=2, figsize=figsize,
-                                           what=f"one per panel: {what}", column_major=True, sharex=True)
+    fig, cells, owned = _figure.panel_axes(
+        axes,
+        len(panels),
+        nrows=nrows,
+        ncols=2,
+        figsize=figsize,
+        what=f"one per panel: {what}",
+        column_major=True,
+        sharex=True,
+    )
     wild = [diverging(res) for _, res in series] if len(series) > 1 else [False]
     if all(wild):
         wild = [False] * len(series)
@@ -141,8 +166,7 @@ def _time_panels(series, panels, *, nrows: int, title: str | None, figsize, axes
         drawn = {True: [], False: []}
         for (text, res), runs_away in zip(series, wild):
             v = np.asarray(values(res), dtype=float)
-            line, = ax.plot(res.t, v, label=f"{text} (runs away: off scale ▲▼)" if runs_away else text,
-                            linewidth=1.2)
+            (line,) = ax.plot(res.t, v, label=f"{text} (runs away: off scale ▲▼)" if runs_away else text, linewidth=1.2)
             drawn[runs_away].append((line, v))
         _reference_lines(ax, name)
         if drawn[True]:
@@ -202,8 +226,15 @@ def plot_states(results, *, title: str | None = None, labels=None, figsize=(9.0,
         For results that are not simulation results or axes of the wrong count.
     """
     series, units = _series(results, labels)
-    return _time_panels(series, _state_panels(), nrows=3, axes=axes, units=units,
-                        title=_default_title(series, "states") if title is None else title, figsize=figsize)
+    return _time_panels(
+        series,
+        _state_panels(),
+        nrows=3,
+        axes=axes,
+        units=units,
+        title=_default_title(series, "states") if title is None else title,
+        figsize=figsize,
+    )
 
 
 def plot_states_and_inputs(results, *, title: str | None = None, labels=None, figsize=(9.0, 9.0), axes=None):
@@ -238,9 +269,15 @@ def plot_states_and_inputs(results, *, title: str | None = None, labels=None, fi
     series, units = _series(results, labels)
     panels = _state_panels()
     panels = panels[:3] + [("u1", lambda r: r.inputs[:, 0])] + panels[3:] + [("u2", lambda r: r.inputs[:, 1])]
-    return _time_panels(series, panels, nrows=4, axes=axes, units=units,
-                        title=_default_title(series, "states and inputs") if title is None else title,
-                        figsize=figsize)
+    return _time_panels(
+        series,
+        panels,
+        nrows=4,
+        axes=axes,
+        units=units,
+        title=_default_title(series, "states and inputs") if title is None else title,
+        figsize=figsize,
+    )
 
 
 def save_figure(fig, path, *, dpi: int = 120, close: bool = False) -> Path:
@@ -280,5 +317,13 @@ def save_figure(fig, path, *, dpi: int = 120, close: bool = False) -> Path:
             plt.close(fig)
 
 
-__all__ = ["plot_states", "plot_states_and_inputs", "save_figure", "STATE_LABELS", "INPUT_LABELS",
-           "FIGURE_FORMATS", "REFERENCE_LINES", "diverging"]
+__all__ = [
+    "plot_states",
+    "plot_states_and_inputs",
+    "save_figure",
+    "STATE_LABELS",
+    "INPUT_LABELS",
+    "FIGURE_FORMATS",
+    "REFERENCE_LINES",
+    "diverging",
+]

@@ -19,8 +19,16 @@ from . import _figure
 from ._labels import equals, label
 
 #: the Okabe–Ito palette (name -> hex)
-OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky blue": "#56B4E9", "bluish green": "#009E73",
-             "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00", "reddish purple": "#CC79A7"}
+OKABE_ITO = {
+    "black": "#000000",
+    "orange": "#E69F00",
+    "sky blue": "#56B4E9",
+    "bluish green": "#009E73",
+    "yellow": "#F0E442",
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "reddish purple": "#CC79A7",
+}
 #: one colour per outcome class, in ROA_OUTCOMES order (converged, diverged, left_domain,
 #: undecided, outside_domain): blue, orange, yellow, reddish purple, black
 OUTCOME_COLORS = tuple(OKABE_ITO[c] for c in ("blue", "orange", "yellow", "reddish purple", "black"))
@@ -46,8 +54,10 @@ def _fixed_text(m: RoaMap) -> str:
 def _title(m: RoaMap, what: str, title):
     if title is not None:
         return title
-    return f"PVTOL, {m.settings.get('controller', {}).get('name', 'paper')} law, {equals('eps', m.eps)}: {what}\n" \
-           f"{_fixed_text(m)}"
+    return (
+        f"PVTOL, {m.settings.get('controller', {}).get('name', 'paper')} law, {equals('eps', m.eps)}: {what}\n"
+        f"{_fixed_text(m)}"
+    )
 
 
 #: cells per axis drawn at most: a larger map is drawn from every k-th cell, k = ceil(R / MAX_DRAWN)
@@ -59,7 +69,7 @@ MAX_DRAWN = 1000
 def _drawn(a: np.ndarray) -> np.ndarray:
     """The (R, R) grid a, or for R > MAX_DRAWN the middle cell of every k × k block."""
     k = -(-a.shape[0] // MAX_DRAWN)
-    return a if k == 1 else a[k // 2::k, k // 2::k]
+    return a if k == 1 else a[k // 2 :: k, k // 2 :: k]
 
 
 def plot_roa_outcomes(m: RoaMap, *, title: str | None = None, figsize=(7.5, 6.5), ax=None):
@@ -72,14 +82,27 @@ def plot_roa_outcomes(m: RoaMap, *, title: str | None = None, figsize=(7.5, 6.5)
     extent = _axes_setup(ax, m)
     n = len(ROA_OUTCOMES)
     cmap = ListedColormap(OUTCOME_COLORS[:n])
-    ax.imshow(_drawn(m.outcome).T, origin="lower", extent=extent, aspect="auto", cmap=cmap,
-              norm=BoundaryNorm(np.arange(n + 1) - 0.5, n), interpolation="nearest")
+    ax.imshow(
+        _drawn(m.outcome).T,
+        origin="lower",
+        extent=extent,
+        aspect="auto",
+        cmap=cmap,
+        norm=BoundaryNorm(np.arange(n + 1) - 0.5, n),
+        interpolation="nearest",
+    )
     counts = m.counts()
-    handles = [Patch(facecolor=OUTCOME_COLORS[k], edgecolor="0.3", linewidth=0.5,
-                     label=f"{name.replace('_', ' ')} ({counts[name]})")
-               for k, name in enumerate(ROA_OUTCOMES) if counts[name]]
-    _figure.legend_below(fig, ax, handles, [h.get_label() for h in handles], owned=owned,
-                         ncols=min(len(handles), 3))
+    handles = [
+        Patch(
+            facecolor=OUTCOME_COLORS[k],
+            edgecolor="0.3",
+            linewidth=0.5,
+            label=f"{name.replace('_', ' ')} ({counts[name]})",
+        )
+        for k, name in enumerate(ROA_OUTCOMES)
+        if counts[name]
+    ]
+    _figure.legend_below(fig, ax, handles, [h.get_label() for h in handles], owned=owned, ncols=min(len(handles), 3))
     _figure.title(fig, ax, _title(m, f"outcomes, converged fraction {m.converged_fraction:.3f}", title), owned)
     return fig
 
@@ -92,18 +115,34 @@ def plot_roa_settling(m: RoaMap, *, title: str | None = None, figsize=(7.5, 6.5)
     fig, ax, owned = _figure.one_axes(ax, figsize=figsize)
     extent = _axes_setup(ax, m)
     a0, b0, a1, b1 = extent
-    ax.add_patch(Rectangle((a0, a1), b0 - a0, b1 - a1, facecolor=MASKED_FACE, edgecolor="0.55", hatch=MASKED_HATCH,
-                           linewidth=0, zorder=0, gid="not-converged"))
+    ax.add_patch(
+        Rectangle(
+            (a0, a1),
+            b0 - a0,
+            b1 - a1,
+            facecolor=MASKED_FACE,
+            edgecolor="0.55",
+            hatch=MASKED_HATCH,
+            linewidth=0,
+            zorder=0,
+            gid="not-converged",
+        )
+    )
     outcome = _drawn(m.outcome)
     data = np.ma.masked_where(outcome != CONVERGED, _drawn(m.settling_time))
-    im = ax.imshow(data.T, origin="lower", extent=extent, aspect="auto", cmap=SETTLING_CMAP,
-                   interpolation="nearest", zorder=1)
+    im = ax.imshow(
+        data.T, origin="lower", extent=extent, aspect="auto", cmap=SETTLING_CMAP, interpolation="nearest", zorder=1
+    )
     tol = m.settings.get("settle_tol", 1e-2)
     fig.colorbar(im, ax=ax, label=label("settling_time", suffix=f" (‖state‖ < {tol:g} for good)"))
     masked = int(np.sum(m.outcome != CONVERGED))  # of every cell, drawn or not
     if masked:
-        handle = Patch(facecolor=MASKED_FACE, edgecolor="0.55", hatch=MASKED_HATCH,
-                       label=f"not converged / outside the domain ({masked})")
+        handle = Patch(
+            facecolor=MASKED_FACE,
+            edgecolor="0.55",
+            hatch=MASKED_HATCH,
+            label=f"not converged / outside the domain ({masked})",
+        )
         _figure.legend_below(fig, ax, [handle], [handle.get_label()], owned=owned, ncols=1)
     _figure.title(fig, ax, _title(m, "settling time", title), owned)
     return fig

@@ -30,8 +30,9 @@ def plot_margin(result, *, title: str | None = None, figsize=(11.0, 4.8), axes=N
     eps, ev = np.asarray(result.grid), np.asarray(result.eigenvalues)
     if ev.ndim != 2 or len(eps) != len(ev):
         raise PvtolInputError("result: need a MarginResult with eigenvalues on its grid")
-    fig, (ax, loc), owned = _figure.panel_axes(axes, 2, nrows=1, ncols=2, figsize=figsize,
-                                               what="eigenvalues against ε, root locus")
+    fig, (ax, loc), owned = _figure.panel_axes(
+        axes, 2, nrows=1, ncols=2, figsize=figsize, what="eigenvalues against ε, root locus"
+    )
     e = symbol("eps")
     for k in range(ev.shape[1]):
         ax.plot(eps, ev[:, k].real, ".", markersize=2, color="C0")
@@ -57,8 +58,14 @@ def plot_margin(result, *, title: str | None = None, figsize=(11.0, 4.8), axes=N
     loc.set_xlim(max(ev.real.min(), -6), max(0.5, min(ev.real.max() * 1.1, 3)))
     loc.grid(True, alpha=0.3)
     fig.colorbar(sc, ax=loc, label=label("eps", prefix="plant "))
-    _figure.title(fig, ax, title or f"Hover linearization under the {result.controller.get('name', '')} law: "
-                                    rf"$J(\varepsilon) = A(\varepsilon) + B(\varepsilon)K$", owned)
+    _figure.title(
+        fig,
+        ax,
+        title
+        or f"Hover linearization under the {result.controller.get('name', '')} law: "
+        rf"$J(\varepsilon) = A(\varepsilon) + B(\varepsilon)K$",
+        owned,
+    )
     return fig
 
 
@@ -66,14 +73,26 @@ def plot_margin(result, *, title: str | None = None, figsize=(11.0, 4.8), axes=N
 #: the example's outcome (categorical)
 _SWEEP_PANELS = (
     ("converged_fraction", "", lambda r: [(r.sample["converged_fraction"], "sample", "-")]),
-    ("settling_time", "", lambda r: [(r.example["settling_time"], "example", "-"),
-                                     (r.sample["settling_median"], "sample median", "--"),
-                                     (r.sample["settling_p95"], "sample p95", ":")]),
-    ("peak_u1", "", lambda r: [(r.example["peak_u1"], "example", "-"),
-                               (r.sample["peak_u1_median"], "sample median", "--")]),
+    (
+        "settling_time",
+        "",
+        lambda r: [
+            (r.example["settling_time"], "example", "-"),
+            (r.sample["settling_median"], "sample median", "--"),
+            (r.sample["settling_p95"], "sample p95", ":"),
+        ],
+    ),
+    (
+        "peak_u1",
+        "",
+        lambda r: [(r.example["peak_u1"], "example", "-"), (r.sample["peak_u1_median"], "sample median", "--")],
+    ),
     ("min_u1", "", lambda r: [(r.example["min_u1"], "example", "-")]),
-    ("peak_u2", "", lambda r: [(r.example["peak_u2"], "example", "-"),
-                               (r.sample["peak_u2_median"], "sample median", "--")]),
+    (
+        "peak_u2",
+        "",
+        lambda r: [(r.example["peak_u2"], "example", "-"), (r.sample["peak_u2_median"], "sample median", "--")],
+    ),
     ("outcome", "example ", None),
 )
 #: the panels whose axis is chosen by input_scale
@@ -97,8 +116,13 @@ def _mark_edges(ax, edges: dict, legend: bool) -> None:
     for side in ("lower", "upper"):
         e = edges.get(side)
         if e and e.get("value") is not None:
-            ax.axvline(e["value"], color="C3", linestyle="--", linewidth=0.9,
-                       label=f"{side} edge {e['value']:.6g}" if legend else None)
+            ax.axvline(
+                e["value"],
+                color="C3",
+                linestyle="--",
+                linewidth=0.9,
+                label=f"{side} edge {e['value']:.6g}" if legend else None,
+            )
             again += e["reconverging"]["dense"] + e["reconverging"]["grid"]
     if not legend:
         return
@@ -117,8 +141,15 @@ def plot_sweep(result, *, title: str | None = None, figsize=(10.0, 8.0), axes=No
     from ..analysis.runner import OUTCOMES
 
     v = np.asarray(result.values)
-    fig, cells, owned = _figure.panel_axes(axes, len(_SWEEP_PANELS), nrows=3, ncols=2, figsize=figsize,
-                                           what=", ".join(q for q, _, _ in _SWEEP_PANELS), sharex=True)
+    fig, cells, owned = _figure.panel_axes(
+        axes,
+        len(_SWEEP_PANELS),
+        nrows=3,
+        ncols=2,
+        figsize=figsize,
+        what=", ".join(q for q, _, _ in _SWEEP_PANELS),
+        sharex=True,
+    )
     xlabel = label(result.param, prefix="plant " if result.param == "eps" else "")
     for k, (ax, (name, prefix, series)) in enumerate(zip(cells, _SWEEP_PANELS)):
         if series is None:
@@ -140,10 +171,16 @@ def plot_sweep(result, *, title: str | None = None, figsize=(10.0, 8.0), axes=No
         ax.grid(True, alpha=0.3)
         if not owned or k >= len(cells) - 2:
             ax.set_xlabel(xlabel)
-    _figure.title(fig, cells[0], title or f"Sweep of {symbol(result.param)}: paper example and "
-                  f"{result.settings.get('n_sample')} Sobol initial states\nthe example's edges dashed: its first "
-                  f"failure from the nominal, every value between checked at "
-                  f"{result.edges.get('dense_step', math.nan):g}", owned)
+    _figure.title(
+        fig,
+        cells[0],
+        title
+        or f"Sweep of {symbol(result.param)}: paper example and "
+        f"{result.settings.get('n_sample')} Sobol initial states\nthe example's edges dashed: its first "
+        f"failure from the nominal, every value between checked at "
+        f"{result.edges.get('dense_step', math.nan):g}",
+        owned,
+    )
     return fig
 
 
@@ -155,7 +192,7 @@ def plot_limits_map(limits, *, title: str | None = None, figsize=(7.0, 5.0), ax=
     a, b, codes = np.asarray(limits["u1_max"]), np.asarray(limits["u2_max"]), np.asarray(limits["outcome"])
     names = tuple(limits.get("outcomes", ("converged", "diverged", "left_domain", "undecided")))
     fig, ax, owned = _figure.one_axes(ax, figsize=figsize)
-    cmap = ListedColormap(OUTCOME_COLORS[:len(names)])
+    cmap = ListedColormap(OUTCOME_COLORS[: len(names)])
     m = ax.pcolormesh(a, b, codes, cmap=cmap, vmin=-0.5, vmax=len(names) - 0.5, shading="nearest")
     cb = fig.colorbar(m, ax=ax, ticks=range(len(names)), label=label("outcome", prefix="example "))
     cb.ax.set_yticklabels(names)
@@ -163,8 +200,11 @@ def plot_limits_map(limits, *, title: str | None = None, figsize=(7.0, 5.0), ax=
     ax.set_ylabel(label("u2_max"))
     lo = limits.get("u1_min", 0.0)
     if title is None:
-        title = (f"Paper example, thrust {symbol('u1')} ∈ [{lo:g}, {symbol('u1_max')}], "
-                 f"$|u_2| \\leq$ {symbol('u2_max')}") if math.isfinite(lo) else ""
+        title = (
+            (f"Paper example, thrust {symbol('u1')} ∈ [{lo:g}, {symbol('u1_max')}], $|u_2| \\leq$ {symbol('u2_max')}")
+            if math.isfinite(lo)
+            else ""
+        )
     ax.set_title(title)
     return fig
 

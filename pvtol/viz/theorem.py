@@ -16,8 +16,9 @@ from . import _figure
 from ._labels import equals, label
 
 
-def plot_peak_growth(theta0, peak_u1, peak_u2, growth: dict, *, max_points: int = 20_000, seed: int = 0,
-                     figsize=(10.0, 4.5), axes=None):
+def plot_peak_growth(
+    theta0, peak_u1, peak_u2, growth: dict, *, max_points: int = 20_000, seed: int = 0, figsize=(10.0, 4.5), axes=None
+):
     """Log-log: peak |u1| and peak |u2| against δ = π/2 − |θ0|, one panel each.
 
     Points: at most ``max_points`` trajectories (a seeded random subset); lines: the bin medians
@@ -39,26 +40,49 @@ def plot_peak_growth(theta0, peak_u1, peak_u2, growth: dict, *, max_points: int 
     for ax, name, peak in ((cells[0], "u1", peak_u1), (cells[1], "u2", peak_u2)):
         peak = np.asarray(peak, dtype=float)
         ok = np.isfinite(peak[pick]) & (peak[pick] > 0)
-        ax.loglog(delta[ok], peak[pick][ok], ".", markersize=1.5, alpha=0.3, color="0.5",
-                  label=f"trajectories ({ok.sum():,})", rasterized=True)
+        ax.loglog(
+            delta[ok],
+            peak[pick][ok],
+            ".",
+            markersize=1.5,
+            alpha=0.3,
+            color="0.5",
+            label=f"trajectories ({ok.sum():,})",
+            rasterized=True,
+        )
         med = np.array([r[f"median_{name}"] for r in rows])
         mx = np.array([r[f"max_{name}"] for r in rows])
         ax.loglog(centre, med, "o-", color="C0", label="bin median")
         ax.loglog(centre, mx, "s--", color="C3", label="bin max")
         slope = growth["slopes"][name]["median"]
-        use = np.array([r["delta_hi"] <= growth["fit_delta_max"] * (1 + 1e-12) and r["count"] >= growth["fit_min_count"]
-                        for r in rows])
+        use = np.array(
+            [
+                r["delta_hi"] <= growth["fit_delta_max"] * (1 + 1e-12) and r["count"] >= growth["fit_min_count"]
+                for r in rows
+            ]
+        )
         if np.isfinite(slope) and use.sum() >= 2:
             xs = centre[use]
             coef = np.polyfit(np.log10(xs), np.log10(med[use]), 1)
-            ax.loglog(xs, 10 ** np.polyval(coef, np.log10(xs)), "-", color="k", linewidth=2,
-                      label=f"fit to medians: slope {slope:.2f}")
+            ax.loglog(
+                xs,
+                10 ** np.polyval(coef, np.log10(xs)),
+                "-",
+                color="k",
+                linewidth=2,
+                label=f"fit to medians: slope {slope:.2f}",
+            )
         ax.set_xlabel(label("delta"))
         ax.set_ylabel(label(f"peak_{name}"))
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    _figure.title(fig, cells[0], f"Theorem 1 sample, {equals('eps', 0)}: peak inputs as "
-                                 r"$\theta_0 \to \pm\pi/2$", owned)
+    _figure.title(
+        fig,
+        cells[0],
+        f"Theorem 1 sample, {equals('eps', 0)}: peak inputs as "
+        r"$\theta_0 \to \pm\pi/2$",
+        owned,
+    )
     return fig
 
 
@@ -70,8 +94,9 @@ def plot_lyapunov(t, V, Vdot, T: float, *, title: str | None = None, figsize=(8.
     Vdot = np.asarray(Vdot, dtype=float)
     if not (t.shape == V.shape == Vdot.shape) or t.ndim != 1:
         raise PvtolInputError(f"t, V, Vdot must be 1-D arrays of one length; got {t.shape}, {V.shape}, {Vdot.shape}")
-    fig, (ax1, ax2), owned = _figure.panel_axes(axes, 2, nrows=2, ncols=1, figsize=figsize, what="V, V_dot",
-                                                sharex=True)
+    fig, (ax1, ax2), owned = _figure.panel_axes(
+        axes, 2, nrows=2, ncols=1, figsize=figsize, what="V, V_dot", sharex=True
+    )
     ax1.semilogy(t, np.where(V > 0, V, np.nan), color="C0")
     ax1.set_ylabel(label("V"))
     ax2.plot(t, Vdot, color="C1")

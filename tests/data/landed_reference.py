@@ -41,14 +41,19 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     root = HERE.parent.parent
     with tempfile.TemporaryDirectory() as tmp:
-        data = subprocess.run(["git", "-C", str(root), "archive", "--format=tar", args.rev, "pvtol"], check=True,
-                              capture_output=True).stdout
+        data = subprocess.run(
+            ["git", "-C", str(root), "archive", "--format=tar", args.rev, "pvtol"], check=True, capture_output=True
+        ).stdout
         (Path(tmp) / "p.tar").write_bytes(data)
         with tarfile.open(Path(tmp) / "p.tar") as tf:
             tf.extractall(tmp, filter="data")
         target = HERE / "landed_reference.npz"
-        subprocess.run([sys.executable, "-c", RUN.format(cases=CASES), str(target)], check=True, cwd=tmp,
-                       env={"PYTHONPATH": tmp, "PATH": "/usr/bin:/bin"} | _keep())
+        subprocess.run(
+            [sys.executable, "-c", RUN.format(cases=CASES), str(target)],
+            check=True,
+            cwd=tmp,
+            env={"PYTHONPATH": tmp, "PATH": "/usr/bin:/bin"} | _keep(),
+        )
     print(f"wrote {target} from revision {args.rev}")
     return 0
 
