@@ -226,7 +226,7 @@ def batch(args) -> dict:
             "repeats": len(times),
         }
     # what the machine takes to give the 201 outputs' arrays fresh memory: pvtol's fill (as each run
-    # fills its outputs: pvtol.simulation.core._filled) of arrays of their size (the last result
+    # fills its outputs: pvtol.simulation.batch._filled) of arrays of their size (the last result
     # still held, so the memory is new), timed after the runs
     t0 = time.perf_counter()
     fresh = [_filled(a.shape, np.nan, np.float64) for a in (bres.states_all, bres.inputs_all)]

@@ -1,5 +1,5 @@
 """The first fill of a large batch's output arrays: numpy's np.full against pvtol's fill by
-parts in several threads (pvtol.simulation.core._filled), each in a fresh process.
+parts in several threads (pvtol.simulation.batch._filled), each in a fresh process.
 
     python benchmarks/investigations/fill.py [--rounds 8] [--batch 100000] [--outputs 201]
 
@@ -19,10 +19,10 @@ import numpy as np
 
 CHILD = """
 import sys, time, numpy as np
-from pvtol.simulation import core
+from pvtol.simulation import batch
 shape = (int(sys.argv[2]), int(sys.argv[3]), 8)
 t0 = time.perf_counter()
-a = np.full(shape, np.nan) if sys.argv[1] == "numpy" else core._filled(shape, np.nan, np.float64)
+a = np.full(shape, np.nan) if sys.argv[1] == "numpy" else batch._filled(shape, np.nan, np.float64)
 print(time.perf_counter() - t0)
 """
 

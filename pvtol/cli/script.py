@@ -1,6 +1,6 @@
 """The module of the ``pvtol`` console script (and of ``python -m pvtol``); nothing else imports it.
 
-Importing it makes Ctrl-C in the moments before :func:`pvtol.cli.main.main` takes over (the rest
+Importing it makes Ctrl-C in the moments before `pvtol.cli.main.main` takes over (the rest
 of the installer's generated script) end the program with the same one line and exit status 130
 as later; ``main`` then hands Ctrl-C back to Python's usual KeyboardInterrupt.
 """
