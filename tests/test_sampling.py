@@ -122,3 +122,12 @@ def test_the_moved_names_are_importable_where_they_were():
     assert lyapunov.sobol_states is theorem.sobol_states
     # the LTV check's own defaults are a default theorem run's
     assert all(ltv.SIMULATION[k] == theorem.DEFAULTS[k] for k in ltv.SIMULATION)
+
+
+@pytest.mark.parametrize(
+    "box", [[("x", (0, 1))], [[0, 1], [0, 1, 2]], 3, np.float64(1.0), "x=0:1", None.__class__, {"x": "0:1"}]
+)
+def test_a_malformed_box_is_the_package_error_naming_the_argument(box):
+    """Ragged pairs, a number, a string or a class: refused as the box, never numpy's own error."""
+    with pytest.raises(pvtol.PvtolInputError, match="box"):
+        sampling.check_box(box)

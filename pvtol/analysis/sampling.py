@@ -232,7 +232,7 @@ def as_box(value, *, base=THEOREM_BOX, option: str = "box") -> Box:
         return value
     if isinstance(value, Mapping):
         return Box.from_dict(value, base=base, option=option)
-    if isinstance(value, (str, bytes)) or np.ndim(value) == 0:
+    if isinstance(value, (str, bytes)) or not (hasattr(value, "__len__") or hasattr(value, "__array__")):
         raise PvtolInputError(
             f"{option} must be a dict state name -> (low, high), a Box or six (low, high) pairs; "
             f"got {type(value).__name__}"
