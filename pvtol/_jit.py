@@ -15,7 +15,12 @@ Two rules, and why:
   and a regular and an editable install of the same source share one cache.
 
 When no cache can be written (the folder cannot be created, is not writable, or the disk is
-full) pvtol says so once on stderr and compiles in memory; a damaged cache file counts as a miss.
+full) pvtol says so once on stderr and compiles in memory. A damaged cache file (truncated,
+emptied, another file's contents, or not a regular file: a FIFO, a device, a symbolic link) is a
+miss: the function compiles again, one line on stderr says so once per process, and the new file
+replaces the damaged one (a symbolic link is replaced, never followed). No special file is opened
+for reading, so none can block a process; every file is written to a temporary name in the same
+folder and renamed into place, so no process reads another's half-written file.
 This module relies on numba's caching classes (``numba.core.caching``), which are internal:
 if they move, caching is off (and said once) rather than anything failing.
 """
@@ -25,6 +30,8 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import pickle
+import stat
 import sys
 import types
 from pathlib import Path
@@ -92,6 +99,101 @@ def _no_cache(reason) -> None:
     )
 
 
+def _damaged(path, reason) -> None:
+    say_once(
+        "damaged",
+        f"the compiled-code cache file {path} is damaged ({reason}); compiling again and replacing it "
+        f"(`pvtol cache --clear` empties the cache)",
+    )
+
+
+class _Damaged(Exception):
+    """A cache file that exists but is not what pvtol wrote there."""
+
+
+_READ_FLAGS = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
+
+
+def _read_regular(path: str) -> bytes:
+    """The bytes of the regular file ``path``; FileNotFoundError when there is none, `_Damaged` when
+    it is something else (a symbolic link, FIFO, device, socket or folder), which is never opened
+    (lstat first; then opened without following a link and without blocking, and checked again)."""
+    if not stat.S_ISREG(os.lstat(path).st_mode):
+        raise _Damaged("not a regular file")
+    try:
+        fd = os.open(path, _READ_FLAGS)
+    except FileNotFoundError:
+        raise
+    except OSError as exc:  # e.g. ELOOP: it became a symbolic link meanwhile
+        raise _Damaged(exc.strerror or exc) from exc
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            raise _Damaged("not a regular file")
+        return f.read()
+
+
+class _CacheFile(_caching.IndexDataCacheFile):
+    """numba's index and data files, read as a cache: a damaged file is a miss (said once).
+
+    The index holds (numba version, (source stamp, index file name, {key: data file name})); a data
+    file holds (key, compile data), so a file swapped with another function's or signature's is
+    found out. A data file is named by a hash of its key, so two processes saving different
+    signatures of one function at once never write the same data file."""
+
+    def __init__(self, cache_path, filename_base, source_stamp):
+        super().__init__(cache_path, filename_base, source_stamp)
+        self._filename_base = filename_base
+
+    def save(self, key, data):
+        overloads = self._load_index()
+        name = f"{self._filename_base}.{hashlib.sha256(repr(key).encode()).hexdigest()[:16]}.nbc"
+        self._save_data(name, (key, data))  # the data first: an index never names a missing file
+        if overloads.get(key) != name:
+            overloads[key] = name
+            self._save_index(overloads)
+
+    def load(self, key):
+        name = self._load_index().get(key)
+        if not isinstance(name, str) or os.path.basename(name) != name:
+            return None
+        path = self._data_path(name)
+        try:
+            stored_key, data = pickle.loads(_read_regular(path))
+            if stored_key != key:
+                raise _Damaged("it holds another function's or signature's code")
+        except FileNotFoundError:  # removed meanwhile (pvtol cache --clear): a plain miss
+            return None
+        except Exception as exc:  # truncated, emptied, another file's bytes, not a regular file
+            _damaged(path, exc.args[0] if isinstance(exc, _Damaged) else type(exc).__name__)
+            return None
+        return data
+
+    def _load_index(self):
+        """The index's {key: data file name}; empty when there is none or it is damaged."""
+        try:
+            raw = _read_regular(self._index_path)
+        except FileNotFoundError:
+            return {}
+        except (_Damaged, OSError) as exc:
+            _damaged(self._index_path, exc.args[0] if isinstance(exc, _Damaged) else exc)
+            return {}
+        try:
+            version, (stamp, name, overloads) = pickle.loads(raw)
+            if (version, stamp, name) != (self._version, self._source_stamp, self._index_name):
+                raise _Damaged("it belongs to another function or version")
+            if not isinstance(overloads, dict):
+                raise _Damaged("no table of signatures")
+        except Exception as exc:
+            _damaged(self._index_path, exc.args[0] if isinstance(exc, _Damaged) else type(exc).__name__)
+            return {}
+        return overloads
+
+    def _save_index(self, overloads):
+        data = self._dump((self._version, (self._source_stamp, self._index_name, overloads)))
+        with self._open_for_write(self._index_path) as f:
+            f.write(data)
+
+
 class _Locator(_caching._CacheLocator):
     """numba cache locator: pvtol's cache folder, one subfolder per package folder."""
 
@@ -133,6 +235,10 @@ class _Impl(_caching.CompileResultCacheImpl):
 class _FunctionCache(_caching.FunctionCache):
     _impl_class = _Impl
 
+    def __init__(self, py_func):
+        super().__init__(py_func)
+        self._cache_file = _CacheFile(self._cache_path, self._impl.filename_base, self._impl.locator.get_source_stamp())
+
 
 class _LazyCache(_caching._Cache):
     """A function's cache, opened on first use (so import touches no folder), degrading to no
@@ -158,7 +264,8 @@ class _LazyCache(_caching._Cache):
     def load_overload(self, sig, target_context):
         try:
             return self._open().load_overload(sig, target_context)
-        except Exception:  # a truncated or foreign cache file: compile instead
+        except Exception as exc:  # a cache file that unpickled but does not rebuild: compile instead
+            _damaged(self.cache_path, type(exc).__name__)
             return None
 
     def save_overload(self, sig, data):
