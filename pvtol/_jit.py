@@ -102,7 +102,7 @@ def _no_cache(reason) -> None:
 def _damaged(path, reason) -> None:
     say_once(
         "damaged",
-        f"the compiled-code cache file {path} is damaged ({reason}); compiling again and replacing it "
+        f"a compiled-code cache file is damaged ({path}: {reason}); compiling again and replacing it "
         f"(`pvtol cache --clear` empties the cache)",
     )
 
@@ -164,7 +164,7 @@ class _CacheFile(_caching.IndexDataCacheFile):
         except FileNotFoundError:  # removed meanwhile (pvtol cache --clear): a plain miss
             return None
         except Exception as exc:  # truncated, emptied, another file's bytes, not a regular file
-            _damaged(path, exc.args[0] if isinstance(exc, _Damaged) else type(exc).__name__)
+            _damaged(path, exc.args[0] if isinstance(exc, _Damaged) else f"unreadable, {type(exc).__name__}")
             return None
         return data
 
@@ -184,7 +184,9 @@ class _CacheFile(_caching.IndexDataCacheFile):
             if not isinstance(overloads, dict):
                 raise _Damaged("no table of signatures")
         except Exception as exc:
-            _damaged(self._index_path, exc.args[0] if isinstance(exc, _Damaged) else type(exc).__name__)
+            _damaged(
+                self._index_path, exc.args[0] if isinstance(exc, _Damaged) else f"unreadable, {type(exc).__name__}"
+            )
             return {}
         return overloads
 
@@ -265,7 +267,7 @@ class _LazyCache(_caching._Cache):
         try:
             return self._open().load_overload(sig, target_context)
         except Exception as exc:  # a cache file that unpickled but does not rebuild: compile instead
-            _damaged(self.cache_path, type(exc).__name__)
+            _damaged(f"in {self.cache_path}", type(exc).__name__)
             return None
 
     def save_overload(self, sig, data):

@@ -109,8 +109,8 @@ def test_damaged_cache_file_is_a_miss_said_once_and_then_replaced(tmp_path, good
     out = damaged.stdout.split()
     assert out[:2] == ["2.0", "3.0"] and int(out[3]) >= 1  # the right results, compiled again
     err = damaged.stderr.splitlines()
-    assert len(err) == 1 and err[0].startswith("pvtol: the compiled-code cache file "), damaged.stderr
-    assert "damaged" in err[0] and "pvtol cache --clear" in err[0]
+    assert len(err) == 1 and err[0].startswith(f"pvtol: a compiled-code cache file is damaged ({cache}"), damaged.stderr
+    assert "pvtol cache --clear" in err[0]
 
     again = _run(cache, src)  # the damaged file was replaced: a good cache again
     assert again.returncode == 0 and again.stderr == ""

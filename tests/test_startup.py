@@ -189,7 +189,7 @@ def test_cache_round_trip_and_a_damaged_file_is_a_miss(tmp_path, monkeypatch, sc
     third = _fresh_module(scratch_module, "scratch_c").add_one
     assert third(1.0) == 2.0 and sum(third.stats.cache_hits.values()) == 0
     err = capfd.readouterr().err.splitlines()
-    assert len(err) == 1 and err[0].startswith(f"pvtol: the compiled-code cache file {data[0]} is damaged")
+    assert len(err) == 1 and err[0].startswith(f"pvtol: a compiled-code cache file is damaged ({data[0]}: ")
 
 
 def test_unwritable_cache_is_said_once_and_everything_still_runs(tmp_path, monkeypatch, scratch_module, capfd):
