@@ -142,3 +142,21 @@ def test_concurrent_processes_share_one_cache_without_damage(tmp_path, good_cach
     third = _run(cache, src)
     assert third.returncode == 0 and third.stderr == "" and third.stdout.split()[:2] == ["2.0", "3.0"]
     assert not [p for p in cache.rglob("*") if ".tmp." in p.name]  # no temporary file left behind
+
+
+def test_two_writers_from_one_stale_index_never_share_a_data_file(tmp_path, monkeypatch):
+    """Two processes that read the index before either saved (simulated: each save sees an empty
+    index) write their signatures to different data files, and a load gives each key its own data
+    or a miss, never the other's; nothing is said (a lost index entry is a plain miss)."""
+    monkeypatch.setattr(_jit, "_said", set())
+    writers = [_jit._CacheFile(str(tmp_path), "f-1.py311", "stamp") for _ in range(2)]
+    for w in writers:
+        monkeypatch.setattr(w, "_load_index", dict)  # the index as read before the other saved
+    writers[0].save(("float64",), "code for a float")
+    writers[1].save(("int64",), "code for an int")
+    assert len(list(tmp_path.glob("*.nbc"))) == 2
+    reader = _jit._CacheFile(str(tmp_path), "f-1.py311", "stamp")
+    assert reader.load(("float64",)) is None  # its index entry was lost: a miss
+    assert reader.load(("int64",)) == "code for an int"
+    writers[0].save(("float64",), "code for a float")  # a later process saves it again
+    assert reader.load(("float64",)) == "code for a float" and "damaged" not in _jit._said
