@@ -380,3 +380,104 @@ def test_the_core_never_imports_gymnasium_and_a_missing_one_names_the_extra():
     code = "import sys; sys.modules['gymnasium'] = None; import pvtol.envs"
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.returncode != 0 and 'pip install "pvtol[gym]"' in run.stderr
+
+
+@pytest.mark.parametrize(
+    "options, words",
+    [
+        (dict(dt=1e308), ["dt", "[1e-06, 10]"]),
+        (dict(dt=5e-324), ["dt", "[1e-06, 10]"]),
+        (dict(horizon=2**62), ["horizon", "at most 1000000000"]),
+        (dict(horizon=10**30), ["horizon", "at most"]),
+        (dict(eps=1e308), ["eps", "1e+06"]),
+        (dict(eps_range=(-1e308, 1e308)), ["eps_range[0]", "1e+06"]),
+        (dict(noise=1e308), ["noise", "1e+06"]),
+        (dict(state_cost=[1, 1, 1, 1, 1, 1e300]), ["state_cost", "1e+06"]),
+        (dict(input_cost=1e300), ["input_cost", "1e+06"]),
+        (dict(box=1e300), ["box", "1e+06"]),
+        (dict(target=(1e300, 0)), ["target[0]", "1e+06"]),
+        (dict(u1_max=1e300), ["u1_max", "1e+06"]),
+        (dict(crash_penalty=1e300), ["crash_penalty", "1e+06"]),
+        (dict(gravity=1e300), ["gravity", "1e+06"]),
+        (dict(delay=10**6), ["delay", "at most 100000"]),
+    ],
+)
+def test_extreme_options_are_refused_with_their_range(options, words):
+    for make in (lambda: E.HoverEnv(**options), lambda: E.HoverVectorEnv(2, **options)):
+        with pytest.raises(PvtolInputError) as info:
+            make()
+        assert all(w in str(info.value) for w in words), str(info.value)
+
+
+def test_the_edges_of_the_ranges_are_accepted_and_give_finite_observations():
+    for options in (dict(dt=1e-6, horizon=10**9), dict(dt=10.0), dict(noise=1e6, eps_range=(-1e6, 1e6))):
+        env = E.HoverEnv(**options)
+        obs, _ = env.reset(seed=0)
+        assert np.all(np.isfinite(obs)) and np.isfinite(env.eps)
+
+
+def test_extreme_reset_options_are_refused():
+    env, venv = E.HoverEnv(), E.HoverVectorEnv(2)
+    for options, words in (
+        ({"eps": 1e308}, ["options['eps']", "1e+06"]),
+        ({"state": [1e300, 0, 0, 0, 0, 0]}, ["options['state']", "1e+06"]),
+    ):
+        for e in (env, venv):
+            with pytest.raises(PvtolInputError) as info:
+                e.reset(seed=0, options=options)
+            assert all(w in str(info.value) for w in words), str(info.value)
+
+
+@pytest.mark.parametrize("made", [False, True])
+def test_a_refused_reset_leaves_the_env_as_it_was(made):
+    def new():
+        return gym.make("pvtol/Hover-v0", noise=0.01) if made else E.HoverEnv(noise=0.01)
+
+    env, fresh = new(), new()
+    for bad in ({"eps": "x"}, {"state": [0, 0, 2.0, 0, 0, 0]}, {"start": 1}):  # refused before any reset
+        with pytest.raises(PvtolInputError):
+            env.reset(seed=3, options=bad)
+    runs = []
+    for e in (env, fresh):
+        obs = [e.reset(seed=0)[0]]
+        obs += [e.step(HOVER)[0] for _ in range(3)]
+        rng = e.unwrapped.np_random.bit_generator.state
+        with pytest.raises(PvtolInputError):
+            e.reset(seed=7, options={"eps": np.inf}) if e is env else e.reset(seed=0, options={"eps": np.nan})
+        assert e.unwrapped.np_random.bit_generator.state == rng  # not reseeded
+        obs += [e.step(HOVER)[0] for _ in range(3)]  # the episode goes on
+        obs += [e.reset()[0], e.step(HOVER)[0]]  # and the stream of episodes too
+        runs.append(np.array(obs))
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_a_refused_vector_reset_leaves_the_env_as_it_was():
+    venv, fresh = E.HoverVectorEnv(3), E.HoverVectorEnv(3)
+    runs = []
+    for e in (venv, fresh):
+        obs = [e.reset(seed=0)[0], e.step(np.tile(HOVER, (3, 1)))[0]]
+        if e is venv:
+            for bad in ({"eps": [0.1, 0.2, 1e300]}, {"state": [[0, 0, 0, 0, 0, 0]] * 2 + [[0, 0, 2, 0, 0, 0]]}):
+                with pytest.raises(PvtolInputError):
+                    e.reset(seed=5, options=bad)
+        obs += [e.step(np.tile(HOVER, (3, 1)))[0], e.reset()[0]]
+        runs.append(np.array(obs))
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_an_over_large_vector_env_is_refused_before_allocating(monkeypatch):
+    import pvtol._validate as V
+    import pvtol.envs.hover as H
+
+    with pytest.raises(PvtolInputError) as info:  # 10^7 x 10^5 x 16 bytes of delay queue: 16 TB
+        E.HoverVectorEnv(10_000_000, delay=100_000)
+    assert all(w in str(info.value) for w in ("num_envs", "delay", "memory", "TB")), str(info.value)
+    made = []
+    monkeypatch.setattr(H, "Lanes", lambda *a, **k: made.append(a))
+    monkeypatch.setattr(V, "memory_limit", lambda: 10**6)
+    with pytest.raises(PvtolInputError) as info:
+        E.HoverVectorEnv(1000, delay=100)  # 1.6 MB of queue alone
+    assert "num_envs = 1000" in str(info.value) and "1 MB" in str(info.value)
+    assert made == []
+    E.HoverVectorEnv(100, delay=10)  # small enough
+    assert len(made) == 1

@@ -23,8 +23,13 @@ from .hover import HoverEnv, HoverVectorEnv, paper_baseline, paper_policy  # noq
 ENV_ID = "pvtol/Hover-v0"
 
 if ENV_ID not in gymnasium.registry:
+    # gymnasium's PassiveEnvChecker (which gymnasium.make adds unless disable_env_checker) breaks
+    # the env's first step after a refused first reset; check_env covers its checks in the tests
     gymnasium.register(
-        id=ENV_ID, entry_point="pvtol.envs.hover:HoverEnv", vector_entry_point="pvtol.envs.hover:HoverVectorEnv"
+        id=ENV_ID,
+        entry_point="pvtol.envs.hover:HoverEnv",
+        vector_entry_point="pvtol.envs.hover:HoverVectorEnv",
+        disable_env_checker=True,
     )
 
 __all__ = ["ENV_ID", "HoverConfig", "HoverEnv", "HoverVectorEnv", "paper_baseline", "paper_policy"]

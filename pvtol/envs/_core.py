@@ -40,11 +40,40 @@ from ..simulation import openloop as _step
 HALF_PI = math.pi / 2
 #: a lane of the vector env runs on its own thread block from this many lanes on
 PARALLEL_MIN_LANES = 256
+#: the range of the sampling period dt
+DT_RANGE = (1e-6, 10.0)
+#: the most steps of an episode (horizon)
+MAX_HORIZON = 10**9
+#: the most delay steps
+MAX_DELAY = 100_000
+#: the largest magnitude of every other number of the task (ε, g, drag, target, boxes, action
+#: bounds, costs, penalty, noise, a given initial state): with it rewards and observations stay finite
+MAX_MAGNITUDE = 1e6
+
+
+def bounded(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """A finite float of magnitude at most MAX_MAGNITUDE (optionally > 0 or >= 0)."""
+    out = finite_float(name, value, positive=positive, nonnegative=nonnegative)
+    if not abs(out) <= MAX_MAGNITUDE:
+        low = "0" if (positive or nonnegative) else f"-{MAX_MAGNITUDE:g}"
+        raise PvtolInputError(
+            f"{label(name)} must be in [{low}, {MAX_MAGNITUDE:g}], got {out:g}; give a value in that range"
+        )
+    return out
+
+
+def _magnitudes(name: str, arr: np.ndarray) -> None:
+    """Refuse an array with an entry beyond MAX_MAGNITUDE."""
+    if np.any(np.abs(arr) > MAX_MAGNITUDE):
+        raise PvtolInputError(
+            f"{label(name)} must have entries of magnitude at most {MAX_MAGNITUDE:g}, got {_show(arr)}; "
+            "give values in that range"
+        )
 
 
 def _pair(name, value, *, ordered=False):
     a, b = items(name, value, 2, "a pair (low, high)" if ordered else "a pair")
-    a, b = finite_float(f"{name}[0]", a), finite_float(f"{name}[1]", b)
+    a, b = bounded(f"{name}[0]", a), bounded(f"{name}[1]", b)
     if ordered and a > b:
         raise PvtolInputError(f"{label(name)} must be (low, high) with low <= high, got ({a}, {b})")
     return a, b
@@ -58,6 +87,7 @@ def _per_state(name, value, *, nonnegative=True) -> tuple[float, ...]:
     arr = np.broadcast_to(arr, (N_STATES,))
     if nonnegative and np.any(arr < 0):
         raise PvtolInputError(f"{label(name)} must be >= 0, got {_show(arr)}")
+    _magnitudes(name, arr)
     return tuple(float(v) for v in arr)
 
 
@@ -109,8 +139,9 @@ class HoverConfig:
     Raises
     ------
     PvtolInputError
-        For an option that is not finite, out of its range (dt, horizon, box, costs), or an
-        unknown method.
+        For an option that is not finite or out of its range (dt in DT_RANGE, horizon up to
+        MAX_HORIZON, delay up to MAX_DELAY, every other number of magnitude at most MAX_MAGNITUDE,
+        and the signs and orders documented above), or an unknown method.
     """
 
     dt: float = 0.02
@@ -162,36 +193,42 @@ class HoverConfig:
     def __post_init__(self):
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         set_("dt", finite_float("dt", self.dt, positive=True))
+        if not DT_RANGE[0] <= self.dt <= DT_RANGE[1]:
+            raise PvtolInputError(
+                f"dt must be in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}], got {self.dt:g}; "
+                "give a sampling period in that range"
+            )
         set_("substeps", whole_number("substeps", self.substeps, least=1, most=_step.MAX_SUBSTEPS))
         set_("method", choice("method", self.method, METHODS))  # any case; scipy's names as aliases
-        set_("horizon", whole_number("horizon", self.horizon, least=1))
-        set_("eps", finite_float("eps", self.eps))
+        set_("horizon", whole_number("horizon", self.horizon, least=1, most=MAX_HORIZON))
+        set_("eps", bounded("eps", self.eps))
         if self.eps_range is not None:
             set_("eps_range", _pair("eps_range", self.eps_range, ordered=True))
-        set_("gravity", finite_float("gravity", self.gravity, positive=True))
-        set_("drag", finite_float("drag", self.drag, nonnegative=True))
+        set_("gravity", bounded("gravity", self.gravity, positive=True))
+        set_("drag", bounded("drag", self.drag, nonnegative=True))
         set_("target", _pair("target", self.target))
         set_("init_box", _per_state("init_box", self.init_box))
         if self.init_box[2] >= HALF_PI:
             raise PvtolInputError(f"init_box: the θ half-width must be < π/2, got {self.init_box[2]}")
-        set_("box", finite_float("box", self.box, positive=True))
+        set_("box", bounded("box", self.box, positive=True))
         if max(self.init_box[:2]) >= self.box:
             raise PvtolInputError(
                 f"init_box: the x and y half-widths must be < box = {self.box}, got {self.init_box[:2]}"
             )
-        set_("u1_min", finite_float("u1_min", self.u1_min))
-        set_("u1_max", finite_float("u1_max", self.u1_max))
+        set_("u1_min", bounded("u1_min", self.u1_min))
+        set_("u1_max", bounded("u1_max", self.u1_max))
         if not self.u1_min < self.u1_max:
             raise PvtolInputError(f"u1_min must be below u1_max, got {self.u1_min} and {self.u1_max}")
-        set_("u2_max", finite_float("u2_max", self.u2_max, positive=True))
+        set_("u2_max", bounded("u2_max", self.u2_max, positive=True))
         set_("state_cost", _per_state("state_cost", self.state_cost))
         cost = finite_array("input_cost", self.input_cost, ndim=(0, 1))
         if (cost.ndim == 1 and cost.size != N_INPUTS) or np.any(cost < 0):
             raise PvtolInputError(f"input_cost must be a number or 2 numbers >= 0, got {_show(cost)}")
+        _magnitudes("input_cost", cost)
         set_("input_cost", tuple(float(v) for v in np.broadcast_to(cost, (N_INPUTS,))))
-        set_("crash_penalty", finite_float("crash_penalty", self.crash_penalty, nonnegative=True))
+        set_("crash_penalty", bounded("crash_penalty", self.crash_penalty, nonnegative=True))
         set_("noise", _per_state("noise", self.noise))
-        set_("delay", whole_number("delay", self.delay, least=0, most=100_000))
+        set_("delay", whole_number("delay", self.delay, least=0, most=MAX_DELAY))
 
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -233,13 +270,24 @@ class HoverConfig:
 
 
 def check_state(name: str, value) -> np.ndarray:
-    """An initial state given by the caller: 6 finite numbers with |θ| < π/2."""
+    """An initial state given by the caller: 6 finite numbers of magnitude at most MAX_MAGNITUDE
+    with |θ| < π/2."""
     s0 = finite_array(name, value, ndim=(1,))
     if s0.shape != (N_STATES,):
         raise PvtolInputError(f"{label(name)} must have shape ({N_STATES},), got {s0.shape}")
     if not abs(s0[2]) < HALF_PI:
         raise PvtolInputError(f"{label(name)}: |θ| must be < π/2, got {s0[2]}")
+    _magnitudes(name, s0)
     return s0
+
+
+def lanes_bytes(cfg: HoverConfig, n: int) -> float:
+    """The bytes that `Lanes` (n lanes of cfg) and one call's outputs and actions take."""
+    n_params = cfg.params(cfg.eps).as_array().size
+    floats = 2 * N_STATES + n_params + 2 * N_INPUTS + 3  # S, RS, P, ACT, the actions given, RE, EPS, rewards
+    queue = max(cfg.delay, 1) * N_INPUTS
+    per_lane = 8 * (floats + queue + N_LANE) + 4 * (N_STATES + N_INPUTS) + 2  # + float32 obs, actions; flags
+    return float(n) * per_lane
 
 
 def _eps_index() -> int:

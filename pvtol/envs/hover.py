@@ -36,9 +36,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._validate import PvtolInputError, _show, finite_array, finite_float, whole_number
+from .._validate import PvtolInputError, _show, check_memory, finite_array, whole_number
 from ..model import N_INPUTS, N_STATES
-from ._core import L_STEPS, HoverConfig, Lanes, check_actions, check_state
+from ._core import L_STEPS, HoverConfig, Lanes, _magnitudes, bounded, check_actions, check_state, lanes_bytes
 
 RESET_OPTIONS = ("state", "eps")
 #: most aircraft one vector env holds (memory guard; each needs a few hundred bytes)
@@ -112,7 +112,7 @@ class _Renderer:
 def _given(opts: dict):
     """The initial state and ε that reset's options fix for an episode (None: drawn)."""
     state = None if opts.get("state") is None else check_state("options['state']", opts["state"])
-    eps = None if opts.get("eps") is None else finite_float("options['eps']", opts["eps"])
+    eps = None if opts.get("eps") is None else bounded("options['eps']", opts["eps"])
     return state, eps
 
 
@@ -190,9 +190,9 @@ class HoverEnv(gym.Env):
         PvtolInputError
             For unknown or invalid options.
         """
-        super().reset(seed=seed)
-        opts = _reset_options(options)
+        opts = _reset_options(options)  # every option checked before anything changes
         state, eps = _given(opts)
+        super().reset(seed=seed)
         if seed is not None or not self._seeded:  # a new stream of episodes (else: the next episode of it)
             self._lanes.seed(0, int(self.np_random.integers(0, 2**63)))
             self._seeded = True
@@ -279,7 +279,8 @@ class HoverVectorEnv(VectorEnv):
     Raises
     ------
     PvtolInputError
-        For a num_envs that is not a positive whole number or an invalid task option.
+        For a num_envs that is not a positive whole number, an invalid task option, or a num_envs and
+        delay whose arrays would not fit in memory (checked before allocating).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -298,6 +299,11 @@ class HoverVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         if not isinstance(parallel, (bool, np.bool_)):
             raise PvtolInputError(f"parallel must be True or False, got {_show(parallel)}")
+        check_memory(
+            f"HoverVectorEnv of num_envs = {self.num_envs} aircraft with delay = {self.config.delay}",
+            lanes_bytes(self.config, self.num_envs),
+            "give a smaller num_envs or delay",
+        )
         self._lanes = Lanes(self.config, self.num_envs, autoreset=True, parallel=bool(parallel))
         self._seeded = False
 
@@ -326,6 +332,7 @@ class HoverVectorEnv(VectorEnv):
         if value is None:
             return [None] * self.num_envs
         arr = finite_array(f"options[{name!r}]", value, ndim=None)
+        _magnitudes(f"options[{name!r}]", arr)
         if arr.shape == shape:
             return [arr] * self.num_envs
         if arr.shape == (self.num_envs, *shape):
