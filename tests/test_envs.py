@@ -481,3 +481,22 @@ def test_an_over_large_vector_env_is_refused_before_allocating(monkeypatch):
     assert made == []
     E.HoverVectorEnv(100, delay=10)  # small enough
     assert len(made) == 1
+
+
+def test_a_refused_seed_names_itself_and_changes_nothing():
+    env = E.HoverEnv()
+    for seed, words in ((-1, ["seed", ">= 0"]), ("x", ["seed", "whole number"]), (1.5, ["seed"])):
+        with pytest.raises(PvtolInputError) as info:
+            env.reset(seed=seed)
+        assert all(w in str(info.value) for w in words), str(info.value)
+    venv, fresh = E.HoverVectorEnv(3), E.HoverVectorEnv(3)
+    venv.reset(seed=0)
+    fresh.reset(seed=0)
+    with pytest.raises(PvtolInputError) as info:
+        venv.reset(seed=[5, 6, "x"])  # the first two are valid: refused before either is used
+    assert "seed[2]" in str(info.value)
+    with pytest.raises(PvtolInputError) as info:
+        venv.reset(seed=-4)
+    assert "seed" in str(info.value) and ">= 0" in str(info.value)
+    assert np.array_equal(venv.reset()[0], fresh.reset()[0])
+    assert np.array_equal(venv.reset(seed=[np.int64(5), 6, None])[0], fresh.reset(seed=[5, 6, None])[0])

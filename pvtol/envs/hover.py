@@ -174,7 +174,7 @@ class HoverEnv(gym.Env):
         Parameters
         ----------
         seed : int, optional
-            Seeds a new stream of episodes; None continues the current one.
+            Seeds a new stream of episodes (a whole number >= 0); None continues the current one.
         options : dict, optional
             "state": the initial state (6,) instead of a random one; "eps": the episode's ε.
 
@@ -188,9 +188,11 @@ class HoverEnv(gym.Env):
         Raises
         ------
         PvtolInputError
-            For unknown or invalid options.
+            For a seed that is not a whole number >= 0, or unknown or invalid options; the env is
+            then as it was.
         """
-        opts = _reset_options(options)  # every option checked before anything changes
+        seed = None if seed is None else whole_number("seed", seed)  # all checked before anything changes
+        opts = _reset_options(options)
         state, eps = _given(opts)
         super().reset(seed=seed)
         if seed is not None or not self._seeded:  # a new stream of episodes (else: the next episode of it)
@@ -322,9 +324,10 @@ class HoverVectorEnv(VectorEnv):
         if seed is None:
             return [None] * n
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            return [int(seed) + i for i in range(n)]
+            first = whole_number("seed", seed)
+            return [first + i for i in range(n)]
         if isinstance(seed, (list, tuple)) and len(seed) == n:
-            return list(seed)
+            return [None if s is None else whole_number(f"seed[{i}]", s) for i, s in enumerate(seed)]
         raise PvtolInputError(f"seed must be None, an int, or a list of {n} seeds (one per env), got {_show(seed)}")
 
     def _per_env(self, name, value, shape):
@@ -346,7 +349,8 @@ class HoverVectorEnv(VectorEnv):
         Parameters
         ----------
         seed : int or list of int, optional
-            Env i is seeded with seed + i (a list: one seed per env); None continues the streams.
+            Env i is seeded with seed + i (a list: one seed per env, each a whole number >= 0 or
+            None); None continues the streams.
         options : dict, optional
             "state": initial states (6,) or (N, 6); "eps": ε, a number or (N,).
 
@@ -360,7 +364,7 @@ class HoverVectorEnv(VectorEnv):
         Raises
         ------
         PvtolInputError
-            For unknown or invalid options or seeds.
+            For unknown or invalid options or seeds; the env is then as it was.
         """
         seeds = self._seeds(seed)
         opts = _reset_options(options)
