@@ -36,9 +36,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._validate import PvtolInputError, _show, finite_array, finite_float, whole_number
+from .._validate import PvtolInputError, _show, check_memory, finite_array, whole_number
 from ..model import N_INPUTS, N_STATES
-from ._core import L_STEPS, HoverConfig, Lanes, check_actions, check_state
+from ._core import L_STEPS, HoverConfig, Lanes, _magnitudes, bounded, check_actions, check_state, lanes_bytes
 
 RESET_OPTIONS = ("state", "eps")
 #: most aircraft one vector env holds (memory guard; each needs a few hundred bytes)
@@ -112,7 +112,7 @@ class _Renderer:
 def _given(opts: dict):
     """The initial state and ε that reset's options fix for an episode (None: drawn)."""
     state = None if opts.get("state") is None else check_state("options['state']", opts["state"])
-    eps = None if opts.get("eps") is None else finite_float("options['eps']", opts["eps"])
+    eps = None if opts.get("eps") is None else bounded("options['eps']", opts["eps"])
     return state, eps
 
 
@@ -174,7 +174,7 @@ class HoverEnv(gym.Env):
         Parameters
         ----------
         seed : int, optional
-            Seeds a new stream of episodes; None continues the current one.
+            Seeds a new stream of episodes (a whole number >= 0); None continues the current one.
         options : dict, optional
             "state": the initial state (6,) instead of a random one; "eps": the episode's ε.
 
@@ -188,11 +188,13 @@ class HoverEnv(gym.Env):
         Raises
         ------
         PvtolInputError
-            For unknown or invalid options.
+            For a seed that is not a whole number >= 0, or unknown or invalid options; the env is
+            then as it was.
         """
-        super().reset(seed=seed)
+        seed = None if seed is None else whole_number("seed", seed)  # all checked before anything changes
         opts = _reset_options(options)
         state, eps = _given(opts)
+        super().reset(seed=seed)
         if seed is not None or not self._seeded:  # a new stream of episodes (else: the next episode of it)
             self._lanes.seed(0, int(self.np_random.integers(0, 2**63)))
             self._seeded = True
@@ -279,7 +281,8 @@ class HoverVectorEnv(VectorEnv):
     Raises
     ------
     PvtolInputError
-        For a num_envs that is not a positive whole number or an invalid task option.
+        For a num_envs that is not a positive whole number, an invalid task option, or a num_envs and
+        delay whose arrays would not fit in memory (checked before allocating).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -298,6 +301,11 @@ class HoverVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         if not isinstance(parallel, (bool, np.bool_)):
             raise PvtolInputError(f"parallel must be True or False, got {_show(parallel)}")
+        check_memory(
+            f"HoverVectorEnv of num_envs = {self.num_envs} aircraft with delay = {self.config.delay}",
+            lanes_bytes(self.config, self.num_envs),
+            "give a smaller num_envs or delay",
+        )
         self._lanes = Lanes(self.config, self.num_envs, autoreset=True, parallel=bool(parallel))
         self._seeded = False
 
@@ -316,9 +324,10 @@ class HoverVectorEnv(VectorEnv):
         if seed is None:
             return [None] * n
         if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            return [int(seed) + i for i in range(n)]
+            first = whole_number("seed", seed)
+            return [first + i for i in range(n)]
         if isinstance(seed, (list, tuple)) and len(seed) == n:
-            return list(seed)
+            return [None if s is None else whole_number(f"seed[{i}]", s) for i, s in enumerate(seed)]
         raise PvtolInputError(f"seed must be None, an int, or a list of {n} seeds (one per env), got {_show(seed)}")
 
     def _per_env(self, name, value, shape):
@@ -326,6 +335,7 @@ class HoverVectorEnv(VectorEnv):
         if value is None:
             return [None] * self.num_envs
         arr = finite_array(f"options[{name!r}]", value, ndim=None)
+        _magnitudes(f"options[{name!r}]", arr)
         if arr.shape == shape:
             return [arr] * self.num_envs
         if arr.shape == (self.num_envs, *shape):
@@ -339,7 +349,8 @@ class HoverVectorEnv(VectorEnv):
         Parameters
         ----------
         seed : int or list of int, optional
-            Env i is seeded with seed + i (a list: one seed per env); None continues the streams.
+            Env i is seeded with seed + i (a list: one seed per env, each a whole number >= 0 or
+            None); None continues the streams.
         options : dict, optional
             "state": initial states (6,) or (N, 6); "eps": ε, a number or (N,).
 
@@ -353,7 +364,7 @@ class HoverVectorEnv(VectorEnv):
         Raises
         ------
         PvtolInputError
-            For unknown or invalid options or seeds.
+            For unknown or invalid options or seeds; the env is then as it was.
         """
         seeds = self._seeds(seed)
         opts = _reset_options(options)
