@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import errno
 import hashlib
 import io
 import json
@@ -31,6 +32,7 @@ import math
 import os
 import shutil
 import socket
+import stat
 import sys
 import threading
 import time
@@ -65,7 +67,7 @@ class ResultsFolderWarning(UserWarning):
 
 # ---------------------------------------------------------------- ownership
 
-_held: dict[str, int] = {}  # folder (resolved) -> thread that holds it
+_held: dict[str, tuple[int, str]] = {}  # folder (resolved) -> (thread that holds it, what names it)
 _held_lock = threading.Lock()
 
 
@@ -103,6 +105,103 @@ def _try_lock(fd: int) -> bool:
         return False
 
 
+#: open flags for pvtol's own files of a results folder: never through a symbolic link, and never
+#: waiting on a FIFO (the opened file is then checked to be regular)
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
+
+
+def _refuse_special(path: Path, what: str, mode: int | None) -> None:
+    """PvtolInputError if ``mode`` (None: a symbolic link) is not a regular file's."""
+    if mode is None or stat.S_ISLNK(mode):
+        raise PvtolInputError(
+            f"{what}: {path} is a symbolic link where pvtol writes its own file (it follows no link there); "
+            f"remove the link or choose another {what}"
+        )
+    if not stat.S_ISREG(mode):
+        raise PvtolInputError(
+            f"{what}: {path} is not a regular file (a folder, FIFO, socket or device) where pvtol writes its "
+            f"own file; remove it or choose another {what}"
+        )
+
+
+def open_own(path, flags: int, *, what: str = "folder") -> int:
+    """A file descriptor of one of pvtol's own files in a results folder, never a link or a special file.
+
+    The file is opened without following a symbolic link and without waiting (a FIFO), then checked
+    to be a regular file.
+
+    Parameters
+    ----------
+    path : path-like
+        The file (the lock, the manifest, the journal, a chunk).
+    flags : int
+        The ``os.open`` flags (``os.O_CREAT`` makes a missing file, mode 0o644 before the umask).
+    what : str
+        What names the folder in messages (``--out`` on the command line).
+
+    Returns
+    -------
+    int
+        The open file descriptor.
+
+    Raises
+    ------
+    PvtolInputError
+        If the path is a symbolic link or not a regular file, or cannot be opened (naming the file,
+        the reason and ``what``).
+    FileNotFoundError
+        If the file is missing and ``flags`` do not create it.
+    """
+    path = Path(path)
+    try:
+        _refuse_special(path, what, os.lstat(path).st_mode)
+    except FileNotFoundError:
+        if not flags & os.O_CREAT:
+            raise
+    try:
+        fd = os.open(path, flags | _NOFOLLOW, 0o644)
+    except FileNotFoundError:
+        raise
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:  # a link made since the check
+            _refuse_special(path, what, None)
+        if exc.errno == errno.ENXIO:  # a FIFO without reader, opened for writing
+            _refuse_special(path, what, stat.S_IFIFO)
+        raise PvtolInputError(f"{what}: cannot open {path} ({exc.strerror}); choose a writable {what}") from None
+    try:
+        _refuse_special(path, what, os.fstat(fd).st_mode)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def read_own(path, *, what: str = "folder") -> bytes:
+    """The bytes of one of pvtol's own files in a results folder (see `open_own`).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    what : str
+        What names the folder in messages.
+
+    Returns
+    -------
+    bytes
+        The file's content.
+
+    Raises
+    ------
+    PvtolInputError
+        If the path is a symbolic link or not a regular file.
+    FileNotFoundError
+        If the file is missing.
+    """
+    with os.fdopen(open_own(path, os.O_RDONLY, what=what), "rb") as fh:
+        return fh.read()
+
+
 def _make_folder(path: Path, what: str) -> bool:
     """Create the folder if missing (its parent must exist); whether it was created."""
     if path.exists() or path.is_symlink():
@@ -123,8 +222,8 @@ def _acquire(path: Path, what: str) -> int:
     lock = path / LOCK
     for _ in range(100):
         try:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
+            fd = open_own(lock, os.O_RDWR | os.O_CREAT, what=what)
+        except FileNotFoundError as exc:
             raise PvtolInputError(
                 f"{what}: cannot write in {path} ({exc.strerror}); choose a writable folder"
             ) from None
@@ -135,7 +234,7 @@ def _acquire(path: Path, what: str) -> int:
                 f"{what}: {path} is in use by {owner}; wait until it finishes, or choose another {what}"
             )
         try:
-            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+            same = os.lstat(lock).st_ino == os.fstat(fd).st_ino
         except FileNotFoundError:
             same = False
         if same:  # not a lock file its previous owner removed while we opened it
@@ -174,7 +273,7 @@ def owned_folder(folder, *, what: str = "folder"):
     path = Path(folder)
     key = str(path.resolve())
     with _held_lock:
-        holder = _held.get(key)
+        holder = _held.get(key, (None,))[0]
     if holder == threading.get_ident():
         yield path
         return
@@ -195,7 +294,7 @@ def owned_folder(folder, *, what: str = "folder"):
         os.write(fd, text)
         os.ftruncate(fd, len(text))
         with _held_lock:
-            _held[key] = threading.get_ident()
+            _held[key] = (threading.get_ident(), what)
         yield path
         finished = True
     finally:
@@ -207,6 +306,26 @@ def owned_folder(folder, *, what: str = "folder"):
         if not finished and created:
             with contextlib.suppress(OSError):
                 path.rmdir()  # only if the run wrote nothing into it
+
+
+def folder_label(folder, default: str = "folder") -> str:
+    """What names ``folder`` in messages: as its owner in this thread named it (``--out``), else ``default``.
+
+    Parameters
+    ----------
+    folder : path-like
+        The folder.
+    default : str
+        The name if no run of this thread owns the folder.
+
+    Returns
+    -------
+    str
+        The name.
+    """
+    with _held_lock:
+        holder, what = _held.get(str(Path(folder).resolve()), (None, default))
+    return what if holder == threading.get_ident() else default
 
 
 # ---------------------------------------------------------------- the run's chunks
@@ -354,11 +473,21 @@ class ChunkStore:
         # "analysis": which analysis wrote the chunks (read by --overwrite; not part of the fingerprint,
         # so a manifest without it still resumes)
         want = {"format": FORMAT, "fingerprint": self.run, "n_jobs": n_jobs, "analysis": analysis, "settings": settings}
+        self.what = what
+        self.saved = 0
+        self._made: list[Path] = []  # what this run made (removed again if it fails before saving a chunk)
+        if self.dir.is_symlink() or (self.dir.exists() and not self.dir.is_dir()):
+            raise PvtolInputError(
+                f"{what}: {self.dir} is {'a symbolic link' if self.dir.is_symlink() else 'not a folder'} where "
+                f"pvtol keeps its chunks (it follows no link there); remove it or choose another {what}"
+            )
         if manifest.exists() or manifest.is_symlink():
             try:
-                have = json.loads(manifest.read_text(encoding="utf-8"))
+                have = json.loads(read_own(manifest, what=what).decode("utf-8"))
                 if not isinstance(have, dict):
                     raise ValueError("not a JSON object")
+            except PvtolInputError:
+                raise
             except (OSError, ValueError) as exc:
                 raise PvtolInputError(
                     f"{what}: {manifest} is unreadable ({exc}): this folder's run cannot be "
@@ -382,15 +511,33 @@ class ChunkStore:
                     f"only with the same settings, or choose another {what}"
                 )
         else:
-            self.dir.mkdir(parents=True, exist_ok=True)
+            if not self.dir.exists():
+                self.dir.mkdir()
+                self._made.append(self.dir)
             write_json(manifest, want)
+            self._made.insert(0, manifest)
+
+    def discard_if_unused(self) -> None:
+        """Remove what this run made (the manifest, the chunks folder) if it saved no chunk.
+
+        A run that fails or is refused before its first chunk so leaves the folder as it found it.
+        """
+        if self.saved:
+            return
+        for path in self._made:
+            with contextlib.suppress(OSError):
+                if path.is_dir() and not path.is_symlink():
+                    path.rmdir()  # only if empty
+                else:
+                    path.unlink()
+        self._made = []
 
     def _journal(self) -> dict[int, dict]:
         """The journal's last valid record per chunk index (unreadable lines are ignored: their
         chunks count as unrecorded)."""
         out: dict[int, dict] = {}
         try:
-            text = (self.dir / JOURNAL).read_text(encoding="utf-8", errors="replace")
+            text = read_own(self.dir / JOURNAL, what=self.what).decode("utf-8", errors="replace")
         except FileNotFoundError:
             return out
         for line in text.splitlines():
@@ -463,7 +610,9 @@ class ChunkStore:
         if not path.is_file() or path.is_symlink():
             return None, "is missing or not a regular file"
         try:
-            data = path.read_bytes()
+            data = read_own(path, what=self.what)
+        except PvtolInputError:
+            return None, "is missing or not a regular file"
         except OSError as exc:
             return None, f"cannot be read ({exc.strerror})"
         if hashlib.sha256(data).hexdigest() != rec["sha256"]:
@@ -517,9 +666,15 @@ class ChunkStore:
             "rows": int(next(iter(arrays.values())).shape[0]),
             "arrays": _layout(arrays),
         }
-        with open(self.dir / JOURNAL, "a+b") as fh:
+        journal = self.dir / JOURNAL
+        made = not journal.exists()
+        with os.fdopen(open_own(journal, os.O_RDWR | os.O_CREAT | os.O_APPEND, what=self.what), "a+b") as fh:
+            fh.seek(0, os.SEEK_END)
             torn = fh.tell() > 0 and (fh.seek(fh.tell() - 1), fh.read(1))[1] != b"\n"  # a run killed mid-line
             fh.write((b"\n" if torn else b"") + json.dumps(record).encode("utf-8") + b"\n")
+        if made:
+            self._made.insert(0, journal)
+        self.saved += 1
 
 
 def _layout_tail(arrays: dict) -> dict[str, list]:

@@ -101,11 +101,17 @@ def _earlier_command(folder: Path) -> str | None:
     """Which command wrote the folder's earlier results, as far as they say (None: unknown)."""
     import json
 
+    from ..analysis.store import read_own
+
     for path, key in ((folder / SUMMARY, ("run", "command")), (folder / "chunks" / "manifest.json", ("analysis",))):
         try:
-            v = json.loads(path.read_text(encoding="utf-8"))
+            v = json.loads(read_own(path, what="--out").decode("utf-8"))  # no link followed, no FIFO waited on
             for k in key:
                 v = v[k]
+        except PvtolInputError:
+            if path.name == SUMMARY:
+                continue  # replaced, not followed, by the command's atomic write (or --overwrite)
+            raise
         except (OSError, ValueError, KeyError, TypeError):
             continue
         if isinstance(v, str):
