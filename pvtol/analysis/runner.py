@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from .._interrupt import checkpoint
-from .._validate import PvtolInputError, scheduler_address
+from .._validate import PvtolInputError, label, scheduler_address
 from ..integrators import Status
 from ..simulation import SimulationResult, simulate
 from ._stream import write_npz  # noqa: F401 - the analyses' writers, with write_json
-from .store import ChunkStore, owned_folder, write_json  # noqa: F401
+from .store import ChunkStore, folder_label, owned_folder, write_json  # noqa: F401
 
 
 def run_chunks(
@@ -99,9 +99,16 @@ def run_chunks(
     with contextlib.ExitStack() as stack:
         results: dict[int, dict] = {}
         store = None
+        client = None
+        if scheduler is not None:  # connected before anything is written: a refused scheduler leaves no trace
+            client = stack.enter_context(_connect(scheduler))
         if folder is not None:
             stack.enter_context(owned_folder(folder))
-            store = ChunkStore(Path(folder), settings or {}, n, resume=resume, analysis=desc.split()[0])
+            store = ChunkStore(
+                Path(folder), settings or {}, n, resume=resume, what=folder_label(folder), analysis=desc.split()[0]
+            )
+            stack.callback(lambda: failed and store.discard_if_unused())
+            failed = True
             results = store.load_verified(n_rows, own, keep=sink)
         todo = [i for i in range(n) if i not in results]
 
@@ -122,19 +129,36 @@ def run_chunks(
                     keep(i, fn(jobs[i]))
                     bar.update(1)
             else:
-                try:
-                    from distributed import Client, as_completed
-                except ImportError:
-                    raise PvtolInputError("--scheduler needs Dask: pip install 'pvtol[dask]'") from None
-                with Client(scheduler) as client:
-                    futures = {client.submit(fn, jobs[i], pure=False): i for i in todo}
-                    for fut in as_completed(futures):
-                        keep(futures[fut], fut.result())
-                        bar.update(1)
+                from distributed import as_completed
+
+                futures = {client.submit(fn, jobs[i], pure=False): i for i in todo}
+                for fut in as_completed(futures):
+                    keep(futures[fut], fut.result())
+                    bar.update(1)
+        failed = False
     if not results or sink is not None:
         return {}
     keys = results[0].keys()
     return {k: np.concatenate([results[i][k] for i in range(n)]) for k in keys}
+
+
+@contextlib.contextmanager
+def _connect(scheduler: str):
+    """A Dask client of the scheduler at ``scheduler``; PvtolInputError naming the option if Dask is
+    missing or the scheduler cannot be reached."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise PvtolInputError(f"{label('scheduler')} needs Dask: pip install 'pvtol[dask]'") from None
+    try:
+        client = Client(scheduler)
+    except (OSError, ValueError) as exc:  # TimeoutError and refused connections are OSErrors
+        raise PvtolInputError(
+            f"{label('scheduler')}: cannot reach the scheduler at {scheduler} ({exc}); start it, or give the "
+            "address it listens on"
+        ) from None
+    with client:
+        yield client
 
 
 #: what trajectory_metrics returns per trajectory
