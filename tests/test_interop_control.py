@@ -324,8 +324,12 @@ def test_bad_arguments_are_clear_errors():
 
 def test_a_law_evaluated_outside_its_domain_raises_naming_the_time():
     law = IC.controller_system("paper")
-    with pytest.raises(PvtolInputError, match=r"at t = 2\.5: theta = 1\.6 is outside .*left_domain"):
+    with pytest.raises(
+        PvtolInputError, match=r"at t = 2\.5: the trajectory left the law's domain: theta = 1\.6 is outside "
+    ) as exc:
         law.output(2.5, [], [0, 0, 1.6, 0, 0, 0])
+    message = str(exc.value)
+    assert "start from" not in message and "X0" in message and "time span T" in message and "left_domain" in message
     loop = IC.closed_loop_system("paper")  # from y0 = 40 the attitude reaches pi/2 (the README's edge)
     with pytest.raises(PvtolInputError, match="outside the paper law's domain"):
         ct.input_output_response(

@@ -159,12 +159,13 @@ class _LawBlock:
         if status == PYTHON_ERROR and (exc := getattr(self.ctrl, "take_error", lambda: None)()) is not None:
             raise exc
         if status != 0:
-            why = (self.ctrl.domain_error(s[None, :N_STATES]) or "").replace(
-                " (row 0)", ""
-            ) or f"the law is undefined at state {_show(s.tolist())}"
+            # the state the trajectory reached, not its start: the domain's own hint (about x0) is dropped
+            why = (self.ctrl.domain_error(s[None, :N_STATES]) or "").replace(" (row 0)", "").partition("; ")[0]
             raise PvtolInputError(
-                f"controller {self.ctrl.name!r} at t = {t:.6g}: {why} (pvtol.simulate reports "
-                "such a trajectory as status left_domain)"
+                f"controller {self.ctrl.name!r} at t = {t:.6g}: the trajectory left the law's domain: "
+                f"{why or 'the law is undefined'} at state {_show(s.tolist())}; start closer to "
+                "hover (the initial state X0), end the time span T before it, or choose a controller defined "
+                "there (pvtol.simulate reports such a trajectory as status left_domain)"
             )
         out = (u, ds[N_STATES:])
         self._last = (key, out)
