@@ -7,6 +7,8 @@ Three promises, each kept here and tested in ``tests/test_store.py`` and ``tests
   removed when the run ends) for the whole run. A second run on the folder, in this process or
   another, is refused with a message naming the owner (process, host, start time, command). A
   run that fails before writing anything removes the folder it created, so bad input leaves no folder behind.
+- **No link followed.** The lock, the manifest, the journal and the chunks are opened by `open_own`:
+  never through a symbolic link, never a FIFO, socket or device (refused, naming the file).
 - **One run per folder.** ``chunks/manifest.json`` fingerprints the settings; resuming with
   other settings, or starting afresh over an earlier run, is refused.
 - **No chunk used unverified.** Each chunk is written atomically, carries its own index and the
