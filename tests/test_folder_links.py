@@ -118,6 +118,16 @@ def test_a_fifo_lock_is_refused_at_once(tmp_path):
     assert "Illegal seek" not in err[0]
 
 
+def test_a_fifo_where_a_command_writes_its_summary_is_refused_before_the_run(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    os.mkfifo(out / "summary.json")
+    assert main([*ROA, "--out", str(out)]) == 2
+    err = _one_error(capsys)
+    assert "--out" in err and "summary.json is not a regular file" in err
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
+
+
 def test_a_fifo_manifest_is_refused_at_once(tmp_path):
     folder = tmp_path / "out"
     (folder / store.CHUNKS).mkdir(parents=True)

@@ -135,6 +135,24 @@ def own_patterns(files: dict) -> list[str]:
     return [*files, *(f".{name}.*" for name in files)]
 
 
+def _refuse_special_files(folder: Path, files: dict) -> None:
+    """A FIFO, socket, device or folder where the command writes one of its files is refused before the run
+    (writing it would fail only after all the work)."""
+    import stat
+
+    for name in files:
+        path = folder / name
+        try:
+            mode = path.lstat().st_mode
+        except OSError:
+            continue
+        if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):  # a link is replaced, not followed
+            raise PvtolInputError(
+                f"--out: {path} is not a regular file (a folder, FIFO, socket or device) where pvtol writes "
+                "its own file; remove it or choose another --out"
+            )
+
+
 def prepare(folder: Path, args, files: dict) -> None:
     """Before a command writes into ``folder`` (which it owns, pvtol.analysis.store.owned_folder):
 
@@ -145,6 +163,7 @@ def prepare(folder: Path, args, files: dict) -> None:
     - otherwise an earlier run of the same command is refused (``--resume`` continues a chunked
       one; its chunks are then verified by pvtol.analysis.store)."""
     command = args.command
+    _refuse_special_files(folder, files)
     earlier = _earlier_command(folder)
     if earlier is not None and earlier != command:
         raise PvtolInputError(
