@@ -197,3 +197,15 @@ def test_a_run_that_fails_before_its_first_chunk_leaves_no_chunks_behind(tmp_pat
         _run(later, jobs=[*JOBS[:2], {"i": 2, "n": 2, "fail": True}])
     assert store.chunk_path(later, 0).is_file()
     assert _run(later, resume=True)["value"].size == 6
+
+
+def test_a_manifest_that_cannot_be_written_leaves_no_chunks_folder(tmp_path, monkeypatch):
+    def full(path, write):
+        raise pvtol.PvtolInputError(f"cannot write {path}: no space left on device")
+
+    monkeypatch.setattr(store, "atomic_write", full)
+    folder = tmp_path / "out"
+    folder.mkdir()
+    with pytest.raises(pvtol.PvtolInputError, match="no space"):
+        _run(folder)
+    assert list(folder.iterdir()) == []

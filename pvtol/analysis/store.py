@@ -516,7 +516,11 @@ class ChunkStore:
             if not self.dir.exists():
                 self.dir.mkdir()
                 self._made.append(self.dir)
-            write_json(manifest, want)
+            try:
+                write_json(manifest, want)
+            except BaseException:
+                self.discard_if_unused()  # the chunks folder made just now
+                raise
             self._made.insert(0, manifest)
 
     def discard_if_unused(self) -> None:
