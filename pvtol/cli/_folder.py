@@ -101,11 +101,17 @@ def _earlier_command(folder: Path) -> str | None:
     """Which command wrote the folder's earlier results, as far as they say (None: unknown)."""
     import json
 
+    from ..analysis.store import read_own
+
     for path, key in ((folder / SUMMARY, ("run", "command")), (folder / "chunks" / "manifest.json", ("analysis",))):
         try:
-            v = json.loads(path.read_text(encoding="utf-8"))
+            v = json.loads(read_own(path, what="--out").decode("utf-8"))  # no link followed, no FIFO waited on
             for k in key:
                 v = v[k]
+        except PvtolInputError:
+            if path.name == SUMMARY:
+                continue  # replaced, not followed, by the command's atomic write (or --overwrite)
+            raise
         except (OSError, ValueError, KeyError, TypeError):
             continue
         if isinstance(v, str):
@@ -129,6 +135,24 @@ def own_patterns(files: dict) -> list[str]:
     return [*files, *(f".{name}.*" for name in files)]
 
 
+def _refuse_special_files(folder: Path, files: dict) -> None:
+    """A FIFO, socket, device or folder where the command writes one of its files is refused before the run
+    (writing it would fail only after all the work)."""
+    import stat
+
+    for name in files:
+        path = folder / name
+        try:
+            mode = path.lstat().st_mode
+        except OSError:
+            continue
+        if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):  # a link is replaced, not followed
+            raise PvtolInputError(
+                f"--out: {path} is not a regular file (a folder, FIFO, socket or device) where pvtol writes "
+                "its own file; remove it or choose another --out"
+            )
+
+
 def prepare(folder: Path, args, files: dict) -> None:
     """Before a command writes into ``folder`` (which it owns, pvtol.analysis.store.owned_folder):
 
@@ -139,6 +163,7 @@ def prepare(folder: Path, args, files: dict) -> None:
     - otherwise an earlier run of the same command is refused (``--resume`` continues a chunked
       one; its chunks are then verified by pvtol.analysis.store)."""
     command = args.command
+    _refuse_special_files(folder, files)
     earlier = _earlier_command(folder)
     if earlier is not None and earlier != command:
         raise PvtolInputError(
