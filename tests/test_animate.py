@@ -289,6 +289,24 @@ def test_bad_arguments_are_refused(example):
             animate(coarse, **kwargs)
     with pytest.raises(PvtolInputError, match="SimulationResult"):
         animate([coarse, "not a result"])
+    for kwargs, needle in [  # extreme but well-formed: refused, not an OverflowError or a NaN frame time
+        ({"fps": 1e-308}, r"fps must be in \[0.1, 1000\]"),
+        ({"fps": 1e308}, r"fps must be in \[0.1, 1000\]"),
+        ({"fps": 0.1, "speed": 1e300}, "speed must be in"),
+        ({"speed": 1e-300}, "speed must be in"),
+    ]:
+        with pytest.raises(PvtolInputError, match=needle):
+            animate(coarse, **kwargs)
+
+
+def test_paths_too_far_out_to_draw_are_refused_not_a_zero_division():
+    from pvtol import simulate
+
+    far = simulate([1e150, 0, 0, 0, 0, 0], 0.2, t_eval=[0.0, 0.1, 0.2])  # x stays 1e150: no width at float precision
+    with pytest.raises(PvtolInputError, match=r"xlim: the paths span .* cannot be drawn"):
+        animate(far)
+    anim = animate(far, xlim=(1e150 - 1e140, 1e150 + 1e140), ylim=(-1e140, 1e140), max_frames=2)
+    assert anim.n_frames == 2
 
 
 def test_gif_and_html_are_written_and_readable(example, tmp_path):
@@ -414,12 +432,23 @@ def test_cli_animates_a_saved_result(tmp_path, example):
         (["--layout", "grid", "--out", "{dir}/a.gif"], "--layout: unknown layout 'grid'"),
         (["--max-frames", "0", "--out", "{dir}/a.gif"], "--max-frames: must be >= 1"),
         (["--fps", "-1", "--out", "{dir}/a.gif"], "--fps"),
+        (["--fps", "1e-308", "--out", "{dir}/a.gif"], "--fps must be in [0.1, 1000]"),
+        (["--fps", "1e308", "--out", "{dir}/a.gif"], "--fps must be in [0.1, 1000]"),
+        (["--speed", "1e308", "--out", "{dir}/a.gif"], "--speed must be in [1e-06, 1e+06]"),
+        (["--speed", "1e-308", "--out", "{dir}/a.gif"], "--speed must be in [1e-06, 1e+06]"),
+        (["--x0", "1e308,0,0,0,0,0", "--out", "{dir}/a.gif"], "--x0: 1e+308 is out of range"),
+        (["--x0", "0,1e150,0,0,0,0", "--out", "{dir}/a.gif"], "--x0: 1e+150 is out of range"),
+        (["--x0", "0,0,0,1e300,0,0", "--out", "{dir}/a.gif"], "--x0: 1e+300 is out of range"),
+        (["--input", "{dir}/../text.npz", "--out", "{dir}/a.gif"], "is not a pvtol results file"),
         (["--eps", ",".join(["0"] * 5), "--controllers", "all", "--out", "{dir}/a.gif"], "--eps: 8 controller(s) x 5"),
     ],
 )
 def test_cli_bad_input_is_one_line_exit_2_and_no_file(argv, needle, tmp_path, monkeypatch):
     import matplotlib.animation as manim
 
+    tmp_path = tmp_path / "out"
+    tmp_path.mkdir()
+    (tmp_path.parent / "text.npz").write_text("a text file, not an archive\n")
     monkeypatch.setattr(manim.writers, "is_available", lambda name: False)
     code, stdout, err = _cli([a.replace("{dir}", str(tmp_path)) for a in argv])
     assert code == 2 and stdout == ""

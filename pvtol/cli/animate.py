@@ -44,6 +44,8 @@ VALUE_OPTIONS = (
 SIMULATION_OPTIONS = ("x0", "eps", "controllers", "t_final", "dt_out")
 #: the paper's section-5 initial state (2, 4, pi/3, 3, 1, 1), the default --x0
 PAPER_X0 = (2.0, 4.0, 1.0471975511965976, 3.0, 1.0, 1.0)
+#: the largest |value| of an --x0 component: an aircraft that starts farther out cannot be drawn at float precision
+X0_LIMIT = 1e6
 
 
 def eps_list(text: str) -> tuple[float, ...]:
@@ -75,7 +77,7 @@ def controller_list(text: str) -> tuple[str, ...]:
 
 
 def add_parser(sub) -> None:
-    from ..viz.animate import ANIMATION_FORMATS, DEFAULT_MAX_FRAMES, LAYOUTS
+    from ..viz.animate import ANIMATION_FORMATS, DEFAULT_MAX_FRAMES, FPS_RANGE, LAYOUTS, SPEED_RANGE
 
     p = sub.add_parser(
         "animate",
@@ -103,7 +105,7 @@ def add_parser(sub) -> None:
         "--x0",
         type=numbers(6),
         metavar="X,Y,THETA,XDOT,YDOT,THETADOT",
-        help="initial state (default: the paper's 2,4,pi/3,3,1,1)",
+        help=f"initial state, each |value| <= {X0_LIMIT:g} (default: the paper's 2,4,pi/3,3,1,1)",
     )
     p.add_argument("--eps", type=eps_list, metavar="E,E,...", help="the plant's eps, one run each (default: 0)")
     p.add_argument(
@@ -127,13 +129,20 @@ def add_parser(sub) -> None:
         metavar="NAME",
         help=f"{' or '.join(LAYOUTS)} (default: %(default)s)",
     )
-    p.add_argument("--fps", type=positive, default=25.0, metavar="F", help="frames per second (default: 25)")
+    p.add_argument(
+        "--fps",
+        type=positive,
+        default=25.0,
+        metavar="F",
+        help=f"frames per second, {FPS_RANGE[0]:g} ... {FPS_RANGE[1]:g} (default: 25)",
+    )
     p.add_argument(
         "--speed",
         type=positive,
         default=1.0,
         metavar="S",
-        help="simulation time per second of video (default: 1; raised if the frames would exceed --max-frames)",
+        help=f"simulation time per second of video, {SPEED_RANGE[0]:g} ... {SPEED_RANGE[1]:g} "
+        "(default: 1; raised if the frames would exceed --max-frames)",
     )
     p.add_argument(
         "--trail",
@@ -165,6 +174,11 @@ def _simulate(args):
     from ..viz._runs import MAX_RUNS
 
     x0 = args.x0 if args.x0 is not None else PAPER_X0
+    far = [v for v in x0 if abs(v) > X0_LIMIT]
+    if far:
+        raise PvtolInputError(
+            f"--x0: {far[0]:g} is out of range; give each value within +-{X0_LIMIT:g} (the aircraft is drawn to scale)"
+        )
     eps = args.eps if args.eps is not None else (0.0,)
     names = args.controllers if args.controllers is not None else ("paper",)
     if len(names) * len(eps) > MAX_RUNS:
@@ -197,7 +211,7 @@ def _load(text: str):
 
 
 def run(args) -> int:
-    from ..viz.animate import ANIMATION_FORMATS, animate, check_dpi, check_format
+    from ..viz.animate import ANIMATION_FORMATS, animate, check_dpi, check_format, check_fps, check_speed
 
     out = check_file("--out", args.out, ANIMATION_FORMATS)
     try:
@@ -205,6 +219,8 @@ def run(args) -> int:
     except PvtolInputError as exc:
         raise PvtolInputError(f"--out: {exc}") from None
     check_dpi(args.dpi)  # before any work, as the output path
+    check_fps(args.fps)
+    check_speed(args.speed)
     if args.input is not None:
         given = [f"--{k.replace('_', '-')}" for k in SIMULATION_OPTIONS if getattr(args, k) is not None]
         given += changed_flags(args, GROUPS)

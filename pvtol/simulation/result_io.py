@@ -220,6 +220,13 @@ def load(cls, path):
     path = file_path("path", path)
     regular_file("load", path, exists=True)  # reading a FIFO or a device would hang
     try:
+        with open(path, "rb") as fh:  # numpy reads anything else as a pickle, and its message suggests allow_pickle
+            magic = fh.read(6)
+        if not (magic.startswith(b"PK") or magic == b"\x93NUMPY"):
+            raise PvtolInputError(
+                f"{path} is not a pvtol results file (an .npz archive written by pvtol simulate --out FILE.npz "
+                "or SimulationResult.save)"
+            )
         with warnings.catch_warnings():  # numpy's note on a header it had to repair: the contents are checked
             warnings.simplefilter("ignore")
             data = np.load(path, allow_pickle=False)

@@ -36,6 +36,10 @@ MAX_COLUMNS = 4
 ENDED_ALPHA = 0.35
 #: the resolutions save() accepts (dots per inch): a frame of a few pixels up to one of hundreds of megapixels
 DPI_RANGE = (10.0, 1000.0)
+#: the frame rates animate() accepts (frames per second of the video)
+FPS_RANGE = (0.1, 1000.0)
+#: the speeds animate() accepts (simulation time per second of video)
+SPEED_RANGE = (1e-6, 1e6)
 #: the largest .html file save() writes, in MB (matplotlib drops the frames beyond it; its default for
 #: notebooks, to_html, is 20 MB)
 HTML_EMBED_LIMIT_MB = 500.0
@@ -68,6 +72,24 @@ def check_dpi(dpi) -> float:
             f"{label('dpi')} must be in [{DPI_RANGE[0]:g}, {DPI_RANGE[1]:g}] (dots per inch of the frames), got {dpi:g}"
         )
     return dpi
+
+
+def _in_range(name: str, value, bounds: tuple[float, float], what: str) -> float:
+    """A finite number in bounds, refused with a message naming the argument."""
+    value = finite_float(name, value, positive=True)
+    if not bounds[0] <= value <= bounds[1]:
+        raise PvtolInputError(f"{label(name)} must be in [{bounds[0]:g}, {bounds[1]:g}] ({what}), got {value:g}")
+    return value
+
+
+def check_fps(fps) -> float:
+    """A frame rate in FPS_RANGE (frames per second of the video)."""
+    return _in_range("fps", fps, FPS_RANGE, "frames per second of the video")
+
+
+def check_speed(speed) -> float:
+    """A speed in SPEED_RANGE (simulation time per second of video)."""
+    return _in_range("speed", speed, SPEED_RANGE, "simulation time per second of video")
 
 
 def writer(suffix: str, fps: float):
@@ -381,9 +403,10 @@ def animate(
     layout
         ``"overlay"`` (every run on one Axes) or ``"side-by-side"`` (one Axes per run, shared limits).
     fps
-        frames per second of the video (> 0).
+        frames per second of the video, in FPS_RANGE (0.1 ... 1000).
     speed
-        simulation time per second of video (> 0); raised when the frames would exceed max_frames.
+        simulation time per second of video, in SPEED_RANGE (1e-6 ... 1e6); raised when the frames
+        would exceed max_frames.
     trail
         how much of the path trails the aircraft, in simulation time (>= 0; ``math.inf``: all of it),
         fading with age.
@@ -410,13 +433,18 @@ def animate(
     -------
     Animation
         The animation; in a notebook it shows itself, ``save`` writes it.
+
+    Raises
+    ------
+    PvtolInputError
+        For an argument out of its range or of the wrong type, and for paths so far out (or so
+        spread) that the default limits cannot be drawn at float precision.
     """
     from .path import _limits
 
     rs = runs(results, labels)
     layout = choice("layout", layout, LAYOUTS)
-    fps = finite_float("fps", fps, positive=True)
-    speed = finite_float("speed", speed, positive=True)
+    fps, speed = check_fps(fps), check_speed(speed)
     trail = real_float("trail", trail)  # inf: the whole path
     if trail < 0:
         raise PvtolInputError(f"{label('trail')} must be >= 0 (0: no trail, inf: the whole path), got {trail:g}")
@@ -440,6 +468,12 @@ def animate(
     x0, x1, y0, y1 = extent(rs)
     xlim = xlim or (x0 - pad, x1 + pad)
     ylim = ylim or (y0 - pad, y1 + pad)
+    for name, (low, high) in (("xlim", xlim), ("ylim", ylim)):
+        if not (math.isfinite(high - low) and high - low > 0):
+            raise PvtolInputError(
+                f"{name}: the paths span {low:g} ... {high:g}, which cannot be drawn at float precision; "
+                f"give {name} as (low, high) with low < high"
+            )
     if run_axes is None:
         import matplotlib.pyplot as plt
 
