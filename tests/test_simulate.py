@@ -375,6 +375,9 @@ def test_python_controller_exception_propagates():
 def test_python_controller_wrong_arity():
     with pytest.raises(pvtol.PvtolInputError, match="returned 3 values"):
         pvtol.simulate(np.zeros(6), 1.0, controller=PythonController(fn=lambda t, s: (1.0, 0.0, 0.0)))
+    for bad in ("1.0,0.0", "12", {"u1": 1.0, "u2": 0.0}, None, [[1.0], [0.0, 1.0]], ("1", "0"), 1j):
+        with pytest.raises(pvtol.PvtolInputError, match=r"returned .*; it must return 2 numbers \(u1, u2\)"):
+            pvtol.simulate(np.zeros(6), 1.0, controller=PythonController(fn=lambda t, s, bad=bad: bad))
 
 
 # ------------------------------------------------------------------ per-trajectory metrics

@@ -32,16 +32,41 @@ PYTHON_ERROR = 2
 MAX_OWN_STATES = 1000
 
 
+def _numbers(raw) -> np.ndarray | None:
+    """What a law returned as a flat float array, or None when it is not numbers (a string, a
+    dict, a ragged list, None): numpy would read "1.5" as 1.5 and raise its own errors for the rest."""
+    if isinstance(raw, (str, bytes, dict)):
+        return None
+    try:
+        arr = np.asarray(raw)
+    except (ValueError, TypeError):
+        return None
+    if arr.dtype.kind not in "biuf":
+        return None
+    return np.asarray(arr, dtype=float).ravel()
+
+
 def _call(slot: int, t: float, s: np.ndarray, u: np.ndarray, ds: np.ndarray) -> int:
     ctrl = _REGISTRY[slot]
     try:
         if _interrupt.pending:  # Ctrl-C, held while the kernel runs: stop at this callback
             raise KeyboardInterrupt
-        out = np.asarray(ctrl.fn(t, s.copy()), dtype=float).ravel()
+        raw = ctrl.fn(t, s.copy())
     except BaseException as exc:  # handed back to simulate(), which raises it
         _ERRORS.setdefault(slot, exc)
         return PYTHON_ERROR
     want = 2 + ctrl.n_states
+    out = _numbers(raw)
+    if out is None:
+        _ERRORS.setdefault(
+            slot,
+            PvtolInputError(
+                f"controller function {ctrl.label!r} returned {_show(raw)}; it must return {want} numbers "
+                "(u1, u2" + (", the derivatives of its own states" if ctrl.n_states else "") + ") as a tuple, "
+                "list or array"
+            ),
+        )
+        return PYTHON_ERROR
     if out.size != want:
         _ERRORS.setdefault(
             slot,
