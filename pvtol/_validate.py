@@ -136,6 +136,8 @@ def number_text(text: str) -> float:
     uses; raises ValueError (the caller names the argument) for anything else, for a division
     by zero and for a value that is not finite."""
     t = str(text).strip()
+    if not t.replace("π", "").isascii():  # float() reads other scripts' digits ("١" is 1)
+        raise ValueError(f"{_show(text)} is not a number: write it with the digits 0-9 (ASCII)")
     m = _PI_TEXT.match(t)
     if m:
         sign, k, d = m.groups()

@@ -239,6 +239,8 @@ def test_from_spec():
     assert Aircraft.from_spec("m=4,J=0.0475,r=0.25") == Aircraft(m=4, J=0.0475, r=0.25)
     assert Aircraft.from_spec(" m = 4 , J=0.0475,r=0.25,g=9.8,c=0.05,L=0.5") == Aircraft(**DUCTED_FAN, length_unit=0.5)
     assert Aircraft.from_spec("m=1,J=1,r=inf").eps == 0.0
+    # numbers as the command line reads them (--x0 pi/3): multiples of pi too
+    assert Aircraft.from_spec("m=pi,J=pi/4,r=0.25") == Aircraft(m=math.pi, J=math.pi / 4, r=0.25)
 
 
 @pytest.mark.parametrize(
@@ -248,6 +250,8 @@ def test_from_spec():
         ("J=1,r=1", "lacks m"),
         ("m=4,J=1,r=1,q=2", "unknown key 'q'"),
         ("m=4,J=x,r=1", "J = 'x' is not a number"),
+        ("m=٤,J=1,r=1", "m = '٤' is not a number"),
+        ("m=4,J=1,r=1e٣", "r = '1e٣' is not a number"),
         ("m=-4,J=1,r=1", "m (mass [kg]) must be > 0"),
         ("m=4,J=1,r=1,m=5", "m given twice"),
         ("m=4,J=1,r=0", "r (the lever arm"),

@@ -248,6 +248,8 @@ BAD = [
     (["simulate", "--x0", "1,2,3,4,5"], "--x0", "expected 6"),
     (["simulate", "--x0", "1,2,3,4,5,6,7"], "--x0", "expected 6"),
     (["simulate", "--x0", "1,a,0,0,0,0"], "--x0", "not a number"),
+    (["simulate", "--x0", "1,٢,0,0,0,0"], "--x0", "digits 0-9"),
+    (["simulate", *X0, "--max-steps", "١"], "--max-steps", "whole number"),
     (["simulate"], "--x0", "required"),
     (["simulate", *X0, "--eps", "nan"], "--eps", "finite"),
     (["simulate", *X0, "--eps", "abc"], "--eps", "number"),

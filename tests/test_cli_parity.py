@@ -268,7 +268,9 @@ def test_one_number_parser(text, value):
     assert _common.numbers(2)(f"{text},{text}") == (value, value)
 
 
-@pytest.mark.parametrize("text", ["nan", "inf", "-inf", "1e999", "pi/0", "*pi", "pipi", "2pi3", "abc", ""])
+@pytest.mark.parametrize(
+    "text", ["nan", "inf", "-inf", "1e999", "pi/0", "*pi", "pipi", "2pi3", "abc", "", "١", "1e٣", "٣pi", "pi/٢", "１"]
+)
 def test_one_number_parser_refuses(text):
     from pvtol._validate import number_text
 

@@ -291,6 +291,8 @@ class closing_figures:
 
 def whole_number(text: str, *, least: int = 1) -> int:
     try:
+        if not text.isascii():  # int() reads other scripts' digits ("١" is 1)
+            raise ValueError(text)
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number >= {least}, got {_show(text)}") from None

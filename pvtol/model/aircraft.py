@@ -43,7 +43,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .._validate import PvtolInputError, _float, _show, finite_array, finite_float, label
+from .._validate import PvtolInputError, _float, _show, finite_array, finite_float, label, number_text
 from .params import N_INPUTS, N_STATES, Params
 
 #: the keys of an aircraft spec ("m=4,J=0.0475,r=0.25"): spec key -> field
@@ -503,10 +503,14 @@ class Aircraft:
                 )
             if key in values:
                 raise PvtolInputError(f"aircraft spec: {key} given twice; give it once")
-            try:
-                values[key] = float(value)
+            try:  # as every number typed on the command line (pi/3 too); inf and nan for the checks below
+                special = value.strip().lower().lstrip("+-") in ("inf", "infinity", "nan")
+                values[key] = float(value) if special else number_text(value)
             except ValueError:
-                raise PvtolInputError(f"aircraft spec: {key} = {_show(value)} is not a number") from None
+                raise PvtolInputError(
+                    f"aircraft spec: {key} = {_show(value)} is not a number "
+                    "(a decimal number, a multiple of pi such as pi/2, or inf)"
+                ) from None
         missing = [k for k in ("m", "J", "r") if k not in values]
         if missing:
             raise PvtolInputError(
