@@ -11,6 +11,8 @@ from conftest import PAPER_X0
 import pvtol
 from pvtol import PaperController, Params, PvtolInputError, PythonController
 from pvtol.analysis.closed_form import paper_closed_form, second_order_free_response
+from pvtol.analysis.lyapunov import closed_form_tail, lyapunov_along, signals
+from pvtol.analysis.margin import is_hurwitz, routh_array, routh_hurwitz, spectral_abscissa
 from pvtol.controllers import make
 from pvtol.model import from_olfati_saber, linearize, to_olfati_saber, vector_field
 
@@ -132,6 +134,14 @@ OTHER_CASES = [
         lambda: paper_closed_form(PAPER_X0, [0.0], controller=PythonController(fn=lambda t, s: (0, 0))),
         ["controller", "PaperController"],
     ),
+    # analysis entry points: strings, dicts, None and ragged lists are refused, not handed to numpy
+    *[(lambda b=b: lyapunov_along(b, t_final=0.1), ["X0"]) for b in ("abc", {"a": 1}, None, [[1.0], [1.0, 2.0]])],
+    *[(lambda b=b: signals(b), ["states"]) for b in ("abc", {"a": 1}, None, [[1.0], [1.0, 2.0]], np.zeros((2, 5)))],
+    (lambda: closed_form_tail([[1.0], [1.0, 2.0]], 1.0), ["x0"]),
+    *[(lambda b=b: spectral_abscissa(b), ["J"]) for b in ("abc", {"a": 1}, None, [[1.0], [1.0, 2.0]], np.zeros(3))],
+    (lambda: is_hurwitz("abc"), ["J", "string"]),
+    *[(lambda b=b: routh_hurwitz(b), ["coeffs"]) for b in ("abc", {"a": 1}, [[1.0], [1.0, 2.0]], np.eye(2))],
+    (lambda: routh_array({"a": 1}), ["coeffs"]),
 ]
 
 

@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from .._jit import numpy_version
-from .._validate import PvtolInputError, check_memory, finite_float, label
+from .._validate import PvtolInputError, check_memory, finite_array, finite_float, float_array, label
 from ..controllers import PaperController
 from ..model import N_STATES
 from ..simulation import output_grid, simulate
@@ -173,11 +173,18 @@ def signals(states: np.ndarray, controller: PaperController | None = None) -> di
     dict of str to numpy.ndarray
         x_err, x_dot, x_ddot, r1, r2, r3, zPz (zᵀPz) and vdot (2 zᵀPż − 2 r3²), each shaped like the
         states without their last axis.
+
+    Raises
+    ------
+    PvtolInputError
+        If states is not an array of numbers with a last axis of 6.
     """
     from ..model.dynamics import accelerations
 
     ctrl = controller or PaperController()
-    s = np.asarray(states, dtype=float)
+    s = states if isinstance(states, np.ndarray) and states.dtype == np.float64 else float_array("states", states)
+    if s.ndim == 0 or s.shape[-1] != N_STATES:
+        raise PvtolInputError(f"{label('states')} must have a last axis of length {N_STATES}, got shape {s.shape}")
     terms = ctrl.terms(s)
     g = ctrl.model.gravity
     P = lyapunov_matrix(*ctrl.gains.x)
@@ -222,9 +229,14 @@ def closed_form_tail(
     -------
     numpy.ndarray
         The integral per state, (N,).
+
+    Raises
+    ------
+    PvtolInputError
+        If x0 is not (6,) or (N, 6) finite numbers.
     """
     ctrl = controller or PaperController()
-    X = np.atleast_2d(x0)
+    X = np.atleast_2d(finite_array("x0", x0, last=N_STATES))
     tt = np.linspace(t_from, t_from + span, n)
     cf = _cf.paper_closed_form(X, tt, ctrl)
     ay, by = ctrl.gains.y
@@ -273,11 +285,16 @@ def lyapunov_along(
     -------
     dict of str to numpy.ndarray
         The `CHUNK_KEYS` arrays, one row per trajectory (and the series with keep_series).
+
+    Raises
+    ------
+    PvtolInputError
+        If X0 is not (6,) or (N, 6) finite numbers, or for a bad simulation option.
     """
     from scipy.integrate import cumulative_trapezoid
 
     ctrl = controller or PaperController()
-    X = np.atleast_2d(np.asarray(X0, dtype=float))
+    X = np.atleast_2d(finite_array("X0", X0, last=N_STATES))
     t = output_grid(t_final, dt_out)
     res = simulate(
         X,

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .._jit import numpy_version
-from .._validate import PvtolInputError, finite_array, finite_float, label
+from .._validate import PvtolInputError, finite_array, finite_float, float_array, label
 from ..controllers import make as _make_controller
 from ..controllers.paper import PaperController
 from ..model import N_INPUTS, N_STATES, Params, linearize
@@ -175,6 +175,22 @@ def closed_loop_jacobian(eps: float, controller="paper", *, K=None) -> np.ndarra
 # ---------------------------------------------------------------- Routh–Hurwitz
 
 
+def _coefficients(coeffs) -> np.ndarray:
+    """A polynomial's coefficients as a 1-D float array, refused with a PvtolInputError naming coeffs."""
+    a = float_array("coeffs", coeffs)
+    if a.ndim != 1:
+        raise PvtolInputError(f"{label('coeffs')} must be a 1-dimensional array of coefficients, got shape {a.shape}")
+    return a
+
+
+def _square(J) -> np.ndarray:
+    """A square float matrix, refused with a PvtolInputError naming J."""
+    a = float_array("J", J)
+    if a.ndim != 2 or a.shape[0] != a.shape[1] or a.size == 0:
+        raise PvtolInputError(f"{label('J')} must be a square matrix, got shape {a.shape}")
+    return a
+
+
 def routh_array(coeffs) -> np.ndarray:
     """The Routh array of a polynomial with coefficients in descending powers (np.poly's order).
 
@@ -195,9 +211,9 @@ def routh_array(coeffs) -> np.ndarray:
     Raises
     ------
     PvtolInputError
-        If the polynomial has degree < 1.
+        If coeffs is not a 1-D array of numbers, or the polynomial has degree < 1.
     """
-    a = np.asarray(coeffs, dtype=float)
+    a = _coefficients(coeffs)
     n = a.size - 1
     if n < 1:
         raise PvtolInputError(f"coeffs: need a polynomial of degree >= 1, got {a.size} coefficient(s)")
@@ -229,6 +245,11 @@ def routh_hurwitz(coeffs) -> bool:
     -------
     bool
         Whether the polynomial is strictly Hurwitz.
+
+    Raises
+    ------
+    PvtolInputError
+        If coeffs is not a 1-D array of numbers of degree >= 1.
     """
     col = routh_array(coeffs)[:, 0]
     if np.any(~np.isfinite(col)) or np.any(col == 0):
@@ -248,8 +269,13 @@ def spectral_abscissa(J) -> float:
     -------
     float
         The largest real part of its eigenvalues.
+
+    Raises
+    ------
+    PvtolInputError
+        If J is not a square matrix of numbers.
     """
-    return float(np.max(np.linalg.eigvals(J).real))
+    return float(np.max(np.linalg.eigvals(_square(J)).real))
 
 
 def is_hurwitz(J) -> bool:
@@ -264,6 +290,11 @@ def is_hurwitz(J) -> bool:
     -------
     bool
         ``spectral_abscissa(J) < 0``.
+
+    Raises
+    ------
+    PvtolInputError
+        If J is not a square matrix of numbers.
     """
     return spectral_abscissa(J) < 0
 
