@@ -137,8 +137,11 @@ def _write_bytes(path, data: bytes):
 def test_malformed_files_raise_input_error(make, single, tmp_path):
     ok = single.save(tmp_path / "ok.npz")
     bad = make(tmp_path, ok)
-    with pytest.raises(PvtolInputError, match=str(bad.name)):
+    with pytest.raises(PvtolInputError, match=str(bad.name)) as info:
         SimulationResult.load(bad)
+    assert "pickle" not in str(info.value)  # numpy's hint to load the file unsafely is not passed on
+    if bad.name in ("garbage.npz", "empty.npz", "text.npz"):
+        assert "is not a pvtol results file" in str(info.value)
 
 
 def _tampered(tmp_path, single, **changes):
