@@ -121,7 +121,7 @@ def nonnegative(text):
 
 
 def numbers(count: int, *, least: int | None = None):
-    """``count`` comma-separated numbers (each as :func:`number`); with ``least``, also a
+    """``count`` comma-separated numbers (each as `number`); with ``least``, also a
     single number, repeated ``count`` times (``--noise 0.01`` for all six states)."""
 
     def parse(text: str) -> tuple[float, ...]:

@@ -5,13 +5,13 @@ Every such folder holds:
 - ``summary.json``: the command's results, with a ``run`` object in front that says what wrote
   them (format, command, the exact command line, versions, when, how non-finite numbers are
   written, the units of the quantities, the files of the folder). Non-finite numbers are the
-  strings "NaN", "inf", "-inf" (:data:`pvtol.analysis.store.NON_FINITE_TEXT`); read it with
-  :func:`pvtol.analysis.store.read_json`. Its schema: ``pvtol/analysis/schemas/results.schema.json``.
-- ``report.md``: the same run for a reader, with the sections of :data:`REPORT_SECTIONS`.
+  strings "NaN", "inf", "-inf" (`pvtol.analysis.store.NON_FINITE_TEXT`); read it with
+  `pvtol.analysis.store.read_json`. Its schema: ``pvtol/analysis/schemas/results.schema.json``.
+- ``report.md``: the same run for a reader, with the sections of `REPORT_SECTIONS`.
 - the command's data files (``.npz``, ``.csv``) and figures (``.png``), and for the chunked
   commands ``chunks/`` (pvtol.analysis.store).
 
-``--overwrite`` (see :func:`prepare`) removes the command's own earlier results from the
+``--overwrite`` (see `prepare`) removes the command's own earlier results from the
 folder, and nothing else.
 """
 
