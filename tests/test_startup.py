@@ -257,13 +257,23 @@ def _check_interrupts(runs) -> dict[str, int]:
     after it removes it at exit ends the process by the signal itself, silently (status -2, which
     a shell reports as 130); one while Python imports `site`, or while it is still loading the
     installer's script and the first modules of the package (no line of pvtol's running), is
-    Python's own traceback."""
+    Python's own traceback. Those first modules are the ones Python imports before the console
+    script's module (`pvtol.cli.script`) can install its handler: `pvtol/__init__.py` with
+    `pvtol/_version.py`, and `pvtol/cli/__init__.py` (constants only); a frame in any other module
+    of the package is pvtol's code running."""
     kinds = {"interrupted": 0, "finished": 0, "interpreter_start": 0, "interpreter_exit": 0}
-    package_frame = re.compile(r'File "[^"]*[/\\]pvtol[/\\][^"]*\.py"')
+    first_modules = {"__init__.py", "_version.py", "cli/__init__.py"}
+
+    def pvtol_running(err: str) -> bool:
+        """Whether a frame of the traceback is in a module of the package other than the first ones."""
+        for file in re.findall(r'File "([^"]+\.py)"', err):
+            inside = re.match(r".*[/\\]pvtol[/\\](.*)$", file)  # the path after the last pvtol folder
+            if inside and inside.group(1).replace("\\", "/") not in first_modules:
+                return True
+        return False
+
     for delay, code, err, complete in runs:
-        before_pvtol = (
-            "Traceback" in err and err.rstrip().endswith("KeyboardInterrupt") and not package_frame.search(err)
-        )
+        before_pvtol = "Traceback" in err and err.rstrip().endswith("KeyboardInterrupt") and not pvtol_running(err)
         if before_pvtol or (code == -signal.SIGINT and err == "" and not complete):
             kinds["interpreter_start"] += 1
             continue
@@ -292,6 +302,18 @@ def test_ctrl_c_at_any_moment_gives_one_line_and_130(tmp_path):
     runs = _interrupt_runs(tmp_path, [0.03, 0.1, 0.25] + [rng.uniform(0.0, 1.5) for _ in range(3)])
     kinds = _check_interrupts(runs)
     assert kinds["interrupted"] >= 3
+
+
+def test_an_interrupt_while_python_loads_the_first_modules_is_the_interpreter_start():
+    """The classification above, on tracebacks as Python prints them: one that ends in the package's
+    first modules (before the console script's handler can exist) counts as the interpreter's start;
+    one with a frame of pvtol's running code fails the check."""
+    head = 'Traceback (most recent call last):\n  File "/v/bin/pvtol", line 5, in <module>\n'
+    first = head + '  File "/tmp/c/pvtol/pvtol/__init__.py", line 16, in <module>\nKeyboardInterrupt\n'
+    later = head + '  File "/tmp/c/pvtol/pvtol/cli/main.py", line 40, in main\nKeyboardInterrupt\n'
+    assert _check_interrupts([(0.03, 1, first, False)])["interpreter_start"] == 1
+    with pytest.raises(AssertionError):
+        _check_interrupts([(0.03, 1, later, False)])
 
 
 @pytest.mark.faults
